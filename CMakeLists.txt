@@ -1,0 +1,49 @@
+cmake_minimum_required(VERSION 3.22)
+# C is enabled because Debian's VTK config (pulled in by PCL) needs MPI's C component.
+project(mapfuse VERSION 0.1.0 LANGUAGES C CXX)
+
+option(MAPFUSE_BUILD_TESTS "Build unit and integration tests" ON)
+option(MAPFUSE_BUILD_BENCHMARKS "Build Google Benchmark and `mapfuse bench` comparisons" ON)
+option(MAPFUSE_WERROR "Treat warnings as errors on mapfuse targets" ON)
+option(MAPFUSE_WITH_OPEN3D "Use Open3D as a comparison engine in benchmarks, when found" ON)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+include(GNUInstallDirs)
+include(MapfuseCompilerCache)
+include(MapfuseDependencies)
+include(MapfuseModule)
+
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+set(CMAKE_INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
+set(BUILD_SHARED_LIBS ON)
+
+if(MAPFUSE_BUILD_TESTS)
+  enable_testing()
+  include(GoogleTest)
+  add_subdirectory(test/support)
+endif()
+
+# Modules in dependency order (DESIGN §2); each is one library target mapfuse::<name>.
+foreach(module core io registration detection graph fusion mapping render sim eval net pipeline)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/modules/${module}/CMakeLists.txt)
+    add_subdirectory(modules/${module})
+  endif()
+endforeach()
+
+add_subdirectory(apps)
+if(MAPFUSE_BUILD_TESTS)
+  add_subdirectory(test)
+endif()
+
+include(MapfusePackage)

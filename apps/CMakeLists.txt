@@ -1,0 +1,34 @@
+# The `mapfuse` program: thin, one file per sub-command (cmd_<name>.cpp defines
+# mapfuse::cli::add_<name>_command). Commands are listed here once.
+set(MAPFUSE_COMMANDS run validate describe render eval optimize bench simulate train-detector)
+set(command_sources)
+set(command_list "")
+foreach(cmd ${MAPFUSE_COMMANDS})
+  string(REPLACE "-" "_" cmd_id ${cmd})
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/mapfuse/cmd_${cmd_id}.cpp)
+    list(APPEND command_sources mapfuse/cmd_${cmd_id}.cpp)
+    string(APPEND command_list "MAPFUSE_COMMAND(${cmd_id})\n")
+  endif()
+endforeach()
+file(CONFIGURE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/generated/commands.inc CONTENT "${command_list}")
+
+# `mapfuse bench <name>`: one file per benchmark (bench_<name>.cpp defines
+# mapfuse::cli::add_bench_<name>(CLI::App& bench, Context&)).
+set(MAPFUSE_BENCHES gicp pgo frontend detector codec tsdf)
+set(bench_list "")
+foreach(b ${MAPFUSE_BENCHES})
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/mapfuse/bench_${b}.cpp)
+    list(APPEND command_sources mapfuse/bench_${b}.cpp)
+    string(APPEND bench_list "MAPFUSE_BENCH(${b})\n")
+  endif()
+endforeach()
+file(CONFIGURE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/generated/benches.inc CONTENT "${bench_list}")
+
+add_executable(mapfuse mapfuse/main.cpp mapfuse/cli.cpp ${command_sources})
+target_include_directories(mapfuse PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/mapfuse
+  ${CMAKE_CURRENT_BINARY_DIR}/generated)
+target_link_libraries(mapfuse PRIVATE mapfuse::pipeline CLI11::CLI11)
+target_compile_definitions(mapfuse PRIVATE MAPFUSE_VERSION="${PROJECT_VERSION}")
+set_target_properties(mapfuse PROPERTIES INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
+mapfuse_target_warnings(mapfuse)
+install(TARGETS mapfuse RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -1,0 +1,56 @@
+#pragma once
+// Test helpers: where ../shared/data is, and scratch directories that clean up after themselves.
+#include <cstdlib>
+#include <filesystem>
+#include <random>
+#include <string>
+
+#include <gtest/gtest.h>
+
+namespace mapfuse::test {
+
+/// MAPFUSE_DATA when set, else ../shared/data beside the source tree.
+inline std::filesystem::path dataDir() {
+  if (const char* env = std::getenv("MAPFUSE_DATA"); env && *env) return env;
+  return MAPFUSE_DEFAULT_DATA_DIR;
+}
+
+/// dataDir()/relative, or "" when it does not exist.
+inline std::filesystem::path dataPath(const std::string& relative) {
+  auto p = dataDir() / relative;
+  return std::filesystem::exists(p) ? p : std::filesystem::path();
+}
+
+inline std::filesystem::path sourceDir() { return MAPFUSE_SOURCE_DIR; }
+inline std::filesystem::path binaryDir() { return MAPFUSE_BINARY_DIR; }
+
+/// A fresh directory under the system temp dir, removed with everything in it at scope exit.
+class TempDir {
+ public:
+  TempDir() {
+    std::random_device rd;
+    path_ = std::filesystem::temp_directory_path() /
+            ("mapfuse-test-" + std::to_string(rd()) + std::to_string(rd()));
+    std::filesystem::create_directories(path_);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    std::filesystem::remove_all(path_, ec);
+  }
+  TempDir(const TempDir&) = delete;
+  TempDir& operator=(const TempDir&) = delete;
+  const std::filesystem::path& path() const { return path_; }
+  std::filesystem::path operator/(const std::string& name) const { return path_ / name; }
+
+ private:
+  std::filesystem::path path_;
+};
+
+}  // namespace mapfuse::test
+
+/// Skips the current test, visibly, when the shared data set `relative` is absent.
+#define MAPFUSE_REQUIRE_DATA(var, relative)                                              \
+  const std::filesystem::path var = ::mapfuse::test::dataPath(relative);                 \
+  if (var.empty())                                                                       \
+  GTEST_SKIP() << "shared data '" << relative << "' not found under "                   \
+               << ::mapfuse::test::dataDir() << " (set MAPFUSE_DATA)"
