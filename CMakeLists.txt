@@ -35,8 +35,11 @@ if(MAPFUSE_BUILD_TESTS)
 endif()
 
 # Modules in dependency order (DESIGN §2); each is one library target mapfuse::<name>.
-foreach(module core io registration detection graph fusion mapping render sim eval net pipeline)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/modules/${module}/CMakeLists.txt)
+set(MAPFUSE_ALL_MODULES core io registration detection graph fusion mapping render sim eval net pipeline)
+set(MAPFUSE_MODULES "${MAPFUSE_ALL_MODULES}" CACHE STRING
+  "Modules to build (a subset for quick work on one module; dependencies must be included)")
+foreach(module ${MAPFUSE_ALL_MODULES})
+  if(module IN_LIST MAPFUSE_MODULES AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/modules/${module}/CMakeLists.txt)
     add_subdirectory(modules/${module})
   endif()
 endforeach()

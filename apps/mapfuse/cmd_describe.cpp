@@ -7,7 +7,8 @@
 namespace mapfuse::cli {
 
 void add_describe_command(CLI::App& app, Context& ctx) {
-  auto* cmd = app.add_subcommand("describe", "List stage types, their parameters, defaults and docs");
+  auto* cmd =
+      app.add_subcommand("describe", "List stage types, their parameters, defaults and docs");
   auto type = std::make_shared<std::string>();
   auto plugins = std::make_shared<std::vector<std::string>>();
   cmd->add_option("type", *type, "Only this type (e.g. voxel)");

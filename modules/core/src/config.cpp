@@ -65,8 +65,8 @@ YAML::Node applyOverride(YAML::Node root, const std::string& assignment, const s
       char* end = nullptr;
       const long idx = std::strtol(key.c_str(), &end, 10);
       if (*end != '\0' || idx < 0 || static_cast<std::size_t>(idx) >= cur.size())
-        throw ConfigError("--set '" + assignment + "': '" + key + "' is not an index of the list at '" +
-                          path + "' in " + file);
+        throw ConfigError("--set '" + assignment + "': '" + key +
+                          "' is not an index of the list at '" + path + "' in " + file);
       chain.push_back(cur[static_cast<std::size_t>(idx)]);
     } else {
       if (!cur[key]) cur[key] = YAML::Node(YAML::NodeType::Map);
@@ -116,8 +116,7 @@ std::string expandVariables(
       continue;
     }
     const auto close = text.find('}', i + 2);
-    if (close == std::string::npos)
-      throw ConfigError("unterminated '${' in '" + text + "'");
+    if (close == std::string::npos) throw ConfigError("unterminated '${' in '" + text + "'");
     const std::string body = text.substr(i + 2, close - i - 2);
     const auto dflt = body.find(":-");
     const std::string name = body.substr(0, dflt);
@@ -128,8 +127,8 @@ std::string expandVariables(
     } else if (dflt != std::string::npos) {
       out += body.substr(dflt + 2);
     } else {
-      throw ConfigError("environment variable '" + name +
-                        "' is not set (write ${" + name + ":-default} for a default)");
+      throw ConfigError("environment variable '" + name + "' is not set (write ${" + name +
+                        ":-default} for a default)");
     }
     i = close + 1;
   }
@@ -197,8 +196,7 @@ StageSpec parseStageSpec(const Config& cfg, const YAML::Node& node, const std::s
                       "'");
   checkKeys(cfg, node, {"type", "params"}, what);
   const YAML::Node type = require(cfg, node, "type", what);
-  if (!type.IsScalar())
-    throw ConfigError(cfg.where(type) + ": " + what + ".type must be a name");
+  if (!type.IsScalar()) throw ConfigError(cfg.where(type) + ": " + what + ".type must be a name");
   return StageSpec{type.Scalar(), node["params"], node};
 }
 

@@ -8,14 +8,20 @@
 
 namespace mapfuse {
 
-std::string NodeId::str() const { return "r" + std::to_string(robot) + ":" + std::to_string(index); }
+std::string NodeId::str() const {
+  return "r" + std::to_string(robot) + ":" + std::to_string(index);
+}
 
 const char* toString(EdgeKind kind) {
   switch (kind) {
-    case EdgeKind::kOdometry: return "odometry";
-    case EdgeKind::kLoopClosure: return "loop_closure";
-    case EdgeKind::kLink: return "link";
-    case EdgeKind::kPrior: return "prior";
+    case EdgeKind::kOdometry:
+      return "odometry";
+    case EdgeKind::kLoopClosure:
+      return "loop_closure";
+    case EdgeKind::kLink:
+      return "link";
+    case EdgeKind::kPrior:
+      return "prior";
   }
   return "unknown";
 }

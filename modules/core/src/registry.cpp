@@ -34,8 +34,9 @@ void PluginRegistry::loadLibrary(const std::string& path) {
   auto abi = reinterpret_cast<AbiFn>(dlsym(handle, "mapfuse_plugin_abi_version"));
   auto reg = reinterpret_cast<RegisterFn>(dlsym(handle, "mapfuse_register_plugins"));
   if (reg == nullptr || abi == nullptr)
-    throw ConfigError("plugin library '" + path +
-                      "' exports no mapfuse_register_plugins(); define it with MAPFUSE_PLUGIN(...)");
+    throw ConfigError(
+        "plugin library '" + path +
+        "' exports no mapfuse_register_plugins(); define it with MAPFUSE_PLUGIN(...)");
   if (abi() != MAPFUSE_PLUGIN_ABI_VERSION)
     throw ConfigError("plugin library '" + path + "' was built for plugin ABI " +
                       std::to_string(abi()) + ", this mapfuse has ABI " +

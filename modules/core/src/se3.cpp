@@ -53,7 +53,7 @@ PaperCoordinates paperCoordinatesFromPose(const Eigen::Isometry3d& T) {
 Eigen::Isometry3d transformNodeToGraph1(const Eigen::Isometry3d& T_l, const Eigen::Isometry3d& T_c,
                                         const Eigen::Isometry3d& T_i2) {
   const Eigen::Isometry3d T_ic = T_c.inverse() * T_i2;  // eq. (4)
-  return T_l * T_ic;                                     // eq. (5)
+  return T_l * T_ic;                                    // eq. (5)
 }
 
 Eigen::Isometry3d poseFromTranslationQuaternion(const Eigen::Vector3d& t,

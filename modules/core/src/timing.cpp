@@ -7,7 +7,9 @@
 
 namespace mapfuse {
 
-double TimingStats::total() const { return std::accumulate(samples_.begin(), samples_.end(), 0.0); }
+double TimingStats::total() const {
+  return std::accumulate(samples_.begin(), samples_.end(), 0.0);
+}
 
 double TimingStats::percentile(double q) const {
   if (samples_.empty()) return 0.0;

@@ -12,12 +12,12 @@
 namespace mapfuse {
 
 struct Frame {
-  int robot_id = 1;             ///< which robot captured it
-  std::int64_t sequence = 0;    ///< index in the source sequence (before stride)
-  double timestamp_s = 0.0;     ///< seconds, the dataset's clock
-  ColorImage color;             ///< RGB, may be empty for depth-only sources
-  DepthImage depth;             ///< metres, 0 = invalid
-  Intrinsics intrinsics;        ///< of the depth image
+  int robot_id = 1;           ///< which robot captured it
+  std::int64_t sequence = 0;  ///< index in the source sequence (before stride)
+  double timestamp_s = 0.0;   ///< seconds, the dataset's clock
+  ColorImage color;           ///< RGB, may be empty for depth-only sources
+  DepthImage depth;           ///< metres, 0 = invalid
+  Intrinsics intrinsics;      ///< of the depth image
   /// Colour camera intrinsics when colour and depth are not registered; otherwise unset.
   std::optional<Intrinsics> color_intrinsics;
   /// Dataset ground truth, camera-to-world, when the dataset has it for this frame.

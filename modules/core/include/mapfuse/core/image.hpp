@@ -15,7 +15,8 @@ class Image {
 
   Image() = default;
   Image(int width, int height, T fill = T{})
-      : width_(width), height_(height),
+      : width_(width),
+        height_(height),
         data_(static_cast<std::size_t>(width) * height * Channels, fill) {}
 
   int width() const { return width_; }
@@ -26,7 +27,9 @@ class Image {
   T* data() { return data_.data(); }
   const T* data() const { return data_.data(); }
   T* row(int v) { return data_.data() + static_cast<std::size_t>(v) * width_ * Channels; }
-  const T* row(int v) const { return data_.data() + static_cast<std::size_t>(v) * width_ * Channels; }
+  const T* row(int v) const {
+    return data_.data() + static_cast<std::size_t>(v) * width_ * Channels;
+  }
   /// Channel c of pixel (u, v): u is the column, v the row.
   T& at(int u, int v, int c = 0) { return row(v)[u * Channels + c]; }
   const T& at(int u, int v, int c = 0) const { return row(v)[u * Channels + c]; }

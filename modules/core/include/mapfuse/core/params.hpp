@@ -43,15 +43,42 @@ namespace detail {
 
 template <class T>
 struct ParamType;
-template <> struct ParamType<bool> { static const char* name() { return "bool"; } };
-template <> struct ParamType<int> { static const char* name() { return "int"; } };
-template <> struct ParamType<std::int64_t> { static const char* name() { return "int"; } };
-template <> struct ParamType<double> { static const char* name() { return "double"; } };
-template <> struct ParamType<float> { static const char* name() { return "float"; } };
-template <> struct ParamType<std::string> { static const char* name() { return "string"; } };
-template <> struct ParamType<std::vector<double>> { static const char* name() { return "list<double>"; } };
-template <> struct ParamType<std::vector<int>> { static const char* name() { return "list<int>"; } };
-template <> struct ParamType<std::vector<std::string>> { static const char* name() { return "list<string>"; } };
+template <>
+struct ParamType<bool> {
+  static const char* name() { return "bool"; }
+};
+template <>
+struct ParamType<int> {
+  static const char* name() { return "int"; }
+};
+template <>
+struct ParamType<std::int64_t> {
+  static const char* name() { return "int"; }
+};
+template <>
+struct ParamType<double> {
+  static const char* name() { return "double"; }
+};
+template <>
+struct ParamType<float> {
+  static const char* name() { return "float"; }
+};
+template <>
+struct ParamType<std::string> {
+  static const char* name() { return "string"; }
+};
+template <>
+struct ParamType<std::vector<double>> {
+  static const char* name() { return "list<double>"; }
+};
+template <>
+struct ParamType<std::vector<int>> {
+  static const char* name() { return "list<int>"; }
+};
+template <>
+struct ParamType<std::vector<std::string>> {
+  static const char* name() { return "list<string>"; }
+};
 
 template <class T>
 std::string toYamlText(const T& value) {

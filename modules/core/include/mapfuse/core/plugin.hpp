@@ -12,10 +12,12 @@
 /// Bumped whenever the registry or a stage interface changes incompatibly.
 #define MAPFUSE_PLUGIN_ABI_VERSION 1
 
-#define MAPFUSE_PLUGIN(registry_var)                                                          \
-  extern "C" int mapfuse_plugin_abi_version() { return MAPFUSE_PLUGIN_ABI_VERSION; }          \
-  static void mapfuse_plugin_register_impl(mapfuse::PluginRegistry& registry_var);            \
-  extern "C" void mapfuse_register_plugins(mapfuse::PluginRegistry* r) {                      \
-    mapfuse_plugin_register_impl(*r);                                                         \
-  }                                                                                           \
+#define MAPFUSE_PLUGIN(registry_var)                                               \
+  extern "C" int mapfuse_plugin_abi_version() {                                    \
+    return MAPFUSE_PLUGIN_ABI_VERSION;                                             \
+  }                                                                                \
+  static void mapfuse_plugin_register_impl(mapfuse::PluginRegistry& registry_var); \
+  extern "C" void mapfuse_register_plugins(mapfuse::PluginRegistry* r) {           \
+    mapfuse_plugin_register_impl(*r);                                              \
+  }                                                                                \
   static void mapfuse_plugin_register_impl(mapfuse::PluginRegistry& registry_var)

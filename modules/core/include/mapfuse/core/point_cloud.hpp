@@ -12,9 +12,9 @@
 namespace mapfuse {
 
 struct PointCloudRGB {
-  std::vector<Eigen::Vector3f> points;                ///< metres, in the map frame
-  std::vector<std::array<std::uint8_t, 3>> colors;    ///< R, G, B; same size as points (or empty)
-  std::vector<Eigen::Vector3f> normals;               ///< optional; same size as points or empty
+  std::vector<Eigen::Vector3f> points;              ///< metres, in the map frame
+  std::vector<std::array<std::uint8_t, 3>> colors;  ///< R, G, B; same size as points (or empty)
+  std::vector<Eigen::Vector3f> normals;             ///< optional; same size as points or empty
 
   std::size_t size() const { return points.size(); }
   bool empty() const { return points.empty(); }

@@ -28,10 +28,10 @@ struct NodeId {
 };
 
 enum class EdgeKind {
-  kOdometry,      ///< consecutive keyframes of one robot
-  kLoopClosure,   ///< non-consecutive keyframes of one robot
-  kLink,          ///< between two robots (a link-node, paper §III.C)
-  kPrior,         ///< anything else read from a file
+  kOdometry,     ///< consecutive keyframes of one robot
+  kLoopClosure,  ///< non-consecutive keyframes of one robot
+  kLink,         ///< between two robots (a link-node, paper §III.C)
+  kPrior,        ///< anything else read from a file
 };
 const char* toString(EdgeKind kind);
 

@@ -40,12 +40,12 @@ class Registry final : public RegistryBase {
   /// Registers Impl under `type`. Registering a name twice is a programmer error (ConfigError).
   template <class Impl>
   void add(const std::string& type, const std::string& summary) {
-    addFactory(type, summary, describeParams<typename Impl::Params>(),
-               [type](const Config& cfg, const YAML::Node& params) -> std::unique_ptr<Interface> {
-                 const std::string owner = std::string(Interface::kInterfaceName) + " '" + type + "'";
-                 return std::make_unique<Impl>(
-                     parseParams<typename Impl::Params>(cfg, params, owner));
-               });
+    addFactory(
+        type, summary, describeParams<typename Impl::Params>(),
+        [type](const Config& cfg, const YAML::Node& params) -> std::unique_ptr<Interface> {
+          const std::string owner = std::string(Interface::kInterfaceName) + " '" + type + "'";
+          return std::make_unique<Impl>(parseParams<typename Impl::Params>(cfg, params, owner));
+        });
   }
 
   void addFactory(const std::string& type, const std::string& summary,

@@ -15,8 +15,8 @@ using Vector6d = Eigen::Matrix<double, 6, 1>;
 
 /// The paper's six coordinates of a node: translation (x, y, z) and Euler angles (r, p, y).
 struct PaperCoordinates {
-  double x = 0, y = 0, z = 0;      ///< metres
-  double r = 0, p = 0, yaw = 0;    ///< radians, the paper's (r, p, y)
+  double x = 0, y = 0, z = 0;    ///< metres
+  double r = 0, p = 0, yaw = 0;  ///< radians, the paper's (r, p, y)
 };
 
 /// Eq. (2) as printed: R = Rz(r) · Rx(p) · [[cos y, 0, -sin y], [0, 1, 0], [sin y, 0, cos y]].
@@ -49,11 +49,13 @@ bool isValidPose(const Eigen::Isometry3d& T, double tol = 1e-6);
 /// Rotation angle of T in radians, in [0, pi].
 double rotationAngle(const Eigen::Isometry3d& T);
 /// Translation norm of T in metres.
-inline double translationNorm(const Eigen::Isometry3d& T) { return T.translation().norm(); }
+inline double translationNorm(const Eigen::Isometry3d& T) {
+  return T.translation().norm();
+}
 
-/// SO(3)/SE(3) exponential and logarithm. Tangent order: (rho_x, rho_y, rho_z, phi_x, phi_y, phi_z),
-/// translation first; exp is the "decoupled" form t = rho, R = Exp(phi), which is what the pose-graph
-/// error terms use.
+/// SO(3)/SE(3) exponential and logarithm. Tangent order: (rho_x, rho_y, rho_z, phi_x, phi_y,
+/// phi_z), translation first; exp is the "decoupled" form t = rho, R = Exp(phi), which is what the
+/// pose-graph error terms use.
 Eigen::Matrix3d expSO3(const Eigen::Vector3d& phi);
 Eigen::Vector3d logSO3(const Eigen::Matrix3d& R);
 Eigen::Matrix3d skew(const Eigen::Vector3d& v);

@@ -21,8 +21,12 @@ inline std::filesystem::path dataPath(const std::string& relative) {
   return std::filesystem::exists(p) ? p : std::filesystem::path();
 }
 
-inline std::filesystem::path sourceDir() { return MAPFUSE_SOURCE_DIR; }
-inline std::filesystem::path binaryDir() { return MAPFUSE_BINARY_DIR; }
+inline std::filesystem::path sourceDir() {
+  return MAPFUSE_SOURCE_DIR;
+}
+inline std::filesystem::path binaryDir() {
+  return MAPFUSE_BINARY_DIR;
+}
 
 /// A fresh directory under the system temp dir, removed with everything in it at scope exit.
 class TempDir {
@@ -49,8 +53,8 @@ class TempDir {
 }  // namespace mapfuse::test
 
 /// Skips the current test, visibly, when the shared data set `relative` is absent.
-#define MAPFUSE_REQUIRE_DATA(var, relative)                                              \
-  const std::filesystem::path var = ::mapfuse::test::dataPath(relative);                 \
-  if (var.empty())                                                                       \
-  GTEST_SKIP() << "shared data '" << relative << "' not found under "                   \
+#define MAPFUSE_REQUIRE_DATA(var, relative)                              \
+  const std::filesystem::path var = ::mapfuse::test::dataPath(relative); \
+  if (var.empty())                                                       \
+  GTEST_SKIP() << "shared data '" << relative << "' not found under "    \
                << ::mapfuse::test::dataDir() << " (set MAPFUSE_DATA)"
