@@ -9,7 +9,8 @@
 
 namespace mapfuse {
 
-/// Outcome of one grab. A corrupt or missing file is not a status: it throws IoError naming the file.
+/// Outcome of one grab. A corrupt or missing file is not a status: it throws IoError naming the
+/// file.
 struct GrabResult {
   enum class Status {
     kOk,       ///< `frame` is valid

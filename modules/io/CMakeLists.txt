@@ -1,0 +1,9 @@
+# io: grabbers (TUM, 7-Scenes, Redwood, OpenNI2), image decoding, g2o / TUM / PLY / PCD files.
+# OpenCV, PCL and OpenNI2 are used only inside src/; public headers use core types.
+mapfuse_add_module(NAME io
+  SOURCES
+    src/g2o.cpp
+    src/grabber.cpp
+  PUBLIC_DEPS mapfuse::core
+  TESTS
+    test/g2o_test.cpp)
