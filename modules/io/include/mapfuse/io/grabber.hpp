@@ -6,6 +6,7 @@
 #include <string>
 
 #include "mapfuse/core/frame.hpp"
+#include "mapfuse/core/timing.hpp"
 
 namespace mapfuse {
 
@@ -38,15 +39,20 @@ class Grabber {
 
   void setRobotId(int id) { robot_id_ = id; }
   int robotId() const { return robot_id_; }
+  /// Per-step times of this grabber ("color_decode", "depth_decode", ...), for report.json.
+  const StageTimes& times() const { return times_; }
 
  protected:
   virtual GrabResult doGrab() = 0;
   virtual std::optional<std::size_t> doSize() const { return std::nullopt; }
   virtual std::string doDescribe() const = 0;
   virtual bool doIsLive() const { return false; }
+  /// Implementations record decode times here (ScopedTimer t(mutableTimes()["depth_decode"])).
+  StageTimes& mutableTimes() { return times_; }
 
  private:
   int robot_id_ = 1;
+  StageTimes times_;
 };
 
 }  // namespace mapfuse
