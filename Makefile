@@ -1,0 +1,40 @@
+# The two set-up commands: `make demo` and `make test`. Each installs missing Debian packages,
+# configures (Release) and builds into build/, then runs. Plain `make` only builds.
+BUILD ?= build
+JOBS ?= $(shell nproc)
+CMAKE_FLAGS ?=
+DEMO_OUT ?= out/demo
+XVFB := $(shell command -v xvfb-run >/dev/null 2>&1 && echo "xvfb-run -a -s '-screen 0 1280x1024x24'")
+
+.PHONY: all build deps configure demo test format check-format clean
+
+all: build
+
+deps:
+	@bash cmake/install-deps.sh
+
+$(BUILD)/CMakeCache.txt:
+	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release $(CMAKE_FLAGS)
+
+configure: $(BUILD)/CMakeCache.txt
+
+build: configure
+	cmake --build $(BUILD) -j$(JOBS)
+
+demo: deps
+	@$(MAKE) --no-print-directory build
+	$(XVFB) $(BUILD)/bin/mapfuse run pipelines/replay_7scenes.yaml --out $(DEMO_OUT)
+	@echo "mapfuse demo: outputs in $(DEMO_OUT)/ (map.ply, trajectory_robot1.txt, top.png, perspective.png, report.json)"
+
+test: deps
+	@$(MAKE) --no-print-directory build
+	cd $(BUILD) && $(XVFB) ctest --output-on-failure -j$(JOBS) --timeout 900
+
+format:
+	git ls-files '*.cpp' '*.hpp' | xargs clang-format -i
+
+check-format:
+	git ls-files '*.cpp' '*.hpp' | xargs clang-format --dry-run --Werror
+
+clean:
+	rm -rf $(BUILD)
