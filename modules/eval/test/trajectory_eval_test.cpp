@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <random>
+#include <tuple>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -60,6 +61,40 @@ TEST(Associate, DoesNotNeedSortedInput) {
   ASSERT_EQ(pairs.size(), 50u);
   for (const auto& m : pairs) {
     EXPECT_NEAR(est[m.est_index].timestamp_s - gt[m.gt_index].timestamp_s, 0.005, 1e-12);
+  }
+}
+
+TEST(Associate, AgreesWithBruteForceAssociatePy) {
+  // Oracle: associate.py literally (all pairs, sort by |dt|, greedy), on jittery random clocks.
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> jitter(-0.015, 0.015);
+  Trajectory gt(300), est(250);
+  for (std::size_t i = 0; i < gt.size(); ++i) gt[i].timestamp_s = i / 30.0 + jitter(rng);
+  for (std::size_t i = 0; i < est.size(); ++i) est[i].timestamp_s = i / 25.0 + jitter(rng);
+  std::vector<std::tuple<double, std::size_t, std::size_t>> all;
+  for (std::size_t g = 0; g < gt.size(); ++g) {
+    for (std::size_t e = 0; e < est.size(); ++e) {
+      const double d = std::abs(est[e].timestamp_s - gt[g].timestamp_s);
+      if (d <= 0.02) all.emplace_back(d, g, e);
+    }
+  }
+  std::sort(all.begin(), all.end());
+  std::vector<bool> gu(gt.size()), eu(est.size());
+  std::vector<std::pair<std::size_t, std::size_t>> expected;
+  for (const auto& [d, g, e] : all) {
+    if (gu[g] || eu[e]) continue;
+    gu[g] = eu[e] = true;
+    expected.emplace_back(g, e);
+  }
+  std::sort(expected.begin(), expected.end(), [&](const auto& a, const auto& b) {
+    return gt[a.first].timestamp_s < gt[b.first].timestamp_s;
+  });
+  const auto pairs = associate(gt, est);
+  ASSERT_EQ(pairs.size(), expected.size());
+  EXPECT_GT(pairs.size(), 200u);
+  for (std::size_t k = 0; k < pairs.size(); ++k) {
+    EXPECT_EQ(pairs[k].gt_index, expected[k].first);
+    EXPECT_EQ(pairs[k].est_index, expected[k].second);
   }
 }
 
