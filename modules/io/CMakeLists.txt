@@ -4,6 +4,9 @@ mapfuse_add_module(NAME io
   SOURCES
     src/g2o.cpp
     src/grabber.cpp
+    src/image_io.cpp
   PUBLIC_DEPS mapfuse::core
+  PRIVATE_DEPS opencv_core opencv_imgproc opencv_imgcodecs
   TESTS
-    test/g2o_test.cpp)
+    test/g2o_test.cpp
+    test/image_io_test.cpp)

@@ -1,0 +1,128 @@
+#include "mapfuse/io/image_io.hpp"
+
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "mapfuse/core/error.hpp"
+#include "mapfuse/test/support.hpp"
+
+namespace mapfuse::io {
+namespace {
+
+namespace fs = std::filesystem;
+
+template <class F>
+std::string ioErrorOf(F&& f) {
+  try {
+    f();
+  } catch (const IoError& e) {
+    return e.what();
+  }
+  ADD_FAILURE() << "expected IoError";
+  return "";
+}
+
+TEST(ImageIo, SevenScenesColourAndDepth) {
+  MAPFUSE_REQUIRE_DATA(dir, "7scenes-redkitchen");
+  const auto color = readColorImage((dir / "frame-000000.color.jpg").string(), {640, 480});
+  EXPECT_EQ(color.width(), 640);
+  EXPECT_EQ(color.height(), 480);
+  const auto depth = readDepthImage((dir / "frame-000000.depth.png").string(),
+                                    kMillimetreDepthUnitsPerMetre, {640, 480});
+  std::size_t valid = 0;
+  float lo = 1e9f, hi = 0.f;
+  for (std::size_t i = 0; i < depth.pixelCount(); ++i) {
+    const float z = depth.data()[i];
+    if (z <= 0) continue;
+    ++valid;
+    lo = std::min(lo, z);
+    hi = std::max(hi, z);
+    // millimetre steps
+    EXPECT_NEAR(z * 1000.0f, std::round(z * 1000.0f), 2e-3f);
+  }
+  EXPECT_GT(valid, depth.pixelCount() / 2);
+  EXPECT_GT(lo, 0.2f);  // a Kinect v1 sees nothing closer
+  EXPECT_LT(hi, 10.f);  // and nothing (valid) beyond ~8 m; 65535 must not appear as 65.5 m
+}
+
+TEST(ImageIo, TumDepthIsFiveThousandPerMetre) {
+  MAPFUSE_REQUIRE_DATA(dir, "rgbd-single-frames/other_formats");
+  const auto depth = readDepthImage((dir / "TUM_depth.png").string(), kTumDepthUnitsPerMetre);
+  double sum = 0;
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < depth.pixelCount(); ++i)
+    if (depth.data()[i] > 0) sum += depth.data()[i], ++n;
+  ASSERT_GT(n, 0u);
+  EXPECT_GT(sum / n, 0.5);
+  EXPECT_LT(sum / n, 6.0);
+  const auto color = readColorImage((dir / "TUM_color.png").string());
+  EXPECT_EQ(color.width(), depth.width());
+  EXPECT_EQ(color.height(), depth.height());
+}
+
+TEST(ImageIo, DepthRoundTripAndInvalidValues) {
+  DepthImage d(4, 3);
+  d.at(0, 0) = 1.234f;
+  d.at(1, 0) = 65.535f;  // raw 65535 is "invalid" on reading
+  d.at(3, 2) = 0.5f;
+  test::TempDir tmp;
+  const auto path = (tmp / "d.png").string();
+  d.at(1, 0) = 0.f;
+  writeDepthPng(d, path, 1000.0);
+  const auto r = readDepthImage(path, 1000.0, {4, 3});
+  EXPECT_FLOAT_EQ(r.at(0, 0), 1.234f);
+  EXPECT_FLOAT_EQ(r.at(3, 2), 0.5f);
+  EXPECT_EQ(r.at(1, 0), 0.f);
+  // A depth beyond 16 bits is refused and leaves nothing behind.
+  d.at(2, 1) = 70.f;
+  EXPECT_THROW(writeDepthPng(d, (tmp / "far.png").string(), 1000.0), InputError);
+  EXPECT_FALSE(fs::exists(tmp / "far.png"));
+}
+
+TEST(ImageIo, ColourRoundTripKeepsRgbOrder) {
+  ColorImage c(2, 2);
+  c.at(0, 0, 0) = 255;  // pure red
+  c.at(1, 1, 2) = 200;  // blue
+  test::TempDir tmp;
+  const auto path = (tmp / "c.png").string();
+  writeColorImage(c, path);
+  const auto r = readColorImage(path);
+  EXPECT_EQ(r.at(0, 0, 0), 255);
+  EXPECT_EQ(r.at(0, 0, 2), 0);
+  EXPECT_EQ(r.at(1, 1, 2), 200);
+}
+
+TEST(ImageIo, BadInputsNameTheFile) {
+  test::TempDir tmp;
+  const auto missing = (tmp / "missing.png").string();
+  EXPECT_NE(ioErrorOf([&] { readDepthImage(missing, 1000); }).find(missing + "': file does not"),
+            std::string::npos);
+
+  const auto empty = (tmp / "empty.png").string();
+  std::ofstream(empty).close();
+  EXPECT_NE(ioErrorOf([&] { readColorImage(empty); }).find(empty + "': file is empty"),
+            std::string::npos);
+
+  const auto garbage = (tmp / "garbage.png").string();
+  std::ofstream(garbage, std::ios::binary) << "\x89PNG\r\n\x1a\n this is not really a png";
+  EXPECT_NE(ioErrorOf([&] { readDepthImage(garbage, 1000); }).find(garbage + "': corrupt"),
+            std::string::npos);
+
+  const auto eight_bit = (tmp / "eight.png").string();
+  writeColorImage(ColorImage(8, 8), eight_bit);
+  EXPECT_NE(ioErrorOf([&] { readDepthImage(eight_bit, 1000); }).find("has 8-bit pixels"),
+            std::string::npos);
+
+  const auto small = (tmp / "small.png").string();
+  writeDepthPng(DepthImage(8, 8, 1.0f), small, 1000);
+  const auto msg = ioErrorOf([&] { readDepthImage(small, 1000, {640, 480}); });
+  EXPECT_NE(msg.find(small), std::string::npos);
+  EXPECT_NE(msg.find("is 8x8 pixels, expected 640x480"), std::string::npos);
+  // A 16-bit depth PNG is not a colour image.
+  EXPECT_NE(ioErrorOf([&] { readColorImage(small); }).find("16-bit"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace mapfuse::io
