@@ -1,12 +1,32 @@
 # io: grabbers (TUM, 7-Scenes, Redwood, OpenNI2), image decoding, g2o / TUM / PLY / PCD files.
 # OpenCV, PCL and OpenNI2 are used only inside src/; public headers use core types.
+set(io_private_deps opencv_core opencv_imgproc opencv_imgcodecs mapfuse_pcl)
+if(TARGET mapfuse_openni2)
+  list(APPEND io_private_deps mapfuse_openni2)
+endif()
+
 mapfuse_add_module(NAME io
   SOURCES
+    src/builtins.cpp
+    src/dataset_util.cpp
     src/g2o.cpp
     src/grabber.cpp
+    src/grabber_params.cpp
     src/image_io.cpp
+    src/openni2_grabber.cpp
+    src/point_cloud_io.cpp
+    src/redwood_grabber.cpp
+    src/seven_scenes_grabber.cpp
+    src/trajectory_io.cpp
+    src/tum_grabber.cpp
   PUBLIC_DEPS mapfuse::core
-  PRIVATE_DEPS opencv_core opencv_imgproc opencv_imgcodecs
+  PRIVATE_DEPS ${io_private_deps}
   TESTS
     test/g2o_test.cpp
+    test/files_test.cpp
+    test/grabber_test.cpp
     test/image_io_test.cpp)
+
+if(TARGET mapfuse_openni2)
+  target_compile_definitions(mapfuse_io PRIVATE MAPFUSE_HAVE_OPENNI2=1)
+endif()

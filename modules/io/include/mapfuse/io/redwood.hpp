@@ -1,0 +1,66 @@
+#pragma once
+// Grabber `redwood`: a Redwood / ICL-NUIM style folder (Open3D's RGB-D layout).
+//   color/   colour images (.jpg or .png), sorted by name; frame i is the i-th file
+//   depth/   16-bit depth PNGs, millimetres (1000 per metre), same count as color/
+//   *.log    optional Open3D trajectory: per frame a line "i j n" and a 4x4 camera-to-world matrix
+//            -> ground truth of frame i
+// Frames have no timestamps: frame i is at i / fps.
+#include <map>
+#include <string>
+#include <vector>
+
+#include "mapfuse/io/grabber.hpp"
+#include "mapfuse/io/grabber_params.hpp"
+
+namespace mapfuse::io {
+
+struct RedwoodParams {
+  std::string path;
+  FrameRange range;
+  PinholeParams camera;  ///< default fx = fy = 525, cx = 319.5, cy = 239.5
+  /// "" = the one .log file in the folder if there is exactly one; "none" = no ground truth;
+  /// else a path (relative to the folder or absolute).
+  std::string trajectory;
+  double depth_units_per_m = 1000.0;
+  double fps = 30.0;
+  bool load_color = true;
+
+  template <class V>
+  void visit(V& v) {
+    v.param("path", path, "", "Folder with color/ and depth/ sub-folders.");
+    range.visit(v);
+    camera.visit(v);
+    v.param("trajectory", trajectory, "",
+            "Open3D .log ground truth: '' finds the folder's one .log, 'none' disables.");
+    v.param("depth_units_per_m", depth_units_per_m, "1/m", "Raw depth units per metre.");
+    v.param("fps", fps, "Hz", "Frame rate; frame i is stamped i / fps.");
+    v.param("load_color", load_color, "", "Decode the colour images (false: depth only).");
+  }
+  std::string validate() const;
+};
+
+/// Reads an Open3D .log trajectory into frame index -> camera-to-world. IoError file:line.
+std::map<std::int64_t, Eigen::Isometry3d> readOpen3dLog(const std::string& path);
+
+class RedwoodGrabber final : public Grabber {
+ public:
+  using Params = RedwoodParams;
+  explicit RedwoodGrabber(Params params);
+
+  const std::string& trajectoryPath() const { return trajectory_path_; }
+
+ protected:
+  GrabResult doGrab() override;
+  std::optional<std::size_t> doSize() const override { return selected_.size(); }
+  std::string doDescribe() const override;
+
+ private:
+  Params p_;
+  std::vector<std::string> colors_, depths_;  ///< full paths
+  std::vector<std::size_t> selected_;
+  std::map<std::int64_t, Eigen::Isometry3d> groundtruth_;
+  std::string trajectory_path_;
+  std::size_t next_ = 0;
+};
+
+}  // namespace mapfuse::io

@@ -1,0 +1,63 @@
+#pragma once
+// Grabber `seven_scenes`: a Microsoft 7-Scenes sequence folder.
+//   frame-%06d.color.jpg   640x480 8-bit colour
+//   frame-%06d.depth.png   640x480 16-bit depth, millimetres; 0 and 65535 are invalid
+//   frame-%06d.pose.txt    4x4 camera-to-world of the depth camera (KinectFusion) -> ground truth
+//   camera-intrinsics.txt  3x3 K (fx = fy = 585, cx = 320, cy = 240), else the fx.. parameters
+// There are no timestamps: frame i is at i / fps. Colour and depth come from the Kinect's two
+// cameras and are not registered; the colour image is kept as it is and frame.color_intrinsics is
+// set (to the same numbers, the dataset gives no others), so consumers know lookups are
+// approximate.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "mapfuse/io/grabber.hpp"
+#include "mapfuse/io/grabber_params.hpp"
+
+namespace mapfuse::io {
+
+struct SevenScenesParams {
+  std::string path;  ///< the sequence folder
+  FrameRange range;
+  PinholeParams camera{585.0, 585.0, 320.0, 240.0, 640, 480};
+  double depth_units_per_m = 1000.0;
+  double fps = 30.0;
+  bool load_color = true;
+
+  template <class V>
+  void visit(V& v) {
+    v.param("path", path, "", "Sequence folder with frame-XXXXXX.{color.jpg,depth.png,pose.txt}.");
+    range.visit(v);
+    camera.visit(v);
+    v.param("depth_units_per_m", depth_units_per_m, "1/m", "Raw depth units per metre.");
+    v.param("fps", fps, "Hz", "Frame rate; frame i is stamped i / fps.");
+    v.param("load_color", load_color, "", "Decode the colour images (false: depth only).");
+  }
+  std::string validate() const;
+};
+
+class SevenScenesGrabber final : public Grabber {
+ public:
+  using Params = SevenScenesParams;
+  /// Lists the folder; throws IoError when it is missing or holds no frames.
+  explicit SevenScenesGrabber(Params params);
+
+  const Intrinsics& intrinsics() const { return intrinsics_; }
+  /// True when camera-intrinsics.txt was found and used.
+  bool intrinsicsFromFile() const { return intrinsics_from_file_; }
+
+ protected:
+  GrabResult doGrab() override;
+  std::optional<std::size_t> doSize() const override { return selected_.size(); }
+  std::string doDescribe() const override;
+
+ private:
+  Params p_;
+  Intrinsics intrinsics_;
+  bool intrinsics_from_file_ = false;
+  std::vector<std::int64_t> selected_;  ///< frame numbers to yield
+  std::size_t next_ = 0;
+};
+
+}  // namespace mapfuse::io

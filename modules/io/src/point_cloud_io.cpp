@@ -1,0 +1,201 @@
+#include "mapfuse/io/point_cloud_io.hpp"
+
+#include <algorithm>
+#include <filesystem>
+
+#include <pcl/PCLPointCloud2.h>
+#include <pcl/common/io.h>
+#include <pcl/conversions.h>
+#include <pcl/io/pcd_io.h>
+#include <pcl/io/ply_io.h>
+#include <pcl/point_cloud.h>
+#include <pcl/point_types.h>
+
+#include "mapfuse/core/atomic_file.hpp"
+#include "mapfuse/core/error.hpp"
+
+namespace mapfuse::io {
+namespace {
+
+namespace fs = std::filesystem;
+
+template <class PointT>
+pcl::PointCloud<PointT> toPcl(const PointCloudRGB& in) {
+  pcl::PointCloud<PointT> out;
+  out.resize(in.size());
+  const bool colored = in.colors.size() == in.size();
+  for (std::size_t i = 0; i < in.size(); ++i) {
+    PointT& p = out[i];
+    p.x = in.points[i].x();
+    p.y = in.points[i].y();
+    p.z = in.points[i].z();
+    if (colored) {
+      p.r = in.colors[i][0];
+      p.g = in.colors[i][1];
+      p.b = in.colors[i][2];
+    } else {
+      p.r = p.g = p.b = 255;
+    }
+    p.a = 255;
+    if constexpr (std::is_same_v<PointT, pcl::PointXYZRGBNormal>) {
+      p.normal_x = in.normals[i].x();
+      p.normal_y = in.normals[i].y();
+      p.normal_z = in.normals[i].z();
+    }
+  }
+  out.width = static_cast<std::uint32_t>(in.size());
+  out.height = 1;
+  out.is_dense = true;
+  return out;
+}
+
+void checkWritable(const PointCloudRGB& cloud, const std::string& path) {
+  if (cloud.empty()) throw InputError("cannot write '" + path + "': the point cloud is empty");
+  if (!cloud.colors.empty() && cloud.colors.size() != cloud.size())
+    throw InputError("cannot write '" + path + "': " + std::to_string(cloud.size()) +
+                     " points but " + std::to_string(cloud.colors.size()) + " colours");
+  if (!cloud.normals.empty() && cloud.normals.size() != cloud.size())
+    throw InputError("cannot write '" + path + "': " + std::to_string(cloud.size()) +
+                     " points but " + std::to_string(cloud.normals.size()) + " normals");
+}
+
+/// Runs `save(temp_path, cloud)` for the right point type and renames on success.
+template <class Save>
+void saveAtomically(const PointCloudRGB& cloud, const std::string& path, const char* format,
+                    Save&& save) {
+  checkWritable(cloud, path);
+  AtomicFile file(path);
+  int rc = 0;
+  try {
+    rc = cloud.normals.empty() ? save(file.tempPath(), toPcl<pcl::PointXYZRGB>(cloud))
+                               : save(file.tempPath(), toPcl<pcl::PointXYZRGBNormal>(cloud));
+  } catch (const std::exception& e) {  // pcl::IOException and friends
+    throw IoError("cannot write " + std::string(format) + " '" + path + "': " + e.what());
+  }
+  if (rc != 0)
+    throw IoError("cannot write " + std::string(format) + " '" + path + "': pcl::io error " +
+                  std::to_string(rc));
+  file.commit();
+}
+
+void checkReadable(const std::string& path, const char* format) {
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec))
+    throw IoError(std::string("cannot read ") + format + " '" + path + "': file does not exist");
+  if (fs::file_size(path, ec) == 0)
+    throw IoError(std::string("cannot read ") + format + " '" + path +
+                  "': file is empty (0 bytes)");
+}
+
+PointCloudRGB fromBlob(const pcl::PCLPointCloud2& blob, const std::string& path,
+                       const char* format) {
+  for (const char* f : {"x", "y", "z"})
+    if (pcl::getFieldIndex(blob, f) < 0)
+      throw IoError(std::string(format) + " '" + path + "' has no '" + f + "' field");
+  const bool has_rgb =
+      pcl::getFieldIndex(blob, "rgb") >= 0 || pcl::getFieldIndex(blob, "rgba") >= 0;
+  const bool has_normals = pcl::getFieldIndex(blob, "normal_x") >= 0;
+  PointCloudRGB out;
+  if (has_normals) {
+    pcl::PointCloud<pcl::PointXYZRGBNormal> c;
+    pcl::fromPCLPointCloud2(blob, c);
+    out.reserve(c.size());
+    out.normals.reserve(c.size());
+    for (const auto& p : c) {
+      out.points.emplace_back(p.x, p.y, p.z);
+      out.colors.push_back(has_rgb ? std::array<std::uint8_t, 3>{p.r, p.g, p.b}
+                                   : std::array<std::uint8_t, 3>{255, 255, 255});
+      out.normals.emplace_back(p.normal_x, p.normal_y, p.normal_z);
+    }
+  } else {
+    pcl::PointCloud<pcl::PointXYZRGB> c;
+    pcl::fromPCLPointCloud2(blob, c);
+    out.reserve(c.size());
+    for (const auto& p : c) {
+      out.points.emplace_back(p.x, p.y, p.z);
+      out.colors.push_back(has_rgb ? std::array<std::uint8_t, 3>{p.r, p.g, p.b}
+                                   : std::array<std::uint8_t, 3>{255, 255, 255});
+    }
+  }
+  return out;
+}
+
+template <class Load>
+PointCloudRGB load(const std::string& path, const char* format, Load&& loader) {
+  checkReadable(path, format);
+  pcl::PCLPointCloud2 blob;
+  int rc = -1;
+  try {
+    rc = loader(path, blob);
+  } catch (const std::exception& e) {
+    throw IoError(std::string("cannot read ") + format + " '" + path + "': " + e.what());
+  }
+  if (rc < 0)
+    throw IoError(std::string("cannot read ") + format + " '" + path +
+                  "': malformed or truncated file");
+  return fromBlob(blob, path, format);
+}
+
+}  // namespace
+
+void writePly(const PointCloudRGB& cloud, const std::string& path, bool binary) {
+  // pcl picks the format by the function called, so the temporary name needs no .ply suffix.
+  saveAtomically(cloud, path, "PLY", [binary](const std::string& tmp, const auto& c) {
+    pcl::PLYWriter w;
+    return w.write(tmp, c, binary, /*use_camera=*/false);
+  });
+}
+
+void writePcd(const PointCloudRGB& cloud, const std::string& path, PcdEncoding encoding) {
+  saveAtomically(cloud, path, "PCD", [encoding](const std::string& tmp, const auto& c) {
+    switch (encoding) {
+      case PcdEncoding::kAscii:
+        return pcl::io::savePCDFileASCII(tmp, c);
+      case PcdEncoding::kBinary:
+        return pcl::io::savePCDFileBinary(tmp, c);
+      case PcdEncoding::kBinaryCompressed:
+        return pcl::io::savePCDFileBinaryCompressed(tmp, c);
+    }
+    return -1;
+  });
+}
+
+PointCloudRGB readPly(const std::string& path) {
+  return load(path, "PLY", [](const std::string& p, pcl::PCLPointCloud2& blob) {
+    pcl::PLYReader r;
+    return r.read(p, blob);
+  });
+}
+
+PointCloudRGB readPcd(const std::string& path) {
+  return load(path, "PCD", [](const std::string& p, pcl::PCLPointCloud2& blob) {
+    // pcl::PCDReader::read dereferences a header without fields (crashes on garbage files), and
+    // trusts the header's point count: check the header and the data size first.
+    pcl::PCDReader r;
+    pcl::PCLPointCloud2 header;
+    Eigen::Vector4f origin;
+    Eigen::Quaternionf orientation;
+    int version = 0, data_type = 0;
+    unsigned int data_idx = 0;
+    if (r.readHeader(p, header, origin, orientation, version, data_type, data_idx) < 0 ||
+        header.fields.empty())
+      throw IoError("cannot read PCD '" + p + "': no valid PCD header (FIELDS, SIZE, TYPE, DATA)");
+    const std::uintmax_t points = std::uintmax_t{header.width} * header.height;
+    if (data_type == 1 && data_idx + points * header.point_step > fs::file_size(p))
+      throw IoError("cannot read PCD '" + p + "': truncated, the header announces " +
+                    std::to_string(points) + " points");
+    return r.read(p, blob);
+  });
+}
+
+PointCloudRGB readPointCloud(const std::string& path) {
+  std::string ext = fs::path(path).extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  if (ext == ".ply") return readPly(path);
+  if (ext == ".pcd") return readPcd(path);
+  throw IoError("cannot read point cloud '" + path + "': unknown extension '" + ext +
+                "' (expected .ply or .pcd)");
+}
+
+}  // namespace mapfuse::io

@@ -1,0 +1,179 @@
+// Round trips and bad inputs of the file writers: TUM trajectories, PLY / PCD clouds, exporters.
+#include <filesystem>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "mapfuse/core/atomic_file.hpp"
+#include "mapfuse/core/se3.hpp"
+#include "mapfuse/io/exporter.hpp"
+#include "mapfuse/io/point_cloud_io.hpp"
+#include "mapfuse/io/trajectory_io.hpp"
+#include "mapfuse/test/support.hpp"
+#include "test_helpers.hpp"
+
+namespace mapfuse::io {
+namespace {
+
+namespace fs = std::filesystem;
+using testing::ioErrorOf;
+using testing::writeText;
+
+std::size_t filesIn(const fs::path& dir) {
+  return static_cast<std::size_t>(
+      std::distance(fs::directory_iterator(dir), fs::directory_iterator()));
+}
+
+Trajectory randomTrajectory(int n) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  Trajectory t;
+  for (int i = 0; i < n; ++i) {
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.linear() = expSO3({u(rng), u(rng), u(rng)});
+    T.translation() = Eigen::Vector3d(u(rng), u(rng), u(rng)) * 5.0;
+    t.push_back({1305031102.175304 + i / 30.0, T});
+  }
+  return t;
+}
+
+TEST(TumTrajectory, RoundTripIsExactToDoublePrecision) {
+  test::TempDir tmp;
+  const auto traj = randomTrajectory(50);
+  const auto path = (tmp / "traj.txt").string();
+  writeTumTrajectory(traj, path, "estimated by mapfuse\nrobot 1");
+  const auto back = readTumTrajectory(path);
+  ASSERT_EQ(back.size(), traj.size());
+  for (std::size_t i = 0; i < traj.size(); ++i) {
+    EXPECT_EQ(back[i].timestamp_s, traj[i].timestamp_s);
+    EXPECT_TRUE(back[i].T_world_camera.isApprox(traj[i].T_world_camera, 1e-12));
+  }
+  EXPECT_EQ(filesIn(tmp.path()), 1u);
+  const std::string text = readFile(path);
+  EXPECT_EQ(text.rfind("# estimated by mapfuse\n# robot 1\n", 0), 0u);
+}
+
+TEST(TumTrajectory, MalformedLinesNameFileAndLine) {
+  test::TempDir tmp;
+  const std::string ok = "# header\n1.0 0 0 0 0 0 0 1\n";
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {ok + "2.0 0 0 0 0 0 1\n", ":3: has 7 values, expected 8"},
+      {ok + "2.0 0 0 x 0 0 0 1\n", ":3: tz is 'x'"},
+      {ok + "2.0 0 0 0 0 0 0 0\n", ":3: quaternion has norm 0"},
+  };
+  for (std::size_t i = 0; i < cases.size(); ++i) {
+    const auto path = (tmp / ("bad" + std::to_string(i) + ".txt")).string();
+    writeText(path, cases[i].first);
+    const auto msg = ioErrorOf([&] { readTumTrajectory(path); });
+    EXPECT_NE(msg.find(path + cases[i].second), std::string::npos) << msg;
+  }
+  EXPECT_NE(ioErrorOf([&] { readTumTrajectory((tmp / "none.txt").string()); }).find("none.txt"),
+            std::string::npos);
+}
+
+TEST(TumTrajectory, InvalidPoseIsNotWrittenAndOldFileSurvives) {
+  test::TempDir tmp;
+  const auto path = (tmp / "traj.txt").string();
+  writeTumTrajectory(randomTrajectory(3), path);
+  const std::string before = readFile(path);
+  Trajectory bad = randomTrajectory(3);
+  bad[1].T_world_camera.translation().x() = std::nan("");
+  EXPECT_THROW(writeTumTrajectory(bad, path), InputError);
+  EXPECT_EQ(readFile(path), before);
+  EXPECT_EQ(filesIn(tmp.path()), 1u);
+}
+
+PointCloudRGB randomCloud(std::size_t n, bool normals) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<float> u(-3.f, 3.f);
+  std::uniform_int_distribution<int> c(0, 255);
+  PointCloudRGB cloud;
+  for (std::size_t i = 0; i < n; ++i) {
+    cloud.points.emplace_back(u(rng), u(rng), u(rng));
+    cloud.colors.push_back({static_cast<std::uint8_t>(c(rng)), static_cast<std::uint8_t>(c(rng)),
+                            static_cast<std::uint8_t>(c(rng))});
+    if (normals) cloud.normals.push_back(Eigen::Vector3f(u(rng), u(rng), u(rng)).normalized());
+  }
+  return cloud;
+}
+
+void expectSameCloud(const PointCloudRGB& a, const PointCloudRGB& b, float tol) {
+  ASSERT_EQ(a.size(), b.size());
+  ASSERT_EQ(b.colors.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    ASSERT_TRUE(a.points[i].isApprox(b.points[i], tol)) << i;
+    ASSERT_EQ(a.colors[i], b.colors[i]) << i;
+  }
+  ASSERT_EQ(a.normals.size(), b.normals.size());
+  for (std::size_t i = 0; i < a.normals.size(); ++i)
+    ASSERT_TRUE(a.normals[i].isApprox(b.normals[i], tol)) << i;
+}
+
+struct CloudCase {
+  const char* type;       // exporter type
+  const char* params;     // YAML params
+  const char* extension;  // of the file
+  bool normals;
+};
+
+class CloudRoundTrip : public ::testing::TestWithParam<CloudCase> {};
+
+TEST_P(CloudRoundTrip, ExporterWritesWhatReadPointCloudReads) {
+  const auto c = GetParam();
+  PluginRegistry registry;
+  registerBuiltins(registry);
+  const Config cfg =
+      Config::fromString(std::string("{type: ") + c.type + ", params: " + c.params + "}");
+  auto exporter = registry.of<Exporter>().create(cfg, parseStageSpec(cfg, cfg.root(), "exporter"));
+  EXPECT_EQ(exporter->extension(), std::string(".") + c.type);
+  test::TempDir tmp;
+  const auto cloud = randomCloud(1000, c.normals);
+  const auto path = (tmp / (std::string("map") + c.extension)).string();
+  exporter->write(cloud, path);
+  EXPECT_EQ(filesIn(tmp.path()), 1u);  // no temporary file left behind
+  expectSameCloud(cloud, readPointCloud(path), 1e-5f);
+}
+
+INSTANTIATE_TEST_SUITE_P(Formats, CloudRoundTrip,
+                         ::testing::Values(CloudCase{"ply", "{binary: true}", ".ply", false},
+                                           CloudCase{"ply", "{binary: false}", ".ply", false},
+                                           CloudCase{"ply", "{}", ".PLY", true},
+                                           CloudCase{"pcd", "{}", ".pcd", false},
+                                           CloudCase{"pcd", "{binary: false}", ".pcd", false},
+                                           CloudCase{"pcd", "{compressed: true}", ".pcd", true}));
+
+TEST(PointCloudIo, BinaryPlyIsAColouredVertexList) {
+  test::TempDir tmp;
+  const auto path = (tmp / "m.ply").string();
+  writePly(randomCloud(10, false), path);
+  const std::string text = readFile(path);
+  EXPECT_NE(text.find("format binary_little_endian 1.0"), std::string::npos);
+  EXPECT_NE(text.find("element vertex 10"), std::string::npos);
+  EXPECT_NE(text.find("property uchar red"), std::string::npos);
+}
+
+TEST(PointCloudIo, BadInputsNameTheFileAndLeaveNothing) {
+  test::TempDir tmp;
+  const auto empty = (tmp / "empty.ply").string();
+  writeText(empty, "");
+  EXPECT_NE(ioErrorOf([&] { readPointCloud(empty); }).find(empty + "': file is empty"),
+            std::string::npos);
+  const auto garbage = (tmp / "garbage.pcd").string();
+  writeText(garbage, "not a point cloud\n\x01\x02");
+  EXPECT_NE(ioErrorOf([&] { readPointCloud(garbage); }).find(garbage), std::string::npos);
+  const auto truncated = (tmp / "trunc.ply").string();
+  writePly(randomCloud(100, false), truncated);
+  const std::string full = readFile(truncated);
+  writeText(truncated, full.substr(0, full.size() / 2));
+  EXPECT_NE(ioErrorOf([&] { readPointCloud(truncated); }).find(truncated), std::string::npos);
+  EXPECT_NE(ioErrorOf([&] { readPointCloud((tmp / "x.xyz").string()); }).find("unknown extension"),
+            std::string::npos);
+
+  const std::size_t before = filesIn(tmp.path());
+  EXPECT_THROW(writePly(PointCloudRGB{}, (tmp / "none.ply").string()), InputError);
+  EXPECT_THROW(writePcd(randomCloud(5, false), (tmp / "no/such/dir.pcd").string()), IoError);
+  EXPECT_EQ(filesIn(tmp.path()), before);
+}
+
+}  // namespace
+}  // namespace mapfuse::io
