@@ -30,3 +30,13 @@ mapfuse_add_module(NAME io
 if(TARGET mapfuse_openni2)
   target_compile_definitions(mapfuse_io PRIVATE MAPFUSE_HAVE_OPENNI2=1)
 endif()
+
+if(MAPFUSE_BUILD_BENCHMARKS)
+  # Google Benchmark: decode time per frame (colour JPEG, depth PNG, whole 7-Scenes grab()).
+  add_executable(mapfuse_io_bench bench/decode_bench.cpp)
+  target_link_libraries(mapfuse_io_bench PRIVATE mapfuse::io benchmark::benchmark
+    opencv_core opencv_imgcodecs)
+  target_compile_definitions(mapfuse_io_bench PRIVATE
+    MAPFUSE_DEFAULT_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
+  mapfuse_target_warnings(mapfuse_io_bench)
+endif()
