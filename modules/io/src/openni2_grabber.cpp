@@ -1,6 +1,7 @@
 #include "mapfuse/io/openni2.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <filesystem>
 
 #include "mapfuse/core/error.hpp"
@@ -24,8 +25,13 @@ std::string OpenNI2Params::validate() const {
 
 namespace {
 
+/// A recording is named by its .oni extension (or is an existing file); anything else is a
+/// device URI ("1d27/0601@1/4" for a PS1080 carries slashes, so slashes prove nothing).
 bool looksLikeFile(const std::string& uri) {
-  return fs::path(uri).extension() == ".oni" || uri.find('/') != std::string::npos;
+  std::string ext = fs::path(uri).extension().string();
+  for (auto& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  std::error_code ec;
+  return ext == ".oni" || fs::is_regular_file(uri, ec);
 }
 
 }  // namespace
@@ -55,9 +61,15 @@ struct OpenNI2Grabber::Impl {
 };
 
 namespace {
+/// OpenNI2's last error text, without its tabs and newlines.
 std::string lastError() {
   const char* e = openni::OpenNI::getExtendedError();
-  return e && *e ? e : "no details from OpenNI2";
+  std::string s = e ? e : "";
+  for (auto& c : s)
+    if (c == '\t' || c == '\n' || c == '\r') c = ' ';
+  const auto first = s.find_first_not_of(' ');
+  if (first == std::string::npos) return "no details from OpenNI2";
+  return s.substr(first, s.find_last_not_of(' ') - first + 1);
 }
 }  // namespace
 

@@ -330,6 +330,16 @@ TEST(OpenNI2, GarbageRecordingIsAnIoErrorNotACrash) {
   }
 }
 
+TEST(OpenNI2, UnknownDeviceIsUnavailableNotACrash) {
+  try {
+    makeGrabber("{type: openni2, params: {uri: 'no-such-device@0/0'}}");
+    ADD_FAILURE() << "opened a device that does not exist";
+  } catch (const UnavailableError& e) {
+    EXPECT_NE(std::string(e.what()).find("OpenNI2"), std::string::npos) << e.what();
+    EXPECT_EQ(std::string(e.what()).find('\t'), std::string::npos) << e.what();
+  }
+}
+
 TEST(Builtins, RegistersGrabbersAndExporters) {
   PluginRegistry registry;
   registerBuiltins(registry);
