@@ -197,7 +197,8 @@ StageSpec parseStageSpec(const Config& cfg, const YAML::Node& node, const std::s
   checkKeys(cfg, node, {"type", "params"}, what);
   const YAML::Node type = require(cfg, node, "type", what);
   if (!type.IsScalar()) throw ConfigError(cfg.where(type) + ": " + what + ".type must be a name");
-  return StageSpec{type.Scalar(), node["params"], node};
+  const YAML::Node params = node["params"];
+  return StageSpec{type.Scalar(), params.IsDefined() ? params : YAML::Node(), node};
 }
 
 std::string joinNames(const std::vector<std::string>& names) {

@@ -6,8 +6,12 @@
 
 namespace mapfuse {
 
+bool Progress::stderrIsTerminal() {
+  return isatty(STDERR_FILENO) != 0;
+}
+
 Progress::Progress(std::string label, std::size_t total)
-    : Progress(std::move(label), total, isatty(STDERR_FILENO) != 0) {}
+    : Progress(std::move(label), total, stderrIsTerminal()) {}
 
 Progress::Progress(std::string label, std::size_t total, bool enabled)
     : label_(std::move(label)),

@@ -106,3 +106,24 @@ TEST(Config, StageSpecNeedsTypeAndOnlyTypeAndParams) {
 
 }  // namespace
 }  // namespace mapfuse
+
+namespace mapfuse {
+namespace {
+
+TEST(Config, StageSpecsCanBeAssignedEvenWithoutParams) {
+  // Regression: yaml-cpp's Node::operator= assigns into the referenced node and threw
+  // "invalid node" when a stage without params was assigned to another StageSpec.
+  const Config cfg = Config::fromString("a: {type: x}\nb: {type: y, params: {k: 1}}\n", "p.yaml");
+  StageSpec s;
+  s = parseStageSpec(cfg, cfg.root()["a"], "a");
+  EXPECT_EQ(s.type, "x");
+  EXPECT_FALSE(s.params.IsDefined() && !s.params.IsNull());
+  StageSpec t = parseStageSpec(cfg, cfg.root()["b"], "b");
+  s = t;
+  EXPECT_EQ(s.params["k"].as<int>(), 1);
+  // Assignment rebinds: the config's own nodes are untouched.
+  EXPECT_EQ(cfg.root()["a"]["type"].as<std::string>(), "x");
+}
+
+}  // namespace
+}  // namespace mapfuse

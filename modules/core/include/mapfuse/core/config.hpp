@@ -50,6 +50,19 @@ struct StageSpec {
   std::string type;
   YAML::Node params;  ///< map or null
   YAML::Node node;    ///< the whole stage node, for positions
+
+  StageSpec() = default;
+  StageSpec(std::string t, YAML::Node p, YAML::Node n)
+      : type(std::move(t)), params(std::move(p)), node(std::move(n)) {}
+  StageSpec(const StageSpec&) = default;
+  // yaml-cpp's Node::operator= writes into the referenced node (and throws when either side is
+  // undefined); a StageSpec is a handle, so assignment rebinds instead.
+  StageSpec& operator=(const StageSpec& other) {
+    type = other.type;
+    params.reset(other.params);
+    node.reset(other.node);
+    return *this;
+  }
 };
 /// Parses and checks a stage node (must be a map with `type` and optional `params`).
 StageSpec parseStageSpec(const Config& cfg, const YAML::Node& node, const std::string& what);

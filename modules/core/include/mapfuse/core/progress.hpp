@@ -15,6 +15,9 @@ class Progress {
   Progress(const Progress&) = delete;
   Progress& operator=(const Progress&) = delete;
 
+  /// True when stderr is a terminal (where a bar can be redrawn in place).
+  static bool stderrIsTerminal();
+
   void tick(std::size_t n = 1);
   void finish();  ///< draws 100 % and a newline; called by the destructor if not before
   bool enabled() const { return enabled_; }

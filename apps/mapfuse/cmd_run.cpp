@@ -1,0 +1,51 @@
+// `mapfuse run PIPELINE.yaml [--set key.path=value]... [--out DIR]`
+#include <iostream>
+
+#include "cli.hpp"
+#include "mapfuse/core/config.hpp"
+#include "mapfuse/core/log.hpp"
+#include "mapfuse/pipeline/pipeline.hpp"
+
+namespace mapfuse::cli {
+
+void add_run_command(CLI::App& app, Context& ctx) {
+  struct Args {
+    std::string pipeline;
+    std::vector<std::string> overrides;
+    std::string out = "out";
+    bool no_progress = false;
+  };
+  auto args = std::make_shared<Args>();
+  auto* cmd = app.add_subcommand("run", "Run a pipeline and write its outputs");
+  cmd->add_option("pipeline", args->pipeline, "Pipeline YAML file")->required();
+  cmd->add_option("--set", args->overrides, "Override a value: key.path=value (repeatable)");
+  cmd->add_option("--out,-o", args->out, "Output folder")->capture_default_str();
+  cmd->add_flag("--no-progress", args->no_progress, "No progress bar");
+  cmd->callback([&ctx, args] {
+    const Config cfg = Config::load(args->pipeline, args->overrides);
+    RunOptions options;
+    options.out_dir = args->out;
+    options.progress = !args->no_progress;
+    const RunSummary summary = runPipeline(cfg, ctx.registry, options);
+    std::cout << "mapfuse run: " << summary.report.value("frames_read", 0) << " frames, "
+              << summary.report["map"].value("points", 0) << " map points, "
+              << summary.report.value("wall_time_s", 0.0) << " s\n";
+    for (const auto& f : summary.outputs) std::cout << "  wrote " << f << "\n";
+  });
+}
+
+void add_validate_command(CLI::App& app, Context& ctx) {
+  auto pipeline = std::make_shared<std::string>();
+  auto overrides = std::make_shared<std::vector<std::string>>();
+  auto* cmd =
+      app.add_subcommand("validate", "Check a pipeline (names, keys, types) without running it");
+  cmd->add_option("pipeline", *pipeline, "Pipeline YAML file")->required();
+  cmd->add_option("--set", *overrides, "Override a value: key.path=value (repeatable)");
+  cmd->callback([&ctx, pipeline, overrides] {
+    const Config cfg = Config::load(*pipeline, *overrides);
+    validatePipeline(cfg, ctx.registry);
+    std::cout << *pipeline << ": valid\n";
+  });
+}
+
+}  // namespace mapfuse::cli

@@ -1,0 +1,70 @@
+#pragma once
+// A pipeline as written in YAML (docs/pipelines.md), and the function that runs it:
+//
+//   robots: [{id, name, grabber: {type, params}}]   where frames come from
+//   poses: ground_truth                              where each frame's pose comes from
+//   mapper: {type, params}                           how frames become one map
+//   outputs: {map: {type, params}, snapshots, trajectories}
+//
+// Everything is checked when the pipeline is loaded (unknown names, keys, wrong types), before
+// any frame is read.
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "mapfuse/core/config.hpp"
+#include "mapfuse/core/registry.hpp"
+
+namespace mapfuse {
+
+enum class PoseSource {
+  kGroundTruth,  ///< the dataset's poses (replay): the map shows the data, not an estimate
+};
+
+struct RobotSpec {
+  int id = 1;
+  std::string name;  ///< "robot<id>" unless given
+  StageSpec grabber;
+};
+
+struct OutputSpec {
+  StageSpec map;                       ///< exporter; type "" means no map file
+  std::string map_file = "map.ply";    ///< file name inside the output folder
+  std::vector<std::string> snapshots;  ///< views: "top", "perspective"
+  bool trajectories = true;            ///< trajectory_<robot>.txt per robot
+  int snapshot_width = 1280;
+  int snapshot_height = 960;
+};
+
+struct PipelineSpec {
+  std::string name;
+  std::vector<std::string> plugins;
+  std::vector<RobotSpec> robots;
+  PoseSource poses = PoseSource::kGroundTruth;
+  StageSpec mapper;
+  OutputSpec outputs;
+};
+
+/// Parses and checks the pipeline's shape; loads its plugin libraries into `registry`.
+PipelineSpec parsePipeline(const Config& cfg, PluginRegistry& registry);
+
+/// Builds every stage once (so parameter errors surface) without reading any frame.
+void validatePipeline(const Config& cfg, PluginRegistry& registry);
+
+struct RunOptions {
+  std::string out_dir = "out";
+  bool progress = true;  ///< progress bar when stderr is a terminal
+};
+
+struct RunSummary {
+  nlohmann::json report;             ///< what report.json holds
+  std::vector<std::string> outputs;  ///< files written
+};
+
+/// Runs the pipeline and writes its outputs (each atomically) into options.out_dir.
+RunSummary runPipeline(const Config& cfg, PluginRegistry& registry, const RunOptions& options);
+
+}  // namespace mapfuse
