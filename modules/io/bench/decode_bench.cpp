@@ -34,6 +34,14 @@ void BM_DepthDecode_mapfuse(benchmark::State& state) {
 }
 BENCHMARK(BM_DepthDecode_mapfuse)->Unit(benchmark::kMillisecond);
 
+void BM_DepthDecode_mapfuseReusedDecoder(benchmark::State& state) {
+  if (!haveData(state)) return;
+  const auto path = (sevenScenes() / "frame-000000.depth.png").string();
+  mapfuse::io::ImageDecoder decoder;
+  for (auto _ : state) benchmark::DoNotOptimize(decoder.readDepth(path, 1000.0));
+}
+BENCHMARK(BM_DepthDecode_mapfuseReusedDecoder)->Unit(benchmark::kMillisecond);
+
 void BM_DepthDecode_opencvImreadConvertTo(benchmark::State& state) {
   if (!haveData(state)) return;
   const auto path = (sevenScenes() / "frame-000000.depth.png").string();
@@ -77,7 +85,8 @@ void BM_SevenScenesGrab(benchmark::State& state) {
     benchmark::DoNotOptimize(r.frame.depth.data());
   }
 }
-BENCHMARK(BM_SevenScenesGrab)->Unit(benchmark::kMillisecond);
+// Process CPU time: OpenCV may use worker threads, and page faults count too.
+BENCHMARK(BM_SevenScenesGrab)->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime();
 
 }  // namespace
 

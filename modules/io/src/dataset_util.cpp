@@ -66,16 +66,16 @@ Eigen::Isometry3d parseRigid4x4(const std::vector<double>& v, const std::string&
 }
 
 void decodeImages(Frame& frame, const std::string& color_path, const std::string& depth_path,
-                  double depth_units_per_m, StageTimes& times) {
+                  double depth_units_per_m, ImageDecoder& decoder, StageTimes& times) {
   const ImageSize size = ImageSize::of(frame.intrinsics);
   {
     ScopedTimer t(times["depth_decode"]);
-    frame.depth = readDepthImage(depth_path, depth_units_per_m, size);
+    frame.depth = decoder.readDepth(depth_path, depth_units_per_m, size);
   }
   if (!color_path.empty()) {
     ScopedTimer t(times["color_decode"]);
     const Intrinsics& k = frame.color_intrinsics ? *frame.color_intrinsics : frame.intrinsics;
-    frame.color = readColorImage(color_path, ImageSize::of(k));
+    frame.color = decoder.readColor(color_path, ImageSize::of(k));
   }
   frame.source = depth_path;
 }

@@ -8,6 +8,7 @@
 
 #include "mapfuse/core/frame.hpp"
 #include "mapfuse/core/timing.hpp"
+#include "mapfuse/io/image_io.hpp"
 
 namespace mapfuse::io::detail {
 
@@ -28,6 +29,6 @@ std::vector<double> readNumbers(const std::string& path);
 /// Decodes one colour + depth pair into `frame` (colour optional: empty path skips it), timing
 /// both decodes into times["color_decode"] and times["depth_decode"].
 void decodeImages(Frame& frame, const std::string& color_path, const std::string& depth_path,
-                  double depth_units_per_m, StageTimes& times);
+                  double depth_units_per_m, ImageDecoder& decoder, StageTimes& times);
 
 }  // namespace mapfuse::io::detail

@@ -3,11 +3,11 @@
 #include <cmath>
 #include <cstdint>
 #include <filesystem>
+#include <fstream>
 #include <vector>
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
 
 #include "mapfuse/core/atomic_file.hpp"
 #include "mapfuse/core/error.hpp"
@@ -32,18 +32,26 @@ void checkReadable(const std::string& path, const char* what) {
     throw IoError(std::string("cannot read ") + what + " '" + path + "': file is empty (0 bytes)");
 }
 
-cv::Mat decode(const std::string& path, int flags, const char* what) {
+/// Reads the file into `bytes` (reusing its capacity) and decodes it into `out` (reusing its
+/// allocation when the size and type match the previous image).
+void decode(const std::string& path, int flags, const char* what, std::vector<uchar>& bytes,
+            cv::Mat& out) {
   checkReadable(path, what);
-  cv::Mat m;
+  std::ifstream in(path, std::ios::binary | std::ios::ate);
+  if (!in) throw IoError(std::string("cannot read ") + what + " '" + path + "': cannot open");
+  const auto size = static_cast<std::size_t>(in.tellg());
+  in.seekg(0);
+  bytes.resize(size);
+  if (!in.read(reinterpret_cast<char*>(bytes.data()), static_cast<std::streamsize>(size)))
+    throw IoError(std::string("cannot read ") + what + " '" + path + "': read failed");
   try {
-    m = cv::imread(path, flags);
+    cv::imdecode(bytes, flags, &out);
   } catch (const cv::Exception& e) {
     throw IoError(std::string("cannot read ") + what + " '" + path + "': " + e.what());
   }
-  if (m.empty())
+  if (out.empty())
     throw IoError(std::string("cannot read ") + what + " '" + path +
                   "': corrupt or not an image OpenCV can decode");
-  return m;
 }
 
 void checkSize(const cv::Mat& m, ImageSize expected, const std::string& path, const char* what) {
@@ -85,36 +93,60 @@ void writeWithOpenCv(const cv::Mat& m, const std::string& path, const char* what
 
 }  // namespace
 
+struct ImageDecoder::Scratch {
+  std::vector<uchar> bytes;
+  cv::Mat color, depth;
+};
+
+ImageDecoder::ImageDecoder() : scratch_(std::make_unique<Scratch>()) {}
+ImageDecoder::~ImageDecoder() = default;
+ImageDecoder::ImageDecoder(ImageDecoder&&) noexcept = default;
+ImageDecoder& ImageDecoder::operator=(ImageDecoder&&) noexcept = default;
+
 ColorImage readColorImage(const std::string& path, ImageSize expected) {
-  const cv::Mat m = decode(path, cv::IMREAD_UNCHANGED, "colour image");
+  return ImageDecoder().readColor(path, expected);
+}
+
+DepthImage readDepthImage(const std::string& path, double units_per_metre, ImageSize expected) {
+  return ImageDecoder().readDepth(path, units_per_metre, expected);
+}
+
+ColorImage ImageDecoder::readColor(const std::string& path, ImageSize expected) {
+  decode(path, cv::IMREAD_UNCHANGED, "colour image", scratch_->bytes, scratch_->color);
+  const cv::Mat& m = scratch_->color;
   if (m.depth() != CV_8U)
     throw IoError("colour image '" + path + "' has " + depthName(m.depth()) +
                   " channels, expected 8-bit");
   checkSize(m, expected, path, "colour image");
+  if (m.channels() != 1 && m.channels() != 3 && m.channels() != 4)
+    throw IoError("colour image '" + path + "' has " + std::to_string(m.channels()) +
+                  " channels, expected 1, 3 or 4");
+  // A plain loop rather than cv::cvtColor keeps the conversion on the calling thread (no wake-up
+  // of OpenCV's thread pool for a sub-millisecond job).
   ColorImage out(m.cols, m.rows);
-  // Wrap the destination so cvtColor writes R, G, B straight into it (no extra copy).
-  cv::Mat dst(m.rows, m.cols, CV_8UC3, out.data());
-  switch (m.channels()) {
-    case 1:
-      cv::cvtColor(m, dst, cv::COLOR_GRAY2RGB);
-      break;
-    case 3:
-      cv::cvtColor(m, dst, cv::COLOR_BGR2RGB);
-      break;
-    case 4:
-      cv::cvtColor(m, dst, cv::COLOR_BGRA2RGB);
-      break;
-    default:
-      throw IoError("colour image '" + path + "' has " + std::to_string(m.channels()) +
-                    " channels, expected 1, 3 or 4");
+  const int channels = m.channels();
+  for (int v = 0; v < m.rows; ++v) {
+    const std::uint8_t* src = m.ptr<std::uint8_t>(v);
+    std::uint8_t* dst = out.row(v);
+    if (channels == 1) {
+      for (int u = 0; u < m.cols; ++u) dst[3 * u] = dst[3 * u + 1] = dst[3 * u + 2] = src[u];
+    } else {
+      for (int u = 0; u < m.cols; ++u) {  // BGR(A) -> RGB
+        dst[3 * u] = src[channels * u + 2];
+        dst[3 * u + 1] = src[channels * u + 1];
+        dst[3 * u + 2] = src[channels * u];
+      }
+    }
   }
   return out;
 }
 
-DepthImage readDepthImage(const std::string& path, double units_per_metre, ImageSize expected) {
+DepthImage ImageDecoder::readDepth(const std::string& path, double units_per_metre,
+                                   ImageSize expected) {
   if (!(units_per_metre > 0))
     throw InputError("depth scale for '" + path + "' must be > 0 units per metre");
-  const cv::Mat m = decode(path, cv::IMREAD_UNCHANGED, "depth image");
+  decode(path, cv::IMREAD_UNCHANGED, "depth image", scratch_->bytes, scratch_->depth);
+  const cv::Mat& m = scratch_->depth;
   if (m.depth() != CV_16U)
     throw IoError("depth image '" + path + "' has " + depthName(m.depth()) +
                   " pixels, expected 16-bit (raw depth units)");
@@ -154,10 +186,16 @@ void writeDepthPng(const DepthImage& depth, const std::string& path, double unit
 }
 
 void writeColorImage(const ColorImage& color, const std::string& path) {
-  const cv::Mat rgb(color.height(), color.width(), CV_8UC3,
-                    const_cast<std::uint8_t*>(color.data()));
-  cv::Mat bgr;
-  cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
+  cv::Mat bgr(color.height(), color.width(), CV_8UC3);
+  for (int v = 0; v < color.height(); ++v) {
+    const std::uint8_t* src = color.row(v);
+    std::uint8_t* dst = bgr.ptr<std::uint8_t>(v);
+    for (int u = 0; u < color.width(); ++u) {
+      dst[3 * u] = src[3 * u + 2];
+      dst[3 * u + 1] = src[3 * u + 1];
+      dst[3 * u + 2] = src[3 * u];
+    }
+  }
   writeWithOpenCv(bgr, path, "colour image");
 }
 

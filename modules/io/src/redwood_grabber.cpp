@@ -119,7 +119,7 @@ GrabResult RedwoodGrabber::doGrab() {
   f.timestamp_s = static_cast<double>(i) / p_.fps;
   f.intrinsics = p_.camera.intrinsics();
   detail::decodeImages(f, p_.load_color ? colors_[i] : std::string(), depths_[i],
-                       p_.depth_units_per_m, mutableTimes());
+                       p_.depth_units_per_m, decoder_, mutableTimes());
   if (auto it = groundtruth_.find(f.sequence); it != groundtruth_.end())
     f.T_world_camera_gt = it->second;
   r.status = GrabResult::Status::kOk;

@@ -89,7 +89,8 @@ GrabResult SevenScenesGrabber::doGrab() {
   f.color_intrinsics =
       intrinsics_;  // not registered to depth; same numbers (dataset gives no others)
   detail::decodeImages(f, p_.load_color ? framePath(p_.path, i, "color.jpg") : std::string(),
-                       framePath(p_.path, i, "depth.png"), p_.depth_units_per_m, mutableTimes());
+                       framePath(p_.path, i, "depth.png"), p_.depth_units_per_m, decoder_,
+                       mutableTimes());
   if (!p_.load_color) f.color_intrinsics.reset();
   const std::string pose_path = framePath(p_.path, i, "pose.txt");
   if (fs::exists(pose_path))

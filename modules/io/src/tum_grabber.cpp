@@ -199,7 +199,7 @@ GrabResult TumGrabber::doGrab() {
   f.timestamp_s = a.depth_time_s;
   f.intrinsics = intrinsics_;
   detail::decodeImages(f, p_.load_color && !a.rgb.empty() ? join(p_.path, a.rgb) : std::string(),
-                       join(p_.path, a.depth), p_.depth_units_per_m, mutableTimes());
+                       join(p_.path, a.depth), p_.depth_units_per_m, decoder_, mutableTimes());
   f.T_world_camera_gt =
       poseAtTime(groundtruth_, a.depth_time_s, p_.gt_max_gap_s, p_.max_time_diff_s);
   r.status = GrabResult::Status::kOk;

@@ -3,6 +3,7 @@
 // Colour: 8-bit JPEG/PNG -> ColorImage in R, G, B order. Depth: 16-bit PNG -> DepthImage in metres,
 // depth_m = raw / units_per_metre (TUM 5000, 7-Scenes and Redwood 1000); raw 0 and 65535 are
 // "no measurement" and become 0. Every error is an IoError naming the file.
+#include <memory>
 #include <string>
 
 #include "mapfuse/core/image.hpp"
@@ -28,6 +29,25 @@ ColorImage readColorImage(const std::string& path, ImageSize expected = {});
 /// Reads a single-channel 16-bit depth PNG and converts it to metres. Throws IoError when the file
 /// is missing, empty, corrupt, 8-bit or multi-channel, or not of the expected size.
 DepthImage readDepthImage(const std::string& path, double units_per_metre, ImageSize expected = {});
+
+/// Decodes images like readColorImage / readDepthImage, keeping its scratch buffers (the file's
+/// bytes and OpenCV's decoded matrix) from call to call. Fresh pages are expensive (a page fault
+/// each 4 KiB): reusing ~1.5 MB of scratch per RGB-D frame cuts decode CPU time noticeably.
+/// One per grabber; not thread-safe.
+class ImageDecoder {
+ public:
+  ImageDecoder();
+  ~ImageDecoder();
+  ImageDecoder(ImageDecoder&&) noexcept;
+  ImageDecoder& operator=(ImageDecoder&&) noexcept;
+
+  ColorImage readColor(const std::string& path, ImageSize expected = {});
+  DepthImage readDepth(const std::string& path, double units_per_metre, ImageSize expected = {});
+
+ private:
+  struct Scratch;
+  std::unique_ptr<Scratch> scratch_;
+};
 
 /// Writes a depth image as a 16-bit PNG (raw = round(depth * units_per_metre), invalid -> 0),
 /// atomically. Throws InputError when a depth does not fit into 16 bits.

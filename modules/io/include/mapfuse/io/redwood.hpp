@@ -11,6 +11,7 @@
 
 #include "mapfuse/io/grabber.hpp"
 #include "mapfuse/io/grabber_params.hpp"
+#include "mapfuse/io/image_io.hpp"
 
 namespace mapfuse::io {
 
@@ -61,6 +62,7 @@ class RedwoodGrabber final : public Grabber {
   std::map<std::int64_t, Eigen::Isometry3d> groundtruth_;
   std::string trajectory_path_;
   std::size_t next_ = 0;
+  ImageDecoder decoder_;  ///< reuses decode buffers from frame to frame
 };
 
 }  // namespace mapfuse::io

@@ -14,6 +14,7 @@
 
 #include "mapfuse/io/grabber.hpp"
 #include "mapfuse/io/grabber_params.hpp"
+#include "mapfuse/io/image_io.hpp"
 
 namespace mapfuse::io {
 
@@ -58,6 +59,7 @@ class SevenScenesGrabber final : public Grabber {
   bool intrinsics_from_file_ = false;
   std::vector<std::int64_t> selected_;  ///< frame numbers to yield
   std::size_t next_ = 0;
+  ImageDecoder decoder_;  ///< reuses decode buffers from frame to frame
 };
 
 }  // namespace mapfuse::io

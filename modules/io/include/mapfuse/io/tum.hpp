@@ -18,6 +18,7 @@
 #include "mapfuse/core/trajectory.hpp"
 #include "mapfuse/io/grabber.hpp"
 #include "mapfuse/io/grabber_params.hpp"
+#include "mapfuse/io/image_io.hpp"
 
 namespace mapfuse::io {
 
@@ -100,6 +101,7 @@ class TumGrabber final : public Grabber {
   Trajectory groundtruth_;
   bool from_associations_file_ = false;
   std::size_t next_ = 0;
+  ImageDecoder decoder_;  ///< reuses decode buffers from frame to frame
 };
 
 }  // namespace mapfuse::io
