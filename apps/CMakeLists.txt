@@ -41,3 +41,6 @@ endif()
 if(TARGET mapfuse_sim)
   target_link_libraries(mapfuse PRIVATE mapfuse::sim)  # `mapfuse simulate`
 endif()
+if(TARGET mapfuse_sim)
+  target_link_libraries(mapfuse PRIVATE mapfuse::sim)  # `mapfuse simulate`
+endif()
