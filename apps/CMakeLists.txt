@@ -41,6 +41,3 @@ endif()
 if(TARGET mapfuse_sim)
   target_link_libraries(mapfuse PRIVATE mapfuse::sim)  # `mapfuse simulate`
 endif()
-if(TARGET mapfuse_eval AND TARGET mapfuse_io)
-  target_link_libraries(mapfuse PRIVATE mapfuse::eval mapfuse::io)  # `mapfuse eval`
-endif()
