@@ -1,0 +1,42 @@
+#include "mapfuse/mapping/mapper.hpp"
+
+#include <string>
+
+#include "mapfuse/core/error.hpp"
+#include "mapfuse/core/se3.hpp"
+
+namespace mapfuse {
+
+namespace {
+
+std::string frameName(const Frame& frame) {
+  std::string name =
+      "frame " + std::to_string(frame.sequence) + " of robot " + std::to_string(frame.robot_id);
+  if (!frame.source.empty()) name += " (" + frame.source + ")";
+  return name;
+}
+
+}  // namespace
+
+void Mapper::integrate(const Frame& frame, const Eigen::Isometry3d& T_world_camera) {
+  // 7-Scenes poses (KinectFusion, single precision) are orthonormal only to ~4e-4; 1e-3 still
+  // rejects garbage and NaNs. The pose is re-orthonormalised before use.
+  if (!isValidPose(T_world_camera, 1e-3))
+    throw InputError("mapper: invalid pose for " + frameName(frame) +
+                     " (non-finite entries or a rotation that is not orthonormal)");
+  if (frame.depth.empty()) throw InputError("mapper: " + frameName(frame) + " has no depth image");
+  const std::string problem = frame.intrinsics.validate();
+  if (!problem.empty())
+    throw InputError("mapper: invalid intrinsics for " + frameName(frame) + ": " + problem);
+  if (frame.intrinsics.width != frame.depth.width() ||
+      frame.intrinsics.height != frame.depth.height())
+    throw InputError("mapper: intrinsics of " + frameName(frame) + " are for " +
+                     std::to_string(frame.intrinsics.width) + "x" +
+                     std::to_string(frame.intrinsics.height) + " but the depth image is " +
+                     std::to_string(frame.depth.width()) + "x" +
+                     std::to_string(frame.depth.height()));
+  ScopedTimer timer(times_["integrate"]);
+  doIntegrate(frame, orthonormalized(T_world_camera));
+}
+
+}  // namespace mapfuse

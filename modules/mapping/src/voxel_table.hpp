@@ -1,0 +1,169 @@
+#pragma once
+// Open-addressing hash table (linear probing, power-of-two capacity, load ≤ 3/4) from packed voxel
+// keys to voxel accumulators. One slot is 40 bytes and holds key and sums, so a lookup touches one
+// cache line, and there is no per-voxel allocation (std::unordered_map: one node of ~64 bytes
+// plus a bucket pointer per voxel). voxel_bench compares the two.
+#include <algorithm>
+#include <cstddef>
+#include <cstdint>
+#include <cstdlib>
+#include <memory>
+#include <new>
+
+#if defined(__linux__)
+#include <sys/mman.h>
+#endif
+
+namespace mapfuse::mapping::detail {
+
+/// Packs integer voxel coordinates (each in [-2^20, 2^20)) into 63 bits; x is most significant so
+/// sorting by key orders voxels by x, then y, then z.
+constexpr int kKeyBits = 21;
+constexpr std::int64_t kKeyOffset = std::int64_t{1} << (kKeyBits - 1);
+constexpr std::uint64_t kKeyMask = (std::uint64_t{1} << kKeyBits) - 1;
+constexpr std::uint64_t kEmptyKey = ~std::uint64_t{0};  // unreachable: packed keys use 63 bits
+
+inline bool keyInRange(std::int64_t i) {
+  return i >= -kKeyOffset && i < kKeyOffset;
+}
+
+inline std::uint64_t packKey(std::int64_t x, std::int64_t y, std::int64_t z) {
+  return (static_cast<std::uint64_t>(x + kKeyOffset) << (2 * kKeyBits)) |
+         (static_cast<std::uint64_t>(y + kKeyOffset) << kKeyBits) |
+         static_cast<std::uint64_t>(z + kKeyOffset);
+}
+
+inline void unpackKey(std::uint64_t key, std::int64_t& x, std::int64_t& y, std::int64_t& z) {
+  x = static_cast<std::int64_t>((key >> (2 * kKeyBits)) & kKeyMask) - kKeyOffset;
+  y = static_cast<std::int64_t>((key >> kKeyBits) & kKeyMask) - kKeyOffset;
+  z = static_cast<std::int64_t>(key & kKeyMask) - kKeyOffset;
+}
+
+/// What one voxel accumulates. Offsets are relative to the voxel's minimum corner, in voxel
+/// units ([0, 1) per point), so float keeps its precision anywhere in the ±10 km range.
+struct Voxel {
+  std::uint64_t key = kEmptyKey;
+  float sum_dx = 0.f, sum_dy = 0.f, sum_dz = 0.f;
+  std::uint32_t count = 0;
+  std::uint32_t sum_r = 0, sum_g = 0, sum_b = 0;  ///< or the latest colour in "latest" mode
+};
+
+/// A zero-initialised array of empty slots. Large tables ask for transparent huge pages: a map of
+/// millions of voxels spans hundreds of MB, and with 4 KiB pages nearly every lookup would also
+/// miss the TLB (and the first touch of each page is a page fault).
+class SlotArray {
+ public:
+  SlotArray() = default;
+  explicit SlotArray(std::size_t n) : size_(n) {
+    constexpr std::size_t kHuge = std::size_t{2} << 20;
+    std::size_t bytes = n * sizeof(Voxel);
+    const std::size_t align = bytes >= kHuge ? kHuge : alignof(std::max_align_t);
+    bytes = (bytes + align - 1) / align * align;
+    void* p = std::aligned_alloc(align, bytes);
+    if (!p) throw std::bad_alloc();
+#if defined(__linux__) && defined(MADV_HUGEPAGE)
+    if (align == kHuge) madvise(p, bytes, MADV_HUGEPAGE);  // a hint; failure is harmless
+#endif
+    data_.reset(static_cast<Voxel*>(p));
+    std::uninitialized_fill_n(data_.get(), n, Voxel{});
+  }
+  std::size_t size() const {
+    return size_;
+  }
+  Voxel* data() {
+    return data_.get();
+  }
+  const Voxel* data() const {
+    return data_.get();
+  }
+  Voxel& operator[](std::size_t i) {
+    return data_[i];
+  }
+  const Voxel& operator[](std::size_t i) const {
+    return data_[i];
+  }
+
+ private:
+  struct Free {
+    void operator()(Voxel* p) const { std::free(p); }
+  };
+  std::unique_ptr<Voxel[], Free> data_;
+  std::size_t size_ = 0;
+};
+
+class VoxelTable {
+ public:
+  VoxelTable() { clear(); }
+
+  std::size_t size() const { return size_; }
+  std::size_t capacity() const { return slots_.size(); }
+  std::size_t memoryBytes() const { return slots_.size() * sizeof(Voxel); }
+  const Voxel* begin() const { return slots_.data(); }
+  const Voxel* end() const { return slots_.data() + slots_.size(); }
+
+  void clear() {
+    slots_ = SlotArray(kInitialCapacity);
+    mask_ = kInitialCapacity - 1;
+    size_ = 0;
+  }
+
+  /// Hints the cache to load the slot where a lookup of `key` starts (a few points ahead).
+  void prefetch(std::uint64_t key) const { __builtin_prefetch(&slots_[hash(key) & mask_]); }
+
+  /// The voxel of `key`, created empty when new. A reference stays valid until the next call.
+  Voxel& findOrInsert(std::uint64_t key) {
+    std::size_t i = hash(key) & mask_;
+    for (;;) {
+      Voxel& v = slots_[i];
+      if (v.key == key) return v;
+      if (v.key == kEmptyKey) break;
+      i = (i + 1) & mask_;
+    }
+    if (kMaxLoadDen * (size_ + 1) > kMaxLoadNum * slots_.size()) {
+      rehash(2 * slots_.size());
+      i = hash(key) & mask_;
+      while (slots_[i].key != kEmptyKey) i = (i + 1) & mask_;
+    }
+    ++size_;
+    slots_[i].key = key;
+    return slots_[i];
+  }
+
+ private:
+  static constexpr std::size_t kInitialCapacity = 1024;
+  // Linear probing stays short up to 3/4 load with a well-mixed hash; measured on the 7-Scenes
+  // replay, 3/4 is as fast as 1/2 and halves the memory.
+  static constexpr std::size_t kMaxLoadNum = 3, kMaxLoadDen = 4;
+
+  static std::size_t mix(std::uint64_t k) {
+    // Murmur3 finaliser: cheap and mixes every key bit into the low bits used as the index.
+    k ^= k >> 33;
+    k *= 0xff51afd7ed558ccdULL;
+    k ^= k >> 33;
+    k *= 0xc4ceb9fe1a85ec53ULL;
+    k ^= k >> 33;
+    return static_cast<std::size_t>(k);
+  }
+  // A spatially coherent variant (hash of the 4x4x4 block plus the place in the block) measured
+  // no faster on the replay, so the plain mix it is.
+  static std::size_t hash(std::uint64_t k) { return mix(k); }
+
+  void rehash(std::size_t capacity) {
+    SlotArray old(capacity);
+    std::swap(old, slots_);
+    mask_ = capacity - 1;
+    for (std::size_t j = 0; j < old.size(); ++j) {
+      const Voxel& v = old[j];
+      if (v.key == kEmptyKey) continue;
+      std::size_t i = hash(v.key) & mask_;
+      while (slots_[i].key != kEmptyKey) i = (i + 1) & mask_;
+      slots_[i] = v;
+    }
+  }
+
+  SlotArray slots_;
+  std::size_t mask_ = 0;
+  std::size_t size_ = 0;
+};
+
+}  // namespace mapfuse::mapping::detail
