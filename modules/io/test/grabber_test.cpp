@@ -84,6 +84,7 @@ TEST(SevenScenes, FirstFiveFrames) {
       0.05);
   EXPECT_EQ(g->grab().status, GrabResult::Status::kEnd);
   EXPECT_EQ(g->times().all().at("depth_decode").count(), 5u);
+  EXPECT_EQ(g->times().all().at("grab").count(), 7u);  // 5 frames and two kEnd
 }
 
 TEST(SevenScenes, StrideAndDefaultRange) {
