@@ -63,14 +63,17 @@ std::string fixed(double v, int digits) {
   return buf;
 }
 
+/// `text` left-aligned in a column of `width` characters (at least one space after it).
+std::string column(const std::string& text, std::size_t width) {
+  return text + std::string(text.size() < width ? width - text.size() : 1, ' ');
+}
+
 /// The readable table: one row per statistic, translation and rotation side by side.
 std::string statsTable(const eval::ErrorStats& t, const eval::ErrorStats& r) {
   std::ostringstream s;
-  s << "             translation [m]   rotation [deg]\n";
+  s << "  " << column("", 11) << column("translation [m]", 18) << "rotation [deg]\n";
   const auto row = [&](const char* name, double a, double b) {
-    std::string left = fixed(a, 6);
-    s << "  " << name << std::string(11 - std::string(name).size(), ' ') << left
-      << std::string(18 - left.size(), ' ') << fixed(b, 4) << "\n";
+    s << "  " << column(name, 11) << column(fixed(a, 6), 18) << fixed(b, 4) << "\n";
   };
   row("rmse", t.rmse, r.rmse);
   row("mean", t.mean, r.mean);
@@ -99,13 +102,13 @@ void emit(const TrajectoryArgs& args, nlohmann::json j, const std::string& table
   if (!args.json_path.empty()) eval::writeJsonAtomically(args.json_path, j);
 }
 
-void add_eval_ate(CLI::App& eval_cmd, Context& ctx) {
+void add_eval_ate(CLI::App& eval_cmd, Context& /*ctx*/) {
   auto args = std::make_shared<TrajectoryArgs>();
   args->alignment = "se3";
   auto* cmd = eval_cmd.add_subcommand(
       "ate", "Absolute trajectory error: RMSE of positions after alignment (TUM RGB-D benchmark)");
   addTrajectoryOptions(*cmd, *args);
-  cmd->callback([args, &ctx] {
+  cmd->callback([args] {
     eval::AteOptions o;
     o.association = args->association();
     o.alignment = eval::alignmentFromName(args->alignment);
@@ -118,11 +121,10 @@ void add_eval_ate(CLI::App& eval_cmd, Context& ctx) {
       << r.max_time_diff_s << " s)\n"
       << statsTable(r.translation_m, r.rotation_deg);
     emit(*args, r, t.str());
-    ctx.exit_code = 0;
   });
 }
 
-void add_eval_rpe(CLI::App& eval_cmd, Context& ctx) {
+void add_eval_rpe(CLI::App& eval_cmd, Context& /*ctx*/) {
   auto args = std::make_shared<TrajectoryArgs>();
   args->alignment = "none";
   auto delta = std::make_shared<double>(1.0);
@@ -136,7 +138,7 @@ void add_eval_rpe(CLI::App& eval_cmd, Context& ctx) {
   cmd->add_option("--delta-unit", *unit, "What --delta counts")
       ->check(CLI::IsMember({"frames", "seconds", "metres"}))
       ->capture_default_str();
-  cmd->callback([args, delta, unit, &ctx] {
+  cmd->callback([args, delta, unit] {
     eval::RpeOptions o;
     o.association = args->association();
     o.alignment = eval::alignmentFromName(args->alignment);
@@ -151,7 +153,6 @@ void add_eval_rpe(CLI::App& eval_cmd, Context& ctx) {
       << r.translation_m.count << " pairs (max dt " << r.max_time_diff_s << " s)\n"
       << statsTable(r.translation_m, r.rotation_deg);
     emit(*args, r, t.str());
-    ctx.exit_code = 0;
   });
 }
 
