@@ -32,8 +32,7 @@ void checkReadable(const std::string& path, const char* what) {
     throw IoError(std::string("cannot read ") + what + " '" + path + "': file is empty (0 bytes)");
 }
 
-/// Reads the file into `bytes` (reusing its capacity) and decodes it into `out` (reusing its
-/// allocation when the size and type match the previous image).
+/// Reads the file into `bytes` (reusing its capacity) and decodes it into `out`.
 void decode(const std::string& path, int flags, const char* what, std::vector<uchar>& bytes,
             cv::Mat& out) {
   checkReadable(path, what);
@@ -44,11 +43,17 @@ void decode(const std::string& path, int flags, const char* what, std::vector<uc
   bytes.resize(size);
   if (!in.read(reinterpret_cast<char*>(bytes.data()), static_cast<std::streamsize>(size)))
     throw IoError(std::string("cannot read ") + what + " '" + path + "': read failed");
+  // Not imdecode(bytes, flags, &out): decoding into a reused Mat leaves the previous image there
+  // when it fails (OpenCV 4.6 ignores the failure), so a corrupt frame became a copy of the one
+  // before it. A fresh Mat is empty on failure and measured no slower (6.2 ms per kitchen depth
+  // PNG either way).
+  cv::Mat decoded;
   try {
-    cv::imdecode(bytes, flags, &out);
+    decoded = cv::imdecode(bytes, flags);
   } catch (const cv::Exception& e) {
     throw IoError(std::string("cannot read ") + what + " '" + path + "': " + e.what());
   }
+  out = decoded;
   if (out.empty())
     throw IoError(std::string("cannot read ") + what + " '" + path +
                   "': corrupt or not an image OpenCV can decode");

@@ -124,5 +124,23 @@ TEST(ImageIo, BadInputsNameTheFile) {
   EXPECT_NE(ioErrorOf([&] { readColorImage(small); }).find("16-bit"), std::string::npos);
 }
 
+TEST(ImageIo, ReusedDecoderRejectsACorruptFileAfterAGoodOne) {
+  // Regression: cv::imdecode into a reused Mat keeps the previous image when decoding fails, so a
+  // corrupt frame in a sequence was silently replaced by the frame before it.
+  test::TempDir tmp;
+  const auto good = (tmp / "good.png").string();
+  writeDepthPng(DepthImage(8, 8, 1.0f), good, 1000);
+  const auto bad = (tmp / "bad.png").string();
+  std::ofstream(bad, std::ios::binary) << "\x89PNG\r\n garbage";
+  ImageDecoder decoder;
+  EXPECT_EQ(decoder.readDepth(good, 1000).width(), 8);
+  EXPECT_NE(ioErrorOf([&] { decoder.readDepth(bad, 1000); }).find(bad + "': corrupt"),
+            std::string::npos);
+  const auto good_color = (tmp / "good.jpg").string();
+  writeColorImage(ColorImage(8, 8), good_color);
+  EXPECT_EQ(decoder.readColor(good_color).width(), 8);
+  EXPECT_NE(ioErrorOf([&] { decoder.readColor(bad); }).find("corrupt"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace mapfuse::io
