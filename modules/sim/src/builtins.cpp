@@ -1,0 +1,7 @@
+#include "mapfuse/sim/builtins.hpp"
+
+namespace mapfuse::sim {
+
+void registerBuiltins(PluginRegistry& /*registry*/) {}
+
+}  // namespace mapfuse::sim
