@@ -5,3 +5,12 @@ add_test(NAME repo.package_config
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scripts/package_consumer.sh ${PROJECT_SOURCE_DIR}
           ${PROJECT_BINARY_DIR})
 set_tests_properties(repo.package_config PROPERTIES RUN_SERIAL ON)
+
+# The `mapfuse` program end to end (runs the real binary on real data).
+add_executable(mapfuse_integration_tests integration/cli_test.cpp)
+target_link_libraries(mapfuse_integration_tests PRIVATE mapfuse_test_support Eigen3::Eigen
+  nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main)
+mapfuse_target_warnings(mapfuse_integration_tests)
+add_dependencies(mapfuse_integration_tests mapfuse)
+gtest_discover_tests(mapfuse_integration_tests DISCOVERY_MODE PRE_TEST TEST_PREFIX "integration."
+  PROPERTIES LABELS integration)

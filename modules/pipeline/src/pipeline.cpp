@@ -165,26 +165,27 @@ PipelineSpec parsePipeline(const Config& cfg, PluginRegistry& registry) {
 
 void validatePipeline(const Config& cfg, PluginRegistry& registry) {
   const PipelineSpec spec = parsePipeline(cfg, registry);
-  for (const auto& r : spec.robots) registry.of<Grabber>().create(cfg, r.grabber);
   registry.of<Mapper>().create(cfg, spec.mapper);
   if (!spec.outputs.map.type.empty()) registry.of<Exporter>().create(cfg, spec.outputs.map);
+  for (const auto& r : spec.robots) registry.of<Grabber>().create(cfg, r.grabber);
 }
 
 RunSummary runPipeline(const Config& cfg, PluginRegistry& registry, const RunOptions& options) {
   const auto wall_start = std::chrono::steady_clock::now();
   const PipelineSpec spec = parsePipeline(cfg, registry);
 
-  // Every stage is built before the first frame is read, so a wrong parameter costs nothing.
+  // Every stage is built before the first frame is read, so a wrong parameter costs nothing;
+  // grabbers last, since they open their sources.
+  std::unique_ptr<Mapper> mapper = registry.of<Mapper>().create(cfg, spec.mapper);
+  std::unique_ptr<Exporter> exporter;
+  if (!spec.outputs.map.type.empty())
+    exporter = registry.of<Exporter>().create(cfg, spec.outputs.map);
   std::vector<RobotRun> robots;
   for (const auto& r : spec.robots) {
     RobotRun run{r, registry.of<Grabber>().create(cfg, r.grabber), {}, {}, 0, {}, 0};
     run.grabber->setRobotId(r.id);
     robots.push_back(std::move(run));
   }
-  std::unique_ptr<Mapper> mapper = registry.of<Mapper>().create(cfg, spec.mapper);
-  std::unique_ptr<Exporter> exporter;
-  if (!spec.outputs.map.type.empty())
-    exporter = registry.of<Exporter>().create(cfg, spec.outputs.map);
 
   if (!spec.outputs.snapshots.empty()) {
     const std::string why = render::offscreenUnavailableReason();

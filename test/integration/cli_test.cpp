@@ -1,0 +1,217 @@
+// End-to-end tests of the `mapfuse` program: describe, validate, run, and clear failures.
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+#include <Eigen/Geometry>
+#include <nlohmann/json.hpp>
+
+#include "cli_runner.hpp"
+
+namespace mapfuse::test {
+namespace {
+namespace fs = std::filesystem;
+
+std::string pipelinePath(const std::string& name) {
+  return (sourceDir() / "pipelines" / name).string();
+}
+
+std::string writeText(const fs::path& path, const std::string& text) {
+  std::ofstream(path) << text;
+  return path.string();
+}
+
+/// Files in a folder (recursively), to check that a failed run left nothing behind.
+std::size_t fileCount(const fs::path& dir) {
+  if (!fs::exists(dir)) return 0;
+  std::size_t n = 0;
+  for (const auto& e : fs::recursive_directory_iterator(dir)) n += e.is_regular_file();
+  return n;
+}
+
+TEST(Cli, VersionAndHelp) {
+  EXPECT_EQ(runMapfuse("--version").exit_code, 0);
+  const auto help = runMapfuse("--help");
+  EXPECT_EQ(help.exit_code, 0);
+  EXPECT_NE(help.output.find("run"), std::string::npos);
+  EXPECT_NE(runMapfuse("run --help").output.find("--set"), std::string::npos);
+}
+
+TEST(Cli, DescribeListsStageTypesWithParameters) {
+  const auto r = runMapfuse("describe");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  for (const char* type : {"seven_scenes", "tum", "redwood", "voxel", "ply", "pcd"})
+    EXPECT_NE(r.output.find(std::string("  ") + type + " - "), std::string::npos) << type;
+  EXPECT_NE(r.output.find("leaf_size_m"), std::string::npos);
+  const auto one = runMapfuse("describe voxel");
+  EXPECT_EQ(one.exit_code, 0);
+  EXPECT_EQ(one.output.find("seven_scenes"), std::string::npos);
+  EXPECT_NE(runMapfuse("describe no_such_type").exit_code, 0);
+}
+
+TEST(Cli, ShippedPipelinesValidate) {
+  for (const auto& e : fs::directory_iterator(sourceDir() / "pipelines")) {
+    if (e.path().extension() != ".yaml") continue;
+    const auto r = runMapfuse("validate " + e.path().string());
+    EXPECT_EQ(r.exit_code, 0) << e.path() << "\n" << r.output;
+  }
+}
+
+TEST(Cli, MisspeltKeyFailsWithLineAndColumn) {
+  TempDir dir;
+  const std::string yaml = writeText(dir / "bad.yaml",
+                                     "robots:\n"
+                                     "  - grabber:\n"
+                                     "      type: seven_scenes\n"
+                                     "      params: {path: /tmp, strid: 2}\n"
+                                     "mapper: {type: voxel}\n");
+  const auto r = runMapfuse("validate " + yaml);
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.output.find("bad.yaml:4:28"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("did you mean 'stride'"), std::string::npos) << r.output;
+}
+
+TEST(Cli, WrongTypeAndUnknownStageAreClear) {
+  TempDir dir;
+  const std::string wrong_type =
+      writeText(dir / "wrong.yaml",
+                "robots: [{grabber: {type: seven_scenes, params: {path: /tmp}}}]\n"
+                "mapper: {type: voxel, params: {leaf_size_m: fine}}\n");
+  auto r = runMapfuse("run " + wrong_type + " --out " + (dir / "out").string());
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.output.find("wrong.yaml:2:45"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("expects double"), std::string::npos) << r.output;
+  EXPECT_EQ(fileCount(dir / "out"), 0u);
+
+  const std::string unknown = writeText(
+      dir / "unknown.yaml",
+      "robots: [{grabber: {type: seven_scenes, params: {path: /tmp}}}]\nmapper: {type: voxle}\n");
+  r = runMapfuse("validate " + unknown);
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.output.find("did you mean 'voxel'"), std::string::npos) << r.output;
+}
+
+TEST(Cli, MissingDatasetFolderIsNamed) {
+  TempDir dir;
+  const auto r = runMapfuse("run " + pipelinePath("replay_7scenes.yaml") +
+                            " --set robots.0.grabber.params.path=/nonexistent/kitchen --out " +
+                            (dir / "out").string());
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.output.find("/nonexistent/kitchen"), std::string::npos) << r.output;
+  EXPECT_EQ(fileCount(dir / "out"), 0u);
+}
+
+TEST(Cli, CorruptDepthPngStopsTheRunWithoutPartialOutputs) {
+  MAPFUSE_REQUIRE_DATA(kitchen, "7scenes-redkitchen");
+  TempDir dir;
+  const fs::path seq = dir / "seq";
+  fs::create_directories(seq);
+  for (int i = 0; i < 3; ++i) {
+    char name[64];
+    for (const char* kind : {"color.jpg", "depth.png", "pose.txt"}) {
+      std::snprintf(name, sizeof(name), "frame-%06d.%s", i, kind);
+      fs::copy_file(kitchen / name, seq / name);
+    }
+  }
+  fs::copy_file(kitchen / "camera-intrinsics.txt", seq / "camera-intrinsics.txt");
+  writeText(seq / "frame-000002.depth.png", "\x89PNG\r\n garbage");
+  const auto r = runMapfuse("run " + pipelinePath("replay_7scenes.yaml") +
+                            " --set robots.0.grabber.params.path=" + seq.string() + " --out " +
+                            (dir / "out").string() + " --set outputs.snapshots=[]");
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.output.find("frame-000002.depth.png"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir / "out" / "map.ply"));
+  EXPECT_EQ(fileCount(dir / "out"), 0u);
+}
+
+TEST(Cli, ReplayOfAKitchenPrefixWritesEveryOutput) {
+  MAPFUSE_REQUIRE_DATA(kitchen, "7scenes-redkitchen");
+  TempDir dir;
+  const fs::path out = dir / "out";
+  const bool have_display = std::getenv("DISPLAY") != nullptr;
+  const auto r = runMapfuse("run " + pipelinePath("replay_7scenes.yaml") +
+                            " --set robots.0.grabber.params.last=59 --out " + out.string() +
+                            (have_display ? "" : " --set outputs.snapshots=[]"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  for (const char* f : {"map.ply", "trajectory_robot1.txt", "report.json"})
+    EXPECT_TRUE(fs::exists(out / f)) << f;
+  if (have_display) {
+    EXPECT_TRUE(fs::exists(out / "top.png"));
+    EXPECT_TRUE(fs::exists(out / "perspective.png"));
+  }
+  // Binary coloured PLY.
+  std::ifstream ply(out / "map.ply", std::ios::binary);
+  std::string header((std::istreambuf_iterator<char>(ply)), {});
+  header = header.substr(0, header.find("end_header"));
+  EXPECT_NE(header.find("format binary_little_endian"), std::string::npos) << header;
+  EXPECT_NE(header.find("property uchar red"), std::string::npos) << header;
+
+  std::ifstream report_file(out / "report.json");
+  const auto report = nlohmann::json::parse(report_file);
+  EXPECT_EQ(report["frames_read"], 60);
+  EXPECT_EQ(report["frames_skipped"], 0);
+  EXPECT_GT(report["map"]["points"].get<int>(), 50000);
+  for (const char* stage : {"depth_decode", "cloud_creation", "voxel_insert"})
+    EXPECT_TRUE(report["timing_ms"].contains(stage)) << stage << "\n" << report.dump(2);
+  EXPECT_GT(report["memory"]["peak_rss_bytes"].get<double>(), 0);
+
+  // The written trajectory is the dataset's poses: ATE 0 against a ground truth built here from
+  // the .pose.txt files.
+  std::ofstream gt(dir / "gt.txt");
+  gt.precision(17);
+  for (int i = 0; i < 60; ++i) {
+    char name[64];
+    std::snprintf(name, sizeof(name), "frame-%06d.pose.txt", i);
+    std::ifstream in(kitchen / name);
+    Eigen::Matrix4d M;
+    for (int k = 0; k < 16; ++k) in >> M(k / 4, k % 4);
+    const Eigen::Quaterniond q(Eigen::Matrix3d(M.block<3, 3>(0, 0)));
+    gt << i / 30.0 << " " << M(0, 3) << " " << M(1, 3) << " " << M(2, 3) << " " << q.x() << " "
+       << q.y() << " " << q.z() << " " << q.w() << "\n";
+  }
+  gt.close();
+  const auto ate = runMapfuse("eval ate --gt " + (dir / "gt.txt").string() + " --est " +
+                              (out / "trajectory_robot1.txt").string() + " --json -");
+  ASSERT_EQ(ate.exit_code, 0) << ate.output;
+  const auto j = nlohmann::json::parse(ate.output.substr(ate.output.find('{')));
+  EXPECT_EQ(j["matched"], 60);
+  EXPECT_LT(j["translation_m"]["rmse"].get<double>(), 1e-6) << ate.output;
+}
+
+TEST(Cli, FullKitchenReplayAtOneCentimetre) {
+  // The check: the whole 1000-frame replay gives a dense map (>= 200k coloured points)
+  // around the ground-truth camera path.
+  MAPFUSE_REQUIRE_DATA(kitchen, "7scenes-redkitchen");
+  TempDir dir;
+  const fs::path out = dir / "out";
+  const auto r = runMapfuse("run " + pipelinePath("replay_7scenes.yaml") + " --no-progress --out " +
+                            out.string() + " --set outputs.snapshots=[]");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  std::ifstream report_file(out / "report.json");
+  const auto report = nlohmann::json::parse(report_file);
+  EXPECT_EQ(report["frames_read"], 1000);
+  EXPECT_GE(report["map"]["points"].get<int>(), 200000);
+  // Camera positions from the dataset itself.
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e9), hi = -lo;
+  for (int i = 0; i < 1000; i += 10) {
+    char name[64];
+    std::snprintf(name, sizeof(name), "frame-%06d.pose.txt", i);
+    std::ifstream in(kitchen / name);
+    Eigen::Matrix4d M;
+    for (int k = 0; k < 16; ++k) in >> M(k / 4, k % 4);
+    lo = lo.cwiseMin(M.block<3, 1>(0, 3));
+    hi = hi.cwiseMax(M.block<3, 1>(0, 3));
+  }
+  const auto& map = report["map"];
+  for (int a = 0; a < 3; ++a) {
+    const double map_lo = map["bounds_min_m"][a].get<double>();
+    const double map_hi = map["bounds_max_m"][a].get<double>();
+    EXPECT_GE(map_hi, lo[a]) << "axis " << a;  // the map overlaps the camera path's box
+    EXPECT_LE(map_lo, hi[a]) << "axis " << a;
+    EXPECT_GE(map_lo, lo[a] - 4.5) << "axis " << a;  // nothing beyond the depth range (4 m)
+    EXPECT_LE(map_hi, hi[a] + 4.5) << "axis " << a;
+  }
+}
+
+}  // namespace
+}  // namespace mapfuse::test
