@@ -1,0 +1,69 @@
+#pragma once
+// Refiner `fast_gicp`: GICP (Segal et al. 2009, plane-to-plane cost) that uses what an RGB-D frame
+// is — an organised image. Covariances come from image-grid neighbourhoods instead of k-nearest
+// neighbour searches, correspondences from projective association instead of a kd-tree, and the
+// cost is minimised by Gauss-Newton in float kernels, coarse (every n-th source point) to fine,
+// stopping early when the update is below tolerance. Multi-threading is optional and
+// deterministic for a given thread count (fixed chunks, reduced in order).
+#include <memory>
+#include <string>
+
+#include "mapfuse/registration/depth_cloud.hpp"
+#include "mapfuse/registration/refiner.hpp"
+
+namespace mapfuse::registration {
+
+struct FastGicpParams {
+  DepthCloudParams cloud;
+  int covariance_window = 2;    ///< (2w+1)^2 grid samples, about a voxel apart, per covariance
+  double plane_epsilon = 1e-3;  ///< GICP regulariser: covariance eigenvalues (1, 1, eps)
+  double max_correspondence_m = 0.1;      ///< pairs farther apart are ignored
+  int association_window = 1;             ///< search (2w+1)^2 grid cells around each projection
+  int coarse_source_step = 4;             ///< coarse level uses every n-th source point; 1 = none
+  int max_iterations = 30;                ///< Gauss-Newton iterations per level
+  double translation_tolerance_m = 1e-4;  ///< converged when the update moves less ...
+  double rotation_tolerance_rad = 1e-4;   ///< ... and turns less than this
+  double inlier_distance_m = 0.02;        ///< pairs this close count for fitness and RMSE
+  int threads = 1;                        ///< threads for the linearisation (deterministic)
+
+  template <class V>
+  void visit(V& v) {
+    cloud.visit(v);
+    v.param("covariance_window", covariance_window, "cells",
+            "Half size w of the (2w+1)^2 grid neighbourhood of each covariance.");
+    v.param("plane_epsilon", plane_epsilon, "",
+            "Smallest covariance eigenvalue (GICP regulariser).");
+    v.param("max_correspondence_m", max_correspondence_m, "m", "Ignore pairs farther apart.");
+    v.param("association_window", association_window, "cells",
+            "Half size of the grid window searched around each projected point.");
+    v.param("coarse_source_step", coarse_source_step, "",
+            "Coarse level uses every n-th source point (1 = fine level only).");
+    v.param("max_iterations", max_iterations, "", "Gauss-Newton iterations per level at most.");
+    v.param("translation_tolerance_m", translation_tolerance_m, "m",
+            "Converged when an update translates less than this ...");
+    v.param("rotation_tolerance_rad", rotation_tolerance_rad, "rad",
+            "... and rotates less than this.");
+    v.param("inlier_distance_m", inlier_distance_m, "m",
+            "Correspondence distance counted as inlier for fitness and RMSE.");
+    v.param("threads", threads, "", "Threads for the linearisation (results depend only on this).");
+  }
+  std::string validate() const;
+};
+
+class FastGicpRefiner final : public Refiner {
+ public:
+  using Params = FastGicpParams;
+  explicit FastGicpRefiner(Params params);
+
+ protected:
+  std::string doName() const override { return "fast_gicp"; }
+  std::shared_ptr<const RefinerFrameData> doPrepare(const Frame& frame,
+                                                    RegistrationStatus& status) const override;
+  RegistrationResult doRefine(const RefinerFrameData& target, const RefinerFrameData& source,
+                              const Eigen::Isometry3d& guess) const override;
+
+ private:
+  Params p_;
+};
+
+}  // namespace mapfuse::registration

@@ -1,0 +1,58 @@
+#pragma once
+// Parameters shared by the OpenCV keypoint plugins (orb, sift, akaze): how keypoints are lifted
+// to 3D, how descriptors are matched, and RANSAC. Each plugin's Params embeds one of these.
+#include <string>
+#include <vector>
+
+#include "mapfuse/core/params.hpp"
+#include "mapfuse/registration/ransac.hpp"
+
+namespace mapfuse::registration {
+
+enum class MatcherKind {
+  kBruteForce,  ///< exhaustive (Hamming for binary, L2 for float descriptors)
+  kFlann,       ///< approximate: LSH for binary descriptors, KD-trees for float ones
+};
+
+struct KeypointFrontEndParams {
+  // --- lifting to 3D ---
+  /// 7-Scenes colour and depth are not registered (about 10-30 px apart): a colour pixel (u, v)
+  /// is looked up in depth at (u + du, v + dv). When the frame carries colour intrinsics the
+  /// pixel is first rescaled from the colour to the depth camera.
+  std::vector<double> color_to_depth_offset_px{0.0, 0.0};
+  int depth_window_px = 1;         ///< median depth over a (2w+1)^2 window around the pixel
+  double depth_edge_max_m = 0.04;  ///< reject keypoints whose depth window spans more than this
+  double min_depth_m = 0.3;
+  double max_depth_m = 5.0;
+  int min_features = 12;  ///< fewer lifted keypoints: status too_few_features
+  // --- matching ---
+  MatcherKind matcher = MatcherKind::kBruteForce;
+  double ratio = 0.8;         ///< Lowe's ratio test (best / second best); 1 disables it
+  bool cross_check = true;    ///< keep a match only if it is mutual
+  double prior_gate_m = 0.0;  ///< with a prior: drop matches farther apart than this; 0 = off
+  // --- RANSAC ---
+  RansacParams ransac;
+
+  template <class V>
+  void visit(V& v) {
+    v.param("color_to_depth_offset_px", color_to_depth_offset_px, "px",
+            "Offset [du, dv] added to a colour pixel to find it in the depth image.");
+    v.param("depth_window_px", depth_window_px, "px",
+            "Half size w of the (2w+1)^2 depth window whose median lifts a keypoint.");
+    v.param("depth_edge_max_m", depth_edge_max_m, "m",
+            "Reject keypoints whose depth window spans more than this (depth edges).");
+    v.param("min_depth_m", min_depth_m, "m", "Ignore depth below this.");
+    v.param("max_depth_m", max_depth_m, "m", "Ignore depth beyond this.");
+    v.param("min_features", min_features, "", "Fewer lifted keypoints is too_few_features.");
+    v.choice("matcher", matcher, {{"bf", MatcherKind::kBruteForce}, {"flann", MatcherKind::kFlann}},
+             "Descriptor matcher: bf (exhaustive) or flann (LSH / KD-trees).");
+    v.param("ratio", ratio, "", "Lowe's ratio test threshold; 1 disables it.");
+    v.param("cross_check", cross_check, "", "Keep only mutual best matches.");
+    v.param("prior_gate_m", prior_gate_m, "m",
+            "With a prior transform, drop matches whose 3D points disagree by more; 0 = off.");
+    ransac.visit(v);
+  }
+  std::string validate() const;
+};
+
+}  // namespace mapfuse::registration

@@ -1,0 +1,43 @@
+#pragma once
+// Keypoint registration with ORB (cv::ORB): oriented FAST + rotated BRIEF, binary descriptors.
+// Fast enough for every frame; the default front-end.
+#include <string>
+
+#include "mapfuse/registration/keypoint_common.hpp"
+#include "mapfuse/registration/keypoint_registration.hpp"
+
+namespace mapfuse::registration {
+
+struct OrbParams {
+  int max_features = 1000;    ///< keypoints kept per frame (best FAST score)
+  double scale_factor = 1.2;  ///< pyramid decimation ratio
+  int levels = 8;             ///< pyramid levels
+  int fast_threshold = 20;    ///< FAST corner threshold, grey levels
+  KeypointFrontEndParams frontend;
+
+  template <class V>
+  void visit(V& v) {
+    v.param("max_features", max_features, "", "Keypoints kept per frame.");
+    v.param("scale_factor", scale_factor, "", "Pyramid decimation ratio (> 1).");
+    v.param("levels", levels, "", "Number of pyramid levels.");
+    v.param("fast_threshold", fast_threshold, "grey levels", "FAST corner threshold.");
+    frontend.visit(v);
+  }
+  std::string validate() const;
+};
+
+class OrbRegistration final : public KeypointRegistration {
+ public:
+  using Params = OrbParams;
+  explicit OrbRegistration(Params params);
+
+ protected:
+  FeatureSet doExtract(const Frame& frame) const override;
+  RegistrationResult doMatch(const FeatureSet& target, const FeatureSet& source,
+                             const std::optional<Eigen::Isometry3d>& prior) const override;
+
+ private:
+  Params p_;
+};
+
+}  // namespace mapfuse::registration

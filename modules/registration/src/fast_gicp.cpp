@@ -1,0 +1,129 @@
+// Refiner `fast_gicp`: Gauss-Newton GICP on organised depth clouds (see fast_gicp.hpp).
+#include "mapfuse/registration/fast_gicp.hpp"
+
+#include <chrono>
+#include <cmath>
+
+#include <Eigen/Cholesky>
+
+#include "fast_gicp_kernels.hpp"
+
+namespace mapfuse::registration {
+namespace {
+
+struct FastGicpFrame final : RefinerFrameData {
+  detail::GridCloud grid;
+};
+
+double msSince(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+      .count();
+}
+
+}  // namespace
+
+std::string FastGicpParams::validate() const {
+  if (covariance_window < 1 || covariance_window > 5) return "covariance_window must be in 1..5";
+  if (!(plane_epsilon > 0 && plane_epsilon <= 1)) return "plane_epsilon must be in (0, 1]";
+  if (!(max_correspondence_m > 0)) return "max_correspondence_m must be > 0";
+  if (association_window < 0 || association_window > 5) return "association_window must be in 0..5";
+  if (coarse_source_step < 1) return "coarse_source_step must be >= 1";
+  if (max_iterations < 1) return "max_iterations must be >= 1";
+  if (!(translation_tolerance_m > 0) || !(rotation_tolerance_rad > 0))
+    return "tolerances must be > 0";
+  if (!(inlier_distance_m > 0)) return "inlier_distance_m must be > 0";
+  if (threads < 1 || threads > 64) return "threads must be in 1..64";
+  return cloud.validate();
+}
+
+FastGicpRefiner::FastGicpRefiner(Params params) : p_(std::move(params)) {}
+
+std::shared_ptr<const RefinerFrameData> FastGicpRefiner::doPrepare(
+    const Frame& frame, RegistrationStatus& status) const {
+  auto data = std::make_shared<FastGicpFrame>();
+  data->grid = detail::voxelizeDepth(frame.depth, frame.intrinsics, p_.cloud);
+  detail::computeGridCovariances(data->grid, p_.covariance_window, 3.0f,
+                                 static_cast<float>(p_.plane_epsilon));
+  data->points = data->grid.points.size();
+  status = static_cast<int>(data->points) >= p_.cloud.min_points ? RegistrationStatus::kOk
+                                                                 : RegistrationStatus::kNoDepth;
+  return data;
+}
+
+RegistrationResult FastGicpRefiner::doRefine(const RefinerFrameData& target_data,
+                                             const RefinerFrameData& source_data,
+                                             const Eigen::Isometry3d& guess) const {
+  const auto& target = static_cast<const FastGicpFrame&>(target_data).grid;
+  const auto& source = static_cast<const FastGicpFrame&>(source_data).grid;
+  RegistrationResult r;
+  auto start = std::chrono::steady_clock::now();
+  detail::LinearizeOptions o;
+  o.window = p_.association_window;
+  o.max_d2 = static_cast<float>(p_.max_correspondence_m * p_.max_correspondence_m);
+  o.inlier_d2 = static_cast<float>(p_.inlier_distance_m * p_.inlier_distance_m);
+  o.threads = p_.threads;
+
+  Eigen::Isometry3d T = guess;
+  detail::GicpLinearization last;  // of the final fine iteration, reused for the information
+  bool have_last = false;
+  const int first_step = p_.coarse_source_step > 1 ? p_.coarse_source_step : 1;
+  for (int step = first_step;; step = 1) {  // coarse level (if any), then the fine one
+    o.source_step = step;
+    bool converged = false;
+    for (int it = 0; it < p_.max_iterations; ++it) {
+      const detail::GicpLinearization lin = detail::linearizeGicp(target, source, T, o);
+      if (lin.pairs < 6) break;
+      const Vector6d delta = lin.H.ldlt().solve(-lin.b);
+      if (!delta.allFinite()) break;
+      T = detail::applyLeftUpdate(T, delta);
+      ++r.iterations;
+      if (step == 1) {
+        last = lin;
+        have_last = true;
+      }
+      if (delta.head<3>().norm() < p_.translation_tolerance_m &&
+          delta.tail<3>().norm() < p_.rotation_tolerance_rad) {
+        converged = true;
+        break;
+      }
+    }
+    if (step == 1) {
+      r.converged = converged;
+      break;
+    }
+  }
+  r.T_target_source = T;
+  r.time.refine_ms = msSince(start);
+
+  // Information at the solution: the GICP Hessian scaled by the a-posteriori variance factor
+  // (cost per degree of freedom), since the regularised covariances have no metric scale. After
+  // convergence the last iteration's linearisation is the one at the solution (the update was
+  // below tolerance), so it is reused.
+  start = std::chrono::steady_clock::now();
+  o.source_step = 1;
+  const detail::GicpLinearization fin =
+      r.converged && have_last ? last : detail::linearizeGicp(target, source, T, o);
+  const double dof = std::max(1.0, 3.0 * static_cast<double>(fin.pairs) - 6.0);
+  const double variance = std::max(1e-12, fin.cost / dof);
+  r.information = detail::leftToRightInformation(fin.H, T) / variance;
+  r.time.information_ms = msSince(start);
+  r.matches = fin.pairs;
+  r.inliers = fin.inliers;
+  r.inlier_rmse_m =
+      fin.inliers ? std::sqrt(fin.inlier_sq_m2 / static_cast<double>(fin.inliers)) : 0.0;
+  r.fitness = source.points.empty()
+                  ? 0.0
+                  : static_cast<double>(fin.inliers) / static_cast<double>(source.points.size());
+  if (fin.pairs < 6 || fin.inliers < 6) {
+    r.status = RegistrationStatus::kTooFewPoints;
+    r.message = std::to_string(fin.pairs) + " correspondences at the solution";
+  } else if (!r.converged) {
+    r.status = RegistrationStatus::kNotConverged;
+    r.message = "no convergence in " + std::to_string(r.iterations) + " iterations";
+  } else {
+    r.status = RegistrationStatus::kOk;
+  }
+  return r;
+}
+
+}  // namespace mapfuse::registration

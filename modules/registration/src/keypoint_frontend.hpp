@@ -1,0 +1,31 @@
+#pragma once
+// Internal: what orb, sift and akaze share once keypoints and descriptors exist — lifting to 3D
+// through the depth image, descriptor matching, RANSAC. OpenCV types stay in this module's src/.
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+#include <opencv2/features2d.hpp>
+
+#include "mapfuse/core/frame.hpp"
+#include "mapfuse/registration/feature_set.hpp"
+#include "mapfuse/registration/keypoint_common.hpp"
+
+namespace mapfuse::registration::detail {
+
+/// 8-bit grey view of an RGB colour image (copy; BT.601 weights as cv::cvtColor).
+cv::Mat grayImage(const ColorImage& color);
+
+/// Keeps the keypoints with a usable depth and packs them with their descriptor rows.
+/// Status kTooFewFeatures when fewer than min_features survive.
+FeatureSet liftFeatures(const Frame& frame, const std::vector<cv::KeyPoint>& keypoints,
+                        const cv::Mat& descriptors, const KeypointFrontEndParams& p,
+                        const std::string& extractor);
+
+/// Matching + RANSAC + refit between two usable feature sets.
+RegistrationResult matchAndEstimate(const FeatureSet& target, const FeatureSet& source,
+                                    const std::optional<Eigen::Isometry3d>& prior,
+                                    const KeypointFrontEndParams& p);
+
+}  // namespace mapfuse::registration::detail

@@ -1,0 +1,32 @@
+#include "mapfuse/registration/orb.hpp"
+
+#include "keypoint_frontend.hpp"
+
+namespace mapfuse::registration {
+
+std::string OrbParams::validate() const {
+  if (max_features < 10) return "max_features must be >= 10";
+  if (!(scale_factor > 1.0 && scale_factor <= 2.0)) return "scale_factor must be in (1, 2]";
+  if (levels < 1 || levels > 16) return "levels must be in 1..16";
+  if (fast_threshold < 1 || fast_threshold > 255) return "fast_threshold must be in 1..255";
+  return frontend.validate();
+}
+
+OrbRegistration::OrbRegistration(Params params) : p_(std::move(params)) {}
+
+FeatureSet OrbRegistration::doExtract(const Frame& frame) const {
+  // A detector per call: cheap, and keeps the stage free of mutable state (thread-safe).
+  auto orb = cv::ORB::create(p_.max_features, static_cast<float>(p_.scale_factor), p_.levels, 31, 0,
+                             2, cv::ORB::HARRIS_SCORE, 31, p_.fast_threshold);
+  std::vector<cv::KeyPoint> keypoints;
+  cv::Mat descriptors;
+  orb->detectAndCompute(detail::grayImage(frame.color), cv::noArray(), keypoints, descriptors);
+  return detail::liftFeatures(frame, keypoints, descriptors, p_.frontend, "orb");
+}
+
+RegistrationResult OrbRegistration::doMatch(const FeatureSet& target, const FeatureSet& source,
+                                            const std::optional<Eigen::Isometry3d>& prior) const {
+  return detail::matchAndEstimate(target, source, prior, p_.frontend);
+}
+
+}  // namespace mapfuse::registration

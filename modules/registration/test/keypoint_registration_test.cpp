@@ -1,0 +1,170 @@
+// Every registered keypoint_registration plugin, one parameterised fixture (STYLE §13).
+#include <gtest/gtest.h>
+
+#include "mapfuse/registration/builtins.hpp"
+#include "mapfuse/registration/keypoint_registration.hpp"
+#include "mapfuse/registration/orb.hpp"
+#include "mapfuse/test/support.hpp"
+#include "test_frames.hpp"
+
+namespace mapfuse {
+namespace {
+
+std::vector<std::string> keypointTypes() {
+  PluginRegistry registry;
+  registration::registerBuiltins(registry);
+  return registry.of<KeypointRegistration>().types();
+}
+
+class KeypointPlugin : public ::testing::TestWithParam<std::string> {
+ protected:
+  void SetUp() override { registration::registerBuiltins(registry_); }
+  std::unique_ptr<KeypointRegistration> make() const {
+    return registry_.of<KeypointRegistration>().create(GetParam());
+  }
+  PluginRegistry registry_;
+};
+
+TEST_P(KeypointPlugin, RecoversGroundTruthMotionBetweenRealFrames) {
+  MAPFUSE_REQUIRE_DATA(dir, "7scenes-redkitchen");
+  const Frame target = test::loadSevenScenes(dir, 100), source = test::loadSevenScenes(dir, 105);
+  ASSERT_FALSE(target.depth.empty());
+  const auto reg = make();
+  const RegistrationResult r = reg->registerFrames(target, source);
+  ASSERT_TRUE(r.ok()) << toString(r.status) << ": " << r.message;
+  const auto [dt, dr] =
+      test::poseError(r.T_target_source, test::relativeGroundTruth(target, source));
+  EXPECT_LT(dt, 0.03) << GetParam();
+  EXPECT_LT(dr, 2.0) << GetParam();
+  EXPECT_GE(r.inliers, 30u);
+  EXPECT_GT(r.fitness, 0.2);
+  EXPECT_LT(r.inlier_rmse_m, 0.03);
+  EXPECT_GT(r.time.features_ms, 0.0);
+  EXPECT_TRUE(r.information.allFinite());
+  EXPECT_GT(r.information.determinant(), 0.0);
+}
+
+TEST_P(KeypointPlugin, LargerGapStillRegisters) {
+  MAPFUSE_REQUIRE_DATA(dir, "7scenes-redkitchen");
+  const Frame target = test::loadSevenScenes(dir, 100), source = test::loadSevenScenes(dir, 110);
+  const RegistrationResult r = make()->registerFrames(target, source);
+  ASSERT_TRUE(r.ok()) << toString(r.status);
+  const auto [dt, dr] =
+      test::poseError(r.T_target_source, test::relativeGroundTruth(target, source));
+  EXPECT_LT(dt, 0.05);
+  EXPECT_LT(dr, 3.0);
+}
+
+TEST_P(KeypointPlugin, FeatureSetsAreReusableAndResultsDeterministic) {
+  MAPFUSE_REQUIRE_DATA(dir, "7scenes-redkitchen");
+  const Frame target = test::loadSevenScenes(dir, 100), source = test::loadSevenScenes(dir, 105);
+  const auto reg = make();
+  const FeatureSet kf = reg->extract(target);
+  const FeatureSet f1 = reg->extract(source), f2 = reg->extract(source);
+  EXPECT_EQ(kf.extractor, GetParam());
+  EXPECT_EQ(f1.descriptors, f2.descriptors);
+  const RegistrationResult a = reg->match(kf, f1), b = reg->match(kf, f2);
+  ASSERT_TRUE(a.ok());
+  EXPECT_EQ(a.T_target_source.matrix(), b.T_target_source.matrix());
+  EXPECT_EQ(a.inliers, b.inliers);
+  // Matching a frame against itself gives the identity.
+  const RegistrationResult self = reg->match(kf, kf);
+  ASSERT_TRUE(self.ok());
+  EXPECT_LT(test::poseError(self.T_target_source, Eigen::Isometry3d::Identity()).first, 1e-6);
+}
+
+TEST_P(KeypointPlugin, TexturelessFrameGivesStatusNotCrash) {
+  MAPFUSE_REQUIRE_DATA(dir, "7scenes-redkitchen");
+  const Frame real = test::loadSevenScenes(dir, 100);
+  Frame flat = real;
+  flat.color = ColorImage(640, 480, 128);
+  const auto reg = make();
+  const FeatureSet f = reg->extract(flat);
+  EXPECT_EQ(f.status, RegistrationStatus::kTooFewFeatures);
+  const RegistrationResult r = reg->match(reg->extract(real), f);
+  EXPECT_EQ(r.status, RegistrationStatus::kTooFewFeatures) << toString(r.status);
+  EXPECT_FALSE(r.message.empty());
+}
+
+TEST_P(KeypointPlugin, MissingDepthOrColourGivesStatus) {
+  MAPFUSE_REQUIRE_DATA(dir, "7scenes-redkitchen");
+  const Frame real = test::loadSevenScenes(dir, 100);
+  Frame no_depth = real;
+  no_depth.depth = DepthImage(640, 480, 0.f);
+  const auto reg = make();
+  EXPECT_EQ(reg->extract(no_depth).status, RegistrationStatus::kTooFewFeatures);
+  no_depth.depth = DepthImage();
+  EXPECT_EQ(reg->extract(no_depth).status, RegistrationStatus::kNoDepth);
+  Frame no_color = real;
+  no_color.color = ColorImage();
+  EXPECT_EQ(reg->registerFrames(real, no_color).status, RegistrationStatus::kInvalidInput);
+  Frame bad = real;
+  bad.intrinsics.fx = 0;
+  EXPECT_THROW(reg->extract(bad), InputError);
+}
+
+INSTANTIATE_TEST_SUITE_P(AllRegistered, KeypointPlugin, ::testing::ValuesIn(keypointTypes()),
+                         [](const auto& info) { return info.param; });
+
+TEST(KeypointRegistration, RegistersTheThreeOpenCvPlugins) {
+  EXPECT_EQ(keypointTypes(), (std::vector<std::string>{"akaze", "orb", "sift"}));
+}
+
+TEST(KeypointRegistration, DefaultsArePinned) {
+  const registration::OrbParams p;
+  EXPECT_EQ(p.max_features, 1000);
+  EXPECT_EQ(p.frontend.matcher, registration::MatcherKind::kBruteForce);
+  EXPECT_TRUE(p.frontend.cross_check);
+  EXPECT_DOUBLE_EQ(p.frontend.ransac.inlier_threshold_m, 0.03);
+  EXPECT_EQ(p.validate(), "");
+}
+
+TEST(KeypointRegistration, MatcherIsChosenByNameAndUnknownNamesFail) {
+  PluginRegistry registry;
+  registration::registerBuiltins(registry);
+  const Config cfg = Config::fromString("{type: orb, params: {matcher: flann}}");
+  auto reg = registry.of<KeypointRegistration>().create(cfg, parseStageSpec(cfg, cfg.root(), "t"));
+  ASSERT_NE(reg, nullptr);
+  const Config bad = Config::fromString("{type: orb, params: {matcher: kdtree}}");
+  EXPECT_THROW(
+      registry.of<KeypointRegistration>().create(bad, parseStageSpec(bad, bad.root(), "t")),
+      ConfigError);
+}
+
+TEST(KeypointRegistration, FlannMatcherAlsoRecoversMotion) {
+  MAPFUSE_REQUIRE_DATA(dir, "7scenes-redkitchen");
+  const Frame target = test::loadSevenScenes(dir, 100), source = test::loadSevenScenes(dir, 105);
+  for (const char* type : {"orb", "sift"}) {
+    PluginRegistry registry;
+    registration::registerBuiltins(registry);
+    const Config cfg = Config::fromString(std::string("{type: ") + type +
+                                          ", params: {matcher: flann, cross_check: false}}");
+    auto reg =
+        registry.of<KeypointRegistration>().create(cfg, parseStageSpec(cfg, cfg.root(), "t"));
+    const RegistrationResult r = reg->registerFrames(target, source);
+    ASSERT_TRUE(r.ok()) << type << ": " << toString(r.status);
+    const auto [dt, dr] =
+        test::poseError(r.T_target_source, test::relativeGroundTruth(target, source));
+    EXPECT_LT(dt, 0.03) << type;
+    EXPECT_LT(dr, 2.0) << type;
+  }
+}
+
+TEST(KeypointRegistration, PriorGateDropsMatchesThatDisagree) {
+  MAPFUSE_REQUIRE_DATA(dir, "7scenes-redkitchen");
+  const Frame target = test::loadSevenScenes(dir, 100), source = test::loadSevenScenes(dir, 105);
+  registration::OrbParams p;
+  p.frontend.prior_gate_m = 0.05;
+  const registration::OrbRegistration reg(p);
+  const FeatureSet t = reg.extract(target), s = reg.extract(source);
+  const RegistrationResult free = reg.match(t, s);
+  const RegistrationResult gated = reg.match(t, s, test::relativeGroundTruth(target, source));
+  ASSERT_TRUE(gated.ok());
+  EXPECT_LT(gated.matches, free.matches);
+  Eigen::Isometry3d wrong = Eigen::Isometry3d::Identity();
+  wrong.translation() = Eigen::Vector3d(1.0, 0, 0);
+  EXPECT_EQ(reg.match(t, s, wrong).status, RegistrationStatus::kTooFewMatches);
+}
+
+}  // namespace
+}  // namespace mapfuse
