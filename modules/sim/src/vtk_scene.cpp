@@ -1,5 +1,9 @@
 #include "vtk_scene.hpp"
 
+#include <chrono>
+#include <cstdlib>
+#include <thread>
+
 #include <vtkCellArray.h>
 #include <vtkFloatArray.h>
 #include <vtkImageData.h>
@@ -88,7 +92,13 @@ vtkSmartPointer<vtkActor> makeActor(const Surface& s) {
 }
 
 void requireDisplay(const char* what) {
-  const std::string reason = render::offscreenUnavailableReason();
+  // A loaded X server (Xvfb shared by parallel test runs) may refuse a connection now and then:
+  // try a few times before giving up.
+  std::string reason = render::offscreenUnavailableReason();
+  for (int attempt = 0; attempt < 4 && !reason.empty() && std::getenv("DISPLAY"); ++attempt) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(250));
+    reason = render::offscreenUnavailableReason();
+  }
   if (!reason.empty())
     throw UnavailableError(std::string(what) + " needs off-screen OpenGL: " + reason +
                            " (e.g. `xvfb-run -a mapfuse simulate ...`)");

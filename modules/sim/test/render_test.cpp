@@ -140,10 +140,30 @@ TEST_F(SimRender, DepthIsConsistentWithGroundTruthPoses) {
   }
 }
 
-TEST(SimRenderer, RobotsInViewCoverTheirBoxes) {
+/// One renderer of the room for the tests below (building one takes a second or two).
+class SimRenderer : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    if (!render::offscreenUnavailableReason().empty()) return;
+    scene_ = new Scene(resolveLayout(roomScene({"noise=false"})));
+    renderer_ = new SceneRenderer(*scene_);
+  }
+  static void TearDownTestSuite() {
+    delete renderer_;
+    delete scene_;
+    renderer_ = nullptr;
+    scene_ = nullptr;
+  }
+  static Scene* scene_;
+  static SceneRenderer* renderer_;
+};
+Scene* SimRenderer::scene_ = nullptr;
+SceneRenderer* SimRenderer::renderer_ = nullptr;
+
+TEST_F(SimRenderer, RobotsInViewCoverTheirBoxes) {
   MAPFUSE_REQUIRE_DISPLAY();
-  const Scene scene = resolveLayout(roomScene({"noise=false"}));
-  SceneRenderer renderer(scene);
+  const Scene& scene = *scene_;
+  SceneRenderer& renderer = *renderer_;
   const SceneMotion motion(scene);
   int checked = 0;
   for (int f : {0, 30, 60}) {
@@ -186,10 +206,10 @@ TEST(SimRenderer, RobotsInViewCoverTheirBoxes) {
   EXPECT_EQ(checked, 6);
 }
 
-TEST(SimRenderer, SecondMeetingIsVisible) {
+TEST_F(SimRenderer, SecondMeetingIsVisible) {
   MAPFUSE_REQUIRE_DISPLAY();
-  const Scene scene = resolveLayout(roomScene({"noise=false"}));
-  SceneRenderer renderer(scene);
+  const Scene& scene = *scene_;
+  SceneRenderer& renderer = *renderer_;
   const SceneMotion motion(scene);
   const int last = scene.frameCount() - 1;
   for (int f : {last - 60, last}) {
