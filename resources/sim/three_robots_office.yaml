@@ -8,9 +8,9 @@ room:
   size_m: [9.0, 6.0]
   height_m: 2.8
   floor: carpet
-  walls: plain
+  walls: concrete
   ceiling: plain
-  wall_color: [0.9, 0.9, 0.86]
+  wall_color: [0.8, 0.79, 0.74]
   floor_color: [0.45, 0.5, 0.55]
 lights:
   - {position_m: [-3.0, 0.0, 2.6], intensity: 0.45}
