@@ -31,6 +31,15 @@ mapfuse_add_module(NAME graph
     test/pose_graph_error_test.cpp
   TEST_DEPS ${graph_test_deps})
 
+# CHOLMOD (SuiteSparse, which Ceres uses too) for the chordal initialisation's sparse solves.
+find_path(MAPFUSE_CHOLMOD_INCLUDE_DIR cholmod.h PATH_SUFFIXES suitesparse)
+find_library(MAPFUSE_CHOLMOD_LIBRARY cholmod)
+if(MAPFUSE_CHOLMOD_INCLUDE_DIR AND MAPFUSE_CHOLMOD_LIBRARY)
+  target_include_directories(mapfuse_graph SYSTEM PRIVATE ${MAPFUSE_CHOLMOD_INCLUDE_DIR})
+  target_link_libraries(mapfuse_graph PRIVATE ${MAPFUSE_CHOLMOD_LIBRARY})
+  target_compile_definitions(mapfuse_graph PRIVATE MAPFUSE_GRAPH_HAVE_CHOLMOD=1)
+endif()
+
 # GCC 12 reports a false -Warray-bounds inside Eigen's Umeyama, instantiated through the ICP that
 # pcl::registration::ELCH constructs by default.
 set_source_files_properties(src/optimizer_pcl_elch.cpp PROPERTIES COMPILE_OPTIONS -Wno-array-bounds)

@@ -4,6 +4,9 @@
 
 #include <Eigen/SVD>
 #include <Eigen/SparseCholesky>
+#if MAPFUSE_GRAPH_HAVE_CHOLMOD
+#include <Eigen/CholmodSupport>
+#endif
 
 #include "mapfuse/graph/se_sync_objective.hpp"
 #include "optimizer_index.hpp"
@@ -43,11 +46,18 @@ Eigen::Matrix3d projectToSO3(const Eigen::Matrix3d& M) {
 }
 
 /// Solves H X = B (H symmetric positive definite, sparse); false when the factorisation fails.
+/// CHOLMOD's supernodal Cholesky when available (about 3x faster than Eigen's simplicial LDLT on
+/// sphere2500's 7500x7500 rotation system, whose factor fills in heavily).
 bool solveSpd(const SparseMatrix& H, const Eigen::MatrixXd& B, Eigen::MatrixXd* X) {
-  Eigen::SimplicialLDLT<SparseMatrix> ldlt(H);
-  if (ldlt.info() != Eigen::Success) return false;
-  *X = ldlt.solve(B);
-  return ldlt.info() == Eigen::Success && X->allFinite();
+#if MAPFUSE_GRAPH_HAVE_CHOLMOD
+  Eigen::CholmodSupernodalLLT<SparseMatrix, Eigen::Lower> chol;
+#else
+  Eigen::SimplicialLDLT<SparseMatrix> chol;
+#endif
+  chol.compute(H);
+  if (chol.info() != Eigen::Success) return false;
+  *X = chol.solve(B);
+  return chol.info() == Eigen::Success && X->allFinite();
 }
 
 /// Step 1. X_i = R_iᵀ: its column k is row k of R_i, the unknown of the k-th sub-problem, whose

@@ -7,6 +7,7 @@
 #include <ceres/problem.h>
 #include <ceres/solver.h>
 
+#include "mapfuse/core/log.hpp"
 #include "mapfuse/graph/optimizer_init.hpp"
 #include "optimizer_index.hpp"
 #include "pose_graph_error_ceres.hpp"
@@ -157,6 +158,13 @@ void CeresOptimizer::doOptimize(PoseGraph& graph, OptimizeResult& r) const {
   ceres::Solver::Summary summary;
   if (!ig.edges.empty()) ceres::Solve(solverOptions(p_), &problem, &summary);
   r.solve_ms = msSince(t0);
+  if (!ig.edges.empty()) {
+    logger().debug("ceres optimizer:\n{}", summary.FullReport());
+    for (const auto& it : summary.iterations)
+      logger().debug("  iteration {:3d}  cost {:.9g}  change {:.3g}  step {:.3g}  linear {:.1f} ms",
+                     it.iteration, 2 * it.cost, 2 * it.cost_change, it.step_norm,
+                     1e3 * it.step_solver_time_in_seconds);
+  }
 
   r.iterations = summary.iterations.empty() ? 0 : static_cast<int>(summary.iterations.size()) - 1;
   r.converged = summary.termination_type == ceres::CONVERGENCE || ig.edges.empty();

@@ -56,7 +56,8 @@ TEST(CeresOptimizer, EveryInitialisationReachesTheSameOptimum) {
   std::vector<double> finals;
   for (const char* init : {"odometry", "chordal", "spanning_tree"}) {
     PoseGraph g = s.graph;
-    const OptimizeResult r = make("ceres", std::string("{init: ") + init + "}")->optimize(g);
+    const OptimizeResult r =
+        make("ceres", std::string("{function_tolerance: 1e-12, init: ") + init + "}")->optimize(g);
     EXPECT_TRUE(r.converged) << init << ": " << r.termination;
     EXPECT_EQ(toString(r.init), std::string(init));
     finals.push_back(r.final_cost.chi2);

@@ -21,7 +21,7 @@ struct CeresOptimizerParams {
   TrustRegion trust_region = TrustRegion::kLevenbergMarquardt;
   int threads = 1;
   int max_iterations = 100;
-  double function_tolerance = 1e-6;
+  double function_tolerance = 1e-4;
   double gradient_tolerance = 1e-10;
   double parameter_tolerance = 1e-8;
   bool keep_input_if_better = true;
@@ -59,7 +59,9 @@ struct CeresOptimizerParams {
     v.param("threads", threads, "", "Threads for Jacobian evaluation and linear algebra.");
     v.param("max_iterations", max_iterations, "", "Maximum trust-region iterations.");
     v.param("function_tolerance", function_tolerance, "",
-            "Stop when the relative cost decrease of a step is below this.");
+            "Stop when the relative cost decrease of a step is below this (1e-4: from a chordal "
+            "start the last digits of chi2 are statistically meaningless and cost one sparse "
+            "factorisation each).");
     v.param("gradient_tolerance", gradient_tolerance, "",
             "Stop when the max-norm of the projected gradient is below this.");
     v.param("parameter_tolerance", parameter_tolerance, "",
