@@ -66,3 +66,6 @@ endif()
 if(TARGET mapfuse_render AND TARGET mapfuse_io)
   target_link_libraries(mapfuse PRIVATE mapfuse::render mapfuse::io)  # `mapfuse render`
 endif()
+if(TARGET mapfuse_graph AND TARGET mapfuse_io)
+  target_link_libraries(mapfuse PRIVATE mapfuse::graph mapfuse::io)  # `mapfuse optimize`, `bench pgo`
+endif()
