@@ -66,6 +66,14 @@ endif()
 if(TARGET mapfuse_render AND TARGET mapfuse_io)
   target_link_libraries(mapfuse PRIVATE mapfuse::render mapfuse::io)  # `mapfuse render`
 endif()
+if(TARGET mapfuse_registration)
+  # `mapfuse bench gicp` (reads depth PNGs with OpenCV); Open3D only as an optional engine.
+  target_link_libraries(mapfuse PRIVATE mapfuse::registration opencv_imgcodecs)
+  if(TARGET mapfuse_bench_open3d)
+    target_link_libraries(mapfuse PRIVATE mapfuse_bench_open3d)
+    target_compile_definitions(mapfuse PRIVATE MAPFUSE_HAVE_OPEN3D_BENCH=1)
+  endif()
+endif()
 if(TARGET mapfuse_graph AND TARGET mapfuse_io)
   target_link_libraries(mapfuse PRIVATE mapfuse::graph mapfuse::io)  # `mapfuse optimize`, `bench pgo`
 endif()

@@ -24,6 +24,8 @@ double msSince(std::chrono::steady_clock::time_point start) {
 
 std::string FastGicpParams::validate() const {
   if (covariance_window < 1 || covariance_window > 5) return "covariance_window must be in 1..5";
+  if (!(covariance_spacing_voxels >= 0.5 && covariance_spacing_voxels <= 4))
+    return "covariance_spacing_voxels must be in [0.5, 4]";
   if (!(plane_epsilon > 0 && plane_epsilon <= 1)) return "plane_epsilon must be in (0, 1]";
   if (!(max_correspondence_m > 0)) return "max_correspondence_m must be > 0";
   if (association_window < 0 || association_window > 5) return "association_window must be in 0..5";
@@ -42,8 +44,10 @@ std::shared_ptr<const RefinerFrameData> FastGicpRefiner::doPrepare(
     const Frame& frame, RegistrationStatus& status) const {
   auto data = std::make_shared<FastGicpFrame>();
   data->grid = detail::voxelizeDepth(frame.depth, frame.intrinsics, p_.cloud);
-  detail::computeGridCovariances(data->grid, p_.covariance_window, 3.0f,
-                                 static_cast<float>(p_.plane_epsilon));
+  detail::computeGridCovariances(
+      data->grid, p_.covariance_window,
+      static_cast<float>(1.5 * p_.covariance_window * p_.covariance_spacing_voxels),
+      static_cast<float>(p_.plane_epsilon), static_cast<float>(p_.covariance_spacing_voxels));
   data->points = data->grid.points.size();
   status = static_cast<int>(data->points) >= p_.cloud.min_points ? RegistrationStatus::kOk
                                                                  : RegistrationStatus::kNoDepth;

@@ -29,13 +29,17 @@ void accumulateRange(const GridCloud& target, const GridCloud& source, const Eig
     in_block = 0;
   };
   const std::size_t step = static_cast<std::size_t>(o.source_step);
+  const float a = 1.0f - target.plane_epsilon;
   for (std::size_t i = begin; i < end; i += step) {
     const Eigen::Vector3f pt = R * source.points[i] + t;
     float d2;
     const std::int32_t j = associateProjective(target, pt, o.window, o.max_d2, d2);
     if (j < 0) continue;
     const auto ju = static_cast<std::size_t>(j);
-    const Eigen::Matrix3f C = target.covariances[ju] + R * source.covariances[i] * R.transpose();
+    // C_q + R C_p R^T with C = I - a n n^T (a = 1 - eps; n = 0 where there is no plane).
+    const Eigen::Vector3f nq = target.normals[ju], np = R * source.normals[i];
+    const Eigen::Matrix3f C =
+        Eigen::Matrix3f::Identity() * 2.0f - a * (nq * nq.transpose() + np * np.transpose());
     const Eigen::Matrix3f M = C.inverse();
     const Eigen::Vector3f r = target.points[ju] - pt;
     const Eigen::Vector3f Mr = M * r;

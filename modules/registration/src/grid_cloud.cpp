@@ -50,6 +50,12 @@ class VoxelTable {
   std::vector<std::int32_t> values_;
 };
 
+/// floor() without the libm call (x86-64 baseline has no SSE4.1 round instruction).
+inline int fastFloor(float x) {
+  const int i = static_cast<int>(x);
+  return x < static_cast<float>(i) ? i - 1 : i;
+}
+
 /// Unit eigenvector of the smallest eigenvalue of a symmetric positive semi-definite A.
 /// adj(A) has eigenvalues (λ2λ3, λ1λ3, λ1λ2) on the same eigenvectors, so for a surface patch
 /// (λ1 << λ2) its largest column is already the normal; two power steps sharpen it by
@@ -87,7 +93,7 @@ GridCloud voxelizeDepth(const DepthImage& depth, const Intrinsics& K, const Dept
   VoxelTable table(32768);
   std::uint64_t last_key = ~0ull;  // neighbouring pixels mostly share a voxel
   std::int32_t last_id = -1;
-  std::vector<Eigen::Vector3f> sums;
+  std::vector<Eigen::Vector3f>& sums = c.points;  // sums first, centroids at the end
   std::vector<int> counts;
   sums.reserve(c.grid.size() / 4);
   counts.reserve(c.grid.size() / 4);
@@ -100,9 +106,9 @@ GridCloud voxelizeDepth(const DepthImage& depth, const Intrinsics& K, const Dept
       const float z = row[u];
       if (!(z >= zmin && z <= zmax)) continue;  // also rejects NaN
       const Eigen::Vector3f q((static_cast<float>(u) - c.cx) * ifx * z, y_over_z * z, z);
-      const auto ix = static_cast<std::int64_t>(std::floor(q.x() * inv_voxel)) + (1 << 20);
-      const auto iy = static_cast<std::int64_t>(std::floor(q.y() * inv_voxel)) + (1 << 20);
-      const auto iz = static_cast<std::int64_t>(std::floor(q.z() * inv_voxel)) + (1 << 20);
+      const auto ix = static_cast<std::int64_t>(fastFloor(q.x() * inv_voxel)) + (1 << 20);
+      const auto iy = static_cast<std::int64_t>(fastFloor(q.y() * inv_voxel)) + (1 << 20);
+      const auto iz = static_cast<std::int64_t>(fastFloor(q.z() * inv_voxel)) + (1 << 20);
       const std::uint64_t key = (static_cast<std::uint64_t>(ix) << 42) |
                                 (static_cast<std::uint64_t>(iy) << 21) |
                                 static_cast<std::uint64_t>(iz);
@@ -126,21 +132,21 @@ GridCloud voxelizeDepth(const DepthImage& depth, const Intrinsics& K, const Dept
   return c;
 }
 
-void computeGridCovariances(GridCloud& cloud, int window, float gate_voxels, float plane_epsilon) {
+void computeGridCovariances(GridCloud& cloud, int window, float gate_voxels, float plane_epsilon,
+                            float spacing_voxels) {
   const std::size_t n = cloud.points.size();
-  cloud.covariances.resize(n);
+  cloud.plane_epsilon = plane_epsilon;
   cloud.normals.resize(n);
   const float inv_voxel = 1.0f / cloud.voxel_m;
   const float gate2 = gate_voxels * gate_voxels;
   for (std::size_t i = 0; i < n; ++i) {
     const Eigen::Vector3f& c = cloud.points[i];
     int cu, cv;
-    cloud.covariances[i].setIdentity();
-    cloud.normals[i] = -c.normalized();
+    cloud.normals[i].setZero();
     if (!cloud.cellOf(c, cu, cv)) continue;
     // Grid spacing of about one voxel at this depth, so the samples are distinct voxels.
-    const int step = std::max(
-        1, static_cast<int>(std::lround(cloud.voxel_m * cloud.fx / (c.z() * cloud.stride))));
+    const int step = std::max(1, static_cast<int>(std::lround(spacing_voxels * cloud.voxel_m *
+                                                              cloud.fx / (c.z() * cloud.stride))));
     // Sums in voxel units about the centre keep float precise.
     Eigen::Vector3f s = Eigen::Vector3f::Zero();
     Eigen::Matrix3f ss = Eigen::Matrix3f::Zero();
@@ -170,9 +176,6 @@ void computeGridCovariances(GridCloud& cloud, int window, float gate_voxels, flo
     if (!normal.allFinite() || normal.squaredNorm() < 0.5f) continue;
     if (normal.dot(c) > 0.f) normal = -normal;
     cloud.normals[i] = normal;
-    // Eigenvalues (eps, 1, 1) on the eigenvectors (n, t1, t2): I - (1 - eps) n n^T.
-    cloud.covariances[i] =
-        Eigen::Matrix3f::Identity() - (1.0f - plane_epsilon) * normal * normal.transpose();
   }
 }
 
@@ -190,6 +193,7 @@ Matrix6d pointToPlaneInformation(const GridCloud& target, const GridCloud& sourc
     const std::int32_t j = associateProjective(target, pt, window, inlier_m * inlier_m, d2);
     if (j < 0) continue;
     const Eigen::Vector3f& n = target.normals[static_cast<std::size_t>(j)];
+    if (n.squaredNorm() < 0.5f) continue;  // no plane there
     // Residual e = n^T (T p - q); with T·Exp(δ), δ = (ρ, φ): de/dρ = (R^T n)^T,
     // de/dφ = (p × R^T n)^T.
     const Eigen::Vector3d ns = (R.transpose() * n).cast<double>();

@@ -19,14 +19,21 @@
 namespace mapfuse::registration::detail {
 
 struct GridCloud {
-  std::vector<Eigen::Vector3f> points;       ///< voxel centroids, camera frame, m
-  std::vector<Eigen::Matrix3f> covariances;  ///< plane-regularised, unit scale (GICP)
-  std::vector<Eigen::Vector3f> normals;      ///< unit, towards the camera
+  std::vector<Eigen::Vector3f> points;  ///< voxel centroids, camera frame, m
+  /// Unit, towards the camera; zero where the neighbourhood gives no plane. The GICP covariance
+  /// of point i is I - (1 - plane_epsilon) n n^T (see covariance()), so only normals are stored.
+  std::vector<Eigen::Vector3f> normals;
+  float plane_epsilon = 1e-3f;
   int grid_w = 0, grid_h = 0, stride = 1;
   std::vector<std::int32_t> grid;  ///< grid_w * grid_h point indices, -1 for none
   float fx = 0, fy = 0, cx = 0, cy = 0;
   float voxel_m = 0.02f;
 
+  /// Plane-regularised covariance (Segal 2009): eigenvalues (eps, 1, 1), identity without a normal.
+  Eigen::Matrix3f covariance(std::size_t i) const {
+    return Eigen::Matrix3f::Identity() -
+           (1.0f - plane_epsilon) * normals[i] * normals[i].transpose();
+  }
   std::int32_t cell(int cu, int cv) const {
     return grid[static_cast<std::size_t>(cv) * grid_w + cu];
   }
@@ -48,8 +55,10 @@ GridCloud voxelizeDepth(const DepthImage& depth, const Intrinsics& K, const Dept
 /// Covariance of each point from its image-grid neighbourhood: the voxels met at (2w+1)^2 grid
 /// samples spaced about one voxel apart at the point's depth, within `gate_voxels` voxels in 3D.
 /// Regularised as in GICP (Segal 2009): eigenvalues replaced by (1, 1, plane_epsilon); normals
-/// are the smallest eigenvector. Points with fewer than 5 neighbours get the identity.
-void computeGridCovariances(GridCloud& cloud, int window, float gate_voxels, float plane_epsilon);
+/// are the smallest eigenvector. Points with fewer than 5 neighbours get no normal (identity).
+/// `spacing_voxels` is the distance between grid samples in voxels at the point's depth.
+void computeGridCovariances(GridCloud& cloud, int window, float gate_voxels, float plane_epsilon,
+                            float spacing_voxels = 1.0f);
 
 /// The nearest point of `target` among the voxels in the (2w+1)^2 grid cells around the
 /// projection of p (target frame); -1 when none is within sqrt(max_d2). d2 gets its distance^2.

@@ -53,9 +53,10 @@ TEST(FastGicpKernels, VoxelizationKeepsOneCentroidPerVoxel) {
   // Covariances are plane-regularised: eigenvalues (eps, 1, 1) and unit normals.
   for (std::size_t i = 0; i < c.points.size(); i += 97) {
     const Eigen::Vector3f ev =
-        Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f>(c.covariances[i]).eigenvalues();
+        Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f>(c.covariance(i)).eigenvalues();
     EXPECT_NEAR(ev(2), 1.0f, 1e-3f);
-    EXPECT_NEAR(c.normals[i].norm(), 1.0f, 1e-4f);
+    const float norm = c.normals[i].norm();  // unit, or zero where there is no plane
+    EXPECT_TRUE(std::abs(norm - 1.0f) < 1e-4f || norm == 0.0f) << norm;
   }
 }
 

@@ -15,22 +15,25 @@ namespace mapfuse::registration {
 
 struct FastGicpParams {
   DepthCloudParams cloud;
-  int covariance_window = 2;    ///< (2w+1)^2 grid samples, about a voxel apart, per covariance
-  double plane_epsilon = 1e-3;  ///< GICP regulariser: covariance eigenvalues (1, 1, eps)
-  double max_correspondence_m = 0.1;      ///< pairs farther apart are ignored
-  int association_window = 1;             ///< search (2w+1)^2 grid cells around each projection
-  int coarse_source_step = 4;             ///< coarse level uses every n-th source point; 1 = none
-  int max_iterations = 30;                ///< Gauss-Newton iterations per level
-  double translation_tolerance_m = 1e-4;  ///< converged when the update moves less ...
-  double rotation_tolerance_rad = 1e-4;   ///< ... and turns less than this
-  double inlier_distance_m = 0.02;        ///< pairs this close count for fitness and RMSE
-  int threads = 1;                        ///< threads for the linearisation (deterministic)
+  int covariance_window = 2;  ///< (2w+1)^2 grid samples, about a voxel apart, per covariance
+  double covariance_spacing_voxels = 1.0;  ///< distance between those samples, voxels
+  double plane_epsilon = 1e-3;             ///< GICP regulariser: covariance eigenvalues (1, 1, eps)
+  double max_correspondence_m = 0.1;       ///< pairs farther apart are ignored
+  int association_window = 1;              ///< search (2w+1)^2 grid cells around each projection
+  int coarse_source_step = 4;              ///< coarse level uses every n-th source point; 1 = none
+  int max_iterations = 30;                 ///< Gauss-Newton iterations per level
+  double translation_tolerance_m = 1e-4;   ///< converged when the update moves less ...
+  double rotation_tolerance_rad = 1e-4;    ///< ... and turns less than this
+  double inlier_distance_m = 0.02;         ///< pairs this close count for fitness and RMSE
+  int threads = 1;                         ///< threads for the linearisation (deterministic)
 
   template <class V>
   void visit(V& v) {
     cloud.visit(v);
     v.param("covariance_window", covariance_window, "cells",
             "Half size w of the (2w+1)^2 grid neighbourhood of each covariance.");
+    v.param("covariance_spacing_voxels", covariance_spacing_voxels, "voxels",
+            "Spacing of the covariance samples at the point's depth.");
     v.param("plane_epsilon", plane_epsilon, "",
             "Smallest covariance eigenvalue (GICP regulariser).");
     v.param("max_correspondence_m", max_correspondence_m, "m", "Ignore pairs farther apart.");
