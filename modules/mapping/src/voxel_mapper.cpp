@@ -31,9 +31,10 @@ struct KeyedPoint {
   std::array<std::uint8_t, 3> rgb;
 };
 
-/// Colour sums are 32-bit and offset sums float: past this count a voxel's sums are halved, so
-/// they neither overflow nor lose precision (the mean then weights recent points a bit more).
-constexpr std::uint32_t kMaxCount = 1u << 16;
+/// Colour sums have 21 bits per channel and offset sums are float: past this count a voxel's
+/// sums are halved, so they neither overflow nor lose precision (the mean then weights recent
+/// points a bit more; at 1 cm a voxel receives a few points per frame).
+constexpr std::uint32_t kMaxCount = 1u << 13;
 
 /// floor() for |x| < 2^31 without a libm call (x86-64 before SSE4.1 has no rounding instruction).
 inline std::int64_t fastFloor(float x) {
@@ -144,23 +145,14 @@ void VoxelMapper::doIntegrate(const Frame& frame, const Eigen::Isometry3d& T_wor
         vox.sum_dx *= 0.5f;
         vox.sum_dy *= 0.5f;
         vox.sum_dz *= 0.5f;
-        vox.sum_r /= 2;
-        vox.sum_g /= 2;
-        vox.sum_b /= 2;
+        vox.rgb = detail::halveColor(vox.rgb);
       }
       ++vox.count;
       vox.sum_dx += p.fx;
       vox.sum_dy += p.fy;
       vox.sum_dz += p.fz;
-      if (latest) {
-        vox.sum_r = p.rgb[0];
-        vox.sum_g = p.rgb[1];
-        vox.sum_b = p.rgb[2];
-      } else {
-        vox.sum_r += p.rgb[0];
-        vox.sum_g += p.rgb[1];
-        vox.sum_b += p.rgb[2];
-      }
+      const std::uint64_t rgb = detail::packColor(p.rgb[0], p.rgb[1], p.rgb[2]);
+      vox.rgb = latest ? rgb : vox.rgb + rgb;
     }
   }
   ++m.stats.frames_integrated;
@@ -191,9 +183,10 @@ PointCloudRGB VoxelMapper::doExtractPointCloud() const {
   cloud.reserve(kept.size());
   const double leaf = params_.leaf_size_m;
   const bool latest = params_.color_mode == ColorMode::kLatest;
-  auto channel = [&](std::uint32_t sum, std::uint32_t count) {
+  auto channel = [&](const detail::Voxel& v, int c) {
+    const std::uint32_t sum = detail::colorChannel(v.rgb, c);
     if (latest) return static_cast<std::uint8_t>(sum);
-    return static_cast<std::uint8_t>(std::min<std::uint32_t>(255, (sum + count / 2) / count));
+    return static_cast<std::uint8_t>(std::min<std::uint32_t>(255, (sum + v.count / 2) / v.count));
   };
   for (const auto& [key, v] : kept) {
     std::int64_t ix, iy, iz;
@@ -202,8 +195,7 @@ PointCloudRGB VoxelMapper::doExtractPointCloud() const {
     cloud.points.emplace_back(static_cast<float>((ix + v->sum_dx / n) * leaf),
                               static_cast<float>((iy + v->sum_dy / n) * leaf),
                               static_cast<float>((iz + v->sum_dz / n) * leaf));
-    cloud.colors.push_back(
-        {channel(v->sum_r, v->count), channel(v->sum_g, v->count), channel(v->sum_b, v->count)});
+    cloud.colors.push_back({channel(*v, 0), channel(*v, 1), channel(*v, 2)});
   }
   return cloud;
 }

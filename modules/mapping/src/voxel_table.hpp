@@ -1,8 +1,10 @@
 #pragma once
-// Open-addressing hash table (linear probing, power-of-two capacity, load ≤ 3/4) from packed voxel
-// keys to voxel accumulators. One slot is 40 bytes and holds key and sums, so a lookup touches one
-// cache line, and there is no per-voxel allocation (std::unordered_map: one node of ~64 bytes
-// plus a bucket pointer per voxel). voxel_bench compares the two.
+// Open-addressing hash table (linear probing, power-of-two capacity, load <= 3/4) from packed voxel
+// keys to voxel accumulators. A slot is 32 bytes and holds key and sums, so a lookup touches one
+// cache line and there is no per-voxel allocation. On one frame (cache-resident) it is as fast
+// as std::unordered_map (voxel_bench); on a whole replay it needs 32-85 bytes per voxel where
+// std::unordered_map needs a ~56-byte node plus a bucket pointer, and page faults, not lookups,
+// dominated until the table moved to huge pages.
 #include <algorithm>
 #include <cstddef>
 #include <cstdint>
@@ -39,14 +41,33 @@ inline void unpackKey(std::uint64_t key, std::int64_t& x, std::int64_t& y, std::
   z = static_cast<std::int64_t>(key & kKeyMask) - kKeyOffset;
 }
 
-/// What one voxel accumulates. Offsets are relative to the voxel's minimum corner, in voxel
-/// units ([0, 1) per point), so float keeps its precision anywhere in the ±10 km range.
+/// Colour sums of the three channels in one word, 21 bits each (R low, then G, then B), so
+/// adding a colour is one integer add. Holds up to 8224 points of 255 per channel.
+constexpr int kColorBits = 21;
+inline std::uint64_t packColor(std::uint8_t r, std::uint8_t g, std::uint8_t b) {
+  return std::uint64_t{r} | (std::uint64_t{g} << kColorBits) | (std::uint64_t{b} << 2 * kColorBits);
+}
+inline std::uint32_t colorChannel(std::uint64_t packed, int c) {
+  return static_cast<std::uint32_t>((packed >> (c * kColorBits)) & ((1u << kColorBits) - 1));
+}
+/// Halves each channel sum (the bit each channel would receive from the next is masked off).
+inline std::uint64_t halveColor(std::uint64_t packed) {
+  constexpr std::uint64_t kCarry = (std::uint64_t{1} << (kColorBits - 1)) |
+                                   (std::uint64_t{1} << (2 * kColorBits - 1)) |
+                                   (std::uint64_t{1} << (3 * kColorBits - 1));
+  return (packed >> 1) & ~kCarry;
+}
+
+/// What one voxel accumulates: 32 bytes, so slots never straddle a cache line. Offsets are
+/// relative to the voxel's minimum corner, in voxel units ([0, 1) per point), so float keeps its
+/// precision anywhere in the ±10 km range.
 struct Voxel {
   std::uint64_t key = kEmptyKey;
   float sum_dx = 0.f, sum_dy = 0.f, sum_dz = 0.f;
   std::uint32_t count = 0;
-  std::uint32_t sum_r = 0, sum_g = 0, sum_b = 0;  ///< or the latest colour in "latest" mode
+  std::uint64_t rgb = 0;  ///< packColor sums, or the latest colour in "latest" mode
 };
+static_assert(sizeof(Voxel) == 32, "one voxel slot should be 32 bytes");
 
 /// A zero-initialised array of empty slots. Large tables ask for transparent huge pages: a map of
 /// millions of voxels spans hundreds of MB, and with 4 KiB pages nearly every lookup would also
@@ -57,7 +78,7 @@ class SlotArray {
   explicit SlotArray(std::size_t n) : size_(n) {
     constexpr std::size_t kHuge = std::size_t{2} << 20;
     std::size_t bytes = n * sizeof(Voxel);
-    const std::size_t align = bytes >= kHuge ? kHuge : alignof(std::max_align_t);
+    const std::size_t align = bytes >= kHuge ? kHuge : 64;  // slots never straddle lines
     bytes = (bytes + align - 1) / align * align;
     void* p = std::aligned_alloc(align, bytes);
     if (!p) throw std::bad_alloc();

@@ -253,6 +253,20 @@ TEST(VoxelMapper, RepeatedFrameDoesNotGrowTheMap) {
   EXPECT_TRUE(mapper.extractPointCloud().empty());
 }
 
+TEST(VoxelMapper, LongAccumulationKeepsCentroidsAndColours) {
+  // 25 points per voxel per frame: 400 frames pass the count at which sums are halved.
+  VoxelMapper mapper(leaf(0.05));
+  for (int i = 0; i < 400; ++i)
+    mapper.integrate(planeFrame(1.0f, {255, 254, 3}), translation(0, 0, 0.025));
+  const auto cloud = mapper.extractPointCloud();
+  ASSERT_EQ(cloud.size(), 32u);
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    EXPECT_NEAR(cloud.points[i].x(), 0.05 * static_cast<int>(i / 4) + 0.025, 1e-5);
+    EXPECT_NEAR(cloud.points[i].z(), 1.025, 1e-5);
+    EXPECT_EQ(cloud.colors[i], (std::array<std::uint8_t, 3>{255, 254, 3}));
+  }
+}
+
 TEST(VoxelMapper, ColorModes) {
   VoxelMapper mean(leaf(0.05));
   auto latest_params = leaf(0.05);
