@@ -25,7 +25,7 @@ struct PclLumParams {
   InitMode init = InitMode::kOdometry;
   int max_iterations = 20;
   double convergence_threshold = 1e-4;
-  int max_nodes = 400;
+  int max_nodes = 200;
 
   template <class V>
   void visit(V& v) {
