@@ -9,7 +9,9 @@
 
 #include "fast_gicp_kernels.hpp"
 #include "grid_cloud.hpp"
+#include "mapfuse/registration/builtins.hpp"
 #include "mapfuse/registration/fast_gicp.hpp"
+#include "mapfuse/registration/keypoint_registration.hpp"
 
 namespace {
 
@@ -17,10 +19,14 @@ using namespace mapfuse;
 using namespace mapfuse::registration;
 namespace detail = mapfuse::registration::detail;
 
-Frame loadDepth(int index) {
+std::string dataDir() {
   const char* env = std::getenv("MAPFUSE_DATA");
-  const std::string dir =
-      std::string(env && *env ? env : MAPFUSE_DEFAULT_DATA_DIR) + "/7scenes-redkitchen/";
+  return std::string(env && *env ? env : MAPFUSE_DEFAULT_DATA_DIR) + "/7scenes-redkitchen/";
+}
+
+/// Depth (and colour, RGB) of one 7-Scenes frame.
+Frame loadDepth(int index) {
+  const std::string dir = dataDir();
   char name[64];
   std::snprintf(name, sizeof(name), "frame-%06d.depth.png", index);
   const cv::Mat mm = cv::imread(dir + name, cv::IMREAD_UNCHANGED);
@@ -35,6 +41,13 @@ Frame loadDepth(int index) {
       const auto d = mm.at<std::uint16_t>(v, u);
       f.depth.at(u, v) = (d == 0 || d == 65535) ? 0.f : d * 1e-3f;
     }
+  std::snprintf(name, sizeof(name), "frame-%06d.color.jpg", index);
+  const cv::Mat bgr = cv::imread(dir + name, cv::IMREAD_COLOR);
+  if (bgr.empty()) return f;
+  f.color = ColorImage(bgr.cols, bgr.rows);
+  for (int v = 0; v < bgr.rows; ++v)
+    for (int u = 0; u < bgr.cols; ++u)
+      for (int c = 0; c < 3; ++c) f.color.at(u, v, c) = bgr.at<cv::Vec3b>(v, u)[2 - c];
   return f;
 }
 
@@ -142,6 +155,38 @@ void BM_FastGicpFromDepth(benchmark::State& state) {
   state.counters["gn_iterations"] = iterations;
 }
 BENCHMARK(BM_FastGicpFromDepth)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
+
+/// The per-frame SLAM front-end against a cached keyframe: features + matching + RANSAC of the
+/// new frame (keypoint plugin by index: akaze, orb, sift), then fast_gicp prepared + refined.
+void BM_FrontEndPerFrame(benchmark::State& state) {
+  if (!haveData(state)) return;
+  PluginRegistry registry;
+  registerBuiltins(registry);
+  const auto types = registry.of<KeypointRegistration>().types();
+  const auto reg =
+      registry.of<KeypointRegistration>().create(types[static_cast<std::size_t>(state.range(0))]);
+  const FastGicpRefiner refiner(FastGicpParams{});
+  const FeatureSet kf = reg->extract(pair().target);
+  const RefinerFrame kf_cloud = refiner.prepare(pair().target);
+  double features = 0, matching = 0, ransac = 0, refine = 0;
+  for (auto _ : state) {
+    const RegistrationResult k = reg->match(kf, reg->extract(pair().source));
+    const RegistrationResult r =
+        refiner.refine(kf_cloud, refiner.prepare(pair().source),
+                       k.ok() ? k.T_target_source : Eigen::Isometry3d::Identity());
+    features += k.time.features_ms;
+    matching += k.time.matching_ms;
+    ransac += k.time.ransac_ms;
+    refine += r.time.total_ms();
+  }
+  state.SetLabel(types[static_cast<std::size_t>(state.range(0))]);
+  const double n = static_cast<double>(state.iterations());
+  state.counters["features_ms"] = features / n;
+  state.counters["matching_ms"] = matching / n;
+  state.counters["ransac_ms"] = ransac / n;
+  state.counters["refine_ms"] = refine / n;
+}
+BENCHMARK(BM_FrontEndPerFrame)->DenseRange(0, 2)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

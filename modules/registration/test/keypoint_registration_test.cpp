@@ -114,7 +114,7 @@ TEST(KeypointRegistration, DefaultsArePinned) {
   const registration::OrbParams p;
   EXPECT_EQ(p.max_features, 1000);
   EXPECT_EQ(p.frontend.matcher, registration::MatcherKind::kBruteForce);
-  EXPECT_TRUE(p.frontend.cross_check);
+  EXPECT_FALSE(p.frontend.cross_check);  // the ratio test + RANSAC suffice; half the matching time
   EXPECT_DOUBLE_EQ(p.frontend.ransac.inlier_threshold_m, 0.03);
   EXPECT_EQ(p.validate(), "");
 }
@@ -138,7 +138,7 @@ TEST(KeypointRegistration, FlannMatcherAlsoRecoversMotion) {
     PluginRegistry registry;
     registration::registerBuiltins(registry);
     const Config cfg = Config::fromString(std::string("{type: ") + type +
-                                          ", params: {matcher: flann, cross_check: false}}");
+                                          ", params: {matcher: flann, cross_check: true}}");
     auto reg =
         registry.of<KeypointRegistration>().create(cfg, parseStageSpec(cfg, cfg.root(), "t"));
     const RegistrationResult r = reg->registerFrames(target, source);
