@@ -1,10 +1,12 @@
 # The two set-up commands: `make demo` and `make test`. Each installs missing Debian packages,
 # configures (Release) and builds into build/, then runs. Plain `make` only builds.
+# Xvfb runs with -noreset: by default it resets when its last client leaves and refuses
+# connections meanwhile, which made VTK tests running in parallel abort.
 BUILD ?= build
 JOBS ?= $(shell nproc)
 CMAKE_FLAGS ?=
 DEMO_OUT ?= out/demo
-XVFB := $(shell command -v xvfb-run >/dev/null 2>&1 && echo "xvfb-run -a -s '-screen 0 1280x1024x24'")
+XVFB := $(shell command -v xvfb-run >/dev/null 2>&1 && echo "xvfb-run -a -s '-screen 0 1280x1024x24 -noreset'")
 
 .PHONY: all build deps configure demo test format check-format clean
 

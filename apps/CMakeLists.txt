@@ -57,23 +57,18 @@ target_compile_definitions(mapfuse PRIVATE MAPFUSE_VERSION="${PROJECT_VERSION}")
 set_target_properties(mapfuse PROPERTIES INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
 mapfuse_target_warnings(mapfuse)
 install(TARGETS mapfuse RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-if(TARGET mapfuse_eval AND TARGET mapfuse_io)
-  target_link_libraries(mapfuse PRIVATE mapfuse::eval mapfuse::io)  # `mapfuse eval`
-endif()
-if(TARGET mapfuse_sim)
-  target_link_libraries(mapfuse PRIVATE mapfuse::sim)  # `mapfuse simulate`
-endif()
-if(TARGET mapfuse_render AND TARGET mapfuse_io)
-  target_link_libraries(mapfuse PRIVATE mapfuse::render mapfuse::io)  # `mapfuse render`
-endif()
+# Every module reaches the program through mapfuse::pipeline; the commands below need a little more.
 if(TARGET mapfuse_registration)
-  # `mapfuse bench gicp` (reads depth PNGs with OpenCV); Open3D only as an optional engine.
-  target_link_libraries(mapfuse PRIVATE mapfuse::registration opencv_imgcodecs)
+  # `mapfuse bench gicp` reads depth PNGs with OpenCV; Open3D only as an optional engine.
+  target_link_libraries(mapfuse PRIVATE opencv_imgcodecs)
   if(TARGET mapfuse_bench_open3d)
     target_link_libraries(mapfuse PRIVATE mapfuse_bench_open3d)
     target_compile_definitions(mapfuse PRIVATE MAPFUSE_HAVE_OPEN3D_BENCH=1)
   endif()
 endif()
-if(TARGET mapfuse_graph AND TARGET mapfuse_io)
-  target_link_libraries(mapfuse PRIVATE mapfuse::graph mapfuse::io)  # `mapfuse optimize`, `bench pgo`
+if(TARGET mapfuse_sim)
+  target_link_libraries(mapfuse PRIVATE mapfuse::sim)  # `mapfuse simulate`
+endif()
+if(TARGET mapfuse_bench_open3d_odometry)  # `mapfuse bench frontend`: Open3D RGB-D odometry engine
+  target_link_libraries(mapfuse PRIVATE mapfuse_bench_open3d_odometry)
 endif()

@@ -10,7 +10,6 @@
 #include <nlohmann/json.hpp>
 
 #include "cli.hpp"
-#include "mapfuse/graph/builtins.hpp"
 #include "mapfuse/graph/optimizer.hpp"
 #include "mapfuse/io/g2o.hpp"
 
@@ -50,16 +49,8 @@ std::unique_ptr<graph::Optimizer> makeOptimizer(Context& ctx, const OptimizeArgs
   YAML::Emitter out;
   out << YAML::Flow << params;
   const Config cfg = Config::fromString(out.c_str(), "<command line>");
-  // The optimizers are built in; register them here when the program's registry does not have
-  // them yet.
-  static PluginRegistry local;
-  PluginRegistry* registry = &ctx.registry;
-  if (!ctx.registry.of<graph::Optimizer>().has("ceres")) {
-    if (!local.of<graph::Optimizer>().has("ceres")) graph::registerBuiltins(local);
-    registry = &local;
-  }
-  return registry->of<graph::Optimizer>().create(cfg,
-                                                 StageSpec{a.optimizer, cfg.root(), cfg.root()});
+  return ctx.registry.of<graph::Optimizer>().create(cfg,
+                                                    StageSpec{a.optimizer, cfg.root(), cfg.root()});
 }
 
 nlohmann::json costJson(const graph::GraphCost& c) {

@@ -49,10 +49,28 @@ TEST(Cli, DescribeListsStageTypesWithParameters) {
   EXPECT_NE(runMapfuse("describe no_such_type").exit_code, 0);
 }
 
+/// A one-frame TUM RGB-D folder from the real TUM frame in the shared data ("" when absent).
+std::string makeTumFolder(const fs::path& dir) {
+  const fs::path frames = dataPath("rgbd-single-frames/other_formats");
+  if (frames.empty()) return "";
+  fs::create_directories(dir / "rgb");
+  fs::create_directories(dir / "depth");
+  fs::copy_file(frames / "TUM_color.png", dir / "rgb" / "1.000000.png");
+  fs::copy_file(frames / "TUM_depth.png", dir / "depth" / "1.000000.png");
+  writeText(dir / "rgb.txt", "# color images\n1.000000 rgb/1.000000.png\n");
+  writeText(dir / "depth.txt", "# depth maps\n1.000000 depth/1.000000.png\n");
+  return dir.string();
+}
+
 TEST(Cli, ShippedPipelinesValidate) {
+  TempDir dir;
+  const std::string tum = makeTumFolder(dir / "tum");  // for pipelines/slam_tum.yaml
   for (const auto& e : fs::directory_iterator(sourceDir() / "pipelines")) {
     if (e.path().extension() != ".yaml") continue;
-    const auto r = runMapfuse("validate " + e.path().string());
+    const auto r = runMapfuse("validate " + e.path().string() +
+                              (e.path().stem().string().find("tum") == std::string::npos
+                                   ? ""
+                                   : " --set robots.0.grabber.params.path=" + tum));
     EXPECT_EQ(r.exit_code, 0) << e.path() << "\n" << r.output;
   }
 }
@@ -211,6 +229,51 @@ TEST(Cli, FullKitchenReplayAtOneCentimetre) {
     EXPECT_GE(map_lo, lo[a] - 4.5) << "axis " << a;  // nothing beyond the depth range (4 m)
     EXPECT_LE(map_hi, hi[a] + 4.5) << "axis " << a;
   }
+}
+
+TEST(Cli, TruncatedG2oIsNamedAndNothingIsWritten) {
+  MAPFUSE_REQUIRE_DATA(grid, "g2o/tinyGrid3D.g2o");
+  TempDir dir;
+  std::ifstream in(grid);
+  std::string text((std::istreambuf_iterator<char>(in)), {});
+  const std::string cut = text.substr(0, text.size() / 2);  // ends in the middle of a line
+  writeText(dir / "cut.g2o", cut.substr(0, cut.rfind(' ')));
+  const auto r =
+      runMapfuse("optimize " + (dir / "cut.g2o").string() + " -o " + (dir / "out.g2o").string());
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.output.find("cut.g2o:"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir / "out.g2o"));
+  // The whole file optimizes.
+  const auto ok = runMapfuse("optimize " + grid.string() + " -o " + (dir / "out.g2o").string());
+  EXPECT_EQ(ok.exit_code, 0) << ok.output;
+  EXPECT_TRUE(fs::exists(dir / "out.g2o"));
+}
+
+TEST(Cli, RenderWritesAPngOrExplainsXvfb) {
+  TempDir dir;
+  // A small coloured cloud in ASCII PLY, written here.
+  std::string ply =
+      "ply\nformat ascii 1.0\nelement vertex 400\nproperty float x\nproperty float y\n"
+      "property float z\nproperty uchar red\nproperty uchar green\nproperty uchar blue\n"
+      "end_header\n";
+  for (int i = 0; i < 20; ++i)
+    for (int j = 0; j < 20; ++j)
+      ply += std::to_string(i * 0.05) + " " + std::to_string(j * 0.05) + " 0 200 30 30\n";
+  writeText(dir / "map.ply", ply);
+  const std::string cmd =
+      "render " + (dir / "map.ply").string() + " --view top -o " + (dir / "top.png").string();
+  if (std::getenv("DISPLAY") == nullptr) {
+    const auto r = runMapfuse(cmd);
+    EXPECT_NE(r.exit_code, 0);
+    EXPECT_NE(r.output.find("xvfb-run"), std::string::npos) << r.output;
+    return;
+  }
+  const auto r = runMapfuse(cmd);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_GT(fs::file_size(dir / "top.png"), 1000u);
+  const auto unset = runMapfuse("render " + (dir / "map.ply").string() + " -o " +
+                                (dir / "x.png").string() + " --view sideways");
+  EXPECT_NE(unset.exit_code, 0);
 }
 
 }  // namespace

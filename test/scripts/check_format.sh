@@ -4,11 +4,11 @@ set -euo pipefail
 cd "$1"
 files=$(git ls-files '*.cpp' '*.hpp' '*.h')
 [ -n "$files" ] || { echo "no C++ files tracked"; exit 1; }
-if ! echo "$files" | xargs clang-format --dry-run --Werror 2>format.log; then
-  grep 'warning:' format.log | sed 's/: warning.*//' | sort -u | head -50
+log=$(mktemp)
+trap 'rm -f "$log"' EXIT
+if ! echo "$files" | xargs clang-format --dry-run --Werror >"$log" 2>&1; then
+  grep -E '(warning|error):' "$log" | sed -E 's/:[0-9]+:[0-9]+: (warning|error):.*//' | sort -u | head -50 || true
   echo "clang-format: the files above are not formatted; run 'make format'"
-  rm -f format.log
   exit 1
 fi
-rm -f format.log
 echo "clang-format: $(echo "$files" | wc -l) files formatted"

@@ -15,9 +15,9 @@ namespace mapfuse {
 /// What a mapper reports about itself (for report.json).
 struct MapStats {
   std::size_t frames_integrated = 0;
-  std::size_t points_inserted = 0;   ///< valid depth pixels turned into points
-  std::size_t cells = 0;             ///< occupied voxels (or octree leaves, mesh vertices)
-  std::size_t memory_bytes = 0;      ///< approximate memory held by the map
+  std::size_t points_inserted = 0;  ///< valid depth pixels turned into points
+  std::size_t cells = 0;            ///< occupied voxels (or octree leaves, mesh vertices)
+  std::size_t memory_bytes = 0;     ///< approximate memory held by the map
 };
 
 class Mapper {

@@ -28,7 +28,7 @@ struct KeypointFrontEndParams {
   // --- matching ---
   MatcherKind matcher = MatcherKind::kBruteForce;
   double ratio = 0.8;         ///< Lowe's ratio test (best / second best); 1 disables it
-  bool cross_check = false;  ///< keep only mutual best matches (doubles the matching time)
+  bool cross_check = false;   ///< keep only mutual best matches (doubles the matching time)
   double prior_gate_m = 0.0;  ///< with a prior: drop matches farther apart than this; 0 = off
   // --- RANSAC ---
   RansacParams ransac;
