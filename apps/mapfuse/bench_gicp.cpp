@@ -6,11 +6,13 @@
 // registration), i.e. their cloud creation is free.
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <functional>
 #include <iostream>
+#include <limits>
 #include <map>
 #include <sstream>
 
@@ -21,6 +23,7 @@
 
 #include "cli.hpp"
 #include "mapfuse/core/error.hpp"
+#include "mapfuse/core/progress.hpp"
 #include "mapfuse/core/se3.hpp"
 #include "mapfuse/registration/fast_gicp.hpp"
 #include "mapfuse/registration/gicp.hpp"
@@ -41,13 +44,33 @@ struct BenchOptions {
   int repetitions = 15;
   std::vector<std::string> engines{"fast_gicp", "pcl_gicp", "open3d_gicp"};
   bool json = false;
+  // --sequence mode: every stride-th frame i of a 7-Scenes-style folder against i + gap.
+  std::string sequence;
+  std::vector<int> gaps{1, 5};
+  int stride = 1;
+  int first = 0, last = -1;  ///< frame indices; last -1 = the last frame in the folder
+  double max_translation_error_m = 0.05;
+  double max_rotation_error_deg = 2.0;
 };
 
 struct EngineRun {
   double ms = 0.0;
   int iterations = -1;  ///< -1 when the engine does not report it
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  /// What the engine says about its own result (Open3D reports no convergence: kOk when it
+  /// found correspondences, kTooFewPoints otherwise).
+  RegistrationStatus status = RegistrationStatus::kOk;
+  bool converged = true;
 };
+
+/// Every engine this build can run, in table order.
+std::vector<std::string> knownEngines() {
+  std::vector<std::string> names{"fast_gicp", "pcl_gicp", "pcl_icp"};
+#if defined(MAPFUSE_HAVE_OPEN3D_BENCH)
+  names.push_back("open3d_gicp");
+#endif
+  return names;
+}
 
 Frame readDepthFrame(const std::string& path, const BenchOptions& o) {
   const cv::Mat raw = cv::imread(path, cv::IMREAD_UNCHANGED);
@@ -101,9 +124,15 @@ double msSince(std::chrono::steady_clock::time_point t0) {
 
 using Engine = std::function<EngineRun()>;
 
+/// Builds the engines named in `wanted` (all known ones when empty) for one frame pair; the
+/// frames must outlive the engines.
 std::map<std::string, Engine> makeEngines(const Frame& target, const Frame& source,
-                                          const BenchOptions& o) {
+                                          const BenchOptions& o,
+                                          const std::vector<std::string>& wanted = {}) {
   std::map<std::string, Engine> engines;
+  const auto want = [&wanted](const char* name) {
+    return wanted.empty() || std::find(wanted.begin(), wanted.end(), name) != wanted.end();
+  };
   registration::DepthCloudParams cloud;
   cloud.voxel_m = o.voxel_m;
   const Eigen::Isometry3d guess = Eigen::Isometry3d::Identity();
@@ -111,45 +140,56 @@ std::map<std::string, Engine> makeEngines(const Frame& target, const Frame& sour
   registration::FastGicpParams fp;
   fp.cloud = cloud;
   fp.threads = o.threads;
-  auto fast = std::make_shared<registration::FastGicpRefiner>(fp);
-  engines["fast_gicp"] = [fast, &target, &source, guess] {
-    const auto t0 = std::chrono::steady_clock::now();
-    const RegistrationResult r = fast->refine(target, source, guess);  // from the depth images
-    return EngineRun{msSince(t0), r.iterations, r.T_target_source};
-  };
+  if (want("fast_gicp")) {
+    auto fast = std::make_shared<registration::FastGicpRefiner>(fp);
+    engines["fast_gicp"] = [fast, &target, &source, guess] {
+      const auto t0 = std::chrono::steady_clock::now();
+      const RegistrationResult r = fast->refine(target, source, guess);  // from the depth images
+      return EngineRun{msSince(t0), r.iterations, r.T_target_source, r.status, r.converged};
+    };
+  }
 
   registration::GicpParams gp;
   gp.cloud = cloud;
   gp.max_iterations = 200;  // let PCL converge: the accuracy reference
-  auto pcl = std::make_shared<registration::GicpRefiner>(gp);
-  auto pcl_t = std::make_shared<RefinerFrame>(pcl->prepare(target));
-  auto pcl_s = std::make_shared<RefinerFrame>(pcl->prepare(source));
-  engines["pcl_gicp"] = [pcl, pcl_t, pcl_s, guess] {
-    const RegistrationResult r = pcl->refine(*pcl_t, *pcl_s, guess);
-    return EngineRun{r.time.refine_ms, r.iterations, r.T_target_source};  // align() only
-  };
+  if (want("pcl_gicp")) {
+    auto pcl = std::make_shared<registration::GicpRefiner>(gp);
+    auto pcl_t = std::make_shared<RefinerFrame>(pcl->prepare(target));
+    auto pcl_s = std::make_shared<RefinerFrame>(pcl->prepare(source));
+    engines["pcl_gicp"] = [pcl, pcl_t, pcl_s, guess] {
+      const RegistrationResult r = pcl->refine(*pcl_t, *pcl_s, guess);
+      return EngineRun{r.time.refine_ms, r.iterations, r.T_target_source, r.status,
+                       r.converged};  // align() only
+    };
+  }
 
   registration::IcpParams ip;
   ip.cloud = cloud;
-  auto icp = std::make_shared<registration::IcpRefiner>(ip);
-  auto icp_t = std::make_shared<RefinerFrame>(icp->prepare(target));
-  auto icp_s = std::make_shared<RefinerFrame>(icp->prepare(source));
-  engines["pcl_icp"] = [icp, icp_t, icp_s, guess] {
-    const RegistrationResult r = icp->refine(*icp_t, *icp_s, guess);
-    return EngineRun{r.time.refine_ms, r.iterations, r.T_target_source};
-  };
+  if (want("pcl_icp")) {
+    auto icp = std::make_shared<registration::IcpRefiner>(ip);
+    auto icp_t = std::make_shared<RefinerFrame>(icp->prepare(target));
+    auto icp_s = std::make_shared<RefinerFrame>(icp->prepare(source));
+    engines["pcl_icp"] = [icp, icp_t, icp_s, guess] {
+      const RegistrationResult r = icp->refine(*icp_t, *icp_s, guess);
+      return EngineRun{r.time.refine_ms, r.iterations, r.T_target_source, r.status, r.converged};
+    };
+  }
 
 #if defined(MAPFUSE_HAVE_OPEN3D_BENCH)
-  auto pts_t = std::make_shared<std::vector<Eigen::Vector3f>>(
-      registration::voxelCloud(target.depth, target.intrinsics, cloud));
-  auto pts_s = std::make_shared<std::vector<Eigen::Vector3f>>(
-      registration::voxelCloud(source.depth, source.intrinsics, cloud));
-  const int threads = o.threads;
-  engines["open3d_gicp"] = [pts_t, pts_s, threads, gp] {
-    const bench::Open3dGicpRun r = bench::open3dGicp(*pts_t, *pts_s, Eigen::Matrix4d::Identity(),
-                                                     gp.max_correspondence_m, 200, threads);
-    return EngineRun{r.ms, -1, Eigen::Isometry3d(r.T_target_source)};
-  };
+  if (want("open3d_gicp")) {
+    auto pts_t = std::make_shared<std::vector<Eigen::Vector3f>>(
+        registration::voxelCloud(target.depth, target.intrinsics, cloud));
+    auto pts_s = std::make_shared<std::vector<Eigen::Vector3f>>(
+        registration::voxelCloud(source.depth, source.intrinsics, cloud));
+    const int threads = o.threads;
+    engines["open3d_gicp"] = [pts_t, pts_s, threads, gp] {
+      const bench::Open3dGicpRun r = bench::open3dGicp(*pts_t, *pts_s, Eigen::Matrix4d::Identity(),
+                                                       gp.max_correspondence_m, 200, threads);
+      return EngineRun{r.ms, -1, Eigen::Isometry3d(r.T_target_source),
+                       r.fitness > 0 ? RegistrationStatus::kOk : RegistrationStatus::kTooFewPoints,
+                       true};
+    };
+  }
 #endif
   return engines;
 }
@@ -165,28 +205,40 @@ struct Summary {
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
 };
 
-void runBench(const BenchOptions& o) {
+void checkCommonOptions(const BenchOptions& o) {
   if (o.intrinsics.size() != 4) throw ConfigError("--intrinsics expects fx,fy,cx,cy");
   if (!(o.depth_scale > 0)) throw ConfigError("--depth-scale must be > 0");
   if (!(o.voxel_m > 0.001)) throw ConfigError("--voxel must be > 0.001 m");
   if (o.threads < 1) throw ConfigError("--threads must be >= 1");
-  if (o.repetitions < 1) throw ConfigError("--repetitions must be >= 1");
-  const Frame target = readDepthFrame(o.target, o), source = readDepthFrame(o.source, o);
-  auto engines = makeEngines(target, source, o);
+}
+
+/// The requested engines this build has, in the order given; open3d_gicp is skipped with a note
+/// when Open3D was not found, any other unknown name is an error.
+std::vector<std::string> selectEngines(const BenchOptions& o) {
+  const std::vector<std::string> known = knownEngines();
   std::vector<std::string> names;
   for (const auto& name : o.engines) {
-    if (!engines.count(name)) {
+    if (std::find(known.begin(), known.end(), name) == known.end()) {
       if (name == "open3d_gicp") {
         std::cerr << "open3d_gicp: this build has no Open3D; skipped\n";
         continue;
       }
-      std::vector<std::string> valid;
-      for (const auto& kv : engines) valid.push_back(kv.first);
-      throw ConfigError("--engines: unknown engine '" + name + "'; valid: " + joinNames(valid));
+      throw ConfigError("--engines: unknown engine '" + name + "'; valid: " + joinNames(known));
     }
-    names.push_back(name);
+    if (std::find(names.begin(), names.end(), name) == names.end()) names.push_back(name);
   }
   if (names.empty()) throw ConfigError("--engines: nothing to run");
+  return names;
+}
+
+void runBench(const BenchOptions& o) {
+  checkCommonOptions(o);
+  if (o.repetitions < 1) throw ConfigError("--repetitions must be >= 1");
+  if (o.source.empty() || o.target.empty())
+    throw ConfigError("bench gicp: give --source and --target, or --sequence");
+  const std::vector<std::string> names = selectEngines(o);
+  const Frame target = readDepthFrame(o.target, o), source = readDepthFrame(o.source, o);
+  auto engines = makeEngines(target, source, o, names);
 
   std::map<std::string, Summary> results;
   for (const auto& name : names) {
@@ -288,13 +340,241 @@ void runBench(const BenchOptions& o) {
   }
 }
 
+// ---- --sequence: failure rate over a whole sequence ----------------------------------------
+
+std::string framePath(const std::string& dir, int index, const char* suffix) {
+  char name[64];
+  std::snprintf(name, sizeof(name), "frame-%06d.%s", index, suffix);
+  return (std::filesystem::path(dir) / name).string();
+}
+
+/// The highest N with "frame-N.depth.png" in dir, or -1.
+int lastFrameIndex(const std::string& dir) {
+  int last = -1;
+  for (const auto& entry : std::filesystem::directory_iterator(dir)) {
+    const std::string name = entry.path().filename().string();
+    int index = -1;
+    char rest[32] = {0};
+    if (std::sscanf(name.c_str(), "frame-%d.%31s", &index, rest) == 2 &&
+        std::string(rest) == "depth.png")
+      last = std::max(last, index);
+  }
+  return last;
+}
+
+/// A 7-Scenes camera-to-world pose; throws IoError naming the file when it is missing or
+/// malformed (a sequence benchmark without ground truth measures nothing).
+Eigen::Isometry3d readPoseFile(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw IoError(path + ": cannot open the ground-truth pose");
+  Eigen::Matrix4d M;
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c)
+      if (!(in >> M(r, c)))
+        throw IoError(path + ": expected 16 numbers (4x4 camera-to-world), entry " +
+                      std::to_string(4 * r + c + 1) + " is missing or not a number");
+  return orthonormalized(Eigen::Isometry3d(M));
+}
+
+/// Nearest-rank percentile (q in [0, 1]) of a non-empty sample.
+double percentile(std::vector<double> v, double q) {
+  std::sort(v.begin(), v.end());
+  const auto rank = static_cast<std::size_t>(std::ceil(q * static_cast<double>(v.size())));
+  return v[std::min(v.size() - 1, rank == 0 ? 0 : rank - 1)];
+}
+
+struct PairOutcome {
+  int target = 0, source = 0;
+  double t_err_m = 0, r_err_deg = 0, ms = 0;
+  int iterations = -1;
+  RegistrationStatus status = RegistrationStatus::kOk;
+  bool converged = true;
+  bool failed = false;
+  std::string reason;  ///< "status:<s>", "not_converged", "error" when failed
+};
+
+void runSequence(const BenchOptions& o) {
+  checkCommonOptions(o);
+  if (!std::filesystem::is_directory(o.sequence))
+    throw IoError(o.sequence + ": --sequence is not a directory");
+  if (o.stride < 1) throw ConfigError("--stride must be >= 1");
+  if (o.gaps.empty()) throw ConfigError("--gaps: give at least one gap, e.g. 1,5");
+  for (const int g : o.gaps)
+    if (g < 1) throw ConfigError("--gaps: every gap must be >= 1 (got " + std::to_string(g) + ")");
+  if (!(o.max_translation_error_m > 0)) throw ConfigError("--max-translation-error must be > 0");
+  if (!(o.max_rotation_error_deg > 0)) throw ConfigError("--max-rotation-error-deg must be > 0");
+  const std::vector<std::string> names = selectEngines(o);
+  const int available = lastFrameIndex(o.sequence);
+  if (available < 0) throw IoError(o.sequence + ": no frame-XXXXXX.depth.png files");
+  const int last = o.last < 0 ? available : o.last;
+  if (o.first < 0 || last < o.first)
+    throw ConfigError("--first/--last: need 0 <= first <= last (got " + std::to_string(o.first) +
+                      ", " + std::to_string(last) + ")");
+  if (last > available)
+    throw ConfigError("--last " + std::to_string(last) + ": the folder ends at frame " +
+                      std::to_string(available));
+
+  std::vector<int> gaps = o.gaps;
+  std::sort(gaps.begin(), gaps.end());
+  gaps.erase(std::unique(gaps.begin(), gaps.end()), gaps.end());
+  std::size_t total_pairs = 0;
+  for (int i = o.first; i <= last; i += o.stride)
+    for (const int g : gaps)
+      if (i + g <= last) ++total_pairs;
+  if (total_pairs == 0) throw ConfigError("--first/--last/--gaps: no frame pair in range");
+
+  // Frames are loaded once and dropped when no later pair needs them (targets advance).
+  std::map<int, std::pair<Frame, Eigen::Isometry3d>> cache;
+  const auto frame = [&](int index) -> const std::pair<Frame, Eigen::Isometry3d>& {
+    auto it = cache.find(index);
+    if (it == cache.end())
+      it = cache
+               .emplace(index,
+                        std::make_pair(readDepthFrame(framePath(o.sequence, index, "depth.png"), o),
+                                       readPoseFile(framePath(o.sequence, index, "pose.txt"))))
+               .first;
+    return it->second;
+  };
+
+  std::map<std::string, std::map<int, std::vector<PairOutcome>>> outcomes;
+  Progress progress("bench gicp sequence", total_pairs);
+  for (int i = o.first; i <= last; i += o.stride) {
+    cache.erase(cache.begin(), cache.lower_bound(i));
+    for (const int g : gaps) {
+      if (i + g > last) continue;
+      const auto& [target, pose_t] = frame(i);
+      const auto& [source, pose_s] = frame(i + g);
+      const Eigen::Isometry3d gt = pose_t.inverse() * pose_s;
+      auto engines = makeEngines(target, source, o, names);
+      for (const auto& name : names) {
+        const EngineRun run = engines[name]();
+        PairOutcome p;
+        p.target = i;
+        p.source = i + g;
+        const Eigen::Isometry3d E = gt.inverse() * run.T;
+        p.t_err_m = E.translation().norm();
+        p.r_err_deg = rotationAngle(E) * 180.0 / M_PI;
+        if (!std::isfinite(p.t_err_m) || !std::isfinite(p.r_err_deg)) {
+          p.t_err_m = std::numeric_limits<double>::infinity();
+          p.r_err_deg = 180.0;
+        }
+        p.ms = run.ms;
+        p.iterations = run.iterations;
+        p.status = run.status;
+        p.converged = run.converged;
+        if (run.status != RegistrationStatus::kOk) {
+          p.failed = true;
+          p.reason = std::string("status:") + toString(run.status);
+        } else if (!run.converged) {
+          p.failed = true;
+          p.reason = "not_converged";
+        } else if (p.t_err_m > o.max_translation_error_m ||
+                   p.r_err_deg > o.max_rotation_error_deg) {
+          p.failed = true;
+          p.reason = "error";
+        }
+        outcomes[name][g].push_back(p);
+      }
+      progress.tick();
+    }
+  }
+  progress.finish();
+
+  nlohmann::json j;
+  nlohmann::json& settings = j["settings"];
+  settings["first"] = o.first;
+  settings["last"] = last;
+  settings["stride"] = o.stride;
+  settings["gaps"] = gaps;
+  settings["voxel_m"] = o.voxel_m;
+  settings["threads"] = o.threads;
+  settings["max_translation_error_m"] = o.max_translation_error_m;
+  settings["max_rotation_error_deg"] = o.max_rotation_error_deg;
+  settings["guess"] = "identity";
+  std::ostringstream table;
+  char line[256];
+  std::snprintf(line, sizeof(line), "%-12s %4s %6s %8s %9s %9s %9s %9s %9s %9s %8s\n", "engine",
+                "gap", "pairs", "failures", "fail_rate", "status", "t_med_mm", "t_p95_mm",
+                "r_med_deg", "r_p95_deg", "ms_med");
+  table << line;
+  for (const auto& name : names) {
+    for (const int g : gaps) {
+      const auto& v = outcomes[name][g];
+      std::vector<double> t, r, ms;
+      int failures = 0, status_failures = 0, error_failures = 0;
+      std::map<std::string, int> reasons;
+      nlohmann::json failed = nlohmann::json::array();
+      for (const auto& p : v) {
+        t.push_back(p.t_err_m);
+        r.push_back(p.r_err_deg);
+        ms.push_back(p.ms);
+        if (!p.failed) continue;
+        ++failures;
+        ++reasons[p.reason];
+        (p.reason == "error" ? error_failures : status_failures) += 1;
+        failed.push_back({{"target", p.target},
+                          {"source", p.source},
+                          {"reason", p.reason},
+                          {"translation_error_m", std::isfinite(p.t_err_m) ? p.t_err_m : -1.0},
+                          {"rotation_error_deg", p.r_err_deg}});
+      }
+      if (v.empty()) continue;
+      const double rate = static_cast<double>(failures) / static_cast<double>(v.size());
+      nlohmann::json e;
+      e["pairs"] = v.size();
+      e["failures"] = failures;
+      e["failure_rate"] = rate;
+      e["status_failures"] = status_failures;  // not ok / not converged, as the engine says
+      e["error_failures"] = error_failures;    // ok, but beyond a threshold
+      e["failure_reasons"] = reasons;
+      e["median_translation_error_m"] = median(t);
+      e["p95_translation_error_m"] = percentile(t, 0.95);
+      e["median_rotation_error_deg"] = median(r);
+      e["p95_rotation_error_deg"] = percentile(r, 0.95);
+      e["median_ms"] = median(ms);
+      e["failed_pairs"] = failed;
+      j["sequence"][name]["gap_" + std::to_string(g)] = e;
+      std::snprintf(line, sizeof(line),
+                    "%-12s %4d %6zu %8d %8.2f%% %9d %9.2f %9.2f %9.3f %9.3f %8.2f\n", name.c_str(),
+                    g, v.size(), failures, 100.0 * rate, status_failures, median(t) * 1e3,
+                    percentile(t, 0.95) * 1e3, median(r), percentile(r, 0.95), median(ms));
+      table << line;
+    }
+  }
+  if (o.json) {
+    std::cout << j.dump(2) << "\n";
+  } else {
+    std::cout << "gicp sequence: " << o.sequence << ", frames " << o.first << ".." << last
+              << " every " << o.stride << ", identity guess, voxel " << o.voxel_m << " m, "
+              << o.threads << " thread(s); failure = status not ok, not converged, or error > "
+              << o.max_translation_error_m * 1e3 << " mm / " << o.max_rotation_error_deg
+              << " deg against the ground truth\n"
+              << table.str()
+              << "status = failures the engine reported itself; errors over all pairs; ms as in "
+                 "the pair mode (fast_gicp from depth, PCL align only)\n";
+  }
+}
+
 }  // namespace
 
 void add_bench_gicp(CLI::App& bench, Context& /*ctx*/) {
   auto* cmd = bench.add_subcommand("gicp", "fast_gicp vs PCL / Open3D GICP on two depth images");
   auto o = std::make_shared<BenchOptions>();
-  cmd->add_option("--source", o->source, "Source depth image (16-bit PNG)")->required();
-  cmd->add_option("--target", o->target, "Target depth image (16-bit PNG)")->required();
+  auto* source = cmd->add_option("--source", o->source, "Source depth image (16-bit PNG)");
+  auto* target = cmd->add_option("--target", o->target, "Target depth image (16-bit PNG)");
+  auto* sequence = cmd->add_option(
+      "--sequence", o->sequence,
+      "Folder of frame-XXXXXX.depth.png + .pose.txt: failure rate over every frame pair");
+  sequence->excludes(source)->excludes(target);
+  cmd->add_option("--gaps", o->gaps, "--sequence: frame gaps i -> i+gap (default 1,5)")
+      ->delimiter(',');
+  cmd->add_option("--stride", o->stride, "--sequence: every K-th frame as target");
+  cmd->add_option("--first", o->first, "--sequence: first frame index");
+  cmd->add_option("--last", o->last, "--sequence: last frame index (default: the folder's last)");
+  cmd->add_option("--max-translation-error", o->max_translation_error_m,
+                  "--sequence: failure above this translation error, m");
+  cmd->add_option("--max-rotation-error-deg", o->max_rotation_error_deg,
+                  "--sequence: failure above this rotation error, degrees");
   cmd->add_option("--intrinsics", o->intrinsics, "fx,fy,cx,cy in pixels (default: 7-Scenes)")
       ->delimiter(',')
       ->expected(4);
@@ -305,7 +585,7 @@ void add_bench_gicp(CLI::App& bench, Context& /*ctx*/) {
   cmd->add_option("--engines", o->engines, "fast_gicp, pcl_gicp, pcl_icp, open3d_gicp")
       ->delimiter(',');
   cmd->add_flag("--json", o->json, "Print one JSON object on stdout instead of the table");
-  cmd->callback([o] { runBench(*o); });
+  cmd->callback([o] { o->sequence.empty() ? runBench(*o) : runSequence(*o); });
 }
 
 }  // namespace mapfuse::cli
