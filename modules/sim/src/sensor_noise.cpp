@@ -1,89 +1,148 @@
 #include "mapfuse/sim/sensor_noise.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <vector>
-
-#include <Eigen/Geometry>
 
 namespace mapfuse::sim {
 namespace {
 
-bool isEdge(const DepthImage& d, int u, int v, double jump) {
-  const float z = d.at(u, v);
-  const int du[4] = {1, -1, 0, 0}, dv[4] = {0, 0, 1, -1};
-  for (int k = 0; k < 4; ++k) {
-    const int x = u + du[k], y = v + dv[k];
-    if (x < 0 || y < 0 || x >= d.width() || y >= d.height()) continue;
-    const float n = d.at(x, y);
-    if (!(n > 0) || std::abs(n - z) > jump * z) return true;
+// The sensor model runs on every pixel of every frame (300 k depth and 900 k colour values), so
+// it avoids per-value transcendental calls: normal samples come from an inverse-CDF table
+// indexed by 16 random bits, dropout decisions compare raw random bits with integer thresholds,
+// and the blur is fixed-point. Everything stays deterministic for a generator seed.
+
+constexpr int kNormalBits = 16;
+constexpr std::size_t kNormalSize = std::size_t{1} << kNormalBits;
+
+/// Inverse of the standard normal CDF (Acklam's rational approximation, relative error 1e-9).
+double inverseNormalCdf(double p) {
+  static const double a[] = {-3.969683028665376e+01, 2.209460984245205e+02,  -2.759285104469687e+02,
+                             1.383577518672690e+02,  -3.066479806614716e+01, 2.506628277459239e+00};
+  static const double b[] = {-5.447609879822406e+01, 1.615858368580409e+02, -1.556989798598866e+02,
+                             6.680131188771972e+01, -1.328068155288572e+01};
+  static const double c[] = {-7.784894002430293e-03, -3.223964580411365e-01, -2.400758277161838e+00,
+                             -2.549732539343734e+00, 4.374664141464968e+00,  2.938163982698783e+00};
+  static const double d[] = {7.784695709041462e-03, 3.224671290700398e-01, 2.445134137142996e+00,
+                             3.754408661907416e+00};
+  const double lo = 0.02425;
+  if (p < lo) {
+    const double q = std::sqrt(-2 * std::log(p));
+    return (((((c[0] * q + c[1]) * q + c[2]) * q + c[3]) * q + c[4]) * q + c[5]) /
+           ((((d[0] * q + d[1]) * q + d[2]) * q + d[3]) * q + 1);
   }
-  return false;
+  if (p > 1 - lo) return -inverseNormalCdf(1 - p);
+  const double q = p - 0.5, r = q * q;
+  return (((((a[0] * r + a[1]) * r + a[2]) * r + a[3]) * r + a[4]) * r + a[5]) * q /
+         (((((b[0] * r + b[1]) * r + b[2]) * r + b[3]) * r + b[4]) * r + 1);
 }
 
-/// cos^2 of the angle between the viewing ray and the surface normal at (u, v), from central
-/// differences of the back-projected neighbours; -1 where a neighbour is missing.
-double cosIncidenceSquared(const DepthImage& d, const Intrinsics& K, int u, int v) {
-  if (u < 1 || v < 1 || u + 1 >= d.width() || v + 1 >= d.height()) return -1;
-  const float zl = d.at(u - 1, v), zr = d.at(u + 1, v), zu = d.at(u, v - 1), zd = d.at(u, v + 1);
-  if (!(zl > 0 && zr > 0 && zu > 0 && zd > 0)) return -1;
-  const Eigen::Vector3d dx = K.backProject(u + 1, v, zr) - K.backProject(u - 1, v, zl);
-  const Eigen::Vector3d dy = K.backProject(u, v + 1, zd) - K.backProject(u, v - 1, zu);
-  const Eigen::Vector3d n = dx.cross(dy);
-  // The ray direction: (u - cx) / fx, (v - cy) / fy, 1 (scale-free).
-  const Eigen::Vector3d ray((u - K.cx) / K.fx, (v - K.cy) / K.fy, 1.0);
-  const double dot = n.dot(ray);
-  return dot * dot / (n.squaredNorm() * ray.squaredNorm() + 1e-300);
+/// Standard normal samples at the centres of 2^16 equal-probability bins (|x| <= 4.3).
+const std::vector<float>& normalTable() {
+  static const std::vector<float> table = [] {
+    std::vector<float> t(kNormalSize);
+    for (std::size_t i = 0; i < kNormalSize; ++i)
+      t[i] = static_cast<float>(inverseNormalCdf((i + 0.5) / kNormalSize));
+    return t;
+  }();
+  return table;
 }
 
-std::vector<float> gaussianKernel(double sigma) {
+/// Probability p as a threshold on 32 random bits: P(bits < threshold) = p.
+std::uint64_t threshold32(double p) {
+  return static_cast<std::uint64_t>(std::clamp(p, 0.0, 1.0) * 4294967296.0);
+}
+
+std::vector<int> fixedPointKernel(double sigma, int one) {
   const int r = std::max(1, static_cast<int>(std::ceil(2.5 * sigma)));
-  std::vector<float> k(2 * r + 1);
-  float sum = 0;
-  for (int i = -r; i <= r; ++i) sum += k[i + r] = std::exp(-0.5f * i * i / float(sigma * sigma));
-  for (auto& x : k) x /= sum;
-  return k;
+  std::vector<double> k(2 * r + 1);
+  double sum = 0;
+  for (int i = -r; i <= r; ++i) sum += k[i + r] = std::exp(-0.5 * i * i / (sigma * sigma));
+  std::vector<int> out(k.size());
+  int total = 0;
+  for (std::size_t i = 0; i < k.size(); ++i)
+    total += out[i] = static_cast<int>(std::lround(k[i] / sum * one));
+  out[r] += one - total;  // weights sum to exactly `one`
+  return out;
 }
 
 }  // namespace
 
 void applyDepthRange(DepthImage& depth, double min_m, double max_m) {
   float* p = depth.data();
+  const float lo = static_cast<float>(min_m), hi = static_cast<float>(max_m);
   for (std::size_t i = 0; i < depth.pixelCount(); ++i)
-    if (!(p[i] >= min_m && p[i] <= max_m)) p[i] = 0.0f;
+    if (!(p[i] >= lo && p[i] <= hi)) p[i] = 0.0f;
 }
 
 void applyDepthNoise(DepthImage& depth, const Intrinsics& K, const NoiseParams& p, NoiseRng& rng) {
   if (!p.enabled) return;
+  const int W = depth.width(), H = depth.height();
   const DepthImage exact = depth;  // decisions are taken on the exact image
+  const float* normal = normalTable().data();
   const double grazing = p.grazing_angle_deg * M_PI / 180.0;
-  const double cos2_grazing = std::cos(grazing) * std::cos(grazing);
-  for (int v = 0; v < depth.height(); ++v) {
-    for (int u = 0; u < depth.width(); ++u) {
-      float& z = depth.at(u, v);
+  const float cos2_grazing = static_cast<float>(std::cos(grazing) * std::cos(grazing));
+  const std::uint64_t random_thr = threshold32(p.random_dropout);
+  const std::uint64_t edge_thr = threshold32(p.edge_dropout) >> 16;  // on 16 bits
+  const float jump = static_cast<float>(p.edge_jump_m);
+  const float ifx = static_cast<float>(1.0 / K.fx), ify = static_cast<float>(1.0 / K.fy);
+  const float cx = static_cast<float>(K.cx), cy = static_cast<float>(K.cy);
+  const double bf = p.baseline_focal_px_m, step = p.disparity_step_px;
+  const double bf_step = step > 0 ? bf / step : 0.0;
+  for (int v = 0; v < H; ++v) {
+    const float* e = exact.row(v);
+    const float* up = v > 0 ? exact.row(v - 1) : nullptr;
+    const float* down = v + 1 < H ? exact.row(v + 1) : nullptr;
+    float* out = depth.row(v);
+    const float yn = (v - cy) * ify;
+    for (int u = 0; u < W; ++u) {
+      const float z = e[u];
       if (!(z > 0)) continue;
-      if (rng.uniform() < p.random_dropout ||
-          (isEdge(exact, u, v, p.edge_jump_m) && rng.uniform() < p.edge_dropout)) {
-        z = 0;
+      const std::uint64_t r = rng.next();
+      if ((r & 0xFFFFFFFFull) < random_thr) {
+        out[u] = 0;
         continue;
       }
-      const double c2 = cosIncidenceSquared(exact, K, u, v);
-      if (c2 >= 0 && c2 < cos2_grazing) {
-        const double angle = std::acos(std::sqrt(c2));
-        // Certain loss at 90 degrees, rising linearly from the threshold.
-        const double drop = (angle - grazing) / (0.5 * M_PI - grazing + 1e-9);
-        if (rng.uniform() < drop) {
-          z = 0;
-          continue;
+      // Depth edge: a 4-neighbour inside the image that is missing or jumps by more than jump * z.
+      const float zl = u > 0 ? e[u - 1] : z, zr = u + 1 < W ? e[u + 1] : z;
+      const float zu = up ? up[u] : z, zd = down ? down[u] : z;
+      const float lim = jump * z;
+      const bool edge = !(zl > 0) || !(zr > 0) || !(zu > 0) || !(zd > 0) ||
+                        std::abs(zl - z) > lim || std::abs(zr - z) > lim ||
+                        std::abs(zu - z) > lim || std::abs(zd - z) > lim;
+      if (edge && (r >> 48) < edge_thr) {
+        out[u] = 0;
+        continue;
+      }
+      // Angle of incidence from central differences of the back-projected neighbours.
+      if (u > 0 && v > 0 && u + 1 < W && v + 1 < H && zl > 0 && zr > 0 && zu > 0 && zd > 0) {
+        const float xl = (u - 1 - cx) * ifx, xr = (u + 1 - cx) * ifx, xc = (u - cx) * ifx;
+        const float yu = (v - 1 - cy) * ify, yd = (v + 1 - cy) * ify;
+        const float dx0 = xr * zr - xl * zl, dx1 = yn * (zr - zl), dx2 = zr - zl;
+        const float dy0 = xc * (zd - zu), dy1 = yd * zd - yu * zu, dy2 = zd - zu;
+        const float n0 = dx1 * dy2 - dx2 * dy1, n1 = dx2 * dy0 - dx0 * dy2,
+                    n2 = dx0 * dy1 - dx1 * dy0;
+        const float dot = n0 * xc + n1 * yn + n2;
+        const float nn = n0 * n0 + n1 * n1 + n2 * n2, rr = xc * xc + yn * yn + 1.0f;
+        // c2 < cos2_grazing  <=>  dot^2 < cos2_grazing * nn * rr (no division)
+        if (dot * dot < cos2_grazing * nn * rr) {
+          const double c2 = nn > 0 ? double(dot) * dot / (double(nn) * rr) : 0.0;
+          const double angle = std::acos(std::sqrt(c2));
+          // Certain loss at 90 degrees, rising linearly from the threshold.
+          const double drop = (angle - grazing) / (0.5 * M_PI - grazing + 1e-9);
+          if (rng.uniform() < drop) {
+            out[u] = 0;
+            continue;
+          }
         }
       }
-      double noisy = z + p.axial_coeff * z * z * rng.normal();
-      if (p.disparity_step_px > 0 && noisy > 0) {
-        const double disparity = p.baseline_focal_px_m / noisy;
-        const double q = std::round(disparity / p.disparity_step_px) * p.disparity_step_px;
-        noisy = q > 0 ? p.baseline_focal_px_m / q : 0.0;
+      double noisy = z + p.axial_coeff * double(z) * z * normal[(r >> 32) & 0xFFFF];
+      if (step > 0 && noisy > 0) {
+        const double k = std::nearbyint(bf_step / noisy);  // disparity in quantisation steps
+        noisy = k > 0 ? bf / (k * step) : 0.0;
       }
-      z = noisy > 0 ? static_cast<float>(noisy) : 0.0f;
+      out[u] = noisy > 0 ? static_cast<float>(noisy) : 0.0f;
     }
   }
 }
@@ -91,41 +150,63 @@ void applyDepthNoise(DepthImage& depth, const Intrinsics& K, const NoiseParams& 
 void applyColorNoise(ColorImage& color, const NoiseParams& p, NoiseRng& rng) {
   if (!p.enabled) return;
   const int w = color.width(), h = color.height();
+  const int stride = w * 3;
+  // Additive noise: round(x + sigma n) = x + round(sigma n) for integer x, so a table of rounded
+  // offsets indexed by 16 random bits gives the same distribution.
+  std::vector<std::int16_t> offsets;
+  if (p.color_sigma > 0) {
+    const float* normal = normalTable().data();
+    offsets.resize(kNormalSize);
+    for (std::size_t i = 0; i < kNormalSize; ++i)
+      offsets[i] = static_cast<std::int16_t>(std::lround(p.color_sigma * normal[i]));
+  }
+  std::vector<int> noise_row(offsets.empty() ? 0 : static_cast<std::size_t>(stride));
+  auto drawRow = [&] {
+    for (int i = 0; i < stride; i += 4) {
+      const std::uint64_t r = rng.next();
+      for (int k = 0; k < 4 && i + k < stride; ++k)
+        noise_row[static_cast<std::size_t>(i + k)] = offsets[(r >> (16 * k)) & 0xFFFF];
+    }
+  };
   if (p.blur_sigma_px > 0) {
-    // Separable Gaussian, rows then columns, with clamped borders.
-    const std::vector<float> k = gaussianKernel(p.blur_sigma_px);
-    const int r = static_cast<int>(k.size() / 2);
-    const int stride = w * 3;
-    std::vector<float> line(static_cast<std::size_t>(w + 2 * r) * 3);
-    std::vector<float> tmp(static_cast<std::size_t>(w) * h * 3);
+    // Separable fixed-point Gaussian (weights sum to 2^12), rows then columns, clamped borders.
+    // The row pass keeps 8 fractional bits in 16-bit values.
+    const std::vector<int> k = fixedPointKernel(p.blur_sigma_px, 1 << 12);
+    const int r = static_cast<int>(k.size() / 2), taps = static_cast<int>(k.size());
+    std::vector<std::uint16_t> line(static_cast<std::size_t>(w + 2 * r) * 3);
+    std::vector<std::uint16_t> tmp(static_cast<std::size_t>(w) * h * 3);
     for (int v = 0; v < h; ++v) {
       const std::uint8_t* src = color.row(v);
       for (int u = -r; u < w + r; ++u)
         for (int c = 0; c < 3; ++c) line[(u + r) * 3 + c] = src[std::clamp(u, 0, w - 1) * 3 + c];
-      float* out = tmp.data() + static_cast<std::size_t>(v) * stride;
+      std::uint16_t* out = tmp.data() + static_cast<std::size_t>(v) * stride;
       for (int i = 0; i < stride; ++i) {
-        float s = 0;
-        for (int j = 0; j <= 2 * r; ++j) s += k[j] * line[i + j * 3];
-        out[i] = s;
+        std::uint32_t s = 0;
+        for (int j = 0; j < taps; ++j) s += static_cast<std::uint32_t>(k[j]) * line[i + j * 3];
+        out[i] = static_cast<std::uint16_t>((s + 8) >> 4);
       }
     }
-    std::vector<const float*> rows(k.size());
+    std::vector<const std::uint16_t*> rows(k.size());
     for (int v = 0; v < h; ++v) {
       std::uint8_t* dst = color.row(v);
-      for (int j = 0; j <= 2 * r; ++j)
+      for (int j = 0; j < taps; ++j)
         rows[j] = tmp.data() + static_cast<std::size_t>(std::clamp(v + j - r, 0, h - 1)) * stride;
+      if (!offsets.empty()) drawRow();
       for (int i = 0; i < stride; ++i) {
-        float s = 0;
-        for (int j = 0; j <= 2 * r; ++j) s += k[j] * rows[j][i];
-        dst[i] = static_cast<std::uint8_t>(std::clamp(s + 0.5f, 0.0f, 255.0f));
+        std::uint32_t s = 0;
+        for (int j = 0; j < taps; ++j) s += static_cast<std::uint32_t>(k[j]) * rows[j][i];
+        int x = static_cast<int>((s + (1u << 19)) >> 20);
+        if (!offsets.empty()) x += noise_row[static_cast<std::size_t>(i)];
+        dst[i] = static_cast<std::uint8_t>(std::clamp(x, 0, 255));
       }
     }
-  }
-  if (p.color_sigma > 0) {
-    std::uint8_t* d = color.data();
-    for (std::size_t i = 0; i < color.pixelCount() * 3; ++i) {
-      const double x = d[i] + p.color_sigma * rng.normal();
-      d[i] = static_cast<std::uint8_t>(std::clamp(std::lround(x), 0L, 255L));
+  } else if (!offsets.empty()) {
+    for (int v = 0; v < h; ++v) {
+      std::uint8_t* dst = color.row(v);
+      drawRow();
+      for (int i = 0; i < stride; ++i)
+        dst[i] = static_cast<std::uint8_t>(
+            std::clamp(dst[i] + noise_row[static_cast<std::size_t>(i)], 0, 255));
     }
   }
 }
