@@ -8,11 +8,17 @@ set(graph_test_deps Ceres::ceres)
 if(TARGET mapfuse_io)
   list(APPEND graph_test_deps mapfuse::io)
 endif()
+if("eval" IN_LIST MAPFUSE_MODULES)  # eval comes after graph: its target does not exist yet
+  list(APPEND graph_test_deps mapfuse::eval)  # keyframe_graph tests: ATE of the builder
+endif()
 
 mapfuse_add_module(NAME graph
   SOURCES
     src/builtins.cpp
     src/chordal.cpp
+    src/graph_builder.cpp
+    src/keyframe_graph.cpp
+    src/loop_closure.cpp
     src/optimizer.cpp
     src/optimizer_ceres.cpp
     src/optimizer_index.cpp
@@ -22,10 +28,12 @@ mapfuse_add_module(NAME graph
     src/pose_graph_error.cpp
     src/pose_graph_error_ceres.cpp
     src/se_sync_objective.cpp
-  PUBLIC_DEPS mapfuse::core
+  PUBLIC_DEPS mapfuse::core mapfuse::registration
   PRIVATE_DEPS Ceres::ceres mapfuse_pcl
   TESTS
     test/chordal_test.cpp
+    test/keyframe_graph_test.cpp
+    test/keyframe_graph_loop_test.cpp
     test/optimizer_data_test.cpp
     test/optimizer_test.cpp
     test/pose_graph_error_test.cpp
@@ -59,4 +67,18 @@ endif()
 if(MAPFUSE_BUILD_TESTS)
   # The tests check the private Ceres adapter against autodiff.
   target_include_directories(mapfuse_graph_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+endif()
+
+# Open3D's RGB-D odometry is a comparison engine of `mapfuse bench frontend` only: a separate small
+# library the app links when Open3D is found, never a dependency of mapfuse_graph.
+if(MAPFUSE_BUILD_BENCHMARKS AND Open3D_FOUND)
+  add_library(mapfuse_bench_open3d_odometry SHARED bench/keyframe_graph_open3d.cpp)
+  target_include_directories(mapfuse_bench_open3d_odometry PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/bench/include)
+  target_link_libraries(mapfuse_bench_open3d_odometry PUBLIC Eigen3::Eigen PRIVATE Open3D::Open3D)
+  target_compile_definitions(mapfuse_bench_open3d_odometry INTERFACE MAPFUSE_HAVE_OPEN3D_ODOMETRY=1)
+  find_package(OpenMP QUIET)
+  if(TARGET OpenMP::OpenMP_CXX)
+    target_link_libraries(mapfuse_bench_open3d_odometry PRIVATE OpenMP::OpenMP_CXX)
+  endif()
+  mapfuse_target_warnings(mapfuse_bench_open3d_odometry)
 endif()

@@ -1,5 +1,6 @@
 #include "mapfuse/graph/builtins.hpp"
 
+#include "mapfuse/graph/keyframe_graph.hpp"
 #include "mapfuse/graph/optimizer_ceres.hpp"
 #include "mapfuse/graph/optimizer_pcl.hpp"
 
@@ -14,6 +15,8 @@ void registerBuiltins(PluginRegistry& registry) {
       "pcl_lum", "PCL's LUM (Lu-Milios) on synthetic correspondences per edge; small graphs only");
   optimizers.add<PclElchOptimizer>(
       "pcl_elch", "PCL's ELCH: distributes each loop closure's error along the graph; heuristic");
+  registry.of<GraphBuilder>().add<KeyframeGraphBuilder>(
+      "keyframe_graph", "Keyframe pose graph: frame-to-keyframe odometry, loop closures, relocalisation");
 }
 
 }  // namespace mapfuse::graph

@@ -1,0 +1,124 @@
+#pragma once
+// Graph builder stage (DESIGN §1.4, interface "graph_builder"): turns one robot's RGB-D frames into
+// its pose graph (paper §III.A, as RGBD-SLAM does). The registration strategies are injected
+// (PCL's setTransformationEstimation pattern), so every stage stays swappable in YAML:
+//
+//   builder->setStages(keypoints, refiner, optimizer);   // required before the first frame
+//   builder->setRobotId(1);
+//   for (each frame) TrackResult r = builder->addFrame(frame);
+//   builder->finish();                                    // last loop-closure pass + optimization
+//   graph(), keyframes(), trajectory(), stats()
+//
+// The public calls are non-virtual (checks, timing) and forward to protected virtual ones.
+#include <cstddef>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "mapfuse/core/frame.hpp"
+#include "mapfuse/core/pose_graph.hpp"
+#include "mapfuse/core/timing.hpp"
+#include "mapfuse/core/trajectory.hpp"
+#include "mapfuse/graph/optimizer.hpp"
+#include "mapfuse/registration/keypoint_registration.hpp"
+#include "mapfuse/registration/refiner.hpp"
+
+namespace mapfuse {
+
+/// What happened to one frame.
+struct TrackResult {
+  enum class Status {
+    kTracked,      ///< registered against the current keyframe
+    kNewKeyframe,  ///< registered, and kept as a new keyframe (node)
+    kLost,         ///< could not be registered against any keyframe; no pose
+    kRelocalised,  ///< odometry failed, but the frame registered against an older keyframe
+    kSkipped,      ///< not usable by itself (no depth, repeated frame, ...); no pose
+  };
+  Status status = Status::kSkipped;
+  std::string reason;  ///< why lost / skipped / relocalised ("too few features", "no depth", ...)
+  /// Current estimate, camera-to-world (valid unless kSkipped / kLost).
+  Eigen::Isometry3d T_world_camera = Eigen::Isometry3d::Identity();
+  /// Set when this frame became a keyframe: its node index.
+  std::optional<std::int64_t> keyframe_index;
+  /// The keyframe this frame's pose is expressed against (valid unless kSkipped / kLost).
+  std::optional<std::int64_t> reference_keyframe;
+
+  bool hasPose() const { return status != Status::kLost && status != Status::kSkipped; }
+};
+/// "tracked", "new_keyframe", "lost", "relocalised", "skipped".
+const char* toString(TrackResult::Status status);
+
+/// Counters and per-stage times of one robot's run, for report.json.
+struct SlamStats {
+  std::size_t frames = 0;     ///< addFrame() calls
+  std::size_t tracked = 0;    ///< frames with a pose (tracked, new keyframe or relocalised)
+  std::size_t keyframes = 0;  ///< nodes of the graph
+  std::size_t loop_closures_proposed = 0;  ///< candidates that went to geometric verification
+  std::size_t loop_closures_accepted = 0;  ///< loop edges in the graph (verified, kept)
+  std::size_t loop_closures_removed =
+      0;                              ///< verified, then removed as inconsistent after optimizing
+  std::size_t tracking_failures = 0;  ///< frames whose odometry against the keyframe failed
+  std::size_t relocalisations = 0;    ///< of those, frames recovered against older keyframes
+  std::size_t lost = 0;               ///< frames left without a pose (status kLost)
+  std::size_t skipped = 0;            ///< frames not usable by themselves (status kSkipped)
+  std::size_t optimizations = 0;      ///< optimizer runs
+  /// Frames lost or skipped, and tracking failures, by reason ("no depth": 3, ...).
+  std::map<std::string, std::size_t> reasons;
+  /// Milliseconds. Per frame: features, matching, ransac, refine (incl. the refiner's
+  /// preprocessing), frontend (their sum), graph (the rest of addFrame but the optimizer:
+  /// keyframes, loop closures, relocalisation), frame (whole addFrame call). Per run of a step:
+  /// loop_closure (one keyframe's search and verification), relocalise, optimize.
+  StageTimes times;
+};
+
+class GraphBuilder {
+ public:
+  static constexpr const char* kInterfaceName = "graph_builder";
+  virtual ~GraphBuilder() = default;
+
+  /// The registration strategies; all three are required (ConfigError otherwise), before the
+  /// first frame (calling it later is a ConfigError too).
+  void setStages(std::unique_ptr<KeypointRegistration> keypoints, std::unique_ptr<Refiner> refiner,
+                 std::unique_ptr<graph::Optimizer> optimizer);
+  /// Robot id of the graph's nodes (default 1). Before the first frame.
+  void setRobotId(int robot_id);
+  int robotId() const { return robot_id_; }
+
+  /// Tracks one frame. Per-frame failures are statuses, never exceptions; throws ConfigError when
+  /// setStages() was not called, InputError for invalid intrinsics.
+  TrackResult addFrame(const Frame& frame);
+  /// Final loop-closure pass over the keyframes and a last optimization. Idempotent.
+  void finish();
+
+  /// Nodes (robot, keyframe index) with their current (optimized) poses, odometry and loop edges.
+  const PoseGraph& graph() const { return doGraph(); }
+  /// The frames kept (colour + depth); keyframes()[i].index == i is node i.
+  const std::vector<Keyframe>& keyframes() const { return doKeyframes(); }
+  /// Every frame that got a pose, camera-to-world, expressed relative to its keyframe so it
+  /// follows the optimized keyframe poses.
+  Trajectory trajectory() const { return doTrajectory(); }
+  SlamStats stats() const { return doStats(); }
+
+ protected:
+  virtual void doSetStages(std::unique_ptr<KeypointRegistration> keypoints,
+                           std::unique_ptr<Refiner> refiner,
+                           std::unique_ptr<graph::Optimizer> optimizer) = 0;
+  virtual TrackResult doAddFrame(const Frame& frame) = 0;
+  virtual void doFinish() = 0;
+  virtual const PoseGraph& doGraph() const = 0;
+  virtual const std::vector<Keyframe>& doKeyframes() const = 0;
+  virtual Trajectory doTrajectory() const = 0;
+  virtual SlamStats doStats() const = 0;
+
+ private:
+  int robot_id_ = 1;
+  bool stages_set_ = false;
+  bool started_ = false;
+};
+
+}  // namespace mapfuse

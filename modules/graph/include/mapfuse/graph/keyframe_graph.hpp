@@ -1,0 +1,216 @@
+#pragma once
+// Graph builder `keyframe_graph` (issue 3 item 3, paper §III.A): RGBD-SLAM-style keyframe pose
+// graph.
+//
+// Per frame: extract features once, match against the current keyframe's cached features, RANSAC,
+// refine on depth (the refiner's information matrix weights the edge). When the frame moved far
+// enough from its keyframe (translation, rotation) or overlaps it too little, it becomes the next
+// keyframe with an odometry edge from the previous one; a new keyframe is then checked against
+// older keyframes for loop closures (loop_closure.hpp), verified with the same keypoint + refiner
+// chain. The graph is optimized every M keyframes that brought a loop closure, and at finish().
+//
+// Failures: a frame that fails against its keyframe is retried against the last tracked frame
+// (promoted to a keyframe), then relocalised against the most recent keyframes, then against all
+// keyframes ranked by appearance. Each failure is counted with its reason.
+#include <cstdint>
+#include <deque>
+#include <map>
+#include <memory>
+#include <optional>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "mapfuse/core/params.hpp"
+#include "mapfuse/graph/graph_builder.hpp"
+#include "mapfuse/graph/loop_closure.hpp"
+
+namespace mapfuse::graph {
+
+/// Where the first frame is placed.
+enum class OriginMode {
+  kIdentity,     ///< the first frame is the world origin
+  kGroundTruth,  ///< the first frame's dataset pose, when it has one (else identity)
+};
+
+struct KeyframeGraphParams {
+  // --- origin ---
+  OriginMode origin = OriginMode::kIdentity;
+  // --- odometry acceptance ---
+  int track_min_inliers = 12;           ///< RANSAC inliers for the keypoint guess to be used
+  double track_min_fitness = 0.35;      ///< refiner fitness (inlier share of the frame's points)
+  double track_max_rmse_m = 0.02;       ///< refiner inlier RMSE
+  double track_max_correction_m = 0.1;  ///< refined vs keypoint guess: larger jumps are suspect
+  double track_max_correction_deg = 5.0;
+  bool motion_model =
+      true;  ///< also try the constant-velocity guess (no keypoints, or a better fit)
+  // --- keyframes ---
+  double keyframe_translation_m = 0.1;     ///< new keyframe when the frame moved this far ...
+  double keyframe_rotation_deg = 10.0;     ///< ... or turned this much from its keyframe ...
+  double keyframe_min_overlap = 0.55;      ///< ... or the refiner's fitness fell below this
+  double keyframe_min_inlier_ratio = 0.0;  ///< ... or the keypoint inlier ratio fell below this
+  // --- loop closures ---
+  LoopSearchParams loop;
+  int loop_min_inliers = 25;           ///< RANSAC inliers of a verified loop closure
+  double loop_min_fitness = 0.3;       ///< refiner fitness of a verified loop closure
+  double loop_max_rmse_m = 0.02;       ///< refiner inlier RMSE of a verified loop closure
+  double loop_max_correction_m = 0.1;  ///< refined vs keypoint transform agreement
+  double loop_max_correction_deg = 5.0;
+  double loop_max_residual_m = 0.05;   ///< after optimizing, loop edges with larger errors are
+  double loop_max_residual_deg = 3.0;  ///< removed (and the graph re-optimized)
+  int final_pass_candidates = 2;       ///< finish(): candidates per keyframe in the last pass
+  int bow_words = 256;                 ///< vocabulary size
+  int bow_iterations = 3;              ///< k-majority / k-means rounds when learning it
+  int seed = 7;                        ///< vocabulary sampling seed
+  // --- optimization ---
+  int optimize_every =
+      10;  ///< optimize after every M new keyframes (when loops were added); 0 = at finish only
+  // --- recovery ---
+  int relocalise_recent = 5;      ///< first try the most recent keyframes ...
+  int relocalise_candidates = 5;  ///< ... then this many of all keyframes, by appearance and place
+  int new_segment_after_lost = 30;  ///< after this many lost frames in a row, start a new keyframe
+  double new_segment_information = 1e-2;  ///< weight of the edge that bridges the gap (0 = none)
+
+  template <class V>
+  void visit(V& v) {
+    v.choice("origin", origin,
+             {{"identity", OriginMode::kIdentity}, {"ground_truth", OriginMode::kGroundTruth}},
+             "Pose of the first frame: identity, or the dataset's ground truth when it has one.");
+    v.param("track_min_inliers", track_min_inliers, "",
+            "RANSAC inliers for the keypoint estimate to seed the refiner.");
+    v.param("track_min_fitness", track_min_fitness, "",
+            "Tracking needs at least this refiner fitness (share of frame points with a match).");
+    v.param("track_max_rmse_m", track_max_rmse_m, "m", "Tracking needs at most this refiner RMSE.");
+    v.param("track_max_correction_m", track_max_correction_m, "m",
+            "A refinement moving the keypoint estimate farther than this is not trusted.");
+    v.param("track_max_correction_deg", track_max_correction_deg, "deg",
+            "A refinement turning the keypoint estimate more than this is not trusted.");
+    v.param("motion_model", motion_model, "",
+            "Also refine from the constant-velocity guess (tracks texture-less frames).");
+    v.param("keyframe_translation_m", keyframe_translation_m, "m",
+            "New keyframe when the frame is this far from its keyframe.");
+    v.param("keyframe_rotation_deg", keyframe_rotation_deg, "deg",
+            "New keyframe when the frame is turned this much from its keyframe.");
+    v.param("keyframe_min_overlap", keyframe_min_overlap, "",
+            "New keyframe when the refiner fitness against the keyframe falls below this.");
+    v.param("keyframe_min_inlier_ratio", keyframe_min_inlier_ratio, "",
+            "New keyframe when the keypoint inlier ratio falls below this (0 = off).");
+    v.param("loop_radius_m", loop.radius_m, "m",
+            "Loop candidates: keyframes whose estimated position is within this radius.");
+    v.param("loop_max_angle_deg", loop.max_angle_deg, "deg",
+            "Loop candidates: viewing directions at most this far apart.");
+    v.param("loop_candidates", loop.max_candidates, "", "At most K candidates per keyframe.");
+    v.param("loop_skip_recent", loop.skip_recent, "",
+            "The N most recent keyframes are not loop candidates (N >= 1).");
+    v.param("loop_min_similarity", loop.min_similarity, "",
+            "Near candidates need at least this bag-of-words similarity (0..1).");
+    v.param("loop_appearance_candidates", loop.appearance_candidates, "",
+            "Extra candidates anywhere in the map, chosen by appearance alone.");
+    v.param("loop_min_appearance_similarity", loop.min_appearance_similarity, "",
+            "Appearance-only candidates need at least this similarity (0..1).");
+    v.param("loop_min_inliers", loop_min_inliers, "", "Verified loop: RANSAC inliers at least.");
+    v.param("loop_min_fitness", loop_min_fitness, "", "Verified loop: refiner fitness at least.");
+    v.param("loop_max_rmse_m", loop_max_rmse_m, "m", "Verified loop: refiner RMSE at most.");
+    v.param("loop_max_correction_m", loop_max_correction_m, "m",
+            "Verified loop: refined and keypoint transforms agree within this ...");
+    v.param("loop_max_correction_deg", loop_max_correction_deg, "deg", "... and this.");
+    v.param("loop_max_residual_m", loop_max_residual_m, "m",
+            "After optimizing, loop edges with a larger translation error are removed ...");
+    v.param("loop_max_residual_deg", loop_max_residual_deg, "deg", "... or rotation error.");
+    v.param("final_pass_candidates", final_pass_candidates, "",
+            "finish(): loop candidates per keyframe in the final pass (0 = no pass).");
+    v.param("bow_words", bow_words, "", "Bag-of-words vocabulary size.");
+    v.param("bow_iterations", bow_iterations, "",
+            "Clustering rounds when learning the vocabulary.");
+    v.param("seed", seed, "", "Seed of the vocabulary sampling.");
+    v.param("optimize_every", optimize_every, "keyframes",
+            "Optimize after this many new keyframes when loops were added; 0 = at finish only.");
+    v.param("relocalise_recent", relocalise_recent, "keyframes",
+            "Lost tracking: first try this many of the most recent keyframes ...");
+    v.param("relocalise_candidates", relocalise_candidates, "keyframes",
+            "... then this many of all keyframes, ranked by appearance and place.");
+    v.param(
+        "new_segment_after_lost", new_segment_after_lost, "frames",
+        "After this many lost frames in a row, start a new keyframe at the last pose (0 = never).");
+    v.param("new_segment_information", new_segment_information, "",
+            "Information (times identity) of the edge bridging a new segment; 0 = no edge.");
+  }
+  std::string validate() const;
+};
+
+class KeyframeGraphBuilder final : public GraphBuilder {
+ public:
+  using Params = KeyframeGraphParams;
+  explicit KeyframeGraphBuilder(Params params);
+  ~KeyframeGraphBuilder() override;
+
+ protected:
+  void doSetStages(std::unique_ptr<KeypointRegistration> keypoints,
+                   std::unique_ptr<Refiner> refiner, std::unique_ptr<Optimizer> optimizer) override;
+  TrackResult doAddFrame(const Frame& frame) override;
+  void doFinish() override;
+  const PoseGraph& doGraph() const override { return graph_; }
+  const std::vector<Keyframe>& doKeyframes() const override { return keyframes_; }
+  Trajectory doTrajectory() const override;
+  SlamStats doStats() const override { return stats_; }
+
+ private:
+  struct Cached;     // a frame's features and refiner data
+  struct Candidate;  // a tracked frame that may become a keyframe
+  struct Odometry;   // one registration attempt's outcome
+  struct TrackedPose {
+    double timestamp_s = 0.0;
+    std::int64_t keyframe = 0;
+    Eigen::Isometry3d T_keyframe_camera = Eigen::Isometry3d::Identity();
+  };
+
+  Odometry registerAgainst(std::int64_t keyframe, const Cached& frame,
+                           const std::optional<Eigen::Isometry3d>& motion_guess, bool is_loop,
+                           PhaseTimes& times) const;
+  std::int64_t addKeyframe(const Frame& frame, Cached cached, const Eigen::Isometry3d& T_world,
+                           std::optional<std::int64_t> from, const Eigen::Isometry3d& T_from_to,
+                           const Matrix6d& information, EdgeKind kind);
+  TrackResult processFrame(const Frame& frame);
+  TrackResult track(const Frame& frame, Cached cached);
+  TrackResult relocalise(const Frame& frame, Cached cached, const std::string& why);
+  void searchLoops(std::int64_t keyframe, int max_candidates);
+  void maybeOptimize();
+  void optimize();
+  bool pruneLoopEdges();
+  void recordFrontEnd();
+  /// Constant-velocity guess of the next frame, relative to `keyframe`.
+  std::optional<Eigen::Isometry3d> motionGuess(std::int64_t keyframe) const;
+  Eigen::Isometry3d worldPose(std::int64_t keyframe) const;
+  NodeId node(std::int64_t keyframe) const { return NodeId{robotId(), keyframe}; }
+  void countReason(const std::string& reason) { ++stats_.reasons[reason]; }
+
+  Params p_;
+  std::unique_ptr<KeypointRegistration> keypoints_;
+  std::unique_ptr<Refiner> refiner_;
+  std::unique_ptr<Optimizer> optimizer_;
+
+  PoseGraph graph_;
+  std::vector<Keyframe> keyframes_;
+  std::vector<std::unique_ptr<Cached>> cache_;  ///< per keyframe
+  AppearanceIndex appearance_;
+  std::set<std::pair<std::int64_t, std::int64_t>> tried_pairs_;  ///< loop pairs verified already
+  std::vector<TrackedPose> trajectory_;
+  SlamStats stats_;
+
+  std::set<std::pair<std::int64_t, std::int64_t>> loop_edges_;  ///< (from, to) prunable
+  PhaseTimes frame_times_;    ///< front-end times of the current frame
+  double optimize_ms_ = 0.0;  ///< optimizer time within the current frame
+
+  std::int64_t reference_ = -1;                ///< keyframe the next frame is tracked against
+  std::unique_ptr<Candidate> last_;            ///< last tracked frame, when it is not a keyframe
+  std::optional<TrackedPose> last_pose_;       ///< pose of the last tracked frame
+  std::optional<Eigen::Isometry3d> velocity_;  ///< T_previous_last of the last two tracked frames
+  std::optional<std::int64_t> last_sequence_;
+  double last_timestamp_s_ = 0.0;
+  int lost_in_a_row_ = 0;
+  int keyframes_since_optimize_ = 0;
+  bool loops_since_optimize_ = false;
+  bool finished_ = false;
+};
+
+}  // namespace mapfuse::graph

@@ -1,0 +1,581 @@
+// Graph builder `keyframe_graph` (see keyframe_graph.hpp).
+#include "mapfuse/graph/keyframe_graph.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include "mapfuse/core/error.hpp"
+#include "mapfuse/core/log.hpp"
+
+namespace mapfuse::graph {
+namespace {
+
+constexpr double kDegPerRad = 180.0 / M_PI;
+
+/// Coarse, countable reason of a registration status (report.json keys).
+std::string reasonOf(RegistrationStatus s) {
+  switch (s) {
+    case RegistrationStatus::kOk:
+      return "ok";
+    case RegistrationStatus::kInvalidInput:
+      return "no colour";
+    case RegistrationStatus::kNoDepth:
+      return "no depth";
+    case RegistrationStatus::kTooFewFeatures:
+      return "too few features";
+    case RegistrationStatus::kTooFewMatches:
+      return "too few matches";
+    case RegistrationStatus::kRansacFailed:
+      return "ransac failed";
+    case RegistrationStatus::kTooFewPoints:
+      return "refiner: too few points";
+    case RegistrationStatus::kNotConverged:
+      return "refiner: not converged";
+  }
+  return "unknown";
+}
+
+/// The refiner's information, or a weak isotropic one when it gave none usable.
+Matrix6d usableInformation(const Matrix6d& information) {
+  const Matrix6d sym = 0.5 * (information + information.transpose());
+  if (sym.allFinite() && sym.determinant() > 0.0 && sym.llt().info() == Eigen::Success) return sym;
+  return Matrix6d::Identity();
+}
+
+}  // namespace
+
+std::string KeyframeGraphParams::validate() const {
+  if (track_min_inliers < 3) return "track_min_inliers must be >= 3";
+  if (!(track_min_fitness >= 0 && track_min_fitness <= 1))
+    return "track_min_fitness must be in 0..1";
+  if (!(track_max_rmse_m > 0)) return "track_max_rmse_m must be > 0";
+  if (!(track_max_correction_m > 0) || !(track_max_correction_deg > 0))
+    return "track_max_correction_m and track_max_correction_deg must be > 0";
+  if (!(keyframe_translation_m > 0) || !(keyframe_rotation_deg > 0))
+    return "keyframe_translation_m and keyframe_rotation_deg must be > 0";
+  if (!(keyframe_min_overlap >= 0 && keyframe_min_overlap <= 1))
+    return "keyframe_min_overlap must be in 0..1";
+  if (keyframe_min_overlap < track_min_fitness && keyframe_min_overlap > 0)
+    return "keyframe_min_overlap must be >= track_min_fitness (a keyframe is made before tracking "
+           "fails)";
+  if (!(keyframe_min_inlier_ratio >= 0 && keyframe_min_inlier_ratio <= 1))
+    return "keyframe_min_inlier_ratio must be in 0..1";
+  if (!(loop.radius_m >= 0)) return "loop_radius_m must be >= 0";
+  if (!(loop.max_angle_deg >= 0 && loop.max_angle_deg <= 180))
+    return "loop_max_angle_deg must be in 0..180";
+  if (loop.max_candidates < 0) return "loop_candidates must be >= 0";
+  if (loop.skip_recent < 1)
+    return "loop_skip_recent must be >= 1 (the previous keyframe is odometry)";
+  if (loop.appearance_candidates < 0) return "loop_appearance_candidates must be >= 0";
+  if (!(loop.min_similarity >= 0 && loop.min_similarity <= 1) ||
+      !(loop.min_appearance_similarity >= 0 && loop.min_appearance_similarity <= 1))
+    return "loop similarities must be in 0..1";
+  if (loop_min_inliers < 3) return "loop_min_inliers must be >= 3";
+  if (!(loop_min_fitness >= 0 && loop_min_fitness <= 1)) return "loop_min_fitness must be in 0..1";
+  if (!(loop_max_rmse_m > 0)) return "loop_max_rmse_m must be > 0";
+  if (!(loop_max_correction_m > 0) || !(loop_max_correction_deg > 0))
+    return "loop_max_correction_m and loop_max_correction_deg must be > 0";
+  if (!(loop_max_residual_m > 0) || !(loop_max_residual_deg > 0))
+    return "loop_max_residual_m and loop_max_residual_deg must be > 0";
+  if (final_pass_candidates < 0) return "final_pass_candidates must be >= 0";
+  if (bow_words < 1) return "bow_words must be >= 1";
+  if (bow_iterations < 0) return "bow_iterations must be >= 0";
+  if (optimize_every < 0) return "optimize_every must be >= 0";
+  if (relocalise_recent < 0 || relocalise_candidates < 0)
+    return "relocalise_recent and relocalise_candidates must be >= 0";
+  if (new_segment_after_lost < 0) return "new_segment_after_lost must be >= 0";
+  if (!(new_segment_information >= 0)) return "new_segment_information must be >= 0";
+  return "";
+}
+
+struct KeyframeGraphBuilder::Cached {
+  FeatureSet features;
+  RefinerFrame refiner;
+};
+
+struct KeyframeGraphBuilder::Candidate {
+  Frame frame;
+  Cached cached;
+  std::int64_t keyframe = 0;
+  Eigen::Isometry3d T_keyframe_camera = Eigen::Isometry3d::Identity();
+  Matrix6d information = Matrix6d::Identity();
+  std::size_t trajectory_index = 0;
+};
+
+struct KeyframeGraphBuilder::Odometry {
+  bool ok = false;
+  std::string reason;  ///< countable, when not ok
+  std::string detail;  ///< for logs
+  Eigen::Isometry3d T_keyframe_camera = Eigen::Isometry3d::Identity();
+  Matrix6d information = Matrix6d::Identity();
+  double fitness = 0.0;
+  double inlier_ratio = 0.0;  ///< keypoint inliers / matches (0 without keypoints)
+};
+
+KeyframeGraphBuilder::KeyframeGraphBuilder(Params params)
+    : p_(std::move(params)),
+      appearance_(p_.bow_words, p_.bow_iterations, static_cast<unsigned>(p_.seed)) {
+  if (const std::string bad = p_.validate(); !bad.empty())
+    throw ConfigError("graph_builder 'keyframe_graph': " + bad);
+}
+
+KeyframeGraphBuilder::~KeyframeGraphBuilder() = default;
+
+void KeyframeGraphBuilder::doSetStages(std::unique_ptr<KeypointRegistration> keypoints,
+                                       std::unique_ptr<Refiner> refiner,
+                                       std::unique_ptr<Optimizer> optimizer) {
+  keypoints_ = std::move(keypoints);
+  refiner_ = std::move(refiner);
+  optimizer_ = std::move(optimizer);
+}
+
+Eigen::Isometry3d KeyframeGraphBuilder::worldPose(std::int64_t keyframe) const {
+  return graph_.node(node(keyframe)).T_world_node;
+}
+
+// --- registration of a frame against one keyframe --------------------------------------------
+
+KeyframeGraphBuilder::Odometry KeyframeGraphBuilder::registerAgainst(
+    std::int64_t keyframe, const Cached& source, const std::optional<Eigen::Isometry3d>& motion,
+    bool is_loop, PhaseTimes& times) const {
+  const Cached& target = *cache_.at(static_cast<std::size_t>(keyframe));
+  Odometry out;
+  const RegistrationResult kp = keypoints_->match(target.features, source.features);
+  times.matching_ms += kp.time.matching_ms;
+  times.ransac_ms += kp.time.ransac_ms;
+  const int min_inliers = is_loop ? p_.loop_min_inliers : p_.track_min_inliers;
+  const bool kp_ok = kp.ok() && static_cast<int>(kp.inliers) >= min_inliers;
+  out.reason = kp.ok() ? "too few inliers" : reasonOf(kp.status);
+  out.detail = kp.ok() ? std::to_string(kp.inliers) + " RANSAC inliers" : kp.message;
+
+  const double min_fitness = is_loop ? p_.loop_min_fitness : p_.track_min_fitness;
+  const double max_rmse = is_loop ? p_.loop_max_rmse_m : p_.track_max_rmse_m;
+  const double max_dt = is_loop ? p_.loop_max_correction_m : p_.track_max_correction_m;
+  const double max_dr = is_loop ? p_.loop_max_correction_deg : p_.track_max_correction_deg;
+
+  const auto attempt = [&](const Eigen::Isometry3d& guess, bool from_keypoints) {
+    const RegistrationResult r = refiner_->refine(target.refiner, source.refiner, guess);
+    times.refine_ms += r.time.refine_ms + r.time.information_ms;
+    const bool usable = r.ok() || r.status == RegistrationStatus::kNotConverged;
+    if (!usable) {
+      if (!out.ok) out.reason = reasonOf(r.status), out.detail = r.message;
+      return;
+    }
+    if (r.fitness < min_fitness || r.inlier_rmse_m > max_rmse) {
+      if (!out.ok) {
+        out.reason = "refiner: low overlap";
+        out.detail = "fitness " + std::to_string(r.fitness) + ", rmse " +
+                     std::to_string(r.inlier_rmse_m) + " m";
+      }
+      return;
+    }
+    if (from_keypoints) {
+      const Eigen::Isometry3d jump = guess.inverse() * r.T_target_source;
+      if (jump.translation().norm() > max_dt || rotationAngle(jump) * kDegPerRad > max_dr) {
+        if (!out.ok)
+          out.reason = "refiner: disagrees with keypoints", out.detail = describePose(jump);
+        return;
+      }
+    }
+    out.ok = true;
+    out.reason.clear();
+    out.T_keyframe_camera = r.T_target_source;
+    out.information = usableInformation(r.information);
+    out.fitness = r.fitness;
+    out.inlier_ratio = from_keypoints ? kp.fitness : 0.0;
+  };
+
+  if (kp_ok) attempt(kp.T_target_source, true);
+  // The motion model covers texture-less frames and keypoint estimates the refiner rejects. It
+  // never overrides an accepted keypoint estimate: after a jump the refiner can converge from a
+  // wrong guess to a local optimum that overlaps as well.
+  if (!is_loop && p_.motion_model && motion && !out.ok) attempt(*motion, false);
+  return out;
+}
+
+// --- graph bookkeeping -----------------------------------------------------------------------
+
+std::int64_t KeyframeGraphBuilder::addKeyframe(const Frame& frame, Cached cached,
+                                               const Eigen::Isometry3d& T_world,
+                                               std::optional<std::int64_t> from,
+                                               const Eigen::Isometry3d& T_from_to,
+                                               const Matrix6d& information, EdgeKind kind) {
+  const auto index = static_cast<std::int64_t>(keyframes_.size());
+  PoseNode n;
+  n.id = node(index);
+  n.T_world_node = orthonormalized(T_world);
+  n.timestamp_s = frame.timestamp_s;
+  n.fixed = index == 0;  // gauge
+  graph_.addNode(n);
+  if (from) {
+    PoseEdge e;
+    e.from = node(*from);
+    e.to = n.id;
+    e.T_from_to = orthonormalized(T_from_to);
+    e.information = information;
+    e.kind = kind;
+    graph_.addEdge(e);
+  }
+  Keyframe kf;
+  kf.robot_id = robotId();
+  kf.index = index;
+  kf.frame = frame;
+  kf.frame.robot_id = robotId();
+  keyframes_.push_back(std::move(kf));
+  appearance_.add(index, cached.features);
+  cache_.push_back(std::make_unique<Cached>(std::move(cached)));
+  reference_ = index;
+  ++stats_.keyframes;
+  ++keyframes_since_optimize_;
+  return index;
+}
+
+void KeyframeGraphBuilder::searchLoops(std::int64_t keyframe, int max_candidates) {
+  if (max_candidates <= 0) return;
+  ScopedTimer timer(stats_.times["loop_closure"]);
+  LoopSearchParams lp = p_.loop;
+  lp.max_candidates = max_candidates;
+  std::map<std::int64_t, Eigen::Isometry3d> poses;
+  for (const auto& [id, n] : graph_.nodes())
+    if (id.robot == robotId()) poses[id.index] = n.T_world_node;
+  std::vector<std::int64_t> exclude;
+  for (const auto& e : graph_.edges()) {  // already connected
+    if (e.to == node(keyframe)) exclude.push_back(e.from.index);
+    if (e.from == node(keyframe)) exclude.push_back(e.to.index);
+  }
+  for (const auto& [a, b] : tried_pairs_)
+    if (b == keyframe) exclude.push_back(a);
+  const BowHistogram* h = appearance_.find(keyframe);
+  const std::vector<LoopCandidate> candidates = findLoopCandidates(
+      keyframe, worldPose(keyframe), poses, appearance_, h ? *h : BowHistogram{}, lp, exclude);
+  PhaseTimes ignored;
+  for (const LoopCandidate& c : candidates) {
+    tried_pairs_.emplace(c.keyframe, keyframe);
+    ++stats_.loop_closures_proposed;
+    const Odometry o = registerAgainst(c.keyframe, *cache_.at(static_cast<std::size_t>(keyframe)),
+                                       std::nullopt, true, ignored);
+    if (!o.ok) {
+      countReason("loop rejected: " + o.reason);
+      logger().debug("keyframe_graph: loop {} -> {} rejected: {} ({})", c.keyframe, keyframe,
+                     o.reason, o.detail);
+      continue;
+    }
+    PoseEdge e;
+    e.from = node(c.keyframe);
+    e.to = node(keyframe);
+    e.T_from_to = orthonormalized(o.T_keyframe_camera);
+    e.information = o.information;
+    e.kind = EdgeKind::kLoopClosure;
+    graph_.addEdge(e);
+    loop_edges_.emplace(c.keyframe, keyframe);
+    ++stats_.loop_closures_accepted;
+    loops_since_optimize_ = true;
+    logger().debug("keyframe_graph: loop {} -> {} accepted (fitness {:.2f}, {:.2f} m apart)",
+                   c.keyframe, keyframe, o.fitness, c.distance_m);
+  }
+}
+
+bool KeyframeGraphBuilder::pruneLoopEdges() {
+  auto& edges = graph_.mutableEdges();
+  const auto before = edges.size();
+  edges.erase(std::remove_if(edges.begin(), edges.end(),
+                             [&](const PoseEdge& e) {
+                               if (!loop_edges_.count({e.from.index, e.to.index})) return false;
+                               const Eigen::Isometry3d err = e.T_from_to.inverse() *
+                                                             worldPose(e.from.index).inverse() *
+                                                             worldPose(e.to.index);
+                               const bool bad =
+                                   err.translation().norm() > p_.loop_max_residual_m ||
+                                   rotationAngle(err) * kDegPerRad > p_.loop_max_residual_deg;
+                               if (bad) loop_edges_.erase({e.from.index, e.to.index});
+                               return bad;
+                             }),
+              edges.end());
+  const std::size_t removed = before - edges.size();
+  stats_.loop_closures_removed += removed;
+  stats_.loop_closures_accepted -= removed;
+  return removed > 0;
+}
+
+void KeyframeGraphBuilder::optimize() {
+  if (graph_.nodeCount() < 2) return;
+  for (int round = 0; round < 3; ++round) {
+    ScopedTimer timer(stats_.times["optimize"]);
+    const PoseGraph backup = graph_;
+    const OptimizeResult r = optimizer_->optimize(graph_);
+    optimize_ms_ += timer.elapsedMs();
+    ++stats_.optimizations;
+    if (!r.usable) {
+      logger().warn("keyframe_graph: optimization not usable ({}); keeping the poses", r.reason);
+      graph_ = backup;
+      break;
+    }
+    if (!pruneLoopEdges()) break;  // consistent: done; else re-optimize without the outliers
+  }
+  keyframes_since_optimize_ = 0;
+  loops_since_optimize_ = false;
+}
+
+// --- per frame -------------------------------------------------------------------------------
+
+TrackResult KeyframeGraphBuilder::doAddFrame(const Frame& frame) {
+  const auto start = std::chrono::steady_clock::now();
+  frame_times_ = PhaseTimes{};
+  optimize_ms_ = 0.0;
+  TrackResult result = processFrame(frame);
+  const double total =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  stats_.times["frame"].add(total);
+  stats_.times["graph"].add(std::max(0.0, total - frame_times_.total_ms() - optimize_ms_));
+  return result;
+}
+
+TrackResult KeyframeGraphBuilder::processFrame(const Frame& frame) {
+  finished_ = false;
+  ++stats_.frames;
+  const auto skip = [&](const std::string& reason) {
+    ++stats_.skipped;
+    countReason("skipped: " + reason);
+    TrackResult r;
+    r.status = TrackResult::Status::kSkipped;
+    r.reason = reason;
+    return r;
+  };
+  const bool repeated =
+      last_sequence_ && frame.sequence == *last_sequence_ && frame.timestamp_s == last_timestamp_s_;
+  last_sequence_ = frame.sequence;
+  last_timestamp_s_ = frame.timestamp_s;
+  if (repeated) return skip("repeated frame");
+  if (frame.depth.empty()) return skip("no depth");
+
+  Cached c;
+  c.features = keypoints_->extract(frame);
+  c.refiner = refiner_->prepare(frame);
+  frame_times_.features_ms = c.features.extract_ms;
+  frame_times_.refine_ms = c.refiner.prepareMs();
+  if (c.refiner.status() != RegistrationStatus::kOk) {
+    recordFrontEnd();
+    return skip("no depth");
+  }
+  if (c.features.status != RegistrationStatus::kOk)
+    countReason("features: " + reasonOf(c.features.status));
+
+  TrackResult result;
+  if (keyframes_.empty()) {
+    Eigen::Isometry3d origin = Eigen::Isometry3d::Identity();
+    if (p_.origin == OriginMode::kGroundTruth && frame.T_world_camera_gt)
+      origin = *frame.T_world_camera_gt;
+    const std::int64_t k =
+        addKeyframe(frame, std::move(c), origin, std::nullopt, {}, Matrix6d::Identity(), {});
+    trajectory_.push_back({frame.timestamp_s, k, Eigen::Isometry3d::Identity()});
+    last_pose_ = trajectory_.back();
+    recordFrontEnd();
+    ++stats_.tracked;
+    result.status = TrackResult::Status::kNewKeyframe;
+    result.T_world_camera = origin;
+    result.keyframe_index = k;
+    result.reference_keyframe = k;
+    return result;
+  }
+  result = track(frame, std::move(c));
+  if (result.hasPose()) ++stats_.tracked;
+  return result;
+}
+
+void KeyframeGraphBuilder::recordFrontEnd() {
+  stats_.times["features"].add(frame_times_.features_ms);
+  stats_.times["matching"].add(frame_times_.matching_ms);
+  stats_.times["ransac"].add(frame_times_.ransac_ms);
+  stats_.times["refine"].add(frame_times_.refine_ms);
+  stats_.times["frontend"].add(frame_times_.features_ms + frame_times_.matching_ms +
+                               frame_times_.ransac_ms + frame_times_.refine_ms);
+}
+
+std::optional<Eigen::Isometry3d> KeyframeGraphBuilder::motionGuess(std::int64_t keyframe) const {
+  if (!last_pose_) return std::nullopt;
+  Eigen::Isometry3d T_world = worldPose(last_pose_->keyframe) * last_pose_->T_keyframe_camera;
+  if (velocity_) T_world = T_world * *velocity_;
+  return worldPose(keyframe).inverse() * T_world;
+}
+
+TrackResult KeyframeGraphBuilder::track(const Frame& frame, Cached c) {
+  Odometry o = registerAgainst(reference_, c, motionGuess(reference_), false, frame_times_);
+  if (!o.ok && last_ && last_->keyframe == reference_) {
+    // The frame left its keyframe behind: the last tracked frame becomes a keyframe (it is
+    // registered already), and the frame is tracked against it.
+    Candidate prev = std::move(*last_);
+    last_.reset();
+    const Eigen::Isometry3d T_world = worldPose(prev.keyframe) * prev.T_keyframe_camera;
+    const std::int64_t k =
+        addKeyframe(prev.frame, std::move(prev.cached), T_world, prev.keyframe,
+                    prev.T_keyframe_camera, prev.information, EdgeKind::kOdometry);
+    trajectory_[prev.trajectory_index] = {prev.frame.timestamp_s, k, Eigen::Isometry3d::Identity()};
+    if (last_pose_ && last_pose_->timestamp_s == prev.frame.timestamp_s)
+      last_pose_ = trajectory_[prev.trajectory_index];
+    searchLoops(k, p_.loop.max_candidates);
+    o = registerAgainst(k, c, motionGuess(k), false, frame_times_);
+  }
+  if (!o.ok) {
+    recordFrontEnd();
+    ++stats_.tracking_failures;
+    return relocalise(frame, std::move(c), o.reason);
+  }
+  recordFrontEnd();
+  lost_in_a_row_ = 0;
+
+  const Eigen::Isometry3d T_world_camera = worldPose(reference_) * o.T_keyframe_camera;
+  if (last_pose_) {
+    const Eigen::Isometry3d T_world_last =
+        worldPose(last_pose_->keyframe) * last_pose_->T_keyframe_camera;
+    velocity_ = T_world_last.inverse() * T_world_camera;
+  }
+  TrackResult result;
+  result.T_world_camera = T_world_camera;
+  const bool keyframe =
+      o.T_keyframe_camera.translation().norm() > p_.keyframe_translation_m ||
+      rotationAngle(o.T_keyframe_camera) * kDegPerRad > p_.keyframe_rotation_deg ||
+      o.fitness < p_.keyframe_min_overlap ||
+      (p_.keyframe_min_inlier_ratio > 0 && o.inlier_ratio < p_.keyframe_min_inlier_ratio);
+  if (keyframe) {
+    const std::int64_t from = reference_;
+    const std::int64_t k = addKeyframe(frame, std::move(c), T_world_camera, from,
+                                       o.T_keyframe_camera, o.information, EdgeKind::kOdometry);
+    last_.reset();
+    trajectory_.push_back({frame.timestamp_s, k, Eigen::Isometry3d::Identity()});
+    last_pose_ = trajectory_.back();
+    searchLoops(k, p_.loop.max_candidates);
+    maybeOptimize();
+    result.status = TrackResult::Status::kNewKeyframe;
+    result.keyframe_index = k;
+    result.reference_keyframe = k;
+    result.T_world_camera = worldPose(k);
+    return result;
+  }
+  trajectory_.push_back({frame.timestamp_s, reference_, o.T_keyframe_camera});
+  last_pose_ = trajectory_.back();
+  auto cand = std::make_unique<Candidate>();
+  cand->frame = frame;
+  cand->cached = std::move(c);
+  cand->keyframe = reference_;
+  cand->T_keyframe_camera = o.T_keyframe_camera;
+  cand->information = o.information;
+  cand->trajectory_index = trajectory_.size() - 1;
+  last_ = std::move(cand);
+  result.status = TrackResult::Status::kTracked;
+  result.reference_keyframe = reference_;
+  return result;
+}
+
+void KeyframeGraphBuilder::maybeOptimize() {
+  if (p_.optimize_every > 0 && keyframes_since_optimize_ >= p_.optimize_every &&
+      loops_since_optimize_)
+    optimize();
+}
+
+TrackResult KeyframeGraphBuilder::relocalise(const Frame& frame, Cached c, const std::string& why) {
+  ScopedTimer timer(stats_.times["relocalise"]);
+  countReason("tracking failure: " + why);
+  // Recent keyframes first (with the motion model), then any keyframe near the last pose or
+  // looking alike (keypoints required, loop-closure thresholds).
+  std::vector<std::pair<std::int64_t, bool>> order;  // keyframe, is_loop
+  const auto newest = static_cast<std::int64_t>(keyframes_.size()) - 1;
+  for (std::int64_t k = newest; k >= 0 && k > newest - p_.relocalise_recent; --k)
+    if (k != reference_) order.emplace_back(k, false);
+  if (p_.relocalise_candidates > 0) {
+    LoopSearchParams lp = p_.loop;
+    lp.max_candidates = p_.relocalise_candidates;
+    lp.skip_recent = std::max(0, p_.relocalise_recent - 1);
+    lp.appearance_candidates = std::max(1, p_.relocalise_candidates / 2);
+    std::map<std::int64_t, Eigen::Isometry3d> poses;
+    for (const auto& [id, n] : graph_.nodes())
+      if (id.robot == robotId()) poses[id.index] = n.T_world_node;
+    const Eigen::Isometry3d T_world_last =
+        last_pose_ ? worldPose(last_pose_->keyframe) * last_pose_->T_keyframe_camera
+                   : worldPose(reference_);
+    std::vector<std::int64_t> exclude{reference_};
+    for (const auto& [k, loop] : order) exclude.push_back(k);
+    for (const LoopCandidate& cand :
+         findLoopCandidates(newest + 1, T_world_last, poses, appearance_,
+                            appearance_.histogram(c.features), lp, exclude))
+      order.emplace_back(cand.keyframe, true);
+  }
+  PhaseTimes times;
+  for (const auto& [k, is_loop] : order) {
+    const Odometry o =
+        registerAgainst(k, c, is_loop ? std::nullopt : motionGuess(k), is_loop, times);
+    if (!o.ok) continue;
+    ++stats_.relocalisations;
+    lost_in_a_row_ = 0;
+    velocity_.reset();
+    last_.reset();
+    const Eigen::Isometry3d T_world_camera = worldPose(k) * o.T_keyframe_camera;
+    const std::int64_t index =
+        addKeyframe(frame, std::move(c), T_world_camera, k, o.T_keyframe_camera, o.information,
+                    k == newest ? EdgeKind::kOdometry : EdgeKind::kLoopClosure);
+    trajectory_.push_back({frame.timestamp_s, index, Eigen::Isometry3d::Identity()});
+    last_pose_ = trajectory_.back();
+    searchLoops(index, p_.loop.max_candidates);
+    maybeOptimize();
+    TrackResult r;
+    r.status = TrackResult::Status::kRelocalised;
+    r.reason = "relocalised against keyframe " + std::to_string(k) + " after: " + why;
+    r.T_world_camera = worldPose(index);
+    r.keyframe_index = index;
+    r.reference_keyframe = index;
+    return r;
+  }
+
+  ++lost_in_a_row_;
+  last_.reset();
+  velocity_.reset();
+  if (p_.new_segment_after_lost > 0 && lost_in_a_row_ >= p_.new_segment_after_lost) {
+    // Give up on the old keyframes: continue from the last known pose, tied to the graph by a
+    // weak edge so the optimizer keeps one connected graph.
+    lost_in_a_row_ = 0;
+    const Eigen::Isometry3d T_world_camera =
+        last_pose_ ? worldPose(last_pose_->keyframe) * last_pose_->T_keyframe_camera
+                   : worldPose(reference_);
+    const std::int64_t from = reference_;
+    const Eigen::Isometry3d T_from_to = worldPose(from).inverse() * T_world_camera;
+    std::optional<std::int64_t> link;
+    if (p_.new_segment_information > 0) link = from;
+    const std::int64_t index =
+        addKeyframe(frame, std::move(c), T_world_camera, link, T_from_to,
+                    Matrix6d::Identity() * p_.new_segment_information, EdgeKind::kOdometry);
+    trajectory_.push_back({frame.timestamp_s, index, Eigen::Isometry3d::Identity()});
+    last_pose_ = trajectory_.back();
+    countReason("new segment after lost tracking");
+    TrackResult r;
+    r.status = TrackResult::Status::kNewKeyframe;
+    r.reason = "new segment after " + std::to_string(p_.new_segment_after_lost) + " lost frames";
+    r.T_world_camera = T_world_camera;
+    r.keyframe_index = index;
+    r.reference_keyframe = index;
+    return r;
+  }
+  ++stats_.lost;
+  countReason("lost: " + why);
+  TrackResult r;
+  r.status = TrackResult::Status::kLost;
+  r.reason = why;
+  return r;
+}
+
+void KeyframeGraphBuilder::doFinish() {
+  if (finished_) return;
+  for (std::int64_t k = 0; k < static_cast<std::int64_t>(keyframes_.size()); ++k)
+    searchLoops(k, p_.final_pass_candidates);
+  if (loops_since_optimize_ || stats_.optimizations == 0) optimize();
+  finished_ = true;
+}
+
+Trajectory KeyframeGraphBuilder::doTrajectory() const {
+  Trajectory out;
+  out.reserve(trajectory_.size());
+  for (const TrackedPose& t : trajectory_)
+    out.push_back({t.timestamp_s, worldPose(t.keyframe) * t.T_keyframe_camera});
+  return out;
+}
+
+}  // namespace mapfuse::graph

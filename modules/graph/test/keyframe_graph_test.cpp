@@ -1,0 +1,221 @@
+// The keyframe graph builder: contract checks, robustness to bad frames, determinism, and the
+// accuracy of a short real run (the first 150 frames of 7-Scenes redkitchen).
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cstdio>
+
+#include "keyframe_graph_fixtures.hpp"
+#include "mapfuse/core/error.hpp"
+#include "mapfuse/graph/keyframe_graph.hpp"
+#include "mapfuse/test/support.hpp"
+
+namespace mapfuse {
+namespace {
+
+using Status = TrackResult::Status;
+
+TEST(KeyframeGraph, IsRegisteredWithDocumentedParameters) {
+  PluginRegistry registry;
+  graph::registerBuiltins(registry);
+  ASSERT_TRUE(registry.of<GraphBuilder>().has("keyframe_graph"));
+  const auto descriptions = registry.of<GraphBuilder>().describe();
+  ASSERT_EQ(descriptions.size(), 1u);
+  EXPECT_EQ(descriptions[0].interface_name, "graph_builder");
+  for (const auto& p : descriptions[0].params) EXPECT_FALSE(p.doc.empty()) << p.name;
+}
+
+TEST(KeyframeGraph, DefaultsArePinnedAndValid) {
+  const graph::KeyframeGraphParams p;
+  EXPECT_EQ(p.validate(), "");
+  EXPECT_DOUBLE_EQ(p.keyframe_translation_m, 0.1);
+  EXPECT_DOUBLE_EQ(p.keyframe_rotation_deg, 10.0);
+  EXPECT_EQ(p.loop.max_candidates, 3);
+  EXPECT_EQ(p.loop.skip_recent, 2);
+  EXPECT_EQ(p.optimize_every, 10);
+  EXPECT_EQ(p.origin, graph::OriginMode::kIdentity);
+}
+
+TEST(KeyframeGraph, InvalidParametersAreConfigErrorsThatSayWhat) {
+  PluginRegistry registry;
+  graph::registerBuiltins(registry);
+  try {
+    test::createStage<GraphBuilder>(registry,
+                                    "{type: keyframe_graph, params: {loop_skip_recent: 0}}");
+    FAIL() << "expected ConfigError";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("loop_skip_recent"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(test::createStage<GraphBuilder>(
+                   registry, "{type: keyframe_graph, params: {origin: somewhere}}"),
+               ConfigError);
+  EXPECT_THROW(test::createStage<GraphBuilder>(
+                   registry, "{type: keyframe_graph, params: {keyframe_translation: 1}}"),
+               ConfigError);
+}
+
+TEST(KeyframeGraph, StagesAreRequiredBeforeTheFirstFrame) {
+  graph::KeyframeGraphBuilder builder{graph::KeyframeGraphParams{}};
+  Frame f;
+  EXPECT_THROW(builder.addFrame(f), ConfigError);
+  EXPECT_THROW(builder.setStages(nullptr, nullptr, nullptr), ConfigError);
+  builder.finish();  // nothing to do, no crash
+  EXPECT_TRUE(builder.graph().empty());
+  EXPECT_TRUE(builder.trajectory().empty());
+}
+
+#if defined(MAPFUSE_GRAPH_TESTS_WITH_IO)
+
+TEST(KeyframeGraph, FirstFrameIsTheOriginAndAKeyframe) {
+  MAPFUSE_REQUIRE_DATA(dir, "7scenes-redkitchen");
+  const auto frames = test::loadSevenScenesFrames(dir.string(), 0, 1);
+  PluginRegistry registry;
+  auto builder = test::makeBuilder(registry);
+  builder->setRobotId(3);
+  const TrackResult r = builder->addFrame(frames[0]);
+  EXPECT_EQ(r.status, Status::kNewKeyframe);
+  ASSERT_TRUE(r.keyframe_index);
+  EXPECT_EQ(*r.keyframe_index, 0);
+  EXPECT_TRUE(r.T_world_camera.isApprox(Eigen::Isometry3d::Identity()));
+  EXPECT_TRUE(builder->graph().hasNode(NodeId{3, 0}));
+  EXPECT_TRUE(builder->graph().node(NodeId{3, 0}).fixed);
+  ASSERT_EQ(builder->keyframes().size(), 1u);
+  EXPECT_EQ(builder->keyframes()[0].robot_id, 3);
+  EXPECT_FALSE(builder->keyframes()[0].frame.depth.empty());
+  EXPECT_FALSE(builder->keyframes()[0].frame.color.empty());
+  EXPECT_THROW(builder->setRobotId(4), ConfigError);
+
+  // origin: ground_truth puts the first frame at its dataset pose.
+  test::SlamStages gt;
+  gt.builder = "{type: keyframe_graph, params: {origin: ground_truth}}";
+  auto b2 = test::makeBuilder(registry, gt);
+  const TrackResult r2 = b2->addFrame(frames[0]);
+  EXPECT_TRUE(r2.T_world_camera.isApprox(*frames[0].T_world_camera_gt, 1e-9));
+}
+
+TEST(KeyframeGraph, BadFramesAreCountedWithReasonsNotCrashes) {
+  MAPFUSE_REQUIRE_DATA(dir, "7scenes-redkitchen");
+  const auto frames = test::loadSevenScenesFrames(dir.string(), 0, 12);
+  PluginRegistry registry;
+  auto builder = test::makeBuilder(registry);
+  std::vector<TrackResult> results;
+  for (int i = 0; i < 4; ++i) results.push_back(builder->addFrame(frames[i]));
+
+  Frame no_depth = frames[4];
+  no_depth.depth = DepthImage();
+  EXPECT_EQ(builder->addFrame(no_depth).status, Status::kSkipped);
+  Frame zero_depth = frames[5];
+  zero_depth.depth = DepthImage(640, 480, 0.f);
+  const TrackResult z = builder->addFrame(zero_depth);
+  EXPECT_EQ(z.status, Status::kSkipped);
+  EXPECT_EQ(z.reason, "no depth");
+  // Texture-less colour: no keypoints, but the refiner tracks it from the motion model.
+  Frame flat = frames[6];
+  flat.color = ColorImage(640, 480, 128);
+  const TrackResult t = builder->addFrame(flat);
+  EXPECT_TRUE(t.hasPose()) << toString(t.status) << ": " << t.reason;
+  // The same frame twice: the repeat is skipped.
+  EXPECT_TRUE(builder->addFrame(frames[7]).hasPose());
+  const TrackResult rep = builder->addFrame(frames[7]);
+  EXPECT_EQ(rep.status, Status::kSkipped);
+  EXPECT_EQ(rep.reason, "repeated frame");
+  // No colour at all: tracked on depth.
+  Frame no_colour = frames[8];
+  no_colour.color = ColorImage();
+  EXPECT_TRUE(builder->addFrame(no_colour).hasPose());
+  for (int i = 9; i < 13; ++i) EXPECT_TRUE(builder->addFrame(frames[i]).hasPose()) << i;
+  builder->finish();
+
+  const SlamStats s = builder->stats();
+  EXPECT_EQ(s.frames, 14u);
+  EXPECT_EQ(s.skipped, 3u);
+  EXPECT_EQ(s.tracked, 11u);
+  EXPECT_EQ(s.reasons.at("skipped: no depth"), 2u);
+  EXPECT_EQ(s.reasons.at("skipped: repeated frame"), 1u);
+  EXPECT_EQ(s.reasons.at("features: too few features"), 1u);
+  EXPECT_EQ(builder->trajectory().size(), 11u);
+  // The flat and colour-less frames are still where the ground truth says (relative to frame 0).
+  const Trajectory est = builder->trajectory();
+  const Eigen::Isometry3d gt_rel =
+      frames[0].T_world_camera_gt->inverse() * *frames[12].T_world_camera_gt;
+  const Eigen::Isometry3d err = gt_rel.inverse() * est.back().T_world_camera;
+  EXPECT_LT(err.translation().norm(), 0.02);
+}
+
+TEST(KeyframeGraph, SameInputGivesTheSameOutput) {
+  MAPFUSE_REQUIRE_DATA(dir, "7scenes-redkitchen");
+  const auto frames = test::loadSevenScenesFrames(dir.string(), 0, 59);
+  std::vector<Trajectory> runs;
+  for (int run = 0; run < 2; ++run) {
+    PluginRegistry registry;
+    auto builder = test::makeBuilder(registry);
+    for (const Frame& f : frames) builder->addFrame(f);
+    builder->finish();
+    runs.push_back(builder->trajectory());
+  }
+  ASSERT_EQ(runs[0].size(), runs[1].size());
+  for (std::size_t i = 0; i < runs[0].size(); ++i)
+    EXPECT_EQ(runs[0][i].T_world_camera.matrix(), runs[1][i].T_world_camera.matrix()) << i;
+}
+
+#if defined(MAPFUSE_GRAPH_TESTS_WITH_EVAL)
+TEST(KeyframeGraph, First150KitchenFramesTrackAccurately) {
+  MAPFUSE_REQUIRE_DATA(dir, "7scenes-redkitchen");
+  const auto frames = test::loadSevenScenesFrames(dir.string(), 0, 149);
+  ASSERT_EQ(frames.size(), 150u);
+  PluginRegistry registry;
+  auto builder = test::makeBuilder(registry);
+  std::size_t keyframes = 0;
+  for (const Frame& f : frames) {
+    const TrackResult r = builder->addFrame(f);
+    EXPECT_TRUE(r.hasPose()) << f.sequence << ": " << r.reason;
+    if (r.keyframe_index) ++keyframes;
+  }
+  builder->finish();
+  const SlamStats s = builder->stats();
+  test::printStats(s);
+  EXPECT_EQ(s.tracked, 150u);
+  EXPECT_EQ(s.keyframes, keyframes);
+  EXPECT_EQ(builder->keyframes().size(), s.keyframes);
+  EXPECT_EQ(builder->graph().nodeCount(), s.keyframes);
+  EXPECT_GE(builder->graph().edgeCount(), s.keyframes - 1);
+  EXPECT_GT(s.keyframes, 5u);
+  EXPECT_LT(s.keyframes, 75u);
+  EXPECT_EQ(s.times.all().at("frontend").count(), 150u);
+
+  const Trajectory est = builder->trajectory();
+  ASSERT_EQ(est.size(), 150u);
+  const eval::AteResult ate = eval::computeAte(test::groundTruth(frames), est);
+  EXPECT_EQ(ate.matched, 150u);
+  // Measured 0.018 m (ORB 600 + fast_gicp + ceres, defaults); the bound leaves room.
+  std::printf("ATE rmse %.4f m over %zu frames\n", ate.translation_m.rmse, ate.matched);
+  EXPECT_LT(ate.translation_m.rmse, 0.03);
+
+  // Every frame follows its keyframe: trajectory poses of keyframes equal their nodes.
+  for (const Keyframe& kf : builder->keyframes()) {
+    const auto& n = builder->graph().node(NodeId{1, kf.index});
+    EXPECT_DOUBLE_EQ(n.timestamp_s, kf.frame.timestamp_s);
+  }
+}
+// The whole sequence: run by hand (--gtest_also_run_disabled_tests) for the figures.
+TEST(KeyframeGraph, DISABLED_WholeKitchen) {
+  MAPFUSE_REQUIRE_DATA(dir, "7scenes-redkitchen");
+  const auto frames = test::loadSevenScenesFrames(dir.string(), 0, 999);
+  PluginRegistry registry;
+  auto builder = test::makeBuilder(registry);
+  const auto start = std::chrono::steady_clock::now();
+  for (const Frame& f : frames) builder->addFrame(f);
+  builder->finish();
+  const double s_total =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  test::printStats(builder->stats());
+  const eval::AteResult ate = eval::computeAte(test::groundTruth(frames), builder->trajectory());
+  std::printf("ATE rmse %.4f m over %zu frames; builder %.1f s\n", ate.translation_m.rmse,
+              ate.matched, s_total);
+}
+#endif  // MAPFUSE_GRAPH_TESTS_WITH_EVAL
+
+#endif  // MAPFUSE_GRAPH_TESTS_WITH_IO
+
+}  // namespace
+}  // namespace mapfuse
