@@ -16,7 +16,8 @@ void registerBuiltins(PluginRegistry& registry) {
   optimizers.add<PclElchOptimizer>(
       "pcl_elch", "PCL's ELCH: distributes each loop closure's error along the graph; heuristic");
   registry.of<GraphBuilder>().add<KeyframeGraphBuilder>(
-      "keyframe_graph", "Keyframe pose graph: frame-to-keyframe odometry, loop closures, relocalisation");
+      "keyframe_graph",
+      "Keyframe pose graph: frame-to-keyframe odometry, loop closures, relocalisation");
 }
 
 }  // namespace mapfuse::graph
