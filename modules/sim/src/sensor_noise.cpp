@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <functional>
 #include <vector>
 
 namespace mapfuse::sim {
@@ -65,6 +66,53 @@ std::vector<int> fixedPointKernel(double sigma, int one) {
     total += out[i] = static_cast<int>(std::lround(k[i] / sum * one));
   out[r] += one - total;  // weights sum to exactly `one`
   return out;
+}
+
+/// Separable fixed-point Gaussian (weights sum to 2^12), rows then columns, clamped borders;
+/// the row pass keeps 8 fractional bits in 16-bit values. Adds noise[i] (when given; `draw`
+/// refills it before each output row) before the final rounding and clamping. R > 0 fixes the
+/// radius at compile time; R == 0 takes it from `radius`.
+template <int R>
+void blurFixed(ColorImage& color, const int* kernel, const int* noise,
+               const std::function<void()>& draw, int radius = R) {
+  const int w = color.width(), h = color.height(), stride = w * 3;
+  const int r = R > 0 ? R : radius, taps = 2 * r + 1;
+  const std::vector<std::uint32_t> k(kernel, kernel + taps);
+  std::vector<std::uint16_t> line(static_cast<std::size_t>(w + 2 * r) * 3);
+  std::vector<std::uint16_t> tmp(static_cast<std::size_t>(w) * h * 3);
+  for (int v = 0; v < h; ++v) {
+    const std::uint8_t* src = color.row(v);
+    for (int u = -r; u < w + r; ++u)
+      for (int c = 0; c < 3; ++c) line[(u + r) * 3 + c] = src[std::clamp(u, 0, w - 1) * 3 + c];
+    const std::uint16_t* __restrict in = line.data();
+    std::uint16_t* __restrict out = tmp.data() + static_cast<std::size_t>(v) * stride;
+    for (int i = 0; i < stride; ++i) {
+      std::uint32_t s = 0;
+      for (int j = 0; j < (R > 0 ? 2 * R + 1 : taps); ++j) s += k[j] * in[i + j * 3];
+      out[i] = static_cast<std::uint16_t>((s + 8) >> 4);
+    }
+  }
+  std::vector<std::uint32_t> acc(static_cast<std::size_t>(stride));
+  for (int v = 0; v < h; ++v) {
+    std::uint32_t* __restrict a = acc.data();
+    std::fill(acc.begin(), acc.end(), 1u << 19);
+    for (int j = 0; j < taps; ++j) {
+      const std::uint16_t* __restrict row =
+          tmp.data() + static_cast<std::size_t>(std::clamp(v + j - r, 0, h - 1)) * stride;
+      const std::uint32_t kj = k[j];
+      for (int i = 0; i < stride; ++i) a[i] += kj * row[i];
+    }
+    draw();
+    std::uint8_t* __restrict dst = color.row(v);
+    if (noise) {
+      for (int i = 0; i < stride; ++i)
+        dst[i] =
+            static_cast<std::uint8_t>(std::clamp(static_cast<int>(a[i] >> 20) + noise[i], 0, 255));
+    } else {
+      for (int i = 0; i < stride; ++i)
+        dst[i] = static_cast<std::uint8_t>(std::min(a[i] >> 20, 255u));
+    }
+  }
 }
 
 }  // namespace
@@ -169,36 +217,27 @@ void applyColorNoise(ColorImage& color, const NoiseParams& p, NoiseRng& rng) {
     }
   };
   if (p.blur_sigma_px > 0) {
-    // Separable fixed-point Gaussian (weights sum to 2^12), rows then columns, clamped borders.
-    // The row pass keeps 8 fractional bits in 16-bit values.
     const std::vector<int> k = fixedPointKernel(p.blur_sigma_px, 1 << 12);
-    const int r = static_cast<int>(k.size() / 2), taps = static_cast<int>(k.size());
-    std::vector<std::uint16_t> line(static_cast<std::size_t>(w + 2 * r) * 3);
-    std::vector<std::uint16_t> tmp(static_cast<std::size_t>(w) * h * 3);
-    for (int v = 0; v < h; ++v) {
-      const std::uint8_t* src = color.row(v);
-      for (int u = -r; u < w + r; ++u)
-        for (int c = 0; c < 3; ++c) line[(u + r) * 3 + c] = src[std::clamp(u, 0, w - 1) * 3 + c];
-      std::uint16_t* out = tmp.data() + static_cast<std::size_t>(v) * stride;
-      for (int i = 0; i < stride; ++i) {
-        std::uint32_t s = 0;
-        for (int j = 0; j < taps; ++j) s += static_cast<std::uint32_t>(k[j]) * line[i + j * 3];
-        out[i] = static_cast<std::uint16_t>((s + 8) >> 4);
-      }
-    }
-    std::vector<const std::uint16_t*> rows(k.size());
-    for (int v = 0; v < h; ++v) {
-      std::uint8_t* dst = color.row(v);
-      for (int j = 0; j < taps; ++j)
-        rows[j] = tmp.data() + static_cast<std::size_t>(std::clamp(v + j - r, 0, h - 1)) * stride;
-      if (!offsets.empty()) drawRow();
-      for (int i = 0; i < stride; ++i) {
-        std::uint32_t s = 0;
-        for (int j = 0; j < taps; ++j) s += static_cast<std::uint32_t>(k[j]) * rows[j][i];
-        int x = static_cast<int>((s + (1u << 19)) >> 20);
-        if (!offsets.empty()) x += noise_row[static_cast<std::size_t>(i)];
-        dst[i] = static_cast<std::uint8_t>(std::clamp(x, 0, 255));
-      }
+    const int* noise = offsets.empty() ? nullptr : noise_row.data();
+    const std::function<void()> draw = [&] {
+      if (noise) drawRow();
+    };
+    switch (k.size()) {  // fixed tap counts let the compiler vectorise the passes
+      case 3:
+        blurFixed<1>(color, k.data(), noise, draw);
+        break;
+      case 5:
+        blurFixed<2>(color, k.data(), noise, draw);
+        break;
+      case 7:
+        blurFixed<3>(color, k.data(), noise, draw);
+        break;
+      case 9:
+        blurFixed<4>(color, k.data(), noise, draw);
+        break;
+      default:
+        blurFixed<0>(color, k.data(), noise, draw, static_cast<int>(k.size() / 2));
+        break;
     }
   } else if (!offsets.empty()) {
     for (int v = 0; v < h; ++v) {

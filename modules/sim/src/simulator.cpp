@@ -1,5 +1,6 @@
 #include "mapfuse/sim/simulator.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <condition_variable>
 #include <cstdio>
@@ -41,21 +42,25 @@ struct WriteJob {
   std::string color_path, depth_path;
 };
 
-/// Applies the sensor model and writes PNGs on a second thread while the next frame renders.
+/// Applies the sensor model and writes PNGs on worker threads while the next frames render.
+/// Every job has its own noise seed, so the output does not depend on which worker takes it.
 class FrameWriter {
  public:
-  FrameWriter(const Scene& scene) : scene_(scene), thread_([this] { run(); }) {}
+  FrameWriter(const Scene& scene, int threads) : scene_(scene) {
+    for (int i = 0; i < std::max(1, threads); ++i) threads_.emplace_back([this] { run(); });
+  }
   ~FrameWriter() {
     {
       std::lock_guard<std::mutex> lock(mutex_);
       done_ = true;
     }
     ready_.notify_all();
-    thread_.join();
+    for (auto& t : threads_) t.join();
   }
   void push(WriteJob job) {
     std::unique_lock<std::mutex> lock(mutex_);
-    space_.wait(lock, [&] { return queue_.size() < kMaxQueued || error_; });
+    space_.wait(lock,
+                [&] { return queue_.size() < kMaxQueuedPerThread * threads_.size() || error_; });
     rethrow(lock);
     queue_.push_back(std::move(job));
     ready_.notify_one();
@@ -68,7 +73,7 @@ class FrameWriter {
   }
 
  private:
-  static constexpr std::size_t kMaxQueued = 6;
+  static constexpr std::size_t kMaxQueuedPerThread = 4;
   void rethrow(std::unique_lock<std::mutex>&) {
     if (error_) std::rethrow_exception(error_);
   }
@@ -108,8 +113,15 @@ class FrameWriter {
   int busy_ = 0;
   bool done_ = false;
   std::exception_ptr error_;
-  std::thread thread_;
+  std::vector<std::thread> threads_;
 };
+
+/// Noise and PNG encoding cost about as much CPU as rendering: one worker per core beyond the
+/// one that renders, at least one, and no more than the robots' frames in flight need.
+int writerThreads() {
+  const unsigned cores = std::thread::hardware_concurrency();
+  return static_cast<int>(std::clamp(cores > 1 ? cores - 1 : 1u, 1u, 4u));
+}
 
 struct RobotOutput {
   fs::path dir;
@@ -178,7 +190,7 @@ SimulationSummary simulate(const Scene& input, const SimulateOptions& opt) {
   Progress progress("simulate", frames.size() * scene.robots.size(),
                     opt.progress && Progress::stderrIsTerminal());
   {
-    FrameWriter writer(scene);
+    FrameWriter writer(scene, writerThreads());
     for (int f : frames) {
       const double t = motion.frameTime(f);
       const auto bases = motion.basesAt(t);
