@@ -1,5 +1,6 @@
-// The pipeline runner. runPipeline() reads like the method: frames from each robot's grabber,
-// a pose for each frame, the frame fused into the map, then the outputs.
+// The pipeline runner. runPipeline() reads like the method (paper §III.A, Fig. 1): frames from
+// each robot's grabber, a pose for each frame (the dataset's, or the robot's own SLAM), the
+// frames fused into one map at those poses, then the outputs.
 #include "mapfuse/pipeline/pipeline.hpp"
 
 #include <chrono>
@@ -10,7 +11,10 @@
 #include "mapfuse/core/progress.hpp"
 #include "mapfuse/core/se3.hpp"
 #include "mapfuse/eval/report.hpp"
+#include "mapfuse/eval/trajectory_eval.hpp"
+#include "mapfuse/graph/graph_builder.hpp"
 #include "mapfuse/io/exporter.hpp"
+#include "mapfuse/io/g2o.hpp"
 #include "mapfuse/io/grabber.hpp"
 #include "mapfuse/io/trajectory_io.hpp"
 #include "mapfuse/mapping/mapper.hpp"
@@ -22,67 +26,88 @@ namespace fs = std::filesystem;
 
 namespace {
 
-const EnumTable<PoseSource> kPoseSources{{"ground_truth", PoseSource::kGroundTruth}};
-
-RobotSpec parseRobot(const Config& cfg, const YAML::Node& node, std::size_t index) {
-  const std::string what = "robots[" + std::to_string(index) + "]";
-  checkKeys(cfg, node, {"id", "name", "grabber"}, what);
-  RobotSpec r;
-  r.id = static_cast<int>(index) + 1;
-  if (node["id"]) {
-    try {
-      r.id = node["id"].as<int>();
-    } catch (const YAML::Exception&) {
-      throw ConfigError(cfg.where(node["id"]) + ": " + what + ".id must be an integer");
-    }
-    if (r.id < 1) throw ConfigError(cfg.where(node["id"]) + ": " + what + ".id must be >= 1");
-  }
-  r.name = node["name"] ? node["name"].as<std::string>() : "robot" + std::to_string(r.id);
-  r.grabber = parseStageSpec(cfg, require(cfg, node, "grabber", what), what + ".grabber");
-  return r;
-}
-
-OutputSpec parseOutputs(const Config& cfg, const YAML::Node& node) {
-  OutputSpec out;
-  out.map.type = "ply";
-  if (!node) return out;
-  checkKeys(cfg, node,
-            {"map", "map_file", "snapshots", "trajectories", "snapshot_width", "snapshot_height"},
-            "outputs");
-  try {
-    if (node["map"]) {
-      if (node["map"].IsNull() || (node["map"].IsScalar() && node["map"].Scalar() == "none"))
-        out.map.type.clear();
-      else
-        out.map = parseStageSpec(cfg, node["map"], "outputs.map");
-    }
-    if (node["map_file"]) out.map_file = node["map_file"].as<std::string>();
-    if (node["snapshots"]) out.snapshots = node["snapshots"].as<std::vector<std::string>>();
-    if (node["trajectories"]) out.trajectories = node["trajectories"].as<bool>();
-    if (node["snapshot_width"]) out.snapshot_width = node["snapshot_width"].as<int>();
-    if (node["snapshot_height"]) out.snapshot_height = node["snapshot_height"].as<int>();
-  } catch (const YAML::BadConversion& e) {
-    throw ConfigError(cfg.file() + ":" + std::to_string(e.mark.line + 1) + ":" +
-                      std::to_string(e.mark.column + 1) + ": wrong type in outputs: " + e.msg);
-  }
-  for (const auto& v : out.snapshots)
-    if (v != "top" && v != "perspective")
-      throw ConfigError(cfg.where(node["snapshots"]) + ": unknown snapshot view '" + v +
-                        "'; valid views: top, perspective");
-  if (out.map_file.empty() || out.map_file.find('/') != std::string::npos)
-    throw ConfigError(cfg.where(node["map_file"]) + ": outputs.map_file must be a plain file name");
-  return out;
-}
-
 struct RobotRun {
   RobotSpec spec;
   std::unique_ptr<Grabber> grabber;
-  Trajectory trajectory;    ///< estimated (here: replayed) camera poses
-  Trajectory ground_truth;  ///< dataset poses where known
+  std::unique_ptr<GraphBuilder> slam;  ///< set when poses come from SLAM
+  Trajectory trajectory;               ///< estimated (or replayed) camera poses
+  Trajectory ground_truth;             ///< dataset poses where known
   std::size_t frames_read = 0;
   std::map<std::string, std::size_t> skipped;  ///< reason -> count
   std::size_t dropped = 0;
 };
+
+/// Replay: the frame is mapped at its dataset pose right away.
+void replayFrame(RobotRun& robot, const Frame& frame, Mapper& mapper) {
+  if (!frame.T_world_camera_gt) {
+    ++robot.skipped["no ground-truth pose"];
+    return;
+  }
+  if (!isValidPose(*frame.T_world_camera_gt, 1e-4)) {
+    ++robot.skipped["invalid pose (NaN or not a rotation)"];
+    return;
+  }
+  mapper.integrate(frame, *frame.T_world_camera_gt);
+  robot.trajectory.push_back({frame.timestamp_s, *frame.T_world_camera_gt});
+}
+
+/// SLAM: the frame is tracked; it is mapped later, as a keyframe at its optimized pose.
+void trackFrame(RobotRun& robot, const Frame& frame) {
+  const TrackResult t = robot.slam->addFrame(frame);
+  if (!t.hasPose()) ++robot.skipped[std::string(toString(t.status)) + ": " + t.reason];
+}
+
+/// After the last frame: final optimization, every keyframe into the map at its optimized pose
+/// (the depth images are re-projected, as the paper's server does).
+void finishSlam(RobotRun& robot, Mapper& mapper) {
+  robot.slam->finish();
+  robot.trajectory = robot.slam->trajectory();
+  const PoseGraph& graph = robot.slam->graph();
+  for (const Keyframe& kf : robot.slam->keyframes())
+    mapper.integrate(kf.frame, graph.node({robot.spec.id, kf.index}).T_world_node);
+}
+
+void runRobot(RobotRun& robot, Mapper& mapper, bool progress_bar) {
+  logger().info("{}: {}", robot.spec.name, robot.grabber->describe());
+  Progress progress(robot.spec.name, robot.grabber->size().value_or(0),
+                    progress_bar && Progress::stderrIsTerminal());
+  FrameQueue frames(*robot.grabber, 8);
+  for (GrabResult g = frames.pop(); g.status != GrabResult::Status::kEnd; g = frames.pop()) {
+    progress.tick();
+    if (g.status == GrabResult::Status::kSkipped) {
+      ++robot.skipped[g.reason.empty() ? "skipped by the grabber" : g.reason];
+      continue;
+    }
+    ++robot.frames_read;
+    if (g.frame.T_world_camera_gt)
+      robot.ground_truth.push_back({g.frame.timestamp_s, *g.frame.T_world_camera_gt});
+    if (robot.slam)
+      trackFrame(robot, g.frame);
+    else
+      replayFrame(robot, g.frame, mapper);
+  }
+  robot.dropped = frames.dropped();
+  progress.finish();
+  if (robot.slam) finishSlam(robot, mapper);
+}
+
+nlohmann::json slamReport(const GraphBuilder& slam) {
+  const SlamStats s = slam.stats();
+  nlohmann::json j{{"frames", s.frames},
+                   {"tracked", s.tracked},
+                   {"keyframes", s.keyframes},
+                   {"loop_closures_proposed", s.loop_closures_proposed},
+                   {"loop_closures_accepted", s.loop_closures_accepted},
+                   {"loop_closures_removed", s.loop_closures_removed},
+                   {"tracking_failures", s.tracking_failures},
+                   {"relocalisations", s.relocalisations},
+                   {"lost", s.lost},
+                   {"skipped", s.skipped},
+                   {"optimizations", s.optimizations},
+                   {"reasons", s.reasons}};
+  j["timing_ms"] = eval::timingToJson(s.times);
+  return j;
+}
 
 nlohmann::json robotReport(const RobotRun& r) {
   nlohmann::json j;
@@ -90,7 +115,7 @@ nlohmann::json robotReport(const RobotRun& r) {
   j["name"] = r.spec.name;
   j["source"] = r.grabber->describe();
   j["frames_read"] = r.frames_read;
-  j["frames_used"] = r.trajectory.size();
+  j["frames_with_pose"] = r.trajectory.size();
   std::size_t skipped = 0;
   nlohmann::json reasons = nlohmann::json::object();
   for (const auto& [reason, n] : r.skipped) {
@@ -101,74 +126,20 @@ nlohmann::json robotReport(const RobotRun& r) {
   j["skipped_reasons"] = reasons;
   j["frames_dropped_live"] = r.dropped;
   j["timing_ms"] = eval::timingToJson(r.grabber->times());
+  if (r.slam) j["slam"] = slamReport(*r.slam);
+  // Accuracy against the dataset's poses, when it has them (SE(3) alignment, as TUM's tools).
+  if (r.ground_truth.size() >= 3 && r.trajectory.size() >= 3) {
+    try {
+      nlohmann::json ate = eval::computeAte(r.ground_truth, r.trajectory);
+      j["ate"] = ate;
+    } catch (const InputError& e) {
+      j["ate"] = {{"error", e.what()}};
+    }
+  }
   return j;
 }
 
-/// Pose of one frame according to the pipeline's pose source; empty when it has none.
-std::optional<Eigen::Isometry3d> poseOf(const Frame& frame, PoseSource source) {
-  switch (source) {
-    case PoseSource::kGroundTruth:
-      return frame.T_world_camera_gt;
-  }
-  return std::nullopt;
-}
-
 }  // namespace
-
-PipelineSpec parsePipeline(const Config& cfg, PluginRegistry& registry) {
-  const YAML::Node& root = cfg.root();
-  checkKeys(cfg, root, {"name", "description", "plugins", "robots", "poses", "mapper", "outputs"},
-            "the pipeline");
-  PipelineSpec spec;
-  spec.name = root["name"] ? root["name"].as<std::string>() : fs::path(cfg.file()).stem().string();
-  if (root["plugins"]) {
-    if (!root["plugins"].IsSequence())
-      throw ConfigError(cfg.where(root["plugins"]) + ": plugins must be a list of library paths");
-    for (const auto& p : root["plugins"]) {
-      spec.plugins.push_back(p.as<std::string>());
-      try {
-        registry.loadLibrary(spec.plugins.back());
-      } catch (const ConfigError& e) {
-        throw ConfigError(cfg.where(p) + ": " + e.what());
-      }
-    }
-  }
-  const YAML::Node robots = require(cfg, root, "robots", "the pipeline");
-  if (!robots.IsSequence() || robots.size() == 0)
-    throw ConfigError(cfg.where(robots) + ": robots must be a non-empty list");
-  for (std::size_t i = 0; i < robots.size(); ++i) {
-    spec.robots.push_back(parseRobot(cfg, robots[i], i));
-    for (std::size_t j = 0; j < i; ++j)
-      if (spec.robots[j].id == spec.robots[i].id)
-        throw ConfigError(cfg.where(robots[i]) + ": robot id " + std::to_string(spec.robots[i].id) +
-                          " is used twice");
-  }
-  if (root["poses"]) {
-    const std::string name = root["poses"].as<std::string>();
-    bool found = false;
-    std::vector<std::string> names;
-    for (const auto& [n, v] : kPoseSources) {
-      names.emplace_back(n);
-      if (name == n) {
-        spec.poses = v;
-        found = true;
-      }
-    }
-    if (!found)
-      throw ConfigError(cfg.where(root["poses"]) + ": unknown pose source '" + name +
-                        "'; valid: " + joinNames(names));
-  }
-  spec.mapper = parseStageSpec(cfg, require(cfg, root, "mapper", "the pipeline"), "mapper");
-  spec.outputs = parseOutputs(cfg, root["outputs"]);
-  return spec;
-}
-
-void validatePipeline(const Config& cfg, PluginRegistry& registry) {
-  const PipelineSpec spec = parsePipeline(cfg, registry);
-  registry.of<Mapper>().create(cfg, spec.mapper);
-  if (!spec.outputs.map.type.empty()) registry.of<Exporter>().create(cfg, spec.outputs.map);
-  for (const auto& r : spec.robots) registry.of<Grabber>().create(cfg, r.grabber);
-}
 
 RunSummary runPipeline(const Config& cfg, PluginRegistry& registry, const RunOptions& options) {
   const auto wall_start = std::chrono::steady_clock::now();
@@ -182,58 +153,30 @@ RunSummary runPipeline(const Config& cfg, PluginRegistry& registry, const RunOpt
     exporter = registry.of<Exporter>().create(cfg, spec.outputs.map);
   std::vector<RobotRun> robots;
   for (const auto& r : spec.robots) {
-    RobotRun run{r, registry.of<Grabber>().create(cfg, r.grabber), {}, {}, 0, {}, 0};
+    RobotRun run;
+    run.spec = r;
+    if (spec.poses == PoseSource::kSlam) run.slam = createSlam(cfg, registry, spec.slam, r.id);
+    run.grabber = registry.of<Grabber>().create(cfg, r.grabber);
     run.grabber->setRobotId(r.id);
     robots.push_back(std::move(run));
   }
-
   if (!spec.outputs.snapshots.empty()) {
     const std::string why = render::offscreenUnavailableReason();
     if (!why.empty())
       throw UnavailableError(why + "; or skip the snapshots with --set outputs.snapshots=[]");
   }
-
   std::error_code ec;
   fs::create_directories(options.out_dir, ec);
   if (!fs::is_directory(options.out_dir))
     throw IoError("cannot create output folder '" + options.out_dir + "'" +
                   (ec ? ": " + ec.message() : ""));
 
-  // Frames -> poses -> map, robot after robot (replay has no interaction between robots).
-  for (auto& robot : robots) {
-    logger().info("{}: {}", robot.spec.name, robot.grabber->describe());
-    const auto total = robot.grabber->size();
-    Progress progress(robot.spec.name, total.value_or(0),
-                      options.progress && Progress::stderrIsTerminal());
-    FrameQueue frames(*robot.grabber, 8);
-    for (GrabResult g = frames.pop(); g.status != GrabResult::Status::kEnd; g = frames.pop()) {
-      progress.tick();
-      if (g.status == GrabResult::Status::kSkipped) {
-        ++robot.skipped[g.reason.empty() ? "skipped by the grabber" : g.reason];
-        continue;
-      }
-      ++robot.frames_read;
-      if (g.frame.T_world_camera_gt)
-        robot.ground_truth.push_back({g.frame.timestamp_s, *g.frame.T_world_camera_gt});
-      const auto pose = poseOf(g.frame, spec.poses);
-      if (!pose) {
-        ++robot.skipped["no ground-truth pose"];
-        continue;
-      }
-      if (!isValidPose(*pose, 1e-4)) {
-        ++robot.skipped["invalid pose (NaN or not a rotation)"];
-        continue;
-      }
-      mapper->integrate(g.frame, *pose);
-      robot.trajectory.push_back({g.frame.timestamp_s, *pose});
-    }
-    robot.dropped = frames.dropped();
-    progress.finish();
-  }
+  // Frames -> poses -> map, robot after robot.
+  for (auto& robot : robots) runRobot(robot, *mapper, options.progress);
 
-  std::size_t integrated = 0;
-  for (const auto& robot : robots) integrated += robot.trajectory.size();
-  if (integrated == 0) {
+  std::size_t with_pose = 0;
+  for (const auto& robot : robots) with_pose += robot.trajectory.size();
+  if (with_pose == 0) {
     std::string why;
     for (const auto& robot : robots)
       for (const auto& [reason, n] : robot.skipped)
@@ -245,42 +188,60 @@ RunSummary runPipeline(const Config& cfg, PluginRegistry& registry, const RunOpt
   // Outputs, each written atomically.
   RunSummary summary;
   const auto outPath = [&](const std::string& name) {
-    return (fs::path(options.out_dir) / name).string();
+    summary.outputs.push_back((fs::path(options.out_dir) / name).string());
+    return summary.outputs.back();
   };
   const PointCloudRGB map = mapper->extractPointCloud();
-  if (exporter) {
-    const std::string path = outPath(spec.outputs.map_file);
-    exporter->write(map, path);
-    summary.outputs.push_back(path);
-  }
+  if (exporter) exporter->write(map, outPath(spec.outputs.map_file));
   std::vector<render::TrajectoryOverlay> overlays;
   for (std::size_t i = 0; i < robots.size(); ++i) {
     const RobotRun& robot = robots[i];
-    if (spec.outputs.trajectories) {
-      const std::string path = outPath("trajectory_" + robot.spec.name + ".txt");
-      io::writeTumTrajectory(robot.trajectory, path);
-      summary.outputs.push_back(path);
+    if (spec.outputs.trajectories)
+      io::writeTumTrajectory(robot.trajectory, outPath("trajectory_" + robot.spec.name + ".txt"));
+    if (robot.slam) {
+      Trajectory keyframes;
+      const PoseGraph& graph = robot.slam->graph();
+      for (const Keyframe& kf : robot.slam->keyframes())
+        keyframes.push_back(
+            {kf.frame.timestamp_s, graph.node({robot.spec.id, kf.index}).T_world_node});
+      io::writeTumTrajectory(keyframes, outPath("keyframes_" + robot.spec.name + ".txt"));
+      io::writeG2o(graph, outPath("graph_" + robot.spec.name + ".g2o"));
     }
     render::TrajectoryOverlay est;
     est.poses = robot.trajectory;
     est.color = render::trajectoryColor(static_cast<int>(i), false);
     est.label = robot.spec.name;
     overlays.push_back(std::move(est));
+    if (robot.slam && robot.ground_truth.size() >= 3 && robot.trajectory.size() >= 3) {
+      // The estimate lives in the robot's own frame; draw the ground truth there, through the
+      // same SE(3) alignment the ATE uses.
+      render::TrajectoryOverlay gt;
+      try {
+        const Eigen::Isometry3d T_est_gt =
+            eval::computeAte(robot.ground_truth, robot.trajectory).transform.T_gt_est.inverse();
+        for (const StampedPose& p : robot.ground_truth)
+          gt.poses.push_back({p.timestamp_s, T_est_gt * p.T_world_camera});
+      } catch (const InputError&) {
+        continue;  // no overlap in time: nothing to compare in the picture either
+      }
+      gt.color = render::trajectoryColor(static_cast<int>(i), true);
+      gt.label = robot.spec.name + " ground truth";
+      overlays.push_back(std::move(gt));
+    }
   }
   for (const auto& view : spec.outputs.snapshots) {
     render::SnapshotOptions so;
     so.view = render::parseView(view);
     so.width_px = spec.outputs.snapshot_width;
     so.height_px = spec.outputs.snapshot_height;
-    const std::string path = outPath(view + ".png");
-    render::renderSnapshot(map, overlays, so, path);
-    summary.outputs.push_back(path);
+    render::renderSnapshot(map, overlays, so, outPath(view + ".png"));
   }
 
   // report.json: every figure a user would check.
   nlohmann::json& report = summary.report;
   report["pipeline"] = spec.name;
   report["config_file"] = cfg.file();
+  report["poses"] = spec.poses == PoseSource::kSlam ? "slam" : "ground_truth";
   std::size_t frames_read = 0, frames_skipped = 0;
   for (const auto& robot : robots) {
     report["robots"].push_back(robotReport(robot));
@@ -302,15 +263,20 @@ RunSummary runPipeline(const Config& cfg, PluginRegistry& registry, const RunOpt
     report["map"]["bounds_max_m"] = {hi.x(), hi.y(), hi.z()};
   }
   nlohmann::json timing = eval::timingToJson(mapper->times());
-  for (const auto& robot : robots)
-    for (const auto& [stage, stats_] : robot.grabber->times().all())
-      timing[stage] = eval::timingToJson(stats_);
+  for (const auto& robot : robots) {
+    for (const auto& [stage, stage_stats] : robot.grabber->times().all())
+      timing[stage] = eval::timingToJson(stage_stats);
+    if (robot.slam) {
+      const SlamStats slam_stats = robot.slam->stats();  // a value: keep it alive for the loop
+      for (const auto& [stage, stage_stats] : slam_stats.times.all())
+        timing[stage] = eval::timingToJson(stage_stats);
+    }
+  }
   report["timing_ms"] = timing;
   report["memory"] = eval::peakMemoryJson();
   report["wall_time_s"] =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   const std::string report_path = outPath("report.json");
-  summary.outputs.push_back(report_path);
   report["outputs"] = summary.outputs;
   eval::writeJsonAtomically(report_path, report);
   return summary;

@@ -2,7 +2,8 @@
 // A pipeline as written in YAML (docs/pipelines.md), and the function that runs it:
 //
 //   robots: [{id, name, grabber: {type, params}}]   where frames come from
-//   poses: ground_truth                              where each frame's pose comes from
+//   poses: ground_truth | slam                       where each frame's pose comes from
+//   slam: {keypoints, refiner, graph, optimizer}     the SLAM stages (poses: slam)
 //   mapper: {type, params}                           how frames become one map
 //   outputs: {map: {type, params}, snapshots, trajectories}
 //
@@ -20,8 +21,19 @@
 
 namespace mapfuse {
 
+class GraphBuilder;
+
 enum class PoseSource {
   kGroundTruth,  ///< the dataset's poses (replay): the map shows the data, not an estimate
+  kSlam,         ///< each robot's own RGB-D SLAM (paper §III.A); ground truth only scores it
+};
+
+/// The SLAM stages of each robot (paper §III.A): features + RANSAC, refinement, keyframe graph.
+struct SlamSpec {
+  StageSpec keypoints;  ///< keypoint_registration (orb, sift, akaze)
+  StageSpec refiner;    ///< refiner (gicp, icp, fast_gicp)
+  StageSpec graph;      ///< graph_builder (keyframe_graph)
+  StageSpec optimizer;  ///< optimizer (ceres, pcl_lum, pcl_elch)
 };
 
 struct RobotSpec {
@@ -44,12 +56,17 @@ struct PipelineSpec {
   std::vector<std::string> plugins;
   std::vector<RobotSpec> robots;
   PoseSource poses = PoseSource::kGroundTruth;
+  SlamSpec slam;  ///< used when poses == kSlam
   StageSpec mapper;
   OutputSpec outputs;
 };
 
 /// Parses and checks the pipeline's shape; loads its plugin libraries into `registry`.
 PipelineSpec parsePipeline(const Config& cfg, PluginRegistry& registry);
+
+/// One robot's SLAM stack: the graph builder with its keypoint, refiner and optimizer stages.
+std::unique_ptr<GraphBuilder> createSlam(const Config& cfg, PluginRegistry& registry,
+                                         const SlamSpec& slam, int robot_id);
 
 /// Builds every stage once (so parameter errors surface) without reading any frame.
 void validatePipeline(const Config& cfg, PluginRegistry& registry);

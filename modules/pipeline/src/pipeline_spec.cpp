@@ -1,0 +1,160 @@
+// Parsing and checking of a pipeline YAML (docs/pipelines.md). Everything a user can get wrong
+// in the file is found here, before any frame is read.
+#include <filesystem>
+
+#include "mapfuse/core/error.hpp"
+#include "mapfuse/graph/graph_builder.hpp"
+#include "mapfuse/graph/optimizer.hpp"
+#include "mapfuse/io/exporter.hpp"
+#include "mapfuse/io/grabber.hpp"
+#include "mapfuse/mapping/mapper.hpp"
+#include "mapfuse/pipeline/pipeline.hpp"
+#include "mapfuse/registration/keypoint_registration.hpp"
+#include "mapfuse/registration/refiner.hpp"
+
+namespace mapfuse {
+namespace fs = std::filesystem;
+
+namespace {
+
+const EnumTable<PoseSource> kPoseSources{{"ground_truth", PoseSource::kGroundTruth},
+                                         {"slam", PoseSource::kSlam}};
+
+RobotSpec parseRobot(const Config& cfg, const YAML::Node& node, std::size_t index) {
+  const std::string what = "robots[" + std::to_string(index) + "]";
+  checkKeys(cfg, node, {"id", "name", "grabber"}, what);
+  RobotSpec r;
+  r.id = static_cast<int>(index) + 1;
+  if (node["id"]) {
+    try {
+      r.id = node["id"].as<int>();
+    } catch (const YAML::Exception&) {
+      throw ConfigError(cfg.where(node["id"]) + ": " + what + ".id must be an integer");
+    }
+    if (r.id < 1) throw ConfigError(cfg.where(node["id"]) + ": " + what + ".id must be >= 1");
+  }
+  r.name = node["name"] ? node["name"].as<std::string>() : "robot" + std::to_string(r.id);
+  r.grabber = parseStageSpec(cfg, require(cfg, node, "grabber", what), what + ".grabber");
+  return r;
+}
+
+OutputSpec parseOutputs(const Config& cfg, const YAML::Node& node) {
+  OutputSpec out;
+  out.map.type = "ply";
+  if (!node) return out;
+  checkKeys(cfg, node,
+            {"map", "map_file", "snapshots", "trajectories", "snapshot_width", "snapshot_height"},
+            "outputs");
+  try {
+    if (node["map"]) {
+      if (node["map"].IsNull() || (node["map"].IsScalar() && node["map"].Scalar() == "none"))
+        out.map.type.clear();
+      else
+        out.map = parseStageSpec(cfg, node["map"], "outputs.map");
+    }
+    if (node["map_file"]) out.map_file = node["map_file"].as<std::string>();
+    if (node["snapshots"]) out.snapshots = node["snapshots"].as<std::vector<std::string>>();
+    if (node["trajectories"]) out.trajectories = node["trajectories"].as<bool>();
+    if (node["snapshot_width"]) out.snapshot_width = node["snapshot_width"].as<int>();
+    if (node["snapshot_height"]) out.snapshot_height = node["snapshot_height"].as<int>();
+  } catch (const YAML::BadConversion& e) {
+    throw ConfigError(cfg.file() + ":" + std::to_string(e.mark.line + 1) + ":" +
+                      std::to_string(e.mark.column + 1) + ": wrong type in outputs: " + e.msg);
+  }
+  for (const auto& v : out.snapshots)
+    if (v != "top" && v != "perspective")
+      throw ConfigError(cfg.where(node["snapshots"]) + ": unknown snapshot view '" + v +
+                        "'; valid views: top, perspective");
+  if (out.map_file.empty() || out.map_file.find('/') != std::string::npos)
+    throw ConfigError(cfg.where(node["map_file"]) + ": outputs.map_file must be a plain file name");
+  return out;
+}
+
+SlamSpec parseSlam(const Config& cfg, const YAML::Node& node) {
+  if (!node)
+    throw ConfigError(cfg.where(cfg.root()) +
+                      ": poses: slam needs a `slam:` section with keypoints, refiner, graph and "
+                      "optimizer stages");
+  checkKeys(cfg, node, {"keypoints", "refiner", "graph", "optimizer"}, "slam");
+  SlamSpec s;
+  s.keypoints = parseStageSpec(cfg, require(cfg, node, "keypoints", "slam"), "slam.keypoints");
+  s.refiner = parseStageSpec(cfg, require(cfg, node, "refiner", "slam"), "slam.refiner");
+  s.graph = parseStageSpec(cfg, require(cfg, node, "graph", "slam"), "slam.graph");
+  s.optimizer = parseStageSpec(cfg, require(cfg, node, "optimizer", "slam"), "slam.optimizer");
+  return s;
+}
+
+}  // namespace
+
+PipelineSpec parsePipeline(const Config& cfg, PluginRegistry& registry) {
+  const YAML::Node& root = cfg.root();
+  checkKeys(cfg, root,
+            {"name", "description", "plugins", "robots", "poses", "slam", "mapper", "outputs"},
+            "the pipeline");
+  PipelineSpec spec;
+  spec.name = root["name"] ? root["name"].as<std::string>() : fs::path(cfg.file()).stem().string();
+  if (root["plugins"]) {
+    if (!root["plugins"].IsSequence())
+      throw ConfigError(cfg.where(root["plugins"]) + ": plugins must be a list of library paths");
+    for (const auto& p : root["plugins"]) {
+      spec.plugins.push_back(p.as<std::string>());
+      try {
+        registry.loadLibrary(spec.plugins.back());
+      } catch (const ConfigError& e) {
+        throw ConfigError(cfg.where(p) + ": " + e.what());
+      }
+    }
+  }
+  const YAML::Node robots = require(cfg, root, "robots", "the pipeline");
+  if (!robots.IsSequence() || robots.size() == 0)
+    throw ConfigError(cfg.where(robots) + ": robots must be a non-empty list");
+  for (std::size_t i = 0; i < robots.size(); ++i) {
+    spec.robots.push_back(parseRobot(cfg, robots[i], i));
+    for (std::size_t j = 0; j < i; ++j)
+      if (spec.robots[j].id == spec.robots[i].id)
+        throw ConfigError(cfg.where(robots[i]) + ": robot id " + std::to_string(spec.robots[i].id) +
+                          " is used twice");
+  }
+  if (root["poses"]) {
+    const std::string name = root["poses"].as<std::string>();
+    bool found = false;
+    std::vector<std::string> names;
+    for (const auto& [n, v] : kPoseSources) {
+      names.emplace_back(n);
+      if (name == n) {
+        spec.poses = v;
+        found = true;
+      }
+    }
+    if (!found)
+      throw ConfigError(cfg.where(root["poses"]) + ": unknown pose source '" + name +
+                        "'; valid: " + joinNames(names));
+  }
+  if (spec.poses == PoseSource::kSlam)
+    spec.slam = parseSlam(cfg, root["slam"]);
+  else if (root["slam"])
+    throw ConfigError(cfg.where(root["slam"]) + ": a slam section needs `poses: slam`");
+  spec.mapper = parseStageSpec(cfg, require(cfg, root, "mapper", "the pipeline"), "mapper");
+  spec.outputs = parseOutputs(cfg, root["outputs"]);
+  return spec;
+}
+
+std::unique_ptr<GraphBuilder> createSlam(const Config& cfg, PluginRegistry& registry,
+                                         const SlamSpec& slam, int robot_id) {
+  auto builder = registry.of<GraphBuilder>().create(cfg, slam.graph);
+  builder->setStages(registry.of<KeypointRegistration>().create(cfg, slam.keypoints),
+                     registry.of<Refiner>().create(cfg, slam.refiner),
+                     registry.of<graph::Optimizer>().create(cfg, slam.optimizer));
+  builder->setRobotId(robot_id);
+  return builder;
+}
+
+void validatePipeline(const Config& cfg, PluginRegistry& registry) {
+  const PipelineSpec spec = parsePipeline(cfg, registry);
+  registry.of<Mapper>().create(cfg, spec.mapper);
+  if (!spec.outputs.map.type.empty()) registry.of<Exporter>().create(cfg, spec.outputs.map);
+  if (spec.poses == PoseSource::kSlam) createSlam(cfg, registry, spec.slam, 1);
+  for (const auto& r : spec.robots) registry.of<Grabber>().create(cfg, r.grabber);
+}
+
+}  // namespace mapfuse
