@@ -76,6 +76,8 @@ std::string KeyframeGraphParams::validate() const {
   if (!(loop_max_rmse_m > 0)) return "loop_max_rmse_m must be > 0";
   if (!(loop_max_correction_m > 0) || !(loop_max_correction_deg > 0))
     return "loop_max_correction_m and loop_max_correction_deg must be > 0";
+  if (!(loop_geometric_min_fitness >= 0 && loop_geometric_min_fitness <= 1))
+    return "loop_geometric_min_fitness must be in 0..1";
   if (!(loop_max_residual_m > 0) || !(loop_max_residual_deg > 0))
     return "loop_max_residual_m and loop_max_residual_deg must be > 0";
   if (final_pass_candidates < 0) return "final_pass_candidates must be >= 0";
@@ -162,7 +164,9 @@ KeyframeGraphBuilder::Odometry KeyframeGraphBuilder::registerAgainst(
       if (!out.ok) out.reason = reasonOf(r.status), out.detail = r.message;
       return;
     }
-    if (r.fitness < min_fitness || r.inlier_rmse_m > max_rmse) {
+    // Without keypoints a loop rests on geometry alone: it must overlap more.
+    const double need = is_loop && !from_keypoints ? p_.loop_geometric_min_fitness : min_fitness;
+    if (r.fitness < need || r.inlier_rmse_m > max_rmse) {
       if (!out.ok) {
         out.reason = "refiner: low overlap";
         out.detail = "fitness " + std::to_string(r.fitness) + ", rmse " +
@@ -191,6 +195,8 @@ KeyframeGraphBuilder::Odometry KeyframeGraphBuilder::registerAgainst(
   // never overrides an accepted keypoint estimate: after a jump the refiner can converge from a
   // wrong guess to a local optimum that overlaps as well.
   if (!is_loop && p_.motion_model && motion && !out.ok) attempt(*motion, false);
+  // Loops: the current estimate of the relative pose, for near candidates whose keypoints failed.
+  if (is_loop && p_.loop_geometric_min_fitness > 0 && motion && !out.ok) attempt(*motion, false);
   return out;
 }
 
@@ -253,8 +259,10 @@ void KeyframeGraphBuilder::searchLoops(std::int64_t keyframe, int max_candidates
   for (const LoopCandidate& c : candidates) {
     tried_pairs_.emplace(c.keyframe, keyframe);
     ++stats_.loop_closures_proposed;
+    std::optional<Eigen::Isometry3d> estimate;
+    if (c.near) estimate = worldPose(c.keyframe).inverse() * worldPose(keyframe);
     const Odometry o = registerAgainst(c.keyframe, *cache_.at(static_cast<std::size_t>(keyframe)),
-                                       std::nullopt, true, ignored);
+                                       estimate, true, ignored);
     if (!o.ok) {
       countReason("loop rejected: " + o.reason);
       logger().debug("keyframe_graph: loop {} -> {} rejected: {} ({})", c.keyframe, keyframe,

@@ -30,10 +30,11 @@ std::unique_ptr<I> createStage(PluginRegistry& registry, const std::string& yaml
   return registry.of<I>().create(cfg, parseStageSpec(cfg, cfg.root(), "stage"));
 }
 
-/// The front-end the kitchen figures are measured with: ORB (600 features), fast_gicp, ceres.
+/// The front-end the kitchen figures are measured with: ORB (600 features), fast_gicp on 3 cm
+/// voxels of every third pixel (6 ms a frame), ceres.
 struct SlamStages {
   std::string keypoints = "{type: orb, params: {max_features: 600}}";
-  std::string refiner = "{type: fast_gicp}";
+  std::string refiner = "{type: fast_gicp, params: {voxel_m: 0.03, pixel_stride: 3}}";
   std::string optimizer = "{type: ceres}";
   std::string builder = "{type: keyframe_graph}";
 };

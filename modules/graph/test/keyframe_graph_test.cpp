@@ -50,6 +50,9 @@ TEST(KeyframeGraph, InvalidParametersAreConfigErrorsThatSayWhat) {
                    registry, "{type: keyframe_graph, params: {origin: somewhere}}"),
                ConfigError);
   EXPECT_THROW(test::createStage<GraphBuilder>(
+                   registry, "{type: keyframe_graph, params: {loop_geometric_min_fitness: 2}}"),
+               ConfigError);
+  EXPECT_THROW(test::createStage<GraphBuilder>(
                    registry, "{type: keyframe_graph, params: {keyframe_translation: 1}}"),
                ConfigError);
 }
@@ -187,7 +190,7 @@ TEST(KeyframeGraph, First150KitchenFramesTrackAccurately) {
   ASSERT_EQ(est.size(), 150u);
   const eval::AteResult ate = eval::computeAte(test::groundTruth(frames), est);
   EXPECT_EQ(ate.matched, 150u);
-  // Measured 0.018 m (ORB 600 + fast_gicp + ceres, defaults); the bound leaves room.
+  // Measured 0.019 m (stages of test::SlamStages, builder defaults); the bound leaves room.
   std::printf("ATE rmse %.4f m over %zu frames\n", ate.translation_m.rmse, ate.matched);
   EXPECT_LT(ate.translation_m.rmse, 0.03);
 

@@ -56,6 +56,9 @@ struct KeyframeGraphParams {
   double loop_max_rmse_m = 0.02;       ///< refiner inlier RMSE of a verified loop closure
   double loop_max_correction_m = 0.1;  ///< refined vs keypoint transform agreement
   double loop_max_correction_deg = 5.0;
+  /// Near candidates whose keypoints fail are refined from the current estimate and accepted
+  /// with at least this fitness (geometry only, so stricter); 0 = keypoints required.
+  double loop_geometric_min_fitness = 0.0;
   double loop_max_residual_m = 0.05;   ///< after optimizing, loop edges with larger errors are
   double loop_max_residual_deg = 3.0;  ///< removed (and the graph re-optimized)
   int final_pass_candidates = 2;       ///< finish(): candidates per keyframe in the last pass
@@ -114,6 +117,9 @@ struct KeyframeGraphParams {
     v.param("loop_max_correction_m", loop_max_correction_m, "m",
             "Verified loop: refined and keypoint transforms agree within this ...");
     v.param("loop_max_correction_deg", loop_max_correction_deg, "deg", "... and this.");
+    v.param("loop_geometric_min_fitness", loop_geometric_min_fitness, "",
+            "Near candidates without keypoint support: refine from the estimate, accept with this "
+            "fitness (0 = keypoints required).");
     v.param("loop_max_residual_m", loop_max_residual_m, "m",
             "After optimizing, loop edges with a larger translation error are removed ...");
     v.param("loop_max_residual_deg", loop_max_residual_deg, "deg", "... or rotation error.");
