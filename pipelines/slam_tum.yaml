@@ -13,8 +13,8 @@ robots:
         path: ${MAPFUSE_TUM:-tum_sequence}
 poses: slam
 slam:
-  keypoints: {type: orb}
-  refiner: {type: fast_gicp}
+  keypoints: {type: orb, params: {max_features: 600}}
+  refiner: {type: fast_gicp, params: {voxel_m: 0.03, pixel_stride: 3}}
   graph: {type: keyframe_graph}
   optimizer: {type: ceres}
 mapper:

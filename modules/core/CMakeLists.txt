@@ -24,7 +24,5 @@ if(MAPFUSE_BUILD_TESTS)
   add_library(mapfuse_test_plugin MODULE test/plugin/example_plugin.cpp)
   target_link_libraries(mapfuse_test_plugin PRIVATE mapfuse::core)
   mapfuse_target_warnings(mapfuse_test_plugin)
-  add_dependencies(mapfuse_core_tests mapfuse_test_plugin)
-  target_compile_definitions(mapfuse_core_tests PRIVATE
-    MAPFUSE_TEST_PLUGIN_PATH="$<TARGET_FILE:mapfuse_test_plugin>")
+  add_dependencies(mapfuse_core_tests mapfuse_test_plugin)  # path in mapfuse-test-paths.txt
 endif()

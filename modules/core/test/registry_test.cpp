@@ -78,9 +78,9 @@ TEST(Registry, DescribeAllCarriesParams) {
 
 TEST(Registry, LoadsAnOutOfTreePluginNamedInYaml) {
   PluginRegistry reg;
-  const Config cfg = Config::fromString(std::string("plugins: [") + MAPFUSE_TEST_PLUGIN_PATH +
-                                            "]\ng: {type: loud, params: {repeat: 3}}\n",
-                                        "p.yaml");
+  const Config cfg = Config::fromString(
+      "plugins: [" + test::testPath("test_plugin") + "]\ng: {type: loud, params: {repeat: 3}}\n",
+      "p.yaml");
   for (const auto& p : cfg.root()["plugins"]) reg.loadLibrary(p.as<std::string>());
   auto g = reg.of<Greeter>().create(cfg, parseStageSpec(cfg, cfg.root()["g"], "greeter"));
   EXPECT_EQ(g->greet("ada"), "HELLO ADA!!!");

@@ -2,6 +2,8 @@
 // Test helpers: where ../shared/data is, and scratch directories that clean up after themselves.
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
+#include <map>
 #include <random>
 #include <string>
 
@@ -9,10 +11,28 @@
 
 namespace mapfuse::test {
 
+/// A value of <build>/mapfuse-test-paths.txt, which CMake writes beside bin/ (the test programs
+/// live in <build>/bin). "" when the key or the file is missing.
+inline std::string testPath(const std::string& key) {
+  static const std::map<std::string, std::string> paths = [] {
+    std::map<std::string, std::string> m;
+    std::error_code ec;
+    const std::filesystem::path exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+    std::ifstream in(exe.parent_path().parent_path() / "mapfuse-test-paths.txt");
+    for (std::string line; std::getline(in, line);) {
+      const auto eq = line.find('=');
+      if (eq != std::string::npos) m[line.substr(0, eq)] = line.substr(eq + 1);
+    }
+    return m;
+  }();
+  const auto it = paths.find(key);
+  return it == paths.end() ? std::string() : it->second;
+}
+
 /// MAPFUSE_DATA when set, else ../shared/data beside the source tree.
 inline std::filesystem::path dataDir() {
   if (const char* env = std::getenv("MAPFUSE_DATA"); env && *env) return env;
-  return MAPFUSE_DEFAULT_DATA_DIR;
+  return testPath("data");
 }
 
 /// dataDir()/relative, or "" when it does not exist.
@@ -22,10 +42,10 @@ inline std::filesystem::path dataPath(const std::string& relative) {
 }
 
 inline std::filesystem::path sourceDir() {
-  return MAPFUSE_SOURCE_DIR;
+  return testPath("source");
 }
 inline std::filesystem::path binaryDir() {
-  return MAPFUSE_BINARY_DIR;
+  return testPath("binary");
 }
 
 /// A fresh directory under the system temp dir, removed with everything in it at scope exit.
