@@ -1,7 +1,9 @@
 #include "grid_cloud.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <string>
 
 namespace mapfuse::registration::detail {
 namespace {
@@ -213,6 +215,28 @@ Matrix6d pointToPlaneInformation(const GridCloud& target, const GridCloud& sourc
   rmse_m = std::sqrt(sq / static_cast<double>(inliers));
   const double var = std::max(1e-6, sq_plane / static_cast<double>(inliers));
   return H / var;
+}
+
+void finishPclRefinement(RegistrationResult& r, const GridCloud& target, const GridCloud& source,
+                         double inlier_distance_m, const char* engine) {
+  const auto start = std::chrono::steady_clock::now();
+  r.information =
+      pointToPlaneInformation(target, source, r.T_target_source,
+                              static_cast<float>(inlier_distance_m), 2, r.inliers, r.inlier_rmse_m);
+  r.time.information_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  r.matches = source.points.size();
+  r.fitness = r.matches ? static_cast<double>(r.inliers) / static_cast<double>(r.matches) : 0.0;
+  if (!r.converged || !r.T_target_source.matrix().allFinite()) {
+    r.status = RegistrationStatus::kNotConverged;
+    r.message = std::string(engine) + " did not converge in " + std::to_string(r.iterations) +
+                " iterations";
+  } else if (r.inliers < 6) {
+    r.status = RegistrationStatus::kTooFewPoints;
+    r.message = "too few inlier correspondences at the solution";
+  } else {
+    r.status = RegistrationStatus::kOk;
+  }
 }
 
 }  // namespace mapfuse::registration::detail

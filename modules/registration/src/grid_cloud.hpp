@@ -96,6 +96,12 @@ Matrix6d pointToPlaneInformation(const GridCloud& target, const GridCloud& sourc
                                  const Eigen::Isometry3d& T_target_source, float inlier_m,
                                  int window, std::size_t& inliers, double& rmse_m);
 
+/// The part of a PCL refiner's result that follows its align(): information matrix, inliers,
+/// fitness and status at r.T_target_source (r.converged and r.iterations already set).
+/// `engine` names the refiner in the message ("PCL GICP").
+void finishPclRefinement(RegistrationResult& r, const GridCloud& target, const GridCloud& source,
+                         double inlier_distance_m, const char* engine);
+
 }  // namespace mapfuse::registration::detail
 
 namespace mapfuse::registration::detail {

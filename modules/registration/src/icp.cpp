@@ -64,7 +64,7 @@ RegistrationResult IcpRefiner::doRefine(const RefinerFrameData& target_data,
   const auto& target = static_cast<const IcpFrame&>(target_data);
   const auto& source = static_cast<const IcpFrame&>(source_data);
   RegistrationResult r;
-  auto start = std::chrono::steady_clock::now();
+  const auto start = std::chrono::steady_clock::now();
   CountingIcp icp;
   icp.setMaxCorrespondenceDistance(p_.max_correspondence_m);
   icp.setMaximumIterations(p_.max_iterations);
@@ -79,22 +79,7 @@ RegistrationResult IcpRefiner::doRefine(const RefinerFrameData& target_data,
   r.T_target_source =
       orthonormalized(Eigen::Isometry3d(icp.getFinalTransformation().cast<double>()));
 
-  start = std::chrono::steady_clock::now();
-  r.information = detail::pointToPlaneInformation(target.grid, source.grid, r.T_target_source,
-                                                  static_cast<float>(p_.inlier_distance_m), 2,
-                                                  r.inliers, r.inlier_rmse_m);
-  r.time.information_ms = msSince(start);
-  r.matches = source.grid.points.size();
-  r.fitness = r.matches ? static_cast<double>(r.inliers) / static_cast<double>(r.matches) : 0.0;
-  if (!r.converged || !r.T_target_source.matrix().allFinite()) {
-    r.status = RegistrationStatus::kNotConverged;
-    r.message = "PCL ICP did not converge in " + std::to_string(r.iterations) + " iterations";
-  } else if (r.inliers < 6) {
-    r.status = RegistrationStatus::kTooFewPoints;
-    r.message = "too few inlier correspondences at the solution";
-  } else {
-    r.status = RegistrationStatus::kOk;
-  }
+  detail::finishPclRefinement(r, target.grid, source.grid, p_.inlier_distance_m, "PCL ICP");
   return r;
 }
 
