@@ -5,6 +5,7 @@
 
 #include <chrono>
 #include <filesystem>
+#include <optional>
 
 #include "mapfuse/core/error.hpp"
 #include "mapfuse/core/log.hpp"
@@ -30,8 +31,12 @@ struct RobotRun {
   RobotSpec spec;
   std::unique_ptr<Grabber> grabber;
   std::unique_ptr<GraphBuilder> slam;  ///< set when poses come from SLAM
-  Trajectory trajectory;               ///< estimated (or replayed) camera poses
-  Trajectory ground_truth;             ///< dataset poses where known
+  /// Accuracy against the dataset's poses (SE(3) alignment, as TUM's tools), when it has them;
+  /// ate_error says why not when both trajectories exist but cannot be compared.
+  std::optional<eval::AteResult> ate;
+  std::string ate_error;
+  Trajectory trajectory;    ///< estimated (or replayed) camera poses
+  Trajectory ground_truth;  ///< dataset poses where known
   std::size_t frames_read = 0;
   std::map<std::string, std::size_t> skipped;  ///< reason -> count
   std::size_t dropped = 0;
@@ -89,6 +94,13 @@ void runRobot(RobotRun& robot, Mapper& mapper, bool progress_bar) {
   robot.dropped = frames.dropped();
   progress.finish();
   if (robot.slam) finishSlam(robot, mapper);
+  if (robot.ground_truth.size() >= 3 && robot.trajectory.size() >= 3) {
+    try {
+      robot.ate = eval::computeAte(robot.ground_truth, robot.trajectory);
+    } catch (const InputError& e) {
+      robot.ate_error = e.what();
+    }
+  }
 }
 
 nlohmann::json slamReport(const GraphBuilder& slam) {
@@ -127,15 +139,10 @@ nlohmann::json robotReport(const RobotRun& r) {
   j["frames_dropped_live"] = r.dropped;
   j["timing_ms"] = eval::timingToJson(r.grabber->times());
   if (r.slam) j["slam"] = slamReport(*r.slam);
-  // Accuracy against the dataset's poses, when it has them (SE(3) alignment, as TUM's tools).
-  if (r.ground_truth.size() >= 3 && r.trajectory.size() >= 3) {
-    try {
-      nlohmann::json ate = eval::computeAte(r.ground_truth, r.trajectory);
-      j["ate"] = ate;
-    } catch (const InputError& e) {
-      j["ate"] = {{"error", e.what()}};
-    }
-  }
+  if (r.ate)
+    j["ate"] = *r.ate;
+  else if (!r.ate_error.empty())
+    j["ate"] = {{"error", r.ate_error}};
   return j;
 }
 
@@ -212,18 +219,13 @@ RunSummary runPipeline(const Config& cfg, PluginRegistry& registry, const RunOpt
     est.color = render::trajectoryColor(static_cast<int>(i), false);
     est.label = robot.spec.name;
     overlays.push_back(std::move(est));
-    if (robot.slam && robot.ground_truth.size() >= 3 && robot.trajectory.size() >= 3) {
+    if (robot.slam && robot.ate) {
       // The estimate lives in the robot's own frame; draw the ground truth there, through the
       // same SE(3) alignment the ATE uses.
       render::TrajectoryOverlay gt;
-      try {
-        const Eigen::Isometry3d T_est_gt =
-            eval::computeAte(robot.ground_truth, robot.trajectory).transform.T_gt_est.inverse();
-        for (const StampedPose& p : robot.ground_truth)
-          gt.poses.push_back({p.timestamp_s, T_est_gt * p.T_world_camera});
-      } catch (const InputError&) {
-        continue;  // no overlap in time: nothing to compare in the picture either
-      }
+      const Eigen::Isometry3d T_est_gt = robot.ate->transform.T_gt_est.inverse();
+      for (const StampedPose& p : robot.ground_truth)
+        gt.poses.push_back({p.timestamp_s, T_est_gt * p.T_world_camera});
       gt.color = render::trajectoryColor(static_cast<int>(i), true);
       gt.label = robot.spec.name + " ground truth";
       overlays.push_back(std::move(gt));
