@@ -13,6 +13,7 @@ mapfuse_add_module(NAME io
     src/grabber.cpp
     src/grabber_params.cpp
     src/image_io.cpp
+    src/keyframe_codec.cpp
     src/openni2_grabber.cpp
     src/point_cloud_io.cpp
     src/redwood_grabber.cpp

@@ -1,0 +1,8 @@
+# fusion: link-nodes, the transport robots talk through, and the server-side fuser (paper §III.C–D).
+mapfuse_add_module(NAME fusion
+  SOURCES
+    src/fuser.cpp
+    src/transport.cpp
+  PUBLIC_DEPS mapfuse::core mapfuse::io mapfuse::graph
+  TESTS
+    test/transport_test.cpp)

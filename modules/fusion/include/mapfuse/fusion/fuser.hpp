@@ -1,0 +1,70 @@
+#pragma once
+// Fuser stage (DESIGN §1.8, interface "fuser"): on the server, turns the robots' graphs and
+// link-nodes into one graph in a common frame (paper eq. 1–5), rejects inconsistent links and
+// optimizes jointly. The optimizer is injected (YAML `fusion.optimizer`), as for the graph builder:
+//
+//   fuser->setOptimizer(std::move(optimizer));
+//   FusionResult r = fuser->fuse(robot_maps);      // robot_maps in any order
+//
+// Robots no accepted link connects stay separate groups, each in its own first robot's frame.
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "mapfuse/core/pose_graph.hpp"
+#include "mapfuse/core/timing.hpp"
+#include "mapfuse/fusion/link.hpp"
+#include "mapfuse/fusion/robot_map.hpp"
+#include "mapfuse/graph/optimizer.hpp"
+
+namespace mapfuse::fusion {
+
+/// What became of one proposed link-node.
+struct LinkDecision {
+  LinkNode link;
+  bool accepted = false;
+  std::string reason;  ///< "consistent", "inconsistent with 3 of 4 links (0.42 m, 12.3 deg)", ...
+};
+
+/// Robots merged into one map: the first is the reference whose frame the group uses.
+struct RobotGroup {
+  std::vector<int> robots;  ///< reference robot first, then in the order they were attached
+  /// Per robot: its own frame into the reference robot's frame (T_ref_robot), after optimization.
+  std::map<int, Eigen::Isometry3d> T_reference_robot;
+};
+
+struct FusionResult {
+  PoseGraph graph;                  ///< all robots, optimized; each group in its reference frame
+  std::vector<RobotGroup> groups;   ///< largest first; a robot that met no one is a group alone
+  std::vector<LinkDecision> links;  ///< every proposed link with its decision
+  /// Robot order used to attach graphs (paper §III.D: robots with link-nodes first).
+  std::vector<int> order;
+  graph::OptimizeResult optimizer;  ///< the joint optimization
+  StageTimes times;                 ///< ms: "merge", "reject", "optimize", "total"
+
+  const RobotGroup* groupOf(int robot) const;
+  bool merged(int a, int b) const;  ///< a and b are in one group
+};
+
+class Fuser {
+ public:
+  static constexpr const char* kInterfaceName = "fuser";
+  virtual ~Fuser() = default;
+
+  /// Required before fuse() (ConfigError otherwise).
+  void setOptimizer(std::unique_ptr<graph::Optimizer> optimizer);
+  /// Checks inputs (distinct robot ids, links between existing nodes; InputError otherwise),
+  /// times the call, forwards to doFuse().
+  FusionResult fuse(const std::vector<RobotMap>& robots);
+
+ protected:
+  virtual FusionResult doFuse(const std::vector<RobotMap>& robots, graph::Optimizer& optimizer) = 0;
+
+ private:
+  std::unique_ptr<graph::Optimizer> optimizer_;
+};
+
+}  // namespace mapfuse::fusion

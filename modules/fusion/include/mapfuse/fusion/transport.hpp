@@ -1,0 +1,121 @@
+#pragma once
+// Transport (DESIGN §6): every robot↔robot and robot↔server message goes through this interface,
+// so the robot code is the same whether robots are threads of one `mapfuse run`
+// (InProcessTransport) or processes talking gRPC (net module). Implementations count the bytes they
+// carry.
+//
+// Requests are deterministic: "B's latest keyframes at A's time t" means the keyframes B had made
+// from frames with timestamp <= t. A provider that has not reached t yet must wait until it has
+// (or has finished), so the answer does not depend on how fast each process runs.
+#include <cstddef>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "mapfuse/fusion/robot_map.hpp"
+#include "mapfuse/io/keyframe_codec.hpp"
+
+namespace mapfuse::fusion {
+
+/// A compact description of one keyframe for appearance matching between robots: its strongest
+/// feature descriptors (no images).
+struct KeyframeSummary {
+  int robot_id = 1;
+  std::int64_t index = 0;
+  double timestamp_s = 0.0;
+  std::string extractor;     ///< keypoint registration type that made the descriptors ("orb")
+  int descriptor_kind = 0;   ///< DescriptorKind as int (0 binary, 1 float32)
+  int descriptor_bytes = 0;  ///< bytes per descriptor row
+  std::vector<std::uint8_t> descriptors;  ///< rows of descriptor_bytes
+  std::size_t bytes() const { return 48 + extractor.size() + descriptors.size(); }
+};
+
+/// "Give me your keyframes": either the latest `latest` ones made up to `up_to_time_s`, or the
+/// listed `indices` (when not empty).
+struct KeyframeRequest {
+  int requester = 0;          ///< robot asking
+  int target = 0;             ///< robot asked
+  double up_to_time_s = 0.0;  ///< the requester's time
+  int latest = 3;             ///< N latest keyframes (paper §III.C: "its latest keyframes")
+  std::vector<std::int64_t> indices;
+};
+
+/// "Which keyframes do you have": summaries of keyframes made up to `up_to_time_s`, from index
+/// `first_index` on (so a requester only fetches what it has not seen).
+struct SummaryRequest {
+  int requester = 0;
+  int target = 0;
+  double up_to_time_s = 0.0;
+  std::int64_t first_index = 0;
+};
+
+/// What a robot answers to its peers (implemented by the robot runner).
+class KeyframeProvider {
+ public:
+  virtual ~KeyframeProvider() = default;
+  virtual std::vector<io::EncodedKeyframe> provideKeyframes(const KeyframeRequest& request) = 0;
+  virtual std::vector<KeyframeSummary> provideSummaries(const SummaryRequest& request) = 0;
+};
+
+/// A robot's upload to the server, keyframes encoded.
+struct RobotUpload {
+  RobotMap map;  ///< map.keyframes is empty; the images travel in `keyframes`
+  std::vector<io::EncodedKeyframe> keyframes;
+};
+
+/// Bytes carried, per robot (the sender) and message kind.
+struct TrafficStats {
+  struct Counter {
+    std::size_t messages = 0;
+    std::size_t bytes = 0;
+  };
+  /// robot id → kind ("keyframes", "summaries", "requests", "upload") → counter. Replies are
+  /// counted against the robot that sends them.
+  std::map<int, std::map<std::string, Counter>> by_robot;
+  std::size_t totalBytes() const;
+  std::size_t bytes(int robot) const;
+};
+
+class Transport {
+ public:
+  virtual ~Transport() = default;
+  /// Makes `robot` reachable by its peers.
+  virtual void registerRobot(int robot, KeyframeProvider* provider) = 0;
+  /// Robot↔robot. Throws UnavailableError when the target cannot be reached.
+  virtual std::vector<io::EncodedKeyframe> requestKeyframes(const KeyframeRequest& request) = 0;
+  virtual std::vector<KeyframeSummary> requestSummaries(const SummaryRequest& request) = 0;
+  /// Robot→server: the robot's final graph, links and keyframes.
+  virtual void upload(const RobotUpload& upload) = 0;
+  virtual TrafficStats traffic() const = 0;
+};
+
+/// The embedded default: direct calls, with bytes counted as the network would carry them.
+/// Uploads are kept for the server side (takeUploads()).
+class InProcessTransport : public Transport {
+ public:
+  void registerRobot(int robot, KeyframeProvider* provider) override;
+  std::vector<io::EncodedKeyframe> requestKeyframes(const KeyframeRequest& request) override;
+  std::vector<KeyframeSummary> requestSummaries(const SummaryRequest& request) override;
+  void upload(const RobotUpload& upload) override;
+  TrafficStats traffic() const override;
+  /// The uploads received so far, in arrival order; clears them.
+  std::vector<RobotUpload> takeUploads();
+
+ private:
+  KeyframeProvider* provider(int robot) const;
+  void count(int robot, const std::string& kind, std::size_t bytes);
+
+  mutable std::mutex mutex_;
+  std::map<int, KeyframeProvider*> providers_;
+  std::vector<RobotUpload> uploads_;
+  TrafficStats traffic_;
+};
+
+/// Size of a serialized robot map without images (graph, links, frame poses), as the wire carries
+/// it.
+std::size_t serializedBytes(const RobotMap& map);
+
+}  // namespace mapfuse::fusion

@@ -1,0 +1,68 @@
+#pragma once
+// Keyframe codec (DESIGN §6): how a keyframe travels between robots and to the server — colour and
+// depth as compressed images, never point clouds. The in-process transport encodes and decodes
+// exactly as the network one does, so embedded and distributed runs see the same bytes.
+//
+//   EncodedKeyframe e = io::encodeKeyframe(kf);          // robot side
+//   Keyframe kf2      = io::decodeKeyframe(e);           // peer / server side
+//
+// Depth is lossless at `depth_units_per_metre` (5000 per metre keeps TUM's 0.2 mm and 7-Scenes'
+// millimetres exact). Colour is lossy JPEG by default (PNG when lossless colour is wanted).
+#include <cstddef>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "mapfuse/core/frame.hpp"
+#include "mapfuse/core/intrinsics.hpp"
+
+namespace mapfuse::io {
+
+struct EncodedKeyframe {
+  int robot_id = 1;
+  std::int64_t index = 0;     ///< node index in the robot's graph
+  std::int64_t sequence = 0;  ///< frame index in the robot's source sequence
+  double timestamp_s = 0.0;
+  Intrinsics intrinsics;                               ///< of the depth image
+  std::optional<Intrinsics> color_intrinsics;          ///< when colour and depth are not registered
+  std::optional<Eigen::Isometry3d> T_world_camera_gt;  ///< dataset ground truth, if any
+  std::string depth_codec;                             ///< codec name (depthCodecs())
+  double depth_units_per_metre = 5000.0;
+  int depth_width = 0, depth_height = 0;
+  std::vector<std::uint8_t> depth;  ///< encoded depth
+  std::string color_codec;          ///< "jpeg", "png", or "" (no colour)
+  std::vector<std::uint8_t> color;  ///< encoded colour
+
+  /// Bytes of the payload (images) plus a fixed header estimate: what the wire carries.
+  std::size_t bytes() const;
+};
+
+struct KeyframeCodecOptions {
+  std::string depth_codec = "png";   ///< one of depthCodecs()
+  std::string color_codec = "jpeg";  ///< "jpeg", "png" or "none"
+  int jpeg_quality = 90;             ///< 1..100
+  double depth_units_per_metre = 5000.0;
+
+  /// "" when usable, else what is wrong.
+  std::string validate() const;
+};
+
+/// Names of the lossless depth codecs this build has.
+std::vector<std::string> depthCodecs();
+
+/// Encodes a keyframe. Throws InputError for bad options, or depth beyond the 16-bit range.
+EncodedKeyframe encodeKeyframe(const Keyframe& keyframe, const KeyframeCodecOptions& options = {});
+/// Decodes a keyframe. Throws InputError naming what is wrong for unknown codecs, corrupt or
+/// truncated data, or sizes that disagree with the intrinsics.
+Keyframe decodeKeyframe(const EncodedKeyframe& encoded);
+
+/// Depth codec alone (for benchmarks and fuzzing): metres → bytes → metres.
+std::vector<std::uint8_t> encodeDepth(const DepthImage& depth, const std::string& codec,
+                                      double units_per_metre);
+DepthImage decodeDepth(const std::uint8_t* data, std::size_t size, const std::string& codec,
+                       int width, int height, double units_per_metre);
+
+}  // namespace mapfuse::io
