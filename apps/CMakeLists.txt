@@ -1,6 +1,6 @@
 # The `mapfuse` program: thin, one file per sub-command (cmd_<name>.cpp defines
 # mapfuse::cli::add_<name>_command). Commands are listed here once.
-set(MAPFUSE_COMMANDS run validate describe render eval optimize bench simulate train-detector)
+set(MAPFUSE_COMMANDS run validate describe render eval optimize bench simulate train-detector serve agent certs)
 # The module each optional command or benchmark needs; it is left out when that module is not
 # built (see MAPFUSE_MODULES).
 set(needs_render render)
@@ -8,6 +8,9 @@ set(needs_eval eval)
 set(needs_optimize graph)
 set(needs_simulate sim)
 set(needs_train_detector detection)
+set(needs_serve net)
+set(needs_agent net)
+set(needs_certs net)
 set(needs_bench_gicp registration)
 set(needs_bench_pgo graph)
 set(needs_bench_frontend registration)
@@ -49,6 +52,21 @@ foreach(b ${MAPFUSE_BENCHES})
 endforeach()
 file(CONFIGURE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/generated/benches.inc CONTENT "${bench_list}")
 
+# `mapfuse eval <name>` beyond ate/rpe (in cmd_eval.cpp): one file per evaluation, eval_<name>.cpp
+# defines mapfuse::cli::add_eval_<name>(CLI::App& eval, Context&).
+set(MAPFUSE_EVALS detection map)
+set(needs_eval_detection detection)
+set(needs_eval_map mapping)
+set(eval_list "")
+foreach(e ${MAPFUSE_EVALS})
+  mapfuse_command_available(ok eval_${e})
+  if(ok AND TARGET mapfuse_eval AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/mapfuse/eval_${e}.cpp)
+    list(APPEND command_sources mapfuse/eval_${e}.cpp)
+    string(APPEND eval_list "MAPFUSE_EVAL(${e})\n")
+  endif()
+endforeach()
+file(CONFIGURE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/generated/evals.inc CONTENT "${eval_list}")
+
 add_executable(mapfuse mapfuse/main.cpp mapfuse/cli.cpp ${command_sources})
 target_include_directories(mapfuse PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/mapfuse
   ${CMAKE_CURRENT_BINARY_DIR}/generated)
@@ -72,3 +90,8 @@ endif()
 if(TARGET mapfuse_bench_open3d_odometry)  # `mapfuse bench frontend`: Open3D RGB-D odometry engine
   target_link_libraries(mapfuse PRIVATE mapfuse_bench_open3d_odometry)
 endif()
+foreach(m detection fusion net)  # commands of these modules (train-detector, eval detection, serve, agent)
+  if(TARGET mapfuse_${m})
+    target_link_libraries(mapfuse PRIVATE mapfuse::${m})
+  endif()
+endforeach()

@@ -33,3 +33,10 @@ namespace mapfuse::cli {
 #include "benches.inc"
 #undef MAPFUSE_BENCH
 }  // namespace mapfuse::cli
+
+namespace mapfuse::cli {
+/// `mapfuse eval <name>` beyond ate/rpe: eval_<name>.cpp defines add_eval_<name>(eval, ctx).
+#define MAPFUSE_EVAL(name) void add_eval_##name(CLI::App& eval, Context& ctx);
+#include "evals.inc"
+#undef MAPFUSE_EVAL
+}  // namespace mapfuse::cli

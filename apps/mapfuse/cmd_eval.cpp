@@ -163,6 +163,9 @@ void add_eval_command(CLI::App& app, Context& ctx) {
   eval_cmd->require_subcommand(1);
   add_eval_ate(*eval_cmd, ctx);
   add_eval_rpe(*eval_cmd, ctx);
+#define MAPFUSE_EVAL(name) add_eval_##name(*eval_cmd, ctx);
+#include "evals.inc"
+#undef MAPFUSE_EVAL
 }
 
 }  // namespace mapfuse::cli
