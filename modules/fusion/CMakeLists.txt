@@ -1,6 +1,7 @@
 # fusion: link-nodes, the transport robots talk through, and the server-side fuser (paper §III.C–D).
 mapfuse_add_module(NAME fusion
   SOURCES
+    src/builtins.cpp
     src/fuser.cpp
     src/transport.cpp
   PUBLIC_DEPS mapfuse::core mapfuse::io mapfuse::graph

@@ -4,6 +4,12 @@
 #include "mapfuse/io/builtins.hpp"
 #include "mapfuse/mapping/builtins.hpp"
 #include "mapfuse/registration/builtins.hpp"
+#if MAPFUSE_HAVE_DETECTION
+#include "mapfuse/detection/builtins.hpp"
+#endif
+#if MAPFUSE_HAVE_FUSION
+#include "mapfuse/fusion/builtins.hpp"
+#endif
 
 namespace mapfuse {
 
@@ -12,6 +18,12 @@ void registerBuiltins(PluginRegistry& registry) {
   mapping::registerBuiltins(registry);
   registration::registerBuiltins(registry);
   graph::registerBuiltins(registry);
+#if MAPFUSE_HAVE_DETECTION
+  detection::registerBuiltins(registry);
+#endif
+#if MAPFUSE_HAVE_FUSION
+  fusion::registerBuiltins(registry);
+#endif
 }
 
 }  // namespace mapfuse
