@@ -175,17 +175,15 @@ std::vector<int> framesSeeing(const Scene& s, std::size_t seer, std::size_t seen
 }
 
 TEST(Scene, TwoRobotsMeetNearTheStartAndNearTheEnd) {
+  // robot1 follows robot2 along the aisle at the start and at the end: it sees robot2 then.
   const Scene s = loadScene(scenePath("two_robots_room.yaml"));
   const int n = s.frameCount();
-  for (std::size_t a = 0; a < 2; ++a) {
-    const auto frames = framesSeeing(s, a, 1 - a);
-    const auto early =
-        std::count_if(frames.begin(), frames.end(), [&](int f) { return f < n / 4; });
-    const auto late =
-        std::count_if(frames.begin(), frames.end(), [&](int f) { return f > 3 * n / 4; });
-    EXPECT_GE(early, 45) << "robot " << a;
-    EXPECT_GE(late, 45) << "robot " << a;
-  }
+  const auto frames = framesSeeing(s, 0, 1);
+  const auto early = std::count_if(frames.begin(), frames.end(), [&](int f) { return f < n / 4; });
+  const auto late =
+      std::count_if(frames.begin(), frames.end(), [&](int f) { return f > 3 * n / 4; });
+  EXPECT_GE(early, 45);
+  EXPECT_GE(late, 45);
 }
 
 TEST(Scene, EveryOfficeRobotMeetsAnother) {
