@@ -5,6 +5,15 @@ if(TARGET mapfuse_openni2)
   list(APPEND io_private_deps mapfuse_openni2)
 endif()
 
+# zstd: lossless depth codecs of the keyframe codec (keyframe_codec.cpp); optional.
+find_package(PkgConfig QUIET)
+if(PkgConfig_FOUND)
+  pkg_check_modules(MAPFUSE_ZSTD QUIET IMPORTED_TARGET libzstd)
+endif()
+if(MAPFUSE_ZSTD_FOUND)
+  list(APPEND io_private_deps PkgConfig::MAPFUSE_ZSTD)
+endif()
+
 mapfuse_add_module(NAME io
   SOURCES
     src/builtins.cpp
@@ -26,10 +35,14 @@ mapfuse_add_module(NAME io
     test/g2o_test.cpp
     test/files_test.cpp
     test/grabber_test.cpp
-    test/image_io_test.cpp)
+    test/image_io_test.cpp
+    test/keyframe_codec_test.cpp)
 
 if(TARGET mapfuse_openni2)
   target_compile_definitions(mapfuse_io PRIVATE MAPFUSE_HAVE_OPENNI2=1)
+endif()
+if(MAPFUSE_ZSTD_FOUND)
+  target_compile_definitions(mapfuse_io PRIVATE MAPFUSE_HAVE_ZSTD=1)
 endif()
 
 if(MAPFUSE_BUILD_BENCHMARKS)

@@ -1,12 +1,18 @@
 #include "mapfuse/io/keyframe_codec.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <string>
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
 #include "mapfuse/core/error.hpp"
+
+#ifdef MAPFUSE_HAVE_ZSTD
+#include <zstd.h>
+#endif
 
 namespace mapfuse::io {
 namespace {
@@ -53,48 +59,1091 @@ std::string KeyframeCodecOptions::validate() const {
 }
 
 std::vector<std::string> depthCodecs() {
-  return {"png"};
+  std::vector<std::string> names{"png", "rvl", "palette_rc", "palette_rans"};
+#ifdef MAPFUSE_HAVE_ZSTD
+  names.emplace_back("zstd");
+  names.emplace_back("rvl_zstd");
+  names.emplace_back("palette_zstd");
+#endif
+  return names;
 }
+
+namespace {
+
+bool knownDepthCodec(const std::string& codec) {
+  for (const auto& c : depthCodecs())
+    if (c == codec) return true;
+  return false;
+}
+
+/// Metres → 16-bit units; invalid depth → 0.
+std::vector<std::uint16_t> quantize(const DepthImage& depth, double units_per_metre) {
+  std::vector<std::uint16_t> raw(depth.pixelCount());
+  const float* in = depth.data();
+  for (std::size_t i = 0; i < raw.size(); ++i) {
+    const float z = in[i];
+    if (!(z > 0.0f) || !std::isfinite(z)) {
+      raw[i] = 0;
+      continue;
+    }
+    const double r = static_cast<double>(z) * units_per_metre + 0.5;  // round, z > 0
+    if (r >= 65536.0)
+      throw InputError("keyframe depth " + std::to_string(z) + " m does not fit 16 bits at " +
+                       std::to_string(units_per_metre) + " units per metre");
+    raw[i] = static_cast<std::uint16_t>(r);  // truncation of r + 0.5
+  }
+  return raw;
+}
+
+DepthImage dequantize(const std::uint16_t* raw, int width, int height, double units_per_metre) {
+  DepthImage out(width, height);
+  const float scale = static_cast<float>(1.0 / units_per_metre);
+  float* o = out.data();
+  for (std::size_t i = 0; i < out.pixelCount(); ++i) o[i] = static_cast<float>(raw[i]) * scale;
+  return out;
+}
+
+// --- Our own depth containers ---------------------------------------------------------------
+// header: 4-byte magic, u16 divisor, u32 pixel count (little endian), then the payload.
+// The divisor is the greatest common divisor of the valid values: millimetre sensors stored at
+// 5000 units per metre are multiples of 5, and dividing first keeps the deltas as small as the
+// sensor's own (lossless: raw = stored * divisor).
+constexpr std::size_t kContainerHeader = 10;
+
+void putU16(std::vector<std::uint8_t>& out, std::uint32_t v) {
+  out.push_back(static_cast<std::uint8_t>(v));
+  out.push_back(static_cast<std::uint8_t>(v >> 8));
+}
+void putU32(std::vector<std::uint8_t>& out, std::uint32_t v) {
+  putU16(out, v & 0xffffu);
+  putU16(out, v >> 16);
+}
+std::uint32_t getU16(const std::uint8_t* p) {
+  return static_cast<std::uint32_t>(p[0]) | static_cast<std::uint32_t>(p[1]) << 8;
+}
+std::uint32_t getU32(const std::uint8_t* p) {
+  return getU16(p) | getU16(p + 2) << 16;
+}
+
+std::uint16_t commonDivisor(const std::vector<std::uint16_t>& raw) {
+  std::uint32_t g = 0;
+  for (const std::uint16_t v : raw) {
+    if (v == 0) continue;
+    std::uint32_t a = v, b = g;
+    while (b != 0) {
+      const std::uint32_t t = a % b;
+      a = b;
+      b = t;
+    }
+    g = a;
+    if (g == 1) break;
+  }
+  return static_cast<std::uint16_t>(g == 0 ? 1 : g);
+}
+
+// RVL (A. D. Wilson, "Fast Lossless Depth Image Compression", ISS 2017): the image as alternating
+// runs of zeros and of valid pixels; run lengths and the zig-zagged differences between
+// consecutive valid pixels are written as variable-length nibbles (3 value bits + 1 continue bit).
+class NibbleWriter {
+ public:
+  explicit NibbleWriter(std::vector<std::uint8_t>& out) : out_(out) {}
+  void put(std::uint32_t value) {
+    do {
+      std::uint32_t nibble = value & 0x7u;
+      value >>= 3;
+      if (value != 0) nibble |= 0x8u;
+      if (half_) {
+        out_.back() = static_cast<std::uint8_t>(out_.back() | nibble);
+      } else {
+        out_.push_back(static_cast<std::uint8_t>(nibble << 4));
+      }
+      half_ = !half_;
+    } while (value != 0);
+  }
+
+ private:
+  std::vector<std::uint8_t>& out_;
+  bool half_ = false;
+};
+
+class NibbleReader {
+ public:
+  NibbleReader(const std::uint8_t* data, std::size_t size) : data_(data), size_(size) {}
+  std::uint32_t get() {
+    std::uint32_t value = 0;
+    for (int shift = 0;; shift += 3) {
+      if (shift > 30) throw InputError("keyframe depth (rvl): corrupt data (value too long)");
+      const std::size_t byte = pos_ >> 1;
+      if (byte >= size_) throw InputError("keyframe depth (rvl): truncated data");
+      const std::uint32_t nibble =
+          (pos_ & 1u) ? (data_[byte] & 0xfu) : static_cast<std::uint32_t>(data_[byte] >> 4);
+      ++pos_;
+      value |= (nibble & 0x7u) << shift;
+      if (!(nibble & 0x8u)) return value;
+    }
+  }
+
+ private:
+  const std::uint8_t* data_;
+  std::size_t size_;
+  std::size_t pos_ = 0;
+};
+
+void rvlEncode(const std::vector<std::uint16_t>& raw, std::uint16_t divisor,
+               std::vector<std::uint8_t>& out) {
+  NibbleWriter w(out);
+  const std::size_t n = raw.size();
+  std::int32_t previous = 0;
+  std::size_t i = 0;
+  while (i < n) {
+    std::size_t zeros = 0;
+    while (i + zeros < n && raw[i + zeros] == 0) ++zeros;
+    std::size_t valid = 0;
+    while (i + zeros + valid < n && raw[i + zeros + valid] != 0) ++valid;
+    w.put(static_cast<std::uint32_t>(zeros));
+    w.put(static_cast<std::uint32_t>(valid));
+    for (std::size_t k = i + zeros; k < i + zeros + valid; ++k) {
+      const std::int32_t v = raw[k] / divisor;
+      const std::int32_t delta = v - previous;
+      w.put((static_cast<std::uint32_t>(delta) << 1) ^
+            static_cast<std::uint32_t>(delta >> 31));  // zig-zag
+      previous = v;
+    }
+    i += zeros + valid;
+  }
+}
+
+void rvlDecode(const std::uint8_t* data, std::size_t size, std::uint16_t divisor,
+               std::vector<std::uint16_t>& raw) {
+  NibbleReader r(data, size);
+  const std::size_t n = raw.size();
+  std::int32_t previous = 0;
+  std::size_t i = 0;
+  while (i < n) {
+    const std::uint32_t zeros = r.get();
+    const std::uint32_t valid = r.get();
+    if (zeros > n - i || valid > n - i - zeros)
+      throw InputError("keyframe depth (rvl): corrupt data (run beyond the image)");
+    std::fill_n(raw.begin() + static_cast<std::ptrdiff_t>(i), zeros, std::uint16_t{0});
+    i += zeros;
+    for (std::uint32_t k = 0; k < valid; ++k, ++i) {
+      const std::uint32_t z = r.get();
+      const std::int32_t delta =
+          static_cast<std::int32_t>(z >> 1) ^ -static_cast<std::int32_t>(z & 1u);
+      previous += delta;
+      const std::int64_t value = static_cast<std::int64_t>(previous) * divisor;
+      if (previous <= 0 || value > 65535)
+        throw InputError("keyframe depth (rvl): corrupt data (value out of range)");
+      raw[i] = static_cast<std::uint16_t>(value);
+    }
+    if (zeros == 0 && valid == 0 && i < n)
+      throw InputError("keyframe depth (rvl): corrupt data (empty run)");
+  }
+}
+
+#ifdef MAPFUSE_HAVE_ZSTD
+constexpr int kZstdLevel = 1;  // levels above 1 cost encode time for a few percent (bench codec)
+
+std::vector<std::uint8_t> zstdCompress(const std::uint8_t* data, std::size_t size) {
+  std::vector<std::uint8_t> out(ZSTD_compressBound(size));
+  const std::size_t n = ZSTD_compress(out.data(), out.size(), data, size, kZstdLevel);
+  if (ZSTD_isError(n))
+    throw InputError(std::string("keyframe depth (zstd): ") + ZSTD_getErrorName(n));
+  out.resize(n);
+  return out;
+}
+
+void zstdDecompress(const std::uint8_t* data, std::size_t size, std::uint8_t* out,
+                    std::size_t expected, const char* what) {
+  const unsigned long long content = ZSTD_getFrameContentSize(data, size);
+  if (content == ZSTD_CONTENTSIZE_ERROR || content == ZSTD_CONTENTSIZE_UNKNOWN)
+    throw InputError(std::string("keyframe depth (") + what + "): corrupt data (no zstd frame)");
+  if (content != expected)
+    throw InputError(std::string("keyframe depth (") + what + "): corrupt data (frame holds " +
+                     std::to_string(content) + " bytes, expected " + std::to_string(expected) +
+                     ")");
+  const std::size_t n = ZSTD_decompress(out, expected, data, size);
+  if (ZSTD_isError(n) || n != expected)
+    throw InputError(std::string("keyframe depth (") + what + "): corrupt or truncated data (" +
+                     (ZSTD_isError(n) ? ZSTD_getErrorName(n) : "short frame") + ")");
+}
+#endif
+
+// palette_zstd: the codec chosen by `mapfuse bench codec` on Kinect data. Structured-light depth
+// takes few distinct values (the sensor quantizes disparity, so a frame of 7-Scenes holds ~300
+// different millimetre values); replacing each value by its rank among them makes neighbouring
+// differences tiny at every range. Ranks are predicted by the median edge detector of LOCO-I
+// (Weinberger et al. 2000) from the left, upper and upper-left valid neighbours, the residuals
+// are one byte each (escaped when large), the validity mask travels as RVL-style runs, and zstd
+// entropy-codes the lot.
+constexpr std::uint32_t kMaxPalette = 4096;  // more distinct values: ranks = values (no palette)
+
+void putVarint(std::vector<std::uint8_t>& out, std::uint32_t v) {
+  while (v >= 0x80u) {
+    out.push_back(static_cast<std::uint8_t>(v | 0x80u));
+    v >>= 7;
+  }
+  out.push_back(static_cast<std::uint8_t>(v));
+}
+
+class ByteReader {
+ public:
+  ByteReader(const std::uint8_t* data, std::size_t size) : p_(data), end_(data + size) {}
+  std::uint32_t varint() {
+    std::uint32_t v = 0;
+    for (int shift = 0; shift <= 28; shift += 7) {
+      const std::uint32_t b = byte();
+      v |= (b & 0x7fu) << shift;
+      if (!(b & 0x80u)) return v;
+    }
+    throw InputError("keyframe depth (palette_zstd): corrupt data (varint too long)");
+  }
+  std::uint32_t byte() {
+    if (p_ >= end_) throw InputError("keyframe depth (palette_zstd): truncated data");
+    return *p_++;
+  }
+  std::uint32_t u32() {
+    std::uint32_t v = byte();
+    v |= byte() << 8;
+    v |= byte() << 16;
+    return v | byte() << 24;
+  }
+  std::size_t remaining() const { return static_cast<std::size_t>(end_ - p_); }
+  ByteReader sub(std::size_t n) {
+    if (n > remaining()) throw InputError("keyframe depth (palette_zstd): truncated data");
+    ByteReader r(p_, n);
+    p_ += n;
+    return r;
+  }
+
+ private:
+  const std::uint8_t* p_;
+  const std::uint8_t* end_;
+};
+
+/// LOCO-I median edge predictor over valid neighbours; falls back to the left, the upper, then
+/// the last valid value in scan order.
+inline std::int32_t predictRank(const std::uint16_t* rank, std::size_t i, int u, int width,
+                                bool first_row, std::int32_t last) {
+  const std::int32_t a = u > 0 ? rank[i - 1] : 0;
+  const std::int32_t b = first_row ? 0 : rank[i - static_cast<std::size_t>(width)];
+  const std::int32_t c = (u > 0 && !first_row) ? rank[i - static_cast<std::size_t>(width) - 1] : 0;
+  if (a != 0 && b != 0 && c != 0) {
+    const std::int32_t hi = std::max(a, b), lo = std::min(a, b);
+    return c >= hi ? lo : (c <= lo ? hi : a + b - c);
+  }
+  if (a != 0) return a;
+  if (b != 0) return b;
+  return last;
+}
+
+/// Replaces values by their rank among the distinct values (0 stays 0) and appends the palette
+/// to `out` (u32 count or 0xffffffff for "no palette", u32 bytes, delta varints).
+void paletteRanks(const std::vector<std::uint16_t>& raw, std::vector<std::uint16_t>& rank,
+                  std::vector<std::uint8_t>& out) {
+  std::vector<std::uint8_t> seen(65536, 0);
+  std::uint32_t distinct = 0;
+  for (const std::uint16_t v : raw)
+    if (v != 0 && !seen[v]) {
+      seen[v] = 1;
+      ++distinct;
+    }
+  const bool use_palette = distinct <= kMaxPalette;
+  std::vector<std::uint16_t> to_rank(65536, 0);
+  std::vector<std::uint8_t> palette;
+  std::uint32_t k = 0, previous = 0;
+  if (use_palette)
+    for (std::uint32_t v = 1; v < 65536; ++v)
+      if (seen[v]) {
+        to_rank[v] = static_cast<std::uint16_t>(++k);
+        putVarint(palette, v - previous);
+        previous = v;
+      }
+  rank.resize(raw.size());
+  for (std::size_t i = 0; i < raw.size(); ++i) rank[i] = use_palette ? to_rank[raw[i]] : raw[i];
+  putU32(out, use_palette ? k : 0xffffffffu);
+  putU32(out, static_cast<std::uint32_t>(palette.size()));
+  out.insert(out.end(), palette.begin(), palette.end());
+}
+
+/// Reads what paletteRanks wrote; `palette` stays empty for "no palette" (rank = value). Returns
+/// the largest valid rank.
+std::int32_t readPalette(ByteReader& in, std::vector<std::uint16_t>& palette,
+                         const std::string& what) {
+  const std::uint32_t k = in.u32();
+  const std::uint32_t palette_bytes = in.u32();
+  ByteReader pal = in.sub(palette_bytes);
+  palette.clear();
+  if (k == 0xffffffffu) return 65535;
+  if (k > kMaxPalette) throw InputError(what + ": corrupt data (palette size)");
+  palette.push_back(0);
+  std::uint32_t value = 0;
+  for (std::uint32_t r = 0; r < k; ++r) {
+    value += pal.varint();
+    if (value > 65535) throw InputError(what + ": corrupt data (palette value)");
+    palette.push_back(static_cast<std::uint16_t>(value));
+  }
+  return static_cast<std::int32_t>(k);
+}
+
+std::vector<std::uint8_t> paletteBody(const std::vector<std::uint16_t>& raw, int width) {
+  std::vector<std::uint8_t> seen(65536, 0);
+  std::uint32_t distinct = 0;
+  for (const std::uint16_t v : raw)
+    if (v != 0 && !seen[v]) {
+      seen[v] = 1;
+      ++distinct;
+    }
+  const bool use_palette = distinct <= kMaxPalette;
+  std::vector<std::uint16_t> to_rank(65536, 0);
+  std::vector<std::uint8_t> palette;
+  std::uint32_t k = 0, previous = 0;
+  if (use_palette)
+    for (std::uint32_t v = 1; v < 65536; ++v)
+      if (seen[v]) {
+        to_rank[v] = static_cast<std::uint16_t>(++k);
+        putVarint(palette, v - previous);
+        previous = v;
+      }
+  std::vector<std::uint16_t> rank(raw.size());
+  for (std::size_t i = 0; i < raw.size(); ++i) rank[i] = use_palette ? to_rank[raw[i]] : raw[i];
+
+  std::vector<std::uint8_t> runs, residuals;
+  residuals.reserve(raw.size());
+  const std::size_t n = raw.size();
+  std::int32_t last = 0;
+  std::size_t i = 0;
+  while (i < n) {
+    std::size_t zeros = 0, valid = 0;
+    while (i + zeros < n && rank[i + zeros] == 0) ++zeros;
+    while (i + zeros + valid < n && rank[i + zeros + valid] != 0) ++valid;
+    putVarint(runs, static_cast<std::uint32_t>(zeros));
+    putVarint(runs, static_cast<std::uint32_t>(valid));
+    int u = static_cast<int>((i + zeros) % static_cast<std::size_t>(width));
+    for (std::size_t j = i + zeros; j < i + zeros + valid; ++j, u = u + 1 == width ? 0 : u + 1) {
+      const bool first_row = j < static_cast<std::size_t>(width);
+      const std::int32_t r = rank[j] - predictRank(rank.data(), j, u, width, first_row, last);
+      const std::uint32_t z =
+          (static_cast<std::uint32_t>(r) << 1) ^ static_cast<std::uint32_t>(r >> 31);
+      if (z < 255) {
+        residuals.push_back(static_cast<std::uint8_t>(z));
+      } else {
+        residuals.push_back(255);
+        putVarint(residuals, z);
+      }
+      last = rank[j];
+    }
+    i += zeros + valid;
+  }
+  std::vector<std::uint8_t> body;
+  body.reserve(12 + palette.size() + runs.size() + residuals.size());
+  putU32(body, use_palette ? k : 0xffffffffu);
+  putU32(body, static_cast<std::uint32_t>(palette.size()));
+  putU32(body, static_cast<std::uint32_t>(runs.size()));
+  body.insert(body.end(), palette.begin(), palette.end());
+  body.insert(body.end(), runs.begin(), runs.end());
+  body.insert(body.end(), residuals.begin(), residuals.end());
+  return body;
+}
+
+void paletteDecode(const std::uint8_t* data, std::size_t size, int width,
+                   std::vector<std::uint16_t>& raw) {
+  const std::string what = "keyframe depth (palette_zstd)";
+  ByteReader in(data, size);
+  const std::uint32_t k = in.u32();
+  const std::uint32_t palette_bytes = in.u32();
+  const std::uint32_t runs_bytes = in.u32();
+  const bool use_palette = k != 0xffffffffu;
+  if (use_palette && k > kMaxPalette) throw InputError(what + ": corrupt data (palette size)");
+  std::vector<std::uint16_t> palette(1, 0);
+  ByteReader pal = in.sub(palette_bytes);
+  if (use_palette) {
+    std::uint32_t value = 0;
+    for (std::uint32_t r = 0; r < k; ++r) {
+      value += pal.varint();
+      if (value > 65535) throw InputError(what + ": corrupt data (palette value)");
+      palette.push_back(static_cast<std::uint16_t>(value));
+    }
+  }
+  const std::int32_t max_rank = use_palette ? static_cast<std::int32_t>(k) : 65535;
+  ByteReader runs = in.sub(runs_bytes);
+  ByteReader& res = in;
+  const std::size_t n = raw.size();
+  std::vector<std::uint16_t> rank(n, 0);
+  std::int32_t last = 0;
+  std::size_t i = 0;
+  while (i < n) {
+    const std::uint32_t zeros = runs.varint();
+    const std::uint32_t valid = runs.varint();
+    if (zeros > n - i || valid > n - i - zeros || (zeros == 0 && valid == 0))
+      throw InputError(what + ": corrupt data (bad run)");
+    i += zeros;
+    int u = static_cast<int>(i % static_cast<std::size_t>(width));
+    for (std::uint32_t j = 0; j < valid; ++j, ++i, u = u + 1 == width ? 0 : u + 1) {
+      std::uint32_t z = res.byte();
+      if (z == 255) z = res.varint();
+      const std::int32_t r = static_cast<std::int32_t>(z >> 1) ^ -static_cast<std::int32_t>(z & 1u);
+      const std::int64_t value =
+          static_cast<std::int64_t>(
+              predictRank(rank.data(), i, u, width, i < static_cast<std::size_t>(width), last)) +
+          r;
+      if (value <= 0 || value > max_rank)
+        throw InputError(what + ": corrupt data (rank out of range)");
+      rank[i] = static_cast<std::uint16_t>(value);
+      last = static_cast<std::int32_t>(value);
+    }
+  }
+  for (std::size_t j = 0; j < n; ++j) raw[j] = use_palette ? palette[rank[j]] : rank[j];
+}
+
+// palette_rc: the same palette ranks and median prediction as palette_zstd, but the residuals go
+// through an adaptive binary range coder (the LZMA bit coder) instead of zstd. Most residuals are
+// 0 (about 1.2 bits of information each), below the 1 bit per symbol that zstd's Huffman stage
+// can reach; arithmetic coding with a small context (local gradient, previous residual) gets
+// under the order-0 entropy.
+class RangeEncoder {
+ public:
+  explicit RangeEncoder(std::vector<std::uint8_t>& out) : out_(out) {}
+  void bit(std::uint16_t& prob, std::uint32_t b) {
+    const std::uint32_t bound = (range_ >> 11) * prob;
+    if (b == 0) {
+      range_ = bound;
+      prob = static_cast<std::uint16_t>(prob + ((2048u - prob) >> 5));
+    } else {
+      low_ += bound;
+      range_ -= bound;
+      prob = static_cast<std::uint16_t>(prob - (prob >> 5));
+    }
+    while (range_ < (1u << 24)) {
+      range_ <<= 8;
+      shiftLow();
+    }
+  }
+  void finish() {
+    for (int i = 0; i < 5; ++i) shiftLow();
+  }
+
+ private:
+  void shiftLow() {
+    if (static_cast<std::uint32_t>(low_) < 0xff000000u || (low_ >> 32) != 0) {
+      const auto carry = static_cast<std::uint8_t>(low_ >> 32);
+      std::uint8_t temp = cache_;
+      do {
+        out_.push_back(static_cast<std::uint8_t>(temp + carry));
+        temp = 0xff;
+      } while (--cache_size_ != 0);
+      cache_ = static_cast<std::uint8_t>(low_ >> 24);
+    }
+    ++cache_size_;
+    low_ = (low_ & 0x00ffffffu) << 8;
+  }
+  std::vector<std::uint8_t>& out_;
+  std::uint64_t low_ = 0;
+  std::uint32_t range_ = 0xffffffffu;
+  std::uint8_t cache_ = 0;
+  std::uint64_t cache_size_ = 1;
+};
+
+class RangeDecoder {
+ public:
+  RangeDecoder(const std::uint8_t* data, std::size_t size) : p_(data), end_(data + size) {
+    for (int i = 0; i < 5; ++i) code_ = (code_ << 8) | next();
+  }
+  std::uint32_t bit(std::uint16_t& prob) {
+    const std::uint32_t bound = (range_ >> 11) * prob;
+    std::uint32_t b;
+    if (code_ < bound) {
+      range_ = bound;
+      prob = static_cast<std::uint16_t>(prob + ((2048u - prob) >> 5));
+      b = 0;
+    } else {
+      code_ -= bound;
+      range_ -= bound;
+      prob = static_cast<std::uint16_t>(prob - (prob >> 5));
+      b = 1;
+    }
+    while (range_ < (1u << 24)) {
+      range_ <<= 8;
+      code_ = (code_ << 8) | next();
+    }
+    return b;
+  }
+
+ private:
+  std::uint32_t next() {
+    if (p_ < end_) return *p_++;
+    // The encoder's flush leaves 4 bytes beyond the last decision; reading further means the
+    // stream was cut.
+    if (++overrun_ > 8) throw InputError("keyframe depth (palette_rc): truncated data");
+    return 0;
+  }
+  const std::uint8_t* p_;
+  const std::uint8_t* end_;
+  std::uint32_t code_ = 0;
+  std::uint32_t range_ = 0xffffffffu;
+  int overrun_ = 0;
+};
+
+/// Adaptive probabilities of the palette_rc model.
+struct RankModel {
+  static constexpr int kUnary = 14;     // residuals below this are coded in unary
+  static constexpr int kContexts = 16;  // 8 gradient buckets x (previous residual zero or not)
+  std::uint16_t unary[kContexts][kUnary];
+  std::uint16_t escape_bits[32];  // Elias-gamma length of the escaped part
+  std::uint16_t escape_value[32];
+  std::uint16_t run_bits[2][32];  // run lengths (zeros / valid), Elias-gamma
+  std::uint16_t run_value[2][32];
+  RankModel() {
+    std::fill_n(&unary[0][0], kContexts * kUnary, std::uint16_t{1024});
+    std::fill_n(escape_bits, 32, std::uint16_t{1024});
+    std::fill_n(escape_value, 32, std::uint16_t{1024});
+    std::fill_n(&run_bits[0][0], 64, std::uint16_t{1024});
+    std::fill_n(&run_value[0][0], 64, std::uint16_t{1024});
+  }
+};
+
+/// Context of a pixel: how busy its valid neighbourhood is, and whether the left residual was 0.
+inline int rankContext(const std::uint16_t* rank, std::size_t i, int u, int width, bool first_row,
+                       bool previous_nonzero) {
+  int bucket = 7;  // incomplete neighbourhood
+  if (u > 0 && !first_row) {
+    const int a = rank[i - 1], b = rank[i - static_cast<std::size_t>(width)],
+              c = rank[i - static_cast<std::size_t>(width) - 1];
+    if (a != 0 && b != 0 && c != 0) {
+      const int d = std::abs(a - c) + std::abs(b - c) + std::abs(a - b);
+      bucket = d == 0 ? 0 : d <= 1 ? 1 : d <= 2 ? 2 : d <= 4 ? 3 : d <= 8 ? 4 : d <= 16 ? 5 : 6;
+    }
+  }
+  return bucket * 2 + (previous_nonzero ? 1 : 0);
+}
+
+// Elias-gamma numbers >= 1 with adaptive bits.
+void putGamma(RangeEncoder& rc, std::uint16_t* bits_prob, std::uint16_t* value_prob,
+              std::uint32_t v) {
+  int nbits = 0;
+  while ((v >> (nbits + 1)) != 0) ++nbits;
+  for (int k = 0; k < nbits; ++k) rc.bit(bits_prob[k], 1);
+  rc.bit(bits_prob[nbits], 0);
+  for (int k = nbits - 1; k >= 0; --k) rc.bit(value_prob[k], (v >> k) & 1u);
+}
+
+std::uint32_t getGamma(RangeDecoder& rc, std::uint16_t* bits_prob, std::uint16_t* value_prob) {
+  int nbits = 0;
+  while (rc.bit(bits_prob[nbits]) != 0)
+    if (++nbits > 30) throw InputError("keyframe depth (palette_rc): corrupt data (number)");
+  std::uint32_t v = 1;
+  for (int k = nbits - 1; k >= 0; --k) v = (v << 1) | rc.bit(value_prob[k]);
+  return v;
+}
+
+/// The palette (as in palette_zstd, bytes) then the range-coded runs and residuals.
+std::vector<std::uint8_t> paletteRcEncode(const std::vector<std::uint16_t>& raw, int width) {
+  std::vector<std::uint8_t> seen(65536, 0);
+  std::uint32_t distinct = 0;
+  for (const std::uint16_t v : raw)
+    if (v != 0 && !seen[v]) {
+      seen[v] = 1;
+      ++distinct;
+    }
+  const bool use_palette = distinct <= kMaxPalette;
+  std::vector<std::uint16_t> to_rank(65536, 0);
+  std::vector<std::uint8_t> palette;
+  std::uint32_t k = 0, previous = 0;
+  if (use_palette)
+    for (std::uint32_t v = 1; v < 65536; ++v)
+      if (seen[v]) {
+        to_rank[v] = static_cast<std::uint16_t>(++k);
+        putVarint(palette, v - previous);
+        previous = v;
+      }
+  std::vector<std::uint16_t> rank(raw.size());
+  for (std::size_t i = 0; i < raw.size(); ++i) rank[i] = use_palette ? to_rank[raw[i]] : raw[i];
+
+  std::vector<std::uint8_t> out;
+  putU32(out, use_palette ? k : 0xffffffffu);
+  putU32(out, static_cast<std::uint32_t>(palette.size()));
+  out.insert(out.end(), palette.begin(), palette.end());
+  RankModel model;
+  RangeEncoder rc(out);
+  const std::size_t n = raw.size();
+  std::int32_t last = 0;
+  bool previous_nonzero = false;
+  std::size_t i = 0;
+  while (i < n) {
+    std::size_t zeros = 0, valid = 0;
+    while (i + zeros < n && rank[i + zeros] == 0) ++zeros;
+    while (i + zeros + valid < n && rank[i + zeros + valid] != 0) ++valid;
+    putGamma(rc, model.run_bits[0], model.run_value[0], static_cast<std::uint32_t>(zeros + 1));
+    putGamma(rc, model.run_bits[1], model.run_value[1], static_cast<std::uint32_t>(valid + 1));
+    int u = static_cast<int>((i + zeros) % static_cast<std::size_t>(width));
+    for (std::size_t j = i + zeros; j < i + zeros + valid; ++j, u = u + 1 == width ? 0 : u + 1) {
+      const bool first_row = j < static_cast<std::size_t>(width);
+      const std::int32_t r = rank[j] - predictRank(rank.data(), j, u, width, first_row, last);
+      const std::uint32_t z =
+          (static_cast<std::uint32_t>(r) << 1) ^ static_cast<std::uint32_t>(r >> 31);
+      std::uint16_t* p =
+          model.unary[rankContext(rank.data(), j, u, width, first_row, previous_nonzero)];
+      const std::uint32_t head = std::min<std::uint32_t>(z, RankModel::kUnary);
+      for (std::uint32_t b = 0; b < head; ++b) rc.bit(p[b], 1);
+      if (z < RankModel::kUnary)
+        rc.bit(p[z], 0);
+      else
+        putGamma(rc, model.escape_bits, model.escape_value, z - RankModel::kUnary + 1);
+      previous_nonzero = z != 0;
+      last = rank[j];
+    }
+    i += zeros + valid;
+  }
+  rc.finish();
+  return out;
+}
+
+void paletteRcDecode(const std::uint8_t* data, std::size_t size, int width,
+                     std::vector<std::uint16_t>& raw) {
+  const std::string what = "keyframe depth (palette_rc)";
+  ByteReader in(data, size);
+  const std::uint32_t k = in.u32();
+  const std::uint32_t palette_bytes = in.u32();
+  const bool use_palette = k != 0xffffffffu;
+  if (use_palette && k > kMaxPalette) throw InputError(what + ": corrupt data (palette size)");
+  std::vector<std::uint16_t> palette(1, 0);
+  ByteReader pal = in.sub(palette_bytes);
+  if (use_palette) {
+    std::uint32_t value = 0;
+    for (std::uint32_t r = 0; r < k; ++r) {
+      value += pal.varint();
+      if (value > 65535) throw InputError(what + ": corrupt data (palette value)");
+      palette.push_back(static_cast<std::uint16_t>(value));
+    }
+  }
+  const std::int32_t max_rank = use_palette ? static_cast<std::int32_t>(k) : 65535;
+  const std::size_t offset = size - in.remaining();
+  RangeDecoder rc(data + offset, size - offset);
+  RankModel model;
+  const std::size_t n = raw.size();
+  std::vector<std::uint16_t> rank(n, 0);
+  std::int32_t last = 0;
+  bool previous_nonzero = false;
+  std::size_t i = 0;
+  while (i < n) {
+    const std::uint32_t zeros = getGamma(rc, model.run_bits[0], model.run_value[0]) - 1;
+    const std::uint32_t valid = getGamma(rc, model.run_bits[1], model.run_value[1]) - 1;
+    if (zeros > n - i || valid > n - i - zeros || (zeros == 0 && valid == 0))
+      throw InputError(what + ": corrupt data (bad run)");
+    i += zeros;
+    int u = static_cast<int>(i % static_cast<std::size_t>(width));
+    for (std::uint32_t j = 0; j < valid; ++j, ++i, u = u + 1 == width ? 0 : u + 1) {
+      const bool first_row = i < static_cast<std::size_t>(width);
+      std::uint16_t* p =
+          model.unary[rankContext(rank.data(), i, u, width, first_row, previous_nonzero)];
+      std::uint32_t z = 0;
+      while (z < RankModel::kUnary && rc.bit(p[z]) != 0) ++z;
+      if (z == RankModel::kUnary)
+        z = getGamma(rc, model.escape_bits, model.escape_value) + RankModel::kUnary - 1;
+      const std::int32_t r = static_cast<std::int32_t>(z >> 1) ^ -static_cast<std::int32_t>(z & 1u);
+      const std::int64_t value =
+          static_cast<std::int64_t>(predictRank(rank.data(), i, u, width, first_row, last)) + r;
+      if (value <= 0 || value > max_rank)
+        throw InputError(what + ": corrupt data (rank out of range)");
+      rank[i] = static_cast<std::uint16_t>(value);
+      last = static_cast<std::int32_t>(value);
+      previous_nonzero = z != 0;
+    }
+  }
+  for (std::size_t j = 0; j < n; ++j) raw[j] = use_palette ? palette[rank[j]] : rank[j];
+}
+
+// palette_rans: palette ranks and median prediction again, entropy-coded by rANS (J. Duda 2013;
+// the byte-wise variant of F. Giesen's rans_byte) with static per-context frequency tables sent
+// in the stream. One table lookup and one multiply per residual when decoding, instead of one
+// adaptive binary decision per unary bit (palette_rc): close to palette_rc's size at a fraction
+// of its time.
+constexpr std::uint32_t kRansScaleBits = 12;
+constexpr std::uint32_t kRansTotal = 1u << kRansScaleBits;
+constexpr std::uint32_t kRansLow = 1u << 23;
+constexpr int kRansResidualContexts = RankModel::kContexts;  // gradient x previous residual
+constexpr int kRansZerosRun = kRansResidualContexts;         // varint bytes of run lengths
+constexpr int kRansValidRun = kRansResidualContexts + 1;
+constexpr int kRansEscape = kRansResidualContexts + 2;  // varint bytes of large residuals
+constexpr int kRansContexts = kRansResidualContexts + 3;
+
+struct RansTable {
+  std::uint16_t freq[256] = {};
+  std::uint16_t start[256] = {};
+};
+
+/// Counts → frequencies summing to kRansTotal, every seen symbol at least 1.
+void normalize(const std::uint32_t* count, RansTable& t) {
+  std::uint64_t total = 0;
+  for (int s = 0; s < 256; ++s) total += count[s];
+  if (total == 0) return;
+  std::uint32_t sum = 0;
+  int largest = 0;
+  for (int s = 0; s < 256; ++s) {
+    if (count[s] == 0) continue;
+    t.freq[s] =
+        static_cast<std::uint16_t>(std::max<std::uint64_t>(1, count[s] * kRansTotal / total));
+    sum += t.freq[s];
+    if (count[s] > count[largest]) largest = s;
+  }
+  // Rounding leaves the sum off by a little; the most frequent symbol absorbs it. If it cannot
+  // (many symbols forced to 1), take from the others in turn.
+  while (sum != kRansTotal) {
+    if (sum < kRansTotal) {
+      t.freq[largest] = static_cast<std::uint16_t>(t.freq[largest] + (kRansTotal - sum));
+      sum = kRansTotal;
+    } else {
+      for (int s = 0; s < 256 && sum > kRansTotal; ++s)
+        if (t.freq[s] > 1) {
+          const std::uint32_t take = std::min<std::uint32_t>(t.freq[s] - 1, sum - kRansTotal);
+          t.freq[s] = static_cast<std::uint16_t>(t.freq[s] - take);
+          sum -= take;
+        }
+    }
+  }
+  std::uint32_t start = 0;
+  for (int s = 0; s < 256; ++s) {
+    t.start[s] = static_cast<std::uint16_t>(start);
+    start += t.freq[s];
+  }
+}
+
+/// The symbols of one image in decoding order, each with its context.
+struct RansSymbols {
+  std::vector<std::uint8_t> context, symbol;
+  void put(int ctx, std::uint32_t sym) {
+    context.push_back(static_cast<std::uint8_t>(ctx));
+    symbol.push_back(static_cast<std::uint8_t>(sym));
+  }
+  void putVarint(int ctx, std::uint32_t v) {
+    while (v >= 0x80u) {
+      put(ctx, (v & 0x7fu) | 0x80u);
+      v >>= 7;
+    }
+    put(ctx, v);
+  }
+};
+
+std::vector<std::uint8_t> paletteRansEncode(const std::vector<std::uint16_t>& raw, int width) {
+  std::vector<std::uint8_t> out;
+  std::vector<std::uint16_t> rank;
+  paletteRanks(raw, rank, out);
+
+  RansSymbols syms;
+  syms.context.reserve(raw.size());
+  syms.symbol.reserve(raw.size());
+  const std::size_t n = raw.size();
+  std::int32_t last = 0;
+  bool previous_nonzero = false;
+  std::size_t i = 0;
+  while (i < n) {
+    std::size_t zeros = 0, valid = 0;
+    while (i + zeros < n && rank[i + zeros] == 0) ++zeros;
+    while (i + zeros + valid < n && rank[i + zeros + valid] != 0) ++valid;
+    syms.putVarint(kRansZerosRun, static_cast<std::uint32_t>(zeros));
+    syms.putVarint(kRansValidRun, static_cast<std::uint32_t>(valid));
+    int u = static_cast<int>((i + zeros) % static_cast<std::size_t>(width));
+    for (std::size_t j = i + zeros; j < i + zeros + valid; ++j, u = u + 1 == width ? 0 : u + 1) {
+      const bool first_row = j < static_cast<std::size_t>(width);
+      const std::int32_t r = rank[j] - predictRank(rank.data(), j, u, width, first_row, last);
+      const std::uint32_t z =
+          (static_cast<std::uint32_t>(r) << 1) ^ static_cast<std::uint32_t>(r >> 31);
+      const int ctx = rankContext(rank.data(), j, u, width, first_row, previous_nonzero);
+      if (z < 255) {
+        syms.put(ctx, z);
+      } else {
+        syms.put(ctx, 255);
+        syms.putVarint(kRansEscape, z - 255);
+      }
+      previous_nonzero = z != 0;
+      last = rank[j];
+    }
+    i += zeros + valid;
+  }
+
+  // Tables: per context the number of symbols, then (symbol, frequency) pairs.
+  std::vector<std::uint32_t> counts(kRansContexts * 256, 0);
+  for (std::size_t k = 0; k < syms.symbol.size(); ++k)
+    ++counts[syms.context[k] * 256u + syms.symbol[k]];
+  std::vector<RansTable> tables(kRansContexts);
+  for (int c = 0; c < kRansContexts; ++c) {
+    normalize(&counts[c * 256u], tables[c]);
+    std::uint32_t used = 0;
+    for (int s = 0; s < 256; ++s) used += tables[c].freq[s] != 0;
+    putVarint(out, used);
+    for (int s = 0; s < 256; ++s)
+      if (tables[c].freq[s] != 0) {
+        out.push_back(static_cast<std::uint8_t>(s));
+        putVarint(out, tables[c].freq[s]);
+      }
+  }
+
+  // rANS codes last-in first-out: encode backwards into a buffer filled from its end.
+  std::vector<std::uint8_t> stream(syms.symbol.size() * 2 + 16);
+  std::uint8_t* p = stream.data() + stream.size();
+  std::uint32_t x = kRansLow;
+  for (std::size_t k = syms.symbol.size(); k-- > 0;) {
+    const RansTable& t = tables[syms.context[k]];
+    const std::uint32_t f = t.freq[syms.symbol[k]];
+    const std::uint32_t x_max = ((kRansLow >> kRansScaleBits) << 8) * f;
+    while (x >= x_max) {
+      *--p = static_cast<std::uint8_t>(x);
+      x >>= 8;
+    }
+    x = ((x / f) << kRansScaleBits) + (x % f) + t.start[syms.symbol[k]];
+  }
+  for (int b = 0; b < 4; ++b) {  // the final state, most significant byte first
+    *--p = static_cast<std::uint8_t>(x);
+    x >>= 8;
+  }
+  out.insert(out.end(), p, stream.data() + stream.size());
+  return out;
+}
+
+class RansDecoder {
+ public:
+  RansDecoder(const std::vector<RansTable>& tables, const std::uint8_t* data, std::size_t size)
+      : tables_(tables), p_(data), end_(data + size), lookup_(tables.size() * kRansTotal) {
+    for (std::size_t c = 0; c < tables.size(); ++c)
+      for (int s = 0; s < 256; ++s)
+        std::fill_n(
+            lookup_.begin() + static_cast<std::ptrdiff_t>(c * kRansTotal + tables[c].start[s]),
+            tables[c].freq[s], static_cast<std::uint8_t>(s));
+    for (int b = 0; b < 4; ++b) x_ = (x_ << 8) | next();
+  }
+  std::uint32_t get(int ctx) {
+    const RansTable& t = tables_[static_cast<std::size_t>(ctx)];
+    const std::uint32_t slot = x_ & (kRansTotal - 1);
+    const std::uint8_t s = lookup_[static_cast<std::size_t>(ctx) * kRansTotal + slot];
+    if (t.freq[s] == 0) throw InputError("keyframe depth (palette_rans): corrupt data (symbol)");
+    x_ = t.freq[s] * (x_ >> kRansScaleBits) + slot - t.start[s];
+    while (x_ < kRansLow) x_ = (x_ << 8) | next();
+    return s;
+  }
+  std::uint32_t varint(int ctx) {
+    std::uint32_t v = 0;
+    for (int shift = 0; shift <= 28; shift += 7) {
+      const std::uint32_t b = get(ctx);
+      v |= (b & 0x7fu) << shift;
+      if (!(b & 0x80u)) return v;
+    }
+    throw InputError("keyframe depth (palette_rans): corrupt data (varint too long)");
+  }
+
+ private:
+  std::uint32_t next() {
+    if (p_ >= end_) throw InputError("keyframe depth (palette_rans): truncated data");
+    return *p_++;
+  }
+  const std::vector<RansTable>& tables_;
+  const std::uint8_t* p_;
+  const std::uint8_t* end_;
+  std::vector<std::uint8_t> lookup_;
+  std::uint32_t x_ = 0;
+};
+
+void paletteRansDecode(const std::uint8_t* data, std::size_t size, int width,
+                       std::vector<std::uint16_t>& raw) {
+  const std::string what = "keyframe depth (palette_rans)";
+  ByteReader in(data, size);
+  std::vector<std::uint16_t> palette;
+  const std::int32_t max_rank = readPalette(in, palette, what);
+  std::vector<RansTable> tables(kRansContexts);
+  for (auto& t : tables) {
+    const std::uint32_t used = in.varint();
+    if (used > 256) throw InputError(what + ": corrupt data (table)");
+    std::uint32_t sum = 0;
+    for (std::uint32_t k = 0; k < used; ++k) {
+      const std::uint32_t s = in.byte();
+      const std::uint32_t f = in.varint();
+      if (f == 0 || f > kRansTotal || t.freq[s] != 0)
+        throw InputError(what + ": corrupt data (table)");
+      t.freq[s] = static_cast<std::uint16_t>(f);
+      sum += f;
+    }
+    if (used != 0 && sum != kRansTotal) throw InputError(what + ": corrupt data (table sum)");
+    std::uint32_t start = 0;
+    for (int s = 0; s < 256; ++s) {
+      t.start[s] = static_cast<std::uint16_t>(start);
+      start += t.freq[s];
+    }
+  }
+  const std::size_t offset = size - in.remaining();
+  RansDecoder rans(tables, data + offset, size - offset);
+  const std::size_t n = raw.size();
+  std::vector<std::uint16_t> rank(n, 0);
+  std::int32_t last = 0;
+  bool previous_nonzero = false;
+  std::size_t i = 0;
+  while (i < n) {
+    const std::uint32_t zeros = rans.varint(kRansZerosRun);
+    const std::uint32_t valid = rans.varint(kRansValidRun);
+    if (zeros > n - i || valid > n - i - zeros || (zeros == 0 && valid == 0))
+      throw InputError(what + ": corrupt data (bad run)");
+    i += zeros;
+    int u = static_cast<int>(i % static_cast<std::size_t>(width));
+    for (std::uint32_t j = 0; j < valid; ++j, ++i, u = u + 1 == width ? 0 : u + 1) {
+      const bool first_row = i < static_cast<std::size_t>(width);
+      std::uint32_t z =
+          rans.get(rankContext(rank.data(), i, u, width, first_row, previous_nonzero));
+      if (z == 255) z = 255 + rans.varint(kRansEscape);
+      const std::int32_t r = static_cast<std::int32_t>(z >> 1) ^ -static_cast<std::int32_t>(z & 1u);
+      const std::int64_t value =
+          static_cast<std::int64_t>(predictRank(rank.data(), i, u, width, first_row, last)) + r;
+      if (value <= 0 || value > max_rank)
+        throw InputError(what + ": corrupt data (rank out of range)");
+      rank[i] = static_cast<std::uint16_t>(value);
+      last = static_cast<std::int32_t>(value);
+      previous_nonzero = z != 0;
+    }
+  }
+  for (std::size_t j = 0; j < n; ++j) raw[j] = palette.empty() ? rank[j] : palette[rank[j]];
+}
+
+const char* magicOf(const std::string& codec) {
+  if (codec == "rvl") return "MFR1";
+  if (codec == "zstd") return "MFZ1";
+  if (codec == "palette_zstd") return "MFP1";
+  if (codec == "palette_rc") return "MFA1";
+  if (codec == "palette_rans") return "MFN1";
+  return "MFX1";  // rvl_zstd
+}
+
+std::vector<std::uint8_t> encodeContainer(const std::vector<std::uint16_t>& raw, int width,
+                                          const std::string& codec) {
+  const bool palette = codec.rfind("palette_", 0) == 0;
+  const std::uint16_t divisor = palette ? 1 : commonDivisor(raw);
+  std::vector<std::uint8_t> out;
+  out.reserve(raw.size());
+  out.insert(out.end(), magicOf(codec), magicOf(codec) + 4);
+  putU16(out, divisor);
+  putU32(out, static_cast<std::uint32_t>(raw.size()));
+  if (codec == "rvl") {
+    rvlEncode(raw, divisor, out);
+    return out;
+  }
+  if (codec == "palette_rans") {
+    const auto body = paletteRansEncode(raw, width);
+    out.insert(out.end(), body.begin(), body.end());
+    return out;
+  }
+  if (codec == "palette_rc") {
+    const auto body = paletteRcEncode(raw, width);
+    out.insert(out.end(), body.begin(), body.end());
+    return out;
+  }
+#ifdef MAPFUSE_HAVE_ZSTD
+  std::vector<std::uint8_t> body;
+  if (codec == "zstd") {
+    // Horizontal differences of the divided values, low and high byte planes apart: zstd's
+    // matcher sees long runs of small numbers instead of interleaved noise.
+    const std::size_t n = raw.size();
+    body.resize(2 * n);
+    std::uint16_t previous = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const auto v = static_cast<std::uint16_t>(raw[i] / divisor);
+      const auto d = static_cast<std::uint16_t>(v - previous);
+      previous = v;
+      body[i] = static_cast<std::uint8_t>(d);
+      body[n + i] = static_cast<std::uint8_t>(d >> 8);
+    }
+  } else {
+    if (codec == "palette_zstd")
+      body = paletteBody(raw, width);
+    else
+      rvlEncode(raw, divisor, body);
+    putU32(out, static_cast<std::uint32_t>(body.size()));
+  }
+  const auto z = zstdCompress(body.data(), body.size());
+  out.insert(out.end(), z.begin(), z.end());
+#endif
+  return out;
+}
+
+void decodeContainer(const std::uint8_t* data, std::size_t size, const std::string& codec,
+                     int width, std::vector<std::uint16_t>& raw) {
+  const std::string what = "keyframe depth (" + codec + ")";
+  if (size < kContainerHeader) throw InputError(what + ": truncated data (no header)");
+  if (std::memcmp(data, magicOf(codec), 4) != 0)
+    throw InputError(what + ": corrupt data (wrong magic)");
+  const auto divisor = static_cast<std::uint16_t>(getU16(data + 4));
+  const std::uint32_t count = getU32(data + 6);
+  if (divisor == 0) throw InputError(what + ": corrupt data (divisor 0)");
+  if (count != raw.size())
+    throw InputError(what + ": " + std::to_string(count) + " pixels, expected " +
+                     std::to_string(raw.size()));
+  const std::uint8_t* body = data + kContainerHeader;
+  std::size_t body_size = size - kContainerHeader;
+  if (codec == "rvl") {
+    rvlDecode(body, body_size, divisor, raw);
+    return;
+  }
+  if (codec == "palette_rc") {
+    paletteRcDecode(body, body_size, width, raw);
+    return;
+  }
+  if (codec == "palette_rans") {
+    paletteRansDecode(body, body_size, width, raw);
+    return;
+  }
+#ifdef MAPFUSE_HAVE_ZSTD
+  if (codec == "zstd") {
+    const std::size_t n = raw.size();
+    std::vector<std::uint8_t> planes(2 * n);
+    zstdDecompress(body, body_size, planes.data(), planes.size(), "zstd");
+    std::uint16_t previous = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      previous = static_cast<std::uint16_t>(previous + (planes[i] | planes[n + i] << 8));
+      const std::uint32_t value = static_cast<std::uint32_t>(previous) * divisor;
+      if (value > 65535) throw InputError(what + ": corrupt data (value out of range)");
+      raw[i] = static_cast<std::uint16_t>(value);
+    }
+    return;
+  }
+  if (body_size < 4) throw InputError(what + ": truncated data (no length)");
+  const std::uint32_t rvl_size = getU32(body);
+  if (rvl_size > 8 * raw.size() + 65536) throw InputError(what + ": corrupt data (length)");
+  std::vector<std::uint8_t> inner(rvl_size);
+  zstdDecompress(body + 4, body_size - 4, inner.data(), inner.size(), codec.c_str());
+  if (codec == "palette_zstd")
+    paletteDecode(inner.data(), inner.size(), width, raw);
+  else
+    rvlDecode(inner.data(), inner.size(), divisor, raw);
+#endif
+}
+
+}  // namespace
 
 std::vector<std::uint8_t> encodeDepth(const DepthImage& depth, const std::string& codec,
                                       double units_per_metre) {
-  if (codec != "png") throw InputError("unknown depth codec '" + codec + "'");
-  cv::Mat raw(depth.height(), depth.width(), CV_16UC1);
-  for (int v = 0; v < depth.height(); ++v) {
-    const float* in = depth.row(v);
-    auto* out = raw.ptr<std::uint16_t>(v);
-    for (int u = 0; u < depth.width(); ++u) {
-      const float z = in[u];
-      if (!(z > 0.0f) || !std::isfinite(z)) {
-        out[u] = 0;
-        continue;
-      }
-      const double r = std::round(z * units_per_metre);
-      if (r > 65535.0)
-        throw InputError("keyframe depth " + std::to_string(z) + " m does not fit 16 bits at " +
-                         std::to_string(units_per_metre) + " units per metre");
-      out[u] = static_cast<std::uint16_t>(r);
-    }
-  }
-  return encodeMat(raw, ".png", {cv::IMWRITE_PNG_COMPRESSION, 1}, "depth");
+  if (!knownDepthCodec(codec)) throw InputError("unknown depth codec '" + codec + "'");
+  const std::vector<std::uint16_t> raw = quantize(depth, units_per_metre);
+  if (codec != "png") return encodeContainer(raw, depth.width(), codec);
+  const cv::Mat m(depth.height(), depth.width(), CV_16UC1, const_cast<std::uint16_t*>(raw.data()));
+  return encodeMat(m, ".png", {cv::IMWRITE_PNG_COMPRESSION, 1}, "depth");
 }
 
 DepthImage decodeDepth(const std::uint8_t* data, std::size_t size, const std::string& codec,
                        int width, int height, double units_per_metre) {
-  if (codec != "png") throw InputError("unknown depth codec '" + codec + "'");
+  if (!knownDepthCodec(codec)) throw InputError("unknown depth codec '" + codec + "'");
+  if (width <= 0 || height <= 0 || width > 16384 || height > 16384)
+    throw InputError("keyframe depth: bad size " + std::to_string(width) + "x" +
+                     std::to_string(height));
+  if (!(units_per_metre > 0.0))
+    throw InputError("keyframe depth: units per metre must be positive");
+  if (size == 0 || data == nullptr) throw InputError("keyframe depth: no data");
+  if (codec != "png") {
+    std::vector<std::uint16_t> raw(static_cast<std::size_t>(width) * height);
+    decodeContainer(data, size, codec, width, raw);
+    return dequantize(raw.data(), width, height, units_per_metre);
+  }
   const cv::Mat m = decodeMat(data, size, cv::IMREAD_UNCHANGED, "depth");
   if (m.type() != CV_16UC1) throw InputError("keyframe depth: not a 16-bit single-channel image");
   if (m.cols != width || m.rows != height)
     throw InputError("keyframe depth: " + std::to_string(m.cols) + "x" + std::to_string(m.rows) +
                      " image, expected " + std::to_string(width) + "x" + std::to_string(height));
-  DepthImage out(width, height);
-  const float scale = static_cast<float>(1.0 / units_per_metre);
-  for (int v = 0; v < height; ++v) {
-    const auto* in = m.ptr<std::uint16_t>(v);
-    float* o = out.row(v);
-    for (int u = 0; u < width; ++u) o[u] = static_cast<float>(in[u]) * scale;
-  }
-  return out;
+  const cv::Mat c = m.isContinuous() ? m : m.clone();
+  return dequantize(c.ptr<std::uint16_t>(0), width, height, units_per_metre);
 }
 
 EncodedKeyframe encodeKeyframe(const Keyframe& keyframe, const KeyframeCodecOptions& options) {

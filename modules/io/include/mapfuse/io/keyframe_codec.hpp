@@ -8,6 +8,9 @@
 //
 // Depth is lossless at `depth_units_per_metre` (5000 per metre keeps TUM's 0.2 mm and 7-Scenes'
 // millimetres exact). Colour is lossy JPEG by default (PNG when lossless colour is wanted).
+// Depth codecs: png (OpenCV), rvl (Wilson 2017), zstd (row differences), rvl_zstd, and the palette
+// family (ranks among the frame's distinct values, median prediction) with zstd, an adaptive
+// range coder (palette_rc) or rANS (palette_rans, the default).
 #include <cstddef>
 #include <cstdint>
 #include <optional>
@@ -41,7 +44,9 @@ struct EncodedKeyframe {
 };
 
 struct KeyframeCodecOptions {
-  std::string depth_codec = "png";   ///< one of depthCodecs()
+  /// One of depthCodecs(). palette_rans by measurement (`mapfuse bench codec`,
+  /// docs/distributed.md): a third of PNG's size on Kinect depth, lossless, and faster than PNG.
+  std::string depth_codec = "palette_rans";
   std::string color_codec = "jpeg";  ///< "jpeg", "png" or "none"
   int jpeg_quality = 90;             ///< 1..100
   double depth_units_per_metre = 5000.0;

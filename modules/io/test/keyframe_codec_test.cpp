@@ -1,0 +1,187 @@
+#include "mapfuse/io/keyframe_codec.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "mapfuse/core/error.hpp"
+#include "mapfuse/io/image_io.hpp"
+#include "mapfuse/test/support.hpp"
+
+namespace mapfuse::io {
+namespace {
+
+/// A depth image like a Kinect's: smooth surfaces at millimetre steps, holes, edges, a few
+/// isolated pixels.
+DepthImage syntheticDepth(int width, int height, unsigned seed, double units_per_metre) {
+  // Steps of one unit at `units_per_metre`, so every codec must be exact.
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> noise(-2.0, 2.0);
+  std::uniform_int_distribution<int> hole(0, 99);
+  DepthImage d(width, height);
+  for (int v = 0; v < height; ++v)
+    for (int u = 0; u < width; ++u) {
+      if (hole(rng) < 7 || (u > width / 3 && u < width / 3 + 12)) continue;  // dropouts, a gap
+      const double z_m = (u < width / 2 ? 1.2 + 0.0008 * v : 2.5 - 0.0015 * u) + noise(rng) * 1e-3;
+      d.at(u, v) = static_cast<float>(std::round(z_m * units_per_metre) / units_per_metre);
+    }
+  d.at(0, 0) = 6.5f;  // far isolated pixel
+  return d;
+}
+
+Keyframe syntheticKeyframe(int width, int height) {
+  Keyframe kf;
+  kf.robot_id = 2;
+  kf.index = 7;
+  kf.frame.robot_id = 2;
+  kf.frame.sequence = 42;
+  kf.frame.timestamp_s = 1.25;
+  kf.frame.intrinsics = Intrinsics{525.0, 525.0, width / 2.0, height / 2.0, width, height};
+  kf.frame.depth = syntheticDepth(width, height, 3, 1000.0);
+  kf.frame.color = ColorImage(width, height);
+  for (int v = 0; v < height; ++v)
+    for (int u = 0; u < width; ++u)
+      for (int c = 0; c < 3; ++c)
+        kf.frame.color.at(u, v, c) = static_cast<std::uint8_t>((u * (c + 1) + v * 3) & 0xff);
+  return kf;
+}
+
+void expectSameDepth(const DepthImage& a, const DepthImage& b, double units_per_metre) {
+  ASSERT_EQ(a.width(), b.width());
+  ASSERT_EQ(a.height(), b.height());
+  std::size_t differing = 0;
+  for (std::size_t i = 0; i < a.pixelCount(); ++i) {
+    const long ra = std::lround(a.data()[i] * units_per_metre);
+    const long rb = std::lround(b.data()[i] * units_per_metre);
+    differing += ra != rb;
+  }
+  EXPECT_EQ(differing, 0u);
+}
+
+class DepthCodec : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(DepthCodec, LosslessRoundTrip) {
+  for (const double units : {1000.0, 5000.0}) {
+    const DepthImage depth = syntheticDepth(64, 48, 11, units);
+    const auto bytes = encodeDepth(depth, GetParam(), units);
+    const DepthImage back = decodeDepth(bytes.data(), bytes.size(), GetParam(), 64, 48, units);
+    expectSameDepth(depth, back, units);
+  }
+}
+
+TEST_P(DepthCodec, EdgeImages) {
+  // All invalid, all valid at the 16-bit maximum, one pixel.
+  DepthImage empty(17, 5);
+  DepthImage full(17, 5, 65535.0f / 1000.0f);
+  DepthImage one(1, 1, 0.5f);
+  for (const DepthImage* d : {&empty, &full, &one}) {
+    const auto bytes = encodeDepth(*d, GetParam(), 1000.0);
+    const DepthImage back =
+        decodeDepth(bytes.data(), bytes.size(), GetParam(), d->width(), d->height(), 1000.0);
+    expectSameDepth(*d, back, 1000.0);
+  }
+}
+
+TEST_P(DepthCodec, CorruptAndTruncatedInputThrowInputError) {
+  const DepthImage depth = syntheticDepth(64, 48, 5, 1000.0);
+  const auto bytes = encodeDepth(depth, GetParam(), 1000.0);
+  const std::string codec = GetParam();
+  auto decodes = [&](const std::vector<std::uint8_t>& b, int w, int h) {
+    try {
+      (void)decodeDepth(b.data(), b.size(), codec, w, h, 1000.0);
+      return true;
+    } catch (const InputError&) {
+      return false;
+    }
+  };
+  // Truncations at every length must throw (or, for a prefix that happens to decode, decode to
+  // the right size), never crash.
+  for (std::size_t n = 0; n < bytes.size(); n += 1 + n / 7) {
+    std::vector<std::uint8_t> cut(bytes.begin(), bytes.begin() + static_cast<std::ptrdiff_t>(n));
+    EXPECT_FALSE(decodes(cut, 64, 48)) << codec << " truncated to " << n;
+  }
+  // Random byte flips: either InputError or a decoded image; the test is that nothing crashes.
+  std::mt19937 rng(7);
+  for (int trial = 0; trial < 300; ++trial) {
+    auto bad = bytes;
+    for (int k = 0; k < 4; ++k)
+      bad[rng() % bad.size()] ^= static_cast<std::uint8_t>(1 + rng() % 255);
+    (void)decodes(bad, 64, 48);
+  }
+  EXPECT_FALSE(decodes(bytes, 65, 48)) << "wrong size accepted";
+  std::vector<std::uint8_t> garbage(300);
+  for (auto& b : garbage) b = static_cast<std::uint8_t>(rng());
+  EXPECT_FALSE(decodes(garbage, 64, 48));
+}
+
+INSTANTIATE_TEST_SUITE_P(AllCodecs, DepthCodec, ::testing::ValuesIn(depthCodecs()),
+                         [](const auto& info) { return info.param; });
+
+TEST(KeyframeCodec, DefaultsPinned) {
+  // Chosen by `mapfuse bench codec` on 7-Scenes (docs/distributed.md); change both together.
+  const KeyframeCodecOptions o;
+  EXPECT_EQ(o.validate(), "");
+  EXPECT_EQ(o.depth_codec, "palette_rans");
+  EXPECT_EQ(o.color_codec, "jpeg");
+  EXPECT_EQ(o.jpeg_quality, 90);
+}
+
+TEST(KeyframeCodec, KeyframeRoundTripKeepsEverything) {
+  Keyframe kf = syntheticKeyframe(80, 60);
+  kf.frame.T_world_camera_gt = Eigen::Isometry3d(Eigen::Translation3d(1, 2, 3));
+  for (const auto& codec : depthCodecs()) {
+    KeyframeCodecOptions o;
+    o.depth_codec = codec;
+    o.color_codec = "png";
+    const EncodedKeyframe e = encodeKeyframe(kf, o);
+    const Keyframe back = decodeKeyframe(e);
+    EXPECT_EQ(back.robot_id, 2);
+    EXPECT_EQ(back.index, 7);
+    EXPECT_EQ(back.frame.sequence, 42);
+    EXPECT_DOUBLE_EQ(back.frame.timestamp_s, 1.25);
+    ASSERT_TRUE(back.frame.T_world_camera_gt.has_value());
+    EXPECT_NEAR(back.frame.T_world_camera_gt->translation().z(), 3.0, 1e-12);
+    expectSameDepth(kf.frame.depth, back.frame.depth, 5000.0);
+    ASSERT_EQ(back.frame.color.width(), 80);
+    EXPECT_TRUE(std::equal(kf.frame.color.data(), kf.frame.color.data() + 80 * 60 * 3,
+                           back.frame.color.data()))
+        << "png colour is lossless";
+  }
+}
+
+TEST(KeyframeCodec, UnknownCodecAndBadDataAreInputErrors) {
+  const Keyframe kf = syntheticKeyframe(32, 24);
+  KeyframeCodecOptions o;
+  o.depth_codec = "lzma";
+  EXPECT_THROW(encodeKeyframe(kf, o), InputError);
+  EncodedKeyframe e = encodeKeyframe(kf);
+  e.depth_codec = "lzma";
+  EXPECT_THROW(decodeKeyframe(e), InputError);
+  e = encodeKeyframe(kf);
+  e.depth.resize(e.depth.size() / 2);
+  EXPECT_THROW(decodeKeyframe(e), InputError);
+  e = encodeKeyframe(kf);
+  e.color.resize(10);
+  EXPECT_THROW(decodeKeyframe(e), InputError);
+}
+
+TEST(KeyframeCodec, SevenScenesDepthIsLosslessAndSmall) {
+  MAPFUSE_REQUIRE_DATA(dir, "7scenes-redkitchen");
+  const DepthImage depth = readDepthImage((dir / "frame-000100.depth.png").string(),
+                                          kMillimetreDepthUnitsPerMetre, {640, 480});
+  for (const auto& codec : depthCodecs()) {
+    const auto bytes = encodeDepth(depth, codec, 5000.0);
+    const DepthImage back = decodeDepth(bytes.data(), bytes.size(), codec, 640, 480, 5000.0);
+    expectSameDepth(depth, back, 5000.0);
+    if (codec.rfind("palette_", 0) == 0) {
+      EXPECT_LT(bytes.size(), 70000u) << codec;  // PNG: ~115 kB
+    }
+  }
+}
+
+}  // namespace
+}  // namespace mapfuse::io
