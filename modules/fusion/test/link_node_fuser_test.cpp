@@ -1,0 +1,376 @@
+// The `link_node` fuser on synthetic robots with known truth: eq. 5 alignment, joint optimization,
+// rejection of wrong link-nodes (pairwise, across a cycle of robots, by residual), and robots that
+// never met staying apart.
+#include <gtest/gtest.h>
+
+#include "fusion_fixtures.hpp"
+#include "mapfuse/core/error.hpp"
+#include "mapfuse/fusion/builtins.hpp"
+#include "mapfuse/fusion/link_node_fuser.hpp"
+
+namespace mapfuse::fusion {
+namespace {
+
+using test::pose;
+
+constexpr double kDeg = M_PI / 180.0;
+// Fused poses against the truth: what odometry drift away from the links leaves (random walk of
+// 24 steps of 4 mm and 0.05 deg, over circles of 2 m).
+constexpr double kTruthTolM = 0.08, kTruthTolDeg = 1.0;
+const test::Noise kOdometry{0.004, 0.05 * kDeg};
+const test::Noise kLink{0.01, 0.3 * kDeg};
+const test::Noise kExact{0.0, 0.0};
+
+/// Three robots on overlapping circles in one world.
+struct Scene {
+  std::vector<test::TruthRobot> truth{test::circleRobot(1, 24, {0, 0, 0}, 2.0, 0.0),
+                                      test::circleRobot(2, 24, {1.5, 0.5, 0.1}, 1.8, 1.0),
+                                      test::circleRobot(3, 24, {0.5, 2.0, -0.1}, 2.2, 2.0)};
+  std::vector<RobotMap> maps;
+  std::mt19937 rng{7};
+
+  Scene(int robots, const test::Noise& odometry) {
+    for (int r = 0; r < robots; ++r) maps.push_back(test::robotMap(truth[r], odometry, rng));
+  }
+  /// A link found by robot `observer` (1-based ids).
+  LinkNode& link(int observer, std::int64_t j, int observed, std::int64_t k,
+                 const test::Noise& noise) {
+    maps[observer - 1].links.push_back(
+        test::trueLink(truth[observer - 1], j, truth[observed - 1], k, noise, rng));
+    return maps[observer - 1].links.back();
+  }
+  /// Largest error of robot r's fused poses against the truth in `reference`'s frame.
+  test::PoseDifference error(const FusionResult& f, int reference) const {
+    PoseGraph truth_graph;
+    for (const auto& t : truth)
+      for (std::size_t i = 0; i < t.T_world_node.size(); ++i)
+        truth_graph.addNode({{t.id, static_cast<std::int64_t>(i)},
+                             test::truthInReference(truth[reference - 1], t, i),
+                             0.0,
+                             false});
+    PoseGraph group_only;
+    for (int r : f.groupOf(reference)->robots)
+      for (const auto& [id, n] : f.graph.nodes())
+        if (id.robot == r) group_only.addNode(n);
+    return test::maxDifference(group_only, truth_graph);
+  }
+};
+
+FusionResult fuse(const std::vector<RobotMap>& maps, LinkNodeFuserParams p = {},
+                  graph::InitMode init = graph::InitMode::kAuto) {
+  LinkNodeFuser fuser(p);
+  fuser.setOptimizer(test::ceres(init));
+  return fuser.fuse(maps);
+}
+
+std::size_t acceptedCount(const FusionResult& f) {
+  std::size_t n = 0;
+  for (const auto& d : f.links) n += d.accepted ? 1 : 0;
+  return n;
+}
+
+const LinkDecision& decisionOf(const FusionResult& f, const NodeId& observer) {
+  for (const auto& d : f.links)
+    if (d.link.observer == observer) return d;
+  throw std::runtime_error("no such link");
+}
+
+void expectPoseNear(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b, double t_m,
+                    double r_deg) {
+  EXPECT_LT((a.translation() - b.translation()).norm(), t_m);
+  EXPECT_LT(rotationAngle(a.inverse() * b) / kDeg, r_deg);
+}
+
+TEST(LinkNodeFuser, Equation5LiterallyForOnePair) {
+  // Paper eq. 1–5 with the matrices typed as printed: M from the link-node's coordinates in
+  // graph 1, the corresponding node's coordinates in graph 2, node i of graph 2.
+  auto R = [](double r, double p, double y) {
+    Eigen::Matrix3d Rz, Rx, Ry;
+    Rz << std::cos(r), -std::sin(r), 0, std::sin(r), std::cos(r), 0, 0, 0, 1;
+    Rx << 1, 0, 0, 0, std::cos(p), -std::sin(p), 0, std::sin(p), std::cos(p);
+    Ry << std::cos(y), 0, -std::sin(y), 0, 1, 0, std::sin(y), 0, std::cos(y);
+    return Eigen::Matrix3d(Rz * Rx * Ry);
+  };
+  auto M = [&](double x, double y, double z, double r, double p, double yaw) {
+    Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
+    m.topLeftCorner<3, 3>() = R(r, p, yaw);
+    m.topRightCorner<3, 1>() = Eigen::Vector3d(x, y, z);
+    return m;
+  };
+  // Robot 1 (graph 1): link-node j = 3 at (x_l .. y_l); robot 2 (graph 2): corresponding node
+  // k = 2 at (x_c .. y_c), node i = 5 at (x_i^2 .. y_i^2). Both graphs exact, one link.
+  const Eigen::Matrix4d Ml = M(1.2, -0.4, 0.3, 0.5, 0.1, -0.2);
+  const Eigen::Matrix4d Mc = M(0.7, 0.9, -0.1, -0.3, 0.05, 0.15);
+  const Eigen::Matrix4d Mi2 = M(2.1, 0.2, 0.0, 0.8, -0.1, 0.3);
+  const Eigen::Matrix4d Mi1 = Ml * Mc.inverse() * Mi2;  // eq. 5
+
+  RobotMap r1, r2;
+  r1.robot_id = 1;
+  r2.robot_id = 2;
+  const Eigen::Isometry3d T_1_j = pose(1.0, 0.0, 0.0, 0.3);
+  for (int i = 0; i < 6; ++i) {
+    r1.graph.addNode({{1, i}, pose(0.3 * i, 0.0, 0.0, 0.1 * i), 0.0, false});
+    r2.graph.addNode({{2, i}, pose(0.0, 0.2 * i, 0.0, -0.1 * i), 0.0, false});
+  }
+  r1.graph.node({1, 3}).T_world_node = T_1_j;
+  r2.graph.node({2, 2}).T_world_node = Eigen::Isometry3d(Mc);
+  r2.graph.node({2, 5}).T_world_node = Eigen::Isometry3d(Mi2);
+  for (auto* r : {&r1, &r2})
+    for (int i = 1; i < 6; ++i) {
+      PoseEdge e;
+      e.from = {r->robot_id, i - 1};
+      e.to = {r->robot_id, i};
+      e.T_from_to = r->graph.node(e.from).T_world_node.inverse() * r->graph.node(e.to).T_world_node;
+      r->graph.addEdge(e);
+    }
+  // The link-node's pose in graph 1 is T_1_j · T_j_k, so T_j_k = T_1_j⁻¹ · M_l.
+  LinkNode l;
+  l.observer = {1, 3};
+  l.observed = {2, 2};
+  l.T_observer_observed = T_1_j.inverse() * Eigen::Isometry3d(Ml);
+  r1.links.push_back(l);
+
+  // The helper in se3.hpp is eq. 5.
+  EXPECT_TRUE(
+      transformNodeToGraph1(Eigen::Isometry3d(Ml), Eigen::Isometry3d(Mc), Eigen::Isometry3d(Mi2))
+          .matrix()
+          .isApprox(Mi1, 1e-12));
+  // The paper's own coordinates give the same M (eq. 1–3).
+  PaperCoordinates c{1.2, -0.4, 0.3, 0.5, 0.1, -0.2};
+  EXPECT_TRUE(poseFromPaperCoordinates(c).matrix().isApprox(Ml, 1e-12));
+
+  const FusionResult f = fuse({r1, r2}, {}, graph::InitMode::kOdometry);
+  ASSERT_TRUE(f.merged(1, 2));
+  EXPECT_TRUE(f.graph.node({2, 5}).T_world_node.matrix().isApprox(Mi1, 1e-6));
+  EXPECT_TRUE(f.graph.node({1, 3}).T_world_node.isApprox(T_1_j, 1e-9));
+  // T_reference_robot maps robot 2's frame into robot 1's: M_l · M_c⁻¹.
+  EXPECT_TRUE(f.groups.front().T_reference_robot.at(2).matrix().isApprox(Ml * Mc.inverse(), 1e-6));
+  EXPECT_NE(decisionOf(f, {1, 3}).reason.find("unverified"), std::string::npos);
+}
+
+TEST(LinkNodeFuser, TwoRobotsMatchTheTruth) {
+  Scene s(2, kOdometry);
+  for (auto [j, k] : {std::pair{2, 5}, {9, 11}, {15, 14}, {21, 20}}) s.link(1, j, 2, k, kLink);
+  s.link(2, 17, 1, 12, kLink);  // found by robot 2: the fuser orients it
+  const FusionResult f = fuse(s.maps);
+  EXPECT_EQ(f.order, (std::vector<int>{1, 2}));
+  ASSERT_EQ(f.groups.size(), 1u);
+  EXPECT_EQ(f.groups[0].robots, (std::vector<int>{1, 2}));
+  EXPECT_EQ(acceptedCount(f), 5u);
+  for (const auto& d : f.links)
+    EXPECT_NE(d.reason.find("consistent with the other 4"), std::string::npos) << d.reason;
+  EXPECT_TRUE(f.optimizer.usable) << f.optimizer.reason;
+  EXPECT_EQ(f.optimizer.init, graph::InitMode::kChordal);
+  const test::PoseDifference e = s.error(f, 1);
+  EXPECT_LT(e.translation_m, kTruthTolM);
+  EXPECT_LT(e.rotation_deg, kTruthTolDeg);
+  // Robot 2's frame (its first node) in robot 1's frame.
+  expectPoseNear(f.groups[0].T_reference_robot.at(2),
+                 s.truth[0].T_world_node.front().inverse() * s.truth[1].T_world_node.front(),
+                 kTruthTolM, kTruthTolDeg);
+  EXPECT_TRUE(f.groups[0].T_reference_robot.at(1).isApprox(Eigen::Isometry3d::Identity(), 1e-9));
+  for (const char* stage : {"merge", "reject", "optimize", "total"})
+    EXPECT_EQ(f.times.all().count(stage), 1u) << stage;
+  EXPECT_EQ(f.graph.nodeCount(), 48u);
+  std::size_t link_edges = 0;
+  for (const auto& e : f.graph.edges()) link_edges += e.kind == EdgeKind::kLink ? 1 : 0;
+  EXPECT_EQ(link_edges, 5u);
+}
+
+TEST(LinkNodeFuser, ThreeRobotsChainedThroughTheSpanningTree) {
+  Scene s(3, kOdometry);
+  // Robot 2 found robot 1 and robot 3; robot 1 found nothing: robot 2 is the reference.
+  for (auto [j, k] : {std::pair{3, 4}, {10, 12}, {18, 19}}) s.link(2, j, 1, k, kLink);
+  for (auto [j, k] : {std::pair{5, 2}, {13, 11}, {20, 22}}) s.link(2, j, 3, k, kLink);
+  const FusionResult f = fuse(s.maps);
+  EXPECT_EQ(f.order, (std::vector<int>{2, 1, 3}));
+  ASSERT_EQ(f.groups.size(), 1u);
+  EXPECT_EQ(f.groups[0].robots, (std::vector<int>{2, 1, 3}));
+  EXPECT_EQ(acceptedCount(f), 6u);
+  const test::PoseDifference e = s.error(f, 2);
+  EXPECT_LT(e.translation_m, kTruthTolM);
+  EXPECT_LT(e.rotation_deg, kTruthTolDeg);
+  for (int r : {1, 3})
+    expectPoseNear(f.groups[0].T_reference_robot.at(r),
+                   s.truth[1].T_world_node.front().inverse() * s.truth[r - 1].T_world_node.front(),
+                   kTruthTolM, kTruthTolDeg);
+}
+
+TEST(LinkNodeFuser, ThreeRobotsExactChainIsExactBeforeAndAfterOptimizing) {
+  // Robot 3 is reached only through robot 2 (1–2, 2–3): eq. 5 chained along the tree.
+  Scene s(3, kExact);
+  s.link(1, 4, 2, 6, kExact);
+  s.link(3, 9, 2, 15, kExact);
+  const FusionResult f = fuse(s.maps, {}, graph::InitMode::kOdometry);
+  ASSERT_EQ(f.groups.size(), 1u);
+  EXPECT_EQ(f.order, (std::vector<int>{1, 3, 2}));
+  EXPECT_EQ(f.groups[0].robots, (std::vector<int>{1, 2, 3}));
+  const test::PoseDifference e = s.error(f, 1);
+  EXPECT_LT(e.translation_m, 1e-6);
+  EXPECT_LT(e.rotation_deg, 1e-4);
+  EXPECT_LT(f.optimizer.final_cost.chi2, 1e-9);
+}
+
+TEST(LinkNodeFuser, WrongLinkAmongGoodOnesIsRejectedAndChangesNothing) {
+  Scene s(2, kOdometry);
+  for (auto [j, k] : {std::pair{2, 5}, {9, 11}, {15, 14}, {21, 20}, {6, 8}})
+    s.link(1, j, 2, k, kLink);
+  const FusionResult clean = fuse(s.maps);
+  // The injected link: plausible nodes, transform off by 0.5 m and 10 degrees.
+  LinkNode& bad = s.link(1, 12, 2, 12, kLink);
+  bad.T_observer_observed = bad.T_observer_observed * pose(0.5, 0.0, 0.0, 10 * kDeg);
+  bad.cue = "injected";
+  const FusionResult f = fuse(s.maps);
+  const LinkDecision& d = decisionOf(f, {1, 12});
+  EXPECT_FALSE(d.accepted);
+  EXPECT_NE(d.reason.find("inconsistent with 5 of 5 links of r1-r2"), std::string::npos)
+      << d.reason;
+  EXPECT_EQ(acceptedCount(f), 5u);
+  const test::PoseDifference moved = test::maxDifference(clean.graph, f.graph);
+  EXPECT_LT(moved.translation_m, 0.01);
+  EXPECT_LT(moved.rotation_deg, 0.1);
+}
+
+TEST(LinkNodeFuser, SingleWrongLinkRejectedByTheCycleThroughOtherRobots) {
+  Scene s(3, kOdometry);
+  for (auto [j, k] : {std::pair{3, 4}, {10, 12}, {18, 19}}) s.link(1, j, 2, k, kLink);
+  for (auto [j, k] : {std::pair{5, 2}, {13, 11}, {20, 22}}) s.link(2, j, 3, k, kLink);
+  const FusionResult clean = fuse(s.maps);
+  LinkNode& bad = s.link(1, 7, 3, 9, kLink);
+  bad.T_observer_observed = bad.T_observer_observed * pose(0.0, 0.6, 0.1, -15 * kDeg);
+  const FusionResult f = fuse(s.maps);
+  const LinkDecision& d = decisionOf(f, {1, 7});
+  EXPECT_FALSE(d.accepted);
+  EXPECT_NE(d.reason.find("r1-r3 disagrees with the chain r1-r2-r3"), std::string::npos)
+      << d.reason;
+  EXPECT_EQ(f.groups.size(), 1u);
+  EXPECT_LT(test::maxDifference(clean.graph, f.graph).translation_m, 0.01);
+
+  // A good single link between 1 and 3 is confirmed by the same chain.
+  Scene g(3, kOdometry);
+  for (auto [j, k] : {std::pair{3, 4}, {10, 12}, {18, 19}}) g.link(1, j, 2, k, kLink);
+  for (auto [j, k] : {std::pair{5, 2}, {13, 11}, {20, 22}}) g.link(2, j, 3, k, kLink);
+  g.link(1, 7, 3, 9, kLink);
+  const FusionResult fg = fuse(g.maps);
+  const LinkDecision& dg = decisionOf(fg, {1, 7});
+  EXPECT_TRUE(dg.accepted);
+  EXPECT_NE(dg.reason.find("agrees with the chain r1-r2-r3"), std::string::npos) << dg.reason;
+}
+
+TEST(LinkNodeFuser, ResidualPostCheckCatchesWhatTheCycleCheckWouldHave) {
+  Scene s(3, kOdometry);
+  for (auto [j, k] : {std::pair{3, 4}, {10, 12}, {18, 19}}) s.link(1, j, 2, k, kLink);
+  for (auto [j, k] : {std::pair{5, 2}, {13, 11}, {20, 22}}) s.link(2, j, 3, k, kLink);
+  LinkNode& bad = s.link(1, 7, 3, 9, kLink);
+  bad.T_observer_observed = bad.T_observer_observed * pose(0.0, 0.6, 0.1, -15 * kDeg);
+  LinkNodeFuserParams p;
+  p.cycle_check = false;
+  p.post_check = LinkPostCheck::kNone;
+  EXPECT_TRUE(decisionOf(fuse(s.maps, p), {1, 7}).accepted);  // nothing catches it
+  p.post_check = LinkPostCheck::kResidual;
+  const FusionResult f = fuse(s.maps, p);
+  const LinkDecision& d = decisionOf(f, {1, 7});
+  EXPECT_FALSE(d.accepted);
+  EXPECT_EQ(d.reason.rfind("residual after the joint optimization", 0), 0u) << d.reason;
+  EXPECT_EQ(acceptedCount(f), 6u);
+  EXPECT_LT(s.error(f, 1).translation_m, kTruthTolM);
+}
+
+TEST(LinkNodeFuser, OnlyDisagreeingLinksLeaveTheRobotsApart) {
+  Scene s(2, kOdometry);
+  s.link(1, 4, 2, 6, kLink);
+  LinkNode& bad = s.link(1, 15, 2, 3, kLink);
+  bad.T_observer_observed = bad.T_observer_observed * pose(1.0, 0.0, 0.0, 30 * kDeg);
+  const FusionResult f = fuse(s.maps);
+  EXPECT_EQ(acceptedCount(f), 0u);
+  for (const auto& d : f.links)
+    EXPECT_NE(d.reason.find("no two of the 2 links"), std::string::npos) << d.reason;
+  ASSERT_EQ(f.groups.size(), 2u);
+  EXPECT_FALSE(f.merged(1, 2));
+}
+
+TEST(LinkNodeFuser, NoLinksNoMerge) {
+  Scene s(3, kOdometry);
+  const FusionResult f = fuse(s.maps);
+  EXPECT_TRUE(f.links.empty());
+  EXPECT_EQ(f.order, (std::vector<int>{1, 2, 3}));
+  ASSERT_EQ(f.groups.size(), 3u);
+  for (std::size_t g = 0; g < 3; ++g) {
+    ASSERT_EQ(f.groups[g].robots.size(), 1u);
+    const int r = f.groups[g].robots[0];
+    EXPECT_TRUE(f.groups[g].T_reference_robot.at(r).isApprox(Eigen::Isometry3d::Identity(), 1e-9));
+    // Each robot stays in its own frame: an odometry chain is already at its optimum.
+    EXPECT_LT(test::maxDifference(s.maps[r - 1].graph, f.graph).translation_m, 1e-6);
+  }
+  for (int a = 1; a <= 3; ++a)
+    for (int b = a + 1; b <= 3; ++b) EXPECT_FALSE(f.merged(a, b));
+}
+
+TEST(LinkNodeFuser, RobotThatMetNoOneIsAGroupAloneAfterTheLargest) {
+  Scene s(3, kOdometry);
+  for (auto [j, k] : {std::pair{3, 4}, {10, 12}}) s.link(3, j, 2, k, kLink);
+  const FusionResult f = fuse(s.maps);
+  EXPECT_EQ(f.order, (std::vector<int>{3, 2, 1}));
+  ASSERT_EQ(f.groups.size(), 2u);
+  EXPECT_EQ(f.groups[0].robots, (std::vector<int>{3, 2}));
+  EXPECT_EQ(f.groups[1].robots, (std::vector<int>{1}));
+  EXPECT_LT(s.error(f, 3).translation_m, kTruthTolM);
+  EXPECT_TRUE(f.graph.node({3, 0}).fixed);
+  EXPECT_TRUE(f.graph.node({1, 0}).fixed);
+  EXPECT_FALSE(f.graph.node({2, 0}).fixed);
+}
+
+TEST(LinkNodeFuser, MinLinksPerPairKeepsWeakPairsApart) {
+  Scene s(2, kOdometry);
+  s.link(1, 4, 2, 6, kLink);
+  LinkNodeFuserParams p;
+  p.min_links_per_pair = 2;
+  const FusionResult f = fuse(s.maps, p);
+  EXPECT_FALSE(f.merged(1, 2));
+  EXPECT_NE(f.links[0].reason.find("min_links_per_pair is 2"), std::string::npos);
+}
+
+TEST(LinkNodeFuser, InputErrors) {
+  Scene s(2, kOdometry);
+  LinkNodeFuser fuser{LinkNodeFuserParams{}};
+  EXPECT_THROW(fuser.fuse(s.maps), ConfigError);  // no optimizer
+  fuser.setOptimizer(test::ceres());
+  std::vector<RobotMap> twice{s.maps[0], s.maps[0]};
+  EXPECT_THROW(fuser.fuse(twice), InputError);
+  std::vector<RobotMap> missing = s.maps;
+  LinkNode l;
+  l.observer = {1, 3};
+  l.observed = {2, 99};
+  missing[0].links.push_back(l);
+  EXPECT_THROW(fuser.fuse(missing), InputError);
+  std::vector<RobotMap> foreign = s.maps;
+  l.observer = {2, 3};
+  l.observed = {1, 2};
+  foreign[0].links.push_back(l);  // robot 1 reports a link robot 2 observed
+  EXPECT_THROW(fuser.fuse(foreign), InputError);
+  LinkNodeFuserParams bad;
+  bad.min_links_per_pair = 0;
+  EXPECT_NE(bad.validate(), "");
+  EXPECT_THROW(LinkNodeFuser{bad}, ConfigError);
+}
+
+TEST(LinkNodeFuser, RegisteredWithItsDefaults) {
+  PluginRegistry registry;
+  registerBuiltins(registry);
+  ASSERT_TRUE(registry.of<Fuser>().has("link_node"));
+  auto fuser = registry.of<Fuser>().create("link_node");
+  ASSERT_NE(fuser, nullptr);
+  const LinkNodeFuserParams p;
+  EXPECT_DOUBLE_EQ(p.consistency_translation_m, 0.15);
+  EXPECT_DOUBLE_EQ(p.consistency_rotation_deg, 3.0);
+  EXPECT_DOUBLE_EQ(p.consistency_translation_per_m, 0.05);
+  EXPECT_DOUBLE_EQ(p.consistency_rotation_deg_per_m, 0.5);
+  EXPECT_EQ(p.min_links_per_pair, 1);
+  EXPECT_TRUE(p.cycle_check);
+  EXPECT_EQ(p.post_check, LinkPostCheck::kResidual);
+  EXPECT_TRUE(p.fix_reference_first_node);
+  EXPECT_EQ(p.validate(), "");
+}
+
+}  // namespace
+}  // namespace mapfuse::fusion
