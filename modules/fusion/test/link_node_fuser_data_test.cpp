@@ -109,6 +109,14 @@ TEST_P(FuseData, MatchesTheFullGraphOptimizedAlike) {
                             << d.reason;
   }
   EXPECT_TRUE(f.optimizer.usable) << f.optimizer.reason;
+  if (robots == 4) {
+    // a-b, a-c, b-d, c-d: the robots form a cycle; the weakest pair is checked against the chain.
+    std::size_t by_chain = 0;
+    for (const auto& d : f.links)
+      by_chain += d.reason.find("agrees with the chain") != std::string::npos;
+    EXPECT_EQ(by_chain, 8u);
+    std::printf("[ fuse data ] cycle-checked: %s\n", f.links.back().reason.c_str());
+  }
 
   io::G2oReadOptions plain;
   plain.ids = io::G2oIds::kPlain;  // fullGraph.g2o numbers the nodes 0..n-1 = the Symbol indices

@@ -231,6 +231,40 @@ TEST(LinkNodeFuser, WrongLinkAmongGoodOnesIsRejectedAndChangesNothing) {
   EXPECT_LT(moved.rotation_deg, 0.1);
 }
 
+TEST(LinkNodeFuser, RejectionStrategiesCompared) {
+  // What each way of handling the injected link costs (docs/fusion.md): the consistency checks,
+  // the residual post-check alone, Ceres' Cauchy loss alone, nothing.
+  Scene s(2, kOdometry);
+  for (auto [j, k] : {std::pair{2, 5}, {9, 11}, {15, 14}, {21, 20}, {6, 8}})
+    s.link(1, j, 2, k, kLink);
+  const FusionResult clean = fuse(s.maps);
+  LinkNode& bad = s.link(1, 12, 2, 12, kLink);
+  bad.T_observer_observed = bad.T_observer_observed * pose(0.5, 0.0, 0.0, 10 * kDeg);
+  LinkNodeFuserParams off;
+  off.consistency_translation_m = 100.0;
+  off.consistency_rotation_deg = 180.0;
+  off.cycle_check = false;
+  off.post_check = LinkPostCheck::kNone;
+  LinkNodeFuserParams residual_only = off;
+  residual_only.post_check = LinkPostCheck::kResidual;
+  graph::CeresOptimizerParams cauchy;
+  cauchy.robust = graph::RobustLoss::kCauchy;
+  auto run = [&](const LinkNodeFuserParams& p, const graph::CeresOptimizerParams& o) {
+    LinkNodeFuser fuser(p);
+    fuser.setOptimizer(std::make_unique<graph::CeresOptimizer>(o));
+    return test::maxDifference(clean.graph, fuser.fuse(s.maps).graph);
+  };
+  const test::PoseDifference pcm = run({}, {}), res = run(residual_only, {}),
+                             robust = run(off, cauchy), none = run(off, {});
+  std::printf(
+      "[ strategies ] moved by the wrong link: consistency %.4f m %.3f deg, residual "
+      "post-check %.4f m %.3f deg, cauchy loss %.4f m %.3f deg, nothing %.4f m %.3f deg\n",
+      pcm.translation_m, pcm.rotation_deg, res.translation_m, res.rotation_deg,
+      robust.translation_m, robust.rotation_deg, none.translation_m, none.rotation_deg);
+  EXPECT_LT(pcm.translation_m, 0.01);
+  EXPECT_GT(none.translation_m, 0.05);  // the wrong link does matter when nothing rejects it
+}
+
 TEST(LinkNodeFuser, SingleWrongLinkRejectedByTheCycleThroughOtherRobots) {
   Scene s(3, kOdometry);
   for (auto [j, k] : {std::pair{3, 4}, {10, 12}, {18, 19}}) s.link(1, j, 2, k, kLink);
