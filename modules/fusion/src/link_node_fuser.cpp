@@ -167,10 +167,11 @@ std::vector<RobotPair> pairLinks(const std::vector<LinkDecision>& decisions, con
 /// The closest and the count of disagreeing partners of link i among `others` (for reasons).
 std::string disagreement(const RobotPair& p, std::size_t i, const std::vector<std::size_t>& others,
                          const ConsistencyThresholds& th) {
-  std::size_t bad = 0;
+  std::size_t bad = 0, compared = 0;
   const Discrepancy* closest = nullptr;
   for (std::size_t j : others) {
     if (j == i) continue;
+    ++compared;
     if (!p.consistent[i][j]) ++bad;
     if (closest == nullptr || p.d[i][j].translation_m < closest->translation_m)
       closest = &p.d[i][j];
@@ -471,6 +472,7 @@ FusionResult LinkNodeFuser::doFuse(const std::vector<RobotMap>& robot_maps,
       ScopedTimer t(result.times["optimize"]);
       result.optimizer = optimizer.optimize(result.graph);
     }
+    if (result.graph.empty()) break;
     if (!result.optimizer.usable)
       logger().warn("fuser link_node: joint optimization not usable: {}", result.optimizer.reason);
     if (round + 1 == rounds) break;

@@ -338,6 +338,9 @@ TEST(LinkNodeFuser, NoLinksNoMerge) {
   }
   for (int a = 1; a <= 3; ++a)
     for (int b = a + 1; b <= 3; ++b) EXPECT_FALSE(f.merged(a, b));
+  const FusionResult none = fuse({});
+  EXPECT_TRUE(none.groups.empty());
+  EXPECT_TRUE(none.graph.empty());
 }
 
 TEST(LinkNodeFuser, RobotThatMetNoOneIsAGroupAloneAfterTheLargest) {
