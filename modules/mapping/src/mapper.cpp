@@ -1,5 +1,8 @@
 #include "mapfuse/mapping/mapper.hpp"
 
+#include <algorithm>
+#include <cctype>
+#include <filesystem>
 #include <string>
 
 #include "mapfuse/core/error.hpp"
@@ -37,6 +40,31 @@ void Mapper::integrate(const Frame& frame, const Eigen::Isometry3d& T_world_came
                      std::to_string(frame.depth.height()));
   ScopedTimer timer(times_["integrate"]);
   doIntegrate(frame, orthonormalized(T_world_camera));
+}
+
+void Mapper::exportNative(const std::string& path) const {
+  std::string ext = std::filesystem::path(path).extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  const std::vector<std::string> formats = nativeFormats();
+  if (std::find(formats.begin(), formats.end(), ext) == formats.end()) {
+    std::string valid;
+    for (const auto& f : formats) valid += (valid.empty() ? "" : ", ") + f;
+    throw ConfigError("mapper: cannot export '" + path + "': " +
+                      (formats.empty() ? std::string("this map kind has no native format")
+                                       : "valid extensions are " + valid));
+  }
+  doExportNative(path, ext);
+}
+
+void Mapper::doExportNative(const std::string& path, const std::string& /*extension*/) const {
+  throw ConfigError("mapper: cannot export '" + path + "': this map kind has no native format");
+}
+
+void Mapper::rebuild(const std::vector<Keyframe>& keyframes,
+                     const std::function<Eigen::Isometry3d(const Keyframe&)>& T_world_keyframe) {
+  reset();
+  for (const Keyframe& kf : keyframes) integrate(kf.frame, T_world_keyframe(kf));
 }
 
 }  // namespace mapfuse

@@ -1,5 +1,6 @@
 #pragma once
-// Registers the mapping module's plugins (mapper "voxel").
+// Registers the mapping module's plugins (mappers "voxel", "tsdf" and, when OctoMap was found,
+// "octomap").
 #include "mapfuse/core/registry.hpp"
 
 namespace mapfuse::mapping {

@@ -2,13 +2,16 @@
 // Mapper: fuses frames at given poses into a map (DESIGN §1.9). Kernels are templates inside the
 // implementation; the only virtual calls are here, once per frame.
 #include <cstddef>
+#include <functional>
 #include <string>
+#include <vector>
 
 #include <Eigen/Geometry>
 
 #include "mapfuse/core/frame.hpp"
 #include "mapfuse/core/point_cloud.hpp"
 #include "mapfuse/core/timing.hpp"
+#include "mapfuse/mapping/map_geometry.hpp"
 
 namespace mapfuse {
 
@@ -35,11 +38,33 @@ class Mapper {
   MapStats stats() const { return doStats(); }
   const StageTimes& times() const { return times_; }
 
+  /// The map as a triangle mesh (tsdf); empty for kinds without one.
+  mapping::TriangleMesh extractMesh() const { return doExtractMesh(); }
+  /// The map as coloured cubes (octomap leaves); empty for kinds without cells of their own.
+  mapping::VoxelSet extractVoxels() const { return doExtractVoxels(); }
+  /// Extensions exportNative() understands, e.g. {".ot", ".bt"}; empty when the kind has no
+  /// format of its own (its point cloud goes through the pipeline's exporter).
+  std::vector<std::string> nativeFormats() const { return doNativeFormats(); }
+  /// Writes the map in its own format, chosen by the extension of `path` (octomap: .ot colour
+  /// octree, .bt occupancy; tsdf: .ply coloured mesh), atomically. Throws ConfigError for an
+  /// extension the kind does not write (naming the valid ones), IoError when writing fails.
+  void exportNative(const std::string& path) const;
+  /// Forgets the map and integrates `keyframes` again at the poses `T_world_keyframe` gives
+  /// (after the fuser or a loop closure moved them); the images are the stored ones, nothing is
+  /// re-read. Frames are integrated in order.
+  void rebuild(const std::vector<Keyframe>& keyframes,
+               const std::function<Eigen::Isometry3d(const Keyframe&)>& T_world_keyframe);
+
  protected:
   virtual void doIntegrate(const Frame& frame, const Eigen::Isometry3d& T_world_camera) = 0;
   virtual void doReset() = 0;
   virtual PointCloudRGB doExtractPointCloud() const = 0;
   virtual MapStats doStats() const = 0;
+  virtual mapping::TriangleMesh doExtractMesh() const { return {}; }
+  virtual mapping::VoxelSet doExtractVoxels() const { return {}; }
+  virtual std::vector<std::string> doNativeFormats() const { return {}; }
+  /// Called with an extension from doNativeFormats() (lower case).
+  virtual void doExportNative(const std::string& path, const std::string& extension) const;
   StageTimes& mutableTimes() { return times_; }
 
  private:

@@ -1,0 +1,62 @@
+#pragma once
+// Map quality against ground-truth geometry (issue 10), in the terms of the multi-view stereo
+// benchmarks (Seitz et al. 2006; Knapitsch et al., Tanks and Temples, 2017):
+//   accuracy      distance from each map point to the nearest reference sample (how right the
+//                 map is): mean, median and 90th percentile;
+//   completeness  fraction of reference samples within `threshold` of the map (how much of the
+//                 reference the map covers);
+//   precision     fraction of map points within `threshold` of the reference; F-score the
+//                 harmonic mean of precision and completeness.
+// A reference mesh is sampled uniformly by area (seeded), so the figures do not depend on its
+// triangulation. Nearest neighbours come from a kd-tree (PCL, inside src/).
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "mapfuse/mapping/map_geometry.hpp"
+
+namespace mapfuse::mapping {
+
+struct MapQualityOptions {
+  double threshold_m = 0.02;                ///< completeness / precision distance
+  std::size_t reference_samples = 1000000;  ///< samples drawn from a reference mesh
+  std::size_t map_samples = 0;              ///< samples from a map mesh; 0 = use its vertices
+  std::uint64_t seed = 1;
+
+  /// "" when usable, otherwise what is wrong.
+  std::string validate() const;
+};
+
+struct MapQuality {
+  double accuracy_mean_m = 0, accuracy_median_m = 0, accuracy_p90_m = 0;
+  double completeness = 0;  ///< fraction in [0, 1]
+  double precision = 0;     ///< fraction in [0, 1]
+  double fscore = 0;
+  double threshold_m = 0;
+  std::size_t map_points = 0, reference_points = 0;
+  /// Distance of each map point (in the order of `map_points` used) to the reference: for
+  /// colouring the map by error.
+  std::vector<float> map_errors_m;
+  std::vector<Eigen::Vector3f> map_samples;  ///< the map points that were scored
+};
+
+/// `count` points spread uniformly by area over the mesh's triangles (seeded); the vertices
+/// themselves when the mesh has no triangles.
+std::vector<Eigen::Vector3f> sampleSurface(const TriangleMesh& mesh, std::size_t count,
+                                           std::uint64_t seed);
+
+/// Scores map points against reference points. Throws InputError when either set is empty.
+MapQuality evaluateMapPoints(const std::vector<Eigen::Vector3f>& map,
+                             const std::vector<Eigen::Vector3f>& reference, double threshold_m);
+
+/// Scores a map (a mesh or points) against a reference (a mesh, sampled, or points).
+MapQuality evaluateMap(const TriangleMesh& map, const TriangleMesh& reference,
+                       const MapQualityOptions& options);
+
+/// Distance to colour: blue (0) through green and yellow to red (>= max_m), for error maps.
+std::array<std::uint8_t, 3> errorColor(float distance_m, float max_m);
+
+}  // namespace mapfuse::mapping

@@ -1,0 +1,112 @@
+// Map quality: a shifted copy gives the shift, completeness counts the covered part, uniform
+// area sampling, brute-force oracle for the kd-tree distances, and the error colour map.
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "mapfuse/core/error.hpp"
+#include "mapfuse/mapping/map_quality.hpp"
+
+namespace mapfuse::mapping {
+namespace {
+
+/// A 1 m x 1 m grid of points on z = 0, spacing `step`.
+std::vector<Eigen::Vector3f> grid(float step, float x_max = 1.0f) {
+  std::vector<Eigen::Vector3f> out;
+  for (float x = 0; x <= x_max + 1e-6f; x += step)
+    for (float y = 0; y <= 1.0f + 1e-6f; y += step) out.emplace_back(x, y, 0.0f);
+  return out;
+}
+
+TEST(MapQuality, ShiftedCopyGivesTheShift) {
+  const auto reference = grid(0.01f);
+  auto map = reference;
+  for (auto& p : map) p.z() += 0.005f;
+  const MapQuality q = evaluateMapPoints(map, reference, 0.01);
+  EXPECT_NEAR(q.accuracy_mean_m, 0.005, 1e-6);
+  EXPECT_NEAR(q.accuracy_median_m, 0.005, 1e-6);
+  EXPECT_NEAR(q.accuracy_p90_m, 0.005, 1e-6);
+  EXPECT_DOUBLE_EQ(q.completeness, 1.0);
+  EXPECT_DOUBLE_EQ(q.precision, 1.0);
+  EXPECT_DOUBLE_EQ(q.fscore, 1.0);
+  EXPECT_EQ(q.map_points, map.size());
+  EXPECT_EQ(q.reference_points, reference.size());
+  // Below the shift nothing counts.
+  const MapQuality tight = evaluateMapPoints(map, reference, 0.004);
+  EXPECT_DOUBLE_EQ(tight.completeness, 0.0);
+  EXPECT_DOUBLE_EQ(tight.precision, 0.0);
+}
+
+TEST(MapQuality, CompletenessIsTheCoveredFraction) {
+  const auto reference = grid(0.01f);    // x in [0, 1]
+  const auto map = grid(0.01f, 0.495f);  // x in [0, 0.49]: half of the reference
+  const MapQuality q = evaluateMapPoints(map, reference, 0.0201);
+  // Reference columns x <= 0.51 are within 2 cm of the map: 52 of 101.
+  EXPECT_NEAR(q.completeness, 52.0 / 101.0, 1e-9);
+  EXPECT_DOUBLE_EQ(q.accuracy_mean_m, 0.0);
+  EXPECT_DOUBLE_EQ(q.precision, 1.0);
+}
+
+TEST(MapQuality, KdTreeDistancesMatchBruteForce) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  std::vector<Eigen::Vector3f> map(300), ref(500);
+  for (auto& p : map) p = {u(rng), u(rng), u(rng)};
+  for (auto& p : ref) p = {u(rng), u(rng), u(rng)};
+  const MapQuality q = evaluateMapPoints(map, ref, 0.1);
+  ASSERT_EQ(q.map_errors_m.size(), map.size());
+  double mean = 0;
+  for (std::size_t i = 0; i < map.size(); ++i) {
+    float best = 1e9f;
+    for (const auto& r : ref) best = std::min(best, (r - map[i]).norm());
+    EXPECT_NEAR(q.map_errors_m[i], best, 1e-5);
+    mean += best;
+  }
+  EXPECT_NEAR(q.accuracy_mean_m, mean / map.size(), 1e-6);
+}
+
+TEST(MapQuality, MeshSamplesAreUniformByArea) {
+  // Two triangles in z = 0: one of area 1.5 (x < 0), one of area 0.5 (x > 0).
+  TriangleMesh mesh;
+  mesh.vertices.points = {{-1.5f, 0, 0}, {0, 0, 0}, {0, 2, 0}, {0.5f, 0, 0}, {0, 2.0f, 0}};
+  mesh.triangles = {{0, 1, 2}, {1, 3, 4}};
+  const auto samples = sampleSurface(mesh, 20000, 3);
+  ASSERT_EQ(samples.size(), 20000u);
+  std::size_t left = 0;
+  for (const auto& p : samples) {
+    left += p.x() < 0;
+    EXPECT_FLOAT_EQ(p.z(), 0.0f);
+    EXPECT_GE(p.y(), -1e-6f);
+  }
+  EXPECT_NEAR(left / 20000.0, 0.75, 0.01);
+  EXPECT_EQ(sampleSurface(mesh, 100, 3), sampleSurface(mesh, 100, 3));  // seeded
+}
+
+TEST(MapQuality, MeshAgainstMeshAndErrors) {
+  TriangleMesh plane;
+  plane.vertices.points = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}};
+  plane.triangles = {{0, 1, 2}, {0, 2, 3}};
+  TriangleMesh lifted = plane;
+  for (auto& p : lifted.vertices.points) p.z() = 0.01f;
+  MapQualityOptions o;
+  o.reference_samples = 200000;
+  o.map_samples = 50000;
+  const MapQuality q = evaluateMap(lifted, plane, o);
+  EXPECT_NEAR(q.accuracy_median_m, 0.01, 5e-4);
+  EXPECT_GT(q.completeness, 0.999);
+  o.threshold_m = -1;
+  EXPECT_THROW(evaluateMap(lifted, plane, o), ConfigError);
+  EXPECT_THROW(evaluateMapPoints({}, grid(0.1f), 0.01), InputError);
+  EXPECT_THROW(evaluateMapPoints(grid(0.1f), {}, 0.01), InputError);
+}
+
+TEST(MapQuality, ErrorColoursRunFromBlueToRed) {
+  EXPECT_EQ(errorColor(0.0f, 0.02f), (std::array<std::uint8_t, 3>{0, 0, 128}));
+  EXPECT_EQ(errorColor(0.02f, 0.02f), (std::array<std::uint8_t, 3>{128, 0, 0}));
+  EXPECT_EQ(errorColor(1.0f, 0.02f), errorColor(0.02f, 0.02f));  // clamped
+  const auto mid = errorColor(0.01f, 0.02f);
+  EXPECT_GT(mid[1], 200);  // green in the middle
+}
+
+}  // namespace
+}  // namespace mapfuse::mapping
