@@ -3,11 +3,13 @@ find_package(X11 QUIET)  # to check for a display before VTK would abort without
 
 mapfuse_add_module(NAME render
   SOURCES
+    src/scene.cpp
     src/snapshot.cpp
   PUBLIC_DEPS mapfuse::core
   PRIVATE_DEPS VTK::CommonCore VTK::CommonDataModel VTK::RenderingCore VTK::RenderingOpenGL2
     VTK::IOImage
   TESTS
+    test/scene_test.cpp
     test/snapshot_test.cpp
   TEST_DEPS VTK::IOImage VTK::CommonDataModel)
 

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
+#include <functional>
 #include <thread>
 
 #include <vtkActor.h>
@@ -26,6 +27,7 @@
 
 #include "mapfuse/core/atomic_file.hpp"
 #include "mapfuse/core/error.hpp"
+#include "snapshot_internal.hpp"
 
 #ifdef MAPFUSE_HAVE_XLIB
 #include <X11/Xlib.h>  // last: it defines macros such as None, Status and Success
@@ -364,13 +366,22 @@ Eigen::Vector3d resolveUpAxis(const PointCloudRGB& map, const std::vector<Trajec
   return Eigen::Vector3d::Unit(axis);
 }
 
-void renderSnapshot(const PointCloudRGB& map, const std::vector<TrajectoryOverlay>& trajs,
-                    const SnapshotOptions& options, const std::string& png_path) {
+namespace detail {
+
+vtkSmartPointer<vtkActor> makePointsActor(const PointCloudRGB& points, float point_size_px) {
+  return pointsActor(points, point_size_px);
+}
+
+/// Draws whatever `addGeometry` adds to the scene renderer, framed by the points of `framing`
+/// (all the geometry), with the trajectories on top, and writes the PNG.
+void renderScene(const PointCloudRGB& framing, const std::function<void(vtkRenderer*)>& addGeometry,
+                 const std::vector<TrajectoryOverlay>& trajs, const SnapshotOptions& options,
+                 const std::string& png_path) {
   const std::string problem = options.validate();
   if (!problem.empty()) throw ConfigError("snapshot '" + png_path + "': " + problem);
   const auto positions = finitePositions(trajs);
   bool any_point = false;
-  for (const auto& p : map.points) any_point = any_point || p.allFinite();
+  for (const auto& p : framing.points) any_point = any_point || p.allFinite();
   if (!any_point && positions.empty())
     throw InputError("snapshot '" + png_path + "': nothing to draw (empty map, no trajectories)");
   XConnection x;  // declared before the window: outlives it
@@ -379,8 +390,8 @@ void renderSnapshot(const PointCloudRGB& map, const std::vector<TrajectoryOverla
     throw UnavailableError("cannot render '" + png_path + "': " + unavailable);
 
   AtomicFile out(png_path);  // checks the directory before any rendering work
-  const Eigen::Vector3d up = resolveUpAxis(map, trajs, options.up);
-  const Frame2d frame = sceneFrame(map, positions, up);
+  const Eigen::Vector3d up = resolveUpAxis(framing, trajs, options.up);
+  const Frame2d frame = sceneFrame(framing, positions, up);
 
   auto window = vtkSmartPointer<vtkRenderWindow>::New();
   if (!window) throw UnavailableError("VTK has no OpenGL render window in this build");
@@ -394,7 +405,7 @@ void renderSnapshot(const PointCloudRGB& map, const std::vector<TrajectoryOverla
   auto scene = vtkSmartPointer<vtkRenderer>::New();
   scene->SetLayer(0);
   scene->SetBackground(options.background[0], options.background[1], options.background[2]);
-  if (any_point) scene->AddActor(pointsActor(map, options.point_size_px));
+  if (any_point) addGeometry(scene);
   auto overlay = vtkSmartPointer<vtkRenderer>::New();
   overlay->SetLayer(1);
   overlay->SetInteractive(0);
@@ -418,6 +429,15 @@ void renderSnapshot(const PointCloudRGB& map, const std::vector<TrajectoryOverla
     throw IoError("cannot write PNG '" + png_path + "' (VTK error code " +
                   std::to_string(writer->GetErrorCode()) + ")");
   out.commit();
+}
+
+}  // namespace detail
+
+void renderSnapshot(const PointCloudRGB& map, const std::vector<TrajectoryOverlay>& trajs,
+                    const SnapshotOptions& options, const std::string& png_path) {
+  detail::renderScene(
+      map, [&](vtkRenderer* r) { r->AddActor(pointsActor(map, options.point_size_px)); }, trajs,
+      options, png_path);
 }
 
 }  // namespace mapfuse::render
