@@ -1,10 +1,15 @@
 # pipeline: composes the stages of all modules into runnable pipelines (replay, SLAM, multi-robot)
 # and registers every module's built-in plugins. It is the one place that knows all modules, so
 # the `mapfuse` program stays thin.
-set(pipeline_optional_modules detection fusion sim net)
+set(pipeline_optional_modules detection fusion sim)
 set(pipeline_deps mapfuse::core mapfuse::io mapfuse::registration mapfuse::graph mapfuse::mapping
   mapfuse::render mapfuse::eval)
 set(pipeline_defs)
+set(pipeline_multi_robot_sources)
+if(TARGET mapfuse_fusion)
+  set(pipeline_multi_robot_sources src/multi_robot.cpp src/robot_runner.cpp)
+  set(pipeline_multi_robot_tests test/multi_robot_test.cpp)
+endif()
 foreach(m ${pipeline_optional_modules})
   if(TARGET mapfuse_${m})
     list(APPEND pipeline_deps mapfuse::${m})
@@ -19,8 +24,10 @@ mapfuse_add_module(NAME pipeline
     src/frame_queue.cpp
     src/pipeline.cpp
     src/pipeline_spec.cpp
+    ${pipeline_multi_robot_sources}
   PUBLIC_DEPS ${pipeline_deps}
   TESTS
     test/frame_queue_test.cpp
-    test/pipeline_test.cpp)
+    test/pipeline_test.cpp
+    ${pipeline_multi_robot_tests})
 target_compile_definitions(mapfuse_pipeline PRIVATE ${pipeline_defs})

@@ -20,6 +20,9 @@
 #include "mapfuse/io/trajectory_io.hpp"
 #include "mapfuse/mapping/mapper.hpp"
 #include "mapfuse/pipeline/frame_queue.hpp"
+#if MAPFUSE_HAVE_FUSION
+#include "mapfuse/pipeline/multi_robot.hpp"
+#endif
 #include "mapfuse/render/snapshot.hpp"
 
 namespace mapfuse {
@@ -151,6 +154,13 @@ nlohmann::json robotReport(const RobotRun& r) {
 RunSummary runPipeline(const Config& cfg, PluginRegistry& registry, const RunOptions& options) {
   const auto wall_start = std::chrono::steady_clock::now();
   const PipelineSpec spec = parsePipeline(cfg, registry);
+  if (spec.fusion.enabled()) {
+#if MAPFUSE_HAVE_FUSION
+    return runMultiRobot(cfg, registry, spec, options);
+#else
+    throw UnavailableError(cfg.file() + ": this build has no fusion module");
+#endif
+  }
 
   // Every stage is built before the first frame is read, so a wrong parameter costs nothing;
   // grabbers last, since they open their sources.

@@ -1,5 +1,6 @@
 // Parsing and checking of a pipeline YAML (docs/pipelines.md). Everything a user can get wrong
 // in the file is found here, before any frame is read.
+#include <algorithm>
 #include <filesystem>
 
 #include "mapfuse/core/error.hpp"
@@ -11,6 +12,9 @@
 #include "mapfuse/pipeline/pipeline.hpp"
 #include "mapfuse/registration/keypoint_registration.hpp"
 #include "mapfuse/registration/refiner.hpp"
+#if MAPFUSE_HAVE_SIM
+#include "mapfuse/sim/scene.hpp"
+#endif
 
 namespace mapfuse {
 namespace fs = std::filesystem;
@@ -20,9 +24,22 @@ namespace {
 const EnumTable<PoseSource> kPoseSources{{"ground_truth", PoseSource::kGroundTruth},
                                          {"slam", PoseSource::kSlam}};
 
-RobotSpec parseRobot(const Config& cfg, const YAML::Node& node, std::size_t index) {
+SlamSpec parseSlamOverrides(const Config& cfg, const YAML::Node& node, const SlamSpec& base,
+                            const std::string& what) {
+  SlamSpec s = base;
+  if (!node) return s;
+  checkKeys(cfg, node, {"keypoints", "refiner", "graph", "optimizer"}, what);
+  if (node["keypoints"]) s.keypoints = parseStageSpec(cfg, node["keypoints"], what + ".keypoints");
+  if (node["refiner"]) s.refiner = parseStageSpec(cfg, node["refiner"], what + ".refiner");
+  if (node["graph"]) s.graph = parseStageSpec(cfg, node["graph"], what + ".graph");
+  if (node["optimizer"]) s.optimizer = parseStageSpec(cfg, node["optimizer"], what + ".optimizer");
+  return s;
+}
+
+RobotSpec parseRobot(const Config& cfg, const YAML::Node& node, std::size_t index,
+                     bool grabber_optional) {
   const std::string what = "robots[" + std::to_string(index) + "]";
-  checkKeys(cfg, node, {"id", "name", "grabber"}, what);
+  checkKeys(cfg, node, {"id", "name", "grabber", "slam"}, what);
   RobotSpec r;
   r.id = static_cast<int>(index) + 1;
   if (node["id"]) {
@@ -34,7 +51,8 @@ RobotSpec parseRobot(const Config& cfg, const YAML::Node& node, std::size_t inde
     if (r.id < 1) throw ConfigError(cfg.where(node["id"]) + ": " + what + ".id must be >= 1");
   }
   r.name = node["name"] ? node["name"].as<std::string>() : "robot" + std::to_string(r.id);
-  r.grabber = parseStageSpec(cfg, require(cfg, node, "grabber", what), what + ".grabber");
+  if (node["grabber"] || !grabber_optional)
+    r.grabber = parseStageSpec(cfg, require(cfg, node, "grabber", what), what + ".grabber");
   return r;
 }
 
@@ -84,12 +102,46 @@ SlamSpec parseSlam(const Config& cfg, const YAML::Node& node) {
   return s;
 }
 
+FusionSpec parseFusion(const Config& cfg, const YAML::Node& node) {
+  FusionSpec f;
+  if (!node) return f;
+  checkKeys(cfg, node, {"fuser", "optimizer"}, "fusion");
+  f.fuser = parseStageSpec(cfg, require(cfg, node, "fuser", "fusion"), "fusion.fuser");
+  f.optimizer = parseStageSpec(cfg, require(cfg, node, "optimizer", "fusion"), "fusion.optimizer");
+  return f;
+}
+
+SimulateSpec parseSimulate(const Config& cfg, const YAML::Node& node) {
+  SimulateSpec s;
+  if (!node) return s;
+  checkKeys(cfg, node, {"scene", "frames", "set", "cache_dir"}, "simulate");
+  try {
+    std::string scene = require(cfg, node, "scene", "simulate").as<std::string>();
+    fs::path p(scene);
+    if (p.is_relative() && !cfg.file().empty() && !fs::exists(p))
+      p = fs::path(cfg.file()).parent_path() / p;
+    s.scene = p.lexically_normal().string();
+    if (node["frames"]) s.frames = node["frames"].as<int>();
+    if (node["set"]) s.sets = node["set"].as<std::vector<std::string>>();
+    if (node["cache_dir"]) s.cache_dir = node["cache_dir"].as<std::string>();
+  } catch (const YAML::BadConversion& e) {
+    throw ConfigError(cfg.file() + ":" + std::to_string(e.mark.line + 1) + ":" +
+                      std::to_string(e.mark.column + 1) + ": wrong type in simulate: " + e.msg);
+  }
+  if (!fs::is_regular_file(s.scene))
+    throw ConfigError(cfg.where(node["scene"]) + ": simulate.scene: no scene file '" + s.scene +
+                      "'");
+  if (s.frames < 0) throw ConfigError(cfg.where(node["frames"]) + ": simulate.frames must be >= 0");
+  return s;
+}
+
 }  // namespace
 
 PipelineSpec parsePipeline(const Config& cfg, PluginRegistry& registry) {
   const YAML::Node& root = cfg.root();
   checkKeys(cfg, root,
-            {"name", "description", "plugins", "robots", "poses", "slam", "mapper", "outputs"},
+            {"name", "description", "plugins", "robots", "poses", "slam", "mapper", "outputs",
+             "detector", "links", "codec", "fusion", "simulate"},
             "the pipeline");
   PipelineSpec spec;
   spec.name = root["name"] ? root["name"].as<std::string>() : fs::path(cfg.file()).stem().string();
@@ -105,15 +157,42 @@ PipelineSpec parsePipeline(const Config& cfg, PluginRegistry& registry) {
       }
     }
   }
-  const YAML::Node robots = require(cfg, root, "robots", "the pipeline");
-  if (!robots.IsSequence() || robots.size() == 0)
-    throw ConfigError(cfg.where(robots) + ": robots must be a non-empty list");
-  for (std::size_t i = 0; i < robots.size(); ++i) {
-    spec.robots.push_back(parseRobot(cfg, robots[i], i));
-    for (std::size_t j = 0; j < i; ++j)
-      if (spec.robots[j].id == spec.robots[i].id)
-        throw ConfigError(cfg.where(robots[i]) + ": robot id " + std::to_string(spec.robots[i].id) +
-                          " is used twice");
+  spec.simulate = parseSimulate(cfg, root["simulate"]);
+  const YAML::Node robots =
+      spec.simulate.enabled() ? root["robots"] : require(cfg, root, "robots", "the pipeline");
+  if (robots) {
+    if (!robots.IsSequence() || robots.size() == 0)
+      throw ConfigError(cfg.where(robots) + ": robots must be a non-empty list");
+    for (std::size_t i = 0; i < robots.size(); ++i) {
+      spec.robots.push_back(parseRobot(cfg, robots[i], i, spec.simulate.enabled()));
+      for (std::size_t j = 0; j < i; ++j)
+        if (spec.robots[j].id == spec.robots[i].id)
+          throw ConfigError(cfg.where(robots[i]) + ": robot id " +
+                            std::to_string(spec.robots[i].id) + " is used twice");
+    }
+  }
+  if (spec.simulate.enabled()) {
+#if MAPFUSE_HAVE_SIM
+    const sim::Scene scene = sim::loadScene(spec.simulate.scene, spec.simulate.sets);
+    std::vector<std::string> names;
+    for (const auto& r : scene.robots) names.push_back(r.params.name);
+    if (spec.robots.empty())
+      for (std::size_t i = 0; i < names.size(); ++i) {
+        RobotSpec r;
+        r.id = static_cast<int>(i) + 1;
+        r.name = names[i];
+        spec.robots.push_back(r);
+      }
+    for (std::size_t i = 0; i < spec.robots.size(); ++i)
+      if (spec.robots[i].grabber.type.empty() &&
+          std::find(names.begin(), names.end(), spec.robots[i].name) == names.end())
+        throw ConfigError(cfg.where(robots[i]) + ": robot '" + spec.robots[i].name +
+                          "' has no grabber and is not a robot of the scene (" + joinNames(names) +
+                          ")");
+#else
+    throw UnavailableError(cfg.where(root["simulate"]) +
+                           ": this build has no simulator (the sim module is not built)");
+#endif
   }
   if (root["poses"]) {
     const std::string name = root["poses"].as<std::string>();
@@ -134,6 +213,27 @@ PipelineSpec parsePipeline(const Config& cfg, PluginRegistry& registry) {
     spec.slam = parseSlam(cfg, root["slam"]);
   else if (root["slam"])
     throw ConfigError(cfg.where(root["slam"]) + ": a slam section needs `poses: slam`");
+  if (robots)
+    for (std::size_t i = 0; i < robots.size(); ++i) {
+      if (robots[i]["slam"] && spec.poses != PoseSource::kSlam)
+        throw ConfigError(cfg.where(robots[i]["slam"]) +
+                          ": a robot's slam overrides need "
+                          "`poses: slam`");
+      spec.robots[i].slam = parseSlamOverrides(cfg, robots[i]["slam"], spec.slam,
+                                               "robots[" + std::to_string(i) + "].slam");
+    }
+  if (root["detector"]) spec.detector = parseStageSpec(cfg, root["detector"], "detector");
+  if (root["links"]) spec.links = root["links"];
+  if (root["codec"]) spec.codec = root["codec"];
+  spec.fusion = parseFusion(cfg, root["fusion"]);
+  if (spec.fusion.enabled() && spec.poses != PoseSource::kSlam)
+    throw ConfigError(cfg.where(root["fusion"]) +
+                      ": fusion needs `poses: slam` (each robot's "
+                      "own pose graph)");
+  for (const char* key : {"detector", "links", "codec"})
+    if (root[key] && !spec.fusion.enabled())
+      throw ConfigError(cfg.where(root[key]) + ": `" + key +
+                        "` is used by multi-robot pipelines only; add a `fusion:` section");
   spec.mapper = parseStageSpec(cfg, require(cfg, root, "mapper", "the pipeline"), "mapper");
   spec.outputs = parseOutputs(cfg, root["outputs"]);
   return spec;
@@ -149,12 +249,26 @@ std::unique_ptr<GraphBuilder> createSlam(const Config& cfg, PluginRegistry& regi
   return builder;
 }
 
+std::unique_ptr<GraphBuilder> createSlam(const Config& cfg, PluginRegistry& registry,
+                                         const RobotSpec& robot) {
+  return createSlam(cfg, registry, robot.slam, robot.id);
+}
+
+#if !MAPFUSE_HAVE_FUSION
+void validateMultiRobot(const Config& cfg, PluginRegistry&, const PipelineSpec&) {
+  throw UnavailableError(cfg.file() + ": this build has no fusion module");
+}
+#endif
+
 void validatePipeline(const Config& cfg, PluginRegistry& registry) {
   const PipelineSpec spec = parsePipeline(cfg, registry);
   registry.of<Mapper>().create(cfg, spec.mapper);
   if (!spec.outputs.map.type.empty()) registry.of<Exporter>().create(cfg, spec.outputs.map);
-  if (spec.poses == PoseSource::kSlam) createSlam(cfg, registry, spec.slam, 1);
-  for (const auto& r : spec.robots) registry.of<Grabber>().create(cfg, r.grabber);
+  if (spec.poses == PoseSource::kSlam)
+    for (const auto& r : spec.robots) createSlam(cfg, registry, r);
+  for (const auto& r : spec.robots)
+    if (!r.grabber.type.empty()) registry.of<Grabber>().create(cfg, r.grabber);
+  if (spec.fusion.enabled()) validateMultiRobot(cfg, registry, spec);
 }
 
 }  // namespace mapfuse

@@ -16,6 +16,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <yaml-cpp/yaml.h>
 #include "mapfuse/core/config.hpp"
 #include "mapfuse/core/registry.hpp"
 
@@ -39,7 +40,27 @@ struct SlamSpec {
 struct RobotSpec {
   int id = 1;
   std::string name;  ///< "robot<id>" unless given
+  /// Where its frames come from. Unset (type "") for a robot of the `simulate:` scene: the
+  /// runner reads the simulator's folder for it (tum grabber).
   StageSpec grabber;
+  SlamSpec slam;                  ///< the pipeline's slam stages, with this robot's overrides
+  std::string ground_truth_file;  ///< set for simulated robots: their groundtruth.txt
+};
+
+/// Multi-robot fusion (paper §III.D): the server's fuser and the optimizer it uses.
+struct FusionSpec {
+  StageSpec fuser;      ///< fuser (link_node)
+  StageSpec optimizer;  ///< optimizer of the merged graph (ceres, pcl_lum)
+  bool enabled() const { return !fuser.type.empty(); }
+};
+
+/// A simulated scene rendered before the run (`simulate:`), so simulated pipelines need no data.
+struct SimulateSpec {
+  std::string scene;              ///< scene file, relative to the pipeline file or absolute
+  int frames = 0;                 ///< frames per robot; 0 = the scene's
+  std::vector<std::string> sets;  ///< scene overrides "key=value"
+  std::string cache_dir;          ///< where the rendering is kept; "" = <out>/sim
+  bool enabled() const { return !scene.empty(); }
 };
 
 struct OutputSpec {
@@ -59,6 +80,11 @@ struct PipelineSpec {
   SlamSpec slam;  ///< used when poses == kSlam
   StageSpec mapper;
   OutputSpec outputs;
+  StageSpec detector;     ///< detector stage (type "" = none)
+  YAML::Node links;       ///< the `links:` section (LinkExchangeParams), may be null
+  YAML::Node codec;       ///< the `codec:` section (keyframe codec options), may be null
+  FusionSpec fusion;      ///< set for multi-robot pipelines
+  SimulateSpec simulate;  ///< set for simulated pipelines
 };
 
 /// Parses and checks the pipeline's shape; loads its plugin libraries into `registry`.
@@ -67,6 +93,13 @@ PipelineSpec parsePipeline(const Config& cfg, PluginRegistry& registry);
 /// One robot's SLAM stack: the graph builder with its keypoint, refiner and optimizer stages.
 std::unique_ptr<GraphBuilder> createSlam(const Config& cfg, PluginRegistry& registry,
                                          const SlamSpec& slam, int robot_id);
+
+/// The same for one robot, with its overrides.
+std::unique_ptr<GraphBuilder> createSlam(const Config& cfg, PluginRegistry& registry,
+                                         const RobotSpec& robot);
+
+/// Checks the multi-robot sections (detector, links, codec, fusion) by building their stages.
+void validateMultiRobot(const Config& cfg, PluginRegistry& registry, const PipelineSpec& spec);
 
 /// Builds every stage once (so parameter errors surface) without reading any frame.
 void validatePipeline(const Config& cfg, PluginRegistry& registry);

@@ -1,0 +1,241 @@
+#pragma once
+// Several robots, one map (paper §III, Fig. 1; docs/fusion.md):
+//
+//   robot side  RobotRunner   grabber → SLAM → detector → link exchange → upload
+//   server side fuseAndWrite  uploads → fuser (eq. 1–5, link rejection, joint optimization)
+//                             → maps at the optimized poses → outputs
+//
+// The same RobotRunner runs as a thread of `mapfuse run` (InProcessTransport) and as the process
+// `mapfuse agent` (the net module's transport). Everything a robot says to another robot or to the
+// server goes through fusion::Transport, and the answers to its peers are deterministic: a request
+// made at the requester's time t is answered with what the robot had made from frames before t.
+#include <condition_variable>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <set>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "mapfuse/core/config.hpp"
+#include "mapfuse/core/params.hpp"
+#include "mapfuse/core/registry.hpp"
+#include "mapfuse/core/timing.hpp"
+#include "mapfuse/core/trajectory.hpp"
+#include "mapfuse/fusion/fuser.hpp"
+#include "mapfuse/fusion/transport.hpp"
+#include "mapfuse/pipeline/pipeline.hpp"
+
+namespace mapfuse {
+
+class Detector;
+class Grabber;
+class GraphBuilder;
+class KeypointRegistration;
+class Refiner;
+class FrameQueue;
+struct FeatureSet;
+struct DetectionResult;
+struct RegistrationResult;
+class RefinerFrame;
+
+/// How a robot turns detections (paper §III.C) and appearance matches (beyond the paper) into
+/// link-nodes. YAML: the pipeline's `links:` section.
+struct LinkExchangeParams {
+  bool detection = true;     ///< request keyframes when the detector sees a robot
+  int detect_every = 1;      ///< run the detector on every n-th frame
+  int latest_keyframes = 3;  ///< N: how many of the detected robot's latest keyframes to ask for
+  /// The own keyframes the received ones are compared with, most recent first ("compares the
+  /// received data with that at its own nodes until matching one of them"); 0 = all.
+  int own_keyframes = 12;
+  double request_interval_s = 2.0;     ///< after asking a robot, wait this long before asking again
+  double min_detection_range_m = 0.5;  ///< detections closer or farther are ignored
+  double max_detection_range_m = 4.5;
+  /// A detection-triggered link must put the observed keyframe's camera within this distance of
+  /// where the detector saw the robot (a gate against wrong matches; 0 = no gate).
+  double detection_gate_m = 1.5;
+  bool appearance = false;          ///< also link on appearance matches between keyframes
+  int summary_descriptors = 300;    ///< descriptors per keyframe summary sent to peers
+  int appearance_min_matches = 45;  ///< ratio-test descriptor matches for a candidate
+  double appearance_ratio = 0.8;    ///< Lowe's ratio for those matches
+  int appearance_candidates = 1;    ///< peer keyframes verified per new own keyframe and peer
+  double link_interval_s = 1.0;     ///< at most one accepted link per peer in this much time
+  int max_links_per_peer = 20;      ///< stop linking a peer after this many accepted links
+  int min_inliers = 30;             ///< keypoint RANSAC inliers of a verified link
+  double min_fitness = 0.3;         ///< refiner fitness of a verified link
+  double max_rmse_m = 0.025;        ///< refiner inlier RMSE of a verified link
+  double max_correction_m = 0.15;   ///< refined vs keypoint transform: larger jumps are rejected
+  double max_correction_deg = 6.0;
+
+  template <class V>
+  void visit(V& v) {
+    v.param("detection", detection, "", "Request keyframes when the detector sees a robot.");
+    v.param("detect_every", detect_every, "frames", "Run the detector on every n-th frame.");
+    v.param("latest_keyframes", latest_keyframes, "keyframes",
+            "N: the detected robot's latest keyframes to request (paper §III.C).");
+    v.param("own_keyframes", own_keyframes, "keyframes",
+            "Own keyframes (most recent first) compared with the received ones; 0 = all.");
+    v.param("request_interval_s", request_interval_s, "s",
+            "After asking a robot for keyframes, wait this long before asking it again.");
+    v.param("min_detection_range_m", min_detection_range_m, "m",
+            "Detections closer than this are ignored.");
+    v.param("max_detection_range_m", max_detection_range_m, "m",
+            "Detections farther than this are ignored.");
+    v.param("detection_gate_m", detection_gate_m, "m",
+            "A detection-triggered link must place the observed camera within this distance of "
+            "the detection (0 = no gate).");
+    v.param("appearance", appearance, "",
+            "Also link on appearance matches between own and peer keyframes (beyond the paper).");
+    v.param("summary_descriptors", summary_descriptors, "",
+            "Descriptors per keyframe summary sent to peers for appearance matching.");
+    v.param("appearance_min_matches", appearance_min_matches, "",
+            "Ratio-test descriptor matches that make a peer keyframe an appearance candidate.");
+    v.param("appearance_ratio", appearance_ratio, "", "Lowe's ratio for those matches.");
+    v.param("appearance_candidates", appearance_candidates, "",
+            "Peer keyframes verified per new own keyframe and peer.");
+    v.param("link_interval_s", link_interval_s, "s",
+            "At most one accepted link per peer within this much time.");
+    v.param("max_links_per_peer", max_links_per_peer, "", "Accepted links per peer at most.");
+    v.param("min_inliers", min_inliers, "", "Verified link: keypoint RANSAC inliers at least.");
+    v.param("min_fitness", min_fitness, "", "Verified link: refiner fitness at least.");
+    v.param("max_rmse_m", max_rmse_m, "m", "Verified link: refiner inlier RMSE at most.");
+    v.param("max_correction_m", max_correction_m, "m",
+            "Verified link: refined and keypoint transforms differ by at most this ...");
+    v.param("max_correction_deg", max_correction_deg, "deg", "... and this.");
+  }
+  std::string validate() const;
+};
+
+/// One link attempt, for report.json.
+struct LinkAttempt {
+  double timestamp_s = 0.0;
+  std::string cue;  ///< "detection" or "appearance"
+  int peer = 0;
+  std::int64_t own_keyframe = -1, peer_keyframe = -1;
+  bool accepted = false;
+  std::string reason;
+  std::size_t inliers = 0;
+  double fitness = 0.0, rmse_m = 0.0;
+};
+
+/// Counters of one robot's link exchange.
+struct LinkStats {
+  std::size_t detector_runs = 0;
+  std::size_t detections = 0;  ///< frames with at least one verified detection
+  std::size_t requests = 0;    ///< keyframe requests sent
+  std::size_t keyframes_received = 0;
+  std::size_t summaries_received = 0;
+  std::size_t registrations = 0;  ///< own/peer keyframe pairs registered
+  std::size_t links_accepted = 0;
+  std::vector<LinkAttempt> attempts;  ///< the verified and the closest failed ones
+  StageTimes times;                   ///< ms: detect, request, register, encode
+};
+
+/// One robot of a pipeline.
+class RobotRunner : public fusion::KeyframeProvider {
+ public:
+  /// Builds the robot's stages (throws ConfigError for bad parameters) and registers it with the
+  /// transport. `robot_id` must be one of the pipeline's robots.
+  RobotRunner(const Config& cfg, PluginRegistry& registry, const PipelineSpec& spec, int robot_id,
+              fusion::Transport& transport);
+  ~RobotRunner() override;
+  RobotRunner(const RobotRunner&) = delete;
+  RobotRunner& operator=(const RobotRunner&) = delete;
+
+  /// Every frame until the grabber ends, then finish(). With a progress bar when asked.
+  void run(bool progress);
+  /// Processes the next frame; false at the end of the sequence.
+  bool step();
+  /// Final optimization, then the upload to the server through the transport. Idempotent.
+  void finish();
+
+  int id() const { return spec_.id; }
+  const RobotSpec& spec() const { return spec_; }
+  /// The robot's map as uploaded (keyframes decoded from what was sent).
+  const fusion::RobotUpload& upload() const { return upload_; }
+  const LinkStats& linkStats() const { return links_; }
+  nlohmann::json report() const;
+  Trajectory groundTruth() const { return ground_truth_; }
+
+  // KeyframeProvider: thread-safe; waits until this robot has reached the requester's time.
+  std::vector<io::EncodedKeyframe> provideKeyframes(const fusion::KeyframeRequest& r) override;
+  std::vector<fusion::KeyframeSummary> provideSummaries(const fusion::SummaryRequest& r) override;
+
+ private:
+  struct OwnKeyframe;
+  struct PeerState;
+  struct Candidate;
+
+  void setProgress(double t);
+  void processFrame(const Frame& frame);
+  void keepKeyframe(std::int64_t index, const Frame& frame);
+  void onDetection(const Frame& frame, const DetectionResult& detections,
+                   const Eigen::Isometry3d& T_world_camera);
+  void onNewKeyframe(std::int64_t index, double t);
+  /// Registers peer keyframes against own keyframes; adds the best verified one as a link-node.
+  bool tryLink(const std::string& cue, int peer, double t,
+               const std::vector<io::EncodedKeyframe>& received,
+               const std::vector<std::int64_t>& own_candidates,
+               const std::optional<Eigen::Vector3d>& detected_in_world);
+  const FeatureSet& ownFeatures(std::int64_t index);
+  const RefinerFrame& ownRefinerFrame(std::int64_t index);
+
+  const Config& cfg_;
+  RobotSpec spec_;
+  LinkExchangeParams params_;
+  fusion::Transport& transport_;
+  std::vector<int> peers_;
+  std::unique_ptr<Grabber> grabber_;
+  std::unique_ptr<FrameQueue> queue_;
+  std::unique_ptr<GraphBuilder> slam_;
+  std::unique_ptr<Detector> detector_;
+  std::unique_ptr<KeypointRegistration> keypoints_;  ///< for links (the builder has its own)
+  std::unique_ptr<Refiner> refiner_;
+  io::KeyframeCodecOptions codec_;
+
+  // Shared with provider calls from other threads.
+  mutable std::mutex mutex_;
+  std::condition_variable progressed_;
+  double progress_s_ = -1e300;  ///< frames before this time are done (+inf at the end)
+  std::vector<io::EncodedKeyframe> encoded_;        ///< by node index
+  std::vector<fusion::KeyframeSummary> summaries_;  ///< by node index
+
+  // Robot thread only.
+  std::map<std::int64_t, std::unique_ptr<OwnKeyframe>> own_;
+  std::map<int, std::unique_ptr<PeerState>> peer_state_;
+  std::vector<fusion::LinkNode> link_nodes_;
+  std::map<double, std::int64_t> reference_keyframe_;  ///< frame time → keyframe it tracked against
+  Trajectory ground_truth_;
+  std::size_t frames_read_ = 0;
+  std::map<std::string, std::size_t> skipped_;
+  LinkStats links_;
+  bool finished_ = false;
+  fusion::RobotUpload upload_;
+};
+
+/// What the server produced, for report.json and the tests.
+struct FusionOutputs {
+  fusion::FusionResult fusion;
+  std::map<int, Trajectory> trajectories;  ///< per robot, every frame, in its group's frame
+  nlohmann::json report;
+  std::vector<std::string> outputs;
+};
+
+/// Server side: decodes the uploads, fuses them with the pipeline's `fusion:` stages, builds the
+/// maps at the optimized poses and writes the outputs (each atomically) into options.out_dir.
+/// `ground_truth` (per robot, optional) scores the fused trajectories.
+FusionOutputs fuseAndWrite(const Config& cfg, PluginRegistry& registry,
+                           std::vector<fusion::RobotUpload> uploads, const RunOptions& options,
+                           const std::map<int, Trajectory>& ground_truth = {});
+
+/// The embedded default: every robot of the pipeline as a thread of this process, talking through
+/// an InProcessTransport, then fuseAndWrite(). Called by runPipeline() for pipelines with a
+/// `fusion:` section.
+RunSummary runMultiRobot(const Config& cfg, PluginRegistry& registry, const PipelineSpec& spec,
+                         const RunOptions& options);
+
+}  // namespace mapfuse

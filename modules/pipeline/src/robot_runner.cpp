@@ -1,0 +1,620 @@
+// One robot of a multi-robot pipeline (paper §III.A–C): its SLAM, its detector, and the link
+// exchange that turns "I see robot B" (or "this place looks like one of B's keyframes") into a
+// link-node. See multi_robot.hpp for the contract with peers.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+#include "mapfuse/core/error.hpp"
+#include "mapfuse/core/log.hpp"
+#include "mapfuse/core/se3.hpp"
+#include "mapfuse/eval/report.hpp"
+#include "mapfuse/graph/graph_builder.hpp"
+#include "mapfuse/io/grabber.hpp"
+#include "mapfuse/pipeline/frame_queue.hpp"
+#include "mapfuse/pipeline/multi_robot.hpp"
+#include "mapfuse/registration/feature_set.hpp"
+#include "mapfuse/registration/keypoint_registration.hpp"
+#include "mapfuse/registration/refiner.hpp"
+#if MAPFUSE_HAVE_DETECTION
+#include "mapfuse/detection/detector.hpp"
+#endif
+
+namespace mapfuse {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+double msSince(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+      .count();
+}
+
+int hamming(const std::uint8_t* a, const std::uint8_t* b, int bytes) {
+  int d = 0;
+  int i = 0;
+  for (; i + 8 <= bytes; i += 8) {
+    std::uint64_t x, y;
+    std::memcpy(&x, a + i, 8);
+    std::memcpy(&y, b + i, 8);
+    d += __builtin_popcountll(x ^ y);
+  }
+  for (; i < bytes; ++i) d += __builtin_popcount(static_cast<unsigned>(a[i] ^ b[i]));
+  return d;
+}
+
+float l2(const std::uint8_t* a, const std::uint8_t* b, int bytes) {
+  const auto* x = reinterpret_cast<const float*>(a);
+  const auto* y = reinterpret_cast<const float*>(b);
+  float s = 0.0f;
+  for (int i = 0; i < bytes / 4; ++i) s += (x[i] - y[i]) * (x[i] - y[i]);
+  return std::sqrt(s);
+}
+
+/// Ratio-test matches of (at most `max_query` of) `query`'s descriptors in a peer's summary.
+int appearanceMatches(const FeatureSet& query, const fusion::KeyframeSummary& s, double ratio,
+                      int max_query) {
+  if (query.extractor != s.extractor || query.descriptor_bytes != s.descriptor_bytes ||
+      static_cast<int>(query.kind) != s.descriptor_kind || s.descriptor_bytes == 0)
+    return 0;
+  const int bytes = s.descriptor_bytes;
+  const std::size_t rows = s.descriptors.size() / static_cast<std::size_t>(bytes);
+  if (rows < 2) return 0;
+  const std::size_t n = std::min(query.size(), static_cast<std::size_t>(max_query));
+  int good = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::uint8_t* q = query.descriptor(i);
+    double best = kInf, second = kInf;
+    for (std::size_t j = 0; j < rows; ++j) {
+      const std::uint8_t* d = s.descriptors.data() + j * bytes;
+      const double dist =
+          query.kind == DescriptorKind::kBinary ? hamming(q, d, bytes) : l2(q, d, bytes);
+      if (dist < best) {
+        second = best;
+        best = dist;
+      } else if (dist < second) {
+        second = dist;
+      }
+    }
+    const bool close = query.kind == DescriptorKind::kBinary ? best <= 64 : true;
+    if (close && best < ratio * second) ++good;
+  }
+  return good;
+}
+
+}  // namespace
+
+std::string LinkExchangeParams::validate() const {
+  if (detect_every < 1) return "detect_every must be >= 1";
+  if (latest_keyframes < 1) return "latest_keyframes must be >= 1";
+  if (own_keyframes < 0) return "own_keyframes must be >= 0 (0 = all)";
+  if (request_interval_s < 0 || link_interval_s < 0) return "intervals must be >= 0";
+  if (!(min_detection_range_m >= 0 && max_detection_range_m > min_detection_range_m))
+    return "need 0 <= min_detection_range_m < max_detection_range_m";
+  if (detection_gate_m < 0) return "detection_gate_m must be >= 0";
+  if (summary_descriptors < 2) return "summary_descriptors must be >= 2";
+  if (appearance_min_matches < 1) return "appearance_min_matches must be >= 1";
+  if (!(appearance_ratio > 0 && appearance_ratio <= 1)) return "appearance_ratio must be in (0, 1]";
+  if (appearance_candidates < 1) return "appearance_candidates must be >= 1";
+  if (max_links_per_peer < 1) return "max_links_per_peer must be >= 1";
+  if (min_inliers < 3) return "min_inliers must be >= 3";
+  if (!(min_fitness >= 0 && min_fitness <= 1)) return "min_fitness must be in 0..1";
+  if (!(max_rmse_m > 0)) return "max_rmse_m must be > 0";
+  if (!(max_correction_m > 0 && max_correction_deg > 0))
+    return "max_correction_m and max_correction_deg must be > 0";
+  return "";
+}
+
+struct RobotRunner::OwnKeyframe {
+  std::int64_t index = 0;
+  double timestamp_s = 0.0;
+  FeatureSet features;
+  std::optional<RefinerFrame> refiner_frame;
+};
+
+struct RobotRunner::PeerState {
+  double last_request_s = -kInf;
+  double last_link_s = -kInf;
+  int links = 0;
+  std::int64_t next_summary = 0;
+  std::vector<fusion::KeyframeSummary> summaries;
+  std::set<std::int64_t> tried;  ///< peer keyframes already verified by appearance
+};
+
+io::KeyframeCodecOptions parseCodecOptions(const Config& cfg, const YAML::Node& node);
+
+RobotRunner::RobotRunner(const Config& cfg, PluginRegistry& registry, const PipelineSpec& spec,
+                         int robot_id, fusion::Transport& transport)
+    : cfg_(cfg), transport_(transport) {
+  bool found = false;
+  for (const auto& r : spec.robots) {
+    if (r.id == robot_id) {
+      spec_ = r;
+      found = true;
+    } else {
+      peers_.push_back(r.id);
+    }
+  }
+  if (!found) throw ConfigError("the pipeline has no robot with id " + std::to_string(robot_id));
+  if (spec.poses != PoseSource::kSlam)
+    throw ConfigError("multi-robot pipelines need `poses: slam` (each robot's own pose graph)");
+  if (spec_.grabber.type.empty())
+    throw ConfigError(spec_.name + " has no grabber (a simulated robot must be rendered first)");
+  params_ = parseParams<LinkExchangeParams>(cfg, spec.links, "links");
+  codec_ = parseCodecOptions(cfg, spec.codec);
+  slam_ = createSlam(cfg, registry, spec_);
+  keypoints_ = registry.of<KeypointRegistration>().create(cfg, spec_.slam.keypoints);
+  refiner_ = registry.of<Refiner>().create(cfg, spec_.slam.refiner);
+  if (!spec.detector.type.empty()) {
+#if MAPFUSE_HAVE_DETECTION
+    detector_ = registry.of<Detector>().create(cfg, spec.detector);
+#else
+    throw UnavailableError("this build has no detection module; remove the `detector:` section");
+#endif
+  }
+  grabber_ = registry.of<Grabber>().create(cfg, spec_.grabber);
+  grabber_->setRobotId(spec_.id);
+  transport_.registerRobot(spec_.id, this);
+}
+
+RobotRunner::~RobotRunner() {
+  transport_.registerRobot(spec_.id, nullptr);
+  setProgress(kInf);
+}
+
+void RobotRunner::setProgress(double t) {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    progress_s_ = std::max(progress_s_, t);
+  }
+  progressed_.notify_all();
+}
+
+void RobotRunner::run(bool progress_bar) {
+  logger().info("{}: {}", spec_.name, grabber_->describe());
+  const std::size_t total = grabber_->size().value_or(0);
+  try {
+    std::size_t n = 0;
+    const auto start = std::chrono::steady_clock::now();
+    while (step()) {
+      ++n;
+      if (progress_bar && n % 100 == 0) {
+        logger().info("{}: {}{} frames, {} keyframes, {} links ({:.1f} frames/s)", spec_.name, n,
+                      total ? "/" + std::to_string(total) : std::string(),
+                      slam_->keyframes().size(), links_.links_accepted,
+                      1000.0 * static_cast<double>(n) / std::max(1.0, msSince(start)));
+      }
+    }
+    finish();
+  } catch (...) {
+    setProgress(kInf);  // peers waiting for this robot must not wait forever
+    throw;
+  }
+}
+
+bool RobotRunner::step() {
+  if (!queue_) queue_ = std::make_unique<FrameQueue>(*grabber_, 8);
+  for (;;) {
+    GrabResult g = queue_->pop();
+    if (g.status == GrabResult::Status::kEnd) {
+      setProgress(kInf);
+      return false;
+    }
+    if (g.status == GrabResult::Status::kSkipped) {
+      ++skipped_[g.reason.empty() ? "skipped by the grabber" : g.reason];
+      continue;
+    }
+    processFrame(g.frame);
+    return true;
+  }
+}
+
+void RobotRunner::processFrame(const Frame& frame) {
+  setProgress(frame.timestamp_s);
+  ++frames_read_;
+  if (frame.T_world_camera_gt)
+    ground_truth_.push_back({frame.timestamp_s, *frame.T_world_camera_gt});
+  const TrackResult t = slam_->addFrame(frame);
+  if (!t.hasPose()) {
+    ++skipped_[std::string(toString(t.status)) + ": " + t.reason];
+  } else if (t.reference_keyframe) {
+    reference_keyframe_[frame.timestamp_s] = *t.reference_keyframe;
+  }
+  std::vector<std::int64_t> new_keyframes;
+  for (auto i = static_cast<std::int64_t>(encoded_.size());
+       i < static_cast<std::int64_t>(slam_->keyframes().size()); ++i) {
+    keepKeyframe(i, slam_->keyframes()[static_cast<std::size_t>(i)].frame);
+    new_keyframes.push_back(i);
+  }
+#if MAPFUSE_HAVE_DETECTION
+  if (detector_ && params_.detection && t.hasPose() && !peers_.empty() &&
+      frames_read_ % static_cast<std::size_t>(params_.detect_every) == 0) {
+    const DetectionResult d = detector_->detect(frame);
+    ++links_.detector_runs;
+    links_.times["detect"].add(d.ms);
+    if (!d.detections.empty()) {
+      ++links_.detections;
+      onDetection(frame, d, t.T_world_camera);
+    }
+  }
+#endif
+  if (params_.appearance && !peers_.empty())
+    for (std::int64_t k : new_keyframes) onNewKeyframe(k, frame.timestamp_s);
+}
+
+void RobotRunner::keepKeyframe(std::int64_t index, const Frame& frame) {
+  const auto start = std::chrono::steady_clock::now();
+  Keyframe kf;
+  kf.robot_id = spec_.id;
+  kf.index = index;
+  kf.frame = frame;
+  io::EncodedKeyframe encoded = io::encodeKeyframe(kf, codec_);
+  links_.times["encode"].add(msSince(start));
+
+  auto own = std::make_unique<OwnKeyframe>();
+  own->index = index;
+  own->timestamp_s = frame.timestamp_s;
+  own->features = keypoints_->extract(frame);
+  fusion::KeyframeSummary s;
+  s.robot_id = spec_.id;
+  s.index = index;
+  s.timestamp_s = frame.timestamp_s;
+  s.extractor = own->features.extractor;
+  s.descriptor_kind = static_cast<int>(own->features.kind);
+  s.descriptor_bytes = own->features.descriptor_bytes;
+  const std::size_t rows =
+      std::min(own->features.size(), static_cast<std::size_t>(params_.summary_descriptors));
+  s.descriptors.assign(own->features.descriptors.begin(),
+                       own->features.descriptors.begin() +
+                           static_cast<std::ptrdiff_t>(rows * own->features.descriptor_bytes));
+  own_[index] = std::move(own);
+  std::lock_guard<std::mutex> lock(mutex_);
+  encoded_.push_back(std::move(encoded));
+  summaries_.push_back(std::move(s));
+}
+
+const FeatureSet& RobotRunner::ownFeatures(std::int64_t index) {
+  return own_.at(index)->features;
+}
+
+const RefinerFrame& RobotRunner::ownRefinerFrame(std::int64_t index) {
+  OwnKeyframe& o = *own_.at(index);
+  if (!o.refiner_frame)
+    o.refiner_frame = refiner_->prepare(slam_->keyframes()[static_cast<std::size_t>(index)].frame);
+  return *o.refiner_frame;
+}
+
+void RobotRunner::onDetection(const Frame& frame, const DetectionResult& d,
+                              const Eigen::Isometry3d& T_world_camera) {
+#if MAPFUSE_HAVE_DETECTION
+  const Detection& best = d.detections.front();
+  std::optional<Eigen::Vector3d> where;
+  if (best.has_position) {
+    const double range = best.position_camera.norm();
+    if (range < params_.min_detection_range_m || range > params_.max_detection_range_m) return;
+    where = T_world_camera * best.position_camera;
+  }
+  std::vector<int> targets;
+  if (best.robot_id > 0 && std::find(peers_.begin(), peers_.end(), best.robot_id) != peers_.end())
+    targets = {best.robot_id};
+  else
+    targets = peers_;
+  const double t = frame.timestamp_s;
+  for (int peer : targets) {
+    auto& ps = peer_state_[peer];
+    if (!ps) ps = std::make_unique<PeerState>();
+    if (ps->links >= params_.max_links_per_peer) continue;
+    if (t - ps->last_request_s < params_.request_interval_s) continue;
+    if (t - ps->last_link_s < params_.link_interval_s) continue;
+    ps->last_request_s = t;
+    fusion::KeyframeRequest r;
+    r.requester = spec_.id;
+    r.target = peer;
+    r.up_to_time_s = t;
+    r.latest = params_.latest_keyframes;
+    std::vector<io::EncodedKeyframe> received;
+    const auto start = std::chrono::steady_clock::now();
+    try {
+      received = transport_.requestKeyframes(r);
+    } catch (const UnavailableError& e) {
+      logger().warn("{}: robot {} did not answer: {}", spec_.name, peer, e.what());
+      continue;
+    }
+    links_.times["request"].add(msSince(start));
+    ++links_.requests;
+    links_.keyframes_received += received.size();
+    std::vector<std::int64_t> own;
+    for (auto it = own_.rbegin(); it != own_.rend(); ++it) {
+      own.push_back(it->first);
+      if (params_.own_keyframes > 0 && static_cast<int>(own.size()) >= params_.own_keyframes) break;
+    }
+    logger().debug("{}: sees a robot {:.2f} m away at t={:.2f} s; asked robot {} for {} keyframes",
+                   spec_.name, best.has_position ? best.position_camera.norm() : -1.0, t, peer,
+                   received.size());
+    tryLink("detection", peer, t, received, own, where);
+  }
+#else
+  (void)frame;
+  (void)d;
+  (void)T_world_camera;
+#endif
+}
+
+void RobotRunner::onNewKeyframe(std::int64_t index, double t) {
+  const FeatureSet& mine = ownFeatures(index);
+  if (!mine.empty() && mine.status == RegistrationStatus::kOk)
+    for (int peer : peers_) {
+      auto& ps = peer_state_[peer];
+      if (!ps) ps = std::make_unique<PeerState>();
+      if (ps->links >= params_.max_links_per_peer) continue;
+      fusion::SummaryRequest sr;
+      sr.requester = spec_.id;
+      sr.target = peer;
+      sr.up_to_time_s = t;
+      sr.first_index = ps->next_summary;
+      try {
+        auto got = transport_.requestSummaries(sr);
+        links_.summaries_received += got.size();
+        for (auto& s : got) {
+          ps->next_summary = std::max(ps->next_summary, s.index + 1);
+          ps->summaries.push_back(std::move(s));
+        }
+      } catch (const UnavailableError& e) {
+        logger().warn("{}: robot {} did not answer: {}", spec_.name, peer, e.what());
+        continue;
+      }
+      if (t - ps->last_link_s < params_.link_interval_s) continue;
+      std::vector<std::pair<int, std::int64_t>> scored;
+      for (const auto& s : ps->summaries) {
+        if (ps->tried.count(s.index)) continue;
+        const int m =
+            appearanceMatches(mine, s, params_.appearance_ratio, params_.summary_descriptors);
+        if (m >= params_.appearance_min_matches) scored.emplace_back(m, s.index);
+      }
+      if (scored.empty()) continue;
+      std::sort(scored.begin(), scored.end(), [](const auto& a, const auto& b) {
+        return a.first != b.first ? a.first > b.first : a.second < b.second;
+      });
+      fusion::KeyframeRequest r;
+      r.requester = spec_.id;
+      r.target = peer;
+      r.up_to_time_s = t;
+      for (std::size_t i = 0;
+           i < scored.size() && static_cast<int>(i) < params_.appearance_candidates; ++i) {
+        r.indices.push_back(scored[i].second);
+        ps->tried.insert(scored[i].second);
+      }
+      const auto start = std::chrono::steady_clock::now();
+      std::vector<io::EncodedKeyframe> received;
+      try {
+        received = transport_.requestKeyframes(r);
+      } catch (const UnavailableError& e) {
+        logger().warn("{}: robot {} did not answer: {}", spec_.name, peer, e.what());
+        continue;
+      }
+      links_.times["request"].add(msSince(start));
+      ++links_.requests;
+      links_.keyframes_received += received.size();
+      tryLink("appearance", peer, t, received, {index}, std::nullopt);
+    }
+}
+
+bool RobotRunner::tryLink(const std::string& cue, int peer, double t,
+                          const std::vector<io::EncodedKeyframe>& received,
+                          const std::vector<std::int64_t>& own_candidates,
+                          const std::optional<Eigen::Vector3d>& detected_in_world) {
+  const auto start = std::chrono::steady_clock::now();
+  struct Best {
+    bool ok = false;
+    LinkAttempt attempt;
+    fusion::LinkNode link;
+  } best;
+  best.attempt.reason = received.empty() ? "the robot had no keyframes yet" : "no pair registered";
+  auto consider_failure = [&](LinkAttempt a) {
+    if (!best.ok && a.inliers >= best.attempt.inliers) best.attempt = std::move(a);
+  };
+  for (const io::EncodedKeyframe& e : received) {
+    Keyframe pk;
+    try {
+      pk = io::decodeKeyframe(e);
+    } catch (const InputError& err) {
+      LinkAttempt a;
+      a.reason = std::string("corrupt keyframe: ") + err.what();
+      consider_failure(a);
+      continue;
+    }
+    const FeatureSet pf = keypoints_->extract(pk.frame);
+    std::optional<RefinerFrame> prf;
+    for (std::int64_t j : own_candidates) {
+      ++links_.registrations;
+      LinkAttempt a;
+      a.timestamp_s = t;
+      a.cue = cue;
+      a.peer = peer;
+      a.own_keyframe = j;
+      a.peer_keyframe = pk.index;
+      const RegistrationResult kp = keypoints_->match(ownFeatures(j), pf);
+      a.inliers = kp.inliers;
+      if (!kp.ok() || static_cast<int>(kp.inliers) < params_.min_inliers) {
+        a.reason = kp.ok() ? "too few keypoint inliers (" + std::to_string(kp.inliers) + ")"
+                           : std::string("keypoints: ") + toString(kp.status);
+        consider_failure(a);
+        continue;
+      }
+      if (!prf) prf = refiner_->prepare(pk.frame);
+      const RegistrationResult r = refiner_->refine(ownRefinerFrame(j), *prf, kp.T_target_source);
+      a.fitness = r.fitness;
+      a.rmse_m = r.inlier_rmse_m;
+      const Eigen::Isometry3d correction = kp.T_target_source.inverse() * r.T_target_source;
+      const double corr_m = correction.translation().norm();
+      const double corr_deg = Eigen::AngleAxisd(correction.linear()).angle() * 180.0 / M_PI;
+      if (!r.ok()) {
+        a.reason = std::string("refiner: ") + toString(r.status);
+      } else if (r.fitness < params_.min_fitness || r.inlier_rmse_m > params_.max_rmse_m) {
+        a.reason = "refiner fitness " + std::to_string(r.fitness) + ", rmse " +
+                   std::to_string(r.inlier_rmse_m) + " m";
+      } else if (corr_m > params_.max_correction_m || corr_deg > params_.max_correction_deg) {
+        a.reason = "refined and keypoint transforms disagree (" + std::to_string(corr_m) + " m, " +
+                   std::to_string(corr_deg) + " deg)";
+      } else {
+        bool gated = false;
+        if (detected_in_world && params_.detection_gate_m > 0) {
+          const Eigen::Isometry3d T_world_j = slam_->graph().node({spec_.id, j}).T_world_node;
+          const Eigen::Vector3d centre = T_world_j * r.T_target_source.translation();
+          const double off = (centre - *detected_in_world).norm();
+          if (off > params_.detection_gate_m) {
+            gated = true;
+            a.reason = "places the robot " + std::to_string(off) + " m from the detection";
+          }
+        }
+        if (!gated) {
+          a.accepted = true;
+          a.reason = "verified";
+          if (!best.ok || a.inliers > best.attempt.inliers) {
+            best.ok = true;
+            best.attempt = a;
+            best.link.observer = {spec_.id, j};
+            best.link.observed = {peer, pk.index};
+            best.link.T_observer_observed = r.T_target_source;
+            best.link.information = r.information;
+            if (best.link.information.isZero(0.0))
+              best.link.information = Matrix6d::Identity() * 1e3;
+            best.link.cue = cue;
+            best.link.timestamp_s = t;
+            best.link.inliers = kp.inliers;
+            best.link.rmse_m = r.inlier_rmse_m;
+          }
+          continue;
+        }
+      }
+      consider_failure(a);
+    }
+  }
+  links_.times["register"].add(msSince(start));
+  links_.attempts.push_back(best.attempt);
+  if (!best.ok) {
+    logger().debug("{}: no link to robot {} ({}): {}", spec_.name, peer, cue, best.attempt.reason);
+    return false;
+  }
+  auto& ps = peer_state_[peer];
+  ++ps->links;
+  ps->last_link_s = t;
+  ++links_.links_accepted;
+  link_nodes_.push_back(best.link);
+  logger().info("{}: link-node {} -> {} ({}, {} inliers, rmse {:.4f} m) at t={:.2f} s", spec_.name,
+                best.link.observer.str(), best.link.observed.str(), cue, best.link.inliers,
+                best.link.rmse_m, t);
+  return true;
+}
+
+void RobotRunner::finish() {
+  if (finished_) return;
+  finished_ = true;
+  setProgress(kInf);
+  slam_->finish();
+  fusion::RobotMap& map = upload_.map;
+  map.robot_id = spec_.id;
+  map.name = spec_.name;
+  map.graph = slam_->graph();
+  map.links = link_nodes_;
+  std::map<double, Eigen::Isometry3d> gt;
+  for (const auto& p : ground_truth_) gt[p.timestamp_s] = p.T_world_camera;
+  for (const StampedPose& p : slam_->trajectory()) {
+    auto ref = reference_keyframe_.find(p.timestamp_s);
+    if (ref == reference_keyframe_.end() || !map.graph.hasNode({spec_.id, ref->second})) continue;
+    fusion::FramePose f;
+    f.timestamp_s = p.timestamp_s;
+    f.keyframe = ref->second;
+    f.T_keyframe_camera =
+        map.graph.node({spec_.id, ref->second}).T_world_node.inverse() * p.T_world_camera;
+    if (auto g = gt.find(p.timestamp_s); g != gt.end()) {
+      f.has_ground_truth = true;
+      f.T_world_camera_gt = g->second;
+    }
+    map.frames.push_back(f);
+  }
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    upload_.keyframes = encoded_;
+  }
+  transport_.upload(upload_);
+}
+
+std::vector<io::EncodedKeyframe> RobotRunner::provideKeyframes(const fusion::KeyframeRequest& r) {
+  std::unique_lock<std::mutex> lock(mutex_);
+  progressed_.wait(lock, [&] { return progress_s_ >= r.up_to_time_s; });
+  std::vector<io::EncodedKeyframe> out;
+  if (!r.indices.empty()) {
+    for (std::int64_t i : r.indices)
+      if (i >= 0 && i < static_cast<std::int64_t>(encoded_.size()) &&
+          encoded_[static_cast<std::size_t>(i)].timestamp_s < r.up_to_time_s)
+        out.push_back(encoded_[static_cast<std::size_t>(i)]);
+    return out;
+  }
+  for (auto it = encoded_.rbegin();
+       it != encoded_.rend() && static_cast<int>(out.size()) < r.latest; ++it)
+    if (it->timestamp_s < r.up_to_time_s) out.push_back(*it);
+  return out;  // newest first
+}
+
+std::vector<fusion::KeyframeSummary> RobotRunner::provideSummaries(
+    const fusion::SummaryRequest& r) {
+  std::unique_lock<std::mutex> lock(mutex_);
+  progressed_.wait(lock, [&] { return progress_s_ >= r.up_to_time_s; });
+  std::vector<fusion::KeyframeSummary> out;
+  for (const auto& s : summaries_)
+    if (s.index >= r.first_index && s.timestamp_s < r.up_to_time_s) out.push_back(s);
+  return out;
+}
+
+nlohmann::json RobotRunner::report() const {
+  nlohmann::json j;
+  j["id"] = spec_.id;
+  j["name"] = spec_.name;
+  j["source"] = grabber_->describe();
+  j["frames_read"] = frames_read_;
+  std::size_t skipped = 0;
+  for (const auto& kv : skipped_) skipped += kv.second;
+  j["frames_skipped"] = skipped;
+  j["skipped_reasons"] = skipped_;
+  j["frames_dropped_live"] = queue_ ? queue_->dropped() : 0;
+  const SlamStats s = slam_->stats();
+  j["slam"] = {{"frames", s.frames},
+               {"tracked", s.tracked},
+               {"keyframes", s.keyframes},
+               {"loop_closures_proposed", s.loop_closures_proposed},
+               {"loop_closures_accepted", s.loop_closures_accepted},
+               {"loop_closures_removed", s.loop_closures_removed},
+               {"tracking_failures", s.tracking_failures},
+               {"relocalisations", s.relocalisations},
+               {"lost", s.lost},
+               {"optimizations", s.optimizations},
+               {"reasons", s.reasons},
+               {"timing_ms", eval::timingToJson(s.times)}};
+  nlohmann::json attempts = nlohmann::json::array();
+  for (const auto& a : links_.attempts)
+    attempts.push_back({{"t_s", a.timestamp_s},
+                        {"cue", a.cue},
+                        {"peer", a.peer},
+                        {"own_keyframe", a.own_keyframe},
+                        {"peer_keyframe", a.peer_keyframe},
+                        {"accepted", a.accepted},
+                        {"reason", a.reason},
+                        {"inliers", a.inliers},
+                        {"fitness", a.fitness},
+                        {"rmse_m", a.rmse_m}});
+  j["links"] = {{"detector_runs", links_.detector_runs},
+                {"frames_with_detection", links_.detections},
+                {"keyframe_requests", links_.requests},
+                {"keyframes_received", links_.keyframes_received},
+                {"summaries_received", links_.summaries_received},
+                {"registrations", links_.registrations},
+                {"links_found", links_.links_accepted},
+                {"attempts", attempts},
+                {"timing_ms", eval::timingToJson(links_.times)}};
+  j["grabber_timing_ms"] = eval::timingToJson(grabber_->times());
+  return j;
+}
+
+}  // namespace mapfuse

@@ -1,0 +1,148 @@
+// The multi-robot runner on a short real split of the 7-Scenes kitchen: robot1 frames 0–140,
+// robot2 frames 100–240, linked by appearance in the overlap; the server fuses them.
+#include "mapfuse/pipeline/multi_robot.hpp"
+
+#include <filesystem>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "mapfuse/core/error.hpp"
+#include "mapfuse/io/trajectory_io.hpp"
+#include "mapfuse/pipeline/builtins.hpp"
+#include "mapfuse/test/support.hpp"
+
+namespace mapfuse {
+namespace {
+namespace fs = std::filesystem;
+
+std::string splitPipeline(const std::string& kitchen, const std::string& extra = "") {
+  return R"(
+name: split_test
+robots:
+  - id: 1
+    grabber: {type: seven_scenes, params: {path: ")" +
+         kitchen + R"(", first: 0, last: 140, stride: 2}}
+  - id: 2
+    grabber: {type: seven_scenes, params: {path: ")" +
+         kitchen + R"(", first: 100, last: 240, stride: 2}}
+poses: slam
+slam:
+  keypoints: {type: orb, params: {max_features: 600}}
+  refiner: {type: fast_gicp, params: {voxel_m: 0.03, pixel_stride: 3}}
+  graph: {type: keyframe_graph}
+  optimizer: {type: ceres}
+links: {detection: false, appearance: true}
+fusion:
+  fuser: {type: link_node}
+  optimizer: {type: ceres}
+mapper: {type: voxel, params: {leaf_size_m: 0.02}}
+outputs: {map: {type: ply}, snapshots: []}
+)" + extra;
+}
+
+/// Runs both robots as threads and returns their uploads.
+std::vector<fusion::RobotUpload> runRobots(const Config& cfg, PluginRegistry& registry) {
+  const PipelineSpec spec = parsePipeline(cfg, registry);
+  fusion::InProcessTransport transport;
+  std::vector<std::unique_ptr<RobotRunner>> robots;
+  for (const auto& r : spec.robots)
+    robots.push_back(std::make_unique<RobotRunner>(cfg, registry, spec, r.id, transport));
+  std::vector<std::thread> threads;
+  for (auto& r : robots) threads.emplace_back([&r] { r->run(false); });
+  for (auto& t : threads) t.join();
+  return transport.takeUploads();
+}
+
+double maxDifference(const Trajectory& a, const Trajectory& b) {
+  EXPECT_EQ(a.size(), b.size());
+  double d = 0.0;
+  for (std::size_t i = 0; i < std::min(a.size(), b.size()); ++i)
+    d = std::max(d, (a[i].T_world_camera.translation() - b[i].T_world_camera.translation()).norm());
+  return d;
+}
+
+class MultiRobot : public ::testing::Test {
+ protected:
+  void SetUp() override { registerBuiltins(registry_); }
+  PluginRegistry registry_;
+};
+
+TEST_F(MultiRobot, KitchenSplitLinksByAppearanceFusesAndRejectsAnInjectedWrongLink) {
+  MAPFUSE_REQUIRE_DATA(kitchen, "7scenes-redkitchen");
+  const Config cfg = Config::fromString(splitPipeline(kitchen.string()), "split.yaml");
+  std::vector<fusion::RobotUpload> uploads = runRobots(cfg, registry_);
+  ASSERT_EQ(uploads.size(), 2u);
+  std::size_t links = 0;
+  for (const auto& u : uploads) links += u.map.links.size();
+  ASSERT_GE(links, 1u) << "the overlap of frames 100-140 must give a link-node";
+
+  test::TempDir out;
+  RunOptions o;
+  o.out_dir = (out / "a").string();
+  const FusionOutputs a = fuseAndWrite(cfg, registry_, uploads, o);
+  ASSERT_EQ(a.fusion.groups.size(), 1u) << a.report.dump(1);
+  EXPECT_TRUE(fs::is_regular_file(out / "a" / "map.ply"));
+  EXPECT_TRUE(fs::is_regular_file(out / "a" / "map_robot2.ply"));
+  EXPECT_TRUE(fs::is_regular_file(out / "a" / "graph_fused.g2o"));
+  const auto& acc = a.report["accuracy"]["group1"];
+  EXPECT_LT(acc["ate_joint"]["translation_m"]["rmse"].get<double>(), 0.05) << acc.dump(1);
+  EXPECT_LT(acc["T_reference_robot"]["robot2"]["error"]["translation_m"].get<double>(), 0.05);
+  EXPECT_LT(acc["T_reference_robot"]["robot2"]["error"]["rotation_deg"].get<double>(), 2.0);
+
+  // A wrong link (0.5 m, 10 deg off a real one) is rejected and changes nothing by 1 cm.
+  std::vector<fusion::RobotUpload> bad = uploads;
+  for (auto& u : bad)
+    if (!u.map.links.empty()) {
+      fusion::LinkNode wrong = u.map.links.front();
+      wrong.T_observer_observed = wrong.T_observer_observed * Eigen::Translation3d(0.5, 0.0, 0.0) *
+                                  Eigen::AngleAxisd(10.0 * M_PI / 180.0, Eigen::Vector3d::UnitZ());
+      wrong.cue = "injected";
+      u.map.links.push_back(wrong);
+      break;
+    }
+  o.out_dir = (out / "b").string();
+  const FusionOutputs b = fuseAndWrite(cfg, registry_, bad, o);
+  std::size_t rejected = 0;
+  for (const auto& d : b.fusion.links)
+    if (d.link.cue == "injected") rejected += d.accepted ? 0 : 1;
+  EXPECT_EQ(rejected, 1u);
+  for (int r : {1, 2}) EXPECT_LT(maxDifference(a.trajectories.at(r), b.trajectories.at(r)), 0.01);
+
+  // Without links the robots stay apart, never merged wrongly.
+  std::vector<fusion::RobotUpload> none = uploads;
+  for (auto& u : none) u.map.links.clear();
+  o.out_dir = (out / "c").string();
+  const FusionOutputs c = fuseAndWrite(cfg, registry_, none, o);
+  EXPECT_EQ(c.fusion.groups.size(), 2u);
+  EXPECT_FALSE(c.report["fusion"]["merged"].get<bool>());
+
+  // The robots answer by the requester's time, so a second threaded run is identical.
+  const std::vector<fusion::RobotUpload> again = runRobots(cfg, registry_);
+  o.out_dir = (out / "d").string();
+  const FusionOutputs d = fuseAndWrite(cfg, registry_, again, o);
+  for (int r : {1, 2}) EXPECT_EQ(maxDifference(a.trajectories.at(r), d.trajectories.at(r)), 0.0);
+}
+
+TEST_F(MultiRobot, BadLinkParamsAndMissingFusionStagesAreConfigErrors) {
+  const std::string base = splitPipeline("/nonexistent");
+  const Config codec = Config::fromString(base + "codec: {depth: nope}\n", "x.yaml");
+  EXPECT_THROW(validateMultiRobot(codec, registry_, parsePipeline(codec, registry_)), ConfigError);
+  try {
+    const Config cfg = Config::fromString(
+        "name: t\nrobots: [{grabber: {type: tum, params: {path: x}}}]\nmapper: {type: voxel}\n"
+        "links: {appearance: true}\n",
+        "t.yaml");
+    parsePipeline(cfg, registry_);
+    FAIL() << "links without fusion must be refused";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("fusion"), std::string::npos) << e.what();
+  }
+  const Config bad = Config::fromString(
+      splitPipeline("/nonexistent").replace(base.find("appearance: true"), 16, "min_inliers: 1"),
+      "y.yaml");
+  EXPECT_THROW(validateMultiRobot(bad, registry_, parsePipeline(bad, registry_)), ConfigError);
+}
+
+}  // namespace
+}  // namespace mapfuse

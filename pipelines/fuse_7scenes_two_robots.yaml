@@ -1,0 +1,39 @@
+# The real 7-Scenes kitchen split into two robots (paper §III, on real data): robot1 gets frames
+# 0–519, robot2 frames 480–999, each starting at identity in its own frame. Each runs its own
+# RGB-D SLAM; there are no robots to detect in this data, so the robots link by appearance (beyond
+# the paper): a robot compares each new keyframe's ORB descriptors with the summaries of its
+# peer's keyframes, requests the best one and verifies it with the registration chain. The
+# overlap of frames 480–519 links them early; frames 950–960 revisit 240–270 and link them late.
+# The server fuses the two graphs (paper eq. 5, link rejection, joint optimization) and maps the
+# keyframes at the fused poses. Ground truth only scores the result (report.json "accuracy").
+#
+#   build/bin/mapfuse run pipelines/fuse_7scenes_two_robots.yaml --out out/kitchen_split
+name: fuse_7scenes_two_robots
+robots:
+  - id: 1
+    grabber:
+      type: seven_scenes
+      params: {path: "${MAPFUSE_DATA:-../shared/data}/7scenes-redkitchen", first: 0, last: 519}
+  - id: 2
+    grabber:
+      type: seven_scenes
+      params: {path: "${MAPFUSE_DATA:-../shared/data}/7scenes-redkitchen", first: 480, last: 999}
+poses: slam
+slam:
+  keypoints: {type: orb, params: {max_features: 600}}
+  refiner: {type: fast_gicp, params: {voxel_m: 0.03, pixel_stride: 3}}
+  graph: {type: keyframe_graph}
+  optimizer: {type: ceres}
+links:
+  detection: false
+  appearance: true
+fusion:
+  fuser: {type: link_node}
+  optimizer: {type: ceres}
+mapper:
+  type: voxel
+  params:
+    leaf_size_m: 0.01
+outputs:
+  map: {type: ply, params: {binary: true}}
+  snapshots: [top, perspective]
