@@ -1,7 +1,49 @@
 # detection: robot detectors (paper §III.B), cascade training, relative position from depth.
+set(detection_sources
+  src/builtins.cpp
+  src/detector.cpp
+  src/cascade_trainer.cpp
+  src/depth_position.cpp
+  src/grey_histogram.cpp
+  src/haar_histogram.cpp
+  src/training_data.cpp)
+set(detection_tests
+  test/cascade_trainer_test.cpp
+  test/haar_histogram_test.cpp)
+
+# The marker baseline needs libapriltag (Debian libapriltag-dev); without it the plugin is left out.
+find_library(MAPFUSE_APRILTAG_LIBRARY NAMES apriltag)
+find_path(MAPFUSE_APRILTAG_INCLUDE_DIR NAMES apriltag/apriltag.h)
+set(detection_have_apriltag FALSE)
+if(MAPFUSE_APRILTAG_LIBRARY AND MAPFUSE_APRILTAG_INCLUDE_DIR
+   AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/src/apriltag_detector.cpp)
+  set(detection_have_apriltag TRUE)
+  list(APPEND detection_sources src/apriltag_detector.cpp)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test/apriltag_test.cpp)
+    list(APPEND detection_tests test/apriltag_test.cpp)
+  endif()
+endif()
+
 mapfuse_add_module(NAME detection
-  SOURCES
-    src/builtins.cpp
-    src/detector.cpp
+  SOURCES ${detection_sources}
   PUBLIC_DEPS mapfuse::core
-  PRIVATE_DEPS opencv_core opencv_imgproc)
+  PRIVATE_DEPS opencv_core opencv_imgproc opencv_objdetect opencv_imgcodecs yaml-cpp
+  TESTS ${detection_tests}
+  TEST_DEPS opencv_core opencv_imgproc opencv_objdetect opencv_imgcodecs)
+
+# Where the bundled cascade and histogram template are found at run time (detectorResourceDir()).
+target_compile_definitions(mapfuse_detection PRIVATE
+  MAPFUSE_DETECTOR_SOURCE_RESOURCES="${PROJECT_SOURCE_DIR}/resources/detector"
+  MAPFUSE_DETECTOR_INSTALL_RESOURCES="${CMAKE_INSTALL_FULL_DATADIR}/mapfuse/detector")
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/resources/detector/ DESTINATION ${CMAKE_INSTALL_DATADIR}/mapfuse/detector
+  FILES_MATCHING PATTERN "*.xml" PATTERN "*.yaml" PATTERN "*.md")
+
+if(detection_have_apriltag)
+  target_include_directories(mapfuse_detection SYSTEM PRIVATE ${MAPFUSE_APRILTAG_INCLUDE_DIR})
+  target_link_libraries(mapfuse_detection PRIVATE ${MAPFUSE_APRILTAG_LIBRARY})
+  target_compile_definitions(mapfuse_detection PRIVATE MAPFUSE_HAVE_APRILTAG=1)
+  if(TARGET mapfuse_detection_tests)
+    target_compile_definitions(mapfuse_detection_tests PRIVATE MAPFUSE_HAVE_APRILTAG=1)
+    target_link_libraries(mapfuse_detection_tests PRIVATE ${MAPFUSE_APRILTAG_LIBRARY})
+  endif()
+endif()

@@ -1,0 +1,91 @@
+// `mapfuse train-detector`: trains the robot cascade (paper §III.B) from simulator output and
+// robot-free images, writes the OpenCV cascade XML and the grey-histogram template beside it.
+#include <chrono>
+#include <iostream>
+
+#include "cli.hpp"
+#include "mapfuse/core/error.hpp"
+#include "mapfuse/core/log.hpp"
+#include "mapfuse/detection/cascade_trainer.hpp"
+#include "mapfuse/detection/grey_histogram.hpp"
+#include "mapfuse/detection/training_data.hpp"
+
+namespace mapfuse::cli {
+
+namespace {
+struct TrainArgs {
+  std::vector<std::string> positives, negatives;
+  std::string out;
+  int negative_stride = 5, negative_first = 0, negative_last = -1;
+  detection::CascadeTrainerParams trainer;
+  detection::TrainingDataParams data;
+  int histogram_bins = 32;
+  double histogram_central = 0.6;
+};
+}  // namespace
+
+void add_train_detector_command(CLI::App& app, Context& /*ctx*/) {
+  auto* cmd = app.add_subcommand(
+      "train-detector",
+      "Train the Haar cascade and grey-histogram template of the haar_histogram detector");
+  auto a = std::make_shared<TrainArgs>();
+  cmd->add_option("--positives", a->positives,
+                  "Simulator output folders (or robot folders) with visibility.txt: robots in "
+                  "view give positives, robot-free frames negatives")
+      ->required();
+  cmd->add_option("--negatives", a->negatives,
+                  "Folders of robot-free images (.png/.jpg, e.g. a 7-Scenes sequence)");
+  cmd->add_option("--negative-stride", a->negative_stride, "Use every n-th image of --negatives");
+  cmd->add_option("--negative-first", a->negative_first, "First image index of --negatives");
+  cmd->add_option("--negative-last", a->negative_last, "Last image index of --negatives (-1: all)");
+  cmd->add_option("--out", a->out,
+                  "Cascade XML to write; the template goes to <out>_histogram.yaml")
+      ->required();
+  auto& t = a->trainer;
+  cmd->add_option("--window-width", t.window_width, "Detection window width, px");
+  cmd->add_option("--window-height", t.window_height, "Detection window height, px");
+  cmd->add_option("--stages", t.stages, "Maximum number of stages");
+  cmd->add_option("--min-hit-rate", t.min_hit_rate, "Per-stage hit rate on the positives");
+  cmd->add_option("--max-false-alarm", t.max_false_alarm, "Per-stage false-alarm rate");
+  cmd->add_option("--max-weak", t.max_weak_per_stage, "Stumps per stage at most");
+  cmd->add_option("--features-per-stage", t.features_per_stage, "Features sampled per stage");
+  cmd->add_option("--negatives-per-positive", t.negatives_per_positive,
+                  "Mined negatives per positive");
+  cmd->add_option("--seed", t.seed, "Random seed (sampling, augmentation)");
+  auto& d = a->data;
+  cmd->add_option("--min-visible", d.min_visible_fraction,
+                  "Smallest visible fraction of a positive");
+  cmd->add_option("--augmentations", d.augmentations, "Jittered copies per positive");
+  cmd->add_option("--histogram-bins", a->histogram_bins, "Bins of the grey-histogram template");
+  cmd->callback([a] {
+    const auto start = std::chrono::steady_clock::now();
+    auto& log = logger();
+    a->data.window_width = a->trainer.window_width;
+    a->data.window_height = a->trainer.window_height;
+    a->data.seed = a->trainer.seed;
+    if (a->out.size() < 5 || a->out.substr(a->out.size() - 4) != ".xml")
+      throw ConfigError("--out must name a .xml file, got '" + a->out + "'");
+    detection::TrainingData data;
+    detection::addSimulatedSequences(a->positives, a->data, data);
+    for (const auto& n : a->negatives)
+      detection::addNegativeImages(n, a->negative_stride, a->negative_first, a->negative_last,
+                                   data);
+    log.info("train-detector: {} sim frames, {} robot boxes -> {} positives, {} negative images",
+             data.sim_frames, data.positive_boxes, data.set.positives.size(), data.negative_images);
+    if (data.set.positives.empty())
+      throw InputError("train-detector: no robot in view with enough visible in --positives");
+    const auto model = detection::trainCascade(data.set, a->trainer,
+                                               [&](const std::string& s) { log.info("{}", s); });
+    detection::writeCascadeXml(model, a->out, a->trainer);
+    const auto tmpl = detection::buildHistogramTemplate(
+        data.crops, data.crop_robot_ids, a->histogram_bins, a->histogram_central, 0.98);
+    const std::string tpath = a->out.substr(0, a->out.size() - 4) + "_histogram.yaml";
+    detection::saveHistogramTemplate(tmpl, tpath);
+    const double s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    std::cout << "trained " << model.stages.size() << " stages, " << model.features.size()
+              << " features -> " << a->out << " and " << tpath << " in " << s << " s\n";
+  });
+}
+
+}  // namespace mapfuse::cli

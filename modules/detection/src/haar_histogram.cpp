@@ -1,0 +1,138 @@
+#include "mapfuse/detection/haar_histogram.hpp"
+
+#include <algorithm>
+#include <cstdlib>
+#include <filesystem>
+#include <mutex>
+
+#include <opencv2/imgproc.hpp>
+#include <opencv2/objdetect.hpp>
+
+#include "mapfuse/core/error.hpp"
+
+namespace mapfuse::detection {
+
+std::string detectorResourceDir() {
+  namespace fs = std::filesystem;
+  if (const char* env = std::getenv("MAPFUSE_RESOURCE_DIR"); env && *env)
+    return (fs::path(env) / "detector").string();
+#ifdef MAPFUSE_DETECTOR_SOURCE_RESOURCES
+  if (fs::exists(MAPFUSE_DETECTOR_SOURCE_RESOURCES)) return MAPFUSE_DETECTOR_SOURCE_RESOURCES;
+#endif
+#ifdef MAPFUSE_DETECTOR_INSTALL_RESOURCES
+  return MAPFUSE_DETECTOR_INSTALL_RESOURCES;
+#else
+  return "resources/detector";
+#endif
+}
+
+std::string HaarHistogramParams::validate() const {
+  if (!(scale_factor > 1.0)) return "scale_factor must be > 1";
+  if (min_neighbors < 0) return "min_neighbors must be >= 0";
+  if (min_height_px < 1) return "min_height_px must be >= 1";
+  if (max_height_px != 0 && max_height_px < min_height_px)
+    return "max_height_px must be 0 or >= min_height_px";
+  if (max_detections < 1) return "max_detections must be >= 1";
+  return depth.validate();
+}
+
+struct HaarHistogramDetector::Impl {
+  mutable std::mutex mutex;  // cv::CascadeClassifier keeps per-call buffers
+  mutable cv::CascadeClassifier cascade;
+  HistogramTemplate histogram;
+  cv::Size window;
+};
+
+HaarHistogramDetector::HaarHistogramDetector(Params params)
+    : p_(std::move(params)), impl_(std::make_unique<Impl>()) {
+  cascade_path_ =
+      p_.cascade_path.empty() ? detectorResourceDir() + "/robot_haar.xml" : p_.cascade_path;
+  if (p_.template_path.empty()) {
+    std::string t = cascade_path_;
+    if (t.size() > 4 && t.compare(t.size() - 4, 4, ".xml") == 0) t.resize(t.size() - 4);
+    template_path_ = t + "_histogram.yaml";
+  } else {
+    template_path_ = p_.template_path;
+  }
+  if (!std::filesystem::exists(cascade_path_))
+    throw IoError(cascade_path_ + ": cascade file not found (haar_histogram cascade_path)");
+  bool loaded = false;
+  try {
+    loaded = impl_->cascade.load(cascade_path_);
+  } catch (const cv::Exception& e) {
+    throw IoError(cascade_path_ + ": not a readable OpenCV cascade: " + e.what());
+  }
+  if (!loaded || impl_->cascade.empty())
+    throw IoError(cascade_path_ + ": not a readable OpenCV cascade");
+  impl_->window = impl_->cascade.getOriginalWindowSize();
+  impl_->histogram = loadHistogramTemplate(template_path_);
+}
+
+HaarHistogramDetector::~HaarHistogramDetector() = default;
+
+DetectionResult HaarHistogramDetector::doDetect(const Frame& frame) const {
+  DetectionResult r;
+  const ColorImage& c = frame.color;
+  const cv::Mat rgb(c.height(), c.width(), CV_8UC3, const_cast<std::uint8_t*>(c.data()));
+  GrayImage grey(c.width(), c.height());
+  cv::Mat g(grey.height(), grey.width(), CV_8UC1, grey.data());
+  cv::cvtColor(rgb, g, cv::COLOR_RGB2GRAY);
+
+  const cv::Size win = impl_->window;
+  const auto widthFor = [&](int h) { return std::max(1, h * win.width / win.height); };
+  const cv::Size min_size(widthFor(p_.min_height_px), p_.min_height_px);
+  const cv::Size max_size =
+      p_.max_height_px > 0 ? cv::Size(widthFor(p_.max_height_px), p_.max_height_px) : cv::Size();
+  std::vector<cv::Rect> boxes;
+  std::vector<int> neighbours;
+  {
+    std::lock_guard<std::mutex> lock(impl_->mutex);
+    impl_->cascade.detectMultiScale(g, boxes, neighbours, p_.scale_factor, p_.min_neighbors, 0,
+                                    min_size, max_size);
+  }
+  r.candidates = boxes.size();
+
+  struct Scored {
+    cv::Rect box;
+    double similarity;
+    int neighbours;
+  };
+  std::vector<Scored> scored;
+  const HistogramTemplate& t = impl_->histogram;
+  for (std::size_t i = 0; i < boxes.size(); ++i) {
+    const cv::Rect& b = boxes[i];
+    const GreyHistogram h =
+        greyHistogram(grey, b.x, b.y, b.width, b.height, t.bins, t.central_fraction);
+    const double s = t.similarity(h, p_.histogram_method);
+    if (p_.verify_histogram && !(s > p_.min_similarity)) {
+      ++r.rejected;
+      continue;
+    }
+    scored.push_back({b, s, i < neighbours.size() ? neighbours[i] : 0});
+  }
+  // Paper: the candidate with the largest similarity; without the check, the cascade's strongest.
+  std::sort(scored.begin(), scored.end(), [&](const Scored& a, const Scored& b) {
+    return p_.verify_histogram ? a.similarity > b.similarity : a.neighbours > b.neighbours;
+  });
+  if (static_cast<int>(scored.size()) > p_.max_detections)
+    scored.resize(static_cast<std::size_t>(p_.max_detections));
+  for (const auto& s : scored) {
+    Detection d;
+    d.x = s.box.x;
+    d.y = s.box.y;
+    d.width = s.box.width;
+    d.height = s.box.height;
+    d.score = s.similarity;
+    const DepthPosition pos =
+        positionFromDepth(frame.depth, frame.intrinsics, d.x, d.y, d.width, d.height, p_.depth);
+    if (pos.ok) {
+      d.has_position = true;
+      d.position_camera = pos.position_camera;
+      d.position_covariance = pos.covariance;
+    }
+    r.detections.push_back(d);
+  }
+  return r;
+}
+
+}  // namespace mapfuse::detection
