@@ -1,0 +1,76 @@
+# net: gRPC services for robot↔robot and robot↔server, the durable server store, mutual TLS
+# (DESIGN §6, docs/distributed.md). Needs protobuf + protoc, gRPC C++ (pkg-config grpc++) with
+# grpc_cpp_plugin, SQLite 3 and OpenSSL; without them the module is skipped (so are serve, agent,
+# certs and bench codec).
+find_package(Protobuf QUIET)
+find_package(PkgConfig QUIET)
+if(PkgConfig_FOUND)
+  pkg_check_modules(MAPFUSE_GRPCPP QUIET IMPORTED_TARGET grpc++)
+endif()
+find_program(MAPFUSE_GRPC_CPP_PLUGIN grpc_cpp_plugin)
+find_package(SQLite3 QUIET)
+find_package(OpenSSL QUIET)
+set(net_missing)
+foreach(what Protobuf_FOUND Protobuf_PROTOC_EXECUTABLE MAPFUSE_GRPCPP_FOUND MAPFUSE_GRPC_CPP_PLUGIN
+        SQLite3_FOUND OPENSSL_FOUND)
+  if(NOT ${what})
+    list(APPEND net_missing ${what})
+  endif()
+endforeach()
+if(net_missing)
+  message(STATUS "mapfuse: module net skipped (missing: ${net_missing}; Debian: libgrpc++-dev "
+    "protobuf-compiler-grpc libprotobuf-dev protobuf-compiler libsqlite3-dev libssl-dev)")
+  return()
+endif()
+
+# Generated protobuf + gRPC code: a shared library of its own (built without our warnings), so
+# the module and its tests share one copy of the descriptors.
+set(proto ${CMAKE_CURRENT_SOURCE_DIR}/proto/mapfuse.proto)
+set(gen ${CMAKE_CURRENT_BINARY_DIR}/generated)
+file(MAKE_DIRECTORY ${gen})
+set(gen_sources ${gen}/mapfuse.pb.cc ${gen}/mapfuse.grpc.pb.cc)
+add_custom_command(
+  OUTPUT ${gen_sources} ${gen}/mapfuse.pb.h ${gen}/mapfuse.grpc.pb.h
+  COMMAND ${Protobuf_PROTOC_EXECUTABLE} --proto_path=${CMAKE_CURRENT_SOURCE_DIR}/proto
+          --cpp_out=${gen} --grpc_out=${gen}
+          --plugin=protoc-gen-grpc=${MAPFUSE_GRPC_CPP_PLUGIN} ${proto}
+  DEPENDS ${proto}
+  COMMENT "protoc: mapfuse.proto")
+add_library(mapfuse_net_proto ${gen_sources})
+target_include_directories(mapfuse_net_proto SYSTEM PUBLIC $<BUILD_INTERFACE:${gen}>)
+target_link_libraries(mapfuse_net_proto PUBLIC protobuf::libprotobuf PkgConfig::MAPFUSE_GRPCPP)
+set_target_properties(mapfuse_net_proto PROPERTIES
+  VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})
+install(TARGETS mapfuse_net_proto EXPORT mapfuseTargets
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR} ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+
+mapfuse_add_module(NAME net
+  SOURCES
+    src/certs.cpp
+    src/chunks.cpp
+    src/convert.cpp
+    src/credentials.cpp
+    src/grpc_transport.cpp
+    src/map_server.cpp
+    src/outbox.cpp
+    src/store.cpp
+  PUBLIC_DEPS mapfuse::core mapfuse::io mapfuse::fusion
+  PRIVATE_DEPS mapfuse_net_proto SQLite::SQLite3 OpenSSL::SSL OpenSSL::Crypto
+  TESTS
+    test/convert_test.cpp
+    test/store_test.cpp
+    test/grpc_test.cpp
+    test/load_test.cpp
+  TEST_DEPS mapfuse_net_proto SQLite::SQLite3)
+if(TARGET mapfuse_net_tests)
+  target_include_directories(mapfuse_net_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+endif()
+
+# Integration: `test/net/distributed.sh` starts `mapfuse serve` and agents on loopback ports
+# picked at run time (needs the program, so only when it is built).
+if(MAPFUSE_BUILD_TESTS AND TARGET mapfuse_pipeline)
+  add_test(NAME net.distributed_script
+    COMMAND ${PROJECT_SOURCE_DIR}/test/net/distributed.sh $<TARGET_FILE:mapfuse>
+            ${PROJECT_SOURCE_DIR})
+  set_tests_properties(net.distributed_script PROPERTIES LABELS "net;integration" TIMEOUT 600)
+endif()

@@ -1,0 +1,30 @@
+#pragma once
+// C++ types ↔ protobuf messages (proto/mapfuse.proto). fromProto() checks what a peer could get
+// wrong (sizes, non-finite poses, edges to unknown nodes) and throws InputError naming it.
+#include "mapfuse.pb.h"
+#include "mapfuse/fusion/robot_map.hpp"
+#include "mapfuse/fusion/transport.hpp"
+#include "mapfuse/io/keyframe_codec.hpp"
+
+namespace mapfuse::net {
+
+void toProto(const Eigen::Isometry3d& T, pb::Pose* out);
+Eigen::Isometry3d fromProto(const pb::Pose& p);
+
+void toProto(const io::EncodedKeyframe& k, pb::EncodedKeyframe* out);
+io::EncodedKeyframe fromProto(const pb::EncodedKeyframe& m);
+
+void toProto(const fusion::KeyframeSummary& s, pb::KeyframeSummary* out);
+fusion::KeyframeSummary fromProto(const pb::KeyframeSummary& m);
+
+void toProto(const fusion::KeyframeRequest& r, pb::KeyframeRequest* out);
+fusion::KeyframeRequest fromProto(const pb::KeyframeRequest& m);
+
+void toProto(const fusion::SummaryRequest& r, pb::SummaryRequest* out);
+fusion::SummaryRequest fromProto(const pb::SummaryRequest& m);
+
+/// The map without its keyframe images (those travel as EncodedKeyframe chunks).
+void toProto(const fusion::RobotMap& map, pb::RobotMap* out);
+fusion::RobotMap fromProto(const pb::RobotMap& m);
+
+}  // namespace mapfuse::net

@@ -1,0 +1,105 @@
+#include <cstdio>
+#include <memory>
+
+#include <openssl/pem.h>
+#include <openssl/x509.h>
+
+#include "credentials_grpc.hpp"
+#include "mapfuse/core/atomic_file.hpp"
+#include "mapfuse/core/error.hpp"
+
+namespace mapfuse::net {
+
+std::string TlsOptions::validate() const {
+  if (insecure) {
+    if (!ca_file.empty() || !cert_file.empty() || !key_file.empty())
+      return "--insecure and TLS files together: choose one";
+    return "";
+  }
+  if (ca_file.empty() || cert_file.empty() || key_file.empty())
+    return "TLS needs --tls-ca, --tls-cert and --tls-key (or --insecure, explicitly)";
+  for (const auto* f : {&ca_file, &cert_file, &key_file})
+    if (!std::filesystem::exists(*f)) return *f + ": no such file";
+  return "";
+}
+
+std::string robotName(int robot) {
+  return "robot-" + std::to_string(robot);
+}
+
+int robotIdOfName(const std::string& cn) {
+  if (cn == kServerName) return 0;
+  if (cn.rfind("robot-", 0) != 0 || cn.size() == 6 || cn.size() > 15) return -1;
+  int id = 0;
+  for (std::size_t i = 6; i < cn.size(); ++i) {
+    if (cn[i] < '0' || cn[i] > '9') return -1;
+    id = id * 10 + (cn[i] - '0');
+  }
+  return id > 0 ? id : -1;
+}
+
+int robotIdOfCertificate(const std::string& cert_file) {
+  const std::string pem = readFile(cert_file);
+  std::unique_ptr<BIO, decltype(&BIO_free)> bio(
+      BIO_new_mem_buf(pem.data(), static_cast<int>(pem.size())), BIO_free);
+  std::unique_ptr<X509, decltype(&X509_free)> cert(
+      PEM_read_bio_X509(bio.get(), nullptr, nullptr, nullptr), X509_free);
+  if (!cert) throw IoError(cert_file + ": not a PEM certificate");
+  char cn[256] = {0};
+  if (X509_NAME_get_text_by_NID(X509_get_subject_name(cert.get()), NID_commonName, cn,
+                                sizeof(cn)) <= 0)
+    throw IoError(cert_file + ": certificate has no common name");
+  return robotIdOfName(cn);
+}
+
+std::shared_ptr<grpc::ServerCredentials> serverCredentials(const TlsOptions& tls) {
+  if (tls.insecure) return grpc::InsecureServerCredentials();
+  // A client certificate is verified against the CA when presented; one without a certificate
+  // reaches the service, which refuses it with a log line naming the caller (callerRobot() < 0).
+  grpc::SslServerCredentialsOptions o(GRPC_SSL_REQUEST_CLIENT_CERTIFICATE_AND_VERIFY);
+  o.pem_root_certs = readFile(tls.ca_file);
+  o.pem_key_cert_pairs.push_back({readFile(tls.key_file), readFile(tls.cert_file)});
+  return grpc::SslServerCredentials(o);
+}
+
+std::shared_ptr<grpc::Channel> makeChannel(const std::string& address, const TlsOptions& tls,
+                                           const std::string& expected_name) {
+  grpc::ChannelArguments args;
+  args.SetMaxReceiveMessageSize(kMaxGrpcMessageBytes);
+  args.SetMaxSendMessageSize(kMaxGrpcMessageBytes);
+  // Reconnect quickly after a server restart (the default backoff grows to 2 minutes).
+  args.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, 2000);
+  args.SetInt(GRPC_ARG_INITIAL_RECONNECT_BACKOFF_MS, 200);
+  args.SetInt(GRPC_ARG_MIN_RECONNECT_BACKOFF_MS, 200);
+  if (tls.insecure)
+    return grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), args);
+  grpc::SslCredentialsOptions o;
+  o.pem_root_certs = readFile(tls.ca_file);
+  o.pem_private_key = readFile(tls.key_file);
+  o.pem_cert_chain = readFile(tls.cert_file);
+  // The name the far end's certificate must carry: who we mean to talk to, whatever the address.
+  args.SetSslTargetNameOverride(expected_name);
+  return grpc::CreateCustomChannel(address, grpc::SslCredentials(o), args);
+}
+
+int callerRobot(const grpc::ServerContext& context) {
+  const auto auth = context.auth_context();
+  if (!auth || !auth->IsPeerAuthenticated()) return -1;
+  const auto names = auth->FindPropertyValues("x509_common_name");
+  if (names.size() != 1) return -1;
+  return robotIdOfName(std::string(names[0].data(), names[0].size()));
+}
+
+std::string describeCaller(const grpc::ServerContext& context) {
+  std::string who = context.peer();
+  const auto auth = context.auth_context();
+  if (auth && auth->IsPeerAuthenticated()) {
+    const auto names = auth->FindPropertyValues("x509_common_name");
+    if (!names.empty()) who += " (" + std::string(names[0].data(), names[0].size()) + ")";
+  } else {
+    who += " (no certificate)";
+  }
+  return who;
+}
+
+}  // namespace mapfuse::net

@@ -1,0 +1,345 @@
+#include "mapfuse/net/grpc_transport.hpp"
+
+#include <chrono>
+#include <deque>
+#include <set>
+
+#include "convert.hpp"
+#include "credentials_grpc.hpp"
+#include "mapfuse.grpc.pb.h"
+#include "mapfuse/net/outbox.hpp"
+#include "retry.hpp"
+
+namespace mapfuse::net {
+namespace {
+
+/// RobotPeer: answers this robot's peers from its KeyframeProvider.
+class PeerService final : public pb::RobotPeer::Service {
+ public:
+  PeerService(int robot, fusion::KeyframeProvider* provider, bool insecure)
+      : robot_(robot), provider_(provider), insecure_(insecure) {}
+
+  grpc::Status RequestKeyframes(grpc::ServerContext* ctx, const pb::KeyframeRequest* in,
+                                pb::KeyframeBatch* out) override {
+    if (auto s = admit(*ctx, in->requester(), in->target(), "keyframes"); !s.ok()) return s;
+    try {
+      const auto keyframes = provider_->provideKeyframes(fromProto(*in));
+      for (const auto& k : keyframes) toProto(k, out->add_keyframes());
+    } catch (const Error& e) {
+      return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, e.what());
+    }
+    return checkSize(*out, "keyframes");
+  }
+
+  grpc::Status RequestSummaries(grpc::ServerContext* ctx, const pb::SummaryRequest* in,
+                                pb::SummaryBatch* out) override {
+    if (auto s = admit(*ctx, in->requester(), in->target(), "summaries"); !s.ok()) return s;
+    try {
+      const auto summaries = provider_->provideSummaries(fromProto(*in));
+      for (const auto& k : summaries) toProto(k, out->add_summaries());
+    } catch (const Error& e) {
+      return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, e.what());
+    }
+    return checkSize(*out, "summaries");
+  }
+
+ private:
+  grpc::Status admit(const grpc::ServerContext& ctx, int requester, int target,
+                     const char* what) const {
+    if (!insecure_) {
+      const int caller = callerRobot(ctx);
+      if (caller <= 0) {
+        logger().warn("robot {}: refused a {} request from {}: no valid robot certificate", robot_,
+                      what, describeCaller(ctx));
+        return grpc::Status(grpc::StatusCode::UNAUTHENTICATED, "a robot certificate is required");
+      }
+      if (caller != requester) {
+        logger().warn(
+            "robot {}: refused a {} request from {}: its certificate is robot {}, the "
+            "request says robot {}",
+            robot_, what, describeCaller(ctx), caller, requester);
+        return grpc::Status(grpc::StatusCode::PERMISSION_DENIED,
+                            "certificate of robot " + std::to_string(caller) +
+                                " cannot ask as robot " + std::to_string(requester));
+      }
+    }
+    if (target != robot_)
+      return grpc::Status(grpc::StatusCode::NOT_FOUND, "this is robot " + std::to_string(robot_) +
+                                                           ", not robot " + std::to_string(target));
+    return grpc::Status::OK;
+  }
+
+  grpc::Status checkSize(const google::protobuf::Message& reply, const char* what) const {
+    const std::size_t bytes = reply.ByteSizeLong();
+    if (bytes <= kMaxChunkBytes) return grpc::Status::OK;
+    logger().warn("robot {}: {} reply of {} bytes exceeds the message limit of {}", robot_, what,
+                  bytes, kMaxChunkBytes);
+    return grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
+                        std::string(what) + " reply of " + std::to_string(bytes) +
+                            " bytes exceeds the limit of " + std::to_string(kMaxChunkBytes));
+  }
+
+  int robot_;
+  fusion::KeyframeProvider* provider_;
+  bool insecure_;
+};
+
+double msSince(std::chrono::steady_clock::time_point t) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count();
+}
+
+}  // namespace
+
+struct GrpcTransport::Impl {
+  GrpcTransportOptions options;
+  std::unique_ptr<PeerService> service;
+  std::unique_ptr<grpc::Server> server;
+  int port = 0;
+  std::unique_ptr<Outbox> outbox;
+
+  mutable std::mutex mutex;
+  std::map<int, std::unique_ptr<pb::RobotPeer::Stub>> peers;
+  std::unique_ptr<pb::MapServer::Stub> map_server;
+  fusion::TrafficStats traffic;
+
+  void count(int robot, const std::string& kind, std::size_t bytes) {
+    std::lock_guard<std::mutex> lock(mutex);
+    auto& c = traffic.by_robot[robot][kind];
+    ++c.messages;
+    c.bytes += bytes;
+  }
+
+  pb::RobotPeer::Stub& peer(int robot) {
+    std::lock_guard<std::mutex> lock(mutex);
+    auto& stub = peers[robot];
+    if (!stub) {
+      const auto it = options.peers.find(robot);
+      if (it == options.peers.end())
+        throw UnavailableError("robot " + std::to_string(robot) +
+                               " has no address (give it with --peers ID=ADDR)");
+      stub = pb::RobotPeer::NewStub(makeChannel(it->second, options.tls, robotName(robot)));
+    }
+    return *stub;
+  }
+
+  pb::MapServer::Stub& mapServer() {
+    std::lock_guard<std::mutex> lock(mutex);
+    if (!map_server) {
+      if (options.server_address.empty()) throw UnavailableError("no server address (--server)");
+      map_server =
+          pb::MapServer::NewStub(makeChannel(options.server_address, options.tls, kServerName));
+    }
+    return *map_server;
+  }
+};
+
+GrpcTransport::GrpcTransport(GrpcTransportOptions options) : impl_(std::make_unique<Impl>()) {
+  if (const std::string why = options.tls.validate(); !why.empty())
+    throw ConfigError("transport of robot " + std::to_string(options.robot) + ": " + why);
+  if (!options.tls.insecure) {
+    const int id = robotIdOfCertificate(options.tls.cert_file);
+    if (id != options.robot)
+      throw ConfigError(options.tls.cert_file + " is the certificate of " +
+                        (id > 0 ? "robot " + std::to_string(id) : std::string("no robot")) +
+                        ", not of robot " + std::to_string(options.robot));
+  }
+  if (!options.state_dir.empty()) impl_->outbox = std::make_unique<Outbox>(options.state_dir);
+  impl_->options = std::move(options);
+}
+
+GrpcTransport::~GrpcTransport() {
+  shutdown();
+}
+
+void GrpcTransport::shutdown() {
+  if (impl_->server) {
+    impl_->server->Shutdown(deadlineIn(2.0));
+    impl_->server.reset();
+  }
+}
+
+int GrpcTransport::peerPort() const {
+  return impl_->port;
+}
+
+void GrpcTransport::registerRobot(int robot, fusion::KeyframeProvider* provider) {
+  if (robot != impl_->options.robot)
+    throw ConfigError("transport of robot " + std::to_string(impl_->options.robot) +
+                      " cannot serve robot " + std::to_string(robot));
+  if (impl_->options.listen_address.empty() || provider == nullptr || impl_->server) return;
+  impl_->service = std::make_unique<PeerService>(robot, provider, impl_->options.tls.insecure);
+  grpc::ServerBuilder builder;
+  builder.AddListeningPort(impl_->options.listen_address, serverCredentials(impl_->options.tls),
+                           &impl_->port);
+  builder.SetMaxReceiveMessageSize(kMaxGrpcMessageBytes);
+  builder.SetMaxSendMessageSize(kMaxGrpcMessageBytes);
+  builder.RegisterService(impl_->service.get());
+  impl_->server = builder.BuildAndStart();
+  if (!impl_->server || impl_->port == 0)
+    throw IoError("robot " + std::to_string(robot) + ": cannot listen on " +
+                  impl_->options.listen_address);
+  logger().info("robot {}: peer service on port {}", robot, impl_->port);
+}
+
+std::vector<io::EncodedKeyframe> GrpcTransport::requestKeyframes(const fusion::KeyframeRequest& r) {
+  auto& stub = impl_->peer(r.target);
+  pb::KeyframeRequest request;
+  toProto(r, &request);
+  pb::KeyframeBatch reply;
+  const std::string what = "keyframes from robot " + std::to_string(r.target);
+  const auto status = withRetries(impl_->options.retry, what, [&] {
+    grpc::ClientContext ctx;
+    ctx.set_deadline(deadlineIn(impl_->options.retry.peer_deadline_s));
+    reply.Clear();
+    return stub.RequestKeyframes(&ctx, request, &reply);
+  });
+  if (!status.ok()) throwStatus(what, status);
+  impl_->count(r.requester, "requests", request.ByteSizeLong());
+  impl_->count(r.target, "keyframes", reply.ByteSizeLong());
+  std::vector<io::EncodedKeyframe> out;
+  for (const auto& k : reply.keyframes()) out.push_back(fromProto(k));
+  return out;
+}
+
+std::vector<fusion::KeyframeSummary> GrpcTransport::requestSummaries(
+    const fusion::SummaryRequest& r) {
+  auto& stub = impl_->peer(r.target);
+  pb::SummaryRequest request;
+  toProto(r, &request);
+  pb::SummaryBatch reply;
+  const std::string what = "summaries from robot " + std::to_string(r.target);
+  const auto status = withRetries(impl_->options.retry, what, [&] {
+    grpc::ClientContext ctx;
+    ctx.set_deadline(deadlineIn(impl_->options.retry.peer_deadline_s));
+    reply.Clear();
+    return stub.RequestSummaries(&ctx, request, &reply);
+  });
+  if (!status.ok()) throwStatus(what, status);
+  impl_->count(r.requester, "requests", request.ByteSizeLong());
+  impl_->count(r.target, "summaries", reply.ByteSizeLong());
+  std::vector<fusion::KeyframeSummary> out;
+  for (const auto& s : reply.summaries()) out.push_back(fromProto(s));
+  return out;
+}
+
+void GrpcTransport::upload(const fusion::RobotUpload& upload) {
+  const auto chunks = splitUpload(upload);
+  if (impl_->outbox) impl_->outbox->save(chunks);
+  last_upload_ = sendChunks(chunks);
+  if (impl_->outbox) impl_->outbox->markSent(chunks.front().upload_id);
+}
+
+std::size_t GrpcTransport::flushOutbox() {
+  if (!impl_->outbox) return 0;
+  std::size_t n = 0;
+  for (const auto& chunks : impl_->outbox->pending()) {
+    if (chunks.empty() || chunks.front().robot != impl_->options.robot) continue;
+    logger().info("robot {}: resuming upload {} from the state directory", impl_->options.robot,
+                  chunks.front().upload_id);
+    last_upload_ = sendChunks(chunks);
+    impl_->outbox->markSent(chunks.front().upload_id);
+    ++n;
+  }
+  return n;
+}
+
+UploadReport GrpcTransport::sendChunks(const std::vector<Chunk>& chunks) {
+  UploadReport report;
+  if (chunks.empty()) return report;
+  const int robot = chunks.front().robot;
+  report.upload_id = chunks.front().upload_id;
+  report.chunks = chunks.size();
+  auto& stub = impl_->mapServer();
+  const RetryPolicy& policy = impl_->options.retry;
+  const std::string what = "upload " + report.upload_id + " of robot " + std::to_string(robot);
+
+  double backoff = policy.initial_backoff_s;
+  for (int attempt = 1;; ++attempt) {
+    ++report.attempts;
+    // 1. What does the server have already? (after a restart of either side)
+    pb::UploadStatusRequest sreq;
+    sreq.set_robot(robot);
+    sreq.set_upload_id(report.upload_id);
+    pb::UploadStatusReply sreply;
+    grpc::Status status = withRetries(policy, what + " (status)", [&] {
+      grpc::ClientContext ctx;
+      ctx.set_deadline(deadlineIn(policy.call_deadline_s));
+      return stub.GetUploadStatus(&ctx, sreq, &sreply);
+    });
+    if (!status.ok()) throwStatus(what, status);
+    const std::set<std::uint32_t> stored(sreply.stored_seqs().begin(), sreply.stored_seqs().end());
+    std::vector<const Chunk*> missing;
+    for (const auto& c : chunks)
+      if (!stored.count(c.seq)) missing.push_back(&c);
+    if (missing.empty()) {
+      logger().info("robot {}: {} complete on the server ({} chunks, {} sent now)", robot,
+                    report.upload_id, report.chunks, report.chunks_sent);
+      return report;
+    }
+
+    // 2. Stream the missing chunks; each acknowledgement means "stored durably".
+    grpc::ClientContext ctx;
+    ctx.set_deadline(
+        deadlineIn(policy.call_deadline_s + 1.0 * static_cast<double>(missing.size())));
+    auto stream = stub.Upload(&ctx);
+    std::deque<std::pair<std::uint32_t, std::chrono::steady_clock::time_point>> in_flight;
+    std::size_t next = 0;
+    bool broken = false;
+    std::string refusal;
+    while ((next < missing.size() || !in_flight.empty()) && !broken) {
+      while (next < missing.size() && in_flight.size() < static_cast<std::size_t>(std::max(
+                                                             1, impl_->options.upload_window))) {
+        const Chunk& c = *missing[next++];
+        pb::UploadChunk m;
+        m.set_robot(c.robot);
+        m.set_upload_id(c.upload_id);
+        m.set_seq(c.seq);
+        m.set_total(c.total);
+        m.set_kind(static_cast<pb::ChunkKind>(c.kind));
+        m.set_payload(c.payload);
+        m.set_crc32(crc32(c.payload));
+        in_flight.emplace_back(c.seq, std::chrono::steady_clock::now());
+        if (!stream->Write(m)) {
+          broken = true;
+          break;
+        }
+        impl_->count(robot, "upload", m.ByteSizeLong());
+        ++report.chunks_sent;
+      }
+      if (broken) break;
+      pb::ChunkAck ack;
+      if (!stream->Read(&ack)) {
+        broken = true;
+        break;
+      }
+      if (!ack.stored()) {
+        refusal = "chunk " + std::to_string(ack.seq()) + " refused: " + ack.error();
+        broken = true;
+        break;
+      }
+      if (!in_flight.empty() && in_flight.front().first == ack.seq()) {
+        report.ack_latency_ms.push_back(msSince(in_flight.front().second));
+        in_flight.pop_front();
+      }
+    }
+    if (!broken) stream->WritesDone();
+    status = stream->Finish();
+    if (!refusal.empty()) throw InputError(what + ": " + refusal);
+    if (!status.ok() && !retryable(status)) throwStatus(what, status);
+    if (!status.ok()) {
+      if (attempt >= policy.max_attempts) throwStatus(what, status);
+      logger().warn("robot {}: {} interrupted ({}), resuming in {:.1f} s", robot, report.upload_id,
+                    status.error_message(), backoff);
+      std::this_thread::sleep_for(std::chrono::milliseconds(static_cast<long long>(backoff * 1e3)));
+      backoff = std::min(policy.max_backoff_s, backoff * policy.multiplier);
+    }
+    // Loop: the status call tells what is still missing (also after a clean finish).
+  }
+}
+
+fusion::TrafficStats GrpcTransport::traffic() const {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  return impl_->traffic;
+}
+
+}  // namespace mapfuse::net

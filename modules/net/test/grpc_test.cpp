@@ -1,0 +1,279 @@
+// Services on loopback (ports picked by the kernel): peer requests, uploads, resume, and the
+// refusals: no certificate, another deployment's certificate, a forged robot id, malformed and
+// oversized chunks, a truncated stream. After each refusal the server keeps serving.
+#include <gtest/gtest.h>
+
+#include "credentials_grpc.hpp"
+#include "mapfuse.grpc.pb.h"
+#include "mapfuse/core/atomic_file.hpp"
+#include "mapfuse/core/error.hpp"
+#include "mapfuse/net/grpc_transport.hpp"
+#include "mapfuse/net/map_server.hpp"
+#include "mapfuse/test/support.hpp"
+#include "net_test_support.hpp"
+
+namespace mapfuse::net {
+namespace {
+
+class FakeProvider : public fusion::KeyframeProvider {
+ public:
+  explicit FakeProvider(int robot) : robot_(robot) {}
+  std::vector<io::EncodedKeyframe> provideKeyframes(const fusion::KeyframeRequest& r) override {
+    std::vector<io::EncodedKeyframe> out;
+    for (int i = 0; i < r.latest; ++i)
+      out.push_back(testing::syntheticKeyframe(robot_, i, 3000, i));
+    return out;
+  }
+  std::vector<fusion::KeyframeSummary> provideSummaries(const fusion::SummaryRequest& r) override {
+    fusion::KeyframeSummary s;
+    s.robot_id = robot_;
+    s.index = r.first_index;
+    s.descriptor_bytes = 32;
+    s.descriptors.assign(64, 1);
+    return {s};
+  }
+
+ private:
+  int robot_;
+};
+
+TlsOptions tlsFor(const std::filesystem::path& dir, const std::string& name) {
+  TlsOptions t;
+  t.ca_file = (dir / "ca.pem").string();
+  t.cert_file = (dir / (name + ".pem")).string();
+  t.key_file = (dir / (name + ".key")).string();
+  return t;
+}
+
+RetryPolicy quickRetries() {
+  RetryPolicy p;
+  p.max_attempts = 3;
+  p.initial_backoff_s = 0.05;
+  p.call_deadline_s = 10;
+  p.peer_deadline_s = 10;
+  return p;
+}
+
+class Services : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    createDeploymentCertificates(certs_.path(), {1, 2, 3});
+    startServer();
+  }
+  void startServer() {
+    MapServerOptions o;
+    o.store_dir = store_.path();
+    o.out_dir = store_.path() / "out";
+    o.tls = tlsFor(certs_.path(), "server");
+    o.expected_robots = 2;
+    server_ = std::make_unique<MapServer>(o, [this](std::vector<fusion::RobotUpload> u) {
+      fused_ = std::move(u);
+      return std::vector<std::string>{};
+    });
+  }
+  std::string serverAddress() const { return "127.0.0.1:" + std::to_string(server_->port()); }
+  GrpcTransportOptions robot(int id) {
+    GrpcTransportOptions o;
+    o.robot = id;
+    o.server_address = serverAddress();
+    o.tls = tlsFor(certs_.path(), robotName(id));
+    o.retry = quickRetries();
+    return o;
+  }
+  /// A raw MapServer stub with the given channel credentials options.
+  std::unique_ptr<pb::MapServer::Stub> rawStub(const TlsOptions& tls) {
+    return pb::MapServer::NewStub(makeChannel(serverAddress(), tls, kServerName));
+  }
+
+  test::TempDir certs_, store_;
+  std::unique_ptr<MapServer> server_;
+  std::vector<fusion::RobotUpload> fused_;
+};
+
+TEST_F(Services, PeerRequestsOverMutualTls) {
+  auto o2 = robot(2);
+  o2.listen_address = "127.0.0.1:0";
+  GrpcTransport t2(o2);
+  FakeProvider p2(2);
+  t2.registerRobot(2, &p2);
+  auto o1 = robot(1);
+  o1.peers[2] = "127.0.0.1:" + std::to_string(t2.peerPort());
+  GrpcTransport t1(o1);
+  const auto keyframes = t1.requestKeyframes({1, 2, 5.0, 3, {}});
+  ASSERT_EQ(keyframes.size(), 3u);
+  EXPECT_EQ(keyframes[2].robot_id, 2);
+  EXPECT_EQ(keyframes[2].depth, testing::syntheticKeyframe(2, 2, 3000, 2).depth);
+  const auto summaries = t1.requestSummaries({1, 2, 5.0, 4});
+  ASSERT_EQ(summaries.size(), 1u);
+  EXPECT_EQ(summaries[0].index, 4);
+  const auto traffic = t1.traffic();
+  EXPECT_GT(traffic.by_robot.at(2).at("keyframes").bytes, 9000u);
+  EXPECT_EQ(traffic.by_robot.at(1).at("requests").messages, 2u);
+  // Robot 3 asking in robot 1's name: its certificate says 3.
+  auto o3 = robot(3);
+  o3.peers[2] = o1.peers[2];
+  GrpcTransport t3(o3);
+  EXPECT_THROW(t3.requestKeyframes({1, 2, 5.0, 3, {}}), InputError);
+  EXPECT_THROW(t1.requestKeyframes({1, 3, 5.0, 3, {}}), UnavailableError) << "no address";
+}
+
+TEST_F(Services, UploadsAreStoredAndFused) {
+  const auto u1 = testing::syntheticUpload(1, 4), u2 = testing::syntheticUpload(2, 6);
+  GrpcTransport t1(robot(1)), t2(robot(2));
+  t1.upload(u1);
+  EXPECT_EQ(t1.lastUpload().chunks_sent, 5u);
+  EXPECT_EQ(t1.lastUpload().ack_latency_ms.size(), 5u);
+  t2.upload(u2);
+  ASSERT_TRUE(server_->waitFused(30));
+  ASSERT_EQ(fused_.size(), 2u);
+  EXPECT_EQ(fused_[0].map.robot_id, 1);
+  EXPECT_EQ(fused_[1].keyframes.size(), 6u);
+  EXPECT_EQ(fused_[1].keyframes[5].color, u2.keyframes[5].color);
+  EXPECT_EQ(server_->store().duplicateRows(), 0u);
+  // The same upload again (a restarted agent): nothing is sent.
+  t1.upload(u1);
+  EXPECT_EQ(t1.lastUpload().chunks_sent, 0u);
+}
+
+TEST_F(Services, ResumesAfterServerRestartWithoutResending) {
+  const auto chunks = splitUpload(testing::syntheticUpload(1, 9));
+  GrpcTransport t1(robot(1));
+  t1.sendChunks(std::vector<Chunk>(chunks.begin(), chunks.begin() + 4));  // the stream "died"
+  server_.reset();                                                        // server gone ...
+  startServer();  // ... and back, same store, new port
+  auto o = robot(1);
+  GrpcTransport again(o);
+  const auto report = again.sendChunks(chunks);
+  EXPECT_EQ(report.chunks_sent, chunks.size() - 4);
+  EXPECT_EQ(server_->store().storedSeqs(1, chunks[0].upload_id).size(), chunks.size());
+  EXPECT_EQ(server_->store().duplicateRows(), 0u);
+}
+
+TEST_F(Services, RefusesClientsWithoutValidCertificates) {
+  pb::StatusRequest req;
+  pb::ServerStatus reply;
+  {  // TLS but no client certificate: reaches the service, which refuses it
+    TlsOptions no_cert;
+    no_cert.ca_file = (certs_.path() / "ca.pem").string();
+    grpc::SslCredentialsOptions o;
+    o.pem_root_certs = readFile(no_cert.ca_file);
+    grpc::ChannelArguments args;
+    args.SetSslTargetNameOverride(kServerName);
+    auto stub = pb::MapServer::NewStub(
+        grpc::CreateCustomChannel(serverAddress(), grpc::SslCredentials(o), args));
+    grpc::ClientContext ctx;
+    EXPECT_EQ(stub->Status(&ctx, req, &reply).error_code(), grpc::StatusCode::UNAUTHENTICATED);
+  }
+  {  // a certificate of another deployment: the handshake fails
+    test::TempDir other;
+    createDeploymentCertificates(other.path(), {1});
+    TlsOptions foreign = tlsFor(other.path(), "robot-1");
+    foreign.ca_file = (certs_.path() / "ca.pem").string();
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(5));
+    EXPECT_FALSE(rawStub(foreign)->Status(&ctx, req, &reply).ok());
+  }
+  {  // plaintext to a TLS server
+    TlsOptions insecure;
+    insecure.insecure = true;
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(5));
+    EXPECT_FALSE(rawStub(insecure)->Status(&ctx, req, &reply).ok());
+  }
+  // A robot's transport refuses a certificate that is not its own.
+  auto o = robot(1);
+  o.tls = tlsFor(certs_.path(), "robot-2");
+  EXPECT_THROW(GrpcTransport{o}, ConfigError);
+  // Still serving.
+  grpc::ClientContext ctx;
+  EXPECT_TRUE(rawStub(tlsFor(certs_.path(), "robot-1"))->Status(&ctx, req, &reply).ok());
+}
+
+TEST_F(Services, ForgedRobotIdIsRefused) {
+  const auto chunks = splitUpload(testing::syntheticUpload(1, 3));
+  GrpcTransport t2(robot(2));  // robot 2's certificate
+  EXPECT_THROW(t2.sendChunks(chunks), InputError);
+  EXPECT_TRUE(server_->store().uploads().empty());
+}
+
+TEST_F(Services, MalformedOversizedAndTruncatedStreams) {
+  auto stub = rawStub(tlsFor(certs_.path(), "robot-1"));
+  const auto chunks = splitUpload(testing::syntheticUpload(1, 5));
+  auto send = [&](pb::UploadChunk m, std::size_t payload_size = 0) {
+    if (payload_size) m.set_payload(std::string(payload_size, 'x'));
+    m.set_crc32(crc32(m.payload()));
+    grpc::ClientContext ctx;
+    auto stream = stub->Upload(&ctx);
+    stream->Write(m);
+    stream->WritesDone();
+    pb::ChunkAck ack;
+    const bool got = stream->Read(&ack);
+    const grpc::Status s = stream->Finish();
+    return std::make_pair(got ? ack : pb::ChunkAck(), s);
+  };
+  pb::UploadChunk m;
+  m.set_robot(1);
+  m.set_upload_id(chunks[0].upload_id);
+  m.set_seq(1);
+  m.set_total(chunks[0].total);
+  m.set_kind(pb::CHUNK_KEYFRAME);
+  m.set_payload("\x0a\xff\xff\xff\xff garbage");
+  auto [ack, status] = send(m);
+  EXPECT_FALSE(ack.stored());
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  // Bigger than our chunk limit (clear refusal) and than gRPC's limit.
+  std::tie(ack, status) = send(m, kMaxChunkBytes + 1);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(ack.error().find("exceeds"), std::string::npos);
+  std::tie(ack, status) = send(m, static_cast<std::size_t>(kMaxGrpcMessageBytes) + 1);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  EXPECT_TRUE(server_->store().uploads().empty());
+
+  {  // truncated: two chunks, then the client vanishes
+    grpc::ClientContext ctx;
+    auto stream = stub->Upload(&ctx);
+    for (int i = 0; i < 2; ++i) {
+      pb::UploadChunk c;
+      c.set_robot(1);
+      c.set_upload_id(chunks[i].upload_id);
+      c.set_seq(chunks[i].seq);
+      c.set_total(chunks[i].total);
+      c.set_kind(static_cast<pb::ChunkKind>(chunks[i].kind));
+      c.set_payload(chunks[i].payload);
+      c.set_crc32(crc32(chunks[i].payload));
+      ASSERT_TRUE(stream->Write(c));
+      pb::ChunkAck a;
+      ASSERT_TRUE(stream->Read(&a));
+      EXPECT_TRUE(a.stored());
+    }
+    ctx.TryCancel();
+    (void)stream->Finish();
+  }
+  EXPECT_EQ(server_->store().storedSeqs(1, chunks[0].upload_id).size(), 2u);
+  GrpcTransport t1(robot(1));
+  EXPECT_EQ(t1.sendChunks(chunks).chunks_sent, chunks.size() - 2);
+  EXPECT_EQ(server_->store().duplicateRows(), 0u);
+}
+
+TEST(Insecure, OnlyWhenAskedFor) {
+  TlsOptions none;
+  EXPECT_NE(none.validate(), "");
+  none.insecure = true;
+  EXPECT_EQ(none.validate(), "");
+  test::TempDir store;
+  MapServerOptions o;
+  o.store_dir = store.path();
+  o.tls = none;
+  MapServer server(o);
+  GrpcTransportOptions t;
+  t.robot = 5;
+  t.tls = none;
+  t.server_address = "127.0.0.1:" + std::to_string(server.port());
+  GrpcTransport robot(t);
+  robot.upload(testing::syntheticUpload(5, 2));
+  EXPECT_EQ(server.store().latestCompleteUploads().size(), 1u);
+  EXPECT_FALSE(server.fuseNow().ok) << "no fusion configured";
+}
+
+}  // namespace
+}  // namespace mapfuse::net
