@@ -21,6 +21,7 @@ include(GNUInstallDirs)
 include(MapfuseCompilerCache)
 include(MapfuseDependencies)
 include(MapfuseModule)
+include(MapfuseSanitizers)
 
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)

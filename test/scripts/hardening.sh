@@ -1,0 +1,109 @@
+#!/usr/bin/env bash
+# Hardening checks (docs/hardening.md), run by `make test`:
+#   1. asan: the unit tests of every module under AddressSanitizer + UndefinedBehaviorSanitizer
+#      (build-asan/, GCC, -DMAPFUSE_SANITIZE=address,undefined)
+#   2. fuzz: every libFuzzer target for FUZZ_SECONDS from a seed corpus made from the shared data,
+#      two at a time, plus the saved regression inputs (build-fuzz/, Clang, -DMAPFUSE_FUZZ=ON)
+# Prints a summary and exits non-zero on any finding (a sanitizer report, a crash, a leak, a
+# fuzzer timeout or out-of-memory, a failing test).
+#
+#   test/scripts/hardening.sh [asan|fuzz]...     default: both
+#   env: JOBS (2), FUZZ_SECONDS (60), MAPFUSE_DATA (../shared/data beside the clone),
+#        HARDENING_MODULES (";"-separated MAPFUSE_MODULES for build-asan; default: all)
+set -uo pipefail
+root=$(cd "$(dirname "$0")/../.." && pwd)
+cd "$root"
+jobs=${JOBS:-2}
+fuzz_seconds=${FUZZ_SECONDS:-60}
+steps=("$@")
+[[ ${#steps[@]} -eq 0 ]] && steps=(asan fuzz)
+export MAPFUSE_DATA=${MAPFUSE_DATA:-$(cd "$root/.." && pwd)/shared/data}
+supp="$root/test/scripts/sanitizer"
+export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:strict_string_checks=1:detect_stack_use_after_return=1:check_initialization_order=1"
+export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:suppressions=$supp/ubsan.supp"
+export LSAN_OPTIONS="suppressions=$supp/lsan.supp:print_suppressions=0"
+
+summary=()
+failed=0
+stamp() { date +%s; }
+record() {  # step status seconds detail
+  summary+=("$(printf '%-6s %-4s %5ss  %s' "$1" "$2" "$3" "$4")")
+  [[ $2 == ok ]] || failed=1
+}
+
+# Unit tests under ASan+UBSan. Excluded: tests that only repeat a covered code path on much more
+# data (each module keeps its other tests), since ASan makes them several times slower.
+asan_exclude='FullKitchen|FullSequence|WholeKitchen|LongRun|Determinism'
+run_asan() {
+  local t0; t0=$(stamp)
+  local modules_flag=()
+  [[ -n ${HARDENING_MODULES:-} ]] && modules_flag=(-DMAPFUSE_MODULES="$HARDENING_MODULES")
+  if [[ ! -f build-asan/CMakeCache.txt ]]; then
+    cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=Release -DMAPFUSE_SANITIZE=address,undefined \
+      -DMAPFUSE_BUILD_BENCHMARKS=OFF "${modules_flag[@]}" >build-asan.log 2>&1 ||
+      { record asan FAIL $(($(stamp) - t0)) "configure failed (build-asan.log)"; return; }
+  fi
+  # Every module's unit-test program (and the plugin the core tests load).
+  local targets
+  targets=$(cmake --build build-asan --target help | sed -n 's/^\.\.\. \(mapfuse_[a-z_]*_tests\)$/\1/p' |
+    grep -v integration | tr '\n' ' ')
+  if ! cmake --build build-asan -j"$jobs" --target $targets >>build-asan.log 2>&1; then
+    record asan FAIL $(($(stamp) - t0)) "build failed (build-asan.log)"
+    return
+  fi
+  local labels
+  labels=$(echo "$targets" | tr ' ' '\n' | sed -n 's/^mapfuse_\(.*\)_tests$/\1/p' | paste -sd'|')
+  local log=build-asan/hardening-ctest.log
+  (cd build-asan && ctest -j"$jobs" -L "^($labels)\$" -E "$asan_exclude" --timeout 900 \
+    --output-on-failure >"$root/$log" 2>&1)
+  local rc=$?
+  local line; line=$(grep -E 'tests passed|tests failed' "$log" | tail -1)
+  if [[ $rc -eq 0 ]]; then
+    record asan ok $(($(stamp) - t0)) "modules ${labels//|/, }: $line"
+  else
+    record asan FAIL $(($(stamp) - t0)) "$line ($log)"
+    grep -E '^\s+[0-9]+ - ' "$log" | head -20
+  fi
+}
+
+run_fuzz() {
+  local t0; t0=$(stamp)
+  if [[ ! -f build-fuzz/CMakeCache.txt ]]; then
+    # Only what the fuzz targets link: the pipeline and the modules below it.
+    cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=Release -DCMAKE_C_COMPILER=clang \
+      -DCMAKE_CXX_COMPILER=clang++ -DMAPFUSE_FUZZ=ON -DMAPFUSE_WERROR=OFF \
+      -DMAPFUSE_BUILD_BENCHMARKS=OFF \
+      -DMAPFUSE_MODULES="core;io;registration;graph;mapping;render;eval;pipeline" \
+      >build-fuzz.log 2>&1 ||
+      { record fuzz FAIL $(($(stamp) - t0)) "configure failed (build-fuzz.log)"; return; }
+  fi
+  cmake -B build-fuzz -DMAPFUSE_FUZZ_SECONDS="$fuzz_seconds" >>build-fuzz.log 2>&1
+  if ! cmake --build build-fuzz -j"$jobs" --target mapfuse_fuzzers >>build-fuzz.log 2>&1; then
+    record fuzz FAIL $(($(stamp) - t0)) "build failed (build-fuzz.log)"
+    return
+  fi
+  rm -f build-fuzz/test/fuzz/work/*.summary
+  local log=build-fuzz/hardening-ctest.log
+  (cd build-fuzz && ctest -j"$jobs" -L fuzz --timeout 1800 --output-on-failure >"$root/$log" 2>&1)
+  local rc=$?
+  local line; line=$(grep -E 'tests passed|tests failed' "$log" | tail -1)
+  cat build-fuzz/test/fuzz/work/*.summary 2>/dev/null | sed 's/^/         /'
+  if [[ $rc -eq 0 ]]; then
+    record fuzz ok $(($(stamp) - t0)) "$line, ${fuzz_seconds}s per target"
+  else
+    record fuzz FAIL $(($(stamp) - t0)) "$line ($log; inputs in build-fuzz/test/fuzz/artifacts/)"
+    grep -E '^\s+[0-9]+ - ' "$log" | head -20
+  fi
+}
+
+for step in "${steps[@]}"; do
+  case $step in
+    asan) run_asan ;;
+    fuzz) run_fuzz ;;
+    *) echo "hardening.sh: unknown step '$step' (asan, fuzz)" >&2; exit 2 ;;
+  esac
+done
+
+echo "== mapfuse hardening summary"
+printf '%s\n' "${summary[@]}"
+exit $failed
