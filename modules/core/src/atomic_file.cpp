@@ -22,6 +22,11 @@ AtomicFile::AtomicFile(std::string path) : path_(std::move(path)) {
   const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
   if (!fs::is_directory(dir))
     throw IoError("cannot write '" + path_ + "': folder '" + dir.string() + "' does not exist");
+  // rename() would replace a device or pipe with a regular file (as root even /dev/full).
+  std::error_code ec;
+  const fs::file_status st = fs::status(target, ec);
+  if (fs::exists(st) && !fs::is_regular_file(st))
+    throw IoError("cannot write '" + path_ + "': it exists and is not a regular file");
   temp_ = (dir / ("." + target.filename().string() + ".tmp-" + std::to_string(getpid()) + "-" +
                   std::to_string(counter++)))
               .string();
