@@ -1,5 +1,6 @@
 #include "mapfuse/io/seven_scenes.hpp"
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <set>
@@ -66,6 +67,18 @@ SevenScenesGrabber::SevenScenesGrabber(Params params) : p_(std::move(params)) {
   std::sort(numbers.begin(), numbers.end());
   if (numbers.empty())
     throw IoError("7-Scenes folder '" + p_.path + "' holds no frame-XXXXXX.depth.png files");
+  // Frames are listed by their depth images: a frame whose colour image is there but whose depth
+  // image is missing (deleted, renamed) would otherwise vanish from the sequence silently.
+  const std::set<std::int64_t> depths(numbers.begin(), numbers.end());
+  std::vector<std::int64_t> all(depths.begin(), depths.end());
+  for (auto i : colors)
+    if (!depths.count(i)) all.push_back(i);
+  std::sort(all.begin(), all.end());
+  for (std::size_t k : p_.range.select(all))
+    if (!depths.count(all[k]))
+      throw IoError("7-Scenes frame " + std::to_string(all[k]) + ": depth image '" +
+                    framePath(p_.path, all[k], "depth.png") +
+                    "' does not exist (its colour image does)");
   for (std::size_t i : p_.range.select(numbers)) selected_.push_back(numbers[i]);
   if (selected_.empty())
     throw ConfigError("7-Scenes folder '" + p_.path + "' has frames " +
