@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <map>
 #include <tuple>
 
 #include "dataset_util.hpp"
@@ -83,13 +84,18 @@ std::vector<std::pair<double, std::string>> readTumFileList(const std::string& p
     throw IoError("cannot read TUM file list '" + path + "': it does not exist or is not readable");
   }
   std::vector<std::pair<double, std::string>> out;
+  std::map<double, std::size_t> line_of;  // a repeated time makes the pairing ambiguous
   detail::forEachLine(text, [&](std::size_t line, std::string_view content) {
     const auto f = detail::splitFields(content);
     if (f.empty() || f[0][0] == '#') return;
     if (f.size() != 2)
       throw IoError(detail::where(path, line) + "has " + std::to_string(f.size()) +
                     " values, expected 2 (timestamp file)");
-    out.emplace_back(detail::parseDouble(f[0], path, line, "timestamp"), std::string(f[1]));
+    const double t = detail::parseDouble(f[0], path, line, "timestamp");
+    if (const auto [it, fresh] = line_of.emplace(t, line); !fresh)
+      throw IoError(detail::where(path, line) + "timestamp " + std::string(f[0]) +
+                    " repeats line " + std::to_string(it->second));
+    out.emplace_back(t, std::string(f[1]));
   });
   std::sort(out.begin(), out.end());
   return out;
@@ -186,6 +192,10 @@ TumGrabber::TumGrabber(Params params) : p_(std::move(params)) {
     groundtruth_ = readTumTrajectory(gt);
     std::sort(groundtruth_.begin(), groundtruth_.end(),
               [](const auto& a, const auto& b) { return a.timestamp_s < b.timestamp_s; });
+    for (std::size_t i = 1; i < groundtruth_.size(); ++i)
+      if (groundtruth_[i].timestamp_s == groundtruth_[i - 1].timestamp_s)
+        throw IoError(gt + ": timestamp " + detail::formatDouble(groundtruth_[i].timestamp_s) +
+                      " appears twice (two poses for one time)");
   }
 }
 
