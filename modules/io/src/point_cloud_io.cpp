@@ -59,10 +59,11 @@ void checkWritable(const PointCloudRGB& cloud, const std::string& path) {
                      " points but " + std::to_string(cloud.normals.size()) + " normals");
 }
 
-/// Runs `save(temp_path, cloud)` for the right point type and renames on success.
-template <class Save>
+/// Runs `save(temp_path, cloud)` for the right point type, reads the file back with `read`, and
+/// renames on success.
+template <class Save, class Read>
 void saveAtomically(const PointCloudRGB& cloud, const std::string& path, const char* format,
-                    Save&& save) {
+                    Save&& save, Read&& read) {
   checkWritable(cloud, path);
   AtomicFile file(path);
   int rc = 0;
@@ -75,6 +76,17 @@ void saveAtomically(const PointCloudRGB& cloud, const std::string& path, const c
   if (rc != 0)
     throw IoError("cannot write " + std::string(format) + " '" + path + "': pcl::io error " +
                   std::to_string(rc));
+  // pcl::io does not check its writes: on a full disk it leaves a truncated file and returns 0.
+  // Reading the file back is what tells a complete file from a cut one.
+  std::size_t points = 0;
+  try {
+    points = read(file.tempPath()).size();
+  } catch (const IoError&) {
+  }
+  if (points != cloud.size())
+    throw IoError("cannot write " + std::string(format) + " '" + path + "': only " +
+                  std::to_string(points) + " of " + std::to_string(cloud.size()) +
+                  " points reached the file (disk full?)");
   file.commit();
 }
 
@@ -140,24 +152,30 @@ PointCloudRGB load(const std::string& path, const char* format, Load&& loader) {
 
 void writePly(const PointCloudRGB& cloud, const std::string& path, bool binary) {
   // pcl picks the format by the function called, so the temporary name needs no .ply suffix.
-  saveAtomically(cloud, path, "PLY", [binary](const std::string& tmp, const auto& c) {
-    pcl::PLYWriter w;
-    return w.write(tmp, c, binary, /*use_camera=*/false);
-  });
+  saveAtomically(
+      cloud, path, "PLY",
+      [binary](const std::string& tmp, const auto& c) {
+        pcl::PLYWriter w;
+        return w.write(tmp, c, binary, /*use_camera=*/false);
+      },
+      readPly);
 }
 
 void writePcd(const PointCloudRGB& cloud, const std::string& path, PcdEncoding encoding) {
-  saveAtomically(cloud, path, "PCD", [encoding](const std::string& tmp, const auto& c) {
-    switch (encoding) {
-      case PcdEncoding::kAscii:
-        return pcl::io::savePCDFileASCII(tmp, c);
-      case PcdEncoding::kBinary:
-        return pcl::io::savePCDFileBinary(tmp, c);
-      case PcdEncoding::kBinaryCompressed:
-        return pcl::io::savePCDFileBinaryCompressed(tmp, c);
-    }
-    return -1;
-  });
+  saveAtomically(
+      cloud, path, "PCD",
+      [encoding](const std::string& tmp, const auto& c) {
+        switch (encoding) {
+          case PcdEncoding::kAscii:
+            return pcl::io::savePCDFileASCII(tmp, c);
+          case PcdEncoding::kBinary:
+            return pcl::io::savePCDFileBinary(tmp, c);
+          case PcdEncoding::kBinaryCompressed:
+            return pcl::io::savePCDFileBinaryCompressed(tmp, c);
+        }
+        return -1;
+      },
+      readPcd);
 }
 
 PointCloudRGB readPly(const std::string& path) {
