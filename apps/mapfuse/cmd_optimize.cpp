@@ -10,6 +10,8 @@
 #include <nlohmann/json.hpp>
 
 #include "cli.hpp"
+#include "mapfuse/core/config.hpp"
+#include "mapfuse/core/error.hpp"
 #include "mapfuse/graph/optimizer.hpp"
 #include "mapfuse/io/g2o.hpp"
 
@@ -26,6 +28,7 @@ struct OptimizeArgs {
   std::vector<std::string> params;  ///< extra KEY=VALUE plugin params
   bool symbol_ids = false;
   bool json = false;
+  bool allow_disconnected = false;
 };
 
 double msSince(std::chrono::steady_clock::time_point t0) {
@@ -66,6 +69,15 @@ void run(Context& ctx, const OptimizeArgs& a, const CLI::App& cmd) {
   ropt.ids = a.symbol_ids ? io::G2oIds::kSymbol : io::G2oIds::kAuto;
   io::G2oReadResult in = io::readG2oDetailed(a.inputs, ropt);
   const double read_ms = msSince(t0);
+  // Parts of a graph without an edge between them keep whatever relative placement the input
+  // had; that is rarely what the user meant (a missing inter-robot edge, a cut file).
+  if (const auto parts = in.graph.connectedComponents(); parts.size() > 1 && !a.allow_disconnected)
+    throw InputError("the pose graph of " + joinNames(a.inputs) + " has " +
+                     std::to_string(parts.size()) +
+                     " disconnected parts (the second starts at node " + parts[1].front().str() +
+                     ", " + std::to_string(parts[1].size()) +
+                     " nodes); nothing written. --allow-disconnected optimizes each part on its "
+                     "own, anchored at its first node");
 
   const graph::OptimizeResult r = optimizer->optimize(in.graph);
 
@@ -146,6 +158,8 @@ void add_optimize_command(CLI::App& app, Context& ctx) {
                 "Read and write GTSAM Symbol ids (robot letter in the top 8 bits); read "
                 "detects them by default");
   cmd->add_flag("--json", a->json, "Print one JSON object on stdout instead of the table");
+  cmd->add_flag("--allow-disconnected", a->allow_disconnected,
+                "Accept a graph of several disconnected parts (each anchored at its first node)");
   cmd->callback([&ctx, a, cmd] { run(ctx, *a, *cmd); });
 }
 

@@ -1,4 +1,7 @@
 // mapfuse: the command-line program. Thin: parses arguments and calls the modules (DESIGN §2).
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
 #include <exception>
 #include <iostream>
 
@@ -33,6 +36,13 @@ int main(int argc, char** argv) {
   } catch (const std::exception& e) {
     std::cerr << "mapfuse: internal error: " << e.what() << "\n";
     return 2;
+  }
+  // Output that never reached stdout (a full disk, /dev/full, a closed pipe) is a failure too.
+  std::cout.flush();
+  if (std::fflush(stdout) != 0 || std::ferror(stdout) || !std::cout) {
+    std::cerr << "mapfuse: error: cannot write to standard output: " << std::strerror(errno)
+              << "\n";
+    return 1;
   }
   return ctx.exit_code;
 }
