@@ -12,5 +12,15 @@ target_link_libraries(mapfuse_integration_tests PRIVATE mapfuse_test_support Eig
   nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main)
 mapfuse_target_warnings(mapfuse_integration_tests)
 add_dependencies(mapfuse_integration_tests mapfuse)
+# Hardening (docs/hardening.md): the bad-input matrix, determinism and a long run, on the same
+# binary; OpenCV writes the malformed images.
+target_sources(mapfuse_integration_tests PRIVATE integration/bad_input_test.cpp
+  integration/determinism_test.cpp integration/long_run_test.cpp)
+target_link_libraries(mapfuse_integration_tests PRIVATE opencv_core opencv_imgcodecs)
 gtest_discover_tests(mapfuse_integration_tests DISCOVERY_MODE PRE_TEST TEST_PREFIX "integration."
   PROPERTIES LABELS integration)
+
+# Hardening (docs/hardening.md): libFuzzer targets in a -DMAPFUSE_FUZZ=ON (Clang) build only.
+if(MAPFUSE_FUZZ)
+  add_subdirectory(fuzz)
+endif()
