@@ -6,7 +6,8 @@ set(detection_sources
   src/depth_position.cpp
   src/grey_histogram.cpp
   src/haar_histogram.cpp
-  src/training_data.cpp)
+  src/training_data.cpp
+  src/detection_eval.cpp)
 set(detection_tests
   test/cascade_trainer_test.cpp
   test/haar_histogram_test.cpp)

@@ -1,0 +1,210 @@
+// `mapfuse eval detection`: precision, recall and position error of a pipeline's detector stage on
+// a simulated robot folder (visibility.txt), with and without the histogram check, per distance
+// band; or false positives per 1000 frames on a robot-free folder (--no-robots, e.g. 7-Scenes).
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <map>
+
+#include <nlohmann/json.hpp>
+
+#include "cli.hpp"
+#include "mapfuse/core/config.hpp"
+#include "mapfuse/core/error.hpp"
+#include "mapfuse/detection/detection_eval.hpp"
+#include "mapfuse/detection/detector.hpp"
+#include "mapfuse/io/image_io.hpp"
+
+namespace mapfuse::cli {
+namespace {
+namespace fs = std::filesystem;
+using detection::DetectionScore;
+
+struct EvalDetectionArgs {
+  std::string pipeline, sequence, json;
+  bool no_robots = false, json_flag = false;
+  int frames = 0, first = 0;
+  detection::DetectionEvalOptions options;
+};
+
+nlohmann::json toJson(const DetectionScore& s) {
+  using detection::median;
+  nlohmann::json j;
+  j["frames"] = s.frames;
+  j["targets"] = s.targets;
+  j["true_positives"] = s.tp;
+  j["false_positives"] = s.fp;
+  j["ignored"] = s.ignored;
+  j["precision"] = s.precision();
+  j["recall"] = s.recall();
+  const double med = median(s.position_errors_m);
+  j["median_position_error_m"] = std::isnan(med) ? nlohmann::json() : nlohmann::json(med);
+  j["ms_per_frame"] = median(s.ms);
+  j["ms_per_frame_p95"] = detection::percentile(s.ms, 0.95);
+  j["false_positives_per_1000_frames"] = s.frames ? 1000.0 * s.fp / s.frames : 0.0;
+  nlohmann::json bands = nlohmann::json::array();
+  for (const auto& b : s.bands) {
+    const double bm = median(b.position_errors_m);
+    bands.push_back(
+        {{"from_m", b.from_m},
+         {"to_m", b.to_m},
+         {"targets", b.targets},
+         {"true_positives", b.tp},
+         {"false_positives", b.fp},
+         {"recall", b.targets ? 1.0 * b.tp / b.targets : 0.0},
+         {"precision", b.tp + b.fp ? 1.0 * b.tp / (b.tp + b.fp) : 1.0},
+         {"median_position_error_m", std::isnan(bm) ? nlohmann::json() : nlohmann::json(bm)}});
+  }
+  j["bands"] = bands;
+  return j;
+}
+
+void printText(const std::string& name, const DetectionScore& s) {
+  std::printf(
+      "%-22s precision %.3f  recall %.3f  (%zu TP, %zu FP, %zu targets, %zu frames)  "
+      "median position error %.3f m  %.2f ms/frame  FP/1000 frames %.1f\n",
+      name.c_str(), s.precision(), s.recall(), s.tp, s.fp, s.targets, s.frames,
+      detection::median(s.position_errors_m), detection::median(s.ms),
+      s.frames ? 1000.0 * s.fp / s.frames : 0.0);
+  for (const auto& b : s.bands)
+    std::printf("    %.1f-%.1f m: recall %.3f (%zu/%zu), precision %.3f, median error %.3f m\n",
+                b.from_m, b.to_m, b.targets ? 1.0 * b.tp / b.targets : 0.0, b.tp, b.targets,
+                b.tp + b.fp ? 1.0 * b.tp / (b.tp + b.fp) : 1.0,
+                detection::median(b.position_errors_m));
+}
+
+/// Frames of the sequence: (colour, depth, timestamp) files. Sim folders: associations.txt;
+/// otherwise every *.color.jpg / .png colour image of a 7-Scenes-like folder.
+struct FrameFiles {
+  double t = 0;
+  std::string color, depth;
+};
+std::vector<FrameFiles> listFrames(const std::string& dir, bool& sim, double& depth_scale) {
+  std::vector<FrameFiles> out;
+  sim = fs::exists(fs::path(dir) / "associations.txt");
+  if (sim) {
+    depth_scale = io::kTumDepthUnitsPerMetre;
+    for (const auto& f : detection::listSimFrames(dir))
+      out.push_back({f.timestamp_s, f.rgb, f.depth});
+    return out;
+  }
+  depth_scale = io::kMillimetreDepthUnitsPerMetre;
+  std::vector<std::string> colors;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    const std::string n = e.path().filename().string();
+    if (n.find(".color.") != std::string::npos) colors.push_back(e.path().string());
+  }
+  std::sort(colors.begin(), colors.end());
+  for (std::size_t i = 0; i < colors.size(); ++i) {
+    std::string d = colors[i];
+    d.replace(d.find(".color."), 7, ".depth.");
+    d = d.substr(0, d.rfind('.')) + ".png";
+    out.push_back({i / 30.0, colors[i], fs::exists(d) ? d : ""});
+  }
+  if (out.empty()) throw IoError(dir + ": neither associations.txt nor *.color.* images");
+  return out;
+}
+
+Intrinsics sceneIntrinsics(const std::string& robot_dir, bool sim) {
+  Intrinsics k;
+  if (!sim) return {585.0, 585.0, 320.0, 240.0, 640, 480};  // 7-Scenes
+  const fs::path scene = fs::path(robot_dir).parent_path() / "scene.yaml";
+  if (!fs::exists(scene)) return k;
+  const Config cfg = Config::load(scene.string());
+  const YAML::Node cam = cfg.root()["camera"];
+  if (cam && cam.IsMap()) {
+    if (cam["fx"]) k.fx = cam["fx"].as<double>();
+    if (cam["fy"]) k.fy = cam["fy"].as<double>();
+    if (cam["cx"]) k.cx = cam["cx"].as<double>();
+    if (cam["cy"]) k.cy = cam["cy"].as<double>();
+    if (cam["width"]) k.width = cam["width"].as<int>();
+    if (cam["height"]) k.height = cam["height"].as<int>();
+  }
+  return k;
+}
+
+}  // namespace
+
+void add_eval_detection(CLI::App& eval, Context& ctx) {
+  auto* cmd = eval.add_subcommand(
+      "detection", "Precision, recall and position error of a pipeline's detector stage");
+  auto a = std::make_shared<EvalDetectionArgs>();
+  cmd->add_option("--pipeline", a->pipeline, "Pipeline YAML with a top-level detector: stage")
+      ->required();
+  cmd->add_option("--sequence", a->sequence,
+                  "Simulated robot folder (SIMDIR/robotK with visibility.txt), or with "
+                  "--no-robots a folder of frames without robots (7-Scenes)")
+      ->required();
+  cmd->add_flag("--no-robots", a->no_robots,
+                "The sequence has no robots: every detection is a false positive");
+  cmd->add_option("--frames", a->frames, "Evaluate at most this many frames (0: all)");
+  cmd->add_option("--first", a->first, "Index of the first frame evaluated");
+  cmd->add_option("--min-visible", a->options.min_visible_fraction, "Target: visible fraction");
+  cmd->add_option("--min-distance", a->options.min_distance_m, "Target: nearest distance, m");
+  cmd->add_option("--max-distance", a->options.max_distance_m, "Target: farthest distance, m");
+  cmd->add_flag("--json", a->json_flag, "Print one JSON object instead of the text summary");
+  cmd->add_option("--out", a->json, "Also write the JSON object to this file");
+  cmd->callback([a, &ctx] {
+    const Config cfg = Config::load(a->pipeline);
+    const YAML::Node node = cfg.root()["detector"];
+    if (!node) throw ConfigError(a->pipeline + ": no top-level 'detector:' stage");
+    const StageSpec spec = parseStageSpec(cfg, node, "detector");
+    auto& reg = ctx.registry.of<Detector>();
+    std::vector<std::pair<std::string, std::unique_ptr<Detector>>> detectors;
+    detectors.emplace_back("detector", reg.create(cfg, spec));
+    if (spec.type == "haar_histogram") {
+      // The same stage with the paper's histogram check switched off, for the comparison.
+      YAML::Node params = spec.params && spec.params.IsMap() ? YAML::Clone(spec.params)
+                                                             : YAML::Node(YAML::NodeType::Map);
+      const bool on = !params["verify_histogram"] || params["verify_histogram"].as<bool>();
+      params["verify_histogram"] = !on;
+      StageSpec other{spec.type, params, spec.node};
+      detectors.emplace_back(on ? "without_histogram" : "with_histogram", reg.create(cfg, other));
+    }
+    bool sim = false;
+    double depth_scale = 0;
+    const auto frames = listFrames(a->sequence, sim, depth_scale);
+    const Intrinsics k = sceneIntrinsics(a->sequence, sim);
+    std::map<long long, std::vector<detection::VisibilityRecord>> vis;
+    if (sim && !a->no_robots)
+      for (const auto& r :
+           detection::readVisibility((fs::path(a->sequence) / "visibility.txt").string()))
+        vis[std::llround(r.timestamp_s * 1e6)].push_back(r);
+    std::vector<detection::DetectionScorer> scorers(detectors.size(),
+                                                    detection::DetectionScorer(a->options));
+    const std::size_t first = static_cast<std::size_t>(std::max(0, a->first));
+    const std::size_t last =
+        a->frames > 0 ? std::min(frames.size(), first + static_cast<std::size_t>(a->frames))
+                      : frames.size();
+    for (std::size_t i = first; i < last; ++i) {
+      Frame frame;
+      frame.intrinsics = k;
+      frame.timestamp_s = frames[i].t;
+      frame.sequence = static_cast<std::int64_t>(i);
+      frame.source = frames[i].color;
+      frame.color = io::readColorImage(frames[i].color);
+      if (!frames[i].depth.empty()) frame.depth = io::readDepthImage(frames[i].depth, depth_scale);
+      const auto it = vis.find(std::llround(frames[i].t * 1e6));
+      static const std::vector<detection::VisibilityRecord> none;
+      for (std::size_t d = 0; d < detectors.size(); ++d)
+        scorers[d].add(it == vis.end() ? none : it->second, detectors[d].second->detect(frame));
+    }
+    nlohmann::json j = toJson(scorers[0].score());
+    j["pipeline"] = a->pipeline;
+    j["sequence"] = a->sequence;
+    j["detector_type"] = spec.type;
+    j["no_robots"] = a->no_robots;
+    for (std::size_t d = 1; d < detectors.size(); ++d)
+      j[detectors[d].first] = toJson(scorers[d].score());
+    if (!a->json.empty()) writeOutput(a->json, j.dump(2) + "\n");
+    if (a->json_flag) {
+      std::cout << j.dump(2) << "\n";
+      return;
+    }
+    for (std::size_t d = 0; d < detectors.size(); ++d)
+      printText(detectors[d].first, scorers[d].score());
+  });
+}
+
+}  // namespace mapfuse::cli

@@ -1,0 +1,106 @@
+#include "mapfuse/detection/detection_eval.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace mapfuse::detection {
+
+double percentile(std::vector<double> v, double q) {
+  if (v.empty()) return std::nan("");
+  std::sort(v.begin(), v.end());
+  const double pos = q * static_cast<double>(v.size() - 1);
+  const auto i = static_cast<std::size_t>(pos);
+  const double f = pos - static_cast<double>(i);
+  return i + 1 < v.size() ? v[i] * (1 - f) + v[i + 1] * f : v[i];
+}
+double median(std::vector<double> v) {
+  return percentile(std::move(v), 0.5);
+}
+
+Eigen::Vector3d bodyCentre(const VisibilityRecord& r, double robot_height_m) {
+  return r.T_camera_base * Eigen::Vector3d(0, 0, robot_height_m / 2);
+}
+
+DetectionScorer::DetectionScorer(DetectionEvalOptions o) : o_(std::move(o)) {
+  for (std::size_t i = 0; i + 1 < o_.band_edges_m.size(); ++i)
+    s_.bands.push_back({o_.band_edges_m[i], o_.band_edges_m[i + 1], 0, 0, 0, {}});
+}
+
+namespace {
+double iou(const std::array<int, 4>& a, const Detection& d) {
+  const int x0 = std::max(a[0], d.x), y0 = std::max(a[1], d.y);
+  const int x1 = std::min(a[0] + a[2], d.x + d.width), y1 = std::min(a[1] + a[3], d.y + d.height);
+  if (x1 <= x0 || y1 <= y0) return 0.0;
+  const double inter = static_cast<double>(x1 - x0) * (y1 - y0);
+  return inter /
+         (static_cast<double>(a[2]) * a[3] + static_cast<double>(d.width) * d.height - inter);
+}
+}  // namespace
+
+void DetectionScorer::add(const std::vector<VisibilityRecord>& seen, const DetectionResult& r) {
+  ++s_.frames;
+  s_.ms.push_back(r.ms);
+  struct Gt {
+    std::array<int, 4> box;
+    bool target;
+    double distance;
+    Eigen::Vector3d centre;
+    bool matched = false;
+  };
+  std::vector<Gt> gts;
+  for (const auto& v : seen) {
+    if (v.visible_px <= 0 || v.u_min < 0) continue;
+    const Eigen::Vector3d c = bodyCentre(v, o_.robot_height_m);
+    const double dist = c.norm();
+    const bool target = v.in_view && v.visible_fraction >= o_.min_visible_fraction &&
+                        dist >= o_.min_distance_m && dist <= o_.max_distance_m;
+    gts.push_back({cropForBox(v.u_min, v.v_min, v.u_max, v.v_max, o_.box_margin, o_.window_width,
+                              o_.window_height),
+                   target, dist, c});
+    if (target) {
+      ++s_.targets;
+      for (auto& b : s_.bands)
+        if (dist >= b.from_m && dist < b.to_m + (b.to_m == o_.max_distance_m ? 1e-9 : 0))
+          ++b.targets;
+    }
+  }
+  auto bandOf = [&](double d) -> BandScore* {
+    for (auto& b : s_.bands)
+      if (d >= b.from_m && d < b.to_m + (b.to_m == o_.max_distance_m ? 1e-9 : 0)) return &b;
+    return nullptr;
+  };
+  for (const auto& d : r.detections) {
+    // Best-overlapping robot; targets first so a target is not lost to an ignored neighbour.
+    Gt* best = nullptr;
+    double best_iou = 0;
+    for (auto& g : gts) {
+      const double v = iou(g.box, d);
+      if (v >= o_.min_iou && !(g.target && g.matched) &&
+          (!best || (g.target && !best->target) || (g.target == best->target && v > best_iou))) {
+        best = &g;
+        best_iou = v;
+      }
+    }
+    if (!best) {
+      ++s_.fp;
+      if (d.has_position)
+        if (BandScore* b = bandOf(d.position_camera.norm())) ++b->fp;
+      continue;
+    }
+    if (!best->target) {
+      ++s_.ignored;
+      continue;
+    }
+    best->matched = true;
+    ++s_.tp;
+    BandScore* b = bandOf(best->distance);
+    if (b) ++b->tp;
+    if (d.has_position) {
+      const double e = (d.position_camera - best->centre).norm();
+      s_.position_errors_m.push_back(e);
+      if (b) b->position_errors_m.push_back(e);
+    }
+  }
+}
+
+}  // namespace mapfuse::detection
