@@ -12,56 +12,14 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "bench_input.hpp"
 #include "mapfuse/mapping/voxel_mapper.hpp"
 #include "voxel_table.hpp"
 
 namespace {
 
-using mapfuse::Frame;
-
-struct Input {
-  Frame frame;
-  Eigen::Isometry3d T_world_camera = Eigen::Isometry3d::Identity();
-  std::string name;
-};
-
-std::filesystem::path dataDir() {
-  if (const char* env = std::getenv("MAPFUSE_DATA"); env && *env) return env;
-  return MAPFUSE_DEFAULT_DATA_DIR;
-}
-
-Input loadInput() {
-  Input in;
-  in.frame.intrinsics = mapfuse::Intrinsics{585.0, 585.0, 320.0, 240.0, 640, 480};
-  in.frame.depth = mapfuse::DepthImage(640, 480);
-  in.frame.color = mapfuse::ColorImage(640, 480, 128);
-  const auto dir = dataDir() / "7scenes-redkitchen";
-  const cv::Mat depth = cv::imread((dir / "frame-000000.depth.png").string(), cv::IMREAD_UNCHANGED);
-  const cv::Mat bgr = cv::imread((dir / "frame-000000.color.jpg").string(), cv::IMREAD_COLOR);
-  if (depth.type() == CV_16UC1 && bgr.type() == CV_8UC3 && depth.cols == 640 && depth.rows == 480) {
-    for (int v = 0; v < 480; ++v)
-      for (int u = 0; u < 640; ++u) {
-        const auto d = depth.at<std::uint16_t>(v, u);
-        in.frame.depth.at(u, v) = (d == 0 || d == 65535) ? 0.0f : d * 0.001f;
-        for (int k = 0; k < 3; ++k) in.frame.color.at(u, v, k) = bgr.at<cv::Vec3b>(v, u)[2 - k];
-      }
-    Eigen::Matrix4d M;
-    std::ifstream pose(dir / "frame-000000.pose.txt");
-    for (int i = 0; i < 16; ++i) pose >> M(i / 4, i % 4);
-    if (pose) in.T_world_camera = Eigen::Isometry3d(M);
-    in.name = "7scenes-frame0";
-  } else {
-    for (int v = 0; v < 480; ++v)
-      for (int u = 0; u < 640; ++u) in.frame.depth.at(u, v) = 1.0f + 0.003f * u;
-    in.name = "synthetic-plane";
-  }
-  return in;
-}
-
-const Input& input() {
-  static const Input in = loadInput();
-  return in;
-}
+using mapfuse::bench::input;
+using mapfuse::bench::Input;
 
 void BM_VoxelIntegrate(benchmark::State& state) {
   const Input& in = input();

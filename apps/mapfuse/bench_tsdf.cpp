@@ -1,0 +1,230 @@
+// `mapfuse bench tsdf`: the TSDF mapper beside Open3D's ScalableTSDFVolume (when built) on the
+// same 7-Scenes frames at their ground-truth poses, one thread each, ratios from one run
+// (issue 10, DESIGN §7). Engines run one after the other, each over a fresh read of the frames,
+// so the peak RSS printed after the mapfuse engine is its own (plus the program's baseline).
+//
+// What is timed: integration of one frame (mapfuse: Mapper::integrate on the decoded frame;
+// Open3D: ScalableTSDFVolume::Integrate on an RGBDImage already built from the same buffers) and
+// the final mesh extraction. Decoding the images is never timed.
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <iostream>
+#include <memory>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "cli.hpp"
+#include "mapfuse/core/error.hpp"
+#include "mapfuse/core/progress.hpp"
+#include "mapfuse/core/timing.hpp"
+#include "mapfuse/io/seven_scenes.hpp"
+#include "mapfuse/mapping/map_quality.hpp"
+#include "mapfuse/mapping/tsdf_mapper.hpp"
+#if defined(MAPFUSE_HAVE_OPEN3D_TSDF)
+#include "mapfuse/bench/open3d_tsdf.hpp"
+#endif
+
+namespace mapfuse::cli {
+namespace {
+
+struct TsdfBenchOptions {
+  std::string sequence;
+  int first = 0, last = -1, stride = 1;
+  mapping::TsdfMapperParams tsdf;
+  std::vector<std::string> engines{"mapfuse", "open3d"};
+  std::string mesh_path;  ///< mapfuse's mesh, when given
+  bool compare = true;    ///< score mapfuse's mesh against Open3D's
+  bool json = false;
+};
+
+struct EngineResult {
+  std::string name;
+  TimingStats integrate_ms;
+  double extract_ms = 0;
+  std::size_t vertices = 0, triangles = 0, memory_bytes = 0, peak_rss_bytes = 0;
+  std::vector<Eigen::Vector3f> mesh_vertices;
+};
+
+double msSince(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+/// Calls `f(frame)` for every selected frame with a ground-truth pose.
+template <class F>
+std::size_t forEachFrame(const TsdfBenchOptions& o, const std::string& label, F&& f) {
+  io::SevenScenesParams p;
+  p.path = o.sequence;
+  p.range.first = o.first;
+  p.range.last = o.last;
+  p.range.stride = o.stride;
+  if (const std::string bad = p.validate(); !bad.empty()) throw ConfigError("bench tsdf: " + bad);
+  io::SevenScenesGrabber grabber(p);
+  Progress progress(label, grabber.size().value_or(0), !o.json && Progress::stderrIsTerminal());
+  std::size_t n = 0;
+  for (;;) {
+    GrabResult g = grabber.grab();
+    if (g.status == GrabResult::Status::kEnd) break;
+    if (g.status != GrabResult::Status::kOk || !g.frame.T_world_camera_gt) continue;
+    f(g.frame);
+    ++n;
+    progress.tick();
+  }
+  return n;
+}
+
+EngineResult runMapfuse(const TsdfBenchOptions& o) {
+  EngineResult r;
+  r.name = "mapfuse";
+  mapping::TsdfMapper mapper(o.tsdf);
+  forEachFrame(o, "mapfuse tsdf", [&](const Frame& f) {
+    const auto t0 = std::chrono::steady_clock::now();
+    mapper.integrate(f, *f.T_world_camera_gt);
+    r.integrate_ms.add(msSince(t0));
+  });
+  const auto t0 = std::chrono::steady_clock::now();
+  mapping::TriangleMesh mesh = mapper.extractMesh();
+  r.extract_ms = msSince(t0);
+  r.vertices = mesh.vertices.points.size();
+  r.triangles = mesh.triangles.size();
+  r.memory_bytes = mapper.stats().memory_bytes;
+  r.peak_rss_bytes = peakRssBytes();
+  if (!o.mesh_path.empty()) mapping::writeMeshPly(mesh, o.mesh_path);
+  r.mesh_vertices = std::move(mesh.vertices.points);
+  return r;
+}
+
+#if defined(MAPFUSE_HAVE_OPEN3D_TSDF)
+EngineResult runOpen3d(const TsdfBenchOptions& o) {
+  EngineResult r;
+  r.name = "open3d";
+  bench::Open3dTsdf volume(o.tsdf.voxel_size_m, o.tsdf.truncation_m, o.tsdf.max_depth_m, 1);
+  forEachFrame(o, "open3d tsdf", [&](const Frame& f) {
+    // Open3D ignores depth nearer than its own limit only through depth_trunc (far); zero the
+    // near readings so both engines see the same pixels.
+    DepthImage depth = f.depth;
+    const float z_min = static_cast<float>(o.tsdf.min_depth_m);
+    for (std::size_t i = 0; i < depth.pixelCount(); ++i)
+      if (depth.data()[i] < z_min) depth.data()[i] = 0.0f;
+    const auto& K = f.intrinsics;
+    r.integrate_ms.add(volume.integrate(f.color.data(), depth.data(), K.width, K.height, K.fx, K.fy,
+                                        K.cx, K.cy, f.T_world_camera_gt->matrix()));
+  });
+  std::vector<std::array<std::uint32_t, 3>> triangles;
+  r.extract_ms = volume.extractMesh(r.mesh_vertices, triangles);
+  r.vertices = r.mesh_vertices.size();
+  r.triangles = triangles.size();
+  r.peak_rss_bytes = peakRssBytes();
+  return r;
+}
+#endif
+
+std::string fixed(double v, int digits) {
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "%.*f", digits, v);
+  return buf;
+}
+
+void runTsdfBench(const TsdfBenchOptions& o) {
+  if (const std::string bad = o.tsdf.validate(); !bad.empty())
+    throw ConfigError("bench tsdf: " + bad);
+  std::vector<EngineResult> results;
+  for (const auto& e : o.engines) {
+    if (e == "mapfuse") {
+      results.push_back(runMapfuse(o));
+    } else if (e == "open3d") {
+#if defined(MAPFUSE_HAVE_OPEN3D_TSDF)
+      results.push_back(runOpen3d(o));
+#else
+      if (!o.json) std::cerr << "open3d: not built (Open3D not found), skipped\n";
+#endif
+    } else {
+      throw ConfigError("bench tsdf: unknown engine '" + e + "'; valid engines: mapfuse, open3d");
+    }
+  }
+  nlohmann::json j;
+  j["sequence"] = o.sequence;
+  j["voxel_size_m"] = o.tsdf.voxel_size_m;
+  j["truncation_m"] = o.tsdf.truncation_m;
+  j["max_depth_m"] = o.tsdf.max_depth_m;
+  j["threads"] = 1;
+  std::ostringstream t;
+  t << "TSDF integration, " << o.sequence << ", voxel " << o.tsdf.voxel_size_m << " m, truncation "
+    << o.tsdf.truncation_m << " m, depth <= " << o.tsdf.max_depth_m << " m, 1 thread\n"
+    << "  engine    frames  median ms  mean ms  p95 ms  mesh ms   vertices  triangles  peak RSS "
+       "MiB\n";
+  for (const auto& r : results) {
+    const double mean =
+        r.integrate_ms.count() ? r.integrate_ms.total() / r.integrate_ms.count() : 0;
+    j["engines"][r.name] = {
+        {"frames", r.integrate_ms.count()},  {"integrate_median_ms", r.integrate_ms.median()},
+        {"integrate_mean_ms", mean},         {"integrate_p95_ms", r.integrate_ms.percentile(95)},
+        {"extract_mesh_ms", r.extract_ms},   {"vertices", r.vertices},
+        {"triangles", r.triangles},          {"map_memory_bytes", r.memory_bytes},
+        {"peak_rss_bytes", r.peak_rss_bytes}};
+    char line[256];
+    std::snprintf(line, sizeof(line),
+                  "  %-8s  %6zu  %9.2f  %7.2f  %6.2f  %7.0f  %9zu  %9zu  %8.0f\n", r.name.c_str(),
+                  r.integrate_ms.count(), r.integrate_ms.median(), mean,
+                  r.integrate_ms.percentile(95), r.extract_ms, r.vertices, r.triangles,
+                  r.peak_rss_bytes / 1048576.0);
+    t << line;
+  }
+  if (results.size() == 2 && results[0].integrate_ms.median() > 0) {
+    const double ratio = results[1].integrate_ms.median() / results[0].integrate_ms.median();
+    const double mesh_ratio =
+        results[0].extract_ms > 0 ? results[1].extract_ms / results[0].extract_ms : 0;
+    j["ratio_integrate_median"] = ratio;
+    j["ratio_extract_mesh"] = mesh_ratio;
+    t << "  " << results[1].name << " / " << results[0].name << ": integration x" << fixed(ratio, 2)
+      << ", mesh extraction x" << fixed(mesh_ratio, 2) << " (above 1: " << results[0].name
+      << " is faster)\n";
+    if (o.compare && !results[0].mesh_vertices.empty() && !results[1].mesh_vertices.empty()) {
+      const auto q = mapping::evaluateMapPoints(results[0].mesh_vertices, results[1].mesh_vertices,
+                                                o.tsdf.voxel_size_m);
+      j["mesh_agreement"] = {{"median_m", q.accuracy_median_m},
+                             {"p90_m", q.accuracy_p90_m},
+                             {"completeness", q.completeness},
+                             {"threshold_m", q.threshold_m}};
+      t << "  mesh agreement (" << results[0].name << " vertices -> " << results[1].name
+        << "): median " << fixed(q.accuracy_median_m * 1000, 2) << " mm, p90 "
+        << fixed(q.accuracy_p90_m * 1000, 2) << " mm, " << results[1].name << " covered "
+        << fixed(100 * q.completeness, 1) << " % within one voxel\n";
+    }
+  }
+  if (o.json)
+    std::cout << j.dump(2) << "\n";
+  else
+    std::cout << t.str();
+}
+
+}  // namespace
+
+void add_bench_tsdf(CLI::App& bench, Context& /*ctx*/) {
+  auto* cmd = bench.add_subcommand(
+      "tsdf", "TSDF integration and meshing: mapfuse vs Open3D ScalableTSDFVolume on 7-Scenes");
+  auto o = std::make_shared<TsdfBenchOptions>();
+  if (const char* data = std::getenv("MAPFUSE_DATA"); data && *data)
+    o->sequence = std::string(data) + "/7scenes-redkitchen";
+  cmd->add_option("--sequence", o->sequence,
+                  "7-Scenes folder (frame-XXXXXX.{color.jpg,depth.png,pose.txt}); default "
+                  "$MAPFUSE_DATA/7scenes-redkitchen")
+      ->required(o->sequence.empty());
+  cmd->add_option("--first", o->first, "First frame number")->capture_default_str();
+  cmd->add_option("--last", o->last, "Last frame number (-1: the last)")->capture_default_str();
+  cmd->add_option("--stride", o->stride, "Every n-th frame")->capture_default_str();
+  cmd->add_option("--voxel", o->tsdf.voxel_size_m, "Voxel size, m")->capture_default_str();
+  cmd->add_option("--truncation", o->tsdf.truncation_m, "Truncation distance, m")
+      ->capture_default_str();
+  cmd->add_option("--max-depth", o->tsdf.max_depth_m, "Farthest depth used, m")
+      ->capture_default_str();
+  cmd->add_option("--engines", o->engines, "mapfuse, open3d")->delimiter(',');
+  cmd->add_option("--mesh", o->mesh_path, "Write mapfuse's mesh to this PLY");
+  cmd->add_flag("!--no-compare", o->compare, "Do not score mapfuse's mesh against Open3D's");
+  cmd->add_flag("--json", o->json, "Print one JSON object on stdout instead of the table");
+  cmd->callback([o] { runTsdfBench(*o); });
+}
+
+}  // namespace mapfuse::cli
