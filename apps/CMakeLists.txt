@@ -95,3 +95,6 @@ foreach(m detection fusion net)  # commands of these modules (train-detector, ev
     target_link_libraries(mapfuse PRIVATE mapfuse::${m})
   endif()
 endforeach()
+if(TARGET mapfuse_bench_open3d_tsdf)  # `mapfuse bench tsdf`: Open3D ScalableTSDFVolume engine
+  target_link_libraries(mapfuse PRIVATE mapfuse_bench_open3d_tsdf)
+endif()
