@@ -14,6 +14,8 @@
 #include <memory>
 #include <sstream>
 
+#include <time.h>
+
 #include <nlohmann/json.hpp>
 
 #include "cli.hpp"
@@ -42,11 +44,18 @@ struct TsdfBenchOptions {
 
 struct EngineResult {
   std::string name;
-  TimingStats integrate_ms;
+  TimingStats integrate_ms;      ///< wall clock
+  TimingStats integrate_cpu_ms;  ///< process CPU time (fairer on a shared machine)
   double extract_ms = 0;
   std::size_t vertices = 0, triangles = 0, memory_bytes = 0, peak_rss_bytes = 0;
-  std::vector<Eigen::Vector3f> mesh_vertices;
+  mapping::TriangleMesh mesh;
 };
+
+double processCpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
 
 double msSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
@@ -81,7 +90,9 @@ EngineResult runMapfuse(const TsdfBenchOptions& o) {
   mapping::TsdfMapper mapper(o.tsdf);
   forEachFrame(o, "mapfuse tsdf", [&](const Frame& f) {
     const auto t0 = std::chrono::steady_clock::now();
+    const double c0 = processCpuMs();
     mapper.integrate(f, *f.T_world_camera_gt);
+    r.integrate_cpu_ms.add(processCpuMs() - c0);
     r.integrate_ms.add(msSince(t0));
   });
   const auto t0 = std::chrono::steady_clock::now();
@@ -92,7 +103,7 @@ EngineResult runMapfuse(const TsdfBenchOptions& o) {
   r.memory_bytes = mapper.stats().memory_bytes;
   r.peak_rss_bytes = peakRssBytes();
   if (!o.mesh_path.empty()) mapping::writeMeshPly(mesh, o.mesh_path);
-  r.mesh_vertices = std::move(mesh.vertices.points);
+  r.mesh = std::move(mesh);
   return r;
 }
 
@@ -109,13 +120,14 @@ EngineResult runOpen3d(const TsdfBenchOptions& o) {
     for (std::size_t i = 0; i < depth.pixelCount(); ++i)
       if (depth.data()[i] < z_min) depth.data()[i] = 0.0f;
     const auto& K = f.intrinsics;
-    r.integrate_ms.add(volume.integrate(f.color.data(), depth.data(), K.width, K.height, K.fx, K.fy,
-                                        K.cx, K.cy, f.T_world_camera_gt->matrix()));
+    const auto t = volume.integrate(f.color.data(), depth.data(), K.width, K.height, K.fx, K.fy,
+                                    K.cx, K.cy, f.T_world_camera_gt->matrix());
+    r.integrate_ms.add(t.wall_ms);
+    r.integrate_cpu_ms.add(t.cpu_ms);
   });
-  std::vector<std::array<std::uint32_t, 3>> triangles;
-  r.extract_ms = volume.extractMesh(r.mesh_vertices, triangles);
-  r.vertices = r.mesh_vertices.size();
-  r.triangles = triangles.size();
+  r.extract_ms = volume.extractMesh(r.mesh.vertices.points, r.mesh.triangles);
+  r.vertices = r.mesh.vertices.points.size();
+  r.triangles = r.mesh.triangles.size();
   r.peak_rss_bytes = peakRssBytes();
   return r;
 }
@@ -153,43 +165,56 @@ void runTsdfBench(const TsdfBenchOptions& o) {
   std::ostringstream t;
   t << "TSDF integration, " << o.sequence << ", voxel " << o.tsdf.voxel_size_m << " m, truncation "
     << o.tsdf.truncation_m << " m, depth <= " << o.tsdf.max_depth_m << " m, 1 thread\n"
-    << "  engine    frames  median ms  mean ms  p95 ms  mesh ms   vertices  triangles  peak RSS "
-       "MiB\n";
+    << "  engine    frames  median ms  cpu ms  mean ms  p95 ms  mesh ms   vertices  triangles  "
+       "peak RSS MiB\n";
   for (const auto& r : results) {
     const double mean =
         r.integrate_ms.count() ? r.integrate_ms.total() / r.integrate_ms.count() : 0;
-    j["engines"][r.name] = {
-        {"frames", r.integrate_ms.count()},  {"integrate_median_ms", r.integrate_ms.median()},
-        {"integrate_mean_ms", mean},         {"integrate_p95_ms", r.integrate_ms.percentile(95)},
-        {"extract_mesh_ms", r.extract_ms},   {"vertices", r.vertices},
-        {"triangles", r.triangles},          {"map_memory_bytes", r.memory_bytes},
-        {"peak_rss_bytes", r.peak_rss_bytes}};
+    j["engines"][r.name] = {{"frames", r.integrate_ms.count()},
+                            {"integrate_median_ms", r.integrate_ms.median()},
+                            {"integrate_cpu_median_ms", r.integrate_cpu_ms.median()},
+                            {"integrate_mean_ms", mean},
+                            {"integrate_p95_ms", r.integrate_ms.percentile(95)},
+                            {"extract_mesh_ms", r.extract_ms},
+                            {"vertices", r.vertices},
+                            {"triangles", r.triangles},
+                            {"map_memory_bytes", r.memory_bytes},
+                            {"peak_rss_bytes", r.peak_rss_bytes}};
     char line[256];
     std::snprintf(line, sizeof(line),
-                  "  %-8s  %6zu  %9.2f  %7.2f  %6.2f  %7.0f  %9zu  %9zu  %8.0f\n", r.name.c_str(),
-                  r.integrate_ms.count(), r.integrate_ms.median(), mean,
-                  r.integrate_ms.percentile(95), r.extract_ms, r.vertices, r.triangles,
-                  r.peak_rss_bytes / 1048576.0);
+                  "  %-8s  %6zu  %9.2f  %6.2f  %7.2f  %6.2f  %7.0f  %9zu  %9zu  %8.0f\n",
+                  r.name.c_str(), r.integrate_ms.count(), r.integrate_ms.median(),
+                  r.integrate_cpu_ms.median(), mean, r.integrate_ms.percentile(95), r.extract_ms,
+                  r.vertices, r.triangles, r.peak_rss_bytes / 1048576.0);
     t << line;
   }
   if (results.size() == 2 && results[0].integrate_ms.median() > 0) {
     const double ratio = results[1].integrate_ms.median() / results[0].integrate_ms.median();
+    const double cpu_ratio =
+        results[0].integrate_cpu_ms.median() > 0
+            ? results[1].integrate_cpu_ms.median() / results[0].integrate_cpu_ms.median()
+            : 0;
     const double mesh_ratio =
         results[0].extract_ms > 0 ? results[1].extract_ms / results[0].extract_ms : 0;
     j["ratio_integrate_median"] = ratio;
+    j["ratio_integrate_cpu_median"] = cpu_ratio;
     j["ratio_extract_mesh"] = mesh_ratio;
     t << "  " << results[1].name << " / " << results[0].name << ": integration x" << fixed(ratio, 2)
-      << ", mesh extraction x" << fixed(mesh_ratio, 2) << " (above 1: " << results[0].name
-      << " is faster)\n";
-    if (o.compare && !results[0].mesh_vertices.empty() && !results[1].mesh_vertices.empty()) {
-      const auto q = mapping::evaluateMapPoints(results[0].mesh_vertices, results[1].mesh_vertices,
-                                                o.tsdf.voxel_size_m);
+      << " (CPU time x" << fixed(cpu_ratio, 2) << "), mesh extraction x" << fixed(mesh_ratio, 2)
+      << " (above 1: " << results[0].name << " is faster)\n";
+    if (o.compare && !results[0].mesh.empty() && !results[1].mesh.empty()) {
+      // mapfuse's vertices against Open3D's surface (area samples at 4 per voxel face), so the
+      // two engines' lattices (Open3D samples voxel centres, mapfuse voxel corners) do not count.
+      mapping::MapQualityOptions q_opt;
+      q_opt.threshold_m = o.tsdf.voxel_size_m;
+      q_opt.reference_samples = std::min<std::size_t>(8000000, 4 * results[1].triangles);
+      const auto q = mapping::evaluateMap(results[0].mesh, results[1].mesh, q_opt);
       j["mesh_agreement"] = {{"median_m", q.accuracy_median_m},
                              {"p90_m", q.accuracy_p90_m},
                              {"completeness", q.completeness},
                              {"threshold_m", q.threshold_m}};
       t << "  mesh agreement (" << results[0].name << " vertices -> " << results[1].name
-        << "): median " << fixed(q.accuracy_median_m * 1000, 2) << " mm, p90 "
+        << " surface): median " << fixed(q.accuracy_median_m * 1000, 2) << " mm, p90 "
         << fixed(q.accuracy_p90_m * 1000, 2) << " mm, " << results[1].name << " covered "
         << fixed(100 * q.completeness, 1) << " % within one voxel\n";
     }

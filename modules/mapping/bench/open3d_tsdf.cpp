@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cstring>
+#include <ctime>
 
 #include <open3d/camera/PinholeCameraIntrinsic.h>
 #include <open3d/geometry/Image.h>
@@ -33,9 +34,17 @@ Open3dTsdf::Open3dTsdf(double voxel_m, double truncation_m, double max_depth_m, 
 }
 Open3dTsdf::~Open3dTsdf() = default;
 
-double Open3dTsdf::integrate(const std::uint8_t* rgb, const float* depth_m, int width, int height,
-                             double fx, double fy, double cx, double cy,
-                             const Eigen::Matrix4d& T_world_camera) {
+namespace {
+double processCpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
+}  // namespace
+
+Open3dTsdf::Timing Open3dTsdf::integrate(const std::uint8_t* rgb, const float* depth_m, int width,
+                                         int height, double fx, double fy, double cx, double cy,
+                                         const Eigen::Matrix4d& T_world_camera) {
   open3d::geometry::Image color, depth;
   color.Prepare(width, height, 3, 1);
   depth.Prepare(width, height, 1, 4);
@@ -47,8 +56,13 @@ double Open3dTsdf::integrate(const std::uint8_t* rgb, const float* depth_m, int 
   const open3d::camera::PinholeCameraIntrinsic K(width, height, fx, fy, cx, cy);
   const Eigen::Matrix4d extrinsic = T_world_camera.inverse();  // world -> camera
   const auto t0 = std::chrono::steady_clock::now();
+  const double c0 = processCpuMs();
   impl_->volume.Integrate(*rgbd, K, extrinsic);
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  Timing t;
+  t.cpu_ms = processCpuMs() - c0;
+  t.wall_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  return t;
 }
 
 double Open3dTsdf::extractMesh(std::vector<Eigen::Vector3f>& vertices,

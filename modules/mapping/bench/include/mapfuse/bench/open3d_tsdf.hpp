@@ -21,8 +21,11 @@ class Open3dTsdf {
   Open3dTsdf& operator=(const Open3dTsdf&) = delete;
 
   /// `rgb`: w*h*3 bytes; `depth_m`: w*h floats (0 invalid); T_world_camera camera-to-world.
-  /// Returns the milliseconds of Integrate() alone (image wrapping excluded).
-  double integrate(const std::uint8_t* rgb, const float* depth_m, int width, int height, double fx,
+  /// Milliseconds of Integrate() alone (image wrapping excluded): wall clock and process CPU.
+  struct Timing {
+    double wall_ms = 0, cpu_ms = 0;
+  };
+  Timing integrate(const std::uint8_t* rgb, const float* depth_m, int width, int height, double fx,
                    double fy, double cx, double cy, const Eigen::Matrix4d& T_world_camera);
   /// Marching cubes; returns the milliseconds it took.
   double extractMesh(std::vector<Eigen::Vector3f>& vertices,
