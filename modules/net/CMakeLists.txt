@@ -67,10 +67,11 @@ if(TARGET mapfuse_net_tests)
 endif()
 
 # Integration: `test/net/distributed.sh` starts `mapfuse serve` and agents on loopback ports
-# picked at run time (needs the program, so only when it is built).
-if(MAPFUSE_BUILD_TESTS AND TARGET mapfuse_pipeline)
+# picked at run time (needs the program, which needs the pipeline module; exit 77 = skipped).
+if(MAPFUSE_BUILD_TESTS AND "pipeline" IN_LIST MAPFUSE_MODULES)
   add_test(NAME net.distributed_script
     COMMAND ${PROJECT_SOURCE_DIR}/test/net/distributed.sh $<TARGET_FILE:mapfuse>
             ${PROJECT_SOURCE_DIR})
-  set_tests_properties(net.distributed_script PROPERTIES LABELS "net;integration" TIMEOUT 600)
+  set_tests_properties(net.distributed_script PROPERTIES LABELS "net;integration" TIMEOUT 900
+    SKIP_RETURN_CODE 77)
 endif()

@@ -230,10 +230,12 @@ void rvlDecode(const std::uint8_t* data, std::size_t size, std::uint16_t divisor
       const std::uint32_t z = r.get();
       const std::int32_t delta =
           static_cast<std::int32_t>(z >> 1) ^ -static_cast<std::int32_t>(z & 1u);
-      previous += delta;
-      const std::int64_t value = static_cast<std::int64_t>(previous) * divisor;
-      if (previous <= 0 || value > 65535)
+      // 64-bit: a corrupt delta (up to +-2^30) must not overflow before the range check.
+      const std::int64_t next = static_cast<std::int64_t>(previous) + delta;
+      const std::int64_t value = next * divisor;
+      if (next <= 0 || value > 65535)
         throw InputError("keyframe depth (rvl): corrupt data (value out of range)");
+      previous = static_cast<std::int32_t>(next);
       raw[i] = static_cast<std::uint16_t>(value);
     }
     if (zeros == 0 && valid == 0 && i < n)
@@ -878,19 +880,45 @@ std::vector<std::uint8_t> paletteRansEncode(const std::vector<std::uint16_t>& ra
       }
   }
 
+  // Division-free encoding (Giesen's rans_byte): x / f as a multiply by a rounded reciprocal
+  // and a shift, exact for all x < 2^31.
+  struct EncSymbol {
+    std::uint32_t x_max, rcp_freq, bias, cmpl_freq, rcp_shift;
+  };
+  std::vector<EncSymbol> enc(kRansContexts * 256u);
+  for (int c = 0; c < kRansContexts; ++c)
+    for (int sym = 0; sym < 256; ++sym) {
+      const std::uint32_t f = tables[c].freq[sym];
+      if (f == 0) continue;
+      EncSymbol& e = enc[c * 256u + sym];
+      e.x_max = ((kRansLow >> kRansScaleBits) << 8) * f;
+      e.cmpl_freq = kRansTotal - f;
+      if (f < 2) {
+        e.rcp_freq = ~0u;
+        e.rcp_shift = 0;
+        e.bias = tables[c].start[sym] + kRansTotal - 1;
+      } else {
+        std::uint32_t shift = 0;
+        while (f > (1u << shift)) ++shift;
+        e.rcp_freq = static_cast<std::uint32_t>(((1ull << (shift + 31)) + f - 1) / f);
+        e.rcp_shift = shift - 1;
+        e.bias = tables[c].start[sym];
+      }
+      e.rcp_shift += 32;
+    }
   // rANS codes last-in first-out: encode backwards into a buffer filled from its end.
   std::vector<std::uint8_t> stream(syms.symbol.size() * 2 + 16);
   std::uint8_t* p = stream.data() + stream.size();
   std::uint32_t x = kRansLow;
   for (std::size_t k = syms.symbol.size(); k-- > 0;) {
-    const RansTable& t = tables[syms.context[k]];
-    const std::uint32_t f = t.freq[syms.symbol[k]];
-    const std::uint32_t x_max = ((kRansLow >> kRansScaleBits) << 8) * f;
-    while (x >= x_max) {
+    const EncSymbol& e = enc[syms.context[k] * 256u + syms.symbol[k]];
+    while (x >= e.x_max) {
       *--p = static_cast<std::uint8_t>(x);
       x >>= 8;
     }
-    x = ((x / f) << kRansScaleBits) + (x % f) + t.start[syms.symbol[k]];
+    const auto q =
+        static_cast<std::uint32_t>((static_cast<std::uint64_t>(x) * e.rcp_freq) >> e.rcp_shift);
+    x += e.bias + q * e.cmpl_freq;
   }
   for (int b = 0; b < 4; ++b) {  // the final state, most significant byte first
     *--p = static_cast<std::uint8_t>(x);

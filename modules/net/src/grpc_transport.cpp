@@ -90,6 +90,23 @@ double msSince(std::chrono::steady_clock::time_point t) {
 
 }  // namespace
 
+std::map<int, std::string> parsePeers(const std::vector<std::string>& items) {
+  std::map<int, std::string> peers;
+  for (const auto& item : items) {
+    const auto eq = item.find('=');
+    int id = 0;
+    try {
+      id = eq == std::string::npos ? 0 : std::stoi(item.substr(0, eq));
+    } catch (const std::exception&) {
+      id = 0;
+    }
+    if (id <= 0 || eq + 1 >= item.size())
+      throw ConfigError("--peers: '" + item + "' is not ID=HOST:PORT");
+    peers[id] = item.substr(eq + 1);
+  }
+  return peers;
+}
+
 struct GrpcTransport::Impl {
   GrpcTransportOptions options;
   std::unique_ptr<PeerService> service;
@@ -335,6 +352,22 @@ UploadReport GrpcTransport::sendChunks(const std::vector<Chunk>& chunks) {
     }
     // Loop: the status call tells what is still missing (also after a clean finish).
   }
+}
+
+std::vector<int> GrpcTransport::robotsDone() {
+  auto& stub = impl_->mapServer();
+  pb::StatusRequest request;
+  pb::ServerStatus reply;
+  const auto status = withRetries(impl_->options.retry, "server status", [&] {
+    grpc::ClientContext ctx;
+    ctx.set_deadline(deadlineIn(impl_->options.retry.call_deadline_s));
+    return stub.Status(&ctx, request, &reply);
+  });
+  if (!status.ok()) throwStatus("server status", status);
+  std::set<int> done;
+  for (const auto& r : reply.robots())
+    if (r.complete()) done.insert(r.robot());
+  return {done.begin(), done.end()};
 }
 
 fusion::TrafficStats GrpcTransport::traffic() const {

@@ -1,5 +1,7 @@
 #include "mapfuse/net/map_server.hpp"
 
+#include <atomic>
+#include <csignal>
 #include <fstream>
 
 #include "convert.hpp"
@@ -64,6 +66,12 @@ class MapServer::Service final : public pb::MapServer::Service {
       } catch (const Error& e) {
         logger().error("store: {}", e.what());
         return grpc::Status(grpc::StatusCode::UNAVAILABLE, "store failure");
+      }
+      if (owner_.options_.crash_after_chunks > 0 && !r.duplicate &&
+          ++stored_chunks_ >= owner_.options_.crash_after_chunks) {
+        logger().warn("server: fault injection: SIGKILL after {} stored chunks",
+                      stored_chunks_.load());
+        ::raise(SIGKILL);
       }
       pb::ChunkAck ack;
       ack.set_seq(c.seq);
@@ -177,6 +185,7 @@ class MapServer::Service final : public pb::MapServer::Service {
   }
 
   MapServer& owner_;
+  std::atomic<int> stored_chunks_{0};
 };
 
 MapServer::MapServer(MapServerOptions options, FuseFunction fuse)

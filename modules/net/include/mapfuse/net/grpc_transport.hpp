@@ -49,6 +49,9 @@ struct UploadReport {
   std::vector<double> ack_latency_ms;  ///< per sent chunk: write → acknowledgement
 };
 
+/// "2=host:port" items (the agent's --peers) → {2: "host:port"}. Throws ConfigError.
+std::map<int, std::string> parsePeers(const std::vector<std::string>& items);
+
 class GrpcTransport : public fusion::Transport {
  public:
   explicit GrpcTransport(GrpcTransportOptions options);
@@ -71,6 +74,8 @@ class GrpcTransport : public fusion::Transport {
   /// Sends prepared chunks (splitUpload) and waits for every acknowledgement.
   UploadReport sendChunks(const std::vector<Chunk>& chunks);
   const UploadReport& lastUpload() const { return last_upload_; }
+  /// Robots whose upload the server holds completely (one Status call, with retries).
+  std::vector<int> robotsDone();
   /// Port of the RobotPeer service (after registerRobot), 0 without one.
   int peerPort() const;
   /// Stops the RobotPeer service (also done by the destructor).

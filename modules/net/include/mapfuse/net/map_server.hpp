@@ -26,6 +26,9 @@ struct MapServerOptions {
   TlsOptions tls;
   int expected_robots = 0;  ///< fuse when this many robots have complete uploads (0: on Fuse)
   UploadStore::Sync sync = UploadStore::Sync::kFull;
+  /// Fault injection for the crash tests: SIGKILL this process right after storing this many
+  /// chunks, before acknowledging the last one (0 = never).
+  int crash_after_chunks = 0;
 };
 
 /// Fuses the robots' uploads (robot ascending) and writes the outputs into the out dir; returns

@@ -1,0 +1,191 @@
+// `mapfuse bench codec --sequence DIR`: bytes per keyframe and encode/decode time of every depth
+// codec of the keyframe codec (DESIGN §6: "the codec is chosen for size and speed") and of the
+// JPEG/PNG colour options, on a 7-Scenes folder, next to the dataset's own PNG + JPEG files.
+// Times are thread CPU time (the machine is shared; wall time is printed too).
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <ctime>
+#include <filesystem>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "cli.hpp"
+#include "mapfuse/core/error.hpp"
+#include "mapfuse/io/image_io.hpp"
+#include "mapfuse/io/keyframe_codec.hpp"
+
+namespace mapfuse::cli {
+namespace {
+
+struct CodecBenchArgs {
+  std::string sequence;
+  int frames = 40;
+  int stride = 25;
+  double units_per_metre = 5000.0;  ///< what the pipeline uses (KeyframeCodecOptions default)
+  std::vector<int> jpeg_qualities{90, 80};
+  bool json = false;
+};
+
+double cpuMs() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return t.tv_sec * 1e3 + t.tv_nsec * 1e-6;
+}
+
+struct Row {
+  std::string kind, codec;
+  double bytes = 0, encode_ms = 0, decode_ms = 0, encode_wall_ms = 0, decode_wall_ms = 0;
+  bool lossless = true;
+};
+
+template <class Encode, class Decode>
+void measure(Row& row, int n, Encode&& encode, Decode&& decode) {
+  for (int i = 0; i < n; ++i) {
+    const auto w0 = std::chrono::steady_clock::now();
+    const double c0 = cpuMs();
+    const auto bytes = encode(i);
+    const double c1 = cpuMs();
+    const auto w1 = std::chrono::steady_clock::now();
+    row.lossless = decode(i, bytes) && row.lossless;
+    const double c2 = cpuMs();
+    const auto w2 = std::chrono::steady_clock::now();
+    row.bytes += static_cast<double>(bytes.size()) / n;
+    row.encode_ms += (c1 - c0) / n;
+    row.decode_ms += (c2 - c1) / n;
+    row.encode_wall_ms += std::chrono::duration<double, std::milli>(w1 - w0).count() / n;
+    row.decode_wall_ms += std::chrono::duration<double, std::milli>(w2 - w1).count() / n;
+  }
+}
+
+void run(const CodecBenchArgs& a) {
+  namespace fs = std::filesystem;
+  std::vector<DepthImage> depths;
+  std::vector<ColorImage> colors;
+  double dataset_bytes = 0;
+  for (int k = 0; k < a.frames; ++k) {
+    char name[64];
+    std::snprintf(name, sizeof(name), "frame-%06d", k * a.stride);
+    const fs::path depth_file = fs::path(a.sequence) / (std::string(name) + ".depth.png");
+    const fs::path color_file = fs::path(a.sequence) / (std::string(name) + ".color.jpg");
+    if (!fs::exists(depth_file)) break;
+    depths.push_back(io::readDepthImage(depth_file.string(), io::kMillimetreDepthUnitsPerMetre));
+    colors.push_back(io::readColorImage(color_file.string()));
+    dataset_bytes += static_cast<double>(fs::file_size(depth_file) + fs::file_size(color_file));
+  }
+  if (depths.empty())
+    throw IoError(a.sequence + ": no frame-000000.depth.png (a 7-Scenes folder?)");
+  const int n = static_cast<int>(depths.size());
+  dataset_bytes /= n;
+
+  std::vector<Row> rows;
+  for (const auto& codec : io::depthCodecs()) {
+    Row row{"depth", codec};
+    measure(
+        row, n, [&](int i) { return io::encodeDepth(depths[i], codec, a.units_per_metre); },
+        [&](int i, const std::vector<std::uint8_t>& b) {
+          const DepthImage d = io::decodeDepth(b.data(), b.size(), codec, depths[i].width(),
+                                               depths[i].height(), a.units_per_metre);
+          for (std::size_t p = 0; p < d.pixelCount(); ++p)
+            if (std::lround(d.data()[p] * a.units_per_metre) !=
+                std::lround(depths[i].data()[p] * a.units_per_metre))
+              return false;
+          return true;
+        });
+    rows.push_back(row);
+  }
+  // Colour through the keyframe codec itself (encodeKeyframe without depth).
+  std::vector<io::KeyframeCodecOptions> colour_options;
+  for (const int q : a.jpeg_qualities) {
+    io::KeyframeCodecOptions o;
+    o.jpeg_quality = q;
+    colour_options.push_back(o);
+  }
+  io::KeyframeCodecOptions png;
+  png.color_codec = "png";
+  colour_options.push_back(png);
+  for (const auto& o : colour_options) {
+    Row row{"colour", o.color_codec == "jpeg" ? "jpeg q" + std::to_string(o.jpeg_quality) : "png"};
+    row.lossless = o.color_codec == "png";
+    measure(
+        row, n,
+        [&](int i) {
+          Keyframe kf;
+          kf.frame.color = colors[i];
+          kf.frame.intrinsics =
+              Intrinsics{585, 585, 320, 240, colors[i].width(), colors[i].height()};
+          return io::encodeKeyframe(kf, o).color;
+        },
+        [&](int i, const std::vector<std::uint8_t>& b) {
+          io::EncodedKeyframe e;
+          e.intrinsics = Intrinsics{585, 585, 320, 240, colors[i].width(), colors[i].height()};
+          e.color_codec = o.color_codec;
+          e.color = b;
+          return !io::decodeKeyframe(e).frame.color.empty();
+        });
+    rows.push_back(row);
+  }
+
+  const io::KeyframeCodecOptions defaults;
+  const Row* default_depth = nullptr;
+  const Row* default_colour = nullptr;
+  for (const auto& r : rows) {
+    if (r.kind == "depth" && r.codec == defaults.depth_codec) default_depth = &r;
+    if (r.kind == "colour" && r.codec == "jpeg q" + std::to_string(defaults.jpeg_quality))
+      default_colour = &r;
+  }
+  if (a.json) {
+    nlohmann::json j;
+    j["frames"] = n;
+    j["dataset_bytes_per_frame"] = dataset_bytes;
+    for (const auto& r : rows)
+      j["rows"].push_back({{"kind", r.kind},
+                           {"codec", r.codec},
+                           {"bytes", r.bytes},
+                           {"encode_ms", r.encode_ms},
+                           {"decode_ms", r.decode_ms},
+                           {"encode_wall_ms", r.encode_wall_ms},
+                           {"decode_wall_ms", r.decode_wall_ms},
+                           {"lossless", r.lossless}});
+    std::cout << j.dump(2) << "\n";
+    return;
+  }
+  std::printf("%d frames of %s (every %d-th); thread CPU ms (wall ms)\n", n, a.sequence.c_str(),
+              a.stride);
+  std::printf("%-7s %-13s %10s %8s %16s %16s %s\n", "kind", "codec", "bytes", "vs png", "encode ms",
+              "decode ms", "lossless");
+  const double png_depth = rows.front().bytes;
+  for (const auto& r : rows)
+    std::printf("%-7s %-13s %10.0f %8.2f %7.2f (%6.2f) %7.2f (%6.2f) %s\n", r.kind.c_str(),
+                r.codec.c_str(), r.bytes, r.kind == "depth" ? r.bytes / png_depth : 0.0,
+                r.encode_ms, r.encode_wall_ms, r.decode_ms, r.decode_wall_ms,
+                r.lossless ? "yes" : "no");
+  std::printf("dataset's own PNG + JPEG: %.0f bytes per frame\n", dataset_bytes);
+  if (default_depth && default_colour)
+    std::printf("default keyframe (%s + %s): %.0f bytes, encode %.2f ms, decode %.2f ms\n",
+                default_depth->codec.c_str(), default_colour->codec.c_str(),
+                default_depth->bytes + default_colour->bytes + 160,
+                default_depth->encode_ms + default_colour->encode_ms,
+                default_depth->decode_ms + default_colour->decode_ms);
+}
+
+}  // namespace
+
+void add_bench_codec(CLI::App& bench, Context& /*ctx*/) {
+  auto o = std::make_shared<CodecBenchArgs>();
+  auto* cmd =
+      bench.add_subcommand("codec", "Keyframe codecs: bytes and encode/decode ms per frame");
+  cmd->add_option("--sequence", o->sequence, "7-Scenes folder (frame-XXXXXX.{depth.png,color.jpg})")
+      ->required();
+  cmd->add_option("--frames", o->frames, "Frames to measure");
+  cmd->add_option("--stride", o->stride, "Every K-th frame of the folder");
+  cmd->add_option("--units-per-metre", o->units_per_metre, "Depth quantisation of the codec");
+  cmd->add_option("--jpeg-quality", o->jpeg_qualities, "JPEG qualities to compare");
+  cmd->add_flag("--json", o->json, "JSON instead of a table");
+  cmd->callback([o] { run(*o); });
+}
+
+}  // namespace mapfuse::cli

@@ -1,0 +1,164 @@
+// `mapfuse agent PIPELINE.yaml --robot ID --server ADDR --listen ADDR --peers ID=ADDR,...
+//                [--state DIR] [--tls-ca F --tls-cert F --tls-key F | --insecure]`
+// One robot of a pipeline as its own process (docs/distributed.md): the same RobotRunner as the
+// embedded `mapfuse run`, talking to its peers and the server over gRPC. The upload is kept in the
+// state folder until the server has acknowledged all of it, so a restarted agent resumes without
+// duplicates. After its upload the agent keeps answering its peers until they have uploaded too.
+#include <algorithm>
+#include <chrono>
+#include <filesystem>
+#include <iostream>
+#include <set>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "cli.hpp"
+#include "mapfuse/core/config.hpp"
+#include "mapfuse/core/error.hpp"
+#include "mapfuse/core/log.hpp"
+#include "mapfuse/eval/report.hpp"
+#include "mapfuse/net/credentials.hpp"
+#include "mapfuse/net/grpc_transport.hpp"
+#include "mapfuse/pipeline/multi_robot.hpp"
+#include "mapfuse/pipeline/pipeline.hpp"
+
+namespace mapfuse::cli {
+namespace {
+
+/// --tls-ca/--tls-cert/--tls-key or --insecure (the same in `serve` and `agent`).
+void addTlsOptions(CLI::App* cmd, net::TlsOptions& tls) {
+  cmd->add_option("--tls-ca", tls.ca_file, "Deployment CA certificate (mapfuse certs)");
+  cmd->add_option("--tls-cert", tls.cert_file, "This process's certificate");
+  cmd->add_option("--tls-key", tls.key_file, "Its private key");
+  cmd->add_flag("--insecure", tls.insecure,
+                "No TLS and no authentication (trusted networks and tests only)");
+}
+
+void checkTls(const net::TlsOptions& tls) {
+  if (const std::string why = tls.validate(); !why.empty()) throw ConfigError(why);
+}
+
+struct AgentArgs {
+  std::string pipeline;
+  std::vector<std::string> overrides;
+  int robot = 0;
+  std::string server;
+  std::string listen = "0.0.0.0:0";
+  std::vector<std::string> peers;
+  std::string state;
+  std::string sim_dir;
+  net::TlsOptions tls;
+  double linger_s = 600.0;
+  bool progress = false;
+};
+
+/// A simulated robot (no grabber in the pipeline) reads the rendering of the pipeline's scene:
+/// `mapfuse simulate SCENE --out DIR` (or an earlier `mapfuse run`, in <out>/sim).
+void useSimulation(const Config& cfg, PipelineSpec& spec, const std::string& sim_dir) {
+  for (auto& r : spec.robots) {
+    if (!r.grabber.type.empty()) continue;
+    if (sim_dir.empty())
+      throw ConfigError("robot " + std::to_string(r.id) + " is simulated: give the rendering of " +
+                        spec.simulate.scene + " with --sim-dir (mapfuse simulate SCENE --out DIR)");
+    const auto folder = std::filesystem::path(sim_dir) / r.name;
+    if (!std::filesystem::is_directory(folder))
+      throw ConfigError(folder.string() + ": no rendering of " + r.name);
+    YAML::Node n;
+    n["type"] = "tum";
+    n["params"]["path"] = folder.string();
+    r.grabber = parseStageSpec(cfg, n, r.name + ".grabber");
+  }
+}
+
+/// Waits until every peer has a complete upload on the server (then nobody will ask us for
+/// keyframes any more), or `linger_s` passed.
+void waitForPeers(net::GrpcTransport& transport, const std::map<int, std::string>& peers,
+                  double linger_s) {
+  const auto until = std::chrono::steady_clock::now() +
+                     std::chrono::milliseconds(static_cast<long long>(linger_s * 1e3));
+  while (std::chrono::steady_clock::now() < until) {
+    std::set<int> done;
+    try {
+      for (const int r : transport.robotsDone()) done.insert(r);
+    } catch (const Error& e) {
+      logger().debug("status: {}", e.what());
+    }
+    bool all = true;
+    for (const auto& [id, address] : peers) all = all && done.count(id);
+    if (all) return;
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  }
+  logger().warn("agent: peers still running after {} s; leaving", linger_s);
+}
+
+void runAgent(const AgentArgs& a, Context& ctx) {
+  checkTls(a.tls);
+  const Config cfg = Config::load(a.pipeline, a.overrides);
+  PipelineSpec spec = parsePipeline(cfg, ctx.registry);
+  if (!spec.fusion.enabled())
+    throw ConfigError(a.pipeline + ": not a multi-robot pipeline (no fusion:)");
+  if (spec.simulate.enabled()) useSimulation(cfg, spec, a.sim_dir);
+
+  net::GrpcTransportOptions o;
+  o.robot = a.robot;
+  o.server_address = a.server;
+  o.listen_address = a.listen;
+  o.peers = net::parsePeers(a.peers);
+  o.tls = a.tls;
+  o.state_dir = a.state.empty() ? std::filesystem::path() : std::filesystem::path(a.state);
+  net::GrpcTransport transport(o);
+  // A previous run of this agent may have left an upload half-sent: finish it first.
+  if (transport.flushOutbox() > 0) logger().info("agent: resumed an upload from {}", a.state);
+
+  RobotRunner runner(cfg, ctx.registry, spec, a.robot, transport);
+  logger().info("robot {}: running (peers on {})", a.robot, transport.peerPort());
+  runner.run(a.progress);  // ends with the upload (finish())
+  const auto& up = transport.lastUpload();
+
+  nlohmann::json report = runner.report();
+  nlohmann::json bytes = nlohmann::json::object();
+  const auto traffic = transport.traffic();
+  if (auto it = traffic.by_robot.find(a.robot); it != traffic.by_robot.end())
+    for (const auto& [kind, c] : it->second)
+      bytes[kind] = {{"messages", c.messages}, {"bytes", c.bytes}};
+  report["bytes_sent"] = bytes;
+  report["upload"] = {{"upload_id", up.upload_id},
+                      {"chunks", up.chunks},
+                      {"chunks_sent", up.chunks_sent},
+                      {"streams", up.attempts}};
+  std::vector<double> lat = up.ack_latency_ms;
+  std::sort(lat.begin(), lat.end());
+  if (!lat.empty())
+    report["upload"]["ack_latency_ms"] = {
+        {"median", lat[lat.size() / 2]}, {"p95", lat[static_cast<std::size_t>(0.95 * lat.size())]}};
+  if (!a.state.empty())
+    eval::writeJsonAtomically((std::filesystem::path(a.state) / "agent_report.json").string(),
+                              report);
+  std::cout << "robot " << a.robot << ": uploaded " << up.upload_id << " (" << up.chunks
+            << " chunks, " << up.chunks_sent << " sent now)" << std::endl;
+  waitForPeers(transport, o.peers, a.linger_s);
+}
+
+}  // namespace
+
+void add_agent_command(CLI::App& app, Context& ctx) {
+  auto a = std::make_shared<AgentArgs>();
+  auto* cmd = app.add_subcommand("agent", "One robot of a pipeline as its own process (gRPC)");
+  cmd->add_option("pipeline", a->pipeline, "Pipeline YAML file")->required();
+  cmd->add_option("--set", a->overrides, "Override a value: key.path=value (repeatable)");
+  cmd->add_option("--robot", a->robot, "This robot's id")->required();
+  cmd->add_option("--server", a->server, "Server address HOST:PORT")->required();
+  cmd->add_option("--listen", a->listen, "Address of this robot's peer service")
+      ->capture_default_str();
+  cmd->add_option("--peers", a->peers, "Other robots: ID=HOST:PORT,...")->delimiter(',');
+  cmd->add_option("--state", a->state, "Folder for unsent data (resume after a restart)");
+  cmd->add_option("--sim-dir", a->sim_dir, "Rendering of the pipeline's simulate: scene");
+  addTlsOptions(cmd, a->tls);
+  cmd->add_option("--linger", a->linger_s, "After the upload, answer peers at most this long (s)")
+      ->capture_default_str();
+  cmd->add_flag("--progress", a->progress, "Progress bar");
+  cmd->callback([a, &ctx] { runAgent(*a, ctx); });
+}
+
+}  // namespace mapfuse::cli

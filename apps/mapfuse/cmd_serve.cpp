@@ -1,0 +1,184 @@
+// `mapfuse serve --listen ADDR --store DIR [--tls-ca F --tls-cert F --tls-key F | --insecure]
+//                [--robots N] [--pipeline P.yaml] [--out DIR]`
+// The server of the distributed runtime (docs/distributed.md): stores every chunk durably before
+// acknowledging it, reports what it holds after a restart, and runs the pipeline's fusion when N
+// robots have finished (or on a Fuse call), writing the same outputs as `mapfuse run`.
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <ctime>
+#include <filesystem>
+#include <iostream>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "cli.hpp"
+#include "mapfuse/core/config.hpp"
+#include "mapfuse/core/error.hpp"
+#include "mapfuse/core/log.hpp"
+#include "mapfuse/eval/report.hpp"
+#include "mapfuse/net/credentials.hpp"
+#include "mapfuse/net/map_server.hpp"
+#include "mapfuse/pipeline/multi_robot.hpp"
+#include "mapfuse/pipeline/pipeline.hpp"
+
+namespace mapfuse::cli {
+namespace {
+
+/// --tls-ca/--tls-cert/--tls-key or --insecure (the same in `serve` and `agent`).
+void addTlsOptions(CLI::App* cmd, net::TlsOptions& tls) {
+  cmd->add_option("--tls-ca", tls.ca_file, "Deployment CA certificate (mapfuse certs)");
+  cmd->add_option("--tls-cert", tls.cert_file, "This process's certificate");
+  cmd->add_option("--tls-key", tls.key_file, "Its private key");
+  cmd->add_flag("--insecure", tls.insecure,
+                "No TLS and no authentication (trusted networks and tests only)");
+}
+
+void checkTls(const net::TlsOptions& tls) {
+  if (const std::string why = tls.validate(); !why.empty()) throw ConfigError(why);
+}
+
+std::atomic<bool> g_stop{false};  // set by SIGINT / SIGTERM only
+extern "C" void onStopSignal(int) {
+  g_stop = true;
+}
+
+struct ServeArgs {
+  std::string listen = "0.0.0.0:50051";
+  std::string store;
+  net::TlsOptions tls;
+  int robots = 0;
+  std::string pipeline;
+  std::vector<std::string> overrides;
+  std::string out = "out";
+  std::string sync = "full";
+  bool exit_after_fuse = false;
+  int crash_after_chunks = 0;
+};
+
+/// Thread CPU time: the decode figure should not depend on how busy the machine is.
+double cpuMs() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) * 1e3 + static_cast<double>(t.tv_nsec) * 1e-6;
+}
+
+/// report.json's `network` section: what each robot's upload weighed, and the keyframe codec's
+/// decode time on this machine.
+nlohmann::json networkReport(const net::UploadStore& store,
+                             const std::vector<fusion::RobotUpload>& uploads) {
+  nlohmann::json robots = nlohmann::json::array();
+  std::size_t total = 0;
+  for (const auto& u : store.latestCompleteUploads()) {
+    double decode_ms = 0;
+    std::size_t keyframe_bytes = 0, n = 0;
+    std::string depth_codec, color_codec;
+    for (const auto& up : uploads) {
+      if (up.map.robot_id != u.robot) continue;
+      for (const auto& k : up.keyframes) {
+        const double t0 = cpuMs();
+        (void)io::decodeKeyframe(k);
+        decode_ms += cpuMs() - t0;
+        keyframe_bytes += k.bytes();
+        depth_codec = k.depth_codec;
+        color_codec = k.color_codec;
+        ++n;
+      }
+    }
+    total += u.bytes;
+    robots.push_back({{"robot", u.robot},
+                      {"upload_id", u.upload_id},
+                      {"upload_bytes", u.bytes},
+                      {"chunks", u.chunks},
+                      {"keyframes", u.keyframes},
+                      {"bytes_per_keyframe", n ? static_cast<double>(keyframe_bytes) / n : 0.0},
+                      {"depth_codec", depth_codec},
+                      {"color_codec", color_codec},
+                      {"decode_cpu_ms_per_keyframe", n ? decode_ms / n : 0.0}});
+  }
+  return {{"robots", robots}, {"upload_bytes_total", total}};
+}
+
+void serve(const ServeArgs& a, Context& ctx) {
+  checkTls(a.tls);
+  if (a.store.empty()) throw ConfigError("--store DIR is required");
+  net::MapServerOptions o;
+  o.listen_address = a.listen;
+  o.store_dir = a.store;
+  o.out_dir = a.out;
+  o.tls = a.tls;
+  o.expected_robots = a.robots;
+  o.crash_after_chunks = a.crash_after_chunks;
+  if (a.sync != "full" && a.sync != "normal") throw ConfigError("--sync: full or normal");
+  o.sync = a.sync == "full" ? net::UploadStore::Sync::kFull : net::UploadStore::Sync::kNormal;
+
+  std::unique_ptr<Config> cfg;
+  net::FuseFunction fuse;
+  const net::UploadStore* store = nullptr;
+  if (!a.pipeline.empty()) {
+    cfg = std::make_unique<Config>(Config::load(a.pipeline, a.overrides));
+    validatePipeline(*cfg, ctx.registry);  // bad YAML fails now, not after the uploads
+    fuse = [&](std::vector<fusion::RobotUpload> uploads) {
+      nlohmann::json network = networkReport(*store, uploads);
+      RunOptions run;
+      run.out_dir = a.out;
+      run.progress = false;
+      FusionOutputs f = fuseAndWrite(*cfg, ctx.registry, std::move(uploads), run);
+      nlohmann::json report = f.report;
+      report["network"] = network;
+      const std::string path = (std::filesystem::path(a.out) / "report.json").string();
+      f.outputs.push_back(path);
+      report["outputs"] = f.outputs;
+      eval::writeJsonAtomically(path, report);
+      return f.outputs;
+    };
+  }
+  net::MapServer server(o, fuse);
+  store = &server.store();
+  for (const auto& u : server.store().uploads())
+    std::cout << "holds robot " << u.robot << " upload " << u.upload_id << ": " << u.chunks << "/"
+              << u.total << " chunks, " << u.keyframes << " keyframes, " << u.bytes << " bytes"
+              << (u.complete ? " (complete)" : "") << "\n";
+  std::cout << "listening on port " << server.port() << std::endl;
+
+  std::signal(SIGINT, onStopSignal);
+  std::signal(SIGTERM, onStopSignal);
+  while (!g_stop) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    if (a.exit_after_fuse) {
+      const net::FuseOutcome f = server.lastFusion();
+      if (f.ok || !f.error.empty()) break;
+    }
+  }
+  server.shutdown();
+  const net::FuseOutcome f = server.lastFusion();
+  if (!f.error.empty()) {
+    logger().error("fusion failed: {}", f.error);
+    ctx.exit_code = 1;
+  }
+  for (const auto& out : f.outputs) std::cout << out << "\n";
+}
+
+}  // namespace
+
+void add_serve_command(CLI::App& app, Context& ctx) {
+  auto a = std::make_shared<ServeArgs>();
+  auto* cmd = app.add_subcommand("serve", "Server of the distributed runtime: store uploads, fuse");
+  cmd->add_option("--listen", a->listen, "Address to listen on (HOST:PORT; port 0 picks one)")
+      ->capture_default_str();
+  cmd->add_option("--store", a->store, "Folder of the durable store (SQLite)")->required();
+  addTlsOptions(cmd, a->tls);
+  cmd->add_option("--robots", a->robots, "Fuse when this many robots have finished (0: on Fuse)");
+  cmd->add_option("--pipeline", a->pipeline, "Pipeline YAML whose fusion: and outputs: to run");
+  cmd->add_option("--set", a->overrides, "Override a pipeline value: key.path=value");
+  cmd->add_option("--out,-o", a->out, "Output folder of the fusion")->capture_default_str();
+  cmd->add_option("--sync", a->sync, "SQLite synchronous mode: full (fsync per chunk) or normal")
+      ->capture_default_str();
+  cmd->add_flag("--exit-after-fuse", a->exit_after_fuse, "Exit once the fusion has run");
+  cmd->add_option("--crash-after-chunks", a->crash_after_chunks,
+                  "Fault injection for tests: SIGKILL itself after storing N chunks");
+  cmd->callback([a, &ctx] { serve(*a, ctx); });
+}
+
+}  // namespace mapfuse::cli

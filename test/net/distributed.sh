@@ -1,0 +1,113 @@
+#!/usr/bin/env bash
+# Distributed run on loopback (docs/distributed.md), used by the ctest net.distributed_script:
+#   distributed.sh MAPFUSE_BINARY SOURCE_DIR [PIPELINE]
+# 1. certificates for the server and robots 1, 2;
+# 2. `mapfuse serve` and two `mapfuse agent`s on ports picked free at run time, mutual TLS;
+#    the server SIGKILLs itself after storing a few chunks (fault injection) and is restarted on
+#    the same store; agent 2 is SIGKILLed while it runs and restarted on the same state folder;
+# 3. the fused outputs must match the embedded `mapfuse run` (trajectories within 1e-6 m, same map
+#    point count) and the store must hold no chunk twice.
+# Exit 77 (ctest: skipped) when the 7-Scenes data is absent.
+set -euo pipefail
+BIN=${1:?mapfuse binary}
+SRC=${2:?source dir}
+PIPELINE=${3:-$SRC/test/net/kitchen_two_robots_short.yaml}
+DATA=${MAPFUSE_DATA:-$SRC/../shared/data}
+if [[ ! -d $DATA/7scenes-redkitchen ]]; then
+  echo "SKIP: 7scenes-redkitchen not under $DATA (set MAPFUSE_DATA)"
+  exit 77
+fi
+export MAPFUSE_DATA=$DATA
+W=$(mktemp -d "${TMPDIR:-/tmp}/mapfuse-net-XXXXXX")
+PIDS=()
+cleanup() {
+  for p in "${PIDS[@]}"; do kill "$p" 2>/dev/null || true; done
+  wait 2>/dev/null || true
+  [[ ${KEEP:-0} == 1 ]] || rm -rf "$W"
+}
+trap cleanup EXIT
+log() { echo "[distributed.sh] $*"; }
+
+free_port() { python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); print(s.getsockname()[1])'; }
+PS=$(free_port); P1=$(free_port); P2=$(free_port)
+log "work dir $W, ports server $PS, robot1 $P1, robot2 $P2"
+
+"$BIN" certs --out "$W/certs" --robots 1,2 >/dev/null
+tls() { echo --tls-ca "$W/certs/ca.pem" --tls-cert "$W/certs/$1.pem" --tls-key "$W/certs/$1.key"; }
+
+start_server() {  # extra args
+  "$BIN" serve --listen "127.0.0.1:$PS" --store "$W/store" --robots 2 --pipeline "$PIPELINE" \
+    --out "$W/distributed" --exit-after-fuse $(tls server) "$@" >>"$W/server.log" 2>&1 &
+  SERVER=$!
+  PIDS+=("$SERVER")
+}
+start_agent() {  # robot, own port, peer id, peer port
+  "$BIN" agent "$PIPELINE" --robot "$1" --server "127.0.0.1:$PS" --listen "127.0.0.1:$2" \
+    --peers "$3=127.0.0.1:$4" --state "$W/state$1" $(tls "robot-$1") >>"$W/agent$1.log" 2>&1 &
+  eval "AGENT$1=$!"
+  PIDS+=("$!")
+}
+
+# The server dies (SIGKILL, by itself) after storing 3 chunks of the first upload.
+start_server --crash-after-chunks 3
+start_agent 1 "$P1" 2 "$P2"
+start_agent 2 "$P2" 1 "$P1"
+
+# Agent 2 is killed a few seconds into its run and restarted on the same state folder.
+sleep "${AGENT_KILL_AFTER_S:-8}"
+kill -9 "$AGENT2" 2>/dev/null && log "agent 2 killed (SIGKILL)"
+wait "$AGENT2" 2>/dev/null || true
+start_agent 2 "$P2" 1 "$P1"
+
+# Restart the server whenever it is gone, until it has fused.
+for _ in $(seq 1 600); do
+  if ! kill -0 "$SERVER" 2>/dev/null; then
+    if wait "$SERVER"; then break; fi
+    log "server exited ($(tail -n 1 "$W/server.log")); restarting on the same store"
+    start_server
+  fi
+  sleep 1
+done
+wait "$AGENT1" || { log "agent 1 failed"; tail -n 30 "$W/agent1.log"; exit 1; }
+wait "$AGENT2" || { log "agent 2 failed"; tail -n 30 "$W/agent2.log"; exit 1; }
+grep -q "refused\|error" "$W/server.log" && grep "refused\|error" "$W/server.log" | head -5 || true
+[[ -f $W/distributed/report.json ]] || { log "no fused report"; tail -n 30 "$W/server.log"; exit 1; }
+
+log "embedded run of the same pipeline"
+"$BIN" run "$PIPELINE" --out "$W/embedded" --no-progress >"$W/embedded.log" 2>&1
+
+python3 - "$W" <<'PY'
+import json, sqlite3, sys, glob, os
+w = sys.argv[1]
+db = sqlite3.connect(os.path.join(w, "store", "chunks.sqlite"))
+dup = db.execute("SELECT COUNT(*) FROM (SELECT 1 FROM chunks GROUP BY robot, upload, seq HAVING COUNT(*) > 1)").fetchone()[0]
+uploads = db.execute("SELECT robot, upload, COUNT(*), MAX(total) FROM chunks GROUP BY robot, upload").fetchall()
+print("[check] store uploads:", uploads, "duplicate rows:", dup)
+assert dup == 0, "duplicate chunks in the store"
+assert all(n == t for _, _, n, t in uploads), "incomplete upload"
+assert len({r for r, *_ in uploads}) == 2
+
+def traj(path):
+    rows = {}
+    for line in open(path):
+        if line.startswith("#") or not line.strip(): continue
+        v = [float(x) for x in line.split()]
+        rows[v[0]] = v[1:4]
+    return rows
+worst = 0.0
+for f in sorted(glob.glob(os.path.join(w, "embedded", "trajectory_*.txt"))):
+    a, b = traj(f), traj(os.path.join(w, "distributed", os.path.basename(f)))
+    assert a.keys() == b.keys(), f + ": different timestamps"
+    for t in a:
+        worst = max(worst, max(abs(x - y) for x, y in zip(a[t], b[t])))
+print("[check] largest trajectory difference embedded vs distributed: %.3g m" % worst)
+assert worst <= 1e-6, "trajectories differ"
+re, rd = (json.load(open(os.path.join(w, d, "report.json"))) for d in ("embedded", "distributed"))
+pe, pd = re["map"]["points"], rd["map"]["points"]
+print("[check] map points embedded %d, distributed %d" % (pe, pd))
+assert pe == pd, "map point counts differ"
+for r in rd["network"]["robots"]:
+    print("[check] robot %d: %d keyframes, %.0f bytes per keyframe, decode %.2f ms, upload %d bytes"
+          % (r["robot"], r["keyframes"], r["bytes_per_keyframe"], r["decode_cpu_ms_per_keyframe"], r["upload_bytes"]))
+PY
+log "OK"
