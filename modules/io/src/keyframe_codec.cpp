@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <memory>
 #include <string>
 
 #include <opencv2/core.hpp>
@@ -907,8 +908,12 @@ std::vector<std::uint8_t> paletteRansEncode(const std::vector<std::uint16_t>& ra
       e.rcp_shift += 32;
     }
   // rANS codes last-in first-out: encode backwards into a buffer filled from its end.
-  std::vector<std::uint8_t> stream(syms.symbol.size() * 2 + 16);
-  std::uint8_t* p = stream.data() + stream.size();
+  // Uninitialised on purpose: only the few tens of kB written are touched (a zero-filled buffer
+  // of the worst-case size cost more page faults than the coding itself).
+  const std::size_t capacity = syms.symbol.size() * 2 + 16;
+  const std::unique_ptr<std::uint8_t[]> stream(new std::uint8_t[capacity]);
+  std::uint8_t* const end = stream.get() + capacity;
+  std::uint8_t* p = end;
   std::uint32_t x = kRansLow;
   for (std::size_t k = syms.symbol.size(); k-- > 0;) {
     const EncSymbol& e = enc[syms.context[k] * 256u + syms.symbol[k]];
@@ -924,7 +929,7 @@ std::vector<std::uint8_t> paletteRansEncode(const std::vector<std::uint16_t>& ra
     *--p = static_cast<std::uint8_t>(x);
     x >>= 8;
   }
-  out.insert(out.end(), p, stream.data() + stream.size());
+  out.insert(out.end(), p, end);
   return out;
 }
 
