@@ -389,7 +389,8 @@ std::int32_t readPalette(ByteReader& in, std::vector<std::uint16_t>& palette,
   return static_cast<std::int32_t>(k);
 }
 
-std::vector<std::uint8_t> paletteBody(const std::vector<std::uint16_t>& raw, int width) {
+[[maybe_unused]] std::vector<std::uint8_t> paletteBody(const std::vector<std::uint16_t>& raw,
+                                                       int width) {
   std::vector<std::uint8_t> seen(65536, 0);
   std::uint32_t distinct = 0;
   for (const std::uint16_t v : raw)
