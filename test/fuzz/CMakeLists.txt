@@ -9,10 +9,19 @@ set(MAPFUSE_FUZZ_SECONDS 60 CACHE STRING "Seconds each fuzz target runs under ct
 set(MAPFUSE_FUZZ_TARGETS pipeline_yaml tum_trajectory tum_lists seven_scenes redwood_log g2o
   point_cloud image keyframe_codec)
 set(fuzz_deps_pipeline_yaml mapfuse::pipeline)
+# The server's upload chunks (protobuf), when the net module is configured.
+if(TARGET mapfuse_net)
+  list(APPEND MAPFUSE_FUZZ_TARGETS net_chunks)
+  set(fuzz_deps_net_chunks mapfuse::net)
+endif()
 
 # Seed corpora come from the test data at test time (never stored in the repository).
 add_executable(mapfuse_fuzz_seeds seeds.cpp)
 target_link_libraries(mapfuse_fuzz_seeds PRIVATE mapfuse::io)
+if(TARGET mapfuse_net)
+  target_link_libraries(mapfuse_fuzz_seeds PRIVATE mapfuse::net)
+  target_compile_definitions(mapfuse_fuzz_seeds PRIVATE MAPFUSE_FUZZ_HAVE_NET=1)
+endif()
 mapfuse_target_warnings(mapfuse_fuzz_seeds)
 set(fuzz_corpus ${CMAKE_CURRENT_BINARY_DIR}/corpus)
 if(DEFINED ENV{MAPFUSE_DATA})
@@ -44,7 +53,7 @@ foreach(t ${MAPFUSE_FUZZ_TARGETS})
     TIMEOUT 900)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/regressions/${t})
     add_test(NAME fuzz.${t}.regressions
-      COMMAND ${exe} ${CMAKE_CURRENT_SOURCE_DIR}/regressions/${t})
+      COMMAND ${exe} -runs=0 ${CMAKE_CURRENT_SOURCE_DIR}/regressions/${t})
     set_tests_properties(fuzz.${t}.regressions PROPERTIES LABELS fuzz)
   endif()
 endforeach()

@@ -19,6 +19,9 @@
 #include "mapfuse/io/point_cloud_io.hpp"
 #include "mapfuse/io/seven_scenes.hpp"
 #include "mapfuse/io/trajectory_io.hpp"
+#ifdef MAPFUSE_FUZZ_HAVE_NET
+#include "mapfuse/net/chunks.hpp"
+#endif
 
 namespace fs = std::filesystem;
 using namespace mapfuse;
@@ -208,6 +211,27 @@ int main(int argc, char** argv) {
     first.color_intrinsics = first.intrinsics;
     Corpus codec(out, "keyframe_codec");
     keyframeSeeds(codec, first);
+#ifdef MAPFUSE_FUZZ_HAVE_NET
+    // Upload chunks: a two-node map of robot 1 and one keyframe, as splitUpload makes them.
+    {
+      fusion::RobotUpload upload;
+      upload.map.robot_id = 1;
+      upload.map.name = "robot1";
+      PoseNode a, b;
+      a.id = {1, 0};
+      b.id = {1, 1};
+      b.T_world_node.translation() = Eigen::Vector3d(0.1, 0, 0);
+      upload.map.graph.addNode(a);
+      upload.map.graph.addNode(b);
+      Keyframe kf;
+      kf.robot_id = 1;
+      kf.frame = first;
+      upload.keyframes.push_back(io::encodeKeyframe(kf));
+      Corpus chunks(out, "net_chunks");
+      for (const auto& c : net::splitUpload(upload))
+        chunks.add(c.kind == net::ChunkKind::kMap ? '\0' : '\1', c.payload);
+    }
+#endif
 
     // Point clouds: ~300 kitchen points as binary and ASCII PLY, and PCD in each encoding.
     PointCloudRGB cloud;

@@ -9,7 +9,8 @@
 #
 #   test/scripts/hardening.sh [asan|fuzz]...     default: both
 #   env: JOBS (2), FUZZ_SECONDS (60), MAPFUSE_DATA (../shared/data beside the clone),
-#        HARDENING_MODULES (";"-separated MAPFUSE_MODULES for build-asan; default: all)
+#        HARDENING_MODULES (";"-separated MAPFUSE_MODULES for build-asan; default: all),
+#        HARDENING_FUZZ_MODULES (for build-fuzz; add "fusion;net" for the net_chunks target)
 set -uo pipefail
 root=$(cd "$(dirname "$0")/../.." && pwd)
 cd "$root"
@@ -70,10 +71,11 @@ run_fuzz() {
   local t0; t0=$(stamp)
   if [[ ! -f build-fuzz/CMakeCache.txt ]]; then
     # Only what the fuzz targets link: the pipeline and the modules below it.
+    local fuzz_modules=${HARDENING_FUZZ_MODULES:-core;io;registration;graph;mapping;render;eval;pipeline}
     cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=Release -DCMAKE_C_COMPILER=clang \
       -DCMAKE_CXX_COMPILER=clang++ -DMAPFUSE_FUZZ=ON -DMAPFUSE_WERROR=OFF \
       -DMAPFUSE_BUILD_BENCHMARKS=OFF \
-      -DMAPFUSE_MODULES="core;io;registration;graph;mapping;render;eval;pipeline" \
+      -DMAPFUSE_MODULES="$fuzz_modules" \
       >build-fuzz.log 2>&1 ||
       { record fuzz FAIL $(($(stamp) - t0)) "configure failed (build-fuzz.log)"; return; }
   fi
