@@ -25,8 +25,8 @@ build: configure
 
 demo: deps
 	@$(MAKE) --no-print-directory build
-	$(XVFB) $(BUILD)/bin/mapfuse run pipelines/replay_7scenes.yaml --out $(DEMO_OUT)
-	@echo "mapfuse demo: outputs in $(DEMO_OUT)/ (map.ply, trajectory_robot1.txt, top.png, perspective.png, report.json)"
+	$(XVFB) $(BUILD)/bin/mapfuse run pipelines/sim_rendezvous.yaml --out $(DEMO_OUT)
+	@echo "mapfuse demo: outputs in $(DEMO_OUT)/ (map.ply, map_robot1.ply, map_robot2.ply, trajectory_robot1.txt, trajectory_robot2.txt, graph_fused.g2o, top.png, perspective.png, report.json; the rendered scene in $(DEMO_OUT)/sim/)"
 
 test: deps
 	@$(MAKE) --no-print-directory build

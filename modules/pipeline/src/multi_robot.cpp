@@ -153,14 +153,27 @@ FusionOutputs fuseAndWrite(const Config& cfg, PluginRegistry& registry,
   std::vector<fusion::RobotMap> maps;
   std::map<int, std::string> names;
   {
+    // Decoding is per robot and independent: one thread per robot.
     ScopedTimer t(times["decode"]);
-    for (auto& u : uploads) {
-      fusion::RobotMap m = std::move(u.map);
-      m.keyframes.clear();
-      for (const auto& e : u.keyframes) m.keyframes.push_back(io::decodeKeyframe(e));
+    maps.resize(uploads.size());
+    std::vector<std::exception_ptr> errors(uploads.size());
+    std::vector<std::thread> threads;
+    for (std::size_t i = 0; i < uploads.size(); ++i)
+      threads.emplace_back([&, i] {
+        try {
+          fusion::RobotMap m = std::move(uploads[i].map);
+          m.keyframes.clear();
+          for (const auto& e : uploads[i].keyframes) m.keyframes.push_back(io::decodeKeyframe(e));
+          maps[i] = std::move(m);
+        } catch (...) {
+          errors[i] = std::current_exception();
+        }
+      });
+    for (auto& th : threads) th.join();
+    for (auto& e : errors)
+      if (e) std::rethrow_exception(e);
+    for (const auto& m : maps)
       names[m.robot_id] = m.name.empty() ? "robot" + std::to_string(m.robot_id) : m.name;
-      maps.push_back(std::move(m));
-    }
   }
   {
     const auto start = std::chrono::steady_clock::now();
@@ -206,24 +219,52 @@ FusionOutputs fuseAndWrite(const Config& cfg, PluginRegistry& registry,
   PointCloudRGB fused_map;
   nlohmann::json map_report = nlohmann::json::object();
   {
+    // The fused map and each robot's own map are independent: one thread each.
     ScopedTimer t(times["map"]);
+    const auto inMain = [&](int robot) {
+      return std::find(main_group.begin(), main_group.end(), robot) != main_group.end();
+    };
+    const auto integrate = [&](Mapper& mapper, const fusion::RobotMap& m) {
+      for (const Keyframe& kf : m.keyframes)
+        if (g.hasNode({m.robot_id, kf.index}) && !kf.frame.depth.empty())
+          mapper.integrate(kf.frame, g.node({m.robot_id, kf.index}).T_world_node);
+    };
     auto fused = registry.of<Mapper>().create(cfg, spec.mapper);
-    for (const auto& m : maps) {
-      const bool in_main =
-          std::find(main_group.begin(), main_group.end(), m.robot_id) != main_group.end();
-      auto alone = registry.of<Mapper>().create(cfg, spec.mapper);
-      for (const Keyframe& kf : m.keyframes) {
-        if (!g.hasNode({m.robot_id, kf.index}) || kf.frame.depth.empty()) continue;
-        const Eigen::Isometry3d& T = g.node({m.robot_id, kf.index}).T_world_node;
-        alone->integrate(kf.frame, T);
-        if (in_main) fused->integrate(kf.frame, T);
+    std::vector<std::unique_ptr<Mapper>> alone;
+    for (std::size_t i = 0; i < maps.size(); ++i)
+      alone.push_back(registry.of<Mapper>().create(cfg, spec.mapper));
+    std::vector<PointCloudRGB> clouds(maps.size());
+    std::vector<std::exception_ptr> errors(maps.size() + 1);
+    std::vector<std::thread> threads;
+    threads.emplace_back([&] {
+      try {
+        for (const auto& m : maps)
+          if (inMain(m.robot_id)) integrate(*fused, m);
+        fused_map = fused->extractPointCloud();
+      } catch (...) {
+        errors.back() = std::current_exception();
       }
-      const PointCloudRGB cloud = alone->extractPointCloud();
-      if (exporter) exporter->write(cloud, outPath("map_" + names[m.robot_id] + ".ply"));
-      map_report["points_" + names[m.robot_id]] = cloud.size();
+    });
+    for (std::size_t i = 0; i < maps.size(); ++i)
+      threads.emplace_back([&, i] {
+        try {
+          integrate(*alone[i], maps[i]);
+          clouds[i] = alone[i]->extractPointCloud();
+        } catch (...) {
+          errors[i] = std::current_exception();
+        }
+      });
+    for (auto& th : threads) th.join();
+    for (auto& e : errors)
+      if (e) std::rethrow_exception(e);
+    for (std::size_t i = 0; i < maps.size(); ++i) {
+      const std::string& name = names[maps[i].robot_id];
+      if (exporter) exporter->write(clouds[i], outPath("map_" + name + ".ply"));
+      map_report["points_" + name] = clouds[i].size();
     }
-    fused_map = fused->extractPointCloud();
     if (exporter) exporter->write(fused_map, outPath(spec.outputs.map_file));
+    for (const std::string& ext : fused->nativeFormats())  // map.ot, map.bt, map_mesh.ply
+      fused->exportNative(outPath(ext == ".ply" ? "map_mesh.ply" : "map" + ext));
     const MapStats st = fused->stats();
     map_report["type"] = spec.mapper.type;
     map_report["points"] = fused_map.size();

@@ -210,6 +210,8 @@ RunSummary runPipeline(const Config& cfg, PluginRegistry& registry, const RunOpt
   };
   const PointCloudRGB map = mapper->extractPointCloud();
   if (exporter) exporter->write(map, outPath(spec.outputs.map_file));
+  for (const std::string& ext : mapper->nativeFormats())  // map.ot, map.bt, map_mesh.ply
+    mapper->exportNative(outPath(ext == ".ply" ? "map_mesh.ply" : "map" + ext));
   std::vector<render::TrajectoryOverlay> overlays;
   for (std::size_t i = 0; i < robots.size(); ++i) {
     const RobotRun& robot = robots[i];

@@ -222,6 +222,8 @@ PipelineSpec parsePipeline(const Config& cfg, PluginRegistry& registry) {
       spec.robots[i].slam = parseSlamOverrides(cfg, robots[i]["slam"], spec.slam,
                                                "robots[" + std::to_string(i) + "].slam");
     }
+  for (auto& r : spec.robots)  // robots of the simulated scene have no YAML of their own
+    if (r.slam.graph.type.empty()) r.slam = spec.slam;
   if (root["detector"]) spec.detector = parseStageSpec(cfg, root["detector"], "detector");
   if (root["links"]) spec.links = root["links"];
   if (root["codec"]) spec.codec = root["codec"];

@@ -87,6 +87,7 @@ int appearanceMatches(const FeatureSet& query, const fusion::KeyframeSummary& s,
 
 std::string LinkExchangeParams::validate() const {
   if (detect_every < 1) return "detect_every must be >= 1";
+  if (!(mask_margin >= 0 && mask_margin <= 1)) return "mask_margin must be in 0..1";
   if (latest_keyframes < 1) return "latest_keyframes must be >= 1";
   if (own_keyframes < 0) return "own_keyframes must be >= 0 (0 = all)";
   if (request_interval_s < 0 || link_interval_s < 0) return "intervals must be >= 0";
@@ -210,11 +211,47 @@ bool RobotRunner::step() {
   }
 }
 
-void RobotRunner::processFrame(const Frame& frame) {
-  setProgress(frame.timestamp_s);
+void RobotRunner::processFrame(const Frame& input) {
+  setProgress(input.timestamp_s);
   ++frames_read_;
-  if (frame.T_world_camera_gt)
-    ground_truth_.push_back({frame.timestamp_s, *frame.T_world_camera_gt});
+  if (input.T_world_camera_gt)
+    ground_truth_.push_back({input.timestamp_s, *input.T_world_camera_gt});
+    // The detector runs first: its boxes mask the other robots out of what SLAM and the map see.
+#if MAPFUSE_HAVE_DETECTION
+  std::optional<DetectionResult> detected;
+  const bool run_detector =
+      detector_ && !peers_.empty() &&
+      (params_.mask_detections ||
+       (params_.detection && frames_read_ % static_cast<std::size_t>(params_.detect_every) == 0));
+  if (run_detector) {
+    detected = detector_->detect(input);
+    ++links_.detector_runs;
+    links_.times["detect"].add(detected->ms);
+  }
+  Frame masked;
+  const bool mask = detected && params_.mask_detections && !detected->detections.empty();
+  if (mask) {
+    masked = input;
+    const double sx = input.color.empty() ? 1.0 : double(input.depth.width()) / input.color.width();
+    const double sy =
+        input.color.empty() ? 1.0 : double(input.depth.height()) / input.color.height();
+    for (const Detection& d : detected->detections) {
+      const double mx = params_.mask_margin * d.width, my = params_.mask_margin * d.height;
+      const int u0 = std::max(0, static_cast<int>(std::floor((d.x - mx) * sx)));
+      const int v0 = std::max(0, static_cast<int>(std::floor((d.y - my) * sy)));
+      const int u1 =
+          std::min(masked.depth.width(), static_cast<int>(std::ceil((d.x + d.width + mx) * sx)));
+      const int v1 =
+          std::min(masked.depth.height(), static_cast<int>(std::ceil((d.y + d.height + my) * sy)));
+      for (int v = v0; v < v1; ++v)
+        for (int u = u0; u < u1; ++u) masked.depth.at(u, v) = 0.0f;
+    }
+    ++links_.masked_frames;
+  }
+  const Frame& frame = mask ? masked : input;
+#else
+  const Frame& frame = input;
+#endif
   const TrackResult t = slam_->addFrame(frame);
   if (!t.hasPose()) {
     ++skipped_[std::string(toString(t.status)) + ": " + t.reason];
@@ -228,15 +265,11 @@ void RobotRunner::processFrame(const Frame& frame) {
     new_keyframes.push_back(i);
   }
 #if MAPFUSE_HAVE_DETECTION
-  if (detector_ && params_.detection && t.hasPose() && !peers_.empty() &&
-      frames_read_ % static_cast<std::size_t>(params_.detect_every) == 0) {
-    const DetectionResult d = detector_->detect(frame);
-    ++links_.detector_runs;
-    links_.times["detect"].add(d.ms);
-    if (!d.detections.empty()) {
-      ++links_.detections;
-      onDetection(frame, d, t.T_world_camera);
-    }
+  if (detected && params_.detection && t.hasPose() &&
+      frames_read_ % static_cast<std::size_t>(params_.detect_every) == 0 &&
+      !detected->detections.empty()) {
+    ++links_.detections;
+    onDetection(frame, *detected, t.T_world_camera);
   }
 #endif
   if (params_.appearance && !peers_.empty())
@@ -324,6 +357,10 @@ void RobotRunner::onDetection(const Frame& frame, const DetectionResult& d,
     links_.times["request"].add(msSince(start));
     ++links_.requests;
     links_.keyframes_received += received.size();
+    if (received.empty()) {  // it had made none before t: ask again at the next detection
+      ps->last_request_s = -kInf;
+      continue;
+    }
     std::vector<std::int64_t> own;
     for (auto it = own_.rbegin(); it != own_.rend(); ++it) {
       own.push_back(it->first);
@@ -606,6 +643,7 @@ nlohmann::json RobotRunner::report() const {
                         {"rmse_m", a.rmse_m}});
   j["links"] = {{"detector_runs", links_.detector_runs},
                 {"frames_with_detection", links_.detections},
+                {"frames_masked", links_.masked_frames},
                 {"keyframe_requests", links_.requests},
                 {"keyframes_received", links_.keyframes_received},
                 {"summaries_received", links_.summaries_received},

@@ -46,13 +46,17 @@ class RefinerFrame;
 /// How a robot turns detections (paper §III.C) and appearance matches (beyond the paper) into
 /// link-nodes. YAML: the pipeline's `links:` section.
 struct LinkExchangeParams {
-  bool detection = true;     ///< request keyframes when the detector sees a robot
-  int detect_every = 1;      ///< run the detector on every n-th frame
-  int latest_keyframes = 3;  ///< N: how many of the detected robot's latest keyframes to ask for
+  bool detection = true;  ///< request keyframes when the detector sees a robot
+  int detect_every = 1;   ///< run the detector on every n-th frame
+  /// Other robots move: their pixels are removed (depth set invalid) before SLAM sees the frame,
+  /// so a robot driving ahead cannot drag the odometry along, and maps show no robots.
+  bool mask_detections = true;
+  double mask_margin = 0.15;  ///< the detection box grows by this fraction on every side
+  int latest_keyframes = 3;   ///< N: how many of the detected robot's latest keyframes to ask for
   /// The own keyframes the received ones are compared with, most recent first ("compares the
   /// received data with that at its own nodes until matching one of them"); 0 = all.
   int own_keyframes = 12;
-  double request_interval_s = 2.0;     ///< after asking a robot, wait this long before asking again
+  double request_interval_s = 1.0;     ///< after asking a robot, wait this long before asking again
   double min_detection_range_m = 0.5;  ///< detections closer or farther are ignored
   double max_detection_range_m = 4.5;
   /// A detection-triggered link must put the observed keyframe's camera within this distance of
@@ -75,6 +79,10 @@ struct LinkExchangeParams {
   void visit(V& v) {
     v.param("detection", detection, "", "Request keyframes when the detector sees a robot.");
     v.param("detect_every", detect_every, "frames", "Run the detector on every n-th frame.");
+    v.param("mask_detections", mask_detections, "",
+            "Remove detected robots' pixels (depth) before SLAM and mapping (they move).");
+    v.param("mask_margin", mask_margin, "",
+            "Grow each detection box by this fraction on every side before masking.");
     v.param("latest_keyframes", latest_keyframes, "keyframes",
             "N: the detected robot's latest keyframes to request (paper §III.C).");
     v.param("own_keyframes", own_keyframes, "keyframes",
@@ -125,8 +133,9 @@ struct LinkAttempt {
 /// Counters of one robot's link exchange.
 struct LinkStats {
   std::size_t detector_runs = 0;
-  std::size_t detections = 0;  ///< frames with at least one verified detection
-  std::size_t requests = 0;    ///< keyframe requests sent
+  std::size_t detections = 0;     ///< frames with at least one verified detection
+  std::size_t masked_frames = 0;  ///< frames whose detected robots were masked out
+  std::size_t requests = 0;       ///< keyframe requests sent
   std::size_t keyframes_received = 0;
   std::size_t summaries_received = 0;
   std::size_t registrations = 0;  ///< own/peer keyframe pairs registered

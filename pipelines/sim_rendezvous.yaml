@@ -1,0 +1,32 @@
+# The paper's experiment in the simulator (Chen et al., §III–IV): two robots map complementary
+# halves of a room and meet twice. Each runs its own RGB-D SLAM; when robot1 sees robot2 (Haar
+# cascade + grey-histogram check, paper §III.B) it asks robot2 for its latest keyframes, registers
+# them against its own, and adds a link-node (§III.C). The server fuses both graphs (eq. 1–5),
+# rejects inconsistent links, optimizes jointly and maps the keyframes at the fused poses (§III.D).
+# The scene is rendered into OUT/sim first (needs an X server: run under xvfb-run -a) and reused by
+# later runs; OUT/sim/scene_mesh.ply is the ground-truth geometry.
+#
+#   xvfb-run -a build/bin/mapfuse run pipelines/sim_rendezvous.yaml --out out/rendezvous
+name: sim_rendezvous
+simulate:
+  scene: ../resources/sim/two_robots_room.yaml
+poses: slam
+slam:
+  keypoints: {type: orb, params: {max_features: 600}}
+  refiner: {type: fast_gicp, params: {voxel_m: 0.03, pixel_stride: 3}}
+  graph: {type: keyframe_graph}
+  optimizer: {type: ceres}
+detector: {type: haar_histogram}
+links:
+  detection: true
+  appearance: false
+fusion:
+  fuser: {type: link_node}
+  optimizer: {type: ceres}
+mapper:
+  type: voxel
+  params:
+    leaf_size_m: 0.01
+outputs:
+  map: {type: ply, params: {binary: true}}
+  snapshots: [top, perspective]
