@@ -276,5 +276,30 @@ TEST(Cli, RenderWritesAPngOrExplainsXvfb) {
   EXPECT_NE(unset.exit_code, 0);
 }
 
+TEST(Cli, SimulatedRendezvousLinksByDetectionAndFuses) {
+  // The demo pipeline on its first meeting (240 frames per robot): render, SLAM per robot,
+  // robot1 detects robot2, link-node, fusion, maps, report.
+  if (std::getenv("DISPLAY") == nullptr) GTEST_SKIP() << "needs an X server (xvfb-run -a)";
+  TempDir dir;
+  const auto r =
+      runMapfuse("run " + pipelinePath("sim_rendezvous.yaml") +
+                 " --set simulate.frames=240 --no-progress --out " + (dir / "out").string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  for (const char* f : {"map.ply", "map_robot1.ply", "map_robot2.ply", "trajectory_robot1.txt",
+                        "trajectory_robot2.txt", "graph_fused.g2o", "top.png", "perspective.png",
+                        "sim/scene_mesh.ply"})
+    EXPECT_TRUE(fs::is_regular_file(dir / "out" / f)) << f;
+  std::ifstream in(dir / "out" / "report.json");
+  const auto report = nlohmann::json::parse(in);
+  ASSERT_TRUE(report["fusion"]["merged"].get<bool>()) << report["fusion"].dump(1);
+  EXPECT_GE(report["fusion"]["links_accepted"].get<int>(), 1);
+  const auto& acc = report["accuracy"]["group1"];
+  EXPECT_LT(acc["ate_joint"]["translation_m"]["rmse"].get<double>(), 0.03) << acc.dump(1);
+  const auto& err = acc["T_reference_robot"]["robot2"]["error"];
+  EXPECT_LT(err["translation_m"].get<double>(), 0.03) << err.dump();
+  EXPECT_LT(err["rotation_deg"].get<double>(), 1.0) << err.dump();
+  EXPECT_GT(report["robots"][1]["bytes_sent"]["keyframes"]["bytes"].get<double>(), 0.0);
+}
+
 }  // namespace
 }  // namespace mapfuse::test

@@ -10,6 +10,7 @@
 #include <sstream>
 #include <thread>
 
+#include "map_scene.hpp"
 #include "mapfuse/core/atomic_file.hpp"
 #include "mapfuse/core/error.hpp"
 #include "mapfuse/core/log.hpp"
@@ -217,6 +218,7 @@ FusionOutputs fuseAndWrite(const Config& cfg, PluginRegistry& registry,
     exporter = registry.of<Exporter>().create(cfg, spec.outputs.map);
   const std::vector<int> main_group = fr.groups.empty() ? std::vector<int>{} : fr.groups[0].robots;
   PointCloudRGB fused_map;
+  std::unique_ptr<Mapper> fused = registry.of<Mapper>().create(cfg, spec.mapper);
   nlohmann::json map_report = nlohmann::json::object();
   {
     // The fused map and each robot's own map are independent: one thread each.
@@ -229,7 +231,6 @@ FusionOutputs fuseAndWrite(const Config& cfg, PluginRegistry& registry,
         if (g.hasNode({m.robot_id, kf.index}) && !kf.frame.depth.empty())
           mapper.integrate(kf.frame, g.node({m.robot_id, kf.index}).T_world_node);
     };
-    auto fused = registry.of<Mapper>().create(cfg, spec.mapper);
     std::vector<std::unique_ptr<Mapper>> alone;
     for (std::size_t i = 0; i < maps.size(); ++i)
       alone.push_back(registry.of<Mapper>().create(cfg, spec.mapper));
@@ -356,7 +357,8 @@ FusionOutputs fuseAndWrite(const Config& cfg, PluginRegistry& registry,
     so.width_px = spec.outputs.snapshot_width;
     so.height_px = spec.outputs.snapshot_height;
     ScopedTimer t(times["snapshots"]);
-    render::renderSnapshot(fused_map, overlays, so, outPath(view + ".png"));
+    render::renderSnapshot(snapshotSceneOf(*fused, fused_map), overlays, so,
+                           outPath(view + ".png"));
   }
 
   nlohmann::json& report = out.report;

@@ -23,6 +23,7 @@
 #if MAPFUSE_HAVE_FUSION
 #include "mapfuse/pipeline/multi_robot.hpp"
 #endif
+#include "map_scene.hpp"
 #include "mapfuse/render/snapshot.hpp"
 
 namespace mapfuse {
@@ -248,7 +249,7 @@ RunSummary runPipeline(const Config& cfg, PluginRegistry& registry, const RunOpt
     so.view = render::parseView(view);
     so.width_px = spec.outputs.snapshot_width;
     so.height_px = spec.outputs.snapshot_height;
-    render::renderSnapshot(map, overlays, so, outPath(view + ".png"));
+    render::renderSnapshot(snapshotSceneOf(*mapper, map), overlays, so, outPath(view + ".png"));
   }
 
   // report.json: every figure a user would check.
