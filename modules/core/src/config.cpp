@@ -69,6 +69,9 @@ YAML::Node applyOverride(YAML::Node root, const std::string& assignment, const s
                           "' is not an index of the list at '" + path + "' in " + file);
       chain.push_back(cur[static_cast<std::size_t>(idx)]);
     } else {
+      // yaml-cpp throws its own BadSubscript on a scalar; say what is wrong instead.
+      if (!cur.IsMap() && !cur.IsNull())
+        throw ConfigError("--set '" + assignment + "': '" + path + "' goes through a scalar value");
       if (!cur[key]) cur[key] = YAML::Node(YAML::NodeType::Map);
       chain.push_back(cur[key]);
     }
