@@ -108,6 +108,8 @@ PointCloudRGB fromBlob(const pcl::PCLPointCloud2& blob, const std::string& path,
       pcl::getFieldIndex(blob, "rgb") >= 0 || pcl::getFieldIndex(blob, "rgba") >= 0;
   const bool has_normals = pcl::getFieldIndex(blob, "normal_x") >= 0;
   PointCloudRGB out;
+  // pcl::fromPCLPointCloud2 takes &cloud[0] of the converted cloud, undefined when it is empty.
+  if (static_cast<std::uint64_t>(blob.width) * blob.height == 0) return out;
   if (has_normals) {
     pcl::PointCloud<pcl::PointXYZRGBNormal> c;
     pcl::fromPCLPointCloud2(blob, c);
