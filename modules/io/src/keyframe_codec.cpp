@@ -1160,13 +1160,22 @@ std::vector<std::uint8_t> encodeDepth(const DepthImage& depth, const std::string
 DepthImage decodeDepth(const std::uint8_t* data, std::size_t size, const std::string& codec,
                        int width, int height, double units_per_metre) {
   if (!knownDepthCodec(codec)) throw InputError("unknown depth codec '" + codec + "'");
-  if (width <= 0 || height <= 0 || width > 16384 || height > 16384)
+  // Bounded before anything is allocated: a corrupt or hostile keyframe must not make us reserve
+  // gigabytes (fuzz finding keyframe_codec/huge-size-17s). 16 Mpixel is far above any RGB-D sensor.
+  constexpr long long kMaxDepthPixels = 1ll << 24;
+  if (width <= 0 || height <= 0 || static_cast<long long>(width) * height > kMaxDepthPixels)
     throw InputError("keyframe depth: bad size " + std::to_string(width) + "x" +
                      std::to_string(height));
   if (!(units_per_metre > 0.0))
     throw InputError("keyframe depth: units per metre must be positive");
   if (size == 0 || data == nullptr) throw InputError("keyframe depth: no data");
   if (codec != "png") {
+    // The container states its pixel count: check it, and that the data could plausibly hold
+    // that many pixels, before allocating the image.
+    if (size < kContainerHeader) throw InputError("keyframe depth (" + codec + "): truncated data");
+    if (getU32(data + 6) != static_cast<std::uint32_t>(width) * static_cast<std::uint32_t>(height))
+      throw InputError("keyframe depth (" + codec + "): " + std::to_string(getU32(data + 6)) +
+                       " pixels, expected " + std::to_string(width) + "x" + std::to_string(height));
     std::vector<std::uint16_t> raw(static_cast<std::size_t>(width) * height);
     decodeContainer(data, size, codec, width, raw);
     return dequantize(raw.data(), width, height, units_per_metre);
