@@ -1,13 +1,14 @@
-// `mapfuse bench detector --sequence DIR [--frames N]`: time per 640x480 frame of the
-// haar_histogram detector on one core (OpenCV's thread pool set to 1 thread for this command),
-// with and without the grey-histogram verification (their difference is the verification's cost),
-// and of the apriltag baseline when it is built. Thread CPU time and wall time; the machine may be
-// shared, so run it twice.
+// `mapfuse bench detector --sequence DIR [--frames N] [--variant 'NAME={type: T, params: {...}}']`:
+// time per 640x480 frame of detector stages on one core. OpenCV's thread pool is set to one thread
+// for the duration of this command only (restored afterwards), so the figures are one-core figures
+// whatever the machine. Default variants: haar_histogram at its defaults with and without the
+// grey-histogram verification (their difference is the verification's cost), and the apriltag
+// baseline when it is built. Thread CPU time and wall time; the machine may be shared, so run it
+// twice.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <ctime>
-#include <filesystem>
 #include <iostream>
 
 #include <nlohmann/json.hpp>
@@ -29,11 +30,45 @@ double cpuMs() {
   return t.tv_sec * 1e3 + t.tv_nsec * 1e-6;
 }
 
+/// OpenCV's pool at one thread while this object lives; the previous setting is restored.
+class OneOpenCvThread {
+ public:
+  OneOpenCvThread() : previous_(cv::getNumThreads()) { cv::setNumThreads(1); }
+  ~OneOpenCvThread() { cv::setNumThreads(previous_); }
+  OneOpenCvThread(const OneOpenCvThread&) = delete;
+  OneOpenCvThread& operator=(const OneOpenCvThread&) = delete;
+
+ private:
+  int previous_;
+};
+
 struct DetectorBenchArgs {
   std::string sequence;
   int frames = 200;
   bool json = false;
+  std::vector<std::string> variants;  ///< NAME=STAGE_YAML
 };
+
+struct Variant {
+  std::string name, stage_yaml;
+};
+
+std::vector<Variant> variantsOf(const DetectorBenchArgs& a, bool have_apriltag) {
+  std::vector<Variant> v;
+  for (const auto& s : a.variants) {
+    const auto eq = s.find('=');
+    if (eq == std::string::npos || eq == 0)
+      throw ConfigError("--variant '" + s + "': expected NAME={type: T, params: {...}}");
+    v.push_back({s.substr(0, eq), s.substr(eq + 1)});
+  }
+  if (!v.empty()) return v;
+  v.push_back({"haar_histogram (cascade + verification)",
+               "{type: haar_histogram, params: {verify_histogram: true}}"});
+  v.push_back({"haar_histogram (cascade only)",
+               "{type: haar_histogram, params: {verify_histogram: false}}"});
+  if (have_apriltag) v.push_back({"apriltag", "{type: apriltag}"});
+  return v;
+}
 
 }  // namespace
 
@@ -43,9 +78,12 @@ void add_bench_detector(CLI::App& bench, Context& ctx) {
   cmd->add_option("--sequence", a->sequence, "Simulated robot folder (associations.txt)")
       ->required();
   cmd->add_option("--frames", a->frames, "Frames timed (evenly spread over the sequence)");
+  cmd->add_option("--variant", a->variants,
+                  "NAME={type: T, params: {...}} detector stage to time (repeatable); default: "
+                  "haar_histogram with and without verification, apriltag");
   cmd->add_flag("--json", a->json, "Print one JSON object");
   cmd->callback([a, &ctx] {
-    cv::setNumThreads(1);  // one core, as the target says; this command only
+    const OneOpenCvThread one_core;  // the target is per frame on one core
     const auto files = detection::listSimFrames(a->sequence);
     if (files.empty()) throw InputError(a->sequence + ": no frames");
     std::vector<Frame> frames;
@@ -59,16 +97,13 @@ void add_bench_detector(CLI::App& bench, Context& ctx) {
       frames.push_back(std::move(fr));
     }
     auto& reg = ctx.registry.of<Detector>();
-    std::vector<std::pair<std::string, std::string>> variants{
-        {"haar_histogram (cascade + verification)", "{verify_histogram: true}"},
-        {"haar_histogram (cascade only)", "{verify_histogram: false}"}};
-    if (reg.has("apriltag")) variants.push_back({"apriltag", "{}"});
     nlohmann::json out = nlohmann::json::array();
-    for (const auto& [name, params] : variants) {
-      const Config cfg = Config::fromString(params, "<bench>");
-      const std::string type = name.rfind("apriltag", 0) == 0 ? "apriltag" : "haar_histogram";
-      auto det = reg.create(cfg, StageSpec{type, cfg.root(), cfg.root()});
+    double first_cpu = 0;
+    for (const auto& v : variantsOf(*a, reg.has("apriltag"))) {
+      const Config cfg = Config::fromString(v.stage_yaml, "<--variant " + v.name + ">");
+      auto det = reg.create(cfg, parseStageSpec(cfg, cfg.root(), "detector"));
       std::vector<double> cpu, wall;
+      std::size_t found = 0;
       for (int rep = 0; rep < 2; ++rep)  // first pass warms caches, second is timed
         for (const auto& f : frames) {
           const double c0 = cpuMs();
@@ -79,20 +114,27 @@ void add_bench_detector(CLI::App& bench, Context& ctx) {
             wall.push_back(
                 std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - w0)
                     .count());
+            found += r.detections.empty() ? 0 : 1;
           }
-          (void)r;
         }
       const double cm = detection::median(cpu), cp = detection::percentile(cpu, 0.95);
       const double wm = detection::median(wall), wp = detection::percentile(wall, 0.95);
-      out.push_back({{"detector", name},
+      if (out.empty()) first_cpu = cm;
+      out.push_back({{"detector", v.name},
+                     {"stage", v.stage_yaml},
                      {"frames", cpu.size()},
+                     {"frames_with_detection", found},
                      {"cpu_ms_median", cm},
                      {"cpu_ms_p95", cp},
                      {"wall_ms_median", wm},
-                     {"wall_ms_p95", wp}});
+                     {"wall_ms_p95", wp},
+                     {"cpu_ratio_to_first", first_cpu > 0 ? cm / first_cpu : 1.0}});
       if (!a->json)
-        std::printf("%-42s cpu %.2f ms median, %.2f ms p95 | wall %.2f / %.2f ms (%zu frames)\n",
-                    name.c_str(), cm, cp, wm, wp, cpu.size());
+        std::printf(
+            "%-42s cpu %6.2f ms median, %6.2f p95 | wall %6.2f / %6.2f | x%.2f of first | "
+            "%zu/%zu frames with a detection\n",
+            v.name.c_str(), cm, cp, wm, wp, first_cpu > 0 ? cm / first_cpu : 1.0, found,
+            cpu.size());
     }
     if (a->json) std::cout << out.dump(2) << "\n";
   });

@@ -33,6 +33,10 @@ std::string HaarHistogramParams::validate() const {
   if (max_height_px != 0 && max_height_px < min_height_px)
     return "max_height_px must be 0 or >= min_height_px";
   if (max_detections < 1) return "max_detections must be >= 1";
+  if (downscale != 1 && downscale != 2) return "downscale must be 1 or 2";
+  if (!(robot_height_m > 0)) return "robot_height_m must be > 0";
+  if (!(min_size_ratio > 0 && max_size_ratio > min_size_ratio))
+    return "need 0 < min_size_ratio < max_size_ratio";
   return depth.validate();
 }
 
@@ -78,24 +82,35 @@ DetectionResult HaarHistogramDetector::doDetect(const Frame& frame) const {
   cv::Mat g(grey.height(), grey.width(), CV_8UC1, grey.data());
   cv::cvtColor(rgb, g, cv::COLOR_RGB2GRAY);
 
+  // The cascade may run on a 2x reduced image: OpenCV's search at scale s of the full image is
+  // the search at s/2 of the reduced one, and at scales <= 2 OpenCV steps windows by 2 px, so the
+  // reduced image is searched on a 4 px grid of the full image there (docs/detection.md).
+  const int ds = p_.downscale;
+  cv::Mat search = g;
+  if (ds > 1) cv::resize(g, search, cv::Size(g.cols / ds, g.rows / ds), 0, 0, cv::INTER_AREA);
   const cv::Size win = impl_->window;
-  const auto widthFor = [&](int h) { return std::max(1, h * win.width / win.height); };
-  const cv::Size min_size(widthFor(p_.min_height_px), p_.min_height_px);
-  const cv::Size max_size =
-      p_.max_height_px > 0 ? cv::Size(widthFor(p_.max_height_px), p_.max_height_px) : cv::Size();
+  const auto sizeFor = [&](int full_height_px) {
+    const int h = std::max(win.height, full_height_px / ds);
+    return cv::Size(std::max(1, h * win.width / win.height), h);
+  };
+  const cv::Size min_size = sizeFor(p_.min_height_px);
+  const cv::Size max_size = p_.max_height_px > 0 ? sizeFor(p_.max_height_px) : cv::Size();
   std::vector<cv::Rect> boxes;
   std::vector<int> neighbours;
   {
     std::lock_guard<std::mutex> lock(impl_->mutex);
-    impl_->cascade.detectMultiScale(g, boxes, neighbours, p_.scale_factor, p_.min_neighbors, 0,
+    impl_->cascade.detectMultiScale(search, boxes, neighbours, p_.scale_factor, p_.min_neighbors, 0,
                                     min_size, max_size);
   }
+  if (ds > 1)
+    for (auto& b : boxes) b = cv::Rect(b.x * ds, b.y * ds, b.width * ds, b.height * ds);
   r.candidates = boxes.size();
 
   struct Scored {
     cv::Rect box;
     double similarity;
     int neighbours;
+    DepthPosition position;
   };
   std::vector<Scored> scored;
   const HistogramTemplate& t = impl_->histogram;
@@ -108,7 +123,19 @@ DetectionResult HaarHistogramDetector::doDetect(const Frame& frame) const {
       ++r.rejected;
       continue;
     }
-    scored.push_back({b, s, i < neighbours.size() ? neighbours[i] : 0});
+    Scored c{
+        b, s, i < neighbours.size() ? neighbours[i] : 0,
+        positionFromDepth(frame.depth, frame.intrinsics, b.x, b.y, b.width, b.height, p_.depth)};
+    if (p_.check_size && c.position.ok) {
+      // A robot robot_height_m tall whose centre is z away spans fy * H / z px (pinhole).
+      const double z = c.position.position_camera.z();
+      const double ratio = b.height * z / (frame.intrinsics.fy * p_.robot_height_m);
+      if (!(ratio >= p_.min_size_ratio && ratio <= p_.max_size_ratio)) {
+        ++r.rejected;
+        continue;
+      }
+    }
+    scored.push_back(std::move(c));
   }
   // Paper: the candidate with the largest similarity; without the check, the cascade's strongest.
   std::sort(scored.begin(), scored.end(), [&](const Scored& a, const Scored& b) {
@@ -123,12 +150,10 @@ DetectionResult HaarHistogramDetector::doDetect(const Frame& frame) const {
     d.width = s.box.width;
     d.height = s.box.height;
     d.score = s.similarity;
-    const DepthPosition pos =
-        positionFromDepth(frame.depth, frame.intrinsics, d.x, d.y, d.width, d.height, p_.depth);
-    if (pos.ok) {
+    if (s.position.ok) {
       d.has_position = true;
-      d.position_camera = pos.position_camera;
-      d.position_covariance = pos.covariance;
+      d.position_camera = s.position.position_camera;
+      d.position_covariance = s.position.covariance;
     }
     r.detections.push_back(d);
   }

@@ -33,6 +33,11 @@ struct HaarHistogramParams {
   HistogramMethod histogram_method = HistogramMethod::kCorrel;
   double min_similarity = 0.5;
   int max_detections = 1;
+  int downscale = 1;
+  bool check_size = false;
+  double robot_height_m = 0.47;
+  double min_size_ratio = 0.8;
+  double max_size_ratio = 1.8;
   DepthPositionParams depth;
 
   template <class V>
@@ -63,6 +68,19 @@ struct HaarHistogramParams {
             "suggested value per method).");
     v.param("max_detections", max_detections, "",
             "Detections kept per frame, best first (the paper keeps 1).");
+    v.param("downscale", downscale, "",
+            "Run the cascade on the grey image reduced by this factor (1 or 2; boxes are scaled "
+            "back); min/max_height_px stay in full-image pixels.");
+    v.param("check_size", check_size, "",
+            "Reject candidates whose box height disagrees with the height a robot has at the "
+            "depth measured in the box (needs depth; candidates without depth are kept).");
+    v.param("robot_height_m", robot_height_m, "m",
+            "Height of the robots looked for (simulator's TurtleBot-like model: 0.47 m).");
+    v.param("min_size_ratio", min_size_ratio, "",
+            "check_size: smallest accepted box height / (fy * robot_height_m / z).");
+    v.param("max_size_ratio", max_size_ratio, "",
+            "check_size: largest accepted box height / (fy * robot_height_m / z); the "
+            "cascade's boxes carry an 8 % margin, so a whole robot gives about 1.25.");
     v.param("depth_central_fraction", depth.central_fraction, "",
             "Share of the box width and height whose depths are used.");
     v.param("depth_surface_band_m", depth.surface_band_m, "m",
