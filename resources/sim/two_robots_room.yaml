@@ -1,7 +1,8 @@
 # Two TurtleBot-like robots map complementary halves of a 6 m x 4.5 m room (robot1 the north
 # half, y > 0; robot2 the south half) and meet twice, as in the paper's experiment (Chen et al.,
 # §IV): at the start robot1 follows robot2 east along the central aisle, 1.4 m behind and 0.5 m
-# to the side (both within the 4.5 m depth range of the east end), so robot1 sees robot2 while both cameras look at the same end of the room; then each
+# to the side (both within the 4.5 m depth range of the east end; every turn keeps at least
+# about 0.6 m to what the camera faces, above the Kinect's 0.5 m minimum), so robot1 sees robot2 while both cameras look at the same end of the room; then each
 # loops through its half, and at the end they come back into the aisle in the same order, robot2
 # again ahead of robot1. (Robots facing each other would see each other too, but not a common
 # view, and a link-node needs both: detection, then registration of the two robots' images.)
@@ -44,11 +45,11 @@ robots:
     color: [0.15, 0.15, 0.15]
     speed_mps: 0.45
     turn_radius_m: 0.35
-    path: [[-1.5, 0.25], [-0.2, 0.25], [0.5, 1.0], [2.1, 1.0], [2.1, 1.6], [-2.3, 1.6],
-           [-2.3, 0.9], [-1.5, 0.25], [0.2, 0.25]]
+    path: [[-1.5, 0.25], [-0.2, 0.25], [0.6, 0.8], [0.6, 1.3], [-2.0, 1.3], [-2.0, 0.8],
+           [-1.5, 0.25], [0.2, 0.25]]
   - name: robot2
     color: [0.75, 0.75, 0.78]
     speed_mps: 0.45
     turn_radius_m: 0.35
-    path: [[-0.1, -0.25], [1.0, -0.25], [2.2, -0.6], [2.2, -1.5], [-2.3, -1.5], [-2.3, -0.8],
-           [-0.9, -0.25], [1.0, -0.25]]
+    path: [[-0.1, -0.25], [1.0, -0.25], [1.9, -0.5], [1.9, -1.4], [-0.3, -1.4], [-0.3, -0.25],
+           [1.2, -0.25]]
