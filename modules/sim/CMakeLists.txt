@@ -19,7 +19,29 @@ mapfuse_add_module(NAME sim
   TESTS
     test/scene_test.cpp
     test/render_test.cpp
+    test/tag_test.cpp
   TEST_DEPS mapfuse::io mapfuse::render)
 
 # VTK's object factories (the OpenGL render window) are registered through autoinit.
 vtk_module_autoinit(TARGETS mapfuse_sim MODULES VTK::RenderingOpenGL2)
+
+# Robots with `tag: true` wear a tag36h11 AprilTag; its bitmap comes from libapriltag (Debian
+# libapriltag-dev). Without the library such scenes fail with a clear UnavailableError.
+# (Debian ships image_u8_create/destroy in the separate libapriltag-utils.)
+find_library(MAPFUSE_SIM_APRILTAG_LIBRARY NAMES apriltag)
+find_library(MAPFUSE_SIM_APRILTAG_UTILS_LIBRARY NAMES apriltag-utils)
+set(sim_apriltag_libs ${MAPFUSE_SIM_APRILTAG_LIBRARY})
+if(MAPFUSE_SIM_APRILTAG_UTILS_LIBRARY)
+  list(APPEND sim_apriltag_libs ${MAPFUSE_SIM_APRILTAG_UTILS_LIBRARY})
+endif()
+find_path(MAPFUSE_SIM_APRILTAG_INCLUDE_DIR NAMES apriltag/apriltag.h)
+if(MAPFUSE_SIM_APRILTAG_LIBRARY AND MAPFUSE_SIM_APRILTAG_INCLUDE_DIR)
+  target_include_directories(mapfuse_sim SYSTEM PRIVATE ${MAPFUSE_SIM_APRILTAG_INCLUDE_DIR})
+  target_link_libraries(mapfuse_sim PRIVATE ${sim_apriltag_libs})
+  target_compile_definitions(mapfuse_sim PRIVATE MAPFUSE_SIM_HAVE_APRILTAG=1)
+  if(TARGET mapfuse_sim_tests)
+    target_include_directories(mapfuse_sim_tests SYSTEM PRIVATE ${MAPFUSE_SIM_APRILTAG_INCLUDE_DIR})
+    target_link_libraries(mapfuse_sim_tests PRIVATE ${sim_apriltag_libs})
+    target_compile_definitions(mapfuse_sim_tests PRIVATE MAPFUSE_SIM_HAVE_APRILTAG=1)
+  endif()
+endif()

@@ -296,6 +296,17 @@ std::vector<Surface> buildRobotModel(const RobotParams& robot, std::uint64_t see
   kinect.mesh.addBox({0.0f, 0, 0.392f}, {0.04f, 0.06f, 0.02f}, 0.0, 1.0);
   kinect.mesh.addBox({0.03f, 0, 0.435f}, {0.065f, 0.28f, 0.07f}, 0.0, 1.0);
   out.push_back(std::move(kinect));
+  if (robot.tag) {
+    // Seen from behind (from -x, z up) the image's columns run along -y and its rows downwards;
+    // the quad's texture t grows along dv = +z with the image's first row at the top.
+    Surface tag = surface("robot tag", material(TextureKind::kPlain, {1, 1, 1}, mixSeed(seed, 5)));
+    tag.material.tag36h11_id = robot.id;
+    tag.material.specular = 0.0;
+    const float h = static_cast<float>(kTagPanelM) / 2;
+    tag.mesh.addQuad({static_cast<float>(kTagCentreXM), h, static_cast<float>(kTagCentreZM) - h},
+                     {0, -2 * h, 0}, {0, 0, 2 * h}, 0.0);
+    out.push_back(std::move(tag));
+  }
   return out;
 }
 

@@ -266,6 +266,7 @@ YAML::Node sceneToYaml(const Scene& s) {
   }
   for (const auto& r : s.robots) {
     YAML::Node n = flowParams(r.params);
+    if (!r.params.tag) n.remove("tag");  // scenes without tags are written as before
     YAML::Node path(YAML::NodeType::Sequence);
     for (const auto& w : r.waypoints) path.push_back(vectorNode({w.x(), w.y()}));
     path.SetStyle(YAML::EmitterStyle::Flow);

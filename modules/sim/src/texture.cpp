@@ -6,6 +6,13 @@
 #include <random>
 #include <vector>
 
+#ifdef MAPFUSE_SIM_HAVE_APRILTAG
+#include <apriltag/apriltag.h>
+#include <apriltag/tag36h11.h>
+#endif
+
+#include "mapfuse/core/error.hpp"
+
 namespace mapfuse::sim {
 namespace {
 
@@ -260,6 +267,33 @@ ColorImage poster(const ValueNoise& n, int size, std::mt19937_64& rng) {
 }
 
 }  // namespace
+
+ColorImage generateTagTexture(int tag_id, int size) {
+#ifdef MAPFUSE_SIM_HAVE_APRILTAG
+  apriltag_family_t* family = tag36h11_create();
+  if (tag_id < 0 || static_cast<std::uint32_t>(tag_id) >= family->ncodes) {
+    const std::uint32_t n = family->ncodes;
+    tag36h11_destroy(family);
+    throw InputError("tag: robot id " + std::to_string(tag_id) + " has no tag36h11 tag (0.." +
+                     std::to_string(n - 1) + ")");
+  }
+  image_u8_t* tag = apriltag_to_image(family, tag_id);
+  ColorImage img(size, size);
+  for (int v = 0; v < size; ++v)
+    for (int u = 0; u < size; ++u) {
+      const std::uint8_t g =
+          tag->buf[(v * tag->height / size) * tag->stride + u * tag->width / size];
+      for (int c = 0; c < 3; ++c) img.row(v)[3 * u + c] = g;
+    }
+  image_u8_destroy(tag);
+  tag36h11_destroy(family);
+  return img;
+#else
+  (void)size;
+  throw UnavailableError("tag: robot " + std::to_string(tag_id) +
+                         " wears an AprilTag, but this build has no libapriltag");
+#endif
+}
 
 std::uint64_t mixSeed(std::uint64_t seed, std::uint64_t a, std::uint64_t b) {
   return splitmix(splitmix(splitmix(seed) ^ a) ^ (b * 0x9E3779B97F4A7C15ull));

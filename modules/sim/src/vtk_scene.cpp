@@ -80,7 +80,9 @@ vtkSmartPointer<vtkActor> makeActor(const Surface& s) {
   auto actor = vtkSmartPointer<vtkActor>::New();
   actor->SetMapper(mapper);
   actor->SetTexture(
-      toTexture(generateTexture(s.material.texture, s.material.seed, s.material.tint, 512)));
+      toTexture(s.material.tag36h11_id >= 0
+                    ? generateTagTexture(s.material.tag36h11_id)
+                    : generateTexture(s.material.texture, s.material.seed, s.material.tint, 512)));
   vtkProperty* p = actor->GetProperty();
   p->SetColor(1.0, 1.0, 1.0);  // the tint is in the texture
   p->SetAmbient(s.material.ambient);

@@ -38,6 +38,7 @@ struct Material {
   std::array<double, 3> tint{0.8, 0.8, 0.8};
   std::uint64_t seed = 0;  ///< texture seed
   double ambient = 0.35, diffuse = 0.7, specular = 0.05;
+  int tag36h11_id = -1;  ///< >= 0: the texture is this AprilTag (tag36h11) instead of `texture`
 };
 
 struct Surface {
@@ -59,6 +60,15 @@ std::vector<Surface> buildRobotModel(const RobotParams& robot, std::uint64_t see
 /// Radius of the robot base and height of the model's top, metres.
 inline constexpr double kRobotRadiusM = 0.175;
 inline constexpr double kRobotHeightM = 0.47;
+
+/// The tag of a robot with `tag: true`: a vertical tag36h11 panel on the back (facing -x) just
+/// outside the plates, its centre at kTagCentreInBase in the base frame. The panel shows the
+/// whole 10x10-cell tag image (white border included); the black square AprilTag measures
+/// (kTagSizeM, the `tagsize` of apriltag's pose estimate) is 8 of those cells. The camera sits at
+/// 0.45 m looking level, so the top plate (0.38 m) is seen edge-on and cannot carry the tag.
+inline constexpr double kTagPanelM = 0.20;
+inline constexpr double kTagSizeM = kTagPanelM * 8.0 / 10.0;
+inline constexpr double kTagCentreXM = -0.177, kTagCentreZM = 0.24;
 
 /// Writes the union of `surfaces` as a binary PLY triangle mesh (vertex colour = material tint),
 /// atomically. Throws IoError.

@@ -176,6 +176,7 @@ struct RobotParams {
   double speed_mps = 0.3;
   double turn_radius_m = 0.35;
   double start_delay_s = 0.0;
+  bool tag = false;
 
   template <class V>
   void visit(V& v) {
@@ -186,6 +187,9 @@ struct RobotParams {
     v.param("speed_mps", speed_mps, "m/s", "Driving speed along the path.");
     v.param("turn_radius_m", turn_radius_m, "m", "Radius of the arcs that round the corners.");
     v.param("start_delay_s", start_delay_s, "s", "Time standing still before driving off.");
+    v.param("tag", tag, "",
+            "Wear an AprilTag tag36h11 with id = robot id on the back of the body (marker "
+            "baseline of the robot detector); off: the model is unchanged.");
   }
   std::string validate() const;
 };
