@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <vector>
@@ -12,10 +13,70 @@
 #include "mapfuse/core/atomic_file.hpp"
 #include "mapfuse/core/error.hpp"
 
+namespace mapfuse::io::detail {
+
+/// The size a PNG (IHDR) or JPEG (SOFn) states in its header, read without decoding (OpenCV 4.6
+/// has no header-only call). Also used by keyframe_codec.cpp, which declares it.
+struct EncodedSize {
+  enum Kind { kOther, kRead, kCorrupt } kind;  // not PNG/JPEG; size read; PNG/JPEG without one
+  std::uint32_t width = 0, height = 0;
+};
+EncodedSize encodedImageSize(const std::uint8_t* data, std::size_t size);
+
+}  // namespace mapfuse::io::detail
+
+namespace mapfuse::io::detail {
+
+EncodedSize encodedImageSize(const std::uint8_t* data, std::size_t size) {
+  const auto be16 = [&](std::size_t at) { return (data[at] << 8) | data[at + 1]; };
+  const auto be32 = [&](std::size_t at) {
+    return (std::uint32_t{data[at]} << 24) | (std::uint32_t{data[at + 1]} << 16) |
+           (std::uint32_t{data[at + 2]} << 8) | std::uint32_t{data[at + 3]};
+  };
+  static const std::uint8_t kPng[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+  if (size >= 8 && std::memcmp(data, kPng, 8) == 0) {
+    // The first chunk must be IHDR: length 13, "IHDR", width, height (big-endian).
+    if (size < 24 || std::memcmp(data + 12, "IHDR", 4) != 0) return {EncodedSize::kCorrupt};
+    return {EncodedSize::kRead, be32(16), be32(20)};
+  }
+  if (size >= 2 && data[0] == 0xFF && data[1] == 0xD8) {
+    // Walk the marker segments to the frame header (SOFn), as libjpeg does: bytes between
+    // segments are skipped up to the next 0xFF, fill bytes 0xFF are skipped.
+    std::size_t at = 2;
+    while (at < size) {
+      while (at < size && data[at] != 0xFF) ++at;
+      while (at < size && data[at] == 0xFF) ++at;
+      if (at >= size) break;
+      const std::uint8_t marker = data[at++];
+      if (marker == 0xD8 || marker == 0x01 || (marker >= 0xD0 && marker <= 0xD7)) continue;
+      if (marker == 0xD9 || marker == 0xDA) break;  // end of image or scan before a frame
+      if (at + 2 > size) break;
+      const std::size_t length = static_cast<std::size_t>(be16(at));
+      if (length < 2) break;
+      const bool sof =
+          marker >= 0xC0 && marker <= 0xCF && marker != 0xC4 && marker != 0xC8 && marker != 0xCC;
+      if (sof) {
+        if (length < 7 || at + 7 > size) break;
+        return {EncodedSize::kRead, static_cast<std::uint32_t>(be16(at + 5)),
+                static_cast<std::uint32_t>(be16(at + 3))};
+      }
+      at += length;
+    }
+    return {EncodedSize::kCorrupt};
+  }
+  return {EncodedSize::kOther};
+}
+
+}  // namespace mapfuse::io::detail
+
 namespace mapfuse::io {
 namespace {
 
 namespace fs = std::filesystem;
+
+/// 16 Mpixel: above any RGB-D camera (a 4096x3072 colour image is 12.6 Mpixel), and decoded in
+/// seconds even under sanitizers.
+constexpr long long kMaxImagePixels = 1ll << 24;
 
 std::string sizeText(int w, int h) {
   return std::to_string(w) + "x" + std::to_string(h);
@@ -32,9 +93,31 @@ void checkReadable(const std::string& path, const char* what) {
     throw IoError(std::string("cannot read ") + what + " '" + path + "': file is empty (0 bytes)");
 }
 
+/// Refuses a PNG or JPEG whose header states a size other than the expected one, or above
+/// kMaxImagePixels, before OpenCV allocates and decodes it: a 522-byte JPEG claiming 12096x14895
+/// pixels took 128 s and 1.3 GB in cv::imdecode (fuzz finding image/decode-bomb-128s).
+void checkHeaderSize(const std::vector<uchar>& bytes, ImageSize expected, const std::string& path,
+                     const char* what) {
+  const auto s = detail::encodedImageSize(bytes.data(), bytes.size());
+  if (s.kind == detail::EncodedSize::kOther) return;  // other formats: OpenCV's own limits
+  if (s.kind == detail::EncodedSize::kCorrupt)
+    throw IoError(std::string("cannot read ") + what + " '" + path +
+                  "': corrupt PNG/JPEG (no image header)");
+  const std::string size = std::to_string(s.width) + "x" + std::to_string(s.height);
+  if ((expected.width > 0 && s.width != static_cast<std::uint32_t>(expected.width)) ||
+      (expected.height > 0 && s.height != static_cast<std::uint32_t>(expected.height)))
+    throw IoError(std::string(what) + " '" + path + "' is " + size + " pixels, expected " +
+                  sizeText(expected.width, expected.height) + " (the intrinsics' image size)");
+  if (s.width == 0 || s.height == 0 ||
+      std::uint64_t{s.width} * s.height > static_cast<std::uint64_t>(kMaxImagePixels))
+    throw IoError(std::string("cannot read ") + what + " '" + path + "': its header claims " +
+                  size + " pixels (at most " + std::to_string(kMaxImagePixels) +
+                  " pixels are decoded)");
+}
+
 /// Reads the file into `bytes` (reusing its capacity) and decodes it into `out`.
-void decode(const std::string& path, int flags, const char* what, std::vector<uchar>& bytes,
-            cv::Mat& out) {
+void decode(const std::string& path, int flags, const char* what, ImageSize expected,
+            std::vector<uchar>& bytes, cv::Mat& out) {
   checkReadable(path, what);
   std::ifstream in(path, std::ios::binary | std::ios::ate);
   if (!in) throw IoError(std::string("cannot read ") + what + " '" + path + "': cannot open");
@@ -43,6 +126,7 @@ void decode(const std::string& path, int flags, const char* what, std::vector<uc
   bytes.resize(size);
   if (!in.read(reinterpret_cast<char*>(bytes.data()), static_cast<std::streamsize>(size)))
     throw IoError(std::string("cannot read ") + what + " '" + path + "': read failed");
+  checkHeaderSize(bytes, expected, path, what);
   // Not imdecode(bytes, flags, &out): decoding into a reused Mat leaves the previous image there
   // when it fails (OpenCV 4.6 ignores the failure), so a corrupt frame became a copy of the one
   // before it. A fresh Mat is empty on failure and measured no slower (6.2 ms per kitchen depth
@@ -117,7 +201,7 @@ DepthImage readDepthImage(const std::string& path, double units_per_metre, Image
 }
 
 ColorImage ImageDecoder::readColor(const std::string& path, ImageSize expected) {
-  decode(path, cv::IMREAD_UNCHANGED, "colour image", scratch_->bytes, scratch_->color);
+  decode(path, cv::IMREAD_UNCHANGED, "colour image", expected, scratch_->bytes, scratch_->color);
   const cv::Mat& m = scratch_->color;
   if (m.depth() != CV_8U)
     throw IoError("colour image '" + path + "' has " + depthName(m.depth()) +
@@ -150,7 +234,7 @@ DepthImage ImageDecoder::readDepth(const std::string& path, double units_per_met
                                    ImageSize expected) {
   if (!(units_per_metre > 0))
     throw InputError("depth scale for '" + path + "' must be > 0 units per metre");
-  decode(path, cv::IMREAD_UNCHANGED, "depth image", scratch_->bytes, scratch_->depth);
+  decode(path, cv::IMREAD_UNCHANGED, "depth image", expected, scratch_->bytes, scratch_->depth);
   const cv::Mat& m = scratch_->depth;
   if (m.depth() != CV_16U)
     throw IoError("depth image '" + path + "' has " + depthName(m.depth()) +

@@ -2,6 +2,8 @@
 
 #include <filesystem>
 #include <fstream>
+#include <iterator>
+#include <string>
 
 #include <gtest/gtest.h>
 
@@ -140,6 +142,55 @@ TEST(ImageIo, ReusedDecoderRejectsACorruptFileAfterAGoodOne) {
   writeColorImage(ColorImage(8, 8), good_color);
   EXPECT_EQ(decoder.readColor(good_color).width(), 8);
   EXPECT_NE(ioErrorOf([&] { decoder.readColor(bad); }).find("corrupt"), std::string::npos);
+}
+
+/// Returns the file's bytes with the size its header states replaced: the JPEG frame header
+/// (SOF0, height then width) or the PNG IHDR (width then height). Nothing else changes, so the
+/// data behind the header is far too short for the claimed size, as in a decompression bomb.
+void claimSize(const std::string& path, std::uint32_t width, std::uint32_t height) {
+  std::string b;
+  {
+    std::ifstream in(path, std::ios::binary);
+    b.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
+  const auto put = [&](std::size_t at, std::uint32_t v, int bytes) {
+    for (int i = 0; i < bytes; ++i) b[at + i] = static_cast<char>(v >> (8 * (bytes - 1 - i)));
+  };
+  if (b.compare(1, 3, "PNG") == 0) {
+    put(16, width, 4);
+    put(20, height, 4);
+  } else {
+    const auto sof = b.find("\xff\xc0");
+    ASSERT_NE(sof, std::string::npos);
+    put(sof + 5, height, 2);
+    put(sof + 7, width, 2);
+  }
+  std::ofstream(path, std::ios::binary | std::ios::trunc) << b;
+}
+
+TEST(ImageIo, HeaderClaimingAHugeImageIsRefusedBeforeDecoding) {
+  // Fuzz finding image/decode-bomb-128s: a 522-byte JPEG claiming 12096x14895 pixels took 128 s
+  // and 1.3 GB inside cv::imdecode. 4097x4097 is just above the 16 Mpixel limit and decodes in
+  // about a second without the check.
+  test::TempDir tmp;
+  const auto jpeg = (tmp / "bomb.jpg").string();
+  writeColorImage(ColorImage(16, 8), jpeg);
+  claimSize(jpeg, 4097, 4097);
+  auto msg = ioErrorOf([&] { readColorImage(jpeg); });
+  EXPECT_NE(msg.find(jpeg + "': its header claims 4097x4097 pixels"), std::string::npos) << msg;
+  // With an expected size, any other claimed size is refused (also without decoding).
+  claimSize(jpeg, 12096, 14895);
+  msg = ioErrorOf([&] { readColorImage(jpeg, {640, 480}); });
+  EXPECT_NE(msg.find(jpeg + "' is 12096x14895 pixels, expected 640x480"), std::string::npos) << msg;
+
+  const auto png = (tmp / "bomb.png").string();
+  writeDepthPng(DepthImage(4, 3, 1.0f), png, 1000);
+  claimSize(png, 100000, 100000);
+  msg = ioErrorOf([&] { readDepthImage(png, 1000); });
+  EXPECT_NE(msg.find(png + "': its header claims 100000x100000 pixels"), std::string::npos) << msg;
+  // The header check leaves real images alone.
+  writeColorImage(ColorImage(16, 8), jpeg);
+  EXPECT_EQ(readColorImage(jpeg, {16, 8}).width(), 16);
 }
 
 }  // namespace
