@@ -14,6 +14,8 @@ set(detection_tests
 
 # The marker baseline needs libapriltag (Debian libapriltag-dev); without it the plugin is left out.
 find_library(MAPFUSE_APRILTAG_LIBRARY NAMES apriltag)
+# Debian ships image_u8_create/destroy (used by the test's tag bitmap) in libapriltag-utils.
+find_library(MAPFUSE_APRILTAG_UTILS_LIBRARY NAMES apriltag-utils)
 find_path(MAPFUSE_APRILTAG_INCLUDE_DIR NAMES apriltag/apriltag.h)
 set(detection_have_apriltag FALSE)
 if(MAPFUSE_APRILTAG_LIBRARY AND MAPFUSE_APRILTAG_INCLUDE_DIR
@@ -45,6 +47,10 @@ if(detection_have_apriltag)
   target_compile_definitions(mapfuse_detection PRIVATE MAPFUSE_HAVE_APRILTAG=1)
   if(TARGET mapfuse_detection_tests)
     target_compile_definitions(mapfuse_detection_tests PRIVATE MAPFUSE_HAVE_APRILTAG=1)
+    target_include_directories(mapfuse_detection_tests SYSTEM PRIVATE ${MAPFUSE_APRILTAG_INCLUDE_DIR})
     target_link_libraries(mapfuse_detection_tests PRIVATE ${MAPFUSE_APRILTAG_LIBRARY})
+    if(MAPFUSE_APRILTAG_UTILS_LIBRARY)
+      target_link_libraries(mapfuse_detection_tests PRIVATE ${MAPFUSE_APRILTAG_UTILS_LIBRARY})
+    endif()
   endif()
 endif()
