@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <filesystem>
+#include <fstream>
 
 #include <pcl/PCLPointCloud2.h>
 #include <pcl/common/io.h>
@@ -134,6 +135,48 @@ PointCloudRGB fromBlob(const pcl::PCLPointCloud2& blob, const std::string& path,
   return out;
 }
 
+/// pcl::PCDReader trusts the sizes a PCD header and a binary_compressed body announce and
+/// allocates them before reading: refuse sizes the file cannot hold. A 4 kB binary_compressed PCD
+/// that announced 4 GB of uncompressed data made PCL malloc 4 GB (fuzz finding
+/// point_cloud/pcd-compressed-4gb); a binary or ASCII header can announce as many points.
+void checkPcdBody(const std::string& path, const pcl::PCLPointCloud2& header, int data_type,
+                  unsigned int data_idx) {
+  const std::uintmax_t file_size = fs::file_size(path);
+  const std::uintmax_t body = file_size > data_idx ? file_size - data_idx : 0;
+  const std::uintmax_t points = std::uintmax_t{header.width} * header.height;
+  const std::uintmax_t step = header.point_step;
+  const auto refuse = [&](const std::string& why) {
+    throw IoError("cannot read PCD '" + path + "': the header announces " + std::to_string(points) +
+                  " points of " + std::to_string(step) + " bytes, but " + why);
+  };
+  if (step == 0) refuse("a point of 0 bytes is not a point");
+  if (data_type == 0) {  // ASCII: each value takes at least one character and one separator
+    std::uintmax_t values = 0;
+    for (const auto& f : header.fields) values += f.count;
+    if (values == 0 || points > (body + 1) / (2 * values))
+      refuse("the file holds only " + std::to_string(body) + " bytes of ASCII data");
+  } else if (data_type == 1) {
+    if (points > body / step) refuse("the file is truncated (" + std::to_string(body) + " bytes)");
+  } else if (data_type == 2) {
+    // The body starts with the compressed and the uncompressed size (uint32, as PCL writes them).
+    std::uint32_t sizes[2] = {0, 0};
+    std::ifstream in(path, std::ios::binary);
+    if (body < sizeof sizes || !in.seekg(data_idx) ||
+        !in.read(reinterpret_cast<char*>(sizes), sizeof sizes))
+      refuse("the compressed data has no size header");
+    const std::uintmax_t compressed = sizes[0], uncompressed = sizes[1];
+    if (compressed > body - sizeof sizes)
+      refuse("its data claims " + std::to_string(compressed) + " compressed bytes, more than the " +
+             std::to_string(body - sizeof sizes) + " the file holds");
+    if (uncompressed != points * step)
+      refuse("its data claims " + std::to_string(uncompressed) + " uncompressed bytes");
+    // LZF expands by at most 88 times (a 3-byte back reference copies 264 bytes).
+    if (uncompressed > 88 * compressed + 8)
+      refuse(std::to_string(compressed) + " compressed bytes cannot hold " +
+             std::to_string(uncompressed) + " bytes");
+  }
+}
+
 template <class Load>
 PointCloudRGB load(const std::string& path, const char* format, Load&& loader) {
   checkReadable(path, format);
@@ -200,10 +243,7 @@ PointCloudRGB readPcd(const std::string& path) {
     if (r.readHeader(p, header, origin, orientation, version, data_type, data_idx) < 0 ||
         header.fields.empty())
       throw IoError("cannot read PCD '" + p + "': no valid PCD header (FIELDS, SIZE, TYPE, DATA)");
-    const std::uintmax_t points = std::uintmax_t{header.width} * header.height;
-    if (data_type == 1 && data_idx + points * header.point_step > fs::file_size(p))
-      throw IoError("cannot read PCD '" + p + "': truncated, the header announces " +
-                    std::to_string(points) + " points");
+    checkPcdBody(p, header, data_type, data_idx);
     return r.read(p, blob);
   });
 }

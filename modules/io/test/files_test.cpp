@@ -1,4 +1,5 @@
 // Round trips and bad inputs of the file writers: TUM trajectories, PLY / PCD clouds, exporters.
+#include <cstring>
 #include <filesystem>
 #include <random>
 
@@ -173,6 +174,62 @@ TEST(PointCloudIo, BadInputsNameTheFileAndLeaveNothing) {
   EXPECT_THROW(writePly(PointCloudRGB{}, (tmp / "none.ply").string()), InputError);
   EXPECT_THROW(writePcd(randomCloud(5, false), (tmp / "no/such/dir.pcd").string()), IoError);
   EXPECT_EQ(filesIn(tmp.path()), before);
+}
+
+/// `text` with its first `from` replaced by `to`.
+std::string replaced(std::string text, const std::string& from, const std::string& to) {
+  const auto at = text.find(from);
+  EXPECT_NE(at, std::string::npos) << from;
+  if (at != std::string::npos) text.replace(at, from.size(), to);
+  return text;
+}
+
+TEST(PointCloudIo, PcdSizesTheFileCannotHoldAreRefusedBeforePclAllocates) {
+  // Fuzz finding point_cloud/pcd-compressed-4gb: pcl::PCDReader allocated the uncompressed size a
+  // binary_compressed body announced (4 GB) before decompressing. The sizes here are small
+  // enough for PCL to allocate them harmlessly when the check is missing.
+  test::TempDir tmp;
+  const auto path = (tmp / "c.pcd").string();
+  writePcd(randomCloud(100, false), path, PcdEncoding::kBinaryCompressed);
+  const std::string good = readFile(path);
+  const std::string data = "DATA binary_compressed\n";
+  const std::size_t body = good.find(data) + data.size();
+  ASSERT_LT(body + 8, good.size());
+  const auto withSizes = [&](std::string text, std::uint32_t compressed,
+                             std::uint32_t uncompressed) {
+    std::memcpy(&text[body], &compressed, 4);
+    std::memcpy(&text[body + 4], &uncompressed, 4);
+    return text;
+  };
+  std::uint32_t compressed = 0;
+  std::memcpy(&compressed, &good[body], 4);
+  const std::uint32_t point_step = 16;  // x y z rgb
+  const std::pair<std::string, std::string> cases[] = {
+      // The body claims 64 MB uncompressed where the header says 100 points.
+      {withSizes(good, compressed, 64u << 20), "claims 67108864 uncompressed bytes"},
+      // The header agrees (4 Mi points), but a few hundred compressed bytes cannot hold 64 MB.
+      {replaced(replaced(withSizes(good, compressed, 64u << 20), "WIDTH 100\n", "WIDTH 4194304\n"),
+                "POINTS 100\n", "POINTS 4194304\n"),
+       "compressed bytes cannot hold 67108864 bytes"},
+      // More compressed bytes than the file has.
+      {withSizes(good, 1u << 30, 100 * point_step), "compressed bytes, more than the"},
+  };
+  for (const auto& [text, why] : cases) {
+    writeText(path, text);
+    const std::string msg = ioErrorOf([&] { readPointCloud(path); });
+    EXPECT_NE(msg.find(path + "': the header announces"), std::string::npos) << msg;
+    EXPECT_NE(msg.find(why), std::string::npos) << msg;
+  }
+  // An ASCII or binary header announcing far more points than the file holds.
+  for (const auto encoding : {PcdEncoding::kAscii, PcdEncoding::kBinary}) {
+    writePcd(randomCloud(100, false), path, encoding);
+    writeText(path, replaced(replaced(readFile(path), "WIDTH 100\n", "WIDTH 4000000\n"),
+                             "POINTS 100\n", "POINTS 4000000\n"));
+    const std::string msg = ioErrorOf([&] { readPointCloud(path); });
+    EXPECT_NE(msg.find(path + "': the header announces 4000000 points"), std::string::npos) << msg;
+  }
+  writeText(path, good);
+  EXPECT_EQ(readPointCloud(path).size(), 100u);
 }
 
 }  // namespace
