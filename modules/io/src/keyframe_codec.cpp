@@ -15,13 +15,43 @@
 #include <zstd.h>
 #endif
 
+namespace mapfuse::io::detail {
+
+/// Defined in image_io.cpp: the size a PNG (IHDR) or JPEG (SOFn) header states, without decoding.
+struct EncodedSize {
+  enum Kind { kOther, kRead, kCorrupt } kind;
+  std::uint32_t width = 0, height = 0;
+};
+EncodedSize encodedImageSize(const std::uint8_t* data, std::size_t size);
+
+}  // namespace mapfuse::io::detail
+
 namespace mapfuse::io {
 namespace {
 
 constexpr std::size_t kHeaderBytes = 160;  // ids, stamps, intrinsics, pose, codec names
 
-cv::Mat decodeMat(const std::uint8_t* data, std::size_t size, int flags, const char* what) {
+/// At most 16 Mpixel per image, as for the depth size and dataset images.
+constexpr long long kMaxPixels = 1ll << 24;
+
+/// Decodes a PNG or JPEG after checking the size its header states: the expected one when given
+/// (`width` > 0), else at most kMaxPixels. cv::imdecode allocates and decodes whatever a header
+/// claims, so a few hundred bytes could cost minutes and gigabytes (fuzz findings
+/// image/decode-bomb-128s, keyframe_codec/huge-size-17s).
+cv::Mat decodeMat(const std::uint8_t* data, std::size_t size, int flags, const char* what,
+                  int width = 0, int height = 0) {
   if (size == 0) throw InputError(std::string("keyframe ") + what + ": no data");
+  const auto s = detail::encodedImageSize(data, size);
+  if (s.kind != detail::EncodedSize::kRead)
+    throw InputError(std::string("keyframe ") + what + ": not a PNG or JPEG image");
+  const std::string claimed = std::to_string(s.width) + "x" + std::to_string(s.height);
+  if (width > 0 && (s.width != static_cast<std::uint32_t>(width) ||
+                    s.height != static_cast<std::uint32_t>(height)))
+    throw InputError(std::string("keyframe ") + what + ": " + claimed + " image, expected " +
+                     std::to_string(width) + "x" + std::to_string(height));
+  if (s.width == 0 || s.height == 0 ||
+      std::uint64_t{s.width} * s.height > static_cast<std::uint64_t>(kMaxPixels))
+    throw InputError(std::string("keyframe ") + what + ": bad size " + claimed);
   cv::Mat m;
   try {
     m = cv::imdecode(cv::Mat(1, static_cast<int>(size), CV_8UC1, const_cast<std::uint8_t*>(data)),
@@ -1162,8 +1192,7 @@ DepthImage decodeDepth(const std::uint8_t* data, std::size_t size, const std::st
   if (!knownDepthCodec(codec)) throw InputError("unknown depth codec '" + codec + "'");
   // Bounded before anything is allocated: a corrupt or hostile keyframe must not make us reserve
   // gigabytes (fuzz finding keyframe_codec/huge-size-17s). 16 Mpixel is far above any RGB-D sensor.
-  constexpr long long kMaxDepthPixels = 1ll << 24;
-  if (width <= 0 || height <= 0 || static_cast<long long>(width) * height > kMaxDepthPixels)
+  if (width <= 0 || height <= 0 || static_cast<long long>(width) * height > kMaxPixels)
     throw InputError("keyframe depth: bad size " + std::to_string(width) + "x" +
                      std::to_string(height));
   if (!(units_per_metre > 0.0))
@@ -1180,7 +1209,7 @@ DepthImage decodeDepth(const std::uint8_t* data, std::size_t size, const std::st
     decodeContainer(data, size, codec, width, raw);
     return dequantize(raw.data(), width, height, units_per_metre);
   }
-  const cv::Mat m = decodeMat(data, size, cv::IMREAD_UNCHANGED, "depth");
+  const cv::Mat m = decodeMat(data, size, cv::IMREAD_UNCHANGED, "depth", width, height);
   if (m.type() != CV_16UC1) throw InputError("keyframe depth: not a 16-bit single-channel image");
   if (m.cols != width || m.rows != height)
     throw InputError("keyframe depth: " + std::to_string(m.cols) + "x" + std::to_string(m.rows) +

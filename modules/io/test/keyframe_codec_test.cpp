@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <functional>
 #include <random>
 #include <string>
 #include <vector>
@@ -167,6 +169,70 @@ TEST(KeyframeCodec, UnknownCodecAndBadDataAreInputErrors) {
   e = encodeKeyframe(kf);
   e.color.resize(10);
   EXPECT_THROW(decodeKeyframe(e), InputError);
+}
+
+std::string inputErrorOf(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  ADD_FAILURE() << "expected InputError";
+  return "";
+}
+
+/// Writes a big-endian value into the PNG IHDR (width at 16, height at 20) or after a JPEG SOF0
+/// marker (height, then width), leaving the too-short image data behind it.
+void claimSize(std::vector<std::uint8_t>& b, std::uint32_t width, std::uint32_t height) {
+  const auto put = [&](std::size_t at, std::uint32_t v, int bytes) {
+    for (int i = 0; i < bytes; ++i)
+      b[at + i] = static_cast<std::uint8_t>(v >> (8 * (bytes - 1 - i)));
+  };
+  if (b[1] == 'P') {
+    put(16, width, 4);
+    put(20, height, 4);
+    return;
+  }
+  for (std::size_t i = 0; i + 9 < b.size(); ++i)
+    if (b[i] == 0xFF && b[i + 1] == 0xC0) {
+      put(i + 5, height, 2);
+      put(i + 7, width, 2);
+      return;
+    }
+  ADD_FAILURE() << "no SOF0 marker";
+}
+
+TEST(KeyframeCodec, ClaimedSizesAreBoundedBeforeAllocating) {
+  // Fuzz finding keyframe_codec/huge-size-17s: a keyframe claiming a 10304x10280 depth image
+  // allocated ~600 MB before its payload turned out to be too short.
+  const Keyframe kf = syntheticKeyframe(32, 24);
+  EncodedKeyframe rvl = encodeKeyframe(kf, [] {
+    KeyframeCodecOptions o;
+    o.depth_codec = "rvl";
+    return o;
+  }());
+  EXPECT_NE(inputErrorOf([&] {
+              (void)decodeDepth(rvl.depth.data(), rvl.depth.size(), "rvl", 10304, 10280, 1000.0);
+            }).find("bad size 10304x10280"),
+            std::string::npos);
+  // A depth PNG whose header disagrees with the keyframe's size is refused before cv::imdecode
+  // allocates what the header claims.
+  EncodedKeyframe e = encodeKeyframe(kf, [] {
+    KeyframeCodecOptions o;
+    o.depth_codec = "png";
+    o.color_codec = "jpeg";
+    return o;
+  }());
+  claimSize(e.depth, 30000, 30000);
+  EXPECT_NE(inputErrorOf([&] {
+              (void)decodeKeyframe(e);
+            }).find("depth: 30000x30000 image, expected 32x24"),
+            std::string::npos);
+  // A colour JPEG claiming more than 16 Mpixel (the image/decode-bomb-128s shape) likewise.
+  e = encodeKeyframe(kf);
+  claimSize(e.color, 4097, 4097);
+  EXPECT_NE(inputErrorOf([&] { (void)decodeKeyframe(e); }).find("colour: bad size 4097x4097"),
+            std::string::npos);
 }
 
 TEST(KeyframeCodec, SevenScenesDepthIsLosslessAndSmall) {
