@@ -169,11 +169,11 @@ TEST_F(SimRenderer, RobotsInViewCoverTheirBoxes) {
   for (int f : {0, 30, 60}) {
     const double t = motion.frameTime(f);
     const auto bases = motion.basesAt(t);
-    for (int cam = 0; cam < 2; ++cam) {
+    for (int cam = 0; cam < 1; ++cam) {  // robot1 follows robot2: robot1 sees robot2
       const RenderedView view = renderer.render(cam, motion.cameraAt(cam, t), bases);
       ASSERT_EQ(view.robots.size(), 1u);
       const RobotInView& r = view.robots[0];
-      ASSERT_TRUE(r.in_view) << "frame " << f << " camera " << cam;  // they face each other
+      ASSERT_TRUE(r.in_view) << "frame " << f << " camera " << cam;
       ++checked;
       // Every robot pixel lies in the box, the box is tight, and the robot fills it well.
       int inside = 0, outside = 0;
@@ -189,7 +189,7 @@ TEST_F(SimRenderer, RobotsInViewCoverTheirBoxes) {
       EXPECT_EQ(inside, r.visible_px);
       const int box = (r.u_max - r.u_min + 1) * (r.v_max - r.v_min + 1);
       EXPECT_GT(double(inside) / box, 0.35) << "frame " << f;
-      // Facing each other 1.5-4 m apart: nearly all of it is visible.
+      // 1.4-1.6 m ahead, inside the field of view: nearly all of it is visible.
       const double dist = r.T_camera_base.translation().norm();
       EXPECT_GT(dist, 0.8);
       EXPECT_LT(dist, 4.2);
@@ -203,7 +203,7 @@ TEST_F(SimRenderer, RobotsInViewCoverTheirBoxes) {
       EXPECT_LE(c.y(), r.v_max);
     }
   }
-  EXPECT_EQ(checked, 6);
+  EXPECT_EQ(checked, 3);
 }
 
 TEST_F(SimRenderer, SecondMeetingIsVisible) {
@@ -212,10 +212,10 @@ TEST_F(SimRenderer, SecondMeetingIsVisible) {
   SceneRenderer& renderer = *renderer_;
   const SceneMotion motion(scene);
   const int last = scene.frameCount() - 1;
-  for (int f : {last - 60, last}) {
+  for (int f : {last - 90, last - 45}) {  // robot1 follows robot2 again along the aisle
     const double t = motion.frameTime(f);
     const auto bases = motion.basesAt(t);
-    for (int cam = 0; cam < 2; ++cam) {
+    for (int cam = 0; cam < 1; ++cam) {
       const RenderedView view = renderer.render(cam, motion.cameraAt(cam, t), bases);
       EXPECT_TRUE(view.robots[0].in_view) << "frame " << f;
       EXPECT_GT(view.robots[0].visible_fraction, 0.7) << "frame " << f << " camera " << cam;
