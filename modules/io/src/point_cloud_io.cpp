@@ -3,6 +3,10 @@
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
+#include <set>
+#include <sstream>
+#include <vector>
 
 #include <pcl/PCLPointCloud2.h>
 #include <pcl/common/io.h>
@@ -177,6 +181,54 @@ void checkPcdBody(const std::string& path, const pcl::PCLPointCloud2& header, in
   }
 }
 
+/// pcl::PLYReader skips header lines it does not understand and then parses the data against
+/// what is left: a header whose "property uchar red" line was garbled made it write a colour
+/// out of range and abort on an assertion (fuzz finding point_cloud/ply-garbled-header).
+/// Refuse such headers: every line up to end_header must be ASCII and a PLY keyword line.
+void checkPlyHeader(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::string line;
+  const auto refuse = [&](int number, const std::string& why) {
+    throw IoError("cannot read PLY '" + path + "': header line " + std::to_string(number) + ": " +
+                  why);
+  };
+  static const std::set<std::string> kTypes = {
+      "char", "uchar", "short", "ushort", "int",   "uint",   "float",   "double",
+      "int8", "uint8", "int16", "uint16", "int32", "uint32", "float32", "float64"};
+  bool in_element = false;
+  for (int number = 1; number <= 10000 && std::getline(in, line); ++number) {
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    for (const char c : line)
+      if ((static_cast<unsigned char>(c) < 0x20 && c != '\t') ||
+          static_cast<unsigned char>(c) > 0x7e)
+        refuse(number, "not ASCII text");
+    std::istringstream words(line);
+    std::vector<std::string> w{std::istream_iterator<std::string>(words),
+                               std::istream_iterator<std::string>()};
+    if (number == 1) {
+      if (w.size() != 1 || w[0] != "ply") refuse(number, "expected 'ply'");
+      continue;
+    }
+    if (w.empty()) refuse(number, "empty line");
+    const std::string& key = w[0];
+    if (key == "end_header") return;
+    if (key == "comment" || key == "obj_info" || key == "format") continue;
+    if (key == "element") {
+      if (w.size() != 3 || w[2].find_first_not_of("0123456789") != std::string::npos)
+        refuse(number, "expected 'element <name> <count>'");
+      in_element = true;
+    } else if (key == "property") {
+      const bool scalar = w.size() == 3 && kTypes.count(w[1]);
+      const bool list = w.size() == 5 && w[1] == "list" && kTypes.count(w[2]) && kTypes.count(w[3]);
+      if (!scalar && !list) refuse(number, "expected 'property <type> <name>' or a list property");
+      if (!in_element) refuse(number, "property before any element");
+    } else {
+      refuse(number, "unknown keyword '" + key + "'");
+    }
+  }
+  throw IoError("cannot read PLY '" + path + "': no end_header line");
+}
+
 template <class Load>
 PointCloudRGB load(const std::string& path, const char* format, Load&& loader) {
   checkReadable(path, format);
@@ -184,6 +236,8 @@ PointCloudRGB load(const std::string& path, const char* format, Load&& loader) {
   int rc = -1;
   try {
     rc = loader(path, blob);
+  } catch (const IoError&) {
+    throw;  // our own header checks, which name the file already
   } catch (const std::exception& e) {
     throw IoError(std::string("cannot read ") + format + " '" + path + "': " + e.what());
   }
@@ -225,6 +279,7 @@ void writePcd(const PointCloudRGB& cloud, const std::string& path, PcdEncoding e
 
 PointCloudRGB readPly(const std::string& path) {
   return load(path, "PLY", [](const std::string& p, pcl::PCLPointCloud2& blob) {
+    checkPlyHeader(p);
     pcl::PLYReader r;
     return r.read(p, blob);
   });

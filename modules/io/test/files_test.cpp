@@ -232,5 +232,25 @@ TEST(PointCloudIo, PcdSizesTheFileCannotHoldAreRefusedBeforePclAllocates) {
   EXPECT_EQ(readPointCloud(path).size(), 100u);
 }
 
+TEST(PointCloudIo, GarbledPlyHeaderLineIsRefusedBeforePclParses) {
+  // Fuzz finding point_cloud/ply-garbled-header: pcl::PLYReader skipped a header line it could
+  // not parse ("property uchar red" with a control byte in it), then wrote the colour of the
+  // first vertex out of range and aborted on an assertion.
+  test::TempDir tmp;
+  const auto path = (tmp / "g.ply").string();
+  writePly(randomCloud(10, false), path, /*binary=*/false);
+  const std::string good = readFile(path);
+  writeText(path, replaced(good, "property uchar red\n", "p\x08roperty uchar red\n"));
+  std::string msg = ioErrorOf([&] { readPointCloud(path); });
+  EXPECT_NE(msg.find("cannot read PLY '" + path + "': header line "), std::string::npos) << msg;
+  EXPECT_NE(msg.find("not ASCII text"), std::string::npos) << msg;
+  EXPECT_EQ(msg.find("cannot read PLY", 1), std::string::npos) << "named once: " << msg;
+  writeText(path, replaced(good, "property float y\n", "propPOINTS erty float y\n"));
+  msg = ioErrorOf([&] { readPointCloud(path); });
+  EXPECT_NE(msg.find("unknown keyword 'propPOINTS'"), std::string::npos) << msg;
+  writeText(path, good);
+  EXPECT_EQ(readPointCloud(path).size(), 10u);
+}
+
 }  // namespace
 }  // namespace mapfuse::io
