@@ -40,6 +40,10 @@ nlohmann::json toJson(const DetectionScore& s) {
   j["recall"] = s.recall();
   const double med = median(s.position_errors_m);
   j["median_position_error_m"] = std::isnan(med) ? nlohmann::json() : nlohmann::json(med);
+  j["id_checked"] = s.id_checked;
+  j["id_wrong"] = s.id_wrong;
+  const double rot = median(s.rotation_errors_deg);
+  j["median_rotation_error_deg"] = std::isnan(rot) ? nlohmann::json() : nlohmann::json(rot);
   j["ms_per_frame"] = median(s.ms);
   j["ms_per_frame_p95"] = detection::percentile(s.ms, 0.95);
   j["false_positives_per_1000_frames"] = s.frames ? 1000.0 * s.fp / s.frames : 0.0;
@@ -67,6 +71,10 @@ void printText(const std::string& name, const DetectionScore& s) {
       name.c_str(), s.precision(), s.recall(), s.tp, s.fp, s.targets, s.frames,
       detection::median(s.position_errors_m), detection::median(s.ms),
       s.frames ? 1000.0 * s.fp / s.frames : 0.0);
+  if (s.id_checked)
+    std::printf("    robot ids: %zu wrong of %zu checked\n", s.id_wrong, s.id_checked);
+  if (!s.rotation_errors_deg.empty())
+    std::printf("    median rotation error %.2f deg\n", detection::median(s.rotation_errors_deg));
   for (const auto& b : s.bands)
     std::printf("    %.1f-%.1f m: recall %.3f (%zu/%zu), precision %.3f, median error %.3f m\n",
                 b.from_m, b.to_m, b.targets ? 1.0 * b.tp / b.targets : 0.0, b.tp, b.targets,

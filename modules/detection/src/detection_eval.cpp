@@ -45,6 +45,7 @@ void DetectionScorer::add(const std::vector<VisibilityRecord>& seen, const Detec
     bool target;
     double distance;
     Eigen::Vector3d centre;
+    const VisibilityRecord* record;
     bool matched = false;
   };
   std::vector<Gt> gts;
@@ -56,7 +57,7 @@ void DetectionScorer::add(const std::vector<VisibilityRecord>& seen, const Detec
                         dist >= o_.min_distance_m && dist <= o_.max_distance_m;
     gts.push_back({cropForBox(v.u_min, v.v_min, v.u_max, v.v_max, o_.box_margin, o_.window_width,
                               o_.window_height),
-                   target, dist, c});
+                   target, dist, c, &v});
     if (target) {
       ++s_.targets;
       for (auto& b : s_.bands)
@@ -93,6 +94,16 @@ void DetectionScorer::add(const std::vector<VisibilityRecord>& seen, const Detec
     }
     best->matched = true;
     ++s_.tp;
+    if (d.robot_id >= 0) {
+      ++s_.id_checked;
+      if (d.robot_id != best->record->robot_id) ++s_.id_wrong;
+    }
+    if (d.T_camera_robot)
+      s_.rotation_errors_deg.push_back(
+          Eigen::AngleAxisd(best->record->T_camera_base.linear().transpose() *
+                            d.T_camera_robot->linear())
+              .angle() *
+          180.0 / M_PI);
     BandScore* b = bandOf(best->distance);
     if (b) ++b->tp;
     if (d.has_position) {

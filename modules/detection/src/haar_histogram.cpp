@@ -114,6 +114,9 @@ DetectionResult HaarHistogramDetector::doDetect(const Frame& frame) const {
   };
   std::vector<Scored> scored;
   const HistogramTemplate& t = impl_->histogram;
+  const auto positionOf = [&](const cv::Rect& b) {
+    return positionFromDepth(frame.depth, frame.intrinsics, b.x, b.y, b.width, b.height, p_.depth);
+  };
   for (std::size_t i = 0; i < boxes.size(); ++i) {
     const cv::Rect& b = boxes[i];
     const GreyHistogram h =
@@ -123,9 +126,9 @@ DetectionResult HaarHistogramDetector::doDetect(const Frame& frame) const {
       ++r.rejected;
       continue;
     }
-    Scored c{
-        b, s, i < neighbours.size() ? neighbours[i] : 0,
-        positionFromDepth(frame.depth, frame.intrinsics, b.x, b.y, b.width, b.height, p_.depth)};
+    Scored c{b, s, i < neighbours.size() ? neighbours[i] : 0, {}};
+    // The depth statistic is needed here only for the size check; otherwise only for the kept.
+    if (p_.check_size) c.position = positionOf(b);
     if (p_.check_size && c.position.ok) {
       // A robot robot_height_m tall whose centre is z away spans fy * H / z px (pinhole).
       const double z = c.position.position_camera.z();
@@ -143,7 +146,8 @@ DetectionResult HaarHistogramDetector::doDetect(const Frame& frame) const {
   });
   if (static_cast<int>(scored.size()) > p_.max_detections)
     scored.resize(static_cast<std::size_t>(p_.max_detections));
-  for (const auto& s : scored) {
+  for (auto& s : scored) {
+    if (!p_.check_size) s.position = positionOf(s.box);
     Detection d;
     d.x = s.box.x;
     d.y = s.box.y;

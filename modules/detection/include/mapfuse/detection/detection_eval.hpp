@@ -6,7 +6,9 @@
 // (IoU of the detection box with the target's crop box >= min_iou) is a true positive (each target
 // once); one that matches any other visible robot is neither; one that matches no robot is a false
 // positive. Position error: |position_camera - c| with c the ground-truth base raised by half the
-// robot's height (the body centre), T_camera_base · (0, 0, robot_height_m / 2).
+// robot's height (the body centre), T_camera_base · (0, 0, robot_height_m / 2). A detector that
+// names the robot (robot_id >= 0) has its id checked on true positives; one that gives
+// T_camera_robot has its rotation compared with T_camera_base's.
 #include <string>
 #include <vector>
 
@@ -35,6 +37,10 @@ struct BandScore {
 struct DetectionScore {
   std::size_t frames = 0, targets = 0, tp = 0, fp = 0, ignored = 0;
   std::vector<double> position_errors_m;
+  /// Detectors that tell robots apart (robot_id >= 0): true positives checked, wrong ids.
+  std::size_t id_checked = 0, id_wrong = 0;
+  /// Detectors with a full pose (T_camera_robot): angle between it and T_camera_base, degrees.
+  std::vector<double> rotation_errors_deg;
   std::vector<double> ms;
   std::vector<BandScore> bands;
   double precision() const { return tp + fp ? static_cast<double>(tp) / (tp + fp) : 1.0; }
