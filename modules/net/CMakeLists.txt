@@ -74,4 +74,10 @@ if(MAPFUSE_BUILD_TESTS AND "pipeline" IN_LIST MAPFUSE_MODULES)
             ${PROJECT_SOURCE_DIR})
   set_tests_properties(net.distributed_script PROPERTIES LABELS "net;integration" TIMEOUT 900
     SKIP_RETURN_CODE 77)
+  # The simulated rendezvous (detection link-nodes) distributed the same way.
+  add_test(NAME net.distributed_sim
+    COMMAND ${PROJECT_SOURCE_DIR}/test/net/distributed.sh $<TARGET_FILE:mapfuse>
+            ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/test/net/sim_rendezvous_short.yaml)
+  set_tests_properties(net.distributed_sim PROPERTIES LABELS "net;integration" TIMEOUT 900
+    SKIP_RETURN_CODE 77 ENVIRONMENT "AGENT_KILL_AFTER_S=12")
 endif()

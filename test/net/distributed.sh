@@ -41,9 +41,21 @@ start_server() {  # extra args
   SERVER=$!
   PIDS+=("$SERVER")
 }
+# A simulated pipeline: the embedded run renders the scene first; the agents read that rendering.
+SIM_ARGS=()
+if grep -q "^simulate:" "$PIPELINE"; then
+  if [[ -z ${DISPLAY:-} ]]; then
+    echo "SKIP: a simulated pipeline needs an X server (xvfb-run -a)"
+    exit 77
+  fi
+  log "embedded run of the same pipeline (renders the scene)"
+  "$BIN" run "$PIPELINE" --out "$W/embedded" --no-progress >"$W/embedded.log" 2>&1
+  SIM_ARGS=(--sim-dir "$W/embedded/sim")
+fi
 start_agent() {  # robot, own port, peer id, peer port
   "$BIN" agent "$PIPELINE" --robot "$1" --server "127.0.0.1:$PS" --listen "127.0.0.1:$2" \
-    --peers "$3=127.0.0.1:$4" --state "$W/state$1" $(tls "robot-$1") >>"$W/agent$1.log" 2>&1 &
+    --peers "$3=127.0.0.1:$4" --state "$W/state$1" "${SIM_ARGS[@]}" $(tls "robot-$1") \
+    >>"$W/agent$1.log" 2>&1 &
   eval "AGENT$1=$!"
   PIDS+=("$!")
 }
@@ -73,8 +85,10 @@ wait "$AGENT2" || { log "agent 2 failed"; tail -n 30 "$W/agent2.log"; exit 1; }
 grep -q "refused\|error" "$W/server.log" && grep "refused\|error" "$W/server.log" | head -5 || true
 [[ -f $W/distributed/report.json ]] || { log "no fused report"; tail -n 30 "$W/server.log"; exit 1; }
 
-log "embedded run of the same pipeline"
-"$BIN" run "$PIPELINE" --out "$W/embedded" --no-progress >"$W/embedded.log" 2>&1
+if [[ ${#SIM_ARGS[@]} -eq 0 ]]; then
+  log "embedded run of the same pipeline"
+  "$BIN" run "$PIPELINE" --out "$W/embedded" --no-progress >"$W/embedded.log" 2>&1
+fi
 
 python3 - "$W" <<'PY'
 import json, sqlite3, sys, glob, os
