@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <map>
 #include <set>
 #include <sstream>
 #include <vector>
@@ -196,6 +197,23 @@ void checkPlyHeader(const std::string& path) {
       "char", "uchar", "short", "ushort", "int",   "uint",   "float",   "double",
       "int8", "uint8", "int16", "uint16", "int32", "uint32", "float32", "float64"};
   bool in_element = false;
+  // PCL sizes the cloud by "obj_info num_cols / num_rows" when they are given, and then writes
+  // every vertex into it (fuzz finding point_cloud/ply-organized-size-mismatch).
+  std::map<std::string, std::string> organized;
+  std::string vertices;
+  const auto checkOrganized = [&](int number) {
+    if (organized.empty()) return;
+    const std::string cols = organized["num_cols"], rows = organized["num_rows"];
+    const auto number_of = [](const std::string& t) {
+      return !t.empty() && t.size() < 10 && t.find_first_not_of("0123456789") == std::string::npos
+                 ? std::stoull(t)
+                 : ~0ull;
+    };
+    const auto c = number_of(cols), r = number_of(rows), v = number_of(vertices);
+    if (c == ~0ull || r == ~0ull || v == ~0ull || c * r != v)
+      refuse(number, "obj_info num_cols '" + cols + "' x num_rows '" + rows +
+                         "' does not match the " + vertices + " vertices");
+  };
   for (int number = 1; number <= 10000 && std::getline(in, line); ++number) {
     if (!line.empty() && line.back() == '\r') line.pop_back();
     for (const char c : line)
@@ -211,11 +229,17 @@ void checkPlyHeader(const std::string& path) {
     }
     if (w.empty()) refuse(number, "empty line");
     const std::string& key = w[0];
-    if (key == "end_header") return;
+    if (key == "end_header") {
+      checkOrganized(number);
+      return;
+    }
+    if (key == "obj_info" && w.size() >= 2 && (w[1] == "num_cols" || w[1] == "num_rows"))
+      organized[w[1]] = w.size() == 3 ? w[2] : "";
     if (key == "comment" || key == "obj_info" || key == "format") continue;
     if (key == "element") {
       if (w.size() != 3 || w[2].find_first_not_of("0123456789") != std::string::npos)
         refuse(number, "expected 'element <name> <count>'");
+      if (w[1] == "vertex") vertices = w[2];
       in_element = true;
     } else if (key == "property") {
       const bool scalar = w.size() == 3 && kTypes.count(w[1]);

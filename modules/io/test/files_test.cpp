@@ -248,6 +248,14 @@ TEST(PointCloudIo, GarbledPlyHeaderLineIsRefusedBeforePclParses) {
   writeText(path, replaced(good, "property float y\n", "propPOINTS erty float y\n"));
   msg = ioErrorOf([&] { readPointCloud(path); });
   EXPECT_NE(msg.find("unknown keyword 'propPOINTS'"), std::string::npos) << msg;
+  // Fuzz finding point_cloud/ply-organized-size-mismatch: PCL sized the cloud by num_cols x
+  // num_rows (352 x 1) and wrote 704 vertices into it (out of range, assertion).
+  ASSERT_NE(good.find("obj_info num_cols 10\n"), std::string::npos);
+  writeText(path, replaced(good, "obj_info num_cols 10\n", "obj_info num_cols 5\n"));
+  msg = ioErrorOf([&] { readPointCloud(path); });
+  EXPECT_NE(msg.find("num_cols '5' x num_rows '1' does not match the 10 vertices"),
+            std::string::npos)
+      << msg;
   writeText(path, good);
   EXPECT_EQ(readPointCloud(path).size(), 10u);
 }
