@@ -26,6 +26,10 @@ std::string detectorResourceDir() {
 #endif
 }
 
+double depthSizeRatio(int box_height_px, double z_m, double fy_px, double robot_height_m) {
+  return box_height_px * z_m / (fy_px * robot_height_m);
+}
+
 std::string HaarHistogramParams::validate() const {
   if (!(scale_factor > 1.0)) return "scale_factor must be > 1";
   if (min_neighbors < 0) return "min_neighbors must be >= 0";
@@ -131,8 +135,8 @@ DetectionResult HaarHistogramDetector::doDetect(const Frame& frame) const {
     if (p_.check_size) c.position = positionOf(b);
     if (p_.check_size && c.position.ok) {
       // A robot robot_height_m tall whose centre is z away spans fy * H / z px (pinhole).
-      const double z = c.position.position_camera.z();
-      const double ratio = b.height * z / (frame.intrinsics.fy * p_.robot_height_m);
+      const double ratio = depthSizeRatio(b.height, c.position.position_camera.z(),
+                                          frame.intrinsics.fy, p_.robot_height_m);
       if (!(ratio >= p_.min_size_ratio && ratio <= p_.max_size_ratio)) {
         ++r.rejected;
         continue;

@@ -87,6 +87,33 @@ TEST(DepthPosition, RecoversTheBodyCentreBehindTheSurface) {
   EXPECT_FALSE(none.reason.empty());
 }
 
+TEST(HaarHistogram, DefaultsAreTheMeasuredTradeOff) {
+  // docs/detection.md "Speed": 2x reduced search image, 1.1 pyramid step, size-vs-depth check.
+  const HaarHistogramParams p;
+  EXPECT_EQ(p.downscale, 2);
+  EXPECT_DOUBLE_EQ(p.scale_factor, 1.1);
+  EXPECT_EQ(p.min_neighbors, 3);
+  EXPECT_EQ(p.min_height_px, 48);
+  EXPECT_TRUE(p.check_size);
+  EXPECT_DOUBLE_EQ(p.min_size_ratio, 0.8);
+  EXPECT_DOUBLE_EQ(p.max_size_ratio, 1.8);
+  EXPECT_EQ(p.validate(), "");
+  HaarHistogramParams q = p;
+  q.downscale = 3;
+  EXPECT_NE(q.validate(), "");
+  q = p;
+  q.max_size_ratio = 0.5;
+  EXPECT_NE(q.validate(), "");
+}
+
+TEST(HaarHistogram, SizeRatioIsPinhole) {
+  // 0.47 m at 2 m with fy 525 spans 123.4 px; the cascade's box with its margin is ~1.25 of it.
+  EXPECT_NEAR(depthSizeRatio(123, 2.0, 525.0, 0.47), 0.997, 1e-3);
+  EXPECT_NEAR(depthSizeRatio(154, 2.0, 525.0, 0.47), 1.248, 1e-3);
+  // A 60 px box 4.5 m away would be a 1.1 m tall object: implausible.
+  EXPECT_GT(depthSizeRatio(130, 4.5, 525.0, 0.47), 1.8);
+}
+
 TEST(HaarHistogram, ParamsAreValidatedByName) {
   PluginRegistry registry;
   registerBuiltins(registry);

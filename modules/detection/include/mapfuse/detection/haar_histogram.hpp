@@ -22,6 +22,11 @@ namespace mapfuse::detection {
 /// (build trees), else the installed share/mapfuse/detector.
 std::string detectorResourceDir();
 
+/// Box height over the height a robot `robot_height_m` tall has at depth z (pinhole: fy·H/z).
+/// The check_size test of haar_histogram: a whole robot in a cascade box (8 % margin) gives
+/// about 1.25; a wall texture or a chair leg that the cascade takes for a robot gives whatever.
+double depthSizeRatio(int box_height_px, double z_m, double fy_px, double robot_height_m);
+
 struct HaarHistogramParams {
   std::string cascade_path;   ///< "" = the bundled robot_haar.xml
   std::string template_path;  ///< "" = the cascade's name with _histogram.yaml
@@ -33,8 +38,8 @@ struct HaarHistogramParams {
   HistogramMethod histogram_method = HistogramMethod::kCorrel;
   double min_similarity = 0.5;
   int max_detections = 1;
-  int downscale = 1;
-  bool check_size = false;
+  int downscale = 2;
+  bool check_size = true;
   double robot_height_m = 0.47;
   double min_size_ratio = 0.8;
   double max_size_ratio = 1.8;
