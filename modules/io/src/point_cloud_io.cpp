@@ -116,6 +116,19 @@ PointCloudRGB fromBlob(const pcl::PCLPointCloud2& blob, const std::string& path,
   PointCloudRGB out;
   // pcl::fromPCLPointCloud2 takes &cloud[0] of the converted cloud, undefined when it is empty.
   if (static_cast<std::uint64_t>(blob.width) * blob.height == 0) return out;
+  // ... and copies every field of every point without bounds checks: a garbled header (repeated
+  // FIELDS lines) left fields past the point or points past the data (fuzz finding
+  // point_cloud/pcd-fields-past-data, ASan heap-buffer-overflow).
+  const std::uint64_t row = std::uint64_t{blob.width} * blob.point_step;
+  bool consistent = blob.row_step >= row && blob.data.size() / blob.height >= blob.row_step;
+  for (const auto& f : blob.fields)
+    consistent = consistent && f.count > 0 &&
+                 f.offset + static_cast<std::uint64_t>(pcl::getFieldSize(f.datatype)) * f.count <=
+                     blob.point_step;
+  if (!consistent)
+    throw IoError(std::string(format) + " '" + path + "': fields, point size (" +
+                  std::to_string(blob.point_step) + " bytes) and data (" +
+                  std::to_string(blob.data.size()) + " bytes) disagree");
   if (has_normals) {
     pcl::PointCloud<pcl::PointXYZRGBNormal> c;
     pcl::fromPCLPointCloud2(blob, c);
