@@ -137,7 +137,23 @@ SimulateSpec parseSimulate(const Config& cfg, const YAML::Node& node) {
 
 }  // namespace
 
+namespace {
+PipelineSpec parsePipelineChecked(const Config& cfg, PluginRegistry& registry);
+}  // namespace
+
 PipelineSpec parsePipeline(const Config& cfg, PluginRegistry& registry) {
+  // Every value is read with yaml-cpp's as<T>(); a map or list where a scalar belongs (e.g.
+  // `poses: {type: x}`) must be a ConfigError with its position, not an escaping yaml-cpp type.
+  try {
+    return parsePipelineChecked(cfg, registry);
+  } catch (const YAML::BadConversion& e) {
+    throw ConfigError(cfg.file() + ":" + std::to_string(e.mark.line + 1) + ":" +
+                      std::to_string(e.mark.column + 1) + ": wrong type: " + e.msg);
+  }
+}
+
+namespace {
+PipelineSpec parsePipelineChecked(const Config& cfg, PluginRegistry& registry) {
   const YAML::Node& root = cfg.root();
   checkKeys(cfg, root,
             {"name", "description", "plugins", "robots", "poses", "slam", "mapper", "outputs",
@@ -240,6 +256,7 @@ PipelineSpec parsePipeline(const Config& cfg, PluginRegistry& registry) {
   spec.outputs = parseOutputs(cfg, root["outputs"]);
   return spec;
 }
+}  // namespace
 
 std::unique_ptr<GraphBuilder> createSlam(const Config& cfg, PluginRegistry& registry,
                                          const SlamSpec& slam, int robot_id) {

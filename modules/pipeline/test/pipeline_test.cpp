@@ -161,5 +161,25 @@ TEST_F(PipelineTest, UnwritableOutputFolderIsAnIoError) {
   EXPECT_THROW(runPipeline(config(), registry, o), IoError);
 }
 
+TEST(PipelineSpecRegression, MapWhereAScalarBelongsIsAConfigErrorWithItsPosition) {
+  // Fuzz finding pipeline_yaml/bad-conversion-escapes: yaml-cpp's TypedBadConversion escaped.
+  PluginRegistry registry;
+  registerBuiltins(registry);
+  const Config cfg = Config::fromString(
+      "robots: [{grabber: {type: tum, params: {path: x}}}]\nposes: {type: ceres}\n"
+      "mapper: {type: voxel}\n",
+      "p.yaml");
+  try {
+    parsePipeline(cfg, registry);
+    FAIL() << "expected a ConfigError";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("p.yaml:2:"), std::string::npos) << e.what();
+  }
+  const Config name = Config::fromString(
+      "name: [a, b]\nrobots: [{grabber: {type: tum, params: {path: x}}}]\nmapper: {type: voxel}\n",
+      "n.yaml");
+  EXPECT_THROW(parsePipeline(name, registry), ConfigError);
+}
+
 }  // namespace
 }  // namespace mapfuse
