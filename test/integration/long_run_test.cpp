@@ -68,8 +68,10 @@ TEST(LongRun, ReplayPeakMemoryDoesNotGrowWithRepeats) {
   std::cout << "replay peak RSS: " << two.peak_rss_mib << " MiB (60 frames), " << five.peak_rss_mib
             << " MiB (150 frames)\n";
   EXPECT_EQ(five.frames, 150);
-  // 90 more frames would be ~190 MiB if they were kept; the map is the same.
-  EXPECT_LT(five.peak_rss_mib - two.peak_rss_mib, 10.0)
+  // 90 more frames would be ~190 MiB if they were kept; the map is the same. Peak RSS also moves
+  // with the prefetch queue and the allocator (a CI run measured +13 MiB), so the bound is a
+  // quarter of what keeping the frames would cost.
+  EXPECT_LT(five.peak_rss_mib - two.peak_rss_mib, 0.25 * (five.frames - two.frames) * kFrameMib)
       << "peak RSS " << two.peak_rss_mib << " MiB (2 repeats) vs " << five.peak_rss_mib
       << " MiB (5 repeats)";
 }
