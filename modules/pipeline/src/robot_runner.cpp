@@ -346,17 +346,9 @@ void RobotRunner::onDetection(const Frame& frame, const DetectionResult& d,
     r.target = peer;
     r.up_to_time_s = t;
     r.latest = params_.latest_keyframes;
-    std::vector<io::EncodedKeyframe> received;
-    const auto start = std::chrono::steady_clock::now();
-    try {
-      received = transport_.requestKeyframes(r);
-    } catch (const UnavailableError& e) {
-      logger().warn("{}: robot {} did not answer: {}", spec_.name, peer, e.what());
-      continue;
-    }
-    links_.times["request"].add(msSince(start));
-    ++links_.requests;
-    links_.keyframes_received += received.size();
+    const std::optional<std::vector<io::EncodedKeyframe>> answer = requestKeyframes(r);
+    if (!answer) continue;
+    const std::vector<io::EncodedKeyframe>& received = *answer;
     if (received.empty()) {  // it had made none before t: ask again at the next detection
       ps->last_request_s = -kInf;
       continue;
@@ -422,19 +414,25 @@ void RobotRunner::onNewKeyframe(std::int64_t index, double t) {
         r.indices.push_back(scored[i].second);
         ps->tried.insert(scored[i].second);
       }
-      const auto start = std::chrono::steady_clock::now();
-      std::vector<io::EncodedKeyframe> received;
-      try {
-        received = transport_.requestKeyframes(r);
-      } catch (const UnavailableError& e) {
-        logger().warn("{}: robot {} did not answer: {}", spec_.name, peer, e.what());
-        continue;
-      }
-      links_.times["request"].add(msSince(start));
-      ++links_.requests;
-      links_.keyframes_received += received.size();
-      tryLink("appearance", peer, t, received, {index}, std::nullopt);
+      if (const auto received = requestKeyframes(r))
+        tryLink("appearance", peer, t, *received, {index}, std::nullopt);
     }
+}
+
+std::optional<std::vector<io::EncodedKeyframe>> RobotRunner::requestKeyframes(
+    const fusion::KeyframeRequest& r) {
+  const auto start = std::chrono::steady_clock::now();
+  std::vector<io::EncodedKeyframe> received;
+  try {
+    received = transport_.requestKeyframes(r);
+  } catch (const UnavailableError& e) {
+    logger().warn("{}: robot {} did not answer: {}", spec_.name, r.target, e.what());
+    return std::nullopt;
+  }
+  links_.times["request"].add(msSince(start));
+  ++links_.requests;
+  links_.keyframes_received += received.size();
+  return received;
 }
 
 bool RobotRunner::tryLink(const std::string& cue, int peer, double t,

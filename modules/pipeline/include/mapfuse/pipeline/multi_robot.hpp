@@ -185,6 +185,9 @@ class RobotRunner : public fusion::KeyframeProvider {
   void onDetection(const Frame& frame, const DetectionResult& detections,
                    const Eigen::Isometry3d& T_world_camera);
   void onNewKeyframe(std::int64_t index, double t);
+  /// Sends a keyframe request, counting and timing it; nullopt when the peer did not answer.
+  std::optional<std::vector<io::EncodedKeyframe>> requestKeyframes(
+      const fusion::KeyframeRequest& r);
   /// Registers peer keyframes against own keyframes; adds the best verified one as a link-node.
   bool tryLink(const std::string& cue, int peer, double t,
                const std::vector<io::EncodedKeyframe>& received,
