@@ -35,6 +35,28 @@
 namespace mapfuse {
 namespace fs = std::filesystem;
 
+namespace {
+// Runs task(0) … task(n-1) on one thread each, waits for all, then rethrows the first error (by
+// index, so which error is reported does not depend on scheduling).
+template <class Task>
+void runEachOnThread(std::size_t n, Task&& task) {
+  std::vector<std::exception_ptr> errors(n);
+  std::vector<std::thread> threads;
+  threads.reserve(n);
+  for (std::size_t i = 0; i < n; ++i)
+    threads.emplace_back([&, i] {
+      try {
+        task(i);
+      } catch (...) {
+        errors[i] = std::current_exception();
+      }
+    });
+  for (auto& th : threads) th.join();
+  for (auto& e : errors)
+    if (e) std::rethrow_exception(e);
+}
+}  // namespace
+
 io::KeyframeCodecOptions parseCodecOptions(const Config& cfg, const YAML::Node& node) {
   io::KeyframeCodecOptions o;
   if (!node || node.IsNull()) return o;
@@ -157,22 +179,12 @@ FusionOutputs fuseAndWrite(const Config& cfg, PluginRegistry& registry,
     // Decoding is per robot and independent: one thread per robot.
     ScopedTimer t(times["decode"]);
     maps.resize(uploads.size());
-    std::vector<std::exception_ptr> errors(uploads.size());
-    std::vector<std::thread> threads;
-    for (std::size_t i = 0; i < uploads.size(); ++i)
-      threads.emplace_back([&, i] {
-        try {
-          fusion::RobotMap m = std::move(uploads[i].map);
-          m.keyframes.clear();
-          for (const auto& e : uploads[i].keyframes) m.keyframes.push_back(io::decodeKeyframe(e));
-          maps[i] = std::move(m);
-        } catch (...) {
-          errors[i] = std::current_exception();
-        }
-      });
-    for (auto& th : threads) th.join();
-    for (auto& e : errors)
-      if (e) std::rethrow_exception(e);
+    runEachOnThread(uploads.size(), [&](std::size_t i) {
+      fusion::RobotMap m = std::move(uploads[i].map);
+      m.keyframes.clear();
+      for (const auto& e : uploads[i].keyframes) m.keyframes.push_back(io::decodeKeyframe(e));
+      maps[i] = std::move(m);
+    });
     for (const auto& m : maps)
       names[m.robot_id] = m.name.empty() ? "robot" + std::to_string(m.robot_id) : m.name;
   }
@@ -235,29 +247,17 @@ FusionOutputs fuseAndWrite(const Config& cfg, PluginRegistry& registry,
     for (std::size_t i = 0; i < maps.size(); ++i)
       alone.push_back(registry.of<Mapper>().create(cfg, spec.mapper));
     std::vector<PointCloudRGB> clouds(maps.size());
-    std::vector<std::exception_ptr> errors(maps.size() + 1);
-    std::vector<std::thread> threads;
-    threads.emplace_back([&] {
-      try {
+    // Task maps.size() is the fused map; the others are each robot alone.
+    runEachOnThread(maps.size() + 1, [&](std::size_t i) {
+      if (i == maps.size()) {
         for (const auto& m : maps)
           if (inMain(m.robot_id)) integrate(*fused, m);
         fused_map = fused->extractPointCloud();
-      } catch (...) {
-        errors.back() = std::current_exception();
+      } else {
+        integrate(*alone[i], maps[i]);
+        clouds[i] = alone[i]->extractPointCloud();
       }
     });
-    for (std::size_t i = 0; i < maps.size(); ++i)
-      threads.emplace_back([&, i] {
-        try {
-          integrate(*alone[i], maps[i]);
-          clouds[i] = alone[i]->extractPointCloud();
-        } catch (...) {
-          errors[i] = std::current_exception();
-        }
-      });
-    for (auto& th : threads) th.join();
-    for (auto& e : errors)
-      if (e) std::rethrow_exception(e);
     for (std::size_t i = 0; i < maps.size(); ++i) {
       const std::string& name = names[maps[i].robot_id];
       if (exporter) exporter->write(clouds[i], outPath("map_" + name + ".ply"));
@@ -454,21 +454,7 @@ RunSummary runMultiRobot(const Config& cfg, PluginRegistry& registry, const Pipe
   // One thread per robot. The answers robots give each other depend only on the requester's
   // time (multi_robot.hpp), so the result does not depend on how the threads are scheduled.
   const auto robots_start = std::chrono::steady_clock::now();
-  std::vector<std::exception_ptr> errors(robots.size());
-  {
-    std::vector<std::thread> threads;
-    for (std::size_t i = 0; i < robots.size(); ++i)
-      threads.emplace_back([&, i] {
-        try {
-          robots[i]->run(options.progress);
-        } catch (...) {
-          errors[i] = std::current_exception();
-        }
-      });
-    for (auto& t : threads) t.join();
-  }
-  for (auto& e : errors)
-    if (e) std::rethrow_exception(e);
+  runEachOnThread(robots.size(), [&](std::size_t i) { robots[i]->run(options.progress); });
   const double robots_s = msSince(robots_start) / 1e3;
 
   std::map<int, Trajectory> gt;
