@@ -1,5 +1,6 @@
 // `mapfuse agent PIPELINE.yaml --robot ID --server ADDR --listen ADDR --peers ID=ADDR,...
-//                [--state DIR] [--tls-ca F --tls-cert F --tls-key F | --insecure]`
+//                [--state DIR] [--server-wait-s S] [--tls-ca F --tls-cert F --tls-key F |
+//                --insecure]`
 // One robot of a pipeline as its own process (docs/distributed.md): the same RobotRunner as the
 // embedded `mapfuse run`, talking to its peers and the server over gRPC. The upload is kept in the
 // state folder until the server has acknowledged all of it, so a restarted agent resumes without
@@ -50,6 +51,7 @@ struct AgentArgs {
   std::string sim_dir;
   net::TlsOptions tls;
   double linger_s = 600.0;
+  double server_wait_s = 300.0;
   bool progress = false;
 };
 
@@ -79,8 +81,10 @@ void waitForPeers(net::GrpcTransport& transport, const std::map<int, std::string
                      std::chrono::milliseconds(static_cast<long long>(linger_s * 1e3));
   while (std::chrono::steady_clock::now() < until) {
     std::set<int> done;
+    const double left_s =
+        std::chrono::duration<double>(until - std::chrono::steady_clock::now()).count();
     try {
-      for (const int r : transport.robotsDone()) done.insert(r);
+      for (const int r : transport.robotsDone(std::max(0.0, left_s))) done.insert(r);
     } catch (const Error& e) {
       logger().debug("status: {}", e.what());
     }
@@ -106,6 +110,7 @@ void runAgent(const AgentArgs& a, Context& ctx) {
   o.listen_address = a.listen;
   o.peers = net::parsePeers(a.peers);
   o.tls = a.tls;
+  o.retry.unreachable_wait_s = a.server_wait_s;
   o.state_dir = a.state.empty() ? std::filesystem::path() : std::filesystem::path(a.state);
   net::GrpcTransport transport(o);
   // A previous run of this agent may have left an upload half-sent: finish it first.
@@ -156,6 +161,9 @@ void add_agent_command(CLI::App& app, Context& ctx) {
   cmd->add_option("--sim-dir", a->sim_dir, "Rendering of the pipeline's simulate: scene");
   addTlsOptions(cmd, a->tls);
   cmd->add_option("--linger", a->linger_s, "After the upload, answer peers at most this long (s)")
+      ->capture_default_str();
+  cmd->add_option("--server-wait-s", a->server_wait_s,
+                  "Keep retrying an unreachable server (or peer) this long before giving up (s)")
       ->capture_default_str();
   cmd->add_flag("--progress", a->progress, "Progress bar");
   cmd->callback([a, &ctx] { runAgent(*a, ctx); });

@@ -204,13 +204,12 @@ std::vector<io::EncodedKeyframe> GrpcTransport::requestKeyframes(const fusion::K
   toProto(r, &request);
   pb::KeyframeBatch reply;
   const std::string what = "keyframes from robot " + std::to_string(r.target);
-  const auto status = withRetries(impl_->options.retry, what, [&] {
+  callWithRetries(impl_->options.retry, what, [&] {
     grpc::ClientContext ctx;
     ctx.set_deadline(deadlineIn(impl_->options.retry.peer_deadline_s));
     reply.Clear();
     return stub.RequestKeyframes(&ctx, request, &reply);
   });
-  if (!status.ok()) throwStatus(what, status);
   impl_->count(r.requester, "requests", request.ByteSizeLong());
   impl_->count(r.target, "keyframes", reply.ByteSizeLong());
   std::vector<io::EncodedKeyframe> out;
@@ -225,13 +224,12 @@ std::vector<fusion::KeyframeSummary> GrpcTransport::requestSummaries(
   toProto(r, &request);
   pb::SummaryBatch reply;
   const std::string what = "summaries from robot " + std::to_string(r.target);
-  const auto status = withRetries(impl_->options.retry, what, [&] {
+  callWithRetries(impl_->options.retry, what, [&] {
     grpc::ClientContext ctx;
     ctx.set_deadline(deadlineIn(impl_->options.retry.peer_deadline_s));
     reply.Clear();
     return stub.RequestSummaries(&ctx, request, &reply);
   });
-  if (!status.ok()) throwStatus(what, status);
   impl_->count(r.requester, "requests", request.ByteSizeLong());
   impl_->count(r.target, "summaries", reply.ByteSizeLong());
   std::vector<fusion::KeyframeSummary> out;
@@ -268,22 +266,27 @@ UploadReport GrpcTransport::sendChunks(const std::vector<Chunk>& chunks) {
   report.chunks = chunks.size();
   auto& stub = impl_->mapServer();
   const RetryPolicy& policy = impl_->options.retry;
-  const std::string what = "upload " + report.upload_id + " of robot " + std::to_string(robot);
+  const std::string what = "upload " + report.upload_id + " of robot " + std::to_string(robot) +
+                           " to the server at " + impl_->options.server_address;
 
-  double backoff = policy.initial_backoff_s;
-  for (int attempt = 1;; ++attempt) {
+  // One retry state for the whole upload: the failures since the last acknowledged chunk count.
+  Backoff backoff(policy, what);
+  int rounds_without_progress = 0;
+  for (;;) {
     ++report.attempts;
     // 1. What does the server have already? (after a restart of either side)
     pb::UploadStatusRequest sreq;
     sreq.set_robot(robot);
     sreq.set_upload_id(report.upload_id);
     pb::UploadStatusReply sreply;
-    grpc::Status status = withRetries(policy, what + " (status)", [&] {
+    grpc::Status status;
+    do {
       grpc::ClientContext ctx;
       ctx.set_deadline(deadlineIn(policy.call_deadline_s));
-      return stub.GetUploadStatus(&ctx, sreq, &sreply);
-    });
-    if (!status.ok()) throwStatus(what, status);
+      sreply.Clear();
+      status = stub.GetUploadStatus(&ctx, sreq, &sreply);
+    } while (!status.ok() && backoff.retryAfter(status));
+    if (!status.ok()) backoff.fail(status);
     const std::set<std::uint32_t> stored(sreply.stored_seqs().begin(), sreply.stored_seqs().end());
     std::vector<const Chunk*> missing;
     for (const auto& c : chunks)
@@ -300,7 +303,7 @@ UploadReport GrpcTransport::sendChunks(const std::vector<Chunk>& chunks) {
         deadlineIn(policy.call_deadline_s + 1.0 * static_cast<double>(missing.size())));
     auto stream = stub.Upload(&ctx);
     std::deque<std::pair<std::uint32_t, std::chrono::steady_clock::time_point>> in_flight;
-    std::size_t next = 0;
+    std::size_t next = 0, acknowledged = 0;
     bool broken = false;
     std::string refusal;
     while ((next < missing.size() || !in_flight.empty()) && !broken) {
@@ -334,6 +337,8 @@ UploadReport GrpcTransport::sendChunks(const std::vector<Chunk>& chunks) {
         broken = true;
         break;
       }
+      ++acknowledged;
+      backoff.reset();  // progress: an outage after this one gets the whole wait again
       if (!in_flight.empty() && in_flight.front().first == ack.seq()) {
         report.ack_latency_ms.push_back(msSince(in_flight.front().second));
         in_flight.pop_front();
@@ -342,28 +347,27 @@ UploadReport GrpcTransport::sendChunks(const std::vector<Chunk>& chunks) {
     if (!broken) stream->WritesDone();
     status = stream->Finish();
     if (!refusal.empty()) throw InputError(what + ": " + refusal);
-    if (!status.ok() && !retryable(status)) throwStatus(what, status);
     if (!status.ok()) {
-      if (attempt >= policy.max_attempts) throwStatus(what, status);
-      logger().warn("robot {}: {} interrupted ({}), resuming in {:.1f} s", robot, report.upload_id,
-                    status.error_message(), backoff);
-      std::this_thread::sleep_for(std::chrono::milliseconds(static_cast<long long>(backoff * 1e3)));
-      backoff = std::min(policy.max_backoff_s, backoff * policy.multiplier);
+      if (!backoff.retryAfter(status)) backoff.fail(status);
+    } else if (acknowledged == 0 && ++rounds_without_progress >= policy.max_attempts) {
+      throw UnavailableError(what + ": the server ends the stream without storing anything");
     }
     // Loop: the status call tells what is still missing (also after a clean finish).
   }
 }
 
-std::vector<int> GrpcTransport::robotsDone() {
+std::vector<int> GrpcTransport::robotsDone(double unreachable_wait_s) {
   auto& stub = impl_->mapServer();
   pb::StatusRequest request;
   pb::ServerStatus reply;
-  const auto status = withRetries(impl_->options.retry, "server status", [&] {
+  RetryPolicy policy = impl_->options.retry;
+  if (unreachable_wait_s >= 0) policy.unreachable_wait_s = unreachable_wait_s;
+  callWithRetries(policy, "server status", [&] {
     grpc::ClientContext ctx;
-    ctx.set_deadline(deadlineIn(impl_->options.retry.call_deadline_s));
+    ctx.set_deadline(deadlineIn(policy.call_deadline_s));
+    reply.Clear();
     return stub.Status(&ctx, request, &reply);
   });
-  if (!status.ok()) throwStatus("server status", status);
   std::set<int> done;
   for (const auto& r : reply.robots())
     if (r.complete()) done.insert(r.robot());

@@ -3,6 +3,9 @@
 // oversized chunks, a truncated stream. After each refusal the server keeps serving.
 #include <gtest/gtest.h>
 
+#include <chrono>
+#include <thread>
+
 #include "credentials_grpc.hpp"
 #include "mapfuse.grpc.pb.h"
 #include "mapfuse/core/atomic_file.hpp"
@@ -60,8 +63,9 @@ class Services : public ::testing::Test {
     createDeploymentCertificates(certs_.path(), {1, 2, 3});
     startServer();
   }
-  void startServer() {
+  void startServer(const std::string& listen_address = "127.0.0.1:0") {
     MapServerOptions o;
+    o.listen_address = listen_address;
     o.store_dir = store_.path();
     o.out_dir = store_.path() / "out";
     o.tls = tlsFor(certs_.path(), "server");
@@ -75,7 +79,7 @@ class Services : public ::testing::Test {
   GrpcTransportOptions robot(int id) {
     GrpcTransportOptions o;
     o.robot = id;
-    o.server_address = serverAddress();
+    o.server_address = server_ ? serverAddress() : "";
     o.tls = tlsFor(certs_.path(), robotName(id));
     o.retry = quickRetries();
     return o;
@@ -147,6 +151,65 @@ TEST_F(Services, ResumesAfterServerRestartWithoutResending) {
   EXPECT_EQ(report.chunks_sent, chunks.size() - 4);
   EXPECT_EQ(server_->store().storedSeqs(1, chunks[0].upload_id).size(), chunks.size());
   EXPECT_EQ(server_->store().duplicateRows(), 0u);
+}
+
+TEST_F(Services, UploadWaitsForAServerThatIsDown) {
+  // The server dies mid-upload (4 of 10 chunks stored) and is down while a restarted agent
+  // starts sending; it comes back on the same port with the same store a few seconds later.
+  // The agent must keep retrying through the outage (its 3 attempts per call are for other
+  // failures, not for an unreachable server), then send only what is missing.
+  const auto chunks = splitUpload(testing::syntheticUpload(1, 9));
+  const std::string address = serverAddress();
+  {
+    GrpcTransport first(robot(1));
+    first.sendChunks(std::vector<Chunk>(chunks.begin(), chunks.begin() + 4));
+  }
+  server_.reset();
+  auto o = robot(1);
+  o.server_address = address;
+  o.retry.max_backoff_s = 1.0;
+  GrpcTransport agent(o);
+  UploadReport report;
+  std::exception_ptr error;
+  std::thread uploader([&] {
+    try {
+      report = agent.sendChunks(chunks);
+    } catch (...) {
+      error = std::current_exception();
+    }
+  });
+  std::this_thread::sleep_for(std::chrono::seconds(3));
+  startServer(address);
+  uploader.join();
+  if (error) {
+    try {
+      std::rethrow_exception(error);
+    } catch (const std::exception& e) {
+      FAIL() << "the upload gave up while the server was down: " << e.what();
+    }
+  }
+  EXPECT_EQ(report.chunks_sent, chunks.size() - 4);
+  EXPECT_EQ(server_->store().storedSeqs(1, chunks[0].upload_id).size(), chunks.size());
+  EXPECT_EQ(server_->store().duplicateRows(), 0u);
+}
+
+TEST_F(Services, GivesUpOnAServerThatStaysDownWithAClearError) {
+  const std::string address = serverAddress();
+  server_.reset();
+  auto o = robot(1);
+  o.server_address = address;
+  o.retry.unreachable_wait_s = 1.5;
+  GrpcTransport agent(o);
+  const auto chunks = splitUpload(testing::syntheticUpload(1, 2));
+  try {
+    agent.sendChunks(chunks);
+    FAIL() << "no server, yet the upload succeeded";
+  } catch (const UnavailableError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("still unreachable after"), std::string::npos) << what;
+    EXPECT_NE(what.find(address), std::string::npos) << what;
+    EXPECT_NE(what.find("the retry limit is 1.5 s"), std::string::npos) << what;
+  }
 }
 
 TEST_F(Services, RefusesClientsWithoutValidCertificates) {

@@ -18,8 +18,12 @@
 
 namespace mapfuse::net {
 
+/// Retries of every call (docs/distributed.md "Deadlines and retries").
 struct RetryPolicy {
-  int max_attempts = 10;           ///< per call, including the first
+  /// An unreachable far end (UNAVAILABLE: not started yet, restarting after a crash, connection
+  /// refused) is retried for this long in total since the last progress (agent --server-wait-s).
+  double unreachable_wait_s = 300.0;
+  int max_attempts = 10;           ///< per call, including the first, for other transient failures
   double initial_backoff_s = 0.2;  ///< wait after the first failure ...
   double multiplier = 2.0;         ///< ... growing by this factor ...
   double max_backoff_s = 5.0;      ///< ... up to this
@@ -74,8 +78,9 @@ class GrpcTransport : public fusion::Transport {
   /// Sends prepared chunks (splitUpload) and waits for every acknowledgement.
   UploadReport sendChunks(const std::vector<Chunk>& chunks);
   const UploadReport& lastUpload() const { return last_upload_; }
-  /// Robots whose upload the server holds completely (one Status call, with retries).
-  std::vector<int> robotsDone();
+  /// Robots whose upload the server holds completely (one Status call, with retries; an
+  /// unreachable server is retried for `unreachable_wait_s`, < 0: the policy's).
+  std::vector<int> robotsDone(double unreachable_wait_s = -1.0);
   /// Port of the RobotPeer service (after registerRobot), 0 without one.
   int peerPort() const;
   /// Stops the RobotPeer service (also done by the destructor).
