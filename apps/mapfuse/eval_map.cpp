@@ -1,16 +1,26 @@
 // `mapfuse eval map`: accuracy and completeness of a map (points or mesh PLY) against reference
 // geometry (a mesh, sampled uniformly by area, or a point cloud), optionally with a PNG of the
 // map coloured by its error (issue 10). The metrics live in mapping/map_quality.hpp.
+// --seen crops the reference to what recorded RGB-D sequences (TUM folders with ground truth, as
+// the simulator writes them) saw; --map-transform brings a SLAM map into the reference's frame.
+#include <algorithm>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <memory>
 #include <sstream>
 #include <string>
+#include <vector>
 
+#include <yaml-cpp/yaml.h>
 #include <nlohmann/json.hpp>
 
 #include "cli.hpp"
+#include "mapfuse/core/atomic_file.hpp"
 #include "mapfuse/core/error.hpp"
+#include "mapfuse/core/log.hpp"
+#include "mapfuse/core/point_cloud.hpp"
+#include "mapfuse/io/tum.hpp"
 #include "mapfuse/mapping/map_quality.hpp"
 #include "mapfuse/render/scene.hpp"
 
@@ -25,7 +35,140 @@ struct MapEvalArgs {
   std::string png_path;
   std::string view = "perspective";
   double color_max_m = 0.0;  ///< 0: the threshold
+  std::vector<std::string> seen_dirs;
+  mapping::SeenOptions seen;
+  int seen_stride = 1;
+  std::string seen_out;       ///< write the cropped reference samples here (PLY points)
+  std::string map_transform;  ///< report/ATE JSON or 16 numbers; "" = identity
 };
+
+/// What --seen found: frames used per sequence and the crop.
+struct SeenSummary {
+  std::vector<std::string> sequences;
+  std::size_t views = 0;
+  std::size_t samples_total = 0, samples_seen = 0;
+};
+
+namespace fs = std::filesystem;
+
+bool isTumFolder(const fs::path& p) {
+  return fs::is_regular_file(p / "depth.txt") && fs::is_regular_file(p / "groundtruth.txt");
+}
+
+/// The TUM folders of a --seen argument: the folder itself, or its sub-folders (a simulator
+/// output holds one per robot), in name order.
+std::vector<fs::path> tumFolders(const std::string& arg) {
+  const fs::path p(arg);
+  if (isTumFolder(p)) return {p};
+  std::vector<fs::path> out;
+  if (fs::is_directory(p))
+    for (const auto& e : fs::directory_iterator(p))
+      if (e.is_directory() && isTumFolder(e.path())) out.push_back(e.path());
+  std::sort(out.begin(), out.end());
+  if (out.empty())
+    throw ConfigError("--seen " + arg +
+                      ": neither a TUM folder with depth.txt and groundtruth.txt nor a folder "
+                      "holding such folders");
+  return out;
+}
+
+/// Camera of a sequence: the `camera` block of a simulator's scene.yaml beside (or above) the
+/// folder when there is one, else Kinect v1 (the TUM default).
+io::TumParams tumParamsFor(const fs::path& folder) {
+  io::TumParams p;
+  p.path = folder.string();
+  p.load_color = false;
+  for (const fs::path& scene : {folder / "scene.yaml", folder.parent_path() / "scene.yaml"}) {
+    if (!fs::is_regular_file(scene)) continue;
+    const YAML::Node cam = YAML::LoadFile(scene.string())["camera"];
+    if (!cam || !cam["fx"]) break;
+    p.camera = io::TumCamera::kCustom;
+    p.custom.fx = cam["fx"].as<double>();
+    p.custom.fy = cam["fy"].as<double>();
+    p.custom.cx = cam["cx"].as<double>();
+    p.custom.cy = cam["cy"].as<double>();
+    p.custom.width = cam["width"].as<int>();
+    p.custom.height = cam["height"].as<int>();
+    break;
+  }
+  return p;
+}
+
+/// Keeps the reference samples the sequences saw (rule: mapping::SeenOptions).
+std::vector<Eigen::Vector3f> cropToSeen(const MapEvalArgs& a,
+                                        const std::vector<Eigen::Vector3f>& samples,
+                                        SeenSummary& summary) {
+  std::vector<std::uint16_t> count(samples.size(), 0);
+  for (const std::string& arg : a.seen_dirs) {
+    for (const fs::path& folder : tumFolders(arg)) {
+      io::TumParams params = tumParamsFor(folder);
+      params.range.stride = a.seen_stride;
+      io::TumGrabber grabber(params);
+      std::size_t views = 0;
+      for (;;) {
+        GrabResult g = grabber.grab();
+        if (g.status == GrabResult::Status::kEnd) break;
+        if (g.status != GrabResult::Status::kOk || !g.frame.T_world_camera_gt) continue;
+        mapping::accumulateSeen(samples, g.frame.depth, g.frame.intrinsics,
+                                *g.frame.T_world_camera_gt, a.seen, count);
+        ++views;
+      }
+      summary.sequences.push_back(folder.string());
+      summary.views += views;
+      logger().info("eval map: {} views of {}", views, folder.string());
+    }
+  }
+  std::vector<Eigen::Vector3f> kept = mapping::keepSeen(samples, count, a.seen);
+  summary.samples_total = samples.size();
+  summary.samples_seen = kept.size();
+  return kept;
+}
+
+/// x_reference = T · x_map, from --map-transform: 16 numbers (row-major), or a JSON file holding
+/// `T_gt_est` where `mapfuse run` (accuracy.group1.ate_joint, robots[0].ate) or
+/// `mapfuse eval ate --json` (transform) put it.
+Eigen::Matrix4d parseMapTransform(const std::string& arg) {
+  std::vector<double> v;
+  if (fs::is_regular_file(arg)) {
+    nlohmann::json j;
+    try {
+      j = nlohmann::json::parse(readFile(arg));
+    } catch (const nlohmann::json::exception& e) {
+      throw InputError("--map-transform " + arg + ": not JSON (" + e.what() + ")");
+    }
+    const nlohmann::json::json_pointer candidates[] = {
+        nlohmann::json::json_pointer("/accuracy/group1/ate_joint/transform/T_gt_est"),
+        nlohmann::json::json_pointer("/robots/0/ate/transform/T_gt_est"),
+        nlohmann::json::json_pointer("/transform/T_gt_est")};
+    for (const auto& ptr : candidates)
+      if (j.contains(ptr) && j.at(ptr).is_array()) {
+        v = j.at(ptr).get<std::vector<double>>();
+        break;
+      }
+    if (v.empty())
+      throw InputError("--map-transform " + arg +
+                       ": no T_gt_est at accuracy.group1.ate_joint.transform, robots[0].ate."
+                       "transform or transform");
+  } else {
+    std::string s = arg;
+    for (char& c : s)
+      if (c == ',') c = ' ';
+    std::istringstream in(s);
+    double x;
+    while (in >> x) v.push_back(x);
+    if (!in.eof())
+      throw ConfigError("--map-transform: '" + arg + "' is neither a file nor 16 numbers");
+  }
+  if (v.size() != 16)
+    throw InputError("--map-transform " + arg + ": 16 numbers expected (row-major 4x4), got " +
+                     std::to_string(v.size()));
+  Eigen::Matrix4d T;
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) T(r, c) = v[4 * r + c];
+  if (!T.allFinite() || (T.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).norm() > 1e-9)
+    throw InputError("--map-transform " + arg + ": not a finite rigid 4x4 (last row 0 0 0 1)");
+  return T;
+}
 
 std::string fixed(double v, int digits) {
   char buf[64];
@@ -51,10 +194,13 @@ nlohmann::json toJson(const MapEvalArgs& a, const mapping::MapQuality& q, bool m
           {"seed", a.quality.seed}};
 }
 
-std::string table(const MapEvalArgs& a, const mapping::MapQuality& q) {
+std::string table(const MapEvalArgs& a, const mapping::MapQuality& q, const SeenSummary& seen) {
   std::ostringstream s;
-  s << "map quality  " << a.map_path << "  vs  " << a.reference_path << "\n"
-    << "  map points        " << q.map_points << "\n"
+  s << "map quality  " << a.map_path << "  vs  " << a.reference_path << "\n";
+  if (!a.seen_dirs.empty())
+    s << "  reference seen    " << seen.samples_seen << " of " << seen.samples_total
+      << " samples, from " << seen.views << " views\n";
+  s << "  map points        " << q.map_points << "\n"
     << "  reference points  " << q.reference_points << "\n"
     << "  accuracy [m]      mean " << fixed(q.accuracy_mean_m, 5) << "  median "
     << fixed(q.accuracy_median_m, 5) << "  p90 " << fixed(q.accuracy_p90_m, 5) << "\n"
@@ -120,17 +266,87 @@ void add_eval_map(CLI::App& eval_cmd, Context& /*ctx*/) {
       ->capture_default_str();
   cmd->add_option("--color-max", args->color_max_m,
                   "Error shown in red (blue is 0), m; default: the threshold");
+  cmd->add_option("--map-transform", args->map_transform,
+                  "Map to reference frame: a JSON with T_gt_est (report.json of `mapfuse run`, "
+                  "`eval ate --json`) or 16 numbers, row-major");
+  cmd->add_option("--seen", args->seen_dirs,
+                  "Keep only reference samples these recordings saw: TUM folders with "
+                  "groundtruth.txt, or a folder of them (a simulator output); repeatable")
+      ->check(CLI::ExistingDirectory);
+  cmd->add_option("--seen-stride", args->seen_stride, "Use every n-th frame of --seen")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  cmd->add_option("--seen-tolerance", args->seen.tolerance_m,
+                  "Seen: |recorded depth - sample depth| allowed, m (plus the z^2 term)")
+      ->capture_default_str();
+  cmd->add_option("--seen-tolerance-z2", args->seen.tolerance_per_m2,
+                  "Seen: depth tolerance growing as this x z^2, 1/m")
+      ->capture_default_str();
+  cmd->add_option("--seen-min-depth", args->seen.min_depth_m,
+                  "Seen: readings nearer than this do not count, m")
+      ->capture_default_str();
+  cmd->add_option("--seen-max-depth", args->seen.max_depth_m,
+                  "Seen: readings farther than this do not count, m (0: the sensor's range)")
+      ->capture_default_str();
+  cmd->add_option("--seen-min-views", args->seen.min_views,
+                  "Seen: a sample needs this many views that saw it")
+      ->capture_default_str();
+  cmd->add_option("--seen-out", args->seen_out,
+                  "Write the seen reference samples as a PLY point cloud (a --reference later)");
   cmd->callback([args] {
-    const mapping::TriangleMesh map = mapping::readMeshPly(args->map_path);
+    mapping::TriangleMesh map = mapping::readMeshPly(args->map_path);
+    if (!args->map_transform.empty()) {
+      const Eigen::Matrix4d T = parseMapTransform(args->map_transform);
+      const Eigen::Matrix3f R = T.topLeftCorner<3, 3>().cast<float>();
+      const Eigen::Vector3f t = T.topRightCorner<3, 1>().cast<float>();
+      for (auto& p : map.vertices.points) p = R * p + t;
+    }
     const mapping::TriangleMesh reference = mapping::readMeshPly(args->reference_path);
-    const mapping::MapQuality q = mapping::evaluateMap(map, reference, args->quality);
+    mapping::MapQuality q;
+    SeenSummary seen;
+    if (args->seen_dirs.empty()) {
+      q = mapping::evaluateMap(map, reference, args->quality);
+    } else {
+      const std::string problem = args->seen.validate();
+      if (!problem.empty()) throw ConfigError("--seen: " + problem);
+      const std::string qproblem = args->quality.validate();
+      if (!qproblem.empty()) throw ConfigError(qproblem);
+      const std::vector<Eigen::Vector3f> ref_seen = cropToSeen(
+          *args,
+          mapping::sampleSurface(reference, args->quality.reference_samples, args->quality.seed),
+          seen);
+      if (!args->seen_out.empty()) {
+        mapping::TriangleMesh out;
+        out.vertices.points = ref_seen;
+        out.vertices.colors.assign(ref_seen.size(), {200, 200, 200});
+        mapping::writeMeshPly(out, args->seen_out);
+      }
+      const std::vector<Eigen::Vector3f> map_pts =
+          args->quality.map_samples > 0
+              ? mapping::sampleSurface(map, args->quality.map_samples, args->quality.seed + 1)
+              : map.vertices.points;
+      q = mapping::evaluateMapPoints(map_pts, ref_seen, args->quality.threshold_m);
+    }
     if (!args->png_path.empty()) writeErrorPng(*args, map, q);
-    const auto j = toJson(*args, q, !map.triangles.empty(), !reference.triangles.empty());
+    auto j = toJson(*args, q, !map.triangles.empty(), !reference.triangles.empty());
+    if (!args->map_transform.empty()) j["map_transform"] = args->map_transform;
+    if (!args->seen_dirs.empty()) {
+      j["seen"] = {{"sequences", seen.sequences},
+                   {"views", seen.views},
+                   {"stride", args->seen_stride},
+                   {"samples_total", seen.samples_total},
+                   {"samples_seen", seen.samples_seen},
+                   {"tolerance_m", args->seen.tolerance_m},
+                   {"tolerance_per_m2", args->seen.tolerance_per_m2},
+                   {"min_depth_m", args->seen.min_depth_m},
+                   {"max_depth_m", args->seen.max_depth_m},
+                   {"min_views", args->seen.min_views}};
+    }
     if (args->json && (args->json_path.empty() || args->json_path == "-")) {
       std::cout << j.dump(2) << "\n";
       return;
     }
-    std::cout << table(*args, q);
+    std::cout << table(*args, q, seen);
     if (args->json) writeOutput(args->json_path, j.dump(2) + "\n");
   });
 }

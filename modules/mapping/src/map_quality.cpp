@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <random>
 
 #include "mapfuse/core/error.hpp"
@@ -135,6 +136,66 @@ MapQuality evaluateMap(const TriangleMesh& map, const TriangleMesh& reference,
   const std::vector<Eigen::Vector3f> ref_pts =
       sampleSurface(reference, options.reference_samples, options.seed);
   return evaluateMapPoints(map_pts, ref_pts, options.threshold_m);
+}
+
+std::string SeenOptions::validate() const {
+  if (!(tolerance_m >= 0.0) || !std::isfinite(tolerance_m)) return "tolerance_m must be >= 0";
+  if (!(tolerance_per_m2 >= 0.0) || !std::isfinite(tolerance_per_m2))
+    return "tolerance_per_m2 must be >= 0";
+  if (!(min_depth_m >= 0.0)) return "min_depth_m must be >= 0";
+  if (!(max_depth_m >= 0.0)) return "max_depth_m must be >= 0 (0: no limit)";
+  if (max_depth_m > 0.0 && !(max_depth_m > min_depth_m)) return "max_depth_m must be > min_depth_m";
+  if (min_views < 1) return "min_views must be >= 1";
+  return "";
+}
+
+std::size_t accumulateSeen(const std::vector<Eigen::Vector3f>& samples, const DepthImage& depth,
+                           const Intrinsics& K, const Eigen::Isometry3d& T_world_camera,
+                           const SeenOptions& o, std::vector<std::uint16_t>& seen_count) {
+  const std::string problem = o.validate();
+  if (!problem.empty()) throw ConfigError("seen reference: " + problem);
+  if (seen_count.size() != samples.size())
+    throw InputError("seen reference: one count per sample expected");
+  if (depth.width() != K.width || depth.height() != K.height)
+    throw InputError("seen reference: depth image is " + std::to_string(depth.width()) + "x" +
+                     std::to_string(depth.height()) + ", intrinsics say " +
+                     std::to_string(K.width) + "x" + std::to_string(K.height));
+  const Eigen::Isometry3f T_camera_world = T_world_camera.inverse().cast<float>();
+  const Eigen::Matrix3f R = T_camera_world.linear();
+  const Eigen::Vector3f t = T_camera_world.translation();
+  const float fx = static_cast<float>(K.fx), fy = static_cast<float>(K.fy);
+  const float cx = static_cast<float>(K.cx), cy = static_cast<float>(K.cy);
+  const float d_min = static_cast<float>(o.min_depth_m);
+  const float d_max = o.max_depth_m > 0 ? static_cast<float>(o.max_depth_m)
+                                        : std::numeric_limits<float>::infinity();
+  const float tol0 = static_cast<float>(o.tolerance_m);
+  const float tol2 = static_cast<float>(o.tolerance_per_m2);
+  const float w = static_cast<float>(K.width), h = static_cast<float>(K.height);
+  std::size_t seen = 0;
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    const Eigen::Vector3f q = R * samples[i] + t;
+    if (!(q.z() > 0.0f)) continue;
+    // Nearest pixel: round(u) in [0, w) <=> u in [-0.5, w - 0.5).
+    const float u = fx * q.x() / q.z() + cx + 0.5f, v = fy * q.y() / q.z() + cy + 0.5f;
+    if (!(u >= 0.0f && u < w && v >= 0.0f && v < h)) continue;
+    const float d = depth.at(static_cast<int>(u), static_cast<int>(v));
+    if (!(d > 0.0f) || !std::isfinite(d) || d < d_min || d > d_max) continue;
+    if (std::abs(d - q.z()) > tol0 + tol2 * q.z() * q.z()) continue;
+    ++seen;
+    if (seen_count[i] < std::numeric_limits<std::uint16_t>::max()) ++seen_count[i];
+  }
+  return seen;
+}
+
+std::vector<Eigen::Vector3f> keepSeen(const std::vector<Eigen::Vector3f>& samples,
+                                      const std::vector<std::uint16_t>& seen_count,
+                                      const SeenOptions& options) {
+  if (seen_count.size() != samples.size())
+    throw InputError("seen reference: one count per sample expected");
+  std::vector<Eigen::Vector3f> out;
+  for (std::size_t i = 0; i < samples.size(); ++i)
+    if (seen_count[i] >= options.min_views) out.push_back(samples[i]);
+  return out;
 }
 
 std::array<std::uint8_t, 3> errorColor(float distance_m, float max_m) {

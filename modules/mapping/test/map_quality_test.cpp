@@ -108,5 +108,55 @@ TEST(MapQuality, ErrorColoursRunFromBlueToRed) {
   EXPECT_GT(mid[1], 200);  // green in the middle
 }
 
+/// A camera at (0, 0, -2) looking along +z (Kinect intrinsics, 64x48 to keep it small) at the
+/// plane z = 0; the left half of the image is blocked by something at depth 1 m.
+struct SeenScene {
+  Intrinsics K{52.5, 52.5, 31.5, 23.5, 64, 48};
+  Eigen::Isometry3d T_world_camera = Eigen::Isometry3d(Eigen::Translation3d(0, 0, -2));
+  DepthImage depth{64, 48, 2.0f};
+  SeenScene() {
+    for (int v = 0; v < 48; ++v)
+      for (int u = 0; u < 32; ++u) depth.at(u, v) = 1.0f;
+    depth.at(50, 20) = 0.0f;  // one dropout
+  }
+};
+
+TEST(MapQuality, SeenKeepsWhatTheDepthMeasured) {
+  const SeenScene s;
+  // Plane samples where pixel columns land: u = 52.5 x / 2 + 31.5 (x = 0.6 -> u = 47.25).
+  const std::vector<Eigen::Vector3f> samples = {
+      {0.6f, 0.0f, 0.0f},   // right half, on the measured surface: seen
+      {-0.6f, 0.0f, 0.0f},  // left half, behind the 1 m blocker: occluded
+      {0.6f, 0.0f, 0.5f},   // right half, 0.5 m behind the measured surface: not seen
+      {3.0f, 0.0f, 0.0f},   // outside the image
+      {0.0f, 0.0f, -3.0f},  // behind the camera
+      {(50 - 31.5f) * 2 / 52.5f, (20 - 23.5f) * 2 / 52.5f, 0.0f},  // on the dropout pixel
+      {0.6f, 0.0f, 0.035f},  // within 0.02 + 5e-3 * 2.035^2 = 0.0407 of the measurement: seen
+      {0.6f, 0.0f, 0.05f},   // beyond it: not seen
+  };
+  std::vector<std::uint16_t> count(samples.size(), 0);
+  SeenOptions o;
+  EXPECT_EQ(accumulateSeen(samples, s.depth, s.K, s.T_world_camera, o, count), 2u);
+  EXPECT_EQ(count, (std::vector<std::uint16_t>{1, 0, 0, 0, 0, 0, 1, 0}));
+  // A second view counts again; min_views 2 then keeps both, a max depth below 2 m none.
+  accumulateSeen(samples, s.depth, s.K, s.T_world_camera, o, count);
+  o.min_views = 2;
+  EXPECT_EQ(keepSeen(samples, count, o).size(), 2u);
+  o.min_views = 3;
+  EXPECT_TRUE(keepSeen(samples, count, o).empty());
+  SeenOptions near;
+  near.max_depth_m = 1.5;
+  std::vector<std::uint16_t> none(samples.size(), 0);
+  EXPECT_EQ(accumulateSeen(samples, s.depth, s.K, s.T_world_camera, near, none), 0u);
+  // Wrong sizes and options are errors.
+  std::vector<std::uint16_t> short_count(2, 0);
+  EXPECT_THROW(accumulateSeen(samples, s.depth, s.K, s.T_world_camera, o, short_count), InputError);
+  SeenOptions bad;
+  bad.min_views = 0;
+  EXPECT_THROW(accumulateSeen(samples, s.depth, s.K, s.T_world_camera, bad, count), ConfigError);
+  EXPECT_THROW(accumulateSeen(samples, DepthImage(10, 10, 1.0f), s.K, s.T_world_camera, o, count),
+               InputError);
+}
+
 }  // namespace
 }  // namespace mapfuse::mapping

@@ -15,7 +15,10 @@
 #include <vector>
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 
+#include "mapfuse/core/image.hpp"
+#include "mapfuse/core/intrinsics.hpp"
 #include "mapfuse/mapping/map_geometry.hpp"
 
 namespace mapfuse::mapping {
@@ -55,6 +58,38 @@ MapQuality evaluateMapPoints(const std::vector<Eigen::Vector3f>& map,
 /// Scores a map (a mesh or points) against a reference (a mesh, sampled, or points).
 MapQuality evaluateMap(const TriangleMesh& map, const TriangleMesh& reference,
                        const MapQualityOptions& options);
+
+/// When a reference sample counts as seen from one depth view (crop the reference to "the
+/// surfaces the robots saw"). With the view's pose T_world_camera (ground truth) the sample p goes
+/// into the camera, q = T_world_camera⁻¹ p, and it is seen when all of these hold:
+///   1. q.z > 0 and q projects inside the image: the nearest pixel (round(u), round(v)) exists;
+///   2. the recorded depth d at that pixel is a measurement (finite, > 0) and, when set, within
+///      [min_depth_m, max_depth_m];
+///   3. |d − q.z| ≤ tolerance_m + tolerance_per_m2 · q.z²: the sensor measured this surface there,
+///      neither something in front of it (occluded: d < q.z − tol) nor something behind it.
+/// A sample is kept when at least `min_views` views saw it.
+struct SeenOptions {
+  double tolerance_m = 0.02;
+  /// Grows with depth like the Kinect v1's noise: 5e-3 z² is ~3σ of its axial noise plus
+  /// disparity quantisation (1.4e-3 z² and 0.9e-3 z²).
+  double tolerance_per_m2 = 5e-3;
+  double min_depth_m = 0.0;  ///< 0: any measured depth
+  double max_depth_m = 0.0;  ///< 0: any measured depth (the sensor's range)
+  int min_views = 1;
+
+  std::string validate() const;
+};
+
+/// Counts, for each sample, the views that saw it (rule of SeenOptions); `seen_count` must have
+/// samples.size() entries (saturates at 65535). Returns how many samples this view saw.
+std::size_t accumulateSeen(const std::vector<Eigen::Vector3f>& samples, const DepthImage& depth,
+                           const Intrinsics& intrinsics, const Eigen::Isometry3d& T_world_camera,
+                           const SeenOptions& options, std::vector<std::uint16_t>& seen_count);
+
+/// The samples with seen_count >= options.min_views, in order.
+std::vector<Eigen::Vector3f> keepSeen(const std::vector<Eigen::Vector3f>& samples,
+                                      const std::vector<std::uint16_t>& seen_count,
+                                      const SeenOptions& options);
 
 /// Distance to colour: blue (0) through green and yellow to red (>= max_m), for error maps.
 std::array<std::uint8_t, 3> errorColor(float distance_m, float max_m);
