@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 
 #include <opencv2/flann.hpp>
 #include <opencv2/imgproc.hpp>
@@ -102,6 +103,89 @@ FeatureSet liftFeatures(const Frame& frame, const std::vector<cv::KeyPoint>& key
 
 namespace {
 
+/// Descriptors as 64-bit words (zero-padded to whole words), so the kernel reads aligned words.
+std::vector<std::uint64_t> packWords(const std::uint8_t* rows, std::size_t n, int bytes,
+                                     int words) {
+  std::vector<std::uint64_t> out(n * static_cast<std::size_t>(words), 0);
+  for (std::size_t i = 0; i < n; ++i)
+    std::memcpy(out.data() + i * static_cast<std::size_t>(words),
+                rows + i * static_cast<std::size_t>(bytes), static_cast<std::size_t>(bytes));
+  return out;
+}
+
+template <int kWords>
+inline int hamming(const std::uint64_t* a, const std::uint64_t* b, int words) {
+  int d = 0;
+  if constexpr (kWords > 0) {
+    for (int w = 0; w < kWords; ++w) d += __builtin_popcountll(a[w] ^ b[w]);
+  } else {
+    for (int w = 0; w < words; ++w) d += __builtin_popcountll(a[w] ^ b[w]);
+  }
+  return d;
+}
+
+template <int kWords>
+inline void knn2Rows(const std::uint64_t* s, std::size_t ns, const std::uint64_t* t, std::size_t nt,
+                     int words, HammingMatch* out) {
+  const auto stride = static_cast<std::size_t>(words);
+  for (std::size_t i = 0; i < ns; ++i) {
+    const std::uint64_t* a = s + i * stride;
+    int b0 = -1, b1 = -1, d0 = 1 << 30, d1 = 1 << 30;
+    for (std::size_t j = 0; j < nt; ++j) {
+      const int d = hamming<kWords>(a, t + j * stride, words);
+      if (d < d1) {  // strict: on ties the lower index stays (cv::BFMatcher does the same)
+        if (d < d0) {
+          b1 = b0, d1 = d0;
+          b0 = static_cast<int>(j), d0 = d;
+        } else {
+          b1 = static_cast<int>(j), d1 = d;
+        }
+      }
+    }
+    out[i] = {b0, b1, b0 >= 0 ? d0 : 0, b1 >= 0 ? d1 : 0};
+  }
+}
+
+void knn2Generic(const std::uint64_t* s, std::size_t ns, const std::uint64_t* t, std::size_t nt,
+                 int words, HammingMatch* out) {
+  if (words == 4) return knn2Rows<4>(s, ns, t, nt, words, out);  // ORB: 32 bytes
+  knn2Rows<0>(s, ns, t, nt, words, out);
+}
+
+#if defined(__x86_64__) && defined(__GNUC__)
+// The same loop compiled for the popcnt instruction (the x86-64 baseline has none, and the
+// generic __builtin_popcountll is several times slower); chosen at run time.
+__attribute__((target("popcnt"))) void knn2Popcnt(const std::uint64_t* s, std::size_t ns,
+                                                  const std::uint64_t* t, std::size_t nt, int words,
+                                                  HammingMatch* out) {
+  if (words == 4) return knn2Rows<4>(s, ns, t, nt, words, out);
+  knn2Rows<0>(s, ns, t, nt, words, out);
+}
+#endif
+
+}  // namespace
+
+std::vector<HammingMatch> hammingKnn2(const std::uint8_t* source, std::size_t source_rows,
+                                      const std::uint8_t* target, std::size_t target_rows,
+                                      int bytes) {
+  std::vector<HammingMatch> out(source_rows);
+  if (source_rows == 0 || target_rows == 0 || bytes <= 0) return out;
+  const int words = (bytes + 7) / 8;
+  const std::vector<std::uint64_t> s = packWords(source, source_rows, bytes, words);
+  const std::vector<std::uint64_t> t = packWords(target, target_rows, bytes, words);
+#if defined(__x86_64__) && defined(__GNUC__)
+  static const bool has_popcnt = __builtin_cpu_supports("popcnt");
+  if (has_popcnt) {
+    knn2Popcnt(s.data(), source_rows, t.data(), target_rows, words, out.data());
+    return out;
+  }
+#endif
+  knn2Generic(s.data(), source_rows, t.data(), target_rows, words, out.data());
+  return out;
+}
+
+namespace {
+
 cv::Mat descriptorMat(const FeatureSet& f) {
   const int type = f.kind == DescriptorKind::kBinary ? CV_8U : CV_32F;
   const int cols = f.kind == DescriptorKind::kBinary ? f.descriptor_bytes : f.descriptor_bytes / 4;
@@ -122,6 +206,28 @@ cv::Ptr<cv::DescriptorMatcher> makeMatcher(DescriptorKind kind, MatcherKind matc
 std::vector<std::pair<int, int>> matchDescriptors(const FeatureSet& target,
                                                   const FeatureSet& source,
                                                   const KeypointFrontEndParams& p) {
+  if (p.matcher == MatcherKind::kBruteForce && target.kind == DescriptorKind::kBinary) {
+    // Exhaustive Hamming matching without OpenCV's per-pair dispatch: same matches, ~4x faster.
+    const int bytes = target.descriptor_bytes;
+    const auto fwd = hammingKnn2(source.descriptors.data(), source.size(),
+                                 target.descriptors.data(), target.size(), bytes);
+    std::vector<HammingMatch> rev;
+    if (p.cross_check)
+      rev = hammingKnn2(target.descriptors.data(), target.size(), source.descriptors.data(),
+                        source.size(), bytes);
+    std::vector<std::pair<int, int>> pairs;
+    for (std::size_t i = 0; i < fwd.size(); ++i) {
+      const HammingMatch& m = fwd[i];
+      if (m.best < 0) continue;
+      if (m.second >= 0 && p.ratio < 1.0 &&
+          static_cast<double>(m.best_distance) >= p.ratio * m.second_distance)
+        continue;
+      if (p.cross_check && rev[static_cast<std::size_t>(m.best)].best != static_cast<int>(i))
+        continue;
+      pairs.emplace_back(static_cast<int>(i), m.best);
+    }
+    return pairs;
+  }
   const cv::Mat t = descriptorMat(target), s = descriptorMat(source);
   auto matcher = makeMatcher(target.kind, p.matcher);
   std::vector<std::vector<cv::DMatch>> knn;

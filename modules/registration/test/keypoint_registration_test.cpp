@@ -1,6 +1,10 @@
 // Every registered keypoint_registration plugin, one parameterised fixture (STYLE §13).
 #include <gtest/gtest.h>
 
+#include <opencv2/core.hpp>
+#include <opencv2/features2d.hpp>
+
+#include "keypoint_frontend.hpp"
 #include "mapfuse/registration/builtins.hpp"
 #include "mapfuse/registration/keypoint_registration.hpp"
 #include "mapfuse/registration/orb.hpp"
@@ -164,6 +168,37 @@ TEST(KeypointRegistration, PriorGateDropsMatchesThatDisagree) {
   Eigen::Isometry3d wrong = Eigen::Isometry3d::Identity();
   wrong.translation() = Eigen::Vector3d(1.0, 0, 0);
   EXPECT_EQ(reg.match(t, s, wrong).status, RegistrationStatus::kTooFewMatches);
+}
+
+}  // namespace
+}  // namespace mapfuse
+
+namespace mapfuse {
+namespace {
+
+// The popcount matcher behind `matcher: bf` for binary descriptors gives what cv::BFMatcher
+// gives: the same best target row and distances, ties to the lower row (ORB's 32 bytes and
+// AKAZE's 61, which is not a whole number of words).
+TEST(KeypointRegistration, HammingMatcherAgreesWithOpenCv) {
+  for (const int bytes : {32, 61}) {
+    cv::RNG rng(11);
+    cv::Mat source(300, bytes, CV_8U), target(400, bytes, CV_8U);
+    rng.fill(source, cv::RNG::UNIFORM, 0, 256);
+    rng.fill(target, cv::RNG::UNIFORM, 0, 256);
+    for (int i = 0; i < 50; ++i) source.row(i * 3).copyTo(target.row(i * 7));  // exact matches
+    target.row(7).copyTo(target.row(8));                                       // a tie
+    const auto ours = registration::detail::hammingKnn2(source.data, 300, target.data, 400, bytes);
+    std::vector<std::vector<cv::DMatch>> knn;
+    cv::BFMatcher(cv::NORM_HAMMING).knnMatch(source, target, knn, 2);
+    ASSERT_EQ(ours.size(), knn.size());
+    for (std::size_t i = 0; i < knn.size(); ++i) {
+      ASSERT_EQ(knn[i].size(), 2u);
+      EXPECT_EQ(ours[i].best, knn[i][0].trainIdx) << "row " << i << ", " << bytes << " bytes";
+      EXPECT_EQ(ours[i].best_distance, static_cast<int>(knn[i][0].distance));
+      EXPECT_EQ(ours[i].second_distance, static_cast<int>(knn[i][1].distance));
+    }
+  }
+  EXPECT_TRUE(registration::detail::hammingKnn2(nullptr, 0, nullptr, 0, 32).empty());
 }
 
 }  // namespace
