@@ -22,7 +22,7 @@ namespace fs = std::filesystem;
 using detection::DetectionScore;
 
 struct EvalDetectionArgs {
-  std::string pipeline, sequence, json;
+  std::string pipeline, sequence, json, dump;
   bool no_robots = false, json_flag = false;
   int frames = 0, first = 0;
   detection::DetectionEvalOptions options;
@@ -153,6 +153,10 @@ void add_eval_detection(CLI::App& eval, Context& ctx) {
   cmd->add_option("--max-distance", a->options.max_distance_m, "Target: farthest distance, m");
   cmd->add_flag("--json", a->json_flag, "Print one JSON object instead of the text summary");
   cmd->add_option("--out", a->json, "Also write the JSON object to this file");
+  cmd->add_option("--dump", a->dump,
+                  "Write every detection of the detector stage to this CSV file (frame, box, "
+                  "score, outcome, ground-truth and estimated distance), e.g. to choose a "
+                  "threshold on a validation scene");
   cmd->callback([a, &ctx] {
     const Config cfg = Config::load(a->pipeline);
     const YAML::Node node = cfg.root()["detector"];
@@ -185,6 +189,8 @@ void add_eval_detection(CLI::App& eval, Context& ctx) {
     const std::size_t last =
         a->frames > 0 ? std::min(frames.size(), first + static_cast<std::size_t>(a->frames))
                       : frames.size();
+    std::string dump =
+        "frame,timestamp_s,x,y,width,height,score,outcome,gt_distance_m,distance_m,z_m\n";
     for (std::size_t i = first; i < last; ++i) {
       Frame frame;
       frame.intrinsics = k;
@@ -195,9 +201,24 @@ void add_eval_detection(CLI::App& eval, Context& ctx) {
       if (!frames[i].depth.empty()) frame.depth = io::readDepthImage(frames[i].depth, depth_scale);
       const auto it = vis.find(std::llround(frames[i].t * 1e6));
       static const std::vector<detection::VisibilityRecord> none;
-      for (std::size_t d = 0; d < detectors.size(); ++d)
-        scorers[d].add(it == vis.end() ? none : it->second, detectors[d].second->detect(frame));
+      for (std::size_t d = 0; d < detectors.size(); ++d) {
+        const DetectionResult result = detectors[d].second->detect(frame);
+        const auto outcomes = scorers[d].add(it == vis.end() ? none : it->second, result);
+        if (d != 0 || a->dump.empty()) continue;
+        for (std::size_t k = 0; k < result.detections.size(); ++k) {
+          const Detection& det = result.detections[k];
+          static const char* const kNames[] = {"fp", "tp", "ignored"};
+          char line[256];
+          std::snprintf(line, sizeof line, "%zu,%.6f,%d,%d,%d,%d,%.6f,%s,%.4f,%.4f,%.4f\n", i,
+                        frames[i].t, det.x, det.y, det.width, det.height, det.score,
+                        kNames[outcomes[k].kind], outcomes[k].distance_m,
+                        det.has_position ? det.position_camera.norm() : std::nan(""),
+                        det.has_position ? det.position_camera.z() : std::nan(""));
+          dump += line;
+        }
+      }
     }
+    if (!a->dump.empty()) writeOutput(a->dump, dump);
     nlohmann::json j = toJson(scorers[0].score());
     j["pipeline"] = a->pipeline;
     j["sequence"] = a->sequence;

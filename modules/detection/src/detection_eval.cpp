@@ -37,7 +37,9 @@ double iou(const std::array<int, 4>& a, const Detection& d) {
 }
 }  // namespace
 
-void DetectionScorer::add(const std::vector<VisibilityRecord>& seen, const DetectionResult& r) {
+std::vector<DetectionOutcome> DetectionScorer::add(const std::vector<VisibilityRecord>& seen,
+                                                   const DetectionResult& r) {
+  std::vector<DetectionOutcome> outcomes;
   ++s_.frames;
   s_.ms.push_back(r.ms);
   struct Gt {
@@ -83,16 +85,19 @@ void DetectionScorer::add(const std::vector<VisibilityRecord>& seen, const Detec
       }
     }
     if (!best) {
+      outcomes.push_back({DetectionOutcome::kFalsePositive, std::nan("")});
       ++s_.fp;
       if (d.has_position)
         if (BandScore* b = bandOf(d.position_camera.norm())) ++b->fp;
       continue;
     }
     if (!best->target) {
+      outcomes.push_back({DetectionOutcome::kIgnored, best->distance});
       ++s_.ignored;
       continue;
     }
     best->matched = true;
+    outcomes.push_back({DetectionOutcome::kTruePositive, best->distance});
     ++s_.tp;
     if (d.robot_id >= 0) {
       ++s_.id_checked;
@@ -112,6 +117,7 @@ void DetectionScorer::add(const std::vector<VisibilityRecord>& seen, const Detec
       if (b) b->position_errors_m.push_back(e);
     }
   }
+  return outcomes;
 }
 
 }  // namespace mapfuse::detection

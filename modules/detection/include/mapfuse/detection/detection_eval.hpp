@@ -47,14 +47,23 @@ struct DetectionScore {
   double recall() const { return targets ? static_cast<double>(tp) / targets : 0.0; }
 };
 
+/// What one detection of a frame was scored as (DetectionScorer::add), with the distance of the
+/// robot it matched (ground truth, m; NaN for a false positive).
+struct DetectionOutcome {
+  enum Kind { kFalsePositive, kTruePositive, kIgnored } kind = kFalsePositive;
+  double distance_m = 0;
+};
+
 /// Ground-truth body centre of a seen robot in the camera frame.
 Eigen::Vector3d bodyCentre(const VisibilityRecord& r, double robot_height_m);
 
 class DetectionScorer {
  public:
   explicit DetectionScorer(DetectionEvalOptions o);
-  /// One frame: the visibility records of that frame and the detector's result.
-  void add(const std::vector<VisibilityRecord>& seen, const DetectionResult& result);
+  /// One frame: the visibility records of that frame and the detector's result; returns what
+  /// each of result.detections was scored as, in their order.
+  std::vector<DetectionOutcome> add(const std::vector<VisibilityRecord>& seen,
+                                    const DetectionResult& result);
   const DetectionScore& score() const { return s_; }
 
  private:
