@@ -1,7 +1,9 @@
 // `mapfuse bench codec --sequence DIR`: bytes per keyframe and encode/decode time of every depth
 // codec of the keyframe codec (DESIGN §6: "the codec is chosen for size and speed") and of the
 // JPEG/PNG colour options, on a 7-Scenes folder, next to the dataset's own PNG + JPEG files.
-// Times are thread CPU time (the machine is shared; wall time is printed too).
+// Times are CPU time of the process (the machine is shared; wall time is printed too); the check
+// that depth came back exact is not timed. The last rows are whole keyframes (default codecs) on
+// one thread and with depth and colour on two threads.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -32,7 +34,7 @@ struct CodecBenchArgs {
 
 double cpuMs() {
   timespec t{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
   return t.tv_sec * 1e3 + t.tv_nsec * 1e-6;
 }
 
@@ -42,18 +44,21 @@ struct Row {
   bool lossless = true;
 };
 
-template <class Encode, class Decode>
-void measure(Row& row, int n, Encode&& encode, Decode&& decode) {
+/// encode(i) → encoded; decode(i, encoded) → decoded; check(i, decoded) → exact? (not timed);
+/// size(encoded) → bytes.
+template <class Encode, class Decode, class Check, class Size>
+void measure(Row& row, int n, Encode&& encode, Decode&& decode, Check&& check, Size&& size) {
   for (int i = 0; i < n; ++i) {
     const auto w0 = std::chrono::steady_clock::now();
     const double c0 = cpuMs();
-    const auto bytes = encode(i);
+    const auto encoded = encode(i);
     const double c1 = cpuMs();
     const auto w1 = std::chrono::steady_clock::now();
-    row.lossless = decode(i, bytes) && row.lossless;
+    const auto decoded = decode(i, encoded);
     const double c2 = cpuMs();
     const auto w2 = std::chrono::steady_clock::now();
-    row.bytes += static_cast<double>(bytes.size()) / n;
+    row.lossless = check(i, decoded) && row.lossless;
+    row.bytes += static_cast<double>(size(encoded)) / n;
     row.encode_ms += (c1 - c0) / n;
     row.decode_ms += (c2 - c1) / n;
     row.encode_wall_ms += std::chrono::duration<double, std::milli>(w1 - w0).count() / n;
@@ -81,20 +86,25 @@ void run(const CodecBenchArgs& a) {
   const int n = static_cast<int>(depths.size());
   dataset_bytes /= n;
 
+  auto sameDepth = [&](int i, const DepthImage& d) {
+    if (d.pixelCount() != depths[i].pixelCount()) return false;
+    for (std::size_t p = 0; p < d.pixelCount(); ++p)
+      if (std::lround(d.data()[p] * a.units_per_metre) !=
+          std::lround(depths[i].data()[p] * a.units_per_metre))
+        return false;
+    return true;
+  };
+  auto byteCount = [](const std::vector<std::uint8_t>& b) { return b.size(); };
   std::vector<Row> rows;
   for (const auto& codec : io::depthCodecs()) {
     Row row{"depth", codec};
     measure(
         row, n, [&](int i) { return io::encodeDepth(depths[i], codec, a.units_per_metre); },
         [&](int i, const std::vector<std::uint8_t>& b) {
-          const DepthImage d = io::decodeDepth(b.data(), b.size(), codec, depths[i].width(),
-                                               depths[i].height(), a.units_per_metre);
-          for (std::size_t p = 0; p < d.pixelCount(); ++p)
-            if (std::lround(d.data()[p] * a.units_per_metre) !=
-                std::lround(depths[i].data()[p] * a.units_per_metre))
-              return false;
-          return true;
-        });
+          return io::decodeDepth(b.data(), b.size(), codec, depths[i].width(), depths[i].height(),
+                                 a.units_per_metre);
+        },
+        sameDepth, byteCount);
     rows.push_back(row);
   }
   // Colour through the keyframe codec itself (encodeKeyframe without depth).
@@ -124,8 +134,29 @@ void run(const CodecBenchArgs& a) {
           e.intrinsics = Intrinsics{585, 585, 320, 240, colors[i].width(), colors[i].height()};
           e.color_codec = o.color_codec;
           e.color = b;
-          return !io::decodeKeyframe(e).frame.color.empty();
-        });
+          return io::decodeKeyframe(e);
+        },
+        [](int, const Keyframe& k) { return !k.frame.color.empty(); }, byteCount);
+    rows.push_back(row);
+  }
+  // Whole keyframes with the default codecs: one thread, then depth and colour on two.
+  for (const int threads : {1, 2}) {
+    io::KeyframeCodecOptions o;
+    o.threads = threads;
+    Row row{"frame", std::to_string(threads) + " thread" + (threads > 1 ? "s" : "")};
+    measure(
+        row, n,
+        [&](int i) {
+          Keyframe kf;
+          kf.frame.depth = depths[i];
+          kf.frame.color = colors[i];
+          kf.frame.intrinsics =
+              Intrinsics{585, 585, 320, 240, depths[i].width(), depths[i].height()};
+          return io::encodeKeyframe(kf, o);
+        },
+        [&](int, const io::EncodedKeyframe& e) { return io::decodeKeyframe(e, threads); },
+        [&](int i, const Keyframe& k) { return sameDepth(i, k.frame.depth); },
+        [](const io::EncodedKeyframe& e) { return e.bytes(); });
     rows.push_back(row);
   }
 
@@ -153,8 +184,7 @@ void run(const CodecBenchArgs& a) {
     std::cout << j.dump(2) << "\n";
     return;
   }
-  std::printf("%d frames of %s (every %d-th); thread CPU ms (wall ms)\n", n, a.sequence.c_str(),
-              a.stride);
+  std::printf("%d frames of %s (every %d-th); CPU ms (wall ms)\n", n, a.sequence.c_str(), a.stride);
   std::printf("%-7s %-13s %10s %8s %16s %16s %s\n", "kind", "codec", "bytes", "vs png", "encode ms",
               "decode ms", "lossless");
   const double png_depth = rows.front().bytes;
@@ -165,11 +195,8 @@ void run(const CodecBenchArgs& a) {
                 r.lossless ? "yes" : "no");
   std::printf("dataset's own PNG + JPEG: %.0f bytes per frame\n", dataset_bytes);
   if (default_depth && default_colour)
-    std::printf("default keyframe (%s + %s): %.0f bytes, encode %.2f ms, decode %.2f ms\n",
-                default_depth->codec.c_str(), default_colour->codec.c_str(),
-                default_depth->bytes + default_colour->bytes + 160,
-                default_depth->encode_ms + default_colour->encode_ms,
-                default_depth->decode_ms + default_colour->decode_ms);
+    std::printf("default codecs (%s + %s): %.0f bytes per keyframe with its header\n",
+                default_depth->codec.c_str(), default_colour->codec.c_str(), rows.back().bytes);
 }
 
 }  // namespace

@@ -3,8 +3,12 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <exception>
+#include <limits>
 #include <memory>
 #include <string>
+#include <thread>
+#include <utility>
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -63,6 +67,43 @@ cv::Mat decodeMat(const std::uint8_t* data, std::size_t size, int flags, const c
   return m;
 }
 
+/// RGB <-> BGR (the same swap both ways): our images are RGB, OpenCV's codecs BGR.
+void swapRedBlue(const std::uint8_t* in, std::uint8_t* out, std::size_t pixels) {
+  for (std::size_t k = 0; k < 3 * pixels; k += 3) {
+    const std::uint8_t r = in[k];
+    out[k] = in[k + 2];
+    out[k + 1] = in[k + 1];
+    out[k + 2] = r;
+  }
+}
+
+/// Runs `first` on a second thread and `second` on this one when `parallel`, else both here;
+/// rethrows the first's exception.
+template <class A, class B>
+void runBoth(bool parallel, A&& first, B&& second) {
+  if (!parallel) {
+    first();
+    second();
+    return;
+  }
+  std::exception_ptr error;
+  std::thread t([&] {
+    try {
+      first();
+    } catch (...) {
+      error = std::current_exception();
+    }
+  });
+  try {
+    second();
+  } catch (...) {
+    t.join();
+    throw;
+  }
+  t.join();
+  if (error) std::rethrow_exception(error);
+}
+
 std::vector<std::uint8_t> encodeMat(const cv::Mat& m, const std::string& ext,
                                     const std::vector<int>& params, const char* what) {
   std::vector<std::uint8_t> out;
@@ -84,6 +125,7 @@ std::string KeyframeCodecOptions::validate() const {
   if (color_codec != "jpeg" && color_codec != "png" && color_codec != "none")
     return "unknown colour codec '" + color_codec + "' (jpeg, png, none)";
   if (jpeg_quality < 1 || jpeg_quality > 100) return "jpeg_quality must be in 1..100";
+  if (threads < 1 || threads > 2) return "threads must be 1 or 2";
   if (!(depth_units_per_metre > 0.0) || !std::isfinite(depth_units_per_metre))
     return "depth_units_per_metre must be positive";
   return "";
@@ -111,18 +153,22 @@ bool knownDepthCodec(const std::string& codec) {
 std::vector<std::uint16_t> quantize(const DepthImage& depth, double units_per_metre) {
   std::vector<std::uint16_t> raw(depth.pixelCount());
   const float* in = depth.data();
+  // Branch-free (the compiler vectorises it); a value out of range is looked for afterwards.
+  // NaN and infinities compare false, so they become 0 like other invalid depth.
+  bool too_far = false;
   for (std::size_t i = 0; i < raw.size(); ++i) {
     const float z = in[i];
-    if (!(z > 0.0f) || !std::isfinite(z)) {
-      raw[i] = 0;
-      continue;
-    }
-    const double r = static_cast<double>(z) * units_per_metre + 0.5;  // round, z > 0
-    if (r >= 65536.0)
-      throw InputError("keyframe depth " + std::to_string(z) + " m does not fit 16 bits at " +
-                       std::to_string(units_per_metre) + " units per metre");
-    raw[i] = static_cast<std::uint16_t>(r);  // truncation of r + 0.5
+    const bool valid = z > 0.0f && z < std::numeric_limits<float>::infinity();
+    const double r = valid ? static_cast<double>(z) * units_per_metre + 0.5 : 0.0;  // round
+    too_far |= r >= 65536.0;
+    raw[i] = static_cast<std::uint16_t>(std::min(r, 65535.0));  // truncation of r + 0.5
   }
+  if (too_far)
+    for (std::size_t i = 0; i < raw.size(); ++i)
+      if (in[i] > 0.0f && std::isfinite(in[i]) &&
+          static_cast<double>(in[i]) * units_per_metre + 0.5 >= 65536.0)
+        throw InputError("keyframe depth " + std::to_string(in[i]) + " m does not fit 16 bits at " +
+                         std::to_string(units_per_metre) + " units per metre");
   return raw;
 }
 
@@ -308,8 +354,10 @@ void zstdDecompress(const std::uint8_t* data, std::size_t size, std::uint8_t* ou
 // differences tiny at every range. Ranks are predicted by the median edge detector of LOCO-I
 // (Weinberger et al. 2000) from the left, upper and upper-left valid neighbours, the residuals
 // are one byte each (escaped when large), the validity mask travels as RVL-style runs, and zstd
-// entropy-codes the lot.
+// entropy-codes the lot. palette_rc and palette_rans share the ranks, the prediction and the runs
+// (scanRanks / decodeRanks below) and differ only in the entropy coder.
 constexpr std::uint32_t kMaxPalette = 4096;  // more distinct values: ranks = values (no palette)
+constexpr std::uint32_t kNoPalette = 0xffffffffu;
 
 void putVarint(std::vector<std::uint8_t>& out, std::uint32_t v) {
   while (v >= 0x80u) {
@@ -321,7 +369,8 @@ void putVarint(std::vector<std::uint8_t>& out, std::uint32_t v) {
 
 class ByteReader {
  public:
-  ByteReader(const std::uint8_t* data, std::size_t size) : p_(data), end_(data + size) {}
+  ByteReader(const std::uint8_t* data, std::size_t size, const std::string& what)
+      : p_(data), end_(data + size), what_(what) {}
   std::uint32_t varint() {
     std::uint32_t v = 0;
     for (int shift = 0; shift <= 28; shift += 7) {
@@ -329,10 +378,10 @@ class ByteReader {
       v |= (b & 0x7fu) << shift;
       if (!(b & 0x80u)) return v;
     }
-    throw InputError("keyframe depth (palette_zstd): corrupt data (varint too long)");
+    throw InputError(what_ + ": corrupt data (varint too long)");
   }
   std::uint32_t byte() {
-    if (p_ >= end_) throw InputError("keyframe depth (palette_zstd): truncated data");
+    if (p_ >= end_) throw InputError(what_ + ": truncated data");
     return *p_++;
   }
   std::uint32_t u32() {
@@ -341,10 +390,11 @@ class ByteReader {
     v |= byte() << 16;
     return v | byte() << 24;
   }
+  const std::uint8_t* position() const { return p_; }
   std::size_t remaining() const { return static_cast<std::size_t>(end_ - p_); }
   ByteReader sub(std::size_t n) {
-    if (n > remaining()) throw InputError("keyframe depth (palette_zstd): truncated data");
-    ByteReader r(p_, n);
+    if (n > remaining()) throw InputError(what_ + ": truncated data");
+    ByteReader r(p_, n, what_);
     p_ += n;
     return r;
   }
@@ -352,182 +402,287 @@ class ByteReader {
  private:
   const std::uint8_t* p_;
   const std::uint8_t* end_;
+  const std::string& what_;
 };
 
-/// LOCO-I median edge predictor over valid neighbours; falls back to the left, the upper, then
-/// the last valid value in scan order.
-inline std::int32_t predictRank(const std::uint16_t* rank, std::size_t i, int u, int width,
-                                bool first_row, std::int32_t last) {
-  const std::int32_t a = u > 0 ? rank[i - 1] : 0;
-  const std::int32_t b = first_row ? 0 : rank[i - static_cast<std::size_t>(width)];
-  const std::int32_t c = (u > 0 && !first_row) ? rank[i - static_cast<std::size_t>(width) - 1] : 0;
-  if (a != 0 && b != 0 && c != 0) {
-    const std::int32_t hi = std::max(a, b), lo = std::min(a, b);
-    return c >= hi ? lo : (c <= lo ? hi : a + b - c);
+/// Ranks of a width×height image with a zero border (one column to the left, one row above):
+/// the left, upper and upper-left neighbours of every pixel are read without bounds tests, and a
+/// neighbour outside the image reads as 0 (invalid), as at a hole.
+class RankImage {
+ public:
+  /// `zeroed`: every pixel starts as 0 (a decoder), else only the border does (an encoder that
+  /// writes every pixel).
+  RankImage(int width, int height, bool zeroed)
+      : width_(width),
+        height_(height),
+        stride_(static_cast<std::size_t>(width) + 1),
+        data_(zeroed ? new std::uint16_t[stride_ * (static_cast<std::size_t>(height) + 1)]()
+                     : new std::uint16_t[stride_ * (static_cast<std::size_t>(height) + 1)]) {
+    if (zeroed) return;
+    std::fill_n(data_.get(), stride_, std::uint16_t{0});
+    for (int v = 1; v <= height; ++v) data_[static_cast<std::size_t>(v) * stride_] = 0;
   }
-  if (a != 0) return a;
-  if (b != 0) return b;
-  return last;
+  int width() const { return width_; }
+  int height() const { return height_; }
+  std::size_t stride() const { return stride_; }
+  std::uint16_t* row(int v) {
+    return data_.get() + (static_cast<std::size_t>(v) + 1) * stride_ + 1;
+  }
+  const std::uint16_t* row(int v) const {
+    return data_.get() + (static_cast<std::size_t>(v) + 1) * stride_ + 1;
+  }
+  /// Pixel `i` in scan order.
+  std::uint16_t* at(std::size_t i) {
+    const auto w = static_cast<std::size_t>(width_);
+    return row(static_cast<int>(i / w)) + i % w;
+  }
+
+ private:
+  int width_, height_;
+  std::size_t stride_;
+  std::unique_ptr<std::uint16_t[]> data_;
+};
+
+/// The next pixel in scan order: the end of a row steps over the next row's border column.
+template <class T>
+inline void stepPixel(T*& p, int& u, int width) {
+  ++p;
+  if (++u == width) {
+    u = 0;
+    ++p;
+  }
 }
 
-/// Replaces values by their rank among the distinct values (0 stays 0) and appends the palette
-/// to `out` (u32 count or 0xffffffff for "no palette", u32 bytes, delta varints).
-void paletteRanks(const std::vector<std::uint16_t>& raw, std::vector<std::uint16_t>& rank,
-                  std::vector<std::uint8_t>& out) {
+/// Context bucket of the neighbourhood activity d = |a-c| + |b-c| + |a-b|: 0, 1, 2, ≤4, ≤8, ≤16,
+/// more.
+constexpr std::uint8_t kActivityBucket[18] = {0, 1, 2, 3, 3, 4, 4, 4, 4, 5, 5, 5, 5, 5, 5, 5, 5, 6};
+constexpr int kIncompleteBucket = 7;
+constexpr int kBuckets = 8;
+
+struct Prediction {
+  std::int32_t rank;  ///< predicted rank
+  int bucket;         ///< 0..6: how busy the valid neighbourhood is; 7: incomplete
+};
+
+/// LOCO-I median edge predictor over the left (a), upper (b) and upper-left (c) neighbours when
+/// all three are valid; else the left, the upper, then `last` (the previous valid rank in scan
+/// order). 0 = invalid (or outside the image).
+inline Prediction predict(std::int32_t a, std::int32_t b, std::int32_t c, std::int32_t last) {
+  if (a != 0 && b != 0 && c != 0) {
+    const std::int32_t hi = std::max(a, b), lo = std::min(a, b);
+    const std::int32_t d = std::abs(a - c) + std::abs(b - c) + (hi - lo);
+    return {c >= hi ? lo : (c <= lo ? hi : a + b - c), kActivityBucket[std::min(d, 17)]};
+  }
+  return {a != 0 ? a : (b != 0 ? b : last), kIncompleteBucket};
+}
+
+inline std::uint32_t zigzag(std::int32_t r) {
+  return (static_cast<std::uint32_t>(r) << 1) ^ static_cast<std::uint32_t>(r >> 31);
+}
+inline std::int32_t unzigzag(std::uint32_t z) {
+  return static_cast<std::int32_t>(z >> 1) ^ -static_cast<std::int32_t>(z & 1u);
+}
+
+/// The palette of a frame: its distinct valid values ascending, as delta varints; `count` is
+/// kNoPalette when there are more than kMaxPalette (then ranks are the values themselves).
+struct PaletteHeader {
+  std::uint32_t count = kNoPalette;
+  std::vector<std::uint8_t> varints;
+};
+
+/// Replaces every value by its rank among the frame's distinct values (0 stays 0).
+PaletteHeader rankValues(const std::vector<std::uint16_t>& raw, RankImage& ranks) {
   std::vector<std::uint8_t> seen(65536, 0);
+  for (const std::uint16_t v : raw) seen[v] = 1;
+  seen[0] = 0;
   std::uint32_t distinct = 0;
-  for (const std::uint16_t v : raw)
-    if (v != 0 && !seen[v]) {
-      seen[v] = 1;
-      ++distinct;
-    }
-  const bool use_palette = distinct <= kMaxPalette;
+  for (const std::uint8_t s : seen) distinct += s;
+  PaletteHeader h;
   std::vector<std::uint16_t> to_rank(65536, 0);
-  std::vector<std::uint8_t> palette;
-  std::uint32_t k = 0, previous = 0;
-  if (use_palette)
+  if (distinct <= kMaxPalette) {
+    std::uint32_t k = 0, previous = 0;
     for (std::uint32_t v = 1; v < 65536; ++v)
       if (seen[v]) {
         to_rank[v] = static_cast<std::uint16_t>(++k);
-        putVarint(palette, v - previous);
+        putVarint(h.varints, v - previous);
         previous = v;
       }
-  rank.resize(raw.size());
-  for (std::size_t i = 0; i < raw.size(); ++i) rank[i] = use_palette ? to_rank[raw[i]] : raw[i];
-  putU32(out, use_palette ? k : 0xffffffffu);
-  putU32(out, static_cast<std::uint32_t>(palette.size()));
-  out.insert(out.end(), palette.begin(), palette.end());
+    h.count = k;
+  } else {
+    for (std::uint32_t v = 0; v < 65536; ++v) to_rank[v] = static_cast<std::uint16_t>(v);
+  }
+  const int w = ranks.width();
+  for (int v = 0; v < ranks.height(); ++v) {
+    const std::uint16_t* in = raw.data() + static_cast<std::size_t>(v) * w;
+    std::uint16_t* out = ranks.row(v);
+    for (int u = 0; u < w; ++u) out[u] = to_rank[in[u]];
+  }
+  return h;
 }
 
-/// Reads what paletteRanks wrote; `palette` stays empty for "no palette" (rank = value). Returns
-/// the largest valid rank.
-std::int32_t readPalette(ByteReader& in, std::vector<std::uint16_t>& palette,
-                         const std::string& what) {
-  const std::uint32_t k = in.u32();
-  const std::uint32_t palette_bytes = in.u32();
-  ByteReader pal = in.sub(palette_bytes);
-  palette.clear();
-  if (k == 0xffffffffu) return 65535;
-  if (k > kMaxPalette) throw InputError(what + ": corrupt data (palette size)");
+/// Reads a palette of `count` values (kNoPalette: none) from `bytes`; index 0 is "invalid".
+/// Empty for "no palette". `max_rank` is the largest rank a valid pixel may have.
+std::vector<std::uint16_t> readPalette(std::uint32_t count, ByteReader bytes,
+                                       const std::string& what, std::int32_t& max_rank) {
+  std::vector<std::uint16_t> palette;
+  if (count == kNoPalette) {
+    max_rank = 65535;
+    return palette;
+  }
+  if (count > kMaxPalette) throw InputError(what + ": corrupt data (palette size)");
+  palette.reserve(count + 1);
   palette.push_back(0);
   std::uint32_t value = 0;
-  for (std::uint32_t r = 0; r < k; ++r) {
-    value += pal.varint();
+  for (std::uint32_t r = 0; r < count; ++r) {
+    value += bytes.varint();
     if (value > 65535) throw InputError(what + ": corrupt data (palette value)");
     palette.push_back(static_cast<std::uint16_t>(value));
   }
-  return static_cast<std::int32_t>(k);
+  max_rank = static_cast<std::int32_t>(count);
+  return palette;
 }
 
-[[maybe_unused]] std::vector<std::uint8_t> paletteBody(const std::vector<std::uint16_t>& raw,
-                                                       int width) {
-  std::vector<std::uint8_t> seen(65536, 0);
-  std::uint32_t distinct = 0;
-  for (const std::uint16_t v : raw)
-    if (v != 0 && !seen[v]) {
-      seen[v] = 1;
-      ++distinct;
-    }
-  const bool use_palette = distinct <= kMaxPalette;
-  std::vector<std::uint16_t> to_rank(65536, 0);
-  std::vector<std::uint8_t> palette;
-  std::uint32_t k = 0, previous = 0;
-  if (use_palette)
-    for (std::uint32_t v = 1; v < 65536; ++v)
-      if (seen[v]) {
-        to_rank[v] = static_cast<std::uint16_t>(++k);
-        putVarint(palette, v - previous);
-        previous = v;
-      }
-  std::vector<std::uint16_t> rank(raw.size());
-  for (std::size_t i = 0; i < raw.size(); ++i) rank[i] = use_palette ? to_rank[raw[i]] : raw[i];
-
-  std::vector<std::uint8_t> runs, residuals;
-  residuals.reserve(raw.size());
-  const std::size_t n = raw.size();
+/// Encoder side: for each run of invalid then valid pixels in scan order (as RVL), onRun(zeros,
+/// valid), then onPixel(residual, bucket) for each valid pixel of the run.
+template <class OnRun, class OnPixel>
+void scanRanks(const std::vector<std::uint16_t>& raw, const RankImage& ranks, OnRun&& onRun,
+               OnPixel&& onPixel) {
+  const int w = ranks.width();
+  const std::size_t n = raw.size(), stride = ranks.stride();
   std::int32_t last = 0;
   std::size_t i = 0;
   while (i < n) {
     std::size_t zeros = 0, valid = 0;
-    while (i + zeros < n && rank[i + zeros] == 0) ++zeros;
-    while (i + zeros + valid < n && rank[i + zeros + valid] != 0) ++valid;
-    putVarint(runs, static_cast<std::uint32_t>(zeros));
-    putVarint(runs, static_cast<std::uint32_t>(valid));
-    int u = static_cast<int>((i + zeros) % static_cast<std::size_t>(width));
-    for (std::size_t j = i + zeros; j < i + zeros + valid; ++j, u = u + 1 == width ? 0 : u + 1) {
-      const bool first_row = j < static_cast<std::size_t>(width);
-      const std::int32_t r = rank[j] - predictRank(rank.data(), j, u, width, first_row, last);
-      const std::uint32_t z =
-          (static_cast<std::uint32_t>(r) << 1) ^ static_cast<std::uint32_t>(r >> 31);
-      if (z < 255) {
-        residuals.push_back(static_cast<std::uint8_t>(z));
-      } else {
-        residuals.push_back(255);
-        putVarint(residuals, z);
-      }
-      last = rank[j];
+    while (i + zeros < n && raw[i + zeros] == 0) ++zeros;
+    while (i + zeros + valid < n && raw[i + zeros + valid] != 0) ++valid;
+    onRun(static_cast<std::uint32_t>(zeros), static_cast<std::uint32_t>(valid));
+    i += zeros;
+    int u = static_cast<int>(i % static_cast<std::size_t>(w));
+    const std::uint16_t* p = ranks.row(static_cast<int>(i / static_cast<std::size_t>(w))) + u;
+    const auto s = static_cast<std::ptrdiff_t>(stride);
+    for (std::size_t k = 0; k < valid; ++k) {
+      const Prediction pr = predict(p[-1], p[-s], p[-s - 1], last);
+      onPixel(static_cast<std::int32_t>(*p) - pr.rank, pr.bucket);
+      last = *p;
+      stepPixel(p, u, w);
     }
-    i += zeros + valid;
+    i += valid;
   }
+}
+
+/// Decoder side: getRun() → {zeros, valid}, getResidual(bucket) → residual of the next valid
+/// pixel; fills `ranks` (zeroed) and checks every run and rank.
+template <class GetRun, class GetResidual>
+void decodeRanks(RankImage& ranks, std::int32_t max_rank, const std::string& what, GetRun&& getRun,
+                 GetResidual&& getResidual) {
+  const int w = ranks.width();
+  const std::size_t n = static_cast<std::size_t>(w) * static_cast<std::size_t>(ranks.height());
+  const std::size_t stride = ranks.stride();
+  std::int32_t last = 0;
+  std::size_t i = 0;
+  while (i < n) {
+    const std::pair<std::uint32_t, std::uint32_t> run = getRun();
+    const std::uint32_t zeros = run.first, valid = run.second;
+    if (zeros > n - i || valid > n - i - zeros || (zeros == 0 && valid == 0))
+      throw InputError(what + ": corrupt data (bad run)");
+    i += zeros;
+    int u = static_cast<int>(i % static_cast<std::size_t>(w));
+    std::uint16_t* p = ranks.at(i);
+    const auto s = static_cast<std::ptrdiff_t>(stride);
+    // The left neighbour is the pixel just decoded (kept in a register: reading it back from
+    // memory would put a store-to-load round trip on the critical path), except at a row start
+    // and at the run start (after invalid pixels).
+    std::int32_t left = 0;
+    for (std::uint32_t k = 0; k < valid; ++k) {
+      const Prediction pr = predict(left, p[-s], p[-s - 1], last);
+      const std::int64_t value = static_cast<std::int64_t>(pr.rank) + getResidual(pr.bucket);
+      if (value <= 0 || value > max_rank)
+        throw InputError(what + ": corrupt data (rank out of range)");
+      *p = static_cast<std::uint16_t>(value);
+      last = static_cast<std::int32_t>(value);
+      stepPixel(p, u, w);
+      left = u == 0 ? 0 : last;
+    }
+    i += valid;
+  }
+}
+
+/// Ranks → metres through the palette, exactly as dequantize() would from the raw values.
+DepthImage ranksToDepth(const RankImage& ranks, const std::vector<std::uint16_t>& palette,
+                        double units_per_metre) {
+  DepthImage out(ranks.width(), ranks.height());
+  const float scale = static_cast<float>(1.0 / units_per_metre);
+  std::vector<float> metres(palette.size());
+  for (std::size_t k = 0; k < palette.size(); ++k)
+    metres[k] = static_cast<float>(palette[k]) * scale;
+  for (int v = 0; v < ranks.height(); ++v) {
+    const std::uint16_t* in = ranks.row(v);
+    float* o = out.row(v);
+    if (palette.empty())
+      for (int u = 0; u < ranks.width(); ++u) o[u] = static_cast<float>(in[u]) * scale;
+    else
+      for (int u = 0; u < ranks.width(); ++u) o[u] = metres[in[u]];
+  }
+  return out;
+}
+
+/// palette_zstd's body before zstd: u32 palette count, u32 palette bytes, u32 run bytes, the
+/// palette, the runs (varints), the residuals (one byte each, 255 + varint when larger).
+std::vector<std::uint8_t> paletteBody(const std::vector<std::uint16_t>& raw, int width,
+                                      int height) {
+  RankImage ranks(width, height, false);
+  const PaletteHeader palette = rankValues(raw, ranks);
+  std::vector<std::uint8_t> runs, residuals;
+  residuals.reserve(raw.size());
+  scanRanks(
+      raw, ranks,
+      [&](std::uint32_t zeros, std::uint32_t valid) {
+        putVarint(runs, zeros);
+        putVarint(runs, valid);
+      },
+      [&](std::int32_t r, int) {
+        const std::uint32_t z = zigzag(r);
+        if (z < 255) {
+          residuals.push_back(static_cast<std::uint8_t>(z));
+        } else {
+          residuals.push_back(255);
+          putVarint(residuals, z);
+        }
+      });
   std::vector<std::uint8_t> body;
-  body.reserve(12 + palette.size() + runs.size() + residuals.size());
-  putU32(body, use_palette ? k : 0xffffffffu);
-  putU32(body, static_cast<std::uint32_t>(palette.size()));
+  body.reserve(12 + palette.varints.size() + runs.size() + residuals.size());
+  putU32(body, palette.count);
+  putU32(body, static_cast<std::uint32_t>(palette.varints.size()));
   putU32(body, static_cast<std::uint32_t>(runs.size()));
-  body.insert(body.end(), palette.begin(), palette.end());
+  body.insert(body.end(), palette.varints.begin(), palette.varints.end());
   body.insert(body.end(), runs.begin(), runs.end());
   body.insert(body.end(), residuals.begin(), residuals.end());
   return body;
 }
 
-void paletteDecode(const std::uint8_t* data, std::size_t size, int width,
-                   std::vector<std::uint16_t>& raw) {
+DepthImage paletteDecode(const std::uint8_t* data, std::size_t size, int width, int height,
+                         double units_per_metre) {
   const std::string what = "keyframe depth (palette_zstd)";
-  ByteReader in(data, size);
-  const std::uint32_t k = in.u32();
+  ByteReader in(data, size, what);
+  const std::uint32_t count = in.u32();
   const std::uint32_t palette_bytes = in.u32();
   const std::uint32_t runs_bytes = in.u32();
-  const bool use_palette = k != 0xffffffffu;
-  if (use_palette && k > kMaxPalette) throw InputError(what + ": corrupt data (palette size)");
-  std::vector<std::uint16_t> palette(1, 0);
-  ByteReader pal = in.sub(palette_bytes);
-  if (use_palette) {
-    std::uint32_t value = 0;
-    for (std::uint32_t r = 0; r < k; ++r) {
-      value += pal.varint();
-      if (value > 65535) throw InputError(what + ": corrupt data (palette value)");
-      palette.push_back(static_cast<std::uint16_t>(value));
-    }
-  }
-  const std::int32_t max_rank = use_palette ? static_cast<std::int32_t>(k) : 65535;
+  std::int32_t max_rank = 0;
+  const auto palette = readPalette(count, in.sub(palette_bytes), what, max_rank);
   ByteReader runs = in.sub(runs_bytes);
-  ByteReader& res = in;
-  const std::size_t n = raw.size();
-  std::vector<std::uint16_t> rank(n, 0);
-  std::int32_t last = 0;
-  std::size_t i = 0;
-  while (i < n) {
-    const std::uint32_t zeros = runs.varint();
-    const std::uint32_t valid = runs.varint();
-    if (zeros > n - i || valid > n - i - zeros || (zeros == 0 && valid == 0))
-      throw InputError(what + ": corrupt data (bad run)");
-    i += zeros;
-    int u = static_cast<int>(i % static_cast<std::size_t>(width));
-    for (std::uint32_t j = 0; j < valid; ++j, ++i, u = u + 1 == width ? 0 : u + 1) {
-      std::uint32_t z = res.byte();
-      if (z == 255) z = res.varint();
-      const std::int32_t r = static_cast<std::int32_t>(z >> 1) ^ -static_cast<std::int32_t>(z & 1u);
-      const std::int64_t value =
-          static_cast<std::int64_t>(
-              predictRank(rank.data(), i, u, width, i < static_cast<std::size_t>(width), last)) +
-          r;
-      if (value <= 0 || value > max_rank)
-        throw InputError(what + ": corrupt data (rank out of range)");
-      rank[i] = static_cast<std::uint16_t>(value);
-      last = static_cast<std::int32_t>(value);
-    }
-  }
-  for (std::size_t j = 0; j < n; ++j) raw[j] = use_palette ? palette[rank[j]] : rank[j];
+  RankImage ranks(width, height, true);
+  decodeRanks(
+      ranks, max_rank, what,
+      [&] {
+        const std::uint32_t zeros = runs.varint();
+        return std::make_pair(zeros, runs.varint());
+      },
+      [&](int) {
+        std::uint32_t z = in.byte();
+        if (z == 255) z = in.varint();
+        return unzigzag(z);
+      });
+  return ranksToDepth(ranks, palette, units_per_metre);
 }
 
 // palette_rc: the same palette ranks and median prediction as palette_zstd, but the residuals go
@@ -636,21 +791,6 @@ struct RankModel {
   }
 };
 
-/// Context of a pixel: how busy its valid neighbourhood is, and whether the left residual was 0.
-inline int rankContext(const std::uint16_t* rank, std::size_t i, int u, int width, bool first_row,
-                       bool previous_nonzero) {
-  int bucket = 7;  // incomplete neighbourhood
-  if (u > 0 && !first_row) {
-    const int a = rank[i - 1], b = rank[i - static_cast<std::size_t>(width)],
-              c = rank[i - static_cast<std::size_t>(width) - 1];
-    if (a != 0 && b != 0 && c != 0) {
-      const int d = std::abs(a - c) + std::abs(b - c) + std::abs(a - b);
-      bucket = d == 0 ? 0 : d <= 1 ? 1 : d <= 2 ? 2 : d <= 4 ? 3 : d <= 8 ? 4 : d <= 16 ? 5 : 6;
-    }
-  }
-  return bucket * 2 + (previous_nonzero ? 1 : 0);
-}
-
 // Elias-gamma numbers >= 1 with adaptive bits.
 void putGamma(RangeEncoder& rc, std::uint16_t* bits_prob, std::uint16_t* value_prob,
               std::uint32_t v) {
@@ -671,120 +811,66 @@ std::uint32_t getGamma(RangeDecoder& rc, std::uint16_t* bits_prob, std::uint16_t
 }
 
 /// The palette (as in palette_zstd, bytes) then the range-coded runs and residuals.
-std::vector<std::uint8_t> paletteRcEncode(const std::vector<std::uint16_t>& raw, int width) {
-  std::vector<std::uint8_t> seen(65536, 0);
-  std::uint32_t distinct = 0;
-  for (const std::uint16_t v : raw)
-    if (v != 0 && !seen[v]) {
-      seen[v] = 1;
-      ++distinct;
-    }
-  const bool use_palette = distinct <= kMaxPalette;
-  std::vector<std::uint16_t> to_rank(65536, 0);
-  std::vector<std::uint8_t> palette;
-  std::uint32_t k = 0, previous = 0;
-  if (use_palette)
-    for (std::uint32_t v = 1; v < 65536; ++v)
-      if (seen[v]) {
-        to_rank[v] = static_cast<std::uint16_t>(++k);
-        putVarint(palette, v - previous);
-        previous = v;
-      }
-  std::vector<std::uint16_t> rank(raw.size());
-  for (std::size_t i = 0; i < raw.size(); ++i) rank[i] = use_palette ? to_rank[raw[i]] : raw[i];
-
+std::vector<std::uint8_t> paletteRcEncode(const std::vector<std::uint16_t>& raw, int width,
+                                          int height) {
+  RankImage ranks(width, height, false);
+  const PaletteHeader palette = rankValues(raw, ranks);
   std::vector<std::uint8_t> out;
-  putU32(out, use_palette ? k : 0xffffffffu);
-  putU32(out, static_cast<std::uint32_t>(palette.size()));
-  out.insert(out.end(), palette.begin(), palette.end());
+  putU32(out, palette.count);
+  putU32(out, static_cast<std::uint32_t>(palette.varints.size()));
+  out.insert(out.end(), palette.varints.begin(), palette.varints.end());
   RankModel model;
   RangeEncoder rc(out);
-  const std::size_t n = raw.size();
-  std::int32_t last = 0;
   bool previous_nonzero = false;
-  std::size_t i = 0;
-  while (i < n) {
-    std::size_t zeros = 0, valid = 0;
-    while (i + zeros < n && rank[i + zeros] == 0) ++zeros;
-    while (i + zeros + valid < n && rank[i + zeros + valid] != 0) ++valid;
-    putGamma(rc, model.run_bits[0], model.run_value[0], static_cast<std::uint32_t>(zeros + 1));
-    putGamma(rc, model.run_bits[1], model.run_value[1], static_cast<std::uint32_t>(valid + 1));
-    int u = static_cast<int>((i + zeros) % static_cast<std::size_t>(width));
-    for (std::size_t j = i + zeros; j < i + zeros + valid; ++j, u = u + 1 == width ? 0 : u + 1) {
-      const bool first_row = j < static_cast<std::size_t>(width);
-      const std::int32_t r = rank[j] - predictRank(rank.data(), j, u, width, first_row, last);
-      const std::uint32_t z =
-          (static_cast<std::uint32_t>(r) << 1) ^ static_cast<std::uint32_t>(r >> 31);
-      std::uint16_t* p =
-          model.unary[rankContext(rank.data(), j, u, width, first_row, previous_nonzero)];
-      const std::uint32_t head = std::min<std::uint32_t>(z, RankModel::kUnary);
-      for (std::uint32_t b = 0; b < head; ++b) rc.bit(p[b], 1);
-      if (z < RankModel::kUnary)
-        rc.bit(p[z], 0);
-      else
-        putGamma(rc, model.escape_bits, model.escape_value, z - RankModel::kUnary + 1);
-      previous_nonzero = z != 0;
-      last = rank[j];
-    }
-    i += zeros + valid;
-  }
+  scanRanks(
+      raw, ranks,
+      [&](std::uint32_t zeros, std::uint32_t valid) {
+        putGamma(rc, model.run_bits[0], model.run_value[0], zeros + 1);
+        putGamma(rc, model.run_bits[1], model.run_value[1], valid + 1);
+      },
+      [&](std::int32_t r, int bucket) {
+        const std::uint32_t z = zigzag(r);
+        std::uint16_t* p = model.unary[bucket * 2 + (previous_nonzero ? 1 : 0)];
+        const std::uint32_t head = std::min<std::uint32_t>(z, RankModel::kUnary);
+        for (std::uint32_t b = 0; b < head; ++b) rc.bit(p[b], 1);
+        if (z < RankModel::kUnary)
+          rc.bit(p[z], 0);
+        else
+          putGamma(rc, model.escape_bits, model.escape_value, z - RankModel::kUnary + 1);
+        previous_nonzero = z != 0;
+      });
   rc.finish();
   return out;
 }
 
-void paletteRcDecode(const std::uint8_t* data, std::size_t size, int width,
-                     std::vector<std::uint16_t>& raw) {
+DepthImage paletteRcDecode(const std::uint8_t* data, std::size_t size, int width, int height,
+                           double units_per_metre) {
   const std::string what = "keyframe depth (palette_rc)";
-  ByteReader in(data, size);
-  const std::uint32_t k = in.u32();
+  ByteReader in(data, size, what);
+  const std::uint32_t count = in.u32();
   const std::uint32_t palette_bytes = in.u32();
-  const bool use_palette = k != 0xffffffffu;
-  if (use_palette && k > kMaxPalette) throw InputError(what + ": corrupt data (palette size)");
-  std::vector<std::uint16_t> palette(1, 0);
-  ByteReader pal = in.sub(palette_bytes);
-  if (use_palette) {
-    std::uint32_t value = 0;
-    for (std::uint32_t r = 0; r < k; ++r) {
-      value += pal.varint();
-      if (value > 65535) throw InputError(what + ": corrupt data (palette value)");
-      palette.push_back(static_cast<std::uint16_t>(value));
-    }
-  }
-  const std::int32_t max_rank = use_palette ? static_cast<std::int32_t>(k) : 65535;
-  const std::size_t offset = size - in.remaining();
-  RangeDecoder rc(data + offset, size - offset);
+  std::int32_t max_rank = 0;
+  const auto palette = readPalette(count, in.sub(palette_bytes), what, max_rank);
+  RangeDecoder rc(in.position(), in.remaining());
   RankModel model;
-  const std::size_t n = raw.size();
-  std::vector<std::uint16_t> rank(n, 0);
-  std::int32_t last = 0;
   bool previous_nonzero = false;
-  std::size_t i = 0;
-  while (i < n) {
-    const std::uint32_t zeros = getGamma(rc, model.run_bits[0], model.run_value[0]) - 1;
-    const std::uint32_t valid = getGamma(rc, model.run_bits[1], model.run_value[1]) - 1;
-    if (zeros > n - i || valid > n - i - zeros || (zeros == 0 && valid == 0))
-      throw InputError(what + ": corrupt data (bad run)");
-    i += zeros;
-    int u = static_cast<int>(i % static_cast<std::size_t>(width));
-    for (std::uint32_t j = 0; j < valid; ++j, ++i, u = u + 1 == width ? 0 : u + 1) {
-      const bool first_row = i < static_cast<std::size_t>(width);
-      std::uint16_t* p =
-          model.unary[rankContext(rank.data(), i, u, width, first_row, previous_nonzero)];
-      std::uint32_t z = 0;
-      while (z < RankModel::kUnary && rc.bit(p[z]) != 0) ++z;
-      if (z == RankModel::kUnary)
-        z = getGamma(rc, model.escape_bits, model.escape_value) + RankModel::kUnary - 1;
-      const std::int32_t r = static_cast<std::int32_t>(z >> 1) ^ -static_cast<std::int32_t>(z & 1u);
-      const std::int64_t value =
-          static_cast<std::int64_t>(predictRank(rank.data(), i, u, width, first_row, last)) + r;
-      if (value <= 0 || value > max_rank)
-        throw InputError(what + ": corrupt data (rank out of range)");
-      rank[i] = static_cast<std::uint16_t>(value);
-      last = static_cast<std::int32_t>(value);
-      previous_nonzero = z != 0;
-    }
-  }
-  for (std::size_t j = 0; j < n; ++j) raw[j] = use_palette ? palette[rank[j]] : rank[j];
+  RankImage ranks(width, height, true);
+  decodeRanks(
+      ranks, max_rank, what,
+      [&] {
+        const std::uint32_t zeros = getGamma(rc, model.run_bits[0], model.run_value[0]) - 1;
+        return std::make_pair(zeros, getGamma(rc, model.run_bits[1], model.run_value[1]) - 1);
+      },
+      [&](int bucket) {
+        std::uint16_t* p = model.unary[bucket * 2 + (previous_nonzero ? 1 : 0)];
+        std::uint32_t z = 0;
+        while (z < RankModel::kUnary && rc.bit(p[z]) != 0) ++z;
+        if (z == RankModel::kUnary)
+          z = getGamma(rc, model.escape_bits, model.escape_value) + RankModel::kUnary - 1;
+        previous_nonzero = z != 0;
+        return unzigzag(z);
+      });
+  return ranksToDepth(ranks, palette, units_per_metre);
 }
 
 // palette_rans: palette ranks and median prediction again, entropy-coded by rANS (J. Duda 2013;
@@ -842,63 +928,79 @@ void normalize(const std::uint32_t* count, RansTable& t) {
   }
 }
 
-/// The symbols of one image in decoding order, each with its context.
+/// The symbols of one image in decoding order, each as context × 256 + symbol. At most
+/// 6 symbols per pixel (a residual and its 5-byte escape) plus 10 per run (two 5-byte lengths):
+/// the buffer is allocated for that, uninitialised, and only the part written is touched.
 struct RansSymbols {
-  std::vector<std::uint8_t> context, symbol;
-  void put(int ctx, std::uint32_t sym) {
-    context.push_back(static_cast<std::uint8_t>(ctx));
-    symbol.push_back(static_cast<std::uint8_t>(sym));
-  }
-  void putVarint(int ctx, std::uint32_t v) {
-    while (v >= 0x80u) {
-      put(ctx, (v & 0x7fu) | 0x80u);
-      v >>= 7;
-    }
-    put(ctx, v);
-  }
+  explicit RansSymbols(std::size_t pixels)
+      : begin(new std::uint16_t[16 * pixels + 32]), end(begin.get()) {}
+  std::unique_ptr<std::uint16_t[]> begin;
+  std::uint16_t* end;
+  std::size_t size() const { return static_cast<std::size_t>(end - begin.get()); }
 };
-
-std::vector<std::uint8_t> paletteRansEncode(const std::vector<std::uint16_t>& raw, int width) {
-  std::vector<std::uint8_t> out;
-  std::vector<std::uint16_t> rank;
-  paletteRanks(raw, rank, out);
-
-  RansSymbols syms;
-  syms.context.reserve(raw.size());
-  syms.symbol.reserve(raw.size());
-  const std::size_t n = raw.size();
-  std::int32_t last = 0;
-  bool previous_nonzero = false;
-  std::size_t i = 0;
-  while (i < n) {
-    std::size_t zeros = 0, valid = 0;
-    while (i + zeros < n && rank[i + zeros] == 0) ++zeros;
-    while (i + zeros + valid < n && rank[i + zeros + valid] != 0) ++valid;
-    syms.putVarint(kRansZerosRun, static_cast<std::uint32_t>(zeros));
-    syms.putVarint(kRansValidRun, static_cast<std::uint32_t>(valid));
-    int u = static_cast<int>((i + zeros) % static_cast<std::size_t>(width));
-    for (std::size_t j = i + zeros; j < i + zeros + valid; ++j, u = u + 1 == width ? 0 : u + 1) {
-      const bool first_row = j < static_cast<std::size_t>(width);
-      const std::int32_t r = rank[j] - predictRank(rank.data(), j, u, width, first_row, last);
-      const std::uint32_t z =
-          (static_cast<std::uint32_t>(r) << 1) ^ static_cast<std::uint32_t>(r >> 31);
-      const int ctx = rankContext(rank.data(), j, u, width, first_row, previous_nonzero);
-      if (z < 255) {
-        syms.put(ctx, z);
-      } else {
-        syms.put(ctx, 255);
-        syms.putVarint(kRansEscape, z - 255);
-      }
-      previous_nonzero = z != 0;
-      last = rank[j];
-    }
-    i += zeros + valid;
+inline void putSymbol(std::uint16_t*& out, int ctx, std::uint32_t sym) {
+  *out++ = static_cast<std::uint16_t>(ctx * 256 + static_cast<int>(sym));
+}
+inline void putSymbolVarint(std::uint16_t*& out, int ctx, std::uint32_t v) {
+  while (v >= 0x80u) {
+    putSymbol(out, ctx, (v & 0x7fu) | 0x80u);
+    v >>= 7;
   }
+  putSymbol(out, ctx, v);
+}
+
+/// Symbol counts per context, in four interleaved histograms (consecutive equal symbols would
+/// otherwise wait for each other's increment).
+std::vector<std::uint32_t> countSymbols(const std::uint16_t* coded, std::size_t n) {
+  std::vector<std::uint32_t> h(4 * kRansContexts * 256u, 0);
+  const std::size_t stride = kRansContexts * 256u;
+  std::size_t k = 0;
+  for (; k + 4 <= n; k += 4) {
+    ++h[coded[k]];
+    ++h[stride + coded[k + 1]];
+    ++h[2 * stride + coded[k + 2]];
+    ++h[3 * stride + coded[k + 3]];
+  }
+  for (; k < n; ++k) ++h[coded[k]];
+  for (std::size_t c = 0; c < stride; ++c)
+    h[c] += h[stride + c] + h[2 * stride + c] + h[3 * stride + c];
+  h.resize(stride);
+  return h;
+}
+
+std::vector<std::uint8_t> paletteRansEncode(const std::vector<std::uint16_t>& raw, int width,
+                                            int height) {
+  RankImage ranks(width, height, false);
+  const PaletteHeader palette = rankValues(raw, ranks);
+  std::vector<std::uint8_t> out;
+  putU32(out, palette.count);
+  putU32(out, static_cast<std::uint32_t>(palette.varints.size()));
+  out.insert(out.end(), palette.varints.begin(), palette.varints.end());
+
+  RansSymbols syms(raw.size());
+  std::uint16_t* out_sym = syms.end;
+  bool previous_nonzero = false;
+  scanRanks(
+      raw, ranks,
+      [&](std::uint32_t zeros, std::uint32_t valid) {
+        putSymbolVarint(out_sym, kRansZerosRun, zeros);
+        putSymbolVarint(out_sym, kRansValidRun, valid);
+      },
+      [&](std::int32_t r, int bucket) {
+        const std::uint32_t z = zigzag(r);
+        const int ctx = bucket * 2 + (previous_nonzero ? 1 : 0);
+        if (z < 255) {
+          putSymbol(out_sym, ctx, z);
+        } else {
+          putSymbol(out_sym, ctx, 255);
+          putSymbolVarint(out_sym, kRansEscape, z - 255);
+        }
+        previous_nonzero = z != 0;
+      });
+  syms.end = out_sym;
+  const std::vector<std::uint32_t> counts = countSymbols(syms.begin.get(), syms.size());
 
   // Tables: per context the number of symbols, then (symbol, frequency) pairs.
-  std::vector<std::uint32_t> counts(kRansContexts * 256, 0);
-  for (std::size_t k = 0; k < syms.symbol.size(); ++k)
-    ++counts[syms.context[k] * 256u + syms.symbol[k]];
   std::vector<RansTable> tables(kRansContexts);
   for (int c = 0; c < kRansContexts; ++c) {
     normalize(&counts[c * 256u], tables[c]);
@@ -941,13 +1043,13 @@ std::vector<std::uint8_t> paletteRansEncode(const std::vector<std::uint16_t>& ra
   // rANS codes last-in first-out: encode backwards into a buffer filled from its end.
   // Uninitialised on purpose: only the few tens of kB written are touched (a zero-filled buffer
   // of the worst-case size cost more page faults than the coding itself).
-  const std::size_t capacity = syms.symbol.size() * 2 + 16;
+  const std::size_t capacity = syms.size() * 2 + 16;
   const std::unique_ptr<std::uint8_t[]> stream(new std::uint8_t[capacity]);
   std::uint8_t* const end = stream.get() + capacity;
   std::uint8_t* p = end;
   std::uint32_t x = kRansLow;
-  for (std::size_t k = syms.symbol.size(); k-- > 0;) {
-    const EncSymbol& e = enc[syms.context[k] * 256u + syms.symbol[k]];
+  for (const std::uint16_t* k = syms.end; k-- != syms.begin.get();) {
+    const EncSymbol& e = enc[*k];
     while (x >= e.x_max) {
       *--p = static_cast<std::uint8_t>(x);
       x >>= 8;
@@ -966,23 +1068,34 @@ std::vector<std::uint8_t> paletteRansEncode(const std::vector<std::uint16_t>& ra
 
 class RansDecoder {
  public:
+  /// One 32-bit entry per (context, slot): symbol, frequency − 1 and the slot's offset within
+  /// the symbol's range, so that a symbol costs one table load (its frequency and start would be
+  /// two more, dependent ones). A context without a table holds kEmpty (offset > frequency − 1
+  /// cannot occur in a real entry).
+  static constexpr std::uint32_t kEmpty = 0xfff00000u;
+
   RansDecoder(const std::vector<RansTable>& tables, const std::uint8_t* data, std::size_t size)
-      : tables_(tables), p_(data), end_(data + size), lookup_(tables.size() * kRansTotal) {
-    for (std::size_t c = 0; c < tables.size(); ++c)
-      for (int s = 0; s < 256; ++s)
-        std::fill_n(
-            lookup_.begin() + static_cast<std::ptrdiff_t>(c * kRansTotal + tables[c].start[s]),
-            tables[c].freq[s], static_cast<std::uint8_t>(s));
+      : p_(data), end_(data + size), lookup_(new std::uint32_t[tables.size() * kRansTotal]) {
+    for (std::size_t c = 0; c < tables.size(); ++c) {
+      std::uint32_t* row = lookup_.get() + c * kRansTotal;
+      std::uint32_t filled = 0;
+      for (std::uint32_t s = 0; s < 256; ++s) {
+        const std::uint32_t f = tables[c].freq[s];
+        std::uint32_t* e = row + tables[c].start[s];
+        for (std::uint32_t k = 0; k < f; ++k) e[k] = s | (f - 1) << 8 | k << 20;
+        filled += f;
+      }
+      if (filled == 0) std::fill_n(row, kRansTotal, kEmpty);
+    }
     for (int b = 0; b < 4; ++b) x_ = (x_ << 8) | next();
   }
   std::uint32_t get(int ctx) {
-    const RansTable& t = tables_[static_cast<std::size_t>(ctx)];
-    const std::uint32_t slot = x_ & (kRansTotal - 1);
-    const std::uint8_t s = lookup_[static_cast<std::size_t>(ctx) * kRansTotal + slot];
-    if (t.freq[s] == 0) throw InputError("keyframe depth (palette_rans): corrupt data (symbol)");
-    x_ = t.freq[s] * (x_ >> kRansScaleBits) + slot - t.start[s];
+    const std::uint32_t e =
+        lookup_[static_cast<std::size_t>(ctx) * kRansTotal + (x_ & (kRansTotal - 1))];
+    if (e == kEmpty) throw InputError("keyframe depth (palette_rans): corrupt data (symbol)");
+    x_ = (((e >> 8) & 0xfffu) + 1) * (x_ >> kRansScaleBits) + (e >> 20);
     while (x_ < kRansLow) x_ = (x_ << 8) | next();
-    return s;
+    return e & 0xffu;
   }
   std::uint32_t varint(int ctx) {
     std::uint32_t v = 0;
@@ -999,19 +1112,20 @@ class RansDecoder {
     if (p_ >= end_) throw InputError("keyframe depth (palette_rans): truncated data");
     return *p_++;
   }
-  const std::vector<RansTable>& tables_;
   const std::uint8_t* p_;
   const std::uint8_t* end_;
-  std::vector<std::uint8_t> lookup_;
+  std::unique_ptr<std::uint32_t[]> lookup_;
   std::uint32_t x_ = 0;
 };
 
-void paletteRansDecode(const std::uint8_t* data, std::size_t size, int width,
-                       std::vector<std::uint16_t>& raw) {
+DepthImage paletteRansDecode(const std::uint8_t* data, std::size_t size, int width, int height,
+                             double units_per_metre) {
   const std::string what = "keyframe depth (palette_rans)";
-  ByteReader in(data, size);
-  std::vector<std::uint16_t> palette;
-  const std::int32_t max_rank = readPalette(in, palette, what);
+  ByteReader in(data, size, what);
+  const std::uint32_t count = in.u32();
+  const std::uint32_t palette_bytes = in.u32();
+  std::int32_t max_rank = 0;
+  const auto palette = readPalette(count, in.sub(palette_bytes), what, max_rank);
   std::vector<RansTable> tables(kRansContexts);
   for (auto& t : tables) {
     const std::uint32_t used = in.varint();
@@ -1032,36 +1146,22 @@ void paletteRansDecode(const std::uint8_t* data, std::size_t size, int width,
       start += t.freq[s];
     }
   }
-  const std::size_t offset = size - in.remaining();
-  RansDecoder rans(tables, data + offset, size - offset);
-  const std::size_t n = raw.size();
-  std::vector<std::uint16_t> rank(n, 0);
-  std::int32_t last = 0;
+  RansDecoder rans(tables, in.position(), in.remaining());
   bool previous_nonzero = false;
-  std::size_t i = 0;
-  while (i < n) {
-    const std::uint32_t zeros = rans.varint(kRansZerosRun);
-    const std::uint32_t valid = rans.varint(kRansValidRun);
-    if (zeros > n - i || valid > n - i - zeros || (zeros == 0 && valid == 0))
-      throw InputError(what + ": corrupt data (bad run)");
-    i += zeros;
-    int u = static_cast<int>(i % static_cast<std::size_t>(width));
-    for (std::uint32_t j = 0; j < valid; ++j, ++i, u = u + 1 == width ? 0 : u + 1) {
-      const bool first_row = i < static_cast<std::size_t>(width);
-      std::uint32_t z =
-          rans.get(rankContext(rank.data(), i, u, width, first_row, previous_nonzero));
-      if (z == 255) z = 255 + rans.varint(kRansEscape);
-      const std::int32_t r = static_cast<std::int32_t>(z >> 1) ^ -static_cast<std::int32_t>(z & 1u);
-      const std::int64_t value =
-          static_cast<std::int64_t>(predictRank(rank.data(), i, u, width, first_row, last)) + r;
-      if (value <= 0 || value > max_rank)
-        throw InputError(what + ": corrupt data (rank out of range)");
-      rank[i] = static_cast<std::uint16_t>(value);
-      last = static_cast<std::int32_t>(value);
-      previous_nonzero = z != 0;
-    }
-  }
-  for (std::size_t j = 0; j < n; ++j) raw[j] = palette.empty() ? rank[j] : palette[rank[j]];
+  RankImage ranks(width, height, true);
+  decodeRanks(
+      ranks, max_rank, what,
+      [&] {
+        const std::uint32_t zeros = rans.varint(kRansZerosRun);
+        return std::make_pair(zeros, rans.varint(kRansValidRun));
+      },
+      [&](int bucket) {
+        std::uint32_t z = rans.get(bucket * 2 + (previous_nonzero ? 1 : 0));
+        if (z == 255) z = 255 + rans.varint(kRansEscape);
+        previous_nonzero = z != 0;
+        return unzigzag(z);
+      });
+  return ranksToDepth(ranks, palette, units_per_metre);
 }
 
 const char* magicOf(const std::string& codec) {
@@ -1074,7 +1174,7 @@ const char* magicOf(const std::string& codec) {
 }
 
 std::vector<std::uint8_t> encodeContainer(const std::vector<std::uint16_t>& raw, int width,
-                                          const std::string& codec) {
+                                          int height, const std::string& codec) {
   const bool palette = codec.rfind("palette_", 0) == 0;
   const std::uint16_t divisor = palette ? 1 : commonDivisor(raw);
   std::vector<std::uint8_t> out;
@@ -1087,12 +1187,12 @@ std::vector<std::uint8_t> encodeContainer(const std::vector<std::uint16_t>& raw,
     return out;
   }
   if (codec == "palette_rans") {
-    const auto body = paletteRansEncode(raw, width);
+    const auto body = paletteRansEncode(raw, width, height);
     out.insert(out.end(), body.begin(), body.end());
     return out;
   }
   if (codec == "palette_rc") {
-    const auto body = paletteRcEncode(raw, width);
+    const auto body = paletteRcEncode(raw, width, height);
     out.insert(out.end(), body.begin(), body.end());
     return out;
   }
@@ -1113,7 +1213,7 @@ std::vector<std::uint8_t> encodeContainer(const std::vector<std::uint16_t>& raw,
     }
   } else {
     if (codec == "palette_zstd")
-      body = paletteBody(raw, width);
+      body = paletteBody(raw, width, height);
     else
       rvlEncode(raw, divisor, body);
     putU32(out, static_cast<std::uint32_t>(body.size()));
@@ -1124,8 +1224,9 @@ std::vector<std::uint8_t> encodeContainer(const std::vector<std::uint16_t>& raw,
   return out;
 }
 
-void decodeContainer(const std::uint8_t* data, std::size_t size, const std::string& codec,
-                     int width, std::vector<std::uint16_t>& raw) {
+/// Checks our container's header (magic, divisor, pixel count); returns the divisor.
+std::uint16_t checkContainer(const std::uint8_t* data, std::size_t size, const std::string& codec,
+                             std::size_t pixels) {
   const std::string what = "keyframe depth (" + codec + ")";
   if (size < kContainerHeader) throw InputError(what + ": truncated data (no header)");
   if (std::memcmp(data, magicOf(codec), 4) != 0)
@@ -1133,21 +1234,54 @@ void decodeContainer(const std::uint8_t* data, std::size_t size, const std::stri
   const auto divisor = static_cast<std::uint16_t>(getU16(data + 4));
   const std::uint32_t count = getU32(data + 6);
   if (divisor == 0) throw InputError(what + ": corrupt data (divisor 0)");
-  if (count != raw.size())
+  if (count != pixels)
     throw InputError(what + ": " + std::to_string(count) + " pixels, expected " +
-                     std::to_string(raw.size()));
+                     std::to_string(pixels));
+  return divisor;
+}
+
+#ifdef MAPFUSE_HAVE_ZSTD
+/// The zstd frame of rvl_zstd / palette_zstd: u32 inner size, then the frame.
+std::vector<std::uint8_t> unzstdBody(const std::uint8_t* body, std::size_t body_size,
+                                     const std::string& codec, std::size_t pixels) {
+  const std::string what = "keyframe depth (" + codec + ")";
+  if (body_size < 4) throw InputError(what + ": truncated data (no length)");
+  const std::uint32_t inner_size = getU32(body);
+  if (inner_size > 8 * pixels + 65536) throw InputError(what + ": corrupt data (length)");
+  std::vector<std::uint8_t> inner(inner_size);
+  zstdDecompress(body + 4, body_size - 4, inner.data(), inner.size(), codec.c_str());
+  return inner;
+}
+#endif
+
+/// The palette codecs decode straight to metres (no 16-bit image in between).
+DepthImage decodePaletteContainer(const std::uint8_t* data, std::size_t size,
+                                  const std::string& codec, int width, int height,
+                                  double units_per_metre) {
+  const std::size_t pixels = static_cast<std::size_t>(width) * static_cast<std::size_t>(height);
+  checkContainer(data, size, codec, pixels);
+  const std::uint8_t* body = data + kContainerHeader;
+  const std::size_t body_size = size - kContainerHeader;
+  if (codec == "palette_rans")
+    return paletteRansDecode(body, body_size, width, height, units_per_metre);
+  if (codec == "palette_rc")
+    return paletteRcDecode(body, body_size, width, height, units_per_metre);
+#ifdef MAPFUSE_HAVE_ZSTD
+  const auto inner = unzstdBody(body, body_size, codec, pixels);
+  return paletteDecode(inner.data(), inner.size(), width, height, units_per_metre);
+#else
+  throw InputError("keyframe depth: codec '" + codec + "' is not in this build");
+#endif
+}
+
+void decodeContainer(const std::uint8_t* data, std::size_t size, const std::string& codec,
+                     std::vector<std::uint16_t>& raw) {
+  const std::string what = "keyframe depth (" + codec + ")";
+  const std::uint16_t divisor = checkContainer(data, size, codec, raw.size());
   const std::uint8_t* body = data + kContainerHeader;
   std::size_t body_size = size - kContainerHeader;
   if (codec == "rvl") {
     rvlDecode(body, body_size, divisor, raw);
-    return;
-  }
-  if (codec == "palette_rc") {
-    paletteRcDecode(body, body_size, width, raw);
-    return;
-  }
-  if (codec == "palette_rans") {
-    paletteRansDecode(body, body_size, width, raw);
     return;
   }
 #ifdef MAPFUSE_HAVE_ZSTD
@@ -1164,15 +1298,8 @@ void decodeContainer(const std::uint8_t* data, std::size_t size, const std::stri
     }
     return;
   }
-  if (body_size < 4) throw InputError(what + ": truncated data (no length)");
-  const std::uint32_t rvl_size = getU32(body);
-  if (rvl_size > 8 * raw.size() + 65536) throw InputError(what + ": corrupt data (length)");
-  std::vector<std::uint8_t> inner(rvl_size);
-  zstdDecompress(body + 4, body_size - 4, inner.data(), inner.size(), codec.c_str());
-  if (codec == "palette_zstd")
-    paletteDecode(inner.data(), inner.size(), width, raw);
-  else
-    rvlDecode(inner.data(), inner.size(), divisor, raw);
+  const auto inner = unzstdBody(body, body_size, codec, raw.size());
+  rvlDecode(inner.data(), inner.size(), divisor, raw);
 #endif
 }
 
@@ -1182,7 +1309,7 @@ std::vector<std::uint8_t> encodeDepth(const DepthImage& depth, const std::string
                                       double units_per_metre) {
   if (!knownDepthCodec(codec)) throw InputError("unknown depth codec '" + codec + "'");
   const std::vector<std::uint16_t> raw = quantize(depth, units_per_metre);
-  if (codec != "png") return encodeContainer(raw, depth.width(), codec);
+  if (codec != "png") return encodeContainer(raw, depth.width(), depth.height(), codec);
   const cv::Mat m(depth.height(), depth.width(), CV_16UC1, const_cast<std::uint16_t*>(raw.data()));
   return encodeMat(m, ".png", {cv::IMWRITE_PNG_COMPRESSION, 1}, "depth");
 }
@@ -1205,8 +1332,10 @@ DepthImage decodeDepth(const std::uint8_t* data, std::size_t size, const std::st
     if (getU32(data + 6) != static_cast<std::uint32_t>(width) * static_cast<std::uint32_t>(height))
       throw InputError("keyframe depth (" + codec + "): " + std::to_string(getU32(data + 6)) +
                        " pixels, expected " + std::to_string(width) + "x" + std::to_string(height));
+    if (codec.rfind("palette_", 0) == 0)
+      return decodePaletteContainer(data, size, codec, width, height, units_per_metre);
     std::vector<std::uint16_t> raw(static_cast<std::size_t>(width) * height);
-    decodeContainer(data, size, codec, width, raw);
+    decodeContainer(data, size, codec, raw);
     return dequantize(raw.data(), width, height, units_per_metre);
   }
   const cv::Mat m = decodeMat(data, size, cv::IMREAD_UNCHANGED, "depth", width, height);
@@ -1234,29 +1363,27 @@ EncodedKeyframe encodeKeyframe(const Keyframe& keyframe, const KeyframeCodecOpti
   e.depth_units_per_metre = options.depth_units_per_metre;
   e.depth_width = f.depth.width();
   e.depth_height = f.depth.height();
-  if (!f.depth.empty())
-    e.depth = encodeDepth(f.depth, options.depth_codec, options.depth_units_per_metre);
-  if (!f.color.empty() && options.color_codec != "none") {
+  const bool has_depth = !f.depth.empty();
+  const bool has_color = !f.color.empty() && options.color_codec != "none";
+  auto color = [&] {
+    if (!has_color) return;
     cv::Mat bgr(f.color.height(), f.color.width(), CV_8UC3);
-    for (int v = 0; v < f.color.height(); ++v) {
-      const std::uint8_t* in = f.color.row(v);
-      auto* out = bgr.ptr<std::uint8_t>(v);
-      for (int u = 0; u < f.color.width(); ++u) {
-        out[3 * u + 0] = in[3 * u + 2];
-        out[3 * u + 1] = in[3 * u + 1];
-        out[3 * u + 2] = in[3 * u + 0];
-      }
-    }
+    swapRedBlue(f.color.data(), bgr.ptr<std::uint8_t>(0), f.color.pixelCount());
     e.color_codec = options.color_codec;
     e.color =
         options.color_codec == "jpeg"
             ? encodeMat(bgr, ".jpg", {cv::IMWRITE_JPEG_QUALITY, options.jpeg_quality}, "colour")
             : encodeMat(bgr, ".png", {cv::IMWRITE_PNG_COMPRESSION, 1}, "colour");
-  }
+  };
+  auto depth = [&] {
+    if (has_depth)
+      e.depth = encodeDepth(f.depth, options.depth_codec, options.depth_units_per_metre);
+  };
+  runBoth(options.threads >= 2 && has_depth && has_color, color, depth);
   return e;
 }
 
-Keyframe decodeKeyframe(const EncodedKeyframe& e) {
+Keyframe decodeKeyframe(const EncodedKeyframe& e, int threads) {
   if (const std::string why = e.intrinsics.validate(); !why.empty())
     throw InputError("keyframe r" + std::to_string(e.robot_id) + ":" + std::to_string(e.index) +
                      ": " + why);
@@ -1273,27 +1400,24 @@ Keyframe decodeKeyframe(const EncodedKeyframe& e) {
   f.color_intrinsics = e.color_intrinsics;
   f.T_world_camera_gt = e.T_world_camera_gt;
   f.source = "keyframe r" + std::to_string(e.robot_id) + ":" + std::to_string(e.index);
-  if (!e.depth.empty()) {
-    if (e.depth_width != e.intrinsics.width || e.depth_height != e.intrinsics.height)
-      throw InputError(f.source + ": depth size disagrees with the intrinsics");
+  if (!e.depth.empty() &&
+      (e.depth_width != e.intrinsics.width || e.depth_height != e.intrinsics.height))
+    throw InputError(f.source + ": depth size disagrees with the intrinsics");
+  if (!e.color.empty() && e.color_codec != "jpeg" && e.color_codec != "png")
+    throw InputError(f.source + ": unknown colour codec '" + e.color_codec + "'");
+  auto color = [&] {
+    if (e.color.empty()) return;
+    const cv::Mat bgr = decodeMat(e.color.data(), e.color.size(), cv::IMREAD_COLOR, "colour");
+    const cv::Mat packed = bgr.isContinuous() ? bgr : bgr.clone();
+    f.color = ColorImage(packed.cols, packed.rows);
+    swapRedBlue(packed.ptr<std::uint8_t>(0), f.color.data(), f.color.pixelCount());
+  };
+  auto depth = [&] {
+    if (e.depth.empty()) return;
     f.depth = decodeDepth(e.depth.data(), e.depth.size(), e.depth_codec, e.depth_width,
                           e.depth_height, e.depth_units_per_metre);
-  }
-  if (!e.color.empty()) {
-    if (e.color_codec != "jpeg" && e.color_codec != "png")
-      throw InputError(f.source + ": unknown colour codec '" + e.color_codec + "'");
-    const cv::Mat bgr = decodeMat(e.color.data(), e.color.size(), cv::IMREAD_COLOR, "colour");
-    f.color = ColorImage(bgr.cols, bgr.rows);
-    for (int v = 0; v < bgr.rows; ++v) {
-      const auto* in = bgr.ptr<std::uint8_t>(v);
-      std::uint8_t* out = f.color.row(v);
-      for (int u = 0; u < bgr.cols; ++u) {
-        out[3 * u + 0] = in[3 * u + 2];
-        out[3 * u + 1] = in[3 * u + 1];
-        out[3 * u + 2] = in[3 * u + 0];
-      }
-    }
-  }
+  };
+  runBoth(threads >= 2 && !e.depth.empty() && !e.color.empty(), color, depth);
   return kf;
 }
 

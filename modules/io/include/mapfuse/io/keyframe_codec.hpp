@@ -50,6 +50,9 @@ struct KeyframeCodecOptions {
   std::string color_codec = "jpeg";  ///< "jpeg", "png" or "none"
   int jpeg_quality = 90;             ///< 1..100
   double depth_units_per_metre = 5000.0;
+  /// 2: depth and colour are encoded on two threads (about the colour's time less wall time per
+  /// keyframe); 1: on the calling thread only.
+  int threads = 1;
 
   /// "" when usable, else what is wrong.
   std::string validate() const;
@@ -60,9 +63,10 @@ std::vector<std::string> depthCodecs();
 
 /// Encodes a keyframe. Throws InputError for bad options, or depth beyond the 16-bit range.
 EncodedKeyframe encodeKeyframe(const Keyframe& keyframe, const KeyframeCodecOptions& options = {});
-/// Decodes a keyframe. Throws InputError naming what is wrong for unknown codecs, corrupt or
-/// truncated data, or sizes that disagree with the intrinsics.
-Keyframe decodeKeyframe(const EncodedKeyframe& encoded);
+/// Decodes a keyframe (`threads` 2: depth and colour on two threads). Throws InputError naming
+/// what is wrong for unknown codecs, corrupt or truncated data, or sizes that disagree with the
+/// intrinsics.
+Keyframe decodeKeyframe(const EncodedKeyframe& encoded, int threads = 1);
 
 /// Depth codec alone (for benchmarks and fuzzing): metres → bytes → metres.
 std::vector<std::uint8_t> encodeDepth(const DepthImage& depth, const std::string& codec,
