@@ -96,7 +96,8 @@ TEST(HaarHistogram, DefaultsAreTheMeasuredTradeOff) {
   EXPECT_EQ(p.min_height_px, 48);
   EXPECT_TRUE(p.check_size);
   EXPECT_DOUBLE_EQ(p.min_size_ratio, 0.8);
-  EXPECT_DOUBLE_EQ(p.max_size_ratio, 1.8);
+  EXPECT_DOUBLE_EQ(p.max_size_ratio, 1.6);
+  EXPECT_DOUBLE_EQ(p.min_similarity, 0.35);
   EXPECT_EQ(p.validate(), "");
   HaarHistogramParams q = p;
   q.downscale = 3;

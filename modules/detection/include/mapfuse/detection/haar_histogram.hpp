@@ -36,13 +36,13 @@ struct HaarHistogramParams {
   int max_height_px = 0;
   bool verify_histogram = true;
   HistogramMethod histogram_method = HistogramMethod::kCorrel;
-  double min_similarity = 0.5;
+  double min_similarity = 0.35;
   int max_detections = 1;
   int downscale = 2;
   bool check_size = true;
   double robot_height_m = 0.47;
   double min_size_ratio = 0.8;
-  double max_size_ratio = 1.8;
+  double max_size_ratio = 1.6;
   DepthPositionParams depth;
 
   template <class V>
