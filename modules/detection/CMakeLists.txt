@@ -54,3 +54,16 @@ if(detection_have_apriltag)
     endif()
   endif()
 endif()
+
+# issue 7's targets on a scene never used in training (test/unseen_scene_test.cpp): it renders
+# with the simulator, so it is an executable of its own and the library does not depend on sim.
+# Needs a display (ctest runs under xvfb-run); skips with the reason without one.
+if(MAPFUSE_BUILD_TESTS AND "sim" IN_LIST MAPFUSE_MODULES AND "render" IN_LIST MAPFUSE_MODULES
+   AND EXISTS ${PROJECT_SOURCE_DIR}/modules/sim/CMakeLists.txt)
+  add_executable(mapfuse_detection_sim_tests test/unseen_scene_test.cpp)
+  target_link_libraries(mapfuse_detection_sim_tests PRIVATE mapfuse_detection mapfuse_sim
+    mapfuse_render mapfuse_io mapfuse_test_support GTest::gtest GTest::gtest_main)
+  mapfuse_target_warnings(mapfuse_detection_sim_tests)
+  gtest_discover_tests(mapfuse_detection_sim_tests DISCOVERY_MODE PRE_TEST TEST_PREFIX "detection."
+    PROPERTIES LABELS detection)
+endif()
