@@ -3,6 +3,10 @@
 // The server of the distributed runtime (docs/distributed.md): stores every chunk durably before
 // acknowledging it, reports what it holds after a restart, and runs the pipeline's fusion when N
 // robots have finished (or on a Fuse call), writing the same outputs as `mapfuse run`.
+//
+// `mapfuse download --server ADDR --out DIR [--wait-s S] [--tls-ca F --tls-cert F --tls-key F |
+//                   --insecure]`: fetches the server's fused outputs (DownloadResults), each file
+// written atomically. Defined here, next to `serve`, because it needs the same module and options.
 #include <atomic>
 #include <chrono>
 #include <csignal>
@@ -19,6 +23,7 @@
 #include "mapfuse/core/log.hpp"
 #include "mapfuse/eval/report.hpp"
 #include "mapfuse/net/credentials.hpp"
+#include "mapfuse/net/download.hpp"
 #include "mapfuse/net/map_server.hpp"
 #include "mapfuse/pipeline/multi_robot.hpp"
 #include "mapfuse/pipeline/pipeline.hpp"
@@ -160,9 +165,37 @@ void serve(const ServeArgs& a, Context& ctx) {
   for (const auto& out : f.outputs) std::cout << out << "\n";
 }
 
+struct DownloadArgs {
+  net::DownloadOptions options;
+  std::string out = "results";
+};
+
+void download(const DownloadArgs& a) {
+  checkTls(a.options.tls);
+  const net::DownloadReport r = net::downloadResults(a.options, a.out);
+  for (const auto& f : r.files) std::cout << f << "\n";
+  std::cout << r.files.size() << " files, " << r.bytes << " bytes" << std::endl;
+}
+
+void addDownloadCommand(CLI::App& app) {
+  auto a = std::make_shared<DownloadArgs>();
+  auto* cmd = app.add_subcommand("download", "Fetch the fused outputs from a `mapfuse serve`");
+  cmd->add_option("--server", a->options.server_address, "Server address HOST:PORT")->required();
+  cmd->add_option("--out,-o", a->out, "Folder for the outputs")->capture_default_str();
+  cmd->add_option("--wait-s", a->options.wait_for_fusion_s,
+                  "Wait this long for the server to finish fusing (s; 0: fail if it has not)")
+      ->capture_default_str();
+  cmd->add_option("--server-wait-s", a->options.retry.unreachable_wait_s,
+                  "Keep retrying an unreachable server this long (s)")
+      ->capture_default_str();
+  addTlsOptions(cmd, a->options.tls);
+  cmd->callback([a] { download(*a); });
+}
+
 }  // namespace
 
 void add_serve_command(CLI::App& app, Context& ctx) {
+  addDownloadCommand(app);
   auto a = std::make_shared<ServeArgs>();
   auto* cmd = app.add_subcommand("serve", "Server of the distributed runtime: store uploads, fuse");
   cmd->add_option("--listen", a->listen, "Address to listen on (HOST:PORT; port 0 picks one)")

@@ -50,6 +50,7 @@ mapfuse_add_module(NAME net
     src/chunks.cpp
     src/convert.cpp
     src/credentials.cpp
+    src/download.cpp
     src/grpc_transport.cpp
     src/map_server.cpp
     src/outbox.cpp
@@ -72,14 +73,11 @@ if(MAPFUSE_BUILD_TESTS AND "pipeline" IN_LIST MAPFUSE_MODULES)
   add_test(NAME net.distributed_script
     COMMAND ${PROJECT_SOURCE_DIR}/test/net/distributed.sh $<TARGET_FILE:mapfuse>
             ${PROJECT_SOURCE_DIR})
-  # Disabled (shown as "Not Run (Disabled)"): after the fault-injected server restart, the
-  # restarted agent 2 sometimes gives up its upload ("failed to connect to all addresses") instead
-  # of retrying until the server is back — an open bug of the agent's retry budget (issue 9).
-  # Run it by hand: ctest -R net.distributed_script -C ... or test/net/distributed.sh.
+  # Wall time ~100-120 s on the shared 2-core CI machine (three runs in a row).
   set_tests_properties(net.distributed_script PROPERTIES LABELS "net;integration" TIMEOUT 900
-    SKIP_RETURN_CODE 77 DISABLED TRUE)
+    SKIP_RETURN_CODE 77)
   # The simulated rendezvous runs distributed by hand (docs/distributed.md):
   #   xvfb-run -a test/net/distributed.sh build/bin/mapfuse . test/net/sim_rendezvous_short.yaml
-  # It is not a ctest yet: one CI run saw agent 2's upload retries give up while the killed
-  # server was being restarted.
+  # It is not a ctest: it renders the scene first, and the kitchen variant alone already takes
+  # over 90 s of the CI budget.
 endif()

@@ -10,6 +10,7 @@
 #include "mapfuse.grpc.pb.h"
 #include "mapfuse/core/atomic_file.hpp"
 #include "mapfuse/core/error.hpp"
+#include "mapfuse/net/download.hpp"
 #include "mapfuse/net/grpc_transport.hpp"
 #include "mapfuse/net/map_server.hpp"
 #include "mapfuse/test/support.hpp"
@@ -316,6 +317,112 @@ TEST_F(Services, MalformedOversizedAndTruncatedStreams) {
   GrpcTransport t1(robot(1));
   EXPECT_EQ(t1.sendChunks(chunks).chunks_sent, chunks.size() - 2);
   EXPECT_EQ(server_->store().duplicateRows(), 0u);
+}
+
+TEST(Download, WritesTheFusedOutputsAtomically) {
+  test::TempDir certs, store, got;
+  createDeploymentCertificates(certs.path(), {1, 2});
+  MapServerOptions o;
+  o.store_dir = store.path();
+  o.out_dir = store.path() / "out";
+  o.tls = tlsFor(certs.path(), "server");
+  o.expected_robots = 2;
+  // The "fusion" writes a small report, a 2.5 MiB map (three 1 MiB pieces) and a nested file.
+  std::string map(2621440 + 17, '\0');
+  for (std::size_t k = 0; k < map.size(); ++k) map[k] = static_cast<char>(k * 131 % 251);
+  MapServer server(o, [&](std::vector<fusion::RobotUpload> uploads) {
+    std::filesystem::create_directories(o.out_dir / "snapshots");
+    const std::vector<std::pair<std::string, std::string>> files{
+        {"report.json", "{\"robots\": " + std::to_string(uploads.size()) + "}"},
+        {"map.ply", map},
+        {"snapshots/top.png", "png bytes"}};
+    std::vector<std::string> written;
+    for (const auto& [name, content] : files) {
+      writeFileAtomically((o.out_dir / name).string(), content);
+      written.push_back((o.out_dir / name).string());
+    }
+    return written;
+  });
+  DownloadOptions d;
+  d.server_address = "127.0.0.1:" + std::to_string(server.port());
+  d.tls = tlsFor(certs.path(), "robot-1");
+  d.retry = quickRetries();
+  // Before the fusion: a clear refusal, nothing written.
+  try {
+    downloadResults(d, got.path());
+    FAIL() << "downloaded before the fusion";
+  } catch (const UnavailableError& e) {
+    EXPECT_NE(std::string(e.what()).find("not fused yet"), std::string::npos) << e.what();
+  }
+  EXPECT_TRUE(std::filesystem::is_empty(got.path()));
+
+  GrpcTransportOptions t1, t2;
+  t1.robot = 1;
+  t1.server_address = d.server_address;
+  t1.tls = tlsFor(certs.path(), "robot-1");
+  t2 = t1;
+  t2.robot = 2;
+  t2.tls = tlsFor(certs.path(), "robot-2");
+  GrpcTransport(t1).upload(testing::syntheticUpload(1, 2));
+  GrpcTransport(t2).upload(testing::syntheticUpload(2, 2));
+  d.wait_for_fusion_s = 30;  // the fusion runs in the background: wait for it
+  const DownloadReport report = downloadResults(d, got.path());
+  ASSERT_EQ(report.files.size(), 3u);
+  EXPECT_EQ(readFile((got.path() / "report.json").string()), "{\"robots\": 2}");
+  EXPECT_EQ(readFile((got.path() / "map.ply").string()), map);
+  EXPECT_EQ(readFile((got.path() / "snapshots" / "top.png").string()), "png bytes");
+  EXPECT_EQ(report.bytes, map.size() + std::string("{\"robots\": 2}").size() + 9);
+  for (const auto& entry : std::filesystem::recursive_directory_iterator(got.path()))
+    EXPECT_EQ(entry.path().filename().string().rfind(".", 0), std::string::npos)
+        << "temporary file left: " << entry.path();
+}
+
+/// A server that answers DownloadResults with what the test wants (a hostile or broken one).
+class FakeResults final : public pb::MapServer::Service {
+ public:
+  std::vector<pb::ResultPiece> pieces;
+  grpc::Status DownloadResults(grpc::ServerContext*, const pb::ResultsRequest*,
+                               grpc::ServerWriter<pb::ResultPiece>* writer) override {
+    for (const auto& p : pieces) writer->Write(p);
+    return grpc::Status::OK;
+  }
+};
+
+TEST(Download, RefusesNamesOutsideTheFolderAndCutFiles) {
+  FakeResults fake;
+  grpc::ServerBuilder builder;
+  int port = 0;
+  builder.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port);
+  builder.RegisterService(&fake);
+  const auto server = builder.BuildAndStart();
+  ASSERT_GT(port, 0);
+  test::TempDir root;
+  const auto out = root.path() / "out";
+  DownloadOptions d;
+  d.server_address = "127.0.0.1:" + std::to_string(port);
+  d.tls.insecure = true;
+  d.retry = quickRetries();
+  auto piece = [](const std::string& name, std::uint64_t offset, const std::string& data,
+                  bool last) {
+    pb::ResultPiece p;
+    p.set_name(name);
+    p.set_offset(offset);
+    p.set_data(data);
+    p.set_last(last);
+    return p;
+  };
+  for (const std::string name : {"../escape.txt", "/tmp/abs.txt", "a/../../b.txt", ""}) {
+    fake.pieces = {piece(name, 0, "x", true)};
+    EXPECT_THROW(downloadResults(d, out), InputError) << name;
+  }
+  EXPECT_FALSE(std::filesystem::exists(root.path() / "escape.txt"));
+  // A file whose last piece never comes, and one with a gap: nothing of either is kept.
+  fake.pieces = {piece("map.ply", 0, "abc", false)};
+  EXPECT_THROW(downloadResults(d, out), InputError);
+  fake.pieces = {piece("map.ply", 0, "abc", false), piece("map.ply", 5, "def", true)};
+  EXPECT_THROW(downloadResults(d, out), InputError);
+  EXPECT_TRUE(std::filesystem::is_empty(out));
+  server->Shutdown();
 }
 
 TEST(Insecure, OnlyWhenAskedFor) {
