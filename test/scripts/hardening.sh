@@ -1,16 +1,17 @@
 #!/usr/bin/env bash
-# Hardening checks (docs/hardening.md), run by `make test`:
-#   1. asan: the unit tests of every module under AddressSanitizer + UndefinedBehaviorSanitizer
-#      (build-asan/, GCC, -DMAPFUSE_SANITIZE=address,undefined)
+# Hardening checks (docs/hardening.md), run by `make test`. One sanitizer build serves both steps:
+# build-hardening/ (Clang, -DMAPFUSE_FUZZ=ON: AddressSanitizer + UndefinedBehaviorSanitizer on every
+# target, libFuzzer coverage in the libraries), so CI compiles the project twice, not three times.
+#   1. asan: the unit tests of every module under ASan + UBSan
 #   2. fuzz: every libFuzzer target for FUZZ_SECONDS from a seed corpus made from the shared data,
-#      two at a time, plus the saved regression inputs (build-fuzz/, Clang, -DMAPFUSE_FUZZ=ON)
+#      two at a time, plus the saved regression inputs
 # Prints a summary and exits non-zero on any finding (a sanitizer report, a crash, a leak, a
 # fuzzer timeout or out-of-memory, a failing test).
 #
 #   test/scripts/hardening.sh [asan|fuzz]...     default: both
 #   env: JOBS (2), FUZZ_SECONDS (60), MAPFUSE_DATA (../shared/data beside the clone),
-#        HARDENING_MODULES (";"-separated MAPFUSE_MODULES for build-asan; default: all),
-#        HARDENING_FUZZ_MODULES (for build-fuzz; add "fusion;net" for the net_chunks target)
+#        HARDENING_BUILD (build-hardening), HARDENING_MODULES (";"-separated MAPFUSE_MODULES;
+#        default: all)
 set -uo pipefail
 root=$(cd "$(dirname "$0")/../.." && pwd)
 cd "$root"
@@ -32,30 +33,35 @@ record() {  # step status seconds detail
   [[ $2 == ok ]] || failed=1
 }
 
+bdir=${HARDENING_BUILD:-build-hardening}
+blog=$bdir.log
+configure() {  # once per build folder; later runs only rebuild what changed
+  [[ -f $bdir/CMakeCache.txt ]] && return 0
+  local modules_flag=()
+  [[ -n ${HARDENING_MODULES:-} ]] && modules_flag=(-DMAPFUSE_MODULES="$HARDENING_MODULES")
+  cmake -S . -B "$bdir" -DCMAKE_BUILD_TYPE=Release -DCMAKE_C_COMPILER=clang \
+    -DCMAKE_CXX_COMPILER=clang++ -DMAPFUSE_FUZZ=ON -DMAPFUSE_WERROR=OFF \
+    -DMAPFUSE_BUILD_BENCHMARKS=OFF "${modules_flag[@]}" >"$blog" 2>&1
+}
+
 # Unit tests under ASan+UBSan. Excluded: tests that only repeat a covered code path on much more
 # data (each module keeps its other tests), since ASan makes them several times slower.
 asan_exclude='FullKitchen|FullSequence|WholeKitchen|LongRun|Determinism'
 run_asan() {
   local t0; t0=$(stamp)
-  local modules_flag=()
-  [[ -n ${HARDENING_MODULES:-} ]] && modules_flag=(-DMAPFUSE_MODULES="$HARDENING_MODULES")
-  if [[ ! -f build-asan/CMakeCache.txt ]]; then
-    cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=Release -DMAPFUSE_SANITIZE=address,undefined \
-      -DMAPFUSE_BUILD_BENCHMARKS=OFF "${modules_flag[@]}" >build-asan.log 2>&1 ||
-      { record asan FAIL $(($(stamp) - t0)) "configure failed (build-asan.log)"; return; }
-  fi
+  configure || { record asan FAIL $(($(stamp) - t0)) "configure failed ($blog)"; return; }
   # Every module's unit-test program (and the plugin the core tests load).
   local targets
-  targets=$(cmake --build build-asan --target help | sed -n 's/^\.\.\. \(mapfuse_[a-z_]*_tests\)$/\1/p' |
+  targets=$(cmake --build "$bdir" --target help | sed -n 's/^\.\.\. \(mapfuse_[a-z_]*_tests\)$/\1/p' |
     grep -v integration | tr '\n' ' ')
-  if ! cmake --build build-asan -j"$jobs" --target $targets >>build-asan.log 2>&1; then
-    record asan FAIL $(($(stamp) - t0)) "build failed (build-asan.log)"
+  if ! cmake --build "$bdir" -j"$jobs" --target $targets >>"$blog" 2>&1; then
+    record asan FAIL $(($(stamp) - t0)) "build failed ($blog)"
     return
   fi
   local labels
   labels=$(echo "$targets" | tr ' ' '\n' | sed -n 's/^mapfuse_\(.*\)_tests$/\1/p' | paste -sd'|')
-  local log=build-asan/hardening-ctest.log
-  (cd build-asan && ctest -j"$jobs" -L "^($labels)\$" -E "$asan_exclude" --timeout 900 \
+  local log=$bdir/hardening-asan.log
+  (cd "$bdir" && ctest -j"$jobs" -L "^($labels)\$" -E "$asan_exclude" --timeout 900 \
     --output-on-failure >"$root/$log" 2>&1)
   local rc=$?
   local line; line=$(grep -E 'tests passed|tests failed' "$log" | tail -1)
@@ -69,31 +75,22 @@ run_asan() {
 
 run_fuzz() {
   local t0; t0=$(stamp)
-  if [[ ! -f build-fuzz/CMakeCache.txt ]]; then
-    # Only what the fuzz targets link: the pipeline and the modules below it.
-    local fuzz_modules=${HARDENING_FUZZ_MODULES:-core;io;registration;graph;mapping;render;eval;pipeline}
-    cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=Release -DCMAKE_C_COMPILER=clang \
-      -DCMAKE_CXX_COMPILER=clang++ -DMAPFUSE_FUZZ=ON -DMAPFUSE_WERROR=OFF \
-      -DMAPFUSE_BUILD_BENCHMARKS=OFF \
-      -DMAPFUSE_MODULES="$fuzz_modules" \
-      >build-fuzz.log 2>&1 ||
-      { record fuzz FAIL $(($(stamp) - t0)) "configure failed (build-fuzz.log)"; return; }
-  fi
-  cmake -B build-fuzz -DMAPFUSE_FUZZ_SECONDS="$fuzz_seconds" >>build-fuzz.log 2>&1
-  if ! cmake --build build-fuzz -j"$jobs" --target mapfuse_fuzzers >>build-fuzz.log 2>&1; then
-    record fuzz FAIL $(($(stamp) - t0)) "build failed (build-fuzz.log)"
+  configure || { record fuzz FAIL $(($(stamp) - t0)) "configure failed ($blog)"; return; }
+  cmake -B "$bdir" -DMAPFUSE_FUZZ_SECONDS="$fuzz_seconds" >>"$blog" 2>&1
+  if ! cmake --build "$bdir" -j"$jobs" --target mapfuse_fuzzers >>"$blog" 2>&1; then
+    record fuzz FAIL $(($(stamp) - t0)) "build failed ($blog)"
     return
   fi
-  rm -f build-fuzz/test/fuzz/work/*.summary
-  local log=build-fuzz/hardening-ctest.log
-  (cd build-fuzz && ctest -j"$jobs" -L fuzz --timeout 1800 --output-on-failure >"$root/$log" 2>&1)
+  rm -f "$bdir"/test/fuzz/work/*.summary
+  local log=$bdir/hardening-fuzz.log
+  (cd "$bdir" && ctest -j"$jobs" -L fuzz --timeout 1800 --output-on-failure >"$root/$log" 2>&1)
   local rc=$?
   local line; line=$(grep -E 'tests passed|tests failed' "$log" | tail -1)
-  cat build-fuzz/test/fuzz/work/*.summary 2>/dev/null | sed 's/^/         /'
+  cat "$bdir"/test/fuzz/work/*.summary 2>/dev/null | sed 's/^/         /'
   if [[ $rc -eq 0 ]]; then
     record fuzz ok $(($(stamp) - t0)) "$line, ${fuzz_seconds}s per target"
   else
-    record fuzz FAIL $(($(stamp) - t0)) "$line ($log; inputs in build-fuzz/test/fuzz/artifacts/)"
+    record fuzz FAIL $(($(stamp) - t0)) "$line ($log; inputs in $bdir/test/fuzz/artifacts/)"
     grep -E '^\s+[0-9]+ - ' "$log" | head -20
   fi
 }
