@@ -1068,34 +1068,23 @@ std::vector<std::uint8_t> paletteRansEncode(const std::vector<std::uint16_t>& ra
 
 class RansDecoder {
  public:
-  /// One 32-bit entry per (context, slot): symbol, frequency − 1 and the slot's offset within
-  /// the symbol's range, so that a symbol costs one table load (its frequency and start would be
-  /// two more, dependent ones). A context without a table holds kEmpty (offset > frequency − 1
-  /// cannot occur in a real entry).
-  static constexpr std::uint32_t kEmpty = 0xfff00000u;
-
   RansDecoder(const std::vector<RansTable>& tables, const std::uint8_t* data, std::size_t size)
-      : p_(data), end_(data + size), lookup_(new std::uint32_t[tables.size() * kRansTotal]) {
-    for (std::size_t c = 0; c < tables.size(); ++c) {
-      std::uint32_t* row = lookup_.get() + c * kRansTotal;
-      std::uint32_t filled = 0;
-      for (std::uint32_t s = 0; s < 256; ++s) {
-        const std::uint32_t f = tables[c].freq[s];
-        std::uint32_t* e = row + tables[c].start[s];
-        for (std::uint32_t k = 0; k < f; ++k) e[k] = s | (f - 1) << 8 | k << 20;
-        filled += f;
-      }
-      if (filled == 0) std::fill_n(row, kRansTotal, kEmpty);
-    }
+      : tables_(tables), p_(data), end_(data + size), lookup_(tables.size() * kRansTotal) {
+    for (std::size_t c = 0; c < tables.size(); ++c)
+      for (int s = 0; s < 256; ++s)
+        std::fill_n(
+            lookup_.begin() + static_cast<std::ptrdiff_t>(c * kRansTotal + tables[c].start[s]),
+            tables[c].freq[s], static_cast<std::uint8_t>(s));
     for (int b = 0; b < 4; ++b) x_ = (x_ << 8) | next();
   }
   std::uint32_t get(int ctx) {
-    const std::uint32_t e =
-        lookup_[static_cast<std::size_t>(ctx) * kRansTotal + (x_ & (kRansTotal - 1))];
-    if (e == kEmpty) throw InputError("keyframe depth (palette_rans): corrupt data (symbol)");
-    x_ = (((e >> 8) & 0xfffu) + 1) * (x_ >> kRansScaleBits) + (e >> 20);
+    const RansTable& t = tables_[static_cast<std::size_t>(ctx)];
+    const std::uint32_t slot = x_ & (kRansTotal - 1);
+    const std::uint8_t s = lookup_[static_cast<std::size_t>(ctx) * kRansTotal + slot];
+    if (t.freq[s] == 0) throw InputError("keyframe depth (palette_rans): corrupt data (symbol)");
+    x_ = t.freq[s] * (x_ >> kRansScaleBits) + slot - t.start[s];
     while (x_ < kRansLow) x_ = (x_ << 8) | next();
-    return e & 0xffu;
+    return s;
   }
   std::uint32_t varint(int ctx) {
     std::uint32_t v = 0;
@@ -1112,9 +1101,10 @@ class RansDecoder {
     if (p_ >= end_) throw InputError("keyframe depth (palette_rans): truncated data");
     return *p_++;
   }
+  const std::vector<RansTable>& tables_;
   const std::uint8_t* p_;
   const std::uint8_t* end_;
-  std::unique_ptr<std::uint32_t[]> lookup_;
+  std::vector<std::uint8_t> lookup_;
   std::uint32_t x_ = 0;
 };
 
