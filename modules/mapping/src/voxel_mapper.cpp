@@ -19,6 +19,11 @@ std::string VoxelMapperParams::validate() const {
            std::to_string(min_depth_m) + ")";
   if (pixel_stride < 1) return "pixel_stride must be >= 1";
   if (min_points_per_voxel < 1) return "min_points_per_voxel must be >= 1";
+  if (smooth_radius_px < 0 || smooth_radius_px > 8) return "smooth_radius_px must be in [0, 8]";
+  if (!(smooth_max_diff_m >= 0.0) || !std::isfinite(smooth_max_diff_m))
+    return "smooth_max_diff_m must be >= 0";
+  if (!(smooth_max_diff_per_m2 >= 0.0) || !std::isfinite(smooth_max_diff_per_m2))
+    return "smooth_max_diff_per_m2 must be >= 0";
   return "";
 }
 
@@ -42,12 +47,89 @@ inline std::int64_t fastFloor(float x) {
   return i - (static_cast<float>(i) > x);
 }
 
+/// Edge-preserving average of the depth image: each reading z in [z_min, z_max] (of the rows and
+/// columns the mapper uses) becomes the mean of the readings of its (2r+1)² window that lie on
+/// the same surface, i.e. within tol0 + tol2·z² of z; other pixels stay as they are. Pixel noise
+/// of Kinect-class sensors is largely independent from pixel to pixel, so on a surface a 5x5
+/// window cuts it by up to 5x, while readings across a depth edge are left out. Separable, so
+/// 2(2r+1) instead of (2r+1)² taps: a row pass sums each pixel's row neighbours within the
+/// tolerance of that pixel; the column pass adds the row sums of the window's rows whose row
+/// mean lies within the tolerance of the centre.
+struct DepthSmoother {
+  std::vector<float> out, row_sum, row_mean;
+  std::vector<std::uint8_t> row_count;
+
+  void run(const DepthImage& depth, int r, float tol0, float tol2, float z_min, float z_max,
+           int stride) {
+    const int w = depth.width(), h = depth.height();
+    const std::size_t n = static_cast<std::size_t>(w) * h;
+    out.assign(depth.data(), depth.data() + n);
+    row_sum.resize(n);
+    row_mean.resize(n);
+    row_count.resize(n);
+    for (int v = 0; v < h; ++v) {
+      const float* row = depth.row(v);
+      const std::size_t base = static_cast<std::size_t>(v) * w;
+      for (int u = 0; u < w; ++u) {
+        const float z = row[u];
+        float sum = 0.0f;
+        int cnt = 0;
+        if (z > 0.0f) {  // also false for NaN
+          const float tol = tol0 + tol2 * z * z;
+          const int u0 = std::max(0, u - r), u1 = std::min(w - 1, u + r);
+          for (int uu = u0; uu <= u1; ++uu) {
+            const float d = row[uu];
+            const bool near = std::abs(d - z) <= tol;  // false for NaN and 0 (invalid)
+            sum += near ? d : 0.0f;
+            cnt += near;
+          }
+        }
+        row_sum[base + u] = sum;
+        row_count[base + u] = static_cast<std::uint8_t>(cnt);
+        row_mean[base + u] = cnt > 0 ? sum / static_cast<float>(cnt) : -1e9f;
+      }
+    }
+    for (int v = 0; v < h; v += stride) {
+      const float* row = depth.row(v);
+      const int v0 = std::max(0, v - r), v1 = std::min(h - 1, v + r);
+      float* orow = out.data() + static_cast<std::size_t>(v) * w;
+      for (int u = 0; u < w; u += stride) {
+        const float z = row[u];
+        if (!(z >= z_min && z <= z_max)) continue;
+        const float tol = tol0 + tol2 * z * z;
+        float sum = 0.0f;
+        int cnt = 0;
+        for (int vv = v0; vv <= v1; ++vv) {
+          const std::size_t i = static_cast<std::size_t>(vv) * w + u;
+          const bool near = std::abs(row_mean[i] - z) <= tol;
+          sum += near ? row_sum[i] : 0.0f;
+          cnt += near ? row_count[i] : 0;
+        }
+        orow[u] = sum / static_cast<float>(cnt);  // cnt >= 1: the centre's own row holds z
+      }
+    }
+  }
+  void release() {
+    for (auto* v : {&out, &row_sum, &row_mean}) {
+      v->clear();
+      v->shrink_to_fit();
+    }
+    row_count.clear();
+    row_count.shrink_to_fit();
+  }
+  std::size_t bytes() const {
+    return (out.capacity() + row_sum.capacity() + row_mean.capacity()) * sizeof(float) +
+           row_count.capacity();
+  }
+};
+
 }  // namespace
 
 struct VoxelMapper::Impl {
   detail::VoxelTable table;
   std::vector<KeyedPoint> points;   ///< per-frame scratch, reused
   std::vector<float> ray_x, ray_y;  ///< (u - cx) / fx and (v - cy) / fy, cached per intrinsics
+  DepthSmoother smoother;           ///< per-frame smoothed depth, buffers reused
   Intrinsics ray_intrinsics{0, 0, 0, 0, 0, 0};
   MapStats stats;
 
@@ -93,9 +175,14 @@ void VoxelMapper::doIntegrate(const Frame& frame, const Eigen::Isometry3d& T_wor
     const float z_min = static_cast<float>(params_.min_depth_m);
     const float z_max = static_cast<float>(params_.max_depth_m);
     constexpr float kLimit = static_cast<float>(detail::kKeyOffset) - 1.0f;
+    const bool smooth = params_.smooth_radius_px > 0;
+    if (smooth)
+      m.smoother.run(depth, params_.smooth_radius_px, static_cast<float>(params_.smooth_max_diff_m),
+                     static_cast<float>(params_.smooth_max_diff_per_m2), z_min, z_max, stride);
     std::array<std::uint8_t, 3> rgb{255, 255, 255};
     for (int v = 0; v < height; v += stride) {
-      const float* drow = depth.row(v);
+      const float* drow =
+          smooth ? m.smoother.out.data() + static_cast<std::size_t>(v) * width : depth.row(v);
       const float ry = m.ray_y[v];
       const std::uint8_t* crow = nullptr;
       if (same_size) {
@@ -163,6 +250,7 @@ void VoxelMapper::doReset() {
   impl_->table.clear();
   impl_->points.clear();
   impl_->points.shrink_to_fit();
+  impl_->smoother.release();
   impl_->stats = MapStats{};
 }
 
@@ -204,6 +292,7 @@ MapStats VoxelMapper::doStats() const {
   MapStats s = impl_->stats;
   s.cells = impl_->table.size();
   s.memory_bytes = impl_->table.memoryBytes() + impl_->points.capacity() * sizeof(KeyedPoint) +
+                   impl_->smoother.bytes() +
                    (impl_->ray_x.capacity() + impl_->ray_y.capacity()) * sizeof(float);
   return s;
 }

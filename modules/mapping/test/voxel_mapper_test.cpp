@@ -1,8 +1,10 @@
 // Voxel mapper: analytic planes and a ray-cast box against a brute-force binning oracle, pose
 // handling, input errors, bounded memory, colour modes, registry wiring and one real frame.
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <map>
+#include <random>
 #include <tuple>
 
 #include <gtest/gtest.h>
@@ -158,7 +160,9 @@ struct BoxScene {
 TEST(VoxelMapper, RayCastBoxMatchesBruteForceBinning) {
   BoxScene scene;
   const double leaf_m = 0.02;
-  VoxelMapper mapper(leaf(leaf_m));
+  auto params = leaf(leaf_m);
+  params.smooth_radius_px = 0;  // the oracle bins the raw depth
+  VoxelMapper mapper(params);
   mapper.integrate(scene.frame, scene.T_world_camera);
 
   std::map<std::tuple<long, long, long>, std::pair<Eigen::Vector3d, int>> oracle;
@@ -203,6 +207,57 @@ TEST(VoxelMapper, RayCastBoxMatchesBruteForceBinning) {
   EXPECT_GT(on_front, 100);
   EXPECT_GT(on_side, 100);
   EXPECT_GT(on_top, 100);
+}
+
+TEST(VoxelMapper, SmoothingKeepsExactSurfacesAndEdges) {
+  // Noise-free box: the smoothed map stays on the faces (averaging along a face in image space is
+  // unbiased to first order) and no point appears between the box and the background.
+  BoxScene scene;
+  VoxelMapper smooth(leaf(0.02));
+  smooth.integrate(scene.frame, scene.T_world_camera);
+  const auto cloud = smooth.extractPointCloud();
+  ASSERT_GT(cloud.size(), 500u);
+  for (const auto& p : cloud.points) EXPECT_LT(scene.distanceToSurface(p.cast<double>()), 0.0175);
+
+  // A step edge: left half at 1.0 m, right half at 1.3 m; every smoothed point stays on its
+  // plane.
+  auto frame = planeFrame(1.0f);
+  for (int v = 0; v < 20; ++v)
+    for (int u = 20; u < 40; ++u) frame.depth.at(u, v) = 1.3f;
+  VoxelMapper step(leaf(0.01));
+  step.integrate(frame, Eigen::Isometry3d::Identity());
+  for (const auto& p : step.extractPointCloud().points)
+    EXPECT_TRUE(std::abs(p.z() - 1.0f) < 1e-4f || std::abs(p.z() - 1.3f) < 1e-4f) << p.z();
+}
+
+TEST(VoxelMapper, SmoothingCutsDepthNoise) {
+  // A plane 2 m away with Kinect-like axial noise (1.4e-3 z^2 = 5.6 mm, seeded): averaging the
+  // 5x5 neighbours brings the voxel centroids several times closer to the plane and the map
+  // thinner (fewer voxels off the plane).
+  Frame f;
+  f.intrinsics = Intrinsics{525.0, 525.0, 159.5, 119.5, 320, 240};
+  f.depth = DepthImage(320, 240, 0.0f);
+  std::mt19937 rng(5);
+  std::normal_distribution<float> noise(0.0f, 1.4e-3f * 4.0f);
+  for (int v = 0; v < 240; ++v)
+    for (int u = 0; u < 320; ++u) f.depth.at(u, v) = 2.0f + noise(rng);
+  auto raw_params = leaf(0.01);
+  raw_params.smooth_radius_px = 0;
+  VoxelMapper raw(raw_params), smooth(leaf(0.01));
+  // World z = 2.005: the plane lies in the middle of a voxel layer.
+  raw.integrate(f, translation(0, 0, 0.005));
+  smooth.integrate(f, translation(0, 0, 0.005));
+  auto medianError = [](const PointCloudRGB& c) {
+    std::vector<float> e;
+    for (const auto& p : c.points) e.push_back(std::abs(p.z() - 2.005f));
+    std::nth_element(e.begin(), e.begin() + e.size() / 2, e.end());
+    return e[e.size() / 2];
+  };
+  const auto raw_cloud = raw.extractPointCloud(), smooth_cloud = smooth.extractPointCloud();
+  const float raw_err = medianError(raw_cloud), smooth_err = medianError(smooth_cloud);
+  EXPECT_GT(raw_err, 0.003f);
+  EXPECT_LT(smooth_err, 0.35f * raw_err);
+  EXPECT_LT(smooth_cloud.size(), 0.8 * raw_cloud.size());
 }
 
 TEST(VoxelMapper, InvalidInputsThrowInputError) {
@@ -319,11 +374,15 @@ TEST(VoxelMapper, RegisteredAsVoxelWithValidatedParams) {
   EXPECT_EQ(voxel->params().pixel_stride, 1);
   EXPECT_EQ(voxel->params().color_mode, ColorMode::kMean);
   EXPECT_EQ(voxel->params().min_points_per_voxel, 1);
+  EXPECT_EQ(voxel->params().smooth_radius_px, 2);
+  EXPECT_DOUBLE_EQ(voxel->params().smooth_max_diff_m, 0.005);
+  EXPECT_DOUBLE_EQ(voxel->params().smooth_max_diff_per_m2, 5e-3);
 
   const auto cfg = Config::fromString(
       "mapper: {type: voxel, params: {leaf_size_m: 0.05, color_mode: latest}}\n"
       "bad_mode: {type: voxel, params: {color_mode: median}}\n"
-      "bad_leaf: {type: voxel, params: {leaf_size_m: -1}}\n",
+      "bad_leaf: {type: voxel, params: {leaf_size_m: -1}}\n"
+      "bad_smooth: {type: voxel, params: {smooth_radius_px: 9}}\n",
       "<test>");
   auto spec = [&](const char* key) {
     const YAML::Node n = cfg.root()[key];
@@ -336,6 +395,7 @@ TEST(VoxelMapper, RegisteredAsVoxelWithValidatedParams) {
   EXPECT_EQ(v->params().color_mode, ColorMode::kLatest);
   EXPECT_THROW(registry.of<Mapper>().create(cfg, spec("bad_mode")), ConfigError);
   EXPECT_THROW(registry.of<Mapper>().create(cfg, spec("bad_leaf")), ConfigError);
+  EXPECT_THROW(registry.of<Mapper>().create(cfg, spec("bad_smooth")), ConfigError);
 }
 
 // Reads frame 0 of 7-Scenes directly with OpenCV (16-bit mm depth, 0 and 65535 invalid).

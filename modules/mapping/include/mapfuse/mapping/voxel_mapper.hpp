@@ -21,6 +21,11 @@ struct VoxelMapperParams {
   int pixel_stride = 1;       ///< use every n-th pixel in u and v
   ColorMode color_mode = ColorMode::kMean;
   int min_points_per_voxel = 1;  ///< voxels with fewer points are left out of the extracted cloud
+  /// Edge-preserving depth average before back-projection: each depth reading becomes the mean
+  /// of the readings in its (2r+1)² window that lie within smooth_max_diff of it (0: raw depth).
+  int smooth_radius_px = 2;
+  double smooth_max_diff_m = 0.005;      ///< neighbour tolerance: this ...
+  double smooth_max_diff_per_m2 = 5e-3;  ///< ... plus this × z² (~3σ of Kinect v1 noise)
 
   template <class V>
   void visit(V& v) {
@@ -33,6 +38,15 @@ struct VoxelMapperParams {
              "Voxel colour: running mean of all points, or the colour of the latest point.");
     v.param("min_points_per_voxel", min_points_per_voxel, "",
             "Voxels with fewer points are left out of the extracted map.");
+    v.param("smooth_radius_px", smooth_radius_px, "px",
+            "Depth readings are averaged with the neighbours of their (2r+1)^2 window that lie "
+            "on the same surface (see smooth_max_diff_*) before back-projection; 0: raw depth.");
+    v.param("smooth_max_diff_m", smooth_max_diff_m, "m",
+            "Smoothing: a neighbour counts when its depth differs by at most this plus "
+            "smooth_max_diff_per_m2 * z^2.");
+    v.param("smooth_max_diff_per_m2", smooth_max_diff_per_m2, "1/m",
+            "Smoothing: the depth-dependent part of the neighbour tolerance (5e-3: about 3 sigma "
+            "of Kinect v1 axial noise and disparity quantisation).");
   }
   std::string validate() const;
 };
