@@ -80,35 +80,41 @@ DownloadReport downloadResults(const DownloadOptions& o, const std::filesystem::
     auto reader = stub->DownloadResults(&ctx, pb::ResultsRequest());
     Incoming cur;
     pb::ResultPiece piece;
-    while (reader->Read(&piece)) {
-      if (!cur.file) {
-        cur.name = piece.name();
-        const auto target = safeTarget(out_dir, cur.name);
-        std::filesystem::create_directories(target.parent_path(), ec);
-        if (ec)
-          throw IoError(target.parent_path().string() + ": cannot create (" + ec.message() + ")");
-        cur.file = std::make_unique<AtomicFile>(target.string());
-        cur.out.open(cur.file->tempPath(), std::ios::binary | std::ios::trunc);
-        if (!cur.out) throw IoError(cur.file->tempPath() + ": cannot write");
-        cur.written = 0;
-      } else if (piece.name() != cur.name) {
-        throw InputError(what + ": a piece of '" + piece.name() + "' arrived before '" + cur.name +
-                         "' ended");
+    try {
+      while (reader->Read(&piece)) {
+        if (!cur.file) {
+          cur.name = piece.name();
+          const auto target = safeTarget(out_dir, cur.name);
+          std::filesystem::create_directories(target.parent_path(), ec);
+          if (ec)
+            throw IoError(target.parent_path().string() + ": cannot create (" + ec.message() + ")");
+          cur.file = std::make_unique<AtomicFile>(target.string());
+          cur.out.open(cur.file->tempPath(), std::ios::binary | std::ios::trunc);
+          if (!cur.out) throw IoError(cur.file->tempPath() + ": cannot write");
+          cur.written = 0;
+        } else if (piece.name() != cur.name) {
+          throw InputError(what + ": a piece of '" + piece.name() + "' arrived before '" +
+                           cur.name + "' ended");
+        }
+        if (piece.offset() != cur.written)
+          throw InputError(what + ": '" + cur.name + "' piece at offset " +
+                           std::to_string(piece.offset()) + ", expected " +
+                           std::to_string(cur.written));
+        cur.out.write(piece.data().data(), static_cast<std::streamsize>(piece.data().size()));
+        cur.written += piece.data().size();
+        if (piece.last()) {
+          cur.out.close();
+          if (!cur.out) throw IoError(cur.file->tempPath() + ": write failed");
+          cur.file->commit();
+          report.files.push_back(cur.file->path());
+          report.bytes += cur.written;
+          cur = Incoming();
+        }
       }
-      if (piece.offset() != cur.written)
-        throw InputError(what + ": '" + cur.name + "' piece at offset " +
-                         std::to_string(piece.offset()) + ", expected " +
-                         std::to_string(cur.written));
-      cur.out.write(piece.data().data(), static_cast<std::streamsize>(piece.data().size()));
-      cur.written += piece.data().size();
-      if (piece.last()) {
-        cur.out.close();
-        if (!cur.out) throw IoError(cur.file->tempPath() + ": write failed");
-        cur.file->commit();
-        report.files.push_back(cur.file->path());
-        report.bytes += cur.written;
-        cur = Incoming();
-      }
+    } catch (...) {
+      ctx.TryCancel();  // end the call cleanly before its reader goes away
+      (void)reader->Finish();
+      throw;
     }
     const grpc::Status status = reader->Finish();
     if (status.ok()) {
