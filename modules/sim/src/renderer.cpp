@@ -1,17 +1,21 @@
 #include "mapfuse/sim/renderer.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 
 #include <vtkCamera.h>
 #include <vtkFloatArray.h>
 #include <vtkLight.h>
 #include <vtkMatrix4x4.h>
+#include <vtkNew.h>
+#include <vtkProperty.h>
 #include <vtkRenderWindow.h>
 #include <vtkRenderer.h>
 #include <vtkUnsignedCharArray.h>
 
 #include "mapfuse/core/error.hpp"
+#include "mapfuse/core/timing.hpp"
 #include "mapfuse/sim/geometry.hpp"
 #include "mapfuse/sim/texture.hpp"
 #include "vtk_scene.hpp"
@@ -46,6 +50,9 @@ struct SceneRenderer::Impl {
   std::vector<std::vector<vtkSmartPointer<vtkActor>>> robot_actors;
   std::vector<Eigen::Vector3d> robot_vertices;  ///< model vertices in the base frame
   double near_m = 0.1, far_m = 30.0;
+  StageTimes times;                  ///< per frame: draw, read-back, visibility passes (ms)
+  vtkNew<vtkUnsignedCharArray> rgb;  ///< read-back buffers, kept from frame to frame
+  std::vector<float> zbuf, zrobot;
 
   void setCamera(const Eigen::Isometry3d& T_world_camera) {
     vtkCamera* cam = renderer->GetActiveCamera();
@@ -100,10 +107,11 @@ SceneRenderer::SceneRenderer(const Scene& scene, int min_visible_px) : impl_(new
   head->SetIntensity(0.35);
   m.renderer->AddLight(head);
 
-  for (const auto& s : buildStaticScene(scene)) {
-    m.static_actors.push_back(detail::makeActor(s));
-    m.renderer->AddActor(m.static_actors.back());
-  }
+  // Drawing order matters in llvmpipe: it skips the shading of fragments that fail the depth
+  // test. The robots and the furniture (near, small) go first and the room's large faces last,
+  // and the static faces turned away from the camera are culled (every face of the static scene
+  // faces outwards from its solid, the room's inwards, and posters lie 5 mm off the wall).
+  for (const auto& s : buildStaticScene(scene)) m.static_actors.push_back(detail::makeActor(s));
   for (std::size_t i = 0; i < scene.robots.size(); ++i) {
     std::vector<vtkSmartPointer<vtkActor>> parts;
     for (const auto& s : buildRobotModel(scene.robots[i].params, mixSeed(scene.seed, 0x40b07, i))) {
@@ -114,6 +122,9 @@ SceneRenderer::SceneRenderer(const Scene& scene, int min_visible_px) : impl_(new
     }
     m.robot_actors.push_back(std::move(parts));
   }
+  for (auto it = m.static_actors.rbegin(); it != m.static_actors.rend(); ++it)
+    m.renderer->AddActor(*it);
+  for (auto& a : m.static_actors) a->GetProperty()->BackfaceCullingOn();
 
   m.window = vtkSmartPointer<vtkRenderWindow>::New();
   m.window->SetOffScreenRendering(1);
@@ -122,12 +133,23 @@ SceneRenderer::SceneRenderer(const Scene& scene, int min_visible_px) : impl_(new
   m.window->AddRenderer(m.renderer);
 }
 
+const StageTimes& SceneRenderer::times() const {
+  return impl_->times;
+}
+
 SceneRenderer::~SceneRenderer() {
   if (impl_ && impl_->window) impl_->window->Finalize();
 }
 
 RenderedView SceneRenderer::render(int camera_robot, const Eigen::Isometry3d& T_world_camera,
                                    const std::vector<Eigen::Isometry3d>& T_world_base) {
+  RenderedView out;
+  render(camera_robot, T_world_camera, T_world_base, out);
+  return out;
+}
+
+void SceneRenderer::render(int camera_robot, const Eigen::Isometry3d& T_world_camera,
+                           const std::vector<Eigen::Isometry3d>& T_world_base, RenderedView& out) {
   Impl& m = *impl_;
   const int W = m.width, H = m.height;
   if (T_world_base.size() != m.robot_actors.size())
@@ -139,18 +161,33 @@ RenderedView SceneRenderer::render(int camera_robot, const Eigen::Isometry3d& T_
   }
   m.setCamera(T_world_camera);
   m.showOnly(camera_robot, -1);
+  auto t0 = std::chrono::steady_clock::now();
+  const auto lap = [&t0](TimingStats& stats) {
+    const auto t1 = std::chrono::steady_clock::now();
+    stats.add(std::chrono::duration<double, std::milli>(t1 - t0).count());
+    t0 = t1;
+  };
   m.window->Render();
+  lap(m.times["draw"]);
 
-  RenderedView out;
-  out.color = ColorImage(W, H);
-  out.depth = DepthImage(W, H);
-  out.labels = GrayImage(W, H);
-  auto rgb = vtkSmartPointer<vtkUnsignedCharArray>::New();
-  m.window->GetPixelData(0, 0, W - 1, H - 1, 0, rgb);
-  auto zbuf = vtkSmartPointer<vtkFloatArray>::New();
-  m.window->GetZbufferData(0, 0, W - 1, H - 1, zbuf);
-  const unsigned char* src = rgb->GetPointer(0);
-  const float* z = zbuf->GetPointer(0);
+  // Fresh pages cost a page fault each 4 KiB: the read-back buffers are kept, and so are the
+  // caller's images when they have the right size.
+  // (An image moved from keeps its size but has no pixels.)
+  const auto fits = [&](const auto& image) {
+    return !image.empty() && image.width() == W && image.height() == H;
+  };
+  if (!fits(out.color)) out.color = ColorImage(W, H);
+  if (!fits(out.depth)) out.depth = DepthImage(W, H);
+  if (!fits(out.labels))
+    out.labels = GrayImage(W, H);
+  else
+    std::fill(out.labels.data(), out.labels.data() + out.labels.pixelCount(), std::uint8_t{0});
+  out.robots.clear();
+  m.zbuf.resize(static_cast<std::size_t>(W) * H);
+  m.window->GetPixelData(0, 0, W - 1, H - 1, 0, m.rgb, 0);
+  m.window->GetZbufferData(0, 0, W - 1, H - 1, m.zbuf.data());
+  const unsigned char* src = m.rgb->GetPointer(0);
+  const float* z = m.zbuf.data();
   double clip[2];
   m.renderer->GetActiveCamera()->GetClippingRange(clip);
   for (int v = 0; v < H; ++v) {
@@ -163,6 +200,7 @@ RenderedView SceneRenderer::render(int camera_robot, const Eigen::Isometry3d& T_
     }
   }
 
+  lap(m.times["readback"]);
   // Each other robot alone: its silhouette; where its depth equals the full render's, it is the
   // visible surface.
   const Eigen::Isometry3d T_camera_world = T_world_camera.inverse();
@@ -201,11 +239,11 @@ RenderedView SceneRenderer::render(int camera_robot, const Eigen::Isometry3d& T_
 
     m.showOnly(camera_robot, static_cast<int>(i));
     m.window->Render();
-    auto zr = vtkSmartPointer<vtkFloatArray>::New();
     const int row0 = H - 1 - bv1, row1 = H - 1 - bv0;
-    m.window->GetZbufferData(bu0, row0, bu1, row1, zr);
     const int bw = bu1 - bu0 + 1;
-    const float* zo = zr->GetPointer(0);
+    m.zrobot.resize(static_cast<std::size_t>(bw) * (row1 - row0 + 1));
+    m.window->GetZbufferData(bu0, row0, bu1, row1, m.zrobot.data());
+    const float* zo = m.zrobot.data();
     for (int row = row0; row <= row1; ++row) {
       const int v = H - 1 - row;
       for (int u = bu0; u <= bu1; ++u) {
@@ -227,7 +265,7 @@ RenderedView SceneRenderer::render(int camera_robot, const Eigen::Isometry3d& T_
     out.robots.push_back(r);
   }
   m.showOnly(camera_robot, -1);
-  return out;
+  lap(m.times["visibility"]);
 }
 
 }  // namespace mapfuse::sim

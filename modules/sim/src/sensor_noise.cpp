@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <functional>
 #include <vector>
 
 namespace mapfuse::sim {
@@ -72,14 +71,16 @@ std::vector<int> fixedPointKernel(double sigma, int one) {
 /// the row pass keeps 8 fractional bits in 16-bit values. Adds noise[i] (when given; `draw`
 /// refills it before each output row) before the final rounding and clamping. R > 0 fixes the
 /// radius at compile time; R == 0 takes it from `radius`.
-template <int R>
-void blurFixed(ColorImage& color, const int* kernel, const int* noise,
-               const std::function<void()>& draw, int radius = R) {
+template <int R, class Draw>
+void blurFixed(ColorImage& color, const int* kernel, const int* noise, const Draw& draw,
+               NoiseScratch& scratch, int radius = R) {
   const int w = color.width(), h = color.height(), stride = w * 3;
   const int r = R > 0 ? R : radius, taps = 2 * r + 1;
   const std::vector<std::uint32_t> k(kernel, kernel + taps);
-  std::vector<std::uint16_t> line(static_cast<std::size_t>(w + 2 * r) * 3);
-  std::vector<std::uint16_t> tmp(static_cast<std::size_t>(w) * h * 3);
+  std::vector<std::uint16_t>& line = scratch.line;
+  line.resize(static_cast<std::size_t>(w + 2 * r) * 3);
+  std::vector<std::uint16_t>& tmp = scratch.blurred;
+  tmp.resize(static_cast<std::size_t>(w) * h * 3);
   for (int v = 0; v < h; ++v) {
     const std::uint8_t* src = color.row(v);
     for (int u = -r; u < w + r; ++u)
@@ -92,7 +93,8 @@ void blurFixed(ColorImage& color, const int* kernel, const int* noise,
       out[i] = static_cast<std::uint16_t>((s + 8) >> 4);
     }
   }
-  std::vector<std::uint32_t> acc(static_cast<std::size_t>(stride));
+  std::vector<std::uint32_t>& acc = scratch.acc;
+  acc.resize(static_cast<std::size_t>(stride));
   for (int v = 0; v < h; ++v) {
     std::uint32_t* __restrict a = acc.data();
     std::fill(acc.begin(), acc.end(), 1u << 19);
@@ -125,9 +127,18 @@ void applyDepthRange(DepthImage& depth, double min_m, double max_m) {
 }
 
 void applyDepthNoise(DepthImage& depth, const Intrinsics& K, const NoiseParams& p, NoiseRng& rng) {
+  NoiseScratch scratch;
+  applyDepthNoise(depth, K, p, rng, scratch);
+}
+
+void applyDepthNoise(DepthImage& depth, const Intrinsics& K, const NoiseParams& p, NoiseRng& rng,
+                     NoiseScratch& scratch) {
   if (!p.enabled) return;
   const int W = depth.width(), H = depth.height();
-  const DepthImage exact = depth;  // decisions are taken on the exact image
+  // Decisions are taken on the exact image.
+  if (scratch.exact.width() != W || scratch.exact.height() != H) scratch.exact = DepthImage(W, H);
+  std::copy(depth.data(), depth.data() + depth.pixelCount(), scratch.exact.data());
+  const DepthImage& exact = scratch.exact;
   const float* normal = normalTable().data();
   const double grazing = p.grazing_angle_deg * M_PI / 180.0;
   const float cos2_grazing = static_cast<float>(std::cos(grazing) * std::cos(grazing));
@@ -196,19 +207,29 @@ void applyDepthNoise(DepthImage& depth, const Intrinsics& K, const NoiseParams& 
 }
 
 void applyColorNoise(ColorImage& color, const NoiseParams& p, NoiseRng& rng) {
+  NoiseScratch scratch;
+  applyColorNoise(color, p, rng, scratch);
+}
+
+void applyColorNoise(ColorImage& color, const NoiseParams& p, NoiseRng& rng,
+                     NoiseScratch& scratch) {
   if (!p.enabled) return;
   const int w = color.width(), h = color.height();
   const int stride = w * 3;
   // Additive noise: round(x + sigma n) = x + round(sigma n) for integer x, so a table of rounded
   // offsets indexed by 16 random bits gives the same distribution.
-  std::vector<std::int16_t> offsets;
-  if (p.color_sigma > 0) {
+  std::vector<std::int16_t>& offsets = scratch.offsets;
+  if (p.color_sigma <= 0) {
+    offsets.clear();
+  } else if (scratch.offsets_sigma != p.color_sigma || offsets.size() != kNormalSize) {
     const float* normal = normalTable().data();
     offsets.resize(kNormalSize);
     for (std::size_t i = 0; i < kNormalSize; ++i)
       offsets[i] = static_cast<std::int16_t>(std::lround(p.color_sigma * normal[i]));
   }
-  std::vector<int> noise_row(offsets.empty() ? 0 : static_cast<std::size_t>(stride));
+  scratch.offsets_sigma = offsets.empty() ? -1.0 : p.color_sigma;
+  std::vector<int>& noise_row = scratch.noise_row;
+  noise_row.resize(offsets.empty() ? 0 : static_cast<std::size_t>(stride));
   auto drawRow = [&] {
     for (int i = 0; i < stride; i += 4) {
       const std::uint64_t r = rng.next();
@@ -219,24 +240,24 @@ void applyColorNoise(ColorImage& color, const NoiseParams& p, NoiseRng& rng) {
   if (p.blur_sigma_px > 0) {
     const std::vector<int> k = fixedPointKernel(p.blur_sigma_px, 1 << 12);
     const int* noise = offsets.empty() ? nullptr : noise_row.data();
-    const std::function<void()> draw = [&] {
+    const auto draw = [&] {
       if (noise) drawRow();
     };
     switch (k.size()) {  // fixed tap counts let the compiler vectorise the passes
       case 3:
-        blurFixed<1>(color, k.data(), noise, draw);
+        blurFixed<1>(color, k.data(), noise, draw, scratch);
         break;
       case 5:
-        blurFixed<2>(color, k.data(), noise, draw);
+        blurFixed<2>(color, k.data(), noise, draw, scratch);
         break;
       case 7:
-        blurFixed<3>(color, k.data(), noise, draw);
+        blurFixed<3>(color, k.data(), noise, draw, scratch);
         break;
       case 9:
-        blurFixed<4>(color, k.data(), noise, draw);
+        blurFixed<4>(color, k.data(), noise, draw, scratch);
         break;
       default:
-        blurFixed<0>(color, k.data(), noise, draw, static_cast<int>(k.size() / 2));
+        blurFixed<0>(color, k.data(), noise, draw, scratch, static_cast<int>(k.size() / 2));
         break;
     }
   } else if (!offsets.empty()) {

@@ -11,6 +11,8 @@
 #include <optional>
 #include <thread>
 
+#include <time.h>
+
 #include "mapfuse/core/atomic_file.hpp"
 #include "mapfuse/core/error.hpp"
 #include "mapfuse/core/log.hpp"
@@ -23,6 +25,7 @@
 #include "mapfuse/sim/sensor_noise.hpp"
 #include "mapfuse/sim/texture.hpp"
 #include "mapfuse/sim/visibility.hpp"
+#include "png_writer.hpp"
 
 namespace mapfuse::sim {
 namespace {
@@ -32,6 +35,14 @@ using Clock = std::chrono::steady_clock;
 
 double secondsSince(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+/// CPU time of the calling thread in ms (the writer threads' figures do not depend on how busy
+/// the machine is).
+double threadCpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
 }
 
 /// One rendered frame waiting for noise and PNG encoding.
@@ -57,6 +68,15 @@ class FrameWriter {
     ready_.notify_all();
     for (auto& t : threads_) t.join();
   }
+  /// Images of an earlier job, once written, for the next frame to render into (fresh pages cost
+  /// a page fault every 4 KiB); leaves them as they are when none is free.
+  void recycle(ColorImage& color, DepthImage& depth) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (free_.empty()) return;
+    color = std::move(free_.back().first);
+    depth = std::move(free_.back().second);
+    free_.pop_back();
+  }
   void push(WriteJob job) {
     std::unique_lock<std::mutex> lock(mutex_);
     space_.wait(lock,
@@ -64,6 +84,11 @@ class FrameWriter {
     rethrow(lock);
     queue_.push_back(std::move(job));
     ready_.notify_one();
+  }
+  /// CPU time per frame of the sensor model ("noise") and of the PNG encoding ("png"), in ms.
+  StageTimes times() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return times_;
   }
   /// Waits until everything queued is written; rethrows the first error of the worker.
   void drain() {
@@ -78,6 +103,8 @@ class FrameWriter {
     if (error_) std::rethrow_exception(error_);
   }
   void run() {
+    NoiseScratch scratch;
+    detail::PngWriter png;
     for (;;) {
       WriteJob job;
       {
@@ -89,17 +116,26 @@ class FrameWriter {
         ++busy_;
       }
       std::exception_ptr error;
+      double noise_ms = 0, png_ms = 0;
       try {
+        const double t0 = threadCpuMs();
         NoiseRng rng(job.noise_seed);
-        applyDepthNoise(job.depth, scene_.camera.intrinsics(), scene_.noise, rng);
+        applyDepthNoise(job.depth, scene_.camera.intrinsics(), scene_.noise, rng, scratch);
         applyDepthRange(job.depth, scene_.camera.min_depth_m, scene_.camera.max_depth_m);
-        applyColorNoise(job.color, scene_.noise, rng);
-        io::writeColorImage(job.color, job.color_path);
-        io::writeDepthPng(job.depth, job.depth_path, io::kTumDepthUnitsPerMetre);
+        applyColorNoise(job.color, scene_.noise, rng, scratch);
+        const double t1 = threadCpuMs();
+        png.writeColor(job.color, job.color_path);
+        png.writeDepth(job.depth, job.depth_path, io::kTumDepthUnitsPerMetre);
+        noise_ms = t1 - t0;
+        png_ms = threadCpuMs() - t1;
       } catch (...) {
         error = std::current_exception();
       }
       std::lock_guard<std::mutex> lock(mutex_);
+      times_["noise"].add(noise_ms);
+      times_["png"].add(png_ms);
+      if (free_.size() < kMaxQueuedPerThread)
+        free_.emplace_back(std::move(job.color), std::move(job.depth));
       --busy_;
       if (error && !error_) error_ = error;
       space_.notify_all();
@@ -108,19 +144,21 @@ class FrameWriter {
 
   const Scene& scene_;
   std::mutex mutex_;
+  StageTimes times_;
   std::condition_variable ready_, space_;
   std::deque<WriteJob> queue_;
+  std::vector<std::pair<ColorImage, DepthImage>> free_;
   int busy_ = 0;
   bool done_ = false;
   std::exception_ptr error_;
   std::vector<std::thread> threads_;
 };
 
-/// Noise and PNG encoding cost about as much CPU as rendering: one worker per core beyond the
-/// one that renders, at least one, and no more than the robots' frames in flight need.
+/// The sensor model and the PNG encoding of a frame cost about 20 ms of CPU, and each file's
+/// fsync (writeFileAtomically) waits about 10 ms more: two workers at least, so that one works
+/// while the other waits, one per core beyond that, and no more than 4.
 int writerThreads() {
-  const unsigned cores = std::thread::hardware_concurrency();
-  return static_cast<int>(std::clamp(cores > 1 ? cores - 1 : 1u, 1u, 4u));
+  return static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 2u, 4u));
 }
 
 struct RobotOutput {
@@ -191,6 +229,7 @@ SimulationSummary simulate(const Scene& input, const SimulateOptions& opt) {
                     opt.progress && Progress::stderrIsTerminal());
   {
     FrameWriter writer(scene, writerThreads());
+    RenderedView view;
     for (int f : frames) {
       const double t = motion.frameTime(f);
       const auto bases = motion.basesAt(t);
@@ -198,7 +237,8 @@ SimulationSummary simulate(const Scene& input, const SimulateOptions& opt) {
         auto& o = outputs[i];
         const Eigen::Isometry3d T_world_camera = motion.cameraAt(i, t);
         const auto t_render = Clock::now();
-        RenderedView view = renderer.render(static_cast<int>(i), T_world_camera, bases);
+        writer.recycle(view.color, view.depth);
+        renderer.render(static_cast<int>(i), T_world_camera, bases, view);
         summary.render_s += secondsSince(t_render);
 
         const std::string name = frameFileName(t);
@@ -228,6 +268,8 @@ SimulationSummary simulate(const Scene& input, const SimulateOptions& opt) {
       }
     }
     writer.drain();
+    summary.stages = writer.times();
+    for (const auto& [name, stats] : renderer.times().all()) summary.stages[name] = stats;
   }
   progress.finish();
 
@@ -245,6 +287,11 @@ SimulationSummary simulate(const Scene& input, const SimulateOptions& opt) {
   logger().info("simulate: {} robots x {} frames in {:.1f} s ({:.1f} rendered frames/s)",
                 summary.robots, summary.frames_per_robot, summary.total_s,
                 summary.renderedFramesPerSecond());
+  std::string stages;
+  for (const auto& [name, stats] : summary.stages.all())
+    stages += fmt::format("{}{} {:.1f}", stages.empty() ? "" : ", ", name,
+                          stats.total() / std::max<std::size_t>(1, stats.count()));
+  logger().info("simulate: mean ms per frame: {}", stages);
   return summary;
 }
 

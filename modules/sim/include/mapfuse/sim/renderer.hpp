@@ -8,6 +8,7 @@
 #include <Eigen/Geometry>
 
 #include "mapfuse/core/image.hpp"
+#include "mapfuse/core/timing.hpp"
 #include "mapfuse/sim/scene.hpp"
 
 namespace mapfuse::sim {
@@ -43,6 +44,13 @@ class SceneRenderer {
   /// T_world_base[i] (the camera's own robot is not drawn).
   RenderedView render(int camera_robot, const Eigen::Isometry3d& T_world_camera,
                       const std::vector<Eigen::Isometry3d>& T_world_base);
+  /// The same into `out`, whose images are reused when they have the camera's size (a frame's
+  /// worth of fresh memory costs a page fault every 4 KiB).
+  void render(int camera_robot, const Eigen::Isometry3d& T_world_camera,
+              const std::vector<Eigen::Isometry3d>& T_world_base, RenderedView& out);
+
+  /// Wall time of each render() call's steps in ms: "draw", "readback", "visibility".
+  const StageTimes& times() const;
 
  private:
   struct Impl;

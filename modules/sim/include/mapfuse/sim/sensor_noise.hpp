@@ -7,6 +7,7 @@
 //   colour: Gaussian blur and additive Gaussian noise.
 // Range limits are separate (applyDepthRange) because they hold with noise off too.
 #include <cstdint>
+#include <vector>
 
 #include "mapfuse/core/image.hpp"
 #include "mapfuse/core/intrinsics.hpp"
@@ -39,13 +40,28 @@ class NoiseRng {
   std::uint64_t state_;
 };
 
+/// Buffers of the sensor model kept from frame to frame (a frame's worth of fresh memory costs a
+/// page fault every 4 KiB). One per thread; the results do not depend on it.
+struct NoiseScratch {
+  DepthImage exact;                    ///< the depth before noise
+  std::vector<std::uint16_t> blurred;  ///< colour after the row pass
+  std::vector<std::uint16_t> line;
+  std::vector<std::uint32_t> acc;
+  std::vector<int> noise_row;
+  std::vector<std::int16_t> offsets;  ///< rounded colour noise offsets for offsets_sigma
+  double offsets_sigma = -1.0;
+};
+
 /// Sets depths outside [min_m, max_m] to 0 (no measurement).
 void applyDepthRange(DepthImage& depth, double min_m, double max_m);
 
 /// Applies the depth part of the sensor model in place (no-op when !p.enabled).
 void applyDepthNoise(DepthImage& depth, const Intrinsics& K, const NoiseParams& p, NoiseRng& rng);
+void applyDepthNoise(DepthImage& depth, const Intrinsics& K, const NoiseParams& p, NoiseRng& rng,
+                     NoiseScratch& scratch);
 
 /// Applies blur and colour noise in place (no-op when !p.enabled).
 void applyColorNoise(ColorImage& color, const NoiseParams& p, NoiseRng& rng);
+void applyColorNoise(ColorImage& color, const NoiseParams& p, NoiseRng& rng, NoiseScratch& scratch);
 
 }  // namespace mapfuse::sim

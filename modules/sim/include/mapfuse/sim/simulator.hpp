@@ -9,6 +9,7 @@
 #include <functional>
 #include <string>
 
+#include "mapfuse/core/timing.hpp"
 #include "mapfuse/sim/scene.hpp"
 
 namespace mapfuse::sim {
@@ -28,6 +29,9 @@ struct SimulationSummary {
   int frames_per_robot = 0;
   double render_s = 0.0;  ///< time spent rendering (all robots)
   double total_s = 0.0;   ///< wall time including noise and writing
+  /// Time per frame (ms) of the steps: "draw", "readback", "visibility" (rendering, wall time),
+  /// "noise" and "png" (CPU time of the writer threads).
+  StageTimes stages;
   /// Rendered RGB-D frames per second of rendering, over all robots.
   double renderedFramesPerSecond() const {
     return render_s > 0 ? robots * frames_per_robot / render_s : 0.0;
