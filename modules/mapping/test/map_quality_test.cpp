@@ -136,6 +136,8 @@ TEST(MapQuality, SeenKeepsWhatTheDepthMeasured) {
   };
   std::vector<std::uint16_t> count(samples.size(), 0);
   SeenOptions o;
+  o.tolerance_m = 0.02;
+  o.tolerance_per_m2 = 5e-3;
   EXPECT_EQ(accumulateSeen(samples, s.depth, s.K, s.T_world_camera, o, count), 2u);
   EXPECT_EQ(count, (std::vector<std::uint16_t>{1, 0, 0, 0, 0, 0, 1, 0}));
   // A second view counts again; min_views 2 then keeps both, a max depth below 2 m none.
@@ -144,14 +146,14 @@ TEST(MapQuality, SeenKeepsWhatTheDepthMeasured) {
   EXPECT_EQ(keepSeen(samples, count, o).size(), 2u);
   o.min_views = 3;
   EXPECT_TRUE(keepSeen(samples, count, o).empty());
-  SeenOptions near;
+  SeenOptions near = o;
   near.max_depth_m = 1.5;
   std::vector<std::uint16_t> none(samples.size(), 0);
   EXPECT_EQ(accumulateSeen(samples, s.depth, s.K, s.T_world_camera, near, none), 0u);
   // Wrong sizes and options are errors.
   std::vector<std::uint16_t> short_count(2, 0);
   EXPECT_THROW(accumulateSeen(samples, s.depth, s.K, s.T_world_camera, o, short_count), InputError);
-  SeenOptions bad;
+  SeenOptions bad = o;
   bad.min_views = 0;
   EXPECT_THROW(accumulateSeen(samples, s.depth, s.K, s.T_world_camera, bad, count), ConfigError);
   EXPECT_THROW(accumulateSeen(samples, DepthImage(10, 10, 1.0f), s.K, s.T_world_camera, o, count),

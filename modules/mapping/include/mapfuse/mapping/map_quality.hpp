@@ -69,10 +69,12 @@ MapQuality evaluateMap(const TriangleMesh& map, const TriangleMesh& reference,
 ///      neither something in front of it (occluded: d < q.z − tol) nor something behind it.
 /// A sample is kept when at least `min_views` views saw it.
 struct SeenOptions {
-  double tolerance_m = 0.02;
-  /// Grows with depth like the Kinect v1's noise: 5e-3 z² is ~3σ of its axial noise plus
-  /// disparity quantisation (1.4e-3 z² and 0.9e-3 z²).
-  double tolerance_per_m2 = 5e-3;
+  double tolerance_m = 0.01;
+  /// Grows with depth like the Kinect v1's noise: 2.5e-3 z² is ~1.5σ of its axial noise plus
+  /// disparity quantisation (1.4e-3 z² and 0.9e-3 z²) in one view. A surface measured from many
+  /// views gets a reading that close in some of them; a wider band would also count what lies
+  /// hidden just behind a foreground edge (a wall a few cm behind a box at 3 m).
+  double tolerance_per_m2 = 2.5e-3;
   double min_depth_m = 0.0;  ///< 0: any measured depth
   double max_depth_m = 0.0;  ///< 0: any measured depth (the sensor's range)
   int min_views = 1;
