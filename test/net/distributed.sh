@@ -7,7 +7,8 @@
 #    the same store; agent 2 is SIGKILLed while it runs and restarted on the same state folder;
 # 3. the fused outputs must match the embedded `mapfuse run` (trajectories within 1e-6 m, same map
 #    point count) and the store must hold no chunk twice.
-# Exit 77 (ctest: skipped) when the 7-Scenes data is absent.
+# Exit 77 (ctest: skipped) when the 7-Scenes data is absent, or for a simulated pipeline without a
+# display and without xvfb-run.
 set -euo pipefail
 BIN=${1:?mapfuse binary}
 SRC=${2:?source dir}
@@ -18,6 +19,14 @@ if [[ ! -d $DATA/7scenes-redkitchen ]]; then
   exit 77
 fi
 export MAPFUSE_DATA=$DATA
+# A simulated pipeline renders its scene (VTK): without a display, run again under xvfb-run.
+if grep -q "^simulate:" "$PIPELINE" && [[ -z ${DISPLAY:-} ]]; then
+  if command -v xvfb-run >/dev/null && [[ -z ${MAPFUSE_UNDER_XVFB:-} ]]; then
+    MAPFUSE_UNDER_XVFB=1 exec xvfb-run -a "$0" "$@"
+  fi
+  echo "SKIP: a simulated pipeline needs an X server (xvfb-run)"
+  exit 77
+fi
 W=$(mktemp -d "${TMPDIR:-/tmp}/mapfuse-net-XXXXXX")
 PIDS=()
 cleanup() {
@@ -44,10 +53,6 @@ start_server() {  # extra args
 # A simulated pipeline: the embedded run renders the scene first; the agents read that rendering.
 SIM_ARGS=()
 if grep -q "^simulate:" "$PIPELINE"; then
-  if [[ -z ${DISPLAY:-} ]]; then
-    echo "SKIP: a simulated pipeline needs an X server (xvfb-run -a)"
-    exit 77
-  fi
   log "embedded run of the same pipeline (renders the scene)"
   "$BIN" run "$PIPELINE" --out "$W/embedded" --no-progress >"$W/embedded.log" 2>&1
   SIM_ARGS=(--sim-dir "$W/embedded/sim")
