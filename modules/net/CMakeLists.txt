@@ -73,11 +73,15 @@ if(MAPFUSE_BUILD_TESTS AND "pipeline" IN_LIST MAPFUSE_MODULES)
   add_test(NAME net.distributed_script
     COMMAND ${PROJECT_SOURCE_DIR}/test/net/distributed.sh $<TARGET_FILE:mapfuse>
             ${PROJECT_SOURCE_DIR})
-  # Wall time ~100-120 s on the shared 2-core CI machine (three runs in a row).
+  # Wall time 63-79 s on the shared 2-core machine (three ctest runs in a row; 102-121 s while
+  # other builds ran).
   set_tests_properties(net.distributed_script PROPERTIES LABELS "net;integration" TIMEOUT 900
     SKIP_RETURN_CODE 77)
-  # The simulated rendezvous runs distributed by hand (docs/distributed.md):
-  #   xvfb-run -a test/net/distributed.sh build/bin/mapfuse . test/net/sim_rendezvous_short.yaml
-  # It is not a ctest: it renders the scene first, and the kitchen variant alone already takes
-  # over 90 s of the CI budget.
+  # The simulated rendezvous (renders its scene first, under xvfb-run when there is no display):
+  # 253, 200 and 210 s in three runs in a row on the same machine.
+  add_test(NAME net.distributed_sim
+    COMMAND ${PROJECT_SOURCE_DIR}/test/net/distributed.sh $<TARGET_FILE:mapfuse>
+            ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/test/net/sim_rendezvous_short.yaml)
+  set_tests_properties(net.distributed_sim PROPERTIES LABELS "net;integration;sim" TIMEOUT 1200
+    SKIP_RETURN_CODE 77)
 endif()
