@@ -199,7 +199,9 @@ void runFrontendBench(const FrontendOptions& o, const PluginRegistry& registry) 
   const double run_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - run_start).count();
   const SlamStats s = builder->stats();
-  for (const auto& [name, t] : s.times.all()) times[name] = t;
+  // The builder's own frame_cpu is the calling thread's CPU time; the bench keeps the process's.
+  for (const auto& [name, t] : s.times.all())
+    if (name != "frame_cpu") times[name] = t;
 
   // --- report ---
   nlohmann::json j;

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <ctime>
 
 #include "mapfuse/core/error.hpp"
 #include "mapfuse/core/log.hpp"
@@ -12,6 +13,13 @@ namespace mapfuse::graph {
 namespace {
 
 constexpr double kDegPerRad = 180.0 / M_PI;
+
+/// CPU time of the calling thread, ms: per-frame figures that a loaded machine does not inflate.
+double threadCpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
+}
 
 /// Coarse, countable reason of a registration status (report.json keys).
 std::string reasonOf(RegistrationStatus s) {
@@ -329,9 +337,11 @@ void KeyframeGraphBuilder::optimize() {
 
 TrackResult KeyframeGraphBuilder::doAddFrame(const Frame& frame) {
   const auto start = std::chrono::steady_clock::now();
+  const double cpu_start = threadCpuMs();
   frame_times_ = PhaseTimes{};
   optimize_ms_ = 0.0;
   TrackResult result = processFrame(frame);
+  stats_.times["frame_cpu"].add(threadCpuMs() - cpu_start);
   const double total =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   stats_.times["frame"].add(total);

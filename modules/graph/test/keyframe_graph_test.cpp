@@ -185,6 +185,12 @@ TEST(KeyframeGraph, First150KitchenFramesTrackAccurately) {
   EXPECT_GT(s.keyframes, 5u);
   EXPECT_LT(s.keyframes, 75u);
   EXPECT_EQ(s.times.all().at("frontend").count(), 150u);
+  // CPU time per frame, the figure to judge speed by on a shared machine: never above the wall
+  // time of the same frame by more than the clocks' granularity.
+  ASSERT_TRUE(s.times.all().count("frame_cpu"));
+  EXPECT_EQ(s.times.all().at("frame_cpu").count(), 150u);
+  EXPECT_GT(s.times.all().at("frame_cpu").total(), 0.0);
+  EXPECT_LE(s.times.all().at("frame_cpu").total(), s.times.all().at("frame").total() + 1.0);
 
   const Trajectory est = builder->trajectory();
   ASSERT_EQ(est.size(), 150u);
