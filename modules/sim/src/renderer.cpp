@@ -9,9 +9,11 @@
 #include <vtkLight.h>
 #include <vtkMatrix4x4.h>
 #include <vtkNew.h>
+#include <vtkOpenGLTexture.h>
 #include <vtkProperty.h>
 #include <vtkRenderWindow.h>
 #include <vtkRenderer.h>
+#include <vtkTextureObject.h>
 #include <vtkUnsignedCharArray.h>
 
 #include "mapfuse/core/error.hpp"
@@ -131,6 +133,24 @@ SceneRenderer::SceneRenderer(const Scene& scene, int min_visible_px) : impl_(new
   m.window->SetMultiSamples(0);  // exact depths and labels: no anti-aliasing
   m.window->SetSize(m.width, m.height);
   m.window->AddRenderer(m.renderer);
+
+  // Textures filter bilinearly within the nearest mipmap level rather than trilinearly between
+  // two: half the texel reads, which in llvmpipe is about a third of the frame's render time.
+  // vtkTexture offers trilinear only, so every texture is loaded now (the first render creates
+  // the context; an actor out of view would otherwise load on its first frame in view) and its
+  // texture object's filter changed; VTK does not load it again while the texture is unchanged.
+  m.window->Render();
+  auto bilinear = [&](vtkActor* a) {
+    auto* t = vtkOpenGLTexture::SafeDownCast(a->GetTexture());
+    if (!t) return;
+    t->Load(m.renderer);
+    t->PostRender(m.renderer);
+    if (t->GetTextureObject())
+      t->GetTextureObject()->SetMinificationFilter(vtkTextureObject::LinearMipmapNearest);
+  };
+  for (auto& a : m.static_actors) bilinear(a);
+  for (auto& parts : m.robot_actors)
+    for (auto& a : parts) bilinear(a);
 }
 
 const StageTimes& SceneRenderer::times() const {
