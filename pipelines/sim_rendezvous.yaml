@@ -12,7 +12,11 @@ simulate:
   scene: ../resources/sim/two_robots_room.yaml
 poses: slam
 slam:
-  keypoints: {type: orb, params: {max_features: 600}}
+  # 1200 ORB features, not the 600 of the kitchen: the far half of this room is beyond the 4.5 m
+  # depth range and the other robot hides the middle of the view at each meeting, so fewer
+  # features have depth. Measured on this scene (fused ATE of both robots): 600 features 0.050 m,
+  # 900 0.034 m, 1200 0.022 m, 1500 0.021 m.
+  keypoints: {type: orb, params: {max_features: 1200}}
   refiner: {type: fast_gicp, params: {voxel_m: 0.03, pixel_stride: 3}}
   graph: {type: keyframe_graph}
   optimizer: {type: ceres}
