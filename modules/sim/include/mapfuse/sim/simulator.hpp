@@ -14,6 +14,10 @@
 
 namespace mapfuse::sim {
 
+/// Changes whenever the same scene and seed render to different images (a cache of renderings
+/// keys on it). 2: bilinear filtering in the nearest mipmap level, zlib/libdeflate PNGs.
+inline constexpr int kRendererVersion = 2;
+
 struct SimulateOptions {
   std::string out_dir;
   int frames = 0;       ///< frames per robot; 0: the scene's (until the last path ends)
