@@ -31,3 +31,6 @@ mapfuse_add_module(NAME pipeline
     test/pipeline_test.cpp
     ${pipeline_multi_robot_tests})
 target_compile_definitions(mapfuse_pipeline PRIVATE ${pipeline_defs})
+if(TARGET mapfuse_pipeline_tests)
+  target_compile_definitions(mapfuse_pipeline_tests PRIVATE ${pipeline_defs})
+endif()

@@ -107,15 +107,28 @@ std::uint64_t fnv1a(const std::string& s, std::uint64_t h = 1469598103934665603U
   return h;
 }
 
+}  // namespace
+
+std::string simulationCacheKey(const SimulateSpec& s, int renderer_version) {
+#if MAPFUSE_HAVE_SIM
+  if (renderer_version < 0) renderer_version = sim::kRendererVersion;
+#endif
+  std::string key = "mapfuse-sim-v" + std::to_string(renderer_version) + "\n" + readFile(s.scene) +
+                    "\nframes=" + std::to_string(s.frames);
+  for (const auto& set : s.sets) key += "\nset " + set;
+  char hex[17];
+  std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(fnv1a(key)));
+  return hex;
+}
+
+namespace {
+
 /// Renders the pipeline's scene into `dir`, or reuses an earlier rendering of the same scene,
 /// overrides and frame count (a key file written last marks a complete rendering).
 void renderSimulation(const PipelineSpec& spec, const std::string& dir) {
 #if MAPFUSE_HAVE_SIM
   const SimulateSpec& s = spec.simulate;
-  std::string key = "mapfuse-sim-v1\n" + readFile(s.scene) + "\nframes=" + std::to_string(s.frames);
-  for (const auto& set : s.sets) key += "\nset " + set;
-  char hex[17];
-  std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(fnv1a(key)));
+  const std::string hex = simulationCacheKey(s);
   const fs::path key_file = fs::path(dir) / "rendering.key";
   bool cached = fs::is_regular_file(key_file) && readFile(key_file.string()) == hex;
   for (const auto& r : spec.robots)

@@ -3,6 +3,7 @@
 #include "mapfuse/pipeline/multi_robot.hpp"
 
 #include <filesystem>
+#include <fstream>
 #include <thread>
 
 #include <gtest/gtest.h>
@@ -142,6 +143,31 @@ TEST_F(MultiRobot, BadLinkParamsAndMissingFusionStagesAreConfigErrors) {
       splitPipeline("/nonexistent").replace(base.find("appearance: true"), 16, "min_inliers: 1"),
       "y.yaml");
   EXPECT_THROW(validateMultiRobot(bad, registry_, parsePipeline(bad, registry_)), ConfigError);
+}
+
+TEST(SimulationCache, KeyFollowsTheRendererVersionSceneFramesAndOverrides) {
+  // A rendering cached by an older renderer must not be reused (the renderer's images changed
+  // between versions 1 and 2; the key used to be a fixed "v1" string).
+  test::TempDir dir;
+  const fs::path scene = dir / "scene.yaml";
+  { std::ofstream(scene) << "seed: 1\n"; }
+  SimulateSpec s;
+  s.scene = scene.string();
+  const std::string key = simulationCacheKey(s);
+  EXPECT_EQ(key.size(), 16u);
+  EXPECT_EQ(key, simulationCacheKey(s));
+  EXPECT_NE(simulationCacheKey(s, 1), simulationCacheKey(s, 2));
+#if MAPFUSE_HAVE_SIM
+  EXPECT_NE(key, simulationCacheKey(s, 1));
+#endif
+  SimulateSpec frames = s;
+  frames.frames = 10;
+  EXPECT_NE(key, simulationCacheKey(frames));
+  SimulateSpec sets = s;
+  sets.sets = {"seed=2"};
+  EXPECT_NE(key, simulationCacheKey(sets));
+  { std::ofstream(scene) << "seed: 2\n"; }
+  EXPECT_NE(key, simulationCacheKey(s));
 }
 
 }  // namespace

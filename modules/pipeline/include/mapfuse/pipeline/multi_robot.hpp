@@ -244,6 +244,12 @@ FusionOutputs fuseAndWrite(const Config& cfg, PluginRegistry& registry,
                            std::vector<fusion::RobotUpload> uploads, const RunOptions& options,
                            const std::map<int, Trajectory>& ground_truth = {});
 
+/// The key of a cached rendering of `simulate:` (OUT/sim/rendering.key): the scene file's text, the
+/// overrides, the frame count and the renderer's version, so a rendering is reused only when the
+/// same simulator would render the same images. `renderer_version` < 0: this build's
+/// (sim::kRendererVersion).
+std::string simulationCacheKey(const SimulateSpec& simulate, int renderer_version = -1);
+
 /// The embedded default: every robot of the pipeline as a thread of this process, talking through
 /// an InProcessTransport, then fuseAndWrite(). Called by runPipeline() for pipelines with a
 /// `fusion:` section.
