@@ -239,11 +239,18 @@ void SceneRenderer::render(int camera_robot, const Eigen::Isometry3d& T_world_ca
       const double u = K.fx * q.x() / q.z() + K.cx, v = K.fy * q.y() / q.z() + K.cy;
       u0 = std::min(u0, u), u1 = std::max(u1, u), v0 = std::min(v0, v), v1 = std::max(v1, v);
     }
-    const int bu0 = std::max(0, static_cast<int>(std::floor(u0))),
-              bv0 = std::max(0, static_cast<int>(std::floor(v0)));
-    const int bu1 = std::min(W - 1, static_cast<int>(std::ceil(u1))),
-              bv1 = std::min(H - 1, static_cast<int>(std::ceil(v1)));
-    if (in_front == 0 || bu0 > bu1 || bv0 > bv1) {
+    if (in_front == 0) {
+      out.robots.push_back(r);
+      continue;
+    }
+    // Clamped as doubles: a vertex just in front of the camera projects far outside the image
+    // (and beyond the range of int).
+    const auto px = [](double x, int lo, int hi) {
+      return static_cast<int>(std::clamp(x, static_cast<double>(lo), static_cast<double>(hi)));
+    };
+    const int bu0 = px(std::floor(u0), 0, W), bv0 = px(std::floor(v0), 0, H);
+    const int bu1 = px(std::ceil(u1), -1, W - 1), bv1 = px(std::ceil(v1), -1, H - 1);
+    if (bu0 > bu1 || bv0 > bv1) {
       out.robots.push_back(r);
       continue;
     }
