@@ -125,12 +125,18 @@ TEST(CascadeTrainer, StockCascadeClassifierLoadsAndDetects) {
   // (OpenCV steps windows by 2 px below a scale of 2): both found, little else.
   cv::Mat scene = clutter(320, 240, rng2);
   const cv::Rect at1(200, 100, kW, kH), at2(48, 64, 2 * kW, 2 * kH);
-  // Paste a target patch that the cascade accepts (our evaluation says so), at 1x and 2x.
+  // Paste a target patch that the cascade accepts, at 1x and 2x. Accepted by both our evaluation
+  // and OpenCV's on the patch alone: the two may disagree on one window in 60 (above), and a
+  // borderline patch made this test depend on the compiler's floating-point contraction.
   cv::Mat patch;
   for (int tries = 0; tries < 50; ++tries) {
     patch = clutter(kW, kH, rng2);
     drawTarget(patch, cv::Rect(0, 0, kW, kH));
-    if (evaluateCascade(model, toGray(patch)) == static_cast<int>(model.stages.size())) break;
+    std::vector<cv::Rect> alone;
+    cc.detectMultiScale(patch, alone, 1.1, 0, 0, cv::Size(kW, kH), cv::Size(kW, kH));
+    if (evaluateCascade(model, toGray(patch)) == static_cast<int>(model.stages.size()) &&
+        !alone.empty())
+      break;
   }
   patch.copyTo(scene(at1));
   cv::resize(patch, scene(at2), at2.size(), 0, 0, cv::INTER_NEAREST);
