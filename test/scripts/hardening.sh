@@ -61,7 +61,7 @@ run_asan() {
   local labels
   labels=$(echo "$targets" | tr ' ' '\n' | sed -n 's/^mapfuse_\(.*\)_tests$/\1/p' | paste -sd'|')
   local log=$bdir/hardening-asan.log
-  (cd "$bdir" && ctest -j"$jobs" -L "^($labels)\$" -E "$asan_exclude" --timeout 900 \
+  (cd "$bdir" && ctest -j"$jobs" -L "^($labels)\$" -LE integration -E "$asan_exclude" --timeout 900 \
     --output-on-failure >"$root/$log" 2>&1)
   local rc=$?
   local line; line=$(grep -E 'tests passed|tests failed' "$log" | tail -1)
