@@ -61,7 +61,12 @@ run_asan() {
   local labels
   labels=$(echo "$targets" | tr ' ' '\n' | sed -n 's/^mapfuse_\(.*\)_tests$/\1/p' | paste -sd'|')
   local log=$bdir/hardening-asan.log
-  (cd "$bdir" && ctest -j"$jobs" -L "^($labels)\$" -LE integration -E "$asan_exclude" --timeout 900 \
+  # VTK's off-screen window loads Mesa's GL driver and unloads it before exit, so LeakSanitizer
+  # reports the driver's allocations from "<unknown module>", which no suppression can name.
+  # Preloaded, the driver stays loaded and its memory stays reachable.
+  local gl_driver
+  gl_driver=$(ls /usr/lib/*/dri/swrast_dri.so 2>/dev/null | head -n 1)
+  (cd "$bdir" && LD_PRELOAD=${gl_driver:+$gl_driver} ctest -j"$jobs" -L "^($labels)\$" -LE integration -E "$asan_exclude" --timeout 900 \
     --output-on-failure >"$root/$log" 2>&1)
   local rc=$?
   local line; line=$(grep -E 'tests passed|tests failed' "$log" | tail -1)
