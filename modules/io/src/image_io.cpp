@@ -12,6 +12,7 @@
 
 #include "mapfuse/core/atomic_file.hpp"
 #include "mapfuse/core/error.hpp"
+#include "mapfuse/io/depth_units.hpp"
 
 namespace mapfuse::io::detail {
 
@@ -261,15 +262,8 @@ void writeDepthPng(const DepthImage& depth, const std::string& path, double unit
   for (int v = 0; v < depth.height(); ++v) {
     const float* src = depth.row(v);
     std::uint16_t* dst = m.ptr<std::uint16_t>(v);
-    for (int u = 0; u < depth.width(); ++u) {
-      const double raw =
-          std::isfinite(src[u]) && src[u] > 0 ? std::round(src[u] * units_per_metre) : 0.0;
-      if (raw >= 65535.0)
-        throw InputError("depth " + std::to_string(src[u]) + " m at pixel (" + std::to_string(u) +
-                         ", " + std::to_string(v) + ") does not fit a 16-bit PNG for '" + path +
-                         "'");
-      dst[u] = static_cast<std::uint16_t>(raw);
-    }
+    for (int u = 0; u < depth.width(); ++u)
+      dst[u] = depthToRawUnits(src[u], units_per_metre, u, v, path);
   }
   writeWithOpenCv(m, path, "depth image");
 }

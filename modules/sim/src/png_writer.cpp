@@ -8,6 +8,7 @@
 
 #include "mapfuse/core/atomic_file.hpp"
 #include "mapfuse/core/error.hpp"
+#include "mapfuse/io/depth_units.hpp"
 #include "mapfuse/io/image_io.hpp"
 
 #if MAPFUSE_SIM_HAVE_ZLIB
@@ -146,13 +147,7 @@ void PngWriter::writeDepth(const DepthImage& depth, const std::string& path,
     dst[0] = 1;  // SUB on the big-endian bytes: minus the byte two to the left
     std::uint16_t prev = 0;
     for (int u = 0; u < w; ++u) {
-      const double raw =
-          std::isfinite(src[u]) && src[u] > 0 ? std::round(src[u] * units_per_metre) : 0.0;
-      if (raw >= 65535.0)
-        throw InputError("depth " + std::to_string(src[u]) + " m at pixel (" + std::to_string(u) +
-                         ", " + std::to_string(v) + ") does not fit a 16-bit PNG for '" + path +
-                         "'");
-      const auto value = static_cast<std::uint16_t>(raw);
+      const std::uint16_t value = io::depthToRawUnits(src[u], units_per_metre, u, v, path);
       dst[1 + 2 * u] = static_cast<std::uint8_t>((value >> 8) - (prev >> 8));
       dst[2 + 2 * u] = static_cast<std::uint8_t>((value & 0xff) - (prev & 0xff));
       prev = value;
