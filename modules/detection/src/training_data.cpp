@@ -187,7 +187,11 @@ void addSimulatedSequences(const std::vector<std::string>& sim_dirs, const Train
             cv::Mat w = cropResized(img, q, win);
             if (a > 0) {
               if (a % 2 == 1) cv::flip(w, w, 1);
-              w.convertTo(w, CV_8U, 1.0 + p.max_brightness * U(rng), 20.0 * U(rng));
+              // Drawn one per statement: as two arguments of one call their order was up to the
+              // compiler (GCC drew the offset first, Clang the gain), and so was the training set.
+              const double offset = 20.0 * U(rng);
+              const double gain = 1.0 + p.max_brightness * U(rng);
+              w.convertTo(w, CV_8U, gain, offset);
             }
             data.set.positives.push_back(fromMat(w));
           }

@@ -21,7 +21,7 @@ cv::Mat clutter(int w, int h, std::mt19937& rng) {
   cv::randu(img, 60, 200);
   std::uniform_int_distribution<int> X(0, w - 1), Y(0, h - 1), G(0, 255), S(3, 40);
   for (int i = 0; i < w * h / 300; ++i)
-    cv::rectangle(img, cv::Rect(X(rng), Y(rng), S(rng), S(rng)), cv::Scalar(G(rng)), cv::FILLED);
+    cv::rectangle(img, cv::Rect{X(rng), Y(rng), S(rng), S(rng)}, cv::Scalar(G(rng)), cv::FILLED);
   cv::GaussianBlur(img, img, cv::Size(3, 3), 0.8);
   return img;
 }

@@ -15,7 +15,7 @@ std::vector<Eigen::Vector3d> randomPoints(std::size_t n, unsigned seed) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> u(-2.0, 2.0);
   std::vector<Eigen::Vector3d> pts(n);
-  for (auto& p : pts) p = Eigen::Vector3d(u(rng), u(rng), u(rng));
+  for (auto& p : pts) p = Eigen::Vector3d{u(rng), u(rng), u(rng)};
   return pts;
 }
 
@@ -62,7 +62,7 @@ TEST(Alignment, AgreesWithEigenUmeyamaOnNoisyData) {
   std::vector<Eigen::Vector3d> gt;
   for (const auto& p : est)
     gt.push_back(1.3 * R * p + Eigen::Vector3d(1, 2, 3) +
-                 Eigen::Vector3d(noise(rng), noise(rng), noise(rng)));
+                 Eigen::Vector3d{noise(rng), noise(rng), noise(rng)});
   Eigen::Matrix3Xd src(3, est.size()), dst(3, est.size());
   for (std::size_t i = 0; i < est.size(); ++i) {
     src.col(static_cast<Eigen::Index>(i)) = est[i];
@@ -86,7 +86,7 @@ TEST(Alignment, IsALeastSquaresMinimumUnderRandomPerturbations) {
   std::vector<Eigen::Vector3d> gt;
   const Eigen::Matrix3d R0 = expSO3(Eigen::Vector3d(1.0, 0.2, -0.3));
   for (const auto& p : est)
-    gt.push_back(0.8 * R0 * p + Eigen::Vector3d(noise(rng), noise(rng), noise(rng)));
+    gt.push_back(0.8 * R0 * p + Eigen::Vector3d{noise(rng), noise(rng), noise(rng)});
   for (Alignment mode : {Alignment::kSE3, Alignment::kSim3}) {
     const auto sim = umeyamaAlignment(est, gt, mode);
     const Eigen::Matrix3d R = sim.T_gt_est.linear();
@@ -94,8 +94,8 @@ TEST(Alignment, IsALeastSquaresMinimumUnderRandomPerturbations) {
     const double best = cost(est, gt, R, t, sim.scale);
     std::normal_distribution<double> step(0.0, 1e-3);
     for (int k = 0; k < 500; ++k) {
-      const Eigen::Matrix3d dR = expSO3(Eigen::Vector3d(step(rng), step(rng), step(rng)));
-      const Eigen::Vector3d dt(step(rng), step(rng), step(rng));
+      const Eigen::Matrix3d dR = expSO3(Eigen::Vector3d{step(rng), step(rng), step(rng)});
+      const Eigen::Vector3d dt{step(rng), step(rng), step(rng)};
       const double ds = mode == Alignment::kSim3 ? step(rng) : 0.0;
       EXPECT_GE(cost(est, gt, dR * R, t + dt, sim.scale + ds), best - 1e-12);
     }

@@ -67,7 +67,7 @@ TEST_F(RedKitchen, PerturbedCopyInAnotherFrame) {
   Trajectory est = gt_;
   for (auto& p : est) {
     p.timestamp_s += 0.004;
-    p.T_world_camera.translation() += 0.02 * Eigen::Vector3d(n(rng), n(rng), n(rng)).normalized();
+    p.T_world_camera.translation() += 0.02 * Eigen::Vector3d{n(rng), n(rng), n(rng)}.normalized();
   }
   AteOptions none;
   none.alignment = Alignment::kNone;

@@ -153,7 +153,7 @@ TEST(Ate, NoiseOfFixedMagnitudeGivesThatRmse) {
   std::mt19937 rng(42);
   std::normal_distribution<double> n(0.0, 1.0);
   for (auto& p : est) {
-    p.T_world_camera.translation() += 0.05 * Eigen::Vector3d(n(rng), n(rng), n(rng)).normalized();
+    p.T_world_camera.translation() += 0.05 * Eigen::Vector3d{n(rng), n(rng), n(rng)}.normalized();
   }
   const AteResult none = computeAte(gt, est, ateWith(Alignment::kNone));
   EXPECT_NEAR(none.translation_m.rmse, 0.05, 1e-12);
@@ -169,7 +169,7 @@ TEST(Ate, GaussianNoiseGivesExpectedRmse) {
   Trajectory est = transformed(gt, someRigidTransform());
   std::mt19937 rng(7);
   std::normal_distribution<double> n(0.0, sigma);
-  for (auto& p : est) p.T_world_camera.translation() += Eigen::Vector3d(n(rng), n(rng), n(rng));
+  for (auto& p : est) p.T_world_camera.translation() += Eigen::Vector3d{n(rng), n(rng), n(rng)};
   const AteResult r = computeAte(gt, est);
   EXPECT_NEAR(r.translation_m.rmse, sigma * std::sqrt(3.0), 0.03 * sigma * std::sqrt(3.0));
   EXPECT_LT(

@@ -9,8 +9,10 @@ namespace mapfuse::graph::test {
 
 inline Eigen::Isometry3d randomPose(std::mt19937& rng, double t_sigma, double r_sigma) {
   std::normal_distribution<double> n(0.0, 1.0);
-  const Eigen::Vector3d t(n(rng) * t_sigma, n(rng) * t_sigma, n(rng) * t_sigma);
-  const Eigen::Vector3d phi(n(rng) * r_sigma, n(rng) * r_sigma, n(rng) * r_sigma);
+  // Braces, not parentheses: a braced list is evaluated left to right, function arguments in an
+  // unspecified order (GCC right to left, Clang left to right), which made the graphs differ.
+  const Eigen::Vector3d t{n(rng) * t_sigma, n(rng) * t_sigma, n(rng) * t_sigma};
+  const Eigen::Vector3d phi{n(rng) * r_sigma, n(rng) * r_sigma, n(rng) * r_sigma};
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   T.linear() = expSO3(phi);
   T.translation() = t;

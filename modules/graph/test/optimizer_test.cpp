@@ -50,6 +50,22 @@ TEST_P(EveryOptimizer, ReducesTheErrorOfADriftedGraph) {
 
 INSTANTIATE_TEST_SUITE_P(Graph, EveryOptimizer, ::testing::Values("ceres", "pcl_lum", "pcl_elch"));
 
+TEST(PclLumOptimizer, FromTheOdometryStartItLowersTheErrorUntilItsStepStopsHelping) {
+  // LUM on its own, without an initialisation: its Euler-angle linearisation is only good near the
+  // solution, so on drifted spirals it ends at 0.50-0.70 of the starting chi2 (seeds 1-12, both
+  // compilers) and stops; the default start (`init: auto`, chordal here) gets it to the optimum.
+  for (int seed = 1; seed <= 6; ++seed) {
+    test::SyntheticGraph s = test::makeSpiral(3, 12, 0.005, 0.002, seed);
+    test::driftPoses(s.graph, 0.05, 0.02);
+    const double before = evaluateCost(s.graph).chi2;
+    const OptimizeResult r = make("pcl_lum", "{init: odometry}")->optimize(s.graph);
+    EXPECT_TRUE(r.usable) << seed << ": " << r.reason;
+    EXPECT_EQ(r.init, InitMode::kOdometry);
+    EXPECT_LT(r.final_cost.chi2, 0.8 * before) << seed;
+    EXPECT_GE(r.iterations, 1) << seed;
+  }
+}
+
 TEST(CeresOptimizer, EveryInitialisationReachesTheSameOptimum) {
   test::SyntheticGraph s = test::makeSpiral(3, 16, 0.01, 0.005, 8);
   test::driftPoses(s.graph, 0.03, 0.01);

@@ -32,7 +32,7 @@ Trajectory randomTrajectory(int n) {
   for (int i = 0; i < n; ++i) {
     Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
     T.linear() = expSO3({u(rng), u(rng), u(rng)});
-    T.translation() = Eigen::Vector3d(u(rng), u(rng), u(rng)) * 5.0;
+    T.translation() = Eigen::Vector3d{u(rng), u(rng), u(rng)} * 5.0;
     t.push_back({1305031102.175304 + i / 30.0, T});
   }
   return t;
@@ -90,10 +90,10 @@ PointCloudRGB randomCloud(std::size_t n, bool normals) {
   std::uniform_int_distribution<int> c(0, 255);
   PointCloudRGB cloud;
   for (std::size_t i = 0; i < n; ++i) {
-    cloud.points.emplace_back(u(rng), u(rng), u(rng));
+    cloud.points.push_back(Eigen::Vector3f{u(rng), u(rng), u(rng)});
     cloud.colors.push_back({static_cast<std::uint8_t>(c(rng)), static_cast<std::uint8_t>(c(rng)),
                             static_cast<std::uint8_t>(c(rng))});
-    if (normals) cloud.normals.push_back(Eigen::Vector3f(u(rng), u(rng), u(rng)).normalized());
+    if (normals) cloud.normals.push_back(Eigen::Vector3f{u(rng), u(rng), u(rng)}.normalized());
   }
   return cloud;
 }

@@ -22,7 +22,9 @@
 namespace mapfuse::graph {
 
 struct PclLumParams {
-  InitMode init = InitMode::kOdometry;
+  // auto, as ceres: LUM's small-angle step alone stalls far from the optimum of a drifted graph
+  // (docs/optimization.md).
+  InitMode init = InitMode::kAuto;
   int max_iterations = 20;
   double convergence_threshold = 1e-4;
   int max_nodes = 200;
