@@ -23,12 +23,13 @@ void makePairs(int n, double outliers, double noise, std::vector<Eigen::Vector3d
   std::normal_distribution<double> gauss(0.0, noise);
   const Eigen::Isometry3d T = knownMotion();
   for (int i = 0; i < n; ++i) {
-    const Eigen::Vector3d s(box(rng), box(rng), 2.0 + box(rng));
+    // Braced lists: drawn left to right on every compiler (call arguments are not).
+    const Eigen::Vector3d s{box(rng), box(rng), 2.0 + box(rng)};
     source.push_back(s);
     if (i < static_cast<int>(outliers * n))
-      target.emplace_back(box(rng), box(rng), 2.0 + box(rng));
+      target.push_back(Eigen::Vector3d{box(rng), box(rng), 2.0 + box(rng)});
     else
-      target.push_back(T * s + Eigen::Vector3d(gauss(rng), gauss(rng), gauss(rng)));
+      target.push_back(T * s + Eigen::Vector3d{gauss(rng), gauss(rng), gauss(rng)});
   }
 }
 
