@@ -1,10 +1,12 @@
 // `mapfuse agent PIPELINE.yaml --robot ID --server ADDR --listen ADDR --peers ID=ADDR,...
-//                [--state DIR] [--server-wait-s S] [--tls-ca F --tls-cert F --tls-key F |
-//                --insecure]`
+//                [--state DIR] [--server-wait-s S] [--peer-wait-s S]
+//                [--tls-ca F --tls-cert F --tls-key F | --insecure]`
 // One robot of a pipeline as its own process (docs/distributed.md): the same RobotRunner as the
 // embedded `mapfuse run`, talking to its peers and the server over gRPC. The upload is kept in the
 // state folder until the server has acknowledged all of it, so a restarted agent resumes without
-// duplicates. After its upload the agent keeps answering its peers until they have uploaded too.
+// duplicates; one whose upload the server already holds complete does not run its robot again
+// unless a peer may still ask it for keyframes. After its upload the agent keeps answering its
+// peers until they have uploaded too.
 #include <algorithm>
 #include <chrono>
 #include <filesystem>
@@ -51,7 +53,8 @@ struct AgentArgs {
   std::string sim_dir;
   net::TlsOptions tls;
   double linger_s = 600.0;
-  double server_wait_s = 300.0;
+  double server_wait_s = net::RetryPolicy::server().unreachable_wait_s;
+  double peer_wait_s = net::RetryPolicy::peer().unreachable_wait_s;
   bool progress = false;
 };
 
@@ -71,6 +74,15 @@ void useSimulation(const Config& cfg, PipelineSpec& spec, const std::string& sim
     n["params"]["path"] = folder.string();
     r.grabber = parseStageSpec(cfg, n, r.name + ".grabber");
   }
+}
+
+/// Whether the server holds a complete upload of every peer (one status call; an unreachable
+/// server is waited for like any other server call).
+bool peersDone(net::GrpcTransport& transport, const std::map<int, std::string>& peers) {
+  const auto done = transport.robotsDone();
+  return std::all_of(peers.begin(), peers.end(), [&](const auto& p) {
+    return std::find(done.begin(), done.end(), p.first) != done.end();
+  });
 }
 
 /// Waits until every peer has a complete upload on the server (then nobody will ask us for
@@ -110,11 +122,31 @@ void runAgent(const AgentArgs& a, Context& ctx) {
   o.listen_address = a.listen;
   o.peers = net::parsePeers(a.peers);
   o.tls = a.tls;
-  o.retry.unreachable_wait_s = a.server_wait_s;
+  o.server_retry.unreachable_wait_s = a.server_wait_s;
+  o.peer_retry.unreachable_wait_s = a.peer_wait_s;
   o.state_dir = a.state.empty() ? std::filesystem::path() : std::filesystem::path(a.state);
   net::GrpcTransport transport(o);
-  // A previous run of this agent may have left an upload half-sent: finish it first.
-  if (transport.flushOutbox() > 0) logger().info("agent: resumed an upload from {}", a.state);
+  // A previous run of this agent may have finished the robot's upload (then killed while
+  // sending it, or while waiting for its peers): finish the upload, and run the robot again only
+  // when a peer may still ask it for keyframes. Its requests then get the same answers as before
+  // (a peer that has not finished is still there), so the upload is the same; were it not, it
+  // would not replace the one the server holds.
+  if (const std::string done = transport.resumePreviousUpload(); !done.empty()) {
+    if (peersDone(transport, o.peers)) {
+      logger().info(
+          "robot {}: upload {} is complete on the server and so are its peers'; "
+          "nothing left to do",
+          a.robot, done);
+      std::cout << "robot " << a.robot << ": upload " << done
+                << " already complete on the server (previous run); not running again" << std::endl;
+      return;
+    }
+    logger().info(
+        "robot {}: upload {} is complete on the server; running again only to answer "
+        "peers that have not finished",
+        a.robot, done);
+    transport.keepUpload(done);
+  }
 
   RobotRunner runner(cfg, ctx.registry, spec, a.robot, transport);
   logger().info("robot {}: running (peers on {})", a.robot, transport.peerPort());
@@ -163,7 +195,10 @@ void add_agent_command(CLI::App& app, Context& ctx) {
   cmd->add_option("--linger", a->linger_s, "After the upload, answer peers at most this long (s)")
       ->capture_default_str();
   cmd->add_option("--server-wait-s", a->server_wait_s,
-                  "Keep retrying an unreachable server (or peer) this long before giving up (s)")
+                  "Keep retrying an unreachable server this long before giving up (s)")
+      ->capture_default_str();
+  cmd->add_option("--peer-wait-s", a->peer_wait_s,
+                  "Keep retrying an unreachable peer this long, then take it as gone (s)")
       ->capture_default_str();
   cmd->add_flag("--progress", a->progress, "Progress bar");
   cmd->callback([a, &ctx] { runAgent(*a, ctx); });

@@ -62,6 +62,7 @@ mapfuse_add_module(NAME net
     test/store_test.cpp
     test/grpc_test.cpp
     test/load_test.cpp
+    test/reconnect_test.cpp
   TEST_DEPS mapfuse_net_proto SQLite::SQLite3)
 if(TARGET mapfuse_net_tests)
   target_include_directories(mapfuse_net_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
@@ -84,14 +85,7 @@ if(MAPFUSE_BUILD_TESTS AND "pipeline" IN_LIST MAPFUSE_MODULES)
             ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/test/net/sim_rendezvous_short.yaml)
   set_tests_properties(net.distributed_sim PROPERTIES LABELS "net;integration;sim" TIMEOUT 1200
     SKIP_RETURN_CODE 77)
-  # Both hung in a fresh-clone CI run on the loaded machine (load ~10), each for a reason of its own
-  # (docs/distributed.md "Known problems"); disabled, so ctest lists them as not run, until fixed:
-  # - sim: after the fault-injected server restart agent 2 failed every reconnect for 300 s with
-  #   "tcp handshaker shutdown" while the server listened: the channel's connect timeout is
-  #   GRPC_ARG_MIN_RECONNECT_BACKOFF_MS = 200 ms (credentials.cpp), too short for a TLS handshake
-  #   with a busy server;
-  # - kitchen: agent 2 had finished its upload before the script's SIGKILL, and the restarted
-  #   agent ran its pipeline again and asked robot 1, which had exited, for summaries, retrying
-  #   each request for the whole 300 s unreachable wait.
+  # Both hung in a fresh-clone CI run on the loaded machine (load ~10) (docs/distributed.md, "Fixed
+  # in session 4"); disabled until the script's new last step has passed under load.
   set_tests_properties(net.distributed_script net.distributed_sim PROPERTIES DISABLED TRUE)
 endif()

@@ -67,10 +67,16 @@ std::shared_ptr<grpc::Channel> makeChannel(const std::string& address, const Tls
   grpc::ChannelArguments args;
   args.SetMaxReceiveMessageSize(kMaxGrpcMessageBytes);
   args.SetMaxSendMessageSize(kMaxGrpcMessageBytes);
-  // Reconnect quickly after a server restart (the default backoff grows to 2 minutes).
-  args.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, 2000);
-  args.SetInt(GRPC_ARG_INITIAL_RECONNECT_BACKOFF_MS, 200);
-  args.SetInt(GRPC_ARG_MIN_RECONNECT_BACKOFF_MS, 200);
+  // gRPC's connection backoff (doc/connection-backoff.md): an attempt may take
+  // max(MIN_RECONNECT_BACKOFF, current backoff) — TCP connect *and* TLS handshake — and the next
+  // one starts a backoff after the previous started. The minimum is therefore the connect
+  // timeout: 20 s (gRPC's default), since a TLS handshake with a server that is busy restarting on
+  // a loaded machine takes seconds (with 200 ms every attempt was cut, "tcp handshaker shutdown",
+  // for minutes: issue 9). Attempts start 1 s apart, growing to 5 s (not gRPC's 2 minutes), so a
+  // restarted server is found within 5 s of listening again.
+  args.SetInt(GRPC_ARG_MIN_RECONNECT_BACKOFF_MS, kConnectTimeoutMs);
+  args.SetInt(GRPC_ARG_INITIAL_RECONNECT_BACKOFF_MS, 1000);
+  args.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, 5000);
   if (tls.insecure)
     return grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), args);
   grpc::SslCredentialsOptions o;

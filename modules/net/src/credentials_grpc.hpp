@@ -12,6 +12,9 @@ namespace mapfuse::net {
 
 /// Requires and verifies a client certificate signed by the CA (or insecure).
 std::shared_ptr<grpc::ServerCredentials> serverCredentials(const TlsOptions& tls);
+/// How long one connection attempt (TCP connect and TLS handshake) may take.
+constexpr int kConnectTimeoutMs = 20000;
+
 /// A channel to `address` whose certificate must carry `expected_name` (kServerName or
 /// robotName(id)), with our message limits.
 std::shared_ptr<grpc::Channel> makeChannel(const std::string& address, const TlsOptions& tls,

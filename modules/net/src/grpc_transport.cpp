@@ -117,6 +117,7 @@ struct GrpcTransport::Impl {
   mutable std::mutex mutex;
   std::map<int, std::unique_ptr<pb::RobotPeer::Stub>> peers;
   std::unique_ptr<pb::MapServer::Stub> map_server;
+  std::set<int> gone_peers;  ///< stayed unreachable for a whole peer wait
   fusion::TrafficStats traffic;
 
   void count(int robot, const std::string& kind, std::size_t bytes) {
@@ -137,6 +138,41 @@ struct GrpcTransport::Impl {
       stub = pb::RobotPeer::NewStub(makeChannel(it->second, options.tls, robotName(robot)));
     }
     return *stub;
+  }
+
+  /// A request to robot `robot` with the peer policy. A peer that stayed unreachable for its
+  /// whole wait is taken as gone (it may have finished and exited): the next requests to it are
+  /// tried once, without waiting, until one is answered; otherwise a requester would wait the
+  /// whole time again for every keyframe it makes.
+  template <class Call>
+  void callPeer(int robot, const std::string& what, Call&& call) {
+    RetryPolicy policy = options.peer_retry;
+    bool gone = false;
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      gone = gone_peers.count(robot) > 0;
+    }
+    if (gone) policy.unreachable_wait_s = 0.0;
+    Backoff backoff(policy, what);
+    const grpc::Status status = backoff.run(call);
+    const bool unreachable = status.error_code() == grpc::StatusCode::UNAVAILABLE;
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      if (status.ok())
+        gone_peers.erase(robot);
+      else if (unreachable)
+        gone_peers.insert(robot);
+    }
+    if (status.ok()) return;
+    if (gone && unreachable)
+      throw UnavailableError(
+          what + ": still unreachable (" + status.error_message() +
+          "); it stayed unreachable for the whole wait of " +
+          std::to_string(static_cast<int>(options.peer_retry.unreachable_wait_s)) +
+          " s before, so it was asked once");
+    if (unreachable && !gone)
+      logger().warn("{}: taken as gone; later requests to robot {} are tried once", what, robot);
+    backoff.fail(status);
   }
 
   pb::MapServer::Stub& mapServer() {
@@ -204,9 +240,9 @@ std::vector<io::EncodedKeyframe> GrpcTransport::requestKeyframes(const fusion::K
   toProto(r, &request);
   pb::KeyframeBatch reply;
   const std::string what = "keyframes from robot " + std::to_string(r.target);
-  callWithRetries(impl_->options.retry, what, [&] {
+  impl_->callPeer(r.target, what, [&] {
     grpc::ClientContext ctx;
-    ctx.set_deadline(deadlineIn(impl_->options.retry.peer_deadline_s));
+    ctx.set_deadline(deadlineIn(impl_->options.peer_retry.call_deadline_s));
     reply.Clear();
     return stub.RequestKeyframes(&ctx, request, &reply);
   });
@@ -224,9 +260,9 @@ std::vector<fusion::KeyframeSummary> GrpcTransport::requestSummaries(
   toProto(r, &request);
   pb::SummaryBatch reply;
   const std::string what = "summaries from robot " + std::to_string(r.target);
-  callWithRetries(impl_->options.retry, what, [&] {
+  impl_->callPeer(r.target, what, [&] {
     grpc::ClientContext ctx;
-    ctx.set_deadline(deadlineIn(impl_->options.retry.peer_deadline_s));
+    ctx.set_deadline(deadlineIn(impl_->options.peer_retry.call_deadline_s));
     reply.Clear();
     return stub.RequestSummaries(&ctx, request, &reply);
   });
@@ -239,6 +275,15 @@ std::vector<fusion::KeyframeSummary> GrpcTransport::requestSummaries(
 
 void GrpcTransport::upload(const fusion::RobotUpload& upload) {
   const auto chunks = splitUpload(upload);
+  if (!kept_upload_.empty() && chunks.front().upload_id != kept_upload_) {
+    logger().warn(
+        "robot {}: this run's upload {} differs from {}, which the server holds complete from "
+        "a previous run of this agent; not sent (the server keeps the first)",
+        impl_->options.robot, chunks.front().upload_id, kept_upload_);
+    last_upload_ = UploadReport{};
+    last_upload_.upload_id = kept_upload_;
+    return;
+  }
   if (impl_->outbox) impl_->outbox->save(chunks);
   last_upload_ = sendChunks(chunks);
   if (impl_->outbox) impl_->outbox->markSent(chunks.front().upload_id);
@@ -258,6 +303,48 @@ std::size_t GrpcTransport::flushOutbox() {
   return n;
 }
 
+std::string GrpcTransport::resumePreviousUpload() {
+  if (!impl_->outbox) return "";
+  const int robot = impl_->options.robot;
+  if (flushOutbox() > 0) return last_upload_.upload_id;
+  const auto sent = impl_->outbox->sent();
+  if (sent.empty()) return "";
+  auto& stub = impl_->mapServer();
+  for (const auto& id : sent) {
+    pb::UploadStatusRequest request;
+    request.set_robot(robot);
+    request.set_upload_id(id);
+    pb::UploadStatusReply reply;
+    callWithRetries(impl_->options.server_retry,
+                    "status of upload " + id + " at the server at " + impl_->options.server_address,
+                    [&] {
+                      grpc::ClientContext ctx;
+                      ctx.set_deadline(deadlineIn(impl_->options.server_retry.call_deadline_s));
+                      reply.Clear();
+                      return stub.GetUploadStatus(&ctx, request, &reply);
+                    });
+    if (reply.complete()) {
+      logger().info(
+          "robot {}: upload {} (sent by a previous run of this agent) is complete on "
+          "the server ({} chunks)",
+          robot, id, reply.total());
+      last_upload_ = UploadReport{};
+      last_upload_.upload_id = id;
+      last_upload_.chunks = reply.total();
+      return id;
+    }
+    logger().warn(
+        "robot {}: upload {} was sent by a previous run but the server holds {} of its "
+        "chunks (a new store?); running again",
+        robot, id, reply.stored_seqs_size());
+  }
+  return "";
+}
+
+void GrpcTransport::keepUpload(const std::string& upload_id) {
+  kept_upload_ = upload_id;
+}
+
 UploadReport GrpcTransport::sendChunks(const std::vector<Chunk>& chunks) {
   UploadReport report;
   if (chunks.empty()) return report;
@@ -265,7 +352,7 @@ UploadReport GrpcTransport::sendChunks(const std::vector<Chunk>& chunks) {
   report.upload_id = chunks.front().upload_id;
   report.chunks = chunks.size();
   auto& stub = impl_->mapServer();
-  const RetryPolicy& policy = impl_->options.retry;
+  const RetryPolicy& policy = impl_->options.server_retry;
   const std::string what = "upload " + report.upload_id + " of robot " + std::to_string(robot) +
                            " to the server at " + impl_->options.server_address;
 
@@ -360,7 +447,7 @@ std::vector<int> GrpcTransport::robotsDone(double unreachable_wait_s) {
   auto& stub = impl_->mapServer();
   pb::StatusRequest request;
   pb::ServerStatus reply;
-  RetryPolicy policy = impl_->options.retry;
+  RetryPolicy policy = impl_->options.server_retry;
   if (unreachable_wait_s >= 0) policy.unreachable_wait_s = unreachable_wait_s;
   callWithRetries(policy, "server status", [&] {
     grpc::ClientContext ctx;

@@ -9,7 +9,8 @@
 namespace mapfuse::net {
 namespace {
 constexpr const char* kComplete = "complete";
-}
+constexpr const char* kSent = ".sent";
+}  // namespace
 
 Outbox::Outbox(const std::filesystem::path& dir) : dir_(dir / "outbox") {
   std::error_code ec;
@@ -59,9 +60,21 @@ std::vector<std::vector<Chunk>> Outbox::pending() const {
 }
 
 void Outbox::markSent(const std::string& upload_id) {
+  writeFileAtomically((dir_ / (upload_id + kSent)).string(), upload_id + "\n");
   std::error_code ec;
   std::filesystem::remove(dir_ / upload_id / kComplete, ec);  // first: never half-pending
   std::filesystem::remove_all(dir_ / upload_id, ec);
+}
+
+std::vector<std::string> Outbox::sent() const {
+  std::vector<std::pair<std::filesystem::file_time_type, std::string>> found;
+  for (const auto& e : std::filesystem::directory_iterator(dir_))
+    if (e.is_regular_file() && e.path().extension() == kSent)
+      found.emplace_back(e.last_write_time(), e.path().stem().string());
+  std::sort(found.rbegin(), found.rend());
+  std::vector<std::string> ids;
+  for (auto& f : found) ids.push_back(std::move(f.second));
+  return ids;
 }
 
 }  // namespace mapfuse::net

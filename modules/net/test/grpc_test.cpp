@@ -19,44 +19,9 @@
 namespace mapfuse::net {
 namespace {
 
-class FakeProvider : public fusion::KeyframeProvider {
- public:
-  explicit FakeProvider(int robot) : robot_(robot) {}
-  std::vector<io::EncodedKeyframe> provideKeyframes(const fusion::KeyframeRequest& r) override {
-    std::vector<io::EncodedKeyframe> out;
-    for (int i = 0; i < r.latest; ++i)
-      out.push_back(testing::syntheticKeyframe(robot_, i, 3000, i));
-    return out;
-  }
-  std::vector<fusion::KeyframeSummary> provideSummaries(const fusion::SummaryRequest& r) override {
-    fusion::KeyframeSummary s;
-    s.robot_id = robot_;
-    s.index = r.first_index;
-    s.descriptor_bytes = 32;
-    s.descriptors.assign(64, 1);
-    return {s};
-  }
-
- private:
-  int robot_;
-};
-
-TlsOptions tlsFor(const std::filesystem::path& dir, const std::string& name) {
-  TlsOptions t;
-  t.ca_file = (dir / "ca.pem").string();
-  t.cert_file = (dir / (name + ".pem")).string();
-  t.key_file = (dir / (name + ".key")).string();
-  return t;
-}
-
-RetryPolicy quickRetries() {
-  RetryPolicy p;
-  p.max_attempts = 3;
-  p.initial_backoff_s = 0.05;
-  p.call_deadline_s = 10;
-  p.peer_deadline_s = 10;
-  return p;
-}
+using testing::FakeProvider;
+using testing::quickRetries;
+using testing::tlsFor;
 
 class Services : public ::testing::Test {
  protected:
@@ -82,7 +47,7 @@ class Services : public ::testing::Test {
     o.robot = id;
     o.server_address = server_ ? serverAddress() : "";
     o.tls = tlsFor(certs_.path(), robotName(id));
-    o.retry = quickRetries();
+    o.server_retry = o.peer_retry = quickRetries();
     return o;
   }
   /// A raw MapServer stub with the given channel credentials options.
@@ -168,7 +133,7 @@ TEST_F(Services, UploadWaitsForAServerThatIsDown) {
   server_.reset();
   auto o = robot(1);
   o.server_address = address;
-  o.retry.max_backoff_s = 1.0;
+  o.server_retry.max_backoff_s = 1.0;
   GrpcTransport agent(o);
   UploadReport report;
   std::exception_ptr error;
@@ -199,7 +164,7 @@ TEST_F(Services, GivesUpOnAServerThatStaysDownWithAClearError) {
   server_.reset();
   auto o = robot(1);
   o.server_address = address;
-  o.retry.unreachable_wait_s = 1.5;
+  o.server_retry.unreachable_wait_s = 1.5;
   GrpcTransport agent(o);
   const auto chunks = splitUpload(testing::syntheticUpload(1, 2));
   try {

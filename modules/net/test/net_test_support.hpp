@@ -1,9 +1,13 @@
 #pragma once
-// Synthetic robot uploads for the net tests (no images need decoding on the server).
+// Synthetic robot uploads for the net tests (no images need decoding on the server), a peer
+// that answers with synthetic keyframes, certificates and quick retries.
+#include <filesystem>
 #include <random>
 #include <string>
 
 #include "mapfuse/fusion/transport.hpp"
+#include "mapfuse/net/credentials.hpp"
+#include "mapfuse/net/grpc_transport.hpp"
 
 namespace mapfuse::net::testing {
 
@@ -67,6 +71,45 @@ inline fusion::RobotUpload syntheticUpload(int robot, int keyframes, std::size_t
   l.timestamp_s = 3.5;
   u.map.links.push_back(l);
   return u;
+}
+
+class FakeProvider : public fusion::KeyframeProvider {
+ public:
+  explicit FakeProvider(int robot) : robot_(robot) {}
+  std::vector<io::EncodedKeyframe> provideKeyframes(const fusion::KeyframeRequest& r) override {
+    std::vector<io::EncodedKeyframe> out;
+    for (int i = 0; i < r.latest; ++i)
+      out.push_back(syntheticKeyframe(robot_, i, 3000, static_cast<unsigned>(i)));
+    return out;
+  }
+  std::vector<fusion::KeyframeSummary> provideSummaries(const fusion::SummaryRequest& r) override {
+    fusion::KeyframeSummary s;
+    s.robot_id = robot_;
+    s.index = r.first_index;
+    s.descriptor_bytes = 32;
+    s.descriptors.assign(64, 1);
+    return {s};
+  }
+
+ private:
+  int robot_;
+};
+
+/// The files of `name` ("server", "robot-1") made by createDeploymentCertificates(dir, ...).
+inline TlsOptions tlsFor(const std::filesystem::path& dir, const std::string& name) {
+  TlsOptions t;
+  t.ca_file = (dir / "ca.pem").string();
+  t.cert_file = (dir / (name + ".pem")).string();
+  t.key_file = (dir / (name + ".key")).string();
+  return t;
+}
+
+inline RetryPolicy quickRetries() {
+  RetryPolicy p;
+  p.max_attempts = 3;
+  p.initial_backoff_s = 0.05;
+  p.call_deadline_s = 10;
+  return p;
 }
 
 }  // namespace mapfuse::net::testing

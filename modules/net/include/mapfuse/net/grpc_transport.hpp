@@ -18,19 +18,32 @@
 
 namespace mapfuse::net {
 
-/// Retries of every call (docs/distributed.md "Deadlines and retries").
+/// Deadlines and retries of the calls to one kind of far end (docs/distributed.md "Deadlines and
+/// retries"): the server and the peer robots each have their own, because "unreachable" means
+/// different things. A server that is unreachable is restarting after a crash and the whole
+/// deployment waits for it; a peer that is unreachable may have finished and exited, and its
+/// requester must go on without it (the link exchange counts the request as a failed link).
 struct RetryPolicy {
   /// An unreachable far end (UNAVAILABLE: not started yet, restarting after a crash, connection
-  /// refused) is retried for this long in total since the last progress (agent --server-wait-s).
+  /// refused, a TLS handshake cut) is retried for this long in total since the last progress.
   double unreachable_wait_s = 300.0;
   int max_attempts = 10;           ///< per call, including the first, for other transient failures
   double initial_backoff_s = 0.2;  ///< wait after the first failure ...
   double multiplier = 2.0;         ///< ... growing by this factor ...
   double max_backoff_s = 5.0;      ///< ... up to this
-  double call_deadline_s = 30.0;   ///< status, one chunk's acknowledgement
-  /// Keyframe/summary requests: the peer answers once it has reached the requester's time, which
-  /// may take as long as its run.
-  double peer_deadline_s = 900.0;
+  double call_deadline_s = 30.0;   ///< one call (status, one chunk's acknowledgement)
+
+  /// The server (agent --server-wait-s): waited for minutes, calls answered within seconds.
+  static RetryPolicy server() { return {}; }
+  /// A peer robot (agent --peer-wait-s): waited for long enough for a crashed agent to be
+  /// restarted, not for one that has exited; a call may take as long as the peer's run, since
+  /// the peer answers once it has reached the requester's time.
+  static RetryPolicy peer() {
+    RetryPolicy p;
+    p.unreachable_wait_s = 60.0;
+    p.call_deadline_s = 900.0;
+    return p;
+  }
 };
 
 struct GrpcTransportOptions {
@@ -39,7 +52,10 @@ struct GrpcTransportOptions {
   std::string listen_address;        ///< own RobotPeer service ("" = none; ":0" picks a port)
   std::map<int, std::string> peers;  ///< robot id → RobotPeer address
   TlsOptions tls;
-  RetryPolicy retry;
+  RetryPolicy server_retry = RetryPolicy::server();  ///< uploads, status
+  /// Keyframe and summary requests. A peer that stayed unreachable for its whole wait is taken
+  /// as gone: later requests to it are tried once, without waiting, until one is answered.
+  RetryPolicy peer_retry = RetryPolicy::peer();
   std::filesystem::path state_dir;  ///< outbox for unsent uploads ("" = none)
   int upload_window = 8;            ///< chunks in flight before waiting for acknowledgements
 };
@@ -75,11 +91,20 @@ class GrpcTransport : public fusion::Transport {
 
   /// Sends uploads a previous process left in the outbox. Returns how many.
   std::size_t flushOutbox();
+  /// For a restarted agent: whether a previous process with the same state folder finished this
+  /// robot's upload. An upload its outbox holds complete is sent now (only what the server
+  /// lacks); one it has sent is checked with the server (GetUploadStatus). Returns the id of the
+  /// upload the server now holds complete, "" when there is none (the robot has to run).
+  std::string resumePreviousUpload();
+  /// The server holds upload `upload_id` of this robot complete: a later upload() with another id
+  /// (a re-run that went differently, e.g. because a peer had exited) is logged and not sent,
+  /// so the server keeps the first one.
+  void keepUpload(const std::string& upload_id);
   /// Sends prepared chunks (splitUpload) and waits for every acknowledgement.
   UploadReport sendChunks(const std::vector<Chunk>& chunks);
   const UploadReport& lastUpload() const { return last_upload_; }
   /// Robots whose upload the server holds completely (one Status call, with retries; an
-  /// unreachable server is retried for `unreachable_wait_s`, < 0: the policy's).
+  /// unreachable server is retried for `unreachable_wait_s`, < 0: server_retry's).
   std::vector<int> robotsDone(double unreachable_wait_s = -1.0);
   /// Port of the RobotPeer service (after registerRobot), 0 without one.
   int peerPort() const;
@@ -90,6 +115,7 @@ class GrpcTransport : public fusion::Transport {
   struct Impl;
   std::unique_ptr<Impl> impl_;
   UploadReport last_upload_;
+  std::string kept_upload_;
 };
 
 }  // namespace mapfuse::net

@@ -1,0 +1,296 @@
+// Far ends that are slow, gone or restarted (issue 9, docs/distributed.md "Deadlines and
+// retries"): a TLS handshake slower than gRPC's old 200 ms connect timeout, a peer that has
+// exited (short wait, then asked once) while the server keeps its long wait, and a restarted
+// agent whose upload the server already holds complete.
+#include <gtest/gtest.h>
+
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <mutex>
+#include <thread>
+
+#include "mapfuse/core/error.hpp"
+#include "mapfuse/net/grpc_transport.hpp"
+#include "mapfuse/net/map_server.hpp"
+#include "mapfuse/net/outbox.hpp"
+#include "mapfuse/test/support.hpp"
+#include "net_test_support.hpp"
+
+namespace mapfuse::net {
+namespace {
+
+using testing::FakeProvider;
+using testing::quickRetries;
+using testing::tlsFor;
+
+/// A TCP proxy on loopback that holds back the first bytes the upstream sends on every
+/// connection (the TLS ServerHello) for `delay`: a handshake with a server too busy to answer
+/// at once. Everything after goes through unchanged.
+class SlowHandshakeProxy {
+ public:
+  SlowHandshakeProxy(int upstream_port, std::chrono::milliseconds delay)
+      : upstream_port_(upstream_port), delay_(delay) {
+    listen_fd_ = ::socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in a = loopback(0);
+    socklen_t len = sizeof(a);
+    if (listen_fd_ < 0 || ::bind(listen_fd_, reinterpret_cast<sockaddr*>(&a), sizeof(a)) != 0 ||
+        ::listen(listen_fd_, 16) != 0 ||
+        ::getsockname(listen_fd_, reinterpret_cast<sockaddr*>(&a), &len) != 0)
+      throw IoError("proxy: cannot listen on loopback");
+    port_ = ntohs(a.sin_port);
+    acceptor_ = std::thread([this] { acceptLoop(); });
+  }
+  ~SlowHandshakeProxy() {
+    stop_ = true;
+    acceptor_.join();
+    std::lock_guard<std::mutex> lock(mutex_);
+    for (auto& t : pipes_) t.join();
+    for (const int fd : fds_) ::close(fd);
+    ::close(listen_fd_);
+  }
+  SlowHandshakeProxy(const SlowHandshakeProxy&) = delete;
+  SlowHandshakeProxy& operator=(const SlowHandshakeProxy&) = delete;
+  int port() const { return port_; }
+  int connections() const { return connections_; }
+
+ private:
+  static sockaddr_in loopback(int port) {
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_port = htons(static_cast<std::uint16_t>(port));
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    return a;
+  }
+  /// Waits up to 100 ms for `fd` to be readable; false when stopping.
+  bool readable(int fd) {
+    pollfd p{fd, POLLIN, 0};
+    while (!stop_)
+      if (::poll(&p, 1, 100) > 0) return true;
+    return false;
+  }
+  void acceptLoop() {
+    while (readable(listen_fd_)) {
+      const int client = ::accept(listen_fd_, nullptr, nullptr);
+      if (client < 0) continue;
+      const int upstream = ::socket(AF_INET, SOCK_STREAM, 0);
+      const sockaddr_in a = loopback(upstream_port_);
+      if (::connect(upstream, reinterpret_cast<const sockaddr*>(&a), sizeof(a)) != 0) {
+        ::close(client);
+        ::close(upstream);
+        continue;
+      }
+      ++connections_;
+      std::lock_guard<std::mutex> lock(mutex_);
+      fds_.push_back(client);
+      fds_.push_back(upstream);
+      pipes_.emplace_back([this, client, upstream] { pipe(client, upstream, false); });
+      pipes_.emplace_back([this, client, upstream] { pipe(upstream, client, true); });
+    }
+  }
+  void pipe(int from, int to, bool hold_first) {
+    char buffer[16384];
+    while (readable(from)) {
+      const ssize_t n = ::read(from, buffer, sizeof(buffer));
+      if (n <= 0) break;
+      if (hold_first) {
+        hold_first = false;
+        const auto until = std::chrono::steady_clock::now() + delay_;
+        while (!stop_ && std::chrono::steady_clock::now() < until)
+          std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      }
+      for (ssize_t sent = 0; sent < n;) {
+        const ssize_t m =
+            ::send(to, buffer + sent, static_cast<std::size_t>(n - sent), MSG_NOSIGNAL);
+        if (m <= 0) return;
+        sent += m;
+      }
+    }
+    ::shutdown(to, SHUT_WR);
+  }
+
+  int upstream_port_;
+  std::chrono::milliseconds delay_;
+  int listen_fd_ = -1, port_ = 0;
+  std::atomic<bool> stop_{false};
+  std::atomic<int> connections_{0};
+  std::thread acceptor_;
+  std::mutex mutex_;
+  std::vector<std::thread> pipes_;
+  std::vector<int> fds_;
+};
+
+class Reconnect : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    createDeploymentCertificates(certs_.path(), {1, 2});
+    startServer();
+  }
+  void startServer(const std::string& listen_address = "127.0.0.1:0") {
+    MapServerOptions o;
+    o.listen_address = listen_address;
+    o.store_dir = store_.path();
+    o.tls = tlsFor(certs_.path(), "server");
+    server_ = std::make_unique<MapServer>(o);
+  }
+  std::string serverAddress() const { return "127.0.0.1:" + std::to_string(server_->port()); }
+  GrpcTransportOptions robot(int id) {
+    GrpcTransportOptions o;
+    o.robot = id;
+    o.server_address = serverAddress();
+    o.tls = tlsFor(certs_.path(), robotName(id));
+    o.server_retry = o.peer_retry = quickRetries();
+    return o;
+  }
+  /// A loopback port where nothing listens (a peer service started and stopped).
+  int deadPeerPort() {
+    auto o = robot(2);
+    o.listen_address = "127.0.0.1:0";
+    GrpcTransport peer(o);
+    FakeProvider provider(2);
+    peer.registerRobot(2, &provider);
+    return peer.peerPort();
+  }
+
+  test::TempDir certs_, store_;
+  std::unique_ptr<MapServer> server_;
+};
+
+TEST_F(Reconnect, ConnectsThroughATlsHandshakeSlowerThanTwoSeconds) {
+  // Every connection's handshake takes 3 s. With gRPC's connect timeout at 200 ms (and its
+  // backoff capped at 2 s) every attempt was cut ("tcp handshaker shutdown") until the upload
+  // gave up; the connect timeout is now 20 s.
+  SlowHandshakeProxy proxy(server_->port(), std::chrono::milliseconds(3000));
+  auto o = robot(1);
+  o.server_address = "127.0.0.1:" + std::to_string(proxy.port());
+  o.server_retry.unreachable_wait_s = 12.0;
+  GrpcTransport agent(o);
+  const auto chunks = splitUpload(testing::syntheticUpload(1, 3));
+  UploadReport report;
+  try {
+    report = agent.sendChunks(chunks);
+  } catch (const UnavailableError& e) {
+    FAIL() << "a slow handshake was taken as an unreachable server: " << e.what();
+  }
+  EXPECT_EQ(report.chunks_sent, chunks.size());
+  EXPECT_EQ(server_->store().storedSeqs(1, chunks[0].upload_id).size(), chunks.size());
+  EXPECT_GE(proxy.connections(), 1);
+}
+
+TEST_F(Reconnect, APeerThatIsGoneGetsAShortWaitTheServerItsLongOne) {
+  const int port = deadPeerPort();
+  auto o = robot(1);
+  o.peers[2] = "127.0.0.1:" + std::to_string(port);
+  o.peer_retry.unreachable_wait_s = 1.0;
+  o.peer_retry.max_backoff_s = 0.2;
+  o.server_retry.max_backoff_s = 0.5;  // the server's wait stays quickRetries' 300 s
+  GrpcTransport t1(o);
+  // Robot 2 has exited: the first request waits the peer's second, then fails as "unavailable"
+  // (the runner counts it as a failed link) ...
+  try {
+    t1.requestSummaries({1, 2, 5.0, 0});
+    FAIL() << "a peer that is gone answered";
+  } catch (const UnavailableError& e) {
+    EXPECT_NE(std::string(e.what()).find("the retry limit is 1 s"), std::string::npos) << e.what();
+  }
+  // ... and every later one is asked once, without a wait of its own.
+  for (int i = 0; i < 3; ++i) {
+    try {
+      t1.requestKeyframes({1, 2, 6.0 + i, 3, {}});
+      FAIL() << "a peer that is gone answered";
+    } catch (const UnavailableError& e) {
+      EXPECT_NE(std::string(e.what()).find("asked once"), std::string::npos) << e.what();
+    }
+  }
+  // The same transport still waits for its server: down for 3 s (longer than a peer's wait),
+  // the upload completes when it is back.
+  const std::string address = serverAddress();
+  server_.reset();
+  const auto chunks = splitUpload(testing::syntheticUpload(1, 3));
+  UploadReport report;
+  std::exception_ptr error;
+  std::thread uploader([&] {
+    try {
+      report = t1.sendChunks(chunks);
+    } catch (...) {
+      error = std::current_exception();
+    }
+  });
+  std::this_thread::sleep_for(std::chrono::seconds(3));
+  startServer(address);
+  uploader.join();
+  EXPECT_FALSE(error) << "the upload used the peer's short wait";
+  EXPECT_EQ(report.chunks_sent, chunks.size());
+  // Robot 2 is restarted on its port: it is asked normally again (once gRPC has reconnected).
+  auto o2 = robot(2);
+  o2.listen_address = "127.0.0.1:" + std::to_string(port);
+  GrpcTransport t2(o2);
+  FakeProvider p2(2);
+  t2.registerRobot(2, &p2);
+  std::size_t answered = 0;
+  for (int attempt = 0; attempt < 40 && answered == 0; ++attempt) {
+    try {
+      answered = t1.requestSummaries({1, 2, 9.0, 4}).size();
+    } catch (const UnavailableError&) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    }
+  }
+  EXPECT_EQ(answered, 1u);
+}
+
+TEST_F(Reconnect, ARestartedAgentKnowsItsUploadIsComplete) {
+  test::TempDir state1, state2;
+  auto o1 = robot(1);
+  o1.state_dir = state1.path();
+  const auto u1 = testing::syntheticUpload(1, 4);
+  const std::string id1 = splitUpload(u1).front().upload_id;
+  {
+    GrpcTransport first(o1);
+    EXPECT_EQ(first.resumePreviousUpload(), "") << "a fresh state folder: the robot has to run";
+    first.upload(u1);
+  }
+  {  // killed after its upload: the server holds it complete, so the robot need not run again
+    GrpcTransport again(o1);
+    EXPECT_EQ(again.resumePreviousUpload(), id1);
+    // Run anyway (to answer peers) and, a peer being gone, come to another result: not sent.
+    again.keepUpload(id1);
+    again.upload(testing::syntheticUpload(1, 5));
+    EXPECT_EQ(again.lastUpload().chunks_sent, 0u);
+  }
+  EXPECT_EQ(server_->store().uploads().size(), 1u);
+
+  // Killed after its run, before its upload was sent (the server has 2 chunks of it): the
+  // restarted agent sends the rest, and knows the upload is complete.
+  const auto chunks2 = splitUpload(testing::syntheticUpload(2, 5));
+  GrpcTransport(robot(2)).sendChunks({chunks2[0], chunks2[1]});
+  Outbox(state2.path()).save(chunks2);
+  auto o2 = robot(2);
+  o2.state_dir = state2.path();
+  {
+    GrpcTransport again(o2);
+    EXPECT_EQ(again.resumePreviousUpload(), chunks2.front().upload_id);
+    EXPECT_EQ(again.lastUpload().chunks_sent, chunks2.size() - 2);
+  }
+  {
+    GrpcTransport again(o2);  // once more: now from the record of what was sent
+    EXPECT_EQ(again.resumePreviousUpload(), chunks2.front().upload_id);
+  }
+  EXPECT_EQ(server_->store().duplicateRows(), 0u);
+
+  // A server with a new, empty store: the record is not enough, the robot runs again.
+  server_.reset();
+  std::filesystem::remove_all(store_.path());
+  std::filesystem::create_directories(store_.path());
+  startServer();
+  o1.server_address = serverAddress();
+  GrpcTransport fresh(o1);
+  EXPECT_EQ(fresh.resumePreviousUpload(), "");
+}
+
+}  // namespace
+}  // namespace mapfuse::net
