@@ -20,8 +20,13 @@ cv::Mat clutter(int w, int h, std::mt19937& rng) {
   cv::Mat img(h, w, CV_8UC1);
   cv::randu(img, 60, 200);
   std::uniform_int_distribution<int> X(0, w - 1), Y(0, h - 1), G(0, 255), S(3, 40);
-  for (int i = 0; i < w * h / 300; ++i)
-    cv::rectangle(img, cv::Rect{X(rng), Y(rng), S(rng), S(rng)}, cv::Scalar(G(rng)), cv::FILLED);
+  for (int i = 0; i < w * h / 300; ++i) {
+    // One draw per statement (or a braced list): the arguments of one call are evaluated in an
+    // order the compiler chooses, which gave GCC and Clang different clutter.
+    const int grey = G(rng);
+    const cv::Rect box{X(rng), Y(rng), S(rng), S(rng)};
+    cv::rectangle(img, box, cv::Scalar(grey), cv::FILLED);
+  }
   cv::GaussianBlur(img, img, cv::Size(3, 3), 0.8);
   return img;
 }
