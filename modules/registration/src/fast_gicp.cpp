@@ -35,6 +35,7 @@ std::string FastGicpParams::validate() const {
     return "tolerances must be > 0";
   if (!(inlier_distance_m > 0)) return "inlier_distance_m must be > 0";
   if (threads < 1 || threads > 64) return "threads must be in 1..64";
+  if (!(depth_noise >= 0 && depth_noise < 1)) return "depth_noise must be in [0, 1)";
   return cloud.validate();
 }
 
@@ -66,6 +67,8 @@ RegistrationResult FastGicpRefiner::doRefine(const RefinerFrameData& target_data
   o.max_d2 = static_cast<float>(p_.max_correspondence_m * p_.max_correspondence_m);
   o.inlier_d2 = static_cast<float>(p_.inlier_distance_m * p_.inlier_distance_m);
   o.threads = p_.threads;
+  // sigma_z^2 / voxel^2 = (depth_noise / voxel)^2 z^4.
+  o.depth_variance = static_cast<float>(std::pow(p_.depth_noise / p_.cloud.voxel_m, 2));
 
   Eigen::Isometry3d T = guess;
   detail::GicpLinearization last;  // of the final fine iteration, reused for the information

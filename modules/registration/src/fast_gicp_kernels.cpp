@@ -38,8 +38,17 @@ void accumulateRange(const GridCloud& target, const GridCloud& source, const Eig
     const auto ju = static_cast<std::size_t>(j);
     // C_q + R C_p R^T with C = I - a n n^T (a = 1 - eps; n = 0 where there is no plane).
     const Eigen::Vector3f nq = target.normals[ju], np = R * source.normals[i];
-    const Eigen::Matrix3f C =
+    Eigen::Matrix3f C =
         Eigen::Matrix3f::Identity() * 2.0f - a * (nq * nq.transpose() + np * np.transpose());
+    if (o.depth_variance > 0.f) {
+      // Depth noise along each point's viewing ray (sensor model, e.g. Khoshelham & Elberink
+      // 2012: sigma_z grows with z^2), so far, noisy points weigh less.
+      const Eigen::Vector3f& q = target.points[ju];
+      const Eigen::Vector3f p = pt - t;  // R * source point: its ray in the target frame
+      const float zq2 = q.z() * q.z(), zp = source.points[i].z(), zp2 = zp * zp;
+      C += (o.depth_variance * zq2 * zq2 / q.squaredNorm()) * (q * q.transpose()) +
+           (o.depth_variance * zp2 * zp2 / p.squaredNorm()) * (p * p.transpose());
+    }
     const Eigen::Matrix3f M = C.inverse();
     const Eigen::Vector3f r = target.points[ju] - pt;
     const Eigen::Vector3f Mr = M * r;

@@ -23,6 +23,9 @@ struct LinearizeOptions {
   float max_d2 = 0.01f;     ///< squared max correspondence distance
   float inlier_d2 = 4e-4f;  ///< squared inlier distance
   int threads = 1;
+  /// Variance along the viewing ray added to each covariance: depth_variance * z^4 (covariance
+  /// units, i.e. voxel edges squared); 0 = none.
+  float depth_variance = 0.f;
 };
 
 /// GICP cost of T_target_source linearised at T: for each associated pair (q, p),

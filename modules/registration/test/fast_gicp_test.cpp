@@ -159,6 +159,31 @@ TEST(FastGicpKernels, GradientMatchesNumericDifferentiation) {
   EXPECT_GT(Eigen::SelfAdjointEigenSolver<Matrix6d>(lin.H).eigenvalues().minCoeff(), 0.0);
 }
 
+TEST(FastGicpKernels, DepthNoiseWeighsFarPairsLessAndKeepsTheGradientExact) {
+  const detail::GridCloud target = syntheticCloud(Eigen::Isometry3d::Identity());
+  const detail::GridCloud source = syntheticCloud(smallMotion());
+  Eigen::Isometry3d T = smallMotion();
+  T.translation() += Eigen::Vector3d(0.004, -0.003, 0.002);
+  detail::LinearizeOptions o;
+  o.max_d2 = 0.05f * 0.05f;
+  const detail::GicpLinearization plain = detail::linearizeGicp(target, source, T, o);
+  o.depth_variance = 0.003f;  // (1.6e-3 / 3 cm)^2, the slam_7scenes setting
+  const detail::GicpLinearization noisy = detail::linearizeGicp(target, source, T, o);
+  // Same pairs; larger covariances, so a smaller cost and Hessian.
+  EXPECT_EQ(noisy.pairs, plain.pairs);
+  EXPECT_LT(noisy.cost, plain.cost);
+  EXPECT_LT(noisy.H.trace(), plain.H.trace());
+  EXPECT_GT(Eigen::SelfAdjointEigenSolver<Matrix6d>(noisy.H).eigenvalues().minCoeff(), 0.0);
+  // The rays do not depend on the translation, so d(cost)/dρ = 2 b_t still holds.
+  for (int k = 0; k < 3; ++k) {
+    Vector6d e = Vector6d::Zero();
+    e(k) = 1e-5;
+    const double cp = detail::linearizeGicp(target, source, detail::applyLeftUpdate(T, e), o).cost;
+    const double cm = detail::linearizeGicp(target, source, detail::applyLeftUpdate(T, -e), o).cost;
+    EXPECT_NEAR((cp - cm) / 2e-5, 2.0 * noisy.b(k), 0.1 * std::abs(2.0 * noisy.b(k)) + 1.0) << k;
+  }
+}
+
 TEST(FastGicpKernels, LeftToRightInformationAgreesWithPerturbation) {
   Eigen::Isometry3d T = smallMotion();
   T.translation() = Eigen::Vector3d(0.5, -0.3, 1.2);
@@ -207,11 +232,32 @@ TEST(FastGicp, AgreesWithPclGicpOnRealPair) {
   EXPECT_LT(dr, 0.1);
 }
 
+TEST(FastGicp, DepthNoiseModelStillRecoversRealMotion) {
+  MAPFUSE_REQUIRE_DATA(dir, "7scenes-redkitchen");
+  const Frame target = test::loadSevenScenes(dir, 100), source = test::loadSevenScenes(dir, 105);
+  const Eigen::Isometry3d gt = test::relativeGroundTruth(target, source);
+  FastGicpParams p;
+  p.cloud.voxel_m = 0.03;
+  p.cloud.pixel_stride = 3;
+  p.cloud.max_depth_m = 3.0;
+  p.depth_noise = 0.0016;  // the slam_7scenes settings
+  const RegistrationResult r =
+      FastGicpRefiner(p).refine(target, source, Eigen::Isometry3d::Identity());
+  ASSERT_TRUE(r.ok()) << r.message;
+  const auto [dt, dr] = test::poseError(r.T_target_source, gt);
+  EXPECT_LT(dt, 0.01);
+  EXPECT_LT(dr, 0.6);
+  EXPECT_GT(Eigen::SelfAdjointEigenSolver<Matrix6d>(r.information).eigenvalues().minCoeff(), 0.0);
+  p.depth_noise = -0.1;
+  EXPECT_NE(p.validate().find("depth_noise"), std::string::npos);
+}
+
 TEST(FastGicp, ParamsValidateAndDefaultsArePinned) {
   FastGicpParams p;
   EXPECT_EQ(p.validate(), "");
   EXPECT_DOUBLE_EQ(p.cloud.voxel_m, 0.02);
   EXPECT_EQ(p.threads, 1);
+  EXPECT_DOUBLE_EQ(p.depth_noise, 0.0);  // plain GICP unless a pipeline asks for the model
   p.threads = 0;
   EXPECT_NE(p.validate().find("threads"), std::string::npos);
 }

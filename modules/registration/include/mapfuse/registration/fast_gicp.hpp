@@ -26,6 +26,9 @@ struct FastGicpParams {
   double rotation_tolerance_rad = 1e-4;    ///< ... and turns less than this
   double inlier_distance_m = 0.02;         ///< pairs this close count for fitness and RMSE
   int threads = 1;                         ///< threads for the linearisation (deterministic)
+  /// Depth noise along the viewing ray, sigma_z = depth_noise * z^2 (m, z in m), added to each
+  /// covariance in units of the voxel edge; 0 = plain GICP covariances.
+  double depth_noise = 0.0;
 
   template <class V>
   void visit(V& v) {
@@ -49,6 +52,9 @@ struct FastGicpParams {
     v.param("inlier_distance_m", inlier_distance_m, "m",
             "Correspondence distance counted as inlier for fitness and RMSE.");
     v.param("threads", threads, "", "Threads for the linearisation (results depend only on this).");
+    v.param("depth_noise", depth_noise, "1/m",
+            "Depth noise along the ray, sigma_z = depth_noise * z^2, added to the covariances "
+            "(in voxel units): far points weigh less (0 = off).");
   }
   std::string validate() const;
 };
