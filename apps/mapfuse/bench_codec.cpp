@@ -2,10 +2,11 @@
 // codec of the keyframe codec (DESIGN §6: "the codec is chosen for size and speed") and of the
 // JPEG/PNG colour options, on a 7-Scenes folder, next to the dataset's own PNG + JPEG files.
 // Times are CPU time of the process (the machine is shared; wall time is printed too); the check
-// that depth came back exact is not timed. The last rows are whole keyframes (default codecs) on
-// one thread and with depth and colour on two threads.
+// that depth came back exact is not timed, nor the colour's PSNR against the input. The last rows
+// are whole keyframes (default codecs) on one thread and with depth and colour on two threads.
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <ctime>
 #include <filesystem>
@@ -28,7 +29,7 @@ struct CodecBenchArgs {
   int frames = 40;
   int stride = 25;
   double units_per_metre = 5000.0;  ///< what the pipeline uses (KeyframeCodecOptions default)
-  std::vector<int> jpeg_qualities{90, 80};
+  std::vector<int> jpeg_qualities{90, 85, 80};
   bool json = false;
 };
 
@@ -40,7 +41,9 @@ double cpuMs() {
 
 struct Row {
   std::string kind, codec;
-  double bytes = 0, encode_ms = 0, decode_ms = 0, encode_wall_ms = 0, decode_wall_ms = 0;
+  double bytes = 0, max_bytes = 0, encode_ms = 0, decode_ms = 0, encode_wall_ms = 0,
+         decode_wall_ms = 0;
+  double psnr_db = 0;  ///< colour: mean PSNR of the decoded image against the input
   bool lossless = true;
 };
 
@@ -59,6 +62,7 @@ void measure(Row& row, int n, Encode&& encode, Decode&& decode, Check&& check, S
     const auto w2 = std::chrono::steady_clock::now();
     row.lossless = check(i, decoded) && row.lossless;
     row.bytes += static_cast<double>(size(encoded)) / n;
+    row.max_bytes = std::max(row.max_bytes, static_cast<double>(size(encoded)));
     row.encode_ms += (c1 - c0) / n;
     row.decode_ms += (c2 - c1) / n;
     row.encode_wall_ms += std::chrono::duration<double, std::milli>(w1 - w0).count() / n;
@@ -117,18 +121,18 @@ void run(const CodecBenchArgs& a) {
   io::KeyframeCodecOptions png;
   png.color_codec = "png";
   colour_options.push_back(png);
+  std::vector<Keyframe> colour_keyframes(static_cast<std::size_t>(n));
+  for (int i = 0; i < n; ++i) {
+    colour_keyframes[i].frame.color = colors[i];
+    colour_keyframes[i].frame.intrinsics =
+        Intrinsics{585, 585, 320, 240, colors[i].width(), colors[i].height()};
+  }
   for (const auto& o : colour_options) {
     Row row{"colour", o.color_codec == "jpeg" ? "jpeg q" + std::to_string(o.jpeg_quality) : "png"};
     row.lossless = o.color_codec == "png";
+    double psnr_sum = 0;
     measure(
-        row, n,
-        [&](int i) {
-          Keyframe kf;
-          kf.frame.color = colors[i];
-          kf.frame.intrinsics =
-              Intrinsics{585, 585, 320, 240, colors[i].width(), colors[i].height()};
-          return io::encodeKeyframe(kf, o).color;
-        },
+        row, n, [&](int i) { return io::encodeKeyframe(colour_keyframes[i], o).color; },
         [&](int i, const std::vector<std::uint8_t>& b) {
           io::EncodedKeyframe e;
           e.intrinsics = Intrinsics{585, 585, 320, 240, colors[i].width(), colors[i].height()};
@@ -136,24 +140,52 @@ void run(const CodecBenchArgs& a) {
           e.color = b;
           return io::decodeKeyframe(e);
         },
-        [](int, const Keyframe& k) { return !k.frame.color.empty(); }, byteCount);
+        [&](int i, const Keyframe& k) {
+          if (k.frame.color.pixelCount() != colors[i].pixelCount()) return false;
+          double squared = 0;
+          const std::size_t values = 3 * colors[i].pixelCount();
+          for (std::size_t p = 0; p < values; ++p) {
+            const double d = double(k.frame.color.data()[p]) - double(colors[i].data()[p]);
+            squared += d * d;
+          }
+          psnr_sum +=
+              squared == 0 ? 99.0 : 10.0 * std::log10(255.0 * 255.0 * double(values) / squared);
+          return true;
+        },
+        byteCount);
+    row.psnr_db = psnr_sum / n;
     rows.push_back(row);
   }
-  // Whole keyframes with the default codecs: one thread, then depth and colour on two.
-  for (const int threads : {1, 2}) {
+  // Whole keyframes: the session-3 defaults (palette_rans + JPEG q90) for a comparison in the same
+  // run, then the default codecs on one thread, then depth and colour on two. The keyframes are
+  // built before timing (copying the images is not the codec's work).
+  std::vector<Keyframe> keyframes(static_cast<std::size_t>(n));
+  for (int i = 0; i < n; ++i) {
+    keyframes[i].frame.depth = depths[i];
+    keyframes[i].frame.color = colors[i];
+    keyframes[i].frame.intrinsics =
+        Intrinsics{585, 585, 320, 240, depths[i].width(), depths[i].height()};
+  }
+  struct FrameVariant {
+    std::string name;
+    std::string depth_codec;
+    int jpeg_quality;
+    int threads;
+  };
+  const io::KeyframeCodecOptions defaults_for_rows;
+  const std::vector<FrameVariant> variants{
+      {"s3: rans q90", "palette_rans", 90, 1},
+      {"1 thread", defaults_for_rows.depth_codec, defaults_for_rows.jpeg_quality, 1},
+      {"2 threads", defaults_for_rows.depth_codec, defaults_for_rows.jpeg_quality, 2}};
+  for (const auto& variant : variants) {
     io::KeyframeCodecOptions o;
-    o.threads = threads;
-    Row row{"frame", std::to_string(threads) + " thread" + (threads > 1 ? "s" : "")};
+    o.depth_codec = variant.depth_codec;
+    o.jpeg_quality = variant.jpeg_quality;
+    o.threads = variant.threads;
+    const int threads = variant.threads;
+    Row row{"frame", variant.name};
     measure(
-        row, n,
-        [&](int i) {
-          Keyframe kf;
-          kf.frame.depth = depths[i];
-          kf.frame.color = colors[i];
-          kf.frame.intrinsics =
-              Intrinsics{585, 585, 320, 240, depths[i].width(), depths[i].height()};
-          return io::encodeKeyframe(kf, o);
-        },
+        row, n, [&](int i) { return io::encodeKeyframe(keyframes[i], o); },
         [&](int, const io::EncodedKeyframe& e) { return io::decodeKeyframe(e, threads); },
         [&](int i, const Keyframe& k) { return sameDepth(i, k.frame.depth); },
         [](const io::EncodedKeyframe& e) { return e.bytes(); });
@@ -176,6 +208,8 @@ void run(const CodecBenchArgs& a) {
       j["rows"].push_back({{"kind", r.kind},
                            {"codec", r.codec},
                            {"bytes", r.bytes},
+                           {"max_bytes", r.max_bytes},
+                           {"psnr_db", r.psnr_db},
                            {"encode_ms", r.encode_ms},
                            {"decode_ms", r.decode_ms},
                            {"encode_wall_ms", r.encode_wall_ms},
@@ -185,14 +219,20 @@ void run(const CodecBenchArgs& a) {
     return;
   }
   std::printf("%d frames of %s (every %d-th); CPU ms (wall ms)\n", n, a.sequence.c_str(), a.stride);
-  std::printf("%-7s %-13s %10s %8s %16s %16s %s\n", "kind", "codec", "bytes", "vs png", "encode ms",
-              "decode ms", "lossless");
+  std::printf("%-7s %-13s %10s %10s %8s %16s %16s %s\n", "kind", "codec", "bytes", "max", "vs png",
+              "encode ms", "decode ms", "lossless / PSNR");
   const double png_depth = rows.front().bytes;
-  for (const auto& r : rows)
-    std::printf("%-7s %-13s %10.0f %8.2f %7.2f (%6.2f) %7.2f (%6.2f) %s\n", r.kind.c_str(),
-                r.codec.c_str(), r.bytes, r.kind == "depth" ? r.bytes / png_depth : 0.0,
-                r.encode_ms, r.encode_wall_ms, r.decode_ms, r.decode_wall_ms,
-                r.lossless ? "yes" : "no");
+  for (const auto& r : rows) {
+    char quality[32];
+    if (r.kind == "colour" && !r.lossless)
+      std::snprintf(quality, sizeof(quality), "%.2f dB", r.psnr_db);
+    else
+      std::snprintf(quality, sizeof(quality), "%s", r.lossless ? "yes" : "no");
+    std::printf("%-7s %-13s %10.0f %10.0f %8.2f %7.2f (%6.2f) %7.2f (%6.2f) %s\n", r.kind.c_str(),
+                r.codec.c_str(), r.bytes, r.max_bytes,
+                r.kind == "depth" ? r.bytes / png_depth : 0.0, r.encode_ms, r.encode_wall_ms,
+                r.decode_ms, r.decode_wall_ms, quality);
+  }
   std::printf("dataset's own PNG + JPEG: %.0f bytes per frame\n", dataset_bytes);
   if (default_depth && default_colour)
     std::printf("default codecs (%s + %s): %.0f bytes per keyframe with its header\n",

@@ -23,6 +23,7 @@ mapfuse_add_module(NAME io
     src/grabber_params.cpp
     src/image_io.cpp
     src/keyframe_codec.cpp
+    src/keyframe_codec_rans4.cpp
     src/openni2_grabber.cpp
     src/point_cloud_io.cpp
     src/redwood_grabber.cpp

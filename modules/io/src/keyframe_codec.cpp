@@ -12,7 +12,9 @@
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
+#include "keyframe_codec_rans4.hpp"
 #include "mapfuse/core/error.hpp"
 
 #ifdef MAPFUSE_HAVE_ZSTD
@@ -67,14 +69,12 @@ cv::Mat decodeMat(const std::uint8_t* data, std::size_t size, int flags, const c
   return m;
 }
 
-/// RGB <-> BGR (the same swap both ways): our images are RGB, OpenCV's codecs BGR.
-void swapRedBlue(const std::uint8_t* in, std::uint8_t* out, std::size_t pixels) {
-  for (std::size_t k = 0; k < 3 * pixels; k += 3) {
-    const std::uint8_t r = in[k];
-    out[k] = in[k + 2];
-    out[k + 1] = in[k + 1];
-    out[k + 2] = r;
-  }
+/// RGB <-> BGR (the same swap both ways): our images are RGB, OpenCV's codecs BGR. OpenCV's
+/// vectorised conversion: a byte loop cost ~0.2 ms per 640x480 image each way.
+void swapRedBlue(const std::uint8_t* in, std::uint8_t* out, int width, int height) {
+  const cv::Mat src(height, width, CV_8UC3, const_cast<std::uint8_t*>(in));
+  cv::Mat dst(height, width, CV_8UC3, out);
+  cv::cvtColor(src, dst, cv::COLOR_BGR2RGB);
 }
 
 /// Runs `first` on a second thread and `second` on this one when `parallel`, else both here;
@@ -132,7 +132,9 @@ std::string KeyframeCodecOptions::validate() const {
 }
 
 std::vector<std::string> depthCodecs() {
-  std::vector<std::string> names{"png", "rvl", "palette_rc", "palette_rans"};
+  // The fuzz target reaches the first four by a 2-bit flag: the default and its predecessor are
+  // among them.
+  std::vector<std::string> names{"png", "rvl", "palette_rans4", "palette_rans", "palette_rc"};
 #ifdef MAPFUSE_HAVE_ZSTD
   names.emplace_back("zstd");
   names.emplace_back("rvl_zstd");
@@ -457,7 +459,6 @@ inline void stepPixel(T*& p, int& u, int width) {
 /// more.
 constexpr std::uint8_t kActivityBucket[18] = {0, 1, 2, 3, 3, 4, 4, 4, 4, 5, 5, 5, 5, 5, 5, 5, 5, 6};
 constexpr int kIncompleteBucket = 7;
-constexpr int kBuckets = 8;
 
 struct Prediction {
   std::int32_t rank;  ///< predicted rank
@@ -1160,6 +1161,7 @@ const char* magicOf(const std::string& codec) {
   if (codec == "palette_zstd") return "MFP1";
   if (codec == "palette_rc") return "MFA1";
   if (codec == "palette_rans") return "MFN1";
+  if (codec == "palette_rans4") return "MFN4";
   return "MFX1";  // rvl_zstd
 }
 
@@ -1174,6 +1176,10 @@ std::vector<std::uint8_t> encodeContainer(const std::vector<std::uint16_t>& raw,
   putU32(out, static_cast<std::uint32_t>(raw.size()));
   if (codec == "rvl") {
     rvlEncode(raw, divisor, out);
+    return out;
+  }
+  if (codec == "palette_rans4") {
+    detail::rans4Encode(raw.data(), width, height, out);
     return out;
   }
   if (codec == "palette_rans") {
@@ -1252,6 +1258,8 @@ DepthImage decodePaletteContainer(const std::uint8_t* data, std::size_t size,
   checkContainer(data, size, codec, pixels);
   const std::uint8_t* body = data + kContainerHeader;
   const std::size_t body_size = size - kContainerHeader;
+  if (codec == "palette_rans4")
+    return detail::rans4Decode(body, body_size, width, height, units_per_metre);
   if (codec == "palette_rans")
     return paletteRansDecode(body, body_size, width, height, units_per_metre);
   if (codec == "palette_rc")
@@ -1358,7 +1366,7 @@ EncodedKeyframe encodeKeyframe(const Keyframe& keyframe, const KeyframeCodecOpti
   auto color = [&] {
     if (!has_color) return;
     cv::Mat bgr(f.color.height(), f.color.width(), CV_8UC3);
-    swapRedBlue(f.color.data(), bgr.ptr<std::uint8_t>(0), f.color.pixelCount());
+    swapRedBlue(f.color.data(), bgr.ptr<std::uint8_t>(0), f.color.width(), f.color.height());
     e.color_codec = options.color_codec;
     e.color =
         options.color_codec == "jpeg"
@@ -1400,7 +1408,7 @@ Keyframe decodeKeyframe(const EncodedKeyframe& e, int threads) {
     const cv::Mat bgr = decodeMat(e.color.data(), e.color.size(), cv::IMREAD_COLOR, "colour");
     const cv::Mat packed = bgr.isContinuous() ? bgr : bgr.clone();
     f.color = ColorImage(packed.cols, packed.rows);
-    swapRedBlue(packed.ptr<std::uint8_t>(0), f.color.data(), f.color.pixelCount());
+    swapRedBlue(packed.ptr<std::uint8_t>(0), f.color.data(), packed.cols, packed.rows);
   };
   auto depth = [&] {
     if (e.depth.empty()) return;

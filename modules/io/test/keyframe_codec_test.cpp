@@ -127,9 +127,9 @@ TEST(KeyframeCodec, DefaultsPinned) {
   // Chosen by `mapfuse bench codec` on 7-Scenes (docs/distributed.md); change both together.
   const KeyframeCodecOptions o;
   EXPECT_EQ(o.validate(), "");
-  EXPECT_EQ(o.depth_codec, "palette_rans");
+  EXPECT_EQ(o.depth_codec, "palette_rans4");
   EXPECT_EQ(o.color_codec, "jpeg");
-  EXPECT_EQ(o.jpeg_quality, 90);
+  EXPECT_EQ(o.jpeg_quality, 80);
 }
 
 TEST(KeyframeCodec, KeyframeRoundTripKeepsEverything) {
@@ -235,6 +235,52 @@ TEST(KeyframeCodec, ClaimedSizesAreBoundedBeforeAllocating) {
             std::string::npos);
 }
 
+/// FNV-1a of a byte string.
+std::uint64_t fnv1a(const std::vector<std::uint8_t>& bytes) {
+  std::uint64_t h = 1469598103934665603ull;
+  for (const std::uint8_t b : bytes) h = (h ^ b) * 1099511628211ull;
+  return h;
+}
+
+TEST(KeyframeCodec, PaletteRans4StripsEscapesAndNoPalette) {
+  // Widths that give 1, 2 and 4 interleaved strips; depth with large jumps (escaped residuals)
+  // and, in the last image, more distinct values than a palette holds (ranks = values, residuals
+  // up to 17 bits).
+  std::mt19937 rng(21);
+  for (const int width : {1, 7, 15, 16, 30, 32, 36, 64, 640}) {
+    for (const bool wide_range : {false, true}) {
+      const int height = width == 640 ? 48 : 9;
+      DepthImage d(width, height);
+      std::uniform_int_distribution<int> pick(0, 9);
+      std::uniform_int_distribution<int> any(1, 65535);
+      for (int v = 0; v < height; ++v)
+        for (int u = 0; u < width; ++u) {
+          const int k = pick(rng);
+          int units = 0;
+          if (wide_range)
+            units = k == 0 ? 0 : any(rng);
+          else
+            units = k == 0 ? 0 : (k == 1 ? 40000 + 7 * u : 5000 + 5 * (u + v));
+          d.at(u, v) = static_cast<float>(units / 5000.0);
+        }
+      const auto bytes = encodeDepth(d, "palette_rans4", 5000.0);
+      const DepthImage back =
+          decodeDepth(bytes.data(), bytes.size(), "palette_rans4", width, height, 5000.0);
+      expectSameDepth(d, back, 5000.0);
+    }
+  }
+}
+
+TEST(KeyframeCodec, PaletteRans4FormatIsPinned) {
+  // The bytes of a fixed image: a change of the format must come with a new codec name and
+  // magic (stored uploads and peers still send palette_rans4), not silently.
+  const DepthImage depth = syntheticDepth(64, 48, 11, 1000.0);
+  const auto bytes = encodeDepth(depth, "palette_rans4", 1000.0);
+  EXPECT_EQ(std::string(bytes.begin(), bytes.begin() + 4), "MFN4");
+  EXPECT_EQ(bytes.size(), 1974u);
+  EXPECT_EQ(fnv1a(bytes), 1198247899379052101ull);
+}
+
 TEST(KeyframeCodec, SevenScenesDepthIsLosslessAndSmall) {
   MAPFUSE_REQUIRE_DATA(dir, "7scenes-redkitchen");
   const DepthImage depth = readDepthImage((dir / "frame-000100.depth.png").string(),
@@ -247,6 +293,43 @@ TEST(KeyframeCodec, SevenScenesDepthIsLosslessAndSmall) {
       EXPECT_LT(bytes.size(), 70000u) << codec;  // PNG: ~115 kB
     }
   }
+}
+
+TEST(KeyframeCodec, SevenScenesDefaultKeyframeIsLosslessAndUnder100kB) {
+  // Whole keyframes with the default options on frames across the kitchen sequence: depth
+  // exact, every keyframe (depth + JPEG colour + header) under the 100 kB target (frame 0 is the
+  // largest of the sequence at JPEG q90: 116 kB).
+  MAPFUSE_REQUIRE_DATA(dir, "7scenes-redkitchen");
+  double total_bytes = 0;
+  int keyframes = 0;
+  for (const char* name : {"frame-000000", "frame-000250", "frame-000500", "frame-000975"}) {
+    Keyframe kf;
+    kf.frame.depth = readDepthImage((dir / (std::string(name) + ".depth.png")).string(),
+                                    kMillimetreDepthUnitsPerMetre, {640, 480});
+    kf.frame.color = readColorImage((dir / (std::string(name) + ".color.jpg")).string());
+    kf.frame.intrinsics = Intrinsics{585.0, 585.0, 320.0, 240.0, 640, 480};
+    for (const int threads : {1, 2}) {
+      KeyframeCodecOptions o;
+      o.threads = threads;
+      const EncodedKeyframe e = encodeKeyframe(kf, o);
+      EXPECT_EQ(e.depth_codec, "palette_rans4");
+      EXPECT_LT(e.bytes(), 100000u) << name;
+      EXPECT_LT(e.depth.size(), 45000u) << name;
+      total_bytes += static_cast<double>(e.bytes());
+      ++keyframes;
+      const Keyframe back = decodeKeyframe(e, threads);
+      expectSameDepth(kf.frame.depth, back.frame.depth, 5000.0);
+      ASSERT_EQ(back.frame.color.width(), 640);
+      double squared = 0;
+      for (std::size_t i = 0; i < 640 * 480 * 3; ++i) {
+        const double diff = double(back.frame.color.data()[i]) - kf.frame.color.data()[i];
+        squared += diff * diff;
+      }
+      const double psnr = 10.0 * std::log10(255.0 * 255.0 / (squared / (640.0 * 480 * 3)));
+      EXPECT_GT(psnr, 40.0) << name << ": colour is RGB, not swapped, and close to the input";
+    }
+  }
+  EXPECT_LT(total_bytes / keyframes, 100000.0);
 }
 
 }  // namespace

@@ -10,7 +10,9 @@
 // millimetres exact). Colour is lossy JPEG by default (PNG when lossless colour is wanted).
 // Depth codecs: png (OpenCV), rvl (Wilson 2017), zstd (row differences), rvl_zstd, and the palette
 // family (ranks among the frame's distinct values, median prediction) with zstd, an adaptive
-// range coder (palette_rc) or rANS (palette_rans, the default).
+// range coder (palette_rc), rANS (palette_rans, the default until session 4; still decoded) or
+// four-way interleaved rANS with a row-context model (palette_rans4, the default). Every depth
+// container starts with its own magic, so a keyframe names and tags its format.
 #include <cstddef>
 #include <cstdint>
 #include <optional>
@@ -44,11 +46,14 @@ struct EncodedKeyframe {
 };
 
 struct KeyframeCodecOptions {
-  /// One of depthCodecs(). palette_rans by measurement (`mapfuse bench codec`,
-  /// docs/distributed.md): a third of PNG's size on Kinect depth, lossless, and faster than PNG.
-  std::string depth_codec = "palette_rans";
+  /// One of depthCodecs(). palette_rans4 by measurement (`mapfuse bench codec`,
+  /// docs/distributed.md): a third of PNG's size on Kinect depth, lossless, and the fastest of
+  /// the codecs that keep a keyframe under 100 kB.
+  std::string depth_codec = "palette_rans4";
   std::string color_codec = "jpeg";  ///< "jpeg", "png" or "none"
-  int jpeg_quality = 90;             ///< 1..100
+  /// 1..100. 80 by measurement on the 7-Scenes kitchen (docs/distributed.md): every keyframe
+  /// under 100 kB (q90: 15 % of them above), and the decoded colour closest to the dataset's own.
+  int jpeg_quality = 80;
   double depth_units_per_metre = 5000.0;
   /// 2: depth and colour are encoded on two threads (about the colour's time less wall time per
   /// keyframe); 1: on the calling thread only.

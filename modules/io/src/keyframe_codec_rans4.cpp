@@ -1,0 +1,633 @@
+// palette_rans4: palette ranks, a median edge predictor and interleaved rANS (J. Duda 2013; the
+// 32-bit state / 16-bit word variant of F. Giesen's ryg_rans) with static per-context tables sent
+// in the stream.
+//
+// Why a second rANS format (palette_rans stays decodable): palette_rans decodes one serial chain
+// per pixel (the context needs the rank just decoded on the left, the table entry the context,
+// the next state the entry) and ~100 instructions per pixel of prediction, validity cases and
+// context. Here:
+// - the image is cut into N = 4 (2, 1 for narrow or odd widths) vertical strips, each with its
+//   own rANS state; the decoder walks the strips in lockstep (pixel u of strip 0, 1, 2, 3, then
+//   u + 1): four independent chains that the CPU overlaps. All states share one word stream; the
+//   encoder codes the symbols in exactly the reverse order, which is all interleaved rANS needs.
+// - the context of a pixel comes from the row above (its activity, whether its residual was
+//   non-zero, whether it was valid) and the class of the left pixel's symbol (zero residual,
+//   non-zero, invalid) — never from the left pixel's value. So a row is decoded in three simple
+//   passes: contexts (from the previous row alone), symbols (the rANS chains: one lookup, one
+//   multiply per pixel), values (the median predictor: a few min/max per pixel).
+// - invalid pixels are a symbol of their own (no run lengths) and hold the left valid rank
+//   ("filled"), so the predictor needs no validity cases.
+// On 7-Scenes depth this model is as good as palette_rans's (measured: the ideal code lengths of
+// both are within 0.2 %).
+//
+// Body (after the depth container's header):
+//   u8 strips N, u8 scale bits (11)
+//   u32 palette count (0xffffffff: no palette, ranks are the values), u32 palette bytes, the
+//       palette as ascending delta varints
+//   per context (kContexts): varint used symbols, then (u8 symbol − previous symbol − 1,
+//       varint frequency) pairs, frequencies summing to 2^scale
+//   the word stream (u16 little endian): N initial states (u32 as two words, low first), then
+//       the renormalisation words in decoding order.
+// Pixel model, on filled ranks F (an invalid pixel's F is its left neighbour's, 0 above the
+// image): a = left (the upper one at a strip's first column), b = up, c = up-left, d = up-right
+// (b at the image's borders). Prediction: a + b − c clamped to [min(a, b), max(a, b)] (LOCO-I's
+// median edge detector). Row context: 0 when the upper pixel is invalid, else 1 + 2 × bucket of
+// |b−c| + |b−d| (7 buckets) + "upper residual non-zero"; context = 3 × row context + class of
+// the strip's previous symbol (0 zero residual, 1 non-zero, 2 invalid or the strip's first
+// column). Symbol: zig-zagged residual 0..253, 254 = escape (three more symbols in the escape
+// contexts give z − 254), 255 = invalid pixel.
+#include "keyframe_codec_rans4.hpp"
+
+#include <algorithm>
+#include <cstdlib>
+#include <cstring>
+#include <memory>
+#include <string>
+#include <utility>
+
+#include "mapfuse/core/error.hpp"
+
+namespace mapfuse::io::detail {
+namespace {
+
+const char* const kWhat = "keyframe depth (palette_rans4)";
+
+constexpr std::uint32_t kMaxPalette = 4096;
+constexpr std::uint32_t kNoPalette = 0xffffffffu;
+constexpr std::uint32_t kScaleBits = 11;
+constexpr std::uint32_t kTotal = 1u << kScaleBits;
+constexpr std::uint32_t kStateLow = 1u << 15;  // states live in [2^15, 2^31)
+
+constexpr int kRowContexts = 15;
+constexpr int kClasses = 3;
+constexpr int kEscapeContext = kRowContexts * kClasses;  // three: bytes 0, 1, 2
+constexpr int kContexts = kEscapeContext + 3;
+constexpr std::uint32_t kEscape = 254;
+constexpr std::uint32_t kInvalid = 255;
+
+[[noreturn]] void corrupt(const std::string& why) {
+  throw InputError(std::string(kWhat) + ": " + why);
+}
+
+/// `c ? x : y` without a branch: the compilers turn such ternaries into jumps, which mispredict
+/// on noisy depth.
+inline std::int32_t select(bool c, std::int32_t x, std::int32_t y) {
+  return y ^ ((x ^ y) & -static_cast<std::int32_t>(c));
+}
+
+/// LOCO-I's median edge detector: a + b − c clamped to [min(a, b), max(a, b)].
+inline std::int32_t median(std::int32_t a, std::int32_t b, std::int32_t c) {
+  return std::min(std::max(a + b - c, std::min(a, b)), std::max(a, b));
+}
+
+/// Class of a symbol for the next pixel's context: 0 zero residual, 1 non-zero, 2 invalid.
+inline std::uint32_t symbolClass(std::uint32_t sym) {
+  return static_cast<std::uint32_t>(sym != 0) + static_cast<std::uint32_t>(sym == kInvalid);
+}
+
+inline std::uint32_t zigzag(std::int32_t r) {
+  return (static_cast<std::uint32_t>(r) << 1) ^ static_cast<std::uint32_t>(r >> 31);
+}
+inline std::int32_t unzigzag(std::uint32_t z) {
+  return static_cast<std::int32_t>(z >> 1) ^ -static_cast<std::int32_t>(z & 1u);
+}
+
+int stripsFor(int width) {
+  if (width % 4 == 0 && width >= 32) return 4;
+  if (width % 2 == 0 && width >= 16) return 2;
+  return 1;
+}
+
+void putU32(std::vector<std::uint8_t>& out, std::uint32_t v) {
+  for (int k = 0; k < 4; ++k) out.push_back(static_cast<std::uint8_t>(v >> (8 * k)));
+}
+void putVarint(std::vector<std::uint8_t>& out, std::uint32_t v) {
+  while (v >= 0x80u) {
+    out.push_back(static_cast<std::uint8_t>(v | 0x80u));
+    v >>= 7;
+  }
+  out.push_back(static_cast<std::uint8_t>(v));
+}
+
+class Reader {
+ public:
+  Reader(const std::uint8_t* data, std::size_t size) : p_(data), end_(data + size) {}
+  std::uint32_t byte() {
+    if (p_ >= end_) corrupt("truncated data");
+    return *p_++;
+  }
+  std::uint32_t u32() {
+    std::uint32_t v = 0;
+    for (int k = 0; k < 4; ++k) v |= byte() << (8 * k);
+    return v;
+  }
+  std::uint32_t varint() {
+    std::uint32_t v = 0;
+    for (int shift = 0; shift <= 28; shift += 7) {
+      const std::uint32_t b = byte();
+      v |= (b & 0x7fu) << shift;
+      if (!(b & 0x80u)) return v;
+    }
+    corrupt("corrupt data (varint too long)");
+  }
+  const std::uint8_t* position() const { return p_; }
+  std::size_t remaining() const { return static_cast<std::size_t>(end_ - p_); }
+
+ private:
+  const std::uint8_t* p_;
+  const std::uint8_t* end_;
+};
+
+/// Counts → frequencies summing to kTotal, every seen symbol at least 1; the most frequent
+/// symbol absorbs the rounding (or, when many are forced to 1, the others give in turn).
+void normalize(const std::uint32_t* count, std::uint32_t* freq) {
+  std::uint64_t total = 0;
+  for (int s = 0; s < 256; ++s) total += count[s];
+  std::fill_n(freq, 256, 0u);
+  if (total == 0) return;
+  std::uint32_t sum = 0;
+  int largest = 0;
+  for (int s = 0; s < 256; ++s) {
+    if (count[s] == 0) continue;
+    freq[s] = static_cast<std::uint32_t>(std::max<std::uint64_t>(1, count[s] * kTotal / total));
+    sum += freq[s];
+    if (count[s] > count[largest]) largest = s;
+  }
+  while (sum != kTotal) {
+    if (sum < kTotal) {
+      freq[largest] += kTotal - sum;
+      sum = kTotal;
+    } else {
+      for (int s = 0; s < 256 && sum > kTotal; ++s)
+        if (freq[s] > 1) {
+          const std::uint32_t take = std::min(freq[s] - 1, sum - kTotal);
+          freq[s] -= take;
+          sum -= take;
+        }
+    }
+  }
+}
+
+/// Division-free rANS encoding (Giesen's rans_byte): x / f as a multiply by a rounded reciprocal
+/// and a shift, exact for x < 2^31.
+struct EncSymbol {
+  std::uint32_t x_max = 0, rcp_freq = 0, bias = 0, cmpl_freq = 0, rcp_shift = 0;
+};
+
+EncSymbol encSymbol(std::uint32_t start, std::uint32_t f) {
+  EncSymbol e;
+  e.x_max = ((kStateLow >> kScaleBits) << 16) * f;
+  e.cmpl_freq = kTotal - f;
+  if (f < 2) {
+    e.rcp_freq = ~0u;
+    e.rcp_shift = 0;
+    e.bias = start + kTotal - 1;
+  } else {
+    std::uint32_t shift = 0;
+    while (f > (1u << shift)) ++shift;
+    e.rcp_freq = static_cast<std::uint32_t>(((1ull << (shift + 31)) + f - 1) / f);
+    e.rcp_shift = shift - 1;
+    e.bias = start;
+  }
+  e.rcp_shift += 32;
+  return e;
+}
+
+inline void ransPut(std::uint32_t& x, std::uint16_t*& p, const EncSymbol& e) {
+  if (x >= e.x_max) {
+    *--p = static_cast<std::uint16_t>(x);
+    x >>= 16;
+  }
+  const auto q =
+      static_cast<std::uint32_t>((static_cast<std::uint64_t>(x) * e.rcp_freq) >> e.rcp_shift);
+  x += e.bias + q * e.cmpl_freq;
+}
+
+#if defined(__GNUC__)
+#define MAPFUSE_RANS4_INLINE inline __attribute__((always_inline))
+#else
+#define MAPFUSE_RANS4_INLINE inline
+#endif
+
+/// Row contexts × kClasses of a row from the previous row's filled ranks `f` (with the border
+/// columns f[-1], f[width]) and symbols. Branch-free arithmetic on restrict pointers, so that
+/// the compilers vectorise it.
+void contextsOf(const std::int32_t* __restrict f, const std::uint8_t* __restrict symbols,
+                std::uint8_t* __restrict ctx, int width) {
+  for (int col = 0; col < width; ++col) {
+    const std::int32_t b = f[col];
+    const std::int32_t t = std::abs(b - f[col - 1]) + std::abs(b - f[col + 1]);
+    // Activity bucket: 0, 1, 2, ≤4, ≤8, ≤16, more.
+    const std::int32_t bucket = (t > 0) + (t > 1) + (t > 2) + (t > 4) + (t > 8) + (t > 16);
+    const std::int32_t sym = symbols[col];
+    const std::int32_t row_ctx =
+        (1 + bucket * 2 + (sym != 0)) & -static_cast<std::int32_t>(sym != 255);
+    ctx[col] = static_cast<std::uint8_t>(row_ctx * kClasses);
+  }
+}
+
+/// The rows the model looks at: filled ranks of the previous and the current row (with one
+/// border column each side), the previous row's symbols and the current row's contexts.
+class Rows {
+ public:
+  explicit Rows(int width)
+      : width_(width),
+        stride_(static_cast<std::size_t>(width) + 2),
+        filled_(new std::int32_t[2 * stride_]()),
+        symbols_(new std::uint8_t[2 * static_cast<std::size_t>(width)]),
+        contexts_(new std::uint8_t[static_cast<std::size_t>(width)]) {
+    std::fill_n(symbols_.get(), 2 * static_cast<std::size_t>(width), std::uint8_t{kInvalid});
+  }
+  std::int32_t* previousFilled() { return filled_.get() + 1 + (flip_ ? stride_ : 0); }
+  std::int32_t* currentFilled() { return filled_.get() + 1 + (flip_ ? 0 : stride_); }
+  std::uint8_t* previousSymbols() { return symbols_.get() + (flip_ ? width_ : 0); }
+  std::uint8_t* currentSymbols() { return symbols_.get() + (flip_ ? 0 : width_); }
+  std::uint8_t* contexts() { return contexts_.get(); }
+
+  /// Row contexts × kClasses from the previous row (filled ranks and symbols). Branch-free
+  /// arithmetic only, so that the compilers vectorise it.
+  void computeContexts() {
+    std::int32_t* f = previousFilled();
+    f[-1] = f[0];
+    f[width_] = f[width_ - 1];
+    contextsOf(f, previousSymbols(), contexts_.get(), width_);
+  }
+  void next() { flip_ = !flip_; }
+
+ private:
+  int width_;
+  std::size_t stride_;
+  std::unique_ptr<std::int32_t[]> filled_;
+  std::unique_ptr<std::uint8_t[]> symbols_;
+  std::unique_ptr<std::uint8_t[]> contexts_;
+  bool flip_ = false;
+};
+
+template <int N>
+void encodeStrips(const std::uint16_t* raw, const std::uint16_t* to_rank, int width, int height,
+                  std::vector<std::uint8_t>& out) {
+  const int sw = width / N;
+  const std::size_t pixels = static_cast<std::size_t>(width) * static_cast<std::size_t>(height);
+  // Pass 1, forwards: every pixel's context and symbol (context × 256 + symbol), the escaped
+  // residuals of each strip in its own list (a strip's pixels are coded in the same order by
+  // this pass and by the decoder).
+  const std::unique_ptr<std::uint16_t[]> syms(new std::uint16_t[pixels]);
+  std::vector<std::uint32_t> escapes[N];
+  Rows rows(width);
+  for (int v = 0; v < height; ++v) {
+    const std::uint16_t* in = raw + static_cast<std::size_t>(v) * width;
+    const std::int32_t* prev = rows.previousFilled();
+    std::int32_t* cur = rows.currentFilled();
+    std::uint8_t* sym_row = rows.currentSymbols();
+    rows.computeContexts();
+    const std::uint8_t* ctx = rows.contexts();
+    std::uint16_t* srow = syms.get() + static_cast<std::size_t>(v) * width;
+    for (int s = 0; s < N; ++s) {
+      const int c0 = s * sw;
+      std::int32_t a = prev[c0];
+      std::uint32_t cls = 2;
+      for (int col = c0; col < c0 + sw; ++col) {
+        const std::int32_t r = to_rank[in[col]];
+        const std::uint32_t z = zigzag(r - median(a, prev[col], prev[col - 1]));
+        std::uint32_t sym = std::min(z, kEscape);
+        if (r == 0) {
+          sym = kInvalid;
+        } else {
+          if (z >= kEscape) escapes[s].push_back(z - kEscape);
+          a = r;
+        }
+        cur[col] = a;
+        sym_row[col] = static_cast<std::uint8_t>(sym);
+        srow[col] = static_cast<std::uint16_t>((ctx[col] + cls) << 8 | sym);
+        cls = symbolClass(sym);
+      }
+    }
+    rows.next();
+  }
+
+  // Tables.
+  std::vector<std::uint32_t> counts(kContexts * 256u, 0);
+  {
+    // Four interleaved histograms: consecutive equal symbols would otherwise wait for each
+    // other's increment.
+    std::vector<std::uint32_t> h(3 * kContexts * 256u, 0);
+    const std::size_t stride = kContexts * 256u;
+    std::size_t k = 0;
+    const std::uint16_t* sp = syms.get();
+    for (; k + 4 <= pixels; k += 4) {
+      ++counts[sp[k]];
+      ++h[sp[k + 1]];
+      ++h[stride + sp[k + 2]];
+      ++h[2 * stride + sp[k + 3]];
+    }
+    for (; k < pixels; ++k) ++counts[sp[k]];
+    for (std::size_t c = 0; c < stride; ++c) counts[c] += h[c] + h[stride + c] + h[2 * stride + c];
+  }
+  std::size_t escape_count = 0;
+  for (int s = 0; s < N; ++s) {
+    escape_count += escapes[s].size();
+    for (const std::uint32_t e : escapes[s]) {
+      ++counts[kEscapeContext * 256u + (e & 0xffu)];
+      ++counts[(kEscapeContext + 1) * 256u + ((e >> 8) & 0xffu)];
+      ++counts[(kEscapeContext + 2) * 256u + (e >> 16)];
+    }
+  }
+  std::vector<EncSymbol> enc(kContexts * 256u);
+  std::uint32_t freq[256];
+  for (int c = 0; c < kContexts; ++c) {
+    normalize(&counts[c * 256u], freq);
+    std::uint32_t used = 0;
+    for (int s = 0; s < 256; ++s) used += freq[s] != 0;
+    putVarint(out, used);
+    int previous = -1;
+    std::uint32_t start = 0;
+    for (int s = 0; s < 256; ++s) {
+      if (freq[s] == 0) continue;
+      out.push_back(static_cast<std::uint8_t>(s - previous - 1));
+      putVarint(out, freq[s]);
+      previous = s;
+      enc[c * 256u + static_cast<unsigned>(s)] = encSymbol(start, freq[s]);
+      start += freq[s];
+    }
+  }
+
+  // Pass 2, backwards through the decoding order (rows, then columns, then strips), into a word
+  // buffer filled from its end. At most one word per symbol; uninitialised on purpose (only the
+  // part written is touched).
+  const std::size_t capacity = pixels + 3 * escape_count + 2 * N + 8;
+  const std::unique_ptr<std::uint16_t[]> words(new std::uint16_t[capacity]);
+  std::uint16_t* const end = words.get() + capacity;
+  std::uint16_t* p = end;
+  std::uint32_t x[N];
+  std::size_t escape_at[N];
+  for (int s = 0; s < N; ++s) {
+    x[s] = kStateLow;
+    escape_at[s] = escapes[s].size();
+  }
+  const EncSymbol* const e = enc.data();
+  for (int v = height - 1; v >= 0; --v) {
+    const std::uint16_t* srow = syms.get() + static_cast<std::size_t>(v) * width;
+    for (int u = sw - 1; u >= 0; --u)
+      for (int s = N - 1; s >= 0; --s) {
+        const std::uint16_t k = srow[s * sw + u];
+        if ((k & 0xffu) == kEscape) {
+          const std::uint32_t z = escapes[s][--escape_at[s]];
+          ransPut(x[s], p, e[(kEscapeContext + 2) * 256u + (z >> 16)]);
+          ransPut(x[s], p, e[(kEscapeContext + 1) * 256u + ((z >> 8) & 0xffu)]);
+          ransPut(x[s], p, e[kEscapeContext * 256u + (z & 0xffu)]);
+        }
+        ransPut(x[s], p, e[k]);
+      }
+  }
+  for (int s = N - 1; s >= 0; --s) {
+    *--p = static_cast<std::uint16_t>(x[s] >> 16);
+    *--p = static_cast<std::uint16_t>(x[s]);
+  }
+  const std::size_t at = out.size();
+  out.resize(at + 2 * static_cast<std::size_t>(end - p));
+  std::uint8_t* o = out.data() + at;
+  for (; p != end; ++p) {
+    *o++ = static_cast<std::uint8_t>(*p);
+    *o++ = static_cast<std::uint8_t>(*p >> 8);
+  }
+}
+
+/// One rANS decoding step; returns the table entry (symbol in bits 0-7, its class in 30-31).
+MAPFUSE_RANS4_INLINE std::uint32_t ransGet(std::uint32_t& x, const std::uint16_t*& p,
+                                           const std::uint32_t* table, std::uint32_t ctx) {
+  const std::uint32_t entry = table[(ctx << kScaleBits) + (x & (kTotal - 1))];
+  x = (((entry >> 8) & (kTotal - 1)) + 1) * (x >> kScaleBits) + ((entry >> 19) & (kTotal - 1));
+  // A branch, not a select: taken for about one symbol in ten (the bits per symbol over 16),
+  // and the select costs more instructions than the branch's mispredictions.
+  if (x < kStateLow) x = x << 16 | *p++;
+  return entry;
+}
+
+/// What the symbol pass keeps per strip: its rANS state and the class of its last symbol.
+struct StripState {
+  std::uint32_t x = 0;
+  std::uint32_t cls = 0;
+};
+
+struct SymbolPass {
+  const std::uint32_t* table;
+  const std::uint8_t* ctx;
+  std::uint8_t* sym;
+  std::uint32_t* escape;
+};
+
+MAPFUSE_RANS4_INLINE void decodeSymbol(StripState& st, int col, const SymbolPass& sp,
+                                       const std::uint16_t*& p) {
+  const std::uint32_t entry = ransGet(st.x, p, sp.table, sp.ctx[col] + st.cls);
+  const std::uint32_t sym = entry & 0xffu;
+  if (sym == kEscape) {
+    std::uint32_t z = ransGet(st.x, p, sp.table, kEscapeContext) & 0xffu;
+    z |= (ransGet(st.x, p, sp.table, kEscapeContext + 1) & 0xffu) << 8;
+    z |= (ransGet(st.x, p, sp.table, kEscapeContext + 2) & 0xffu) << 16;
+    sp.escape[col] = z + kEscape;
+  }
+  sp.sym[col] = static_cast<std::uint8_t>(sym);
+  st.cls = entry >> 30;
+}
+
+/// Pixel u of every strip, strip 0 first (a fold, so that the strips' states stay in registers).
+template <std::size_t... I>
+MAPFUSE_RANS4_INLINE void decodeSymbols(StripState* st, int u, int sw, const SymbolPass& sp,
+                                        const std::uint16_t*& p, std::index_sequence<I...>) {
+  (decodeSymbol(st[I], static_cast<int>(I) * sw + u, sp, p), ...);
+}
+
+struct ValuePass {
+  const std::int32_t* prev;
+  std::int32_t* cur;
+  const std::uint8_t* sym;
+  const std::uint32_t* escape;
+  const float* metres;
+  float* out;
+};
+
+/// One pixel of the value pass; `a` is the strip's filled left rank. Returns false for a rank
+/// out of range (corrupt data).
+MAPFUSE_RANS4_INLINE bool decodeValue(std::int32_t& a, int col, const ValuePass& vp,
+                                      std::uint32_t max_rank) {
+  const std::uint32_t sym = vp.sym[col];
+  const std::uint32_t z = sym == kEscape ? vp.escape[col] : sym;
+  const std::int32_t value = median(a, vp.prev[col], vp.prev[col - 1]) + unzigzag(z);
+  const bool valid = sym != kInvalid;
+  const auto rank = static_cast<std::uint32_t>(valid ? value : 0);
+  a = valid ? value : a;
+  vp.cur[col] = a;
+  vp.out[col] = vp.metres[std::min(rank, max_rank)];
+  return rank <= max_rank;
+}
+
+template <std::size_t... I>
+MAPFUSE_RANS4_INLINE bool decodeValues(std::int32_t* a, int u, int sw, const ValuePass& vp,
+                                       std::uint32_t max_rank, std::index_sequence<I...>) {
+  return (decodeValue(a[I], static_cast<int>(I) * sw + u, vp, max_rank) & ...);
+}
+
+template <int N>
+void decodeStrips(const std::uint16_t* words, std::size_t word_count, const std::uint32_t* table,
+                  const float* metres, std::uint32_t max_rank, int width, int height, float* out) {
+  const int sw = width / N;
+  const std::uint16_t* p = words + 2 * N;
+  // Words past `end` read as zeros (padding of more than a row's worth); the position is
+  // checked once per row.
+  const std::uint16_t* const end = words + word_count;
+  StripState st[N];
+  for (int s = 0; s < N; ++s) {
+    st[s].x = words[2 * s] | static_cast<std::uint32_t>(words[2 * s + 1]) << 16;
+    if (st[s].x < kStateLow || st[s].x >= (1u << 31)) corrupt("corrupt data (initial state)");
+  }
+  Rows rows(width);
+  std::vector<std::uint32_t> escape(static_cast<std::size_t>(width), 0);
+  for (int v = 0; v < height; ++v) {
+    rows.computeContexts();
+    const SymbolPass sp{table, rows.contexts(), rows.currentSymbols(), escape.data()};
+    for (int s = 0; s < N; ++s) st[s].cls = 2;
+    for (int u = 0; u < sw; ++u) decodeSymbols(st, u, sw, sp, p, std::make_index_sequence<N>());
+    if (p > end) corrupt("truncated data");
+
+    const ValuePass vp{rows.previousFilled(),
+                       rows.currentFilled(),
+                       rows.currentSymbols(),
+                       escape.data(),
+                       metres,
+                       out + static_cast<std::size_t>(v) * width};
+    std::int32_t a[N];
+    for (int s = 0; s < N; ++s) a[s] = vp.prev[s * sw];
+    bool ok = true;
+    for (int u = 0; u < sw; ++u)
+      ok &= decodeValues(a, u, sw, vp, max_rank, std::make_index_sequence<N>());
+    if (!ok) corrupt("corrupt data (rank out of range)");
+    rows.next();
+  }
+  if (p != end) corrupt("corrupt data (stream length)");
+  for (int s = 0; s < N; ++s)
+    if (st[s].x != kStateLow) corrupt("corrupt data (final state)");
+}
+
+}  // namespace
+
+void rans4Encode(const std::uint16_t* raw, int width, int height, std::vector<std::uint8_t>& out) {
+  const std::size_t pixels = static_cast<std::size_t>(width) * static_cast<std::size_t>(height);
+  // Palette: the frame's distinct valid values, ascending.
+  const std::unique_ptr<std::uint8_t[]> seen(new std::uint8_t[65536]());
+  for (std::size_t i = 0; i < pixels; ++i) seen[raw[i]] = 1;
+  seen[0] = 0;
+  std::uint32_t distinct = 0;
+  for (std::uint32_t v = 0; v < 65536; ++v) distinct += seen[v];
+  const std::unique_ptr<std::uint16_t[]> to_rank(new std::uint16_t[65536]);
+  std::vector<std::uint8_t> palette;
+  std::uint32_t count = kNoPalette;
+  if (distinct <= kMaxPalette) {
+    std::uint32_t k = 0, previous = 0;
+    to_rank[0] = 0;
+    for (std::uint32_t v = 1; v < 65536; ++v) {
+      to_rank[v] = static_cast<std::uint16_t>(seen[v] ? ++k : 0);
+      if (seen[v]) {
+        putVarint(palette, v - previous);
+        previous = v;
+      }
+    }
+    count = k;
+  } else {
+    for (std::uint32_t v = 0; v < 65536; ++v) to_rank[v] = static_cast<std::uint16_t>(v);
+  }
+  const int strips = stripsFor(width);
+  out.push_back(static_cast<std::uint8_t>(strips));
+  out.push_back(static_cast<std::uint8_t>(kScaleBits));
+  putU32(out, count);
+  putU32(out, static_cast<std::uint32_t>(palette.size()));
+  out.insert(out.end(), palette.begin(), palette.end());
+  if (strips == 4)
+    encodeStrips<4>(raw, to_rank.get(), width, height, out);
+  else if (strips == 2)
+    encodeStrips<2>(raw, to_rank.get(), width, height, out);
+  else
+    encodeStrips<1>(raw, to_rank.get(), width, height, out);
+}
+
+DepthImage rans4Decode(const std::uint8_t* data, std::size_t size, int width, int height,
+                       double units_per_metre) {
+  Reader in(data, size);
+  const std::uint32_t strips = in.byte();
+  if ((strips != 1 && strips != 2 && strips != 4) || width % static_cast<int>(strips) != 0)
+    corrupt("corrupt data (strips)");
+  if (in.byte() != kScaleBits) corrupt("corrupt data (scale)");
+  const std::uint32_t count = in.u32();
+  const std::uint32_t palette_bytes = in.u32();
+  if (palette_bytes > in.remaining()) corrupt("truncated data");
+  const float scale = static_cast<float>(1.0 / units_per_metre);
+  std::vector<float> metres;
+  std::uint32_t max_rank = 65535;
+  if (count == kNoPalette) {
+    metres.resize(65536);
+    for (std::uint32_t v = 0; v < 65536; ++v) metres[v] = static_cast<float>(v) * scale;
+  } else {
+    if (count > kMaxPalette) corrupt("corrupt data (palette size)");
+    Reader pal(in.position(), palette_bytes);
+    metres.resize(count + 1);
+    metres[0] = 0.0f;
+    std::uint32_t value = 0;
+    for (std::uint32_t r = 1; r <= count; ++r) {
+      value += pal.varint();
+      if (value > 65535) corrupt("corrupt data (palette value)");
+      metres[r] = static_cast<float>(value) * scale;
+    }
+    max_rank = count;
+  }
+  for (std::uint32_t k = 0; k < palette_bytes; ++k) in.byte();
+
+  // Tables → one lookup entry per slot: symbol | (frequency − 1) << 8 | (slot − start) << 19 |
+  // symbolClass(symbol) << 30. A context
+  // without symbols maps every slot to "invalid" and leaves the state as it is (only corrupt
+  // data reaches it; the final-state check then fails).
+  const std::unique_ptr<std::uint32_t[]> table(new std::uint32_t[kContexts * kTotal]);
+  for (int c = 0; c < kContexts; ++c) {
+    std::uint32_t* t = table.get() + static_cast<std::size_t>(c) * kTotal;
+    const std::uint32_t used = in.varint();
+    if (used > 256) corrupt("corrupt data (table)");
+    if (used == 0) {
+      for (std::uint32_t slot = 0; slot < kTotal; ++slot)
+        t[slot] = kInvalid | (kTotal - 1) << 8 | slot << 19 | 2u << 30;
+      continue;
+    }
+    std::uint32_t start = 0, sym = 0;
+    for (std::uint32_t k = 0; k < used; ++k) {
+      sym += in.byte() + (k == 0 ? 0 : 1);
+      const std::uint32_t f = in.varint();
+      if (sym > 255 || f == 0 || f > kTotal - start) corrupt("corrupt data (table)");
+      const std::uint32_t fixed = sym | (f - 1) << 8 | symbolClass(sym) << 30;
+      for (std::uint32_t j = 0; j < f; ++j) t[start + j] = fixed | j << 19;
+      start += f;
+    }
+    if (start != kTotal) corrupt("corrupt data (table sum)");
+  }
+
+  const std::size_t stream_bytes = in.remaining();
+  if (stream_bytes % 2 != 0 || stream_bytes < 4 * strips) corrupt("truncated data (stream)");
+  const std::size_t word_count = stream_bytes / 2;
+  // Padding: more than one row can consume (each symbol takes at most one word, a pixel at most
+  // four symbols).
+  const std::size_t padding = 4 * static_cast<std::size_t>(width) + 16;
+  std::vector<std::uint16_t> words(word_count + padding, 0);
+  const std::uint8_t* s = in.position();
+  for (std::size_t k = 0; k < word_count; ++k)
+    words[k] = static_cast<std::uint16_t>(s[2 * k] | s[2 * k + 1] << 8);
+
+  DepthImage out(width, height);
+  if (strips == 4)
+    decodeStrips<4>(words.data(), word_count, table.get(), metres.data(), max_rank, width, height,
+                    out.data());
+  else if (strips == 2)
+    decodeStrips<2>(words.data(), word_count, table.get(), metres.data(), max_rank, width, height,
+                    out.data());
+  else
+    decodeStrips<1>(words.data(), word_count, table.get(), metres.data(), max_rank, width, height,
+                    out.data());
+  return out;
+}
+
+}  // namespace mapfuse::io::detail
