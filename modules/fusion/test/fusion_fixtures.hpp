@@ -29,8 +29,13 @@ struct Noise {
 };
 
 inline Eigen::Isometry3d perturb(const Eigen::Isometry3d& T, const Noise& n, std::mt19937& rng) {
+  // One draw per statement: the order in which a constructor's arguments are evaluated is
+  // unspecified (GCC goes right to left, Clang left to right), so `Vector3d(g(rng), g(rng),
+  // g(rng))` gives each compiler a different noise realisation from the same seed.
   std::normal_distribution<double> g(0.0, 1.0);
-  Eigen::Vector3d dt(g(rng), g(rng), g(rng)), dr(g(rng), g(rng), g(rng));
+  Eigen::Vector3d dt, dr;
+  for (int i = 0; i < 3; ++i) dt[i] = g(rng);
+  for (int i = 0; i < 3; ++i) dr[i] = g(rng);
   Eigen::Isometry3d D = Eigen::Isometry3d::Identity();
   D.linear() = expSO3(dr * n.rotation_rad);
   D.translation() = dt * n.translation_m;

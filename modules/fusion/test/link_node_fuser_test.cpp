@@ -39,6 +39,23 @@ struct Scene {
         test::trueLink(truth[observer - 1], j, truth[observed - 1], k, noise, rng));
     return maps[observer - 1].links.back();
   }
+  /// The optimum of all robots' edges and links with every node started at its true pose in
+  /// `reference`'s frame (its first node fixed): what a fuser that chains the frames right finds.
+  PoseGraph optimumInTruthFrame(int reference) const {
+    PoseGraph g;
+    for (std::size_t r = 0; r < maps.size(); ++r)
+      for (std::size_t i = 0; i < truth[r].T_world_node.size(); ++i)
+        g.addNode({{truth[r].id, static_cast<std::int64_t>(i)},
+                   test::truthInReference(truth[reference - 1], truth[r], i),
+                   0.0,
+                   truth[r].id == reference && i == 0});
+    for (const auto& m : maps) {
+      for (const PoseEdge& e : m.graph.edges()) g.addEdge(e);
+      for (const LinkNode& l : m.links) g.addEdge(l.edge());
+    }
+    test::ceres(graph::InitMode::kOdometry)->optimize(g);
+    return g;
+  }
   /// Largest error of robot r's fused poses against the truth in `reference`'s frame.
   test::PoseDifference error(const FusionResult& f, int reference) const {
     PoseGraph truth_graph;
@@ -187,13 +204,22 @@ TEST(LinkNodeFuser, ThreeRobotsChainedThroughTheSpanningTree) {
   ASSERT_EQ(f.groups.size(), 1u);
   EXPECT_EQ(f.groups[0].robots, (std::vector<int>{2, 1, 3}));
   EXPECT_EQ(acceptedCount(f), 6u);
+  // What the chaining must give: the optimum of the same edges with every robot already in the
+  // reference frame (started at the truth), whatever the noise realisation. How far that optimum
+  // is from the truth depends on the draw: over seeds 1-40 of this scene 0.026-0.084 m (mean
+  // 0.047 m), 0.40-0.82 deg; seed 7 is the largest of them, hence the wider truth bound here.
+  const PoseGraph oracle = s.optimumInTruthFrame(2);
+  const test::PoseDifference vs_oracle = test::maxDifference(f.graph, oracle);
+  EXPECT_LT(vs_oracle.translation_m, 1e-3);
+  EXPECT_LT(vs_oracle.rotation_deg, 0.01);
+  constexpr double kChainTruthTolM = 0.1;
   const test::PoseDifference e = s.error(f, 2);
-  EXPECT_LT(e.translation_m, kTruthTolM);
+  EXPECT_LT(e.translation_m, kChainTruthTolM);
   EXPECT_LT(e.rotation_deg, kTruthTolDeg);
   for (int r : {1, 3})
     expectPoseNear(f.groups[0].T_reference_robot.at(r),
                    s.truth[1].T_world_node.front().inverse() * s.truth[r - 1].T_world_node.front(),
-                   kTruthTolM, kTruthTolDeg);
+                   kChainTruthTolM, kTruthTolDeg);
 }
 
 TEST(LinkNodeFuser, ThreeRobotsExactChainIsExactBeforeAndAfterOptimizing) {
