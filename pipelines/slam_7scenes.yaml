@@ -1,6 +1,10 @@
 # Single-robot RGB-D SLAM on the 1000-frame 7-Scenes kitchen (paper §III.A): ORB features +
 # RANSAC against the last keyframe, GICP refinement on the organised depth image (fast_gicp), a keyframe pose graph with loop closures,
 # optimized with Ceres. The dataset's poses are used only to score the result (ATE in report.json).
+# Kinect v1 depth: the refiner uses depth up to 3 m (the usual cut-off of dense RGB-D SLAM) and
+# weighs points by the sensor's depth noise (sigma_z = 1.6e-3 z^2, Khoshelham & Elberink 2012);
+# the recent keyframes are loop candidates too, and finish() adds a dense pass of edges between
+# every pair of keyframes that overlap at the optimized poses (docs/registration.md).
 #
 #   build/bin/mapfuse run pipelines/slam_7scenes.yaml --out out/slam
 name: slam_7scenes
@@ -13,8 +17,16 @@ robots:
 poses: slam
 slam:
   keypoints: {type: orb, params: {max_features: 600}}
-  refiner: {type: fast_gicp, params: {voxel_m: 0.03, pixel_stride: 3}}
-  graph: {type: keyframe_graph}
+  refiner:
+    type: fast_gicp
+    params: {voxel_m: 0.03, pixel_stride: 3, max_depth_m: 3.0, depth_noise: 0.0016}
+  graph:
+    type: keyframe_graph
+    params:
+      loop_skip_recent: 1
+      loop_candidates: 5
+      dense_radius_m: 0.8
+      dense_max_angle_deg: 30
   optimizer: {type: ceres}
 mapper:
   type: voxel

@@ -88,6 +88,11 @@ std::string KeyframeGraphParams::validate() const {
     return "loop_geometric_min_fitness must be in 0..1";
   if (!(loop_max_residual_m > 0) || !(loop_max_residual_deg > 0))
     return "loop_max_residual_m and loop_max_residual_deg must be > 0";
+  if (!(dense_radius_m >= 0)) return "dense_radius_m must be >= 0";
+  if (!(dense_max_angle_deg >= 0 && dense_max_angle_deg <= 180))
+    return "dense_max_angle_deg must be in 0..180";
+  if (!(dense_min_fitness >= 0 && dense_min_fitness <= 1))
+    return "dense_min_fitness must be in 0..1";
   if (final_pass_candidates < 0) return "final_pass_candidates must be >= 0";
   if (bow_words < 1) return "bow_words must be >= 1";
   if (bow_iterations < 0) return "bow_iterations must be >= 0";
@@ -585,7 +590,61 @@ void KeyframeGraphBuilder::doFinish() {
   for (std::int64_t k = 0; k < static_cast<std::int64_t>(keyframes_.size()); ++k)
     searchLoops(k, p_.final_pass_candidates);
   if (loops_since_optimize_ || stats_.optimizations == 0) optimize();
+  densePass();
   finished_ = true;
+}
+
+void KeyframeGraphBuilder::densePass() {
+  if (!(p_.dense_radius_m > 0) || keyframes_.size() < 3) return;
+  ScopedTimer timer(stats_.times["dense_pass"]);
+  std::set<std::pair<std::int64_t, std::int64_t>> connected;
+  for (const auto& e : graph_.edges())
+    if (e.from.robot == robotId() && e.to.robot == robotId())
+      connected.emplace(std::min(e.from.index, e.to.index), std::max(e.from.index, e.to.index));
+  const double cos_max = std::cos(p_.dense_max_angle_deg / kDegPerRad);
+  const auto n = static_cast<std::int64_t>(keyframes_.size());
+  std::size_t added = 0;
+  for (std::int64_t j = 0; j < n; ++j) {
+    const Eigen::Isometry3d T_j = worldPose(j);
+    for (std::int64_t i = 0; i < j; ++i) {
+      if (connected.count({i, j})) continue;
+      const Eigen::Isometry3d T_i = worldPose(i);
+      const Eigen::Isometry3d estimate = T_i.inverse() * T_j;
+      if (estimate.translation().norm() > p_.dense_radius_m) continue;
+      if (T_i.linear().col(2).dot(T_j.linear().col(2)) < cos_max) continue;
+      ++stats_.loop_closures_proposed;
+      const RegistrationResult r =
+          refiner_->refine(cache_.at(static_cast<std::size_t>(i))->refiner,
+                           cache_.at(static_cast<std::size_t>(j))->refiner, estimate);
+      const bool usable = r.ok() || r.status == RegistrationStatus::kNotConverged;
+      if (!usable) {
+        countReason("dense rejected: " + reasonOf(r.status));
+        continue;
+      }
+      if (r.fitness < p_.dense_min_fitness || r.inlier_rmse_m > p_.loop_max_rmse_m) {
+        countReason("dense rejected: refiner: low overlap");
+        continue;
+      }
+      const Eigen::Isometry3d jump = estimate.inverse() * r.T_target_source;
+      if (jump.translation().norm() > p_.loop_max_correction_m ||
+          rotationAngle(jump) * kDegPerRad > p_.loop_max_correction_deg) {
+        countReason("dense rejected: refiner: far from the estimate");
+        continue;
+      }
+      PoseEdge e;
+      e.from = node(i);
+      e.to = node(j);
+      e.T_from_to = orthonormalized(r.T_target_source);
+      e.information = usableInformation(r.information);
+      e.kind = EdgeKind::kLoopClosure;
+      graph_.addEdge(e);
+      loop_edges_.emplace(i, j);
+      ++stats_.loop_closures_accepted;
+      ++added;
+    }
+  }
+  logger().debug("keyframe_graph: dense pass added {} edges", added);
+  if (added > 0) optimize();
 }
 
 Trajectory KeyframeGraphBuilder::doTrajectory() const {

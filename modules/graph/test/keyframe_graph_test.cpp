@@ -33,6 +33,7 @@ TEST(KeyframeGraph, DefaultsArePinnedAndValid) {
   EXPECT_EQ(p.loop.max_candidates, 3);
   EXPECT_EQ(p.loop.skip_recent, 2);
   EXPECT_EQ(p.optimize_every, 10);
+  EXPECT_DOUBLE_EQ(p.dense_radius_m, 0.0);  // no dense pass unless a pipeline asks for it
   EXPECT_EQ(p.origin, graph::OriginMode::kIdentity);
 }
 
@@ -54,6 +55,9 @@ TEST(KeyframeGraph, InvalidParametersAreConfigErrorsThatSayWhat) {
                ConfigError);
   EXPECT_THROW(test::createStage<GraphBuilder>(
                    registry, "{type: keyframe_graph, params: {keyframe_translation: 1}}"),
+               ConfigError);
+  EXPECT_THROW(test::createStage<GraphBuilder>(
+                   registry, "{type: keyframe_graph, params: {dense_radius_m: -1}}"),
                ConfigError);
 }
 
@@ -159,6 +163,32 @@ TEST(KeyframeGraph, SameInputGivesTheSameOutput) {
   ASSERT_EQ(runs[0].size(), runs[1].size());
   for (std::size_t i = 0; i < runs[0].size(); ++i)
     EXPECT_EQ(runs[0][i].T_world_camera.matrix(), runs[1][i].T_world_camera.matrix()) << i;
+}
+
+TEST(KeyframeGraph, DensePassAddsEdgesBetweenOverlappingKeyframes) {
+  MAPFUSE_REQUIRE_DATA(dir, "7scenes-redkitchen");
+  const auto frames = test::loadSevenScenesFrames(dir.string(), 0, 99);
+  std::vector<std::size_t> edges;
+  std::vector<Trajectory> runs;
+  for (const char* builder_yaml :
+       {"{type: keyframe_graph}", "{type: keyframe_graph, params: {dense_radius_m: 0.8}}"}) {
+    PluginRegistry registry;
+    test::SlamStages stages;
+    stages.builder = builder_yaml;
+    auto builder = test::makeBuilder(registry, stages);
+    for (const Frame& f : frames) builder->addFrame(f);
+    builder->finish();
+    builder->finish();  // idempotent: no second pass
+    edges.push_back(builder->graph().edgeCount());
+    runs.push_back(builder->trajectory());
+  }
+  // Same keyframes and odometry; the pass only adds edges (and moves the optimized poses a bit).
+  EXPECT_GT(edges[1], edges[0]);
+  ASSERT_EQ(runs[0].size(), runs[1].size());
+  for (std::size_t i = 0; i < runs[0].size(); ++i) {
+    const Eigen::Isometry3d d = runs[0][i].T_world_camera.inverse() * runs[1][i].T_world_camera;
+    EXPECT_LT(d.translation().norm(), 0.05) << i;
+  }
 }
 
 #if defined(MAPFUSE_GRAPH_TESTS_WITH_EVAL)

@@ -65,6 +65,10 @@ struct KeyframeGraphParams {
   int bow_words = 256;                 ///< vocabulary size
   int bow_iterations = 3;              ///< k-majority / k-means rounds when learning it
   int seed = 7;                        ///< vocabulary sampling seed
+  // --- dense pass (finish) ---
+  double dense_radius_m = 0.0;        ///< keyframe pairs this close at the optimized poses ...
+  double dense_max_angle_deg = 45.0;  ///< ... and viewing directions this close get an edge
+  double dense_min_fitness = 0.5;     ///< refiner fitness of a dense edge
   // --- optimization ---
   int optimize_every =
       10;  ///< optimize after every M new keyframes (when loops were added); 0 = at finish only
@@ -125,6 +129,14 @@ struct KeyframeGraphParams {
     v.param("loop_max_residual_deg", loop_max_residual_deg, "deg", "... or rotation error.");
     v.param("final_pass_candidates", final_pass_candidates, "",
             "finish(): loop candidates per keyframe in the final pass (0 = no pass).");
+    v.param("dense_radius_m", dense_radius_m, "m",
+            "finish(): after the loop-closure pass, every pair of keyframes this close at the "
+            "optimized poses gets a refiner edge (geometry only), then the graph is re-optimized "
+            "(0 = no dense pass).");
+    v.param("dense_max_angle_deg", dense_max_angle_deg, "deg",
+            "Dense pass: viewing directions at most this far apart.");
+    v.param("dense_min_fitness", dense_min_fitness, "",
+            "Dense pass: an edge needs at least this refiner fitness.");
     v.param("bow_words", bow_words, "", "Bag-of-words vocabulary size.");
     v.param("bow_iterations", bow_iterations, "",
             "Clustering rounds when learning the vocabulary.");
@@ -180,6 +192,7 @@ class KeyframeGraphBuilder final : public GraphBuilder {
   TrackResult track(const Frame& frame, Cached cached);
   TrackResult relocalise(const Frame& frame, Cached cached, const std::string& why);
   void searchLoops(std::int64_t keyframe, int max_candidates);
+  void densePass();
   void maybeOptimize();
   void optimize();
   bool pruneLoopEdges();
