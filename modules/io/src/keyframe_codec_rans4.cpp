@@ -45,6 +45,10 @@
 #include <string>
 #include <utility>
 
+#ifdef __SSE2__
+#include <emmintrin.h>
+#endif
+
 #include "mapfuse/core/error.hpp"
 
 namespace mapfuse::io::detail {
@@ -67,12 +71,6 @@ constexpr std::uint32_t kInvalid = 255;
 
 [[noreturn]] void corrupt(const std::string& why) {
   throw InputError(std::string(kWhat) + ": " + why);
-}
-
-/// `c ? x : y` without a branch: the compilers turn such ternaries into jumps, which mispredict
-/// on noisy depth.
-inline std::int32_t select(bool c, std::int32_t x, std::int32_t y) {
-  return y ^ ((x ^ y) & -static_cast<std::int32_t>(c));
 }
 
 /// LOCO-I's median edge detector: a + b − c clamped to [min(a, b), max(a, b)].
@@ -209,21 +207,53 @@ inline void ransPut(std::uint32_t& x, std::uint16_t*& p, const EncSymbol& e) {
 #define MAPFUSE_RANS4_INLINE inline
 #endif
 
+/// Row context × kClasses of one pixel (the scalar version of contextsOf).
+inline std::uint8_t contextOf(std::int32_t b, std::int32_t left, std::int32_t right,
+                              std::int32_t sym) {
+  const std::int32_t t = std::abs(b - left) + std::abs(b - right);
+  // Activity bucket: 0, 1, 2, ≤4, ≤8, ≤16, more.
+  const std::int32_t bucket = (t > 0) + (t > 1) + (t > 2) + (t > 4) + (t > 8) + (t > 16);
+  const std::int32_t row_ctx = sym == kInvalid ? 0 : 1 + bucket * 2 + (sym != 0);
+  return static_cast<std::uint8_t>(row_ctx * kClasses);
+}
+
 /// Row contexts × kClasses of a row from the previous row's filled ranks `f` (with the border
-/// columns f[-1], f[width]) and symbols. Branch-free arithmetic on restrict pointers, so that
-/// the compilers vectorise it.
-void contextsOf(const std::int32_t* __restrict f, const std::uint8_t* __restrict symbols,
-                std::uint8_t* __restrict ctx, int width) {
-  for (int col = 0; col < width; ++col) {
-    const std::int32_t b = f[col];
-    const std::int32_t t = std::abs(b - f[col - 1]) + std::abs(b - f[col + 1]);
-    // Activity bucket: 0, 1, 2, ≤4, ≤8, ≤16, more.
-    const std::int32_t bucket = (t > 0) + (t > 1) + (t > 2) + (t > 4) + (t > 8) + (t > 16);
-    const std::int32_t sym = symbols[col];
-    const std::int32_t row_ctx =
-        (1 + bucket * 2 + (sym != 0)) & -static_cast<std::int32_t>(sym != 255);
-    ctx[col] = static_cast<std::uint8_t>(row_ctx * kClasses);
+/// columns f[-1], f[width]) and symbols. SSE2 (x86-64's baseline) eight pixels at a time, with
+/// saturating 16-bit arithmetic: the compilers' own vectorisation of the scalar code took ~19
+/// instructions per pixel.
+void contextsOf(const std::uint16_t* f, const std::uint8_t* symbols, std::uint8_t* ctx, int width) {
+  int col = 0;
+#ifdef __SSE2__
+  const __m128i zero = _mm_setzero_si128();
+  const __m128i k17 = _mm_set1_epi16(17);
+  const __m128i invalid = _mm_set1_epi16(static_cast<short>(kInvalid));
+  const auto greater = [](__m128i t, short k) { return _mm_cmpgt_epi16(t, _mm_set1_epi16(k)); };
+  for (; col + 8 <= width; col += 8) {
+    const __m128i b = _mm_loadu_si128(reinterpret_cast<const __m128i*>(f + col));
+    const __m128i l = _mm_loadu_si128(reinterpret_cast<const __m128i*>(f + col - 1));
+    const __m128i r = _mm_loadu_si128(reinterpret_cast<const __m128i*>(f + col + 1));
+    const __m128i dl = _mm_or_si128(_mm_subs_epu16(b, l), _mm_subs_epu16(l, b));
+    const __m128i dr = _mm_or_si128(_mm_subs_epu16(b, r), _mm_subs_epu16(r, b));
+    __m128i t = _mm_adds_epu16(dl, dr);
+    t = _mm_subs_epu16(t, _mm_subs_epu16(t, k17));  // min(t, 17): now a small signed value
+    // Each comparison is −1 where true: bucket = −(sum of the six).
+    const __m128i minus_bucket =
+        _mm_add_epi16(_mm_add_epi16(_mm_add_epi16(greater(t, 0), greater(t, 1)),
+                                    _mm_add_epi16(greater(t, 2), greater(t, 4))),
+                      _mm_add_epi16(greater(t, 8), greater(t, 16)));
+    const __m128i s =
+        _mm_unpacklo_epi8(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(symbols + col)), zero);
+    // 1 + 2 bucket + (s != 0) = 2 + 2 bucket + (s == 0 ? −1 : 0); 0 where the upper pixel is
+    // invalid.
+    __m128i row_ctx =
+        _mm_add_epi16(_mm_sub_epi16(_mm_set1_epi16(2), _mm_add_epi16(minus_bucket, minus_bucket)),
+                      _mm_cmpeq_epi16(s, zero));
+    row_ctx = _mm_andnot_si128(_mm_cmpeq_epi16(s, invalid), row_ctx);
+    const __m128i scaled = _mm_add_epi16(row_ctx, _mm_add_epi16(row_ctx, row_ctx));  // × 3
+    _mm_storel_epi64(reinterpret_cast<__m128i*>(ctx + col), _mm_packus_epi16(scaled, zero));
   }
+#endif
+  for (; col < width; ++col) ctx[col] = contextOf(f[col], f[col - 1], f[col + 1], symbols[col]);
 }
 
 /// The rows the model looks at: filled ranks of the previous and the current row (with one
@@ -233,13 +263,13 @@ class Rows {
   explicit Rows(int width)
       : width_(width),
         stride_(static_cast<std::size_t>(width) + 2),
-        filled_(new std::int32_t[2 * stride_]()),
+        filled_(new std::uint16_t[2 * stride_]()),
         symbols_(new std::uint8_t[2 * static_cast<std::size_t>(width)]),
         contexts_(new std::uint8_t[static_cast<std::size_t>(width)]) {
     std::fill_n(symbols_.get(), 2 * static_cast<std::size_t>(width), std::uint8_t{kInvalid});
   }
-  std::int32_t* previousFilled() { return filled_.get() + 1 + (flip_ ? stride_ : 0); }
-  std::int32_t* currentFilled() { return filled_.get() + 1 + (flip_ ? 0 : stride_); }
+  std::uint16_t* previousFilled() { return filled_.get() + 1 + (flip_ ? stride_ : 0); }
+  std::uint16_t* currentFilled() { return filled_.get() + 1 + (flip_ ? 0 : stride_); }
   std::uint8_t* previousSymbols() { return symbols_.get() + (flip_ ? width_ : 0); }
   std::uint8_t* currentSymbols() { return symbols_.get() + (flip_ ? 0 : width_); }
   std::uint8_t* contexts() { return contexts_.get(); }
@@ -247,7 +277,7 @@ class Rows {
   /// Row contexts × kClasses from the previous row (filled ranks and symbols). Branch-free
   /// arithmetic only, so that the compilers vectorise it.
   void computeContexts() {
-    std::int32_t* f = previousFilled();
+    std::uint16_t* f = previousFilled();
     f[-1] = f[0];
     f[width_] = f[width_ - 1];
     contextsOf(f, previousSymbols(), contexts_.get(), width_);
@@ -257,11 +287,47 @@ class Rows {
  private:
   int width_;
   std::size_t stride_;
-  std::unique_ptr<std::int32_t[]> filled_;
+  std::unique_ptr<std::uint16_t[]> filled_;
   std::unique_ptr<std::uint8_t[]> symbols_;
   std::unique_ptr<std::uint8_t[]> contexts_;
   bool flip_ = false;
 };
+
+/// Pixel u of every strip for the encoder's backward pass: strip N − 1 first (a fold over the
+/// reversed strip indices, so that the states stay in registers).
+MAPFUSE_RANS4_INLINE void encodePixel(std::uint32_t& x, std::vector<std::uint32_t>& escapes,
+                                      std::size_t& escape_at, std::uint16_t k, const EncSymbol* e,
+                                      std::uint16_t*& p) {
+  if ((k & 0xffu) == kEscape) {
+    const std::uint32_t z = escapes[--escape_at];
+    ransPut(x, p, e[(kEscapeContext + 2) * 256u + (z >> 16)]);
+    ransPut(x, p, e[(kEscapeContext + 1) * 256u + ((z >> 8) & 0xffu)]);
+    ransPut(x, p, e[kEscapeContext * 256u + (z & 0xffu)]);
+  }
+  ransPut(x, p, e[k]);
+}
+
+template <std::size_t... I>
+struct StripIndices {};
+template <int N, std::size_t... I>
+struct ReverseHelper {
+  using type = typename ReverseHelper<N - 1, I..., static_cast<std::size_t>(N - 1)>::type;
+};
+template <std::size_t... I>
+struct ReverseHelper<0, I...> {
+  using type = StripIndices<I...>;
+};
+/// N − 1, …, 0.
+template <int N>
+using ReverseIndex = typename ReverseHelper<N>::type;
+
+template <std::size_t... I>
+MAPFUSE_RANS4_INLINE void encodeColumn(std::uint32_t* x, std::vector<std::uint32_t>* escapes,
+                                       std::size_t* escape_at, const std::uint16_t* srow, int u,
+                                       int sw, const EncSymbol* e, std::uint16_t*& p,
+                                       StripIndices<I...>) {
+  (encodePixel(x[I], escapes[I], escape_at[I], srow[static_cast<int>(I) * sw + u], e, p), ...);
+}
 
 template <int N>
 void encodeStrips(const std::uint16_t* raw, const std::uint16_t* to_rank, int width, int height,
@@ -276,8 +342,8 @@ void encodeStrips(const std::uint16_t* raw, const std::uint16_t* to_rank, int wi
   Rows rows(width);
   for (int v = 0; v < height; ++v) {
     const std::uint16_t* in = raw + static_cast<std::size_t>(v) * width;
-    const std::int32_t* prev = rows.previousFilled();
-    std::int32_t* cur = rows.currentFilled();
+    const std::uint16_t* prev = rows.previousFilled();
+    std::uint16_t* cur = rows.currentFilled();
     std::uint8_t* sym_row = rows.currentSymbols();
     rows.computeContexts();
     const std::uint8_t* ctx = rows.contexts();
@@ -296,7 +362,7 @@ void encodeStrips(const std::uint16_t* raw, const std::uint16_t* to_rank, int wi
           if (z >= kEscape) escapes[s].push_back(z - kEscape);
           a = r;
         }
-        cur[col] = a;
+        cur[col] = static_cast<std::uint16_t>(a);
         sym_row[col] = static_cast<std::uint8_t>(sym);
         srow[col] = static_cast<std::uint16_t>((ctx[col] + cls) << 8 | sym);
         cls = symbolClass(sym);
@@ -368,16 +434,7 @@ void encodeStrips(const std::uint16_t* raw, const std::uint16_t* to_rank, int wi
   for (int v = height - 1; v >= 0; --v) {
     const std::uint16_t* srow = syms.get() + static_cast<std::size_t>(v) * width;
     for (int u = sw - 1; u >= 0; --u)
-      for (int s = N - 1; s >= 0; --s) {
-        const std::uint16_t k = srow[s * sw + u];
-        if ((k & 0xffu) == kEscape) {
-          const std::uint32_t z = escapes[s][--escape_at[s]];
-          ransPut(x[s], p, e[(kEscapeContext + 2) * 256u + (z >> 16)]);
-          ransPut(x[s], p, e[(kEscapeContext + 1) * 256u + ((z >> 8) & 0xffu)]);
-          ransPut(x[s], p, e[kEscapeContext * 256u + (z & 0xffu)]);
-        }
-        ransPut(x[s], p, e[k]);
-      }
+      encodeColumn(x, escapes, escape_at, srow, u, sw, e, p, ReverseIndex<N>());
   }
   for (int s = N - 1; s >= 0; --s) {
     *--p = static_cast<std::uint16_t>(x[s] >> 16);
@@ -438,32 +495,32 @@ MAPFUSE_RANS4_INLINE void decodeSymbols(StripState* st, int u, int sw, const Sym
 }
 
 struct ValuePass {
-  const std::int32_t* prev;
-  std::int32_t* cur;
+  const std::uint16_t* prev;
+  std::uint16_t* cur;
   const std::uint8_t* sym;
   const std::uint32_t* escape;
   const float* metres;
   float* out;
 };
 
-/// One pixel of the value pass; `a` is the strip's filled left rank. Returns false for a rank
-/// out of range (corrupt data).
-MAPFUSE_RANS4_INLINE bool decodeValue(std::int32_t& a, int col, const ValuePass& vp,
-                                      std::uint32_t max_rank) {
+/// One pixel of the value pass; `a` is the strip's filled left rank. Returns 0 for a rank out of
+/// range (corrupt data), else 1.
+MAPFUSE_RANS4_INLINE std::uint32_t decodeValue(std::int32_t& a, int col, const ValuePass& vp,
+                                               std::uint32_t max_rank) {
   const std::uint32_t sym = vp.sym[col];
   const std::uint32_t z = sym == kEscape ? vp.escape[col] : sym;
   const std::int32_t value = median(a, vp.prev[col], vp.prev[col - 1]) + unzigzag(z);
   const bool valid = sym != kInvalid;
   const auto rank = static_cast<std::uint32_t>(valid ? value : 0);
   a = valid ? value : a;
-  vp.cur[col] = a;
+  vp.cur[col] = static_cast<std::uint16_t>(a);
   vp.out[col] = vp.metres[std::min(rank, max_rank)];
-  return rank <= max_rank;
+  return static_cast<std::uint32_t>(rank <= max_rank);
 }
 
 template <std::size_t... I>
-MAPFUSE_RANS4_INLINE bool decodeValues(std::int32_t* a, int u, int sw, const ValuePass& vp,
-                                       std::uint32_t max_rank, std::index_sequence<I...>) {
+MAPFUSE_RANS4_INLINE std::uint32_t decodeValues(std::int32_t* a, int u, int sw, const ValuePass& vp,
+                                                std::uint32_t max_rank, std::index_sequence<I...>) {
   return (decodeValue(a[I], static_cast<int>(I) * sw + u, vp, max_rank) & ...);
 }
 
@@ -497,7 +554,7 @@ void decodeStrips(const std::uint16_t* words, std::size_t word_count, const std:
                        out + static_cast<std::size_t>(v) * width};
     std::int32_t a[N];
     for (int s = 0; s < N; ++s) a[s] = vp.prev[s * sw];
-    bool ok = true;
+    std::uint32_t ok = 1;
     for (int u = 0; u < sw; ++u)
       ok &= decodeValues(a, u, sw, vp, max_rank, std::make_index_sequence<N>());
     if (!ok) corrupt("corrupt data (rank out of range)");
