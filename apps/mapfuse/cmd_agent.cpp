@@ -8,9 +8,11 @@
 // unless a peer may still ask it for keyframes. After its upload the agent keeps answering its
 // peers until they have uploaded too.
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <filesystem>
 #include <iostream>
+#include <memory>
 #include <set>
 #include <thread>
 
@@ -78,12 +80,46 @@ void useSimulation(const Config& cfg, PipelineSpec& spec, const std::string& sim
 
 /// Whether the server holds a complete upload of every peer (one status call; an unreachable
 /// server is waited for like any other server call).
-bool peersDone(net::GrpcTransport& transport, const std::map<int, std::string>& peers) {
-  const auto done = transport.robotsDone();
+bool peersDone(net::GrpcTransport& transport, const std::map<int, std::string>& peers,
+               double unreachable_wait_s = -1.0) {
+  const auto done = transport.robotsDone(unreachable_wait_s);
   return std::all_of(peers.begin(), peers.end(), [&](const auto& p) {
     return std::find(done.begin(), done.end(), p.first) != done.end();
   });
 }
+
+/// Asks the server every second, in the background, until it holds a complete upload of every
+/// peer. For a robot that runs again only to answer its peers: a server started with
+/// --exit-after-fuse may be gone by the end of that run, and then nobody could tell it that its
+/// peers are done.
+class PeersDoneWatch {
+ public:
+  PeersDoneWatch(net::GrpcTransport& transport, const std::map<int, std::string>& peers)
+      : thread_([this, &transport, &peers] { watch(transport, peers); }) {}
+  ~PeersDoneWatch() {
+    stop_ = true;
+    thread_.join();
+  }
+  PeersDoneWatch(const PeersDoneWatch&) = delete;
+  PeersDoneWatch& operator=(const PeersDoneWatch&) = delete;
+  bool done() const { return done_; }
+
+ private:
+  void watch(net::GrpcTransport& transport, const std::map<int, std::string>& peers) {
+    while (!stop_ && !done_) {
+      try {
+        done_ = peersDone(transport, peers, 1.0);
+      } catch (const Error& e) {
+        logger().debug("status: {}", e.what());
+      }
+      for (int i = 0; i < 10 && !stop_ && !done_; ++i)
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+  }
+
+  std::atomic<bool> stop_{false}, done_{false};
+  std::thread thread_;  // last: starts after the flags exist
+};
 
 /// Waits until every peer has a complete upload on the server (then nobody will ask us for
 /// keyframes any more), or `linger_s` passed.
@@ -128,9 +164,9 @@ void runAgent(const AgentArgs& a, Context& ctx) {
   net::GrpcTransport transport(o);
   // A previous run of this agent may have finished the robot's upload (then killed while
   // sending it, or while waiting for its peers): finish the upload, and run the robot again only
-  // when a peer may still ask it for keyframes. Its requests then get the same answers as before
-  // (a peer that has not finished is still there), so the upload is the same; were it not, it
-  // would not replace the one the server holds.
+  // when a peer may still ask it for keyframes. That run answers from its own frames, asks its
+  // peers nothing, and its upload does not replace the one the server holds.
+  std::unique_ptr<PeersDoneWatch> watch;
   if (const std::string done = transport.resumePreviousUpload(); !done.empty()) {
     if (peersDone(transport, o.peers)) {
       logger().info(
@@ -146,6 +182,7 @@ void runAgent(const AgentArgs& a, Context& ctx) {
         "peers that have not finished",
         a.robot, done);
     transport.keepUpload(done);
+    watch = std::make_unique<PeersDoneWatch>(transport, o.peers);
   }
 
   RobotRunner runner(cfg, ctx.registry, spec, a.robot, transport);
@@ -174,6 +211,10 @@ void runAgent(const AgentArgs& a, Context& ctx) {
                               report);
   std::cout << "robot " << a.robot << ": uploaded " << up.upload_id << " (" << up.chunks
             << " chunks, " << up.chunks_sent << " sent now)" << std::endl;
+  if (watch && watch->done()) {
+    logger().info("robot {}: its peers finished during this run; leaving", a.robot);
+    return;
+  }
   waitForPeers(transport, o.peers, a.linger_s);
 }
 

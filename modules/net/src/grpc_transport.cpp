@@ -235,6 +235,7 @@ void GrpcTransport::registerRobot(int robot, fusion::KeyframeProvider* provider)
 }
 
 std::vector<io::EncodedKeyframe> GrpcTransport::requestKeyframes(const fusion::KeyframeRequest& r) {
+  refuseWhenOnlyAnswering(r.target);
   auto& stub = impl_->peer(r.target);
   pb::KeyframeRequest request;
   toProto(r, &request);
@@ -255,6 +256,7 @@ std::vector<io::EncodedKeyframe> GrpcTransport::requestKeyframes(const fusion::K
 
 std::vector<fusion::KeyframeSummary> GrpcTransport::requestSummaries(
     const fusion::SummaryRequest& r) {
+  refuseWhenOnlyAnswering(r.target);
   auto& stub = impl_->peer(r.target);
   pb::SummaryRequest request;
   toProto(r, &request);
@@ -343,6 +345,16 @@ std::string GrpcTransport::resumePreviousUpload() {
 
 void GrpcTransport::keepUpload(const std::string& upload_id) {
   kept_upload_ = upload_id;
+}
+
+void GrpcTransport::refuseWhenOnlyAnswering(int target) const {
+  // A robot answers from its own frames only (fusion/transport.hpp), so a run whose upload is
+  // kept needs no answers of its peers: they could only change an upload that is not sent, and
+  // a peer that has exited would cost it a wait.
+  if (!kept_upload_.empty())
+    throw UnavailableError(
+        "robot " + std::to_string(impl_->options.robot) + " only answers its peers (its upload " +
+        kept_upload_ + " is complete on the server): not asking robot " + std::to_string(target));
 }
 
 UploadReport GrpcTransport::sendChunks(const std::vector<Chunk>& chunks) {

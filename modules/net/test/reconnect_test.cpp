@@ -247,6 +247,7 @@ TEST_F(Reconnect, ARestartedAgentKnowsItsUploadIsComplete) {
   test::TempDir state1, state2;
   auto o1 = robot(1);
   o1.state_dir = state1.path();
+  o1.peers[2] = "127.0.0.1:" + std::to_string(deadPeerPort());
   const auto u1 = testing::syntheticUpload(1, 4);
   const std::string id1 = splitUpload(u1).front().upload_id;
   {
@@ -257,8 +258,9 @@ TEST_F(Reconnect, ARestartedAgentKnowsItsUploadIsComplete) {
   {  // killed after its upload: the server holds it complete, so the robot need not run again
     GrpcTransport again(o1);
     EXPECT_EQ(again.resumePreviousUpload(), id1);
-    // Run anyway (to answer peers) and, a peer being gone, come to another result: not sent.
+    // Run anyway, only to answer peers: it asks none itself, and another result is not sent.
     again.keepUpload(id1);
+    EXPECT_THROW(again.requestSummaries({1, 2, 5.0, 0}), UnavailableError);
     again.upload(testing::syntheticUpload(1, 5));
     EXPECT_EQ(again.lastUpload().chunks_sent, 0u);
   }

@@ -96,9 +96,9 @@ class GrpcTransport : public fusion::Transport {
   /// lacks); one it has sent is checked with the server (GetUploadStatus). Returns the id of the
   /// upload the server now holds complete, "" when there is none (the robot has to run).
   std::string resumePreviousUpload();
-  /// The server holds upload `upload_id` of this robot complete: a later upload() with another id
-  /// (a re-run that went differently, e.g. because a peer had exited) is logged and not sent,
-  /// so the server keeps the first one.
+  /// The server holds upload `upload_id` of this robot complete and the robot runs again only to
+  /// answer its peers: its own requests fail at once (UnavailableError), and a later upload()
+  /// with another id is logged and not sent, so the server keeps the first one.
   void keepUpload(const std::string& upload_id);
   /// Sends prepared chunks (splitUpload) and waits for every acknowledgement.
   UploadReport sendChunks(const std::vector<Chunk>& chunks);
@@ -113,6 +113,7 @@ class GrpcTransport : public fusion::Transport {
 
  private:
   struct Impl;
+  void refuseWhenOnlyAnswering(int target) const;
   std::unique_ptr<Impl> impl_;
   UploadReport last_upload_;
   std::string kept_upload_;
