@@ -30,6 +30,10 @@ links:
 fusion:
   fuser: {type: link_node}
   optimizer: {type: ceres}
+  # Dense refinement after the fusion (docs/fusion.md): overlapping keyframes of any robots
+  # are registered at the fused poses and the graph is optimized again.
+  # Measured: joint ATE 0.057 -> 0.048 m, robot2->robot1 0.088 m / 2.28 deg -> 0.053 m / 1.72 deg.
+  refiner: {type: fast_gicp, params: {voxel_m: 0.03, pixel_stride: 3}}
 mapper:
   type: voxel
   params:

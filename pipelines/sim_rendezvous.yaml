@@ -27,6 +27,15 @@ links:
 fusion:
   fuser: {type: link_node}
   optimizer: {type: ceres}
+  # Dense refinement after the fusion (docs/fusion.md): overlapping keyframes of any robots
+  # are registered at the fused poses and the graph is optimized again.
+  # Measured: fused voxel map median 16.1 -> 10.5 mm, completeness 77.6 -> 87.4 %,
+  # ATE 0.025 -> 0.012 m.
+  refiner: {type: fast_gicp, params: {voxel_m: 0.03, pixel_stride: 3}}
+# The TSDF mesh instead (map_mesh.ply): --set 'mapper={type: tsdf, params: {max_depth_m: 4.5}}'.
+# The simulated Kinect sees to 4.5 m and the room is 6 m across; the tsdf default of 3 m (for real
+# Kinect data, whose noise reaches the 4 cm truncation beyond that) leaves out a sixth of what the
+# robots saw (completeness at ground-truth poses 72.7 % at 3 m, 84.9 % at 4.5 m).
 mapper:
   type: voxel
   params:

@@ -20,6 +20,13 @@ links:
 fusion:
   fuser: {type: link_node}
   optimizer: {type: ceres}
+  # Dense refinement after the fusion (docs/fusion.md): overlapping keyframes of any robots
+  # are registered at the fused poses and the graph is optimized again.
+  refiner: {type: fast_gicp, params: {voxel_m: 0.03, pixel_stride: 3}}
+# The TSDF mesh instead (map_mesh.ply): --set 'mapper={type: tsdf, params: {max_depth_m: 4.5}}'.
+# The simulated Kinect sees to 4.5 m and the office's views reach beyond that; the tsdf default of
+# 3 m (for real Kinect data, whose noise reaches the 4 cm truncation beyond that) would leave out
+# a large part of what the robots saw (docs/mapping.md, tsdf).
 mapper:
   type: voxel
   params:

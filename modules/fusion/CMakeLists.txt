@@ -2,12 +2,14 @@
 mapfuse_add_module(NAME fusion
   SOURCES
     src/builtins.cpp
+    src/dense_refinement.cpp
     src/fuser.cpp
     src/link_consistency.cpp
     src/link_node_fuser.cpp
     src/transport.cpp
   PUBLIC_DEPS mapfuse::core mapfuse::io mapfuse::graph
   TESTS
+    test/dense_refinement_test.cpp
     test/link_consistency_test.cpp
     test/link_node_fuser_data_test.cpp
     test/link_node_fuser_test.cpp

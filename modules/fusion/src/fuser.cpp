@@ -25,6 +25,11 @@ void Fuser::setOptimizer(std::unique_ptr<graph::Optimizer> optimizer) {
   optimizer_ = std::move(optimizer);
 }
 
+void Fuser::setRefiner(std::unique_ptr<Refiner> refiner) {
+  if (!refiner) throw ConfigError("fuser: the refiner must not be null");
+  refiner_ = std::move(refiner);
+}
+
 FusionResult Fuser::fuse(const std::vector<RobotMap>& robots) {
   if (!optimizer_) throw ConfigError("fuser: setOptimizer() must be called before fuse()");
   std::set<int> ids;

@@ -417,7 +417,7 @@ std::string LinkNodeFuserParams::validate() const {
   if (post_check_rounds < 1) return "post_check_rounds must be >= 1";
   if (!(residual_translation_m > 0.0) || !(residual_rotation_deg > 0.0))
     return "residual_translation_m and residual_rotation_deg must be > 0";
-  return "";
+  return refine.validate();
 }
 
 std::vector<int> paperUploadOrder(const std::vector<RobotMap>& robots) {
@@ -489,6 +489,21 @@ FusionResult LinkNodeFuser::doFuse(const std::vector<RobotMap>& robot_maps,
     }
     forest = decideLinks(remaining, robots, p_);
     for (std::size_t k = 0; k < remaining.size(); ++k) result.links[where[k]] = remaining[k];
+  }
+  if (refiner() != nullptr && p_.refine.passes > 0 && !result.graph.empty()) {
+    // Step 5: dense refinement at the fused poses; a failed optimization keeps the fused graph.
+    ScopedTimer t(result.times["refine"]);
+    PoseGraph fused = result.graph;
+    graph::OptimizeResult last;
+    result.refinement = refineDense(result.graph, result.groups, robot_maps, *refiner(), optimizer,
+                                    p_.refine, last);
+    if (result.refinement.tried > 0) {
+      if (last.usable) {
+        result.optimizer = last;
+      } else {
+        result.graph = std::move(fused);
+      }
+    }
   }
   // T_reference_robot from the optimized poses: the robot's own frame into the reference frame,
   // through its first node (T_ref_first · T_own_first⁻¹).

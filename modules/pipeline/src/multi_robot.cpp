@@ -90,6 +90,7 @@ void validateMultiRobot(const Config& cfg, PluginRegistry& registry, const Pipel
   }
   registry.of<fusion::Fuser>().create(cfg, spec.fusion.fuser);
   registry.of<graph::Optimizer>().create(cfg, spec.fusion.optimizer);
+  if (!spec.fusion.refiner.type.empty()) registry.of<Refiner>().create(cfg, spec.fusion.refiner);
 }
 
 namespace {
@@ -180,6 +181,8 @@ FusionOutputs fuseAndWrite(const Config& cfg, PluginRegistry& registry,
     throw ConfigError(cfg.file() + ": the pipeline has no `fusion:` section");
   auto fuser = registry.of<fusion::Fuser>().create(cfg, spec.fusion.fuser);
   fuser->setOptimizer(registry.of<graph::Optimizer>().create(cfg, spec.fusion.optimizer));
+  if (!spec.fusion.refiner.type.empty())
+    fuser->setRefiner(registry.of<Refiner>().create(cfg, spec.fusion.refiner));
   if (uploads.empty()) throw InputError("fusion: no robot uploaded anything");
   std::sort(uploads.begin(), uploads.end(),
             [](const auto& a, const auto& b) { return a.map.robot_id < b.map.robot_id; });
@@ -414,6 +417,23 @@ FusionOutputs fuseAndWrite(const Config& cfg, PluginRegistry& registry,
                         {"reason", fr.optimizer.reason},
                         {"total_ms", fr.optimizer.total_ms}}},
                       {"timing_ms", eval::timingToJson(fr.times)}};
+  if (!spec.fusion.refiner.type.empty()) {
+    const fusion::RefinementStats& rs = fr.refinement;
+    report["fusion"]["refinement"] = {{"refiner", spec.fusion.refiner.type},
+                                      {"passes", rs.passes},
+                                      {"keyframes", rs.keyframes},
+                                      {"pairs_candidates", rs.candidates},
+                                      {"pairs_tried", rs.tried},
+                                      {"pairs_accepted", rs.accepted},
+                                      {"not_converged", rs.not_converged},
+                                      {"low_fitness", rs.low_fitness},
+                                      {"large_correction", rs.large_correction},
+                                      {"large_residual", rs.large_residual},
+                                      {"prepare_ms", rs.prepare_ms},
+                                      {"pairs_ms", rs.pairs_ms},
+                                      {"register_ms", rs.register_ms},
+                                      {"optimize_ms", rs.optimize_ms}};
+  }
   if (fr.groups.size() > 1) {
     std::string msg = "robots were not all merged: groups";
     for (const auto& gr : fr.groups) {

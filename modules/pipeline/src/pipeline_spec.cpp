@@ -105,9 +105,10 @@ SlamSpec parseSlam(const Config& cfg, const YAML::Node& node) {
 FusionSpec parseFusion(const Config& cfg, const YAML::Node& node) {
   FusionSpec f;
   if (!node) return f;
-  checkKeys(cfg, node, {"fuser", "optimizer"}, "fusion");
+  checkKeys(cfg, node, {"fuser", "optimizer", "refiner"}, "fusion");
   f.fuser = parseStageSpec(cfg, require(cfg, node, "fuser", "fusion"), "fusion.fuser");
   f.optimizer = parseStageSpec(cfg, require(cfg, node, "optimizer", "fusion"), "fusion.optimizer");
+  if (node["refiner"]) f.refiner = parseStageSpec(cfg, node["refiner"], "fusion.refiner");
   return f;
 }
 

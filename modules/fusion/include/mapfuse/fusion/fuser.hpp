@@ -4,6 +4,7 @@
 // optimizes jointly. The optimizer is injected (YAML `fusion.optimizer`), as for the graph builder:
 //
 //   fuser->setOptimizer(std::move(optimizer));
+//   fuser->setRefiner(std::move(refiner));          // optional: dense refinement
 //   FusionResult r = fuser->fuse(robot_maps);      // robot_maps in any order
 //
 // Robots no accepted link connects stay separate groups, each in its own first robot's frame.
@@ -19,6 +20,7 @@
 #include "mapfuse/fusion/link.hpp"
 #include "mapfuse/fusion/robot_map.hpp"
 #include "mapfuse/graph/optimizer.hpp"
+#include "mapfuse/registration/refiner.hpp"
 
 namespace mapfuse::fusion {
 
@@ -36,14 +38,29 @@ struct RobotGroup {
   std::map<int, Eigen::Isometry3d> T_reference_robot;
 };
 
+/// What the refinement did (report.json `fusion.refinement`).
+struct RefinementStats {
+  int passes = 0;                    ///< passes run
+  std::size_t keyframes = 0;         ///< keyframes with depth the refiner prepared
+  std::size_t candidates = 0;        ///< pairs with enough overlap (last pass)
+  std::size_t tried = 0;             ///< pairs registered, all passes
+  std::size_t accepted = 0;          ///< edges kept after the residual check, last pass
+  std::size_t not_converged = 0;     ///< refiner status not ok, all passes
+  std::size_t low_fitness = 0;       ///< below min_fitness, all passes
+  std::size_t large_correction = 0;  ///< moved the seed too far, all passes
+  std::size_t large_residual = 0;    ///< dropped after optimizing, all passes
+  double prepare_ms = 0.0, pairs_ms = 0.0, register_ms = 0.0, optimize_ms = 0.0;
+};
+
 struct FusionResult {
   PoseGraph graph;                  ///< all robots, optimized; each group in its reference frame
   std::vector<RobotGroup> groups;   ///< largest first; a robot that met no one is a group alone
   std::vector<LinkDecision> links;  ///< every proposed link with its decision
   /// Robot order used to attach graphs (paper §III.D: robots with link-nodes first).
   std::vector<int> order;
-  graph::OptimizeResult optimizer;  ///< the joint optimization
-  StageTimes times;                 ///< ms: "merge", "reject", "optimize", "total"
+  graph::OptimizeResult optimizer;  ///< the joint optimization (the last one)
+  RefinementStats refinement;       ///< dense refinement (passes 0 when off)
+  StageTimes times;                 ///< ms: "merge", "reject", "optimize", "refine", "total"
 
   const RobotGroup* groupOf(int robot) const;
   bool merged(int a, int b) const;  ///< a and b are in one group
@@ -56,15 +73,20 @@ class Fuser {
 
   /// Required before fuse() (ConfigError otherwise).
   void setOptimizer(std::unique_ptr<graph::Optimizer> optimizer);
+  /// Optional: registers overlapping keyframes after the fusion (dense refinement, fuser params
+  /// `refine_*`); without one the fused poses come from the link-nodes and the robots' graphs.
+  void setRefiner(std::unique_ptr<Refiner> refiner);
   /// Checks inputs (distinct robot ids, links between existing nodes; InputError otherwise),
   /// times the call, forwards to doFuse().
   FusionResult fuse(const std::vector<RobotMap>& robots);
 
  protected:
   virtual FusionResult doFuse(const std::vector<RobotMap>& robots, graph::Optimizer& optimizer) = 0;
+  const Refiner* refiner() const { return refiner_.get(); }  ///< null when none was set
 
  private:
   std::unique_ptr<graph::Optimizer> optimizer_;
+  std::unique_ptr<Refiner> refiner_;
 };
 
 }  // namespace mapfuse::fusion

@@ -10,11 +10,14 @@
 //      spanning tree of the accepted robot pairs;
 //   4. merge (accepted links become kLink edges), fix the reference robot's first node, optimize
 //      jointly with the injected optimizer; optionally reject links whose optimized residual is
-//      still large and optimize once more.
+//      still large and optimize once more;
+//   5. with a refiner set (setRefiner), refine densely: register overlapping keyframes of each
+//      group, add them as edges and optimize again (dense_refinement.hpp, params `refine_*`).
 // Robots no accepted link connects stay separate groups, each in its own first robot's frame.
 #include <string>
 
 #include "mapfuse/core/params.hpp"
+#include "mapfuse/fusion/dense_refinement.hpp"
 #include "mapfuse/fusion/fuser.hpp"
 #include "mapfuse/fusion/link_consistency.hpp"
 
@@ -37,6 +40,7 @@ struct LinkNodeFuserParams {
   double residual_rotation_deg = 5.0;
   int post_check_rounds = 3;
   bool fix_reference_first_node = true;
+  DenseRefinementParams refine;  ///< used only when a refiner is set
 
   template <class V>
   void visit(V& v) {
@@ -70,6 +74,7 @@ struct LinkNodeFuserParams {
     v.param("fix_reference_first_node", fix_reference_first_node, "",
             "Hold each group's reference robot's first node fixed (the gauge); otherwise the "
             "optimizer picks its own anchor.");
+    refine.visit(v);
   }
   std::string validate() const;
   ConsistencyThresholds thresholds() const {

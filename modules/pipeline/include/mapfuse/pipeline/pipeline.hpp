@@ -51,6 +51,7 @@ struct RobotSpec {
 struct FusionSpec {
   StageSpec fuser;      ///< fuser (link_node)
   StageSpec optimizer;  ///< optimizer of the merged graph (ceres, pcl_lum)
+  StageSpec refiner;    ///< optional: dense refinement after the fusion (fast_gicp, ...)
   bool enabled() const { return !fuser.type.empty(); }
 };
 
