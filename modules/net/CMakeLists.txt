@@ -74,18 +74,18 @@ if(MAPFUSE_BUILD_TESTS AND "pipeline" IN_LIST MAPFUSE_MODULES)
   add_test(NAME net.distributed_script
     COMMAND ${PROJECT_SOURCE_DIR}/test/net/distributed.sh $<TARGET_FILE:mapfuse>
             ${PROJECT_SOURCE_DIR})
-  # Wall time 63-79 s on the shared 2-core machine (three ctest runs in a row; 102-121 s while
-  # other builds ran).
+  # Wall time 88-153 s in four ctest runs on the shared 2-core machine under load (load average
+  # 11-22, other builds beside it; docs/distributed.md).
   set_tests_properties(net.distributed_script PROPERTIES LABELS "net;integration" TIMEOUT 900
     SKIP_RETURN_CODE 77)
   # The simulated rendezvous (renders its scene first, under xvfb-run when there is no display):
-  # 253, 200 and 210 s in three runs in a row on the same machine.
+  # 195-316 s in the same four runs.
   add_test(NAME net.distributed_sim
     COMMAND ${PROJECT_SOURCE_DIR}/test/net/distributed.sh $<TARGET_FILE:mapfuse>
             ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/test/net/sim_rendezvous_short.yaml)
   set_tests_properties(net.distributed_sim PROPERTIES LABELS "net;integration;sim" TIMEOUT 1200
     SKIP_RETURN_CODE 77)
-  # Both hung in a fresh-clone CI run on the loaded machine (load ~10) (docs/distributed.md, "Fixed
-  # in session 4"); disabled until the script's new last step has passed under load.
-  set_tests_properties(net.distributed_script net.distributed_sim PROPERTIES DISABLED TRUE)
+  # Both hung in a fresh-clone CI run on the loaded machine until session 4 (docs/distributed.md,
+  # "Fixed in session 4"): gRPC's connect timeout was 200 ms, and a restarted agent whose upload
+  # was complete ran again and waited 300 s per request for a peer that had exited.
 endif()

@@ -5,7 +5,9 @@
 # 2. `mapfuse serve` and two `mapfuse agent`s on ports picked free at run time, mutual TLS;
 #    the server SIGKILLs itself after storing a few chunks (fault injection) and is restarted on
 #    the same store; agent 2 is SIGKILLed while it runs and restarted on the same state folder;
-# 3. the fused outputs must match the embedded `mapfuse run` (trajectories within 1e-6 m, same map
+# 3. agent 2 is started once more after everything is done, on a server restarted on the same
+#    store: its upload is complete, so are its peer's, and it must exit at once without running;
+# 4. the fused outputs must match the embedded `mapfuse run` (trajectories within 1e-6 m, same map
 #    point count) and the store must hold no chunk twice.
 # Exit 77 (ctest: skipped) when the 7-Scenes data is absent, or for a simulated pipeline without a
 # display and without xvfb-run.
@@ -89,6 +91,26 @@ wait "$AGENT1" || { log "agent 1 failed"; tail -n 30 "$W/agent1.log"; exit 1; }
 wait "$AGENT2" || { log "agent 2 failed"; tail -n 30 "$W/agent2.log"; exit 1; }
 grep -q "refused\|error" "$W/server.log" && grep "refused\|error" "$W/server.log" | head -5 || true
 [[ -f $W/distributed/report.json ]] || { log "no fused report"; tail -n 30 "$W/server.log"; exit 1; }
+log "distributed run done after ${SECONDS} s"
+
+# Agent 2 restarted when its upload is complete (the CI failure of issue 9: it ran its robot again
+# and waited for robot 1, which had exited). The server (restarted, fusing only on request) holds
+# both uploads: the agent must say so and exit 0 without running.
+"$BIN" serve --listen "127.0.0.1:$PS" --store "$W/store" --robots 0 --out "$W/again" $(tls server) \
+  >>"$W/server_again.log" 2>&1 &
+SERVER=$!
+PIDS+=("$SERVER")
+start_agent 2 "$P2" 1 "$P1"
+for _ in $(seq 1 120); do kill -0 "$AGENT2" 2>/dev/null || break; sleep 1; done
+if kill -0 "$AGENT2" 2>/dev/null; then
+  log "agent 2, restarted after the end, still runs after 120 s"; tail -n 20 "$W/agent2.log"; exit 1
+fi
+wait "$AGENT2" || { log "agent 2, restarted after the end, failed"; tail -n 20 "$W/agent2.log"; exit 1; }
+tail -n 1 "$W/agent2.log" | grep -q "not running again" ||
+  { log "agent 2 restarted after the end did not see its upload complete"; tail -n 5 "$W/agent2.log"; exit 1; }
+log "agent 2 restarted after the end: $(tail -n 1 "$W/agent2.log")"
+kill "$SERVER" 2>/dev/null || true
+wait "$SERVER" 2>/dev/null || true
 
 if [[ ${#SIM_ARGS[@]} -eq 0 ]]; then
   log "embedded run of the same pipeline"
@@ -129,4 +151,4 @@ for r in rd["network"]["robots"]:
     print("[check] robot %d: %d keyframes, %.0f bytes per keyframe, decode %.2f ms, upload %d bytes"
           % (r["robot"], r["keyframes"], r["bytes_per_keyframe"], r["decode_cpu_ms_per_keyframe"], r["upload_bytes"]))
 PY
-log "OK"
+log "OK after ${SECONDS} s"
