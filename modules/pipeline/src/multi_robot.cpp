@@ -60,11 +60,12 @@ void runEachOnThread(std::size_t n, Task&& task) {
 io::KeyframeCodecOptions parseCodecOptions(const Config& cfg, const YAML::Node& node) {
   io::KeyframeCodecOptions o;
   if (!node || node.IsNull()) return o;
-  checkKeys(cfg, node, {"depth", "color", "jpeg_quality"}, "codec");
+  checkKeys(cfg, node, {"depth", "color", "jpeg_quality", "threads"}, "codec");
   try {
     if (node["depth"]) o.depth_codec = node["depth"].as<std::string>();
     if (node["color"]) o.color_codec = node["color"].as<std::string>();
     if (node["jpeg_quality"]) o.jpeg_quality = node["jpeg_quality"].as<int>();
+    if (node["threads"]) o.threads = node["threads"].as<int>();
   } catch (const YAML::BadConversion& e) {
     throw ConfigError(cfg.file() + ":" + std::to_string(e.mark.line + 1) + ":" +
                       std::to_string(e.mark.column + 1) + ": wrong type in codec: " + e.msg);

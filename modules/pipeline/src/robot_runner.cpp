@@ -123,8 +123,6 @@ struct RobotRunner::PeerState {
   std::set<std::int64_t> tried;  ///< peer keyframes already verified by appearance
 };
 
-io::KeyframeCodecOptions parseCodecOptions(const Config& cfg, const YAML::Node& node);
-
 RobotRunner::RobotRunner(const Config& cfg, PluginRegistry& registry, const PipelineSpec& spec,
                          int robot_id, fusion::Transport& transport)
     : cfg_(cfg), transport_(transport) {

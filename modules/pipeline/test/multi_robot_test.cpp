@@ -129,6 +129,17 @@ TEST_F(MultiRobot, BadLinkParamsAndMissingFusionStagesAreConfigErrors) {
   const std::string base = splitPipeline("/nonexistent");
   const Config codec = Config::fromString(base + "codec: {depth: nope}\n", "x.yaml");
   EXPECT_THROW(validateMultiRobot(codec, registry_, parsePipeline(codec, registry_)), ConfigError);
+  const Config threads = Config::fromString(base + "codec: {threads: 3}\n", "x.yaml");
+  try {
+    validateMultiRobot(threads, registry_, parsePipeline(threads, registry_));
+    FAIL() << "codec threads 3 must be refused";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("threads must be 1 or 2"), std::string::npos) << e.what();
+  }
+  const Config two = Config::fromString(base + "codec: {threads: 2, jpeg_quality: 85}\n", "x.yaml");
+  const io::KeyframeCodecOptions o = parseCodecOptions(two, parsePipeline(two, registry_).codec);
+  EXPECT_EQ(o.threads, 2);
+  EXPECT_EQ(o.jpeg_quality, 85);
   try {
     const Config cfg = Config::fromString(
         "name: t\nrobots: [{grabber: {type: tum, params: {path: x}}}]\nmapper: {type: voxel}\n"

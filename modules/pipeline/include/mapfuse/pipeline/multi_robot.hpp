@@ -118,6 +118,10 @@ struct LinkExchangeParams {
   std::string validate() const;
 };
 
+/// The pipeline's `codec:` section (keys depth, color, jpeg_quality, threads; null: the defaults).
+/// Throws ConfigError naming the position for an unknown key, a wrong type or an invalid value.
+io::KeyframeCodecOptions parseCodecOptions(const Config& cfg, const YAML::Node& node);
+
 /// One link attempt, for report.json.
 struct LinkAttempt {
   double timestamp_s = 0.0;
