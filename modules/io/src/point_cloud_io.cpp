@@ -153,6 +153,66 @@ PointCloudRGB fromBlob(const pcl::PCLPointCloud2& blob, const std::string& path,
   return out;
 }
 
+/// pcl::PCDReader::readHeader allocates WIDTH x HEIGHT (or POINTS) points of the size its SIZE and
+/// COUNT lines give, before any check: a SIZE of 48888888888 made it ask for 756 GB (fuzz finding
+/// point_cloud/pcd-size-overflow). Reads the header lines up to DATA and refuses a SIZE other than
+/// 1, 2, 4, 8, a COUNT that is not a positive number, and more point bytes than any encoding of
+/// the file could hold (binary_compressed, the densest, expands at most 88 times).
+void checkPcdHeaderText(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::string line;
+  std::vector<std::string> sizes, counts;
+  std::uintmax_t width = 1, height = 1, points = 0;
+  const auto refuse = [&](const std::string& why) {
+    throw IoError("cannot read PCD '" + path + "': " + why);
+  };
+  const auto number = [&](const std::string& token, const char* key) {
+    std::uintmax_t v = 0;
+    if (token.empty() || token.size() > 9 ||
+        token.find_first_not_of("0123456789") != std::string::npos)
+      refuse(std::string(key) + " value '" + token + "' is not a count");
+    for (char c : token) v = v * 10 + static_cast<std::uintmax_t>(c - '0');
+    return v;
+  };
+  for (int lines = 0; lines < 64 && std::getline(in, line); ++lines) {
+    std::istringstream ls(line);
+    std::string key, token;
+    ls >> key;
+    std::vector<std::string> tokens;
+    while (ls >> token) tokens.push_back(token);
+    if (key == "SIZE")
+      sizes = tokens;
+    else if (key == "COUNT")
+      counts = tokens;
+    else if (key == "WIDTH" && !tokens.empty())
+      width = number(tokens[0], "WIDTH");
+    else if (key == "HEIGHT" && !tokens.empty())
+      height = number(tokens[0], "HEIGHT");
+    else if (key == "POINTS" && !tokens.empty())
+      points = number(tokens[0], "POINTS");
+    else if (key == "DATA")
+      break;
+  }
+  std::uintmax_t step = 0;
+  for (std::size_t i = 0; i < sizes.size(); ++i) {
+    const std::string& s = sizes[i];
+    if (s != "1" && s != "2" && s != "4" && s != "8")
+      refuse("SIZE value '" + s + "' (a PCD field has 1, 2, 4 or 8 bytes)");
+    std::uintmax_t count = 1;
+    if (i < counts.size()) {
+      count = number(counts[i], "COUNT");
+      if (count == 0) refuse("COUNT value '0' (a field has at least one value)");
+    }
+    step += static_cast<std::uintmax_t>(s[0] - '0') * count;
+  }
+  const std::uintmax_t n = std::max(width * height, points);  // each below 10^9: no overflow
+  const std::uintmax_t limit = 88 * static_cast<std::uintmax_t>(fs::file_size(path)) + 64;
+  if (step > 0 && n > limit / step)
+    refuse("the header announces " + std::to_string(n) + " points of " + std::to_string(step) +
+           " bytes, more bytes of point data than a file of " +
+           std::to_string(fs::file_size(path)) + " bytes can hold");
+}
+
 /// pcl::PCDReader trusts the sizes a PCD header and a binary_compressed body announce and
 /// allocates them before reading: refuse sizes the file cannot hold. A 4 kB binary_compressed PCD
 /// that announced 4 GB of uncompressed data made PCL malloc 4 GB (fuzz finding
@@ -332,6 +392,7 @@ PointCloudRGB readPcd(const std::string& path) {
     Eigen::Quaternionf orientation;
     int version = 0, data_type = 0;
     unsigned int data_idx = 0;
+    checkPcdHeaderText(p);
     if (r.readHeader(p, header, origin, orientation, version, data_type, data_idx) < 0 ||
         header.fields.empty())
       throw IoError("cannot read PCD '" + p + "': no valid PCD header (FIELDS, SIZE, TYPE, DATA)");

@@ -184,6 +184,31 @@ std::string replaced(std::string text, const std::string& from, const std::strin
   return text;
 }
 
+TEST(PointCloudIo, PcdHeaderSizesAreCheckedBeforePclReadsTheHeader) {
+  // Fuzz finding point_cloud/pcd-size-overflow: pcl::PCDReader::readHeader itself allocates
+  // WIDTH x HEIGHT points of the size the SIZE and COUNT lines give; a SIZE of 48888888888 (int
+  // overflow) made it ask for 756 GB. Sizes a PCD cannot have, and point data more than the file
+  // could hold in any encoding, are refused before PCL sees the header.
+  test::TempDir tmp;
+  const auto path = (tmp / "h.pcd").string();
+  writePcd(randomCloud(100, false), path, PcdEncoding::kAscii);
+  const std::string good = readFile(path);
+  const std::pair<std::string, std::string> cases[] = {
+      {replaced(good, "SIZE 4 4 4 4\n", "SIZE 4 48888888888 4 4\n"), "SIZE value '48888888888'"},
+      {replaced(good, "SIZE 4 4 4 4\n", "SIZE 4 3 4 4\n"), "SIZE value '3'"},
+      {replaced(good, "COUNT 1 1 1 1\n", "COUNT 1 1 1 200000000\n"), "bytes of point data"},
+      {replaced(good, "COUNT 1 1 1 1\n", "COUNT 1 -1 1 1\n"), "COUNT value '-1'"},
+  };
+  for (const auto& [text, why] : cases) {
+    writeText(path, text);
+    const std::string msg = ioErrorOf([&] { readPointCloud(path); });
+    EXPECT_NE(msg.find(path), std::string::npos) << msg;
+    EXPECT_NE(msg.find(why), std::string::npos) << msg;
+  }
+  writeText(path, good);
+  EXPECT_EQ(readPointCloud(path).size(), 100u);
+}
+
 TEST(PointCloudIo, PcdSizesTheFileCannotHoldAreRefusedBeforePclAllocates) {
   // Fuzz finding point_cloud/pcd-compressed-4gb: pcl::PCDReader allocated the uncompressed size a
   // binary_compressed body announced (4 GB) before decompressing. The sizes here are small
@@ -210,7 +235,7 @@ TEST(PointCloudIo, PcdSizesTheFileCannotHoldAreRefusedBeforePclAllocates) {
       // The header agrees (4 Mi points), but a few hundred compressed bytes cannot hold 64 MB.
       {replaced(replaced(withSizes(good, compressed, 64u << 20), "WIDTH 100\n", "WIDTH 4194304\n"),
                 "POINTS 100\n", "POINTS 4194304\n"),
-       "compressed bytes cannot hold 67108864 bytes"},
+       "more bytes of point data than a file of"},  // refused from the header text already
       // More compressed bytes than the file has.
       {withSizes(good, 1u << 30, 100 * point_step), "compressed bytes, more than the"},
   };
