@@ -1,10 +1,11 @@
 // Keyframe codec (io::decodeKeyframe / io::decodeDepth): what a peer or the server decodes from
 // bytes another machine sent. Input layout (seeds.cpp writes real keyframes in it):
-//   byte 0      flags: bits 0-1 depth codec (of io::depthCodecs(), then an unknown name), 2-3
-//               colour codec, 4 colour intrinsics present,
+//   byte 0      flags: bits 0-1 depth codec (the low bits of its index in io::depthCodecs(), then
+//               an unknown name), 2-3 colour codec, 4 colour intrinsics present,
 //               5 intrinsics disagree with the depth size, 6 1000 units/m (else 5000), 7 zero units
 //   bytes 1-4   depth width, height (uint16 little-endian)
-//   bytes 5-8   depth byte count n (uint32 little-endian)
+//   bytes 5-8   depth byte count n (30 bits, little-endian); the top two bits of byte 8 are bits
+//               2-3 of the depth codec (so every codec of io::depthCodecs() is reached)
 //   then        n depth bytes, then the colour bytes
 #include <cstddef>
 #include <cstdint>
@@ -20,7 +21,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const std::uint8_t flags = data[0];
   const auto u16 = [&](std::size_t at) { return data[at] | (data[at + 1] << 8); };
   const std::uint32_t n = static_cast<std::uint32_t>(data[5]) | (data[6] << 8) | (data[7] << 16) |
-                          (static_cast<std::uint32_t>(data[8]) << 24);
+                          (static_cast<std::uint32_t>(data[8] & 0x3f) << 24);
+  const unsigned depth_codec_index = (flags & 3u) | ((data[8] >> 6u) << 2u);
   const std::uint8_t* payload = data + 9;
   const std::size_t payload_size = size - 9;
   const std::size_t depth_size = n < payload_size ? n : payload_size;
@@ -43,7 +45,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     return names;
   }();
   const char* color_codecs[] = {"jpeg", "png", "", "bmp"};
-  e.depth_codec = depth_codecs[(flags & 3) % depth_codecs.size()];
+  e.depth_codec = depth_codecs[depth_codec_index % depth_codecs.size()];
   e.color_codec = color_codecs[(flags >> 2) & 3];
   e.depth_units_per_metre = (flags & 128) ? 0.0 : (flags & 64) ? 1000.0 : 5000.0;
   e.depth.assign(payload, payload + depth_size);

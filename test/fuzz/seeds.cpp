@@ -74,7 +74,7 @@ void keyframeSeeds(Corpus& corpus, const Frame& frame) {
   kf.robot_id = 2;
   kf.index = 7;
   kf.frame = frame;
-  for (std::size_t d = 0; d < io::depthCodecs().size() && d < 3; ++d) {
+  for (std::size_t d = 0; d < io::depthCodecs().size() && d < 16; ++d) {
     for (const auto& [ci, color] :
          {std::pair{0, "jpeg"}, std::pair{1, "png"}, std::pair{2, "none"}}) {
       io::KeyframeCodecOptions o;
@@ -82,13 +82,14 @@ void keyframeSeeds(Corpus& corpus, const Frame& frame) {
       o.color_codec = color;
       const io::EncodedKeyframe e = io::encodeKeyframe(kf, o);
       std::string s;
-      s += static_cast<char>(d | (ci << 2) | 16);
+      s += static_cast<char>((d & 3) | (ci << 2) | 16);  // codec index bits 2-3: in byte 8
       for (int v : {e.depth_width, e.depth_height}) {
         s += static_cast<char>(v & 0xff);
         s += static_cast<char>((v >> 8) & 0xff);
       }
       const auto n = static_cast<std::uint32_t>(e.depth.size());
-      for (int b = 0; b < 4; ++b) s += static_cast<char>((n >> (8 * b)) & 0xff);
+      for (int b = 0; b < 3; ++b) s += static_cast<char>((n >> (8 * b)) & 0xff);
+      s += static_cast<char>(((n >> 24) & 0x3f) | ((d >> 2) << 6));
       s.append(e.depth.begin(), e.depth.end());
       s.append(e.color.begin(), e.color.end());
       corpus.add(s);

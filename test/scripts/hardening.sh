@@ -45,8 +45,13 @@ configure() {  # once per build folder; later runs only rebuild what changed
 }
 
 # Unit tests under ASan+UBSan. Excluded: tests that only repeat a covered code path on much more
-# data (each module keeps its other tests), since ASan makes them several times slower.
+# data, or run it twice to compare (each module keeps its other tests), since ASan makes them
+# several times slower. The second group took 2600 of the 5800 test-seconds of a full run
+# (docs/hardening.md "What the asan step leaves out").
 asan_exclude='FullKitchen|FullSequence|WholeKitchen|LongRun|Determinism'
+asan_exclude+='|SameInputGivesTheSameOutput|DeterministicForASeed|ReusableAndDeterministic/gicp'
+asan_exclude+='|First150KitchenFrames|LoopsAreFoundAndVerifiedOnARealRevisit|LabMeetsTheIssue7Targets'
+asan_exclude+='|KitchenSplitLinksByAppearance'
 run_asan() {
   local t0; t0=$(stamp)
   configure || { record asan FAIL $(($(stamp) - t0)) "configure failed ($blog)"; return; }
