@@ -14,6 +14,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "codec_bytes.hpp"
 #include "keyframe_codec_rans4.hpp"
 #include "mapfuse/core/error.hpp"
 
@@ -33,6 +34,12 @@ EncodedSize encodedImageSize(const std::uint8_t* data, std::size_t size);
 }  // namespace mapfuse::io::detail
 
 namespace mapfuse::io {
+using detail::ByteReader;
+using detail::putU32;
+using detail::putVarint;
+using detail::unzigzag;
+using detail::zigzag;
+
 namespace {
 
 constexpr std::size_t kHeaderBytes = 160;  // ids, stamps, intrinsics, pose, codec names
@@ -192,10 +199,6 @@ constexpr std::size_t kContainerHeader = 10;
 void putU16(std::vector<std::uint8_t>& out, std::uint32_t v) {
   out.push_back(static_cast<std::uint8_t>(v));
   out.push_back(static_cast<std::uint8_t>(v >> 8));
-}
-void putU32(std::vector<std::uint8_t>& out, std::uint32_t v) {
-  putU16(out, v & 0xffffu);
-  putU16(out, v >> 16);
 }
 std::uint32_t getU16(const std::uint8_t* p) {
   return static_cast<std::uint32_t>(p[0]) | static_cast<std::uint32_t>(p[1]) << 8;
@@ -361,52 +364,6 @@ void zstdDecompress(const std::uint8_t* data, std::size_t size, std::uint8_t* ou
 constexpr std::uint32_t kMaxPalette = 4096;  // more distinct values: ranks = values (no palette)
 constexpr std::uint32_t kNoPalette = 0xffffffffu;
 
-void putVarint(std::vector<std::uint8_t>& out, std::uint32_t v) {
-  while (v >= 0x80u) {
-    out.push_back(static_cast<std::uint8_t>(v | 0x80u));
-    v >>= 7;
-  }
-  out.push_back(static_cast<std::uint8_t>(v));
-}
-
-class ByteReader {
- public:
-  ByteReader(const std::uint8_t* data, std::size_t size, const std::string& what)
-      : p_(data), end_(data + size), what_(what) {}
-  std::uint32_t varint() {
-    std::uint32_t v = 0;
-    for (int shift = 0; shift <= 28; shift += 7) {
-      const std::uint32_t b = byte();
-      v |= (b & 0x7fu) << shift;
-      if (!(b & 0x80u)) return v;
-    }
-    throw InputError(what_ + ": corrupt data (varint too long)");
-  }
-  std::uint32_t byte() {
-    if (p_ >= end_) throw InputError(what_ + ": truncated data");
-    return *p_++;
-  }
-  std::uint32_t u32() {
-    std::uint32_t v = byte();
-    v |= byte() << 8;
-    v |= byte() << 16;
-    return v | byte() << 24;
-  }
-  const std::uint8_t* position() const { return p_; }
-  std::size_t remaining() const { return static_cast<std::size_t>(end_ - p_); }
-  ByteReader sub(std::size_t n) {
-    if (n > remaining()) throw InputError(what_ + ": truncated data");
-    ByteReader r(p_, n, what_);
-    p_ += n;
-    return r;
-  }
-
- private:
-  const std::uint8_t* p_;
-  const std::uint8_t* end_;
-  const std::string& what_;
-};
-
 /// Ranks of a width×height image with a zero border (one column to the left, one row above):
 /// the left, upper and upper-left neighbours of every pixel are read without bounds tests, and a
 /// neighbour outside the image reads as 0 (invalid), as at a hole.
@@ -475,13 +432,6 @@ inline Prediction predict(std::int32_t a, std::int32_t b, std::int32_t c, std::i
     return {c >= hi ? lo : (c <= lo ? hi : a + b - c), kActivityBucket[std::min(d, 17)]};
   }
   return {a != 0 ? a : (b != 0 ? b : last), kIncompleteBucket};
-}
-
-inline std::uint32_t zigzag(std::int32_t r) {
-  return (static_cast<std::uint32_t>(r) << 1) ^ static_cast<std::uint32_t>(r >> 31);
-}
-inline std::int32_t unzigzag(std::uint32_t z) {
-  return static_cast<std::int32_t>(z >> 1) ^ -static_cast<std::int32_t>(z & 1u);
 }
 
 /// The palette of a frame: its distinct valid values ascending, as delta varints; `count` is

@@ -49,6 +49,7 @@
 #include <emmintrin.h>
 #endif
 
+#include "codec_bytes.hpp"
 #include "mapfuse/core/error.hpp"
 
 namespace mapfuse::io::detail {
@@ -83,58 +84,11 @@ inline std::uint32_t symbolClass(std::uint32_t sym) {
   return static_cast<std::uint32_t>(sym != 0) + static_cast<std::uint32_t>(sym == kInvalid);
 }
 
-inline std::uint32_t zigzag(std::int32_t r) {
-  return (static_cast<std::uint32_t>(r) << 1) ^ static_cast<std::uint32_t>(r >> 31);
-}
-inline std::int32_t unzigzag(std::uint32_t z) {
-  return static_cast<std::int32_t>(z >> 1) ^ -static_cast<std::int32_t>(z & 1u);
-}
-
 int stripsFor(int width) {
   if (width % 4 == 0 && width >= 32) return 4;
   if (width % 2 == 0 && width >= 16) return 2;
   return 1;
 }
-
-void putU32(std::vector<std::uint8_t>& out, std::uint32_t v) {
-  for (int k = 0; k < 4; ++k) out.push_back(static_cast<std::uint8_t>(v >> (8 * k)));
-}
-void putVarint(std::vector<std::uint8_t>& out, std::uint32_t v) {
-  while (v >= 0x80u) {
-    out.push_back(static_cast<std::uint8_t>(v | 0x80u));
-    v >>= 7;
-  }
-  out.push_back(static_cast<std::uint8_t>(v));
-}
-
-class Reader {
- public:
-  Reader(const std::uint8_t* data, std::size_t size) : p_(data), end_(data + size) {}
-  std::uint32_t byte() {
-    if (p_ >= end_) corrupt("truncated data");
-    return *p_++;
-  }
-  std::uint32_t u32() {
-    std::uint32_t v = 0;
-    for (int k = 0; k < 4; ++k) v |= byte() << (8 * k);
-    return v;
-  }
-  std::uint32_t varint() {
-    std::uint32_t v = 0;
-    for (int shift = 0; shift <= 28; shift += 7) {
-      const std::uint32_t b = byte();
-      v |= (b & 0x7fu) << shift;
-      if (!(b & 0x80u)) return v;
-    }
-    corrupt("corrupt data (varint too long)");
-  }
-  const std::uint8_t* position() const { return p_; }
-  std::size_t remaining() const { return static_cast<std::size_t>(end_ - p_); }
-
- private:
-  const std::uint8_t* p_;
-  const std::uint8_t* end_;
-};
 
 /// Counts → frequencies summing to kTotal, every seen symbol at least 1; the most frequent
 /// symbol absorbs the rounding (or, when many are forced to 1, the others give in turn).
@@ -608,7 +562,8 @@ void rans4Encode(const std::uint16_t* raw, int width, int height, std::vector<st
 
 DepthImage rans4Decode(const std::uint8_t* data, std::size_t size, int width, int height,
                        double units_per_metre) {
-  Reader in(data, size);
+  const std::string what(kWhat);
+  ByteReader in(data, size, what);
   const std::uint32_t strips = in.byte();
   if ((strips != 1 && strips != 2 && strips != 4) || width % static_cast<int>(strips) != 0)
     corrupt("corrupt data (strips)");
@@ -624,7 +579,7 @@ DepthImage rans4Decode(const std::uint8_t* data, std::size_t size, int width, in
     for (std::uint32_t v = 0; v < 65536; ++v) metres[v] = static_cast<float>(v) * scale;
   } else {
     if (count > kMaxPalette) corrupt("corrupt data (palette size)");
-    Reader pal(in.position(), palette_bytes);
+    ByteReader pal = in.sub(palette_bytes);
     metres.resize(count + 1);
     metres[0] = 0.0f;
     std::uint32_t value = 0;
@@ -635,7 +590,7 @@ DepthImage rans4Decode(const std::uint8_t* data, std::size_t size, int width, in
     }
     max_rank = count;
   }
-  for (std::uint32_t k = 0; k < palette_bytes; ++k) in.byte();
+  if (count == kNoPalette) in.sub(palette_bytes);  // sub() above moved past the palette
 
   // Tables → one lookup entry per slot: symbol | (frequency − 1) << 8 | (slot − start) << 19 |
   // symbolClass(symbol) << 30. A context
