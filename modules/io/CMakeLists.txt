@@ -25,6 +25,7 @@ mapfuse_add_module(NAME io
     src/keyframe_codec.cpp
     src/keyframe_codec_rans4.cpp
     src/openni2_grabber.cpp
+    src/pcd_reader.cpp
     src/point_cloud_io.cpp
     src/redwood_grabber.cpp
     src/seven_scenes_grabber.cpp

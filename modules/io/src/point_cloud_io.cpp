@@ -19,6 +19,7 @@
 
 #include "mapfuse/core/atomic_file.hpp"
 #include "mapfuse/core/error.hpp"
+#include "pcd_reader.hpp"
 
 namespace mapfuse::io {
 namespace {
@@ -153,108 +154,6 @@ PointCloudRGB fromBlob(const pcl::PCLPointCloud2& blob, const std::string& path,
   return out;
 }
 
-/// pcl::PCDReader::readHeader allocates WIDTH x HEIGHT (or POINTS) points of the size its SIZE and
-/// COUNT lines give, before any check: a SIZE of 48888888888 made it ask for 756 GB (fuzz finding
-/// point_cloud/pcd-size-overflow). Reads the header lines up to DATA and refuses a SIZE other than
-/// 1, 2, 4, 8, a COUNT that is not a positive number, and more point bytes than any encoding of
-/// the file could hold (binary_compressed, the densest, expands at most 88 times).
-void checkPcdHeaderText(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::string line;
-  std::vector<std::string> sizes, counts;
-  std::uintmax_t width = 1, height = 1, points = 0;
-  const auto refuse = [&](const std::string& why) {
-    throw IoError("cannot read PCD '" + path + "': " + why);
-  };
-  const auto number = [&](const std::string& token, const char* key) {
-    std::uintmax_t v = 0;
-    if (token.empty() || token.size() > 9 ||
-        token.find_first_not_of("0123456789") != std::string::npos)
-      refuse(std::string(key) + " value '" + token + "' is not a count");
-    for (char c : token) v = v * 10 + static_cast<std::uintmax_t>(c - '0');
-    return v;
-  };
-  for (int lines = 0; lines < 64 && std::getline(in, line); ++lines) {
-    std::istringstream ls(line);
-    std::string key, token;
-    ls >> key;
-    std::vector<std::string> tokens;
-    while (ls >> token) tokens.push_back(token);
-    if (key == "SIZE")
-      sizes = tokens;
-    else if (key == "COUNT")
-      counts = tokens;
-    else if (key == "WIDTH" && !tokens.empty())
-      width = number(tokens[0], "WIDTH");
-    else if (key == "HEIGHT" && !tokens.empty())
-      height = number(tokens[0], "HEIGHT");
-    else if (key == "POINTS" && !tokens.empty())
-      points = number(tokens[0], "POINTS");
-    else if (key == "DATA")
-      break;
-  }
-  std::uintmax_t step = 0;
-  for (std::size_t i = 0; i < sizes.size(); ++i) {
-    const std::string& s = sizes[i];
-    if (s != "1" && s != "2" && s != "4" && s != "8")
-      refuse("SIZE value '" + s + "' (a PCD field has 1, 2, 4 or 8 bytes)");
-    std::uintmax_t count = 1;
-    if (i < counts.size()) {
-      count = number(counts[i], "COUNT");
-      if (count == 0) refuse("COUNT value '0' (a field has at least one value)");
-    }
-    step += static_cast<std::uintmax_t>(s[0] - '0') * count;
-  }
-  const std::uintmax_t n = std::max(width * height, points);  // each below 10^9: no overflow
-  const std::uintmax_t limit = 88 * static_cast<std::uintmax_t>(fs::file_size(path)) + 64;
-  if (step > 0 && n > limit / step)
-    refuse("the header announces " + std::to_string(n) + " points of " + std::to_string(step) +
-           " bytes, more bytes of point data than a file of " +
-           std::to_string(fs::file_size(path)) + " bytes can hold");
-}
-
-/// pcl::PCDReader trusts the sizes a PCD header and a binary_compressed body announce and
-/// allocates them before reading: refuse sizes the file cannot hold. A 4 kB binary_compressed PCD
-/// that announced 4 GB of uncompressed data made PCL malloc 4 GB (fuzz finding
-/// point_cloud/pcd-compressed-4gb); a binary or ASCII header can announce as many points.
-void checkPcdBody(const std::string& path, const pcl::PCLPointCloud2& header, int data_type,
-                  unsigned int data_idx) {
-  const std::uintmax_t file_size = fs::file_size(path);
-  const std::uintmax_t body = file_size > data_idx ? file_size - data_idx : 0;
-  const std::uintmax_t points = std::uintmax_t{header.width} * header.height;
-  const std::uintmax_t step = header.point_step;
-  const auto refuse = [&](const std::string& why) {
-    throw IoError("cannot read PCD '" + path + "': the header announces " + std::to_string(points) +
-                  " points of " + std::to_string(step) + " bytes, but " + why);
-  };
-  if (step == 0) refuse("a point of 0 bytes is not a point");
-  if (data_type == 0) {  // ASCII: each value takes at least one character and one separator
-    std::uintmax_t values = 0;
-    for (const auto& f : header.fields) values += f.count;
-    if (values == 0 || points > (body + 1) / (2 * values))
-      refuse("the file holds only " + std::to_string(body) + " bytes of ASCII data");
-  } else if (data_type == 1) {
-    if (points > body / step) refuse("the file is truncated (" + std::to_string(body) + " bytes)");
-  } else if (data_type == 2) {
-    // The body starts with the compressed and the uncompressed size (uint32, as PCL writes them).
-    std::uint32_t sizes[2] = {0, 0};
-    std::ifstream in(path, std::ios::binary);
-    if (body < sizeof sizes || !in.seekg(data_idx) ||
-        !in.read(reinterpret_cast<char*>(sizes), sizeof sizes))
-      refuse("the compressed data has no size header");
-    const std::uintmax_t compressed = sizes[0], uncompressed = sizes[1];
-    if (compressed > body - sizeof sizes)
-      refuse("its data claims " + std::to_string(compressed) + " compressed bytes, more than the " +
-             std::to_string(body - sizeof sizes) + " the file holds");
-    if (uncompressed != points * step)
-      refuse("its data claims " + std::to_string(uncompressed) + " uncompressed bytes");
-    // LZF expands by at most 88 times (a 3-byte back reference copies 264 bytes).
-    if (uncompressed > 88 * compressed + 8)
-      refuse(std::to_string(compressed) + " compressed bytes cannot hold " +
-             std::to_string(uncompressed) + " bytes");
-  }
-}
-
 /// pcl::PLYReader skips header lines it does not understand and then parses the data against
 /// what is left: a header whose "property uchar red" line was garbled made it write a colour
 /// out of range and abort on an assertion (fuzz finding point_cloud/ply-garbled-header).
@@ -383,22 +282,17 @@ PointCloudRGB readPly(const std::string& path) {
 }
 
 PointCloudRGB readPcd(const std::string& path) {
-  return load(path, "PCD", [](const std::string& p, pcl::PCLPointCloud2& blob) {
-    // pcl::PCDReader::read dereferences a header without fields (crashes on garbage files), and
-    // trusts the header's point count: check the header and the data size first.
-    pcl::PCDReader r;
-    pcl::PCLPointCloud2 header;
-    Eigen::Vector4f origin;
-    Eigen::Quaternionf orientation;
-    int version = 0, data_type = 0;
-    unsigned int data_idx = 0;
-    checkPcdHeaderText(p);
-    if (r.readHeader(p, header, origin, orientation, version, data_type, data_idx) < 0 ||
-        header.fields.empty())
-      throw IoError("cannot read PCD '" + p + "': no valid PCD header (FIELDS, SIZE, TYPE, DATA)");
-    checkPcdBody(p, header, data_type, data_idx);
-    return r.read(p, blob);
-  });
+  // Not through pcl::PCDReader: it applies the header lines in file order without checking them
+  // against each other, and then writes points past its buffers (a second SIZE line after TYPE,
+  // or FIELDS after POINTS: fuzz finding point_cloud/pcd-read-heap-corruption).
+  checkReadable(path, "PCD");
+  std::ifstream in(path, std::ios::binary);
+  std::error_code ec;
+  const auto size = fs::file_size(path, ec);
+  std::string bytes(ec ? 0 : static_cast<std::size_t>(size), '\0');
+  if (!in || ec || !in.read(bytes.data(), static_cast<std::streamsize>(bytes.size())))
+    throw IoError("cannot read PCD '" + path + "': " + (ec ? ec.message() : "read failed"));
+  return detail::parsePcd(bytes, path);
 }
 
 PointCloudRGB readPointCloud(const std::string& path) {

@@ -1,4 +1,5 @@
 // Round trips and bad inputs of the file writers: TUM trajectories, PLY / PCD clouds, exporters.
+#include <algorithm>
 #include <cstring>
 #include <filesystem>
 #include <random>
@@ -255,6 +256,172 @@ TEST(PointCloudIo, PcdSizesTheFileCannotHoldAreRefusedBeforePclAllocates) {
   }
   writeText(path, good);
   EXPECT_EQ(readPointCloud(path).size(), 100u);
+}
+
+/// LZF data that holds `raw` as literal runs only (what any LZF decoder reads back).
+std::string lzfLiterals(const std::string& raw) {
+  std::string out;
+  for (std::size_t i = 0; i < raw.size(); i += 32) {
+    const std::size_t n = std::min<std::size_t>(32, raw.size() - i);
+    out += static_cast<char>(n - 1);
+    out += raw.substr(i, n);
+  }
+  return out;
+}
+
+/// A binary_compressed PCD body: compressed size, uncompressed size, LZF data.
+std::string compressedBody(const std::string& raw) {
+  const std::string lzf = lzfLiterals(raw);
+  const std::uint32_t sizes[2] = {static_cast<std::uint32_t>(lzf.size()),
+                                  static_cast<std::uint32_t>(raw.size())};
+  return std::string(reinterpret_cast<const char*>(sizes), sizeof sizes) + lzf;
+}
+
+TEST(PointCloudIo, PcdHeaderLinesThatChangeTheLayoutAgainAreRefused) {
+  // Fuzz finding point_cloud/pcd-read-heap-corruption: pcl::PCDReader::readHeader applies its
+  // header lines in file order and never checks them against each other. POINTS sizes the data
+  // by the point size of that moment, TYPE fixes each field's type from the SIZE of that moment,
+  // and a later FIELDS, SIZE or COUNT line changes offsets and point size again. readBodyASCII
+  // and the binary_compressed unpacking then write past the buffer (valgrind: invalid writes in
+  // libpcl_io, 3 to 18000 bytes past a 6000-byte buffer for these inputs). Each such header is
+  // refused before any point is read; 2000 points make the old overflow large enough to abort.
+  test::TempDir tmp;
+  const auto path = (tmp / "l.pcd").string();
+  const std::size_t n = 2000;
+  writePcd(randomCloud(n, false), path, PcdEncoding::kAscii);
+  const std::string ascii = readFile(path);
+  const std::string counts = "COUNT 1 1 1 1\n";
+  // ASCII rows with three more values each, for a second FIELDS line of seven fields.
+  std::string wider = replaced(ascii, "DATA ascii\n",
+                               "FIELDS x y z rgb a b c\nSIZE 4 4 4 4 4 4 4\nTYPE F F F U F F F\n"
+                               "COUNT 1 1 1 1 1 1 1\nDATA ascii\n");
+  for (std::size_t at = wider.find("DATA ascii\n") + 11; at < wider.size();) {
+    const std::size_t end = wider.find('\n', at);
+    wider.insert(end, " 0 0 0");
+    at = end + 7;
+  }
+  // binary_compressed whose TYPE F F F U was fixed at SIZE 4 and whose point then shrank to
+  // 4 x 1 byte: the body agrees with the 4-byte point, PCL unpacked 16-byte points into it.
+  const std::string header = ascii.substr(0, ascii.find("DATA ascii\n"));
+  const std::string compressed = replaced(header, counts, counts + "SIZE 1 1 1 1\n") +
+                                 "DATA binary_compressed\n" +
+                                 compressedBody(std::string(4 * n, '\0'));
+  const std::pair<std::string, std::string> cases[] = {
+      {replaced(ascii, counts, counts + "SIZE 1 1 1 1\n"), "a second SIZE line"},
+      {wider, "a second FIELDS line"},
+      {compressed, "a second SIZE line"},
+      {replaced(ascii, counts, counts + "COUNT 2 2 2 2\n"), "a second COUNT line"},
+  };
+  for (const auto& [text, why] : cases) {
+    writeText(path, text);
+    const std::string msg = ioErrorOf([&] { readPointCloud(path); });
+    EXPECT_NE(msg.find("cannot read PCD '" + path + "': header line "), std::string::npos) << msg;
+    EXPECT_NE(msg.find(why), std::string::npos) << msg;
+  }
+  writeText(path, ascii);
+  EXPECT_EQ(readPointCloud(path).size(), n);
+}
+
+TEST(PointCloudIo, PcdLayoutsOtherThanPclsOwnAreReadInEveryEncoding) {
+  // The reader is ours (not pcl::PCDReader), so the layouts PCL itself does not write are
+  // checked here: double coordinates, `_` padding, rgba, integer fields with several values,
+  // an organised cloud; the same points as ASCII, binary and binary_compressed.
+  test::TempDir tmp;
+  const auto path = (tmp / "o.pcd").string();
+  const std::string header =
+      "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z _ rgba label normal_x normal_y normal_z\n"
+      "SIZE 8 8 4 4 4 2 4 4 4\nTYPE F F F U U I F F F\nCOUNT 1 1 1 1 1 3 1 1 1\n"
+      "WIDTH 3\nHEIGHT 2\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 6\n";
+  struct P {
+    double x, y;
+    float z;
+    std::uint32_t pad, rgba;
+    std::int16_t label[3];
+    float n[3];
+  };
+  std::vector<P> points;
+  std::string ascii;
+  for (int i = 0; i < 6; ++i) {
+    P p{0.125 * i,
+        -2.5 + i,
+        1e-3f * static_cast<float>(i),
+        7,
+        0xff000000u | (10u * i) << 16 | (20u * i) << 8 | (30u * i),
+        {-1, 0, static_cast<std::int16_t>(i)},
+        {0.f, 1.f, 0.f}};
+    points.push_back(p);
+    ascii += std::to_string(p.x) + " " + std::to_string(p.y) + " " + std::to_string(p.z) + " 7 " +
+             std::to_string(p.rgba) + " -1 0 " + std::to_string(i) + " 0 1 0\n";
+  }
+  std::string binary, columns;
+  const auto put = [](std::string& s, const auto& v) {
+    s.append(reinterpret_cast<const char*>(&v), sizeof v);
+  };
+  for (const P& p : points) {
+    put(binary, p.x), put(binary, p.y), put(binary, p.z), put(binary, p.pad), put(binary, p.rgba);
+    for (auto l : p.label) put(binary, l);
+    for (auto v : p.n) put(binary, v);
+  }
+  for (const P& p : points) put(columns, p.x);  // binary_compressed: one field after the other
+  for (const P& p : points) put(columns, p.y);
+  for (const P& p : points) put(columns, p.z);
+  for (const P& p : points) put(columns, p.pad);
+  for (const P& p : points) put(columns, p.rgba);
+  for (const P& p : points)
+    for (auto l : p.label) put(columns, l);
+  for (int k = 0; k < 3; ++k)
+    for (const P& p : points) put(columns, p.n[k]);
+  for (const std::string& file :
+       {header + "DATA ascii\n" + ascii, header + "DATA binary\n" + binary,
+        header + "DATA binary_compressed\n" + compressedBody(columns)}) {
+    writeText(path, file);
+    const PointCloudRGB c = readPointCloud(path);
+    ASSERT_EQ(c.size(), 6u);
+    ASSERT_EQ(c.normals.size(), 6u);
+    for (std::size_t i = 0; i < 6; ++i) {
+      EXPECT_NEAR(c.points[i].x(), points[i].x, 1e-6);
+      EXPECT_NEAR(c.points[i].y(), points[i].y, 1e-6);
+      EXPECT_NEAR(c.points[i].z(), points[i].z, 1e-6);
+      const std::array<std::uint8_t, 3> rgb = {static_cast<std::uint8_t>(10 * i),
+                                               static_cast<std::uint8_t>(20 * i),
+                                               static_cast<std::uint8_t>(30 * i)};
+      EXPECT_EQ(c.colors[i], rgb);
+      EXPECT_EQ(c.normals[i], Eigen::Vector3f(0.f, 1.f, 0.f));
+    }
+  }
+  // Headers and bodies that do not describe points, each named.
+  const std::pair<std::string, std::string> bad[] = {
+      {replaced(header, "SIZE 8 8 4", "SIZE 8 8 2") + "DATA binary\n" + binary,
+       "field 'z' is TYPE F of SIZE 2"},
+      {replaced(header, "WIDTH 3", "WIDTH 4") + "DATA binary\n" + binary,
+       "WIDTH 4 x HEIGHT 2 is not POINTS 6"},
+      {replaced(header, "FIELDS x y z _ rgba", "FIELDS x y x _ rgba") + "DATA binary\n" + binary,
+       "field 'x' is given twice"},
+      {replaced(header, "VERSION 0.7\n", "VERSION 0.7\nORIGIN 0 0 0\n") + "DATA binary\n" + binary,
+       "header line 3: unknown keyword 'ORIGIN'"},
+      {header + "DATA ascii\n" + replaced(ascii, " 0 1 0\n", " 0 1\n"),
+       "line 12: 10 values, expected 11"},
+      {header + "DATA ascii\n" + replaced(ascii, " -1 0 ", " -1 0.5 "),
+       "'0.5' is not a value of field 'label'"},
+      {header + "DATA ascii\n" + replaced(ascii, " -1 0 ", " -1 40000 "),
+       "'40000' is not a value of field 'label'"},
+      {header + "DATA ascii\n" + ascii.substr(0, ascii.rfind('\n', ascii.size() - 2) + 1),
+       "the file ends after 5 of 6 points"},
+      {header + "DATA binary_compressed\n" + compressedBody(columns).substr(0, 40),
+       "compressed bytes, more than the"},
+  };
+  for (const auto& [file, why] : bad) {
+    writeText(path, file);
+    const std::string msg = ioErrorOf([&] { readPointCloud(path); });
+    EXPECT_NE(msg.find(path), std::string::npos) << msg;
+    EXPECT_NE(msg.find(why), std::string::npos) << msg;
+  }
+  // LZF whose back reference points before the start of the output.
+  std::string lzf = compressedBody(columns);
+  lzf[8] = static_cast<char>(0x20);  // first control byte: a 3-byte reference 1 byte back
+  writeText(path, header + "DATA binary_compressed\n" + lzf);
+  EXPECT_NE(ioErrorOf([&] { readPointCloud(path); }).find("compressed data is corrupt"),
+            std::string::npos);
 }
 
 TEST(PointCloudIo, GarbledPlyHeaderLineIsRefusedBeforePclParses) {
