@@ -192,6 +192,10 @@ void checkPlyHeader(const std::string& path) {
       if ((static_cast<unsigned char>(c) < 0x20 && c != '\t') ||
           static_cast<unsigned char>(c) > 0x7e)
         refuse(number, "not ASCII text");
+    // PCL's parser finds a keyword past leading white space, but its obj_info callback splits
+    // the raw line and asserts on the first word (fuzz finding point_cloud/ply-indented-obj-info).
+    if (!line.empty() && (line[0] == ' ' || line[0] == '\t'))
+      refuse(number, "starts with white space");
     std::istringstream words(line);
     std::vector<std::string> w{std::istream_iterator<std::string>(words),
                                std::istream_iterator<std::string>()};

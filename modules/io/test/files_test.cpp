@@ -448,6 +448,12 @@ TEST(PointCloudIo, GarbledPlyHeaderLineIsRefusedBeforePclParses) {
   EXPECT_NE(msg.find("num_cols '5' x num_rows '1' does not match the 10 vertices"),
             std::string::npos)
       << msg;
+  // Fuzz finding point_cloud/ply-indented-obj-info: PCL's PLY parser finds the keyword of
+  // " obj_info ..." past the leading space, but PCL's obj_info callback splits the raw line and
+  // asserts that its first word is obj_info (an abort).
+  writeText(path, replaced(good, "obj_info num_cols 10\n", " obj_info num_cols 10\n"));
+  msg = ioErrorOf([&] { readPointCloud(path); });
+  EXPECT_NE(msg.find("starts with white space"), std::string::npos) << msg;
   writeText(path, good);
   EXPECT_EQ(readPointCloud(path).size(), 10u);
 }
