@@ -6,11 +6,18 @@
 // features, matching, ransac, refine (incl. the refiner's per-frame preprocessing), frontend
 // (their sum), graph (the rest of addFrame but optimization: keyframes, loop closures,
 // relocalisation), optimize, and the whole addFrame in wall and process CPU time. Open3D: convert
-// (buffers -> RGBDImage) and odometry (ComputeRGBDOdometry against the previous frame).
+// (buffers -> RGBDImage) and odometry (ComputeRGBDOdometry against the previous frame), in wall
+// and process CPU time (odometry_cpu).
+//
+// With --pipeline the SLAM stack is built exactly as `mapfuse run` builds it (parsePipeline +
+// createSlam: the slam.graph parameters, e.g. the dense pass, are the pipeline's), and Open3D
+// gets the same depth intrinsics and the refiner's depth cut-off (docs/slam.md, "Frontend
+// benchmark").
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <ctime>
+#include <filesystem>
 #include <iostream>
 #include <map>
 #include <memory>
@@ -20,6 +27,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli.hpp"
+#include "mapfuse/core/atomic_file.hpp"
 #include "mapfuse/core/config.hpp"
 #include "mapfuse/core/error.hpp"
 #include "mapfuse/core/timing.hpp"
@@ -31,6 +39,17 @@
 #include "mapfuse/io/builtins.hpp"
 #include "mapfuse/io/grabber.hpp"
 #define MAPFUSE_BENCH_FRONTEND_AVAILABLE 1
+#endif
+#if __has_include("mapfuse/pipeline/pipeline.hpp")
+#include "mapfuse/pipeline/pipeline.hpp"
+#define MAPFUSE_BENCH_FRONTEND_PIPELINE 1
+#endif
+#if __has_include("mapfuse/io/trajectory_io.hpp")
+#include "mapfuse/io/trajectory_io.hpp"
+#define MAPFUSE_BENCH_FRONTEND_WRITE 1
+#endif
+#if defined(__GLIBC__)
+#include <malloc.h>
 #endif
 #if __has_include("mapfuse/eval/trajectory_eval.hpp")
 #include "mapfuse/eval/trajectory_eval.hpp"
@@ -54,6 +73,10 @@ struct FrontendOptions {
   std::string builder = "keyframe_graph";
   bool open3d = true;
   int open3d_threads = 1;
+  double open3d_depth_max_m = -1.0;  ///< < 0: the refiner's max_depth_m, else Open3D's 4 m
+  bool fixed_malloc = true;
+  std::string out;  ///< folder for trajectory_mapfuse.txt / trajectory_open3d.txt ("" = none)
+  int progress_every = 0;
   bool json = false;
 };
 
@@ -90,7 +113,7 @@ nlohmann::json timingJson(const TimingStats& t) {
           {"count", t.count()}};
 }
 
-void runFrontendBench(const FrontendOptions& o, const PluginRegistry& registry) {
+void runFrontendBench(const FrontendOptions& o, PluginRegistry& registry) {
   if (o.frames < 2) throw ConfigError("--frames must be at least 2");
   // --- stages ---
   std::unique_ptr<Grabber> grabber;
@@ -99,28 +122,25 @@ void runFrontendBench(const FrontendOptions& o, const PluginRegistry& registry) 
   std::unique_ptr<graph::Optimizer> optimizer;
   std::unique_ptr<GraphBuilder> builder;
   std::string source;
+  double refiner_max_depth_m = -1.0;  // the refiner's max_depth_m when the pipeline gives it
   if (!o.pipeline.empty()) {
+#if defined(MAPFUSE_BENCH_FRONTEND_PIPELINE)
+    // The same stack as `mapfuse run` (the keys and overrides of the pipeline's robot 1).
     const Config cfg = Config::load(o.pipeline);
-    const YAML::Node robots = cfg.root()["robots"];
-    if (!robots || !robots.IsSequence() || robots.size() == 0 || !robots[0]["grabber"])
+    const PipelineSpec spec = parsePipeline(cfg, registry);
+    if (spec.robots.empty() || spec.robots[0].grabber.type.empty())
       throw ConfigError(o.pipeline + ": needs robots[0].grabber");
-    grabber = makeStage<Grabber>(registry, cfg, robots[0]["grabber"], "robots.0.grabber");
-    const YAML::Node slam = cfg.root()["slam"];
-    const auto stage = [&](const char* key) { return slam ? slam[key] : YAML::Node(); };
-    keypoints =
-        stage("keypoints")
-            ? makeStage<KeypointRegistration>(registry, cfg, stage("keypoints"), "slam.keypoints")
-            : makeStage<KeypointRegistration>(registry, o.keypoints, "keypoints");
-    refiner = stage("refiner") ? makeStage<Refiner>(registry, cfg, stage("refiner"), "slam.refiner")
-                               : makeStage<Refiner>(registry, o.refiner, "refiner");
-    optimizer =
-        stage("optimizer")
-            ? makeStage<graph::Optimizer>(registry, cfg, stage("optimizer"), "slam.optimizer")
-            : makeStage<graph::Optimizer>(registry, o.optimizer, "optimizer");
-    builder =
-        stage("graph_builder")
-            ? makeStage<GraphBuilder>(registry, cfg, stage("graph_builder"), "slam.graph_builder")
-            : makeStage<GraphBuilder>(registry, o.builder, "builder");
+    if (spec.poses != PoseSource::kSlam)
+      throw ConfigError(o.pipeline + ": the frontend benchmark needs `poses: slam`");
+    const RobotSpec& robot = spec.robots[0];
+    grabber = registry.of<Grabber>().create(cfg, robot.grabber);
+    builder = createSlam(cfg, registry, robot);
+    if (robot.slam.refiner.params && robot.slam.refiner.params.IsMap() &&
+        robot.slam.refiner.params["max_depth_m"])
+      refiner_max_depth_m = robot.slam.refiner.params["max_depth_m"].as<double>();
+#else
+    throw UnavailableError("mapfuse bench frontend --pipeline needs the pipeline module");
+#endif
     source = o.pipeline;
   } else {
     if (o.sequence.empty())
@@ -133,9 +153,21 @@ void runFrontendBench(const FrontendOptions& o, const PluginRegistry& registry) 
     refiner = makeStage<Refiner>(registry, o.refiner, "refiner");
     optimizer = makeStage<graph::Optimizer>(registry, o.optimizer, "optimizer");
     builder = makeStage<GraphBuilder>(registry, o.builder, "builder");
+    builder->setStages(std::move(keypoints), std::move(refiner), std::move(optimizer));
     source = o.sequence;
   }
-  builder->setStages(std::move(keypoints), std::move(refiner), std::move(optimizer));
+  const double open3d_depth_max_m = o.open3d_depth_max_m > 0.0  ? o.open3d_depth_max_m
+                                    : refiner_max_depth_m > 0.0 ? refiner_max_depth_m
+                                                                : 4.0;  // Open3D's default
+#if defined(__GLIBC__)
+  // Fixed glibc thresholds: with the dynamic ones, Open3D's large per-iteration images move
+  // them, after which every large buffer of either engine is mmap'ed and page-faulted anew on
+  // each call (docs/slam.md). The same setting for both engines.
+  if (o.fixed_malloc) {
+    mallopt(M_MMAP_THRESHOLD, 64 << 20);
+    mallopt(M_TRIM_THRESHOLD, 256 << 20);
+  }
+#endif
 
 #if defined(MAPFUSE_HAVE_OPEN3D_ODOMETRY)
   std::unique_ptr<bench::Open3dRgbdOdometry> o3d;
@@ -175,13 +207,14 @@ void runFrontendBench(const FrontendOptions& o, const PluginRegistry& registry) 
       if (!o3d)
         o3d = std::make_unique<bench::Open3dRgbdOdometry>(
             frame.depth.width(), frame.depth.height(), frame.intrinsics.fx, frame.intrinsics.fy,
-            frame.intrinsics.cx, frame.intrinsics.cy, 4.0, o.open3d_threads);
+            frame.intrinsics.cx, frame.intrinsics.cy, open3d_depth_max_m, o.open3d_threads);
       const bench::Open3dOdometryStep step = o3d->add(frame.color.data(), frame.depth.data());
       o3d_times["convert"].add(step.convert_ms);
       if (o3d_trajectory.empty()) {
         o3d_pose = Eigen::Isometry3d::Identity();
       } else {
         o3d_times["odometry"].add(step.odometry_ms);
+        o3d_times["odometry_cpu"].add(step.odometry_cpu_ms);
         if (!step.success) ++o3d_failures;
         o3d_pose = o3d_pose * Eigen::Isometry3d(step.T_previous_current);
       }
@@ -189,6 +222,12 @@ void runFrontendBench(const FrontendOptions& o, const PluginRegistry& registry) 
     }
 #endif
     ++n;
+    if (o.progress_every > 0 && n % o.progress_every == 0)
+      std::fprintf(
+          stderr,
+          "frame %d: mapfuse frame_cpu median %.1f ms, open3d odometry_cpu median %.1f ms\n", n,
+          times["frame_cpu"].median(),
+          o3d_times.all().count("odometry_cpu") ? o3d_times["odometry_cpu"].median() : 0.0);
   }
   const double cpu0 = processCpuMs();
   const auto t0 = std::chrono::steady_clock::now();
@@ -212,11 +251,17 @@ void runFrontendBench(const FrontendOptions& o, const PluginRegistry& registry) 
   j["finish_ms"] = finish_ms;
   j["finish_cpu_ms"] = finish_cpu_ms;
   j["statuses"] = statuses;
+  j["settings"] = {{"open3d_threads", o.open3d_threads},
+                   {"open3d_depth_max_m", open3d_depth_max_m},
+                   {"fixed_malloc_thresholds", o.fixed_malloc}};
   j["slam"] = {{"keyframes", s.keyframes},
                {"tracked", s.tracked},
                {"loop_closures_proposed", s.loop_closures_proposed},
                {"loop_closures_accepted", s.loop_closures_accepted},
                {"loop_closures_removed", s.loop_closures_removed},
+               {"dense_edges_proposed", s.dense_edges_proposed},
+               {"dense_edges_accepted", s.dense_edges_accepted},
+               {"dense_edges_removed", s.dense_edges_removed},
                {"tracking_failures", s.tracking_failures},
                {"relocalisations", s.relocalisations},
                {"lost", s.lost},
@@ -243,9 +288,27 @@ void runFrontendBench(const FrontendOptions& o, const PluginRegistry& registry) 
   if (times.all().count("frontend") && o3d_times.all().count("odometry"))
     j["ratio_open3d_over_mapfuse_frontend"] =
         o3d_times["odometry"].median() / std::max(1e-9, times["frontend"].median());
+  if (times.all().count("frame_cpu") && o3d_times.all().count("odometry_cpu"))
+    j["ratio_open3d_over_mapfuse_cpu"] =
+        o3d_times["odometry_cpu"].median() / std::max(1e-9, times["frame_cpu"].median());
 #else
   j["open3d"] = "not built (Open3D not found)";
 #endif
+  if (!o.out.empty()) {
+#if defined(MAPFUSE_BENCH_FRONTEND_WRITE)
+    std::filesystem::create_directories(o.out);
+    io::writeTumTrajectory(est, (std::filesystem::path(o.out) / "trajectory_mapfuse.txt").string());
+#if defined(MAPFUSE_HAVE_OPEN3D_ODOMETRY)
+    if (!o3d_trajectory.empty())
+      io::writeTumTrajectory(o3d_trajectory,
+                             (std::filesystem::path(o.out) / "trajectory_open3d.txt").string());
+#endif
+    writeFileAtomically((std::filesystem::path(o.out) / "bench_frontend.json").string(),
+                        j.dump(2) + "\n");
+#else
+    throw UnavailableError("--out needs the io module");
+#endif
+  }
   if (o.json) {
     std::cout << j.dump(2) << "\n";
     return;
@@ -264,8 +327,13 @@ void runFrontendBench(const FrontendOptions& o, const PluginRegistry& registry) 
     std::printf("open3d %-7s %10.2f %10.2f %12.2f\n", name.c_str(), t.median(), t.percentile(95.0),
                 t.total() / 1e3);
   if (j.contains("ratio_open3d_over_mapfuse_frontend"))
-    std::printf("ratio open3d odometry / mapfuse frontend (median): %.2f\n",
+    std::printf("ratio open3d odometry / mapfuse frontend (median, wall): %.2f\n",
                 j["ratio_open3d_over_mapfuse_frontend"].get<double>());
+  if (j.contains("ratio_open3d_over_mapfuse_cpu"))
+    std::printf("ratio open3d odometry_cpu / mapfuse frame_cpu (median): %.2f\n",
+                j["ratio_open3d_over_mapfuse_cpu"].get<double>());
+  std::printf("open3d: %d thread(s), depth cut-off %.2f m, fixed malloc thresholds %s\n",
+              o.open3d_threads, open3d_depth_max_m, o.fixed_malloc ? "on" : "off");
   std::printf(
       "keyframes %zu, loops %zu/%zu accepted (%zu removed), tracking failures %zu, "
       "relocalised %zu, lost %zu, skipped %zu, optimizations %zu\n",
@@ -301,7 +369,16 @@ void add_bench_frontend(CLI::App& bench, Context& ctx) {
   cmd->add_option("--optimizer", o->optimizer, "optimizer: a type or {type, params}");
   cmd->add_option("--builder", o->builder, "graph_builder: a type or {type, params}");
   cmd->add_flag("!--no-open3d", o->open3d, "Skip Open3D's odometry");
-  cmd->add_option("--open3d-threads", o->open3d_threads, "OpenMP threads for Open3D");
+  cmd->add_option("--open3d-threads", o->open3d_threads,
+                  "OpenMP threads for Open3D (0: Open3D's choice, every core)");
+  cmd->add_option("--open3d-depth-max", o->open3d_depth_max_m,
+                  "Open3D's depth cut-off in m (default: the refiner's max_depth_m, else 4)");
+  cmd->add_flag("!--dynamic-malloc", o->fixed_malloc,
+                "Keep glibc's dynamic mmap/trim thresholds (default: fixed for both engines)");
+  cmd->add_option("--out", o->out,
+                  "Folder for trajectory_mapfuse.txt, trajectory_open3d.txt (TUM) and "
+                  "bench_frontend.json");
+  cmd->add_option("--progress-every", o->progress_every, "A line on stderr every N frames");
   cmd->add_flag("--json", o->json, "Print one JSON object on stdout instead of the table");
   cmd->callback([o, &ctx] {
 #if defined(MAPFUSE_BENCH_FRONTEND_AVAILABLE)

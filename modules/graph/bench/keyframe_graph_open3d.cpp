@@ -1,7 +1,10 @@
 #include "mapfuse/bench/keyframe_graph_open3d.hpp"
 
 #include <chrono>
+#include <cstdlib>
 #include <cstring>
+#include <ctime>
+#include <string>
 
 #include <open3d/camera/PinholeCameraIntrinsic.h>
 #include <open3d/geometry/Image.h>
@@ -17,6 +20,12 @@ namespace {
 double msSince(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
       .count();
+}
+
+double processCpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
 }
 
 }  // namespace
@@ -36,11 +45,16 @@ Open3dRgbdOdometry::Open3dRgbdOdometry(int width, int height, double fx, double 
   impl_->height = height;
   impl_->depth_max_m = depth_max_m;
   impl_->intrinsic = open3d::camera::PinholeCameraIntrinsic(width, height, fx, fy, cx, cy);
+  // Open3D 0.16 sizes its parallel loops with utility::EstimateMaxThreads(), which follows
+  // omp_get_max_threads() only when OMP_NUM_THREADS is set and otherwise takes every core: with
+  // omp_set_num_threads() alone it still ran two spinning OpenMP threads per loop on this 2-core
+  // shared machine (3 s wall per frame). Setting both limits the team (benchmark process only).
+  if (threads > 0) {
+    setenv("OMP_NUM_THREADS", std::to_string(threads).c_str(), 1);
 #if defined(_OPENMP)
-  omp_set_num_threads(threads);  // benchmark process only: Open3D's parallel loops
-#else
-  (void)threads;
+    omp_set_num_threads(threads);
 #endif
+  }
 }
 
 Open3dRgbdOdometry::~Open3dRgbdOdometry() = default;
@@ -64,12 +78,17 @@ Open3dOdometryStep Open3dRgbdOdometry::add(const std::uint8_t* rgb, const float*
     return step;
   }
   start = std::chrono::steady_clock::now();
-  odo::OdometryOption option({20, 10, 5}, 0.03, 0.0, impl_->depth_max_m);
+  const double cpu_start = processCpuMs();
+  // Open3D's defaults (pyramid iterations {20, 10, 5}, depth difference 0.03 m, no minimum
+  // depth) but for the depth cut-off, which is the caller's (the refiner's, for a fair pair).
+  odo::OdometryOption option;
+  option.depth_max_ = impl_->depth_max_m;
   const auto [success, T, information] =
       odo::ComputeRGBDOdometry(*current, *impl_->previous, impl_->intrinsic, impl_->last_motion,
                                odo::RGBDOdometryJacobianFromHybridTerm(), option);
   (void)information;
   step.odometry_ms = msSince(start);
+  step.odometry_cpu_ms = processCpuMs() - cpu_start;
   step.success = success;
   if (success) {
     step.T_previous_current = T;

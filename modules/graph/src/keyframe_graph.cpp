@@ -300,6 +300,7 @@ void KeyframeGraphBuilder::searchLoops(std::int64_t keyframe, int max_candidates
 bool KeyframeGraphBuilder::pruneLoopEdges() {
   auto& edges = graph_.mutableEdges();
   const auto before = edges.size();
+  std::size_t dense_removed = 0;
   edges.erase(std::remove_if(edges.begin(), edges.end(),
                              [&](const PoseEdge& e) {
                                if (!loop_edges_.count({e.from.index, e.to.index})) return false;
@@ -309,13 +310,19 @@ bool KeyframeGraphBuilder::pruneLoopEdges() {
                                const bool bad =
                                    err.translation().norm() > p_.loop_max_residual_m ||
                                    rotationAngle(err) * kDegPerRad > p_.loop_max_residual_deg;
-                               if (bad) loop_edges_.erase({e.from.index, e.to.index});
+                               if (bad) {
+                                 loop_edges_.erase({e.from.index, e.to.index});
+                                 if (dense_edges_.erase({e.from.index, e.to.index}) > 0)
+                                   ++dense_removed;
+                               }
                                return bad;
                              }),
               edges.end());
   const std::size_t removed = before - edges.size();
-  stats_.loop_closures_removed += removed;
-  stats_.loop_closures_accepted -= removed;
+  stats_.loop_closures_removed += removed - dense_removed;
+  stats_.loop_closures_accepted -= removed - dense_removed;
+  stats_.dense_edges_removed += dense_removed;
+  stats_.dense_edges_accepted -= dense_removed;
   return removed > 0;
 }
 
@@ -612,7 +619,7 @@ void KeyframeGraphBuilder::densePass() {
       const Eigen::Isometry3d estimate = T_i.inverse() * T_j;
       if (estimate.translation().norm() > p_.dense_radius_m) continue;
       if (T_i.linear().col(2).dot(T_j.linear().col(2)) < cos_max) continue;
-      ++stats_.loop_closures_proposed;
+      ++stats_.dense_edges_proposed;
       const RegistrationResult r =
           refiner_->refine(cache_.at(static_cast<std::size_t>(i))->refiner,
                            cache_.at(static_cast<std::size_t>(j))->refiner, estimate);
@@ -639,7 +646,8 @@ void KeyframeGraphBuilder::densePass() {
       e.kind = EdgeKind::kLoopClosure;
       graph_.addEdge(e);
       loop_edges_.emplace(i, j);
-      ++stats_.loop_closures_accepted;
+      dense_edges_.emplace(i, j);
+      ++stats_.dense_edges_accepted;
       ++added;
     }
   }

@@ -170,6 +170,7 @@ TEST(KeyframeGraph, DensePassAddsEdgesBetweenOverlappingKeyframes) {
   const auto frames = test::loadSevenScenesFrames(dir.string(), 0, 99);
   std::vector<std::size_t> edges;
   std::vector<Trajectory> runs;
+  std::vector<SlamStats> stats;
   for (const char* builder_yaml :
        {"{type: keyframe_graph}", "{type: keyframe_graph, params: {dense_radius_m: 0.8}}"}) {
     PluginRegistry registry;
@@ -181,9 +182,23 @@ TEST(KeyframeGraph, DensePassAddsEdgesBetweenOverlappingKeyframes) {
     builder->finish();  // idempotent: no second pass
     edges.push_back(builder->graph().edgeCount());
     runs.push_back(builder->trajectory());
+    stats.push_back(builder->stats());
   }
   // Same keyframes and odometry; the pass only adds edges (and moves the optimized poses a bit).
   EXPECT_GT(edges[1], edges[0]);
+  // Dense edges have their own counters; the loop-closure counters are those of the run without
+  // the pass (report.json counted the dense edges as loop closures).
+  EXPECT_EQ(stats[0].dense_edges_proposed, 0u);
+  EXPECT_EQ(stats[0].dense_edges_accepted, 0u);
+  EXPECT_EQ(stats[1].loop_closures_proposed, stats[0].loop_closures_proposed);
+  EXPECT_EQ(stats[1].loop_closures_accepted + stats[1].loop_closures_removed,
+            stats[0].loop_closures_accepted + stats[0].loop_closures_removed);
+  EXPECT_GT(stats[1].dense_edges_accepted, 0u);
+  EXPECT_GE(stats[1].dense_edges_proposed,
+            stats[1].dense_edges_accepted + stats[1].dense_edges_removed);
+  // Every edge is odometry, a loop closure or a dense edge.
+  EXPECT_EQ(edges[1] + stats[0].loop_closures_accepted,
+            edges[0] + stats[1].loop_closures_accepted + stats[1].dense_edges_accepted);
   ASSERT_EQ(runs[0].size(), runs[1].size());
   for (std::size_t i = 0; i < runs[0].size(); ++i) {
     const Eigen::Isometry3d d = runs[0][i].T_world_camera.inverse() * runs[1][i].T_world_camera;

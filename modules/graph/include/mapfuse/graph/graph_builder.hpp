@@ -61,12 +61,17 @@ struct SlamStats {
   std::size_t loop_closures_proposed = 0;  ///< candidates that went to geometric verification
   std::size_t loop_closures_accepted = 0;  ///< loop edges in the graph (verified, kept)
   std::size_t loop_closures_removed =
-      0;                              ///< verified, then removed as inconsistent after optimizing
-  std::size_t tracking_failures = 0;  ///< frames whose odometry against the keyframe failed
-  std::size_t relocalisations = 0;    ///< of those, frames recovered against older keyframes
-  std::size_t lost = 0;               ///< frames left without a pose (status kLost)
-  std::size_t skipped = 0;            ///< frames not usable by themselves (status kSkipped)
-  std::size_t optimizations = 0;      ///< optimizer runs
+      0;  ///< verified, then removed as inconsistent after optimizing
+  /// Edges of keyframe_graph's dense pass in finish() (keyframes that overlap at the optimized
+  /// poses, refined from those poses: not loop closures, so counted apart from them).
+  std::size_t dense_edges_proposed = 0;  ///< pairs that went to the refiner
+  std::size_t dense_edges_accepted = 0;  ///< dense edges in the graph (kept)
+  std::size_t dense_edges_removed = 0;   ///< added, then removed as inconsistent after optimizing
+  std::size_t tracking_failures = 0;     ///< frames whose odometry against the keyframe failed
+  std::size_t relocalisations = 0;       ///< of those, frames recovered against older keyframes
+  std::size_t lost = 0;                  ///< frames left without a pose (status kLost)
+  std::size_t skipped = 0;               ///< frames not usable by themselves (status kSkipped)
+  std::size_t optimizations = 0;         ///< optimizer runs
   /// Frames lost or skipped, and tracking failures, by reason ("no depth": 3, ...).
   std::map<std::string, std::size_t> reasons;
   /// Milliseconds. Per frame: features, matching, ransac, refine (incl. the refiner's

@@ -216,7 +216,8 @@ class KeyframeGraphBuilder final : public GraphBuilder {
   std::vector<TrackedPose> trajectory_;
   SlamStats stats_;
 
-  std::set<std::pair<std::int64_t, std::int64_t>> loop_edges_;  ///< (from, to) prunable
+  std::set<std::pair<std::int64_t, std::int64_t>> loop_edges_;   ///< (from, to) prunable
+  std::set<std::pair<std::int64_t, std::int64_t>> dense_edges_;  ///< of those, the dense pass's
   PhaseTimes frame_times_;    ///< front-end times of the current frame
   double optimize_ms_ = 0.0;  ///< optimizer time within the current frame
 

@@ -15,14 +15,18 @@ struct Open3dOdometryStep {
   /// Maps points of the new frame into the previous one (identity for the first frame).
   Eigen::Matrix4d T_previous_current = Eigen::Matrix4d::Identity();
   double convert_ms = 0.0;   ///< building Open3D's RGBDImage from the buffers
-  double odometry_ms = 0.0;  ///< ComputeRGBDOdometry
+  double odometry_ms = 0.0;  ///< ComputeRGBDOdometry, wall
+  /// ComputeRGBDOdometry, process CPU time (every thread of Open3D's team; not inflated by a
+  /// loaded machine the way the wall time is)
+  double odometry_cpu_ms = 0.0;
 };
 
 /// Frame-to-frame odometry: each add() registers the frame against the previous one.
 class Open3dRgbdOdometry {
  public:
-  /// Pinhole intrinsics of the depth image; depth beyond depth_max_m is ignored. `threads` limits
-  /// Open3D's OpenMP team (this benchmark process only).
+  /// Pinhole intrinsics of the depth image; depth beyond depth_max_m is ignored. `threads` > 0
+  /// limits Open3D's OpenMP team (sets OMP_NUM_THREADS and omp_set_num_threads: Open3D 0.16
+  /// ignores the latter alone; this benchmark process only); 0 leaves Open3D's choice.
   Open3dRgbdOdometry(int width, int height, double fx, double fy, double cx, double cy,
                      double depth_max_m, int threads);
   ~Open3dRgbdOdometry();
