@@ -108,7 +108,7 @@ class PeersDoneWatch {
   void watch(net::GrpcTransport& transport, const std::map<int, std::string>& peers) {
     while (!stop_ && !done_) {
       try {
-        done_ = peersDone(transport, peers, 1.0);
+        done_ = peersDone(transport, peers, 0.0);  // one attempt a second, no retry log
       } catch (const Error& e) {
         logger().debug("status: {}", e.what());
       }

@@ -79,16 +79,18 @@ if(MAPFUSE_BUILD_TESTS AND "pipeline" IN_LIST MAPFUSE_MODULES)
   set_tests_properties(net.distributed_script PROPERTIES LABELS "net;integration" TIMEOUT 900
     SKIP_RETURN_CODE 77)
   # The simulated rendezvous (renders its scene first, under xvfb-run when there is no display):
-  # 195-316 s in the same four runs.
+  # 195-316 s in the same four runs. Agent 2 is killed right after the server's crash, while it
+  # waits for the server with its finished upload (AGENT_KILL_AT_CRASH): the restarted agent
+  # sends it and runs again only to answer robot 1, on any machine (the kitchen test kills its
+  # agent 8 s into the run, in the middle of it on a loaded machine).
   add_test(NAME net.distributed_sim
     COMMAND ${PROJECT_SOURCE_DIR}/test/net/distributed.sh $<TARGET_FILE:mapfuse>
             ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/test/net/sim_rendezvous_short.yaml)
   set_tests_properties(net.distributed_sim PROPERTIES LABELS "net;integration;sim" TIMEOUT 1200
-    SKIP_RETURN_CODE 77)
-  # Flaky at the end of session 4 (2 of 3 runs failed in a clean clone): after the fault-injected
-  # server restart agent 2 found nothing listening for 300 s. Disabled until understood
-  # (docs/distributed.md, issue 9); the kitchen script stays on.
-  set_tests_properties(net.distributed_sim PROPERTIES DISABLED TRUE)
+    SKIP_RETURN_CODE 77 ENVIRONMENT "AGENT_KILL_AT_CRASH=1")
+  # It was flaky until session 5 (2 of 3 clean-clone runs failed, agent 2 refused for 300 s by a
+  # server that had fused and exited: the restarted agent's answer-only run sent its upload again;
+  # docs/distributed.md, Reconnect.ARunOnlyToAnswerSendsNothingEvenItsOwnUploadAgain).
   # Both hung in a fresh-clone CI run on the loaded machine until session 4 (docs/distributed.md,
   # "Fixed in session 4"): gRPC's connect timeout was 200 ms, and a restarted agent whose upload
   # was complete ran again and waited 300 s per request for a peer that had exited.

@@ -4,7 +4,9 @@
 # 1. certificates for the server and robots 1, 2;
 # 2. `mapfuse serve` and two `mapfuse agent`s on ports picked free at run time, mutual TLS;
 #    the server SIGKILLs itself after storing a few chunks (fault injection) and is restarted on
-#    the same store; agent 2 is SIGKILLed while it runs and restarted on the same state folder;
+#    the same store; agent 2 is SIGKILLed while it runs (AGENT_KILL_AFTER_S, default 8 s) or,
+#    with AGENT_KILL_AT_CRASH=1, right after the server's crash, and restarted on the same state
+#    folder;
 # 3. agent 2 is started once more after everything is done, on a server restarted on the same
 #    store: its upload is complete, so are its peer's, and it must exit at once without running;
 # 4. the fused outputs must match the embedded `mapfuse run` (trajectories within 1e-6 m, same map
@@ -72,9 +74,18 @@ start_server --crash-after-chunks 3
 start_agent 1 "$P1" 2 "$P2"
 start_agent 2 "$P2" 1 "$P1"
 
-# Agent 2 is killed a few seconds into its run and restarted on the same state folder.
-sleep "${AGENT_KILL_AFTER_S:-8}"
-kill -9 "$AGENT2" 2>/dev/null && log "agent 2 killed (SIGKILL)"
+# Agent 2 is killed and restarted on the same state folder: a few seconds into its run
+# (AGENT_KILL_AFTER_S), or with AGENT_KILL_AT_CRASH=1 as soon as the server has crashed, i.e.
+# while it waits for the server with its upload in its outbox when it was the one uploading. The
+# restarted agent then sends that upload and runs again only to answer robot 1 (issue 9: that
+# run sent its upload again after the server had fused and exited, and waited 300 s for it). On
+# a fast machine the 8 s kill lands there too; the second mode reaches it on any machine.
+if [[ ${AGENT_KILL_AT_CRASH:-0} == 1 ]]; then
+  for _ in $(seq 1 3000); do kill -0 "$SERVER" 2>/dev/null || break; sleep 0.2; done
+else
+  sleep "${AGENT_KILL_AFTER_S:-8}"
+fi
+kill -9 "$AGENT2" 2>/dev/null && log "agent 2 killed (SIGKILL) after ${SECONDS} s"
 wait "$AGENT2" 2>/dev/null || true
 start_agent 2 "$P2" 1 "$P1"
 
@@ -92,6 +103,9 @@ wait "$AGENT2" || { log "agent 2 failed"; tail -n 30 "$W/agent2.log"; exit 1; }
 grep -q "refused\|error" "$W/server.log" && grep "refused\|error" "$W/server.log" | head -5 || true
 [[ -f $W/distributed/report.json ]] || { log "no fused report"; tail -n 30 "$W/server.log"; exit 1; }
 log "distributed run done after ${SECONDS} s"
+if grep -q "only to answer" "$W/agent2.log"; then
+  log "restarted agent 2 had its upload in its outbox and ran again only to answer robot 1"
+fi
 
 # Agent 2 restarted when its upload is complete (the CI failure of issue 9: it ran its robot again
 # and waited for robot 1, which had exited). The server (restarted, fusing only on request) holds

@@ -277,13 +277,25 @@ std::vector<fusion::KeyframeSummary> GrpcTransport::requestSummaries(
 
 void GrpcTransport::upload(const fusion::RobotUpload& upload) {
   const auto chunks = splitUpload(upload);
-  if (!kept_upload_.empty() && chunks.front().upload_id != kept_upload_) {
-    logger().warn(
-        "robot {}: this run's upload {} differs from {}, which the server holds complete from "
-        "a previous run of this agent; not sent (the server keeps the first)",
-        impl_->options.robot, chunks.front().upload_id, kept_upload_);
+  if (!kept_upload_.empty()) {
+    // A run only to answer the peers sends nothing, also when it made the same upload again (the
+    // usual case: its own requests were refused, but a robot that asked nothing makes the same
+    // map). The server holds that upload complete already, and a server started with
+    // --exit-after-fuse may have fused and exited meanwhile: sending would wait for it in vain
+    // for the whole server wait (issue 9, the simulated distributed test).
+    if (chunks.front().upload_id == kept_upload_)
+      logger().info(
+          "robot {}: this run's upload {} is the one the server holds complete from a previous "
+          "run of this agent; nothing to send",
+          impl_->options.robot, kept_upload_);
+    else
+      logger().warn(
+          "robot {}: this run's upload {} differs from {}, which the server holds complete from "
+          "a previous run of this agent; not sent (the server keeps the first)",
+          impl_->options.robot, chunks.front().upload_id, kept_upload_);
     last_upload_ = UploadReport{};
     last_upload_.upload_id = kept_upload_;
+    if (chunks.front().upload_id == kept_upload_) last_upload_.chunks = chunks.size();
     return;
   }
   if (impl_->outbox) impl_->outbox->save(chunks);

@@ -1,7 +1,8 @@
 // Far ends that are slow, gone or restarted (issue 9, docs/distributed.md "Deadlines and
 // retries"): a TLS handshake slower than gRPC's old 200 ms connect timeout, a peer that has
 // exited (short wait, then asked once) while the server keeps its long wait, and a restarted
-// agent whose upload the server already holds complete.
+// agent whose upload the server already holds complete (it sends nothing more, not even the same
+// upload, since the server may have fused and exited).
 #include <gtest/gtest.h>
 
 #include <arpa/inet.h>
@@ -292,6 +293,33 @@ TEST_F(Reconnect, ARestartedAgentKnowsItsUploadIsComplete) {
   o1.server_address = serverAddress();
   GrpcTransport fresh(o1);
   EXPECT_EQ(fresh.resumePreviousUpload(), "");
+}
+
+TEST_F(Reconnect, ARunOnlyToAnswerSendsNothingEvenItsOwnUploadAgain) {
+  // The simulated distributed test's failure: agent 2 finished its run, was killed before the
+  // server (crashed, restarted) held its upload, and the restarted agent sent it from its outbox
+  // and ran again only to answer robot 1. Robot 1 then uploaded, the server fused and exited
+  // (--exit-after-fuse), and the answering run, which asks nothing and so made the same upload,
+  // sent it again: connection refused for the whole server wait.
+  test::TempDir state;
+  auto o = robot(2);
+  o.state_dir = state.path();
+  o.server_retry.unreachable_wait_s = 2.0;
+  const auto u = testing::syntheticUpload(2, 4);
+  const std::string id = splitUpload(u).front().upload_id;
+  Outbox(state.path()).save(splitUpload(u));  // the killed process's finished run
+  GrpcTransport again(o);
+  ASSERT_EQ(again.resumePreviousUpload(), id);
+  again.keepUpload(id);
+  server_.reset();  // fused and exited while this robot answered
+  try {
+    again.upload(u);  // before the fix: waited 2 s for the server, then UnavailableError
+  } catch (const UnavailableError& e) {
+    FAIL() << "a run only to answer sent its upload again: " << e.what();
+  }
+  EXPECT_EQ(again.lastUpload().upload_id, id);
+  EXPECT_EQ(again.lastUpload().chunks_sent, 0u);
+  EXPECT_TRUE(Outbox(state.path()).pending().empty());
 }
 
 }  // namespace

@@ -97,8 +97,9 @@ class GrpcTransport : public fusion::Transport {
   /// upload the server now holds complete, "" when there is none (the robot has to run).
   std::string resumePreviousUpload();
   /// The server holds upload `upload_id` of this robot complete and the robot runs again only to
-  /// answer its peers: its own requests fail at once (UnavailableError), and a later upload()
-  /// with another id is logged and not sent, so the server keeps the first one.
+  /// answer its peers: its own requests fail at once (UnavailableError), and a later upload() is
+  /// not sent: with the same id the server has it, with another the server keeps the first. It
+  /// does not contact the server, which may have fused and exited meanwhile.
   void keepUpload(const std::string& upload_id);
   /// Sends prepared chunks (splitUpload) and waits for every acknowledgement.
   UploadReport sendChunks(const std::vector<Chunk>& chunks);
