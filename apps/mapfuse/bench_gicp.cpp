@@ -16,6 +16,7 @@
 #include <map>
 #include <sstream>
 
+#include <sys/resource.h>
 #include <time.h>
 
 #include <nlohmann/json.hpp>
@@ -118,6 +119,14 @@ double cpuMs() {
   return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
 }
 
+/// Minor page faults of the process so far: a call that maps fresh memory (e.g. malloc handing
+/// out pages it has just mmapped or trimmed) shows it here, whatever the load of the machine.
+long minorFaults() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return u.ru_minflt;
+}
+
 double msSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
@@ -200,7 +209,7 @@ double median(std::vector<double> v) {
 }
 
 struct Summary {
-  double median = 0, min = 0, max = 0, median_cpu = 0;
+  double median = 0, min = 0, max = 0, median_cpu = 0, median_faults = 0;
   int iterations = -1;
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
 };
@@ -242,18 +251,21 @@ void runBench(const BenchOptions& o) {
 
   std::map<std::string, Summary> results;
   for (const auto& name : names) {
-    std::vector<double> ms, cpu;
+    std::vector<double> ms, cpu, faults;
     EngineRun last;
     engines[name]();  // warm-up (page faults, lazy allocations)
     for (int i = 0; i < o.repetitions; ++i) {
+      const long f0 = minorFaults();
       const double c0 = cpuMs();
       last = engines[name]();
       cpu.push_back(cpuMs() - c0);
+      faults.push_back(static_cast<double>(minorFaults() - f0));
       ms.push_back(last.ms);
     }
     Summary s;
     s.median = median(ms);
     s.median_cpu = median(cpu);
+    s.median_faults = median(faults);
     s.min = *std::min_element(ms.begin(), ms.end());
     s.max = *std::max_element(ms.begin(), ms.end());
     s.iterations = last.iterations;
@@ -289,9 +301,9 @@ void runBench(const BenchOptions& o) {
   std::ostringstream table;
   char line[256];
   const bool have_pcl = results.count("pcl_gicp") != 0;
-  std::snprintf(line, sizeof(line), "%-12s %9s %9s %9s %9s %6s %10s %10s %10s %10s %8s\n", "engine",
-                "median_ms", "min_ms", "max_ms", "cpu_ms", "iters", "dt_ref_mm", "dr_ref_deg",
-                "dt_pcl_mm", "dr_pcl_deg", "x_ours");
+  std::snprintf(line, sizeof(line), "%-12s %9s %9s %9s %9s %7s %6s %10s %10s %10s %10s %8s\n",
+                "engine", "median_ms", "min_ms", "max_ms", "cpu_ms", "faults", "iters", "dt_ref_mm",
+                "dr_ref_deg", "dt_pcl_mm", "dr_pcl_deg", "x_ours");
   table << line;
   for (const auto& name : names) {
     const Summary& s = results[name];
@@ -302,8 +314,8 @@ void runBench(const BenchOptions& o) {
     const double dt_pcl_mm = P.translation().norm() * 1e3;
     const double dr_pcl_deg = rotationAngle(P) * 180.0 / M_PI;
     std::snprintf(line, sizeof(line),
-                  "%-12s %9.2f %9.2f %9.2f %9.2f %6s %10.3f %10.4f %10.3f %10.4f %8.1f\n",
-                  name.c_str(), s.median, s.min, s.max, s.median_cpu,
+                  "%-12s %9.2f %9.2f %9.2f %9.2f %7.0f %6s %10.3f %10.4f %10.3f %10.4f %8.1f\n",
+                  name.c_str(), s.median, s.min, s.max, s.median_cpu, s.median_faults,
                   s.iterations < 0 ? "-" : std::to_string(s.iterations).c_str(), dt_mm, dr_deg,
                   dt_pcl_mm, dr_pcl_deg, ratio);
     table << line;
@@ -312,6 +324,7 @@ void runBench(const BenchOptions& o) {
     e["min_ms"] = s.min;
     e["max_ms"] = s.max;
     e["median_cpu_ms"] = s.median_cpu;
+    e["median_page_faults"] = s.median_faults;
     e["iterations"] = s.iterations;
     const auto rm = toRowMajor(s.T);
     e["T_target_source"] = std::vector<double>(rm.begin(), rm.end());

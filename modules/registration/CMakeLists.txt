@@ -20,6 +20,7 @@ mapfuse_add_module(NAME registration
     test/ransac_test.cpp
     test/refiner_test.cpp
     test/fast_gicp_test.cpp
+    test/fast_gicp_workspace_test.cpp
   TEST_DEPS opencv_core opencv_imgcodecs opencv_features2d)
 
 # GCC 12 reports a false -Warray-bounds inside Eigen's Umeyama as PCL instantiates it.

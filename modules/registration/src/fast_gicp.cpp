@@ -3,16 +3,69 @@
 
 #include <chrono>
 #include <cmath>
+#include <mutex>
+#include <vector>
 
 #include <Eigen/Cholesky>
 
 #include "fast_gicp_kernels.hpp"
 
 namespace mapfuse::registration {
-namespace {
+namespace detail {
 
 struct FastGicpFrame final : RefinerFrameData {
-  detail::GridCloud grid;
+  GridCloud grid;
+};
+
+/// Released prepared frames, kept with their buffers for the next prepare(). At most kSpare are
+/// kept (a keyframe cache keeps its frames itself; those come back only when it drops them).
+class FastGicpFramePool {
+ public:
+  static constexpr std::size_t kSpare = 4;
+  FastGicpFramePool() { spare_.reserve(kSpare); }
+
+  /// A spare frame, or a new one when none is left.
+  std::unique_ptr<FastGicpFrame> take() {
+    {
+      const std::lock_guard<std::mutex> lock(mutex_);
+      if (!spare_.empty()) {
+        std::unique_ptr<FastGicpFrame> frame = std::move(spare_.back());
+        spare_.pop_back();
+        return frame;
+      }
+    }
+    return std::make_unique<FastGicpFrame>();
+  }
+  /// Keeps `frame` for reuse, or frees it when kSpare are kept already.
+  void give(std::unique_ptr<FastGicpFrame> frame) {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    if (spare_.size() < kSpare) spare_.push_back(std::move(frame));  // reserved: no allocation
+  }
+
+ private:
+  std::mutex mutex_;
+  std::vector<std::unique_ptr<FastGicpFrame>> spare_;
+};
+
+}  // namespace detail
+
+namespace {
+
+using detail::FastGicpFrame;
+
+/// Deleter of a prepared frame: when the last RefinerFrame holding it lets it go, it returns to
+/// the pool, or is freed when the pool (i.e. every copy of the refiner) is gone already.
+struct ReturnToPool {
+  std::weak_ptr<detail::FastGicpFramePool> pool;
+  void operator()(FastGicpFrame* released) const noexcept {
+    std::unique_ptr<FastGicpFrame> owned(released);
+    if (const auto alive = pool.lock()) {
+      try {
+        alive->give(std::move(owned));
+      } catch (...) {  // the mutex failed: the frame is just freed
+      }
+    }
+  }
 };
 
 double msSince(std::chrono::steady_clock::time_point start) {
@@ -39,12 +92,15 @@ std::string FastGicpParams::validate() const {
   return cloud.validate();
 }
 
-FastGicpRefiner::FastGicpRefiner(Params params) : p_(std::move(params)) {}
+FastGicpRefiner::FastGicpRefiner(Params params)
+    : p_(std::move(params)), pool_(std::make_shared<detail::FastGicpFramePool>()) {}
+
+FastGicpRefiner::~FastGicpRefiner() = default;
 
 std::shared_ptr<const RefinerFrameData> FastGicpRefiner::doPrepare(
     const Frame& frame, RegistrationStatus& status) const {
-  auto data = std::make_shared<FastGicpFrame>();
-  data->grid = detail::voxelizeDepth(frame.depth, frame.intrinsics, p_.cloud);
+  std::shared_ptr<FastGicpFrame> data(pool_->take().release(), ReturnToPool{pool_});
+  detail::voxelizeDepth(frame.depth, frame.intrinsics, p_.cloud, data->grid);
   detail::computeGridCovariances(
       data->grid, p_.covariance_window,
       static_cast<float>(1.5 * p_.covariance_window * p_.covariance_spacing_voxels),

@@ -81,23 +81,26 @@ GicpLinearization linearizeGicp(const GridCloud& target, const GridCloud& source
   const Eigen::Vector3f t = T.translation().cast<float>();
   const std::size_t n = source.points.size();
   const int threads = std::max(1, o.threads);
-  std::vector<GicpLinearization> parts(static_cast<std::size_t>(threads));
-  if (threads == 1) {
-    accumulateRange(target, source, R, t, 0, n, o, parts[0]);
-  } else {
-    // Fixed chunks on multiples of the step, reduced in chunk order: deterministic.
-    const std::size_t step = static_cast<std::size_t>(o.source_step);
-    const std::size_t samples = (n + step - 1) / step;
-    const std::size_t per = (samples + threads - 1) / threads;
-    std::vector<std::thread> pool;
-    for (int k = 1; k < threads; ++k)
-      pool.emplace_back([&, k] {
-        const std::size_t b = std::min(n, k * per * step), e = std::min(n, (k + 1) * per * step);
-        accumulateRange(target, source, R, t, b, e, o, parts[static_cast<std::size_t>(k)]);
-      });
-    accumulateRange(target, source, R, t, 0, std::min(n, per * step), o, parts[0]);
-    for (auto& th : pool) th.join();
+  // Only the upper-right translation/rotation block is accumulated; mirrored at the end.
+  if (threads == 1) {  // in place: no allocation per call
+    GicpLinearization out;
+    accumulateRange(target, source, R, t, 0, n, o, out);
+    out.H.bottomLeftCorner<3, 3>() = out.H.topRightCorner<3, 3>().transpose();
+    return out;
   }
+  // Fixed chunks on multiples of the step, reduced in chunk order: deterministic.
+  std::vector<GicpLinearization> parts(static_cast<std::size_t>(threads));
+  const std::size_t step = static_cast<std::size_t>(o.source_step);
+  const std::size_t samples = (n + step - 1) / step;
+  const std::size_t per = (samples + threads - 1) / threads;
+  std::vector<std::thread> pool;
+  for (int k = 1; k < threads; ++k)
+    pool.emplace_back([&, k] {
+      const std::size_t b = std::min(n, k * per * step), e = std::min(n, (k + 1) * per * step);
+      accumulateRange(target, source, R, t, b, e, o, parts[static_cast<std::size_t>(k)]);
+    });
+  accumulateRange(target, source, R, t, 0, std::min(n, per * step), o, parts[0]);
+  for (auto& th : pool) th.join();
   GicpLinearization out = parts[0];
   for (std::size_t k = 1; k < parts.size(); ++k) {
     out.H += parts[k].H;
@@ -107,7 +110,6 @@ GicpLinearization linearizeGicp(const GridCloud& target, const GridCloud& source
     out.inliers += parts[k].inliers;
     out.inlier_sq_m2 += parts[k].inlier_sq_m2;
   }
-  // Only the upper-right translation/rotation block was accumulated; mirror it.
   out.H.bottomLeftCorner<3, 3>() = out.H.topRightCorner<3, 3>().transpose();
   return out;
 }

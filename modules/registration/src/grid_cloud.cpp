@@ -9,10 +9,17 @@ namespace mapfuse::registration::detail {
 namespace {
 
 /// Open-addressing hash from packed voxel coordinates to a voxel index. Starts small (fits in L2
-/// for the usual ~15 k voxels of a 2 cm grid) and doubles when 60 % full.
+/// for the usual ~15 k voxels of a 2 cm grid) and doubles when 60 % full. reset() and grow()
+/// keep the vectors' storage, so a table reused for the next frame allocates nothing.
 class VoxelTable {
  public:
-  explicit VoxelTable(std::size_t capacity) { reset(capacity); }
+  /// Empties the table at `capacity` slots (a power of two).
+  void reset(std::size_t capacity) {
+    mask_ = capacity - 1;
+    keys_.assign(capacity, kEmpty);
+    values_.resize(capacity);
+    size_ = 0;
+  }
   /// Index of `key`, inserting `next` when absent (returns next then).
   std::int32_t findOrInsert(std::uint64_t key, std::int32_t next) {
     if (size_ * 5 >= keys_.size() * 3) grow();
@@ -34,23 +41,29 @@ class VoxelTable {
   std::size_t slot(std::uint64_t key) const {
     return static_cast<std::size_t>((key * 0x9E3779B97F4A7C15ull) >> 24) & mask_;
   }
-  void reset(std::size_t capacity) {
-    mask_ = capacity - 1;
-    keys_.assign(capacity, kEmpty);
-    values_.resize(capacity);
-    size_ = 0;
-  }
   void grow() {
-    std::vector<std::uint64_t> keys = std::move(keys_);
-    std::vector<std::int32_t> values = std::move(values_);
-    reset(keys.size() * 2);
-    for (std::size_t i = 0; i < keys.size(); ++i)
-      if (keys[i] != kEmpty) findOrInsert(keys[i], values[i]);
+    old_keys_.assign(keys_.begin(), keys_.end());
+    old_values_.assign(values_.begin(), values_.end());
+    reset(old_keys_.size() * 2);
+    for (std::size_t i = 0; i < old_keys_.size(); ++i)
+      if (old_keys_[i] != kEmpty) findOrInsert(old_keys_[i], old_values_[i]);
   }
   std::size_t mask_ = 0, size_ = 0;
-  std::vector<std::uint64_t> keys_;
-  std::vector<std::int32_t> values_;
+  std::vector<std::uint64_t> keys_, old_keys_;
+  std::vector<std::int32_t> values_, old_values_;
 };
+
+/// The working buffers of voxelizeDepth that do not end up in the cloud. One per thread: they
+/// are used only during one call, so every refiner on the thread shares them, without locks.
+struct VoxelWorkspace {
+  VoxelTable table;
+  std::vector<int> counts;  ///< pixels per voxel
+};
+
+VoxelWorkspace& threadVoxelWorkspace() {
+  thread_local VoxelWorkspace workspace;
+  return workspace;
+}
 
 /// floor() without the libm call (x86-64 baseline has no SSE4.1 round instruction).
 inline int fastFloor(float x) {
@@ -79,6 +92,14 @@ Eigen::Vector3f smallestEigenvector(const Eigen::Matrix3f& A) {
 
 GridCloud voxelizeDepth(const DepthImage& depth, const Intrinsics& K, const DepthCloudParams& p) {
   GridCloud c;
+  voxelizeDepth(depth, K, p, c);
+  return c;
+}
+
+void voxelizeDepth(const DepthImage& depth, const Intrinsics& K, const DepthCloudParams& p,
+                   GridCloud& c) {
+  c.normals.clear();  // computeGridCovariances() fills them
+  c.plane_epsilon = GridCloud{}.plane_epsilon;
   c.stride = p.pixel_stride;
   c.grid_w = (depth.width() + c.stride - 1) / c.stride;
   c.grid_h = (depth.height() + c.stride - 1) / c.stride;
@@ -92,11 +113,15 @@ GridCloud voxelizeDepth(const DepthImage& depth, const Intrinsics& K, const Dept
               zmax = static_cast<float>(p.max_depth_m);
   const float ifx = 1.0f / c.fx, ify = 1.0f / c.fy;
 
-  VoxelTable table(32768);
+  VoxelWorkspace& workspace = threadVoxelWorkspace();
+  VoxelTable& table = workspace.table;
+  table.reset(32768);
   std::uint64_t last_key = ~0ull;  // neighbouring pixels mostly share a voxel
   std::int32_t last_id = -1;
   std::vector<Eigen::Vector3f>& sums = c.points;  // sums first, centroids at the end
-  std::vector<int> counts;
+  std::vector<int>& counts = workspace.counts;
+  sums.clear();
+  counts.clear();
   sums.reserve(c.grid.size() / 4);
   counts.reserve(c.grid.size() / 4);
   for (int cv = 0; cv < c.grid_h; ++cv) {
@@ -128,10 +153,8 @@ GridCloud voxelizeDepth(const DepthImage& depth, const Intrinsics& K, const Dept
       c.grid[static_cast<std::size_t>(cv) * c.grid_w + cu] = id;
     }
   }
-  c.points.resize(sums.size());
   for (std::size_t i = 0; i < sums.size(); ++i)
     c.points[i] = sums[i] / static_cast<float>(counts[i]);
-  return c;
 }
 
 void computeGridCovariances(GridCloud& cloud, int window, float gate_voxels, float plane_epsilon,

@@ -52,6 +52,13 @@ struct GridCloud {
 /// order the voxels are first met in a raster scan (deterministic).
 GridCloud voxelizeDepth(const DepthImage& depth, const Intrinsics& K, const DepthCloudParams& p);
 
+/// The same into `out`, overwriting every field but keeping its vectors' storage, so a cloud
+/// recycled for the next frame costs no allocation once its buffers are large enough. The voxel
+/// hash table and the per-voxel counts are a workspace of the calling thread (thread_local, kept
+/// between calls, used only during one call), so concurrent calls on different threads are safe.
+void voxelizeDepth(const DepthImage& depth, const Intrinsics& K, const DepthCloudParams& p,
+                   GridCloud& out);
+
 /// Covariance of each point from its image-grid neighbourhood: the voxels met at (2w+1)^2 grid
 /// samples spaced about one voxel apart at the point's depth, within `gate_voxels` voxels in 3D.
 /// Regularised as in GICP (Segal 2009): eigenvalues replaced by (1, 1, plane_epsilon); normals

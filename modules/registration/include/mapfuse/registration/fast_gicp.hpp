@@ -13,6 +13,10 @@
 
 namespace mapfuse::registration {
 
+namespace detail {
+class FastGicpFramePool;
+}
+
 struct FastGicpParams {
   DepthCloudParams cloud;
   int covariance_window = 2;  ///< (2w+1)^2 grid samples, about a voxel apart, per covariance
@@ -59,10 +63,16 @@ struct FastGicpParams {
   std::string validate() const;
 };
 
+/// Working buffers are kept across calls, so that in steady state a registration allocates
+/// (almost) nothing: a prepared frame released by every RefinerFrame holding it goes back to a
+/// small pool of this refiner (and of its copies; guarded by a mutex, so prepare() and the release
+/// may happen on any thread) and the next prepare() refills its vectors in place; the voxel hash
+/// table is a per-thread workspace (see grid_cloud.hpp). Results do not depend on the reuse.
 class FastGicpRefiner final : public Refiner {
  public:
   using Params = FastGicpParams;
   explicit FastGicpRefiner(Params params);
+  ~FastGicpRefiner() override;
 
  protected:
   std::string doName() const override { return "fast_gicp"; }
@@ -73,6 +83,7 @@ class FastGicpRefiner final : public Refiner {
 
  private:
   Params p_;
+  std::shared_ptr<detail::FastGicpFramePool> pool_;
 };
 
 }  // namespace mapfuse::registration
