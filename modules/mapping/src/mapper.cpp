@@ -67,4 +67,12 @@ void Mapper::rebuild(const std::vector<Keyframe>& keyframes,
   for (const Keyframe& kf : keyframes) integrate(kf.frame, T_world_keyframe(kf));
 }
 
+void Mapper::merge(const Mapper& other) {
+  if (!canMerge(other))
+    throw ConfigError(
+        "mapper: cannot merge this map: only maps of the same kind with the same parameters, of "
+        "a kind that merges (voxel, mean colour), and not a map into itself");
+  doMerge(other);
+}
+
 }  // namespace mapfuse

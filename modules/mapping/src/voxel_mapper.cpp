@@ -288,6 +288,57 @@ PointCloudRGB VoxelMapper::doExtractPointCloud() const {
   return cloud;
 }
 
+bool VoxelMapper::doCanMerge(const Mapper& other) const {
+  const auto* o = dynamic_cast<const VoxelMapper*>(&other);
+  if (!o) return false;
+  const Params& a = params_;
+  const Params& b = o->params_;
+  // "latest" colour cannot be merged (which map's colour is later is not known); the other
+  // parameters must match so that the merged map is the one integration would have built.
+  return a.color_mode == ColorMode::kMean && b.color_mode == ColorMode::kMean &&
+         a.leaf_size_m == b.leaf_size_m && a.min_depth_m == b.min_depth_m &&
+         a.max_depth_m == b.max_depth_m && a.pixel_stride == b.pixel_stride &&
+         a.min_points_per_voxel == b.min_points_per_voxel &&
+         a.smooth_radius_px == b.smooth_radius_px && a.smooth_max_diff_m == b.smooth_max_diff_m &&
+         a.smooth_max_diff_per_m2 == b.smooth_max_diff_per_m2;
+}
+
+void VoxelMapper::doMerge(const Mapper& other) {
+  const Impl& o = *static_cast<const VoxelMapper&>(other).impl_;
+  detail::VoxelTable& table = impl_->table;
+  ScopedTimer timer(mutableTimes()["merge"]);
+  // Room for both, and never fewer slots than the source: its slots are visited in hash order,
+  // and inserting them in that order into a smaller linear-probing table piles them into long
+  // runs (a merge into an empty table took seconds instead of tens of milliseconds).
+  table.reserve(std::max(table.size() + o.table.size(), o.table.capacity() * 3 / 4));
+  for (const detail::Voxel& src : o.table) {
+    if (src.key == detail::kEmptyKey) continue;
+    detail::Voxel& dst = table.findOrInsert(src.key);
+    detail::Voxel add = src;
+    // Keep the count (and the 21-bit colour sums) bounded as integration does.
+    const auto halve = [](detail::Voxel& v) {
+      v.count /= 2;
+      v.sum_dx *= 0.5f;
+      v.sum_dy *= 0.5f;
+      v.sum_dz *= 0.5f;
+      v.rgb = detail::halveColor(v.rgb);
+    };
+    while (dst.count + add.count > kMaxCount) {
+      if (dst.count >= add.count)
+        halve(dst);
+      else
+        halve(add);
+    }
+    dst.count += add.count;
+    dst.sum_dx += add.sum_dx;
+    dst.sum_dy += add.sum_dy;
+    dst.sum_dz += add.sum_dz;
+    dst.rgb += add.rgb;
+  }
+  impl_->stats.frames_integrated += o.stats.frames_integrated;
+  impl_->stats.points_inserted += o.stats.points_inserted;
+}
+
 MapStats VoxelMapper::doStats() const {
   MapStats s = impl_->stats;
   s.cells = impl_->table.size();

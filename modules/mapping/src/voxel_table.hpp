@@ -128,6 +128,13 @@ class VoxelTable {
     size_ = 0;
   }
 
+  /// Grows the table (never shrinks it) so that `voxels` voxels fit without a rehash.
+  void reserve(std::size_t voxels) {
+    std::size_t capacity = slots_.size();
+    while (kMaxLoadDen * voxels > kMaxLoadNum * capacity) capacity *= 2;
+    if (capacity != slots_.size()) rehash(capacity);
+  }
+
   /// Hints the cache to load the slot where a lookup of `key` starts (a few points ahead).
   void prefetch(std::uint64_t key) const { __builtin_prefetch(&slots_[hash(key) & mask_]); }
 

@@ -360,6 +360,48 @@ TEST(VoxelMapper, ExtractionIsDeterministic) {
   }
 }
 
+TEST(VoxelMapper, MergeEqualsIntegratingBothMapsFrames) {
+  // The server builds the fused map from the robots' own maps: merging must give the map that
+  // integrating both robots' frames into one mapper gives (voxels, counts, colours; centroids up
+  // to float rounding), also past the count at which sums are halved.
+  BoxScene scene;
+  VoxelMapper one(leaf(0.01)), a(leaf(0.01)), b(leaf(0.01));
+  const Eigen::Isometry3d Tb = translation(0.013, -0.021, 0.007) * scene.T_world_camera;
+  one.integrate(scene.frame, scene.T_world_camera);
+  one.integrate(scene.frame, Tb);
+  a.integrate(scene.frame, scene.T_world_camera);
+  b.integrate(scene.frame, Tb);
+  ASSERT_TRUE(a.canMerge(b));
+  a.merge(b);
+  const auto c1 = one.extractPointCloud(), c2 = a.extractPointCloud();
+  ASSERT_EQ(c1.size(), c2.size());
+  for (std::size_t i = 0; i < c1.size(); ++i) {
+    EXPECT_NEAR((c1.points[i] - c2.points[i]).norm(), 0.0f, 1e-6f);
+    EXPECT_EQ(c1.colors[i], c2.colors[i]);
+  }
+  EXPECT_EQ(a.stats().frames_integrated, 2u);
+  EXPECT_EQ(a.stats().points_inserted, one.stats().points_inserted);
+
+  VoxelMapper big(leaf(0.05)), big2(leaf(0.05));
+  for (int i = 0; i < 400; ++i) {
+    big.integrate(planeFrame(1.0f, {255, 254, 3}), translation(0, 0, 0.025));
+    big2.integrate(planeFrame(1.0f, {255, 254, 3}), translation(0, 0, 0.025));
+  }
+  big.merge(big2);
+  for (const auto& c : big.extractPointCloud().colors)
+    EXPECT_EQ(c, (std::array<std::uint8_t, 3>{255, 254, 3}));
+
+  // Other parameters, "latest" colour, itself: refused, and merge() says so.
+  VoxelMapper coarse(leaf(0.02));
+  auto latest_params = leaf(0.01);
+  latest_params.color_mode = ColorMode::kLatest;
+  VoxelMapper latest(latest_params), latest2(latest_params);
+  EXPECT_FALSE(a.canMerge(coarse));
+  EXPECT_FALSE(latest.canMerge(latest2));
+  EXPECT_FALSE(a.canMerge(a));
+  EXPECT_THROW(a.merge(coarse), ConfigError);
+}
+
 TEST(VoxelMapper, RegisteredAsVoxelWithValidatedParams) {
   PluginRegistry registry;
   registerBuiltins(registry);

@@ -4,6 +4,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <ctime>
 #include <exception>
 #include <filesystem>
 #include <fstream>
@@ -95,6 +96,25 @@ void validateMultiRobot(const Config& cfg, PluginRegistry& registry, const Pipel
 }
 
 namespace {
+
+/// CPU time of the whole process (every thread), seconds. On the server side of an embedded run the
+/// robots' threads have ended, so a stage's difference is the server's CPU for that stage.
+double processCpuS() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+/// Process CPU seconds spent by each server stage (beside the wall times of StageTimes).
+struct CpuStages {
+  std::map<std::string, double> s;
+  struct Scope {
+    double& slot;
+    double start = processCpuS();
+    ~Scope() { slot += processCpuS() - start; }
+  };
+  Scope operator()(const std::string& stage) { return Scope{s[stage]}; }
+};
 
 double msSince(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
@@ -190,11 +210,14 @@ FusionOutputs fuseAndWrite(const Config& cfg, PluginRegistry& registry,
 
   FusionOutputs out;
   StageTimes times;
+  CpuStages cpu;
+  const double cpu_start = processCpuS();
   std::vector<fusion::RobotMap> maps;
   std::map<int, std::string> names;
   {
     // Decoding is per robot and independent: one thread per robot.
     ScopedTimer t(times["decode"]);
+    const auto c = cpu("decode");
     maps.resize(uploads.size());
     runEachOnThread(uploads.size(), [&](std::size_t i) {
       fusion::RobotMap m = std::move(uploads[i].map);
@@ -207,6 +230,7 @@ FusionOutputs fuseAndWrite(const Config& cfg, PluginRegistry& registry,
   }
   {
     const auto start = std::chrono::steady_clock::now();
+    const auto c = cpu("fuse");
     out.fusion = fuser->fuse(maps);
     times["fuse"].add(msSince(start));
   }
@@ -252,6 +276,7 @@ FusionOutputs fuseAndWrite(const Config& cfg, PluginRegistry& registry,
   {
     // The fused map and each robot's own map are independent: one thread each.
     ScopedTimer t(times["map"]);
+    const auto c = cpu("map");
     const auto inMain = [&](int robot) {
       return std::find(main_group.begin(), main_group.end(), robot) != main_group.end();
     };
@@ -264,8 +289,11 @@ FusionOutputs fuseAndWrite(const Config& cfg, PluginRegistry& registry,
     for (std::size_t i = 0; i < maps.size(); ++i)
       alone.push_back(registry.of<Mapper>().create(cfg, spec.mapper));
     std::vector<PointCloudRGB> clouds(maps.size());
-    // Task maps.size() is the fused map; the others are each robot alone.
-    runEachOnThread(maps.size() + 1, [&](std::size_t i) {
+    // A kind that merges (voxel) builds the fused map from the robots' own maps, so every
+    // keyframe is integrated once; the others integrate the main group's keyframes again.
+    const bool merge = !alone.empty() && fused->canMerge(*alone.front());
+    // Task maps.size() is the fused map (when not merged); the others are each robot alone.
+    runEachOnThread(maps.size() + (merge ? 0 : 1), [&](std::size_t i) {
       if (i == maps.size()) {
         for (const auto& m : maps)
           if (inMain(m.robot_id)) integrate(*fused, m);
@@ -275,6 +303,12 @@ FusionOutputs fuseAndWrite(const Config& cfg, PluginRegistry& registry,
         clouds[i] = alone[i]->extractPointCloud();
       }
     });
+    if (merge) {
+      for (std::size_t i = 0; i < maps.size(); ++i)
+        if (inMain(maps[i].robot_id)) fused->merge(*alone[i]);
+      fused_map = fused->extractPointCloud();
+    }
+    map_report["merged_from_robot_maps"] = merge;
     for (std::size_t i = 0; i < maps.size(); ++i) {
       const std::string& name = names[maps[i].robot_id];
       if (exporter) exporter->write(clouds[i], outPath("map_" + name + ".ply"));
@@ -374,6 +408,7 @@ FusionOutputs fuseAndWrite(const Config& cfg, PluginRegistry& registry,
     so.width_px = spec.outputs.snapshot_width;
     so.height_px = spec.outputs.snapshot_height;
     ScopedTimer t(times["snapshots"]);
+    const auto c = cpu("snapshots");
     render::renderSnapshot(snapshotSceneOf(*fused, fused_map), overlays, so,
                            outPath(view + ".png"));
   }
@@ -450,6 +485,13 @@ FusionOutputs fuseAndWrite(const Config& cfg, PluginRegistry& registry,
   report["map"] = map_report;
   report["server_timing_ms"] = eval::timingToJson(times);
   report["server_wall_time_s"] = msSince(wall_start) / 1000.0;
+  // CPU seconds of the process per stage (all threads): comparable on a shared machine, where
+  // the wall times above include waiting for the cores.
+  nlohmann::json cpu_j = nlohmann::json::object();
+  for (const auto& [stage, seconds] : cpu.s) cpu_j[stage] = seconds;
+  cpu_j["fuse_and_map"] = cpu.s["fuse"] + cpu.s["map"];
+  cpu_j["total"] = processCpuS() - cpu_start;
+  report["server_cpu_s"] = cpu_j;
   return out;
 }
 

@@ -55,6 +55,15 @@ class Mapper {
   void rebuild(const std::vector<Keyframe>& keyframes,
                const std::function<Eigen::Isometry3d(const Keyframe&)>& T_world_keyframe);
 
+  /// True when merge(other) is possible: `other` is the same kind with the same parameters and
+  /// the kind can add another map into its own (voxel, in mean colour mode).
+  bool canMerge(const Mapper& other) const { return &other != this && doCanMerge(other); }
+  /// Adds `other`'s map into this one, as if its frames had been integrated here after this
+  /// map's (the same voxels, counts and sums up to float rounding): the server builds the fused
+  /// map from the robots' own maps instead of integrating every keyframe twice. Throws
+  /// ConfigError unless canMerge(other).
+  void merge(const Mapper& other);
+
  protected:
   virtual void doIntegrate(const Frame& frame, const Eigen::Isometry3d& T_world_camera) = 0;
   virtual void doReset() = 0;
@@ -63,6 +72,9 @@ class Mapper {
   virtual mapping::TriangleMesh doExtractMesh() const { return {}; }
   virtual mapping::VoxelSet doExtractVoxels() const { return {}; }
   virtual std::vector<std::string> doNativeFormats() const { return {}; }
+  virtual bool doCanMerge(const Mapper& /*other*/) const { return false; }
+  /// Called only when doCanMerge(other).
+  virtual void doMerge(const Mapper& /*other*/) {}
   /// Called with an extension from doNativeFormats() (lower case).
   virtual void doExportNative(const std::string& path, const std::string& extension) const;
   StageTimes& mutableTimes() { return times_; }

@@ -70,6 +70,8 @@ class VoxelMapper final : public Mapper {
   void doReset() override;
   PointCloudRGB doExtractPointCloud() const override;
   MapStats doStats() const override;
+  bool doCanMerge(const Mapper& other) const override;
+  void doMerge(const Mapper& other) override;
 
  private:
   struct Impl;
