@@ -4,6 +4,7 @@
 // Times are CPU time of the process (the machine is shared; wall time is printed too); the check
 // that depth came back exact is not timed, nor the colour's PSNR against the input. The last rows
 // are whole keyframes (default codecs) on one thread and with depth and colour on two threads.
+// `--kinds frame` (or depth, colour) measures only those rows, e.g. to profile one of them.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -31,6 +32,10 @@ struct CodecBenchArgs {
   double units_per_metre = 5000.0;  ///< what the pipeline uses (KeyframeCodecOptions default)
   std::vector<int> jpeg_qualities{90, 85, 80};
   bool json = false;
+  std::vector<std::string> kinds{"depth", "colour", "frame"};  ///< which rows to measure
+  bool wants(const char* kind) const {
+    return std::find(kinds.begin(), kinds.end(), kind) != kinds.end();
+  }
 };
 
 double cpuMs() {
@@ -101,6 +106,7 @@ void run(const CodecBenchArgs& a) {
   auto byteCount = [](const std::vector<std::uint8_t>& b) { return b.size(); };
   std::vector<Row> rows;
   for (const auto& codec : io::depthCodecs()) {
+    if (!a.wants("depth")) break;
     Row row{"depth", codec};
     measure(
         row, n, [&](int i) { return io::encodeDepth(depths[i], codec, a.units_per_metre); },
@@ -128,6 +134,7 @@ void run(const CodecBenchArgs& a) {
         Intrinsics{585, 585, 320, 240, colors[i].width(), colors[i].height()};
   }
   for (const auto& o : colour_options) {
+    if (!a.wants("colour")) break;
     Row row{"colour", o.color_codec == "jpeg" ? "jpeg q" + std::to_string(o.jpeg_quality) : "png"};
     row.lossless = o.color_codec == "png";
     double psnr_sum = 0;
@@ -178,6 +185,7 @@ void run(const CodecBenchArgs& a) {
       {"1 thread", defaults_for_rows.depth_codec, defaults_for_rows.jpeg_quality, 1},
       {"2 threads", defaults_for_rows.depth_codec, defaults_for_rows.jpeg_quality, 2}};
   for (const auto& variant : variants) {
+    if (!a.wants("frame")) break;
     io::KeyframeCodecOptions o;
     o.depth_codec = variant.depth_codec;
     o.jpeg_quality = variant.jpeg_quality;
@@ -221,7 +229,7 @@ void run(const CodecBenchArgs& a) {
   std::printf("%d frames of %s (every %d-th); CPU ms (wall ms)\n", n, a.sequence.c_str(), a.stride);
   std::printf("%-7s %-13s %10s %10s %8s %16s %16s %s\n", "kind", "codec", "bytes", "max", "vs png",
               "encode ms", "decode ms", "lossless / PSNR");
-  const double png_depth = rows.front().bytes;
+  const double png_depth = rows.empty() ? 0.0 : rows.front().bytes;
   for (const auto& r : rows) {
     char quality[32];
     if (r.kind == "colour" && !r.lossless)
@@ -234,7 +242,7 @@ void run(const CodecBenchArgs& a) {
                 r.decode_ms, r.decode_wall_ms, quality);
   }
   std::printf("dataset's own PNG + JPEG: %.0f bytes per frame\n", dataset_bytes);
-  if (default_depth && default_colour)
+  if (default_depth && default_colour && a.wants("frame"))
     std::printf("default codecs (%s + %s): %.0f bytes per keyframe with its header\n",
                 default_depth->codec.c_str(), default_colour->codec.c_str(), rows.back().bytes);
 }
@@ -252,6 +260,7 @@ void add_bench_codec(CLI::App& bench, Context& /*ctx*/) {
   cmd->add_option("--units-per-metre", o->units_per_metre, "Depth quantisation of the codec");
   cmd->add_option("--jpeg-quality", o->jpeg_qualities, "JPEG qualities to compare");
   cmd->add_flag("--json", o->json, "JSON instead of a table");
+  cmd->add_option("--kinds", o->kinds, "Rows to measure: depth, colour, frame (default all)");
   cmd->callback([o] { run(*o); });
 }
 

@@ -5,6 +5,16 @@ if(TARGET mapfuse_openni2)
   list(APPEND io_private_deps mapfuse_openni2)
 endif()
 
+# libjpeg-turbo (Debian libjpeg62-turbo-dev): the keyframe codec's colour JPEG, RGB in and out
+# without OpenCV's conversions (src/jpeg_codec.cpp); required.
+find_package(JPEG QUIET)
+if(NOT JPEG_FOUND)
+  message(FATAL_ERROR "mapfuse io: libjpeg (Debian package libjpeg62-turbo-dev, in "
+                      "cmake/debian-packages.txt) was not found; it encodes and decodes the "
+                      "keyframe codec's colour. Install it with cmake/install-deps.sh.")
+endif()
+list(APPEND io_private_deps JPEG::JPEG)
+
 # zstd: lossless depth codecs of the keyframe codec (keyframe_codec.cpp); optional.
 find_package(PkgConfig QUIET)
 if(PkgConfig_FOUND)
@@ -22,6 +32,7 @@ mapfuse_add_module(NAME io
     src/grabber.cpp
     src/grabber_params.cpp
     src/image_io.cpp
+    src/jpeg_codec.cpp
     src/keyframe_codec.cpp
     src/keyframe_codec_rans4.cpp
     src/openni2_grabber.cpp
@@ -38,7 +49,8 @@ mapfuse_add_module(NAME io
     test/files_test.cpp
     test/grabber_test.cpp
     test/image_io_test.cpp
-    test/keyframe_codec_test.cpp)
+    test/keyframe_codec_test.cpp
+  TEST_DEPS opencv_core opencv_imgproc opencv_imgcodecs)
 
 if(TARGET mapfuse_openni2)
   target_compile_definitions(mapfuse_io PRIVATE MAPFUSE_HAVE_OPENNI2=1)

@@ -15,6 +15,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "codec_bytes.hpp"
+#include "jpeg_codec.hpp"
 #include "keyframe_codec_rans4.hpp"
 #include "mapfuse/core/error.hpp"
 
@@ -158,9 +159,9 @@ bool knownDepthCodec(const std::string& codec) {
   return false;
 }
 
-/// Metres → 16-bit units; invalid depth → 0.
-std::vector<std::uint16_t> quantize(const DepthImage& depth, double units_per_metre) {
-  std::vector<std::uint16_t> raw(depth.pixelCount());
+/// Metres → 16-bit units in `raw` (resized); invalid depth → 0.
+void quantize(const DepthImage& depth, double units_per_metre, std::vector<std::uint16_t>& raw) {
+  raw.resize(depth.pixelCount());
   const float* in = depth.data();
   // Branch-free (the compiler vectorises it); a value out of range is looked for afterwards.
   // NaN and infinities compare false, so they become 0 like other invalid depth.
@@ -178,7 +179,6 @@ std::vector<std::uint16_t> quantize(const DepthImage& depth, double units_per_me
           static_cast<double>(in[i]) * units_per_metre + 0.5 >= 65536.0)
         throw InputError("keyframe depth " + std::to_string(in[i]) + " m does not fit 16 bits at " +
                          std::to_string(units_per_metre) + " units per metre");
-  return raw;
 }
 
 DepthImage dequantize(const std::uint16_t* raw, int width, int height, double units_per_metre) {
@@ -1115,32 +1115,31 @@ const char* magicOf(const std::string& codec) {
   return "MFX1";  // rvl_zstd
 }
 
-std::vector<std::uint8_t> encodeContainer(const std::vector<std::uint16_t>& raw, int width,
-                                          int height, const std::string& codec) {
+void encodeContainerInto(const std::vector<std::uint16_t>& raw, int width, int height,
+                         const std::string& codec, std::vector<std::uint8_t>& out) {
   const bool palette = codec.rfind("palette_", 0) == 0;
   const std::uint16_t divisor = palette ? 1 : commonDivisor(raw);
-  std::vector<std::uint8_t> out;
-  out.reserve(raw.size());
+  out.clear();
   out.insert(out.end(), magicOf(codec), magicOf(codec) + 4);
   putU16(out, divisor);
   putU32(out, static_cast<std::uint32_t>(raw.size()));
   if (codec == "rvl") {
     rvlEncode(raw, divisor, out);
-    return out;
+    return;
   }
   if (codec == "palette_rans4") {
     detail::rans4Encode(raw.data(), width, height, out);
-    return out;
+    return;
   }
   if (codec == "palette_rans") {
     const auto body = paletteRansEncode(raw, width, height);
     out.insert(out.end(), body.begin(), body.end());
-    return out;
+    return;
   }
   if (codec == "palette_rc") {
     const auto body = paletteRcEncode(raw, width, height);
     out.insert(out.end(), body.begin(), body.end());
-    return out;
+    return;
   }
 #ifdef MAPFUSE_HAVE_ZSTD
   std::vector<std::uint8_t> body;
@@ -1167,7 +1166,15 @@ std::vector<std::uint8_t> encodeContainer(const std::vector<std::uint16_t>& raw,
   const auto z = zstdCompress(body.data(), body.size());
   out.insert(out.end(), z.begin(), z.end());
 #endif
-  return out;
+}
+
+/// The container in a buffer kept per thread, then copied at its exact size: the buffer's
+/// capacity (a raw image's worth) is neither allocated per call nor carried by the keyframe.
+std::vector<std::uint8_t> encodeContainer(const std::vector<std::uint16_t>& raw, int width,
+                                          int height, const std::string& codec) {
+  thread_local std::vector<std::uint8_t> buffer;
+  encodeContainerInto(raw, width, height, codec, buffer);
+  return std::vector<std::uint8_t>(buffer.begin(), buffer.end());
 }
 
 /// Checks our container's header (magic, divisor, pixel count); returns the divisor.
@@ -1256,7 +1263,8 @@ void decodeContainer(const std::uint8_t* data, std::size_t size, const std::stri
 std::vector<std::uint8_t> encodeDepth(const DepthImage& depth, const std::string& codec,
                                       double units_per_metre) {
   if (!knownDepthCodec(codec)) throw InputError("unknown depth codec '" + codec + "'");
-  const std::vector<std::uint16_t> raw = quantize(depth, units_per_metre);
+  thread_local std::vector<std::uint16_t> raw;  // kept per thread (see the rANS4 scratch)
+  quantize(depth, units_per_metre, raw);
   if (codec != "png") return encodeContainer(raw, depth.width(), depth.height(), codec);
   const cv::Mat m(depth.height(), depth.width(), CV_16UC1, const_cast<std::uint16_t*>(raw.data()));
   return encodeMat(m, ".png", {cv::IMWRITE_PNG_COMPRESSION, 1}, "depth");
@@ -1315,13 +1323,15 @@ EncodedKeyframe encodeKeyframe(const Keyframe& keyframe, const KeyframeCodecOpti
   const bool has_color = !f.color.empty() && options.color_codec != "none";
   auto color = [&] {
     if (!has_color) return;
+    e.color_codec = options.color_codec;
+    if (options.color_codec == "jpeg") {  // libjpeg from our RGB directly: no BGR copy
+      e.color = detail::encodeJpegRgb(f.color.data(), f.color.width(), f.color.height(),
+                                      options.jpeg_quality);
+      return;
+    }
     cv::Mat bgr(f.color.height(), f.color.width(), CV_8UC3);
     swapRedBlue(f.color.data(), bgr.ptr<std::uint8_t>(0), f.color.width(), f.color.height());
-    e.color_codec = options.color_codec;
-    e.color =
-        options.color_codec == "jpeg"
-            ? encodeMat(bgr, ".jpg", {cv::IMWRITE_JPEG_QUALITY, options.jpeg_quality}, "colour")
-            : encodeMat(bgr, ".png", {cv::IMWRITE_PNG_COMPRESSION, 1}, "colour");
+    e.color = encodeMat(bgr, ".png", {cv::IMWRITE_PNG_COMPRESSION, 1}, "colour");
   };
   auto depth = [&] {
     if (has_depth)
@@ -1355,6 +1365,13 @@ Keyframe decodeKeyframe(const EncodedKeyframe& e, int threads) {
     throw InputError(f.source + ": unknown colour codec '" + e.color_codec + "'");
   auto color = [&] {
     if (e.color.empty()) return;
+    if (e.color_codec == "jpeg") {  // libjpeg into our RGB image directly
+      if (detail::encodedImageSize(e.color.data(), e.color.size()).kind !=
+          detail::EncodedSize::kRead)
+        throw InputError("keyframe colour: not a PNG or JPEG image");
+      f.color = detail::decodeJpegRgb(e.color.data(), e.color.size(), kMaxPixels, "colour");
+      return;
+    }
     const cv::Mat bgr = decodeMat(e.color.data(), e.color.size(), cv::IMREAD_COLOR, "colour");
     const cv::Mat packed = bgr.isContinuous() ? bgr : bgr.clone();
     f.color = ColorImage(packed.cols, packed.rows);

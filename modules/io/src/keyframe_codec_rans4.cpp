@@ -283,6 +283,29 @@ MAPFUSE_RANS4_INLINE void encodeColumn(std::uint32_t* x, std::vector<std::uint32
   (encodePixel(x[I], escapes[I], escape_at[I], srow[static_cast<int>(I) * sw + u], e, p), ...);
 }
 
+/// Working memory kept per thread across calls. A keyframe's buffers (about 2 MB for 640x480)
+/// allocated and freed on every call cost more than the coding itself where page faults are
+/// expensive: glibc returns the freed top of the heap to the system, and the next call faults
+/// every page in again (a whole keyframe took 16.6 instead of 8.0 ms CPU in one measurement).
+struct Scratch {
+  std::vector<std::uint16_t> syms, words, to_rank;
+  std::vector<std::uint8_t> seen;
+  std::vector<std::uint32_t> counts, histograms, escapes[4], table;
+  std::vector<float> metres;
+};
+
+Scratch& scratch() {
+  thread_local Scratch s;
+  return s;
+}
+
+/// `v` with at least `n` elements (contents unspecified); keeps its memory for the next call.
+template <class T>
+T* sized(std::vector<T>& v, std::size_t n) {
+  if (v.size() < n) v.resize(n);
+  return v.data();
+}
+
 template <int N>
 void encodeStrips(const std::uint16_t* raw, const std::uint16_t* to_rank, int width, int height,
                   std::vector<std::uint8_t>& out) {
@@ -291,8 +314,10 @@ void encodeStrips(const std::uint16_t* raw, const std::uint16_t* to_rank, int wi
   // Pass 1, forwards: every pixel's context and symbol (context × 256 + symbol), the escaped
   // residuals of each strip in its own list (a strip's pixels are coded in the same order by
   // this pass and by the decoder).
-  const std::unique_ptr<std::uint16_t[]> syms(new std::uint16_t[pixels]);
-  std::vector<std::uint32_t> escapes[N];
+  Scratch& scratch_memory = scratch();
+  std::uint16_t* const syms = sized(scratch_memory.syms, pixels);
+  std::vector<std::uint32_t>* const escapes = scratch_memory.escapes;
+  for (int s = 0; s < N; ++s) escapes[s].clear();
   Rows rows(width);
   for (int v = 0; v < height; ++v) {
     const std::uint16_t* in = raw + static_cast<std::size_t>(v) * width;
@@ -301,7 +326,7 @@ void encodeStrips(const std::uint16_t* raw, const std::uint16_t* to_rank, int wi
     std::uint8_t* sym_row = rows.currentSymbols();
     rows.computeContexts();
     const std::uint8_t* ctx = rows.contexts();
-    std::uint16_t* srow = syms.get() + static_cast<std::size_t>(v) * width;
+    std::uint16_t* srow = syms + static_cast<std::size_t>(v) * width;
     for (int s = 0; s < N; ++s) {
       const int c0 = s * sw;
       std::int32_t a = prev[c0];
@@ -326,14 +351,16 @@ void encodeStrips(const std::uint16_t* raw, const std::uint16_t* to_rank, int wi
   }
 
   // Tables.
-  std::vector<std::uint32_t> counts(kContexts * 256u, 0);
+  std::vector<std::uint32_t>& counts = scratch_memory.counts;
+  counts.assign(kContexts * 256u, 0);
   {
     // Four interleaved histograms: consecutive equal symbols would otherwise wait for each
     // other's increment.
-    std::vector<std::uint32_t> h(3 * kContexts * 256u, 0);
+    std::vector<std::uint32_t>& h = scratch_memory.histograms;
+    h.assign(3 * kContexts * 256u, 0);
     const std::size_t stride = kContexts * 256u;
     std::size_t k = 0;
-    const std::uint16_t* sp = syms.get();
+    const std::uint16_t* sp = syms;
     for (; k + 4 <= pixels; k += 4) {
       ++counts[sp[k]];
       ++h[sp[k + 1]];
@@ -375,8 +402,7 @@ void encodeStrips(const std::uint16_t* raw, const std::uint16_t* to_rank, int wi
   // buffer filled from its end. At most one word per symbol; uninitialised on purpose (only the
   // part written is touched).
   const std::size_t capacity = pixels + 3 * escape_count + 2 * N + 8;
-  const std::unique_ptr<std::uint16_t[]> words(new std::uint16_t[capacity]);
-  std::uint16_t* const end = words.get() + capacity;
+  std::uint16_t* const end = sized(scratch_memory.words, capacity) + capacity;
   std::uint16_t* p = end;
   std::uint32_t x[N];
   std::size_t escape_at[N];
@@ -386,7 +412,7 @@ void encodeStrips(const std::uint16_t* raw, const std::uint16_t* to_rank, int wi
   }
   const EncSymbol* const e = enc.data();
   for (int v = height - 1; v >= 0; --v) {
-    const std::uint16_t* srow = syms.get() + static_cast<std::size_t>(v) * width;
+    const std::uint16_t* srow = syms + static_cast<std::size_t>(v) * width;
     for (int u = sw - 1; u >= 0; --u)
       encodeColumn(x, escapes, escape_at, srow, u, sw, e, p, ReverseIndex<N>());
   }
@@ -524,12 +550,14 @@ void decodeStrips(const std::uint16_t* words, std::size_t word_count, const std:
 void rans4Encode(const std::uint16_t* raw, int width, int height, std::vector<std::uint8_t>& out) {
   const std::size_t pixels = static_cast<std::size_t>(width) * static_cast<std::size_t>(height);
   // Palette: the frame's distinct valid values, ascending.
-  const std::unique_ptr<std::uint8_t[]> seen(new std::uint8_t[65536]());
+  Scratch& scratch_memory = scratch();
+  std::uint8_t* const seen = sized(scratch_memory.seen, 65536);
+  std::fill_n(seen, 65536, std::uint8_t{0});
   for (std::size_t i = 0; i < pixels; ++i) seen[raw[i]] = 1;
   seen[0] = 0;
   std::uint32_t distinct = 0;
   for (std::uint32_t v = 0; v < 65536; ++v) distinct += seen[v];
-  const std::unique_ptr<std::uint16_t[]> to_rank(new std::uint16_t[65536]);
+  std::uint16_t* const to_rank = sized(scratch_memory.to_rank, 65536);
   std::vector<std::uint8_t> palette;
   std::uint32_t count = kNoPalette;
   if (distinct <= kMaxPalette) {
@@ -553,11 +581,11 @@ void rans4Encode(const std::uint16_t* raw, int width, int height, std::vector<st
   putU32(out, static_cast<std::uint32_t>(palette.size()));
   out.insert(out.end(), palette.begin(), palette.end());
   if (strips == 4)
-    encodeStrips<4>(raw, to_rank.get(), width, height, out);
+    encodeStrips<4>(raw, to_rank, width, height, out);
   else if (strips == 2)
-    encodeStrips<2>(raw, to_rank.get(), width, height, out);
+    encodeStrips<2>(raw, to_rank, width, height, out);
   else
-    encodeStrips<1>(raw, to_rank.get(), width, height, out);
+    encodeStrips<1>(raw, to_rank, width, height, out);
 }
 
 DepthImage rans4Decode(const std::uint8_t* data, std::size_t size, int width, int height,
@@ -572,7 +600,8 @@ DepthImage rans4Decode(const std::uint8_t* data, std::size_t size, int width, in
   const std::uint32_t palette_bytes = in.u32();
   if (palette_bytes > in.remaining()) corrupt("truncated data");
   const float scale = static_cast<float>(1.0 / units_per_metre);
-  std::vector<float> metres;
+  Scratch& scratch_memory = scratch();
+  std::vector<float>& metres = scratch_memory.metres;
   std::uint32_t max_rank = 65535;
   if (count == kNoPalette) {
     metres.resize(65536);
@@ -596,9 +625,9 @@ DepthImage rans4Decode(const std::uint8_t* data, std::size_t size, int width, in
   // symbolClass(symbol) << 30. A context
   // without symbols maps every slot to "invalid" and leaves the state as it is (only corrupt
   // data reaches it; the final-state check then fails).
-  const std::unique_ptr<std::uint32_t[]> table(new std::uint32_t[kContexts * kTotal]);
+  std::uint32_t* const table = sized(scratch_memory.table, kContexts * kTotal);
   for (int c = 0; c < kContexts; ++c) {
-    std::uint32_t* t = table.get() + static_cast<std::size_t>(c) * kTotal;
+    std::uint32_t* t = table + static_cast<std::size_t>(c) * kTotal;
     const std::uint32_t used = in.varint();
     if (used > 256) corrupt("corrupt data (table)");
     if (used == 0) {
@@ -624,21 +653,19 @@ DepthImage rans4Decode(const std::uint8_t* data, std::size_t size, int width, in
   // Padding: more than one row can consume (each symbol takes at most one word, a pixel at most
   // four symbols).
   const std::size_t padding = 4 * static_cast<std::size_t>(width) + 16;
-  std::vector<std::uint16_t> words(word_count + padding, 0);
+  std::uint16_t* const words = sized(scratch_memory.words, word_count + padding);
   const std::uint8_t* s = in.position();
   for (std::size_t k = 0; k < word_count; ++k)
     words[k] = static_cast<std::uint16_t>(s[2 * k] | s[2 * k + 1] << 8);
+  std::fill_n(words + word_count, padding, std::uint16_t{0});
 
   DepthImage out(width, height);
   if (strips == 4)
-    decodeStrips<4>(words.data(), word_count, table.get(), metres.data(), max_rank, width, height,
-                    out.data());
+    decodeStrips<4>(words, word_count, table, metres.data(), max_rank, width, height, out.data());
   else if (strips == 2)
-    decodeStrips<2>(words.data(), word_count, table.get(), metres.data(), max_rank, width, height,
-                    out.data());
+    decodeStrips<2>(words, word_count, table, metres.data(), max_rank, width, height, out.data());
   else
-    decodeStrips<1>(words.data(), word_count, table.get(), metres.data(), max_rank, width, height,
-                    out.data());
+    decodeStrips<1>(words, word_count, table, metres.data(), max_rank, width, height, out.data());
   return out;
 }
 

@@ -9,6 +9,9 @@
 #include <vector>
 
 #include <gtest/gtest.h>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "mapfuse/core/error.hpp"
 #include "mapfuse/io/image_io.hpp"
@@ -330,6 +333,38 @@ TEST(KeyframeCodec, SevenScenesDefaultKeyframeIsLosslessAndUnder100kB) {
     }
   }
   EXPECT_LT(total_bytes / keyframes, 100000.0);
+}
+
+TEST(KeyframeCodec, JpegColourIsWhatOpenCvWroteAndDecodes) {
+  // Colour JPEG goes through libjpeg directly (no BGR copies, no cv::Mat): the same file
+  // cv::imencode wrote at the same quality, and the same pixels cv::imdecode gives, so stored
+  // keyframes and peers on older builds see no change. Corrupt data is an InputError.
+  const Keyframe kf = syntheticKeyframe(96, 64);
+  cv::Mat rgb(64, 96, CV_8UC3, const_cast<std::uint8_t*>(kf.frame.color.data()));
+  cv::Mat bgr;
+  cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
+  for (const int quality : {80, 95}) {
+    KeyframeCodecOptions o;
+    o.jpeg_quality = quality;
+    const EncodedKeyframe e = encodeKeyframe(kf, o);
+    std::vector<std::uint8_t> opencv;
+    ASSERT_TRUE(cv::imencode(".jpg", bgr, opencv, {cv::IMWRITE_JPEG_QUALITY, quality}));
+    EXPECT_EQ(e.color, opencv) << "q" << quality;
+    const Keyframe back = decodeKeyframe(e);
+    cv::Mat decoded = cv::imdecode(opencv, cv::IMREAD_COLOR);
+    cv::cvtColor(decoded, decoded, cv::COLOR_BGR2RGB);
+    ASSERT_EQ(back.frame.color.width(), 96);
+    ASSERT_EQ(back.frame.color.height(), 64);
+    EXPECT_TRUE(std::equal(back.frame.color.data(), back.frame.color.data() + 96 * 64 * 3,
+                           decoded.ptr<std::uint8_t>(0)))
+        << "q" << quality;
+  }
+  EncodedKeyframe e = encodeKeyframe(kf);
+  const std::vector<std::uint8_t> good = e.color;
+  e.color.resize(good.size() - 40);  // cut inside the entropy-coded data
+  EXPECT_NE(
+      inputErrorOf([&] { (void)decodeKeyframe(e); }).find("colour: corrupt or truncated JPEG"),
+      std::string::npos);
 }
 
 }  // namespace
