@@ -332,13 +332,16 @@ void runFrontendBench(const FrontendOptions& o, PluginRegistry& registry) {
   if (j.contains("ratio_open3d_over_mapfuse_cpu"))
     std::printf("ratio open3d odometry_cpu / mapfuse frame_cpu (median): %.2f\n",
                 j["ratio_open3d_over_mapfuse_cpu"].get<double>());
-  std::printf("open3d: %d thread(s), depth cut-off %.2f m, fixed malloc thresholds %s\n",
-              o.open3d_threads, open3d_depth_max_m, o.fixed_malloc ? "on" : "off");
+  if (o.open3d)
+    std::printf("open3d: %d thread(s), depth cut-off %.2f m, fixed malloc thresholds %s\n",
+                o.open3d_threads, open3d_depth_max_m, o.fixed_malloc ? "on" : "off");
   std::printf(
-      "keyframes %zu, loops %zu/%zu accepted (%zu removed), tracking failures %zu, "
-      "relocalised %zu, lost %zu, skipped %zu, optimizations %zu\n",
+      "keyframes %zu, loops %zu/%zu accepted (%zu removed), dense edges %zu/%zu accepted (%zu "
+      "removed), tracking failures %zu, relocalised %zu, lost %zu, skipped %zu, optimizations "
+      "%zu\n",
       s.keyframes, s.loop_closures_accepted, s.loop_closures_proposed, s.loop_closures_removed,
-      s.tracking_failures, s.relocalisations, s.lost, s.skipped, s.optimizations);
+      s.dense_edges_accepted, s.dense_edges_proposed, s.dense_edges_removed, s.tracking_failures,
+      s.relocalisations, s.lost, s.skipped, s.optimizations);
   std::printf("whole run %.2f s (builder %.2f s incl. finish %.0f ms)\n", run_s,
               (builder_ms + finish_ms) / 1e3, finish_ms);
   if (j.contains("ate")) {
