@@ -301,5 +301,38 @@ TEST(Cli, SimulatedRendezvousLinksByDetectionAndFuses) {
   EXPECT_GT(report["robots"][1]["bytes_sent"]["keyframes"]["bytes"].get<double>(), 0.0);
 }
 
+TEST(Cli, BenchFrontendUsesThePipelinesGraphParameters) {
+  // The bench once read `slam.graph_builder` while pipelines write `slam.graph`, so it ran the
+  // graph builder at its defaults whatever the pipeline said. Two pipelines that differ only in
+  // the keyframe thresholds must give different keyframe counts.
+  MAPFUSE_REQUIRE_DATA(kitchen, "7scenes-redkitchen");
+  TempDir dir;
+  const auto keyframes = [&](const std::string& name, double translation_m, double rotation_deg) {
+    const fs::path yaml = dir / (name + ".yaml");
+    std::ofstream(yaml) << "name: " << name << "\n"
+                        << "robots:\n  - id: 1\n    grabber:\n      type: seven_scenes\n"
+                        << "      params: {path: " << kitchen.string() << "}\n"
+                        << "poses: slam\n"
+                        << "slam:\n  keypoints: {type: orb}\n  refiner: {type: fast_gicp}\n"
+                        << "  graph:\n    type: keyframe_graph\n    params: {keyframe_translation_m: "
+                        << translation_m << ", keyframe_rotation_deg: " << rotation_deg << "}\n"
+                        << "  optimizer: {type: ceres}\n"
+                        << "mapper: {type: voxel}\n";
+    const auto r = runMapfuse("bench frontend --pipeline " + yaml.string() +
+                              " --frames 40 --no-open3d --progress-every 1000 --json");
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+    // The JSON object starts a line (anything before it is log output).
+    const auto start = r.output.rfind('{', 0) == 0 ? 0 : r.output.find("\n{");
+    if (start == std::string::npos) {
+      ADD_FAILURE() << r.output;
+      return -1;
+    }
+    return nlohmann::json::parse(r.output.substr(start))["slam"]["keyframes"].get<int>();
+  };
+  const int dense = keyframes("dense", 0.01, 1.0);
+  const int sparse = keyframes("sparse", 1.0, 90.0);
+  EXPECT_GT(dense, sparse + 5) << "dense " << dense << ", sparse " << sparse;
+}
+
 }  // namespace
 }  // namespace mapfuse::test
