@@ -28,11 +28,11 @@ demo: deps
 	$(XVFB) $(BUILD)/bin/mapfuse run pipelines/sim_rendezvous.yaml --out $(DEMO_OUT)
 	@echo "mapfuse demo: outputs in $(DEMO_OUT)/ (map.ply, map_robot1.ply, map_robot2.ply, trajectory_robot1.txt, trajectory_robot2.txt, graph_fused.g2o, top.png, perspective.png, report.json; the rendered scene in $(DEMO_OUT)/sim/)"
 
-# The suite; with HARDENING=1 also the hardening checks (test/scripts/hardening.sh: the unit tests
-# of every module under ASan+UBSan and every fuzz target for 60 s, from one Clang build in
-# build-hardening/). Not on by default yet: under that build some unit tests still fail
-# (docs/hardening.md "Status").
-HARDENING ?= 0
+# The whole suite: the tests of the Release build, then the hardening checks
+# (test/scripts/hardening.sh: the unit tests of every module under ASan+UBSan and every fuzz
+# target for 60 s, from one Clang build in build-hardening/; docs/hardening.md).
+# `make test HARDENING=0` runs the Release build's tests only (a quicker look by hand).
+HARDENING ?= 1
 test: deps
 	@$(MAKE) --no-print-directory build
 	cd $(BUILD) && $(XVFB) ctest --output-on-failure -j$(JOBS) --timeout 900
