@@ -24,18 +24,50 @@ thread_local std::size_t t_bytes = 0, t_calls = 0;
 
 }  // namespace
 
-void* operator new(std::size_t n) {
+namespace {
+
+void* countedMalloc(std::size_t n) noexcept {
   if (t_counting) {
     t_bytes += n;
     ++t_calls;
   }
-  if (void* p = std::malloc(n ? n : 1)) return p;
+  return std::malloc(n ? n : 1);
+}
+
+}  // namespace
+
+// Every non-aligned form, so that new and delete always pair as malloc and free (also under a
+// sanitizer, whose own operators would otherwise see a mismatch); aligned forms stay the library's.
+void* operator new(std::size_t n) {
+  if (void* p = countedMalloc(n)) return p;
   throw std::bad_alloc();
+}
+void* operator new[](std::size_t n) {
+  if (void* p = countedMalloc(n)) return p;
+  throw std::bad_alloc();
+}
+void* operator new(std::size_t n, const std::nothrow_t&) noexcept {
+  return countedMalloc(n);
+}
+void* operator new[](std::size_t n, const std::nothrow_t&) noexcept {
+  return countedMalloc(n);
 }
 void operator delete(void* p) noexcept {
   std::free(p);
 }
+void operator delete[](void* p) noexcept {
+  std::free(p);
+}
 void operator delete(void* p, std::size_t) noexcept {
+  std::free(p);
+}
+void operator delete[](void* p, std::size_t) noexcept {
+  std::free(p);
+}
+void operator delete(void* p, const std::nothrow_t&) noexcept {
+  std::free(p);
+}
+void operator delete[](void* p, const std::nothrow_t&) noexcept {
   std::free(p);
 }
 
