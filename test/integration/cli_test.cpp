@@ -309,15 +309,16 @@ TEST(Cli, BenchFrontendUsesThePipelinesGraphParameters) {
   TempDir dir;
   const auto keyframes = [&](const std::string& name, double translation_m, double rotation_deg) {
     const fs::path yaml = dir / (name + ".yaml");
-    std::ofstream(yaml) << "name: " << name << "\n"
-                        << "robots:\n  - id: 1\n    grabber:\n      type: seven_scenes\n"
-                        << "      params: {path: " << kitchen.string() << "}\n"
-                        << "poses: slam\n"
-                        << "slam:\n  keypoints: {type: orb}\n  refiner: {type: fast_gicp}\n"
-                        << "  graph:\n    type: keyframe_graph\n    params: {keyframe_translation_m: "
-                        << translation_m << ", keyframe_rotation_deg: " << rotation_deg << "}\n"
-                        << "  optimizer: {type: ceres}\n"
-                        << "mapper: {type: voxel}\n";
+    std::ofstream(yaml)
+        << "name: " << name << "\n"
+        << "robots:\n  - id: 1\n    grabber:\n      type: seven_scenes\n"
+        << "      params: {path: " << kitchen.string() << "}\n"
+        << "poses: slam\n"
+        << "slam:\n  keypoints: {type: orb}\n  refiner: {type: fast_gicp}\n"
+        << "  graph:\n    type: keyframe_graph\n    params: {keyframe_translation_m: "
+        << translation_m << ", keyframe_rotation_deg: " << rotation_deg << "}\n"
+        << "  optimizer: {type: ceres}\n"
+        << "mapper: {type: voxel}\n";
     const auto r = runMapfuse("bench frontend --pipeline " + yaml.string() +
                               " --frames 40 --no-open3d --progress-every 1000 --json");
     EXPECT_EQ(r.exit_code, 0) << r.output;
