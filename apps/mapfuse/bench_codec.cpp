@@ -163,8 +163,9 @@ void run(const CodecBenchArgs& a) {
     row.psnr_db = psnr_sum / n;
     rows.push_back(row);
   }
-  // Whole keyframes: the session-3 defaults (palette_rans + JPEG q90) for a comparison in the same
-  // run, then the default codecs on one thread, then depth and colour on two. The keyframes are
+  // Whole keyframes: the session-3 defaults (palette_rans + JPEG q90) and the session-4 ones
+  // (palette_rans4 + JPEG q80) for a comparison in the same run, then the default codecs on one
+  // thread, then depth and colour on two. The keyframes are
   // built before timing (copying the images is not the codec's work).
   std::vector<Keyframe> keyframes(static_cast<std::size_t>(n));
   for (int i = 0; i < n; ++i) {
@@ -182,6 +183,7 @@ void run(const CodecBenchArgs& a) {
   const io::KeyframeCodecOptions defaults_for_rows;
   const std::vector<FrameVariant> variants{
       {"s3: rans q90", "palette_rans", 90, 1},
+      {"s5: rans4 q80", "palette_rans4", 80, 1},
       {"1 thread", defaults_for_rows.depth_codec, defaults_for_rows.jpeg_quality, 1},
       {"2 threads", defaults_for_rows.depth_codec, defaults_for_rows.jpeg_quality, 2}};
   for (const auto& variant : variants) {

@@ -35,6 +35,7 @@ mapfuse_add_module(NAME io
     src/jpeg_codec.cpp
     src/keyframe_codec.cpp
     src/keyframe_codec_rans4.cpp
+    src/keyframe_codec_rans8.cpp
     src/openni2_grabber.cpp
     src/pcd_reader.cpp
     src/point_cloud_io.cpp

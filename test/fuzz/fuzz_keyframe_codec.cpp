@@ -5,7 +5,10 @@
 //               5 intrinsics disagree with the depth size, 6 1000 units/m (else 5000), 7 zero units
 //   bytes 1-4   depth width, height (uint16 little-endian)
 //   bytes 5-8   depth byte count n (30 bits, little-endian); the top two bits of byte 8 are bits
-//               2-3 of the depth codec (so every codec of io::depthCodecs() is reached)
+//               2-3 of the depth codec: a 4-bit index, modulo the list io::depthCodecs() then
+//               "no-such-codec" (up to 15 codecs; a new codec is appended to depthCodecs(), so
+//               the indices of the older ones, and the seeds that use them, stay; index 8 was
+//               the unknown codec before palette_rans8 took it and now is 9)
 //   then        n depth bytes, then the colour bytes
 #include <cstddef>
 #include <cstdint>

@@ -10,6 +10,10 @@
 #include <thread>
 #include <utility>
 
+#ifdef __SSE2__
+#include <emmintrin.h>
+#endif
+
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -17,6 +21,7 @@
 #include "codec_bytes.hpp"
 #include "jpeg_codec.hpp"
 #include "keyframe_codec_rans4.hpp"
+#include "keyframe_codec_rans8.hpp"
 #include "mapfuse/core/error.hpp"
 
 #ifdef MAPFUSE_HAVE_ZSTD
@@ -140,14 +145,16 @@ std::string KeyframeCodecOptions::validate() const {
 }
 
 std::vector<std::string> depthCodecs() {
-  // The fuzz target reaches the first four by a 2-bit flag: the default and its predecessor are
-  // among them.
+  // The fuzz target and its seeds address these by index (4 bits): new codecs go last.
   std::vector<std::string> names{"png", "rvl", "palette_rans4", "palette_rans", "palette_rc"};
 #ifdef MAPFUSE_HAVE_ZSTD
   names.emplace_back("zstd");
   names.emplace_back("rvl_zstd");
   names.emplace_back("palette_zstd");
 #endif
+  // The default since session 5 (keyframe_codec_rans8.cpp); last, so that the indices of the
+  // older codecs stay.
+  names.emplace_back("palette_rans8");
   return names;
 }
 
@@ -163,10 +170,44 @@ bool knownDepthCodec(const std::string& codec) {
 void quantize(const DepthImage& depth, double units_per_metre, std::vector<std::uint16_t>& raw) {
   raw.resize(depth.pixelCount());
   const float* in = depth.data();
-  // Branch-free (the compiler vectorises it); a value out of range is looked for afterwards.
-  // NaN and infinities compare false, so they become 0 like other invalid depth.
+  // A value out of range is looked for afterwards. NaN and infinities compare false, so they
+  // become 0 like other invalid depth.
   bool too_far = false;
-  for (std::size_t i = 0; i < raw.size(); ++i) {
+  std::size_t i = 0;
+#ifdef __SSE2__
+  // Eight pixels at a time, the same double arithmetic as the scalar loop below (which does the
+  // tail; the compilers left it scalar and branchy: ~0.4 ms of a 640x480 frame).
+  {
+    const __m128d units = _mm_set1_pd(units_per_metre);
+    const __m128d half = _mm_set1_pd(0.5);
+    const __m128d zero = _mm_setzero_pd();
+    const __m128d inf = _mm_set1_pd(std::numeric_limits<double>::infinity());
+    const __m128d top = _mm_set1_pd(65535.0);
+    const __m128d limit = _mm_set1_pd(65536.0);
+    const __m128i offset = _mm_set1_epi32(32768);
+    __m128d far = _mm_setzero_pd();
+    // Two doubles → two int32 in the low half.
+    const auto convert = [&](__m128 four, bool high) {
+      const __m128d d = _mm_cvtps_pd(high ? _mm_movehl_ps(four, four) : four);
+      const __m128d valid = _mm_and_pd(_mm_cmpgt_pd(d, zero), _mm_cmplt_pd(d, inf));
+      const __m128d r = _mm_and_pd(valid, _mm_add_pd(_mm_mul_pd(d, units), half));
+      far = _mm_or_pd(far, _mm_cmpge_pd(r, limit));
+      return _mm_cvttpd_epi32(_mm_min_pd(r, top));
+    };
+    const auto four = [&](const float* q) {
+      const __m128 f = _mm_loadu_ps(q);
+      return _mm_sub_epi32(_mm_unpacklo_epi64(convert(f, false), convert(f, true)), offset);
+    };
+    std::uint16_t* out = raw.data();
+    for (; i + 8 <= raw.size(); i += 8) {
+      const __m128i packed = _mm_packs_epi32(four(in + i), four(in + i + 4));  // biased by 2^15
+      _mm_storeu_si128(reinterpret_cast<__m128i*>(out + i),
+                       _mm_xor_si128(packed, _mm_set1_epi16(static_cast<short>(0x8000))));
+    }
+    too_far = _mm_movemask_pd(far) != 0;
+  }
+#endif
+  for (; i < raw.size(); ++i) {
     const float z = in[i];
     const bool valid = z > 0.0f && z < std::numeric_limits<float>::infinity();
     const double r = valid ? static_cast<double>(z) * units_per_metre + 0.5 : 0.0;  // round
@@ -1112,6 +1153,7 @@ const char* magicOf(const std::string& codec) {
   if (codec == "palette_rc") return "MFA1";
   if (codec == "palette_rans") return "MFN1";
   if (codec == "palette_rans4") return "MFN4";
+  if (codec == "palette_rans8") return "MFN8";
   return "MFX1";  // rvl_zstd
 }
 
@@ -1125,6 +1167,10 @@ void encodeContainerInto(const std::vector<std::uint16_t>& raw, int width, int h
   putU32(out, static_cast<std::uint32_t>(raw.size()));
   if (codec == "rvl") {
     rvlEncode(raw, divisor, out);
+    return;
+  }
+  if (codec == "palette_rans8") {
+    detail::rans8Encode(raw.data(), width, height, out);
     return;
   }
   if (codec == "palette_rans4") {
@@ -1215,6 +1261,8 @@ DepthImage decodePaletteContainer(const std::uint8_t* data, std::size_t size,
   checkContainer(data, size, codec, pixels);
   const std::uint8_t* body = data + kContainerHeader;
   const std::size_t body_size = size - kContainerHeader;
+  if (codec == "palette_rans8")
+    return detail::rans8Decode(body, body_size, width, height, units_per_metre);
   if (codec == "palette_rans4")
     return detail::rans4Decode(body, body_size, width, height, units_per_metre);
   if (codec == "palette_rans")
@@ -1280,7 +1328,7 @@ DepthImage decodeDepth(const std::uint8_t* data, std::size_t size, const std::st
                      std::to_string(height));
   if (!(units_per_metre > 0.0))
     throw InputError("keyframe depth: units per metre must be positive");
-  if (size == 0 || data == nullptr) throw InputError("keyframe depth: no data");
+  if (size == 0 || data == nullptr) throw InputError("keyframe depth (" + codec + "): no data");
   if (codec != "png") {
     // The container states its pixel count: check it, and that the data could plausibly hold
     // that many pixels, before allocating the image.

@@ -4,8 +4,10 @@
 #include <cmath>
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <random>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -130,7 +132,7 @@ TEST(KeyframeCodec, DefaultsPinned) {
   // Chosen by `mapfuse bench codec` on 7-Scenes (docs/distributed.md); change both together.
   const KeyframeCodecOptions o;
   EXPECT_EQ(o.validate(), "");
-  EXPECT_EQ(o.depth_codec, "palette_rans4");
+  EXPECT_EQ(o.depth_codec, "palette_rans8");
   EXPECT_EQ(o.color_codec, "jpeg");
   EXPECT_EQ(o.jpeg_quality, 80);
 }
@@ -284,6 +286,117 @@ TEST(KeyframeCodec, PaletteRans4FormatIsPinned) {
   EXPECT_EQ(fnv1a(bytes), 1198247899379052101ull);
 }
 
+TEST(KeyframeCodec, PaletteRans8LanesEscapesAndNoPalette) {
+  // Widths of 1, 2, 4 and 8 strips (8 lanes from 64 on, a multiple of 8) and every width up to
+  // 80, then 640; depth with large jumps (escaped residuals, some of them beyond 16 bits) and,
+  // with wide_range, more distinct values than a palette holds (ranks = values).
+  std::mt19937 rng(22);
+  std::vector<int> widths;
+  for (int w = 1; w <= 80; ++w) widths.push_back(w);
+  for (const int w : {88, 120, 128, 632, 640}) widths.push_back(w);
+  for (const int width : widths) {
+    for (const bool wide_range : {false, true}) {
+      const int height = width >= 600 ? 40 : 7;
+      DepthImage d(width, height);
+      std::uniform_int_distribution<int> pick(0, 9);
+      std::uniform_int_distribution<int> any(1, 65535);
+      for (int v = 0; v < height; ++v)
+        for (int u = 0; u < width; ++u) {
+          const int k = pick(rng);
+          int units = 0;
+          if (wide_range)
+            units = k == 0 ? 0 : (k < 3 ? 65535 - u : any(rng));
+          else
+            units = k == 0 ? 0 : (k == 1 ? 40000 + 7 * u : 5000 + 5 * (u + v));
+          d.at(u, v) = static_cast<float>(units / 5000.0);
+        }
+      const auto bytes = encodeDepth(d, "palette_rans8", 5000.0);
+      const DepthImage back =
+          decodeDepth(bytes.data(), bytes.size(), "palette_rans8", width, height, 5000.0);
+      expectSameDepth(d, back, 5000.0);
+    }
+  }
+}
+
+TEST(KeyframeCodec, PaletteRans8ErrorsNameTheCodec) {
+  // Truncated and flipped streams of a 640-wide image (eight lanes) are InputErrors that say
+  // which codec failed, never a crash or a wrong-sized image.
+  const DepthImage depth = syntheticDepth(640, 24, 9, 5000.0);
+  const auto bytes = encodeDepth(depth, "palette_rans8", 5000.0);
+  EXPECT_EQ(std::string(bytes.begin(), bytes.begin() + 4), "MFN8");
+  EXPECT_EQ(bytes[10], 8) << "eight strips at 640";
+  for (std::size_t n = 0; n < bytes.size(); n += 1 + n / 5) {
+    const std::string what =
+        inputErrorOf([&] { (void)decodeDepth(bytes.data(), n, "palette_rans8", 640, 24, 5000.0); });
+    EXPECT_NE(what.find("palette_rans8"), std::string::npos) << n << ": " << what;
+  }
+  std::mt19937 rng(8);
+  for (int trial = 0; trial < 300; ++trial) {
+    auto bad = bytes;
+    for (int k = 0; k < 1 + trial % 4; ++k)
+      bad[10 + rng() % (bad.size() - 10)] ^= static_cast<std::uint8_t>(1 + rng() % 255);
+    try {
+      const DepthImage d = decodeDepth(bad.data(), bad.size(), "palette_rans8", 640, 24, 5000.0);
+      EXPECT_EQ(d.pixelCount(), 640u * 24u);
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("palette_rans8"), std::string::npos) << e.what();
+    }
+  }
+  // palette_rans4's bytes are not palette_rans8's (the magic is the format tag).
+  const auto rans4 = encodeDepth(depth, "palette_rans4", 5000.0);
+  EXPECT_NE(inputErrorOf([&] {
+              (void)decodeDepth(rans4.data(), rans4.size(), "palette_rans8", 640, 24, 5000.0);
+            }).find("wrong magic"),
+            std::string::npos);
+}
+
+TEST(KeyframeCodec, QuantisationRoundsAndDropsInvalidDepth) {
+  // Metres → units is vectorised eight pixels at a time with a scalar tail: both give
+  // round(z · units), 0 for NaN, infinities and z ≤ 0, and a too-far value is an InputError.
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  const float inf = std::numeric_limits<float>::infinity();
+  const std::vector<std::pair<float, int>> cases{{0.00011f, 1},     {0.00009f, 0}, {1.2345f, 6173},
+                                                 {nan, 0},          {inf, 0},      {-inf, 0},
+                                                 {-2.0f, 0},        {0.0f, 0},     {13.0f, 65000},
+                                                 {13.1069f, 65535}, {1e-30f, 0},   {0.5001f, 2501}};
+  for (const int width : {8, 13, 64}) {
+    DepthImage d(width, 3);
+    for (std::size_t i = 0; i < d.pixelCount(); ++i) d.data()[i] = cases[i % cases.size()].first;
+    for (const std::string codec : {"palette_rans8", "rvl"}) {
+      const auto bytes = encodeDepth(d, codec, 5000.0);
+      const DepthImage back = decodeDepth(bytes.data(), bytes.size(), codec, width, 3, 5000.0);
+      for (std::size_t i = 0; i < d.pixelCount(); ++i)
+        EXPECT_EQ(std::lround(back.data()[i] * 5000.0), cases[i % cases.size()].second)
+            << codec << " width " << width << " pixel " << i;
+    }
+    d.data()[d.pixelCount() - 1] = 13.2f;  // 66000 units
+    EXPECT_THROW(encodeDepth(d, "palette_rans8", 5000.0), InputError) << width;
+    d.data()[d.pixelCount() - 1] = 0.0f;
+    d.data()[0] = 13.2f;
+    EXPECT_THROW(encodeDepth(d, "palette_rans8", 5000.0), InputError) << width;
+  }
+}
+
+TEST(KeyframeCodec, PaletteRans8FormatIsPinned) {
+  // The bytes of fixed images (8 lanes at 64, 4 strips at 36, no palette at 640): a change of
+  // the format must come with a new codec name and magic, not silently.
+  const DepthImage depth = syntheticDepth(64, 48, 11, 1000.0);
+  const auto bytes = encodeDepth(depth, "palette_rans8", 1000.0);
+  EXPECT_EQ(std::string(bytes.begin(), bytes.begin() + 4), "MFN8");
+  EXPECT_EQ(bytes.size(), 2003u);
+  EXPECT_EQ(fnv1a(bytes), 17366904465353583502ull);
+  const auto narrow = encodeDepth(syntheticDepth(36, 20, 12, 1000.0), "palette_rans8", 1000.0);
+  EXPECT_EQ(narrow.size(), 889u);
+  EXPECT_EQ(fnv1a(narrow), 10746076826453111492ull);
+  DepthImage wide(640, 16);
+  std::mt19937 rng(3);
+  for (std::size_t i = 0; i < wide.pixelCount(); ++i)
+    wide.data()[i] = static_cast<float>((rng() % 60000 + 1) / 1000.0);
+  const auto no_palette = encodeDepth(wide, "palette_rans8", 1000.0);
+  EXPECT_EQ(no_palette.size(), 22623u);
+  EXPECT_EQ(fnv1a(no_palette), 15708591714138794697ull);
+}
+
 TEST(KeyframeCodec, SevenScenesDepthIsLosslessAndSmall) {
   MAPFUSE_REQUIRE_DATA(dir, "7scenes-redkitchen");
   const DepthImage depth = readDepthImage((dir / "frame-000100.depth.png").string(),
@@ -315,7 +428,7 @@ TEST(KeyframeCodec, SevenScenesDefaultKeyframeIsLosslessAndUnder100kB) {
       KeyframeCodecOptions o;
       o.threads = threads;
       const EncodedKeyframe e = encodeKeyframe(kf, o);
-      EXPECT_EQ(e.depth_codec, "palette_rans4");
+      EXPECT_EQ(e.depth_codec, "palette_rans8");
       EXPECT_LT(e.bytes(), 100000u) << name;
       EXPECT_LT(e.depth.size(), 45000u) << name;
       total_bytes += static_cast<double>(e.bytes());

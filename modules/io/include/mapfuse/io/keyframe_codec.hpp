@@ -11,7 +11,9 @@
 // Depth codecs: png (OpenCV), rvl (Wilson 2017), zstd (row differences), rvl_zstd, and the palette
 // family (ranks among the frame's distinct values, median prediction) with zstd, an adaptive
 // range coder (palette_rc), rANS (palette_rans, the default until session 4; still decoded) or
-// four-way interleaved rANS with a row-context model (palette_rans4, the default). Every depth
+// four-way interleaved rANS with a row-context model (palette_rans4, the default until session
+// 5; still decoded) or the same model on eight strips as SSE2 lanes (palette_rans8, the
+// default). Every depth
 // container starts with its own magic, so a keyframe names and tags its format.
 #include <cstddef>
 #include <cstdint>
@@ -46,10 +48,10 @@ struct EncodedKeyframe {
 };
 
 struct KeyframeCodecOptions {
-  /// One of depthCodecs(). palette_rans4 by measurement (`mapfuse bench codec`,
-  /// docs/distributed.md): a third of PNG's size on Kinect depth, lossless, and the fastest of
-  /// the codecs that keep a keyframe under 100 kB.
-  std::string depth_codec = "palette_rans4";
+  /// One of depthCodecs(). palette_rans8 by measurement (`mapfuse bench codec`,
+  /// docs/formats.md): a third of PNG's size on Kinect depth, lossless, and the fastest of the
+  /// codecs that keep a keyframe under 100 kB (palette_rans4's size, ~40 % less CPU).
+  std::string depth_codec = "palette_rans8";
   std::string color_codec = "jpeg";  ///< "jpeg", "png" or "none"
   /// 1..100. 80 by measurement on the 7-Scenes kitchen (docs/distributed.md): every keyframe
   /// under 100 kB (q90: 15 % of them above), and the decoded colour closest to the dataset's own.
