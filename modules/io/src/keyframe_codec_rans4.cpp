@@ -198,29 +198,6 @@ MAPFUSE_RANS4_INLINE void encodeColumn(std::uint32_t* x, std::vector<std::uint32
   (encodePixel(x[I], escapes[I], escape_at[I], srow[static_cast<int>(I) * sw + u], e, p), ...);
 }
 
-/// Working memory kept per thread across calls. A keyframe's buffers (about 2 MB for 640x480)
-/// allocated and freed on every call cost more than the coding itself where page faults are
-/// expensive: glibc returns the freed top of the heap to the system, and the next call faults
-/// every page in again (a whole keyframe took 16.6 instead of 8.0 ms CPU in one measurement).
-struct Scratch {
-  std::vector<std::uint16_t> syms, words, to_rank;
-  std::vector<std::uint8_t> seen;
-  std::vector<std::uint32_t> counts, histograms, escapes[4], table;
-  std::vector<float> metres;
-};
-
-Scratch& scratch() {
-  thread_local Scratch s;
-  return s;
-}
-
-/// `v` with at least `n` elements (contents unspecified); keeps its memory for the next call.
-template <class T>
-T* sized(std::vector<T>& v, std::size_t n) {
-  if (v.size() < n) v.resize(n);
-  return v.data();
-}
-
 template <int N>
 void encodeStrips(const std::uint16_t* raw, const std::uint16_t* to_rank, int width, int height,
                   std::vector<std::uint8_t>& out) {
@@ -229,7 +206,7 @@ void encodeStrips(const std::uint16_t* raw, const std::uint16_t* to_rank, int wi
   // Pass 1, forwards: every pixel's context and symbol (context × 256 + symbol), the escaped
   // residuals of each strip in its own list (a strip's pixels are coded in the same order by
   // this pass and by the decoder).
-  Scratch& scratch_memory = scratch();
+  Workspace& scratch_memory = workspace();
   std::uint16_t* const syms = sized(scratch_memory.syms, pixels);
   std::vector<std::uint32_t>* const escapes = scratch_memory.escapes;
   for (int s = 0; s < N; ++s) escapes[s].clear();
@@ -465,7 +442,7 @@ void decodeStrips(const std::uint16_t* words, std::size_t word_count, const std:
 void rans4Encode(const std::uint16_t* raw, int width, int height, std::vector<std::uint8_t>& out) {
   const std::size_t pixels = static_cast<std::size_t>(width) * static_cast<std::size_t>(height);
   // Palette: the frame's distinct valid values, ascending.
-  Scratch& scratch_memory = scratch();
+  Workspace& scratch_memory = workspace();
   std::uint8_t* const seen = sized(scratch_memory.seen, 65536);
   std::fill_n(seen, 65536, std::uint8_t{0});
   for (std::size_t i = 0; i < pixels; ++i) seen[raw[i]] = 1;
@@ -505,82 +482,19 @@ void rans4Encode(const std::uint16_t* raw, int width, int height, std::vector<st
 
 DepthImage rans4Decode(const std::uint8_t* data, std::size_t size, int width, int height,
                        double units_per_metre) {
-  const std::string what(kWhat);
+  const std::string what(kWhat);  // ByteReader keeps a reference
   ByteReader in(data, size, what);
-  const std::uint32_t strips = in.byte();
-  if ((strips != 1 && strips != 2 && strips != 4) || width % static_cast<int>(strips) != 0)
-    corrupt("corrupt data (strips)");
-  if (in.byte() != kScaleBits) corrupt("corrupt data (scale)");
-  const std::uint32_t count = in.u32();
-  const std::uint32_t palette_bytes = in.u32();
-  if (palette_bytes > in.remaining()) corrupt("truncated data");
-  const float scale = static_cast<float>(1.0 / units_per_metre);
-  Scratch& scratch_memory = scratch();
-  std::vector<float>& metres = scratch_memory.metres;
-  std::uint32_t max_rank = 65535;
-  if (count == kNoPalette) {
-    metres.resize(65536);
-    for (std::uint32_t v = 0; v < 65536; ++v) metres[v] = static_cast<float>(v) * scale;
-  } else {
-    if (count > kMaxPalette) corrupt("corrupt data (palette size)");
-    ByteReader pal = in.sub(palette_bytes);
-    metres.resize(count + 1);
-    metres[0] = 0.0f;
-    std::uint32_t value = 0;
-    for (std::uint32_t r = 1; r <= count; ++r) {
-      value += pal.varint();
-      if (value > 65535) corrupt("corrupt data (palette value)");
-      metres[r] = static_cast<float>(value) * scale;
-    }
-    max_rank = count;
-  }
-  if (count == kNoPalette) in.sub(palette_bytes);  // sub() above moved past the palette
-
-  // Tables → one lookup entry per slot: symbol | (frequency − 1) << 8 | (slot − start) << 19 |
-  // symbolClass(symbol) << 30. A context
-  // without symbols maps every slot to "invalid" and leaves the state as it is (only corrupt
-  // data reaches it; the final-state check then fails).
-  std::uint32_t* const table = sized(scratch_memory.table, kContexts * kTotal);
-  for (int c = 0; c < kContexts; ++c) {
-    std::uint32_t* t = table + static_cast<std::size_t>(c) * kTotal;
-    const std::uint32_t used = in.varint();
-    if (used > 256) corrupt("corrupt data (table)");
-    if (used == 0) {
-      for (std::uint32_t slot = 0; slot < kTotal; ++slot)
-        t[slot] = kInvalid | (kTotal - 1) << 8 | slot << 19 | 2u << 30;
-      continue;
-    }
-    std::uint32_t start = 0, sym = 0;
-    for (std::uint32_t k = 0; k < used; ++k) {
-      sym += in.byte() + (k == 0 ? 0 : 1);
-      const std::uint32_t f = in.varint();
-      if (sym > 255 || f == 0 || f > kTotal - start) corrupt("corrupt data (table)");
-      const std::uint32_t fixed = sym | (f - 1) << 8 | symbolClass(sym) << 30;
-      for (std::uint32_t j = 0; j < f; ++j) t[start + j] = fixed | j << 19;
-      start += f;
-    }
-    if (start != kTotal) corrupt("corrupt data (table sum)");
-  }
-
-  const std::size_t stream_bytes = in.remaining();
-  if (stream_bytes % 2 != 0 || stream_bytes < 4 * strips) corrupt("truncated data (stream)");
-  const std::size_t word_count = stream_bytes / 2;
-  // Padding: more than one row can consume (each symbol takes at most one word, a pixel at most
-  // four symbols).
-  const std::size_t padding = 4 * static_cast<std::size_t>(width) + 16;
-  std::uint16_t* const words = sized(scratch_memory.words, word_count + padding);
-  const std::uint8_t* s = in.position();
-  for (std::size_t k = 0; k < word_count; ++k)
-    words[k] = static_cast<std::uint16_t>(s[2 * k] | s[2 * k + 1] << 8);
-  std::fill_n(words + word_count, padding, std::uint16_t{0});
-
+  const DecodeInput d = readStream(in, width, 4, units_per_metre, workspace(), kWhat);
   DepthImage out(width, height);
-  if (strips == 4)
-    decodeStrips<4>(words, word_count, table, metres.data(), max_rank, width, height, out.data());
-  else if (strips == 2)
-    decodeStrips<2>(words, word_count, table, metres.data(), max_rank, width, height, out.data());
+  if (d.strips == 4)
+    decodeStrips<4>(d.words, d.word_count, d.table, d.metres, d.max_rank, width, height,
+                    out.data());
+  else if (d.strips == 2)
+    decodeStrips<2>(d.words, d.word_count, d.table, d.metres, d.max_rank, width, height,
+                    out.data());
   else
-    decodeStrips<1>(words, word_count, table, metres.data(), max_rank, width, height, out.data());
+    decodeStrips<1>(d.words, d.word_count, d.table, d.metres, d.max_rank, width, height,
+                    out.data());
   return out;
 }
 

@@ -1,10 +1,17 @@
 #pragma once
 // The model and rANS primitives palette_rans4 and palette_rans8 share (keyframe_codec_rans4.cpp,
 // keyframe_codec_rans8.cpp): symbol alphabet and contexts, LOCO-I's median predictor, frequency
-// normalisation and Giesen's division-free rANS encoder step. Both formats are pinned by tests, so
-// a change here changes two formats' bytes: give it a new codec name instead.
+// normalisation, Giesen's division-free rANS encoder step, the per-thread working memory and the
+// decoders' reading of the stream header, palette and frequency tables. Both formats are pinned by
+// tests, so a change here changes two formats' bytes: give it a new codec name instead.
 #include <algorithm>
+#include <cstddef>
 #include <cstdint>
+#include <string>
+#include <vector>
+
+#include "codec_bytes.hpp"
+#include "mapfuse/core/error.hpp"
 
 namespace mapfuse::io::detail::rans_model {
 
@@ -94,6 +101,119 @@ inline void ransPut(std::uint32_t& x, std::uint16_t*& p, const EncSymbol& e) {
   const auto q =
       static_cast<std::uint32_t>((static_cast<std::uint64_t>(x) * e.rcp_freq) >> e.rcp_shift);
   x += e.bias + q * e.cmpl_freq;
+}
+
+/// Working memory kept per thread across calls (both codecs share it: a thread codes one
+/// keyframe at a time). A keyframe's buffers (about 2 MB for 640x480) allocated and freed on every
+/// call cost more than the coding itself where page faults are expensive: glibc returns the freed
+/// top of the heap to the system, and the next call faults every page in again (a whole keyframe
+/// took 16.6 instead of 8.0 ms CPU in one measurement).
+struct Workspace {
+  std::vector<std::uint16_t> syms, words, to_rank, ranks;
+  std::vector<std::uint8_t> seen;
+  std::vector<std::uint32_t> counts, histograms, escapes[8], escape_row, table;
+  std::vector<float> metres;
+};
+
+inline Workspace& workspace() {
+  thread_local Workspace w;
+  return w;
+}
+
+/// `v` with at least `n` elements (contents unspecified); keeps its memory for the next call.
+template <class T>
+T* sized(std::vector<T>& v, std::size_t n) {
+  if (v.size() < n) v.resize(n);
+  return v.data();
+}
+
+/// A depth stream's parts before the strips are decoded (pointers into the workspace).
+struct DecodeInput {
+  std::uint32_t strips = 1;
+  std::uint32_t max_rank = 65535;        ///< largest valid rank (palette size, or 65535)
+  const float* metres = nullptr;         ///< rank -> metres
+  const std::uint32_t* table = nullptr;  ///< kContexts x kTotal decoding slots
+  const std::uint16_t* words = nullptr;  ///< the rANS words, zero-padded past word_count
+  std::size_t word_count = 0;
+};
+
+/// Reads the stream header (strips, scale bits), the palette and the frequency tables, and
+/// copies the rANS words into `w` with padding for the decoders' row loop. `max_strips` is the
+/// format's largest strip count (a power of two); errors name `what`.
+inline DecodeInput readStream(ByteReader& in, int width, std::uint32_t max_strips,
+                              double units_per_metre, Workspace& w, const char* what) {
+  const auto corrupt = [what](const char* why) {
+    throw InputError(std::string(what) + ": " + why);
+  };
+  DecodeInput d;
+  d.strips = in.byte();
+  if (d.strips == 0 || d.strips > max_strips || (d.strips & (d.strips - 1)) != 0 ||
+      width % static_cast<int>(d.strips) != 0)
+    corrupt("corrupt data (strips)");
+  if (in.byte() != kScaleBits) corrupt("corrupt data (scale)");
+  const std::uint32_t count = in.u32();
+  const std::uint32_t palette_bytes = in.u32();
+  if (palette_bytes > in.remaining()) corrupt("truncated data");
+  const float scale = static_cast<float>(1.0 / units_per_metre);
+  std::vector<float>& metres = w.metres;
+  if (count == kNoPalette) {
+    metres.resize(65536);
+    for (std::uint32_t v = 0; v < 65536; ++v) metres[v] = static_cast<float>(v) * scale;
+    in.sub(palette_bytes);
+  } else {
+    if (count > kMaxPalette) corrupt("corrupt data (palette size)");
+    ByteReader pal = in.sub(palette_bytes);
+    metres.resize(count + 1);
+    metres[0] = 0.0f;
+    std::uint32_t value = 0;
+    for (std::uint32_t r = 1; r <= count; ++r) {
+      value += pal.varint();
+      if (value > 65535) corrupt("corrupt data (palette value)");
+      metres[r] = static_cast<float>(value) * scale;
+    }
+    d.max_rank = count;
+  }
+  d.metres = metres.data();
+
+  // Tables -> one lookup entry per slot: symbol | (frequency - 1) << 8 | (slot - start) << 19 |
+  // symbolClass(symbol) << 30. A context without symbols maps every slot to "invalid" and leaves
+  // the state as it is (only corrupt data reaches it; the final-state check then fails).
+  std::uint32_t* const table = sized(w.table, kContexts * kTotal);
+  for (int c = 0; c < kContexts; ++c) {
+    std::uint32_t* t = table + static_cast<std::size_t>(c) * kTotal;
+    const std::uint32_t used = in.varint();
+    if (used > 256) corrupt("corrupt data (table)");
+    if (used == 0) {
+      for (std::uint32_t slot = 0; slot < kTotal; ++slot)
+        t[slot] = kInvalid | (kTotal - 1) << 8 | slot << 19 | 2u << 30;
+      continue;
+    }
+    std::uint32_t start = 0, sym = 0;
+    for (std::uint32_t k = 0; k < used; ++k) {
+      sym += in.byte() + (k == 0 ? 0 : 1);
+      const std::uint32_t f = in.varint();
+      if (sym > 255 || f == 0 || f > kTotal - start) corrupt("corrupt data (table)");
+      const std::uint32_t fixed = sym | (f - 1) << 8 | symbolClass(sym) << 30;
+      for (std::uint32_t j = 0; j < f; ++j) t[start + j] = fixed | j << 19;
+      start += f;
+    }
+    if (start != kTotal) corrupt("corrupt data (table sum)");
+  }
+  d.table = table;
+
+  const std::size_t stream_bytes = in.remaining();
+  if (stream_bytes % 2 != 0 || stream_bytes < 4 * d.strips) corrupt("truncated data (stream)");
+  d.word_count = stream_bytes / 2;
+  // Padding: more than one row can consume (each symbol takes at most one word, a pixel at most
+  // four symbols).
+  const std::size_t padding = 4 * static_cast<std::size_t>(width) + 16;
+  std::uint16_t* const words = sized(w.words, d.word_count + padding);
+  const std::uint8_t* s = in.position();
+  for (std::size_t k = 0; k < d.word_count; ++k)
+    words[k] = static_cast<std::uint16_t>(s[2 * k] | s[2 * k + 1] << 8);
+  std::fill_n(words + d.word_count, padding, std::uint16_t{0});
+  d.words = words;
+  return d;
 }
 
 }  // namespace mapfuse::io::detail::rans_model

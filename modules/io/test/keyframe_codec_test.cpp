@@ -247,14 +247,16 @@ std::uint64_t fnv1a(const std::vector<std::uint8_t>& bytes) {
   return h;
 }
 
-TEST(KeyframeCodec, PaletteRans4StripsEscapesAndNoPalette) {
-  // Widths that give 1, 2 and 4 interleaved strips; depth with large jumps (escaped residuals)
-  // and, in the last image, more distinct values than a palette holds (ranks = values, residuals
-  // up to 17 bits).
-  std::mt19937 rng(21);
-  for (const int width : {1, 7, 15, 16, 30, 32, 36, 64, 640}) {
+/// Round trip of random images of each width through `codec`: depth with large jumps (escaped
+/// residuals, some beyond 16 bits) and, with wide_range, more distinct values than a palette
+/// holds (ranks = values). `high_edge` adds values near 65535 to the wide-range images.
+void roundTripWidths(const std::string& codec, const std::vector<int>& widths, unsigned seed,
+                     int tall_from, int tall, int short_height, bool high_edge) {
+  std::mt19937 rng(seed);
+  for (const int width : widths) {
     for (const bool wide_range : {false, true}) {
-      const int height = width == 640 ? 48 : 9;
+      SCOPED_TRACE(codec + " width " + std::to_string(width) + (wide_range ? " wide" : ""));
+      const int height = width >= tall_from ? tall : short_height;
       DepthImage d(width, height);
       std::uniform_int_distribution<int> pick(0, 9);
       std::uniform_int_distribution<int> any(1, 65535);
@@ -263,17 +265,21 @@ TEST(KeyframeCodec, PaletteRans4StripsEscapesAndNoPalette) {
           const int k = pick(rng);
           int units = 0;
           if (wide_range)
-            units = k == 0 ? 0 : any(rng);
+            units = k == 0 ? 0 : (high_edge && k < 3 ? 65535 - u : any(rng));
           else
             units = k == 0 ? 0 : (k == 1 ? 40000 + 7 * u : 5000 + 5 * (u + v));
           d.at(u, v) = static_cast<float>(units / 5000.0);
         }
-      const auto bytes = encodeDepth(d, "palette_rans4", 5000.0);
-      const DepthImage back =
-          decodeDepth(bytes.data(), bytes.size(), "palette_rans4", width, height, 5000.0);
+      const auto bytes = encodeDepth(d, codec, 5000.0);
+      const DepthImage back = decodeDepth(bytes.data(), bytes.size(), codec, width, height, 5000.0);
       expectSameDepth(d, back, 5000.0);
     }
   }
+}
+
+TEST(KeyframeCodec, PaletteRans4StripsEscapesAndNoPalette) {
+  // Widths that give 1, 2 and 4 interleaved strips.
+  roundTripWidths("palette_rans4", {1, 7, 15, 16, 30, 32, 36, 64, 640}, 21, 640, 48, 9, false);
 }
 
 TEST(KeyframeCodec, PaletteRans4FormatIsPinned) {
@@ -287,35 +293,12 @@ TEST(KeyframeCodec, PaletteRans4FormatIsPinned) {
 }
 
 TEST(KeyframeCodec, PaletteRans8LanesEscapesAndNoPalette) {
-  // Widths of 1, 2, 4 and 8 strips (8 lanes from 64 on, a multiple of 8) and every width up to
-  // 80, then 640; depth with large jumps (escaped residuals, some of them beyond 16 bits) and,
-  // with wide_range, more distinct values than a palette holds (ranks = values).
-  std::mt19937 rng(22);
+  // Widths of 1, 2, 4 and 8 strips (8 lanes from 64 on, a multiple of 8): every width up to 80,
+  // then 640.
   std::vector<int> widths;
   for (int w = 1; w <= 80; ++w) widths.push_back(w);
   for (const int w : {88, 120, 128, 632, 640}) widths.push_back(w);
-  for (const int width : widths) {
-    for (const bool wide_range : {false, true}) {
-      const int height = width >= 600 ? 40 : 7;
-      DepthImage d(width, height);
-      std::uniform_int_distribution<int> pick(0, 9);
-      std::uniform_int_distribution<int> any(1, 65535);
-      for (int v = 0; v < height; ++v)
-        for (int u = 0; u < width; ++u) {
-          const int k = pick(rng);
-          int units = 0;
-          if (wide_range)
-            units = k == 0 ? 0 : (k < 3 ? 65535 - u : any(rng));
-          else
-            units = k == 0 ? 0 : (k == 1 ? 40000 + 7 * u : 5000 + 5 * (u + v));
-          d.at(u, v) = static_cast<float>(units / 5000.0);
-        }
-      const auto bytes = encodeDepth(d, "palette_rans8", 5000.0);
-      const DepthImage back =
-          decodeDepth(bytes.data(), bytes.size(), "palette_rans8", width, height, 5000.0);
-      expectSameDepth(d, back, 5000.0);
-    }
-  }
+  roundTripWidths("palette_rans8", widths, 22, 600, 40, 7, true);
 }
 
 TEST(KeyframeCodec, PaletteRans8ErrorsNameTheCodec) {
