@@ -1,9 +1,11 @@
 #include "mapfuse/io/seven_scenes.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <set>
+#include <utility>
 
 #include "dataset_util.hpp"
 #include "mapfuse/core/error.hpp"
@@ -38,6 +40,13 @@ std::string SevenScenesParams::validate() const {
   if (auto e = camera.validate(); !e.empty()) return e;
   if (!(depth_units_per_m > 0)) return "depth_units_per_m must be > 0";
   if (!(fps > 0)) return "fps must be > 0";
+  for (const auto& [name, value] : {std::pair<const char*, double>{"color_fx", color_fx},
+                                    {"color_fy", color_fy},
+                                    {"color_cx", color_cx},
+                                    {"color_cy", color_cy}})
+    if (!(value >= 0.0) || !std::isfinite(value))
+      return std::string(name) + " must be >= 0 (0: the depth camera's), got " +
+             std::to_string(value);
   return "";
 }
 
@@ -57,6 +66,12 @@ SevenScenesGrabber::SevenScenesGrabber(Params params) : p_(std::move(params)) {
     if (auto e = intrinsics_.validate(); !e.empty()) throw IoError(k_path + ": " + e);
     intrinsics_from_file_ = true;
   }
+
+  color_intrinsics_ = intrinsics_;
+  if (p_.color_fx > 0) color_intrinsics_.fx = p_.color_fx;
+  if (p_.color_fy > 0) color_intrinsics_.fy = p_.color_fy;
+  if (p_.color_cx > 0) color_intrinsics_.cx = p_.color_cx;
+  if (p_.color_cy > 0) color_intrinsics_.cy = p_.color_cy;
 
   std::vector<std::int64_t> numbers;
   std::set<std::int64_t> colors;
@@ -99,8 +114,7 @@ GrabResult SevenScenesGrabber::doGrab() {
   f.sequence = i;
   f.timestamp_s = static_cast<double>(i) / p_.fps;
   f.intrinsics = intrinsics_;
-  f.color_intrinsics =
-      intrinsics_;  // not registered to depth; same numbers (dataset gives no others)
+  f.color_intrinsics = color_intrinsics_;  // not registered to depth
   detail::decodeImages(f, p_.load_color ? framePath(p_.path, i, "color.jpg") : std::string(),
                        framePath(p_.path, i, "depth.png"), p_.depth_units_per_m, decoder_,
                        mutableTimes());

@@ -87,6 +87,30 @@ TEST(SevenScenes, FirstFiveFrames) {
   EXPECT_EQ(g->times().all().at("grab").count(), 7u);  // 5 frames and two kEnd
 }
 
+TEST(SevenScenes, ColourCameraIntrinsics) {
+  // 7-Scenes gives the depth camera's pinhole only; the colour camera's is a parameter (Kinect v1's
+  // colour camera: 525 px), each number defaulting to the depth camera's.
+  MAPFUSE_REQUIRE_DATA(dir, "7scenes-redkitchen");
+  auto g = makeGrabber("{type: seven_scenes, params: {path: '" + dir.string() +
+                       "', first: 3, last: 3, color_fx: 525, color_fy: 526, color_cy: 239.5}}");
+  const auto frames = grabAll(*g);
+  ASSERT_EQ(frames.size(), 1u);
+  const Frame& f = frames[0];
+  EXPECT_EQ(f.intrinsics.fx, 585.0);  // depth unchanged
+  ASSERT_TRUE(f.color_intrinsics.has_value());
+  EXPECT_EQ(f.color_intrinsics->fx, 525.0);
+  EXPECT_EQ(f.color_intrinsics->fy, 526.0);
+  EXPECT_EQ(f.color_intrinsics->cx, 320.0);  // not given: the depth camera's
+  EXPECT_EQ(f.color_intrinsics->cy, 239.5);
+  try {
+    (void)makeGrabber("{type: seven_scenes, params: {path: '" + dir.string() +
+                      "', color_fx: -525}}");
+    ADD_FAILURE() << "a negative colour focal length was accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("color_fx"), std::string::npos) << e.what();
+  }
+}
+
 TEST(SevenScenes, StrideAndDefaultRange) {
   MAPFUSE_REQUIRE_DATA(dir, "7scenes-redkitchen");
   SevenScenesParams p;

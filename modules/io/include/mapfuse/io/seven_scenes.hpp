@@ -25,6 +25,8 @@ struct SevenScenesParams {
   double depth_units_per_m = 1000.0;
   double fps = 30.0;
   bool load_color = true;
+  /// The colour camera's pinhole (frame.color_intrinsics); 0 = the depth camera's numbers.
+  double color_fx = 0.0, color_fy = 0.0, color_cx = 0.0, color_cy = 0.0;
 
   template <class V>
   void visit(V& v) {
@@ -34,6 +36,11 @@ struct SevenScenesParams {
     v.param("depth_units_per_m", depth_units_per_m, "1/m", "Raw depth units per metre.");
     v.param("fps", fps, "Hz", "Frame rate; frame i is stamped i / fps.");
     v.param("load_color", load_color, "", "Decode the colour images (false: depth only).");
+    v.param("color_fx", color_fx, "px",
+            "Colour camera focal length along u (0: the depth camera's; the dataset gives none).");
+    v.param("color_fy", color_fy, "px", "Colour camera focal length along v (0: as depth).");
+    v.param("color_cx", color_cx, "px", "Colour camera principal point u (0: as depth).");
+    v.param("color_cy", color_cy, "px", "Colour camera principal point v (0: as depth).");
   }
   std::string validate() const;
 };
@@ -56,6 +63,7 @@ class SevenScenesGrabber final : public Grabber {
  private:
   Params p_;
   Intrinsics intrinsics_;
+  Intrinsics color_intrinsics_;  ///< intrinsics_ with the color_* parameters that are set
   bool intrinsics_from_file_ = false;
   std::vector<std::int64_t> selected_;  ///< frame numbers to yield
   std::size_t next_ = 0;
