@@ -12,6 +12,7 @@ mapfuse_add_module(NAME registration
     src/keypoint_frontend.cpp
     src/orb.cpp
     src/ransac.cpp
+    src/reprojection.cpp
     src/sift.cpp
   PUBLIC_DEPS mapfuse::core
   PRIVATE_DEPS mapfuse_pcl opencv_core opencv_imgproc opencv_features2d opencv_flann Threads::Threads
@@ -21,6 +22,7 @@ mapfuse_add_module(NAME registration
     test/refiner_test.cpp
     test/fast_gicp_test.cpp
     test/fast_gicp_workspace_test.cpp
+    test/reprojection_test.cpp
   TEST_DEPS opencv_core opencv_imgcodecs opencv_features2d)
 
 # GCC 12 reports a false -Warray-bounds inside Eigen's Umeyama as PCL instantiates it.

@@ -170,7 +170,10 @@ KeyframeGraphBuilder::Odometry KeyframeGraphBuilder::registerAgainst(
   const double max_dr = is_loop ? p_.loop_max_correction_deg : p_.track_max_correction_deg;
 
   const auto attempt = [&](const Eigen::Isometry3d& guess, bool from_keypoints) {
-    const RegistrationResult r = refiner_->refine(target.refiner, source.refiner, guess);
+    // From keypoints: their inliers go along, for a refiner that weighs features as well.
+    const RegistrationResult r =
+        from_keypoints ? refiner_->refine(target.refiner, source.refiner, guess, kp.features)
+                       : refiner_->refine(target.refiner, source.refiner, guess);
     times.refine_ms += r.time.refine_ms + r.time.information_ms;
     const bool usable = r.ok() || r.status == RegistrationStatus::kNotConverged;
     if (!usable) {

@@ -9,6 +9,7 @@
 #include <Eigen/Cholesky>
 
 #include "fast_gicp_kernels.hpp"
+#include "mapfuse/registration/reprojection.hpp"
 
 namespace mapfuse::registration {
 namespace detail {
@@ -73,6 +74,13 @@ double msSince(std::chrono::steady_clock::time_point start) {
       .count();
 }
 
+/// A-posteriori variance factor of a GICP linearisation (cost per degree of freedom): the
+/// regularised covariances have no metric scale, so H / this is the information in metres.
+double gicpVariance(const detail::GicpLinearization& lin) {
+  const double dof = std::max(1.0, 3.0 * static_cast<double>(lin.pairs) - 6.0);
+  return std::max(1e-12, lin.cost / dof);
+}
+
 }  // namespace
 
 std::string FastGicpParams::validate() const {
@@ -89,6 +97,7 @@ std::string FastGicpParams::validate() const {
   if (!(inlier_distance_m > 0)) return "inlier_distance_m must be > 0";
   if (threads < 1 || threads > 64) return "threads must be in 1..64";
   if (!(depth_noise >= 0 && depth_noise < 1)) return "depth_noise must be in [0, 1)";
+  if (!(feature_weight >= 0)) return "feature_weight must be >= 0";
   return cloud.validate();
 }
 
@@ -114,6 +123,21 @@ std::shared_ptr<const RefinerFrameData> FastGicpRefiner::doPrepare(
 RegistrationResult FastGicpRefiner::doRefine(const RefinerFrameData& target_data,
                                              const RefinerFrameData& source_data,
                                              const Eigen::Isometry3d& guess) const {
+  return refineJoint(target_data, source_data, guess, nullptr);
+}
+
+RegistrationResult FastGicpRefiner::doRefineWithFeatures(const RefinerFrameData& target_data,
+                                                         const RefinerFrameData& source_data,
+                                                         const Eigen::Isometry3d& guess,
+                                                         const FeatureConstraints& features) const {
+  return refineJoint(target_data, source_data, guess,
+                     p_.feature_weight > 0 && !features.empty() ? &features : nullptr);
+}
+
+RegistrationResult FastGicpRefiner::refineJoint(const RefinerFrameData& target_data,
+                                                const RefinerFrameData& source_data,
+                                                const Eigen::Isometry3d& guess,
+                                                const FeatureConstraints* features) const {
   const auto& target = static_cast<const FastGicpFrame&>(target_data).grid;
   const auto& source = static_cast<const FastGicpFrame&>(source_data).grid;
   RegistrationResult r;
@@ -136,7 +160,18 @@ RegistrationResult FastGicpRefiner::doRefine(const RefinerFrameData& target_data
     for (int it = 0; it < p_.max_iterations; ++it) {
       const detail::GicpLinearization lin = detail::linearizeGicp(target, source, T, o);
       if (lin.pairs < 6) break;
-      const Vector6d delta = lin.H.ldlt().solve(-lin.b);
+      Vector6d delta;
+      if (features) {
+        // Joint cost: GICP in metric units (its Hessian over the a-posteriori variance factor,
+        // the coarse level's fewer points counted `step` times) plus the weighted features.
+        const FeatureLinearization f = linearizeFeatures(*features, T);
+        const double scale = step / gicpVariance(lin);
+        delta = (scale * lin.H + p_.feature_weight * f.H)
+                    .ldlt()
+                    .solve(-(scale * lin.b + p_.feature_weight * f.b));
+      } else {
+        delta = lin.H.ldlt().solve(-lin.b);
+      }
       if (!delta.allFinite()) break;
       T = detail::applyLeftUpdate(T, delta);
       ++r.iterations;
@@ -166,9 +201,10 @@ RegistrationResult FastGicpRefiner::doRefine(const RefinerFrameData& target_data
   o.source_step = 1;
   const detail::GicpLinearization fin =
       r.converged && have_last ? last : detail::linearizeGicp(target, source, T, o);
-  const double dof = std::max(1.0, 3.0 * static_cast<double>(fin.pairs) - 6.0);
-  const double variance = std::max(1e-12, fin.cost / dof);
-  r.information = detail::leftToRightInformation(fin.H, T) / variance;
+  r.information = detail::leftToRightInformation(fin.H, T) / gicpVariance(fin);
+  if (features)
+    r.information +=
+        p_.feature_weight * detail::leftToRightInformation(linearizeFeatures(*features, T).H, T);
   r.time.information_ms = msSince(start);
   r.matches = fin.pairs;
   r.inliers = fin.inliers;

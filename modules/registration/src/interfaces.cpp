@@ -111,6 +111,12 @@ RefinerFrame Refiner::prepare(const Frame& frame) const {
 
 RegistrationResult Refiner::refine(const RefinerFrame& target, const RefinerFrame& source,
                                    const Eigen::Isometry3d& T_target_source_guess) const {
+  return refine(target, source, T_target_source_guess, FeatureConstraints{});
+}
+
+RegistrationResult Refiner::refine(const RefinerFrame& target, const RefinerFrame& source,
+                                   const Eigen::Isometry3d& T_target_source_guess,
+                                   const FeatureConstraints& features) const {
   if (!isValidPose(T_target_source_guess, 1e-4))
     throw InputError("refiner '" + doName() + "': the initial guess is not a valid pose");
   RegistrationResult result;
@@ -132,7 +138,9 @@ RegistrationResult Refiner::refine(const RefinerFrame& target, const RefinerFram
     return result;
   }
   const auto start = std::chrono::steady_clock::now();
-  result = doRefine(*target.data(), *source.data(), T_target_source_guess);
+  result = features.empty() ? doRefine(*target.data(), *source.data(), T_target_source_guess)
+                            : doRefineWithFeatures(*target.data(), *source.data(),
+                                                   T_target_source_guess, features);
   if (result.time.refine_ms == 0.0)
     result.time.refine_ms = msSince(start) - result.time.information_ms;
   return result;

@@ -9,6 +9,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "mapfuse/registration/ransac.hpp"
+#include "mapfuse/registration/reprojection.hpp"
 
 namespace mapfuse::registration {
 
@@ -20,8 +21,12 @@ std::string KeypointFrontEndParams::validate() const {
   if (!(min_depth_m >= 0 && max_depth_m > min_depth_m))
     return "need 0 <= min_depth_m < max_depth_m";
   if (min_features < 3) return "min_features must be >= 3";
+  if (!(color_focal_px >= 0)) return "color_focal_px must be >= 0";
   if (!(ratio > 0 && ratio <= 1)) return "ratio must be in (0, 1]";
   if (prior_gate_m < 0) return "prior_gate_m must be >= 0";
+  if (!(feature_pixel_sigma_px > 0)) return "feature_pixel_sigma_px must be > 0";
+  if (!(feature_depth_noise > 0 && feature_depth_noise < 1))
+    return "feature_depth_noise must be in (0, 1)";
   return ransac.validate();
 }
 
@@ -74,16 +79,22 @@ FeatureSet liftFeatures(const Frame& frame, const std::vector<cv::KeyPoint>& key
   out.kind = binary ? DescriptorKind::kBinary : DescriptorKind::kFloat32;
   out.descriptor_bytes = static_cast<int>(descriptors.cols * descriptors.elemSize());
   const Intrinsics& K = frame.intrinsics;
+  out.fx = K.fx;
+  out.fy = K.fy;
   const double du = p.color_to_depth_offset_px[0], dv = p.color_to_depth_offset_px[1];
+  std::optional<Intrinsics> color = frame.color_intrinsics;
+  if (p.color_focal_px > 0) {
+    if (!color) color = K;
+    color->fx = color->fy = p.color_focal_px;
+  }
   out.pixels.reserve(keypoints.size());
   out.points.reserve(keypoints.size());
   out.descriptors.reserve(keypoints.size() * static_cast<std::size_t>(out.descriptor_bytes));
   for (std::size_t i = 0; i < keypoints.size(); ++i) {
     double u = keypoints[i].pt.x, v = keypoints[i].pt.y;
-    if (frame.color_intrinsics) {  // colour pixel -> depth pixel through the two pinholes
-      const Intrinsics& C = *frame.color_intrinsics;
-      u = (u - C.cx) / C.fx * K.fx + K.cx;
-      v = (v - C.cy) / C.fy * K.fy + K.cy;
+    if (color) {  // colour pixel -> depth pixel through the two pinholes
+      u = (u - color->cx) / color->fx * K.fx + K.cx;
+      v = (v - color->cy) / color->fy * K.fy + K.cy;
     }
     u += du;
     v += dv;
@@ -307,8 +318,24 @@ RegistrationResult matchAndEstimate(const FeatureSet& target, const FeatureSet& 
   r.converged = true;
   r.T_target_source = ransac.T_target_source;
   r.inlier_rmse_m = ransac.inlier_rmse_m;
-  r.information =
-      pointInformation(sp, ransac.inliers, ransac.T_target_source, ransac.inlier_rmse_m);
+  FeatureConstraints& f = r.features;
+  f.fx = source.fx > 0 ? source.fx : target.fx;
+  f.fy = source.fy > 0 ? source.fy : target.fy;
+  f.pixel_sigma_px = p.feature_pixel_sigma_px;
+  f.depth_noise = p.feature_depth_noise;
+  f.pairs.reserve(ransac.inliers.size());
+  for (int i : ransac.inliers) {
+    const auto k = static_cast<std::size_t>(i);
+    f.pairs.push_back({tp[k].cast<float>(), sp[k].cast<float>()});
+  }
+  Matrix6d feature_information;
+  if (p.refit == RefitKind::kReprojection && f.fx > 0 && f.fy > 0 &&
+      refineByReprojection(f, r.T_target_source, 10, &feature_information)) {
+    r.information = feature_information;
+  } else {
+    r.information =
+        pointInformation(sp, ransac.inliers, ransac.T_target_source, ransac.inlier_rmse_m);
+  }
   r.time.ransac_ms = msSince(start);
   return r;
 }

@@ -33,6 +33,10 @@ struct FastGicpParams {
   /// Depth noise along the viewing ray, sigma_z = depth_noise * z^2 (m, z in m), added to each
   /// covariance in units of the voxel edge; 0 = plain GICP covariances.
   double depth_noise = 0.0;
+  /// Weight of the keypoint correspondences passed with the guess (reprojection.hpp: pixels +
+  /// inverse depth with the keypoint stage's noise model) in the Gauss-Newton cost beside GICP
+  /// (GICP over its a-posteriori variance factor); 0 = geometry only.
+  double feature_weight = 0.0;
 
   template <class V>
   void visit(V& v) {
@@ -59,6 +63,9 @@ struct FastGicpParams {
     v.param("depth_noise", depth_noise, "1/m",
             "Depth noise along the ray, sigma_z = depth_noise * z^2, added to the covariances "
             "(in voxel units): far points weigh less (0 = off).");
+    v.param("feature_weight", feature_weight, "",
+            "Weight of the keypoint correspondences (reprojection + inverse depth) beside GICP "
+            "in the joint cost (0 = geometry only).");
   }
   std::string validate() const;
 };
@@ -80,8 +87,15 @@ class FastGicpRefiner final : public Refiner {
                                                     RegistrationStatus& status) const override;
   RegistrationResult doRefine(const RefinerFrameData& target, const RefinerFrameData& source,
                               const Eigen::Isometry3d& guess) const override;
+  RegistrationResult doRefineWithFeatures(const RefinerFrameData& target,
+                                          const RefinerFrameData& source,
+                                          const Eigen::Isometry3d& guess,
+                                          const FeatureConstraints& features) const override;
 
  private:
+  RegistrationResult refineJoint(const RefinerFrameData& target, const RefinerFrameData& source,
+                                 const Eigen::Isometry3d& guess,
+                                 const FeatureConstraints* features) const;
   Params p_;
   std::shared_ptr<detail::FastGicpFramePool> pool_;
 };

@@ -28,8 +28,9 @@ struct FeatureSet {
   std::vector<Eigen::Vector2f> pixels;    ///< keypoint in the colour image, px
   std::vector<Eigen::Vector3f> points;    ///< lifted keypoint in the depth camera frame, m
   std::vector<std::uint8_t> descriptors;  ///< size() rows of descriptor_bytes, row-major
-  std::size_t detected = 0;               ///< keypoints detected before depth lifting
-  double extract_ms = 0.0;                ///< time extract() took
+  double fx = 0.0, fy = 0.0;  ///< focal lengths of the camera the points are in (depth), px
+  std::size_t detected = 0;   ///< keypoints detected before depth lifting
+  double extract_ms = 0.0;    ///< time extract() took
 
   std::size_t size() const { return points.size(); }
   bool empty() const { return points.empty(); }

@@ -14,12 +14,22 @@ enum class MatcherKind {
   kFlann,       ///< approximate: LSH for binary descriptors, KD-trees for float ones
 };
 
+/// How the motion is estimated on the RANSAC inliers.
+enum class RefitKind {
+  kUmeyama,       ///< 3D-3D least squares (depth error at full weight along the ray)
+  kReprojection,  ///< bearings in pixels + inverse depth with the sensor noise (reprojection.hpp)
+};
+
 struct KeypointFrontEndParams {
   // --- lifting to 3D ---
   /// 7-Scenes colour and depth are not registered (about 10-30 px apart): a colour pixel (u, v)
   /// is looked up in depth at (u + du, v + dv). When the frame carries colour intrinsics the
   /// pixel is first rescaled from the colour to the depth camera.
   std::vector<double> color_to_depth_offset_px{0.0, 0.0};
+  /// Focal length (fx = fy) of the colour camera when the frame's colour intrinsics are wrong or
+  /// missing (7-Scenes gives the depth camera's 585 for both; Kinect v1 colour is about 525);
+  /// the colour pixel is mapped through it into the depth camera. 0 = the frame's.
+  double color_focal_px = 0.0;
   int depth_window_px = 1;         ///< median depth over a (2w+1)^2 window around the pixel
   double depth_edge_max_m = 0.04;  ///< reject keypoints whose depth window spans more than this
   double min_depth_m = 0.3;
@@ -32,11 +42,18 @@ struct KeypointFrontEndParams {
   double prior_gate_m = 0.0;  ///< with a prior: drop matches farther apart than this; 0 = off
   // --- RANSAC ---
   RansacParams ransac;
+  // --- refit on the inliers ---
+  RefitKind refit = RefitKind::kUmeyama;
+  double feature_pixel_sigma_px = 1.0;  ///< keypoint position noise
+  double feature_depth_noise = 1.6e-3;  ///< sigma_z = c z^2 (Kinect v1, Khoshelham & Elberink)
 
   template <class V>
   void visit(V& v) {
     v.param("color_to_depth_offset_px", color_to_depth_offset_px, "px",
             "Offset [du, dv] added to a colour pixel to find it in the depth image.");
+    v.param("color_focal_px", color_focal_px, "px",
+            "Colour camera focal length (fx = fy) overriding the frame's colour intrinsics; "
+            "0 = the frame's.");
     v.param("depth_window_px", depth_window_px, "px",
             "Half size w of the (2w+1)^2 depth window whose median lifts a keypoint.");
     v.param("depth_edge_max_m", depth_edge_max_m, "m",
@@ -51,6 +68,14 @@ struct KeypointFrontEndParams {
     v.param("prior_gate_m", prior_gate_m, "m",
             "With a prior transform, drop matches whose 3D points disagree by more; 0 = off.");
     ransac.visit(v);
+    v.choice("refit", refit,
+             {{"umeyama", RefitKind::kUmeyama}, {"reprojection", RefitKind::kReprojection}},
+             "Motion on the RANSAC inliers: umeyama (3D-3D least squares) or reprojection "
+             "(pixels + inverse depth weighted by the depth noise, both directions, Huber).");
+    v.param("feature_pixel_sigma_px", feature_pixel_sigma_px, "px",
+            "Keypoint position noise of the reprojection residuals.");
+    v.param("feature_depth_noise", feature_depth_noise, "1/m",
+            "Depth noise sigma_z = c z^2 of the inverse-depth residuals (sigma of 1/z = c).");
   }
   std::string validate() const;
 };

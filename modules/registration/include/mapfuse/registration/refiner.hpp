@@ -60,6 +60,13 @@ class Refiner {
   RegistrationResult refine(const RefinerFrame& target, const RefinerFrame& source,
                             const Eigen::Isometry3d& T_target_source_guess) const;
 
+  /// As above, with the keypoint correspondences of the guess (RegistrationResult::features):
+  /// a refiner may weigh them into its cost (fast_gicp with feature_weight > 0); the others
+  /// ignore them, and empty constraints give exactly the call above.
+  RegistrationResult refine(const RefinerFrame& target, const RefinerFrame& source,
+                            const Eigen::Isometry3d& T_target_source_guess,
+                            const FeatureConstraints& features) const;
+
   /// prepare() both frames, then refine(); preprocess_ms holds both preparations.
   RegistrationResult refine(const Frame& target, const Frame& source,
                             const Eigen::Isometry3d& T_target_source_guess) const;
@@ -74,6 +81,13 @@ class Refiner {
   virtual RegistrationResult doRefine(const RefinerFrameData& target,
                                       const RefinerFrameData& source,
                                       const Eigen::Isometry3d& guess) const = 0;
+  /// With non-empty feature constraints; the default ignores them.
+  virtual RegistrationResult doRefineWithFeatures(const RefinerFrameData& target,
+                                                  const RefinerFrameData& source,
+                                                  const Eigen::Isometry3d& guess,
+                                                  const FeatureConstraints& /*features*/) const {
+    return doRefine(target, source, guess);
+  }
 };
 
 }  // namespace mapfuse

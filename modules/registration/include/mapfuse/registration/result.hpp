@@ -7,6 +7,7 @@
 #include <Eigen/Geometry>
 
 #include "mapfuse/core/se3.hpp"
+#include "mapfuse/registration/reprojection.hpp"
 
 namespace mapfuse {
 
@@ -56,6 +57,9 @@ struct RegistrationResult {
   Matrix6d information = Matrix6d::Zero();
   PhaseTimes time;
   std::string message;  ///< detail for logs when status is not ok
+  /// Keypoint stages: the RANSAC inliers with their noise model, for a refiner that weighs
+  /// features too (fast_gicp's feature_weight); empty otherwise.
+  FeatureConstraints features;
 
   bool ok() const { return status == RegistrationStatus::kOk; }
 };
