@@ -21,7 +21,6 @@ std::string KeypointFrontEndParams::validate() const {
   if (!(min_depth_m >= 0 && max_depth_m > min_depth_m))
     return "need 0 <= min_depth_m < max_depth_m";
   if (min_features < 3) return "min_features must be >= 3";
-  if (!(color_focal_px >= 0)) return "color_focal_px must be >= 0";
   if (!(ratio > 0 && ratio <= 1)) return "ratio must be in (0, 1]";
   if (prior_gate_m < 0) return "prior_gate_m must be >= 0";
   if (!(feature_pixel_sigma_px > 0)) return "feature_pixel_sigma_px must be > 0";
@@ -82,19 +81,15 @@ FeatureSet liftFeatures(const Frame& frame, const std::vector<cv::KeyPoint>& key
   out.fx = K.fx;
   out.fy = K.fy;
   const double du = p.color_to_depth_offset_px[0], dv = p.color_to_depth_offset_px[1];
-  std::optional<Intrinsics> color = frame.color_intrinsics;
-  if (p.color_focal_px > 0) {
-    if (!color) color = K;
-    color->fx = color->fy = p.color_focal_px;
-  }
   out.pixels.reserve(keypoints.size());
   out.points.reserve(keypoints.size());
   out.descriptors.reserve(keypoints.size() * static_cast<std::size_t>(out.descriptor_bytes));
   for (std::size_t i = 0; i < keypoints.size(); ++i) {
     double u = keypoints[i].pt.x, v = keypoints[i].pt.y;
-    if (color) {  // colour pixel -> depth pixel through the two pinholes
-      u = (u - color->cx) / color->fx * K.fx + K.cx;
-      v = (v - color->cy) / color->fy * K.fy + K.cy;
+    if (frame.color_intrinsics) {  // colour pixel -> depth pixel through the two pinholes
+      const Intrinsics& C = *frame.color_intrinsics;
+      u = (u - C.cx) / C.fx * K.fx + K.cx;
+      v = (v - C.cy) / C.fy * K.fy + K.cy;
     }
     u += du;
     v += dv;

@@ -120,9 +120,7 @@ TEST(KeypointRegistration, DefaultsArePinned) {
   EXPECT_EQ(p.frontend.matcher, registration::MatcherKind::kBruteForce);
   EXPECT_FALSE(p.frontend.cross_check);  // the ratio test + RANSAC suffice; half the matching time
   EXPECT_DOUBLE_EQ(p.frontend.ransac.inlier_threshold_m, 0.03);
-  // Issue 3's additions are off by default (the old behaviour): 3D refit, frame's colour camera.
-  EXPECT_EQ(p.frontend.refit, registration::RefitKind::kUmeyama);
-  EXPECT_DOUBLE_EQ(p.frontend.color_focal_px, 0.0);
+  EXPECT_EQ(p.frontend.refit, registration::RefitKind::kUmeyama);  // issue 3's refit: off
   EXPECT_EQ(p.validate(), "");
 }
 
@@ -181,31 +179,27 @@ TEST(KeypointRegistration, ReprojectionRefitRecoversMotionAndExportsTheInliers) 
   EXPECT_GT(b.information.determinant(), 0.0);
 }
 
-TEST(KeypointRegistration, ColourFocalLengthMapsKeypointsIntoTheDepthCamera) {
+TEST(KeypointRegistration, ColourIntrinsicsMapKeypointsIntoTheDepthCamera) {
+  // The bearing of a lifted keypoint is its colour pixel's ray: what the reprojection residuals
+  // and every 3D estimate rest on (7-Scenes: colour focal ~525 px, depth 585 px).
   Frame f;
   f.intrinsics = {585.0, 585.0, 320.0, 240.0, 640, 480};
-  f.color_intrinsics = f.intrinsics;  // as the 7-Scenes grabber says
+  f.color_intrinsics = f.intrinsics;
   f.depth = DepthImage(640, 480, 2.0f);
   f.color = ColorImage(640, 480, 100);
   const std::vector<cv::KeyPoint> keypoints = {cv::KeyPoint(425.0f, 345.0f, 7.0f)};
   const cv::Mat descriptors(1, 32, CV_8U, cv::Scalar(3));
   registration::KeypointFrontEndParams p;
-  p.min_features = 3;
   const FeatureSet same = registration::detail::liftFeatures(f, keypoints, descriptors, p, "orb");
   ASSERT_EQ(same.size(), 1u);
   EXPECT_NEAR(same.points[0].x() / same.points[0].z(), 105.0 / 585.0, 1e-6);
-  p.color_focal_px = 525.0;  // the colour pixel's ray is (u - cx) / 525
+  f.color_intrinsics->fx = f.color_intrinsics->fy = 525.0;
   const FeatureSet mapped = registration::detail::liftFeatures(f, keypoints, descriptors, p, "orb");
   ASSERT_EQ(mapped.size(), 1u);
   EXPECT_NEAR(mapped.points[0].x() / mapped.points[0].z(), 105.0 / 525.0, 1e-6);
   EXPECT_NEAR(mapped.points[0].y() / mapped.points[0].z(), 105.0 / 525.0, 1e-6);
   EXPECT_FLOAT_EQ(mapped.pixels[0].x(), 425.0f);  // the colour pixel is kept as it was
-  EXPECT_DOUBLE_EQ(mapped.fx, 585.0);
-  // Without colour intrinsics the depth camera's are the starting point.
-  f.color_intrinsics.reset();
-  const FeatureSet none = registration::detail::liftFeatures(f, keypoints, descriptors, p, "orb");
-  ASSERT_EQ(none.size(), 1u);
-  EXPECT_NEAR(none.points[0].x() / none.points[0].z(), 105.0 / 525.0, 1e-6);
+  EXPECT_DOUBLE_EQ(mapped.fx, 585.0);             // residuals are in the depth camera
 }
 
 TEST(KeypointRegistration, PriorGateDropsMatchesThatDisagree) {

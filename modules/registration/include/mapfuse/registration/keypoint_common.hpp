@@ -26,10 +26,6 @@ struct KeypointFrontEndParams {
   /// is looked up in depth at (u + du, v + dv). When the frame carries colour intrinsics the
   /// pixel is first rescaled from the colour to the depth camera.
   std::vector<double> color_to_depth_offset_px{0.0, 0.0};
-  /// Focal length (fx = fy) of the colour camera when the frame's colour intrinsics are wrong or
-  /// missing (7-Scenes gives the depth camera's 585 for both; Kinect v1 colour is about 525);
-  /// the colour pixel is mapped through it into the depth camera. 0 = the frame's.
-  double color_focal_px = 0.0;
   int depth_window_px = 1;         ///< median depth over a (2w+1)^2 window around the pixel
   double depth_edge_max_m = 0.04;  ///< reject keypoints whose depth window spans more than this
   double min_depth_m = 0.3;
@@ -51,9 +47,6 @@ struct KeypointFrontEndParams {
   void visit(V& v) {
     v.param("color_to_depth_offset_px", color_to_depth_offset_px, "px",
             "Offset [du, dv] added to a colour pixel to find it in the depth image.");
-    v.param("color_focal_px", color_focal_px, "px",
-            "Colour camera focal length (fx = fy) overriding the frame's colour intrinsics; "
-            "0 = the frame's.");
     v.param("depth_window_px", depth_window_px, "px",
             "Half size w of the (2w+1)^2 depth window whose median lifts a keypoint.");
     v.param("depth_edge_max_m", depth_edge_max_m, "m",
