@@ -8,6 +8,8 @@
 #include <limits>
 #include <random>
 
+#include <Eigen/Eigenvalues>
+
 #include "mapfuse/core/error.hpp"
 
 namespace mapfuse::mapping {
@@ -16,6 +18,11 @@ std::string MapQualityOptions::validate() const {
   if (!(threshold_m > 0.0) || !std::isfinite(threshold_m))
     return "threshold_m must be > 0 (got " + std::to_string(threshold_m) + ")";
   if (reference_samples < 1) return "reference_samples must be >= 1";
+  if (surface.neighbours < 0 || surface.neighbours == 1 || surface.neighbours == 2 ||
+      surface.neighbours > 64)
+    return "surface.neighbours must be 0 (nearest sample) or in [3, 64]";
+  if (!(surface.max_rms_m >= 0.0) || !std::isfinite(surface.max_rms_m))
+    return "surface.max_rms_m must be >= 0";
   return "";
 }
 
@@ -76,6 +83,63 @@ std::vector<float> nearestDistances(const pcl::KdTreeFLANN<pcl::PointXYZ>& tree,
   return out;
 }
 
+/// Distance from every query point to the reference surface (SurfaceDistanceOptions); `nearest`
+/// gets the distance to the nearest sample.
+std::vector<float> surfaceDistances(const pcl::KdTreeFLANN<pcl::PointXYZ>& tree,
+                                    const Cloud& reference, const Cloud& queries,
+                                    const SurfaceDistanceOptions& o, std::vector<float>& nearest) {
+  const int k = std::min<int>(o.neighbours, static_cast<int>(reference.size()));
+  nearest.resize(queries.size());
+  std::vector<float> out(queries.size());
+  pcl::Indices idx(static_cast<std::size_t>(std::max(1, k)));
+  std::vector<float> sq(idx.size());
+  const double max_var = o.max_rms_m * o.max_rms_m;
+  for (std::size_t i = 0; i < queries.size(); ++i) {
+    const Eigen::Vector3d p = queries[i].getVector3fMap().cast<double>();
+    const int found = tree.nearestKSearch(queries[i], std::max(1, k), idx, sq);
+    const float d_nearest = std::sqrt(sq[0]);
+    nearest[i] = d_nearest;
+    out[i] = d_nearest;
+    if (k < 3 || found < 3) continue;
+    Eigen::Vector3d c = Eigen::Vector3d::Zero();
+    for (int j = 0; j < found; ++j) c += reference[idx[j]].getVector3fMap().cast<double>();
+    c /= found;
+    Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
+    for (int j = 0; j < found; ++j) {
+      const Eigen::Vector3d e = reference[idx[j]].getVector3fMap().cast<double>() - c;
+      C += e * e.transpose();
+    }
+    C /= found;
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig;
+    eig.computeDirect(C);
+    if (!(eig.eigenvalues()(0) <= max_var)) continue;  // not one plane: keep the sample distance
+    const Eigen::Vector3d n = eig.eigenvectors().col(0);
+    // The foot of p on the plane must lie among the samples: beyond them (the edge of a face, of
+    // the seen crop) the distance grows again by how far beyond. On the surface a point's
+    // nearest sample lies within about 1/sqrt(density) = twice the samples' mean spacing (for
+    // uniform samples farther in 4 % of places, and then by little).
+    const auto tangential = [&](const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+      const Eigen::Vector3d e = a - b;
+      return (e - n.dot(e) * n).norm();
+    };
+    double nearest_foot = std::numeric_limits<double>::infinity(), spacing = 0;
+    for (int j = 0; j < found; ++j) {
+      const Eigen::Vector3d s = reference[idx[j]].getVector3fMap().cast<double>();
+      nearest_foot = std::min(nearest_foot, tangential(p, s));
+      double nn = std::numeric_limits<double>::infinity();
+      for (int l = 0; l < found; ++l)
+        if (l != j)
+          nn = std::min(nn, (reference[idx[l]].getVector3fMap().cast<double>() - s).norm());
+      spacing += nn;
+    }
+    const double gap = 2.0 * spacing / found;
+    const double normal = n.dot(p - c);
+    const double beyond = std::max(0.0, nearest_foot - gap);
+    out[i] = std::min(d_nearest, static_cast<float>(std::sqrt(normal * normal + beyond * beyond)));
+  }
+  return out;
+}
+
 double percentile(std::vector<float> v, double q) {
   if (v.empty()) return 0.0;
   const double pos = q / 100.0 * static_cast<double>(v.size() - 1);
@@ -90,7 +154,8 @@ double percentile(std::vector<float> v, double q) {
 }  // namespace
 
 MapQuality evaluateMapPoints(const std::vector<Eigen::Vector3f>& map,
-                             const std::vector<Eigen::Vector3f>& reference, double threshold_m) {
+                             const std::vector<Eigen::Vector3f>& reference, double threshold_m,
+                             const SurfaceDistanceOptions& surface) {
   const auto map_cloud = toPcl(map), ref_cloud = toPcl(reference);
   if (map_cloud->empty()) throw InputError("map quality: the map has no (finite) points");
   if (ref_cloud->empty()) throw InputError("map quality: the reference has no (finite) points");
@@ -102,8 +167,14 @@ MapQuality evaluateMapPoints(const std::vector<Eigen::Vector3f>& map,
   pcl::KdTreeFLANN<pcl::PointXYZ> ref_tree, map_tree;
   ref_tree.setInputCloud(ref_cloud);
   map_tree.setInputCloud(map_cloud);
-  q.map_errors_m = nearestDistances(ref_tree, *map_cloud);
+  std::vector<float> to_sample;
+  q.map_errors_m = surfaceDistances(ref_tree, *ref_cloud, *map_cloud, surface, to_sample);
   const std::vector<float> ref_to_map = nearestDistances(map_tree, *ref_cloud);
+  double sample_sum = 0;
+  for (float d : to_sample) sample_sum += d;
+  q.sample_accuracy_mean_m = sample_sum / static_cast<double>(to_sample.size());
+  q.sample_accuracy_median_m = percentile(to_sample, 50.0);
+  q.sample_accuracy_p90_m = percentile(to_sample, 90.0);
 
   double sum = 0;
   std::size_t close = 0;
@@ -135,7 +206,7 @@ MapQuality evaluateMap(const TriangleMesh& map, const TriangleMesh& reference,
                               : map.vertices.points;
   const std::vector<Eigen::Vector3f> ref_pts =
       sampleSurface(reference, options.reference_samples, options.seed);
-  return evaluateMapPoints(map_pts, ref_pts, options.threshold_m);
+  return evaluateMapPoints(map_pts, ref_pts, options.threshold_m, options.surface);
 }
 
 std::string SeenOptions::validate() const {

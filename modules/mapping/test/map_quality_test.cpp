@@ -65,6 +65,40 @@ TEST(MapQuality, KdTreeDistancesMatchBruteForce) {
   EXPECT_NEAR(q.accuracy_mean_m, mean / map.size(), 1e-6);
 }
 
+TEST(MapQuality, PointsOnTheSurfaceScoreZeroDespiteTheSampleGaps) {
+  // A 2 m x 1 m plate (two faces of a box corner: the floor z = 0 and a wall x = 0) sampled like
+  // the room's reference (~6 mm apart), and a map of other points exactly on the same faces:
+  // their distance to the surface is 0, to the nearest sample it is about half the gap.
+  TriangleMesh corner;
+  corner.vertices.points = {{0, 0, 0}, {2, 0, 0}, {2, 1, 0}, {0, 1, 0}, {0, 0, 1}, {0, 1, 1}};
+  corner.triangles = {{0, 1, 2}, {0, 2, 3}, {0, 3, 5}, {0, 5, 4}};
+  const auto reference = sampleSurface(corner, 90000, 1);  // 3 m², one sample per 33 mm²
+  const auto map = sampleSurface(corner, 20000, 2);
+  const MapQuality q = evaluateMapPoints(map, reference, 0.02);
+  EXPECT_GT(q.sample_accuracy_median_m, 0.002);  // the old figure: the gaps, not the map
+  EXPECT_LT(q.accuracy_median_m, 1e-4);
+  // Near the edge x = 0 the samples are not planar: the nearest-sample distance, so p90 > 0.
+  EXPECT_LE(q.accuracy_p90_m, q.sample_accuracy_p90_m);
+  EXPECT_DOUBLE_EQ(q.precision, 1.0);
+  // Points 5 mm above the floor are 5 mm off, however the samples fall.
+  auto lifted = map;
+  std::vector<Eigen::Vector3f> floor_points;
+  for (auto p : lifted)
+    if (p.z() < 1e-6f && p.x() > 0.1f) floor_points.push_back(p + Eigen::Vector3f(0, 0, 0.005f));
+  const MapQuality l = evaluateMapPoints(floor_points, reference, 0.02);
+  EXPECT_NEAR(l.accuracy_median_m, 0.005, 2e-4);
+  EXPECT_GT(l.sample_accuracy_median_m, 0.0053);
+  // Beyond the plate's far edge (x = 2) on its plane: the distance beyond the samples counts
+  // (less about one sample gap).
+  const MapQuality beyond = evaluateMapPoints({{2.05f, 0.5f, 0.0f}}, reference, 0.02);
+  EXPECT_GT(beyond.accuracy_median_m, 0.038);
+  EXPECT_LE(beyond.accuracy_median_m, 0.05);
+  // neighbours = 0 is the nearest-sample distance.
+  const MapQuality old = evaluateMapPoints(map, reference, 0.02, SurfaceDistanceOptions{0, 0.001});
+  EXPECT_DOUBLE_EQ(old.accuracy_median_m, q.sample_accuracy_median_m);
+  EXPECT_DOUBLE_EQ(old.accuracy_median_m, old.sample_accuracy_median_m);
+}
+
 TEST(MapQuality, MeshSamplesAreUniformByArea) {
   // Two triangles in z = 0: one of area 1.5 (x < 0), one of area 0.5 (x > 0).
   TriangleMesh mesh;

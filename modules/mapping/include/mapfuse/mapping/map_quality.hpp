@@ -1,8 +1,10 @@
 #pragma once
 // Map quality against ground-truth geometry (issue 10), in the terms of the multi-view stereo
 // benchmarks (Seitz et al. 2006; Knapitsch et al., Tanks and Temples, 2017):
-//   accuracy      distance from each map point to the nearest reference sample (how right the
-//                 map is): mean, median and 90th percentile;
+//   accuracy      distance from each map point to the reference surface (how right the map is):
+//                 mean, median and 90th percentile. The surface near a map point is the plane
+//                 fitted to its nearest reference samples where they are planar, else the
+//                 nearest sample itself (see SurfaceDistanceOptions);
 //   completeness  fraction of reference samples within `threshold` of the map (how much of the
 //                 reference the map covers);
 //   precision     fraction of map points within `threshold` of the reference; F-score the
@@ -23,11 +25,24 @@
 
 namespace mapfuse::mapping {
 
+/// How a map point's distance to the reference is measured. Reference samples are points ON
+/// the surface, spaced a few mm apart (1M samples over a 6 m room: ~6 mm median gap), so the
+/// distance to the nearest sample overstates the distance to the surface by up to that gap: a
+/// perfect map scores a median of ~6 mm on the simulated room. Where the `neighbours` nearest
+/// samples lie on one plane (RMS residual <= max_rms_m) the distance is that to the plane,
+/// plus how far the point's foot lies beyond the samples' extent; elsewhere (edges, corners,
+/// scattered references) the nearest-sample distance, and never more than that.
+struct SurfaceDistanceOptions {
+  int neighbours = 10;       ///< samples per local plane; 0: nearest-sample distance only
+  double max_rms_m = 0.001;  ///< planarity: RMS distance of the samples from their plane
+};
+
 struct MapQualityOptions {
   double threshold_m = 0.02;                ///< completeness / precision distance
   std::size_t reference_samples = 1000000;  ///< samples drawn from a reference mesh
   std::size_t map_samples = 0;              ///< samples from a map mesh; 0 = use its vertices
   std::uint64_t seed = 1;
+  SurfaceDistanceOptions surface;
 
   /// "" when usable, otherwise what is wrong.
   std::string validate() const;
@@ -35,6 +50,9 @@ struct MapQualityOptions {
 
 struct MapQuality {
   double accuracy_mean_m = 0, accuracy_median_m = 0, accuracy_p90_m = 0;
+  /// The same statistics of the distance to the nearest reference sample (the figures before
+  /// the distance to the surface was used; an upper bound of the accuracy above).
+  double sample_accuracy_mean_m = 0, sample_accuracy_median_m = 0, sample_accuracy_p90_m = 0;
   double completeness = 0;  ///< fraction in [0, 1]
   double precision = 0;     ///< fraction in [0, 1]
   double fscore = 0;
@@ -51,9 +69,11 @@ struct MapQuality {
 std::vector<Eigen::Vector3f> sampleSurface(const TriangleMesh& mesh, std::size_t count,
                                            std::uint64_t seed);
 
-/// Scores map points against reference points. Throws InputError when either set is empty.
+/// Scores map points against reference points (samples of the reference surface). Throws
+/// InputError when either set is empty.
 MapQuality evaluateMapPoints(const std::vector<Eigen::Vector3f>& map,
-                             const std::vector<Eigen::Vector3f>& reference, double threshold_m);
+                             const std::vector<Eigen::Vector3f>& reference, double threshold_m,
+                             const SurfaceDistanceOptions& surface = {});
 
 /// Scores a map (a mesh or points) against a reference (a mesh, sampled, or points).
 MapQuality evaluateMap(const TriangleMesh& map, const TriangleMesh& reference,
