@@ -5,6 +5,12 @@
 # weighs points by the sensor's depth noise (sigma_z = 1.6e-3 z^2, Khoshelham & Elberink 2012);
 # the recent keyframes are loop candidates too, and finish() adds a dense pass of edges between
 # every pair of keyframes that overlap at the optimized poses (docs/registration.md).
+# The colour camera has its own pinhole (Kinect v1 colour focal 525 px; the dataset gives only the
+# depth camera's 585 for both), so keypoints are lifted along their true bearings, and the
+# refiner weighs the keypoint inliers (reprojection + inverse depth with the same depth noise)
+# beside GICP in one Gauss-Newton cost (feature_weight 1: both terms in their own statistical
+# units). Measured: ATE 0.0394 m without the two, 0.0352 m with the colour focal alone, 0.0259 m
+# with both (docs/registration.md, "Session 6").
 #
 #   build/bin/mapfuse run pipelines/slam_7scenes.yaml --out out/slam
 name: slam_7scenes
@@ -14,12 +20,15 @@ robots:
       type: seven_scenes
       params:
         path: ${MAPFUSE_DATA:-../shared/data}/7scenes-redkitchen
+        color_fx: 525
+        color_fy: 525
 poses: slam
 slam:
   keypoints: {type: orb, params: {max_features: 600}}
   refiner:
     type: fast_gicp
-    params: {voxel_m: 0.03, pixel_stride: 3, max_depth_m: 3.0, depth_noise: 0.0016}
+    params: {voxel_m: 0.03, pixel_stride: 3, max_depth_m: 3.0, depth_noise: 0.0016,
+             feature_weight: 1.0}
   graph:
     type: keyframe_graph
     params:
