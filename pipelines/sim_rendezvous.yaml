@@ -36,13 +36,15 @@ fusion:
 # The simulated Kinect sees to 4.5 m and the room is 6 m across; the tsdf default of 3 m (for real
 # Kinect data, whose noise reaches the 4 cm truncation beyond that) leaves out a sixth of what the
 # robots saw (completeness at ground-truth poses 72.7 % at 3 m, 84.9 % at 4.5 m).
-# The voxel map keeps depth up to 4.0 m (its default) while the sensor sees to 4.5 m: with
-# `max_depth_m: 4.5` the fused map covers 90.7 % instead of 87.4 % of what the robots saw, at a
-# median of 11.2 instead of 10.5 mm (far readings are noisier; docs/evaluation.md §7).
+# The voxel map takes depth up to the simulated sensor's 4.5 m range, not the mapper's 4.0 m
+# default (for real Kinect noise): the robots saw that far, and the fused map covers 90.7 %
+# instead of 87.4 % of what they saw, at a median distance to the room's surface of 8.6 instead
+# of 7.7 mm (far readings are noisier; docs/evaluation.md §7).
 mapper:
   type: voxel
   params:
     leaf_size_m: 0.01
+    max_depth_m: 4.5
 outputs:
   map: {type: ply, params: {binary: true}}
   snapshots: [top, perspective]
