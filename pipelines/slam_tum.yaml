@@ -4,6 +4,11 @@
 #
 # The folder defaults to ${MAPFUSE_TUM}; intrinsics default to the Kinect v1 values (see
 # `mapfuse describe tum` for the freiburg presets).
+# fast_gicp weighs the keypoint inliers (reprojection + inverse depth) beside GICP
+# (feature_weight 1, docs/registration.md "Session 6"); TUM colour is registered to depth, so the
+# keypoints' bearings use the depth camera's intrinsics. Measured with this pipeline on the
+# simulator's two TUM-format sequences (sim_rendezvous's robot1 / robot2, their ground truth):
+# ATE 0.0284 / 0.0243 m at weight 0, 0.0234 / 0.0208 m at weight 1.
 name: slam_tum
 robots:
   - id: 1
@@ -14,7 +19,7 @@ robots:
 poses: slam
 slam:
   keypoints: {type: orb, params: {max_features: 600}}
-  refiner: {type: fast_gicp, params: {voxel_m: 0.03, pixel_stride: 3}}
+  refiner: {type: fast_gicp, params: {voxel_m: 0.03, pixel_stride: 3, feature_weight: 1.0}}
   graph: {type: keyframe_graph}
   optimizer: {type: ceres}
 mapper:
