@@ -165,6 +165,68 @@ TEST(KeyframeGraph, SameInputGivesTheSameOutput) {
     EXPECT_EQ(runs[0][i].T_world_camera.matrix(), runs[1][i].T_world_camera.matrix()) << i;
 }
 
+/// A refiner that keeps the guess and records the keypoint correspondences it was given.
+class RecordingRefiner final : public Refiner {
+ public:
+  struct Log {
+    int calls = 0, calls_with_features = 0;
+    std::size_t min_pairs = ~std::size_t{0};
+  };
+  explicit RecordingRefiner(std::shared_ptr<Log> log) : log_(std::move(log)) {}
+
+ protected:
+  std::string doName() const override { return "recording"; }
+  std::shared_ptr<const RefinerFrameData> doPrepare(const Frame&,
+                                                    RegistrationStatus& status) const override {
+    auto data = std::make_shared<RefinerFrameData>();
+    data->points = 1000;
+    status = RegistrationStatus::kOk;
+    return data;
+  }
+  RegistrationResult doRefine(const RefinerFrameData&, const RefinerFrameData&,
+                              const Eigen::Isometry3d& guess) const override {
+    ++log_->calls;
+    RegistrationResult r;
+    r.status = RegistrationStatus::kOk;
+    r.converged = true;
+    r.T_target_source = guess;
+    r.fitness = 1.0;
+    r.inliers = r.matches = 1000;
+    r.information = Matrix6d::Identity() * 1e4;
+    return r;
+  }
+  RegistrationResult doRefineWithFeatures(const RefinerFrameData& t, const RefinerFrameData& s,
+                                          const Eigen::Isometry3d& guess,
+                                          const FeatureConstraints& features) const override {
+    ++log_->calls_with_features;
+    log_->min_pairs = std::min(log_->min_pairs, features.pairs.size());
+    EXPECT_GT(features.fx, 0.0);
+    return doRefine(t, s, guess);
+  }
+
+ private:
+  std::shared_ptr<Log> log_;
+};
+
+TEST(KeyframeGraph, KeypointGuessesGoToTheRefinerWithTheirInliers) {
+  // Issue 3: fast_gicp's feature_weight needs the RANSAC inliers of the guess it refines.
+  MAPFUSE_REQUIRE_DATA(dir, "7scenes-redkitchen");
+  const auto frames = test::loadSevenScenesFrames(dir.string(), 0, 9);
+  PluginRegistry registry;
+  registration::registerBuiltins(registry);
+  graph::registerBuiltins(registry);
+  auto builder = test::createStage<GraphBuilder>(registry, "{type: keyframe_graph}");
+  auto log = std::make_shared<RecordingRefiner::Log>();
+  builder->setStages(
+      test::createStage<KeypointRegistration>(registry, "{type: orb, params: {max_features: 600}}"),
+      std::make_unique<RecordingRefiner>(log),
+      test::createStage<graph::Optimizer>(registry, "{type: ceres}"));
+  for (const Frame& f : frames) builder->addFrame(f);
+  EXPECT_GE(log->calls_with_features, 9);  // every tracked frame's keypoint guess
+  EXPECT_EQ(log->calls, log->calls_with_features);
+  EXPECT_GE(log->min_pairs, 12u);  // track_min_inliers
+}
+
 TEST(KeyframeGraph, DensePassAddsEdgesBetweenOverlappingKeyframes) {
   MAPFUSE_REQUIRE_DATA(dir, "7scenes-redkitchen");
   const auto frames = test::loadSevenScenesFrames(dir.string(), 0, 99);
