@@ -187,5 +187,53 @@ TEST(Reprojection, FastGicpIgnoresFeaturesAtZeroWeightAndUsesThemOtherwise) {
   EXPECT_GT(c.information.trace(), a.information.trace());
 }
 
+TEST(Reprojection, FeaturesFixWhatAPlaneLeavesOpenToGicp) {
+  // A flat wall 2 m ahead: GICP cannot see a sideways slide along it; the keypoints on the wall
+  // can. Frames: the source camera is 5 cm to the right of the target camera.
+  const Intrinsics K = Intrinsics::kinectV1();
+  // A fronto-parallel plane looks the same from anywhere on it; 3 mm of depth noise (seeded)
+  // as a real sensor has (an exact plane has no GICP residual to scale the features against).
+  const auto wall = [&](unsigned seed) {
+    Frame f;
+    f.intrinsics = K;
+    f.depth = DepthImage(640, 480);
+    f.color = ColorImage(640, 480, 128);
+    f.source = "wall";
+    std::mt19937 noise(seed);
+    std::normal_distribution<float> n(0.f, 3e-3f);
+    for (int v = 0; v < 480; ++v)
+      for (int u = 0; u < 640; ++u) f.depth.at(u, v) = 2.0f + n(noise);
+    return f;
+  };
+  Eigen::Isometry3d T_true = Eigen::Isometry3d::Identity();
+  T_true.translation() = Eigen::Vector3d(0.05, 0.0, 0.0);
+  FeatureConstraints f;
+  f.fx = K.fx;
+  f.fy = K.fy;
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> px(-1.5, 1.5), py(-1.0, 1.0);
+  for (int i = 0; i < 60; ++i) {
+    const Eigen::Vector3d pt{px(rng), py(rng), 2.0};  // on the wall, target frame
+    f.pairs.push_back({pt.cast<float>(), (T_true.inverse() * pt).cast<float>()});
+  }
+  FastGicpParams p;
+  const FastGicpRefiner plain(p);
+  p.feature_weight = 1.0;
+  const FastGicpRefiner joint(p);
+  const Frame target = wall(1), source = wall(2);
+  const Eigen::Isometry3d guess = Eigen::Isometry3d::Identity();
+  const RegistrationResult a = plain.refine(plain.prepare(target), plain.prepare(source), guess);
+  const RegistrationResult b = joint.refine(joint.prepare(target), joint.prepare(source), guess, f);
+  // Geometry alone stays where it started; with the features most of the slide is found (the
+  // plane's in-plane GICP terms, weight 1/2 per point against 1/(2 eps) along the normal, pull
+  // the rest back: measured 45.6 of 50 mm).
+  EXPECT_LT(std::abs(a.T_target_source.translation().x()), 0.005);
+  EXPECT_GT(b.T_target_source.translation().x(), 0.04);
+  EXPECT_LT(b.T_target_source.translation().x(), 0.052);
+  const auto [et, er] = test::poseError(b.T_target_source, T_true);
+  EXPECT_LT(et, 0.01);
+  EXPECT_LT(er, 0.2);
+}
+
 }  // namespace
 }  // namespace mapfuse::registration
