@@ -13,15 +13,25 @@ robots:
   - id: 1
     grabber:
       type: seven_scenes
-      params: {path: "${MAPFUSE_DATA:-../shared/data}/7scenes-redkitchen", first: 0, last: 519}
+      params: {path: "${MAPFUSE_DATA:-../shared/data}/7scenes-redkitchen", first: 0, last: 519,
+               color_fx: 525, color_fy: 525}
   - id: 2
     grabber:
       type: seven_scenes
-      params: {path: "${MAPFUSE_DATA:-../shared/data}/7scenes-redkitchen", first: 480, last: 999}
+      params: {path: "${MAPFUSE_DATA:-../shared/data}/7scenes-redkitchen", first: 480, last: 999,
+               color_fx: 525, color_fy: 525}
 poses: slam
+# The same sensor settings as slam_7scenes.yaml: the Kinect v1 colour camera's focal length (the
+# dataset gives the depth camera's only), the refiner's 3 m cut-off and depth-noise model, and
+# the keypoint inliers weighed inside fast_gicp, in tracking and in link verification.
+# Measured (docs/fusion.md): joint ATE 0.0476 -> 0.0277 m, robot2->robot1 52.7 mm / 1.72 deg ->
+# 53.0 mm / 1.73 deg.
 slam:
   keypoints: {type: orb, params: {max_features: 600}}
-  refiner: {type: fast_gicp, params: {voxel_m: 0.03, pixel_stride: 3}}
+  refiner:
+    type: fast_gicp
+    params: {voxel_m: 0.03, pixel_stride: 3, max_depth_m: 3.0, depth_noise: 0.0016,
+             feature_weight: 1.0}
   graph: {type: keyframe_graph}
   optimizer: {type: ceres}
 links:

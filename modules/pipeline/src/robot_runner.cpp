@@ -476,7 +476,10 @@ bool RobotRunner::tryLink(const std::string& cue, int peer, double t,
         continue;
       }
       if (!prf) prf = refiner_->prepare(pk.frame);
-      const RegistrationResult r = refiner_->refine(ownRefinerFrame(j), *prf, kp.T_target_source);
+      // The keypoint inliers go along: a refiner with a feature term (fast_gicp feature_weight)
+      // weighs them beside the geometry, as in tracking; others ignore them.
+      const RegistrationResult r =
+          refiner_->refine(ownRefinerFrame(j), *prf, kp.T_target_source, kp.features);
       a.fitness = r.fitness;
       a.rmse_m = r.inlier_rmse_m;
       const Eigen::Isometry3d correction = kp.T_target_source.inverse() * r.T_target_source;

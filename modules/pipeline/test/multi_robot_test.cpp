@@ -2,6 +2,7 @@
 // robot2 frames 100–240, linked by appearance in the overlap; the server fuses them.
 #include "mapfuse/pipeline/multi_robot.hpp"
 
+#include <atomic>
 #include <filesystem>
 #include <fstream>
 #include <thread>
@@ -11,6 +12,7 @@
 #include "mapfuse/core/error.hpp"
 #include "mapfuse/io/trajectory_io.hpp"
 #include "mapfuse/pipeline/builtins.hpp"
+#include "mapfuse/registration/reprojection.hpp"
 #include "mapfuse/test/support.hpp"
 
 namespace mapfuse {
@@ -62,6 +64,61 @@ double maxDifference(const Trajectory& a, const Trajectory& b) {
     d = std::max(d, (a[i].T_world_camera.translation() - b[i].T_world_camera.translation()).norm());
   return d;
 }
+
+/// Refiner `recording`: keeps the guess and counts the registrations between two robots'
+/// frames (link-node verification) with and without keypoint correspondences.
+struct RecordingRefinerParams {
+  template <class V>
+  void visit(V&) {}
+  std::string validate() const { return ""; }
+};
+struct RecordingLog {
+  std::atomic<int> cross_robot{0}, cross_robot_with_features{0};
+};
+RecordingLog& recordingLog() {
+  static RecordingLog log;
+  return log;
+}
+class RecordingRefiner final : public Refiner {
+ public:
+  using Params = RecordingRefinerParams;
+  explicit RecordingRefiner(Params) {}
+
+ protected:
+  struct Data : RefinerFrameData {
+    int robot = 0;
+  };
+  std::string doName() const override { return "recording"; }
+  std::shared_ptr<const RefinerFrameData> doPrepare(const Frame& frame,
+                                                    RegistrationStatus& status) const override {
+    auto data = std::make_shared<Data>();
+    data->points = 1000;
+    data->robot = frame.robot_id;
+    status = RegistrationStatus::kOk;
+    return data;
+  }
+  RegistrationResult doRefine(const RefinerFrameData& t, const RefinerFrameData& s,
+                              const Eigen::Isometry3d& guess) const override {
+    if (static_cast<const Data&>(t).robot != static_cast<const Data&>(s).robot)
+      ++recordingLog().cross_robot;
+    RegistrationResult r;
+    r.status = RegistrationStatus::kOk;
+    r.converged = true;
+    r.T_target_source = guess;
+    r.fitness = 1.0;
+    r.inliers = r.matches = 1000;
+    r.inlier_rmse_m = 0.005;
+    r.information = Matrix6d::Identity() * 1e4;
+    return r;
+  }
+  RegistrationResult doRefineWithFeatures(const RefinerFrameData& t, const RefinerFrameData& s,
+                                          const Eigen::Isometry3d& guess,
+                                          const FeatureConstraints& features) const override {
+    if (static_cast<const Data&>(t).robot != static_cast<const Data&>(s).robot && !features.empty())
+      ++recordingLog().cross_robot_with_features;
+    return doRefine(t, s, guess);
+  }
+};
 
 class MultiRobot : public ::testing::Test {
  protected:
@@ -123,6 +180,25 @@ TEST_F(MultiRobot, KitchenSplitLinksByAppearanceFusesAndRejectsAnInjectedWrongLi
   o.out_dir = (out / "d").string();
   const FusionOutputs d = fuseAndWrite(cfg, registry_, again, o);
   for (int r : {1, 2}) EXPECT_EQ(maxDifference(a.trajectories.at(r), d.trajectories.at(r)), 0.0);
+}
+
+TEST_F(MultiRobot, LinkVerificationHandsTheKeypointInliersToTheRefiner) {
+  // fast_gicp's feature_weight weighs the RANSAC inliers beside the geometry; a link-node's
+  // registration must give them to the refiner as tracking does (session 6: it did not).
+  MAPFUSE_REQUIRE_DATA(kitchen, "7scenes-redkitchen");
+  registry_.of<Refiner>().add<RecordingRefiner>("recording", "test: counts feature calls");
+  std::string yaml = splitPipeline(kitchen.string());
+  const std::string gicp = "{type: fast_gicp, params: {voxel_m: 0.03, pixel_stride: 3}}";
+  yaml.replace(yaml.find(gicp), gicp.size(), "{type: recording}");
+  const Config cfg = Config::fromString(yaml, "split.yaml");
+  recordingLog().cross_robot = 0;
+  recordingLog().cross_robot_with_features = 0;
+  const std::vector<fusion::RobotUpload> uploads = runRobots(cfg, registry_);
+  std::size_t links = 0;
+  for (const auto& u : uploads) links += u.map.links.size();
+  EXPECT_GE(links, 1u);
+  EXPECT_GE(recordingLog().cross_robot.load(), 1);
+  EXPECT_EQ(recordingLog().cross_robot_with_features.load(), recordingLog().cross_robot.load());
 }
 
 TEST_F(MultiRobot, BadLinkParamsAndMissingFusionStagesAreConfigErrors) {
