@@ -239,7 +239,8 @@ std::size_t TsdfMapper::blockCount() const {
 }
 
 TriangleMesh TsdfMapper::doExtractMesh() const {
-  return detail::extractMesh(impl_->volume, static_cast<float>(params_.min_weight));
+  return detail::extractMesh(impl_->volume, static_cast<float>(params_.min_weight),
+                             params_.mesh_truncated_corners);
 }
 
 PointCloudRGB TsdfMapper::doExtractPointCloud() const {

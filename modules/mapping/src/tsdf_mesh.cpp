@@ -26,9 +26,24 @@ std::uint64_t edgeKey(std::int64_t x, std::int64_t y, std::int64_t z, int axis) 
          (static_cast<std::uint64_t>(z + off) << 2) | static_cast<std::uint64_t>(axis);
 }
 
+/// |tsdf| at or beyond this is the truncation limit (the stored value is clamped to ±1).
+constexpr float kTruncated = 0.999f;
+
+/// Whether a crossed edge of the cube runs from one truncation limit to the other: no surface
+/// lies between (the back of a thin object, a depth discontinuity), only a jump.
+bool jumpsThroughTruncation(const TsdfVoxel* const* c, int edges) {
+  for (int e = 0; e < 12; ++e) {
+    if (!(edges & (1 << e))) continue;
+    if (std::abs(c[kEdge[e][0]]->tsdf) >= kTruncated &&
+        std::abs(c[kEdge[e][1]]->tsdf) >= kTruncated)
+      return true;
+  }
+  return false;
+}
+
 }  // namespace
 
-TriangleMesh extractMesh(const TsdfVolume& volume, float min_weight) {
+TriangleMesh extractMesh(const TsdfVolume& volume, float min_weight, bool truncated_corners) {
   // Blocks in key order: the mesh is the same whatever order the frames allocated them in.
   std::vector<std::pair<std::uint64_t, const TsdfBlock*>> order;
   order.reserve(volume.blocks.size());
@@ -70,12 +85,14 @@ TriangleMesh extractMesh(const TsdfVolume& volume, float min_weight) {
             c[i] = &b->voxels[voxelIndex(cx & 7, cy & 7, cz & 7)];
             // Unobserved corners, and corners at the truncation limit (a jump from +1 to -1 is
             // the back of a thin object or a depth discontinuity, not a surface).
-            if (c[i]->weight < w_min || std::abs(c[i]->tsdf) >= 0.999f) usable = false;
+            if (c[i]->weight < w_min) usable = false;
+            if (!truncated_corners && std::abs(c[i]->tsdf) >= kTruncated) usable = false;
             if (c[i]->tsdf < 0.0f) cube |= 1 << i;
           }
           if (!usable) continue;
           const int edges = pcl::edgeTable[cube];
           if (edges == 0) continue;
+          if (truncated_corners && jumpsThroughTruncation(c, edges)) continue;
           std::uint32_t vid[12];
           for (int e = 0; e < 12; ++e) {
             if (!(edges & (1 << e))) continue;

@@ -54,6 +54,8 @@ struct TsdfVolume {
 /// Marching cubes over every block (in block-key order, so the output does not depend on the
 /// integration order): one vertex per crossed edge shared by its cubes, colours interpolated,
 /// cubes with a corner below `min_weight` or at the truncation limit skipped.
-TriangleMesh extractMesh(const TsdfVolume& volume, float min_weight);
+/// Marching cubes; `truncated_corners` also meshes cubes with a corner at the truncation limit
+/// unless a crossed edge jumps from one limit to the other (TsdfMapperParams).
+TriangleMesh extractMesh(const TsdfVolume& volume, float min_weight, bool truncated_corners);
 
 }  // namespace mapfuse::mapping::detail

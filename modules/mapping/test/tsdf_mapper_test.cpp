@@ -67,6 +67,31 @@ TEST(TsdfMapper, FloorPlaneRecoveredWithinMillimetres) {
   }
 }
 
+TEST(TsdfMapper, TruncatedCornersCloseHolesOfAThinBand) {
+  // The floor seen at a grazing angle with a band of 1.5 voxels: one voxel above the floor the
+  // distance along the optical axis is already past the truncation, so the conservative rule
+  // skips most cubes; meshing them too (unless an edge jumps from +limit to -limit) keeps the
+  // floor, and it stays within millimetres.
+  TsdfMapperParams p;
+  p.truncation_m = 0.015;
+  TsdfMapper strict(p);
+  p.mesh_truncated_corners = true;
+  TsdfMapper loose(p);
+  for (const auto& T : viewsAround({1.2, 0.0, 0.0}, 4, 1.8, 0.5)) {
+    const Frame f = render({kFloor}, T);
+    strict.integrate(f, T);
+    loose.integrate(f, T);
+  }
+  const TriangleMesh a = strict.extractMesh(), b = loose.extractMesh();
+  ASSERT_GT(b.triangles.size(), 1000u);
+  EXPECT_GT(b.triangles.size(), 2 * a.triangles.size());
+  std::vector<double> z;
+  for (const auto& q : b.vertices.points) z.push_back(std::abs(double(q.z())));
+  std::sort(z.begin(), z.end());
+  EXPECT_LT(z[z.size() / 2], 0.001);
+  EXPECT_LT(z[z.size() * 95 / 100], 0.004);
+}
+
 TEST(TsdfMapper, BoxOnFloorRecoveredWithinMillimetres) {
   TsdfMapper mapper(TsdfMapperParams{});
   for (const auto& T : viewsAround({0.4, 0.0, 0.15}, 6, 1.1, 0.9))

@@ -23,6 +23,9 @@ struct TsdfMapperParams {
   double max_weight = 100.0;     ///< cap of a voxel's weight, so old observations fade slowly
   double min_weight = 1.0;       ///< voxels with less weight are left out of the extracted surface
   int allocation_stride_px = 4;  ///< pixels used to find the blocks to allocate (every n-th)
+  /// Also mesh cubes with a corner at the truncation limit, unless a crossed edge runs from one
+  /// limit to the other (false: skip every such cube, the conservative rule).
+  bool mesh_truncated_corners = false;
 
   template <class V>
   void visit(V& v) {
@@ -36,6 +39,10 @@ struct TsdfMapperParams {
             "Voxels with less weight are left out of the extracted surface.");
     v.param("allocation_stride_px", allocation_stride_px, "px",
             "Every n-th depth pixel (rows and columns) decides which blocks to allocate.");
+    v.param("mesh_truncated_corners", mesh_truncated_corners, "",
+            "Mesh cubes with a corner at the truncation limit too, unless a crossed edge jumps "
+            "from +limit to -limit (false: skip them all). Closes holes where the band is thin "
+            "(grazing views, small truncation_m) at the price of short skirts at silhouettes.");
   }
   std::string validate() const;
 };
