@@ -185,6 +185,10 @@ nlohmann::json toJson(const MapEvalArgs& a, const mapping::MapQuality& q, bool m
           {"accuracy_mean_m", q.accuracy_mean_m},
           {"accuracy_median_m", q.accuracy_median_m},
           {"accuracy_p90_m", q.accuracy_p90_m},
+          {"accuracy_distance", a.quality.surface.neighbours > 0 ? "surface" : "samples"},
+          {"sample_accuracy_mean_m", q.sample_accuracy_mean_m},
+          {"sample_accuracy_median_m", q.sample_accuracy_median_m},
+          {"sample_accuracy_p90_m", q.sample_accuracy_p90_m},
           {"completeness", q.completeness},
           {"precision", q.precision},
           {"fscore", q.fscore},
@@ -203,8 +207,14 @@ std::string table(const MapEvalArgs& a, const mapping::MapQuality& q, const Seen
   s << "  map points        " << q.map_points << "\n"
     << "  reference points  " << q.reference_points << "\n"
     << "  accuracy [m]      mean " << fixed(q.accuracy_mean_m, 5) << "  median "
-    << fixed(q.accuracy_median_m, 5) << "  p90 " << fixed(q.accuracy_p90_m, 5) << "\n"
-    << "  completeness      " << fixed(100.0 * q.completeness, 2) << " % within "
+    << fixed(q.accuracy_median_m, 5) << "  p90 " << fixed(q.accuracy_p90_m, 5)
+    << (a.quality.surface.neighbours > 0 ? "  (to the surface)" : "  (to the nearest sample)")
+    << "\n";
+  if (a.quality.surface.neighbours > 0)
+    s << "  to nearest sample mean " << fixed(q.sample_accuracy_mean_m, 5) << "  median "
+      << fixed(q.sample_accuracy_median_m, 5) << "  p90 " << fixed(q.sample_accuracy_p90_m, 5)
+      << "\n";
+  s << "  completeness      " << fixed(100.0 * q.completeness, 2) << " % within "
     << fixed(q.threshold_m, 3) << " m\n"
     << "  precision         " << fixed(100.0 * q.precision, 2) << " %   F-score "
     << fixed(100.0 * q.fscore, 2) << " %\n";
@@ -252,6 +262,15 @@ void add_eval_map(CLI::App& eval_cmd, Context& /*ctx*/) {
   cmd->add_option("--map-samples", args->quality.map_samples,
                   "Samples drawn from a map mesh (0: score its vertices)")
       ->capture_default_str();
+  cmd->add_option_function<std::string>(
+         "--distance",
+         [args](const std::string& d) {
+           args->quality.surface.neighbours =
+               d == "samples" ? 0 : mapping::SurfaceDistanceOptions{}.neighbours;
+         },
+         "Accuracy distance: surface (to the local plane of the reference samples where they are "
+         "planar, default) or samples (to the nearest reference sample, an upper bound)")
+      ->check(CLI::IsMember({"surface", "samples"}));
   cmd->add_option("--seed", args->quality.seed, "Seed of the surface sampling")
       ->capture_default_str();
   cmd->add_option("--json", args->json_path,

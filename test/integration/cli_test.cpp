@@ -196,6 +196,44 @@ TEST(Cli, ReplayOfAKitchenPrefixWritesEveryOutput) {
   EXPECT_LT(j["translation_m"]["rmse"].get<double>(), 1e-6) << ate.output;
 }
 
+TEST(Cli, EvalMapScoresTheDistanceToTheSurfaceAndTheNearestSample) {
+  // A 1 m square (two triangles) as reference and map points on it: the distance to the surface
+  // is ~0, the distance to the nearest of the reference's samples is not (they lie mm apart);
+  // --distance samples scores the latter, both are in the JSON.
+  TempDir dir;
+  const std::string ref = writeText(dir / "square.ply",
+                                    "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\n"
+                                    "property float y\nproperty float z\nelement face 2\n"
+                                    "property list uchar int vertex_indices\nend_header\n"
+                                    "0 0 0\n1 0 0\n1 1 0\n0 1 0\n3 0 1 2\n3 0 2 3\n");
+  std::string points;
+  int n = 0;
+  for (int i = 1; i < 20; ++i)
+    for (int j = 1; j < 20; ++j, ++n)
+      points +=
+          std::to_string(0.05 * i + 0.0013) + " " + std::to_string(0.05 * j + 0.0021) + " 0\n";
+  const std::string map =
+      writeText(dir / "map.ply", "ply\nformat ascii 1.0\nelement vertex " + std::to_string(n) +
+                                     "\nproperty float x\nproperty float y\n"
+                                     "property float z\nend_header\n" +
+                                     points);
+  const std::string common =
+      "eval map --map " + map + " --reference " + ref + " --reference-samples 20000 --json -";
+  const auto surface = runMapfuse(common);
+  ASSERT_EQ(surface.exit_code, 0) << surface.output;
+  const auto js = nlohmann::json::parse(surface.output.substr(surface.output.find('{')));
+  EXPECT_EQ(js["accuracy_distance"], "surface");
+  EXPECT_LT(js["accuracy_median_m"].get<double>(), 1e-4) << surface.output;
+  EXPECT_GT(js["sample_accuracy_median_m"].get<double>(), 1e-3) << surface.output;
+  const auto samples = runMapfuse(common + " --distance samples");
+  ASSERT_EQ(samples.exit_code, 0) << samples.output;
+  const auto jn = nlohmann::json::parse(samples.output.substr(samples.output.find('{')));
+  EXPECT_EQ(jn["accuracy_distance"], "samples");
+  EXPECT_DOUBLE_EQ(jn["accuracy_median_m"].get<double>(),
+                   js["sample_accuracy_median_m"].get<double>());
+  EXPECT_NE(runMapfuse(common + " --distance nearest").exit_code, 0);
+}
+
 TEST(Cli, FullKitchenReplayAtOneCentimetre) {
   // The check: the whole 1000-frame replay gives a dense map (>= 200k coloured points)
   // around the ground-truth camera path.
