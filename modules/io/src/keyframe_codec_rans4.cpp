@@ -441,37 +441,8 @@ void decodeStrips(const std::uint16_t* words, std::size_t word_count, const std:
 
 void rans4Encode(const std::uint16_t* raw, int width, int height, std::vector<std::uint8_t>& out) {
   const std::size_t pixels = static_cast<std::size_t>(width) * static_cast<std::size_t>(height);
-  // Palette: the frame's distinct valid values, ascending.
-  Workspace& scratch_memory = workspace();
-  std::uint8_t* const seen = sized(scratch_memory.seen, 65536);
-  std::fill_n(seen, 65536, std::uint8_t{0});
-  for (std::size_t i = 0; i < pixels; ++i) seen[raw[i]] = 1;
-  seen[0] = 0;
-  std::uint32_t distinct = 0;
-  for (std::uint32_t v = 0; v < 65536; ++v) distinct += seen[v];
-  std::uint16_t* const to_rank = sized(scratch_memory.to_rank, 65536);
-  std::vector<std::uint8_t> palette;
-  std::uint32_t count = kNoPalette;
-  if (distinct <= kMaxPalette) {
-    std::uint32_t k = 0, previous = 0;
-    to_rank[0] = 0;
-    for (std::uint32_t v = 1; v < 65536; ++v) {
-      to_rank[v] = static_cast<std::uint16_t>(seen[v] ? ++k : 0);
-      if (seen[v]) {
-        putVarint(palette, v - previous);
-        previous = v;
-      }
-    }
-    count = k;
-  } else {
-    for (std::uint32_t v = 0; v < 65536; ++v) to_rank[v] = static_cast<std::uint16_t>(v);
-  }
   const int strips = stripsFor(width);
-  out.push_back(static_cast<std::uint8_t>(strips));
-  out.push_back(static_cast<std::uint8_t>(kScaleBits));
-  putU32(out, count);
-  putU32(out, static_cast<std::uint32_t>(palette.size()));
-  out.insert(out.end(), palette.begin(), palette.end());
+  const std::uint16_t* const to_rank = writeStream(raw, pixels, strips, workspace(), out);
   if (strips == 4)
     encodeStrips<4>(raw, to_rank, width, height, out);
   else if (strips == 2)

@@ -127,6 +127,42 @@ T* sized(std::vector<T>& v, std::size_t n) {
   return v.data();
 }
 
+/// Writes the stream header (strips, scale bits) and the palette of the frame's distinct valid
+/// values (or no palette when there are more than kMaxPalette) to `out`; returns the value ->
+/// rank table (in the workspace) the strips are coded with. The mirror of readStream().
+inline const std::uint16_t* writeStream(const std::uint16_t* raw, std::size_t pixels, int strips,
+                                        Workspace& w, std::vector<std::uint8_t>& out) {
+  std::uint8_t* const seen = sized(w.seen, 65536);
+  std::fill_n(seen, 65536, std::uint8_t{0});
+  for (std::size_t i = 0; i < pixels; ++i) seen[raw[i]] = 1;
+  seen[0] = 0;
+  std::uint32_t distinct = 0;
+  for (std::uint32_t v = 0; v < 65536; ++v) distinct += seen[v];
+  std::uint16_t* const to_rank = sized(w.to_rank, 65536);
+  std::vector<std::uint8_t> palette;
+  std::uint32_t count = kNoPalette;
+  if (distinct <= kMaxPalette) {
+    std::uint32_t k = 0, previous = 0;
+    to_rank[0] = 0;
+    for (std::uint32_t v = 1; v < 65536; ++v) {
+      to_rank[v] = static_cast<std::uint16_t>(seen[v] ? ++k : 0);
+      if (seen[v]) {
+        putVarint(palette, v - previous);
+        previous = v;
+      }
+    }
+    count = k;
+  } else {
+    for (std::uint32_t v = 0; v < 65536; ++v) to_rank[v] = static_cast<std::uint16_t>(v);
+  }
+  out.push_back(static_cast<std::uint8_t>(strips));
+  out.push_back(static_cast<std::uint8_t>(kScaleBits));
+  putU32(out, count);
+  putU32(out, static_cast<std::uint32_t>(palette.size()));
+  out.insert(out.end(), palette.begin(), palette.end());
+  return to_rank;
+}
+
 /// A depth stream's parts before the strips are decoded (pointers into the workspace).
 struct DecodeInput {
   std::uint32_t strips = 1;
