@@ -23,6 +23,10 @@ std::string TsdfMapperParams::validate() const {
   if (!(min_weight >= 0.0 && min_weight <= max_weight))
     return "min_weight must be in [0, max_weight]";
   if (allocation_stride_px < 1) return "allocation_stride_px must be >= 1";
+  if (!(truncation_noise_k >= 0.0) || !std::isfinite(truncation_noise_k))
+    return "truncation_noise_k must be >= 0 (0: constant truncation_m)";
+  if (!(depth_noise_per_m2 >= 0.0) || !std::isfinite(depth_noise_per_m2))
+    return "depth_noise_per_m2 must be >= 0";
   return "";
 }
 
@@ -30,6 +34,18 @@ namespace {
 
 inline std::int64_t floorToInt(double x) {
   return static_cast<std::int64_t>(std::floor(x));
+}
+
+/// The band of a reading at depth z: tau(z) = max(tau_min, c z^2) with c = k * noise coefficient.
+struct Band {
+  float tau_min = 0.04f;
+  float c = 0.0f;  ///< 0: constant band
+  float at(float z) const { return std::max(tau_min, c * z * z); }
+};
+
+Band bandOf(const TsdfMapperParams& p) {
+  return {static_cast<float>(p.truncation_m),
+          static_cast<float>(p.truncation_noise_k * p.depth_noise_per_m2)};
 }
 
 }  // namespace
@@ -58,7 +74,9 @@ struct TsdfMapper::Impl {
   /// depth reading passes through.
   void allocateBlocks(const DepthImage& depth, const Eigen::Isometry3d& T_world_camera,
                       const TsdfMapperParams& p);
-  /// Projective TSDF update of every voxel of one block (the hot loop).
+  /// Projective TSDF update of every voxel of one block (the hot loop); the options are
+  /// template arguments so the default path stays as it was.
+  template <bool kDepthBand, bool kDropoff>
   void integrateBlock(detail::TsdfBlock& block, const Frame& frame, const Eigen::Matrix3f& R_cw,
                       const Eigen::Vector3f& t_cw, const TsdfMapperParams& p);
 };
@@ -70,11 +88,8 @@ void TsdfMapper::Impl::allocateBlocks(const DepthImage& depth,
   const double block_m = detail::kBlockSide * p.voxel_size_m;
   const double inv_block = 1.0 / block_m;
   const float z_min = static_cast<float>(p.min_depth_m), z_max = static_cast<float>(p.max_depth_m);
-  const float trunc = static_cast<float>(p.truncation_m);
-  // Samples along the ray every half block through [z - trunc, z + trunc] (depth units: the
-  // band is measured along the optical axis, like the projective distance it stores).
-  const float step = std::min(trunc, static_cast<float>(0.5 * block_m));
-  const int n_steps = static_cast<int>(std::ceil(2.0f * trunc / step));
+  const Band band = bandOf(p);
+  const float half_block = static_cast<float>(0.5 * block_m);
   const Eigen::Matrix3f R = (T_world_camera.linear() * inv_block).cast<float>();
   const Eigen::Vector3f t = (T_world_camera.translation() * inv_block).cast<float>();
   const float limit = static_cast<float>(detail::kMaxBlockCoord - 1);
@@ -85,6 +100,11 @@ void TsdfMapper::Impl::allocateBlocks(const DepthImage& depth,
     for (int u = stride / 2; u < depth.width(); u += stride) {
       const float z = drow[u];
       if (!(z >= z_min && z <= z_max)) continue;
+      // Samples along the ray every half block through [z - tau, z + tau] (depth units: the
+      // band is measured along the optical axis, like the projective distance it stores).
+      const float trunc = band.at(z);
+      const float step = std::min(trunc, half_block);
+      const int n_steps = static_cast<int>(std::ceil(2.0f * trunc / step));
       const Eigen::Vector3f ray(ray_x[u], ray_y[v], 1.0f);
       const Eigen::Vector3f dir = R * ray;  // block units per metre of depth
       for (int s = 0; s <= n_steps; ++s) {
@@ -116,6 +136,7 @@ void TsdfMapper::Impl::allocateBlocks(const DepthImage& depth,
   }
 }
 
+template <bool kDepthBand, bool kDropoff>
 void TsdfMapper::Impl::integrateBlock(detail::TsdfBlock& block, const Frame& frame,
                                       const Eigen::Matrix3f& R_cw, const Eigen::Vector3f& t_cw,
                                       const TsdfMapperParams& p) {
@@ -132,10 +153,11 @@ void TsdfMapper::Impl::integrateBlock(detail::TsdfBlock& block, const Frame& fra
   const float fx = static_cast<float>(K.fx), fy = static_cast<float>(K.fy);
   const float cx = static_cast<float>(K.cx) + 0.5f, cy = static_cast<float>(K.cy) + 0.5f;
   const float z_min = static_cast<float>(p.min_depth_m), z_max = static_cast<float>(p.max_depth_m);
-  const float trunc = static_cast<float>(p.truncation_m), inv_trunc = 1.0f / trunc;
+  const Band band = bandOf(p);
+  const float trunc_const = band.tau_min, inv_trunc_const = 1.0f / trunc_const;
   const float max_weight = static_cast<float>(p.max_weight);
   const float vs = static_cast<float>(p.voxel_size_m);
-  const float z_near = std::max(1e-4f, z_min - trunc);
+  const float z_near = std::max(1e-4f, z_min - trunc_const);
 
   // Camera coordinates of voxel (x, y, z) of the block: base + x * ax + y * ay + z * az.
   const Eigen::Vector3f origin(static_cast<float>(block.bx * detail::kBlockSide * p.voxel_size_m),
@@ -158,10 +180,20 @@ void TsdfMapper::Impl::integrateBlock(detail::TsdfBlock& block, const Frame& fra
         const float d = dpix[static_cast<std::size_t>(v) * width + u];
         if (!(d >= z_min && d <= z_max)) continue;
         const float sdf = d - pc.z();  // projective distance along the optical axis
-        if (sdf < -trunc) continue;    // far behind the surface: occluded, unknown
+        // The band of this reading (stored distances are in units of it, so |tsdf| = 1 is
+        // always the band's end, whatever the depth).
+        const float trunc = kDepthBand ? band.at(d) : trunc_const;
+        if (sdf < -trunc) continue;  // far behind the surface: occluded, unknown
+        const float inv_trunc = kDepthBand ? 1.0f / trunc : inv_trunc_const;
         const float tsdf = std::min(1.0f, sdf * inv_trunc);
-        const float w = vox->weight, nw = w + 1.0f, inv_nw = 1.0f / nw;
-        vox->tsdf = (vox->tsdf * w + tsdf) * inv_nw;
+        float obs_w = 1.0f;
+        if (kDropoff && sdf < -vs) {
+          // Voxblox: weight 1 down to one voxel behind the surface, then linearly to 0 at -tau.
+          obs_w = (trunc + sdf) / std::max(trunc - vs, 1e-6f);
+          if (!(obs_w > 0.0f)) continue;
+        }
+        const float w = vox->weight, nw = w + obs_w, inv_nw = 1.0f / nw;
+        vox->tsdf = (vox->tsdf * w + tsdf * obs_w) * inv_nw;
         if (has_color) {
           const int cu =
               same_size ? u : std::min(color.width() - 1, static_cast<int>(u * cu_scale));
@@ -169,7 +201,8 @@ void TsdfMapper::Impl::integrateBlock(detail::TsdfBlock& block, const Frame& fra
               same_size ? v : std::min(color.height() - 1, static_cast<int>(v * cv_scale));
           const std::uint8_t* c = color.row(cv) + 3 * cu;
           for (int k = 0; k < 3; ++k)
-            vox->rgb[k] = static_cast<std::uint8_t>((vox->rgb[k] * w + c[k]) * inv_nw + 0.5f);
+            vox->rgb[k] =
+                static_cast<std::uint8_t>((vox->rgb[k] * w + c[k] * obs_w) * inv_nw + 0.5f);
         }
         vox->weight = std::min(nw, max_weight);
       }
@@ -197,8 +230,20 @@ void TsdfMapper::doIntegrate(const Frame& frame, const Eigen::Isometry3d& T_worl
     const Eigen::Isometry3d T_camera_world = T_world_camera.inverse();
     const Eigen::Matrix3f R_cw = T_camera_world.linear().cast<float>();
     const Eigen::Vector3f t_cw = T_camera_world.translation().cast<float>();
-    for (std::uint32_t i : m.frame_blocks)
-      m.integrateBlock(m.volume.blocks[i], frame, R_cw, t_cw, params_);
+    const bool depth_band = params_.truncation_noise_k > 0.0;
+    const bool dropoff = params_.behind_weight_dropoff;
+    auto run = [&](auto fn) {
+      for (std::uint32_t i : m.frame_blocks)
+        (m.*fn)(m.volume.blocks[i], frame, R_cw, t_cw, params_);
+    };
+    if (!depth_band && !dropoff)
+      run(&Impl::integrateBlock<false, false>);
+    else if (depth_band && !dropoff)
+      run(&Impl::integrateBlock<true, false>);
+    else if (!depth_band)
+      run(&Impl::integrateBlock<false, true>);
+    else
+      run(&Impl::integrateBlock<true, true>);
   }
   ++m.stats.frames_integrated;
   std::size_t valid = 0;

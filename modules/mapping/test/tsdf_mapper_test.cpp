@@ -92,6 +92,76 @@ TEST(TsdfMapper, TruncatedCornersCloseHolesOfAThinBand) {
   EXPECT_LT(z[z.size() * 95 / 100], 0.004);
 }
 
+// A shelf board 1.5 cm thick seen from above and from below (views alternating): each view's
+// band behind the face it sees reaches through the board into the free space on the other side.
+// Returns, over the board's middle, the median distance of the mesh's lower and upper vertices to
+// the board's bottom and top faces.
+std::pair<double, double> thinBoardFaceErrors(const TsdfMapperParams& p) {
+  const Box board{{-0.4, -0.4, 0.5}, {0.4, 0.4, 0.515}, {200, 200, 200}};
+  TsdfMapper mapper(p);
+  const auto above = viewsAround({0.0, 0.0, 0.5}, 4, 0.6, 0.6);
+  const auto below = viewsAround({0.0, 0.0, 0.5}, 4, 0.6, -0.6);
+  for (std::size_t i = 0; i < above.size(); ++i) {
+    mapper.integrate(render({board}, above[i]), above[i]);
+    mapper.integrate(render({board}, below[i]), below[i]);
+  }
+  std::vector<double> lower, upper;
+  for (const auto& q : mapper.extractMesh().vertices.points) {
+    if (std::abs(q.x()) > 0.25 || std::abs(q.y()) > 0.25) continue;  // the middle, no edges
+    if (q.z() < 0.5075)
+      lower.push_back(std::abs(q.z() - 0.5));
+    else
+      upper.push_back(std::abs(q.z() - 0.515));
+  }
+  auto median = [](std::vector<double> v) {
+    if (v.empty()) return 1.0;
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    return v[v.size() / 2];
+  };
+  return {median(lower), median(upper)};
+}
+
+TEST(TsdfMapper, ThinBoardSeenFromBothSidesKeepsBothFaces) {
+  // The constant 4 cm band: each face is pulled ~1.3 cm into the free space on its side.
+  TsdfMapperParams p;
+  const auto [lo0, up0] = thinBoardFaceErrors(p);
+  EXPECT_GT(std::min(lo0, up0), 0.01);
+  // Voxblox's weight drop-off: the back band counts less, the faces come within ~6 mm.
+  p.behind_weight_dropoff = true;
+  const auto [lo1, up1] = thinBoardFaceErrors(p);
+  EXPECT_LT(std::max(lo1, up1), 0.5 * std::min(lo0, up0));
+  // A band from the noise model (3 sigma, at least 2 cm): at ~1 m it is 2 cm, no longer than the
+  // board is thick plus a voxel, and both faces are within a millimetre or two.
+  p.behind_weight_dropoff = false;
+  p.truncation_noise_k = 3;
+  p.truncation_m = 0.02;
+  const auto [lo2, up2] = thinBoardFaceErrors(p);
+  EXPECT_LT(std::max(lo2, up2), 0.002);
+}
+
+TEST(TsdfMapper, DepthDependentBandFollowsTheNoiseModel) {
+  // Straight down onto a floor: near (1 m) the band is the 2 cm floor, far (4 m) 3 sigma =
+  // 3 * 1.6e-3 * 16 = 7.7 cm. Stored distances are in units of the reading's own band, and
+  // sample() scales them by truncation_m: 1 cm in front of the floor is 0.01 near, 0.0026 far.
+  TsdfMapperParams p;
+  p.truncation_m = 0.02;
+  p.truncation_noise_k = 3;
+  p.max_depth_m = 4.5;
+  for (double h : {1.0, 4.0}) {
+    TsdfMapper mapper(p);
+    const auto T = lookAt({0.0, 0.0, h}, {0.0, 0.0, 0.0}, Eigen::Vector3d::UnitY());
+    mapper.integrate(render({kFloor}, T), T);
+    const double tau = std::max(0.02, 3 * 1.6e-3 * h * h);
+    for (double z : {0.03, 0.01, 0.0, -0.01}) {
+      const auto [sdf, w] = mapper.sample({0.0, 0.0, z});
+      EXPECT_FLOAT_EQ(w, 1.0f) << "h = " << h << " z = " << z;
+      EXPECT_NEAR(sdf, std::clamp(z / tau, -1.0, 1.0) * 0.02, 2e-4) << "h = " << h << " z = " << z;
+    }
+    // Far, the band (and so the allocation) reaches 7 cm behind the floor.
+    EXPECT_EQ(mapper.sample({0.0, 0.0, -0.07}).second > 0.0f, h > 2.0) << "h = " << h;
+  }
+}
+
 TEST(TsdfMapper, BoxOnFloorRecoveredWithinMillimetres) {
   TsdfMapper mapper(TsdfMapperParams{});
   for (const auto& T : viewsAround({0.4, 0.0, 0.15}, 6, 1.1, 0.9))
@@ -192,6 +262,8 @@ TEST(TsdfMapper, ParamsAreValidated) {
   EXPECT_NE(bad([](auto& p) { p.max_weight = 0.5; }), "");
   EXPECT_NE(bad([](auto& p) { p.min_weight = 1000; }), "");
   EXPECT_NE(bad([](auto& p) { p.allocation_stride_px = 0; }), "");
+  EXPECT_NE(bad([](auto& p) { p.truncation_noise_k = -1; }), "");
+  EXPECT_NE(bad([](auto& p) { p.depth_noise_per_m2 = -1e-3; }), "");
 
   PluginRegistry registry;
   registerBuiltins(registry);
