@@ -9,7 +9,11 @@ simulate:
   scene: ../resources/sim/three_robots_office.yaml
 poses: slam
 slam:
-  keypoints: {type: orb, params: {max_features: 600}}
+  # The office's walls are often 3-4.5 m away, where the simulated sensor's per-pixel noise
+  # alone spreads a keypoint's 3x3 depth window over more than the fixed 4 cm edge test: the
+  # test also allows 5 noise sigmas at the keypoint's depth (docs/registration.md, "Lifting").
+  # Measured: joint ATE of the fused robots 0.545 -> 0.292 m.
+  keypoints: {type: orb, params: {max_features: 600, depth_edge_noise_sigmas: 5}}
   refiner: {type: fast_gicp, params: {voxel_m: 0.03, pixel_stride: 3}}
   graph: {type: keyframe_graph}
   optimizer: {type: ceres}

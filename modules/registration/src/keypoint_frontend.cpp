@@ -18,6 +18,7 @@ std::string KeypointFrontEndParams::validate() const {
     return "color_to_depth_offset_px must have two numbers [du, dv]";
   if (depth_window_px < 0 || depth_window_px > 5) return "depth_window_px must be in 0..5";
   if (!(depth_edge_max_m > 0)) return "depth_edge_max_m must be > 0";
+  if (!(depth_edge_noise_sigmas >= 0)) return "depth_edge_noise_sigmas must be >= 0";
   if (!(min_depth_m >= 0 && max_depth_m > min_depth_m))
     return "need 0 <= min_depth_m < max_depth_m";
   if (min_features < 3) return "min_features must be >= 3";
@@ -52,9 +53,14 @@ float windowDepth(const DepthImage& depth, int u, int v, const KeypointFrontEndP
   const int size = (2 * w + 1) * (2 * w + 1);
   if (n * 2 <= size) return 0.f;
   const auto [lo, hi] = std::minmax_element(values, values + n);
-  if (*hi - *lo > p.depth_edge_max_m) return 0.f;
+  const float span = *hi - *lo;
   std::nth_element(values, values + n / 2, values + n);
-  return values[n / 2];
+  const float z = values[n / 2];
+  // A depth edge is a span the sensor's noise cannot explain: n readings of one surface
+  // spread over ~3 sigma (9 samples), and sigma grows with z^2.
+  const double noise_span = p.depth_edge_noise_sigmas * p.feature_depth_noise * z * z;
+  if (span > std::max(p.depth_edge_max_m, noise_span)) return 0.f;
+  return z;
 }
 
 }  // namespace

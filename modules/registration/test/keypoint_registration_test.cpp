@@ -202,6 +202,34 @@ TEST(KeypointRegistration, ColourIntrinsicsMapKeypointsIntoTheDepthCamera) {
   EXPECT_DOUBLE_EQ(mapped.fx, 585.0);             // residuals are in the depth camera
 }
 
+TEST(KeypointRegistration, DepthEdgeTestCanAllowForTheNoiseOfFarDepth) {
+  // A flat wall 4 m away whose readings scatter like a Kinect's at that range (sigma
+  // 1.6e-3 z^2 = 2.6 cm): the 3x3 window of every keypoint spans more than 4 cm, so the fixed
+  // edge test drops them all, although no window straddles an edge. With the noise allowance
+  // they are lifted; a real edge (1 m foreground in the window) is still refused.
+  Frame f;
+  f.intrinsics = {525.0, 525.0, 319.5, 239.5, 640, 480};
+  f.depth = DepthImage(640, 480, 4.0f);
+  for (int v = 0; v < 480; ++v)
+    for (int u = 0; u < 640; ++u)
+      f.depth.at(u, v) = 4.0f + 0.025f * static_cast<float>((u + 2 * v) % 3 - 1);
+  f.color = ColorImage(640, 480, 100);
+  std::vector<cv::KeyPoint> keypoints;
+  for (int i = 0; i < 20; ++i) keypoints.emplace_back(40.0f + 25.0f * i, 100.0f, 7.0f);
+  for (int v = 299; v <= 301; ++v) f.depth.at(320, v) = 1.0f;  // a thin foreground post
+  keypoints.emplace_back(321.0f, 300.0f, 7.0f);                // its window mixes 1 m and 4 m
+  const cv::Mat descriptors(static_cast<int>(keypoints.size()), 32, CV_8U, cv::Scalar(3));
+  registration::KeypointFrontEndParams p;
+  p.min_features = 1;
+  EXPECT_EQ(registration::detail::liftFeatures(f, keypoints, descriptors, p, "orb").size(), 0u);
+  p.depth_edge_noise_sigmas = 5.0;  // 5 x 2.56 cm = 12.8 cm at 4 m
+  const FeatureSet lifted = registration::detail::liftFeatures(f, keypoints, descriptors, p, "orb");
+  EXPECT_EQ(lifted.size(), 20u);  // the wall, not the post's window
+  for (const auto& q : lifted.points) EXPECT_NEAR(q.z(), 4.0f, 0.03f);
+  p.depth_edge_noise_sigmas = -1.0;
+  EXPECT_NE(p.validate(), "");
+}
+
 TEST(KeypointRegistration, PriorGateDropsMatchesThatDisagree) {
   MAPFUSE_REQUIRE_DATA(dir, "7scenes-redkitchen");
   const Frame target = test::loadSevenScenes(dir, 100), source = test::loadSevenScenes(dir, 105);

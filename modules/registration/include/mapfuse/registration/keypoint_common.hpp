@@ -28,6 +28,9 @@ struct KeypointFrontEndParams {
   std::vector<double> color_to_depth_offset_px{0.0, 0.0};
   int depth_window_px = 1;         ///< median depth over a (2w+1)^2 window around the pixel
   double depth_edge_max_m = 0.04;  ///< reject keypoints whose depth window spans more than this
+  /// ... or more than this many depth-noise sigmas (feature_depth_noise * z^2 at the window's
+  /// median depth), whichever is larger: far away the noise alone spans more than 4 cm. 0 = off.
+  double depth_edge_noise_sigmas = 0.0;
   double min_depth_m = 0.3;
   double max_depth_m = 5.0;
   int min_features = 12;  ///< fewer lifted keypoints: status too_few_features
@@ -51,6 +54,9 @@ struct KeypointFrontEndParams {
             "Half size w of the (2w+1)^2 depth window whose median lifts a keypoint.");
     v.param("depth_edge_max_m", depth_edge_max_m, "m",
             "Reject keypoints whose depth window spans more than this (depth edges).");
+    v.param("depth_edge_noise_sigmas", depth_edge_noise_sigmas, "",
+            "Or more than this many depth-noise sigmas (feature_depth_noise z^2) at the "
+            "window's median depth, if larger; 0 = depth_edge_max_m only.");
     v.param("min_depth_m", min_depth_m, "m", "Ignore depth below this.");
     v.param("max_depth_m", max_depth_m, "m", "Ignore depth beyond this.");
     v.param("min_features", min_features, "", "Fewer lifted keypoints is too_few_features.");
