@@ -25,7 +25,7 @@ poses: slam
 # dataset gives the depth camera's only), the refiner's 3 m cut-off and depth-noise model, and
 # the keypoint inliers weighed inside fast_gicp, in tracking and in link verification.
 # Measured (docs/fusion.md): joint ATE 0.0476 -> 0.0277 m, robot2->robot1 52.7 mm / 1.72 deg ->
-# 53.0 mm / 1.73 deg.
+# 53.0 mm / 1.73 deg (before refine_within_robot: false below).
 slam:
   keypoints: {type: orb, params: {max_features: 600}}
   refiner:
@@ -38,11 +38,17 @@ links:
   detection: false
   appearance: true
 fusion:
-  fuser: {type: link_node}
+  # Only keyframes of different robots are paired in the dense refinement: each robot's own
+  # keyframes are already related by its SLAM graph (odometry, keypoint-verified loops), and
+  # re-registering them on the server with geometry alone stacks a second set of edges on the
+  # same images (docs/fusion.md, "Kitchen split, session 7"). Measured: joint ATE 0.0277 ->
+  # 0.0255 m, robot2->robot1 53.0 mm / 1.73 deg -> 46.5 mm / 1.07 deg (issue 8: 50 mm, 2 deg).
+  fuser: {type: link_node, params: {refine_within_robot: false}}
   optimizer: {type: ceres}
-  # Dense refinement after the fusion (docs/fusion.md): overlapping keyframes of any robots
+  # Dense refinement after the fusion (docs/fusion.md): overlapping keyframes of different robots
   # are registered at the fused poses and the graph is optimized again.
-  # Measured: joint ATE 0.057 -> 0.048 m, robot2->robot1 0.088 m / 2.28 deg -> 0.053 m / 1.72 deg.
+  # Measured (pairs of any robots, session 5): joint ATE 0.057 -> 0.048 m, robot2->robot1
+  # 0.088 m / 2.28 deg -> 0.053 m / 1.72 deg.
   refiner: {type: fast_gicp, params: {voxel_m: 0.03, pixel_stride: 3}}
 mapper:
   type: voxel

@@ -96,7 +96,8 @@ std::vector<Pair> choosePairs(const std::vector<View>& views, const PoseGraph& g
   for (std::size_t i = 0; i < views.size(); ++i)
     for (std::size_t j = i + 1; j < views.size(); ++j) {
       const NodeId &a = views[i].id, &b = views[j].id;
-      if (a.robot == b.robot && std::abs(a.index - b.index) < p.min_index_gap) continue;
+      if (a.robot == b.robot && (!p.within_robot || std::abs(a.index - b.index) < p.min_index_gap))
+        continue;
       if (linked.count({a, b}) || linked.count({b, a})) continue;
       const Eigen::Isometry3d& Ta = graph.node(a).T_world_node;
       const Eigen::Isometry3d& Tb = graph.node(b).T_world_node;

@@ -118,9 +118,10 @@ struct Scene {
   }
 };
 
-FusionResult fuse(const Scene& s, bool refine, int passes = 1) {
+FusionResult fuse(const Scene& s, bool refine, int passes = 1, bool within_robot = true) {
   LinkNodeFuserParams p;
   p.refine.passes = passes;
+  p.refine.within_robot = within_robot;
   LinkNodeFuser fuser(p);
   fuser.setOptimizer(test::ceres());
   if (refine) {
@@ -166,6 +167,42 @@ TEST(DenseRefinement, OffWithZeroPassesAndDeterministic) {
   const FusionResult a = fuse(s, true), b = fuse(s, true);
   EXPECT_EQ(a.refinement.accepted, b.refinement.accepted);
   EXPECT_LT(test::maxDifference(a.graph, b.graph).translation_m, 1e-12);
+}
+
+/// Edges of the fused graph that neither robot's own graph nor a link-node holds: the refinement's.
+std::pair<std::size_t, std::size_t> refinementEdges(const Scene& s, const FusionResult& f) {
+  std::size_t within = 0, across = 0;
+  for (const auto& e : f.graph.edges()) {
+    if (e.from.robot != e.to.robot) {
+      across += e.kind == EdgeKind::kLink ? 1 : 0;
+      continue;
+    }
+    const PoseGraph& own = s.maps[static_cast<std::size_t>(e.from.robot - 1)].graph;
+    const bool robots_own =
+        std::any_of(own.edges().begin(), own.edges().end(),
+                    [&](const PoseEdge& o) { return o.from == e.from && o.to == e.to; });
+    within += robots_own ? 0 : 1;
+  }
+  return {within, across};
+}
+
+TEST(DenseRefinement, WithinRobotPairsCanBeLeftToTheRobots) {
+  // refine_within_robot false: only keyframes of different robots are registered (a robot's own
+  // pairs are its SLAM's); by default its revisits are paired too.
+  const Scene s;
+  const FusionResult all = fuse(s, true), across = fuse(s, true, 1, false);
+  const auto [all_within, all_across] = refinementEdges(s, all);
+  const auto [only_within, only_across] = refinementEdges(s, across);
+  EXPECT_GT(all_within, 0u);
+  EXPECT_EQ(only_within, 0u);
+  EXPECT_GT(only_across, 1u);
+  EXPECT_GT(across.refinement.accepted, 0u);
+  EXPECT_LT(across.refinement.tried, all.refinement.tried);
+  // The cross-robot edges alone still help, less than with the revisits: these robots' own
+  // graphs are bare odometry, with none of the loop closures a robot's SLAM would add.
+  const double none = s.error(fuse(s, false)).translation_m;
+  EXPECT_LT(s.error(across).translation_m, 0.75 * none);
+  EXPECT_LT(s.error(all).translation_m, s.error(across).translation_m);
 }
 
 TEST(DenseRefinement, ParamsAreValidated) {

@@ -2,12 +2,13 @@
 // Dense pose refinement after the link-node fusion (beyond the paper; the model is Open3D's
 // reconstruction system, "refine registration"): the link-nodes put every robot into one frame
 // to a few centimetres, but the map needs the keyframes to agree to millimetres. For every pair of
-// keyframes of one group (any robots) that overlap at the fused poses, the refiner (e.g.
-// fast_gicp) registers their depth, seeded with the fused relative pose; the pairs that converge
-// with enough overlap and a small correction become edges of the merged graph (with the refiner's
-// information), the graph is optimized again, edges whose residual stays large are dropped and
-// it is optimized once more. With `passes: 2` the pairs are chosen and registered again at the
-// refined poses (the previous pass's edges are replaced, not kept).
+// keyframes of one group (any robots; only of different robots with within_robot false) that
+// overlap at the fused poses, the refiner (e.g. fast_gicp) registers their depth, seeded with
+// the fused relative pose; the pairs that converge with enough overlap and a small correction
+// become edges of the merged graph (with the refiner's information), the graph is optimized
+// again, edges whose residual stays large are dropped and it is optimized once more. With `passes:
+// 2` the pairs are chosen and registered again at the refined poses (the previous pass's edges are
+// replaced, not kept).
 #include <cstddef>
 #include <string>
 #include <vector>
@@ -40,6 +41,9 @@ struct DenseRefinementParams {
   int robust_rounds = 0;
   double robust_translation_m = 0.01;  ///< Cauchy scale of the translation residual
   double robust_rotation_deg = 0.3;    ///< Cauchy scale of the rotation residual
+  /// Also pair keyframes of one robot (its revisits); false: only keyframes of different robots,
+  /// a robot's own pairs being its SLAM's (loop closures, keyframe_graph's dense pass).
+  bool within_robot = true;
 
   /// Flattened into the fuser's params with the prefix `refine_`.
   template <class V>
@@ -62,6 +66,10 @@ struct DenseRefinementParams {
             "Most overlapping pairs first; a keyframe takes part in at most this many.");
     v.param("refine_min_index_gap", min_index_gap, "",
             "Keyframes of one robot closer than this in index are not paired (odometry has them).");
+    v.param("refine_within_robot", within_robot, "",
+            "Also pair keyframes of the same robot (its revisits). false: only keyframes of "
+            "different robots are paired; a robot's own pairs are left to its SLAM (loop "
+            "closures, keyframe_graph's dense pass), whose graph already relates them.");
     v.param("refine_min_fitness", min_fitness, "",
             "Accept a registration when at least this fraction of the source points are inliers.");
     v.param("refine_max_correction_m", max_correction_m, "m",
