@@ -46,6 +46,20 @@ void BM_TsdfIntegrateWarm(benchmark::State& state) {
 }
 BENCHMARK(BM_TsdfIntegrateWarm)->Arg(10)->Arg(20)->Unit(benchmark::kMillisecond);
 
+// The same at 1 cm with the depth-dependent band (k = 3) and Voxblox's weight drop-off.
+void BM_TsdfIntegrateWarmNoiseBandDropoff(benchmark::State& state) {
+  const auto& in = input();
+  TsdfMapperParams p = voxel(10);
+  p.truncation_noise_k = 3.0;
+  p.behind_weight_dropoff = true;
+  TsdfMapper mapper(p);
+  mapper.integrate(in.frame, in.T_world_camera);
+  for (auto _ : state) mapper.integrate(in.frame, in.T_world_camera);
+  state.counters["blocks"] = static_cast<double>(mapper.blockCount());
+  state.SetLabel(in.name);
+}
+BENCHMARK(BM_TsdfIntegrateWarmNoiseBandDropoff)->Unit(benchmark::kMillisecond);
+
 void BM_TsdfExtractMesh(benchmark::State& state) {
   const auto& in = input();
   TsdfMapper mapper(voxel(10));
