@@ -14,7 +14,9 @@ slam:
   # test also allows 5 noise sigmas at the keypoint's depth (docs/registration.md, "Lifting").
   # Measured: joint ATE of the fused robots 0.545 -> 0.292 m.
   keypoints: {type: orb, params: {max_features: 600, depth_edge_noise_sigmas: 5}}
-  refiner: {type: fast_gicp, params: {voxel_m: 0.03, pixel_stride: 3}}
+  # fast_gicp also weighs the keypoint inliers, as in the kitchen pipeline (docs/registration.md):
+  # measured here 0.292 -> 0.258 m joint ATE (robot1 alone 0.421 -> 0.359 m).
+  refiner: {type: fast_gicp, params: {voxel_m: 0.03, pixel_stride: 3, feature_weight: 1.0}}
   graph: {type: keyframe_graph}
   optimizer: {type: ceres}
 detector: {type: haar_histogram}
