@@ -38,8 +38,9 @@ struct MapEvalArgs {
   std::vector<std::string> seen_dirs;
   mapping::SeenOptions seen;
   int seen_stride = 1;
-  std::string seen_out;       ///< write the cropped reference samples here (PLY points)
-  std::string map_transform;  ///< report/ATE JSON or 16 numbers; "" = identity
+  bool seen_two_sided = false;  ///< do not cull back faces of a reference mesh (rule 4 off)
+  std::string seen_out;         ///< write the cropped reference samples here (PLY points)
+  std::string map_transform;    ///< report/ATE JSON or 16 numbers; "" = identity
 };
 
 /// What --seen found: frames used per sequence and the crop.
@@ -47,6 +48,7 @@ struct SeenSummary {
   std::vector<std::string> sequences;
   std::size_t views = 0;
   std::size_t samples_total = 0, samples_seen = 0;
+  bool back_faces_culled = false;
 };
 
 namespace fs = std::filesystem;
@@ -97,7 +99,11 @@ io::TumParams tumParamsFor(const fs::path& folder) {
 /// Keeps the reference samples the sequences saw (rule: mapping::SeenOptions).
 std::vector<Eigen::Vector3f> cropToSeen(const MapEvalArgs& a,
                                         const std::vector<Eigen::Vector3f>& samples,
+                                        const std::vector<Eigen::Vector3f>& normals,
                                         SeenSummary& summary) {
+  // Rule 4 (hidden back faces) needs the reference mesh's face normals.
+  const std::vector<Eigen::Vector3f>* n = normals.empty() ? nullptr : &normals;
+  summary.back_faces_culled = n != nullptr;
   std::vector<std::uint16_t> count(samples.size(), 0);
   for (const std::string& arg : a.seen_dirs) {
     for (const fs::path& folder : tumFolders(arg)) {
@@ -110,7 +116,7 @@ std::vector<Eigen::Vector3f> cropToSeen(const MapEvalArgs& a,
         if (g.status == GrabResult::Status::kEnd) break;
         if (g.status != GrabResult::Status::kOk || !g.frame.T_world_camera_gt) continue;
         mapping::accumulateSeen(samples, g.frame.depth, g.frame.intrinsics,
-                                *g.frame.T_world_camera_gt, a.seen, count);
+                                *g.frame.T_world_camera_gt, a.seen, count, n);
         ++views;
       }
       summary.sequences.push_back(folder.string());
@@ -203,7 +209,8 @@ std::string table(const MapEvalArgs& a, const mapping::MapQuality& q, const Seen
   s << "map quality  " << a.map_path << "  vs  " << a.reference_path << "\n";
   if (!a.seen_dirs.empty())
     s << "  reference seen    " << seen.samples_seen << " of " << seen.samples_total
-      << " samples, from " << seen.views << " views\n";
+      << " samples, from " << seen.views << " views"
+      << (seen.back_faces_culled ? " (back faces culled)" : " (two-sided)") << "\n";
   s << "  map points        " << q.map_points << "\n"
     << "  reference points  " << q.reference_points << "\n"
     << "  accuracy [m]      mean " << fixed(q.accuracy_mean_m, 5) << "  median "
@@ -310,6 +317,9 @@ void add_eval_map(CLI::App& eval_cmd, Context& /*ctx*/) {
   cmd->add_option("--seen-min-views", args->seen.min_views,
                   "Seen: a sample needs this many views that saw it")
       ->capture_default_str();
+  cmd->add_flag("--seen-two-sided", args->seen_two_sided,
+                "Seen: also count samples on faces turned away from the camera (the older rule; "
+                "for a reference mesh whose triangles are not consistently oriented)");
   cmd->add_option("--seen-out", args->seen_out,
                   "Write the seen reference samples as a PLY point cloud (a --reference later)");
   cmd->callback([args] {
@@ -330,10 +340,11 @@ void add_eval_map(CLI::App& eval_cmd, Context& /*ctx*/) {
       if (!problem.empty()) throw ConfigError("--seen: " + problem);
       const std::string qproblem = args->quality.validate();
       if (!qproblem.empty()) throw ConfigError(qproblem);
-      const std::vector<Eigen::Vector3f> ref_seen = cropToSeen(
-          *args,
-          mapping::sampleSurface(reference, args->quality.reference_samples, args->quality.seed),
-          seen);
+      std::vector<Eigen::Vector3f> normals;
+      const std::vector<Eigen::Vector3f> samples =
+          mapping::sampleSurface(reference, args->quality.reference_samples, args->quality.seed,
+                                 args->seen_two_sided ? nullptr : &normals);
+      const std::vector<Eigen::Vector3f> ref_seen = cropToSeen(*args, samples, normals, seen);
       if (!args->seen_out.empty()) {
         mapping::TriangleMesh out;
         out.vertices.points = ref_seen;
@@ -355,6 +366,7 @@ void add_eval_map(CLI::App& eval_cmd, Context& /*ctx*/) {
                    {"stride", args->seen_stride},
                    {"samples_total", seen.samples_total},
                    {"samples_seen", seen.samples_seen},
+                   {"back_faces_culled", seen.back_faces_culled},
                    {"tolerance_m", args->seen.tolerance_m},
                    {"tolerance_per_m2", args->seen.tolerance_per_m2},
                    {"min_depth_m", args->seen.min_depth_m},

@@ -27,8 +27,10 @@ std::string MapQualityOptions::validate() const {
 }
 
 std::vector<Eigen::Vector3f> sampleSurface(const TriangleMesh& mesh, std::size_t count,
-                                           std::uint64_t seed) {
+                                           std::uint64_t seed,
+                                           std::vector<Eigen::Vector3f>* normals) {
   const auto& P = mesh.vertices.points;
+  if (normals) normals->clear();
   if (mesh.triangles.empty()) return P;
   // Cumulative areas, then each sample picks a triangle by area and a point uniformly inside it
   // (r1, r2 folded into the triangle: Osada et al. 2002, eq. 1).
@@ -44,6 +46,7 @@ std::vector<Eigen::Vector3f> sampleSurface(const TriangleMesh& mesh, std::size_t
   std::uniform_real_distribution<double> uni(0.0, 1.0);
   std::vector<Eigen::Vector3f> out;
   out.reserve(count);
+  if (normals) normals->reserve(count);
   for (std::size_t i = 0; i < count; ++i) {
     const double a = uni(rng) * total;
     const std::size_t k = std::min<std::size_t>(
@@ -54,6 +57,7 @@ std::vector<Eigen::Vector3f> sampleSurface(const TriangleMesh& mesh, std::size_t
     const Eigen::Vector3d p = (1 - s) * P[t[0]].cast<double>() +
                               s * (1 - r) * P[t[1]].cast<double>() + s * r * P[t[2]].cast<double>();
     out.push_back(p.cast<float>());
+    if (normals) normals->push_back((P[t[1]] - P[t[0]]).cross(P[t[2]] - P[t[0]]).normalized());
   }
   return out;
 }
@@ -222,11 +226,14 @@ std::string SeenOptions::validate() const {
 
 std::size_t accumulateSeen(const std::vector<Eigen::Vector3f>& samples, const DepthImage& depth,
                            const Intrinsics& K, const Eigen::Isometry3d& T_world_camera,
-                           const SeenOptions& o, std::vector<std::uint16_t>& seen_count) {
+                           const SeenOptions& o, std::vector<std::uint16_t>& seen_count,
+                           const std::vector<Eigen::Vector3f>* normals) {
   const std::string problem = o.validate();
   if (!problem.empty()) throw ConfigError("seen reference: " + problem);
   if (seen_count.size() != samples.size())
     throw InputError("seen reference: one count per sample expected");
+  if (normals && normals->size() != samples.size())
+    throw InputError("seen reference: one normal per sample expected");
   if (depth.width() != K.width || depth.height() != K.height)
     throw InputError("seen reference: depth image is " + std::to_string(depth.width()) + "x" +
                      std::to_string(depth.height()) + ", intrinsics say " +
@@ -252,6 +259,8 @@ std::size_t accumulateSeen(const std::vector<Eigen::Vector3f>& samples, const De
     const float d = depth.at(static_cast<int>(u), static_cast<int>(v));
     if (!(d > 0.0f) || !std::isfinite(d) || d < d_min || d > d_max) continue;
     if (std::abs(d - q.z()) > tol0 + tol2 * q.z() * q.z()) continue;
+    // Rule 4: the face must look at the camera (the camera is at -q from the sample).
+    if (normals && !((R * (*normals)[i]).dot(q) < 0.0f)) continue;
     ++seen;
     if (seen_count[i] < std::numeric_limits<std::uint16_t>::max()) ++seen_count[i];
   }

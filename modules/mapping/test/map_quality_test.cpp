@@ -194,5 +194,54 @@ TEST(MapQuality, SeenKeepsWhatTheDepthMeasured) {
                InputError);
 }
 
+TEST(MapQuality, SeenCullsTheHiddenBackFaceOfAThinBoard) {
+  // A board 2.5 cm thick, 2 m in front of the camera: its front face (z = 0, facing the camera)
+  // and its back face (z = 0.025, facing away) both lie within the depth band of rule 3
+  // (1 cm + 2.5e-3 z^2 = 2.0 cm at 2 m ... 2.5 cm with the test's wider band), so by depth alone
+  // the hidden back face counts as seen. The faces' normals tell them apart.
+  const SeenScene s;
+  const TriangleMesh board = [] {
+    TriangleMesh m;
+    const std::array<std::array<float, 2>, 4> corners{
+        {{0.2f, -0.3f}, {0.9f, -0.3f}, {0.9f, 0.3f}, {0.2f, 0.3f}}};
+    for (const float z : {0.0f, 0.025f})
+      for (const auto& c : corners) m.vertices.points.emplace_back(c[0], c[1], z);
+    m.vertices.colors.resize(m.vertices.points.size(), {0, 0, 0});
+    m.triangles = {{0, 2, 1},
+                   {0, 3, 2},  // front, normal -z (towards the camera)
+                   {4, 5, 6},
+                   {4, 6, 7}};  // back, normal +z
+    return m;
+  }();
+  std::vector<Eigen::Vector3f> normals;
+  const std::vector<Eigen::Vector3f> samples = sampleSurface(board, 400, 7, &normals);
+  ASSERT_EQ(normals.size(), samples.size());
+  EXPECT_EQ(samples, sampleSurface(board, 400, 7));  // the same samples with or without normals
+  SeenOptions o;
+  o.tolerance_m = 0.02;
+  o.tolerance_per_m2 = 5e-3;
+  std::vector<std::uint16_t> two_sided(samples.size(), 0), culled(samples.size(), 0);
+  accumulateSeen(samples, s.depth, s.K, s.T_world_camera, o, two_sided);
+  accumulateSeen(samples, s.depth, s.K, s.T_world_camera, o, culled, &normals);
+  std::size_t front = 0, back = 0, front_seen = 0, back_seen_two_sided = 0, back_seen = 0;
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    const bool is_front = samples[i].z() < 0.01f;
+    EXPECT_NEAR(normals[i].z(), is_front ? -1.0f : 1.0f, 1e-5f);
+    (is_front ? front : back)++;
+    if (is_front)
+      front_seen += culled[i];
+    else
+      back_seen_two_sided += two_sided[i], back_seen += culled[i];
+  }
+  ASSERT_GT(front, 100u);
+  ASSERT_GT(back, 100u);
+  EXPECT_GT(front_seen, front * 9 / 10);          // the dropout pixel aside
+  EXPECT_GT(back_seen_two_sided, back * 9 / 10);  // the defect of depth alone
+  EXPECT_EQ(back_seen, 0u);
+  std::vector<Eigen::Vector3f> short_normals(3);
+  EXPECT_THROW(accumulateSeen(samples, s.depth, s.K, s.T_world_camera, o, culled, &short_normals),
+               InputError);
+}
+
 }  // namespace
 }  // namespace mapfuse::mapping

@@ -65,9 +65,12 @@ struct MapQuality {
 };
 
 /// `count` points spread uniformly by area over the mesh's triangles (seeded); the vertices
-/// themselves when the mesh has no triangles.
+/// themselves when the mesh has no triangles. With `normals`, also each sample's unit face
+/// normal by the triangle's winding (counter-clockwise seen from the side it faces); the samples
+/// are the same with or without.
 std::vector<Eigen::Vector3f> sampleSurface(const TriangleMesh& mesh, std::size_t count,
-                                           std::uint64_t seed);
+                                           std::uint64_t seed,
+                                           std::vector<Eigen::Vector3f>* normals = nullptr);
 
 /// Scores map points against reference points (samples of the reference surface). Throws
 /// InputError when either set is empty.
@@ -86,7 +89,10 @@ MapQuality evaluateMap(const TriangleMesh& map, const TriangleMesh& reference,
 ///   2. the recorded depth d at that pixel is a measurement (finite, > 0) and, when set, within
 ///      [min_depth_m, max_depth_m];
 ///   3. |d − q.z| ≤ tolerance_m + tolerance_per_m2 · q.z²: the sensor measured this surface there,
-///      neither something in front of it (occluded: d < q.z − tol) nor something behind it.
+///      neither something in front of it (occluded: d < q.z − tol) nor something behind it;
+///   4. with the samples' face normals (an oriented reference mesh): the face looks at the camera,
+///      n · (c − p) > 0. The band of rule 3 (3.2 cm at 3 m) is wider than a thin board, so without
+///      this the hidden back face of a board counts as seen whenever its front face is.
 /// A sample is kept when at least `min_views` views saw it.
 struct SeenOptions {
   double tolerance_m = 0.01;
@@ -103,10 +109,12 @@ struct SeenOptions {
 };
 
 /// Counts, for each sample, the views that saw it (rule of SeenOptions); `seen_count` must have
-/// samples.size() entries (saturates at 65535). Returns how many samples this view saw.
+/// samples.size() entries (saturates at 65535). `normals` (optional, one per sample) enables
+/// rule 4. Returns how many samples this view saw.
 std::size_t accumulateSeen(const std::vector<Eigen::Vector3f>& samples, const DepthImage& depth,
                            const Intrinsics& intrinsics, const Eigen::Isometry3d& T_world_camera,
-                           const SeenOptions& options, std::vector<std::uint16_t>& seen_count);
+                           const SeenOptions& options, std::vector<std::uint16_t>& seen_count,
+                           const std::vector<Eigen::Vector3f>* normals = nullptr);
 
 /// The samples with seen_count >= options.min_views, in order.
 std::vector<Eigen::Vector3f> keepSeen(const std::vector<Eigen::Vector3f>& samples,
