@@ -304,8 +304,18 @@ FusionOutputs fuseAndWrite(const Config& cfg, PluginRegistry& registry,
       }
     });
     if (merge) {
-      for (std::size_t i = 0; i < maps.size(); ++i)
-        if (inMain(maps[i].robot_id)) fused->merge(*alone[i]);
+      // The robots' maps are exported already: the first of the main group becomes the fused
+      // map and the others merge into it (the same voxels as merging all into an empty map,
+      // without a copy of the first).
+      bool first = true;
+      for (std::size_t i = 0; i < maps.size(); ++i) {
+        if (!inMain(maps[i].robot_id)) continue;
+        if (first)
+          fused = std::move(alone[i]);
+        else
+          fused->merge(*alone[i]);
+        first = false;
+      }
       fused_map = fused->extractPointCloud();
     }
     map_report["merged_from_robot_maps"] = merge;
