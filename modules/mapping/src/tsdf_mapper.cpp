@@ -25,8 +25,7 @@ std::string TsdfMapperParams::validate() const {
   if (allocation_stride_px < 1) return "allocation_stride_px must be >= 1";
   if (!(truncation_noise_k >= 0.0) || !std::isfinite(truncation_noise_k))
     return "truncation_noise_k must be >= 0 (0: constant truncation_m)";
-  if (!(depth_noise_per_m2 >= 0.0) || !std::isfinite(depth_noise_per_m2))
-    return "depth_noise_per_m2 must be >= 0";
+  if (!(depth_noise >= 0.0) || !std::isfinite(depth_noise)) return "depth_noise must be >= 0";
   return "";
 }
 
@@ -45,7 +44,7 @@ struct Band {
 
 Band bandOf(const TsdfMapperParams& p) {
   return {static_cast<float>(p.truncation_m),
-          static_cast<float>(p.truncation_noise_k * p.depth_noise_per_m2)};
+          static_cast<float>(p.truncation_noise_k * p.depth_noise)};
 }
 
 }  // namespace

@@ -263,7 +263,7 @@ TEST(TsdfMapper, ParamsAreValidated) {
   EXPECT_NE(bad([](auto& p) { p.min_weight = 1000; }), "");
   EXPECT_NE(bad([](auto& p) { p.allocation_stride_px = 0; }), "");
   EXPECT_NE(bad([](auto& p) { p.truncation_noise_k = -1; }), "");
-  EXPECT_NE(bad([](auto& p) { p.depth_noise_per_m2 = -1e-3; }), "");
+  EXPECT_NE(bad([](auto& p) { p.depth_noise = -1e-3; }), "");
 
   PluginRegistry registry;
   registerBuiltins(registry);

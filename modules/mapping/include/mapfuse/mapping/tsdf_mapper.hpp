@@ -27,10 +27,10 @@ struct TsdfMapperParams {
   /// limit to the other (false: skip every such cube, the conservative rule).
   bool mesh_truncated_corners = false;
   /// Depth-dependent band: with k > 0 a reading at depth z gets the band
-  /// tau(z) = max(truncation_m, k * depth_noise_per_m2 * z^2) (k sigma of the sensor's axial
+  /// tau(z) = max(truncation_m, k * depth_noise * z^2) (k sigma of the sensor's axial
   /// noise); 0: the constant truncation_m.
   double truncation_noise_k = 0.0;
-  double depth_noise_per_m2 = 0.0016;  ///< sensor noise sigma(z) = depth_noise_per_m2 * z^2
+  double depth_noise = 0.0016;  ///< sensor noise sigma(z) = depth_noise * z^2
   /// Voxblox's weight drop-off behind the surface (Oleynikova et al. 2017): an observation's
   /// weight falls linearly from 1 at one voxel behind the surface to 0 at the band's end.
   bool behind_weight_dropoff = false;
@@ -53,9 +53,9 @@ struct TsdfMapperParams {
             "(grazing views, small truncation_m) at the price of short skirts at silhouettes.");
     v.param("truncation_noise_k", truncation_noise_k, "",
             "Depth-dependent band: a reading at depth z gets max(truncation_m, k * sigma(z)) "
-            "with sigma(z) = depth_noise_per_m2 * z^2; 0: the constant truncation_m.");
-    v.param("depth_noise_per_m2", depth_noise_per_m2, "1/m",
-            "Axial depth noise model sigma(z) = depth_noise_per_m2 * z^2 (Kinect v1: 1.6e-3).");
+            "with sigma(z) = depth_noise * z^2; 0: the constant truncation_m.");
+    v.param("depth_noise", depth_noise, "1/m",
+            "Axial depth noise model sigma(z) = depth_noise * z^2 (Kinect v1: 1.6e-3).");
     v.param("behind_weight_dropoff", behind_weight_dropoff, "",
             "Voxblox's drop-off: an observation's weight falls linearly from 1 at one voxel "
             "behind the surface to 0 at the end of the band (false: weight 1 through the band).");
