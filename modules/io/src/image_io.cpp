@@ -94,13 +94,18 @@ void checkReadable(const std::string& path, const char* what) {
     throw IoError(std::string("cannot read ") + what + " '" + path + "': file is empty (0 bytes)");
 }
 
-/// Refuses a PNG or JPEG whose header states a size other than the expected one, or above
-/// kMaxImagePixels, before OpenCV allocates and decodes it: a 522-byte JPEG claiming 12096x14895
-/// pixels took 128 s and 1.3 GB in cv::imdecode (fuzz finding image/decode-bomb-128s).
+/// Refuses anything but a PNG or JPEG, and a PNG or JPEG whose header states a size other than
+/// the expected one or above kMaxImagePixels, before OpenCV allocates and decodes it: a 522-byte
+/// JPEG claiming 12096x14895 pixels took 128 s and 1.3 GB in cv::imdecode (fuzz finding
+/// image/decode-bomb-128s). Other formats are refused because cv::imdecode hands bytes to the
+/// first codec whose signature matches, and some of Debian's (GDCM for DICOM, "DICM" at byte
+/// 128) abort the process on a malformed file (fuzz finding image/dicom-assert-abort).
 void checkHeaderSize(const std::vector<uchar>& bytes, ImageSize expected, const std::string& path,
                      const char* what) {
   const auto s = detail::encodedImageSize(bytes.data(), bytes.size());
-  if (s.kind == detail::EncodedSize::kOther) return;  // other formats: OpenCV's own limits
+  if (s.kind == detail::EncodedSize::kOther)
+    throw IoError(std::string("cannot read ") + what + " '" + path +
+                  "': not a PNG or JPEG file (the image formats mapfuse reads)");
   if (s.kind == detail::EncodedSize::kCorrupt)
     throw IoError(std::string("cannot read ") + what + " '" + path +
                   "': corrupt PNG/JPEG (no image header)");

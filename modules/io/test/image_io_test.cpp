@@ -6,6 +6,8 @@
 #include <string>
 
 #include <gtest/gtest.h>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 
 #include "mapfuse/core/error.hpp"
 #include "mapfuse/test/support.hpp"
@@ -132,8 +134,14 @@ TEST(ImageIo, ReusedDecoderRejectsACorruptFileAfterAGoodOne) {
   test::TempDir tmp;
   const auto good = (tmp / "good.png").string();
   writeDepthPng(DepthImage(8, 8, 1.0f), good, 1000);
+  // The good file cut after its header (IHDR): it passes the header checks and fails inside
+  // cv::imdecode, the case of the regression.
   const auto bad = (tmp / "bad.png").string();
-  std::ofstream(bad, std::ios::binary) << "\x89PNG\r\n garbage";
+  {
+    std::ifstream in(good, std::ios::binary);
+    std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    std::ofstream(bad, std::ios::binary) << bytes.substr(0, 41) << "garbage";
+  }
   ImageDecoder decoder;
   EXPECT_EQ(decoder.readDepth(good, 1000).width(), 8);
   EXPECT_NE(ioErrorOf([&] { decoder.readDepth(bad, 1000); }).find(bad + "': corrupt"),
@@ -191,6 +199,28 @@ TEST(ImageIo, HeaderClaimingAHugeImageIsRefusedBeforeDecoding) {
   // The header check leaves real images alone.
   writeColorImage(ColorImage(16, 8), jpeg);
   EXPECT_EQ(readColorImage(jpeg, {16, 8}).width(), 16);
+}
+
+TEST(ImageIo, OnlyPngAndJpegReachTheDecoders) {
+  // Fuzz finding image/dicom-assert-abort: bytes that are neither PNG nor JPEG went to
+  // cv::imdecode, which gave a file with "DICM" at byte 128 to GDCM's DICOM reader, and that
+  // asserted (abort: the whole run lost). Such files are now an IoError naming the file.
+  test::TempDir tmp;
+  const auto dicom = (tmp / "frame.png").string();
+  {
+    std::string bytes(132, '\0');
+    bytes.replace(128, 4, "DICM");
+    bytes += std::string("\x02\x00\x10\x00UI\xff\xff", 8) + std::string(64, '\xff');
+    std::ofstream(dicom, std::ios::binary) << bytes;
+  }
+  auto msg = ioErrorOf([&] { readDepthImage(dicom, 1000); });
+  EXPECT_NE(msg.find(dicom + "': not a PNG or JPEG file"), std::string::npos) << msg;
+  msg = ioErrorOf([&] { ImageDecoder().readColor(dicom); });
+  EXPECT_NE(msg.find("not a PNG or JPEG file"), std::string::npos) << msg;
+  const auto bmp = (tmp / "frame.bmp").string();  // a format OpenCV reads, but not ours
+  ASSERT_TRUE(cv::imwrite(bmp, cv::Mat(4, 4, CV_8UC3, cv::Scalar(1, 2, 3))));
+  EXPECT_NE(ioErrorOf([&] { readColorImage(bmp); }).find("not a PNG or JPEG file"),
+            std::string::npos);
 }
 
 }  // namespace
