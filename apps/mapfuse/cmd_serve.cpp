@@ -25,8 +25,10 @@
 #include "mapfuse/net/credentials.hpp"
 #include "mapfuse/net/download.hpp"
 #include "mapfuse/net/map_server.hpp"
-#include "mapfuse/pipeline/multi_robot.hpp"
+#include "mapfuse/pipeline/fusion_session.hpp"
+#include "mapfuse/pipeline/output_writer.hpp"
 #include "mapfuse/pipeline/pipeline.hpp"
+#include "mapfuse/render/snapshot.hpp"
 
 namespace mapfuse::cli {
 namespace {
@@ -119,24 +121,32 @@ void serve(const ServeArgs& a, Context& ctx) {
   o.sync = a.sync == "full" ? net::UploadStore::Sync::kFull : net::UploadStore::Sync::kNormal;
 
   std::unique_ptr<Config> cfg;
+  PipelineSpec spec;
   net::FuseFunction fuse;
   const net::UploadStore* store = nullptr;
   if (!a.pipeline.empty()) {
     cfg = std::make_unique<Config>(Config::load(a.pipeline, a.overrides));
     validatePipeline(*cfg, ctx.registry);  // bad YAML fails now, not after the uploads
+    spec = parsePipeline(*cfg, ctx.registry);
+    // What the outputs need, said now rather than after the uploads: a snapshot needs a
+    // display (it is then skipped and reported, every other output is still written), the
+    // output folder must be writable.
+    if (!spec.outputs.snapshots.empty())
+      if (const std::string why = render::offscreenUnavailableReason(); !why.empty())
+        logger().warn(
+            "serve: the pipeline's snapshots will not be written ({}); every other output will "
+            "(or skip them with --set outputs.snapshots=[])",
+            why);
+    OutputWriter probe(a.out);  // throws IoError now when the folder cannot be made
     fuse = [&](std::vector<fusion::RobotUpload> uploads) {
       nlohmann::json network = networkReport(*store, uploads);
-      RunOptions run;
-      run.out_dir = a.out;
-      run.progress = false;
-      FusionOutputs f = fuseAndWrite(*cfg, ctx.registry, std::move(uploads), run);
+      OutputWriter out(a.out);
+      FusionOutputs f = fuseAndWrite(*cfg, ctx.registry, spec, std::move(uploads), out);
       nlohmann::json report = f.report;
+      report["fusion"]["mode"] = "batch";
       report["network"] = network;
-      const std::string path = (std::filesystem::path(a.out) / "report.json").string();
-      f.outputs.push_back(path);
-      report["outputs"] = f.outputs;
-      eval::writeJsonAtomically(path, report);
-      return f.outputs;
+      out.writeReport(report);
+      return out.files();
     };
   }
   net::MapServer server(o, fuse);

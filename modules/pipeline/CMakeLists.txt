@@ -7,7 +7,8 @@ set(pipeline_deps mapfuse::core mapfuse::io mapfuse::registration mapfuse::graph
 set(pipeline_defs)
 set(pipeline_multi_robot_sources)
 if(TARGET mapfuse_fusion)
-  set(pipeline_multi_robot_sources src/multi_robot.cpp src/robot_runner.cpp)
+  set(pipeline_multi_robot_sources src/multi_robot.cpp src/robot_runner.cpp src/fusion_session.cpp
+    src/live_fusion.cpp)
   set(pipeline_multi_robot_tests test/multi_robot_test.cpp)
 endif()
 foreach(m ${pipeline_optional_modules})
@@ -22,6 +23,7 @@ mapfuse_add_module(NAME pipeline
   SOURCES
     src/builtins.cpp
     src/frame_queue.cpp
+    src/output_writer.cpp
     src/pipeline.cpp
     src/pipeline_spec.cpp
     ${pipeline_multi_robot_sources}

@@ -34,6 +34,31 @@ std::size_t serializedBytes(const RobotMap& map) {
          map.links.size() * kLink + map.frames.size() * kFrame;
 }
 
+const char* toString(StreamEntry::Kind kind) {
+  switch (kind) {
+    case StreamEntry::Kind::kKeyframe:
+      return "keyframe";
+    case StreamEntry::Kind::kGraph:
+      return "graph";
+    case StreamEntry::Kind::kEnd:
+      return "end";
+  }
+  return "?";
+}
+
+std::size_t StreamEntry::bytes() const {
+  constexpr std::size_t kHeader = 24;  // robot, seq, kind, time
+  switch (kind) {
+    case Kind::kKeyframe:
+      return kHeader + keyframe.bytes();
+    case Kind::kGraph:
+      return kHeader + serializedBytes(graph);
+    case Kind::kEnd:
+      return kHeader;
+  }
+  return kHeader;
+}
+
 void InProcessTransport::registerRobot(int robot, KeyframeProvider* provider) {
   std::lock_guard<std::mutex> lock(mutex_);
   providers_[robot] = provider;
@@ -81,6 +106,22 @@ void InProcessTransport::upload(const RobotUpload& upload) {
   count(upload.map.robot_id, "upload", bytes);
   std::lock_guard<std::mutex> lock(mutex_);
   uploads_.push_back(upload);
+}
+
+void InProcessTransport::stream(const StreamEntry& entry) {
+  StreamSink* sink = nullptr;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    sink = sink_;
+  }
+  if (!sink) return;  // nobody listens: nothing is carried
+  count(entry.robot, "stream", entry.bytes());
+  sink->onEntry(entry);
+}
+
+void InProcessTransport::setStreamSink(StreamSink* sink) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  sink_ = sink;
 }
 
 TrafficStats InProcessTransport::traffic() const {

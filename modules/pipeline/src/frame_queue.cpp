@@ -1,5 +1,7 @@
 #include "mapfuse/pipeline/frame_queue.hpp"
 
+#include <algorithm>
+
 namespace mapfuse {
 
 FrameQueue::FrameQueue(Grabber& grabber, std::size_t capacity)
@@ -8,6 +10,35 @@ FrameQueue::FrameQueue(Grabber& grabber, std::size_t capacity)
 FrameQueue::FrameQueue(Grabber& grabber, std::size_t capacity, bool drop_when_full)
     : grabber_(grabber), capacity_(capacity < 1 ? 1 : capacity), drop_when_full_(drop_when_full) {
   thread_ = std::thread([this] { produce(); });
+}
+
+FrameQueue::FrameQueue(Grabber& grabber, std::size_t capacity, const PlaybackParams& playback)
+    : grabber_(grabber),
+      capacity_(playback.speed > 0 ? static_cast<std::size_t>(std::max(1, playback.queue))
+                                   : std::max<std::size_t>(1, capacity)),
+      drop_when_full_(playback.speed > 0 || grabber.isLive()),
+      speed_(playback.speed) {
+  thread_ = std::thread([this] { produce(); });
+}
+
+std::string PlaybackParams::validate() const {
+  if (!(speed >= 0)) return "speed must be >= 0 (0: as fast as possible)";
+  if (queue < 1) return "queue must be >= 1";
+  return "";
+}
+
+void FrameQueue::waitForTimestamp(double t) {
+  if (!started_) {
+    started_ = true;
+    first_timestamp_s_ = t;
+    first_wall_ = std::chrono::steady_clock::now();
+    return;
+  }
+  const auto due =
+      first_wall_ + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                        std::chrono::duration<double>((t - first_timestamp_s_) / speed_));
+  std::unique_lock<std::mutex> lock(mutex_);
+  not_full_.wait_until(lock, due, [&] { return stop_; });
 }
 
 FrameQueue::~FrameQueue() {
@@ -32,6 +63,8 @@ void FrameQueue::produce() {
       return;
     }
     const bool end = result.status == GrabResult::Status::kEnd;
+    if (speed_ > 0 && result.status == GrabResult::Status::kOk)
+      waitForTimestamp(result.frame.timestamp_s);
     std::unique_lock<std::mutex> lock(mutex_);
     if (drop_when_full_) {
       while (queue_.size() >= capacity_) {

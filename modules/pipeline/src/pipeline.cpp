@@ -9,6 +9,7 @@
 
 #include "mapfuse/core/error.hpp"
 #include "mapfuse/core/log.hpp"
+#include "mapfuse/core/params.hpp"
 #include "mapfuse/core/progress.hpp"
 #include "mapfuse/core/se3.hpp"
 #include "mapfuse/eval/report.hpp"
@@ -20,6 +21,8 @@
 #include "mapfuse/io/trajectory_io.hpp"
 #include "mapfuse/mapping/mapper.hpp"
 #include "mapfuse/pipeline/frame_queue.hpp"
+#include "mapfuse/pipeline/output_writer.hpp"
+#include "reports.hpp"
 #if MAPFUSE_HAVE_FUSION
 #include "mapfuse/pipeline/multi_robot.hpp"
 #endif
@@ -76,11 +79,11 @@ void finishSlam(RobotRun& robot, Mapper& mapper) {
     mapper.integrate(kf.frame, graph.node({robot.spec.id, kf.index}).T_world_node);
 }
 
-void runRobot(RobotRun& robot, Mapper& mapper, bool progress_bar) {
+void runRobot(RobotRun& robot, Mapper& mapper, const PlaybackParams& playback, bool progress_bar) {
   logger().info("{}: {}", robot.spec.name, robot.grabber->describe());
   Progress progress(robot.spec.name, robot.grabber->size().value_or(0),
                     progress_bar && Progress::stderrIsTerminal());
-  FrameQueue frames(*robot.grabber, 8);
+  FrameQueue frames(*robot.grabber, 8, playback);
   for (GrabResult g = frames.pop(); g.status != GrabResult::Status::kEnd; g = frames.pop()) {
     progress.tick();
     if (g.status == GrabResult::Status::kSkipped) {
@@ -107,27 +110,6 @@ void runRobot(RobotRun& robot, Mapper& mapper, bool progress_bar) {
   }
 }
 
-nlohmann::json slamReport(const GraphBuilder& slam) {
-  const SlamStats s = slam.stats();
-  nlohmann::json j{{"frames", s.frames},
-                   {"tracked", s.tracked},
-                   {"keyframes", s.keyframes},
-                   {"loop_closures_proposed", s.loop_closures_proposed},
-                   {"loop_closures_accepted", s.loop_closures_accepted},
-                   {"loop_closures_removed", s.loop_closures_removed},
-                   {"dense_edges_proposed", s.dense_edges_proposed},
-                   {"dense_edges_accepted", s.dense_edges_accepted},
-                   {"dense_edges_removed", s.dense_edges_removed},
-                   {"tracking_failures", s.tracking_failures},
-                   {"relocalisations", s.relocalisations},
-                   {"lost", s.lost},
-                   {"skipped", s.skipped},
-                   {"optimizations", s.optimizations},
-                   {"reasons", s.reasons}};
-  j["timing_ms"] = eval::timingToJson(s.times);
-  return j;
-}
-
 nlohmann::json robotReport(const RobotRun& r) {
   nlohmann::json j;
   j["id"] = r.spec.id;
@@ -145,12 +127,54 @@ nlohmann::json robotReport(const RobotRun& r) {
   j["skipped_reasons"] = reasons;
   j["frames_dropped_live"] = r.dropped;
   j["timing_ms"] = eval::timingToJson(r.grabber->times());
-  if (r.slam) j["slam"] = slamReport(*r.slam);
+  if (r.slam) j["slam"] = slamReport(r.slam->stats());
   if (r.ate)
     j["ate"] = *r.ate;
   else if (!r.ate_error.empty())
     j["ate"] = {{"error", r.ate_error}};
   return j;
+}
+
+/// Per robot: its trajectory, keyframe poses and graph (SLAM); returns the snapshot overlays.
+std::vector<render::TrajectoryOverlay> writeRobotOutputs(const PipelineSpec& spec,
+                                                         const std::vector<RobotRun>& robots,
+                                                         OutputWriter& out) {
+  std::vector<render::TrajectoryOverlay> overlays;
+  for (std::size_t i = 0; i < robots.size(); ++i) {
+    const RobotRun& robot = robots[i];
+    const std::string& name = robot.spec.name;
+    if (spec.outputs.trajectories)
+      out.write("trajectory_" + name, "trajectory_" + name + ".txt",
+                [&](const std::string& p) { io::writeTumTrajectory(robot.trajectory, p); });
+    if (robot.slam) {
+      Trajectory keyframes;
+      const PoseGraph& graph = robot.slam->graph();
+      for (const Keyframe& kf : robot.slam->keyframes())
+        keyframes.push_back(
+            {kf.frame.timestamp_s, graph.node({robot.spec.id, kf.index}).T_world_node});
+      out.write("keyframes_" + name, "keyframes_" + name + ".txt",
+                [&](const std::string& p) { io::writeTumTrajectory(keyframes, p); });
+      out.write("graph_" + name, "graph_" + name + ".g2o",
+                [&](const std::string& p) { io::writeG2o(graph, p); });
+    }
+    render::TrajectoryOverlay est;
+    est.poses = robot.trajectory;
+    est.color = render::trajectoryColor(static_cast<int>(i), false);
+    est.label = name;
+    overlays.push_back(std::move(est));
+    if (robot.slam && robot.ate) {
+      // The estimate lives in the robot's own frame; draw the ground truth there, through the
+      // same SE(3) alignment the ATE uses.
+      render::TrajectoryOverlay gt;
+      const Eigen::Isometry3d T_est_gt = robot.ate->transform.T_gt_est.inverse();
+      for (const StampedPose& p : robot.ground_truth)
+        gt.poses.push_back({p.timestamp_s, T_est_gt * p.T_world_camera});
+      gt.color = render::trajectoryColor(static_cast<int>(i), true);
+      gt.label = name + " ground truth";
+      overlays.push_back(std::move(gt));
+    }
+  }
+  return overlays;
 }
 
 }  // namespace
@@ -186,14 +210,11 @@ RunSummary runPipeline(const Config& cfg, PluginRegistry& registry, const RunOpt
     if (!why.empty())
       throw UnavailableError(why + "; or skip the snapshots with --set outputs.snapshots=[]");
   }
-  std::error_code ec;
-  fs::create_directories(options.out_dir, ec);
-  if (!fs::is_directory(options.out_dir))
-    throw IoError("cannot create output folder '" + options.out_dir + "'" +
-                  (ec ? ": " + ec.message() : ""));
+  OutputWriter out(options.out_dir);
 
   // Frames -> poses -> map, robot after robot.
-  for (auto& robot : robots) runRobot(robot, *mapper, options.progress);
+  const auto playback = parseParams<PlaybackParams>(cfg, spec.playback, "playback");
+  for (auto& robot : robots) runRobot(robot, *mapper, playback, options.progress);
 
   std::size_t with_pose = 0;
   for (const auto& robot : robots) with_pose += robot.trajectory.size();
@@ -206,53 +227,25 @@ RunSummary runPipeline(const Config& cfg, PluginRegistry& registry, const RunOpt
                      "); nothing was written");
   }
 
-  // Outputs, each written atomically.
+  // Outputs, each on its own (a failing one is listed in report.json) and atomically.
   RunSummary summary;
-  const auto outPath = [&](const std::string& name) {
-    summary.outputs.push_back((fs::path(options.out_dir) / name).string());
-    return summary.outputs.back();
-  };
   const PointCloudRGB map = mapper->extractPointCloud();
-  if (exporter) exporter->write(map, outPath(spec.outputs.map_file));
-  for (const std::string& ext : mapper->nativeFormats())  // map.ot, map.bt, map_mesh.ply
-    mapper->exportNative(outPath(ext == ".ply" ? "map_mesh.ply" : "map" + ext));
-  std::vector<render::TrajectoryOverlay> overlays;
-  for (std::size_t i = 0; i < robots.size(); ++i) {
-    const RobotRun& robot = robots[i];
-    if (spec.outputs.trajectories)
-      io::writeTumTrajectory(robot.trajectory, outPath("trajectory_" + robot.spec.name + ".txt"));
-    if (robot.slam) {
-      Trajectory keyframes;
-      const PoseGraph& graph = robot.slam->graph();
-      for (const Keyframe& kf : robot.slam->keyframes())
-        keyframes.push_back(
-            {kf.frame.timestamp_s, graph.node({robot.spec.id, kf.index}).T_world_node});
-      io::writeTumTrajectory(keyframes, outPath("keyframes_" + robot.spec.name + ".txt"));
-      io::writeG2o(graph, outPath("graph_" + robot.spec.name + ".g2o"));
-    }
-    render::TrajectoryOverlay est;
-    est.poses = robot.trajectory;
-    est.color = render::trajectoryColor(static_cast<int>(i), false);
-    est.label = robot.spec.name;
-    overlays.push_back(std::move(est));
-    if (robot.slam && robot.ate) {
-      // The estimate lives in the robot's own frame; draw the ground truth there, through the
-      // same SE(3) alignment the ATE uses.
-      render::TrajectoryOverlay gt;
-      const Eigen::Isometry3d T_est_gt = robot.ate->transform.T_gt_est.inverse();
-      for (const StampedPose& p : robot.ground_truth)
-        gt.poses.push_back({p.timestamp_s, T_est_gt * p.T_world_camera});
-      gt.color = render::trajectoryColor(static_cast<int>(i), true);
-      gt.label = robot.spec.name + " ground truth";
-      overlays.push_back(std::move(gt));
-    }
+  if (exporter)
+    out.write("map", spec.outputs.map_file, [&](const std::string& p) { exporter->write(map, p); });
+  for (const std::string& ext : mapper->nativeFormats()) {  // map.ot, map.bt, map_mesh.ply
+    const bool mesh = ext == ".ply";
+    out.write(mesh ? "mesh" : "octomap" + ext, mesh ? "map_mesh.ply" : "map" + ext,
+              [&](const std::string& p) { mapper->exportNative(p); });
   }
+  const std::vector<render::TrajectoryOverlay> overlays = writeRobotOutputs(spec, robots, out);
   for (const auto& view : spec.outputs.snapshots) {
     render::SnapshotOptions so;
     so.view = render::parseView(view);
     so.width_px = spec.outputs.snapshot_width;
     so.height_px = spec.outputs.snapshot_height;
-    render::renderSnapshot(snapshotSceneOf(*mapper, map), overlays, so, outPath(view + ".png"));
+    out.write("snapshot_" + view, view + ".png", [&](const std::string& p) {
+      render::renderSnapshot(snapshotSceneOf(*mapper, map), overlays, so, p);
+    });
   }
 
   // report.json: every figure a user would check.
@@ -294,9 +287,8 @@ RunSummary runPipeline(const Config& cfg, PluginRegistry& registry, const RunOpt
   report["memory"] = eval::peakMemoryJson();
   report["wall_time_s"] =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
-  const std::string report_path = outPath("report.json");
-  report["outputs"] = summary.outputs;
-  eval::writeJsonAtomically(report_path, report);
+  out.writeReport(report);
+  summary.outputs = out.files();
   return summary;
 }
 

@@ -10,6 +10,9 @@
 #include "mapfuse/io/grabber.hpp"
 #include "mapfuse/mapping/mapper.hpp"
 #include "mapfuse/pipeline/pipeline.hpp"
+
+#include "mapfuse/core/params.hpp"
+#include "mapfuse/pipeline/frame_queue.hpp"
 #include "mapfuse/registration/keypoint_registration.hpp"
 #include "mapfuse/registration/refiner.hpp"
 #if MAPFUSE_HAVE_SIM
@@ -105,10 +108,20 @@ SlamSpec parseSlam(const Config& cfg, const YAML::Node& node) {
 FusionSpec parseFusion(const Config& cfg, const YAML::Node& node) {
   FusionSpec f;
   if (!node) return f;
-  checkKeys(cfg, node, {"fuser", "optimizer", "refiner"}, "fusion");
+  checkKeys(cfg, node, {"fuser", "optimizer", "refiner", "mode", "live"}, "fusion");
   f.fuser = parseStageSpec(cfg, require(cfg, node, "fuser", "fusion"), "fusion.fuser");
   f.optimizer = parseStageSpec(cfg, require(cfg, node, "optimizer", "fusion"), "fusion.optimizer");
   if (node["refiner"]) f.refiner = parseStageSpec(cfg, node["refiner"], "fusion.refiner");
+  if (const YAML::Node mode = node["mode"]) {
+    const std::string m = mode.IsScalar() ? mode.as<std::string>() : std::string();
+    if (m == "live")
+      f.mode = FusionMode::kLive;
+    else if (m == "batch")
+      f.mode = FusionMode::kBatch;
+    else
+      throw ConfigError(cfg.where(mode) + ": fusion.mode must be live or batch");
+  }
+  if (node["live"]) f.live = node["live"];
   return f;
 }
 
@@ -158,7 +171,7 @@ PipelineSpec parsePipelineChecked(const Config& cfg, PluginRegistry& registry) {
   const YAML::Node& root = cfg.root();
   checkKeys(cfg, root,
             {"name", "description", "plugins", "robots", "poses", "slam", "mapper", "outputs",
-             "detector", "links", "codec", "fusion", "simulate"},
+             "detector", "links", "codec", "fusion", "simulate", "playback"},
             "the pipeline");
   PipelineSpec spec;
   spec.name = root["name"] ? root["name"].as<std::string>() : fs::path(cfg.file()).stem().string();
@@ -245,6 +258,8 @@ PipelineSpec parsePipelineChecked(const Config& cfg, PluginRegistry& registry) {
   if (root["links"]) spec.links = root["links"];
   if (root["codec"]) spec.codec = root["codec"];
   spec.fusion = parseFusion(cfg, root["fusion"]);
+  if (root["playback"]) spec.playback = root["playback"];
+  parseParams<PlaybackParams>(cfg, spec.playback, "playback");
   if (spec.fusion.enabled() && spec.poses != PoseSource::kSlam)
     throw ConfigError(cfg.where(root["fusion"]) +
                       ": fusion needs `poses: slam` (each robot's "

@@ -17,6 +17,7 @@
 #include "mapfuse/registration/feature_set.hpp"
 #include "mapfuse/registration/keypoint_registration.hpp"
 #include "mapfuse/registration/refiner.hpp"
+#include "reports.hpp"
 #if MAPFUSE_HAVE_DETECTION
 #include "mapfuse/detection/detector.hpp"
 #endif
@@ -142,6 +143,7 @@ RobotRunner::RobotRunner(const Config& cfg, PluginRegistry& registry, const Pipe
     throw ConfigError(spec_.name + " has no grabber (a simulated robot must be rendered first)");
   params_ = parseParams<LinkExchangeParams>(cfg, spec.links, "links");
   codec_ = parseCodecOptions(cfg, spec.codec);
+  playback_ = parseParams<PlaybackParams>(cfg, spec.playback, "playback");
   slam_ = createSlam(cfg, registry, spec_);
   keypoints_ = registry.of<KeypointRegistration>().create(cfg, spec_.slam.keypoints);
   refiner_ = registry.of<Refiner>().create(cfg, spec_.slam.refiner);
@@ -193,7 +195,7 @@ void RobotRunner::run(bool progress_bar) {
 }
 
 bool RobotRunner::step() {
-  if (!queue_) queue_ = std::make_unique<FrameQueue>(*grabber_, 8);
+  if (!queue_) queue_ = std::make_unique<FrameQueue>(*grabber_, 8, playback_);
   for (;;) {
     GrabResult g = queue_->pop();
     if (g.status == GrabResult::Status::kEnd) {
@@ -256,12 +258,15 @@ void RobotRunner::processFrame(const Frame& input) {
   } else if (t.reference_keyframe) {
     reference_keyframe_[frame.timestamp_s] = *t.reference_keyframe;
   }
+  // New keyframes are events: each goes to the server as it is made, then the graph that
+  // holds it (or a graph its SLAM changed: a new loop closure, a removed one).
   std::vector<std::int64_t> new_keyframes;
   for (auto i = static_cast<std::int64_t>(encoded_.size());
        i < static_cast<std::int64_t>(slam_->keyframes().size()); ++i) {
     keepKeyframe(i, slam_->keyframes()[static_cast<std::size_t>(i)].frame);
     new_keyframes.push_back(i);
   }
+  if (!new_keyframes.empty() || slam_->graph().edgeCount() != streamed_edges_) streamGraph();
 #if MAPFUSE_HAVE_DETECTION
   if (detected && params_.detection && t.hasPose() &&
       frames_read_ % static_cast<std::size_t>(params_.detect_every) == 0 &&
@@ -300,9 +305,32 @@ void RobotRunner::keepKeyframe(std::int64_t index, const Frame& frame) {
                        own->features.descriptors.begin() +
                            static_cast<std::ptrdiff_t>(rows * own->features.descriptor_bytes));
   own_[index] = std::move(own);
-  std::lock_guard<std::mutex> lock(mutex_);
-  encoded_.push_back(std::move(encoded));
-  summaries_.push_back(std::move(s));
+  fusion::StreamEntry entry;
+  entry.kind = fusion::StreamEntry::Kind::kKeyframe;
+  entry.keyframe = encoded;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    encoded_.push_back(std::move(encoded));
+    summaries_.push_back(std::move(s));
+  }
+  stream(std::move(entry));
+}
+
+void RobotRunner::stream(fusion::StreamEntry entry) {
+  entry.robot = spec_.id;
+  entry.seq = stream_seq_++;
+  entry.made_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                      std::chrono::steady_clock::now().time_since_epoch())
+                      .count();
+  transport_.stream(entry);
+}
+
+void RobotRunner::streamGraph() {
+  fusion::StreamEntry entry;
+  entry.kind = fusion::StreamEntry::Kind::kGraph;
+  entry.graph = currentMap();
+  streamed_edges_ = entry.graph.graph.edgeCount();
+  stream(std::move(entry));
 }
 
 const FeatureSet& RobotRunner::ownFeatures(std::int64_t index) {
@@ -544,12 +572,8 @@ bool RobotRunner::tryLink(const std::string& cue, int peer, double t,
   return true;
 }
 
-void RobotRunner::finish() {
-  if (finished_) return;
-  finished_ = true;
-  setProgress(kInf);
-  slam_->finish();
-  fusion::RobotMap& map = upload_.map;
+fusion::RobotMap RobotRunner::currentMap() const {
+  fusion::RobotMap map;
   map.robot_id = spec_.id;
   map.name = spec_.name;
   map.graph = slam_->graph();
@@ -570,10 +594,28 @@ void RobotRunner::finish() {
     }
     map.frames.push_back(f);
   }
+  return map;
+}
+
+void RobotRunner::finish() {
+  if (finished_) return;
+  finished_ = true;
+  setProgress(kInf);
+  slam_->finish();
+  upload_.map = currentMap();
   {
     std::lock_guard<std::mutex> lock(mutex_);
     upload_.keyframes = encoded_;
   }
+  // The log ends with the final graph (after the final optimization), then the end entry.
+  fusion::StreamEntry graph;
+  graph.kind = fusion::StreamEntry::Kind::kGraph;
+  graph.graph = upload_.map;
+  streamed_edges_ = graph.graph.graph.edgeCount();
+  stream(std::move(graph));
+  fusion::StreamEntry end;
+  end.kind = fusion::StreamEntry::Kind::kEnd;
+  stream(std::move(end));
   transport_.upload(upload_);
 }
 
@@ -615,22 +657,7 @@ nlohmann::json RobotRunner::report() const {
   j["frames_skipped"] = skipped;
   j["skipped_reasons"] = skipped_;
   j["frames_dropped_live"] = queue_ ? queue_->dropped() : 0;
-  const SlamStats s = slam_->stats();
-  j["slam"] = {{"frames", s.frames},
-               {"tracked", s.tracked},
-               {"keyframes", s.keyframes},
-               {"loop_closures_proposed", s.loop_closures_proposed},
-               {"loop_closures_accepted", s.loop_closures_accepted},
-               {"loop_closures_removed", s.loop_closures_removed},
-               {"dense_edges_proposed", s.dense_edges_proposed},
-               {"dense_edges_accepted", s.dense_edges_accepted},
-               {"dense_edges_removed", s.dense_edges_removed},
-               {"tracking_failures", s.tracking_failures},
-               {"relocalisations", s.relocalisations},
-               {"lost", s.lost},
-               {"optimizations", s.optimizations},
-               {"reasons", s.reasons},
-               {"timing_ms", eval::timingToJson(s.times)}};
+  j["slam"] = slamReport(slam_->stats());
   nlohmann::json attempts = nlohmann::json::array();
   for (const auto& a : links_.attempts)
     attempts.push_back({{"t_s", a.timestamp_s},

@@ -5,13 +5,18 @@
 #include <atomic>
 #include <filesystem>
 #include <fstream>
+#include <mutex>
+#include <optional>
 #include <thread>
 
 #include <gtest/gtest.h>
 
+#include "mapfuse/core/atomic_file.hpp"
 #include "mapfuse/core/error.hpp"
 #include "mapfuse/io/trajectory_io.hpp"
+#include "mapfuse/mapping/mapper.hpp"
 #include "mapfuse/pipeline/builtins.hpp"
+#include "mapfuse/pipeline/output_writer.hpp"
 #include "mapfuse/registration/reprojection.hpp"
 #include "mapfuse/test/support.hpp"
 
@@ -44,10 +49,22 @@ outputs: {map: {type: ply}, snapshots: []}
 )" + extra;
 }
 
-/// Runs both robots as threads and returns their uploads.
-std::vector<fusion::RobotUpload> runRobots(const Config& cfg, PluginRegistry& registry) {
+/// Keeps every stream entry, in arrival order per robot.
+struct RecordingSink final : fusion::StreamSink {
+  std::mutex mutex;
+  std::map<int, std::vector<fusion::StreamEntry>> entries;
+  void onEntry(const fusion::StreamEntry& e) override {
+    std::lock_guard<std::mutex> lock(mutex);
+    entries[e.robot].push_back(e);
+  }
+};
+
+/// Runs both robots as threads and returns their uploads (and their streams into `sink`).
+std::vector<fusion::RobotUpload> runRobots(const Config& cfg, PluginRegistry& registry,
+                                           fusion::StreamSink* sink = nullptr) {
   const PipelineSpec spec = parsePipeline(cfg, registry);
   fusion::InProcessTransport transport;
+  transport.setStreamSink(sink);
   std::vector<std::unique_ptr<RobotRunner>> robots;
   for (const auto& r : spec.robots)
     robots.push_back(std::make_unique<RobotRunner>(cfg, registry, spec, r.id, transport));
@@ -230,6 +247,114 @@ TEST_F(MultiRobot, BadLinkParamsAndMissingFusionStagesAreConfigErrors) {
       splitPipeline("/nonexistent").replace(base.find("appearance: true"), 16, "min_inliers: 1"),
       "y.yaml");
   EXPECT_THROW(validateMultiRobot(bad, registry_, parsePipeline(bad, registry_)), ConfigError);
+}
+
+TEST_F(MultiRobot, StreamsFuseLikeUploadsAndAMidRunSnapshotHoldsExactlyTheStreamedKeyframes) {
+  MAPFUSE_REQUIRE_DATA(kitchen, "7scenes-redkitchen");
+  const Config cfg = Config::fromString(splitPipeline(kitchen.string()), "split.yaml");
+  const PipelineSpec spec = parsePipeline(cfg, registry_);
+  RecordingSink sink;
+  const std::vector<fusion::RobotUpload> uploads = runRobots(cfg, registry_, &sink);
+  ASSERT_EQ(sink.entries.size(), 2u);
+  for (const auto& [robot, entries] : sink.entries) {
+    for (std::size_t i = 0; i < entries.size(); ++i) EXPECT_EQ(entries[i].seq, i);
+    EXPECT_EQ(entries.back().kind, fusion::StreamEntry::Kind::kEnd);
+  }
+
+  // The whole streams give the batch result, file for file.
+  test::TempDir out;
+  OutputWriter batch_out((out / "batch").string());
+  fuseAndWrite(cfg, registry_, spec, uploads, batch_out);
+  {
+    FusionSession session(cfg, registry_, spec);
+    for (const auto& [robot, entries] : sink.entries)
+      for (const auto& e : entries) session.add(e);
+    EXPECT_TRUE(session.allEnded());
+    OutputWriter live_out((out / "stream").string());
+    finishFusion(session, live_out);
+    for (const char* f : {"trajectory_robot1.txt", "trajectory_robot2.txt", "graph_fused.g2o",
+                          "map.ply", "map_robot2.ply", "keyframes_robot1.txt"})
+      EXPECT_EQ(readFile((out / "batch" / f).string()), readFile((out / "stream" / f).string()))
+          << f;
+  }
+
+  // As of the logs cut where the first link-node and the node it observes have been streamed:
+  // the live map holds exactly the keyframes streamed up to there, each integrated once.
+  std::map<int, std::size_t> cut;
+  std::optional<fusion::LinkNode> first_link;
+  for (const auto& [robot, entries] : sink.entries)
+    for (std::size_t i = 0; i < entries.size() && cut.empty(); ++i)
+      if (entries[i].kind == fusion::StreamEntry::Kind::kGraph && !entries[i].graph.links.empty()) {
+        cut[robot] = i + 1;
+        first_link = entries[i].graph.links.front();
+      }
+  ASSERT_TRUE(first_link);
+  const int observed = first_link->observed.robot;
+  for (std::size_t i = 0; i < sink.entries[observed].size() && !cut.count(observed); ++i) {
+    const auto& e = sink.entries[observed][i];
+    if (e.kind == fusion::StreamEntry::Kind::kGraph && e.graph.graph.hasNode(first_link->observed))
+      cut[observed] = i + 1;
+  }
+  ASSERT_EQ(cut.size(), 2u);
+  FusionSession session(cfg, registry_, spec);
+  std::map<int, std::size_t> streamed;
+  for (const auto& [robot, entries] : sink.entries)
+    for (std::size_t i = 0; i < cut[robot]; ++i) {
+      session.add(entries[i]);
+      streamed[robot] += entries[i].kind == fusion::StreamEntry::Kind::kKeyframe;
+    }
+  EXPECT_FALSE(session.add(sink.entries[1].front())) << "a resent entry is ignored";
+  fusion::StreamEntry gap = sink.entries[1][cut[1] + 1];
+  EXPECT_THROW(session.add(gap), InputError);
+  session.decode();
+  ASSERT_TRUE(session.fuse(false));
+  EXPECT_FALSE(session.fuse(false)) << "nothing changed: no second fusion";
+  LiveFusionParams live;
+  session.updateLiveMap(live);
+  OutputWriter snap((out / "live").string());
+  session.writeLiveOutputs(snap, 7);
+  const nlohmann::json report =
+      nlohmann::json::parse(readFile((out / "live" / "report.json").string()));
+  EXPECT_EQ(report["version"], 7);
+  ASSERT_EQ(report["robots"].size(), 2u);
+  ASSERT_EQ(session.result().groups.size(), 1u) << "both cuts hold the link";
+  std::size_t in_map = 0;
+  for (const auto& r : report["robots"]) {
+    const int id = r["id"];
+    EXPECT_EQ(r["keyframes"].get<std::size_t>(), streamed[id]);
+    EXPECT_EQ(r["keyframes_in_map"].get<std::size_t>(), streamed[id]) << r.dump();
+    in_map += streamed[id];
+  }
+  EXPECT_EQ(report["map"]["keyframes"].get<std::size_t>(), in_map);
+  EXPECT_LT(in_map, uploads[0].keyframes.size() + uploads[1].keyframes.size());
+  EXPECT_TRUE(fs::is_regular_file(out / "live" / "map.ply"));
+}
+
+TEST_F(MultiRobot, FusionSessionRefusesGapsForeignEntriesAndEntriesAfterTheEnd) {
+  const Config cfg = Config::fromString(splitPipeline("/nonexistent"), "x.yaml");
+  FusionSession session(cfg, registry_, parsePipeline(cfg, registry_));
+  fusion::StreamEntry e;
+  e.robot = 1;
+  e.kind = fusion::StreamEntry::Kind::kGraph;
+  e.graph.robot_id = 1;
+  EXPECT_TRUE(session.add(e));
+  EXPECT_FALSE(session.add(e)) << "resent";
+  e.seq = 3;
+  EXPECT_THROW(session.add(e), InputError) << "a gap";
+  e.seq = 1;
+  e.graph.robot_id = 2;
+  EXPECT_THROW(session.add(e), InputError) << "robot 2's graph in robot 1's log";
+  e.robot = 9;
+  EXPECT_THROW(session.add(e), InputError) << "not a robot of the pipeline";
+  fusion::StreamEntry end;
+  end.robot = 2;
+  end.kind = fusion::StreamEntry::Kind::kEnd;
+  EXPECT_TRUE(session.add(end));
+  end.seq = 1;
+  end.kind = fusion::StreamEntry::Kind::kGraph;
+  end.graph.robot_id = 2;
+  EXPECT_THROW(session.add(end), InputError) << "after the end";
+  EXPECT_FALSE(session.allEnded());
 }
 
 TEST(SimulationCache, KeyFollowsTheRendererVersionSceneFramesAndOverrides) {

@@ -5,10 +5,12 @@
 
 #include <gtest/gtest.h>
 
+#include "mapfuse/core/atomic_file.hpp"
 #include "mapfuse/core/error.hpp"
 #include "mapfuse/io/grabber.hpp"
 #include "mapfuse/io/trajectory_io.hpp"
 #include "mapfuse/pipeline/builtins.hpp"
+#include "mapfuse/pipeline/output_writer.hpp"
 #include "mapfuse/test/support.hpp"
 
 namespace mapfuse {
@@ -179,6 +181,48 @@ TEST(PipelineSpecRegression, MapWhereAScalarBelongsIsAConfigErrorWithItsPosition
       "name: [a, b]\nrobots: [{grabber: {type: tum, params: {path: x}}}]\nmapper: {type: voxel}\n",
       "n.yaml");
   EXPECT_THROW(parsePipeline(name, registry), ConfigError);
+}
+
+}  // namespace
+}  // namespace mapfuse
+
+namespace mapfuse {
+namespace {
+
+TEST(OutputWriter, AFailingOutputIsListedWithItsReasonAndTheOthersAreStillWritten) {
+  test::TempDir dir;
+  OutputWriter out((dir / "out").string());
+  EXPECT_TRUE(
+      out.write("first", "a.txt", [](const std::string& p) { writeFileAtomically(p, "a"); }));
+  EXPECT_FALSE(out.write("snapshot_top", "top.png",
+                         [](const std::string&) { throw UnavailableError("no X display"); }));
+  EXPECT_TRUE(
+      out.write("last", "b.txt", [](const std::string& p) { writeFileAtomically(p, "b"); }));
+  nlohmann::json report;
+  out.writeReport(report);
+  EXPECT_EQ(readFile((dir / "out" / "a.txt").string()), "a");
+  EXPECT_EQ(readFile((dir / "out" / "b.txt").string()), "b");
+  const nlohmann::json j = nlohmann::json::parse(readFile((dir / "out" / "report.json").string()));
+  EXPECT_EQ(j["outputs_failed"]["snapshot_top"], "no X display");
+  ASSERT_EQ(j["outputs"].size(), 3u);
+  EXPECT_EQ(j["outputs"][2], (dir / "out" / "report.json").string());
+  EXPECT_EQ(out.files().size(), 3u);
+}
+
+TEST_F(PipelineTest, AnOutputThatCannotBeWrittenDoesNotCostTheOthers) {
+  // A folder where the trajectory file should go: that output fails, the map and the report
+  // are still written and the report says which output failed and why.
+  RunOptions o;
+  o.out_dir = (dir / "out").string();
+  o.progress = false;
+  fs::create_directories(dir / "out" / "trajectory_robot1.txt" / "occupied");
+  const RunSummary s = runPipeline(config(), registry, o);
+  EXPECT_TRUE(fs::is_regular_file(dir / "out" / "map.ply"));
+  const nlohmann::json j = nlohmann::json::parse(readFile((dir / "out" / "report.json").string()));
+  ASSERT_TRUE(j["outputs_failed"].contains("trajectory_robot1")) << j["outputs_failed"].dump();
+  EXPECT_NE(j["outputs_failed"]["trajectory_robot1"].get<std::string>().find("trajectory_robot1"),
+            std::string::npos);
+  for (const auto& f : s.outputs) EXPECT_EQ(f.find("trajectory_robot1"), std::string::npos) << f;
 }
 
 }  // namespace

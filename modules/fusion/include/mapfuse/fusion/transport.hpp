@@ -66,6 +66,35 @@ struct RobotUpload {
   std::vector<io::EncodedKeyframe> keyframes;
 };
 
+/// One entry of a robot's append-only log (DESIGN §6.1): what the robot made, as it made it. The
+/// server's live fusion is a function of the log prefixes it holds, so a snapshot "as of" given
+/// sequence numbers is deterministic.
+struct StreamEntry {
+  enum class Kind {
+    kKeyframe,  ///< a new keyframe (encoded images)
+    kGraph,     ///< the robot's graph, link-nodes and frame poses as they are now (no images)
+    kEnd,       ///< the robot has finished: nothing follows
+  };
+  int robot = 0;
+  std::uint64_t seq = 0;  ///< per robot, 0, 1, 2, ... in the order the robot made them
+  Kind kind = Kind::kKeyframe;
+  io::EncodedKeyframe keyframe;  ///< kKeyframe
+  RobotMap graph;                ///< kGraph (graph.keyframes empty)
+  /// Wall time the robot made it (steady clock, ns since its epoch): latency figures only.
+  std::int64_t made_ns = 0;
+  std::size_t bytes() const;
+};
+
+const char* toString(StreamEntry::Kind kind);
+
+/// Receives the robots' stream entries (the server side of a live run). Called from the robots'
+/// threads; implementations synchronise.
+class StreamSink {
+ public:
+  virtual ~StreamSink() = default;
+  virtual void onEntry(const StreamEntry& entry) = 0;
+};
+
 /// Bytes carried, per robot (the sender) and message kind.
 struct TrafficStats {
   struct Counter {
@@ -89,6 +118,9 @@ class Transport {
   virtual std::vector<KeyframeSummary> requestSummaries(const SummaryRequest& request) = 0;
   /// Robot→server: the robot's final graph, links and keyframes.
   virtual void upload(const RobotUpload& upload) = 0;
+  /// Robot→server, while it runs: one entry of its log (keyframe, graph change, end). Transports
+  /// without a live server ignore it (the default).
+  virtual void stream(const StreamEntry& /*entry*/) {}
   virtual TrafficStats traffic() const = 0;
 };
 
@@ -100,7 +132,11 @@ class InProcessTransport : public Transport {
   std::vector<io::EncodedKeyframe> requestKeyframes(const KeyframeRequest& request) override;
   std::vector<KeyframeSummary> requestSummaries(const SummaryRequest& request) override;
   void upload(const RobotUpload& upload) override;
+  /// Handed to the sink and counted as "stream"; without a sink nothing is carried.
+  void stream(const StreamEntry& entry) override;
   TrafficStats traffic() const override;
+  /// Where stream entries go (null: nowhere). Set before the robots start.
+  void setStreamSink(StreamSink* sink);
   /// The uploads received so far, in arrival order; clears them.
   std::vector<RobotUpload> takeUploads();
 
@@ -112,6 +148,7 @@ class InProcessTransport : public Transport {
   std::map<int, KeyframeProvider*> providers_;
   std::vector<RobotUpload> uploads_;
   TrafficStats traffic_;
+  StreamSink* sink_ = nullptr;
 };
 
 /// Size of a serialized robot map without images (graph, links, frame poses), as the wire carries

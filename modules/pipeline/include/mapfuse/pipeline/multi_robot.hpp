@@ -2,8 +2,9 @@
 // Several robots, one map (paper §III, Fig. 1; docs/fusion.md):
 //
 //   robot side  RobotRunner   grabber → SLAM → detector → link exchange → upload
-//   server side fuseAndWrite  uploads → fuser (eq. 1–5, link rejection, joint optimization)
-//                             → maps at the optimized poses → outputs
+//   server side FusionSession log entries → decode → fuse (eq. 1–5, link rejection, joint
+//                             optimization) → refine → maps at the fused poses → outputs
+//                             (fusion_session.hpp; live while the robots run: live_fusion.hpp)
 //
 // The same RobotRunner runs as a thread of `mapfuse run` (InProcessTransport) and as the process
 // `mapfuse agent` (the net module's transport). Everything a robot says to another robot or to the
@@ -28,6 +29,8 @@
 #include "mapfuse/core/trajectory.hpp"
 #include "mapfuse/fusion/fuser.hpp"
 #include "mapfuse/fusion/transport.hpp"
+#include "mapfuse/pipeline/frame_queue.hpp"
+#include "mapfuse/pipeline/fusion_session.hpp"
 #include "mapfuse/pipeline/pipeline.hpp"
 
 namespace mapfuse {
@@ -37,7 +40,6 @@ class Grabber;
 class GraphBuilder;
 class KeypointRegistration;
 class Refiner;
-class FrameQueue;
 struct FeatureSet;
 struct DetectionResult;
 struct RegistrationResult;
@@ -199,6 +201,11 @@ class RobotRunner : public fusion::KeyframeProvider {
                const std::optional<Eigen::Vector3d>& detected_in_world);
   const FeatureSet& ownFeatures(std::int64_t index);
   const RefinerFrame& ownRefinerFrame(std::int64_t index);
+  /// The robot's graph, link-nodes and frame poses as they are now (an upload without images).
+  fusion::RobotMap currentMap() const;
+  /// Numbers and sends one entry of the robot's log (Transport::stream).
+  void stream(fusion::StreamEntry entry);
+  void streamGraph();
 
   const Config& cfg_;
   RobotSpec spec_;
@@ -212,6 +219,7 @@ class RobotRunner : public fusion::KeyframeProvider {
   std::unique_ptr<KeypointRegistration> keypoints_;  ///< for links (the builder has its own)
   std::unique_ptr<Refiner> refiner_;
   io::KeyframeCodecOptions codec_;
+  PlaybackParams playback_;
 
   // Shared with provider calls from other threads.
   mutable std::mutex mutex_;
@@ -231,22 +239,9 @@ class RobotRunner : public fusion::KeyframeProvider {
   LinkStats links_;
   bool finished_ = false;
   fusion::RobotUpload upload_;
+  std::uint64_t stream_seq_ = 0;    ///< next entry of the robot's log
+  std::size_t streamed_edges_ = 0;  ///< edges of the last graph streamed
 };
-
-/// What the server produced, for report.json and the tests.
-struct FusionOutputs {
-  fusion::FusionResult fusion;
-  std::map<int, Trajectory> trajectories;  ///< per robot, every frame, in its group's frame
-  nlohmann::json report;
-  std::vector<std::string> outputs;
-};
-
-/// Server side: decodes the uploads, fuses them with the pipeline's `fusion:` stages, builds the
-/// maps at the optimized poses and writes the outputs (each atomically) into options.out_dir.
-/// `ground_truth` (per robot, optional) scores the fused trajectories.
-FusionOutputs fuseAndWrite(const Config& cfg, PluginRegistry& registry,
-                           std::vector<fusion::RobotUpload> uploads, const RunOptions& options,
-                           const std::map<int, Trajectory>& ground_truth = {});
 
 /// The key of a cached rendering of `simulate:` (OUT/sim/rendering.key): the scene file's text, the
 /// overrides, the frame count and the renderer's version, so a rendering is reused only when the
@@ -255,8 +250,9 @@ FusionOutputs fuseAndWrite(const Config& cfg, PluginRegistry& registry,
 std::string simulationCacheKey(const SimulateSpec& simulate, int renderer_version = -1);
 
 /// The embedded default: every robot of the pipeline as a thread of this process, talking through
-/// an InProcessTransport, then fuseAndWrite(). Called by runPipeline() for pipelines with a
-/// `fusion:` section.
+/// an InProcessTransport, and a FusionSession: fed the robots' streams while they run
+/// (`fusion.mode: live`) or their uploads after (`batch`), then the final fusion and the outputs.
+/// Called by runPipeline() for pipelines with a `fusion:` section.
 RunSummary runMultiRobot(const Config& cfg, PluginRegistry& registry, const PipelineSpec& spec,
                          const RunOptions& options);
 

@@ -6,6 +6,7 @@
 //   slam: {keypoints, refiner, graph, optimizer}     the SLAM stages (poses: slam)
 //   mapper: {type, params}                           how frames become one map
 //   outputs: {map: {type, params}, snapshots, trajectories}
+//   playback: {speed, queue}                         recordings at their timestamps (optional)
 //
 // Everything is checked when the pipeline is loaded (unknown names, keys, wrong types), before
 // any frame is read.
@@ -47,11 +48,19 @@ struct RobotSpec {
   std::string ground_truth_file;  ///< set for simulated robots: their groundtruth.txt
 };
 
+/// When the server fuses (docs/fusion.md "Live mode").
+enum class FusionMode {
+  kLive,   ///< while the robots run, from their streams, and once more at the end (default)
+  kBatch,  ///< once, from the robots' uploads after they have all finished
+};
+
 /// Multi-robot fusion (paper §III.D): the server's fuser and the optimizer it uses.
 struct FusionSpec {
   StageSpec fuser;      ///< fuser (link_node)
   StageSpec optimizer;  ///< optimizer of the merged graph (ceres, pcl_lum)
   StageSpec refiner;    ///< optional: dense refinement after the fusion (fast_gicp, ...)
+  FusionMode mode = FusionMode::kLive;
+  YAML::Node live;  ///< the `fusion.live:` section (LiveFusionParams), may be null
   bool enabled() const { return !fuser.type.empty(); }
 };
 
@@ -86,6 +95,7 @@ struct PipelineSpec {
   YAML::Node codec;       ///< the `codec:` section (keyframe codec options), may be null
   FusionSpec fusion;      ///< set for multi-robot pipelines
   SimulateSpec simulate;  ///< set for simulated pipelines
+  YAML::Node playback;  ///< the `playback:` section (PlaybackParams: real-time pacing), may be null
 };
 
 /// Parses and checks the pipeline's shape; loads its plugin libraries into `registry`.

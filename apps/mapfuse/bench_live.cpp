@@ -1,0 +1,97 @@
+// `mapfuse bench live PIPELINE [--speed X] [--period S] [--set k=v]... [--out DIR]`: a multi-robot
+// pipeline run embedded in live mode, its recordings played at their timestamps (playback.speed),
+// and what the live server did: per keyframe the latency from its creation on the robot to its
+// points in a published fused map (p50/p95), the server thread's CPU per keyframe and as a share of
+// one core per robot, the bytes per keyframe on the stream, the frames the robots dropped.
+#include <cstdio>
+#include <iostream>
+
+#include <nlohmann/json.hpp>
+
+#include "cli.hpp"
+#include "mapfuse/core/config.hpp"
+#include "mapfuse/core/error.hpp"
+#include "mapfuse/pipeline/pipeline.hpp"
+
+namespace mapfuse::cli {
+namespace {
+
+struct LiveBenchArgs {
+  std::string pipeline;
+  std::vector<std::string> overrides;
+  double speed = 1.0;
+  double period_s = 1.0;
+  std::string out = "out/bench_live";
+  bool json = false;
+};
+
+void run(const LiveBenchArgs& a, Context& ctx) {
+  std::vector<std::string> sets = {"fusion.mode=live", "playback.speed=" + std::to_string(a.speed),
+                                   "fusion.live.period_s=" + std::to_string(a.period_s),
+                                   "outputs.snapshots=[]"};
+  sets.insert(sets.end(), a.overrides.begin(), a.overrides.end());
+  const Config cfg = Config::load(a.pipeline, sets);
+  RunOptions o;
+  o.out_dir = a.out;
+  o.progress = false;
+  const RunSummary s = runPipeline(cfg, ctx.registry, o);
+  const nlohmann::json& live = s.report.at("live");
+  const double robots_s = s.report.value("robots_wall_time_s", 0.0);
+  const std::size_t robots = s.report["robots"].size();
+  const double cpu_s = live.value("server_thread_cpu_s", 0.0);
+  const double share = robots_s > 0 && robots > 0 ? 100.0 * cpu_s / robots_s / robots : 0.0;
+  std::size_t dropped = 0;
+  for (const auto& r : s.report["robots"]) dropped += r.value("frames_dropped_live", 0);
+  const auto& lat = live["keyframe_latency_ms"];
+  nlohmann::json j = {
+      {"pipeline", a.pipeline},
+      {"speed", a.speed},
+      {"robots", robots},
+      {"keyframes", live["keyframes"]},
+      {"latency_p50_ms", lat["median_ms"]},
+      {"latency_p95_ms", lat["p95_ms"]},
+      {"latency_max_ms", lat["max_ms"]},
+      {"server_cpu_ms_per_keyframe", live["server_cpu_ms_per_keyframe"]},
+      {"server_cpu_percent_of_a_core_per_robot", share},
+      {"bytes_per_keyframe", live["bytes_per_keyframe"]},
+      {"frames_dropped", dropped},
+      {"fusions", live["fusions"]},
+      {"map_rebuilds", live["map_rebuilds"]},
+      {"robots_wall_time_s", robots_s},
+      {"ate_joint_rmse_m",
+       s.report["accuracy"].value("/group1/ate_joint/translation_m/rmse"_json_pointer, 0.0)}};
+  if (a.json) {
+    std::cout << j.dump(2) << std::endl;
+    return;
+  }
+  std::printf("live %s at %.2fx: %zu robots, %d keyframes in %.1f s\n", a.pipeline.c_str(), a.speed,
+              robots, j["keyframes"].get<int>(), robots_s);
+  std::printf(
+      "  keyframe made -> in the published fused map: p50 %.0f ms, p95 %.0f ms, max %.0f ms\n",
+      j["latency_p50_ms"].get<double>(), j["latency_p95_ms"].get<double>(),
+      j["latency_max_ms"].get<double>());
+  std::printf("  server thread CPU: %.1f ms per keyframe, %.1f %% of one core per robot\n",
+              j["server_cpu_ms_per_keyframe"].get<double>(), share);
+  std::printf("  stream: %.1f kB per keyframe; frames dropped by the robots: %zu\n",
+              j["bytes_per_keyframe"].get<double>() / 1e3, dropped);
+  std::printf("  %d live fusions, %d map rebuilds; final joint ATE %.4f m\n",
+              j["fusions"].get<int>(), j["map_rebuilds"].get<int>(),
+              j["ate_joint_rmse_m"].get<double>());
+}
+
+}  // namespace
+
+void add_bench_live(CLI::App& bench, Context& ctx) {
+  auto a = std::make_shared<LiveBenchArgs>();
+  auto* cmd = bench.add_subcommand("live", "Live multi-robot mapping: latency, server CPU, bytes");
+  cmd->add_option("pipeline", a->pipeline, "Multi-robot pipeline YAML")->required();
+  cmd->add_option("--set", a->overrides, "Override a value: key.path=value (repeatable)");
+  cmd->add_option("--speed", a->speed, "Playback speed of the recordings (1: real time)")
+      ->capture_default_str();
+  cmd->add_option("--period", a->period_s, "Live fusion period (s)")->capture_default_str();
+  cmd->add_option("--out,-o", a->out, "Output folder")->capture_default_str();
+  cmd->add_flag("--json", a->json, "Print JSON");
+  cmd->callback([a, &ctx] { run(*a, ctx); });
+}
+
+}  // namespace mapfuse::cli

@@ -1,0 +1,197 @@
+#pragma once
+// The server side of a multi-robot pipeline (paper §III.D; docs/fusion.md) as one long-lived
+// object whose steps have names:
+//
+//   log entries / uploads → decode → fuse → refine → map → outputs
+//
+// It holds the robots' replicated logs (per robot: its decoded keyframes and its latest graph with
+// link-nodes and frame poses), the groups, the fused graph and the maps. The batch fusion is the
+// session fed whole uploads, each step run once. A live run (LiveFusion, live_fusion.hpp) feeds it
+// entries while the robots run: keyframes are decoded once as they arrive and integrated into the
+// fused map once; the graphs are fused again only when one changed; a map is rebuilt only when a
+// keyframe it holds moved by more than a threshold. Everything is a function of the entries held,
+// so a state "as of" given sequence numbers is reproducible.
+#include <cstdint>
+#include <ctime>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "mapfuse/core/config.hpp"
+#include "mapfuse/core/params.hpp"
+#include "mapfuse/core/point_cloud.hpp"
+#include "mapfuse/core/registry.hpp"
+#include "mapfuse/core/timing.hpp"
+#include "mapfuse/core/trajectory.hpp"
+#include "mapfuse/fusion/fuser.hpp"
+#include "mapfuse/fusion/transport.hpp"
+#include "mapfuse/pipeline/pipeline.hpp"
+
+namespace mapfuse {
+
+class Mapper;
+class Exporter;
+class OutputWriter;
+
+/// `fusion.live:` of a pipeline: how the server fuses while the robots run.
+struct LiveFusionParams {
+  double period_s = 2.0;  ///< fuse and publish at most this often (and once at the end)
+  /// A keyframe already in the live map whose fused pose moves by more than this makes the map
+  /// be rebuilt at the new poses (smaller moves are left until the end).
+  double reintegrate_translation_m = 0.05;
+  double reintegrate_rotation_deg = 2.0;
+  /// Run the fusion's dense refinement (fusion.refiner) in live rounds too; the final fusion
+  /// always runs it when one is configured.
+  bool refine = false;
+  std::string folder = "live";  ///< the live outputs, inside the output folder
+
+  template <class V>
+  void visit(V& v) {
+    v.param("period_s", period_s, "s", "Fuse and publish the live outputs at most this often.");
+    v.param("reintegrate_translation_m", reintegrate_translation_m, "m",
+            "A mapped keyframe whose fused pose moves more than this rebuilds the live map.");
+    v.param("reintegrate_rotation_deg", reintegrate_rotation_deg, "deg", "... or turns this much.");
+    v.param("refine", refine, "",
+            "Also run the dense refinement in live rounds (the final fusion always does).");
+    v.param("folder", folder, "", "Folder of the live outputs inside the output folder.");
+  }
+  std::string validate() const;
+};
+
+/// What the server produced, for report.json and the tests.
+struct FusionOutputs {
+  fusion::FusionResult fusion;
+  std::map<int, Trajectory> trajectories;  ///< per robot, every frame, in its group's frame
+  nlohmann::json report;
+  std::vector<std::string> outputs;             ///< files written
+  std::map<std::string, std::string> failures;  ///< output name → why it was not written
+};
+
+/// One robot's share of the session.
+struct RobotLogStatus {
+  int robot = 0;
+  std::string name;
+  std::uint64_t entries = 0;         ///< entries held (next seq)
+  std::size_t keyframes = 0;         ///< keyframes received
+  std::size_t nodes = 0;             ///< nodes of its latest graph
+  std::size_t frames = 0;            ///< frame poses of its latest graph
+  std::size_t links = 0;             ///< link-nodes it found
+  std::size_t bytes = 0;             ///< bytes of the entries received
+  std::size_t keyframes_in_map = 0;  ///< of its keyframes, in the live fused map
+  bool ended = false;
+  std::int64_t last_made_ns = 0;  ///< when the robot made its last entry (steady clock)
+};
+
+class FusionSession {
+ public:
+  /// Builds the fusion stages of `spec` (throws ConfigError without a `fusion:` section).
+  FusionSession(const Config& cfg, PluginRegistry& registry, const PipelineSpec& spec);
+  ~FusionSession();
+  FusionSession(const FusionSession&) = delete;
+  FusionSession& operator=(const FusionSession&) = delete;
+
+  // --- The log -------------------------------------------------------------------------------
+  /// One entry of a robot's log. A robot's entries come in seq order; one held already (a resent
+  /// entry) is ignored and false returned; a gap, an entry after the end or of an unknown robot
+  /// is an InputError.
+  bool add(const fusion::StreamEntry& entry);
+  /// A robot's whole log at once: its upload (graph, links, frames, keyframes), then its end.
+  void addUpload(fusion::RobotUpload upload);
+  /// Ground truth per robot (scores the fused trajectories); otherwise the frames' own.
+  void setGroundTruth(std::map<int, Trajectory> ground_truth);
+
+  // --- The steps -----------------------------------------------------------------------------
+  /// Decodes the keyframes received since the last call (one thread per robot).
+  void decode();
+  /// Fuses the robots' latest graphs (eq. 1–5, link rejection, joint optimization, and the dense
+  /// refinement when `refine` and a refiner is configured) when a graph changed since the last
+  /// fusion; returns whether it ran. Link-nodes to nodes not received yet wait for them.
+  bool fuse(bool refine = true);
+  /// Batch: the fused map of the largest group and every robot's own map, from scratch.
+  void map();
+  /// Live: the fused map of the largest group, incrementally (new keyframes integrated once; a
+  /// rebuild when the group changed or a mapped keyframe moved more than the thresholds).
+  void updateLiveMap(const LiveFusionParams& params);
+
+  // --- Outputs -------------------------------------------------------------------------------
+  /// After fuse() and map(): maps, native map formats, trajectories, keyframe poses, graphs and
+  /// snapshots, each on its own through `out`; then the report's body (without report.json).
+  FusionOutputs writeOutputs(OutputWriter& out);
+  /// The live outputs (map, trajectories, fused graph, report.json with `version`) into `dir`.
+  void writeLiveOutputs(OutputWriter& out, std::uint64_t version);
+
+  // --- State ---------------------------------------------------------------------------------
+  bool allEnded() const;
+  std::vector<RobotLogStatus> status() const;
+  const fusion::FusionResult& result() const { return result_; }
+  std::size_t fusions() const { return fusions_; }
+  std::size_t mapRebuilds() const { return rebuilds_; }
+  /// CPU seconds of the calling threads per step ("decode", "fuse", "map", "snapshots", ...).
+  const std::map<std::string, double>& cpuSeconds() const { return cpu_s_; }
+  const StageTimes& times() const { return times_; }
+  const PipelineSpec& spec() const { return spec_; }
+  /// Whether keyframe `id` is in the fused map (the live one, or the final one after map()).
+  bool inMap(const NodeId& id) const;
+  /// Which CPU clock the steps' cpuSeconds() read: the process's (default; every thread, right
+  /// when nothing else runs) or the calling thread's (a live server thread beside the robots).
+  void setCpuClock(clockid_t clock) { cpu_clock_ = clock; }
+
+ private:
+  struct Log;
+  Log& log(int robot);
+  std::vector<Log*> robotsWithGraph();
+  std::map<int, Trajectory> fusedTrajectories() const;
+  std::map<int, Trajectory> groundTruth() const;
+  void writeMaps(OutputWriter& out, nlohmann::json& map_report);
+  void writeTrajectoriesAndGraphs(OutputWriter& out, const std::map<int, Trajectory>& traj);
+  nlohmann::json accuracyReport(const std::map<int, Trajectory>& traj) const;
+  nlohmann::json fusionReport() const;
+  std::string nameOf(int robot) const;
+
+  const Config& cfg_;
+  PluginRegistry& registry_;
+  PipelineSpec spec_;
+  std::unique_ptr<fusion::Fuser> fuser_;
+  std::unique_ptr<fusion::Fuser> unrefined_;  ///< the same without the refiner (live rounds)
+  std::unique_ptr<Exporter> exporter_;
+  std::map<int, std::unique_ptr<Log>> logs_;  ///< robot id ascending
+  std::map<int, Trajectory> ground_truth_;
+  bool graphs_changed_ = false;
+  bool last_refined_ = false;  ///< the last fusion ran the dense refinement
+  clockid_t cpu_clock_ = CLOCK_PROCESS_CPUTIME_ID;
+  std::size_t fusions_ = 0, rebuilds_ = 0;
+  fusion::FusionResult result_;
+  // Batch maps (map()).
+  std::unique_ptr<Mapper> fused_;
+  PointCloudRGB fused_cloud_;
+  std::map<int, PointCloudRGB> robot_clouds_;
+  bool merged_from_robot_maps_ = false;
+  // The live map (updateLiveMap()): the pose each keyframe was integrated at.
+  std::unique_ptr<Mapper> live_;
+  std::vector<int> live_group_;
+  std::map<NodeId, Eigen::Isometry3d> live_integrated_;
+  StageTimes times_;
+  std::map<std::string, double> cpu_s_;
+};
+
+/// The last steps of every fusion: decode what is left, fuse (with the refinement), map from
+/// scratch, write the outputs through `out` (not report.json); the report gets
+/// server_wall_time_s and server_cpu_s.
+FusionOutputs finishFusion(FusionSession& session, OutputWriter& out);
+
+/// The embedded and served batch fusion: a FusionSession fed whole uploads, every step once, the
+/// outputs through `out` (report.json is the caller's: it adds its own sections, then
+/// out.writeReport()). `ground_truth` (per robot, optional) scores the fused trajectories.
+FusionOutputs fuseAndWrite(const Config& cfg, PluginRegistry& registry, const PipelineSpec& spec,
+                           std::vector<fusion::RobotUpload> uploads, OutputWriter& out,
+                           const std::map<int, Trajectory>& ground_truth = {});
+
+/// The same, parsing the pipeline and writing into options.out_dir (without report.json).
+FusionOutputs fuseAndWrite(const Config& cfg, PluginRegistry& registry,
+                           std::vector<fusion::RobotUpload> uploads, const RunOptions& options,
+                           const std::map<int, Trajectory>& ground_truth = {});
+
+}  // namespace mapfuse

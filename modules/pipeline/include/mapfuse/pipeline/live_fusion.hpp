@@ -1,0 +1,76 @@
+#pragma once
+// Live fusion (docs/fusion.md "Live mode"): a server thread that feeds the robots' stream entries
+// into a FusionSession while the robots run. Entries are coalesced: at most every `period_s` the
+// thread adds what arrived, decodes the new keyframes, fuses again if a graph changed (without
+// the dense refinement unless `live.refine`), integrates the new keyframes into the live map and
+// publishes the live outputs: <out>/<live.folder>/ with map, trajectories, fused graph and
+// report.json ("version" increasing by one per publication). A publication replaces the whole
+// folder at once (a directory swap), so a reader never sees files of two versions side by side.
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "mapfuse/core/timing.hpp"
+#include "mapfuse/fusion/transport.hpp"
+#include "mapfuse/pipeline/fusion_session.hpp"
+
+namespace mapfuse {
+
+class LiveFusion final : public fusion::StreamSink {
+ public:
+  /// Starts the server thread. `out_dir` is the run's output folder.
+  LiveFusion(FusionSession& session, LiveFusionParams params, const std::string& out_dir);
+  ~LiveFusion() override;  ///< stops the thread (finish() first to keep every entry)
+  LiveFusion(const LiveFusion&) = delete;
+  LiveFusion& operator=(const LiveFusion&) = delete;
+
+  /// Queues an entry for the server thread (any thread).
+  void onEntry(const fusion::StreamEntry& entry) override;
+  /// Runs a last round with every entry received and stops the thread. The session is then the
+  /// caller's (the final fusion runs on it).
+  void finish();
+  /// Publishes the session's state as the last version (after the final fusion).
+  void publishFinal();
+
+  std::uint64_t version() const;
+  /// report.json's `live` section: rounds, fusions, map rebuilds, versions, per-keyframe latency
+  /// from its creation on the robot to its points in a published map (p50/p95), CPU of the server
+  /// thread (total and per keyframe), entries and bytes, errors.
+  nlohmann::json report() const;
+
+ private:
+  struct Pending {
+    NodeId id;
+    std::int64_t made_ns = 0;
+  };
+  void loop();
+  void round();
+  void publish();
+
+  FusionSession& session_;
+  LiveFusionParams params_;
+  std::string dir_;  ///< the live folder
+
+  mutable std::mutex mutex_;
+  std::condition_variable wake_;
+  std::deque<fusion::StreamEntry> queue_;
+  bool stop_ = false;
+
+  // Server thread only (then the caller's after finish()).
+  std::vector<Pending> waiting_;  ///< keyframes received, not yet in a published map
+  TimingStats latency_ms_;        ///< keyframe made → published in the map
+  std::size_t rounds_ = 0, entries_ = 0, keyframes_ = 0, bytes_ = 0;
+  double cpu_s_ = 0.0;  ///< the server thread's CPU
+  std::vector<std::string> errors_;
+  std::uint64_t version_ = 0;
+  mutable std::mutex version_mutex_;
+  std::thread thread_;  // last: starts after everything above exists
+};
+
+}  // namespace mapfuse

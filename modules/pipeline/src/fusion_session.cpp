@@ -1,0 +1,723 @@
+// The server side of a multi-robot pipeline: decode → fuse → refine → map → outputs
+// (fusion_session.hpp).
+#include "mapfuse/pipeline/fusion_session.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <exception>
+#include <optional>
+#include <set>
+
+#include "map_scene.hpp"
+#include "mapfuse/core/error.hpp"
+#include "mapfuse/core/log.hpp"
+#include "mapfuse/eval/report.hpp"
+#include "mapfuse/eval/trajectory_eval.hpp"
+#include "mapfuse/graph/optimizer.hpp"
+#include "mapfuse/io/exporter.hpp"
+#include "mapfuse/io/g2o.hpp"
+#include "mapfuse/io/keyframe_codec.hpp"
+#include "mapfuse/io/trajectory_io.hpp"
+#include "mapfuse/mapping/mapper.hpp"
+#include "mapfuse/pipeline/output_writer.hpp"
+#include "mapfuse/registration/refiner.hpp"
+#include "mapfuse/render/snapshot.hpp"
+#include "threads.hpp"
+
+namespace mapfuse {
+
+namespace {
+
+/// Per-robot trajectories with timestamps shifted apart, so one SE(3) alignment of all robots
+/// together can be computed by the same ATE code (timestamps of two robots may coincide).
+constexpr double kRobotTimeOffset = 1e6;
+
+std::vector<double> rowMajor(const Eigen::Isometry3d& T) {
+  std::vector<double> v;
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) v.push_back(T.matrix()(r, c));
+  return v;
+}
+
+nlohmann::json poseError(const Eigen::Isometry3d& est, const Eigen::Isometry3d& truth) {
+  const Eigen::Isometry3d d = truth.inverse() * est;
+  return {{"translation_m", d.translation().norm()},
+          {"rotation_deg", Eigen::AngleAxisd(d.linear()).angle() * 180.0 / M_PI}};
+}
+
+bool moved(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b, double max_m, double max_deg) {
+  const Eigen::Isometry3d d = a.inverse() * b;
+  return d.translation().norm() > max_m ||
+         Eigen::AngleAxisd(d.linear()).angle() * 180.0 / M_PI > max_deg;
+}
+
+}  // namespace
+
+std::string LiveFusionParams::validate() const {
+  if (!(period_s >= 0)) return "period_s must be >= 0";
+  if (!(reintegrate_translation_m > 0 && reintegrate_rotation_deg > 0))
+    return "reintegrate_translation_m and reintegrate_rotation_deg must be > 0";
+  if (folder.empty() || folder.find("..") != std::string::npos)
+    return "folder must be a name inside the output folder";
+  return "";
+}
+
+/// One robot's replicated log: its decoded keyframes and its latest graph.
+struct FusionSession::Log {
+  fusion::RobotMap map;  ///< latest graph, links, frames; map.keyframes decoded, by index
+  std::vector<io::EncodedKeyframe> undecoded;
+  std::uint64_t next_seq = 0;
+  std::size_t keyframes = 0, bytes = 0;
+  bool ended = false;
+  std::int64_t last_made_ns = 0;
+};
+
+FusionSession::FusionSession(const Config& cfg, PluginRegistry& registry, const PipelineSpec& spec)
+    : cfg_(cfg), registry_(registry), spec_(spec) {
+  if (!spec_.fusion.enabled())
+    throw ConfigError(cfg.file() + ": the pipeline has no `fusion:` section");
+  fuser_ = registry.of<fusion::Fuser>().create(cfg, spec_.fusion.fuser);
+  fuser_->setOptimizer(registry.of<graph::Optimizer>().create(cfg, spec_.fusion.optimizer));
+  if (!spec_.fusion.refiner.type.empty()) {
+    fuser_->setRefiner(registry.of<Refiner>().create(cfg, spec_.fusion.refiner));
+    // Live rounds without the dense refinement: the same fuser without a refiner.
+    unrefined_ = registry.of<fusion::Fuser>().create(cfg, spec_.fusion.fuser);
+    unrefined_->setOptimizer(registry.of<graph::Optimizer>().create(cfg, spec_.fusion.optimizer));
+  }
+  if (!spec_.outputs.map.type.empty())
+    exporter_ = registry.of<Exporter>().create(cfg, spec_.outputs.map);
+  for (const auto& r : spec_.robots) {
+    auto l = std::make_unique<Log>();
+    l->map.robot_id = r.id;
+    l->map.name = r.name;
+    logs_[r.id] = std::move(l);
+  }
+}
+
+FusionSession::~FusionSession() = default;
+
+FusionSession::Log& FusionSession::log(int robot) {
+  auto it = logs_.find(robot);
+  if (it == logs_.end())
+    throw InputError("fusion: robot " + std::to_string(robot) + " is not one of the pipeline's");
+  return *it->second;
+}
+
+std::string FusionSession::nameOf(int robot) const {
+  auto it = logs_.find(robot);
+  if (it != logs_.end() && !it->second->map.name.empty()) return it->second->map.name;
+  return "robot" + std::to_string(robot);
+}
+
+bool FusionSession::add(const fusion::StreamEntry& e) {
+  Log& l = log(e.robot);
+  const std::string who = "robot " + std::to_string(e.robot) + ": entry " + std::to_string(e.seq);
+  if (e.seq < l.next_seq) return false;  // resent
+  if (e.seq > l.next_seq)
+    throw InputError(who + " follows entry " + std::to_string(l.next_seq) + " (a gap)");
+  if (l.ended) throw InputError(who + " comes after the robot's end");
+  switch (e.kind) {
+    case fusion::StreamEntry::Kind::kKeyframe:
+      if (e.keyframe.robot_id != e.robot)
+        throw InputError(who + " holds a keyframe of robot " + std::to_string(e.keyframe.robot_id));
+      if (e.keyframe.index != static_cast<std::int64_t>(l.keyframes))
+        throw InputError(who + ": keyframe " + std::to_string(e.keyframe.index) + " where " +
+                         std::to_string(l.keyframes) + " was next");
+      l.undecoded.push_back(e.keyframe);
+      ++l.keyframes;
+      break;
+    case fusion::StreamEntry::Kind::kGraph: {
+      if (e.graph.robot_id != e.robot)
+        throw InputError(who + " holds the graph of robot " + std::to_string(e.graph.robot_id));
+      std::vector<Keyframe> keyframes = std::move(l.map.keyframes);
+      const std::string name = l.map.name;
+      l.map = e.graph;
+      l.map.keyframes = std::move(keyframes);
+      if (l.map.name.empty()) l.map.name = name;
+      graphs_changed_ = true;
+      break;
+    }
+    case fusion::StreamEntry::Kind::kEnd:
+      l.ended = true;
+      break;
+  }
+  l.bytes += e.bytes();
+  l.last_made_ns = std::max(l.last_made_ns, e.made_ns);
+  ++l.next_seq;
+  return true;
+}
+
+void FusionSession::addUpload(fusion::RobotUpload upload) {
+  Log& l = log(upload.map.robot_id);
+  if (l.next_seq > 0)
+    throw InputError("fusion: robot " + std::to_string(upload.map.robot_id) + " uploaded twice");
+  std::uint64_t seq = 0;
+  for (auto& k : upload.keyframes) {
+    fusion::StreamEntry e;
+    e.robot = upload.map.robot_id;
+    e.seq = seq++;
+    e.keyframe = std::move(k);
+    add(e);
+  }
+  fusion::StreamEntry g;
+  g.robot = upload.map.robot_id;
+  g.seq = seq++;
+  g.kind = fusion::StreamEntry::Kind::kGraph;
+  g.graph = std::move(upload.map);
+  g.graph.keyframes.clear();
+  add(g);
+  fusion::StreamEntry end;
+  end.robot = g.robot;
+  end.seq = seq;
+  end.kind = fusion::StreamEntry::Kind::kEnd;
+  add(end);
+}
+
+void FusionSession::setGroundTruth(std::map<int, Trajectory> ground_truth) {
+  ground_truth_ = std::move(ground_truth);
+}
+
+void FusionSession::decode() {
+  ScopedTimer t(times_["decode"]);
+  CpuScope c(cpu_s_["decode"], cpu_clock_);
+  std::vector<Log*> pending;
+  for (auto& [id, l] : logs_)
+    if (!l->undecoded.empty()) pending.push_back(l.get());
+  const auto decodeRobot = [&](std::size_t i) {
+    Log& l = *pending[i];
+    for (const auto& e : l.undecoded) l.map.keyframes.push_back(io::decodeKeyframe(e));
+    l.undecoded.clear();
+  };
+  // Decoding is per robot and independent: one thread per robot (in live rounds a few keyframes
+  // at a time, on the calling thread, whose CPU is what is measured then).
+  if (cpu_clock_ == CLOCK_THREAD_CPUTIME_ID)
+    for (std::size_t i = 0; i < pending.size(); ++i) decodeRobot(i);
+  else
+    runEachOnThread(pending.size(), decodeRobot);
+}
+
+std::vector<FusionSession::Log*> FusionSession::robotsWithGraph() {
+  std::vector<Log*> out;
+  for (auto& [id, l] : logs_)
+    if (!l->map.graph.empty()) out.push_back(l.get());
+  return out;
+}
+
+bool FusionSession::fuse(bool refine) {
+  refine = refine && unrefined_ != nullptr;
+  // A graph changed, or the last fusion skipped the refinement this one asks for.
+  if (!graphs_changed_ && !(refine && !last_refined_)) return false;
+  std::vector<Log*> robots = robotsWithGraph();
+  if (robots.empty()) return false;
+  const auto start = std::chrono::steady_clock::now();
+  CpuScope c(cpu_s_["fuse"], cpu_clock_);
+  // The fuser reads the robots' maps in place (moved in and back: the images are not copied).
+  // A link-node to a node not received yet (its robot's graph is on its way) waits for it.
+  std::set<NodeId> nodes;
+  for (Log* l : robots)
+    for (const auto& [id, n] : l->map.graph.nodes()) nodes.insert(id);
+  std::vector<fusion::RobotMap> maps;
+  std::vector<std::vector<fusion::LinkNode>> waiting(robots.size());
+  for (std::size_t i = 0; i < robots.size(); ++i) {
+    fusion::RobotMap& m = robots[i]->map;
+    std::vector<fusion::LinkNode> ready;
+    for (auto& link : m.links)
+      (nodes.count(link.observer) && nodes.count(link.observed) ? ready : waiting[i])
+          .push_back(link);
+    if (!waiting[i].empty()) {
+      waiting[i].insert(waiting[i].begin(), ready.begin(), ready.end());  // the full list
+      m.links = std::move(ready);
+    }
+    maps.push_back(std::move(m));
+  }
+  std::exception_ptr error;
+  try {
+    result_ = (refine || !unrefined_ ? *fuser_ : *unrefined_).fuse(maps);
+    last_refined_ = refine;
+  } catch (...) {
+    error = std::current_exception();
+  }
+  for (std::size_t i = 0; i < robots.size(); ++i) {
+    robots[i]->map = std::move(maps[i]);
+    if (!waiting[i].empty()) robots[i]->map.links = std::move(waiting[i]);
+  }
+  if (error) std::rethrow_exception(error);
+  times_["fuse"].add(
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
+  graphs_changed_ = false;
+  ++fusions_;
+  return true;
+}
+
+void FusionSession::map() {
+  ScopedTimer t(times_["map"]);
+  CpuScope c(cpu_s_["map"], cpu_clock_);
+  const PoseGraph& g = result_.graph;
+  const std::vector<int> main_group =
+      result_.groups.empty() ? std::vector<int>{} : result_.groups[0].robots;
+  const auto inMain = [&](int robot) {
+    return std::find(main_group.begin(), main_group.end(), robot) != main_group.end();
+  };
+  const auto integrate = [&](Mapper& mapper, const fusion::RobotMap& m) {
+    for (const Keyframe& kf : m.keyframes)
+      if (g.hasNode({m.robot_id, kf.index}) && !kf.frame.depth.empty())
+        mapper.integrate(kf.frame, g.node({m.robot_id, kf.index}).T_world_node);
+  };
+  std::vector<const fusion::RobotMap*> maps;
+  for (const auto& [id, l] : logs_)
+    if (l->next_seq > 0) maps.push_back(&l->map);
+  fused_ = registry_.of<Mapper>().create(cfg_, spec_.mapper);
+  std::vector<std::unique_ptr<Mapper>> alone;
+  for (std::size_t i = 0; i < maps.size(); ++i)
+    alone.push_back(registry_.of<Mapper>().create(cfg_, spec_.mapper));
+  std::vector<PointCloudRGB> clouds(maps.size());
+  // A kind that merges (voxel) builds the fused map from the robots' own maps, so every keyframe
+  // is integrated once; the others integrate the main group's keyframes again.
+  const bool merge = !alone.empty() && fused_->canMerge(*alone.front());
+  // The fused map and each robot's own map are independent: one thread each. Task maps.size() is
+  // the fused map (when not merged).
+  runEachOnThread(maps.size() + (merge ? 0 : 1), [&](std::size_t i) {
+    if (i == maps.size()) {
+      for (const auto* m : maps)
+        if (inMain(m->robot_id)) integrate(*fused_, *m);
+      fused_cloud_ = fused_->extractPointCloud();
+    } else {
+      integrate(*alone[i], *maps[i]);
+      clouds[i] = alone[i]->extractPointCloud();
+    }
+  });
+  if (merge) {
+    // The first of the main group becomes the fused map and the others merge into it (the same
+    // voxels as merging all into an empty map, without a copy of the first).
+    bool first = true;
+    for (std::size_t i = 0; i < maps.size(); ++i) {
+      if (!inMain(maps[i]->robot_id)) continue;
+      if (first)
+        fused_ = std::move(alone[i]);
+      else
+        fused_->merge(*alone[i]);
+      first = false;
+    }
+    fused_cloud_ = fused_->extractPointCloud();
+  }
+  merged_from_robot_maps_ = merge;
+  robot_clouds_.clear();
+  for (std::size_t i = 0; i < maps.size(); ++i)
+    robot_clouds_[maps[i]->robot_id] = std::move(clouds[i]);
+}
+
+void FusionSession::updateLiveMap(const LiveFusionParams& p) {
+  ScopedTimer t(times_["live_map"]);
+  CpuScope c(cpu_s_["live_map"], cpu_clock_);
+  const PoseGraph& g = result_.graph;
+  const std::vector<int> group =
+      result_.groups.empty() ? std::vector<int>{} : result_.groups[0].robots;
+  std::vector<int> sorted_group = group;
+  std::sort(sorted_group.begin(), sorted_group.end());
+  const bool first_build = !live_;
+  bool rebuild = first_build || sorted_group != live_group_;
+  std::vector<const Keyframe*> todo;
+  for (int r : sorted_group)
+    for (const Keyframe& kf : logs_.at(r)->map.keyframes) {
+      const NodeId id{r, kf.index};
+      if (!g.hasNode(id) || kf.frame.depth.empty()) continue;
+      auto it = live_integrated_.find(id);
+      if (it == live_integrated_.end())
+        todo.push_back(&kf);
+      else if (moved(it->second, g.node(id).T_world_node, p.reintegrate_translation_m,
+                     p.reintegrate_rotation_deg))
+        rebuild = true;
+    }
+  if (rebuild) {
+    // Voxel, TSDF and OctoMap maps keep no per-keyframe contributions to take back: a moved
+    // keyframe rebuilds the map from the stored images at the new poses (docs/fusion.md).
+    live_ = registry_.of<Mapper>().create(cfg_, spec_.mapper);
+    live_integrated_.clear();
+    live_group_ = sorted_group;
+    todo.clear();
+    for (int r : sorted_group)
+      for (const Keyframe& kf : logs_.at(r)->map.keyframes)
+        if (g.hasNode({r, kf.index}) && !kf.frame.depth.empty()) todo.push_back(&kf);
+    if (!first_build) ++rebuilds_;
+  }
+  for (const Keyframe* kf : todo) {
+    const NodeId id{kf->robot_id, kf->index};
+    const Eigen::Isometry3d& T = g.node(id).T_world_node;
+    live_->integrate(kf->frame, T);
+    live_integrated_[id] = T;
+  }
+}
+
+bool FusionSession::allEnded() const {
+  for (const auto& [id, l] : logs_)
+    if (!l->ended) return false;
+  return !logs_.empty();
+}
+
+std::vector<RobotLogStatus> FusionSession::status() const {
+  std::vector<RobotLogStatus> out;
+  for (const auto& [id, l] : logs_) {
+    RobotLogStatus s;
+    s.robot = id;
+    s.name = nameOf(id);
+    s.entries = l->next_seq;
+    s.keyframes = l->keyframes;
+    s.nodes = l->map.graph.nodeCount();
+    s.frames = l->map.frames.size();
+    s.links = l->map.links.size();
+    s.bytes = l->bytes;
+    s.ended = l->ended;
+    s.last_made_ns = l->last_made_ns;
+    for (const Keyframe& kf : l->map.keyframes) s.keyframes_in_map += inMap({id, kf.index});
+    out.push_back(s);
+  }
+  return out;
+}
+
+bool FusionSession::inMap(const NodeId& id) const {
+  if (!fused_) return live_integrated_.count(id) > 0;
+  // After map(): every keyframe of the largest group with depth and a fused pose.
+  if (result_.groups.empty() || !result_.graph.hasNode(id)) return false;
+  const auto& main = result_.groups[0].robots;
+  if (std::find(main.begin(), main.end(), id.robot) == main.end()) return false;
+  const auto& kfs = logs_.at(id.robot)->map.keyframes;
+  return id.index >= 0 && id.index < static_cast<std::int64_t>(kfs.size()) &&
+         !kfs[static_cast<std::size_t>(id.index)].frame.depth.empty();
+}
+
+std::map<int, Trajectory> FusionSession::fusedTrajectories() const {
+  // Every frame follows its keyframe's fused pose.
+  const PoseGraph& g = result_.graph;
+  std::map<int, Trajectory> out;
+  for (const auto& [id, l] : logs_) {
+    if (l->next_seq == 0) continue;
+    Trajectory& traj = out[id];
+    for (const auto& f : l->map.frames)
+      if (g.hasNode({id, f.keyframe}))
+        traj.push_back(
+            {f.timestamp_s, g.node({id, f.keyframe}).T_world_node * f.T_keyframe_camera});
+  }
+  return out;
+}
+
+std::map<int, Trajectory> FusionSession::groundTruth() const {
+  // From the robots' frames, unless given.
+  std::map<int, Trajectory> gt = ground_truth_;
+  for (const auto& [id, l] : logs_)
+    if (!gt.count(id)) {
+      Trajectory t;
+      for (const auto& f : l->map.frames)
+        if (f.has_ground_truth) t.push_back({f.timestamp_s, f.T_world_camera_gt});
+      if (!t.empty()) gt[id] = t;
+    }
+  return gt;
+}
+
+void FusionSession::writeMaps(OutputWriter& out, nlohmann::json& map_report) {
+  map_report["merged_from_robot_maps"] = merged_from_robot_maps_;
+  for (const auto& [id, cloud] : robot_clouds_) {
+    const std::string name = nameOf(id);
+    if (exporter_)
+      out.write("map_" + name, "map_" + name + ".ply",
+                [&](const std::string& p) { exporter_->write(cloud, p); });
+    map_report["points_" + name] = cloud.size();
+  }
+  if (exporter_)
+    out.write("map", spec_.outputs.map_file,
+              [&](const std::string& p) { exporter_->write(fused_cloud_, p); });
+  for (const std::string& ext : fused_->nativeFormats()) {  // map.ot, map.bt, map_mesh.ply
+    const bool mesh = ext == ".ply";
+    out.write(mesh ? "mesh" : "octomap" + ext, mesh ? "map_mesh.ply" : "map" + ext,
+              [&](const std::string& p) { fused_->exportNative(p); });
+  }
+  const MapStats st = fused_->stats();
+  map_report["type"] = spec_.mapper.type;
+  map_report["points"] = fused_cloud_.size();
+  map_report["robots"] = result_.groups.empty() ? std::vector<int>{} : result_.groups[0].robots;
+  map_report["cells"] = st.cells;
+  map_report["frames_integrated"] = st.frames_integrated;
+  map_report["memory_bytes"] = st.memory_bytes;
+}
+
+void FusionSession::writeTrajectoriesAndGraphs(OutputWriter& out,
+                                               const std::map<int, Trajectory>& traj) {
+  const PoseGraph& g = result_.graph;
+  for (const auto& [id, l] : logs_) {
+    if (l->next_seq == 0) continue;
+    const fusion::RobotMap& m = l->map;
+    const std::string name = nameOf(id);
+    if (spec_.outputs.trajectories)
+      out.write("trajectory_" + name, "trajectory_" + name + ".txt",
+                [&](const std::string& p) { io::writeTumTrajectory(traj.at(id), p); });
+    Trajectory keyframes;
+    for (const Keyframe& kf : m.keyframes)
+      if (g.hasNode({id, kf.index}))
+        keyframes.push_back({kf.frame.timestamp_s, g.node({id, kf.index}).T_world_node});
+    out.write("keyframes_" + name, "keyframes_" + name + ".txt",
+              [&](const std::string& p) { io::writeTumTrajectory(keyframes, p); });
+    out.write("graph_" + name, "graph_" + name + ".g2o",
+              [&](const std::string& p) { io::writeG2o(m.graph, p); });
+  }
+  io::G2oWriteOptions gopt;
+  gopt.ids = io::G2oIds::kAuto;
+  out.write("graph_fused", "graph_fused.g2o",
+            [&](const std::string& p) { io::writeG2o(g, p, gopt); });
+}
+
+nlohmann::json FusionSession::accuracyReport(const std::map<int, Trajectory>& traj) const {
+  // Each group's robots aligned together, with one SE(3), to the ground truth.
+  const std::map<int, Trajectory> ground_truth = groundTruth();
+  nlohmann::json accuracy = nlohmann::json::object();
+  for (std::size_t gi = 0; gi < result_.groups.size(); ++gi) {
+    const auto& group = result_.groups[gi];
+    Trajectory est_all, gt_all;
+    bool all = true;
+    for (std::size_t k = 0; k < group.robots.size(); ++k) {
+      const int r = group.robots[k];
+      if (!ground_truth.count(r) || !traj.count(r) || traj.at(r).size() < 3) {
+        all = false;
+        continue;
+      }
+      const double off = kRobotTimeOffset * static_cast<double>(k);
+      for (auto p : traj.at(r)) est_all.push_back({p.timestamp_s + off, p.T_world_camera});
+      for (auto p : ground_truth.at(r)) gt_all.push_back({p.timestamp_s + off, p.T_world_camera});
+    }
+    if (!all || est_all.size() < 3) continue;
+    nlohmann::json ga;
+    try {
+      ga["ate_joint"] = eval::computeAte(gt_all, est_all);
+    } catch (const InputError& e) {
+      ga["ate_joint"] = {{"error", e.what()}};
+    }
+    // The robots' frames are their first frames' cameras: the truth of T_reference_robot. The
+    // ground-truth pose of a robot's own frame: its first frame with ground truth, moved back by
+    // that frame's pose in the robot's own (unfused) graph.
+    const auto first = [&](int robot) -> std::optional<Eigen::Isometry3d> {
+      const fusion::RobotMap& m = logs_.at(robot)->map;
+      for (const auto& f : m.frames)
+        if (f.has_ground_truth)
+          return f.T_world_camera_gt *
+                 (m.graph.node({robot, f.keyframe}).T_world_node * f.T_keyframe_camera).inverse();
+      return std::nullopt;
+    };
+    const int ref = group.robots.front();
+    for (int r : group.robots) {
+      if (r == ref || !ground_truth.count(ref)) continue;
+      const auto a = first(ref), b = first(r);
+      if (!a || !b || !group.T_reference_robot.count(r)) continue;
+      const Eigen::Isometry3d truth = a->inverse() * *b;
+      ga["T_reference_robot"][nameOf(r)] = {
+          {"estimate", rowMajor(group.T_reference_robot.at(r))},
+          {"truth", rowMajor(truth)},
+          {"error", poseError(group.T_reference_robot.at(r), truth)}};
+    }
+    accuracy["group" + std::to_string(gi + 1)] = ga;
+  }
+  return accuracy;
+}
+
+nlohmann::json FusionSession::fusionReport() const {
+  const fusion::FusionResult& fr = result_;
+  nlohmann::json groups = nlohmann::json::array();
+  for (const auto& gr : fr.groups) {
+    nlohmann::json j{{"robots", gr.robots}};
+    for (const auto& [r, T] : gr.T_reference_robot) j["T_reference_robot"][nameOf(r)] = rowMajor(T);
+    groups.push_back(j);
+  }
+  std::size_t accepted = 0;
+  nlohmann::json links = nlohmann::json::array();
+  for (const auto& d : fr.links) {
+    accepted += d.accepted ? 1 : 0;
+    links.push_back({{"observer", d.link.observer.str()},
+                     {"observed", d.link.observed.str()},
+                     {"cue", d.link.cue},
+                     {"t_s", d.link.timestamp_s},
+                     {"inliers", d.link.inliers},
+                     {"rmse_m", d.link.rmse_m},
+                     {"accepted", d.accepted},
+                     {"reason", d.reason}});
+  }
+  nlohmann::json j = {{"fuser", spec_.fusion.fuser.type},
+                      {"optimizer", spec_.fusion.optimizer.type},
+                      {"merged", fr.groups.size() == 1},
+                      {"groups", groups},
+                      {"order", fr.order},
+                      {"links_proposed", fr.links.size()},
+                      {"links_accepted", accepted},
+                      {"links_rejected", fr.links.size() - accepted},
+                      {"links", links},
+                      {"optimization",
+                       {{"initial_chi2", fr.optimizer.initial.chi2},
+                        {"final_chi2", fr.optimizer.final_cost.chi2},
+                        {"iterations", fr.optimizer.iterations},
+                        {"usable", fr.optimizer.usable},
+                        {"reason", fr.optimizer.reason},
+                        {"total_ms", fr.optimizer.total_ms}}},
+                      {"timing_ms", eval::timingToJson(fr.times)}};
+  if (!spec_.fusion.refiner.type.empty()) {
+    const fusion::RefinementStats& rs = fr.refinement;
+    j["refinement"] = {{"refiner", spec_.fusion.refiner.type},
+                       {"passes", rs.passes},
+                       {"keyframes", rs.keyframes},
+                       {"pairs_candidates", rs.candidates},
+                       {"pairs_tried", rs.tried},
+                       {"pairs_accepted", rs.accepted},
+                       {"not_converged", rs.not_converged},
+                       {"low_fitness", rs.low_fitness},
+                       {"large_correction", rs.large_correction},
+                       {"large_residual", rs.large_residual},
+                       {"prepare_ms", rs.prepare_ms},
+                       {"pairs_ms", rs.pairs_ms},
+                       {"register_ms", rs.register_ms},
+                       {"optimize_ms", rs.optimize_ms}};
+  }
+  if (fr.groups.size() > 1) {
+    std::string msg = "robots were not all merged: groups";
+    for (const auto& gr : fr.groups) {
+      msg += " [";
+      for (std::size_t i = 0; i < gr.robots.size(); ++i)
+        msg += (i ? " " : "") + nameOf(gr.robots[i]);
+      msg += "]";
+    }
+    j["unmerged"] = msg;
+  }
+  return j;
+}
+
+FusionOutputs FusionSession::writeOutputs(OutputWriter& out) {
+  if (!fused_) throw InputError("fusion: writeOutputs() before map()");
+  FusionOutputs o;
+  o.fusion = result_;
+  o.trajectories = fusedTrajectories();
+  nlohmann::json map_report = nlohmann::json::object();
+  writeMaps(out, map_report);
+  writeTrajectoriesAndGraphs(out, o.trajectories);
+  const nlohmann::json accuracy = accuracyReport(o.trajectories);
+
+  std::vector<render::TrajectoryOverlay> overlays;
+  if (!result_.groups.empty())
+    for (const auto& [id, l] : logs_) {
+      const auto& main = result_.groups[0].robots;
+      if (std::find(main.begin(), main.end(), id) == main.end()) continue;
+      render::TrajectoryOverlay ov;
+      ov.poses = o.trajectories[id];
+      ov.color = render::trajectoryColor(static_cast<int>(overlays.size()), false);
+      ov.label = nameOf(id);
+      overlays.push_back(std::move(ov));
+    }
+  for (const auto& view : spec_.outputs.snapshots) {
+    render::SnapshotOptions so;
+    so.view = render::parseView(view);
+    so.width_px = spec_.outputs.snapshot_width;
+    so.height_px = spec_.outputs.snapshot_height;
+    ScopedTimer t(times_["snapshots"]);
+    CpuScope c(cpu_s_["snapshots"], cpu_clock_);
+    out.write("snapshot_" + view, view + ".png", [&](const std::string& p) {
+      render::renderSnapshot(snapshotSceneOf(*fused_, fused_cloud_), overlays, so, p);
+    });
+  }
+
+  nlohmann::json& report = o.report;
+  report["pipeline"] = spec_.name;
+  report["config_file"] = cfg_.file();
+  report["poses"] = "slam";
+  report["fusion"] = fusionReport();
+  if (report["fusion"].contains("unmerged"))
+    logger().warn("{}", report["fusion"]["unmerged"].get<std::string>());
+  report["accuracy"] = accuracy;
+  report["map"] = map_report;
+  report["server_timing_ms"] = eval::timingToJson(times_);
+  o.outputs = out.files();
+  o.failures = out.failures();
+  return o;
+}
+
+void FusionSession::writeLiveOutputs(OutputWriter& out, std::uint64_t version) {
+  const std::map<int, Trajectory> traj = fusedTrajectories();
+  // The final version (after map()) shows the final fused map.
+  if ((fused_ || live_) && exporter_) {
+    const PointCloudRGB cloud = fused_ ? fused_cloud_ : live_->extractPointCloud();
+    out.write("map", spec_.outputs.map_file,
+              [&](const std::string& p) { exporter_->write(cloud, p); });
+  }
+  for (const auto& [id, t] : traj) {
+    const std::string name = nameOf(id);
+    out.write("trajectory_" + name, "trajectory_" + name + ".txt",
+              [&](const std::string& p) { io::writeTumTrajectory(t, p); });
+  }
+  io::G2oWriteOptions gopt;
+  gopt.ids = io::G2oIds::kAuto;
+  out.write("graph_fused", "graph_fused.g2o",
+            [&](const std::string& p) { io::writeG2o(result_.graph, p, gopt); });
+  nlohmann::json report;
+  report["version"] = version;
+  report["mode"] = "live";
+  report["pipeline"] = spec_.name;
+  report["final"] = allEnded();
+  nlohmann::json robots = nlohmann::json::array();
+  for (const RobotLogStatus& s : status())
+    robots.push_back({{"id", s.robot},
+                      {"name", s.name},
+                      {"entries", s.entries},
+                      {"keyframes", s.keyframes},
+                      {"keyframes_in_map", s.keyframes_in_map},
+                      {"nodes", s.nodes},
+                      {"frames", s.frames},
+                      {"links", s.links},
+                      {"bytes", s.bytes},
+                      {"ended", s.ended}});
+  report["robots"] = robots;
+  report["fusion"] = fusionReport();
+  report["fusions"] = fusions_;
+  std::size_t in_map = 0;
+  for (const RobotLogStatus& s : status()) in_map += s.keyframes_in_map;
+  report["map"] = {
+      {"type", spec_.mapper.type},
+      {"keyframes", in_map},
+      {"rebuilds", rebuilds_},
+      {"robots", fused_ ? (result_.groups.empty() ? std::vector<int>{} : result_.groups[0].robots)
+                        : live_group_}};
+  if (!result_.groups.empty()) report["accuracy"] = accuracyReport(traj);
+  out.writeReport(report);
+}
+
+FusionOutputs finishFusion(FusionSession& session, OutputWriter& out) {
+  const auto wall_start = std::chrono::steady_clock::now();
+  const double cpu_start = cpuSeconds();
+  session.setCpuClock(CLOCK_PROCESS_CPUTIME_ID);
+  session.decode();
+  session.fuse();
+  session.map();
+  FusionOutputs o = session.writeOutputs(out);
+  o.report["server_wall_time_s"] =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  // CPU seconds of the process per stage (all threads): comparable on a shared machine, where
+  // the wall times above include waiting for the cores.
+  nlohmann::json cpu_j = nlohmann::json::object();
+  std::map<std::string, double> cpu = session.cpuSeconds();
+  for (const auto& [stage, seconds] : cpu) cpu_j[stage] = seconds;
+  cpu_j["fuse_and_map"] = cpu["fuse"] + cpu["map"];
+  cpu_j["total"] = cpuSeconds() - cpu_start;
+  o.report["server_cpu_s"] = cpu_j;
+  return o;
+}
+
+FusionOutputs fuseAndWrite(const Config& cfg, PluginRegistry& registry, const PipelineSpec& spec,
+                           std::vector<fusion::RobotUpload> uploads, OutputWriter& out,
+                           const std::map<int, Trajectory>& ground_truth) {
+  FusionSession session(cfg, registry, spec);
+  if (uploads.empty()) throw InputError("fusion: no robot uploaded anything");
+  for (auto& u : uploads) session.addUpload(std::move(u));
+  session.setGroundTruth(ground_truth);
+  return finishFusion(session, out);
+}
+
+FusionOutputs fuseAndWrite(const Config& cfg, PluginRegistry& registry,
+                           std::vector<fusion::RobotUpload> uploads, const RunOptions& options,
+                           const std::map<int, Trajectory>& ground_truth) {
+  const PipelineSpec spec = parsePipeline(cfg, registry);
+  OutputWriter out(options.out_dir);
+  return fuseAndWrite(cfg, registry, spec, std::move(uploads), out, ground_truth);
+}
+
+}  // namespace mapfuse

@@ -1,0 +1,202 @@
+#include "mapfuse/pipeline/live_fusion.hpp"
+
+#include <cerrno>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+
+#include <fcntl.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
+#include "mapfuse/core/error.hpp"
+#include "mapfuse/core/log.hpp"
+#include "mapfuse/eval/report.hpp"
+#include "mapfuse/pipeline/output_writer.hpp"
+#include "threads.hpp"
+
+namespace mapfuse {
+namespace fs = std::filesystem;
+
+namespace {
+
+std::int64_t nowNs() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+/// Puts folder `fresh` in place of `target` at once: an exchange of the two names where the
+/// kernel can (renameat2 RENAME_EXCHANGE), else two renames. `fresh` is removed afterwards.
+void replaceFolder(const fs::path& fresh, const fs::path& target) {
+  std::error_code ec;
+  if (!fs::exists(target)) {
+    fs::rename(fresh, target);
+    return;
+  }
+#if defined(SYS_renameat2)
+  constexpr unsigned kExchange = 1u << 1;  // RENAME_EXCHANGE
+  if (::syscall(SYS_renameat2, AT_FDCWD, fresh.c_str(), AT_FDCWD, target.c_str(), kExchange) == 0) {
+    fs::remove_all(fresh, ec);  // now the old version
+    return;
+  }
+#endif
+  const fs::path old = target.string() + ".old";
+  fs::remove_all(old, ec);
+  fs::rename(target, old);
+  fs::rename(fresh, target);
+  fs::remove_all(old, ec);
+}
+
+}  // namespace
+
+LiveFusion::LiveFusion(FusionSession& session, LiveFusionParams params, const std::string& out_dir)
+    : session_(session),
+      params_(std::move(params)),
+      dir_((fs::path(out_dir) / params_.folder).string()),
+      thread_([this] { loop(); }) {}
+
+LiveFusion::~LiveFusion() {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    stop_ = true;
+  }
+  wake_.notify_all();
+  if (thread_.joinable()) thread_.join();
+}
+
+void LiveFusion::onEntry(const fusion::StreamEntry& entry) {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    queue_.push_back(entry);
+  }
+  wake_.notify_all();
+}
+
+void LiveFusion::loop() {
+  session_.setCpuClock(CLOCK_THREAD_CPUTIME_ID);
+  CpuScope cpu(cpu_s_, CLOCK_THREAD_CPUTIME_ID);
+  auto last = std::chrono::steady_clock::now() - std::chrono::hours(1);
+  const auto period = std::chrono::duration<double>(params_.period_s);
+  for (;;) {
+    bool stop = false;
+    {
+      std::unique_lock<std::mutex> lock(mutex_);
+      // Coalesce: wait for entries, then until a period has passed since the last round.
+      wake_.wait(lock, [&] { return stop_ || !queue_.empty(); });
+      wake_.wait_until(lock, last + std::chrono::duration_cast<std::chrono::nanoseconds>(period),
+                       [&] { return stop_; });
+      stop = stop_;
+    }
+    last = std::chrono::steady_clock::now();
+    round();
+    if (stop) return;
+  }
+}
+
+void LiveFusion::round() {
+  std::deque<fusion::StreamEntry> entries;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    entries.swap(queue_);
+  }
+  if (entries.empty()) return;
+  ++rounds_;
+  for (const auto& e : entries) {
+    try {
+      if (!session_.add(e)) continue;
+    } catch (const Error& err) {
+      logger().error("live fusion: {}", err.what());
+      errors_.push_back(err.what());
+      continue;
+    }
+    ++entries_;
+    bytes_ += e.bytes();
+    if (e.kind == fusion::StreamEntry::Kind::kKeyframe) {
+      ++keyframes_;
+      waiting_.push_back({{e.robot, e.keyframe.index}, e.made_ns});
+    }
+  }
+  try {
+    session_.decode();
+    if (session_.fuse(params_.refine)) session_.updateLiveMap(params_);
+    publish();
+  } catch (const std::exception& err) {
+    logger().error("live fusion: {}", err.what());
+    errors_.push_back(err.what());
+  }
+}
+
+void LiveFusion::publish() {
+  std::uint64_t version = 0;
+  {
+    std::lock_guard<std::mutex> lock(version_mutex_);
+    version = ++version_;
+  }
+  const fs::path target(dir_);
+  const fs::path fresh = target.string() + ".tmp-" + std::to_string(version);
+  std::error_code ec;
+  fs::remove_all(fresh, ec);
+  {
+    OutputWriter out(fresh.string());
+    session_.writeLiveOutputs(out, version);
+  }
+  replaceFolder(fresh, target);
+  // Keyframes now in a published map: their latency from creation on the robot.
+  const std::int64_t now = nowNs();
+  std::vector<Pending> still;
+  for (const Pending& p : waiting_) {
+    if (session_.inMap(p.id))
+      latency_ms_.add(1e-6 * static_cast<double>(now - p.made_ns));
+    else
+      still.push_back(p);
+  }
+  waiting_ = std::move(still);
+}
+
+void LiveFusion::finish() {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    stop_ = true;
+  }
+  wake_.notify_all();
+  if (thread_.joinable()) thread_.join();
+  session_.setCpuClock(CLOCK_PROCESS_CPUTIME_ID);
+}
+
+void LiveFusion::publishFinal() {
+  try {
+    publish();
+  } catch (const std::exception& err) {
+    logger().error("live fusion: final publication: {}", err.what());
+    errors_.push_back(err.what());
+  }
+}
+
+std::uint64_t LiveFusion::version() const {
+  std::lock_guard<std::mutex> lock(version_mutex_);
+  return version_;
+}
+
+nlohmann::json LiveFusion::report() const {
+  nlohmann::json j;
+  j["folder"] = dir_;
+  j["period_s"] = params_.period_s;
+  j["rounds"] = rounds_;
+  j["fusions"] = session_.fusions();
+  j["map_rebuilds"] = session_.mapRebuilds();
+  j["versions"] = version();
+  j["entries"] = entries_;
+  j["keyframes"] = keyframes_;
+  j["bytes"] = bytes_;
+  j["bytes_per_keyframe"] = keyframes_ ? static_cast<double>(bytes_) / keyframes_ : 0.0;
+  j["keyframe_latency_ms"] = eval::timingToJson(latency_ms_);
+  j["keyframes_measured"] = latency_ms_.count();
+  j["server_thread_cpu_s"] = cpu_s_;
+  j["server_cpu_ms_per_keyframe"] = keyframes_ ? 1e3 * cpu_s_ / keyframes_ : 0.0;
+  j["errors"] = errors_;
+  return j;
+}
+
+}  // namespace mapfuse
