@@ -6,7 +6,11 @@ BUILD ?= build
 JOBS ?= $(shell nproc)
 CMAKE_FLAGS ?=
 DEMO_OUT ?= out/demo
-XVFB := $(shell command -v xvfb-run >/dev/null 2>&1 && echo "xvfb-run -a -s '-screen 0 1280x1024x24 -noreset'")
+# Looked up when a recipe runs, after `deps` has installed xvfb: a `:=` here would be resolved
+# when make reads this file, before anything is installed, and the first run on a fresh machine
+# would go without X (test/scripts/fresh_machine.sh checks this). Everything else the recipes
+# use from the packages (cmake, ctest, clang-format) is likewise only named inside recipes.
+XVFB = $(shell command -v xvfb-run >/dev/null 2>&1 && echo "xvfb-run -a -s '-screen 0 1280x1024x24 -noreset'")
 
 .PHONY: all build deps configure demo test format check-format clean
 

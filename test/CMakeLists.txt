@@ -5,6 +5,10 @@ add_test(NAME repo.package_config
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scripts/package_consumer.sh ${PROJECT_SOURCE_DIR}
           ${PROJECT_BINARY_DIR})
 set_tests_properties(repo.package_config PROPERTIES RUN_SERIAL ON)
+# `make demo` / `make test` on a fresh machine: xvfb-run is installed by `deps`, after make has
+# read the Makefile (a sandboxed PATH with fake dpkg-query, apt-get, cmake and mapfuse).
+add_test(NAME repo.fresh_machine
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scripts/fresh_machine.sh ${PROJECT_SOURCE_DIR})
 
 # The `mapfuse` program end to end (runs the real binary on real data).
 add_executable(mapfuse_integration_tests integration/cli_test.cpp)
