@@ -41,13 +41,13 @@ fusion:
   # Only keyframes of different robots are paired in the dense refinement: each robot's own
   # keyframes are already related by its SLAM graph (odometry, keypoint-verified loops), and
   # re-registering them on the server with geometry alone stacks a second set of edges on the
-  # same images (docs/fusion.md, "Kitchen split, session 7"). Measured: joint ATE 0.0277 ->
-  # 0.0255 m, robot2->robot1 53.0 mm / 1.73 deg -> 46.5 mm / 1.07 deg (issue 8: 50 mm, 2 deg).
+  # same images (docs/fusion.md, "Kitchen split: why the fused graph was worse than the single robot's"). Measured: joint ATE 0.0277 ->
+  # 0.0255 m, robot2->robot1 53.0 mm / 1.73 deg -> 46.5 mm / 1.07 deg (target: 50 mm, 2 deg).
   fuser: {type: link_node, params: {refine_within_robot: false}}
   optimizer: {type: ceres}
   # Dense refinement after the fusion (docs/fusion.md): overlapping keyframes of different robots
   # are registered at the fused poses and the graph is optimized again.
-  # Measured (pairs of any robots, session 5): joint ATE 0.057 -> 0.048 m, robot2->robot1
+  # Measured (pairs of any robots): joint ATE 0.057 -> 0.048 m, robot2->robot1
   # 0.088 m / 2.28 deg -> 0.053 m / 1.72 deg.
   refiner: {type: fast_gicp, params: {voxel_m: 0.03, pixel_stride: 3}}
 mapper:

@@ -10,7 +10,7 @@
 # refiner weighs the keypoint inliers (reprojection + inverse depth with the same depth noise)
 # beside GICP in one Gauss-Newton cost (feature_weight 1: both terms in their own statistical
 # units). Measured: ATE 0.0394 m without the two, 0.0352 m with the colour focal alone, 0.0259 m
-# with both (docs/registration.md, "Session 6").
+# with both (docs/registration.md, "The colour camera's focal length and keypoints inside GICP").
 #
 #   build/bin/mapfuse run pipelines/slam_7scenes.yaml --out out/slam
 name: slam_7scenes

@@ -5,7 +5,8 @@
 # The folder defaults to ${MAPFUSE_TUM}; intrinsics default to the Kinect v1 values (see
 # `mapfuse describe tum` for the freiburg presets).
 # fast_gicp weighs the keypoint inliers (reprojection + inverse depth) beside GICP
-# (feature_weight 1, docs/registration.md "Session 6"); TUM colour is registered to depth, so the
+# (feature_weight 1, docs/registration.md, "The colour camera's focal length and
+# keypoints inside GICP"); TUM colour is registered to depth, so the
 # keypoints' bearings use the depth camera's intrinsics. Measured with this pipeline on the
 # simulator's two TUM-format sequences (sim_rendezvous's robot1 / robot2, their ground truth):
 # ATE 0.0284 / 0.0243 m at weight 0, 0.0234 / 0.0208 m at weight 1.

@@ -163,7 +163,7 @@ void run(const CodecBenchArgs& a) {
     row.psnr_db = psnr_sum / n;
     rows.push_back(row);
   }
-  // Whole keyframes: the session-3 defaults (palette_rans + JPEG q90) and the session-4 ones
+  // Whole keyframes: the earlier defaults (palette_rans + JPEG q90) and the later ones
   // (palette_rans4 + JPEG q80) for a comparison in the same run, then the default codecs on one
   // thread, then depth and colour on two. The keyframes are
   // built before timing (copying the images is not the codec's work).

@@ -88,10 +88,10 @@ if(MAPFUSE_BUILD_TESTS AND "pipeline" IN_LIST MAPFUSE_MODULES)
             ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/test/net/sim_rendezvous_short.yaml)
   set_tests_properties(net.distributed_sim PROPERTIES LABELS "net;integration;sim" TIMEOUT 1200
     SKIP_RETURN_CODE 77 ENVIRONMENT "AGENT_KILL_AT_CRASH=1")
-  # It was flaky until session 5 (2 of 3 clean-clone runs failed, agent 2 refused for 300 s by a
+  # It used to be flaky (2 of 3 clean-clone runs failed, agent 2 refused for 300 s by a
   # server that had fused and exited: the restarted agent's answer-only run sent its upload again;
   # docs/distributed.md, Reconnect.ARunOnlyToAnswerSendsNothingEvenItsOwnUploadAgain).
-  # Both hung in a fresh-clone CI run on the loaded machine until session 4 (docs/distributed.md,
-  # "Fixed in session 4"): gRPC's connect timeout was 200 ms, and a restarted agent whose upload
+  # Both used to hang in a fresh-clone CI run on a loaded machine (docs/distributed.md,
+  # "Two causes of hangs under load"): gRPC's connect timeout was 200 ms, and a restarted agent whose upload
   # was complete ran again and waited 300 s per request for a peer that had exited.
 endif()

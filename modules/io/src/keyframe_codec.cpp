@@ -152,7 +152,7 @@ std::vector<std::string> depthCodecs() {
   names.emplace_back("rvl_zstd");
   names.emplace_back("palette_zstd");
 #endif
-  // The default since session 5 (keyframe_codec_rans8.cpp); last, so that the indices of the
+  // The default (keyframe_codec_rans8.cpp); last, so that the indices of the
   // older codecs stay.
   names.emplace_back("palette_rans8");
   return names;

@@ -184,7 +184,7 @@ TEST_F(MultiRobot, KitchenSplitLinksByAppearanceFusesAndRejectsAnInjectedWrongLi
 
 TEST_F(MultiRobot, LinkVerificationHandsTheKeypointInliersToTheRefiner) {
   // fast_gicp's feature_weight weighs the RANSAC inliers beside the geometry; a link-node's
-  // registration must give them to the refiner as tracking does (session 6: it did not).
+  // registration must give them to the refiner as tracking does (it once did not).
   MAPFUSE_REQUIRE_DATA(kitchen, "7scenes-redkitchen");
   registry_.of<Refiner>().add<RecordingRefiner>("recording", "test: counts feature calls");
   std::string yaml = splitPipeline(kitchen.string());

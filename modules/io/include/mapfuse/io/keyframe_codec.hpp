@@ -10,7 +10,7 @@
 // millimetres exact). Colour is lossy JPEG by default (PNG when lossless colour is wanted).
 // Depth codecs: png (OpenCV), rvl (Wilson 2017), zstd (row differences), rvl_zstd, and the palette
 // family (ranks among the frame's distinct values, median prediction) with zstd, an adaptive
-// range coder (palette_rc), rANS (palette_rans, the default until session 4; still decoded) or
+// range coder (palette_rc), rANS (palette_rans, an earlier default; still decoded) or
 // four-way interleaved rANS with a row-context model (palette_rans4, the default until session
 // 5; still decoded) or the same model on eight strips as SSE2 lanes (palette_rans8, the
 // default). Every depth
