@@ -354,6 +354,12 @@ bool FusionSession::allEnded() const {
   return !logs_.empty();
 }
 
+std::size_t FusionSession::edges() const {
+  std::size_t n = 0;
+  for (const auto& [id, l] : logs_) n += l->map.graph.edgeCount();
+  return n;
+}
+
 std::vector<RobotLogStatus> FusionSession::status() const {
   std::vector<RobotLogStatus> out;
   for (const auto& [id, l] : logs_) {

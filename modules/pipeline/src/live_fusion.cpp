@@ -120,7 +120,8 @@ void LiveFusion::round() {
   }
   try {
     session_.decode();
-    if (session_.fuse(params_.refine)) session_.updateLiveMap(params_);
+    // A graph without edges yet (a robot's first keyframe) has nothing to optimize.
+    if (session_.edges() > 0 && session_.fuse(params_.refine)) session_.updateLiveMap(params_);
     publish();
   } catch (const std::exception& err) {
     logger().error("live fusion: {}", err.what());

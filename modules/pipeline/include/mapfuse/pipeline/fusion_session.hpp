@@ -125,6 +125,8 @@ class FusionSession {
 
   // --- State ---------------------------------------------------------------------------------
   bool allEnded() const;
+  /// Edges of the robots' latest graphs, together.
+  std::size_t edges() const;
   std::vector<RobotLogStatus> status() const;
   const fusion::FusionResult& result() const { return result_; }
   std::size_t fusions() const { return fusions_; }
