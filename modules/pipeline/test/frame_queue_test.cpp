@@ -22,7 +22,8 @@ class CountingGrabber final : public Grabber {
     if (next_ >= count_) return {};
     GrabResult r;
     r.status = GrabResult::Status::kOk;
-    r.frame.sequence = next_++;
+    r.frame.sequence = next_;
+    r.frame.timestamp_s = 0.01 * next_++;  // 100 frames per second
     return r;
   }
   std::string doDescribe() const override { return "counting"; }
@@ -33,6 +34,39 @@ class CountingGrabber final : public Grabber {
   bool live_;
   int next_ = 0;
 };
+
+TEST(FrameQueue, PlaybackHandsFramesOverAtTheirTimestampsAndDropsWhenTheConsumerIsBehind) {
+  // 30 frames recorded over 0.29 s, played in real time to a consumer that needs 30 ms a frame:
+  // the playback takes at least the recording's duration, and a third of the frames or fewer
+  // reach the consumer, the rest dropped (counted); without a speed none is dropped.
+  CountingGrabber g(30, -1, false);
+  PlaybackParams p;
+  p.speed = 1.0;
+  p.queue = 1;
+  const auto start = std::chrono::steady_clock::now();
+  FrameQueue q(g, 8, p);
+  std::size_t received = 0;
+  std::int64_t last = -1;
+  for (GrabResult r = q.pop(); r.status != GrabResult::Status::kEnd; r = q.pop()) {
+    EXPECT_GT(r.frame.sequence, last);
+    last = r.frame.sequence;
+    ++received;
+    std::this_thread::sleep_for(std::chrono::milliseconds(30));
+  }
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_GE(s, 0.29);
+  EXPECT_GT(q.dropped(), 0u);
+  EXPECT_EQ(received + q.dropped(), 30u);
+  EXPECT_LT(received, 30u);
+
+  CountingGrabber all(30, -1, false);
+  FrameQueue fast(all, 8, PlaybackParams{});
+  std::size_t n = 0;
+  for (GrabResult r = fast.pop(); r.status != GrabResult::Status::kEnd; r = fast.pop()) ++n;
+  EXPECT_EQ(n, 30u);
+  EXPECT_EQ(fast.dropped(), 0u);
+  EXPECT_NE(PlaybackParams{-1.0, 2}.validate(), "");
+}
 
 TEST(FrameQueue, DeliversEveryFrameInOrder) {
   CountingGrabber g(100, -1, false);
