@@ -121,29 +121,6 @@ class PeersDoneWatch {
   std::thread thread_;  // last: starts after the flags exist
 };
 
-/// Waits until every peer has a complete upload on the server (then nobody will ask us for
-/// keyframes any more), or `linger_s` passed.
-void waitForPeers(net::GrpcTransport& transport, const std::map<int, std::string>& peers,
-                  double linger_s) {
-  const auto until = std::chrono::steady_clock::now() +
-                     std::chrono::milliseconds(static_cast<long long>(linger_s * 1e3));
-  while (std::chrono::steady_clock::now() < until) {
-    std::set<int> done;
-    const double left_s =
-        std::chrono::duration<double>(until - std::chrono::steady_clock::now()).count();
-    try {
-      for (const int r : transport.robotsDone(std::max(0.0, left_s))) done.insert(r);
-    } catch (const Error& e) {
-      logger().debug("status: {}", e.what());
-    }
-    bool all = true;
-    for (const auto& [id, address] : peers) all = all && done.count(id);
-    if (all) return;
-    std::this_thread::sleep_for(std::chrono::milliseconds(500));
-  }
-  logger().warn("agent: peers still running after {} s; leaving", linger_s);
-}
-
 void runAgent(const AgentArgs& a, Context& ctx) {
   checkTls(a.tls);
   const Config cfg = Config::load(a.pipeline, a.overrides);
@@ -162,6 +139,7 @@ void runAgent(const AgentArgs& a, Context& ctx) {
   o.peer_retry.unreachable_wait_s = a.peer_wait_s;
   o.state_dir = a.state.empty() ? std::filesystem::path() : std::filesystem::path(a.state);
   net::GrpcTransport transport(o);
+  transport.checkServerTls();  // a refused certificate is reported now, not after the run
   // A previous run of this agent may have finished the robot's upload (then killed while
   // sending it, or while waiting for its peers): finish the upload, and run the robot again only
   // when a peer may still ask it for keyframes. That run answers from its own frames, asks its
@@ -215,7 +193,9 @@ void runAgent(const AgentArgs& a, Context& ctx) {
     logger().info("robot {}: its peers finished during this run; leaving", a.robot);
     return;
   }
-  waitForPeers(transport, o.peers, a.linger_s);
+  std::vector<int> peer_ids;
+  for (const auto& p : o.peers) peer_ids.push_back(p.first);
+  transport.waitForPeers(peer_ids, a.linger_s);
 }
 
 }  // namespace

@@ -12,6 +12,7 @@
 #include <csignal>
 #include <ctime>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <thread>
 
@@ -27,6 +28,7 @@
 #include "mapfuse/net/map_server.hpp"
 #include "mapfuse/pipeline/multi_robot.hpp"
 #include "mapfuse/pipeline/pipeline.hpp"
+#include "mapfuse/render/snapshot.hpp"
 
 namespace mapfuse::cli {
 namespace {
@@ -59,6 +61,7 @@ struct ServeArgs {
   std::string out = "out";
   std::string sync = "full";
   bool exit_after_fuse = false;
+  double exit_grace_s = 10.0;
   int crash_after_chunks = 0;
 };
 
@@ -105,6 +108,26 @@ nlohmann::json networkReport(const net::UploadStore& store,
   return {{"robots", robots}, {"upload_bytes_total", total}};
 }
 
+/// What the pipeline's outputs need, checked at start-up instead of after the uploads (issue
+/// 27): a writable output folder (else nothing could be written: refused), and a display for
+/// snapshots (else they fail when the fusion writes them: said now).
+void checkOutputsCanBeWritten(const PipelineSpec& spec, const std::string& out) {
+  std::error_code ec;
+  std::filesystem::create_directories(out, ec);
+  const auto probe = std::filesystem::path(out) / ".mapfuse-write-check";
+  const bool writable = std::ofstream(probe).good();
+  std::filesystem::remove(probe, ec);
+  if (!writable)
+    throw IoError("--out " + out + ": cannot write there; the fusion's outputs would be lost");
+  if (spec.outputs.snapshots.empty()) return;
+  const std::string why = render::offscreenUnavailableReason();
+  if (!why.empty())
+    logger().warn(
+        "serve: the pipeline's snapshots cannot be rendered by this process ({}): they will "
+        "fail. Run the server under `xvfb-run -a`, or skip them with --set outputs.snapshots=[]",
+        why);
+}
+
 void serve(const ServeArgs& a, Context& ctx) {
   checkTls(a.tls);
   if (a.store.empty()) throw ConfigError("--store DIR is required");
@@ -124,6 +147,7 @@ void serve(const ServeArgs& a, Context& ctx) {
   if (!a.pipeline.empty()) {
     cfg = std::make_unique<Config>(Config::load(a.pipeline, a.overrides));
     validatePipeline(*cfg, ctx.registry);  // bad YAML fails now, not after the uploads
+    checkOutputsCanBeWritten(parsePipeline(*cfg, ctx.registry), a.out);
     fuse = [&](std::vector<fusion::RobotUpload> uploads) {
       nlohmann::json network = networkReport(*store, uploads);
       RunOptions run;
@@ -156,6 +180,9 @@ void serve(const ServeArgs& a, Context& ctx) {
       if (f.ok || !f.error.empty()) break;
     }
   }
+  // Agents waiting for their peers learn from the status that the server is finishing, so they
+  // leave instead of waiting for a server that is gone (issue 22).
+  if (a.exit_after_fuse && !g_stop) server.announceFinishing(a.exit_grace_s);
   server.shutdown();
   const net::FuseOutcome f = server.lastFusion();
   if (!f.error.empty()) {
@@ -170,14 +197,20 @@ struct DownloadArgs {
   std::string out = "results";
 };
 
-void download(const DownloadArgs& a) {
+void download(const DownloadArgs& a, Context& ctx) {
   checkTls(a.options.tls);
   const net::DownloadReport r = net::downloadResults(a.options, a.out);
   for (const auto& f : r.files) std::cout << f << "\n";
   std::cout << r.files.size() << " files, " << r.bytes << " bytes" << std::endl;
+  if (r.failed.empty()) return;
+  // A partial fusion: what could be written is here; say what is missing and why, and exit 1.
+  std::cerr << "mapfuse: error: the server's fusion wrote " << r.files.size() << " files but "
+            << r.failed.size() << " of its outputs failed:\n";
+  for (const auto& f : r.failed) std::cerr << "  " << f.name << ": " << f.reason << "\n";
+  ctx.exit_code = 1;
 }
 
-void addDownloadCommand(CLI::App& app) {
+void addDownloadCommand(CLI::App& app, Context& ctx) {
   auto a = std::make_shared<DownloadArgs>();
   auto* cmd = app.add_subcommand("download", "Fetch the fused outputs from a `mapfuse serve`");
   cmd->add_option("--server", a->options.server_address, "Server address HOST:PORT")->required();
@@ -189,13 +222,13 @@ void addDownloadCommand(CLI::App& app) {
                   "Keep retrying an unreachable server this long (s)")
       ->capture_default_str();
   addTlsOptions(cmd, a->options.tls);
-  cmd->callback([a] { download(*a); });
+  cmd->callback([a, &ctx] { download(*a, ctx); });
 }
 
 }  // namespace
 
 void add_serve_command(CLI::App& app, Context& ctx) {
-  addDownloadCommand(app);
+  addDownloadCommand(app, ctx);
   auto a = std::make_shared<ServeArgs>();
   auto* cmd = app.add_subcommand("serve", "Server of the distributed runtime: store uploads, fuse");
   cmd->add_option("--listen", a->listen, "Address to listen on (HOST:PORT; port 0 picks one)")
@@ -209,6 +242,10 @@ void add_serve_command(CLI::App& app, Context& ctx) {
   cmd->add_option("--sync", a->sync, "SQLite synchronous mode: full (fsync per chunk) or normal")
       ->capture_default_str();
   cmd->add_flag("--exit-after-fuse", a->exit_after_fuse, "Exit once the fusion has run");
+  cmd->add_option("--exit-grace-s", a->exit_grace_s,
+                  "With --exit-after-fuse: stay this long at most for every robot to learn that "
+                  "the server is finishing (s)")
+      ->capture_default_str();
   cmd->add_option("--crash-after-chunks", a->crash_after_chunks,
                   "Fault injection for tests: SIGKILL itself after storing N chunks");
   cmd->callback([a, &ctx] { serve(*a, ctx); });

@@ -50,6 +50,7 @@ mapfuse_add_module(NAME net
     src/chunks.cpp
     src/convert.cpp
     src/credentials.cpp
+    src/tls_check.cpp
     src/download.cpp
     src/grpc_transport.cpp
     src/map_server.cpp
@@ -63,7 +64,8 @@ mapfuse_add_module(NAME net
     test/grpc_test.cpp
     test/load_test.cpp
     test/reconnect_test.cpp
-  TEST_DEPS mapfuse_net_proto SQLite::SQLite3)
+    test/tls_refusal_test.cpp
+  TEST_DEPS mapfuse_net_proto SQLite::SQLite3 OpenSSL::Crypto)
 if(TARGET mapfuse_net_tests)
   target_include_directories(mapfuse_net_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 endif()

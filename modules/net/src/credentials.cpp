@@ -7,6 +7,7 @@
 #include "credentials_grpc.hpp"
 #include "mapfuse/core/atomic_file.hpp"
 #include "mapfuse/core/error.hpp"
+#include "tls_check.hpp"
 
 namespace mapfuse::net {
 
@@ -20,7 +21,7 @@ std::string TlsOptions::validate() const {
     return "TLS needs --tls-ca, --tls-cert and --tls-key (or --insecure, explicitly)";
   for (const auto* f : {&ca_file, &cert_file, &key_file})
     if (!std::filesystem::exists(*f)) return *f + ": no such file";
-  return "";
+  return checkOwnCertificate(*this);
 }
 
 std::string robotName(int robot) {
@@ -54,9 +55,12 @@ int robotIdOfCertificate(const std::string& cert_file) {
 
 std::shared_ptr<grpc::ServerCredentials> serverCredentials(const TlsOptions& tls) {
   if (tls.insecure) return grpc::InsecureServerCredentials();
-  // A client certificate is verified against the CA when presented; one without a certificate
-  // reaches the service, which refuses it with a log line naming the caller (callerRobot() < 0).
-  grpc::SslServerCredentialsOptions o(GRPC_SSL_REQUEST_CLIENT_CERTIFICATE_AND_VERIFY);
+  // The handshake proves that the client holds the key of the certificate it presents; the
+  // certificate itself is checked against the CA by CallerCheck on every call, before the
+  // service does anything, so that a refused caller learns why (gRPC's own check would end the
+  // handshake with a closed socket, which the caller cannot tell from a server restarting) and
+  // the log names it. A caller without a certificate is refused the same way.
+  grpc::SslServerCredentialsOptions o(GRPC_SSL_REQUEST_CLIENT_CERTIFICATE_BUT_DONT_VERIFY);
   o.pem_root_certs = readFile(tls.ca_file);
   o.pem_key_cert_pairs.push_back({readFile(tls.key_file), readFile(tls.cert_file)});
   return grpc::SslServerCredentials(o);
@@ -88,19 +92,37 @@ std::shared_ptr<grpc::Channel> makeChannel(const std::string& address, const Tls
   return grpc::CreateCustomChannel(address, grpc::SslCredentials(o), args);
 }
 
-int callerRobot(const grpc::ServerContext& context) {
+CallerCheck::CallerCheck(const TlsOptions& tls) {
+  if (!tls.insecure) checker_ = std::make_unique<CertificateChecker>(tls.ca_file);
+}
+
+CallerCheck::~CallerCheck() = default;
+
+CallerCheck::Caller CallerCheck::identify(const grpc::ServerContext& context) const {
+  Caller c;
+  if (!checker_) return c;
   const auto auth = context.auth_context();
-  if (!auth || !auth->IsPeerAuthenticated()) return -1;
-  const auto names = auth->FindPropertyValues("x509_common_name");
-  if (names.size() != 1) return -1;
-  return robotIdOfName(std::string(names[0].data(), names[0].size()));
+  const auto pem = auth ? auth->FindPropertyValues(GRPC_X509_PEM_CERT_PROPERTY_NAME)
+                        : std::vector<grpc::string_ref>();
+  if (pem.size() != 1) {
+    c.refusal = "no certificate";
+    return c;
+  }
+  // The handshake did not check the certificate (serverCredentials): nothing of it is trusted
+  // before this check, not even its name.
+  c.refusal = checker_->check(std::string(pem[0].data(), pem[0].size()));
+  if (!c.refusal.empty()) return c;
+  const auto names = auth->FindPropertyValues(GRPC_X509_CN_PROPERTY_NAME);
+  if (names.size() == 1) c.robot = robotIdOfName(std::string(names[0].data(), names[0].size()));
+  if (c.robot < 0) c.refusal = "its certificate names no robot of this deployment";
+  return c;
 }
 
 std::string describeCaller(const grpc::ServerContext& context) {
   std::string who = context.peer();
   const auto auth = context.auth_context();
   if (auth && auth->IsPeerAuthenticated()) {
-    const auto names = auth->FindPropertyValues("x509_common_name");
+    const auto names = auth->FindPropertyValues(GRPC_X509_CN_PROPERTY_NAME);
     if (!names.empty()) who += " (" + std::string(names[0].data(), names[0].size()) + ")";
   } else {
     who += " (no certificate)";

@@ -34,25 +34,33 @@ struct Incoming {
   std::uint64_t written = 0;
 };
 
-/// Blocks until the server reports a finished fusion, or throws.
-void waitForFusion(pb::MapServer::Stub& stub, const DownloadOptions& o) {
+/// The server's status once its last fusion has written its outputs (maybe not all of them),
+/// polled for up to `o.wait_for_fusion_s`. Throws at once when the last fusion failed as a whole,
+/// with the server's reason: waiting would not change it.
+pb::ServerStatus waitForFusion(pb::MapServer::Stub& stub, const DownloadOptions& o,
+                               const FarEnd& far_end) {
   const auto until = std::chrono::steady_clock::now() +
                      std::chrono::milliseconds(static_cast<long long>(o.wait_for_fusion_s * 1e3));
   for (;;) {
     pb::StatusRequest request;
     pb::ServerStatus reply;
-    callWithRetries(o.retry, "status of the server at " + o.server_address, [&] {
-      grpc::ClientContext ctx;
-      ctx.set_deadline(deadlineIn(o.retry.call_deadline_s));
-      reply.Clear();
-      return stub.Status(&ctx, request, &reply);
-    });
-    if (reply.fused()) return;
+    callWithRetries(
+        o.retry, "status of the server at " + o.server_address,
+        [&] {
+          grpc::ClientContext ctx;
+          ctx.set_deadline(deadlineIn(o.retry.call_deadline_s));
+          reply.Clear();
+          return stub.Status(&ctx, request, &reply);
+        },
+        &far_end);
+    if (reply.fused()) return reply;
+    if (!reply.fusion_error().empty())
+      throw UnavailableError("download: the fusion of the server at " + o.server_address +
+                             " failed: " + reply.fusion_error());
     if (std::chrono::steady_clock::now() >= until)
-      throw UnavailableError("download: the server at " + o.server_address + " has not fused yet" +
-                             (reply.fusion_error().empty()
-                                  ? std::string()
-                                  : " (its last fusion failed: " + reply.fusion_error() + ")"));
+      throw UnavailableError(
+          "download: the server at " + o.server_address + " has not fused yet" +
+          (o.wait_for_fusion_s > 0 ? std::string() : " (wait for the fusion with --wait-s)"));
     logger().info("download: waiting for the server's fusion ({} of {} robots complete)",
                   reply.robots_size(), reply.expected_robots());
     std::this_thread::sleep_for(std::chrono::seconds(1));
@@ -68,12 +76,16 @@ DownloadReport downloadResults(const DownloadOptions& o, const std::filesystem::
   std::filesystem::create_directories(out_dir, ec);
   if (ec) throw IoError(out_dir.string() + ": cannot create (" + ec.message() + ")");
   auto stub = pb::MapServer::NewStub(makeChannel(o.server_address, o.tls, kServerName));
-  if (o.wait_for_fusion_s > 0) waitForFusion(*stub, o);
+  const FarEnd far_end{o.server_address, o.tls, kServerName};
+  const pb::ServerStatus status = waitForFusion(*stub, o, far_end);
+  std::vector<FailedOutput> failed;
+  for (const auto& f : status.failed_outputs()) failed.push_back({f.name(), f.reason()});
 
   const std::string what = "download from the server at " + o.server_address;
-  Backoff backoff(o.retry, what);
+  Backoff backoff(o.retry, what, &far_end);
   for (;;) {
     DownloadReport report;
+    report.failed = failed;
     grpc::ClientContext ctx;
     // Generous: the outputs (a map of tens of MB) travel in 1 MiB pieces.
     ctx.set_deadline(deadlineIn(o.retry.call_deadline_s * 20));
@@ -116,15 +128,14 @@ DownloadReport downloadResults(const DownloadOptions& o, const std::filesystem::
       (void)reader->Finish();
       throw;
     }
-    const grpc::Status status = reader->Finish();
-    if (status.ok()) {
+    const grpc::Status finished = reader->Finish();
+    if (finished.ok()) {
       if (cur.file) throw InputError(what + ": the stream ended inside '" + cur.name + "'");
       return report;
     }
-    if (status.error_code() == grpc::StatusCode::FAILED_PRECONDITION)
-      throw UnavailableError(what + ": " + status.error_message() +
-                             " (wait for the fusion with --wait-s)");
-    if (!backoff.retryAfter(status)) backoff.fail(status);  // a cut stream: start again
+    if (finished.error_code() == grpc::StatusCode::FAILED_PRECONDITION)
+      throw UnavailableError(what + ": " + finished.error_message());
+    if (!backoff.retryAfter(finished)) backoff.fail(finished);  // a cut stream: start again
   }
 }
 

@@ -1,8 +1,11 @@
 #include "mapfuse/net/grpc_transport.hpp"
 
+#include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <deque>
 #include <set>
+#include <thread>
 
 #include "convert.hpp"
 #include "credentials_grpc.hpp"
@@ -16,8 +19,8 @@ namespace {
 /// RobotPeer: answers this robot's peers from its KeyframeProvider.
 class PeerService final : public pb::RobotPeer::Service {
  public:
-  PeerService(int robot, fusion::KeyframeProvider* provider, bool insecure)
-      : robot_(robot), provider_(provider), insecure_(insecure) {}
+  PeerService(int robot, fusion::KeyframeProvider* provider, const TlsOptions& tls)
+      : robot_(robot), provider_(provider), insecure_(tls.insecure), callers_(tls) {}
 
   grpc::Status RequestKeyframes(grpc::ServerContext* ctx, const pb::KeyframeRequest* in,
                                 pb::KeyframeBatch* out) override {
@@ -47,11 +50,15 @@ class PeerService final : public pb::RobotPeer::Service {
   grpc::Status admit(const grpc::ServerContext& ctx, int requester, int target,
                      const char* what) const {
     if (!insecure_) {
-      const int caller = callerRobot(ctx);
-      if (caller <= 0) {
-        logger().warn("robot {}: refused a {} request from {}: no valid robot certificate", robot_,
-                      what, describeCaller(ctx));
-        return grpc::Status(grpc::StatusCode::UNAUTHENTICATED, "a robot certificate is required");
+      const CallerCheck::Caller c = callers_.identify(ctx);
+      const int caller = c.robot;
+      if (!c.refusal.empty() || caller <= 0) {
+        const std::string why = c.refusal.empty() ? "not a robot certificate" : c.refusal;
+        logger().warn("robot {}: refused a {} request from {}: {}", robot_, what,
+                      describeCaller(ctx), why);
+        return grpc::Status(grpc::StatusCode::UNAUTHENTICATED,
+                            "robot " + std::to_string(robot_) +
+                                " requires a robot certificate of this deployment: " + why);
       }
       if (caller != requester) {
         logger().warn(
@@ -82,6 +89,7 @@ class PeerService final : public pb::RobotPeer::Service {
   int robot_;
   fusion::KeyframeProvider* provider_;
   bool insecure_;
+  CallerCheck callers_;
 };
 
 double msSince(std::chrono::steady_clock::time_point t) {
@@ -118,6 +126,9 @@ struct GrpcTransport::Impl {
   std::map<int, std::unique_ptr<pb::RobotPeer::Stub>> peers;
   std::unique_ptr<pb::MapServer::Stub> map_server;
   std::set<int> gone_peers;  ///< stayed unreachable for a whole peer wait
+  /// The server said it has done its final fusion and exits (Status.finishing): once it is
+  /// unreachable it is gone on purpose, not restarting, and is not waited for.
+  std::atomic<bool> server_finishing{false};
   fusion::TrafficStats traffic;
 
   void count(int robot, const std::string& kind, std::size_t bytes) {
@@ -153,7 +164,8 @@ struct GrpcTransport::Impl {
       gone = gone_peers.count(robot) > 0;
     }
     if (gone) policy.unreachable_wait_s = 0.0;
-    Backoff backoff(policy, what);
+    const FarEnd far_end = peerEnd(robot);
+    Backoff backoff(policy, what, &far_end);
     const grpc::Status status = backoff.run(call);
     const bool unreachable = status.error_code() == grpc::StatusCode::UNAVAILABLE;
     {
@@ -173,6 +185,12 @@ struct GrpcTransport::Impl {
     if (unreachable && !gone)
       logger().warn("{}: taken as gone; later requests to robot {} are tried once", what, robot);
     backoff.fail(status);
+  }
+
+  FarEnd serverEnd() const { return {options.server_address, options.tls, kServerName}; }
+  FarEnd peerEnd(int robot) const {
+    const auto it = options.peers.find(robot);
+    return {it == options.peers.end() ? std::string() : it->second, options.tls, robotName(robot)};
   }
 
   pb::MapServer::Stub& mapServer() {
@@ -211,6 +229,12 @@ void GrpcTransport::shutdown() {
   }
 }
 
+void GrpcTransport::checkServerTls() const {
+  if (impl_->options.tls.insecure || impl_->options.server_address.empty()) return;
+  const std::string why = probeTls(impl_->options.server_address, impl_->options.tls, kServerName);
+  if (!why.empty()) throw ConfigError("robot " + std::to_string(impl_->options.robot) + ": " + why);
+}
+
 int GrpcTransport::peerPort() const {
   return impl_->port;
 }
@@ -220,7 +244,7 @@ void GrpcTransport::registerRobot(int robot, fusion::KeyframeProvider* provider)
     throw ConfigError("transport of robot " + std::to_string(impl_->options.robot) +
                       " cannot serve robot " + std::to_string(robot));
   if (impl_->options.listen_address.empty() || provider == nullptr || impl_->server) return;
-  impl_->service = std::make_unique<PeerService>(robot, provider, impl_->options.tls.insecure);
+  impl_->service = std::make_unique<PeerService>(robot, provider, impl_->options.tls);
   grpc::ServerBuilder builder;
   builder.AddListeningPort(impl_->options.listen_address, serverCredentials(impl_->options.tls),
                            &impl_->port);
@@ -324,19 +348,22 @@ std::string GrpcTransport::resumePreviousUpload() {
   const auto sent = impl_->outbox->sent();
   if (sent.empty()) return "";
   auto& stub = impl_->mapServer();
+  const FarEnd far_end = impl_->serverEnd();
   for (const auto& id : sent) {
     pb::UploadStatusRequest request;
     request.set_robot(robot);
     request.set_upload_id(id);
     pb::UploadStatusReply reply;
-    callWithRetries(impl_->options.server_retry,
-                    "status of upload " + id + " at the server at " + impl_->options.server_address,
-                    [&] {
-                      grpc::ClientContext ctx;
-                      ctx.set_deadline(deadlineIn(impl_->options.server_retry.call_deadline_s));
-                      reply.Clear();
-                      return stub.GetUploadStatus(&ctx, request, &reply);
-                    });
+    callWithRetries(
+        impl_->options.server_retry,
+        "status of upload " + id + " at the server at " + impl_->options.server_address,
+        [&] {
+          grpc::ClientContext ctx;
+          ctx.set_deadline(deadlineIn(impl_->options.server_retry.call_deadline_s));
+          reply.Clear();
+          return stub.GetUploadStatus(&ctx, request, &reply);
+        },
+        &far_end);
     if (reply.complete()) {
       logger().info(
           "robot {}: upload {} (sent by a previous run of this agent) is complete on "
@@ -381,7 +408,8 @@ UploadReport GrpcTransport::sendChunks(const std::vector<Chunk>& chunks) {
                            " to the server at " + impl_->options.server_address;
 
   // One retry state for the whole upload: the failures since the last acknowledged chunk count.
-  Backoff backoff(policy, what);
+  const FarEnd far_end = impl_->serverEnd();
+  Backoff backoff(policy, what, &far_end);
   int rounds_without_progress = 0;
   for (;;) {
     ++report.attempts;
@@ -473,16 +501,57 @@ std::vector<int> GrpcTransport::robotsDone(double unreachable_wait_s) {
   pb::ServerStatus reply;
   RetryPolicy policy = impl_->options.server_retry;
   if (unreachable_wait_s >= 0) policy.unreachable_wait_s = unreachable_wait_s;
-  callWithRetries(policy, "server status", [&] {
-    grpc::ClientContext ctx;
-    ctx.set_deadline(deadlineIn(policy.call_deadline_s));
-    reply.Clear();
-    return stub.Status(&ctx, request, &reply);
-  });
+  if (impl_->server_finishing) policy.unreachable_wait_s = 0.0;  // gone on purpose: one attempt
+  const FarEnd far_end = impl_->serverEnd();
+  callWithRetries(
+      policy, "server status",
+      [&] {
+        grpc::ClientContext ctx;
+        ctx.set_deadline(deadlineIn(policy.call_deadline_s));
+        reply.Clear();
+        return stub.Status(&ctx, request, &reply);
+      },
+      &far_end);
+  if (reply.finishing() && !impl_->server_finishing.exchange(true))
+    logger().info("robot {}: the server has done its final fusion and is finishing",
+                  impl_->options.robot);
   std::set<int> done;
   for (const auto& r : reply.robots())
     if (r.complete()) done.insert(r.robot());
   return {done.begin(), done.end()};
+}
+
+bool GrpcTransport::serverFinishing() const {
+  return impl_->server_finishing;
+}
+
+bool GrpcTransport::waitForPeers(const std::vector<int>& peers, double linger_s) {
+  const auto until = std::chrono::steady_clock::now() +
+                     std::chrono::milliseconds(static_cast<long long>(linger_s * 1e3));
+  while (std::chrono::steady_clock::now() < until) {
+    std::set<int> done;
+    const double left_s =
+        std::chrono::duration<double>(until - std::chrono::steady_clock::now()).count();
+    try {
+      for (const int r : robotsDone(std::max(0.0, left_s))) done.insert(r);
+    } catch (const ConfigError&) {
+      throw;
+    } catch (const Error& e) {
+      logger().debug("status: {}", e.what());
+    }
+    if (std::all_of(peers.begin(), peers.end(), [&](int p) { return done.count(p) > 0; }))
+      return true;
+    if (impl_->server_finishing) {
+      // It fused without them (a Fuse call) or has exited after saying so: nobody will fuse
+      // what a peer might still ask of this robot.
+      logger().info("robot {}: the server has finished; leaving", impl_->options.robot);
+      return true;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  }
+  logger().warn("robot {}: peers still running after {} s; leaving", impl_->options.robot,
+                linger_s);
+  return false;
 }
 
 fusion::TrafficStats GrpcTransport::traffic() const {

@@ -1,5 +1,6 @@
 #include "mapfuse/net/map_server.hpp"
 
+#include <algorithm>
 #include <atomic>
 #include <csignal>
 #include <fstream>
@@ -112,6 +113,18 @@ class MapServer::Service final : public pb::MapServer::Service {
     out->set_fused(f.ok);
     out->set_fusion_error(f.error);
     for (const auto& o : f.outputs) out->add_outputs(o);
+    for (const auto& o : f.failed) {
+      auto* failed = out->add_failed_outputs();
+      failed->set_name(o.name);
+      failed->set_reason(o.reason);
+    }
+    std::lock_guard<std::mutex> lock(owner_.mutex_);
+    out->set_finishing(owner_.finishing_);
+    // A robot that asks after the fusion has learnt of it (announceFinishing).
+    if ((owner_.fused_ || owner_.finishing_) && !owner_.options_.tls.insecure) {
+      owner_.told_.insert(owner_.callers_->identify(*ctx).robot);
+      owner_.told_cv_.notify_all();
+    }
     return grpc::Status::OK;
   }
 
@@ -128,7 +141,9 @@ class MapServer::Service final : public pb::MapServer::Service {
                                grpc::ServerWriter<pb::ResultPiece>* writer) override {
     if (auto s = admit(*ctx, -1, "download"); !s.ok()) return s;
     const FuseOutcome f = owner_.lastFusion();
-    if (!f.ok) return grpc::Status(grpc::StatusCode::FAILED_PRECONDITION, "not fused yet");
+    if (!f.ok)
+      return grpc::Status(grpc::StatusCode::FAILED_PRECONDITION,
+                          f.error.empty() ? "not fused yet" : "the fusion failed: " + f.error);
     for (const auto& file : f.outputs) {
       std::ifstream in(file, std::ios::binary);
       const std::string name =
@@ -150,22 +165,26 @@ class MapServer::Service final : public pb::MapServer::Service {
   }
 
  private:
-  /// Who may do this: with TLS a robot certificate, and for uploads the robot it names.
+  /// Who may do this: with TLS a certificate of the deployment, and for uploads the robot it
+  /// names. Each refusal is logged with the rule and the caller, and its reason goes back to the
+  /// caller, which reports it at once instead of retrying.
   grpc::Status admit(const grpc::ServerContext& ctx, int robot, const char* what) const {
     if (owner_.options_.tls.insecure) return grpc::Status::OK;
-    const int caller = callerRobot(ctx);
-    if (caller < 0) {
-      logger().warn("server: refused {} from {}: no valid certificate", what, describeCaller(ctx));
+    const CallerCheck::Caller caller = owner_.callers_->identify(ctx);
+    if (!caller.refusal.empty()) {
+      logger().warn("server: refused {} from {}: {}", what, describeCaller(ctx), caller.refusal);
       return grpc::Status(grpc::StatusCode::UNAUTHENTICATED,
-                          "a certificate of this deployment is required");
+                          caller.refusal == "no certificate"
+                              ? std::string("a certificate of this deployment is required")
+                              : "the server refused this process's certificate: " + caller.refusal);
     }
-    if (robot >= 0 && caller != robot) {
+    if (robot >= 0 && caller.robot != robot) {
       logger().warn(
-          "server: refused {} from {}: its certificate is robot {}, the message says "
-          "robot {}",
-          what, describeCaller(ctx), caller, robot);
+          "server: refused {} from {}: a robot certificate used for another robot's id (its "
+          "certificate is robot {}, the message says robot {})",
+          what, describeCaller(ctx), caller.robot, robot);
       return grpc::Status(grpc::StatusCode::PERMISSION_DENIED,
-                          "certificate of robot " + std::to_string(caller) +
+                          "certificate of robot " + std::to_string(caller.robot) +
                               " cannot act as robot " + std::to_string(robot));
     }
     return grpc::Status::OK;
@@ -201,6 +220,7 @@ MapServer::MapServer(MapServerOptions options, FuseFunction fuse)
     logger().info("store: robot {} upload {}: {}/{} chunks, {} keyframes, {} bytes{}", u.robot,
                   u.upload_id, u.chunks, u.total, u.keyframes, u.bytes,
                   u.complete ? ", complete" : "");
+  callers_ = std::make_unique<CallerCheck>(options_.tls);
   service_ = std::make_unique<Service>(*this);
   server_ = std::make_unique<GrpcServerHolder>();
   grpc::ServerBuilder builder;
@@ -244,6 +264,23 @@ bool MapServer::waitFused(double timeout_s) {
                             [&] { return fused_; });
 }
 
+bool MapServer::announceFinishing(double grace_s) {
+  // Told: asked for the status after the fusion (fused, all uploads complete: an agent leaves
+  // then) or after this announcement (finishing).
+  std::set<int> robots;
+  for (const auto& u : store_->latestCompleteUploads()) robots.insert(u.robot);
+  std::unique_lock<std::mutex> lock(mutex_);
+  finishing_ = true;
+  logger().info("server: finishing; telling {} robots before exiting (at most {:.0f} s)",
+                robots.size(), grace_s);
+  const bool all = told_cv_.wait_for(
+      lock, std::chrono::milliseconds(static_cast<long long>(grace_s * 1e3)), [&] {
+        return std::all_of(robots.begin(), robots.end(), [&](int r) { return told_.count(r) > 0; });
+      });
+  if (!all) logger().info("server: not every robot asked for the status within {:.0f} s", grace_s);
+  return all;
+}
+
 void MapServer::maybeFuse() {
   if (options_.expected_robots <= 0) return;
   if (static_cast<int>(store_->latestCompleteUploads().size()) < options_.expected_robots) return;
@@ -263,9 +300,14 @@ FuseOutcome MapServer::fuseNow() {
     if (uploads.empty()) throw InputError("no complete upload yet");
     logger().info("server: fusing {} robots", uploads.size());
     if (!fuse_) throw UnavailableError("this server has no fusion configured (--pipeline)");
-    outcome.outputs = fuse_(std::move(uploads));
+    FuseResult r = fuse_(std::move(uploads));
+    outcome.outputs = std::move(r.outputs);
+    outcome.failed = std::move(r.failed);
     outcome.ok = true;
-    logger().info("server: fusion done, {} outputs", outcome.outputs.size());
+    logger().info("server: fusion done, {} outputs{}", outcome.outputs.size(),
+                  outcome.failed.empty()
+                      ? std::string()
+                      : ", " + std::to_string(outcome.failed.size()) + " failed");
   } catch (const std::exception& e) {
     outcome.error = e.what();
     logger().error("server: fusion failed: {}", e.what());

@@ -4,7 +4,9 @@
 // exponential backoff for a total wait (RetryPolicy::unreachable_wait_s, minutes by default: a
 // server that is restarted after a crash must find its agents still there); other transient
 // failures (a deadline, a stream cut by a crash) for max_attempts; refusals (bad certificate,
-// wrong robot, malformed data) fail at once.
+// wrong robot, malformed data) fail at once; a refused certificate is a ConfigError. An
+// unreachable far end is also checked for a TLS misconfiguration (probeTls), which gRPC reports
+// as UNAVAILABLE like an outage: that is a ConfigError too, never retried.
 #include <algorithm>
 #include <chrono>
 #include <sstream>
@@ -13,9 +15,11 @@
 
 #include <grpcpp/grpcpp.h>
 
+#include "credentials_grpc.hpp"
 #include "mapfuse/core/error.hpp"
 #include "mapfuse/core/log.hpp"
 #include "mapfuse/net/grpc_transport.hpp"
+#include "tls_check.hpp"
 
 namespace mapfuse::net {
 
@@ -46,6 +50,11 @@ inline std::string describeStatus(const grpc::Status& s) {
 [[noreturn]] inline void throwStatus(const std::string& what, const grpc::Status& s) {
   const std::string msg = what + ": " + describeStatus(s);
   if (retryable(s)) throw UnavailableError(msg);
+  // The far end refused our certificate, or a robot's certificate used for another robot's id:
+  // a configuration error, with the far end's reason.
+  if (s.error_code() == grpc::StatusCode::UNAUTHENTICATED ||
+      s.error_code() == grpc::StatusCode::PERMISSION_DENIED)
+    throw ConfigError(what + ": refused: " + s.error_message());
   throw InputError(msg);
 }
 
@@ -55,8 +64,12 @@ class Backoff {
  public:
   using Clock = std::chrono::steady_clock;
 
-  Backoff(const RetryPolicy& policy, std::string what)
-      : policy_(policy), what_(std::move(what)), backoff_s_(policy.initial_backoff_s) {}
+  /// `far_end` (optional, must outlive this): where the calls go, for the TLS diagnosis.
+  Backoff(const RetryPolicy& policy, std::string what, const FarEnd* far_end = nullptr)
+      : policy_(policy),
+        what_(std::move(what)),
+        far_end_(far_end),
+        backoff_s_(policy.initial_backoff_s) {}
 
   /// The operation made progress (a call succeeded, a chunk was acknowledged): the failures
   /// before it no longer count.
@@ -75,6 +88,7 @@ class Backoff {
     const double waited_s = std::chrono::duration<double>(now - first_failure_).count();
     double sleep_s = backoff_s_;
     if (s.error_code() == grpc::StatusCode::UNAVAILABLE) {
+      diagnose(s);  // throws ConfigError for a far end that can never accept us
       const double left_s = policy_.unreachable_wait_s - waited_s;
       if (left_s <= 0) return false;
       sleep_s = std::min(sleep_s, left_s);
@@ -88,6 +102,21 @@ class Backoff {
     std::this_thread::sleep_for(std::chrono::milliseconds(static_cast<long long>(sleep_s * 1e3)));
     backoff_s_ = std::min(policy_.max_backoff_s, backoff_s_ * policy_.multiplier);
     return true;
+  }
+
+  /// An unreachable far end may be one that refuses our TLS set-up, or whose certificate we
+  /// refuse: gRPC reports both as UNAVAILABLE. A handshake of our own at the first such failure,
+  /// then at most every 10 s, tells them apart; a misconfiguration throws ConfigError.
+  void diagnose(const grpc::Status& s) {
+    if (far_end_ == nullptr || far_end_->tls.insecure) return;
+    const Clock::time_point now = Clock::now();
+    if (probed_ && now - last_probe_ < std::chrono::seconds(10)) return;
+    probed_ = true;
+    last_probe_ = now;
+    const std::string why = probeTls(far_end_->address, far_end_->tls, far_end_->expected_name);
+    if (why.empty()) return;
+    logger().debug("{}: gRPC said: {}", what_, describeStatus(s));
+    throw ConfigError(what_ + ": " + why);
   }
 
   /// Throws the error for `s` after retryAfter() gave up (or for a refusal).
@@ -124,7 +153,10 @@ class Backoff {
  private:
   const RetryPolicy& policy_;
   std::string what_;
+  const FarEnd* far_end_;
   double backoff_s_;
+  bool probed_ = false;
+  Clock::time_point last_probe_{};
   int failures_ = 0;        ///< since the last progress, of any kind
   int other_failures_ = 0;  ///< of them, those that were not "unreachable"
   Clock::time_point first_failure_{};
@@ -132,8 +164,9 @@ class Backoff {
 
 /// One call with retries; throws (Backoff::fail) when it fails for good.
 template <class Call>
-void callWithRetries(const RetryPolicy& policy, const std::string& what, Call&& call) {
-  Backoff backoff(policy, what);
+void callWithRetries(const RetryPolicy& policy, const std::string& what, Call&& call,
+                     const FarEnd* far_end = nullptr) {
+  Backoff backoff(policy, what, far_end);
   const grpc::Status status = backoff.run(call);
   if (!status.ok()) backoff.fail(status);
 }

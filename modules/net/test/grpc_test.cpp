@@ -83,7 +83,7 @@ TEST_F(Services, PeerRequestsOverMutualTls) {
   auto o3 = robot(3);
   o3.peers[2] = o1.peers[2];
   GrpcTransport t3(o3);
-  EXPECT_THROW(t3.requestKeyframes({1, 2, 5.0, 3, {}}), InputError);
+  EXPECT_THROW(t3.requestKeyframes({1, 2, 5.0, 3, {}}), ConfigError);
   EXPECT_THROW(t1.requestKeyframes({1, 3, 5.0, 3, {}}), UnavailableError) << "no address";
 }
 
@@ -220,8 +220,8 @@ TEST_F(Services, RefusesClientsWithoutValidCertificates) {
 
 TEST_F(Services, ForgedRobotIdIsRefused) {
   const auto chunks = splitUpload(testing::syntheticUpload(1, 3));
-  GrpcTransport t2(robot(2));  // robot 2's certificate
-  EXPECT_THROW(t2.sendChunks(chunks), InputError);
+  GrpcTransport t2(robot(2));                        // robot 2's certificate
+  EXPECT_THROW(t2.sendChunks(chunks), ConfigError);  // a configuration error, not retried
   EXPECT_TRUE(server_->store().uploads().empty());
 }
 
@@ -342,10 +342,83 @@ TEST(Download, WritesTheFusedOutputsAtomically) {
         << "temporary file left: " << entry.path();
 }
 
+TEST(Download, ReportsAFailedOrPartialFusionAtOnce) {
+  // Issue 27: a server whose fusion failed was waited for until --wait-s ran out ("waiting for
+  // the server's fusion (2 of 2 robots complete)"); now the download says why at once, and a
+  // partial fusion gives its files and the outputs that failed.
+  test::TempDir certs;
+  createDeploymentCertificates(certs.path(), {1, 2});
+  auto run = [&](const FuseFunction& fuse, const std::filesystem::path& out) {
+    test::TempDir store;
+    MapServerOptions o;
+    o.store_dir = store.path();
+    o.out_dir = store.path() / "out";
+    o.tls = tlsFor(certs.path(), "server");
+    o.expected_robots = 2;
+    MapServer server(o, [&](std::vector<fusion::RobotUpload> u) {
+      std::filesystem::create_directories(o.out_dir);
+      writeFileAtomically((o.out_dir / "map.ply").string(), "ply");
+      FuseResult r = fuse(std::move(u));
+      r.outputs = {(o.out_dir / "map.ply").string()};
+      return r;
+    });
+    for (const int r : {1, 2}) {
+      GrpcTransportOptions t;
+      t.robot = r;
+      t.server_address = "127.0.0.1:" + std::to_string(server.port());
+      t.tls = tlsFor(certs.path(), robotName(r));
+      GrpcTransport(t).upload(testing::syntheticUpload(r, 2));
+    }
+    DownloadOptions d;
+    d.server_address = "127.0.0.1:" + std::to_string(server.port());
+    d.tls = tlsFor(certs.path(), "robot-1");
+    d.retry = quickRetries();
+    d.wait_for_fusion_s = 120;
+    const auto t0 = std::chrono::steady_clock::now();
+    std::string error;
+    DownloadReport report;
+    try {
+      report = downloadResults(d, out);
+    } catch (const UnavailableError& e) {
+      error = e.what();
+    }
+    EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 30)
+        << "waited for a fusion that had failed";
+    return std::make_pair(error, report);
+  };
+  test::TempDir got1, got2;
+  const auto [error, none] = run(
+      [](std::vector<fusion::RobotUpload>) -> FuseResult {
+        throw UnavailableError("cannot render snapshots/top.png: no X display");
+      },
+      got1.path());
+  EXPECT_NE(error.find("failed: cannot render snapshots/top.png: no X display"), std::string::npos)
+      << error;
+  EXPECT_TRUE(none.files.empty());
+  const auto [no_error, partial] = run(
+      [](std::vector<fusion::RobotUpload>) {
+        FuseResult r;
+        r.failed = {{"snapshots", "no X display"}};
+        return r;
+      },
+      got2.path());
+  EXPECT_TRUE(no_error.empty()) << no_error;
+  ASSERT_EQ(partial.files.size(), 1u);
+  EXPECT_EQ(readFile((got2.path() / "map.ply").string()), "ply");
+  ASSERT_EQ(partial.failed.size(), 1u);
+  EXPECT_EQ(partial.failed[0].name, "snapshots");
+  EXPECT_EQ(partial.failed[0].reason, "no X display");
+}
+
 /// A server that answers DownloadResults with what the test wants (a hostile or broken one).
 class FakeResults final : public pb::MapServer::Service {
  public:
   std::vector<pb::ResultPiece> pieces;
+  grpc::Status Status(grpc::ServerContext*, const pb::StatusRequest*,
+                      pb::ServerStatus* out) override {
+    out->set_fused(true);
+    return grpc::Status::OK;
+  }
   grpc::Status DownloadResults(grpc::ServerContext*, const pb::ResultsRequest*,
                                grpc::ServerWriter<pb::ResultPiece>* writer) override {
     for (const auto& p : pieces) writer->Write(p);

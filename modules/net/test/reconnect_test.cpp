@@ -322,5 +322,74 @@ TEST_F(Reconnect, ARunOnlyToAnswerSendsNothingEvenItsOwnUploadAgain) {
   EXPECT_TRUE(Outbox(state.path()).pending().empty());
 }
 
+TEST_F(Reconnect, AgentsLeaveAServerThatFinishedOnPurpose) {
+  // Issue 22, measured with net.distributed_script: robot 1 waited for its peer while the server
+  // was down, its backoff grew to 5 s; the restarted server, holding every upload, fused and
+  // exited between two of its attempts, and robot 1 retried "unreachable" for its whole linger
+  // (10 minutes). Now the server says it is finishing and stays until every robot has heard it
+  // (at most its grace); an agent that heard it leaves, and does not wait for it once it is gone.
+  const std::string address = serverAddress();
+  auto o1 = robot(1);
+  o1.server_retry = RetryPolicy::server();
+  o1.server_retry.initial_backoff_s = 2.5;  // the 5 s maximum after the second failure
+  o1.server_retry.unreachable_wait_s = 120;
+  GrpcTransport agent1(o1);
+  agent1.sendChunks(splitUpload(testing::syntheticUpload(1, 2)));
+  auto robotAt = [&](int id, const std::string& server_address) {
+    GrpcTransportOptions t = robot(id);  // server_ is still up here
+    t.server_address = server_address;
+    return t;
+  };
+  auto o2 = robotAt(2, address);
+  server_.reset();  // the server crashes while robot 1 waits for robot 2
+
+  std::atomic<double> left_after_s{-1};
+  const auto t0 = std::chrono::steady_clock::now();
+  std::thread waiter([&] {
+    EXPECT_TRUE(agent1.waitForPeers({2}, 120));
+    left_after_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  });
+  {  // meanwhile robot 2's upload reaches the store (through another instance of the server)
+    MapServerOptions side;
+    side.store_dir = store_.path();
+    side.tls = tlsFor(certs_.path(), "server");
+    MapServer other(side);
+    auto side_robot = o2;
+    side_robot.server_address = "127.0.0.1:" + std::to_string(other.port());
+    GrpcTransport(side_robot).sendChunks(splitUpload(testing::syntheticUpload(2, 2)));
+  }
+  // Robot 1 failed at 0 and 2.5 s and sleeps until 7.5 s: the server restarts in between.
+  std::this_thread::sleep_until(t0 + std::chrono::milliseconds(3500));
+  MapServerOptions o;
+  o.listen_address = address;
+  o.store_dir = store_.path();
+  o.tls = tlsFor(certs_.path(), "server");
+  o.expected_robots = 2;
+  auto server = std::make_unique<MapServer>(
+      o, [](std::vector<fusion::RobotUpload>) { return std::vector<std::string>{}; });
+  ASSERT_TRUE(server->waitFused(20));  // fuses at once: everything arrived before the restart
+  const double fused_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  // Robot 2 waits for its peer too (an agent after its upload).
+  GrpcTransport agent2(o2);
+  std::thread waiter2([&] { EXPECT_TRUE(agent2.waitForPeers({1}, 120)); });
+  const auto announced = std::chrono::steady_clock::now();
+  EXPECT_TRUE(server->announceFinishing(20)) << "a robot was not told within the grace";
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - announced).count(),
+            15);
+  server.reset();  // exits
+  waiter.join();
+  waiter2.join();
+  EXPECT_TRUE(agent1.serverFinishing());
+  // Robot 1 left at its next attempt after the fusion, not after its linger (generous bounds:
+  // a test, not a benchmark; the backoff is 5 s).
+  EXPECT_GT(left_after_s, 0);
+  EXPECT_LT(left_after_s - fused_s, 12) << "left " << left_after_s << " s after the start";
+  // Told that the server finished, an agent does not wait for it once it is gone.
+  const auto t1 = std::chrono::steady_clock::now();
+  EXPECT_THROW(agent1.robotsDone(), UnavailableError);
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count(), 10);
+}
+
 }  // namespace
 }  // namespace mapfuse::net

@@ -21,15 +21,25 @@ struct DownloadOptions {
   double wait_for_fusion_s = 0.0;
 };
 
+/// An output of a fusion that could not be written, and why (the others were written).
+struct FailedOutput {
+  std::string name;  ///< e.g. "snapshots"
+  std::string reason;
+};
+
 struct DownloadReport {
   std::vector<std::string> files;  ///< written, in the order received
   std::size_t bytes = 0;
+  std::vector<FailedOutput> failed;  ///< outputs the server's fusion failed to write (partial)
 };
 
 /// Downloads every output of the server's last fusion into `out_dir` (created if needed), under
-/// the names relative to the server's output folder. Throws UnavailableError when the server
-/// stays unreachable or has not fused (in time), InputError when it refuses us or sends a name
-/// outside `out_dir` or pieces out of order, IoError when a file cannot be written.
+/// the names relative to the server's output folder; a partial fusion's failed outputs are in
+/// the report. Throws UnavailableError when the server stays unreachable, has not fused (in
+/// time) or its fusion failed (at once, with the server's reason, even while waiting),
+/// ConfigError when TLS is misconfigured or the server refuses our certificate, InputError when
+/// it sends a name outside `out_dir` or pieces out of order, IoError when a file cannot be
+/// written.
 DownloadReport downloadResults(const DownloadOptions& options,
                                const std::filesystem::path& out_dir);
 

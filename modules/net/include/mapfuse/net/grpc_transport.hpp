@@ -106,7 +106,20 @@ class GrpcTransport : public fusion::Transport {
   const UploadReport& lastUpload() const { return last_upload_; }
   /// Robots whose upload the server holds completely (one Status call, with retries; an
   /// unreachable server is retried for `unreachable_wait_s`, < 0: server_retry's).
+  /// A server that said it is finishing (serve --exit-after-fuse) is tried once, not waited for.
   std::vector<int> robotsDone(double unreachable_wait_s = -1.0);
+  /// Whether a status reply said the server has done its final fusion and exits.
+  bool serverFinishing() const;
+  /// After this robot's upload: waits until the server holds a complete upload of every peer
+  /// (then nobody will ask this robot for keyframes any more) or says it has finished, at most
+  /// `linger_s`. A server that said it was finishing and is then unreachable has exited on
+  /// purpose: it is not waited for. Returns false when the linger ran out.
+  bool waitForPeers(const std::vector<int>& peers, double linger_s);
+  /// One TLS handshake with the server, if it listens: throws ConfigError when its certificate
+  /// or its answer shows that this robot's files can never work with it (not signed by --tls-ca,
+  /// expired, another party's, this certificate refused). For an agent's start, so that a
+  /// misconfiguration is reported before the robot's run, not after it.
+  void checkServerTls() const;
   /// Port of the RobotPeer service (after registerRobot), 0 without one.
   int peerPort() const;
   /// Stops the RobotPeer service (also done by the destructor).
