@@ -65,7 +65,7 @@ mapfuse_add_module(NAME net
     test/load_test.cpp
     test/reconnect_test.cpp
     test/tls_refusal_test.cpp
-  TEST_DEPS mapfuse_net_proto SQLite::SQLite3 OpenSSL::Crypto)
+  TEST_DEPS mapfuse_net_proto SQLite::SQLite3 OpenSSL::Crypto mapfuse_fault_proxy)
 if(TARGET mapfuse_net_tests)
   target_include_directories(mapfuse_net_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 endif()

@@ -20,6 +20,7 @@
 #include "mapfuse/net/grpc_transport.hpp"
 #include "mapfuse/net/map_server.hpp"
 #include "mapfuse/net/outbox.hpp"
+#include "mapfuse/test/fault_proxy.hpp"
 #include "mapfuse/test/support.hpp"
 #include "net_test_support.hpp"
 
@@ -389,6 +390,29 @@ TEST_F(Reconnect, AgentsLeaveAServerThatFinishedOnPurpose) {
   const auto t1 = std::chrono::steady_clock::now();
   EXPECT_THROW(agent1.robotsDone(), UnavailableError);
   EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count(), 10);
+}
+
+TEST_F(Reconnect, UploadsThroughABadLink) {
+  // A short variant of issue 27's bad radio link: 50 ms latency each way, a 2 Mbit/s cap and a
+  // 2 s outage that starts while the upload streams (open connections cut, new ones refused).
+  // The upload goes on after the outage, and the store holds every chunk once.
+  test::FaultProxyOptions p;
+  p.target_port = server_->port();
+  p.latency_s = 0.05;
+  p.bytes_per_s = 250e3;
+  p.outages.push_back({1.0, 3.0, test::FaultProxyOptions::OutageMode::kRefuse});
+  test::FaultProxy proxy(p);
+  auto o = robot(1);
+  o.server_address = "127.0.0.1:" + std::to_string(proxy.port());
+  o.server_retry.unreachable_wait_s = 30;
+  o.server_retry.max_attempts = 10;
+  GrpcTransport agent(o);
+  const auto chunks = splitUpload(testing::syntheticUpload(1, 20, 20000));  // ~400 kB
+  const UploadReport report = agent.sendChunks(chunks);
+  EXPECT_EQ(server_->store().storedSeqs(1, chunks[0].upload_id).size(), chunks.size());
+  EXPECT_GE(proxy.cut(), 1u) << "the outage did not hit the upload";
+  EXPECT_GE(report.attempts, 2u);
+  EXPECT_GE(report.chunks_sent, chunks.size());
 }
 
 }  // namespace
