@@ -165,7 +165,19 @@ void runAgent(const AgentArgs& a, Context& ctx) {
 
   RobotRunner runner(cfg, ctx.registry, spec, a.robot, transport);
   logger().info("robot {}: running (peers on {})", a.robot, transport.peerPort());
-  runner.run(a.progress);  // ends with the upload (finish())
+  if (watch) {
+    // Running only to answer its peers: stop as soon as they are done, instead of at the end of
+    // a run nobody needs any more (issue 22: leave within seconds of the final fusion).
+    while (!watch->done() && runner.step()) {
+    }
+    if (watch->done()) {
+      logger().info("robot {}: its peers finished during this run; leaving", a.robot);
+      return;
+    }
+    runner.finish();
+  } else {
+    runner.run(a.progress);  // ends with the upload (finish())
+  }
   const auto& up = transport.lastUpload();
 
   nlohmann::json report = runner.report();

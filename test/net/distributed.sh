@@ -98,8 +98,16 @@ for _ in $(seq 1 600); do
   fi
   sleep 1
 done
+SERVER_DONE_AT=$SECONDS  # the server has fused and exited (--exit-after-fuse)
 wait "$AGENT1" || { log "agent 1 failed"; tail -n 30 "$W/agent1.log"; exit 1; }
 wait "$AGENT2" || { log "agent 2 failed"; tail -n 30 "$W/agent2.log"; exit 1; }
+# Agents leave once the final fusion is done: the server tells them it is finishing before it
+# exits (issue 22: agent 1 once retried "unreachable" for its whole 10-minute linger).
+LEFT_AFTER=$((SECONDS - SERVER_DONE_AT))
+log "agents exited ${LEFT_AFTER} s after the server had fused and exited"
+if ((LEFT_AFTER > 30)); then
+  log "an agent lingered ${LEFT_AFTER} s for a server that had finished"; exit 1
+fi
 grep -q "refused\|error" "$W/server.log" && grep "refused\|error" "$W/server.log" | head -5 || true
 [[ -f $W/distributed/report.json ]] || { log "no fused report"; tail -n 30 "$W/server.log"; exit 1; }
 log "distributed run done after ${SECONDS} s"

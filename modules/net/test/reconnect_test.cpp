@@ -5,15 +5,8 @@
 // upload, since the server may have fused and exited).
 #include <gtest/gtest.h>
 
-#include <arpa/inet.h>
-#include <netinet/in.h>
-#include <poll.h>
-#include <sys/socket.h>
-#include <unistd.h>
-
 #include <atomic>
 #include <chrono>
-#include <mutex>
 #include <thread>
 
 #include "mapfuse/core/error.hpp"
@@ -30,102 +23,6 @@ namespace {
 using testing::FakeProvider;
 using testing::quickRetries;
 using testing::tlsFor;
-
-/// A TCP proxy on loopback that holds back the first bytes the upstream sends on every
-/// connection (the TLS ServerHello) for `delay`: a handshake with a server too busy to answer
-/// at once. Everything after goes through unchanged.
-class SlowHandshakeProxy {
- public:
-  SlowHandshakeProxy(int upstream_port, std::chrono::milliseconds delay)
-      : upstream_port_(upstream_port), delay_(delay) {
-    listen_fd_ = ::socket(AF_INET, SOCK_STREAM, 0);
-    sockaddr_in a = loopback(0);
-    socklen_t len = sizeof(a);
-    if (listen_fd_ < 0 || ::bind(listen_fd_, reinterpret_cast<sockaddr*>(&a), sizeof(a)) != 0 ||
-        ::listen(listen_fd_, 16) != 0 ||
-        ::getsockname(listen_fd_, reinterpret_cast<sockaddr*>(&a), &len) != 0)
-      throw IoError("proxy: cannot listen on loopback");
-    port_ = ntohs(a.sin_port);
-    acceptor_ = std::thread([this] { acceptLoop(); });
-  }
-  ~SlowHandshakeProxy() {
-    stop_ = true;
-    acceptor_.join();
-    std::lock_guard<std::mutex> lock(mutex_);
-    for (auto& t : pipes_) t.join();
-    for (const int fd : fds_) ::close(fd);
-    ::close(listen_fd_);
-  }
-  SlowHandshakeProxy(const SlowHandshakeProxy&) = delete;
-  SlowHandshakeProxy& operator=(const SlowHandshakeProxy&) = delete;
-  int port() const { return port_; }
-  int connections() const { return connections_; }
-
- private:
-  static sockaddr_in loopback(int port) {
-    sockaddr_in a{};
-    a.sin_family = AF_INET;
-    a.sin_port = htons(static_cast<std::uint16_t>(port));
-    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    return a;
-  }
-  /// Waits up to 100 ms for `fd` to be readable; false when stopping.
-  bool readable(int fd) {
-    pollfd p{fd, POLLIN, 0};
-    while (!stop_)
-      if (::poll(&p, 1, 100) > 0) return true;
-    return false;
-  }
-  void acceptLoop() {
-    while (readable(listen_fd_)) {
-      const int client = ::accept(listen_fd_, nullptr, nullptr);
-      if (client < 0) continue;
-      const int upstream = ::socket(AF_INET, SOCK_STREAM, 0);
-      const sockaddr_in a = loopback(upstream_port_);
-      if (::connect(upstream, reinterpret_cast<const sockaddr*>(&a), sizeof(a)) != 0) {
-        ::close(client);
-        ::close(upstream);
-        continue;
-      }
-      ++connections_;
-      std::lock_guard<std::mutex> lock(mutex_);
-      fds_.push_back(client);
-      fds_.push_back(upstream);
-      pipes_.emplace_back([this, client, upstream] { pipe(client, upstream, false); });
-      pipes_.emplace_back([this, client, upstream] { pipe(upstream, client, true); });
-    }
-  }
-  void pipe(int from, int to, bool hold_first) {
-    char buffer[16384];
-    while (readable(from)) {
-      const ssize_t n = ::read(from, buffer, sizeof(buffer));
-      if (n <= 0) break;
-      if (hold_first) {
-        hold_first = false;
-        const auto until = std::chrono::steady_clock::now() + delay_;
-        while (!stop_ && std::chrono::steady_clock::now() < until)
-          std::this_thread::sleep_for(std::chrono::milliseconds(20));
-      }
-      for (ssize_t sent = 0; sent < n;) {
-        const ssize_t m =
-            ::send(to, buffer + sent, static_cast<std::size_t>(n - sent), MSG_NOSIGNAL);
-        if (m <= 0) return;
-        sent += m;
-      }
-    }
-    ::shutdown(to, SHUT_WR);
-  }
-
-  int upstream_port_;
-  std::chrono::milliseconds delay_;
-  int listen_fd_ = -1, port_ = 0;
-  std::atomic<bool> stop_{false};
-  std::atomic<int> connections_{0};
-  std::thread acceptor_;
-  std::mutex mutex_;
-  std::vector<std::thread> pipes_;
-  std::vector<int> fds_;
-};
 
 class Reconnect : public ::testing::Test {
  protected:
@@ -167,7 +64,10 @@ TEST_F(Reconnect, ConnectsThroughATlsHandshakeSlowerThanTwoSeconds) {
   // Every connection's handshake takes 3 s. With gRPC's connect timeout at 200 ms (and its
   // backoff capped at 2 s) every attempt was cut ("tcp handshaker shutdown") until the upload
   // gave up; the connect timeout is now 20 s.
-  SlowHandshakeProxy proxy(server_->port(), std::chrono::milliseconds(3000));
+  test::FaultProxyOptions p;
+  p.target_port = server_->port();
+  p.first_reply_delay_s = 3.0;  // the ServerHello of every connection
+  test::FaultProxy proxy(p);
   auto o = robot(1);
   o.server_address = "127.0.0.1:" + std::to_string(proxy.port());
   o.server_retry.unreachable_wait_s = 12.0;
@@ -181,7 +81,7 @@ TEST_F(Reconnect, ConnectsThroughATlsHandshakeSlowerThanTwoSeconds) {
   }
   EXPECT_EQ(report.chunks_sent, chunks.size());
   EXPECT_EQ(server_->store().storedSeqs(1, chunks[0].upload_id).size(), chunks.size());
-  EXPECT_GE(proxy.connections(), 1);
+  EXPECT_GE(proxy.forwarded(), 1u);
 }
 
 TEST_F(Reconnect, APeerThatIsGoneGetsAShortWaitTheServerItsLongOne) {

@@ -81,6 +81,7 @@ struct Pipe {
   std::deque<Piece> queue;
   bool eof = false;
   Clock::time_point last_due{};
+  Clock::duration first_extra{};  ///< added to the first piece only
 };
 
 struct Connection {
@@ -115,7 +116,8 @@ std::string FaultProxyOptions::validate() const {
       (::inet_pton(AF_INET, target_host.c_str(), &a) != 1 || (ntohl(a.s_addr) >> 24) != 127))
     return "target '" + target_host + "' is not a loopback address (127.x.x.x or localhost)";
   if (target_port <= 0 || target_port > 65535) return "target port missing or out of range";
-  if (latency_s < 0 || jitter_s < 0 || bytes_per_s < 0) return "negative latency, jitter or cap";
+  if (latency_s < 0 || jitter_s < 0 || bytes_per_s < 0 || first_reply_delay_s < 0)
+    return "negative latency, jitter, cap or first-reply delay";
   if (burst_bytes < static_cast<double>(kPieceBytes))
     return "burst_bytes must be at least " + std::to_string(kPieceBytes);
   for (const auto& o : outages)
@@ -191,7 +193,8 @@ struct FaultProxy::Impl {
         return;
       }
       // Jitter never reorders: a piece is due no earlier than the one before it.
-      p.last_due = std::max(p.last_due, Clock::now() + delay());
+      p.last_due = std::max(p.last_due, Clock::now() + delay() + p.first_extra);
+      p.first_extra = Clock::duration::zero();
       p.queue.push_back({buffer.substr(0, static_cast<std::size_t>(n)), p.last_due});
       p.cv.notify_all();
     }
@@ -241,6 +244,7 @@ struct FaultProxy::Impl {
     c->upstream = upstream;
     c->up.from = c->down.to = client;
     c->up.to = c->down.from = upstream;
+    c->down.first_extra = seconds(options.first_reply_delay_s);
     Connection* raw = c.get();
     auto run = [raw](auto f) {
       ++raw->running;

@@ -22,6 +22,9 @@ struct FaultProxyOptions {
   /// Cap per direction in bytes per second, shared by all connections (0: none).
   double bytes_per_s = 0.0;
   double burst_bytes = 16384;  ///< the token bucket's depth
+  /// The target's first bytes on each connection (a TLS ServerHello) wait this much longer: the
+  /// handshake of a server too busy to answer at once (s).
+  double first_reply_delay_s = 0.0;
   enum class OutageMode {
     kRefuse,     ///< new connections are accepted and closed at once
     kBlackhole,  ///< new connections are accepted and hear nothing until the outage ends
