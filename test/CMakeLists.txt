@@ -11,7 +11,7 @@ add_test(NAME repo.fresh_machine
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scripts/fresh_machine.sh ${PROJECT_SOURCE_DIR})
 
 # The `mapfuse` program end to end (runs the real binary on real data).
-add_executable(mapfuse_integration_tests integration/cli_test.cpp)
+add_executable(mapfuse_integration_tests integration/cli_test.cpp integration/tls_cli_test.cpp)
 target_link_libraries(mapfuse_integration_tests PRIVATE mapfuse_test_support Eigen3::Eigen
   nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main)
 mapfuse_target_warnings(mapfuse_integration_tests)
