@@ -20,6 +20,20 @@ target_link_libraries(mapfuse_integration_tests PRIVATE opencv_core opencv_imgco
 gtest_discover_tests(mapfuse_integration_tests DISCOVERY_MODE PRE_TEST TEST_PREFIX "integration."
   PROPERTIES LABELS integration)
 
+# The bag grabbers on recordings written by the test (ROS 1 with Debian's rosbag_storage when
+# found, ROS 2 with SQLite and test/support's CDR writer): frames and SLAM against the folder.
+add_executable(mapfuse_bag_tests integration/bag_test.cpp)
+target_link_libraries(mapfuse_bag_tests PRIVATE mapfuse::io mapfuse_test_support SQLite::SQLite3
+  nlohmann_json::nlohmann_json opencv_core opencv_imgcodecs GTest::gtest GTest::gtest_main)
+if(TARGET mapfuse_rosbag)
+  target_link_libraries(mapfuse_bag_tests PRIVATE mapfuse_rosbag)
+  target_compile_definitions(mapfuse_bag_tests PRIVATE MAPFUSE_HAVE_ROSBAG=1)
+endif()
+mapfuse_target_warnings(mapfuse_bag_tests)
+add_dependencies(mapfuse_bag_tests mapfuse)
+gtest_discover_tests(mapfuse_bag_tests DISCOVERY_MODE PRE_TEST TEST_PREFIX "integration."
+  PROPERTIES LABELS integration)
+
 # Hardening (docs/hardening.md): libFuzzer targets in a -DMAPFUSE_FUZZ=ON (Clang) build only.
 if(MAPFUSE_FUZZ)
   add_subdirectory(fuzz)

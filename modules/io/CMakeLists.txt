@@ -4,6 +4,17 @@ set(io_private_deps opencv_core opencv_imgproc opencv_imgcodecs mapfuse_pcl)
 if(TARGET mapfuse_openni2)
   list(APPEND io_private_deps mapfuse_openni2)
 endif()
+# ROS 1 bags (grabber rosbag, src/rosbag_reader.cpp); optional, found in MapfuseDependencies.cmake.
+if(TARGET mapfuse_rosbag)
+  list(APPEND io_private_deps mapfuse_rosbag)
+endif()
+# ROS 2 bags (grabber rosbag2): SQLite3 storage (found in MapfuseDependencies.cmake); required.
+if(NOT TARGET SQLite::SQLite3)
+  message(FATAL_ERROR "mapfuse io: SQLite 3 (Debian package libsqlite3-dev, in "
+                      "cmake/debian-packages.txt) was not found; it reads ROS 2 bags (.db3). "
+                      "Install it with cmake/install-deps.sh.")
+endif()
+list(APPEND io_private_deps SQLite::SQLite3)
 
 # libjpeg-turbo (Debian libjpeg62-turbo-dev): the keyframe codec's colour JPEG, RGB in and out
 # without OpenCV's conversions (src/jpeg_codec.cpp); required.
@@ -26,7 +37,10 @@ endif()
 
 mapfuse_add_module(NAME io
   SOURCES
+    src/bag_grabber.cpp
+    src/bag_images.cpp
     src/builtins.cpp
+    src/cdr.cpp
     src/dataset_util.cpp
     src/g2o.cpp
     src/grabber.cpp
@@ -40,6 +54,8 @@ mapfuse_add_module(NAME io
     src/pcd_reader.cpp
     src/point_cloud_io.cpp
     src/redwood_grabber.cpp
+    src/rosbag2_reader.cpp
+    src/rosbag_reader.cpp
     src/seven_scenes_grabber.cpp
     src/trajectory_io.cpp
     src/tum_grabber.cpp
@@ -49,15 +65,19 @@ mapfuse_add_module(NAME io
     test/g2o_test.cpp
     test/files_test.cpp
     test/grabber_test.cpp
+    test/cdr_test.cpp
     test/image_io_test.cpp
     test/keyframe_codec_test.cpp
-  TEST_DEPS opencv_core opencv_imgproc opencv_imgcodecs)
+  TEST_DEPS opencv_core opencv_imgproc opencv_imgcodecs SQLite::SQLite3)
 
 if(TARGET mapfuse_openni2)
   target_compile_definitions(mapfuse_io PRIVATE MAPFUSE_HAVE_OPENNI2=1)
 endif()
 if(MAPFUSE_ZSTD_FOUND)
   target_compile_definitions(mapfuse_io PRIVATE MAPFUSE_HAVE_ZSTD=1)
+endif()
+if(TARGET mapfuse_rosbag)
+  target_compile_definitions(mapfuse_io PRIVATE MAPFUSE_HAVE_ROSBAG=1)
 endif()
 
 if(MAPFUSE_BUILD_BENCHMARKS)

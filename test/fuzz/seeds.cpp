@@ -19,6 +19,7 @@
 #include "mapfuse/io/point_cloud_io.hpp"
 #include "mapfuse/io/seven_scenes.hpp"
 #include "mapfuse/io/trajectory_io.hpp"
+#include "mapfuse/test/cdr_writer.hpp"
 #ifdef MAPFUSE_FUZZ_HAVE_NET
 #include "mapfuse/net/chunks.hpp"
 #endif
@@ -119,6 +120,37 @@ int main(int argc, char** argv) {
       const std::string text = readFile(e.path().string());
       yaml.add(text);
       yaml.add(text + kSep + "robots.0.grabber.params.last=3\n");
+    }
+
+    // CDR: one message of each type the rosbag2 grabber decodes, in both byte orders (a small
+    // rgb8 image, a compressed one, a camera info, a tf message, a pose, an odometry).
+    Corpus cdr(out, "cdr");
+    for (bool little : {true, false}) {
+      const auto add = [&](char kind, const test::CdrWriter& w) {
+        cdr.add(kind, std::string(w.data().begin(), w.data().end()));
+      };
+      test::CdrWriter image(little), compressed(little), info(little), tf(little), pose(little),
+          odom(little);
+      image.header(12.5, "camera");
+      image.u32(2), image.u32(2), image.str("rgb8"), image.u8(0), image.u32(6);
+      image.bytes(std::vector<std::uint8_t>(12, 7));
+      add(0, image);
+      compressed.header(1.0, "camera"), compressed.str("16UC1; compressedDepth png");
+      compressed.bytes(std::vector<std::uint8_t>(20, 1));
+      add(1, compressed);
+      info.header(1.0, "camera"), info.u32(480), info.u32(640), info.str("plumb_bob");
+      info.u32(5);
+      for (int i = 0; i < 5 + 9 + 9 + 12; ++i) info.f64(i == 5 ? 525.0 : 0.0);
+      add(2, info);
+      tf.u32(1), tf.header(3.0, "world"), tf.str("kinect");
+      for (double v : {1.0, 2.0, 3.0, 0.0, 0.0, 0.0, 1.0}) tf.f64(v);
+      add(3, tf);
+      pose.header(3.0, "world");
+      for (double v : {1.0, 2.0, 3.0, 0.0, 0.0, 0.0, 1.0}) pose.f64(v);
+      add(4, pose);
+      odom.header(3.0, "odom"), odom.str("base_link");
+      for (double v : {1.0, 2.0, 3.0, 0.0, 0.0, 0.0, 1.0}) odom.f64(v);
+      add(5, odom);
     }
 
     // 7-Scenes: the camera file and a few real pose files.

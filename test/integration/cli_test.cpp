@@ -67,6 +67,8 @@ TEST(Cli, ShippedPipelinesValidate) {
   const std::string tum = makeTumFolder(dir / "tum");  // for pipelines/slam_tum.yaml
   for (const auto& e : fs::directory_iterator(sourceDir() / "pipelines")) {
     if (e.path().extension() != ".yaml") continue;
+    // Bag pipelines need a recording: bag_test.cpp writes one and validates them.
+    if (e.path().stem().string().find("_bag") != std::string::npos) continue;
     const auto r = runMapfuse("validate " + e.path().string() +
                               (e.path().stem().string().find("tum") == std::string::npos
                                    ? ""

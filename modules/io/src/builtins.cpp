@@ -1,5 +1,6 @@
 #include "mapfuse/io/builtins.hpp"
 
+#include "mapfuse/io/bag.hpp"
 #include "mapfuse/io/exporter.hpp"
 #include "mapfuse/io/openni2.hpp"
 #include "mapfuse/io/redwood.hpp"
@@ -27,6 +28,9 @@ void registerBuiltins(PluginRegistry& registry) {
                                    "Microsoft 7-Scenes folder (frame-XXXXXX.*, mm, pose.txt)");
   grabbers.add<RedwoodGrabber>("redwood", "Redwood/Open3D folder (color/, depth/, .log)");
   grabbers.add<OpenNI2Grabber>("openni2", "OpenNI2 device or .oni recording");
+  grabbers.add<RosbagGrabber>(
+      "rosbag", "ROS 1 .bag (Image/CompressedImage, CameraInfo, tf/pose ground truth)");
+  grabbers.add<Rosbag2Grabber>("rosbag2", "ROS 2 bag, SQLite3 storage (.db3, CDR), as rosbag");
   auto& exporters = registry.of<Exporter>();
   exporters.add<PlyExporter>("ply", "PLY point cloud (x y z r g b) via pcl::io");
   exporters.add<PcdExporter>("pcd", "PCD point cloud (PointXYZRGB) via pcl::io");

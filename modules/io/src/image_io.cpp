@@ -100,9 +100,9 @@ void checkReadable(const std::string& path, const char* what) {
 /// image/decode-bomb-128s). Other formats are refused because cv::imdecode hands bytes to the
 /// first codec whose signature matches, and some of Debian's (GDCM for DICOM, "DICM" at byte
 /// 128) abort the process on a malformed file (fuzz finding image/dicom-assert-abort).
-void checkHeaderSize(const std::vector<uchar>& bytes, ImageSize expected, const std::string& path,
-                     const char* what) {
-  const auto s = detail::encodedImageSize(bytes.data(), bytes.size());
+void checkHeaderSize(const uchar* data, std::size_t bytes, ImageSize expected,
+                     const std::string& path, const char* what) {
+  const auto s = detail::encodedImageSize(data, bytes);
   if (s.kind == detail::EncodedSize::kOther)
     throw IoError(std::string("cannot read ") + what + " '" + path +
                   "': not a PNG or JPEG file (the image formats mapfuse reads)");
@@ -121,6 +121,30 @@ void checkHeaderSize(const std::vector<uchar>& bytes, ImageSize expected, const 
                   " pixels are decoded)");
 }
 
+/// Decodes PNG/JPEG bytes (checked by their header first) into `out`; `path` names the source
+/// in errors (a file, or "bag:topic#n" for an image inside a recording).
+void decodeBytes(const uchar* data, std::size_t size, int flags, const char* what,
+                 ImageSize expected, const std::string& path, cv::Mat& out) {
+  if (size == 0)
+    throw IoError(std::string("cannot read ") + what + " '" + path + "': it is empty (0 bytes)");
+  checkHeaderSize(data, size, expected, path, what);
+  // Not imdecode(bytes, flags, &out): decoding into a reused Mat leaves the previous image there
+  // when it fails (OpenCV 4.6 ignores the failure), so a corrupt frame became a copy of the one
+  // before it. A fresh Mat is empty on failure and measured no slower (6.2 ms per kitchen depth
+  // PNG either way).
+  cv::Mat decoded;
+  try {
+    decoded =
+        cv::imdecode(cv::Mat(1, static_cast<int>(size), CV_8UC1, const_cast<uchar*>(data)), flags);
+  } catch (const cv::Exception& e) {
+    throw IoError(std::string("cannot read ") + what + " '" + path + "': " + e.what());
+  }
+  out = decoded;
+  if (out.empty())
+    throw IoError(std::string("cannot read ") + what + " '" + path +
+                  "': corrupt or not an image OpenCV can decode");
+}
+
 /// Reads the file into `bytes` (reusing its capacity) and decodes it into `out`.
 void decode(const std::string& path, int flags, const char* what, ImageSize expected,
             std::vector<uchar>& bytes, cv::Mat& out) {
@@ -132,21 +156,7 @@ void decode(const std::string& path, int flags, const char* what, ImageSize expe
   bytes.resize(size);
   if (!in.read(reinterpret_cast<char*>(bytes.data()), static_cast<std::streamsize>(size)))
     throw IoError(std::string("cannot read ") + what + " '" + path + "': read failed");
-  checkHeaderSize(bytes, expected, path, what);
-  // Not imdecode(bytes, flags, &out): decoding into a reused Mat leaves the previous image there
-  // when it fails (OpenCV 4.6 ignores the failure), so a corrupt frame became a copy of the one
-  // before it. A fresh Mat is empty on failure and measured no slower (6.2 ms per kitchen depth
-  // PNG either way).
-  cv::Mat decoded;
-  try {
-    decoded = cv::imdecode(bytes, flags);
-  } catch (const cv::Exception& e) {
-    throw IoError(std::string("cannot read ") + what + " '" + path + "': " + e.what());
-  }
-  out = decoded;
-  if (out.empty())
-    throw IoError(std::string("cannot read ") + what + " '" + path +
-                  "': corrupt or not an image OpenCV can decode");
+  decodeBytes(bytes.data(), bytes.size(), flags, what, expected, path, out);
 }
 
 void checkSize(const cv::Mat& m, ImageSize expected, const std::string& path, const char* what) {
@@ -208,6 +218,16 @@ DepthImage readDepthImage(const std::string& path, double units_per_metre, Image
 
 ColorImage ImageDecoder::readColor(const std::string& path, ImageSize expected) {
   decode(path, cv::IMREAD_UNCHANGED, "colour image", expected, scratch_->bytes, scratch_->color);
+  return toColor(path, expected);
+}
+
+ColorImage ImageDecoder::decodeColor(const std::uint8_t* data, std::size_t size,
+                                     const std::string& source, ImageSize expected) {
+  decodeBytes(data, size, cv::IMREAD_UNCHANGED, "colour image", expected, source, scratch_->color);
+  return toColor(source, expected);
+}
+
+ColorImage ImageDecoder::toColor(const std::string& path, ImageSize expected) {
   const cv::Mat& m = scratch_->color;
   if (m.depth() != CV_8U)
     throw IoError("colour image '" + path + "' has " + depthName(m.depth()) +
@@ -241,6 +261,20 @@ DepthImage ImageDecoder::readDepth(const std::string& path, double units_per_met
   if (!(units_per_metre > 0))
     throw InputError("depth scale for '" + path + "' must be > 0 units per metre");
   decode(path, cv::IMREAD_UNCHANGED, "depth image", expected, scratch_->bytes, scratch_->depth);
+  return toDepth(path, units_per_metre, expected);
+}
+
+DepthImage ImageDecoder::decodeDepth(const std::uint8_t* data, std::size_t size,
+                                     double units_per_metre, const std::string& source,
+                                     ImageSize expected) {
+  if (!(units_per_metre > 0))
+    throw InputError("depth scale for '" + source + "' must be > 0 units per metre");
+  decodeBytes(data, size, cv::IMREAD_UNCHANGED, "depth image", expected, source, scratch_->depth);
+  return toDepth(source, units_per_metre, expected);
+}
+
+DepthImage ImageDecoder::toDepth(const std::string& path, double units_per_metre,
+                                 ImageSize expected) {
   const cv::Mat& m = scratch_->depth;
   if (m.depth() != CV_16U)
     throw IoError("depth image '" + path + "' has " + depthName(m.depth()) +

@@ -368,8 +368,9 @@ TEST(OpenNI2, UnknownDeviceIsUnavailableNotACrash) {
 TEST(Builtins, RegistersGrabbersAndExporters) {
   PluginRegistry registry;
   registerBuiltins(registry);
-  EXPECT_EQ(registry.of<Grabber>().types(),
-            (std::vector<std::string>{"openni2", "redwood", "seven_scenes", "tum"}));
+  EXPECT_EQ(
+      registry.of<Grabber>().types(),
+      (std::vector<std::string>{"openni2", "redwood", "rosbag", "rosbag2", "seven_scenes", "tum"}));
   EXPECT_TRUE(registry.of<Exporter>().has("ply"));
   EXPECT_TRUE(registry.of<Exporter>().has("pcd"));
   // Every parameter is documented.

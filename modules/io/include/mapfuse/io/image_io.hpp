@@ -3,6 +3,8 @@
 // Colour: 8-bit JPEG/PNG -> ColorImage in R, G, B order. Depth: 16-bit PNG -> DepthImage in metres,
 // depth_m = raw / units_per_metre (TUM 5000, 7-Scenes and Redwood 1000); raw 0 and 65535 are
 // "no measurement" and become 0. Every error is an IoError naming the file.
+#include <cstddef>
+#include <cstdint>
 #include <memory>
 #include <string>
 
@@ -43,8 +45,16 @@ class ImageDecoder {
 
   ColorImage readColor(const std::string& path, ImageSize expected = {});
   DepthImage readDepth(const std::string& path, double units_per_metre, ImageSize expected = {});
+  /// The same for PNG/JPEG bytes held in memory (an image inside a recording); `source` names
+  /// them in errors ("recording.bag: topic /camera/rgb/image_color, message 12").
+  ColorImage decodeColor(const std::uint8_t* data, std::size_t size, const std::string& source,
+                         ImageSize expected = {});
+  DepthImage decodeDepth(const std::uint8_t* data, std::size_t size, double units_per_metre,
+                         const std::string& source, ImageSize expected = {});
 
  private:
+  ColorImage toColor(const std::string& source, ImageSize expected);
+  DepthImage toDepth(const std::string& source, double units_per_metre, ImageSize expected);
   struct Scratch;
   std::unique_ptr<Scratch> scratch_;
 };

@@ -1,0 +1,591 @@
+// The bag grabbers (rosbag, rosbag2) on recordings written here from 7-Scenes kitchen frames: ROS 1
+// bags with Debian's rosbag_storage, ROS 2 bags with SQLite and the CDR writer of the test
+// helpers. A bag must give the folder's frames bit for bit and the folder's SLAM trajectory; bad
+// recordings give one error naming the file and topic, exit != 0 and no outputs.
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <sstream>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "cli_runner.hpp"
+#include "mapfuse/core/config.hpp"
+#include "mapfuse/core/error.hpp"
+#include "mapfuse/core/registry.hpp"
+#include "mapfuse/io/bag.hpp"
+#include "mapfuse/io/builtins.hpp"
+#include "mapfuse/io/seven_scenes.hpp"
+#include "mapfuse/test/cdr_writer.hpp"
+#include "mapfuse/test/support.hpp"
+
+#ifdef MAPFUSE_HAVE_ROSBAG
+#include <rosbag/bag.h>
+#include <sensor_msgs/CameraInfo.h>
+#include <sensor_msgs/CompressedImage.h>
+#include <sensor_msgs/Image.h>
+#include <tf2_msgs/TFMessage.h>
+#endif
+
+namespace fs = std::filesystem;
+using namespace mapfuse;
+using mapfuse::test::TempDir;
+
+namespace {
+
+constexpr int kFrames = 30;
+
+/// The kitchen frames as the folder grabber yields them, and their files.
+struct Recording {
+  fs::path folder;
+  std::vector<Frame> frames;
+  std::vector<std::vector<std::uint8_t>> jpeg, depth_png;  ///< the files' bytes
+  std::vector<cv::Mat> depth_raw;                          ///< 16-bit millimetres
+};
+
+std::vector<std::uint8_t> fileBytes(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), {}};
+}
+
+std::unique_ptr<Grabber> makeGrabber(const std::string& yaml) {
+  PluginRegistry registry;
+  io::registerBuiltins(registry);
+  const Config cfg = Config::fromString(yaml, "<test>");
+  return registry.of<Grabber>().create(cfg, parseStageSpec(cfg, cfg.root(), "grabber"));
+}
+
+std::vector<Frame> grabAll(Grabber& g) {
+  std::vector<Frame> out;
+  for (GrabResult r = g.grab(); r.status != GrabResult::Status::kEnd; r = g.grab())
+    out.push_back(std::move(r.frame));
+  return out;
+}
+
+std::string folderGrabberYaml(const fs::path& kitchen) {
+  return "{type: seven_scenes, params: {path: '" + kitchen.string() +
+         "', last: " + std::to_string(kFrames - 1) + ", color_fx: 525, color_fy: 525}}";
+}
+
+Recording kitchen(const fs::path& folder) {
+  Recording r;
+  r.folder = folder;
+  auto g = makeGrabber(folderGrabberYaml(folder));
+  r.frames = grabAll(*g);
+  for (int i = 0; i < kFrames; ++i) {
+    char name[64];
+    std::snprintf(name, sizeof(name), "frame-%06d", i);
+    r.jpeg.push_back(fileBytes(folder / (std::string(name) + ".color.jpg")));
+    r.depth_png.push_back(fileBytes(folder / (std::string(name) + ".depth.png")));
+    r.depth_raw.push_back(
+        cv::imread((folder / (std::string(name) + ".depth.png")).string(), cv::IMREAD_UNCHANGED));
+  }
+  return r;
+}
+
+enum class ColorAs { kRgb8, kBgr8, kJpeg, kYuv422 };
+enum class DepthAs { k16UC1, k32FC1, kCompressedDepth };
+struct Layout {
+  ColorAs color = ColorAs::kRgb8;
+  DepthAs depth = DepthAs::k16UC1;
+  std::string distortion_model = "plumb_bob";
+  bool big_endian = false;  ///< ROS 2 CDR byte order
+  bool with_color_topic = true;
+};
+
+/// What both bag writers are asked to write; the message structs are the writers' own.
+struct RawImage {
+  std::string encoding;  ///< Image encoding, or CompressedImage format when compressed
+  bool compressed = false;
+  std::uint32_t width = 0, height = 0, step = 0;
+  std::vector<std::uint8_t> data;
+};
+
+RawImage colorMessage(const Recording& r, int i, ColorAs as) {
+  RawImage m;
+  if (as == ColorAs::kJpeg) {
+    m.compressed = true;
+    m.encoding = "rgb8; jpeg compressed bgr8";
+    m.data = r.jpeg[static_cast<std::size_t>(i)];
+    return m;
+  }
+  const ColorImage& c = r.frames[static_cast<std::size_t>(i)].color;
+  m.width = static_cast<std::uint32_t>(c.width());
+  m.height = static_cast<std::uint32_t>(c.height());
+  m.step = m.width * 3;
+  m.encoding = as == ColorAs::kBgr8 ? "bgr8" : as == ColorAs::kYuv422 ? "yuv422" : "rgb8";
+  m.data.assign(c.data(), c.data() + c.pixelCount() * 3);
+  if (as == ColorAs::kBgr8)
+    for (std::size_t p = 0; p < c.pixelCount(); ++p) std::swap(m.data[3 * p], m.data[3 * p + 2]);
+  return m;
+}
+
+RawImage depthMessage(const Recording& r, int i, DepthAs as) {
+  RawImage m;
+  const auto k = static_cast<std::size_t>(i);
+  if (as == DepthAs::kCompressedDepth) {
+    m.compressed = true;
+    m.encoding = "16UC1; compressedDepth png";
+    m.data.assign(12, 0);  // compressed_depth_image_transport's header: format, two floats
+    m.data.insert(m.data.end(), r.depth_png[k].begin(), r.depth_png[k].end());
+    return m;
+  }
+  const cv::Mat& raw = r.depth_raw[k];
+  m.width = static_cast<std::uint32_t>(raw.cols);
+  m.height = static_cast<std::uint32_t>(raw.rows);
+  if (as == DepthAs::k16UC1) {
+    m.encoding = "16UC1";
+    m.step = m.width * 2;
+    m.data.assign(raw.data, raw.data + raw.total() * 2);
+  } else {
+    m.encoding = "32FC1";
+    m.step = m.width * 4;
+    const DepthImage& d = r.frames[k].depth;
+    m.data.resize(d.pixelCount() * 4);
+    for (std::size_t p = 0; p < d.pixelCount(); ++p) {
+      const float z = d.data()[p] > 0 ? d.data()[p] : std::nanf("");  // TUM bags: NaN = none
+      std::memcpy(&m.data[4 * p], &z, 4);
+    }
+  }
+  return m;
+}
+
+/// The ground truth as two tf edges, world -> base on /tf and base -> camera on /tf_static, so
+/// the grabber must compose them.
+Eigen::Isometry3d baseToCamera() {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  T.translation() = Eigen::Vector3d(0.1, -0.05, 0.2);
+  return T;
+}
+
+/// Writes one recording through `sink` callbacks (one per message kind) in time order.
+struct Sink {
+  std::function<void(const std::string&, double, const std::string&, const RawImage&)> image;
+  std::function<void(const std::string&, double, const std::string&, const Intrinsics&,
+                     const std::string&)>
+      info;
+  std::function<void(const std::string&, double, const std::string&, const std::string&,
+                     const Eigen::Isometry3d&)>
+      tf;
+};
+
+void writeRecording(const Recording& r, const Layout& l, const Sink& sink) {
+  const Frame& f0 = r.frames.front();
+  sink.info("/camera/depth/camera_info", 0.0, "camera", f0.intrinsics, l.distortion_model);
+  sink.info("/camera/rgb/camera_info", 0.0, "camera", *f0.color_intrinsics, l.distortion_model);
+  sink.tf("/tf_static", 0.0, "base", "camera", baseToCamera());
+  for (int i = 0; i < kFrames; ++i) {
+    const Frame& f = r.frames[static_cast<std::size_t>(i)];
+    sink.tf("/tf", f.timestamp_s, "/world", "base",
+            *f.T_world_camera_gt * baseToCamera().inverse());
+    // Colour 5 ms after depth: within max_time_diff_s, so pairing by stamp is exercised.
+    sink.image("/camera/depth/image", f.timestamp_s, "camera", depthMessage(r, i, l.depth));
+    if (l.with_color_topic)
+      sink.image("/camera/rgb/image_color", f.timestamp_s + 0.005, "camera",
+                 colorMessage(r, i, l.color));
+  }
+}
+
+#ifdef MAPFUSE_HAVE_ROSBAG
+template <class M>
+void setHeader(M& m, double t, const std::string& frame) {
+  m.header.stamp = ros::Time(t);
+  m.header.frame_id = frame;
+}
+
+void writeRosbag(const Recording& r, const Layout& l, const fs::path& path) {
+  rosbag::Bag bag(path.string(), rosbag::bagmode::Write);
+  // Receive time 1 s after the stamp: rosbag refuses a time of 0, and the grabber must use the
+  // header stamps, not the receive times.
+  const auto at = [](double t) { return ros::Time(t + 1.0); };
+  Sink sink;
+  sink.image = [&](const std::string& topic, double t, const std::string& frame,
+                   const RawImage& m) {
+    if (m.compressed) {
+      sensor_msgs::CompressedImage c;
+      setHeader(c, t, frame);
+      c.format = m.encoding;
+      c.data = m.data;
+      bag.write(topic, at(t), c);
+      return;
+    }
+    sensor_msgs::Image im;
+    setHeader(im, t, frame);
+    im.encoding = m.encoding;
+    im.width = m.width;
+    im.height = m.height;
+    im.step = m.step;
+    im.data = m.data;
+    bag.write(topic, at(t), im);
+  };
+  sink.info = [&](const std::string& topic, double t, const std::string& frame, const Intrinsics& k,
+                  const std::string& model) {
+    sensor_msgs::CameraInfo c;
+    setHeader(c, t, frame);
+    c.width = static_cast<std::uint32_t>(k.width);
+    c.height = static_cast<std::uint32_t>(k.height);
+    c.distortion_model = model;
+    c.D = {0, 0, 0, 0, 0};
+    c.K = {k.fx, 0, k.cx, 0, k.fy, k.cy, 0, 0, 1};
+    bag.write(topic, at(t), c);
+  };
+  sink.tf = [&](const std::string& topic, double t, const std::string& parent,
+                const std::string& child, const Eigen::Isometry3d& T) {
+    tf2_msgs::TFMessage m;
+    geometry_msgs::TransformStamped ts;
+    setHeader(ts, t, parent);
+    ts.child_frame_id = child;
+    const Eigen::Quaterniond q(T.rotation());
+    ts.transform.translation.x = T.translation().x();
+    ts.transform.translation.y = T.translation().y();
+    ts.transform.translation.z = T.translation().z();
+    ts.transform.rotation.x = q.x();
+    ts.transform.rotation.y = q.y();
+    ts.transform.rotation.z = q.z();
+    ts.transform.rotation.w = q.w();
+    m.transforms.push_back(ts);
+    bag.write(topic, at(t), m);
+  };
+  writeRecording(r, l, sink);
+  bag.close();
+}
+#endif
+
+void writeRosbag2(const Recording& r, const Layout& l, const fs::path& folder) {
+  test::Rosbag2Writer bag(folder);
+  std::map<std::string, int> ids;
+  const auto id = [&](const std::string& topic, const std::string& type) {
+    auto it = ids.find(topic);
+    if (it == ids.end()) it = ids.emplace(topic, bag.topic(topic, type)).first;
+    return it->second;
+  };
+  const auto ns = [](double t) { return static_cast<std::int64_t>(std::llround((t + 1) * 1e9)); };
+  Sink sink;
+  sink.image = [&](const std::string& topic, double t, const std::string& frame,
+                   const RawImage& m) {
+    test::CdrWriter w(!l.big_endian);
+    w.header(t, frame);
+    if (m.compressed) {
+      w.str(m.encoding);
+      w.bytes(m.data);
+      bag.write(id(topic, "sensor_msgs/msg/CompressedImage"), ns(t), w.data());
+      return;
+    }
+    w.u32(m.height);
+    w.u32(m.width);
+    w.str(m.encoding);
+    w.u8(0);
+    w.u32(m.step);
+    w.bytes(m.data);
+    bag.write(id(topic, "sensor_msgs/msg/Image"), ns(t), w.data());
+  };
+  sink.info = [&](const std::string& topic, double t, const std::string& frame, const Intrinsics& k,
+                  const std::string& model) {
+    test::CdrWriter w(!l.big_endian);
+    w.header(t, frame);
+    w.u32(static_cast<std::uint32_t>(k.height));
+    w.u32(static_cast<std::uint32_t>(k.width));
+    w.str(model);
+    w.u32(5);
+    for (int i = 0; i < 5; ++i) w.f64(0);
+    for (double v : {k.fx, 0.0, k.cx, 0.0, k.fy, k.cy, 0.0, 0.0, 1.0}) w.f64(v);
+    for (double v : {1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0}) w.f64(v);
+    for (int i = 0; i < 12; ++i) w.f64(0);
+    for (int i = 0; i < 6; ++i) w.u32(0);  // binning x/y, roi x, y, height, width
+    w.u8(0);                               // roi do_rectify
+    bag.write(id(topic, "sensor_msgs/msg/CameraInfo"), ns(t), w.data());
+  };
+  sink.tf = [&](const std::string& topic, double t, const std::string& parent,
+                const std::string& child, const Eigen::Isometry3d& T) {
+    test::CdrWriter w(!l.big_endian);
+    w.u32(1);
+    w.header(t, parent);
+    w.str(child);
+    const Eigen::Quaterniond q(T.rotation());
+    for (double v : {T.translation().x(), T.translation().y(), T.translation().z(), q.x(), q.y(),
+                     q.z(), q.w()})
+      w.f64(v);
+    bag.write(id(topic, "tf2_msgs/msg/TFMessage"), ns(t), w.data());
+  };
+  writeRecording(r, l, sink);
+  bag.close();
+}
+
+struct Format {
+  const char* grabber;  ///< rosbag / rosbag2
+  bool ros1;
+};
+
+fs::path writeBag(const Format& f, const Recording& r, const Layout& l, const fs::path& dir) {
+#ifdef MAPFUSE_HAVE_ROSBAG
+  if (f.ros1) {
+    const fs::path p = dir / "kitchen.bag";
+    writeRosbag(r, l, p);
+    return p;
+  }
+#endif
+  const fs::path p = dir / "kitchen_ros2";
+  writeRosbag2(r, l, p);
+  return p;
+}
+
+std::string bagYaml(const Format& f, const fs::path& bag, const std::string& extra = "") {
+  return "{type: " + std::string(f.grabber) + ", params: {path: '" + bag.string() +
+         "', gt_topic: /tf" + extra + "}}";
+}
+
+std::string errorOf(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+  ADD_FAILURE() << "expected an error";
+  return "";
+}
+
+class BagGrabberTest : public ::testing::TestWithParam<Format> {
+ protected:
+  void SetUp() override {
+    if (GetParam().ros1 && !io::rosbagAvailable())
+      GTEST_SKIP() << "built without ROS 1 bag support";
+    kitchen_ = mapfuse::test::dataPath("7scenes-redkitchen");
+    if (kitchen_.empty()) GTEST_SKIP() << "shared data 7scenes-redkitchen not found";
+    if (!recording_ || recording_->folder != kitchen_)
+      recording_ = std::make_unique<Recording>(kitchen(kitchen_));
+  }
+  static void TearDownTestSuite() { recording_.reset(); }
+
+  /// The bag's frames equal the folder's: pixels bit for bit, intrinsics, stamps and ground
+  /// truth within 1e-9 (stamps and quaternions are re-encoded).
+  void expectFolderFrames(const Layout& l) {
+    TempDir dir;
+    const fs::path bag = writeBag(GetParam(), *recording_, l, dir.path());
+    auto g = makeGrabber(bagYaml(GetParam(), bag));
+    ASSERT_EQ(g->size(), std::optional<std::size_t>(kFrames)) << g->describe();
+    const auto frames = grabAll(*g);
+    ASSERT_EQ(frames.size(), static_cast<std::size_t>(kFrames));
+    for (std::size_t i = 0; i < frames.size(); ++i) {
+      const Frame& a = frames[i];
+      const Frame& b = recording_->frames[i];
+      SCOPED_TRACE("frame " + std::to_string(i));
+      EXPECT_NEAR(a.timestamp_s, b.timestamp_s, 1e-9);
+      EXPECT_EQ(a.intrinsics.fx, b.intrinsics.fx);
+      EXPECT_EQ(a.intrinsics.cx, b.intrinsics.cx);
+      ASSERT_TRUE(a.color_intrinsics && b.color_intrinsics);
+      EXPECT_EQ(a.color_intrinsics->fx, b.color_intrinsics->fx);
+      ASSERT_EQ(a.depth.pixelCount(), b.depth.pixelCount());
+      EXPECT_EQ(std::memcmp(a.depth.data(), b.depth.data(), a.depth.pixelCount() * 4), 0);
+      ASSERT_EQ(a.color.pixelCount(), b.color.pixelCount());
+      EXPECT_EQ(std::memcmp(a.color.data(), b.color.data(), a.color.pixelCount() * 3), 0);
+      ASSERT_TRUE(a.T_world_camera_gt.has_value());
+      EXPECT_LT((a.T_world_camera_gt->matrix() - b.T_world_camera_gt->matrix()).norm(), 1e-9);
+    }
+  }
+
+  static std::unique_ptr<Recording> recording_;
+  fs::path kitchen_;
+};
+std::unique_ptr<Recording> BagGrabberTest::recording_;
+
+TEST_P(BagGrabberTest, RawImagesGiveTheFoldersFrames) {
+  expectFolderFrames({ColorAs::kRgb8, DepthAs::k16UC1});
+}
+
+TEST_P(BagGrabberTest, Bgr8AndFloatMetresGiveTheFoldersFrames) {
+  expectFolderFrames({ColorAs::kBgr8, DepthAs::k32FC1});
+}
+
+TEST_P(BagGrabberTest, CompressedImagesGiveTheFoldersFrames) {
+  expectFolderFrames({ColorAs::kJpeg, DepthAs::kCompressedDepth});
+}
+
+TEST_P(BagGrabberTest, BigEndianCdrGivesTheFoldersFrames) {
+  if (GetParam().ros1) GTEST_SKIP() << "ROS 1 messages are little-endian only";
+  Layout l;
+  l.big_endian = true;
+  expectFolderFrames(l);
+}
+
+TEST_P(BagGrabberTest, MissingTopicIsNamedWithTheRecordingsTopics) {
+  TempDir dir;
+  Layout l;
+  l.with_color_topic = false;
+  const fs::path bag = writeBag(GetParam(), *recording_, l, dir.path());
+  const std::string e = errorOf([&] { makeGrabber(bagYaml(GetParam(), bag)); });
+  EXPECT_NE(e.find("no colour topic '/camera/rgb/image_color'"), std::string::npos) << e;
+  EXPECT_NE(e.find("/camera/depth/image (sensor_msgs/Image)"), std::string::npos) << e;
+  // Depth only works on the same recording.
+  auto g = makeGrabber(bagYaml(GetParam(), bag, ", load_color: false"));
+  EXPECT_EQ(g->size(), std::optional<std::size_t>(kFrames));
+}
+
+TEST_P(BagGrabberTest, UnknownEncodingNamesTopicAndEncoding) {
+  TempDir dir;
+  const fs::path bag = writeBag(GetParam(), *recording_, {ColorAs::kYuv422}, dir.path());
+  auto g = makeGrabber(bagYaml(GetParam(), bag));
+  const std::string e = errorOf([&] { g->grab(); });
+  EXPECT_NE(e.find("topic /camera/rgb/image_color, message 0: colour encoding 'yuv422'"),
+            std::string::npos)
+      << e;
+}
+
+TEST_P(BagGrabberTest, UnknownDistortionModelNamesTheCameraInfoTopic) {
+  TempDir dir;
+  Layout l;
+  l.distortion_model = "kannala_brandt_v9";
+  const fs::path bag = writeBag(GetParam(), *recording_, l, dir.path());
+  const std::string e = errorOf([&] { makeGrabber(bagYaml(GetParam(), bag)); });
+  EXPECT_NE(e.find("topic '/camera/depth/camera_info': distortion model 'kannala_brandt_v9' is "
+                   "unknown"),
+            std::string::npos)
+      << e;
+}
+
+TEST_P(BagGrabberTest, GroundTruthFramesMustBeInTheTfTree) {
+  TempDir dir;
+  const fs::path bag = writeBag(GetParam(), *recording_, {}, dir.path());
+  const std::string e =
+      errorOf([&] { makeGrabber(bagYaml(GetParam(), bag, ", gt_parent_frame: map")); });
+  EXPECT_NE(e.find("frame 'map' is not in its tf tree (frames: base, camera, world)"),
+            std::string::npos)
+      << e;
+}
+
+/// A bag cut in the middle (a recording that was interrupted, a partial copy).
+TEST_P(BagGrabberTest, TruncatedRecordingIsOneErrorNamingTheFile) {
+  TempDir dir;
+  const fs::path bag = writeBag(GetParam(), *recording_, {}, dir.path());
+  const fs::path file = GetParam().ros1 ? bag : bag / "kitchen_ros2_0.db3";
+  fs::resize_file(file, fs::file_size(file) / 2);
+  const std::string e = errorOf([&] {
+    auto g = makeGrabber(bagYaml(GetParam(), bag));
+    grabAll(*g);
+  });
+  EXPECT_NE(e.find(file.string()), std::string::npos) << e;
+}
+
+INSTANTIATE_TEST_SUITE_P(Formats, BagGrabberTest,
+                         ::testing::Values(Format{"rosbag", true}, Format{"rosbag2", false}),
+                         [](const auto& info) { return std::string(info.param.grabber); });
+
+}  // namespace
+
+namespace {
+
+/// pipelines/slam_7scenes.yaml with its grabber replaced by `grabber` (one YAML flow map).
+fs::path slamPipeline(const fs::path& dir, const std::string& name, const std::string& grabber) {
+  std::ifstream in(mapfuse::test::sourceDir() / "pipelines" / "slam_7scenes.yaml");
+  std::stringstream text;
+  text << in.rdbuf();
+  std::string s = text.str();
+  const auto from = s.find("    grabber:");
+  const auto to = s.find("poses:");
+  s = s.substr(0, from) + "    grabber: " + grabber + "\n" + s.substr(to);
+  const fs::path p = dir / (name + ".yaml");
+  std::ofstream(p) << s;
+  return p;
+}
+
+struct Pose {
+  double t;
+  double v[7];
+};
+
+std::vector<Pose> readTrajectory(const fs::path& p) {
+  std::vector<Pose> out;
+  std::ifstream in(p);
+  for (std::string line; std::getline(in, line);) {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream s(line);
+    Pose pose;
+    s >> pose.t;
+    for (double& x : pose.v) s >> x;
+    out.push_back(pose);
+  }
+  return out;
+}
+
+using mapfuse::test::runMapfuse;
+
+class BagSlamTest : public ::testing::TestWithParam<Format> {};
+
+/// SLAM on the bag gives the folder's trajectory (paper §III.A stack of slam_7scenes.yaml).
+TEST_P(BagSlamTest, SlamOnTheBagGivesTheFoldersTrajectory) {
+  if (GetParam().ros1 && !io::rosbagAvailable()) GTEST_SKIP() << "no ROS 1 bag support";
+  MAPFUSE_REQUIRE_DATA(folder, "7scenes-redkitchen");
+  TempDir dir;
+  const Recording r = kitchen(folder);
+  const fs::path bag = writeBag(GetParam(), r, {ColorAs::kJpeg, DepthAs::k16UC1}, dir.path());
+  const auto run = [&](const std::string& name, const std::string& grabber) {
+    const auto res = runMapfuse("run " + slamPipeline(dir.path(), name, grabber).string() +
+                                " --set outputs.snapshots=[] --out " + (dir / name).string());
+    EXPECT_EQ(res.exit_code, 0) << res.output;
+    return readTrajectory(dir / name / "trajectory_robot1.txt");
+  };
+  const auto a = run("folder", folderGrabberYaml(folder));
+  const auto b = run("bag", bagYaml(GetParam(), bag));
+  ASSERT_GT(a.size(), 5u);
+  ASSERT_EQ(a.size(), b.size());
+  double worst = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    EXPECT_NEAR(a[i].t, b[i].t, 1e-9) << i;
+    for (int k = 0; k < 7; ++k) worst = std::max(worst, std::abs(a[i].v[k] - b[i].v[k]));
+  }
+  EXPECT_LE(worst, 1e-9) << "largest pose difference " << worst;
+}
+
+/// The CLI on a truncated bag: exit != 0, one error naming the file, nothing written.
+TEST_P(BagSlamTest, TruncatedBagStopsTheRunWithoutOutputs) {
+  if (GetParam().ros1 && !io::rosbagAvailable()) GTEST_SKIP() << "no ROS 1 bag support";
+  MAPFUSE_REQUIRE_DATA(folder, "7scenes-redkitchen");
+  TempDir dir;
+  const Recording r = kitchen(folder);
+  const fs::path bag = writeBag(GetParam(), r, {}, dir.path());
+  const fs::path file = GetParam().ros1 ? bag : bag / "kitchen_ros2_0.db3";
+  fs::resize_file(file, fs::file_size(file) * 2 / 3);
+  const fs::path out = dir / "out";
+  const auto res =
+      runMapfuse("run " + slamPipeline(dir.path(), "cut", bagYaml(GetParam(), bag)).string() +
+                 " --set outputs.snapshots=[] --out " + out.string());
+  EXPECT_NE(res.exit_code, 0) << res.output;
+  EXPECT_NE(res.output.find(file.string()), std::string::npos) << res.output;
+  EXPECT_TRUE(!fs::exists(out) || fs::is_empty(out)) << res.output;
+}
+
+INSTANTIATE_TEST_SUITE_P(Formats, BagSlamTest,
+                         ::testing::Values(Format{"rosbag", true}, Format{"rosbag2", false}),
+                         [](const auto& info) { return std::string(info.param.grabber); });
+
+}  // namespace
+
+namespace {
+
+/// pipelines/slam_tum_bag.yaml (the TUM benchmark's bag layout) on a bag of that layout.
+TEST(BagPipelines, ShippedBagPipelineRunsARecordingOfTheTumLayout) {
+  if (!io::rosbagAvailable()) GTEST_SKIP() << "no ROS 1 bag support";
+  MAPFUSE_REQUIRE_DATA(folder, "7scenes-redkitchen");
+  TempDir dir;
+  const Recording r = kitchen(folder);
+  const fs::path bag = writeBag({"rosbag", true}, r, {ColorAs::kRgb8, DepthAs::k32FC1}, dir.path());
+  const std::string pipeline =
+      (mapfuse::test::sourceDir() / "pipelines" / "slam_tum_bag.yaml").string();
+  const auto v =
+      runMapfuse("validate " + pipeline + " --set robots.0.grabber.params.path=" + bag.string());
+  EXPECT_EQ(v.exit_code, 0) << v.output;
+  const auto res =
+      runMapfuse("run " + pipeline + " --set robots.0.grabber.params.path=" + bag.string() +
+                 " --set robots.0.grabber.params.last=9" + " --set outputs.snapshots=[] --out " +
+                 (dir / "out").string());
+  EXPECT_EQ(res.exit_code, 0) << res.output;
+  std::ifstream report(dir / "out" / "report.json");
+  ASSERT_TRUE(report.good()) << res.output;
+  EXPECT_EQ(nlohmann::json::parse(report)["frames_read"], 10);
+}
+
+}  // namespace
