@@ -24,7 +24,8 @@ gtest_discover_tests(mapfuse_integration_tests DISCOVERY_MODE PRE_TEST TEST_PREF
 # found, ROS 2 with SQLite and test/support's CDR writer): frames and SLAM against the folder.
 add_executable(mapfuse_bag_tests integration/bag_test.cpp)
 target_link_libraries(mapfuse_bag_tests PRIVATE mapfuse::io mapfuse_test_support SQLite::SQLite3
-  nlohmann_json::nlohmann_json opencv_core opencv_imgcodecs GTest::gtest GTest::gtest_main)
+  nlohmann_json::nlohmann_json opencv_core opencv_imgproc opencv_imgcodecs opencv_calib3d
+  GTest::gtest GTest::gtest_main)
 if(TARGET mapfuse_rosbag)
   target_link_libraries(mapfuse_bag_tests PRIVATE mapfuse_rosbag)
   target_compile_definitions(mapfuse_bag_tests PRIVATE MAPFUSE_HAVE_ROSBAG=1)

@@ -1,6 +1,7 @@
 # io: grabbers (TUM, 7-Scenes, Redwood, OpenNI2), image decoding, g2o / TUM / PLY / PCD files.
 # OpenCV, PCL and OpenNI2 are used only inside src/; public headers use core types.
-set(io_private_deps opencv_core opencv_imgproc opencv_imgcodecs mapfuse_pcl)
+set(io_private_deps opencv_core opencv_imgproc opencv_imgcodecs opencv_calib3d mapfuse_pcl
+  nlohmann_json::nlohmann_json)
 if(TARGET mapfuse_openni2)
   list(APPEND io_private_deps mapfuse_openni2)
 endif()
@@ -40,6 +41,7 @@ mapfuse_add_module(NAME io
     src/bag_grabber.cpp
     src/bag_images.cpp
     src/builtins.cpp
+    src/camera_model.cpp
     src/cdr.cpp
     src/dataset_util.cpp
     src/g2o.cpp
@@ -65,6 +67,7 @@ mapfuse_add_module(NAME io
     test/g2o_test.cpp
     test/files_test.cpp
     test/grabber_test.cpp
+    test/camera_model_test.cpp
     test/cdr_test.cpp
     test/image_io_test.cpp
     test/keyframe_codec_test.cpp

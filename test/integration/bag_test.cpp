@@ -11,7 +11,9 @@
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
+#include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "cli_runner.hpp"
 #include "mapfuse/core/config.hpp"
@@ -66,19 +68,20 @@ std::vector<Frame> grabAll(Grabber& g) {
   return out;
 }
 
-std::string folderGrabberYaml(const fs::path& kitchen) {
+std::string folderGrabberYaml(const fs::path& kitchen, int stride = 1) {
   return "{type: seven_scenes, params: {path: '" + kitchen.string() +
-         "', last: " + std::to_string(kFrames - 1) + ", color_fx: 525, color_fy: 525}}";
+         "', stride: " + std::to_string(stride) +
+         ", last: " + std::to_string(kFrames * stride - 1) + ", color_fx: 525, color_fy: 525}}";
 }
 
-Recording kitchen(const fs::path& folder) {
+Recording kitchen(const fs::path& folder, int stride = 1) {
   Recording r;
   r.folder = folder;
-  auto g = makeGrabber(folderGrabberYaml(folder));
+  auto g = makeGrabber(folderGrabberYaml(folder, stride));
   r.frames = grabAll(*g);
-  for (int i = 0; i < kFrames; ++i) {
+  for (const Frame& f : r.frames) {
     char name[64];
-    std::snprintf(name, sizeof(name), "frame-%06d", i);
+    std::snprintf(name, sizeof(name), "frame-%06d", static_cast<int>(f.sequence));
     r.jpeg.push_back(fileBytes(folder / (std::string(name) + ".color.jpg")));
     r.depth_png.push_back(fileBytes(folder / (std::string(name) + ".depth.png")));
     r.depth_raw.push_back(
@@ -90,11 +93,14 @@ Recording kitchen(const fs::path& folder) {
 enum class ColorAs { kRgb8, kBgr8, kJpeg, kYuv422 };
 enum class DepthAs { k16UC1, k32FC1, kCompressedDepth };
 struct Layout {
+  Layout(ColorAs c = ColorAs::kRgb8, DepthAs d = DepthAs::k16UC1) : color(c), depth(d) {}
   ColorAs color = ColorAs::kRgb8;
   DepthAs depth = DepthAs::k16UC1;
   std::string distortion_model = "plumb_bob";
   bool big_endian = false;  ///< ROS 2 CDR byte order
   bool with_color_topic = true;
+  /// Lens distortion applied to both images (each with its own K) and written to CameraInfo.
+  std::vector<double> radtan;
 };
 
 /// What both bag writers are asked to write; the message structs are the writers' own.
@@ -167,7 +173,7 @@ Eigen::Isometry3d baseToCamera() {
 struct Sink {
   std::function<void(const std::string&, double, const std::string&, const RawImage&)> image;
   std::function<void(const std::string&, double, const std::string&, const Intrinsics&,
-                     const std::string&)>
+                     const Layout&)>
       info;
   std::function<void(const std::string&, double, const std::string&, const std::string&,
                      const Eigen::Isometry3d&)>
@@ -176,8 +182,8 @@ struct Sink {
 
 void writeRecording(const Recording& r, const Layout& l, const Sink& sink) {
   const Frame& f0 = r.frames.front();
-  sink.info("/camera/depth/camera_info", 0.0, "camera", f0.intrinsics, l.distortion_model);
-  sink.info("/camera/rgb/camera_info", 0.0, "camera", *f0.color_intrinsics, l.distortion_model);
+  sink.info("/camera/depth/camera_info", 0.0, "camera", f0.intrinsics, l);
+  sink.info("/camera/rgb/camera_info", 0.0, "camera", *f0.color_intrinsics, l);
   sink.tf("/tf_static", 0.0, "base", "camera", baseToCamera());
   for (int i = 0; i < kFrames; ++i) {
     const Frame& f = r.frames[static_cast<std::size_t>(i)];
@@ -224,13 +230,13 @@ void writeRosbag(const Recording& r, const Layout& l, const fs::path& path) {
     bag.write(topic, at(t), im);
   };
   sink.info = [&](const std::string& topic, double t, const std::string& frame, const Intrinsics& k,
-                  const std::string& model) {
+                  const Layout& layout) {
     sensor_msgs::CameraInfo c;
     setHeader(c, t, frame);
     c.width = static_cast<std::uint32_t>(k.width);
     c.height = static_cast<std::uint32_t>(k.height);
-    c.distortion_model = model;
-    c.D = {0, 0, 0, 0, 0};
+    c.distortion_model = layout.distortion_model;
+    c.D = layout.radtan.empty() ? std::vector<double>(5, 0.0) : layout.radtan;
     c.K = {k.fx, 0, k.cx, 0, k.fy, k.cy, 0, 0, 1};
     bag.write(topic, at(t), c);
   };
@@ -285,14 +291,16 @@ void writeRosbag2(const Recording& r, const Layout& l, const fs::path& folder) {
     bag.write(id(topic, "sensor_msgs/msg/Image"), ns(t), w.data());
   };
   sink.info = [&](const std::string& topic, double t, const std::string& frame, const Intrinsics& k,
-                  const std::string& model) {
+                  const Layout& layout) {
     test::CdrWriter w(!l.big_endian);
     w.header(t, frame);
     w.u32(static_cast<std::uint32_t>(k.height));
     w.u32(static_cast<std::uint32_t>(k.width));
-    w.str(model);
-    w.u32(5);
-    for (int i = 0; i < 5; ++i) w.f64(0);
+    w.str(layout.distortion_model);
+    const std::vector<double> d =
+        layout.radtan.empty() ? std::vector<double>(5, 0.0) : layout.radtan;
+    w.u32(static_cast<std::uint32_t>(d.size()));
+    for (double v : d) w.f64(v);
     for (double v : {k.fx, 0.0, k.cx, 0.0, k.fy, k.cy, 0.0, 0.0, 1.0}) w.f64(v);
     for (double v : {1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0}) w.f64(v);
     for (int i = 0; i < 12; ++i) w.f64(0);
@@ -410,6 +418,22 @@ TEST_P(BagGrabberTest, BigEndianCdrGivesTheFoldersFrames) {
   Layout l;
   l.big_endian = true;
   expectFolderFrames(l);
+}
+
+/// Robots recorded on separate clocks: the offset moves the stamps robots exchange data by, and
+/// the ground truth stays the recording's (looked up at the recording's own stamps).
+TEST_P(BagGrabberTest, ClockOffsetShiftsStampsNotGroundTruth) {
+  TempDir dir;
+  const fs::path bag = writeBag(GetParam(), *recording_, {}, dir.path());
+  auto g = makeGrabber(bagYaml(GetParam(), bag, ", clock_offset_s: 100.25, last: 4"));
+  const auto frames = grabAll(*g);
+  ASSERT_EQ(frames.size(), 5u);
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    const Frame& b = recording_->frames[i];
+    EXPECT_NEAR(frames[i].timestamp_s, b.timestamp_s + 100.25, 1e-9);
+    ASSERT_TRUE(frames[i].T_world_camera_gt.has_value());
+    EXPECT_LT((frames[i].T_world_camera_gt->matrix() - b.T_world_camera_gt->matrix()).norm(), 1e-9);
+  }
 }
 
 TEST_P(BagGrabberTest, MissingTopicIsNamedWithTheRecordingsTopics) {

@@ -8,6 +8,7 @@
 #include "mapfuse/core/error.hpp"
 #include "mapfuse/core/trajectory.hpp"
 #include "mapfuse/io/bag.hpp"
+#include "mapfuse/io/camera_model.hpp"
 #include "mapfuse/io/tum.hpp"
 
 namespace mapfuse::io {
@@ -51,16 +52,9 @@ bool hasTopic(BagReader& r, const std::string& topic) {
   return !topic.empty() && r.topics().count(topic) != 0;
 }
 
-Intrinsics intrinsicsOf(const BagCameraInfo& c, const std::string& where) {
-  static const std::set<std::string> kKnown = {
-      "", "plumb_bob", "rational_polynomial", "equidistant", "radtan", "fisheye"};
-  if (!kKnown.count(c.distortion_model))
-    throw IoError(where + ": distortion model '" + c.distortion_model +
-                  "' is unknown (plumb_bob, rational_polynomial, equidistant)");
-  Intrinsics k{
-      c.k[0], c.k[4], c.k[2], c.k[5], static_cast<int>(c.width), static_cast<int>(c.height)};
-  if (auto e = k.validate(); !e.empty()) throw IoError(where + ": camera matrix K: " + e);
-  return k;
+CameraModel modelOf(const BagCameraInfo& c, const std::string& where) {
+  return cameraModelFromRos(c.distortion_model, c.d, c.k, static_cast<int>(c.width),
+                            static_cast<int>(c.height), where);
 }
 
 bool sameIntrinsics(const Intrinsics& a, const Intrinsics& b) {
@@ -158,6 +152,9 @@ struct BagIndex {
   std::optional<TfTree> tf;
   std::string gt_parent, gt_child;
   ImageDecoder decoder;
+  /// Set when the camera's lens distortion is removed (undistort: true and a distorted model).
+  std::optional<Undistorter> undistort_depth, undistort_color;
+  std::string distortion;  ///< for describe()
 };
 
 }  // namespace detail
@@ -174,10 +171,29 @@ std::string BagParams::validate() const {
   if (!(gt_max_gap_s >= 0)) return "gt_max_gap_s must be >= 0";
   if (!(depth_units_per_m > 0)) return "depth_units_per_m must be > 0";
   if (!gt_topic.empty() && gt_parent_frame.empty()) return "gt_parent_frame must be set";
+  if (!std::isfinite(clock_offset_s)) return "clock_offset_s must be finite";
+  if (camera == BagCamera::kFile && camera_file.empty()) return "camera: file needs camera_file";
   return "";
 }
 
 namespace {
+
+void useModels(const BagParams& p, BagIndex& x, const CameraModel& depth,
+               const std::optional<CameraModel>& color) {
+  x.intrinsics = depth.pinhole;
+  if (color && !detail::sameIntrinsics(depth.pinhole, color->pinhole))
+    x.color_intrinsics = color->pinhole;
+  x.distortion = depth.describe();
+  if (!p.undistort) {
+    if (depth.distorted()) x.distortion += " (not removed: undistort false)";
+    return;
+  }
+  // Without a colour model the images are registered: the depth camera's model is both's.
+  const CameraModel& c = color ? *color : depth;
+  if (depth.distorted()) x.undistort_depth.emplace(depth);
+  if (c.distorted()) x.undistort_color.emplace(c);
+  if (!depth.distorted() && c.distorted()) x.distortion = c.describe();
+}
 
 void loadIntrinsics(BagReader& r, const BagParams& p, BagIndex& x) {
   if (p.camera == BagCamera::kCustom) {
@@ -185,12 +201,18 @@ void loadIntrinsics(BagReader& r, const BagParams& p, BagIndex& x) {
     x.intrinsics_from = "custom intrinsics";
     return;
   }
-  const auto info = [&](const std::string& topic) -> std::optional<Intrinsics> {
+  if (p.camera == BagCamera::kFile) {
+    const CameraModel m = readCameraModel(p.camera_file);
+    x.intrinsics_from = "camera " + p.camera_file;
+    useModels(p, x, m, std::nullopt);
+    return;
+  }
+  const auto info = [&](const std::string& topic) -> std::optional<CameraModel> {
     if (!detail::hasTopic(r, topic)) return std::nullopt;
     detail::requireTopic(r, topic, "camera info", {detail::kCameraInfo});
     const auto c = r.firstCameraInfo(topic);
     if (!c) return std::nullopt;
-    return detail::intrinsicsOf(*c, "recording '" + r.path() + "' topic '" + topic + "'");
+    return detail::modelOf(*c, "recording '" + r.path() + "' topic '" + topic + "'");
   };
   const auto depth = info(p.depth_info_topic);
   const auto color = p.load_color ? info(p.color_info_topic) : std::nullopt;
@@ -199,9 +221,8 @@ void loadIntrinsics(BagReader& r, const BagParams& p, BagIndex& x) {
                   "' or '" + p.color_info_topic +
                   "' (its topics: " + detail::topicList(r.topics()) +
                   "); name the topics or set camera: custom with fx, fy, cx, cy");
-  x.intrinsics = depth ? *depth : *color;
   x.intrinsics_from = "intrinsics from " + (depth ? p.depth_info_topic : p.color_info_topic);
-  if (depth && color && !detail::sameIntrinsics(*depth, *color)) x.color_intrinsics = color;
+  useModels(p, x, depth ? *depth : *color, depth ? color : std::nullopt);
 }
 
 void pairImages(BagReader& r, const BagParams& p, BagIndex& x) {
@@ -307,7 +328,8 @@ GrabResult BagGrabber::doGrab() {
   const BagIndex::Pair& pair = x.all[pos];
   Frame& f = r.frame;
   f.sequence = static_cast<std::int64_t>(pos);
-  f.timestamp_s = pair.depth.stamp_s;
+  const double stamp_s = pair.depth.stamp_s;  // the recording's clock, as its ground truth
+  f.timestamp_s = stamp_s + p_.clock_offset_s;
   f.intrinsics = x.intrinsics;
   f.color_intrinsics = x.color_intrinsics;
   const auto source = [&](const std::string& topic, const detail::BagImageRef& ref) {
@@ -323,15 +345,16 @@ GrabResult BagGrabber::doGrab() {
   if (pair.color) {
     ScopedTimer t(mutableTimes()["color_decode"]);
     const auto m = reader_->readImage(p_.color_topic, *pair.color);
-    f.color = detail::bagColorImage(m, x.decoder,
-                                    ImageSize::of(f.color_intrinsics.value_or(f.intrinsics)),
-                                    source(p_.color_topic, *pair.color));
+    const std::string where = source(p_.color_topic, *pair.color);
+    f.color = detail::bagColorImage(
+        m, x.decoder, ImageSize::of(f.color_intrinsics.value_or(f.intrinsics)), where);
+    if (x.undistort_color) f.color = x.undistort_color->color(f.color, where);
   }
   if (x.tf)
     f.T_world_camera_gt =
-        x.tf->lookup(x.gt_parent, x.gt_child, f.timestamp_s, p_.gt_max_gap_s, p_.max_time_diff_s);
+        x.tf->lookup(x.gt_parent, x.gt_child, stamp_s, p_.gt_max_gap_s, p_.max_time_diff_s);
   else if (!x.poses.empty())
-    f.T_world_camera_gt = poseAtTime(x.poses, f.timestamp_s, p_.gt_max_gap_s, p_.max_time_diff_s);
+    f.T_world_camera_gt = poseAtTime(x.poses, stamp_s, p_.gt_max_gap_s, p_.max_time_diff_s);
   r.status = GrabResult::Status::kOk;
   return r;
 }
@@ -346,7 +369,8 @@ std::string BagGrabber::doDescribe() const {
   if (x.tf) gt = ", ground truth tf " + x.gt_parent + " -> " + x.gt_child;
   if (!x.poses.empty()) gt = ", ground truth " + p_.gt_topic;
   return format_ + " " + p_.path + " (" + std::to_string(x.selected.size()) + " of " +
-         std::to_string(x.all.size()) + " frames, " + x.intrinsics_from + gt + ")";
+         std::to_string(x.all.size()) + " frames, " + x.intrinsics_from + ", " +
+         (x.undistort_depth || x.undistort_color ? "undistorted " : "") + x.distortion + gt + ")";
 }
 
 }  // namespace mapfuse::io

@@ -73,6 +73,7 @@ std::string TumParams::validate() const {
   if (!(max_time_diff_s > 0)) return "max_time_diff_s must be > 0";
   if (!(gt_max_gap_s >= 0)) return "gt_max_gap_s must be >= 0";
   if (!(depth_units_per_m > 0)) return "depth_units_per_m must be > 0";
+  if (!std::isfinite(clock_offset_s)) return "clock_offset_s must be finite";
   return "";
 }
 
@@ -206,7 +207,7 @@ GrabResult TumGrabber::doGrab() {
   const TumAssociation& a = all_[pos];
   Frame& f = r.frame;
   f.sequence = static_cast<std::int64_t>(pos);
-  f.timestamp_s = a.depth_time_s;
+  f.timestamp_s = a.depth_time_s + p_.clock_offset_s;
   f.intrinsics = intrinsics_;
   detail::decodeImages(f, p_.load_color && !a.rgb.empty() ? join(p_.path, a.rgb) : std::string(),
                        join(p_.path, a.depth), p_.depth_units_per_m, decoder_, mutableTimes());

@@ -221,6 +221,21 @@ TEST(Tum, AssemblesFolderAssociatesAndInterpolatesGroundTruth) {
   }
 }
 
+TEST(Tum, ClockOffsetShiftsStampsNotGroundTruth) {
+  MAPFUSE_REQUIRE_DATA(other, "rgbd-single-frames/other_formats");
+  TumFolder folder(other, true);
+  const std::string path = folder.tmp.path().string();
+  const auto plain = grabAll(*makeGrabber("{type: tum, params: {path: '" + path + "'}}"));
+  const auto shifted =
+      grabAll(*makeGrabber("{type: tum, params: {path: '" + path + "', clock_offset_s: -2.5}}"));
+  ASSERT_EQ(plain.size(), shifted.size());
+  for (std::size_t i = 0; i < plain.size(); ++i) {
+    EXPECT_DOUBLE_EQ(shifted[i].timestamp_s, plain[i].timestamp_s - 2.5);
+    ASSERT_TRUE(plain[i].T_world_camera_gt && shifted[i].T_world_camera_gt);
+    EXPECT_TRUE(plain[i].T_world_camera_gt->isApprox(*shifted[i].T_world_camera_gt, 0.0));
+  }
+}
+
 TEST(Tum, AssociationsFileAndPresets) {
   MAPFUSE_REQUIRE_DATA(other, "rgbd-single-frames/other_formats");
   TumFolder folder(other, false);

@@ -5,16 +5,19 @@
 //            (JPEG/PNG)
 //   depth    sensor_msgs/Image (16UC1/mono16 in depth units, 1000 per metre by ROS convention;
 //            32FC1 in metres, NaN = none) or CompressedImage ("compressedDepth" PNG, or PNG)
-//   intrinsics  sensor_msgs/CameraInfo (the first message of the info topics), or `camera: custom`
+//   intrinsics  sensor_msgs/CameraInfo (the first message of the info topics), `camera: custom`
+//            or `camera: file`; lens distortion is removed at the grabber (camera_model.hpp), so
+//            frames are undistorted pinhole images with the CameraInfo's K
 //   ground truth (optional)  geometry_msgs/PoseStamped, nav_msgs/Odometry (the pose of the
 //            camera), or tf2_msgs/TFMessage (/tf, /tf_static): the transform from gt_parent_frame
 //            to gt_child_frame (default: the colour image's frame_id), composed along the tf tree
 //            and interpolated per edge.
 // Depth is the master, as for TUM folders: each depth image is paired with the nearest unused
 // colour image within max_time_diff_s by header stamp, and the frame carries the depth stamp plus
-// clock_offset_s. The defaults are the TUM RGB-D benchmark's bag layout, so its .bag files run as
-// they are (pipelines/slam_tum_bag.yaml). ROS headers stay inside src/: without Debian's ROS 1
-// libraries the `rosbag` grabber throws UnavailableError; `rosbag2` needs only SQLite.
+// clock_offset_s (ground truth is looked up at the
+// recording's own stamp). The defaults are the TUM RGB-D benchmark's bag layout, so its .bag files
+// run as they are (pipelines/slam_tum_bag.yaml). ROS headers stay inside src/: without Debian's ROS
+// 1 libraries the `rosbag` grabber throws UnavailableError; `rosbag2` needs only SQLite.
 #include <memory>
 #include <optional>
 #include <string>
@@ -25,7 +28,7 @@
 
 namespace mapfuse::io {
 
-enum class BagCamera { kCameraInfo, kCustom };
+enum class BagCamera { kCameraInfo, kCustom, kFile };
 
 struct BagParams {
   std::string path;
@@ -35,7 +38,9 @@ struct BagParams {
   std::string color_info_topic = "/camera/rgb/camera_info";
   std::string depth_info_topic = "/camera/depth/camera_info";
   BagCamera camera = BagCamera::kCameraInfo;
-  PinholeParams custom;  ///< used only with camera: custom
+  PinholeParams custom;     ///< used only with camera: custom
+  std::string camera_file;  ///< used only with camera: file
+  bool undistort = true;
   double max_time_diff_s = 0.02;
   double depth_units_per_m = 1000.0;
   std::string gt_topic;  ///< "" = no ground truth
@@ -43,6 +48,7 @@ struct BagParams {
   std::string gt_child_frame;  ///< "" = the colour (else depth) image's frame_id
   double gt_max_gap_s = 0.1;
   bool load_color = true;
+  double clock_offset_s = 0.0;
 
   template <class V>
   void visit(V& v) {
@@ -56,9 +62,15 @@ struct BagParams {
             "sensor_msgs/CameraInfo of the depth camera ('' or absent: the colour camera's).");
     v.choice("camera", camera,
              EnumTable<BagCamera>{{"camera_info", BagCamera::kCameraInfo},
-                                  {"custom", BagCamera::kCustom}},
-             "Intrinsics from the CameraInfo topics, or 'custom' (fx, fy, cx, cy, width, height).");
+                                  {"custom", BagCamera::kCustom},
+                                  {"file", BagCamera::kFile}},
+             "Intrinsics and distortion from the CameraInfo topics; 'custom' (fx, fy, cx, cy, "
+             "width, height; no distortion); 'file' (camera_file).");
     custom.visit(v);
+    v.param("camera_file", camera_file, "",
+            "camera: file: a ROS camera-info .yaml or Open3D camera_intrinsic.json (both images).");
+    v.param("undistort", undistort, "",
+            "Remove the lens distortion (radtan/plumb_bob, equidistant) from the images.");
     v.param("max_time_diff_s", max_time_diff_s, "s",
             "Largest colour/depth (and ground-truth) header stamp difference accepted.");
     v.param("depth_units_per_m", depth_units_per_m, "1/m",
@@ -71,6 +83,9 @@ struct BagParams {
     v.param("gt_max_gap_s", gt_max_gap_s, "s",
             "Interpolate ground truth between samples at most this far apart.");
     v.param("load_color", load_color, "", "Decode the colour images (false: depth only).");
+    v.param("clock_offset_s", clock_offset_s, "s",
+            "Added to every frame's stamp: puts robots recorded on separate clocks on one clock "
+            "(robots exchange data by time).");
   }
   std::string validate() const;
 };

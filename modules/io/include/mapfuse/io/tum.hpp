@@ -7,8 +7,9 @@
 //   rgb/, depth/            8-bit colour PNG, 16-bit depth PNG with 5000 units per metre
 // Depth is the master: each depth image is paired with the nearest colour image within
 // max_time_diff_s (unique pairs, closest first, as associate.py), and the frame carries the depth
-// timestamp. Ground truth is interpolated between the two samples around that time when they are
-// at most gt_max_gap_s apart, else the nearest sample within max_time_diff_s, else none.
+// timestamp plus clock_offset_s (ground truth is looked up at the file's own time). Ground truth is
+// interpolated between the two samples around that time when they are at most gt_max_gap_s apart,
+// else the nearest sample within max_time_diff_s, else none.
 #include <optional>
 #include <string>
 #include <utility>
@@ -36,6 +37,7 @@ struct TumParams {
   double gt_max_gap_s = 0.1;
   double depth_units_per_m = 5000.0;
   bool load_color = true;
+  double clock_offset_s = 0.0;
 
   template <class V>
   void visit(V& v) {
@@ -55,6 +57,9 @@ struct TumParams {
             "Interpolate ground truth between samples at most this far apart.");
     v.param("depth_units_per_m", depth_units_per_m, "1/m", "Raw depth units per metre.");
     v.param("load_color", load_color, "", "Decode the colour images (false: depth only).");
+    v.param("clock_offset_s", clock_offset_s, "s",
+            "Added to every frame's stamp: puts robots recorded on separate clocks on one clock "
+            "(robots exchange data by time).");
   }
   std::string validate() const;
 };
