@@ -50,6 +50,7 @@ mapfuse_add_module(NAME net
     src/chunks.cpp
     src/convert.cpp
     src/credentials.cpp
+    src/tls_check.cpp
     src/download.cpp
     src/grpc_transport.cpp
     src/map_server.cpp
@@ -63,7 +64,8 @@ mapfuse_add_module(NAME net
     test/grpc_test.cpp
     test/load_test.cpp
     test/reconnect_test.cpp
-  TEST_DEPS mapfuse_net_proto SQLite::SQLite3)
+    test/tls_refusal_test.cpp
+  TEST_DEPS mapfuse_net_proto SQLite::SQLite3 OpenSSL::Crypto mapfuse_fault_proxy)
 if(TARGET mapfuse_net_tests)
   target_include_directories(mapfuse_net_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 endif()
@@ -88,10 +90,10 @@ if(MAPFUSE_BUILD_TESTS AND "pipeline" IN_LIST MAPFUSE_MODULES)
             ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/test/net/sim_rendezvous_short.yaml)
   set_tests_properties(net.distributed_sim PROPERTIES LABELS "net;integration;sim" TIMEOUT 1200
     SKIP_RETURN_CODE 77 ENVIRONMENT "AGENT_KILL_AT_CRASH=1")
-  # It was flaky until session 5 (2 of 3 clean-clone runs failed, agent 2 refused for 300 s by a
+  # It used to be flaky (2 of 3 clean-clone runs failed, agent 2 refused for 300 s by a
   # server that had fused and exited: the restarted agent's answer-only run sent its upload again;
   # docs/distributed.md, Reconnect.ARunOnlyToAnswerSendsNothingEvenItsOwnUploadAgain).
-  # Both hung in a fresh-clone CI run on the loaded machine until session 4 (docs/distributed.md,
-  # "Fixed in session 4"): gRPC's connect timeout was 200 ms, and a restarted agent whose upload
+  # Both used to hang in a fresh-clone CI run on a loaded machine (docs/distributed.md,
+  # "Two causes of hangs under load"): gRPC's connect timeout was 200 ms, and a restarted agent whose upload
   # was complete ran again and waited 300 s per request for a peer that had exited.
 endif()
