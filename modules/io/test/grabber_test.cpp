@@ -221,6 +221,21 @@ TEST(Tum, AssemblesFolderAssociatesAndInterpolatesGroundTruth) {
   }
 }
 
+TEST(Tum, ClockOffsetShiftsStampsNotGroundTruth) {
+  MAPFUSE_REQUIRE_DATA(other, "rgbd-single-frames/other_formats");
+  TumFolder folder(other, true);
+  const std::string path = folder.tmp.path().string();
+  const auto plain = grabAll(*makeGrabber("{type: tum, params: {path: '" + path + "'}}"));
+  const auto shifted =
+      grabAll(*makeGrabber("{type: tum, params: {path: '" + path + "', clock_offset_s: -2.5}}"));
+  ASSERT_EQ(plain.size(), shifted.size());
+  for (std::size_t i = 0; i < plain.size(); ++i) {
+    EXPECT_DOUBLE_EQ(shifted[i].timestamp_s, plain[i].timestamp_s - 2.5);
+    ASSERT_TRUE(plain[i].T_world_camera_gt && shifted[i].T_world_camera_gt);
+    EXPECT_TRUE(plain[i].T_world_camera_gt->isApprox(*shifted[i].T_world_camera_gt, 0.0));
+  }
+}
+
 TEST(Tum, AssociationsFileAndPresets) {
   MAPFUSE_REQUIRE_DATA(other, "rgbd-single-frames/other_formats");
   TumFolder folder(other, false);
@@ -368,8 +383,9 @@ TEST(OpenNI2, UnknownDeviceIsUnavailableNotACrash) {
 TEST(Builtins, RegistersGrabbersAndExporters) {
   PluginRegistry registry;
   registerBuiltins(registry);
-  EXPECT_EQ(registry.of<Grabber>().types(),
-            (std::vector<std::string>{"openni2", "redwood", "seven_scenes", "tum"}));
+  EXPECT_EQ(
+      registry.of<Grabber>().types(),
+      (std::vector<std::string>{"openni2", "redwood", "rosbag", "rosbag2", "seven_scenes", "tum"}));
   EXPECT_TRUE(registry.of<Exporter>().has("ply"));
   EXPECT_TRUE(registry.of<Exporter>().has("pcd"));
   // Every parameter is documented.
