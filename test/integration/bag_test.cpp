@@ -613,3 +613,32 @@ TEST(BagPipelines, ShippedBagPipelineRunsARecordingOfTheTumLayout) {
 }
 
 }  // namespace
+
+namespace {
+
+/// pipelines/fuse_two_robots_bag.yaml (the two-robot template of docs/own-robots.md) on two
+/// recordings: it validates and runs (the kitchen's first 30 frames as two robots, robot2 on a
+/// clock 100 s ahead).
+TEST(BagPipelines, TwoRobotTemplateRunsTwoRecordings) {
+  if (!io::rosbagAvailable()) GTEST_SKIP() << "no ROS 1 bag support";
+  MAPFUSE_REQUIRE_DATA(folder, "7scenes-redkitchen");
+  TempDir dir;
+  const Recording r = kitchen(folder);
+  fs::create_directories(dir / "a");
+  fs::create_directories(dir / "b");
+  const fs::path a = writeBag({"rosbag", true}, r, {}, dir / "a");
+  const fs::path b = writeBag({"rosbag", true}, r, {}, dir / "b");
+  const std::string pipeline =
+      (mapfuse::test::sourceDir() / "pipelines" / "fuse_two_robots_bag.yaml").string();
+  const std::string sets = " --set robots.0.grabber.params.path=" + a.string() +
+                           " --set robots.1.grabber.params.path=" + b.string() +
+                           " --set robots.1.grabber.params.clock_offset_s=100";
+  const auto v = runMapfuse("validate " + pipeline + sets);
+  EXPECT_EQ(v.exit_code, 0) << v.output;
+  const auto res = runMapfuse("run " + pipeline + sets + " --set outputs.snapshots=[] --out " +
+                              (dir / "out").string());
+  EXPECT_EQ(res.exit_code, 0) << res.output;
+  EXPECT_TRUE(fs::exists(dir / "out" / "map.ply")) << res.output;
+}
+
+}  // namespace
