@@ -159,7 +159,10 @@ void serve(const ServeArgs& a, Context& ctx) {
       report["fusion"]["mode"] = "batch";
       report["network"] = network;
       out.writeReport(report);
-      return out.files();
+      // The outputs that failed one at a time travel with the result (Status, download).
+      net::FuseResult result(out.files());
+      for (const auto& [name, reason] : out.failures()) result.failed.push_back({name, reason});
+      return result;
     };
   }
   net::MapServer server(o, fuse);
