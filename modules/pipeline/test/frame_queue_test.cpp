@@ -65,7 +65,9 @@ TEST(FrameQueue, PlaybackHandsFramesOverAtTheirTimestampsAndDropsWhenTheConsumer
   for (GrabResult r = fast.pop(); r.status != GrabResult::Status::kEnd; r = fast.pop()) ++n;
   EXPECT_EQ(n, 30u);
   EXPECT_EQ(fast.dropped(), 0u);
-  EXPECT_NE(PlaybackParams{-1.0, 2}.validate(), "");
+  PlaybackParams backwards;
+  backwards.speed = -1.0;
+  EXPECT_NE(backwards.validate(), "");
 }
 
 TEST(FrameQueue, DeliversEveryFrameInOrder) {
