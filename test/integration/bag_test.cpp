@@ -103,6 +103,51 @@ struct Layout {
   std::vector<double> radtan;
 };
 
+/// `image` as a lens with radtan coefficients `d` and matrix K would have seen it: each
+/// distorted pixel samples the pinhole image where OpenCV's undistortPoints puts it (colour
+/// bilinear, depth nearest).
+struct DistortionMaps {
+  cv::Mat x, y;
+};
+
+DistortionMaps distortionMaps(const Intrinsics& k, const std::vector<double>& d) {
+  const cv::Mat K = (cv::Mat_<double>(3, 3) << k.fx, 0, k.cx, 0, k.fy, k.cy, 0, 0, 1);
+  std::vector<cv::Point2f> grid, src;
+  for (int v = 0; v < k.height; ++v)
+    for (int u = 0; u < k.width; ++u)
+      grid.emplace_back(static_cast<float>(u), static_cast<float>(v));
+  // Iterated to convergence: the default 5 iterations leave pixels off by several px in the
+  // corners of a strong lens, which undistortion would then (rightly) not undo.
+  cv::undistortPoints(grid, src, K, cv::Mat(d), cv::noArray(), K,
+                      cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 200, 1e-9));
+  DistortionMaps m{cv::Mat(k.height, k.width, CV_32FC1), cv::Mat(k.height, k.width, CV_32FC1)};
+  for (int i = 0; i < k.height * k.width; ++i) {
+    m.x.at<float>(i / k.width, i % k.width) = src[static_cast<std::size_t>(i)].x;
+    m.y.at<float>(i / k.width, i % k.width) = src[static_cast<std::size_t>(i)].y;
+  }
+  return m;
+}
+
+/// The recording with `d` applied to every frame's images (from the folder's pinhole frames), as
+/// a lens with coefficients `d` would have seen them: each distorted pixel samples the pinhole
+/// image where OpenCV's undistortPoints puts it (colour bilinear, depth nearest).
+Recording distorted(const Recording& r, const std::vector<double>& d) {
+  Recording out = r;
+  const DistortionMaps color = distortionMaps(*r.frames.front().color_intrinsics, d);
+  const DistortionMaps depth = distortionMaps(r.frames.front().intrinsics, d);
+  for (std::size_t i = 0; i < r.frames.size(); ++i) {
+    Frame& f = out.frames[i];
+    cv::Mat c(f.color.height(), f.color.width(), CV_8UC3, f.color.data());
+    cv::remap(c.clone(), c, color.x, color.y, cv::INTER_LINEAR, cv::BORDER_CONSTANT);
+    cv::Mat z(f.depth.height(), f.depth.width(), CV_32FC1, f.depth.data());
+    cv::remap(z.clone(), z, depth.x, depth.y, cv::INTER_NEAREST, cv::BORDER_CONSTANT);
+    cv::Mat raw;
+    z.convertTo(raw, CV_16UC1, 1000.0);
+    out.depth_raw[i] = raw;
+  }
+  return out;
+}
+
 /// What both bag writers are asked to write; the message structs are the writers' own.
 struct RawImage {
   std::string encoding;  ///< Image encoding, or CompressedImage format when compressed
@@ -185,7 +230,7 @@ void writeRecording(const Recording& r, const Layout& l, const Sink& sink) {
   sink.info("/camera/depth/camera_info", 0.0, "camera", f0.intrinsics, l);
   sink.info("/camera/rgb/camera_info", 0.0, "camera", *f0.color_intrinsics, l);
   sink.tf("/tf_static", 0.0, "base", "camera", baseToCamera());
-  for (int i = 0; i < kFrames; ++i) {
+  for (int i = 0; i < static_cast<int>(r.frames.size()); ++i) {
     const Frame& f = r.frames[static_cast<std::size_t>(i)];
     sink.tf("/tf", f.timestamp_s, "/world", "base",
             *f.T_world_camera_gt * baseToCamera().inverse());
@@ -639,6 +684,86 @@ TEST(BagPipelines, TwoRobotTemplateRunsTwoRecordings) {
                               (dir / "out").string());
   EXPECT_EQ(res.exit_code, 0) << res.output;
   EXPECT_TRUE(fs::exists(dir / "out" / "map.ply")) << res.output;
+}
+
+}  // namespace
+namespace {
+
+double slamAte(const fs::path& dir, const std::string& name, const std::string& grabber) {
+  const auto res = runMapfuse("run " + slamPipeline(dir, name, grabber).string() +
+                              " --set outputs.snapshots=[] --out " + (dir / name).string());
+  EXPECT_EQ(res.exit_code, 0) << res.output;
+  std::ifstream report(dir / name / "report.json");
+  const auto j = nlohmann::json::parse(report);
+  return j["robots"][0]["ate"]["translation_m"]["rmse"].get<double>();
+}
+
+/// A lens with strong barrel distortion (k1 = -0.25, as a wide-angle RGB-D camera): SLAM on the
+/// undistorted frames is as good as on the pinhole originals, and clearly worse without.
+TEST(BagCameraModel, UndistortionRecoversThePinholeTrajectory) {
+  MAPFUSE_REQUIRE_DATA(folder, "7scenes-redkitchen");
+  TempDir dir;
+  constexpr int kStride = 5;  // 5 s of the kitchen: enough motion for the lens to matter
+  const Recording r = kitchen(folder, kStride);
+  Layout l(ColorAs::kRgb8, DepthAs::k16UC1);
+  l.radtan = {-0.25, 0.08, 0.001, -0.001, 0.0};
+  const fs::path bag = writeBag({"rosbag2", false}, distorted(r, l.radtan), l, dir.path());
+  const double pinhole = slamAte(dir.path(), "pinhole", folderGrabberYaml(folder, kStride));
+  const double undistorted = slamAte(dir.path(), "undistorted", bagYaml({"rosbag2", false}, bag));
+  const double raw =
+      slamAte(dir.path(), "raw", bagYaml({"rosbag2", false}, bag, ", undistort: false"));
+  std::printf("ATE pinhole %.4f m, distorted+undistorted %.4f m, distorted as pinhole %.4f m\n",
+              pinhole, undistorted, raw);
+  EXPECT_LE(undistorted, 1.2 * pinhole);
+  EXPECT_GT(raw, 1.5 * pinhole);
+}
+
+}  // namespace
+
+namespace {
+
+struct Agreement {
+  double depth_close = 0;  ///< share of the pinhole frame's depths matched within 5 cm
+  double colour_mad = 0;   ///< mean absolute green difference inside the central region
+};
+
+Agreement agreement(const Frame& a, const Frame& b) {
+  long valid = 0, close = 0, n = 0;
+  double mad = 0;
+  for (int v = 0; v < b.depth.height(); ++v)
+    for (int u = 0; u < b.depth.width(); ++u) {
+      const float za = a.depth.at(u, v), zb = b.depth.at(u, v);
+      if (zb > 0) ++valid, close += za > 0 && std::abs(za - zb) < 0.05f;
+      if (u > 100 && u < 540 && v > 80 && v < 400)
+        mad += std::abs(int(a.color.at(u, v, 1)) - int(b.color.at(u, v, 1))), ++n;
+    }
+  return {static_cast<double>(close) / static_cast<double>(valid), mad / static_cast<double>(n)};
+}
+
+/// The frames themselves: undistorting the lens's images gives back the pinhole originals (depth
+/// by nearest neighbour, so the same measured depths), and without it they differ.
+TEST(BagCameraModel, UndistortedFramesMatchThePinholeOriginals) {
+  MAPFUSE_REQUIRE_DATA(folder, "7scenes-redkitchen");
+  TempDir dir;
+  Recording r = kitchen(folder);
+  r.frames.resize(2);
+  Layout l(ColorAs::kRgb8, DepthAs::k16UC1);
+  l.radtan = {-0.25, 0.08, 0.001, -0.001, 0.0};
+  const fs::path bag = writeBag({"rosbag2", false}, distorted(r, l.radtan), l, dir.path());
+  const auto on = grabAll(*makeGrabber(bagYaml({"rosbag2", false}, bag)));
+  const auto off = grabAll(*makeGrabber(bagYaml({"rosbag2", false}, bag, ", undistort: false")));
+  ASSERT_EQ(on.size(), 2u);
+  for (std::size_t i = 0; i < on.size(); ++i) {
+    const Agreement good = agreement(on[i], r.frames[i]), bad = agreement(off[i], r.frames[i]);
+    std::printf(
+        "frame %zu: depth within 5 cm %.3f / %.3f, colour MAD %.2f / %.2f (undistorted / "
+        "not)\n",
+        i, good.depth_close, bad.depth_close, good.colour_mad, bad.colour_mad);
+    EXPECT_GT(good.depth_close, 0.98);
+    EXPECT_LT(bad.depth_close, 0.8);
+    EXPECT_LT(good.colour_mad, 3.0);
+    EXPECT_GT(bad.colour_mad, 6.0);
+  }
 }
 
 }  // namespace

@@ -341,6 +341,7 @@ GrabResult BagGrabber::doGrab() {
     const auto m = reader_->readImage(p_.depth_topic, pair.depth);
     f.depth = detail::bagDepthImage(m, p_.depth_units_per_m, x.decoder, ImageSize::of(x.intrinsics),
                                     f.source);
+    if (x.undistort_depth) f.depth = x.undistort_depth->depth(f.depth, f.source);
   }
   if (pair.color) {
     ScopedTimer t(mutableTimes()["color_decode"]);
