@@ -347,9 +347,17 @@ std::string serverCertificateProblem(long result, X509* peer, const std::string&
 
 }  // namespace
 
-std::string probeTls(const std::string& address, const TlsOptions& tls,
-                     const std::string& expected_name, double timeout_s) {
-  if (tls.insecure) return "";
+namespace {
+
+struct ProbeResult {
+  std::string verdict;
+  /// The handshake completed and the far end closed the connection at once without a word:
+  /// what a gRPC server whose TLS layer refused our certificate does (it sends no alert).
+  bool closed_after_handshake = false;
+};
+
+ProbeResult probeOnce(const std::string& address, const TlsOptions& tls,
+                      const std::string& expected_name, double timeout_s) {
   const auto deadline =
       Clock::now() + std::chrono::milliseconds(static_cast<long long>(timeout_s * 1e3));
   const std::string far_end =
@@ -357,14 +365,14 @@ std::string probeTls(const std::string& address, const TlsOptions& tls,
   ERR_clear_error();
   std::unique_ptr<SSL_CTX, decltype(&SSL_CTX_free)> ctx(SSL_CTX_new(TLS_client_method()),
                                                         SSL_CTX_free);
-  if (!ctx) return "";
+  if (!ctx) return {};
   SSL_CTX_set_min_proto_version(ctx.get(), TLS1_2_VERSION);
   for (const auto& c : readCertificates(readFile(tls.ca_file)))
     X509_STORE_add_cert(SSL_CTX_get_cert_store(ctx.get()), c.get());
   if (SSL_CTX_use_certificate_chain_file(ctx.get(), tls.cert_file.c_str()) != 1 ||
       SSL_CTX_use_PrivateKey_file(ctx.get(), tls.key_file.c_str(), SSL_FILETYPE_PEM) != 1) {
     ERR_clear_error();
-    return "";  // checkOwnCertificate reports what is wrong with our own files
+    return {};  // checkOwnCertificate reports what is wrong with our own files
   }
   // Verification is recorded, not enforced, so that the handshake completes and the result can
   // be read; nothing is sent over this connection.
@@ -373,9 +381,10 @@ std::string probeTls(const std::string& address, const TlsOptions& tls,
   SSL_CTX_set_alpn_protos(ctx.get(), kAlpn, sizeof(kAlpn));
 
   const int fd = connectTo(address, deadline);
-  if (fd < 0) return "";  // nothing listens (yet): unreachable, not misconfigured
+  if (fd < 0) return {};  // nothing listens (yet): unreachable, not misconfigured
   std::unique_ptr<SSL, decltype(&SSL_free)> ssl(SSL_new(ctx.get()), SSL_free);
-  std::string verdict;
+  ProbeResult result;
+  std::string& verdict = result.verdict;
   if (ssl) {
     SSL_set_fd(ssl.get(), fd);
     SSL_set_tlsext_host_name(ssl.get(), expected_name.c_str());
@@ -411,9 +420,12 @@ std::string probeTls(const std::string& address, const TlsOptions& tls,
           const int r = SSL_read(ssl.get(), &byte, 1);
           if (r > 0) break;
           const int e = SSL_get_error(ssl.get(), r);
-          if ((e == SSL_ERROR_WANT_READ || e == SSL_ERROR_WANT_WRITE) && waitFor(fd, e, read_until))
-            continue;
+          if (e == SSL_ERROR_WANT_READ || e == SSL_ERROR_WANT_WRITE) {
+            if (waitFor(fd, e, read_until)) continue;
+            break;  // silence: a server waiting for our first HTTP/2 frame
+          }
           verdict = alertMessage(drainErrors().alert, far_end, tls);
+          result.closed_after_handshake = verdict.empty();
           break;
         }
       }
@@ -421,7 +433,26 @@ std::string probeTls(const std::string& address, const TlsOptions& tls,
   }
   ERR_clear_error();
   ::close(fd);
-  return verdict;
+  return result;
+}
+
+}  // namespace
+
+std::string probeTls(const std::string& address, const TlsOptions& tls,
+                     const std::string& expected_name, double timeout_s) {
+  if (tls.insecure) return "";
+  const ProbeResult first = probeOnce(address, tls, expected_name, timeout_s);
+  if (!first.verdict.empty() || !first.closed_after_handshake) return first.verdict;
+  // Once could be a server going down at that moment; twice in a row is its answer.
+  if (!probeOnce(address, tls, expected_name, timeout_s).closed_after_handshake) return "";
+  const std::string far_end =
+      (expected_name == kServerName ? std::string("the server") : expected_name) + " at " + address;
+  return far_end +
+         " completed the TLS handshake and then closed the connection at once, twice: "
+         "it refuses this process's certificate " +
+         tls.cert_file +
+         " without saying why (is it signed by the CA the far end trusts, and not expired? the "
+         "far end's log says which)";
 }
 
 }  // namespace mapfuse::net

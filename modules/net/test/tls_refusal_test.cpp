@@ -314,5 +314,38 @@ TEST_F(TlsRefusals, AServerWithoutTls) {
       << m;
 }
 
+TEST_F(TlsRefusals, AServerThatRefusesOurCertificateInTheHandshake) {
+  // A server whose TLS layer itself checks client certificates (gRPC's own verification, as
+  // mapfuse servers did before; they now check each call instead) closes the connection right
+  // after the handshake, without an alert, which gRPC reports as "unavailable" (Socket closed).
+  // The handshake of our own sees it happen twice in a row and says so.
+  grpc::SslServerCredentialsOptions so(GRPC_SSL_REQUEST_AND_REQUIRE_CLIENT_CERTIFICATE_AND_VERIFY);
+  so.pem_root_certs = readFile((certs_.path() / "ca.pem").string());
+  so.pem_key_cert_pairs.push_back({readFile((certs_.path() / "server.key").string()),
+                                   readFile((certs_.path() / "server.pem").string())});
+  pb::MapServer::Service unimplemented;
+  grpc::ServerBuilder builder;
+  int port = 0;
+  builder.AddListeningPort("127.0.0.1:0", grpc::SslServerCredentials(so), &port);
+  builder.RegisterService(&unimplemented);
+  const auto strict = builder.BuildAndStart();
+  ASSERT_TRUE(strict && port > 0);
+  // Our CA file holds both CAs, so our own checks pass and the server's certificate verifies.
+  const fs::path bundle = work_.path() / "both.pem";
+  writeFileAtomically(bundle.string(), readFile((certs_.path() / "ca.pem").string()) +
+                                           readFile((other_.path() / "ca.pem").string()));
+  TlsOptions bundled = tlsFor(other_.path(), "robot-1");
+  bundled.ca_file = bundle.string();
+  const std::string address = "127.0.0.1:" + std::to_string(port);
+  const std::string m = downloadError(bundled, address);
+  EXPECT_NE(m.find("the server at " + address +
+                   " completed the TLS handshake and then closed the connection at once, twice: "
+                   "it refuses this process's certificate " +
+                   bundled.cert_file),
+            std::string::npos)
+      << m;
+  strict->Shutdown();
+}
+
 }  // namespace
 }  // namespace mapfuse::net
