@@ -14,7 +14,7 @@ namespace mapfuse::cli {
 
 namespace {
 struct TrainArgs {
-  std::vector<std::string> positives, negatives;
+  std::vector<std::string> positives, annotated, negatives;
   std::string out;
   int negative_stride = 5, negative_first = 0, negative_last = -1;
   detection::CascadeTrainerParams trainer;
@@ -31,8 +31,10 @@ void add_train_detector_command(CLI::App& app, Context& /*ctx*/) {
   auto a = std::make_shared<TrainArgs>();
   cmd->add_option("--positives", a->positives,
                   "Simulator output folders (or robot folders) with visibility.txt: robots in "
-                  "view give positives, robot-free frames negatives")
-      ->required();
+                  "view give positives, robot-free frames negatives");
+  cmd->add_option("--annotated", a->annotated,
+                  "Annotated photos of the robot: an opencv_annotation file ('image n x y w h "
+                  "...' per line) or a YOLO folder (image + .txt 'class cx cy w h' normalised)");
   cmd->add_option("--negatives", a->negatives,
                   "Folders of robot-free images (.png/.jpg, e.g. a 7-Scenes sequence)");
   cmd->add_option("--negative-stride", a->negative_stride, "Use every n-th image of --negatives");
@@ -66,14 +68,19 @@ void add_train_detector_command(CLI::App& app, Context& /*ctx*/) {
     if (a->out.size() < 5 || a->out.substr(a->out.size() - 4) != ".xml")
       throw ConfigError("--out must name a .xml file, got '" + a->out + "'");
     detection::TrainingData data;
+    if (a->positives.empty() && a->annotated.empty())
+      throw ConfigError("train-detector: give --positives (simulator folders) or --annotated");
     detection::addSimulatedSequences(a->positives, a->data, data);
+    for (const auto& path : a->annotated)
+      detection::addAnnotatedImages(detection::readAnnotations(path), a->data, data);
     for (const auto& n : a->negatives)
       detection::addNegativeImages(n, a->negative_stride, a->negative_first, a->negative_last,
                                    data);
     log.info("train-detector: {} sim frames, {} robot boxes -> {} positives, {} negative images",
              data.sim_frames, data.positive_boxes, data.set.positives.size(), data.negative_images);
     if (data.set.positives.empty())
-      throw InputError("train-detector: no robot in view with enough visible in --positives");
+      throw InputError(
+          "train-detector: no robot in view with enough visible in --positives / --annotated");
     const auto model = detection::trainCascade(data.set, a->trainer,
                                                [&](const std::string& s) { log.info("{}", s); });
     detection::writeCascadeXml(model, a->out, a->trainer);

@@ -9,6 +9,7 @@ set(detection_sources
   src/training_data.cpp
   src/detection_eval.cpp)
 set(detection_tests
+  test/annotations_test.cpp
   test/cascade_trainer_test.cpp
   test/haar_histogram_test.cpp)
 

@@ -138,13 +138,44 @@ cv::Mat cropResized(const cv::Mat& img, cv::Rect2d r, cv::Size size) {
   cv::resize(padded(ri), out, size, 0, 0, cv::INTER_AREA);
   return out;
 }
+/// One positive box (inclusive u_min, v_min, u_max, v_max): its crop for the histogram template
+/// and the window-sized positive with `augmentations` jittered copies.
+void addPositive(const cv::Mat& img, const std::array<int, 4>& box, int robot_id,
+                 const TrainingDataParams& p, std::mt19937_64& rng, TrainingData& data) {
+  std::uniform_real_distribution<double> U(-1.0, 1.0);
+  const cv::Size win(p.window_width, p.window_height);
+  const auto c =
+      cropForBox(box[0], box[1], box[2], box[3], p.box_margin, p.window_width, p.window_height);
+  const cv::Rect2d base(c[0], c[1], c[2], c[3]);
+  data.crops.push_back(fromMat(cropResized(img, base, cv::Size(c[2], c[3]))));
+  data.crop_robot_ids.push_back(robot_id);
+  ++data.positive_boxes;
+  for (int a = 0; a <= p.augmentations; ++a) {
+    cv::Rect2d q = base;
+    if (a > 0) {
+      const double s = 1.0 + p.max_scale * U(rng);
+      q.x += q.width * (1 - s) / 2 + p.max_shift * q.width * U(rng);
+      q.y += q.height * (1 - s) / 2 + p.max_shift * q.height * U(rng);
+      q.width *= s;
+      q.height *= s;
+    }
+    cv::Mat w = cropResized(img, q, win);
+    if (a > 0) {
+      if (a % 2 == 1) cv::flip(w, w, 1);
+      // Drawn one per statement: as two arguments of one call their order was up to the
+      // compiler (GCC drew the offset first, Clang the gain), and so was the training set.
+      const double offset = 20.0 * U(rng);
+      const double gain = 1.0 + p.max_brightness * U(rng);
+      w.convertTo(w, CV_8U, gain, offset);
+    }
+    data.set.positives.push_back(fromMat(w));
+  }
+}
 }  // namespace
 
 void addSimulatedSequences(const std::vector<std::string>& sim_dirs, const TrainingDataParams& p,
                            TrainingData& data) {
   std::mt19937_64 rng(p.seed);
-  std::uniform_real_distribution<double> U(-1.0, 1.0);
-  const cv::Size win(p.window_width, p.window_height);
   for (const auto& sim_dir : sim_dirs)
     for (const auto& robot_dir : findRobotFolders(sim_dir)) {
       std::map<long long, std::vector<VisibilityRecord>> vis;
@@ -168,34 +199,8 @@ void addSimulatedSequences(const std::vector<std::string>& sim_dirs, const Train
         ++data.sim_frames;
         const GrayImage grey = readGrey(f.rgb);
         const cv::Mat img = view(grey);
-        for (const auto& r : good) {
-          const auto c = cropForBox(r.u_min, r.v_min, r.u_max, r.v_max, p.box_margin,
-                                    p.window_width, p.window_height);
-          const cv::Rect2d base(c[0], c[1], c[2], c[3]);
-          data.crops.push_back(fromMat(cropResized(img, base, cv::Size(c[2], c[3]))));
-          data.crop_robot_ids.push_back(r.robot_id);
-          ++data.positive_boxes;
-          for (int a = 0; a <= p.augmentations; ++a) {
-            cv::Rect2d q = base;
-            if (a > 0) {
-              const double s = 1.0 + p.max_scale * U(rng);
-              q.x += q.width * (1 - s) / 2 + p.max_shift * q.width * U(rng);
-              q.y += q.height * (1 - s) / 2 + p.max_shift * q.height * U(rng);
-              q.width *= s;
-              q.height *= s;
-            }
-            cv::Mat w = cropResized(img, q, win);
-            if (a > 0) {
-              if (a % 2 == 1) cv::flip(w, w, 1);
-              // Drawn one per statement: as two arguments of one call their order was up to the
-              // compiler (GCC drew the offset first, Clang the gain), and so was the training set.
-              const double offset = 20.0 * U(rng);
-              const double gain = 1.0 + p.max_brightness * U(rng);
-              w.convertTo(w, CV_8U, gain, offset);
-            }
-            data.set.positives.push_back(fromMat(w));
-          }
-        }
+        for (const auto& r : good)
+          addPositive(img, {r.u_min, r.v_min, r.u_max, r.v_max}, r.robot_id, p, rng, data);
         if (negatives_here < p.max_negative_images) {
           NegativeImage neg{grey, {}};
           for (const auto& r : seen) {
@@ -229,6 +234,124 @@ void addNegativeImages(const std::string& dir, int stride, int first, int last,
                            : std::min(last, static_cast<int>(files.size()) - 1);
   for (int i = std::max(0, first); i <= end; i += std::max(1, stride)) {
     data.set.negatives.push_back({readGrey(files[static_cast<std::size_t>(i)]), {}});
+    ++data.negative_images;
+  }
+}
+
+namespace {
+
+int parseInt(const std::string& field, const std::string& where) {
+  try {
+    std::size_t used = 0;
+    const int v = std::stoi(field, &used);
+    if (used == field.size()) return v;
+  } catch (const std::exception&) {
+  }
+  throw IoError(where + ": '" + field + "' is not an integer");
+}
+
+double parseNumber(const std::string& field, const std::string& where) {
+  try {
+    std::size_t used = 0;
+    const double v = std::stod(field, &used);
+    if (used == field.size() && std::isfinite(v)) return v;
+  } catch (const std::exception&) {
+  }
+  throw IoError(where + ": '" + field + "' is not a number");
+}
+
+}  // namespace
+
+std::vector<AnnotatedImage> readOpencvAnnotations(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw IoError("cannot read annotation file '" + path + "'");
+  std::vector<AnnotatedImage> out;
+  std::string line;
+  for (int n = 1; std::getline(in, line); ++n) {
+    std::istringstream s(line);
+    std::vector<std::string> f;
+    for (std::string w; s >> w;) f.push_back(w);
+    if (f.empty() || f[0][0] == '#') continue;
+    const std::string where = path + ":" + std::to_string(n);
+    if (f.size() < 2) throw IoError(where + ": expected 'image n x y w h ...'");
+    const int count = parseInt(f[1], where);
+    if (count < 0 || f.size() != 2 + 4 * static_cast<std::size_t>(count))
+      throw IoError(where + ": " + f[1] + " boxes need " + std::to_string(2 + 4 * count) +
+                    " fields, the line has " + std::to_string(f.size()));
+    AnnotatedImage a;
+    a.image = (fs::path(path).parent_path() / f[0]).string();
+    for (int b = 0; b < count; ++b) {
+      const int x = parseInt(f[2 + 4 * b], where), y = parseInt(f[3 + 4 * b], where);
+      const int w = parseInt(f[4 + 4 * b], where), h = parseInt(f[5 + 4 * b], where);
+      if (w <= 0 || h <= 0) throw IoError(where + ": box " + std::to_string(b + 1) + " is empty");
+      a.boxes.push_back({x, y, x + w - 1, y + h - 1});
+    }
+    out.push_back(std::move(a));
+  }
+  return out;
+}
+
+std::vector<AnnotatedImage> readYoloFolder(const std::string& dir) {
+  if (!fs::is_directory(dir)) throw IoError("YOLO folder '" + dir + "' does not exist");
+  std::vector<std::string> images;
+  for (const auto& e : fs::recursive_directory_iterator(dir)) {
+    const std::string ext = e.path().extension().string();
+    if (e.is_regular_file() && (ext == ".png" || ext == ".jpg" || ext == ".jpeg"))
+      images.push_back(e.path().string());
+  }
+  std::sort(images.begin(), images.end());
+  std::vector<AnnotatedImage> out;
+  for (const auto& image : images) {
+    const std::string txt = fs::path(image).replace_extension(".txt").string();
+    if (!fs::exists(txt)) continue;  // not annotated: not a positive, not a known negative
+    const cv::Mat m = cv::imread(image, cv::IMREAD_GRAYSCALE);
+    if (m.empty()) throw IoError(image + ": cannot read image");
+    AnnotatedImage a;
+    a.image = image;
+    std::ifstream in(txt);
+    std::string line;
+    for (int n = 1; std::getline(in, line); ++n) {
+      std::istringstream s(line);
+      std::vector<std::string> f;
+      for (std::string w; s >> w;) f.push_back(w);
+      if (f.empty()) continue;
+      const std::string where = txt + ":" + std::to_string(n);
+      if (f.size() != 5) throw IoError(where + ": expected 'class cx cy w h' (normalised)");
+      parseInt(f[0], where);
+      const double cx = parseNumber(f[1], where), cy = parseNumber(f[2], where);
+      const double w = parseNumber(f[3], where), h = parseNumber(f[4], where);
+      if (cx < 0 || cx > 1 || cy < 0 || cy > 1 || w <= 0 || w > 1 || h <= 0 || h > 1)
+        throw IoError(where + ": YOLO boxes are normalised to 0..1");
+      const double u0 = (cx - w / 2) * m.cols, v0 = (cy - h / 2) * m.rows;
+      a.boxes.push_back({static_cast<int>(std::lround(u0)), static_cast<int>(std::lround(v0)),
+                         static_cast<int>(std::lround(u0 + w * m.cols)) - 1,
+                         static_cast<int>(std::lround(v0 + h * m.rows)) - 1});
+    }
+    out.push_back(std::move(a));
+  }
+  if (out.empty()) throw IoError("YOLO folder '" + dir + "' holds no image with a .txt beside it");
+  return out;
+}
+
+std::vector<AnnotatedImage> readAnnotations(const std::string& path) {
+  return fs::is_directory(path) ? readYoloFolder(path) : readOpencvAnnotations(path);
+}
+
+void addAnnotatedImages(const std::vector<AnnotatedImage>& images, const TrainingDataParams& p,
+                        TrainingData& data) {
+  std::mt19937_64 rng(p.seed);
+  for (const auto& a : images) {
+    const GrayImage grey = readGrey(a.image);
+    const cv::Mat img = view(grey);
+    for (const auto& b : a.boxes)
+      if (b[3] - b[1] + 1 >= p.min_box_height_px) addPositive(img, b, -1, p, rng, data);
+    // The rest of an annotated photo is background; its robots are forbidden, grown 2x.
+    NegativeImage neg{grey, {}};
+    for (const auto& b : a.boxes) {
+      const int w = b[2] - b[0] + 1, h = b[3] - b[1] + 1;
+      neg.forbidden.push_back({b[0] - w / 2, b[1] - h / 2, 2 * w, 2 * h});
+    }
+    data.set.negatives.push_back(std::move(neg));
     ++data.negative_images;
   }
 }

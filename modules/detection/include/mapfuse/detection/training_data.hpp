@@ -74,6 +74,25 @@ void addSimulatedSequences(const std::vector<std::string>& sim_dirs, const Train
 /// frames, ...) as a robot-free negative image. `first`/`last` select file indices.
 void addNegativeImages(const std::string& dir, int stride, int first, int last, TrainingData& data);
 
+/// A photo with the robot boxes drawn on it (inclusive u_min, v_min, u_max, v_max, px).
+struct AnnotatedImage {
+  std::string image;
+  std::vector<std::array<int, 4>> boxes;
+};
+/// opencv_annotation's file: "image n x y w h [x y w h ...]" per line, image paths relative to
+/// the file. IoError naming file:line when malformed.
+std::vector<AnnotatedImage> readOpencvAnnotations(const std::string& path);
+/// A YOLO-labelled folder: each image with a .txt beside it ("class cx cy w h" per robot,
+/// normalised to the image size; an empty .txt: a photo without robots). Images without a .txt
+/// are skipped.
+std::vector<AnnotatedImage> readYoloFolder(const std::string& dir);
+/// A folder: YOLO; a file: opencv_annotation.
+std::vector<AnnotatedImage> readAnnotations(const std::string& path);
+/// Positives from the boxes (at least min_box_height_px high; cropped and jittered exactly like
+/// the simulator's) and the photos as negatives with their robots forbidden.
+void addAnnotatedImages(const std::vector<AnnotatedImage>& images, const TrainingDataParams& p,
+                        TrainingData& data);
+
 /// Grey version of an RGB image (OpenCV weights).
 GrayImage toGrey(const ColorImage& rgb);
 /// Reads an image file as grey; throws IoError naming the file.
