@@ -1,6 +1,6 @@
 # The `mapfuse` program: thin, one file per sub-command (cmd_<name>.cpp defines
 # mapfuse::cli::add_<name>_command). Commands are listed here once.
-set(MAPFUSE_COMMANDS run validate describe render eval optimize bench simulate train-detector serve agent certs)
+set(MAPFUSE_COMMANDS run validate describe render eval optimize bench simulate train-detector serve agent certs view)
 # The module each optional command or benchmark needs; it is left out when that module is not
 # built (see MAPFUSE_MODULES).
 set(needs_render render)
@@ -11,6 +11,8 @@ set(needs_train_detector detection)
 set(needs_serve net)
 set(needs_agent net)
 set(needs_certs net)
+set(needs_view web)
+set(needs_bench_view web)
 set(needs_bench_gicp registration)
 set(needs_bench_pgo graph)
 set(needs_bench_frontend registration)
@@ -41,7 +43,7 @@ file(CONFIGURE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/generated/commands.inc CONTENT
 
 # `mapfuse bench <name>`: one file per benchmark (bench_<name>.cpp defines
 # mapfuse::cli::add_bench_<name>(CLI::App& bench, Context&)).
-set(MAPFUSE_BENCHES gicp pgo frontend detector codec tsdf)
+set(MAPFUSE_BENCHES gicp pgo frontend detector codec tsdf view)
 set(bench_list "")
 foreach(b ${MAPFUSE_BENCHES})
   mapfuse_command_available(ok bench_${b})
@@ -95,6 +97,10 @@ foreach(m detection fusion net)  # commands of these modules (train-detector, ev
     target_link_libraries(mapfuse PRIVATE mapfuse::${m})
   endif()
 endforeach()
+if(TARGET mapfuse_web)  # `mapfuse view`, `run --view`, `serve --http`, `bench view`
+  target_link_libraries(mapfuse PRIVATE mapfuse::web)
+  target_compile_definitions(mapfuse PRIVATE MAPFUSE_HAVE_WEB=1)
+endif()
 if(TARGET mapfuse_bench_open3d_tsdf)  # `mapfuse bench tsdf`: Open3D ScalableTSDFVolume engine
   target_link_libraries(mapfuse PRIVATE mapfuse_bench_open3d_tsdf)
 endif()

@@ -20,6 +20,18 @@ target_link_libraries(mapfuse_integration_tests PRIVATE opencv_core opencv_imgco
 gtest_discover_tests(mapfuse_integration_tests DISCOVERY_MODE PRE_TEST TEST_PREFIX "integration."
   PROPERTIES LABELS integration)
 
+# The browser viewer end to end (docs/viewer.md): `mapfuse view` on a real run's output, drawn by
+# headless Chromium.
+if(TARGET mapfuse_web)
+  add_executable(mapfuse_viewer_tests integration/viewer_test.cpp)
+  target_link_libraries(mapfuse_viewer_tests PRIVATE mapfuse::web mapfuse_test_support
+    nlohmann_json::nlohmann_json opencv_core opencv_imgcodecs GTest::gtest GTest::gtest_main)
+  mapfuse_target_warnings(mapfuse_viewer_tests)
+  add_dependencies(mapfuse_viewer_tests mapfuse)
+  gtest_discover_tests(mapfuse_viewer_tests DISCOVERY_MODE PRE_TEST TEST_PREFIX "integration."
+    PROPERTIES LABELS "integration;viewer")
+endif()
+
 # Hardening (docs/hardening.md): libFuzzer targets in a -DMAPFUSE_FUZZ=ON (Clang) build only.
 if(MAPFUSE_FUZZ)
   add_subdirectory(fuzz)

@@ -5,6 +5,9 @@
 #include "mapfuse/core/config.hpp"
 #include "mapfuse/core/log.hpp"
 #include "mapfuse/pipeline/pipeline.hpp"
+#ifdef MAPFUSE_HAVE_WEB
+#include "view_flags.hpp"
+#endif
 
 namespace mapfuse::cli {
 
@@ -14,6 +17,10 @@ void add_run_command(CLI::App& app, Context& ctx) {
     std::vector<std::string> overrides;
     std::string out = "out";
     bool no_progress = false;
+    bool view = false;
+#ifdef MAPFUSE_HAVE_WEB
+    HttpViewArgs http;
+#endif
   };
   auto args = std::make_shared<Args>();
   auto* cmd = app.add_subcommand("run", "Run a pipeline and write its outputs");
@@ -21,6 +28,12 @@ void add_run_command(CLI::App& app, Context& ctx) {
   cmd->add_option("--set", args->overrides, "Override a value: key.path=value (repeatable)");
   cmd->add_option("--out,-o", args->out, "Output folder")->capture_default_str();
   cmd->add_flag("--no-progress", args->no_progress, "No progress bar");
+#ifdef MAPFUSE_HAVE_WEB
+  cmd->add_flag("--view", args->view, "Then show the outputs in a browser (until Ctrl-C)");
+  cmd->add_option("--http", args->http.http, "The viewer's address with --view (ADDR:PORT)")
+      ->capture_default_str();
+  addHttpViewOptions(cmd, args->http);
+#endif
   cmd->callback([&ctx, args] {
     const Config cfg = Config::load(args->pipeline, args->overrides);
     RunOptions options;
@@ -31,6 +44,9 @@ void add_run_command(CLI::App& app, Context& ctx) {
               << summary.report["map"].value("points", 0) << " map points, "
               << summary.report.value("wall_time_s", 0.0) << " s\n";
     for (const auto& f : summary.outputs) std::cout << "  wrote " << f << "\n";
+#ifdef MAPFUSE_HAVE_WEB
+    if (args->view) serveFolderUntilStopped(args->out, args->http);
+#endif
   });
 }
 

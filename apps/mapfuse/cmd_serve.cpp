@@ -27,6 +27,10 @@
 #include "mapfuse/net/map_server.hpp"
 #include "mapfuse/pipeline/multi_robot.hpp"
 #include "mapfuse/pipeline/pipeline.hpp"
+#ifdef MAPFUSE_HAVE_WEB
+#include "mapfuse/web/viewer_server.hpp"
+#include "view_flags.hpp"
+#endif
 
 namespace mapfuse::cli {
 namespace {
@@ -60,6 +64,10 @@ struct ServeArgs {
   std::string sync = "full";
   bool exit_after_fuse = false;
   int crash_after_chunks = 0;
+#ifdef MAPFUSE_HAVE_WEB
+  std::string http;  ///< the viewer's ADDR:PORT; "" = no viewer
+  HttpViewArgs view;
+#endif
 };
 
 /// Thread CPU time: the decode figure should not depend on how busy the machine is.
@@ -146,6 +154,15 @@ void serve(const ServeArgs& a, Context& ctx) {
               << u.total << " chunks, " << u.keyframes << " keyframes, " << u.bytes << " bytes"
               << (u.complete ? " (complete)" : "") << "\n";
   std::cout << "listening on port " << server.port() << std::endl;
+#ifdef MAPFUSE_HAVE_WEB
+  std::unique_ptr<web::ViewerServer> viewer;  // the out folder, in a browser (docs/viewer.md)
+  if (!a.http.empty()) {
+    std::filesystem::create_directories(a.out);
+    HttpViewArgs v = a.view;
+    v.http = a.http;
+    viewer = startViewer(a.out, v);
+  }
+#endif
 
   std::signal(SIGINT, onStopSignal);
   std::signal(SIGTERM, onStopSignal);
@@ -211,6 +228,10 @@ void add_serve_command(CLI::App& app, Context& ctx) {
   cmd->add_flag("--exit-after-fuse", a->exit_after_fuse, "Exit once the fusion has run");
   cmd->add_option("--crash-after-chunks", a->crash_after_chunks,
                   "Fault injection for tests: SIGKILL itself after storing N chunks");
+#ifdef MAPFUSE_HAVE_WEB
+  cmd->add_option("--http", a->http, "Also show the out folder in a browser at ADDR:PORT");
+  addHttpViewOptions(cmd, a->view);
+#endif
   cmd->callback([a, &ctx] { serve(*a, ctx); });
 }
 

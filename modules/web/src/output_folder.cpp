@@ -1,0 +1,244 @@
+#include "mapfuse/web/output_folder.hpp"
+
+#include <sys/stat.h>
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <sstream>
+
+#include "mapfuse/core/error.hpp"
+#include "mapfuse/core/log.hpp"
+#include "mapfuse/core/pose_graph.hpp"
+#include "mapfuse/io/g2o.hpp"
+#include "mapfuse/io/point_cloud_io.hpp"
+#include "mapfuse/io/trajectory_io.hpp"
+#include "mapfuse/web/access.hpp"
+#include "mapfuse/web/map_payload.hpp"
+#include "mapfuse/web/up_direction.hpp"
+
+namespace mapfuse::web {
+namespace fs = std::filesystem;
+
+namespace {
+
+const char* const kMapNames[] = {"map.ply", "map.pcd"};
+
+/// "mtime-size-inode" of a file inside `dir` ("" when absent or leading outside).
+std::string stampOf(const std::string& dir, const std::string& name) {
+  try {
+    const std::string real = resolveInside(dir, name);
+    struct stat st {};
+    if (::stat(real.c_str(), &st) != 0) return "";
+    std::ostringstream s;
+    s << st.st_mtim.tv_sec << "." << st.st_mtim.tv_nsec << "-" << st.st_size << "-" << st.st_ino;
+    return s.str();
+  } catch (const AccessError&) {
+    return "";
+  }
+}
+
+std::string hashed(const std::string& s) {
+  std::ostringstream o;
+  o << std::hex << std::hash<std::string>{}(s);
+  return o.str();
+}
+
+/// trajectory_<robot>.txt names in the folder, sorted.
+std::vector<std::string> trajectoryFiles(const std::string& dir) {
+  std::vector<std::string> names;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    const std::string n = e.path().filename().string();
+    if (n.rfind("trajectory_", 0) == 0 && n.size() > 15 && n.substr(n.size() - 4) == ".txt")
+      names.push_back(n);
+  }
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+/// "r1:42" -> NodeId.
+std::optional<NodeId> parseNode(const std::string& s) {
+  int robot = 0;
+  long long index = 0;
+  char tail = 0;
+  if (std::sscanf(s.c_str(), "r%d:%lld%c", &robot, &index, &tail) != 2) return std::nullopt;
+  return NodeId{robot, index};
+}
+
+}  // namespace
+
+std::string FolderStamps::combined() const {
+  return hashed(report + "|" + map + "|" + trajectories + "|" + links);
+}
+
+std::string robotColor(std::size_t i) {
+  // Distinct on a light or dark background and far from the grey of walls.
+  static const char* const palette[] = {"#e6194b", "#3cb44b", "#4363d8", "#f58231",
+                                        "#911eb4", "#42d4f4", "#f032e6", "#bfef45"};
+  return palette[i % (sizeof(palette) / sizeof(palette[0]))];
+}
+
+struct OutputFolder::Cache {
+  mutable std::mutex mutex;
+  std::string report_stamp;
+  nlohmann::json report = nlohmann::json::object();
+  std::string map_stamp;
+  std::shared_ptr<const std::string> map;
+  PointCloudRGB sample;  ///< at most 20000 map points, for the floor
+  std::string graph_stamp;
+  PoseGraph graph;
+};
+
+OutputFolder::OutputFolder(std::string dir, std::size_t point_budget)
+    : dir_(std::move(dir)), budget_(point_budget), cache_(std::make_unique<Cache>()) {
+  std::error_code ec;
+  if (!fs::is_directory(dir_, ec)) throw IoError("'" + dir_ + "' is not a folder");
+  cache_->map = std::make_shared<const std::string>(encodeMapPayload({}, budget_));
+}
+
+OutputFolder::~OutputFolder() = default;
+
+FolderStamps OutputFolder::stamps() const {
+  FolderStamps s;
+  s.report = stampOf(dir_, "report.json");
+  for (const char* n : kMapNames)
+    if (s.map = stampOf(dir_, n); !s.map.empty()) break;
+  for (const auto& n : trajectoryFiles(dir_)) s.trajectories += n + "=" + stampOf(dir_, n) + ";";
+  s.links = s.report + "|" + stampOf(dir_, "graph_fused.g2o");
+  return s;
+}
+
+nlohmann::json OutputFolder::versionJson() const {
+  const FolderStamps s = stamps();
+  const nlohmann::json r = report();
+  return {{"version", s.combined()},
+          {"report_version", r.contains("version") ? r["version"] : nlohmann::json()},
+          {"parts",
+           {{"report", hashed(s.report)},
+            {"map", hashed(s.map)},
+            {"trajectories", hashed(s.trajectories)},
+            {"links", hashed(s.links)}}}};
+}
+
+nlohmann::json OutputFolder::report() const {
+  const std::string stamp = stampOf(dir_, "report.json");
+  std::lock_guard<std::mutex> lock(cache_->mutex);
+  if (stamp.empty() || stamp == cache_->report_stamp) return cache_->report;
+  try {
+    std::ifstream in(resolveInside(dir_, "report.json"));
+    cache_->report = nlohmann::json::parse(in);
+    cache_->report_stamp = stamp;
+  } catch (const std::exception& e) {
+    // A half-written report cannot happen with atomic writers; keep the last good one anyway.
+    logger().warn("viewer: {}/report.json: {}", dir_, e.what());
+  }
+  return cache_->report;
+}
+
+std::shared_ptr<const std::string> OutputFolder::mapPayload() const {
+  std::string name, stamp;
+  for (const char* n : kMapNames)
+    if (stamp = stampOf(dir_, n); !stamp.empty()) {
+      name = n;
+      break;
+    }
+  std::lock_guard<std::mutex> lock(cache_->mutex);
+  if (stamp.empty() || stamp == cache_->map_stamp) return cache_->map;
+  try {
+    const PointCloudRGB cloud = io::readPointCloud(resolveInside(dir_, name));
+    cache_->map = std::make_shared<const std::string>(encodeMapPayload(cloud, budget_));
+    cache_->sample = decodeMapPayload(encodeMapPayload(cloud, 20000));
+    cache_->map_stamp = stamp;
+  } catch (const Error& e) {
+    logger().warn("viewer: {}/{}: {}", dir_, name, e.what());
+  }
+  return cache_->map;
+}
+
+nlohmann::json OutputFolder::trajectories() const {
+  // The report's robot order (its ids and colours) where it has one, then any other file.
+  std::vector<std::pair<std::string, int>> robots;
+  const nlohmann::json r = report();
+  if (r.contains("robots") && r["robots"].is_array())
+    for (const auto& j : r["robots"])
+      if (j.is_object() && j.contains("name"))
+        robots.emplace_back(j["name"].get<std::string>(), j.value("id", 0));
+  for (const auto& f : trajectoryFiles(dir_)) {
+    const std::string name = f.substr(11, f.size() - 15);
+    if (std::none_of(robots.begin(), robots.end(), [&](const auto& p) { return p.first == name; }))
+      robots.emplace_back(name, 0);
+  }
+  nlohmann::json out = nlohmann::json::array();
+  for (std::size_t i = 0; i < robots.size(); ++i) {
+    const auto& [name, id] = robots[i];
+    nlohmann::json poses = nlohmann::json::array();
+    try {
+      for (const auto& p :
+           io::readTumTrajectory(resolveInside(dir_, "trajectory_" + name + ".txt"))) {
+        const Eigen::Vector3d t = p.T_world_camera.translation();
+        const Eigen::Quaterniond q(p.T_world_camera.linear());
+        poses.push_back({p.timestamp_s, t.x(), t.y(), t.z(), q.x(), q.y(), q.z(), q.w()});
+      }
+    } catch (const Error&) {
+      // No trajectory (yet): the robot is still listed, with its colour.
+    }
+    out.push_back({{"name", name}, {"id", id}, {"color", robotColor(i)}, {"poses", poses}});
+  }
+  return {{"robots", out}};
+}
+
+nlohmann::json OutputFolder::links() const {
+  const nlohmann::json r = report();
+  nlohmann::json out = nlohmann::json::array();
+  if (!r.contains("fusion") || !r["fusion"].contains("links")) return {{"links", out}};
+  const std::string stamp = stampOf(dir_, "graph_fused.g2o");
+  std::lock_guard<std::mutex> lock(cache_->mutex);
+  if (!stamp.empty() && stamp != cache_->graph_stamp) {
+    try {
+      io::G2oReadOptions o;
+      o.ids = io::G2oIds::kAuto;
+      cache_->graph = io::readG2o(resolveInside(dir_, "graph_fused.g2o"), o);
+      cache_->graph_stamp = stamp;
+    } catch (const Error& e) {
+      logger().warn("viewer: {}/graph_fused.g2o: {}", dir_, e.what());
+    }
+  }
+  const PoseGraph& g = cache_->graph;
+  for (const auto& l : r["fusion"]["links"]) {
+    const auto a = parseNode(l.value("observer", "")), b = parseNode(l.value("observed", ""));
+    if (!a || !b || !g.hasNode(*a) || !g.hasNode(*b)) continue;
+    const Eigen::Vector3d pa = g.node(*a).T_world_node.translation();
+    const Eigen::Vector3d pb = g.node(*b).T_world_node.translation();
+    out.push_back({{"observer", l.value("observer", "")},
+                   {"observed", l.value("observed", "")},
+                   {"accepted", l.value("accepted", false)},
+                   {"cue", l.value("cue", "")},
+                   {"a", {pa.x(), pa.y(), pa.z()}},
+                   {"b", {pb.x(), pb.y(), pb.z()}}});
+  }
+  return {{"links", out}};
+}
+
+nlohmann::json OutputFolder::scene() const {
+  (void)mapPayload();  // brings the sample up to date
+  std::vector<Trajectory> trajs;
+  for (const auto& f : trajectoryFiles(dir_)) {
+    try {
+      trajs.push_back(io::readTumTrajectory(resolveInside(dir_, f)));
+    } catch (const Error&) {
+    }
+  }
+  PointCloudRGB sample;
+  {
+    std::lock_guard<std::mutex> lock(cache_->mutex);
+    sample = cache_->sample;
+  }
+  const UpDirection up = estimateUp(report(), sample, trajs);
+  return {{"up", {up.up.x(), up.up.y(), up.up.z()}},
+          {"up_source", up.source},
+          {"floor_offset_m", up.floor_offset_m},
+          {"floor_inliers", up.floor_inliers}};
+}
+
+}  // namespace mapfuse::web

@@ -1,0 +1,111 @@
+#include "mapfuse/web/up_direction.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <optional>
+#include <random>
+
+namespace mapfuse::web {
+namespace {
+
+std::optional<Eigen::Vector3d> vectorIn(const nlohmann::json& j, const char* key) {
+  if (!j.is_object() || !j.contains(key) || !j[key].is_array() || j[key].size() != 3)
+    return std::nullopt;
+  Eigen::Vector3d v;
+  for (int a = 0; a < 3; ++a) {
+    if (!j[key][a].is_number()) return std::nullopt;
+    v[a] = j[key][a].get<double>();
+  }
+  if (!v.allFinite() || v.norm() < 1e-9) return std::nullopt;
+  return v.normalized();
+}
+
+struct Plane {
+  Eigen::Vector3d n;  ///< unit normal, pointing to the side the map (or the cameras) is on
+  double d = 0;       ///< n . x = d
+  std::size_t inliers = 0;
+};
+
+}  // namespace
+
+UpDirection estimateUp(const nlohmann::json& report, const PointCloudRGB& sample,
+                       const std::vector<Trajectory>& trajectories) {
+  UpDirection out;
+  if (auto up = vectorIn(report, "up")) {
+    out.up = *up;
+    out.source = "report";
+    return out;
+  }
+  if (auto g = vectorIn(report, "gravity")) {
+    out.up = -*g;
+    out.source = "report";
+    return out;
+  }
+  // Cameras: image rows point down, so each camera's -y is roughly up for a robot's camera.
+  Eigen::Vector3d camera_up = Eigen::Vector3d::Zero();
+  std::vector<Eigen::Vector3d> cameras;
+  for (const auto& t : trajectories)
+    for (const auto& p : t)
+      if (p.T_world_camera.matrix().allFinite()) {
+        camera_up -= p.T_world_camera.linear().col(1);
+        cameras.push_back(p.T_world_camera.translation());
+      }
+  const bool have_cameras = camera_up.norm() > 1e-6;
+  if (have_cameras) camera_up.normalize();
+
+  // RANSAC over planes through three map points (seeded: the same map gives the same answer).
+  std::vector<Eigen::Vector3d> pts;
+  for (const auto& p : sample.points)
+    if (p.allFinite()) pts.push_back(p.cast<double>());
+  const double tol_m = 0.02;
+  std::mt19937 rng(12345);
+  std::optional<Plane> best;
+  if (pts.size() >= 50) {
+    std::uniform_int_distribution<std::size_t> pick(0, pts.size() - 1);
+    for (int it = 0; it < 300; ++it) {
+      const Eigen::Vector3d a = pts[pick(rng)], b = pts[pick(rng)], c = pts[pick(rng)];
+      Eigen::Vector3d n = (b - a).cross(c - a);
+      if (n.norm() < 1e-9) continue;
+      n.normalize();
+      if (have_cameras && n.dot(camera_up) < 0) n = -n;
+      // A floor-like plane: within 35 degrees of the cameras' up, when there are cameras.
+      if (have_cameras && n.dot(camera_up) < std::cos(35.0 * M_PI / 180.0)) continue;
+      const double d = n.dot(a);
+      std::size_t inliers = 0, above = 0, below = 0;
+      for (const auto& p : pts) {
+        const double s = n.dot(p) - d;
+        if (std::abs(s) < tol_m)
+          ++inliers;
+        else
+          ++(s > 0 ? above : below);
+      }
+      if (!have_cameras && below > above) {
+        n = -n;
+        std::swap(above, below);
+      }
+      // It bounds the map: at most 5 % of the rest below it (noise, a step, a hole's rim).
+      if (below > 0.05 * static_cast<double>(above + below)) continue;
+      if (have_cameras) {
+        std::size_t cams_above = 0;
+        for (const auto& c : cameras) cams_above += n.dot(c) - d > 0 ? 1 : 0;
+        if (cams_above * 2 < cameras.size()) continue;
+      }
+      if (!best || inliers > best->inliers) best = Plane{n, d, inliers};
+    }
+  }
+  // A floor needs to be a real part of the map, not three points of a wall's edge.
+  if (best && best->inliers >= std::max<std::size_t>(50, pts.size() / 50)) {
+    out.up = best->n;
+    out.source = "floor";
+    out.floor_offset_m = best->d;
+    out.floor_inliers = best->inliers;
+    return out;
+  }
+  if (have_cameras) {
+    out.up = camera_up;
+    out.source = "cameras";
+  }
+  return out;
+}
+
+}  // namespace mapfuse::web

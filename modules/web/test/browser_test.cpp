@@ -1,0 +1,141 @@
+// The viewer page in a real browser (headless Chromium, SwiftShader WebGL) against the real
+// server on loopback, on a known output folder: what it draws and what its table says.
+#include <filesystem>
+#include <thread>
+
+#include <gtest/gtest.h>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "fixture.hpp"
+#include "mapfuse/test/support.hpp"
+#include "mapfuse/web/headless_browser.hpp"
+#include "mapfuse/web/viewer_server.hpp"
+
+namespace mapfuse::web {
+namespace fs = std::filesystem;
+
+/// Pixels of the 3D view (left of the side panel) within `tol` of `rgb` in every channel.
+int countColour(const cv::Mat& bgr, cv::Vec3b rgb, int tol, int panel_px = 380) {
+  int n = 0;
+  for (int y = 0; y < bgr.rows; ++y)
+    for (int x = 0; x < bgr.cols - panel_px; ++x) {
+      const cv::Vec3b p = bgr.at<cv::Vec3b>(y, x);
+      if (std::abs(p[2] - rgb[0]) <= tol && std::abs(p[1] - rgb[1]) <= tol &&
+          std::abs(p[0] - rgb[2]) <= tol)
+        ++n;
+    }
+  return n;
+}
+
+cv::Mat decodePng(const std::string& png) {
+  return cv::imdecode(
+      cv::Mat(1, static_cast<int>(png.size()), CV_8U, const_cast<char*>(png.data())),
+      cv::IMREAD_COLOR);
+}
+
+const cv::Vec3b kBackground{30, 35, 41};                               // #1e2329
+const cv::Vec3b kRobot1{0xe6, 0x19, 0x4b}, kRobot2{0x3c, 0xb4, 0x4b};  // robotColor(0), (1)
+
+class BrowserTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (const std::string why = browserUnavailableReason(); !why.empty()) GTEST_SKIP() << why;
+    if (!fs::exists(threeJsDir() + "/three.min.js"))
+      GTEST_SKIP() << "three.js not found in " << threeJsDir() << " (Debian package libjs-three)";
+    test::writeFixtureFolder(dir.path());
+    ViewerOptions o;
+    o.folder = dir.path().string();
+    o.port = 0;
+    server = std::make_unique<ViewerServer>(o);
+    browser = std::make_unique<HeadlessBrowser>();
+    browser->open(server->url());
+    browser->waitFor("document.body.dataset.ready || document.body.dataset.error", 60);
+    ASSERT_EQ(browser->evaluate("document.body.dataset.error || ''"), "");
+  }
+  cv::Mat screenshot() { return decodePng(browser->screenshotPng()); }
+
+  mapfuse::test::TempDir dir;
+  std::unique_ptr<ViewerServer> server;
+  std::unique_ptr<HeadlessBrowser> browser;
+};
+
+TEST_F(BrowserTest, DrawsTheMapAndEachRobotInItsColour) {
+  const cv::Mat img = screenshot();
+  ASSERT_FALSE(img.empty());
+  const int view_px = (img.cols - 380) * img.rows;
+  const int background = countColour(img, kBackground, 2);
+  // The room fills a good part of the view (measured: about half of it).
+  EXPECT_GT(view_px - background, view_px / 5);
+  EXPECT_GT(countColour(img, {150, 120, 90}, 12), 2000);  // the floor's colour
+  EXPECT_GT(countColour(img, kRobot1, 10), 40);           // robot1's path and marker
+  EXPECT_GT(countColour(img, kRobot2, 10), 40);
+  EXPECT_EQ(browser->evaluate("document.getElementById('status').dataset.points"),
+            std::to_string(test::roomCloud().size()));
+  EXPECT_EQ(browser->evaluate("document.getElementById('status').dataset.links"), "1");
+  EXPECT_EQ(browser->evaluate("document.getElementById('up-info').dataset.upSource"), "floor");
+
+  // Switching robot1 off takes its colour away, robot2's stays.
+  browser->evaluate("document.querySelector('tr[data-robot=robot1] .robot-toggle').click()");
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  const cv::Mat off = screenshot();
+  EXPECT_LT(countColour(off, kRobot1, 10), 5);
+  EXPECT_GT(countColour(off, kRobot2, 10), 40);
+}
+
+TEST_F(BrowserTest, RobotTableEqualsTheReport) {
+  const nlohmann::json report = test::fixtureReport();
+  for (const auto& r : report["robots"]) {
+    const std::string row = "tr[data-robot=" + r["name"].get<std::string>() + "] ";
+    auto cell = [&](const std::string& field) {
+      return browser->evaluate("document.querySelector('" + row + "td[data-field=" + field +
+                               "]').textContent");
+    };
+    std::size_t bytes = 0;
+    for (const auto& [kind, c] : r["bytes_sent"].items()) bytes += c["bytes"].get<std::size_t>();
+    EXPECT_EQ(cell("frames"), std::to_string(r["frames_read"].get<int>()));
+    EXPECT_EQ(cell("keyframes"), std::to_string(r["slam"]["keyframes"].get<int>()));
+    EXPECT_EQ(cell("links"), std::to_string(r["links"]["links_found"].get<int>()));
+    EXPECT_EQ(cell("lost"), std::to_string(r["slam"]["lost"].get<int>()));
+    EXPECT_EQ(cell("bytes"), std::to_string(bytes));
+    EXPECT_EQ(cell("lag"), "—");  // a finished run has no lag
+  }
+  EXPECT_EQ(browser->evaluate("document.querySelector('#groups li').textContent"),
+            "group 1: robot1, robot2");
+  EXPECT_EQ(browser->evaluate("document.querySelector('#accuracy li.ate').dataset.rmse"), "0.0123");
+}
+
+TEST_F(BrowserTest, PresetsAndPngExport) {
+  browser->evaluate("document.getElementById('preset-top').click()");
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  // Seen from above, the floor covers most of the view.
+  const cv::Mat top = screenshot();
+  EXPECT_GT(countColour(top, {150, 120, 90}, 12), (top.cols - 380) * top.rows / 5);
+  // The button's image is the canvas as drawn (preserveDrawingBuffer), not a blank one.
+  const std::string url =
+      browser->evaluate("document.querySelector('#view canvas').toDataURL('image/png')")
+          .get<std::string>();
+  ASSERT_EQ(url.rfind("data:image/png;base64,", 0), 0u);
+  const cv::Mat png = decodePng(decodeBase64(url.substr(22)));
+  ASSERT_FALSE(png.empty());
+  EXPECT_GT(countColour(png, {150, 120, 90}, 12, 0), png.cols * png.rows / 10);
+  EXPECT_NO_THROW(browser->evaluate("document.getElementById('save-png').click()"));
+}
+
+TEST_F(BrowserTest, ReloadsWhenTheFolderIsRewritten) {
+  // The page polls /api/version; an atomic rewrite of the map (a live server's refresh) shows.
+  const int before = std::stoi(
+      browser->evaluate("document.getElementById('status').dataset.points").get<std::string>());
+  PointCloudRGB bigger = test::roomCloud();
+  const PointCloudRGB extra = test::roomCloud(Eigen::Isometry3f(Eigen::Translation3f(0, 0, 3)));
+  bigger.points.insert(bigger.points.end(), extra.points.begin(), extra.points.end());
+  bigger.colors.insert(bigger.colors.end(), extra.colors.begin(), extra.colors.end());
+  io::writePly(bigger, (dir.path() / "map.ply").string());
+  const std::string expr =
+      "Number(document.getElementById('status').dataset.points) > " + std::to_string(before);
+  EXPECT_NO_THROW(browser->waitFor(expr, 20));
+  EXPECT_EQ(browser->evaluate("document.getElementById('status').dataset.points"),
+            std::to_string(bigger.size()));
+}
+
+}  // namespace mapfuse::web

@@ -1,0 +1,385 @@
+// mapfuse viewer: draws one output folder served by `mapfuse view` / `mapfuse serve --http`
+// (docs/viewer.md). three.js r111 (Debian libjs-three) is loaded as the global THREE.
+'use strict';
+
+const viewer = (() => {
+  const state = {
+    parts: {},          // last /api/version parts seen
+    report: {},
+    robots: [],         // /api/trajectories robots
+    links: [],
+    hidden: new Set(),  // robot names switched off
+    up: new THREE.Vector3(0, 0, 1),
+    box: null,          // {c: Vector3, h: Vector3} of the map
+    pointsShown: 0,
+    pointsTotal: 0,
+    firstFrame: false,
+  };
+
+  const container = document.getElementById('view');
+  // preserveDrawingBuffer: the Save PNG button reads the canvas after it was presented.
+  const renderer = new THREE.WebGLRenderer({antialias: false, preserveDrawingBuffer: true});
+  renderer.setPixelRatio(1);
+  renderer.setClearColor(0x1e2329, 1);
+  container.appendChild(renderer.domElement);
+  const scene = new THREE.Scene();
+  const camera = new THREE.PerspectiveCamera(60, 1, 0.01, 1000);
+  let controls = null;
+  const mapGroup = new THREE.Group();
+  const trajGroup = new THREE.Group();
+  const linkGroup = new THREE.Group();
+  scene.add(mapGroup, trajGroup, linkGroup);
+
+  let renderQueued = false;
+  function requestRender() {
+    if (renderQueued) return;
+    renderQueued = true;
+    requestAnimationFrame(() => {
+      renderQueued = false;
+      renderer.render(scene, camera);
+    });
+  }
+
+  function resize() {
+    const w = container.clientWidth, h = container.clientHeight;
+    renderer.setSize(w, h);
+    camera.aspect = w / Math.max(h, 1);
+    camera.updateProjectionMatrix();
+    requestRender();
+  }
+  window.addEventListener('resize', resize);
+
+  // OrbitControls (r111) takes its up axis from camera.up when it is made: remade when up changes.
+  function makeControls() {
+    if (controls) controls.dispose();
+    camera.up.copy(state.up);
+    controls = new THREE.OrbitControls(camera, renderer.domElement);
+    controls.screenSpacePanning = true;
+    controls.addEventListener('change', requestRender);
+  }
+
+  function sceneCentre() {
+    if (state.box) return state.box.c.clone();
+    const b = new THREE.Box3().setFromObject(trajGroup);
+    return b.isEmpty() ? new THREE.Vector3() : b.getCenter(new THREE.Vector3());
+  }
+  function sceneRadius() {
+    if (state.box) return Math.max(state.box.h.length(), 0.5);
+    const b = new THREE.Box3().setFromObject(trajGroup);
+    return b.isEmpty() ? 5 : Math.max(b.getSize(new THREE.Vector3()).length() / 2, 0.5);
+  }
+  // A horizontal direction: perpendicular to up, as close to the map's x axis as it can be.
+  function horizontal() {
+    const x = new THREE.Vector3(1, 0, 0);
+    if (Math.abs(x.dot(state.up)) > 0.9) x.set(0, 1, 0);
+    return x.sub(state.up.clone().multiplyScalar(x.dot(state.up))).normalize();
+  }
+
+  function preset(kind) {
+    const c = sceneCentre(), r = sceneRadius();
+    const dist = r / Math.tan((camera.fov * Math.PI) / 360) * 1.05;
+    const h = horizontal();
+    let dir;
+    if (kind === 'top') {
+      // Straight down the up axis (a hair off it, so the orbit's pole is not hit).
+      dir = state.up.clone().add(h.clone().multiplyScalar(-0.001)).normalize();
+    } else {
+      dir = state.up.clone().multiplyScalar(0.8).add(h.clone().multiplyScalar(-1)).normalize();
+    }
+    camera.position.copy(c.clone().add(dir.multiplyScalar(dist)));
+    camera.near = Math.max(dist / 1000, 0.005);
+    camera.far = dist * 10 + r * 10;
+    camera.updateProjectionMatrix();
+    controls.target.copy(c);
+    controls.update();
+    requestRender();
+  }
+
+  async function getJson(path) {
+    const res = await fetch(path, {cache: 'no-store'});
+    if (!res.ok) throw new Error(path + ': HTTP ' + res.status);
+    return res.json();
+  }
+
+  // /api/map: docs/formats.md "Viewer map payload".
+  function parseMap(buf) {
+    const dv = new DataView(buf);
+    const magic = String.fromCharCode(...new Uint8Array(buf, 0, 7));
+    if (magic !== 'MFMAP01') throw new Error('/api/map: not a map payload');
+    const n = dv.getUint32(8, true), total = dv.getUint32(12, true);
+    const lo = [0, 1, 2].map((a) => dv.getFloat32(16 + 4 * a, true));
+    const hi = [0, 1, 2].map((a) => dv.getFloat32(28 + 4 * a, true));
+    return {
+      n, total,
+      c: new THREE.Vector3((lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, (lo[2] + hi[2]) / 2),
+      h: new THREE.Vector3((hi[0] - lo[0]) / 2, (hi[1] - lo[1]) / 2, (hi[2] - lo[2]) / 2),
+      positions: new Int16Array(buf, 40, 3 * n),
+      colors: new Uint8Array(buf, 40 + 6 * n, 3 * n),
+    };
+  }
+
+  function disposeChildren(group) {
+    for (const o of group.children) {
+      if (o.geometry) o.geometry.dispose();
+      if (o.material) o.material.dispose();
+    }
+    group.remove(...group.children);
+  }
+
+  async function loadMap() {
+    const res = await fetch('api/map', {cache: 'no-store'});
+    if (!res.ok) throw new Error('/api/map: HTTP ' + res.status);
+    const m = parseMap(await res.arrayBuffer());
+    disposeChildren(mapGroup);
+    state.pointsShown = m.n;
+    state.pointsTotal = m.total;
+    if (m.n === 0) return;
+    const g = new THREE.BufferGeometry();
+    // Normalised int16 positions: the GPU maps them to [-1, 1]; the object's scale and position
+    // put that cube on the map's bounding box.
+    g.setAttribute('position', new THREE.BufferAttribute(m.positions, 3, true));
+    g.setAttribute('color', new THREE.BufferAttribute(m.colors, 3, true));
+    const mat = new THREE.PointsMaterial({size: 2, sizeAttenuation: false,
+                                          vertexColors: THREE.VertexColors});
+    const pts = new THREE.Points(g, mat);
+    pts.frustumCulled = false;
+    pts.position.copy(m.c);
+    pts.scale.set(Math.max(m.h.x, 1e-9), Math.max(m.h.y, 1e-9), Math.max(m.h.z, 1e-9));
+    mapGroup.add(pts);
+    const first = state.box === null;
+    state.box = {c: m.c, h: m.h};
+    if (first && controls) preset('perspective');
+  }
+
+  function robotVisible(name) { return !state.hidden.has(name); }
+
+  async function loadTrajectories() {
+    const j = await getJson('api/trajectories');
+    state.robots = j.robots;
+    disposeChildren(trajGroup);
+    for (const r of state.robots) {
+      if (r.poses.length === 0) continue;
+      const xyz = new Float32Array(3 * r.poses.length);
+      r.poses.forEach((p, i) => xyz.set([p[1], p[2], p[3]], 3 * i));
+      const g = new THREE.BufferGeometry();
+      g.setAttribute('position', new THREE.BufferAttribute(xyz, 3));
+      const line = new THREE.Line(g, new THREE.LineBasicMaterial({color: r.color}));
+      line.userData.robot = r.name;
+      // The latest pose: where the robot is now.
+      const gm = new THREE.BufferGeometry();
+      gm.setAttribute('position', new THREE.BufferAttribute(xyz.slice(xyz.length - 3), 3));
+      const marker = new THREE.Points(gm, new THREE.PointsMaterial(
+          {color: r.color, size: 10, sizeAttenuation: false}));
+      marker.userData.robot = r.name;
+      trajGroup.add(line, marker);
+    }
+    applyVisibility();
+  }
+
+  function robotOfNode(node) {  // "r2:17" -> robot name
+    const id = parseInt(node.slice(1), 10);
+    const r = state.robots.find((x) => x.id === id);
+    return r ? r.name : null;
+  }
+
+  async function loadLinks() {
+    const j = await getJson('api/links');
+    state.links = j.links;
+    disposeChildren(linkGroup);
+    for (const accepted of [true, false]) {
+      const ls = state.links.filter((l) => l.accepted === accepted);
+      if (ls.length === 0) continue;
+      const xyz = new Float32Array(6 * ls.length);
+      ls.forEach((l, i) => xyz.set([...l.a, ...l.b], 6 * i));
+      const g = new THREE.BufferGeometry();
+      g.setAttribute('position', new THREE.BufferAttribute(xyz, 3));
+      const seg = new THREE.LineSegments(g, new THREE.LineBasicMaterial(
+          {color: accepted ? 0xffe119 : 0x808080}));
+      seg.userData.robots = ls.map((l) => [robotOfNode(l.observer), robotOfNode(l.observed)]);
+      linkGroup.add(seg);
+    }
+    document.getElementById('status').dataset.links = String(state.links.length);
+    applyVisibility();
+  }
+
+  async function loadScene() {
+    const j = await getJson('api/scene');
+    const up = new THREE.Vector3(j.up[0], j.up[1], j.up[2]).normalize();
+    const changed = !controls || up.distanceTo(state.up) > 1e-6;
+    state.up.copy(up);
+    const info = document.getElementById('up-info');
+    info.textContent = 'up (' + j.up_source + '): ' + j.up.map((v) => v.toFixed(3)).join(', ');
+    info.dataset.upSource = j.up_source;
+    if (changed) {
+      makeControls();
+      preset('perspective');
+    }
+  }
+
+  function applyVisibility() {
+    for (const o of trajGroup.children) o.visible = robotVisible(o.userData.robot);
+    const showLinks = document.getElementById('show-links').checked;
+    // A link is drawn while both of its robots are.
+    for (const o of linkGroup.children)
+      o.visible = showLinks && o.userData.robots.every((p) => p.every((n) => !n || robotVisible(n)));
+    mapGroup.visible = document.getElementById('show-map').checked;
+    requestRender();
+  }
+
+  // ---- report: the robot table, groups, accuracy ----
+  function sumBytes(sent) {
+    if (!sent || typeof sent !== 'object') return null;
+    let s = 0;
+    for (const k of Object.keys(sent)) s += sent[k].bytes || 0;
+    return s;
+  }
+  function robotRow(r, rep) {
+    const slam = r.slam || {};
+    const links = r.links && r.links.links_found !== undefined ? r.links.links_found
+                                                                : r.links_uploaded;
+    const net = ((rep.network || {}).robots || []).find((x) => x.robot === r.id);
+    let bytes = sumBytes(r.bytes_sent);
+    if (net && net.upload_bytes !== undefined) bytes = net.upload_bytes;
+    const lag = r.lag_s !== undefined ? r.lag_s : (net && net.lag_s !== undefined ? net.lag_s : null);
+    return {frames: r.frames_read, keyframes: slam.keyframes !== undefined ? slam.keyframes
+                                                                         : r.keyframes_uploaded,
+            links, lost: slam.lost, bytes, lag};
+  }
+  function cell(v) { return v === undefined || v === null ? '—' : String(v); }
+
+  function renderReport() {
+    const rep = state.report;
+    const tbody = document.querySelector('#robots tbody');
+    tbody.textContent = '';
+    const robots = Array.isArray(rep.robots) ? rep.robots : [];
+    robots.forEach((r, i) => {
+      const t = state.robots.find((x) => x.name === r.name);
+      const color = t ? t.color : '#ccc';
+      const tr = document.createElement('tr');
+      tr.dataset.robot = r.name;
+      const show = document.createElement('td');
+      const box = document.createElement('input');
+      box.type = 'checkbox';
+      box.checked = robotVisible(r.name);
+      box.className = 'robot-toggle';
+      box.addEventListener('change', () => {
+        if (box.checked) state.hidden.delete(r.name); else state.hidden.add(r.name);
+        applyVisibility();
+      });
+      show.appendChild(box);
+      tr.appendChild(show);
+      const name = document.createElement('td');
+      name.innerHTML = '<span class="swatch"></span>';
+      name.firstChild.style.background = color;
+      name.appendChild(document.createTextNode(r.name));
+      tr.appendChild(name);
+      const row = robotRow(r, rep);
+      for (const f of ['frames', 'keyframes', 'links', 'lost', 'bytes', 'lag']) {
+        const td = document.createElement('td');
+        td.dataset.field = f;
+        td.textContent = f === 'lag' && row.lag !== null ? Number(row.lag).toFixed(2) : cell(row[f]);
+        tr.appendChild(td);
+      }
+      tbody.appendChild(tr);
+    });
+    const groups = document.getElementById('groups');
+    groups.textContent = '';
+    const nameOf = (id) => { const r = robots.find((x) => x.id === id); return r ? r.name : 'r' + id; };
+    ((rep.fusion || {}).groups || []).forEach((g, i) => {
+      const li = document.createElement('li');
+      li.className = 'group';
+      li.textContent = 'group ' + (i + 1) + ': ' + g.robots.map(nameOf).join(', ');
+      groups.appendChild(li);
+    });
+    const acc = document.getElementById('accuracy');
+    acc.textContent = '';
+    const add = (label, ate) => {
+      if (!ate || !ate.translation_m) return;
+      const li = document.createElement('li');
+      li.className = 'ate';
+      li.dataset.rmse = String(ate.translation_m.rmse);
+      li.textContent = label + ' ATE ' + (ate.translation_m.rmse * 100).toFixed(2) + ' cm RMSE';
+      acc.appendChild(li);
+    };
+    for (const [k, v] of Object.entries(rep.accuracy || {})) add(k + ' (joint)', v.ate_joint);
+    for (const r of robots) add(r.name, r.ate);
+    if (acc.children.length === 0) acc.innerHTML = '<li>no ground truth</li>';
+  }
+
+  function renderStatus() {
+    const s = document.getElementById('status');
+    s.dataset.points = String(state.pointsShown);
+    s.dataset.pointsTotal = String(state.pointsTotal);
+    const v = state.report.version !== undefined ? ' · version ' + state.report.version : '';
+    s.textContent = state.pointsShown.toLocaleString('en') + ' points shown of ' +
+        state.pointsTotal.toLocaleString('en') + v;
+  }
+
+  // ---- loading and polling ----
+  const loaders = {
+    report: async () => { state.report = await getJson('api/report'); },
+    map: loadMap,
+    trajectories: loadTrajectories,
+    links: loadLinks,
+  };
+
+  async function refresh(first) {
+    const v = await getJson('api/version');
+    const changed = Object.keys(loaders).filter((k) => first || v.parts[k] !== state.parts[k]);
+    if (changed.length === 0) return;
+    // The report first: the trajectories and links use its robot ids.
+    if (changed.includes('report')) await loaders.report();
+    await Promise.all(changed.filter((k) => k !== 'report').map((k) => loaders[k]()));
+    if (first || changed.includes('map') || changed.includes('trajectories')) await loadScene();
+    if (changed.includes('report') || changed.includes('trajectories')) renderReport();
+    state.parts = v.parts;
+    document.body.dataset.version = v.version;
+    renderStatus();
+    applyVisibility();
+  }
+
+  function markFirstFrame() {
+    // The frame is complete once the GPU has drawn it: finish, then the next animation frame.
+    renderer.render(scene, camera);
+    renderer.getContext().finish();
+    requestAnimationFrame(() => {
+      document.body.dataset.firstFrameMs = performance.now().toFixed(1);
+      document.body.dataset.ready = '1';
+    });
+  }
+
+  async function start() {
+    resize();
+    makeControls();
+    document.getElementById('preset-top').onclick = () => preset('top');
+    document.getElementById('preset-perspective').onclick = () => preset('perspective');
+    document.getElementById('show-map').onchange = applyVisibility;
+    document.getElementById('show-links').onchange = applyVisibility;
+    document.getElementById('save-png').onclick = () => {
+      renderer.render(scene, camera);
+      const a = document.createElement('a');
+      a.href = renderer.domElement.toDataURL('image/png');
+      a.download = 'mapfuse-view.png';
+      a.click();
+    };
+    try {
+      await refresh(true);
+      markFirstFrame();
+    } catch (e) {
+      document.getElementById('status').textContent = 'error: ' + e.message;
+      document.body.dataset.error = e.message;
+    }
+    // A live server replaces the files atomically: poll and reload what changed.
+    let busy = false;
+    setInterval(() => {
+      if (busy) return;
+      busy = true;
+      refresh(false).catch((e) => {
+        document.getElementById('status').textContent = 'error: ' + e.message;
+      }).finally(() => { busy = false; });
+    }, 1000);
+  }
+
+  start();
+  return {state, preset};
+})();
