@@ -17,6 +17,11 @@ void add_bench_view(CLI::App& bench, Context&) {
   cmd->add_option("--runs", o->runs, "Page loads, each in a fresh browser")->capture_default_str();
   cmd->add_option("--point-budget", o->point_budget, "Most map points sent")->capture_default_str();
   cmd->add_option("--json", *json_out, "Also write the figures as JSON to this file");
+  cmd->add_option("--screenshot", o->screenshot_path, "Save the first run's first frame (PNG)");
+  cmd->add_option("--width", o->browser.width_px, "Browser window width (px)")
+      ->capture_default_str();
+  cmd->add_option("--height", o->browser.height_px, "Browser window height (px)")
+      ->capture_default_str();
   cmd->callback([o, json_out] {
     const web::ViewBenchResult r = web::benchView(*o);
     std::cout << "map: " << r.map_points_total << " points, payload " << r.map_payload_bytes
@@ -24,7 +29,8 @@ void add_bench_view(CLI::App& bench, Context&) {
     for (std::size_t i = 0; i < r.runs.size(); ++i)
       std::cout << "run " << i + 1 << ": first complete frame " << r.runs[i].first_frame_ms
                 << " ms, " << r.runs[i].bytes_transferred << " bytes loaded, "
-                << r.runs[i].points_shown << " points drawn\n";
+                << r.runs[i].points_shown << " points drawn; milestones (ms) "
+                << r.runs[i].milestones.dump() << "\n";
     const nlohmann::json j = r;
     std::cout << "median first frame " << j["first_frame_ms_median"].get<double>() << " ms\n";
     if (!json_out->empty()) writeOutput(*json_out, j.dump(2) + "\n");

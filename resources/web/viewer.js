@@ -2,6 +2,13 @@
 // (docs/viewer.md). three.js r111 (Debian libjs-three) is loaded as the global THREE.
 'use strict';
 
+// Milestones of the first load (ms since navigation start), in the DOM for the benchmark.
+const marks = {script: performance.now()};
+function mark(name) {
+  if (!(name in marks)) marks[name] = performance.now();
+  document.body.dataset.marks = JSON.stringify(marks);
+}
+
 const viewer = (() => {
   const state = {
     parts: {},          // last /api/version parts seen
@@ -30,9 +37,11 @@ const viewer = (() => {
   const linkGroup = new THREE.Group();
   scene.add(mapGroup, trajGroup, linkGroup);
 
-  let renderQueued = false;
+  // No frame is drawn until the first load is complete: with software WebGL each frame of a
+  // million points costs hundreds of milliseconds, and half-loaded frames only delay the first.
+  let renderQueued = false, holdFrames = true;
   function requestRender() {
-    if (renderQueued) return;
+    if (renderQueued || holdFrames) return;
     renderQueued = true;
     requestAnimationFrame(() => {
       renderQueued = false;
@@ -44,6 +53,9 @@ const viewer = (() => {
     const w = container.clientWidth, h = container.clientHeight;
     renderer.setSize(w, h);
     camera.aspect = w / Math.max(h, 1);
+    // The side panel covers the right: the view's centre is the middle of what stays visible.
+    const panel = document.getElementById('panel').offsetWidth;
+    camera.setViewOffset(w, h, panel < w / 2 ? panel / 2 : 0, 0, w, h);
     camera.updateProjectionMatrix();
     requestRender();
   }
@@ -58,14 +70,21 @@ const viewer = (() => {
     controls.addEventListener('change', requestRender);
   }
 
-  function sceneCentre() {
-    if (state.box) return state.box.c.clone();
+  // What the presets frame: the map's box and every robot's path.
+  function sceneBox() {
     const b = new THREE.Box3().setFromObject(trajGroup);
+    if (state.box) {
+      b.expandByPoint(state.box.c.clone().sub(state.box.h));
+      b.expandByPoint(state.box.c.clone().add(state.box.h));
+    }
+    return b;
+  }
+  function sceneCentre() {
+    const b = sceneBox();
     return b.isEmpty() ? new THREE.Vector3() : b.getCenter(new THREE.Vector3());
   }
   function sceneRadius() {
-    if (state.box) return Math.max(state.box.h.length(), 0.5);
-    const b = new THREE.Box3().setFromObject(trajGroup);
+    const b = sceneBox();
     return b.isEmpty() ? 5 : Math.max(b.getSize(new THREE.Vector3()).length() / 2, 0.5);
   }
   // A horizontal direction: perpendicular to up, as close to the map's x axis as it can be.
@@ -126,10 +145,14 @@ const viewer = (() => {
     group.remove(...group.children);
   }
 
+  let mapLoads = 0;
   async function loadMap() {
-    const res = await fetch('api/map', {cache: 'no-store'});
+    // The first load takes the page's preload; later ones must not come from any cache.
+    const res = await fetch('api/map', mapLoads++ === 0 ? {} : {cache: 'no-store'});
     if (!res.ok) throw new Error('/api/map: HTTP ' + res.status);
-    const m = parseMap(await res.arrayBuffer());
+    const buf = await res.arrayBuffer();
+    mark('map_fetched');
+    const m = parseMap(buf);
     disposeChildren(mapGroup);
     state.pointsShown = m.n;
     state.pointsTotal = m.total;
@@ -146,6 +169,7 @@ const viewer = (() => {
     pts.position.copy(m.c);
     pts.scale.set(Math.max(m.h.x, 1e-9), Math.max(m.h.y, 1e-9), Math.max(m.h.z, 1e-9));
     mapGroup.add(pts);
+    mark('map_built');
     const first = state.box === null;
     state.box = {c: m.c, h: m.h};
     if (first && controls) preset('perspective');
@@ -163,13 +187,17 @@ const viewer = (() => {
       r.poses.forEach((p, i) => xyz.set([p[1], p[2], p[3]], 3 * i));
       const g = new THREE.BufferGeometry();
       g.setAttribute('position', new THREE.BufferAttribute(xyz, 3));
-      const line = new THREE.Line(g, new THREE.LineBasicMaterial({color: r.color}));
+      // Paths and links are drawn over the map (no depth test): a robot inside a room stays seen.
+      const line = new THREE.Line(g, new THREE.LineBasicMaterial(
+          {color: r.color, depthTest: false}));
+      line.renderOrder = 1;
       line.userData.robot = r.name;
       // The latest pose: where the robot is now.
       const gm = new THREE.BufferGeometry();
       gm.setAttribute('position', new THREE.BufferAttribute(xyz.slice(xyz.length - 3), 3));
       const marker = new THREE.Points(gm, new THREE.PointsMaterial(
-          {color: r.color, size: 10, sizeAttenuation: false}));
+          {color: r.color, size: 10, sizeAttenuation: false, depthTest: false}));
+      marker.renderOrder = 2;
       marker.userData.robot = r.name;
       trajGroup.add(line, marker);
     }
@@ -194,7 +222,8 @@ const viewer = (() => {
       const g = new THREE.BufferGeometry();
       g.setAttribute('position', new THREE.BufferAttribute(xyz, 3));
       const seg = new THREE.LineSegments(g, new THREE.LineBasicMaterial(
-          {color: accepted ? 0xffe119 : 0x808080}));
+          {color: accepted ? 0xffe119 : 0x808080, depthTest: false}));
+      seg.renderOrder = 1;
       seg.userData.robots = ls.map((l) => [robotOfNode(l.observer), robotOfNode(l.observed)]);
       linkGroup.add(seg);
     }
@@ -202,8 +231,7 @@ const viewer = (() => {
     applyVisibility();
   }
 
-  async function loadScene() {
-    const j = await getJson('api/scene');
+  function applyScene(j) {
     const up = new THREE.Vector3(j.up[0], j.up[1], j.up[2]).normalize();
     const changed = !controls || up.distanceTo(state.up) > 1e-6;
     state.up.copy(up);
@@ -327,10 +355,18 @@ const viewer = (() => {
     const v = await getJson('api/version');
     const changed = Object.keys(loaders).filter((k) => first || v.parts[k] !== state.parts[k]);
     if (changed.length === 0) return;
-    // The report first: the trajectories and links use its robot ids.
-    if (changed.includes('report')) await loaders.report();
-    await Promise.all(changed.filter((k) => k !== 'report').map((k) => loaders[k]()));
-    if (first || changed.includes('map') || changed.includes('trajectories')) await loadScene();
+    const has = (k) => changed.includes(k);
+    // Everything is fetched at once; the links need the trajectories' robot ids.
+    const [scene] = await Promise.all([
+      has('map') || has('trajectories') ? getJson('api/scene') : null,
+      has('report') ? loaders.report() : null,
+      has('map') ? loadMap() : null,
+      (async () => {
+        if (has('trajectories')) await loadTrajectories();
+        if (has('links') || has('trajectories')) await loadLinks();
+      })(),
+    ]);
+    if (scene) applyScene(scene);
     if (changed.includes('report') || changed.includes('trajectories')) renderReport();
     state.parts = v.parts;
     document.body.dataset.version = v.version;
@@ -340,8 +376,11 @@ const viewer = (() => {
 
   function markFirstFrame() {
     // The frame is complete once the GPU has drawn it: finish, then the next animation frame.
+    mark('loaded');
+    holdFrames = false;
     renderer.render(scene, camera);
     renderer.getContext().finish();
+    mark('rendered');
     requestAnimationFrame(() => {
       document.body.dataset.firstFrameMs = performance.now().toFixed(1);
       document.body.dataset.ready = '1';
@@ -366,6 +405,7 @@ const viewer = (() => {
       await refresh(true);
       markFirstFrame();
     } catch (e) {
+      holdFrames = false;
       document.getElementById('status').textContent = 'error: ' + e.message;
       document.body.dataset.error = e.message;
     }

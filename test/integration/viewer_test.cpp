@@ -70,11 +70,11 @@ class ViewProcess {
   std::string url_, output_;
 };
 
-/// Pixels of the 3D view (left of the 380-px side panel) farther than `tol` from the background.
+/// Pixels of the 3D view (left of the 440-px side panel) farther than `tol` from the background.
 int nonBackground(const cv::Mat& bgr) {
   int n = 0;
   for (int y = 0; y < bgr.rows; ++y)
-    for (int x = 0; x < bgr.cols - 380; ++x) {
+    for (int x = 0; x < bgr.cols - 440; ++x) {
       const cv::Vec3b p = bgr.at<cv::Vec3b>(y, x);
       if (std::abs(p[2] - 30) + std::abs(p[1] - 35) + std::abs(p[0] - 41) > 12) ++n;
     }
@@ -84,7 +84,7 @@ int nonBackground(const cv::Mat& bgr) {
 int nearColour(const cv::Mat& bgr, int r, int g, int b) {
   int n = 0;
   for (int y = 0; y < bgr.rows; ++y)
-    for (int x = 0; x < bgr.cols - 380; ++x) {
+    for (int x = 0; x < bgr.cols - 440; ++x) {
       const cv::Vec3b p = bgr.at<cv::Vec3b>(y, x);
       if (std::abs(p[2] - r) <= 10 && std::abs(p[1] - g) <= 10 && std::abs(p[0] - b) <= 10) ++n;
     }
@@ -132,7 +132,7 @@ TEST_F(Viewer, ShowsARunsOutputAndItsNumbers) {
                    cv::IMREAD_COLOR);
   ASSERT_FALSE(img.empty());
   // The kitchen's points fill a fair part of the view; both robots' paths are drawn.
-  EXPECT_GT(nonBackground(img), (img.cols - 380) * img.rows / 20);
+  EXPECT_GT(nonBackground(img), (img.cols - 440) * img.rows / 20);
   EXPECT_GT(nearColour(img, 0xe6, 0x19, 0x4b), 20);  // robot1
   EXPECT_GT(nearColour(img, 0x3c, 0xb4, 0x4b), 20);  // robot2
 

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 
+#include "mapfuse/core/atomic_file.hpp"
 #include "mapfuse/core/error.hpp"
 #include "mapfuse/web/map_payload.hpp"
 #include "mapfuse/web/output_folder.hpp"
@@ -48,7 +49,11 @@ ViewBenchResult benchView(const ViewBenchOptions& o) {
             .get<double>();
     run.points_shown = std::stoul(
         browser.evaluate("document.getElementById('status').dataset.points").get<std::string>());
+    run.milestones = nlohmann::json::parse(
+        browser.evaluate("document.body.dataset.marks || '{}'").get<std::string>());
     result.runs.push_back(run);
+    if (i == 0 && !o.screenshot_path.empty())
+      writeFileAtomically(o.screenshot_path, browser.screenshotPng());
   }
   return result;
 }
@@ -59,7 +64,8 @@ void to_json(nlohmann::json& j, const ViewBenchResult& r) {
   for (const auto& run : r.runs) {
     runs.push_back({{"first_frame_ms", run.first_frame_ms},
                     {"bytes_transferred", run.bytes_transferred},
-                    {"points_shown", run.points_shown}});
+                    {"points_shown", run.points_shown},
+                    {"milestones_ms", run.milestones}});
     ms.push_back(run.first_frame_ms);
   }
   std::sort(ms.begin(), ms.end());

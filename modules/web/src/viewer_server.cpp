@@ -65,13 +65,19 @@ std::string threeJsDir() {
 
 namespace {
 
+// cpp-httplib compresses "text/*", "application/javascript" and "application/json" bodies
+// exactly so named, with Brotli at its highest quality when the browser accepts it: about 1 MB/s,
+// 15 s for three.js and the map's JSON on a busy 2-core machine, for nothing on loopback. The
+// big bodies are named with a charset, which it leaves alone; the page itself is small.
+const char* const kJson = "application/json; charset=utf-8";
+
 std::string mimeOf(const std::string& path) {
   const std::string ext = fs::path(path).extension().string();
   if (ext == ".html") return "text/html; charset=utf-8";
-  if (ext == ".js") return "text/javascript; charset=utf-8";
+  if (ext == ".js") return "application/javascript; charset=utf-8";
   if (ext == ".css") return "text/css; charset=utf-8";
   if (ext == ".png") return "image/png";
-  if (ext == ".json") return "application/json";
+  if (ext == ".json") return kJson;
   return "application/octet-stream";
 }
 
@@ -154,7 +160,7 @@ struct ViewerServer::Impl {
   }
 
   void json(httplib::Response& res, const nlohmann::json& j) {
-    res.set_content(j.dump(), "application/json");
+    res.set_content(j.dump(), kJson);
     res.set_header("Cache-Control", "no-store");
   }
 

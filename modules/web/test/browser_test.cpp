@@ -15,8 +15,8 @@
 namespace mapfuse::web {
 namespace fs = std::filesystem;
 
-/// Pixels of the 3D view (left of the side panel) within `tol` of `rgb` in every channel.
-int countColour(const cv::Mat& bgr, cv::Vec3b rgb, int tol, int panel_px = 380) {
+/// Pixels of the 3D view (left of the 440-px side panel) within `tol` of `rgb` in every channel.
+int countColour(const cv::Mat& bgr, cv::Vec3b rgb, int tol, int panel_px = 440) {
   int n = 0;
   for (int y = 0; y < bgr.rows; ++y)
     for (int x = 0; x < bgr.cols - panel_px; ++x) {
@@ -63,7 +63,7 @@ class BrowserTest : public ::testing::Test {
 TEST_F(BrowserTest, DrawsTheMapAndEachRobotInItsColour) {
   const cv::Mat img = screenshot();
   ASSERT_FALSE(img.empty());
-  const int view_px = (img.cols - 380) * img.rows;
+  const int view_px = (img.cols - 440) * img.rows;
   const int background = countColour(img, kBackground, 2);
   // The room fills a good part of the view (measured: about half of it).
   EXPECT_GT(view_px - background, view_px / 5);
@@ -110,7 +110,7 @@ TEST_F(BrowserTest, PresetsAndPngExport) {
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   // Seen from above, the floor covers most of the view.
   const cv::Mat top = screenshot();
-  EXPECT_GT(countColour(top, {150, 120, 90}, 12), (top.cols - 380) * top.rows / 5);
+  EXPECT_GT(countColour(top, {150, 120, 90}, 12), (top.cols - 440) * top.rows / 5);
   // The button's image is the canvas as drawn (preserveDrawingBuffer), not a blank one.
   const std::string url =
       browser->evaluate("document.querySelector('#view canvas').toDataURL('image/png')")

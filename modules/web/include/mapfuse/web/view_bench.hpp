@@ -18,12 +18,14 @@ struct ViewBenchOptions {
   int runs = 3;  ///< each in a fresh browser (cold cache)
   double timeout_s = 120;
   BrowserOptions browser;
+  std::string screenshot_path;  ///< "": none; else the first run's first frame as PNG
 };
 
 struct ViewBenchRun {
   double first_frame_ms = 0;     ///< performance.now() at the first complete frame
   double bytes_transferred = 0;  ///< every resource of the page (transferSize, headers too)
   std::size_t points_shown = 0;
+  nlohmann::json milestones;  ///< ms since navigation start: script, map_fetched, map_built, ...
 };
 
 struct ViewBenchResult {
