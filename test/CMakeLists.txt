@@ -5,6 +5,10 @@ add_test(NAME repo.package_config
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scripts/package_consumer.sh ${PROJECT_SOURCE_DIR}
           ${PROJECT_BINARY_DIR})
 set_tests_properties(repo.package_config PROPERTIES RUN_SERIAL ON)
+# `make demo` / `make test` on a fresh machine: xvfb-run is installed by `deps`, after make has
+# read the Makefile (a sandboxed PATH with fake dpkg-query, apt-get, cmake and mapfuse).
+add_test(NAME repo.fresh_machine
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scripts/fresh_machine.sh ${PROJECT_SOURCE_DIR})
 
 # The `mapfuse` program end to end (runs the real binary on real data).
 add_executable(mapfuse_integration_tests integration/cli_test.cpp)
@@ -20,6 +24,20 @@ target_link_libraries(mapfuse_integration_tests PRIVATE opencv_core opencv_imgco
 gtest_discover_tests(mapfuse_integration_tests DISCOVERY_MODE PRE_TEST TEST_PREFIX "integration."
   PROPERTIES LABELS integration)
 
+# The bag grabbers on recordings written by the test (ROS 1 with Debian's rosbag_storage when
+# found, ROS 2 with SQLite and test/support's CDR writer): frames and SLAM against the folder.
+add_executable(mapfuse_bag_tests integration/bag_test.cpp)
+target_link_libraries(mapfuse_bag_tests PRIVATE mapfuse::io mapfuse_test_support SQLite::SQLite3
+  nlohmann_json::nlohmann_json opencv_core opencv_imgproc opencv_imgcodecs opencv_calib3d
+  GTest::gtest GTest::gtest_main)
+if(TARGET mapfuse_rosbag)
+  target_link_libraries(mapfuse_bag_tests PRIVATE mapfuse_rosbag)
+  target_compile_definitions(mapfuse_bag_tests PRIVATE MAPFUSE_HAVE_ROSBAG=1)
+endif()
+mapfuse_target_warnings(mapfuse_bag_tests)
+add_dependencies(mapfuse_bag_tests mapfuse)
+gtest_discover_tests(mapfuse_bag_tests DISCOVERY_MODE PRE_TEST TEST_PREFIX "integration."
+  PROPERTIES LABELS integration)
 # The browser viewer end to end (docs/viewer.md): `mapfuse view` on a real run's output, drawn by
 # headless Chromium.
 if(TARGET mapfuse_web)
