@@ -62,7 +62,7 @@ UpDirection estimateUp(const nlohmann::json& report, const PointCloudRGB& sample
   std::optional<Plane> best;
   if (pts.size() >= 50) {
     std::uniform_int_distribution<std::size_t> pick(0, pts.size() - 1);
-    for (int it = 0; it < 300; ++it) {
+    for (int it = 0; it < 1000; ++it) {
       const Eigen::Vector3d a = pts[pick(rng)], b = pts[pick(rng)], c = pts[pick(rng)];
       Eigen::Vector3d n = (b - a).cross(c - a);
       if (n.norm() < 1e-9) continue;
