@@ -71,20 +71,26 @@ UpDirection estimateUp(const nlohmann::json& report, const PointCloudRGB& sample
       // A floor-like plane: within 35 degrees of the cameras' up, when there are cameras.
       if (have_cameras && n.dot(camera_up) < std::cos(35.0 * M_PI / 180.0)) continue;
       const double d = n.dot(a);
-      std::size_t inliers = 0, above = 0, below = 0;
+      // Below means clearly below (10 cm): the sensor's noise spreads a far floor by a few
+      // centimetres on both sides (sigma 2.6 cm at 4 m for a Kinect), which is no structure.
+      const double far_m = 0.10;
+      std::size_t inliers = 0, outliers = 0, far_above = 0, far_below = 0;
       for (const auto& p : pts) {
         const double s = n.dot(p) - d;
-        if (std::abs(s) < tol_m)
+        if (std::abs(s) < tol_m) {
           ++inliers;
-        else
-          ++(s > 0 ? above : below);
+          continue;
+        }
+        ++outliers;
+        far_above += s > far_m ? 1 : 0;
+        far_below += s < -far_m ? 1 : 0;
       }
-      if (!have_cameras && below > above) {
+      if (!have_cameras && far_below > far_above) {
         n = -n;
-        std::swap(above, below);
+        std::swap(far_above, far_below);
       }
-      // It bounds the map: at most 5 % of the rest below it (noise, a step, a hole's rim).
-      if (below > 0.05 * static_cast<double>(above + below)) continue;
+      // It bounds the map: at most 5 % of the rest clearly below it (a step, a hole's rim).
+      if (far_below > 0.05 * static_cast<double>(outliers)) continue;
       if (have_cameras) {
         std::size_t cams_above = 0;
         for (const auto& c : cameras) cams_above += n.dot(c) - d > 0 ? 1 : 0;

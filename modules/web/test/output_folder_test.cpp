@@ -1,6 +1,7 @@
 #include "mapfuse/web/output_folder.hpp"
 
 #include <filesystem>
+#include <random>
 
 #include <gtest/gtest.h>
 
@@ -110,6 +111,21 @@ TEST(UpDirection, FloorOfAnUprightAndATiltedRoom) {
   const UpDirection u3 = estimateUp({}, test::roomCloud(T.cast<float>()), {});
   EXPECT_EQ(u3.source, "floor");
   EXPECT_GT(std::abs(u3.up.dot(T.linear() * Eigen::Vector3d::UnitZ())), 0.999);
+}
+
+TEST(UpDirection, FloorSpreadByDepthNoise) {
+  // The floor spread by a Kinect's noise at 5 m (sigma 4 cm): a third of it lies more than 2 cm
+  // below the plane, and it is still the floor (the simulated room's map is so, far away).
+  PointCloudRGB room = test::roomCloud();
+  std::mt19937 rng(3);
+  std::normal_distribution<float> noise(0.0f, 0.04f);
+  for (auto& p : room.points)
+    if (p.z() == 0.0f) p.z() += noise(rng);
+  const UpDirection up = estimateUp({}, room, {test::robotPath(-1.0), test::robotPath(1.0)});
+  EXPECT_EQ(up.source, "floor");
+  EXPECT_GT(up.up.dot(Eigen::Vector3d::UnitZ()), 0.99);
+  // Through the middle of the spread, not under it (where nothing noisy is "below").
+  EXPECT_NEAR(up.floor_offset_m, 0.0, 0.01);
 }
 
 TEST(UpDirection, WhatTheReportSaysComesFirst) {
