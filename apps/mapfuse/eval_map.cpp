@@ -199,6 +199,9 @@ nlohmann::json toJson(const MapEvalArgs& a, const mapping::MapQuality& q, bool m
           {"precision", q.precision},
           {"fscore", q.fscore},
           {"threshold_m", q.threshold_m},
+          {"outlier_distance_m", q.outlier_distance_m},
+          {"outliers", q.outliers},
+          {"outlier_fraction", q.outlier_fraction},
           {"points", q.map_points},
           {"reference_points", q.reference_points},
           {"seed", a.quality.seed}};
@@ -224,7 +227,10 @@ std::string table(const MapEvalArgs& a, const mapping::MapQuality& q, const Seen
   s << "  completeness      " << fixed(100.0 * q.completeness, 2) << " % within "
     << fixed(q.threshold_m, 3) << " m\n"
     << "  precision         " << fixed(100.0 * q.precision, 2) << " %   F-score "
-    << fixed(100.0 * q.fscore, 2) << " %\n";
+    << fixed(100.0 * q.fscore, 2) << " %\n"
+    << "  outliers          " << q.outliers << " (" << fixed(100.0 * q.outlier_fraction, 3)
+    << " %) farther than " << fixed(q.outlier_distance_m, 3) << " m"
+    << (a.seen_dirs.empty() ? "" : " from the whole reference") << "\n";
   return s.str();
 }
 
@@ -260,6 +266,11 @@ void add_eval_map(CLI::App& eval_cmd, Context& /*ctx*/) {
       ->check(CLI::ExistingFile);
   cmd->add_option("--threshold", args->quality.threshold_m,
                   "Distance within which a point counts as matched (completeness, precision), m")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  cmd->add_option("--outlier-distance", args->quality.outlier_distance_m,
+                  "Map points farther than this from the reference are outliers (robots in a map "
+                  "of a static scene), m; with --seen from the whole reference")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
   cmd->add_option("--reference-samples", args->quality.reference_samples,
@@ -355,7 +366,12 @@ void add_eval_map(CLI::App& eval_cmd, Context& /*ctx*/) {
           args->quality.map_samples > 0
               ? mapping::sampleSurface(map, args->quality.map_samples, args->quality.seed + 1)
               : map.vertices.points;
-      q = mapping::evaluateMapPoints(map_pts, ref_seen, args->quality.threshold_m);
+      q = mapping::evaluateMapPoints(map_pts, ref_seen, args->quality.threshold_m, {},
+                                     args->quality.outlier_distance_m);
+      // Outliers are what lies off every surface, seen or not: against the whole reference.
+      q.outliers = mapping::countOutliers(map_pts, samples, args->quality.outlier_distance_m);
+      q.outlier_fraction = static_cast<double>(q.outliers) /
+                           static_cast<double>(std::max<std::size_t>(1, q.map_points));
     }
     if (!args->png_path.empty()) writeErrorPng(*args, map, q);
     auto j = toJson(*args, q, !map.triangles.empty(), !reference.triangles.empty());

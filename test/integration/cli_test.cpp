@@ -234,6 +234,42 @@ TEST(Cli, EvalMapScoresTheDistanceToTheSurfaceAndTheNearestSample) {
   EXPECT_NE(runMapfuse(common + " --distance nearest").exit_code, 0);
 }
 
+TEST(Cli, EvalMapCountsThePointsOffEverySurface) {
+  // 100 map points on a 1 m square and 2 of them 0.3 m above it (a robot in a map of a static
+  // scene): 2 outliers, 2 %, in the JSON and in the table.
+  TempDir dir;
+  const std::string ref = writeText(dir / "square.ply",
+                                    "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\n"
+                                    "property float y\nproperty float z\nelement face 2\n"
+                                    "property list uchar int vertex_indices\nend_header\n"
+                                    "0 0 0\n1 0 0\n1 1 0\n0 1 0\n3 0 1 2\n3 0 2 3\n");
+  std::string points;
+  for (int i = 0; i < 10; ++i)
+    for (int j = 0; j < 10; ++j)
+      points += std::to_string(0.1 * i + 0.05) + " " + std::to_string(0.1 * j + 0.05) + " " +
+                (i == 4 && j < 2 ? "0.3" : "0") + "\n";
+  const std::string map = writeText(dir / "map.ply",
+                                    "ply\nformat ascii 1.0\nelement vertex 100\nproperty float x\n"
+                                    "property float y\nproperty float z\nend_header\n" +
+                                        points);
+  const std::string common =
+      "eval map --map " + map + " --reference " + ref + " --reference-samples 20000";
+  const auto r = runMapfuse(common + " --json -");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto j = nlohmann::json::parse(r.output.substr(r.output.find('{')));
+  EXPECT_EQ(j["outliers"], 2);
+  EXPECT_DOUBLE_EQ(j["outlier_fraction"].get<double>(), 0.02);
+  EXPECT_DOUBLE_EQ(j["outlier_distance_m"].get<double>(), 0.10);
+  const auto far = runMapfuse(common + " --outlier-distance 0.5 --json -");
+  ASSERT_EQ(far.exit_code, 0) << far.output;
+  EXPECT_EQ(nlohmann::json::parse(far.output.substr(far.output.find('{')))["outliers"], 0);
+  const auto t = runMapfuse(common);
+  ASSERT_EQ(t.exit_code, 0) << t.output;
+  EXPECT_NE(t.output.find("outliers          2 (2.000 %) farther than 0.100 m"), std::string::npos)
+      << t.output;
+  EXPECT_NE(runMapfuse(common + " --outlier-distance 0").exit_code, 0);
+}
+
 TEST(Cli, FullKitchenReplayAtOneCentimetre) {
   // The check: the whole 1000-frame replay gives a dense map (>= 200k coloured points)
   // around the ground-truth camera path.

@@ -18,6 +18,8 @@ std::string MapQualityOptions::validate() const {
   if (!(threshold_m > 0.0) || !std::isfinite(threshold_m))
     return "threshold_m must be > 0 (got " + std::to_string(threshold_m) + ")";
   if (reference_samples < 1) return "reference_samples must be >= 1";
+  if (!(outlier_distance_m > 0.0) || !std::isfinite(outlier_distance_m))
+    return "outlier_distance_m must be > 0 (got " + std::to_string(outlier_distance_m) + ")";
   if (surface.neighbours < 0 || surface.neighbours == 1 || surface.neighbours == 2 ||
       surface.neighbours > 64)
     return "surface.neighbours must be 0 (nearest sample) or in [3, 64]";
@@ -159,7 +161,7 @@ double percentile(std::vector<float> v, double q) {
 
 MapQuality evaluateMapPoints(const std::vector<Eigen::Vector3f>& map,
                              const std::vector<Eigen::Vector3f>& reference, double threshold_m,
-                             const SurfaceDistanceOptions& surface) {
+                             const SurfaceDistanceOptions& surface, double outlier_distance_m) {
   const auto map_cloud = toPcl(map), ref_cloud = toPcl(reference);
   if (map_cloud->empty()) throw InputError("map quality: the map has no (finite) points");
   if (ref_cloud->empty()) throw InputError("map quality: the reference has no (finite) points");
@@ -190,6 +192,11 @@ MapQuality evaluateMapPoints(const std::vector<Eigen::Vector3f>& map,
   q.accuracy_median_m = percentile(q.map_errors_m, 50.0);
   q.accuracy_p90_m = percentile(q.map_errors_m, 90.0);
   q.precision = static_cast<double>(close) / static_cast<double>(q.map_errors_m.size());
+  q.outlier_distance_m = outlier_distance_m;
+  q.outliers =
+      static_cast<std::size_t>(std::count_if(q.map_errors_m.begin(), q.map_errors_m.end(),
+                                             [&](float d) { return d > outlier_distance_m; }));
+  q.outlier_fraction = static_cast<double>(q.outliers) / static_cast<double>(q.map_errors_m.size());
   std::size_t covered = 0;
   for (float d : ref_to_map) covered += d <= threshold_m;
   q.completeness = static_cast<double>(covered) / static_cast<double>(ref_to_map.size());
@@ -210,7 +217,22 @@ MapQuality evaluateMap(const TriangleMesh& map, const TriangleMesh& reference,
                               : map.vertices.points;
   const std::vector<Eigen::Vector3f> ref_pts =
       sampleSurface(reference, options.reference_samples, options.seed);
-  return evaluateMapPoints(map_pts, ref_pts, options.threshold_m, options.surface);
+  return evaluateMapPoints(map_pts, ref_pts, options.threshold_m, options.surface,
+                           options.outlier_distance_m);
+}
+
+std::size_t countOutliers(const std::vector<Eigen::Vector3f>& map,
+                          const std::vector<Eigen::Vector3f>& reference, double distance_m,
+                          const SurfaceDistanceOptions& surface) {
+  const auto map_cloud = toPcl(map), ref_cloud = toPcl(reference);
+  if (ref_cloud->empty()) throw InputError("map outliers: the reference has no (finite) points");
+  if (map_cloud->empty()) return 0;
+  pcl::KdTreeFLANN<pcl::PointXYZ> ref_tree;
+  ref_tree.setInputCloud(ref_cloud);
+  std::vector<float> nearest;
+  const std::vector<float> d = surfaceDistances(ref_tree, *ref_cloud, *map_cloud, surface, nearest);
+  return static_cast<std::size_t>(
+      std::count_if(d.begin(), d.end(), [&](float x) { return x > distance_m; }));
 }
 
 std::string SeenOptions::validate() const {

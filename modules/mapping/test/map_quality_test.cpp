@@ -99,6 +99,28 @@ TEST(MapQuality, PointsOnTheSurfaceScoreZeroDespiteTheSampleGaps) {
   EXPECT_DOUBLE_EQ(old.accuracy_median_m, old.sample_accuracy_median_m);
 }
 
+TEST(MapQuality, OutliersArePointsFarFromEverySurface) {
+  // A floor of map points on the reference and a few "robot" points 0.09-0.5 m above it: the
+  // ones beyond the outlier distance (10 cm) are counted, the 9 cm one and the floor are not.
+  const auto reference = grid(0.01f);
+  auto map = grid(0.02f);
+  const std::size_t floor_points = map.size();
+  for (float z : {0.09f, 0.11f, 0.3f, 0.5f}) map.emplace_back(0.5f, 0.5f, z);
+  const MapQuality q = evaluateMapPoints(map, reference, 0.02);
+  EXPECT_DOUBLE_EQ(q.outlier_distance_m, 0.10);
+  EXPECT_EQ(q.outliers, 3u);
+  EXPECT_NEAR(q.outlier_fraction, 3.0 / static_cast<double>(floor_points + 4), 1e-12);
+  // Another distance, and the count alone against a reference (the whole one of a cropped run).
+  EXPECT_EQ(evaluateMapPoints(map, reference, 0.02, {}, 0.4).outliers, 1u);
+  EXPECT_EQ(countOutliers(map, reference, 0.10), 3u);
+  EXPECT_EQ(countOutliers(map, reference, 0.05, SurfaceDistanceOptions{0, 0.001}), 4u);
+  EXPECT_EQ(countOutliers({}, reference, 0.1), 0u);
+  EXPECT_THROW(countOutliers(map, {}, 0.1), InputError);
+  MapQualityOptions o;
+  o.outlier_distance_m = 0;
+  EXPECT_NE(o.validate(), "");
+}
+
 TEST(MapQuality, MeshSamplesAreUniformByArea) {
   // Two triangles in z = 0: one of area 1.5 (x < 0), one of area 0.5 (x > 0).
   TriangleMesh mesh;

@@ -8,7 +8,10 @@
 //   completeness  fraction of reference samples within `threshold` of the map (how much of the
 //                 reference the map covers);
 //   precision     fraction of map points within `threshold` of the reference; F-score the
-//                 harmonic mean of precision and completeness.
+//                 harmonic mean of precision and completeness;
+//   outliers      map points farther than `outlier_distance` (10 cm) from the reference: what
+//                 is not part of the reference at all, such as moving robots in a map of a
+//                 static scene (accuracy and precision hardly see them: they are few).
 // A reference mesh is sampled uniformly by area (seeded), so the figures do not depend on its
 // triangulation. Nearest neighbours come from a kd-tree (PCL, inside src/).
 #include <cstddef>
@@ -37,10 +40,14 @@ struct SurfaceDistanceOptions {
   double max_rms_m = 0.001;  ///< planarity: RMS distance of the samples from their plane
 };
 
+/// Map points farther than this from the reference count as outliers (MapQuality::outliers).
+inline constexpr double kDefaultOutlierDistanceM = 0.10;
+
 struct MapQualityOptions {
-  double threshold_m = 0.02;                ///< completeness / precision distance
-  std::size_t reference_samples = 1000000;  ///< samples drawn from a reference mesh
-  std::size_t map_samples = 0;              ///< samples from a map mesh; 0 = use its vertices
+  double threshold_m = 0.02;                             ///< completeness / precision distance
+  double outlier_distance_m = kDefaultOutlierDistanceM;  ///< farther map points are outliers
+  std::size_t reference_samples = 1000000;               ///< samples drawn from a reference mesh
+  std::size_t map_samples = 0;  ///< samples from a map mesh; 0 = use its vertices
   std::uint64_t seed = 1;
   SurfaceDistanceOptions surface;
 
@@ -58,6 +65,10 @@ struct MapQuality {
   double fscore = 0;
   double threshold_m = 0;
   std::size_t map_points = 0, reference_points = 0;
+  /// Map points farther than outlier_distance_m from the reference, and their share of all.
+  double outlier_distance_m = 0;
+  std::size_t outliers = 0;
+  double outlier_fraction = 0;
   /// Distance of each map point (in the order of `map_points` used) to the reference: for
   /// colouring the map by error.
   std::vector<float> map_errors_m;
@@ -76,7 +87,16 @@ std::vector<Eigen::Vector3f> sampleSurface(const TriangleMesh& mesh, std::size_t
 /// InputError when either set is empty.
 MapQuality evaluateMapPoints(const std::vector<Eigen::Vector3f>& map,
                              const std::vector<Eigen::Vector3f>& reference, double threshold_m,
-                             const SurfaceDistanceOptions& surface = {});
+                             const SurfaceDistanceOptions& surface = {},
+                             double outlier_distance_m = kDefaultOutlierDistanceM);
+
+/// How many (finite) map points lie farther than `distance_m` from the reference surface (the
+/// distance of `surface`, as evaluateMapPoints measures it). For a reference that was cropped
+/// before scoring: the outliers against the whole reference. Throws InputError when the
+/// reference is empty.
+std::size_t countOutliers(const std::vector<Eigen::Vector3f>& map,
+                          const std::vector<Eigen::Vector3f>& reference, double distance_m,
+                          const SurfaceDistanceOptions& surface = {});
 
 /// Scores a map (a mesh or points) against a reference (a mesh, sampled, or points).
 MapQuality evaluateMap(const TriangleMesh& map, const TriangleMesh& reference,
