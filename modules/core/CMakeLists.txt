@@ -1,6 +1,7 @@
 mapfuse_add_module(NAME core
   SOURCES
     src/atomic_file.cpp
+    src/camera_mount.cpp
     src/config.cpp
     src/intrinsics.cpp
     src/log.cpp

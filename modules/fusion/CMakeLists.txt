@@ -1,6 +1,7 @@
 # fusion: link-nodes, the transport robots talk through, and the server-side fuser (paper §III.C–D).
 mapfuse_add_module(NAME fusion
   SOURCES
+    src/body_carve.cpp
     src/builtins.cpp
     src/dense_refinement.cpp
     src/fuser.cpp
@@ -9,6 +10,7 @@ mapfuse_add_module(NAME fusion
     src/transport.cpp
   PUBLIC_DEPS mapfuse::core mapfuse::io mapfuse::graph
   TESTS
+    test/body_carve_test.cpp
     test/dense_refinement_test.cpp
     test/link_consistency_test.cpp
     test/link_node_fuser_data_test.cpp

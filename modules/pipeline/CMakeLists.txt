@@ -7,7 +7,7 @@ set(pipeline_deps mapfuse::core mapfuse::io mapfuse::registration mapfuse::graph
 set(pipeline_defs)
 set(pipeline_multi_robot_sources)
 if(TARGET mapfuse_fusion)
-  set(pipeline_multi_robot_sources src/multi_robot.cpp src/robot_runner.cpp)
+  set(pipeline_multi_robot_sources src/multi_robot.cpp src/robot_bodies.cpp src/robot_runner.cpp)
   set(pipeline_multi_robot_tests test/multi_robot_test.cpp)
 endif()
 foreach(m ${pipeline_optional_modules})

@@ -25,6 +25,7 @@
 #include "mapfuse/registration/keypoint_registration.hpp"
 #include "mapfuse/registration/refiner.hpp"
 #include "mapfuse/render/snapshot.hpp"
+#include "robot_bodies.hpp"
 #if MAPFUSE_HAVE_DETECTION
 #include "mapfuse/detection/detector.hpp"
 #endif
@@ -93,6 +94,7 @@ void validateMultiRobot(const Config& cfg, PluginRegistry& registry, const Pipel
   registry.of<fusion::Fuser>().create(cfg, spec.fusion.fuser);
   registry.of<graph::Optimizer>().create(cfg, spec.fusion.optimizer);
   if (!spec.fusion.refiner.type.empty()) registry.of<Refiner>().create(cfg, spec.fusion.refiner);
+  carveSetup(cfg, spec);
 }
 
 namespace {
@@ -255,6 +257,9 @@ FusionOutputs fuseAndWrite(const Config& cfg, PluginRegistry& registry,
       if (!gt.empty()) ground_truth[m.robot_id] = gt;
     }
 
+  // Robots out of each other's keyframes at their fused poses, before any map is built.
+  const nlohmann::json carve_report = carveRobots(cfg, spec, maps, fr, out.trajectories);
+
   std::error_code ec;
   fs::create_directories(options.out_dir, ec);
   if (!fs::is_directory(options.out_dir))
@@ -319,6 +324,7 @@ FusionOutputs fuseAndWrite(const Config& cfg, PluginRegistry& registry,
       fused_map = fused->extractPointCloud();
     }
     map_report["merged_from_robot_maps"] = merge;
+    map_report["carve"] = carve_report;
     for (std::size_t i = 0; i < maps.size(); ++i) {
       const std::string& name = names[maps[i].robot_id];
       if (exporter) exporter->write(clouds[i], outPath("map_" + name + ".ply"));

@@ -105,10 +105,11 @@ SlamSpec parseSlam(const Config& cfg, const YAML::Node& node) {
 FusionSpec parseFusion(const Config& cfg, const YAML::Node& node) {
   FusionSpec f;
   if (!node) return f;
-  checkKeys(cfg, node, {"fuser", "optimizer", "refiner"}, "fusion");
+  checkKeys(cfg, node, {"fuser", "optimizer", "refiner", "carve"}, "fusion");
   f.fuser = parseStageSpec(cfg, require(cfg, node, "fuser", "fusion"), "fusion.fuser");
   f.optimizer = parseStageSpec(cfg, require(cfg, node, "optimizer", "fusion"), "fusion.optimizer");
   if (node["refiner"]) f.refiner = parseStageSpec(cfg, node["refiner"], "fusion.refiner");
+  if (node["carve"]) f.carve = node["carve"];
   return f;
 }
 

@@ -9,6 +9,7 @@
 
 #include <gtest/gtest.h>
 
+#include "../src/robot_bodies.hpp"  // the carve step is internal to the pipeline
 #include "mapfuse/core/error.hpp"
 #include "mapfuse/io/trajectory_io.hpp"
 #include "mapfuse/pipeline/builtins.hpp"
@@ -230,6 +231,36 @@ TEST_F(MultiRobot, BadLinkParamsAndMissingFusionStagesAreConfigErrors) {
       splitPipeline("/nonexistent").replace(base.find("appearance: true"), 16, "min_inliers: 1"),
       "y.yaml");
   EXPECT_THROW(validateMultiRobot(bad, registry_, parsePipeline(bad, registry_)), ConfigError);
+}
+
+TEST_F(MultiRobot, RobotBodiesAreCarvedOnlyWhenThePipelineKnowsThem) {
+  // The kitchen split is one camera cut in two, no robots: nothing to carve without a body.
+  const std::string base = splitPipeline("/nonexistent");
+  const auto withCarve = [&](const std::string& carve) {
+    std::string text = base;
+    text.replace(text.find("  fuser: {type: link_node}\n"), 27,
+                 "  fuser: {type: link_node}\n  carve: " + carve + "\n");
+    return Config::fromString(text, "c.yaml");
+  };
+  const Config none = Config::fromString(base, "n.yaml");
+  EXPECT_TRUE(carveSetup(none, parsePipeline(none, registry_)).bodies.empty());
+  const Config body = withCarve(
+      "{body_min_m: [-0.2, -0.2, 0.02], body_max_m: [0.2, 0.2, 0.5], camera_m: [0.05, 0, 0.45], "
+      "margin_m: 0.04}");
+  const CarveSetup s = carveSetup(body, parsePipeline(body, registry_));
+  ASSERT_EQ(s.bodies.size(), 2u);
+  EXPECT_DOUBLE_EQ(s.params.margin_m, 0.04);
+  EXPECT_NEAR(s.bodies.at(2).max_m.z(), 0.5, 1e-12);
+  const Config off = withCarve(
+      "{enabled: false, body_min_m: [-0.2, -0.2, 0.02], body_max_m: [0.2, 0.2, 0.5], "
+      "camera_m: [0.05, 0, 0.45]}");
+  EXPECT_TRUE(carveSetup(off, parsePipeline(off, registry_)).bodies.empty());
+  for (const std::string& bad : {std::string("{margin: 0.1}"), std::string("{margin_m: -1}"),
+                                 std::string("{body_min_m: [0, 0, 0]}")}) {
+    const Config cfg = withCarve(bad);
+    EXPECT_THROW(validateMultiRobot(cfg, registry_, parsePipeline(cfg, registry_)), ConfigError)
+        << bad;
+  }
 }
 
 TEST(SimulationCache, KeyFollowsTheRendererVersionSceneFramesAndOverrides) {

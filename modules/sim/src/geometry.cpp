@@ -275,7 +275,8 @@ std::vector<Surface> buildStaticScene(const Scene& scene) {
 std::vector<Surface> buildRobotModel(const RobotParams& robot, std::uint64_t seed) {
   std::vector<Surface> out;
   Surface base = surface("robot base", material(robot.texture, rgb(robot.color), mixSeed(seed, 1)));
-  base.mesh.addCylinder({0, 0}, static_cast<float>(kRobotRadiusM), 0.012f, 0.098f, 0.5, 48);
+  base.mesh.addCylinder({0, 0}, static_cast<float>(kRobotRadiusM),
+                        static_cast<float>(kRobotBottomM), 0.098f, 0.5, 48);
   out.push_back(std::move(base));
   Surface plates =
       surface("robot plates", material(TextureKind::kPlain, {0.12, 0.12, 0.13}, mixSeed(seed, 2)));

@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "mapfuse/core/camera_mount.hpp"
+
 namespace mapfuse::sim {
 
 Eigen::Isometry3d baseToWorld(const PlanarPose& pose) {
@@ -12,15 +14,7 @@ Eigen::Isometry3d baseToWorld(const PlanarPose& pose) {
 }
 
 Eigen::Isometry3d cameraToBase(const CameraParams& c) {
-  const double tilt = c.tilt_deg * M_PI / 180.0;
-  Eigen::Matrix3d R;
-  R.col(2) = Eigen::Vector3d(std::cos(tilt), 0.0, -std::sin(tilt));  // optical axis
-  R.col(0) = Eigen::Vector3d(0.0, -1.0, 0.0);                        // image x: robot's right
-  R.col(1) = R.col(2).cross(R.col(0));                               // image y: down
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() = R;
-  T.translation() = Eigen::Vector3d(c.mount_forward_m, 0.0, c.mount_height_m);
-  return T;
+  return forwardCameraOnBase(Eigen::Vector3d(c.mount_forward_m, 0.0, c.mount_height_m), c.tilt_deg);
 }
 
 SceneMotion::SceneMotion(const Scene& scene)

@@ -52,6 +52,7 @@ struct FusionSpec {
   StageSpec fuser;      ///< fuser (link_node)
   StageSpec optimizer;  ///< optimizer of the merged graph (ceres, pcl_lum)
   StageSpec refiner;    ///< optional: dense refinement after the fusion (fast_gicp, ...)
+  YAML::Node carve;     ///< `carve:` (fusion::BodyCarveParams): robots out of each other's maps
   bool enabled() const { return !fuser.type.empty(); }
 };
 

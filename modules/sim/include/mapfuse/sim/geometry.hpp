@@ -57,9 +57,11 @@ std::vector<Surface> buildStaticScene(const Scene& scene);
 /// The robot model in its base frame (round base, stacked plates, posts, Kinect-like box).
 std::vector<Surface> buildRobotModel(const RobotParams& robot, std::uint64_t seed);
 
-/// Radius of the robot base and height of the model's top, metres.
+/// Radius of the robot base, height of the model's top and of its bottom (the base's clearance
+/// above the floor), metres.
 inline constexpr double kRobotRadiusM = 0.175;
 inline constexpr double kRobotHeightM = 0.47;
+inline constexpr double kRobotBottomM = 0.012;
 
 /// The tag of a robot with `tag: true`: a vertical tag36h11 panel on the back (facing -x) just
 /// outside the plates, its centre at kTagCentreInBase in the base frame. The panel shows the
