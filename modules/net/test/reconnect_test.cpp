@@ -5,21 +5,15 @@
 // upload, since the server may have fused and exited).
 #include <gtest/gtest.h>
 
-#include <arpa/inet.h>
-#include <netinet/in.h>
-#include <poll.h>
-#include <sys/socket.h>
-#include <unistd.h>
-
 #include <atomic>
 #include <chrono>
-#include <mutex>
 #include <thread>
 
 #include "mapfuse/core/error.hpp"
 #include "mapfuse/net/grpc_transport.hpp"
 #include "mapfuse/net/map_server.hpp"
 #include "mapfuse/net/outbox.hpp"
+#include "mapfuse/test/fault_proxy.hpp"
 #include "mapfuse/test/support.hpp"
 #include "net_test_support.hpp"
 
@@ -29,102 +23,6 @@ namespace {
 using testing::FakeProvider;
 using testing::quickRetries;
 using testing::tlsFor;
-
-/// A TCP proxy on loopback that holds back the first bytes the upstream sends on every
-/// connection (the TLS ServerHello) for `delay`: a handshake with a server too busy to answer
-/// at once. Everything after goes through unchanged.
-class SlowHandshakeProxy {
- public:
-  SlowHandshakeProxy(int upstream_port, std::chrono::milliseconds delay)
-      : upstream_port_(upstream_port), delay_(delay) {
-    listen_fd_ = ::socket(AF_INET, SOCK_STREAM, 0);
-    sockaddr_in a = loopback(0);
-    socklen_t len = sizeof(a);
-    if (listen_fd_ < 0 || ::bind(listen_fd_, reinterpret_cast<sockaddr*>(&a), sizeof(a)) != 0 ||
-        ::listen(listen_fd_, 16) != 0 ||
-        ::getsockname(listen_fd_, reinterpret_cast<sockaddr*>(&a), &len) != 0)
-      throw IoError("proxy: cannot listen on loopback");
-    port_ = ntohs(a.sin_port);
-    acceptor_ = std::thread([this] { acceptLoop(); });
-  }
-  ~SlowHandshakeProxy() {
-    stop_ = true;
-    acceptor_.join();
-    std::lock_guard<std::mutex> lock(mutex_);
-    for (auto& t : pipes_) t.join();
-    for (const int fd : fds_) ::close(fd);
-    ::close(listen_fd_);
-  }
-  SlowHandshakeProxy(const SlowHandshakeProxy&) = delete;
-  SlowHandshakeProxy& operator=(const SlowHandshakeProxy&) = delete;
-  int port() const { return port_; }
-  int connections() const { return connections_; }
-
- private:
-  static sockaddr_in loopback(int port) {
-    sockaddr_in a{};
-    a.sin_family = AF_INET;
-    a.sin_port = htons(static_cast<std::uint16_t>(port));
-    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    return a;
-  }
-  /// Waits up to 100 ms for `fd` to be readable; false when stopping.
-  bool readable(int fd) {
-    pollfd p{fd, POLLIN, 0};
-    while (!stop_)
-      if (::poll(&p, 1, 100) > 0) return true;
-    return false;
-  }
-  void acceptLoop() {
-    while (readable(listen_fd_)) {
-      const int client = ::accept(listen_fd_, nullptr, nullptr);
-      if (client < 0) continue;
-      const int upstream = ::socket(AF_INET, SOCK_STREAM, 0);
-      const sockaddr_in a = loopback(upstream_port_);
-      if (::connect(upstream, reinterpret_cast<const sockaddr*>(&a), sizeof(a)) != 0) {
-        ::close(client);
-        ::close(upstream);
-        continue;
-      }
-      ++connections_;
-      std::lock_guard<std::mutex> lock(mutex_);
-      fds_.push_back(client);
-      fds_.push_back(upstream);
-      pipes_.emplace_back([this, client, upstream] { pipe(client, upstream, false); });
-      pipes_.emplace_back([this, client, upstream] { pipe(upstream, client, true); });
-    }
-  }
-  void pipe(int from, int to, bool hold_first) {
-    char buffer[16384];
-    while (readable(from)) {
-      const ssize_t n = ::read(from, buffer, sizeof(buffer));
-      if (n <= 0) break;
-      if (hold_first) {
-        hold_first = false;
-        const auto until = std::chrono::steady_clock::now() + delay_;
-        while (!stop_ && std::chrono::steady_clock::now() < until)
-          std::this_thread::sleep_for(std::chrono::milliseconds(20));
-      }
-      for (ssize_t sent = 0; sent < n;) {
-        const ssize_t m =
-            ::send(to, buffer + sent, static_cast<std::size_t>(n - sent), MSG_NOSIGNAL);
-        if (m <= 0) return;
-        sent += m;
-      }
-    }
-    ::shutdown(to, SHUT_WR);
-  }
-
-  int upstream_port_;
-  std::chrono::milliseconds delay_;
-  int listen_fd_ = -1, port_ = 0;
-  std::atomic<bool> stop_{false};
-  std::atomic<int> connections_{0};
-  std::thread acceptor_;
-  std::mutex mutex_;
-  std::vector<std::thread> pipes_;
-  std::vector<int> fds_;
-};
 
 class Reconnect : public ::testing::Test {
  protected:
@@ -166,7 +64,10 @@ TEST_F(Reconnect, ConnectsThroughATlsHandshakeSlowerThanTwoSeconds) {
   // Every connection's handshake takes 3 s. With gRPC's connect timeout at 200 ms (and its
   // backoff capped at 2 s) every attempt was cut ("tcp handshaker shutdown") until the upload
   // gave up; the connect timeout is now 20 s.
-  SlowHandshakeProxy proxy(server_->port(), std::chrono::milliseconds(3000));
+  test::FaultProxyOptions p;
+  p.target_port = server_->port();
+  p.first_reply_delay_s = 3.0;  // the ServerHello of every connection
+  test::FaultProxy proxy(p);
   auto o = robot(1);
   o.server_address = "127.0.0.1:" + std::to_string(proxy.port());
   o.server_retry.unreachable_wait_s = 12.0;
@@ -180,7 +81,7 @@ TEST_F(Reconnect, ConnectsThroughATlsHandshakeSlowerThanTwoSeconds) {
   }
   EXPECT_EQ(report.chunks_sent, chunks.size());
   EXPECT_EQ(server_->store().storedSeqs(1, chunks[0].upload_id).size(), chunks.size());
-  EXPECT_GE(proxy.connections(), 1);
+  EXPECT_GE(proxy.forwarded(), 1u);
 }
 
 TEST_F(Reconnect, APeerThatIsGoneGetsAShortWaitTheServerItsLongOne) {
@@ -320,6 +221,98 @@ TEST_F(Reconnect, ARunOnlyToAnswerSendsNothingEvenItsOwnUploadAgain) {
   EXPECT_EQ(again.lastUpload().upload_id, id);
   EXPECT_EQ(again.lastUpload().chunks_sent, 0u);
   EXPECT_TRUE(Outbox(state.path()).pending().empty());
+}
+
+TEST_F(Reconnect, AgentsLeaveAServerThatFinishedOnPurpose) {
+  // Issue 22, measured with net.distributed_script: robot 1 waited for its peer while the server
+  // was down, its backoff grew to 5 s; the restarted server, holding every upload, fused and
+  // exited between two of its attempts, and robot 1 retried "unreachable" for its whole linger
+  // (10 minutes). Now the server says it is finishing and stays until every robot has heard it
+  // (at most its grace); an agent that heard it leaves, and does not wait for it once it is gone.
+  const std::string address = serverAddress();
+  auto o1 = robot(1);
+  o1.server_retry = RetryPolicy::server();
+  o1.server_retry.initial_backoff_s = 2.5;  // the 5 s maximum after the second failure
+  o1.server_retry.unreachable_wait_s = 120;
+  GrpcTransport agent1(o1);
+  agent1.sendChunks(splitUpload(testing::syntheticUpload(1, 2)));
+  auto robotAt = [&](int id, const std::string& server_address) {
+    GrpcTransportOptions t = robot(id);  // server_ is still up here
+    t.server_address = server_address;
+    return t;
+  };
+  auto o2 = robotAt(2, address);
+  server_.reset();  // the server crashes while robot 1 waits for robot 2
+
+  std::atomic<double> left_after_s{-1};
+  const auto t0 = std::chrono::steady_clock::now();
+  std::thread waiter([&] {
+    EXPECT_TRUE(agent1.waitForPeers({2}, 120));
+    left_after_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  });
+  {  // meanwhile robot 2's upload reaches the store (through another instance of the server)
+    MapServerOptions side;
+    side.store_dir = store_.path();
+    side.tls = tlsFor(certs_.path(), "server");
+    MapServer other(side);
+    auto side_robot = o2;
+    side_robot.server_address = "127.0.0.1:" + std::to_string(other.port());
+    GrpcTransport(side_robot).sendChunks(splitUpload(testing::syntheticUpload(2, 2)));
+  }
+  // Robot 1 failed at 0 and 2.5 s and sleeps until 7.5 s: the server restarts in between.
+  std::this_thread::sleep_until(t0 + std::chrono::milliseconds(3500));
+  MapServerOptions o;
+  o.listen_address = address;
+  o.store_dir = store_.path();
+  o.tls = tlsFor(certs_.path(), "server");
+  o.expected_robots = 2;
+  auto server = std::make_unique<MapServer>(
+      o, [](std::vector<fusion::RobotUpload>) { return std::vector<std::string>{}; });
+  ASSERT_TRUE(server->waitFused(20));  // fuses at once: everything arrived before the restart
+  const double fused_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  // Robot 2 waits for its peer too (an agent after its upload).
+  GrpcTransport agent2(o2);
+  std::thread waiter2([&] { EXPECT_TRUE(agent2.waitForPeers({1}, 120)); });
+  const auto announced = std::chrono::steady_clock::now();
+  EXPECT_TRUE(server->announceFinishing(20)) << "a robot was not told within the grace";
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - announced).count(),
+            15);
+  server.reset();  // exits
+  waiter.join();
+  waiter2.join();
+  EXPECT_TRUE(agent1.serverFinishing());
+  // Robot 1 left at its next attempt after the fusion, not after its linger (generous bounds:
+  // a test, not a benchmark; the backoff is 5 s).
+  EXPECT_GT(left_after_s, 0);
+  EXPECT_LT(left_after_s - fused_s, 12) << "left " << left_after_s << " s after the start";
+  // Told that the server finished, an agent does not wait for it once it is gone.
+  const auto t1 = std::chrono::steady_clock::now();
+  EXPECT_THROW(agent1.robotsDone(), UnavailableError);
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count(), 10);
+}
+
+TEST_F(Reconnect, UploadsThroughABadLink) {
+  // A short variant of issue 27's bad radio link: 50 ms latency each way, a 2 Mbit/s cap and a
+  // 2 s outage that starts while the upload streams (open connections cut, new ones refused).
+  // The upload goes on after the outage, and the store holds every chunk once.
+  test::FaultProxyOptions p;
+  p.target_port = server_->port();
+  p.latency_s = 0.05;
+  p.bytes_per_s = 250e3;
+  p.outages.push_back({1.0, 3.0, test::FaultProxyOptions::OutageMode::kRefuse});
+  test::FaultProxy proxy(p);
+  auto o = robot(1);
+  o.server_address = "127.0.0.1:" + std::to_string(proxy.port());
+  o.server_retry.unreachable_wait_s = 30;
+  o.server_retry.max_attempts = 10;
+  GrpcTransport agent(o);
+  const auto chunks = splitUpload(testing::syntheticUpload(1, 20, 20000));  // ~400 kB
+  const UploadReport report = agent.sendChunks(chunks);
+  EXPECT_EQ(server_->store().storedSeqs(1, chunks[0].upload_id).size(), chunks.size());
+  EXPECT_GE(proxy.cut(), 1u) << "the outage did not hit the upload";
+  EXPECT_GE(report.attempts, 2u);
+  EXPECT_GE(report.chunks_sent, chunks.size());
 }
 
 }  // namespace
