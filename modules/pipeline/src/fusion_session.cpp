@@ -22,6 +22,7 @@
 #include "mapfuse/pipeline/output_writer.hpp"
 #include "mapfuse/registration/refiner.hpp"
 #include "mapfuse/render/snapshot.hpp"
+#include "robot_bodies.hpp"
 #include "threads.hpp"
 
 namespace mapfuse {
@@ -249,6 +250,27 @@ bool FusionSession::fuse(bool refine) {
   return true;
 }
 
+void FusionSession::carve() {
+  // Robots out of each other's keyframes at their fused poses, before any map is built. The
+  // carve step reads the maps together: moved out of the logs and back (no image is copied).
+  const std::map<int, Trajectory> trajectories = fusedTrajectories();
+  std::vector<Log*> logs;
+  std::vector<fusion::RobotMap> maps;
+  for (auto& [id, l] : logs_)
+    if (l->next_seq > 0) {
+      logs.push_back(l.get());
+      maps.push_back(std::move(l->map));
+    }
+  std::exception_ptr error;
+  try {
+    carve_report_ = carveRobots(cfg_, spec_, maps, result_, trajectories);
+  } catch (...) {
+    error = std::current_exception();
+  }
+  for (std::size_t i = 0; i < logs.size(); ++i) logs[i]->map = std::move(maps[i]);
+  if (error) std::rethrow_exception(error);
+}
+
 void FusionSession::map() {
   ScopedTimer t(times_["map"]);
   CpuScope c(cpu_s_["map"], cpu_clock_);
@@ -421,6 +443,7 @@ std::map<int, Trajectory> FusionSession::groundTruth() const {
 
 void FusionSession::writeMaps(OutputWriter& out, nlohmann::json& map_report) {
   map_report["merged_from_robot_maps"] = merged_from_robot_maps_;
+  map_report["carve"] = carve_report_;
   for (const auto& [id, cloud] : robot_clouds_) {
     const std::string name = nameOf(id);
     if (exporter_)
@@ -693,6 +716,7 @@ FusionOutputs finishFusion(FusionSession& session, OutputWriter& out) {
   session.setCpuClock(CLOCK_PROCESS_CPUTIME_ID);
   session.decode();
   session.fuse();
+  session.carve();
   session.map();
   FusionOutputs o = session.writeOutputs(out);
   o.report["server_wall_time_s"] =

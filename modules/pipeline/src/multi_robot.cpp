@@ -27,6 +27,7 @@
 #include "mapfuse/registration/keypoint_registration.hpp"
 #include "mapfuse/registration/refiner.hpp"
 #include "mapfuse/render/snapshot.hpp"
+#include "robot_bodies.hpp"
 #include "threads.hpp"
 #if MAPFUSE_HAVE_DETECTION
 #include "mapfuse/detection/detector.hpp"
@@ -75,6 +76,7 @@ void validateMultiRobot(const Config& cfg, PluginRegistry& registry, const Pipel
   registry.of<fusion::Fuser>().create(cfg, spec.fusion.fuser);
   registry.of<graph::Optimizer>().create(cfg, spec.fusion.optimizer);
   if (!spec.fusion.refiner.type.empty()) registry.of<Refiner>().create(cfg, spec.fusion.refiner);
+  carveSetup(cfg, spec);
 }
 
 namespace {

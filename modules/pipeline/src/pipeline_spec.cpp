@@ -108,7 +108,7 @@ SlamSpec parseSlam(const Config& cfg, const YAML::Node& node) {
 FusionSpec parseFusion(const Config& cfg, const YAML::Node& node) {
   FusionSpec f;
   if (!node) return f;
-  checkKeys(cfg, node, {"fuser", "optimizer", "refiner", "mode", "live"}, "fusion");
+  checkKeys(cfg, node, {"fuser", "optimizer", "refiner", "mode", "live", "carve"}, "fusion");
   f.fuser = parseStageSpec(cfg, require(cfg, node, "fuser", "fusion"), "fusion.fuser");
   f.optimizer = parseStageSpec(cfg, require(cfg, node, "optimizer", "fusion"), "fusion.optimizer");
   if (node["refiner"]) f.refiner = parseStageSpec(cfg, node["refiner"], "fusion.refiner");
@@ -122,6 +122,7 @@ FusionSpec parseFusion(const Config& cfg, const YAML::Node& node) {
       throw ConfigError(cfg.where(mode) + ": fusion.mode must be live or batch");
   }
   if (node["live"]) f.live = node["live"];
+  if (node["carve"]) f.carve = node["carve"];
   return f;
 }
 

@@ -2,7 +2,7 @@
 // The server side of a multi-robot pipeline (paper §III.D; docs/fusion.md) as one long-lived
 // object whose steps have names:
 //
-//   log entries / uploads → decode → fuse → refine → map → outputs
+//   log entries / uploads → decode → fuse → refine → carve → map → outputs
 //
 // It holds the robots' replicated logs (per robot: its decoded keyframes and its latest graph with
 // link-nodes and frame poses), the groups, the fused graph and the maps. The batch fusion is the
@@ -110,6 +110,9 @@ class FusionSession {
   /// refinement when `refine` and a refiner is configured) when a graph changed since the last
   /// fusion; returns whether it ran. Link-nodes to nodes not received yet wait for them.
   bool fuse(bool refine = true);
+  /// Robots' bodies out of each other's keyframes at the fused poses (`fusion.carve`); the final
+  /// fusion runs it before map(), live rounds do not.
+  void carve();
   /// Batch: the fused map of the largest group and every robot's own map, from scratch.
   void map();
   /// Live: the fused map of the largest group, incrementally (new keyframes integrated once; a
@@ -171,6 +174,7 @@ class FusionSession {
   PointCloudRGB fused_cloud_;
   std::map<int, PointCloudRGB> robot_clouds_;
   bool merged_from_robot_maps_ = false;
+  nlohmann::json carve_report_;
   // The live map (updateLiveMap()): the pose each keyframe was integrated at.
   std::unique_ptr<Mapper> live_;
   std::vector<int> live_group_;
