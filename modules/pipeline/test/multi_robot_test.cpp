@@ -356,60 +356,62 @@ TEST_F(MultiRobot, FusionSessionRefusesGapsForeignEntriesAndEntriesAfterTheEnd) 
   end.graph.robot_id = 2;
   EXPECT_THROW(session.add(end), InputError) << "after the end";
   EXPECT_FALSE(session.allEnded());
-  TEST_F(MultiRobot, RobotBodiesAreCarvedOnlyWhenThePipelineKnowsThem) {
-    // The kitchen split is one camera cut in two, no robots: nothing to carve without a body.
-    const std::string base = splitPipeline("/nonexistent");
-    const auto withCarve = [&](const std::string& carve) {
-      std::string text = base;
-      text.replace(text.find("  fuser: {type: link_node}\n"), 27,
-                   "  fuser: {type: link_node}\n  carve: " + carve + "\n");
-      return Config::fromString(text, "c.yaml");
-    };
-    const Config none = Config::fromString(base, "n.yaml");
-    EXPECT_TRUE(carveSetup(none, parsePipeline(none, registry_)).bodies.empty());
-    const Config body = withCarve(
-        "{body_min_m: [-0.2, -0.2, 0.02], body_max_m: [0.2, 0.2, 0.5], camera_m: [0.05, 0, 0.45], "
-        "margin_m: 0.04}");
-    const CarveSetup s = carveSetup(body, parsePipeline(body, registry_));
-    ASSERT_EQ(s.bodies.size(), 2u);
-    EXPECT_DOUBLE_EQ(s.params.margin_m, 0.04);
-    EXPECT_NEAR(s.bodies.at(2).max_m.z(), 0.5, 1e-12);
-    const Config off = withCarve(
-        "{enabled: false, body_min_m: [-0.2, -0.2, 0.02], body_max_m: [0.2, 0.2, 0.5], "
-        "camera_m: [0.05, 0, 0.45]}");
-    EXPECT_TRUE(carveSetup(off, parsePipeline(off, registry_)).bodies.empty());
-    for (const std::string& bad : {std::string("{margin: 0.1}"), std::string("{margin_m: -1}"),
-                                   std::string("{body_min_m: [0, 0, 0]}")}) {
-      const Config cfg = withCarve(bad);
-      EXPECT_THROW(validateMultiRobot(cfg, registry_, parsePipeline(cfg, registry_)), ConfigError)
-          << bad;
-    }
-  }
+}
 
-  TEST(SimulationCache, KeyFollowsTheRendererVersionSceneFramesAndOverrides) {
-    // A rendering cached by an older renderer must not be reused (the renderer's images changed
-    // between versions 1 and 2; the key used to be a fixed "v1" string).
-    test::TempDir dir;
-    const fs::path scene = dir / "scene.yaml";
-    { std::ofstream(scene) << "seed: 1\n"; }
-    SimulateSpec s;
-    s.scene = scene.string();
-    const std::string key = simulationCacheKey(s);
-    EXPECT_EQ(key.size(), 16u);
-    EXPECT_EQ(key, simulationCacheKey(s));
-    EXPECT_NE(simulationCacheKey(s, 1), simulationCacheKey(s, 2));
-#if MAPFUSE_HAVE_SIM
-    EXPECT_NE(key, simulationCacheKey(s, 1));
-#endif
-    SimulateSpec frames = s;
-    frames.frames = 10;
-    EXPECT_NE(key, simulationCacheKey(frames));
-    SimulateSpec sets = s;
-    sets.sets = {"seed=2"};
-    EXPECT_NE(key, simulationCacheKey(sets));
-    { std::ofstream(scene) << "seed: 2\n"; }
-    EXPECT_NE(key, simulationCacheKey(s));
+TEST_F(MultiRobot, RobotBodiesAreCarvedOnlyWhenThePipelineKnowsThem) {
+  // The kitchen split is one camera cut in two, no robots: nothing to carve without a body.
+  const std::string base = splitPipeline("/nonexistent");
+  const auto withCarve = [&](const std::string& carve) {
+    std::string text = base;
+    text.replace(text.find("  fuser: {type: link_node}\n"), 27,
+                 "  fuser: {type: link_node}\n  carve: " + carve + "\n");
+    return Config::fromString(text, "c.yaml");
+  };
+  const Config none = Config::fromString(base, "n.yaml");
+  EXPECT_TRUE(carveSetup(none, parsePipeline(none, registry_)).bodies.empty());
+  const Config body = withCarve(
+      "{body_min_m: [-0.2, -0.2, 0.02], body_max_m: [0.2, 0.2, 0.5], camera_m: [0.05, 0, 0.45], "
+      "margin_m: 0.04}");
+  const CarveSetup s = carveSetup(body, parsePipeline(body, registry_));
+  ASSERT_EQ(s.bodies.size(), 2u);
+  EXPECT_DOUBLE_EQ(s.params.margin_m, 0.04);
+  EXPECT_NEAR(s.bodies.at(2).max_m.z(), 0.5, 1e-12);
+  const Config off = withCarve(
+      "{enabled: false, body_min_m: [-0.2, -0.2, 0.02], body_max_m: [0.2, 0.2, 0.5], "
+      "camera_m: [0.05, 0, 0.45]}");
+  EXPECT_TRUE(carveSetup(off, parsePipeline(off, registry_)).bodies.empty());
+  for (const std::string& bad : {std::string("{margin: 0.1}"), std::string("{margin_m: -1}"),
+                                 std::string("{body_min_m: [0, 0, 0]}")}) {
+    const Config cfg = withCarve(bad);
+    EXPECT_THROW(validateMultiRobot(cfg, registry_, parsePipeline(cfg, registry_)), ConfigError)
+        << bad;
   }
+}
+
+TEST(SimulationCache, KeyFollowsTheRendererVersionSceneFramesAndOverrides) {
+  // A rendering cached by an older renderer must not be reused (the renderer's images changed
+  // between versions 1 and 2; the key used to be a fixed "v1" string).
+  test::TempDir dir;
+  const fs::path scene = dir / "scene.yaml";
+  { std::ofstream(scene) << "seed: 1\n"; }
+  SimulateSpec s;
+  s.scene = scene.string();
+  const std::string key = simulationCacheKey(s);
+  EXPECT_EQ(key.size(), 16u);
+  EXPECT_EQ(key, simulationCacheKey(s));
+  EXPECT_NE(simulationCacheKey(s, 1), simulationCacheKey(s, 2));
+#if MAPFUSE_HAVE_SIM
+  EXPECT_NE(key, simulationCacheKey(s, 1));
+#endif
+  SimulateSpec frames = s;
+  frames.frames = 10;
+  EXPECT_NE(key, simulationCacheKey(frames));
+  SimulateSpec sets = s;
+  sets.sets = {"seed=2"};
+  EXPECT_NE(key, simulationCacheKey(sets));
+  { std::ofstream(scene) << "seed: 2\n"; }
+  EXPECT_NE(key, simulationCacheKey(s));
+}
 
 }  // namespace
 }  // namespace mapfuse
