@@ -60,8 +60,8 @@ struct FusionSpec {
   StageSpec optimizer;  ///< optimizer of the merged graph (ceres, pcl_lum)
   StageSpec refiner;    ///< optional: dense refinement after the fusion (fast_gicp, ...)
   FusionMode mode = FusionMode::kLive;
-  YAML::Node live;  ///< the `fusion.live:` section (LiveFusionParams), may be null
-  YAML::Node carve;     ///< `carve:` (fusion::BodyCarveParams): robots out of each other's maps
+  YAML::Node live;   ///< the `fusion.live:` section (LiveFusionParams), may be null
+  YAML::Node carve;  ///< `carve:` (fusion::BodyCarveParams): robots out of each other's maps
   bool enabled() const { return !fuser.type.empty(); }
 };
 
