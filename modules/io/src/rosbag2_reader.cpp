@@ -152,7 +152,11 @@ class Rosbag2Reader final : public BagReader {
   }
 
   BagImage readImage(const std::string& topic, const BagImageRef& ref) override {
-    const auto [file, id] = rows_.at(topic).at(ref.id);
+    // Plain copies, not a structured binding: C++17 lambdas cannot capture bindings (Clang
+    // refuses; GCC accepts it as an extension).
+    const auto row = rows_.at(topic).at(ref.id);
+    const std::size_t file = row.first;
+    const sqlite3_int64 id = row.second;
     std::optional<BagImage> out;
     files_[file]->query("SELECT data FROM messages WHERE id = ?", {id}, [&](sqlite3_stmt* s) {
       const auto [data, size] = Db3::blob(s, 0);
@@ -197,8 +201,10 @@ class Rosbag2Reader final : public BagReader {
     if (formats_.at(topic) != "cdr")
       throw IoError("ROS 2 bag '" + path_ + "' topic '" + topic + "' is serialised as '" +
                     formats_.at(topic) + "', not cdr");
-    for (const auto& [file, topic_id] : ids_.at(topic))
-      files_[file]->query(sql, {topic_id}, [&](sqlite3_stmt* s) { row(file, s); });
+    for (const auto& entry : ids_.at(topic)) {
+      const std::size_t file = entry.first;  // not a binding: lambdas capture only variables
+      files_[file]->query(sql, {entry.second}, [&](sqlite3_stmt* s) { row(file, s); });
+    }
   }
 
   std::string path_;
