@@ -28,6 +28,7 @@
 #include "mapfuse/core/atomic_file.hpp"
 #include "mapfuse/core/error.hpp"
 #include "snapshot_internal.hpp"
+#include "up_axis.hpp"
 
 #ifdef MAPFUSE_HAVE_XLIB
 #include <X11/Xlib.h>  // last: it defines macros such as None, Status and Success
@@ -96,7 +97,9 @@ struct XConnection {
 std::string openDisplay(XConnection& conn) {
   if (!kNeedsX) return "";
   const char* display = std::getenv("DISPLAY");
-  if (!display || !*display) return "no X display: run under `xvfb-run -a mapfuse ...`";
+  if (!display || !*display)
+    return "no X display: DISPLAY is unset and Xvfb is not installed (apt-get install xvfb; "
+           "mapfuse then starts its own), or run under `xvfb-run -a mapfuse ...`";
 #ifdef MAPFUSE_HAVE_XLIB
   for (int attempt = 0; attempt < 20; ++attempt) {
     if (Display* dpy = XOpenDisplay(nullptr)) {
@@ -330,8 +333,7 @@ void placeCamera(vtkCamera* camera, const Frame2d& f, const SnapshotOptions& o) 
 Eigen::Vector3d resolveUpAxis(const PointCloudRGB& map, const std::vector<TrajectoryOverlay>& trajs,
                               const std::optional<Eigen::Vector3d>& up) {
   if (up) return up->normalized();
-  // The cameras' mean -y (image rows point down): the sign of the answer, and the answer itself
-  // when the trajectory is too straight to span a plane.
+  // The cameras' mean -y (image rows point down) signs the other estimates.
   Eigen::Vector3d camera_up = Eigen::Vector3d::Zero();
   for (const auto& t : trajs)
     for (const auto& p : t.poses)
@@ -340,9 +342,9 @@ Eigen::Vector3d resolveUpAxis(const PointCloudRGB& map, const std::vector<Trajec
     return axis.dot(camera_up) < 0 ? Eigen::Vector3d(-axis) : axis;
   };
 
-  // A robot (or a hand-held camera) moves at a roughly constant height: the axis of least extent
-  // of the trajectory's principal-axes box, i.e. the normal of its best-fit plane, is the vertical.
-  // (7-Scenes' world frame is the first camera's, tilted: an axis-aligned box would miss it.)
+  // A robot (or a hand-held camera) often moves at a roughly constant height: the axis of least
+  // extent of the trajectory's principal-axes box, i.e. the normal of its best-fit plane.
+  std::optional<Eigen::Vector3d> path_normal;
   const auto positions = finitePositions(trajs);
   if (positions.size() >= 3) {
     Eigen::Vector3d mean = Eigen::Vector3d::Zero();
@@ -353,9 +355,18 @@ Eigen::Vector3d resolveUpAxis(const PointCloudRGB& map, const std::vector<Trajec
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
     const Eigen::Vector3d lambda = eig.eigenvalues();  // ascending
     if (lambda(2) > 0 && lambda(1) > 0.01 * lambda(2))
-      return signed_like_cameras(eig.eigenvectors().col(0).normalized());
+      path_normal = signed_like_cameras(eig.eigenvectors().col(0).normalized());
   }
-  if (camera_up.norm() > 1e-6) return camera_up.normalized();
+  // But a hand-held sweep may move up and down more than sideways, and a world that is the
+  // first camera's frame is tilted: the cameras' level image rows give a rough up, and the floor
+  // (the largest plane near it) the precise one (up_axis.hpp).
+  if (const auto cameras = detail::camerasUp(trajs)) {
+    if (const auto floor = detail::floorNormal(map, *cameras)) return *floor;
+    if (path_normal && path_normal->dot(*cameras) > std::cos(30.0 * M_PI / 180.0))
+      return *path_normal;
+    return *cameras;
+  }
+  if (path_normal) return *path_normal;
 
   // Only a map: its axis-aligned axis of least extent, pointing +.
   const auto [lo, hi] = robustBounds(map);
@@ -387,7 +398,7 @@ void renderScene(const PointCloudRGB& framing, const std::function<void(vtkRende
   XConnection x;  // declared before the window: outlives it
   const std::string unavailable = openDisplay(x);
   if (!unavailable.empty())
-    throw UnavailableError("cannot render '" + png_path + "': " + unavailable);
+    throw NoDisplayError("cannot render '" + png_path + "': " + unavailable);
 
   AtomicFile out(png_path);  // checks the directory before any rendering work
   const Eigen::Vector3d up = resolveUpAxis(framing, trajs, options.up);

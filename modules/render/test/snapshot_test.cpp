@@ -105,7 +105,8 @@ TEST(Snapshot, UpAxisIsTheTrajectorysFlattestAxisSignedByTheCameras) {
   const Eigen::Matrix3d flip = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()).toRotationMatrix();
   for (auto& p : t.poses) p.T_world_camera = Eigen::Isometry3d(flip) * p.T_world_camera;
   EXPECT_TRUE(resolveUpAxis(map, {t}, std::nullopt).isApprox(-Eigen::Vector3d::UnitZ()));
-  // A loop in a plane tilted 20 degrees about x: its normal, whatever the world axes.
+  // A loop in a plane tilted 20 degrees about x over a map without a floor: the loop's normal,
+  // whatever the world axes.
   const Eigen::Matrix3d tilt =
       Eigen::AngleAxisd(20.0 * M_PI / 180.0, Eigen::Vector3d::UnitX()).toRotationMatrix();
   TrajectoryOverlay loop;
@@ -116,7 +117,8 @@ TEST(Snapshot, UpAxisIsTheTrajectorysFlattestAxisSignedByTheCameras) {
         tilt * Eigen::Vector3d(std::cos(i * 0.17), 0.5 * std::sin(i * 0.17), 0.3);
     loop.poses.push_back(p);
   }
-  EXPECT_LT((resolveUpAxis(map, {loop}, std::nullopt) - tilt * Eigen::Vector3d::UnitZ()).norm(),
+  EXPECT_LT((resolveUpAxis(PointCloudRGB{}, {loop}, std::nullopt) - tilt * Eigen::Vector3d::UnitZ())
+                .norm(),
             1e-6);
   // Without trajectories: the map's flattest axis. Explicit: normalised as given.
   PointCloudRGB floor;

@@ -10,10 +10,18 @@
 
 #include <Eigen/Core>
 
+#include "mapfuse/core/error.hpp"
 #include "mapfuse/core/point_cloud.hpp"
 #include "mapfuse/core/trajectory.hpp"
 
 namespace mapfuse::render {
+
+/// Rendering needs an X display and there is none (no $DISPLAY, no Xvfb to start, or the server
+/// refuses). Its own type so that the program exits with its own code (docs/troubleshooting.md).
+class NoDisplayError : public UnavailableError {
+ public:
+  using UnavailableError::UnavailableError;
+};
 
 enum class View { kTop, kPerspective };
 
@@ -40,10 +48,12 @@ struct SnapshotOptions {
   int height_px = 960;
   float point_size_px = 2.0f;
   std::array<double, 3> background{1.0, 1.0, 1.0};  ///< RGB in [0, 1]
-  /// The map's up direction in its own frame, e.g. {0, -1, 0}. Unset: the normal of the
-  /// trajectories' best-fit plane (their principal axis of least extent) signed by the cameras'
-  /// -y axes (image rows point down); the cameras' mean -y for a straight trajectory; the map's
-  /// axis-aligned axis of least extent when there are no trajectories.
+  /// The map's up direction in its own frame, e.g. {0, -1, 0}. Unset, with trajectories: a rough
+  /// up from the cameras (perpendicular to their level image rows, signed by their -y axes), made
+  /// precise by the normal of the map's largest plane within 30 degrees of it (the floor or a
+  /// table top); without such a plane, the normal of the trajectories' best-fit plane when it
+  /// agrees with the cameras to 30 degrees, else the cameras' estimate. Without trajectories: the
+  /// map's axis-aligned axis of least extent.
   std::optional<Eigen::Vector3d> up;
   double azimuth_deg = 45.0;     ///< perspective view: rotation about the up axis
   double elevation_deg = 35.0;   ///< perspective view: angle above the horizontal plane
