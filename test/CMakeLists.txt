@@ -5,6 +5,10 @@ add_test(NAME repo.package_config
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scripts/package_consumer.sh ${PROJECT_SOURCE_DIR}
           ${PROJECT_BINARY_DIR})
 set_tests_properties(repo.package_config PROPERTIES RUN_SERIAL ON)
+# docs/plugins.md's table lists every stage type `mapfuse describe` knows.
+add_test(NAME repo.plugins_table
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scripts/plugins_table.sh $<TARGET_FILE:mapfuse>
+          ${PROJECT_SOURCE_DIR}/docs/plugins.md)
 # `make demo` / `make test` on a fresh machine: xvfb-run is installed by `deps`, after make has
 # read the Makefile (a sandboxed PATH with fake dpkg-query, apt-get, cmake and mapfuse).
 add_test(NAME repo.fresh_machine
@@ -19,7 +23,8 @@ add_dependencies(mapfuse_integration_tests mapfuse)
 # Hardening (docs/hardening.md): the bad-input matrix, determinism and a long run, on the same
 # binary; OpenCV writes the malformed images.
 target_sources(mapfuse_integration_tests PRIVATE integration/bad_input_test.cpp
-  integration/determinism_test.cpp integration/long_run_test.cpp)
+  integration/determinism_test.cpp integration/long_run_test.cpp integration/display_test.cpp
+  integration/provenance_test.cpp integration/cli_conventions_test.cpp)
 target_link_libraries(mapfuse_integration_tests PRIVATE opencv_core opencv_imgcodecs)
 gtest_discover_tests(mapfuse_integration_tests DISCOVERY_MODE PRE_TEST TEST_PREFIX "integration."
   PROPERTIES LABELS integration)

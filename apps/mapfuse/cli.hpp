@@ -12,6 +12,42 @@
 
 namespace mapfuse::cli {
 
+/// The exit codes of `mapfuse` (docs/cli.md has the table users read).
+constexpr int kExitOk = 0;
+constexpr int kExitError = 1;             ///< input data, a file, a device or the network
+constexpr int kExitInternalError = 2;     ///< a bug: please report it with the message
+constexpr int kExitUnusable = 3;          ///< `optimize`: the result is not usable, nothing written
+constexpr int kExitNoDisplay = 4;         ///< rendering needs X: no $DISPLAY and no Xvfb
+constexpr int kExitBadConfiguration = 5;  ///< the command line, a pipeline or a parameter
+
+/// `--json [FILE]`, the same in every command: without FILE the JSON goes to stdout instead of
+/// the table; with FILE the table goes to stdout and the JSON to FILE (atomically); FILE "-" is
+/// stdout.
+struct JsonOption {
+  std::string path;  ///< "" none, "-" stdout, else a file
+  CLI::Option* option = nullptr;
+  void add(CLI::App& cmd, const std::string& what = "the result");
+  /// After parsing: "-" when --json was given without FILE.
+  const std::string& target();
+};
+
+void warnDeprecated(const std::string& old_name, const std::string& new_name);
+
+/// An old spelling of an option, hidden from --help: it sets `current` and warns once that
+/// `old_name` is deprecated.
+template <class T>
+void addDeprecatedAlias(CLI::App& cmd, const std::string& old_name, const std::string& new_name,
+                        T& target) {
+  cmd.add_option_function<T>(
+         old_name,
+         [&target, old_name, new_name](const T& v) {
+           target = v;
+           warnDeprecated(old_name, new_name);
+         },
+         "deprecated: use " + new_name)
+      ->group("");
+}
+
 struct Context {
   /// Every built-in plugin, registered once at start-up.
   PluginRegistry registry;

@@ -2,6 +2,7 @@
 // that adds a sub-command of `eval` (ate and rpe here; detection and map metrics add theirs the
 // same way).
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <memory>
 #include <sstream>
@@ -13,6 +14,7 @@
 #include "mapfuse/eval/report.hpp"
 #include "mapfuse/eval/trajectory_eval.hpp"
 #include "mapfuse/io/trajectory_io.hpp"
+#include "mapfuse/pipeline/ate_plot.hpp"
 
 namespace mapfuse::cli {
 namespace {
@@ -24,7 +26,7 @@ struct TrajectoryArgs {
   double max_time_diff_s = 0.02;
   double est_time_offset_s = 0.0;
   std::string alignment;
-  std::string json_path;  ///< "" none, "-" stdout, else a file written atomically
+  JsonOption json;  ///< --json [FILE]
 
   eval::AssociationOptions association() const {
     eval::AssociationOptions o;
@@ -53,8 +55,7 @@ void addTrajectoryOptions(CLI::App& cmd, TrajectoryArgs& args) {
   cmd.add_option("--est-time-offset", args.est_time_offset_s,
                  "Seconds added to every estimated timestamp before matching")
       ->capture_default_str();
-  cmd.add_option("--json", args.json_path,
-                 "Write the result as JSON to this file ('-' = stdout only)");
+  args.json.add(cmd);
 }
 
 std::string fixed(double v, int digits) {
@@ -91,15 +92,16 @@ std::string alignmentLine(eval::Alignment a, const eval::SimilarityTransform& T)
 }
 
 /// Table to stdout (unless JSON goes there), JSON to stdout or atomically to a file.
-void emit(const TrajectoryArgs& args, nlohmann::json j, const std::string& table) {
+void emit(TrajectoryArgs& args, nlohmann::json j, const std::string& table) {
   j["gt"] = args.gt_path;
   j["est"] = args.est_path;
-  if (args.json_path == "-") {
+  const std::string& json_path = args.json.target();
+  if (json_path == "-") {
     std::cout << j.dump(2) << "\n";
     return;
   }
   std::cout << table;
-  if (!args.json_path.empty()) eval::writeJsonAtomically(args.json_path, j);
+  if (!json_path.empty()) eval::writeJsonAtomically(json_path, j);
 }
 
 void add_eval_ate(CLI::App& eval_cmd, Context& /*ctx*/) {
@@ -108,18 +110,26 @@ void add_eval_ate(CLI::App& eval_cmd, Context& /*ctx*/) {
   auto* cmd = eval_cmd.add_subcommand(
       "ate", "Absolute trajectory error: RMSE of positions after alignment (TUM RGB-D benchmark)");
   addTrajectoryOptions(*cmd, *args);
-  cmd->callback([args] {
+  auto png = std::make_shared<std::string>();
+  cmd->add_option("--png", *png,
+                  "Also write a top-down plot: the aligned estimate coloured by its error over "
+                  "the ground truth, the ATE in the title");
+  cmd->callback([args, png] {
     eval::AteOptions o;
     o.association = args->association();
     o.alignment = eval::alignmentFromName(args->alignment);
-    const auto r = eval::computeAte(io::readTumTrajectory(args->gt_path),
-                                    io::readTumTrajectory(args->est_path), o);
+    const Trajectory gt = io::readTumTrajectory(args->gt_path);
+    const Trajectory est = io::readTumTrajectory(args->est_path);
+    const auto r = eval::computeAte(gt, est, o);
+    if (!png->empty())
+      writeAtePlot(gt, est, o, r, std::filesystem::path(args->est_path).filename().string(), *png);
     std::ostringstream t;
     t << "ATE  " << args->est_path << "  vs  " << args->gt_path << "\n"
       << alignmentLine(r.alignment, r.transform) << "  matched    " << r.matched << " pairs ("
       << r.est_poses << " estimated, " << r.gt_poses << " ground-truth poses, max dt "
       << r.max_time_diff_s << " s)\n"
       << statsTable(r.translation_m, r.rotation_deg);
+    if (!png->empty()) t << "  plot       " << *png << "\n";
     emit(*args, r, t.str());
   });
 }

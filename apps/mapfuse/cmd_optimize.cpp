@@ -27,7 +27,7 @@ struct OptimizeArgs {
   int max_iterations = 0;
   std::vector<std::string> params;  ///< extra KEY=VALUE plugin params
   bool symbol_ids = false;
-  bool json = false;
+  JsonOption json;  ///< --json [FILE]
   bool allow_disconnected = false;
 };
 
@@ -60,7 +60,7 @@ nlohmann::json costJson(const graph::GraphCost& c) {
   return {{"chi2", c.chi2}, {"se_sync", c.se_sync}};
 }
 
-void run(Context& ctx, const OptimizeArgs& a, const CLI::App& cmd) {
+void run(Context& ctx, OptimizeArgs& a, const CLI::App& cmd) {
   const auto t_start = std::chrono::steady_clock::now();
   auto optimizer = makeOptimizer(ctx, a, cmd);
 
@@ -90,11 +90,12 @@ void run(Context& ctx, const OptimizeArgs& a, const CLI::App& cmd) {
     io::writeG2o(in.graph, a.output, wopt);
     write_ms = msSince(t0);
   } else {
-    ctx.exit_code = 3;
+    ctx.exit_code = kExitUnusable;
   }
   const double total_ms = msSince(t_start);
 
-  if (a.json) {
+  const std::string& json_path = a.json.target();
+  if (!json_path.empty()) {
     nlohmann::json j = {{"inputs", a.inputs},
                         {"output", r.usable ? a.output : ""},
                         {"optimizer", r.optimizer},
@@ -118,8 +119,9 @@ void run(Context& ctx, const OptimizeArgs& a, const CLI::App& cmd) {
                           {"optimize", r.solve_ms},
                           {"write", write_ms},
                           {"total", total_ms}}}};
-    std::cout << j.dump(2) << "\n";
-  } else {
+    writeOutput(json_path, j.dump(2) + "\n");
+  }
+  if (json_path != "-") {
     std::printf("graph        %zu nodes, %zu edges, %zu robot(s), %zu fixed\n", r.nodes, r.edges,
                 in.graph.robots().size(), r.fixed_nodes);
     std::printf("optimizer    %s, init %s, %d iterations, %s\n", r.optimizer.c_str(),
@@ -157,7 +159,7 @@ void add_optimize_command(CLI::App& app, Context& ctx) {
   cmd->add_flag("--symbol-ids", a->symbol_ids,
                 "Read and write GTSAM Symbol ids (robot letter in the top 8 bits); read "
                 "detects them by default");
-  cmd->add_flag("--json", a->json, "Print one JSON object on stdout instead of the table");
+  a->json.add(*cmd);
   cmd->add_flag("--allow-disconnected", a->allow_disconnected,
                 "Accept a graph of several disconnected parts (each anchored at its first node)");
   cmd->callback([&ctx, a, cmd] { run(ctx, *a, *cmd); });

@@ -97,7 +97,9 @@ void run(const RenderArgs& args) {
 
 void add_render_command(CLI::App& app, Context& /*ctx*/) {
   auto* cmd = app.add_subcommand(
-      "render", "Off-screen snapshot (PNG) of a map with trajectories; needs X (xvfb-run -a)");
+      "render",
+      "Off-screen snapshot (PNG) of a map with trajectories (needs X: without a display, mapfuse "
+      "starts Xvfb)");
   auto args = std::make_shared<RenderArgs>();
   cmd->add_option("map", args->map_path, "Map to draw (PLY or PCD)")
       ->required()
@@ -116,8 +118,8 @@ void add_render_command(CLI::App& app, Context& /*ctx*/) {
   cmd->add_option("--height", args->height_px, "Image height, px")->capture_default_str();
   cmd->add_option("--point-size", args->point_size_px, "Point size, px")->capture_default_str();
   cmd->add_option("--up", args->up,
-                  "Up axis of the map as x,y,z (e.g. 0,-1,0), or auto: the normal of the "
-                  "trajectories' best-fit plane")
+                  "Up axis of the map as x,y,z (e.g. 0,-1,0), or auto: from the cameras' level "
+                  "image rows and the map's floor plane")
       ->capture_default_str();
   cmd->add_option("--background", args->background, "Background colour r,g,b in [0, 1]")
       ->capture_default_str();

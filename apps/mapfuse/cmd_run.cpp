@@ -1,31 +1,43 @@
 // `mapfuse run PIPELINE.yaml [--set key.path=value]... [--out DIR]`
+// `mapfuse run --from out/report.json [--set ...] [--out DIR]`: the configuration a run recorded.
 #include <iostream>
 
 #include "cli.hpp"
 #include "mapfuse/core/config.hpp"
 #include "mapfuse/core/log.hpp"
 #include "mapfuse/pipeline/pipeline.hpp"
+#include "mapfuse/pipeline/provenance.hpp"
 
 namespace mapfuse::cli {
 
 void add_run_command(CLI::App& app, Context& ctx) {
   struct Args {
     std::string pipeline;
+    std::string from_report;
     std::vector<std::string> overrides;
     std::string out = "out";
     bool no_progress = false;
   };
   auto args = std::make_shared<Args>();
   auto* cmd = app.add_subcommand("run", "Run a pipeline and write its outputs");
-  cmd->add_option("pipeline", args->pipeline, "Pipeline YAML file")->required();
+  auto* pipeline = cmd->add_option("pipeline", args->pipeline, "Pipeline YAML file");
+  auto* from = cmd->add_option("--from", args->from_report,
+                               "Run the configuration a report.json recorded (instead of a YAML)")
+                   ->check(CLI::ExistingFile);
+  pipeline->excludes(from);
   cmd->add_option("--set", args->overrides, "Override a value: key.path=value (repeatable)");
   cmd->add_option("--out,-o", args->out, "Output folder")->capture_default_str();
   cmd->add_flag("--no-progress", args->no_progress, "No progress bar");
   cmd->callback([&ctx, args] {
-    const Config cfg = Config::load(args->pipeline, args->overrides);
+    if (args->pipeline.empty() && args->from_report.empty())
+      throw CLI::RequiredError("a pipeline YAML file or --from REPORT.json");
+    const Config cfg = args->from_report.empty()
+                           ? Config::load(args->pipeline, args->overrides)
+                           : configFromReport(args->from_report, args->overrides);
     RunOptions options;
     options.out_dir = args->out;
     options.progress = !args->no_progress;
+    options.overrides = args->overrides;
     const RunSummary summary = runPipeline(cfg, ctx.registry, options);
     std::cout << "mapfuse run: " << summary.report.value("frames_read", 0) << " frames, "
               << summary.report["map"].value("points", 0) << " map points, "

@@ -210,7 +210,8 @@ void add_serve_command(CLI::App& app, Context& ctx) {
       ->capture_default_str();
   cmd->add_flag("--exit-after-fuse", a->exit_after_fuse, "Exit once the fusion has run");
   cmd->add_option("--crash-after-chunks", a->crash_after_chunks,
-                  "Fault injection for tests: SIGKILL itself after storing N chunks");
+                  "Fault injection for tests: SIGKILL itself after storing N chunks")
+      ->group("");  // hidden from --help
   cmd->callback([a, &ctx] { serve(*a, ctx); });
 }
 

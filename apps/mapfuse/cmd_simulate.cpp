@@ -27,7 +27,8 @@ void add_simulate_command(CLI::App& app, Context& /*ctx*/) {
   cmd->add_option("--set", args->sets, "Override a scene key: key.path=value (e.g. seed=3)");
   cmd->add_option("--frames", args->options.frames,
                   "Frames per robot (default: until the last robot reaches its last waypoint)");
-  cmd->add_option("--first-frame", args->options.first_frame, "First frame to render");
+  cmd->add_option("--first", args->options.first_frame, "First frame to render");
+  addDeprecatedAlias(*cmd, "--first-frame", "--first", args->options.first_frame);
   cmd->add_option("--stride", args->options.stride, "Render every n-th frame");
   cmd->add_option("--min-visible-px", args->options.min_visible_px,
                   "Visible pixels for another robot to count as in view")

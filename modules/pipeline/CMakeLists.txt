@@ -20,10 +20,12 @@ endforeach()
 
 mapfuse_add_module(NAME pipeline
   SOURCES
+    src/ate_plot.cpp
     src/builtins.cpp
     src/frame_queue.cpp
     src/pipeline.cpp
     src/pipeline_spec.cpp
+    src/provenance.cpp
     ${pipeline_multi_robot_sources}
   PUBLIC_DEPS ${pipeline_deps}
   TESTS
@@ -31,6 +33,15 @@ mapfuse_add_module(NAME pipeline
     test/pipeline_test.cpp
     ${pipeline_multi_robot_tests})
 target_compile_definitions(mapfuse_pipeline PRIVATE ${pipeline_defs})
+# The version and git commit report.json records (provenance.cpp), refreshed at every build.
+set(build_info ${CMAKE_CURRENT_BINARY_DIR}/generated/mapfuse_build_info.hpp)
+add_custom_target(mapfuse_build_info
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DOUTPUT=${build_info}
+          -DVERSION=${PROJECT_VERSION} -P ${PROJECT_SOURCE_DIR}/cmake/build_info.cmake
+  BYPRODUCTS ${build_info}
+  COMMENT "mapfuse: version and git commit")
+add_dependencies(mapfuse_pipeline mapfuse_build_info)
+target_include_directories(mapfuse_pipeline PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
 if(TARGET mapfuse_pipeline_tests)
   target_compile_definitions(mapfuse_pipeline_tests PRIVATE ${pipeline_defs})
 endif()

@@ -68,9 +68,16 @@ CliResult runReplay(const fs::path& seq, const fs::path& out, const std::string&
                     " " + extra);
 }
 
-/// The failure every case expects: exit 1, one "mapfuse: error:" line naming `what`, no files.
-void expectCleanFailure(const CliResult& r, const std::string& what, const fs::path& out) {
-  EXPECT_EQ(r.exit_code, 1) << r.output;
+/// Exit codes of docs/cli.md: bad input data or files, and a bad configuration (pipeline,
+/// parameter or command line).
+constexpr int kBadInput = 1;
+constexpr int kBadConfiguration = 5;
+
+/// The failure every case expects: exit `code`, one "mapfuse: error:" line naming `what`, no
+/// files.
+void expectCleanFailure(const CliResult& r, const std::string& what, const fs::path& out,
+                        int code = kBadInput) {
+  EXPECT_EQ(r.exit_code, code) << r.output;
   EXPECT_NE(r.output.find("mapfuse: error:"), std::string::npos) << r.output;
   EXPECT_EQ(r.output.find("internal error"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find(what), std::string::npos) << "expected '" << what << "' in\n" << r.output;
@@ -176,9 +183,9 @@ TEST_F(BadInput, ZeroOrNanIntrinsicsAreNamed) {
   // ... and as parameters.
   fs::remove(seq / "camera-intrinsics.txt");
   expectCleanFailure(runReplay(seq, dir_ / "out", "--set robots.0.grabber.params.fx=0"),
-                     "focal lengths fx, fy must be > 0", dir_ / "out");
+                     "focal lengths fx, fy must be > 0", dir_ / "out", kBadConfiguration);
   expectCleanFailure(runReplay(seq, dir_ / "out", "--set robots.0.grabber.params.cy=.nan"), "NaN",
-                     dir_ / "out");
+                     dir_ / "out", kBadConfiguration);
 }
 
 // --- timestamps (TUM lists) ------------------------------------------------------------------
@@ -307,32 +314,32 @@ TEST_F(BadInput, YamlOfWrongTypesIsNamed) {
     SCOPED_TRACE(c.yaml);
     expectCleanFailure(
         runMapfuse("run " + yaml + " --no-progress --out " + (dir_ / "out").string()), c.what,
-        dir_ / "out");
+        dir_ / "out", kBadConfiguration);
   }
 }
 
 TEST_F(BadInput, UnknownPluginsAreNamed) {
   const fs::path seq = kitchenPrefix(kitchen_, dir_ / "seq", 1);
   expectCleanFailure(runReplay(seq, dir_ / "out", "--set mapper.type=voxle"),
-                     "unknown mapper type 'voxle'", dir_ / "out");
+                     "unknown mapper type 'voxle'", dir_ / "out", kBadConfiguration);
   expectCleanFailure(runReplay(seq, dir_ / "out", "--set robots.0.grabber.type=kinect"),
-                     "unknown grabber type 'kinect'", dir_ / "out");
+                     "unknown grabber type 'kinect'", dir_ / "out", kBadConfiguration);
 }
 
 TEST_F(BadInput, PluginLibrariesThatAreMissingEmptyOrExportNothingAreNamed) {
   const fs::path seq = kitchenPrefix(kitchen_, dir_ / "seq", 1);
   expectCleanFailure(
       runReplay(seq, dir_ / "out", "--set plugins=[" + (dir_ / "libnone.so").string() + "]"),
-      "libnone.so' does not exist", dir_ / "out");
+      "libnone.so' does not exist", dir_ / "out", kBadConfiguration);
   writeText(dir_ / "libempty.so", "");
   expectCleanFailure(
       runReplay(seq, dir_ / "out", "--set plugins=[" + (dir_ / "libempty.so").string() + "]"),
-      "cannot load plugin library", dir_ / "out");
+      "cannot load plugin library", dir_ / "out", kBadConfiguration);
   // A real shared library without the registration function: the project's own core library.
   const fs::path core = binaryDir() / "lib" / "libmapfuse_core.so";
   ASSERT_TRUE(fs::exists(core)) << core;
   expectCleanFailure(runReplay(seq, dir_ / "out", "--set plugins=[" + core.string() + "]"),
-                     "exports no mapfuse_register_plugins()", dir_ / "out");
+                     "exports no mapfuse_register_plugins()", dir_ / "out", kBadConfiguration);
 }
 
 // --- output folders that cannot take the output ----------------------------------------------

@@ -300,7 +300,8 @@ TEST(Cli, RenderWritesAPngOrExplainsXvfb) {
   writeText(dir / "map.ply", ply);
   const std::string cmd =
       "render " + (dir / "map.ply").string() + " --view top -o " + (dir / "top.png").string();
-  if (std::getenv("DISPLAY") == nullptr) {
+  // Without a display mapfuse starts its own Xvfb (display_test.cpp); without either it explains.
+  if (std::getenv("DISPLAY") == nullptr && std::system("command -v Xvfb >/dev/null 2>&1") != 0) {
     const auto r = runMapfuse(cmd);
     EXPECT_NE(r.exit_code, 0);
     EXPECT_NE(r.output.find("xvfb-run"), std::string::npos) << r.output;

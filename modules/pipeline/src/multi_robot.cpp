@@ -22,6 +22,8 @@
 #include "mapfuse/io/g2o.hpp"
 #include "mapfuse/io/trajectory_io.hpp"
 #include "mapfuse/mapping/mapper.hpp"
+#include "mapfuse/pipeline/ate_plot.hpp"
+#include "mapfuse/pipeline/provenance.hpp"
 #include "mapfuse/registration/keypoint_registration.hpp"
 #include "mapfuse/registration/refiner.hpp"
 #include "mapfuse/render/snapshot.hpp"
@@ -342,6 +344,8 @@ FusionOutputs fuseAndWrite(const Config& cfg, PluginRegistry& registry,
     const std::string& name = names[m.robot_id];
     if (spec.outputs.trajectories)
       io::writeTumTrajectory(out.trajectories[m.robot_id], outPath("trajectory_" + name + ".txt"));
+    if (spec.outputs.trajectories && ground_truth.count(m.robot_id))
+      io::writeTumTrajectory(ground_truth.at(m.robot_id), outPath("groundtruth_" + name + ".txt"));
     Trajectory keyframes;
     for (const Keyframe& kf : m.keyframes)
       if (g.hasNode({m.robot_id, kf.index}))
@@ -381,6 +385,8 @@ FusionOutputs fuseAndWrite(const Config& cfg, PluginRegistry& registry,
     try {
       const eval::AteResult ate = eval::computeAte(gt_all, est_all);
       ga["ate_joint"] = ate;
+      writeAtePlot(gt_all, est_all, {}, ate, "group " + std::to_string(gi + 1),
+                   outPath("ate_group" + std::to_string(gi + 1) + ".png"));
     } catch (const InputError& e) {
       ga["ate_joint"] = {{"error", e.what()}};
     }
@@ -426,6 +432,7 @@ FusionOutputs fuseAndWrite(const Config& cfg, PluginRegistry& registry,
   nlohmann::json& report = out.report;
   report["pipeline"] = spec.name;
   report["config_file"] = cfg.file();
+  report["provenance"] = runProvenance(cfg, registry, options.overrides);
   report["poses"] = "slam";
   nlohmann::json groups = nlohmann::json::array();
   for (const auto& gr : fr.groups) {
@@ -529,7 +536,7 @@ RunSummary runMultiRobot(const Config& cfg, PluginRegistry& registry, const Pipe
   if (!spec.outputs.snapshots.empty()) {
     const std::string why = render::offscreenUnavailableReason();
     if (!why.empty())
-      throw UnavailableError(why + "; or skip the snapshots with --set outputs.snapshots=[]");
+      throw render::NoDisplayError(why + "; or skip the snapshots with --set outputs.snapshots=[]");
   }
 
   fusion::InProcessTransport transport;

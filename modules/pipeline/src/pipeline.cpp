@@ -19,7 +19,9 @@
 #include "mapfuse/io/grabber.hpp"
 #include "mapfuse/io/trajectory_io.hpp"
 #include "mapfuse/mapping/mapper.hpp"
+#include "mapfuse/pipeline/ate_plot.hpp"
 #include "mapfuse/pipeline/frame_queue.hpp"
+#include "mapfuse/pipeline/provenance.hpp"
 #if MAPFUSE_HAVE_FUSION
 #include "mapfuse/pipeline/multi_robot.hpp"
 #endif
@@ -184,7 +186,7 @@ RunSummary runPipeline(const Config& cfg, PluginRegistry& registry, const RunOpt
   if (!spec.outputs.snapshots.empty()) {
     const std::string why = render::offscreenUnavailableReason();
     if (!why.empty())
-      throw UnavailableError(why + "; or skip the snapshots with --set outputs.snapshots=[]");
+      throw render::NoDisplayError(why + "; or skip the snapshots with --set outputs.snapshots=[]");
   }
   std::error_code ec;
   fs::create_directories(options.out_dir, ec);
@@ -221,6 +223,12 @@ RunSummary runPipeline(const Config& cfg, PluginRegistry& registry, const RunOpt
     const RobotRun& robot = robots[i];
     if (spec.outputs.trajectories)
       io::writeTumTrajectory(robot.trajectory, outPath("trajectory_" + robot.spec.name + ".txt"));
+    if (spec.outputs.trajectories && !robot.ground_truth.empty())
+      io::writeTumTrajectory(robot.ground_truth,
+                             outPath("groundtruth_" + robot.spec.name + ".txt"));
+    if (robot.slam && robot.ate)
+      writeAtePlot(robot.ground_truth, robot.trajectory, {}, *robot.ate, robot.spec.name,
+                   outPath("ate_" + robot.spec.name + ".png"));
     if (robot.slam) {
       Trajectory keyframes;
       const PoseGraph& graph = robot.slam->graph();
@@ -259,6 +267,7 @@ RunSummary runPipeline(const Config& cfg, PluginRegistry& registry, const RunOpt
   nlohmann::json& report = summary.report;
   report["pipeline"] = spec.name;
   report["config_file"] = cfg.file();
+  report["provenance"] = runProvenance(cfg, registry, options.overrides);
   report["poses"] = spec.poses == PoseSource::kSlam ? "slam" : "ground_truth";
   std::size_t frames_read = 0, frames_skipped = 0;
   for (const auto& robot : robots) {

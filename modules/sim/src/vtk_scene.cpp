@@ -102,8 +102,8 @@ void requireDisplay(const char* what) {
     reason = render::offscreenUnavailableReason();
   }
   if (!reason.empty())
-    throw UnavailableError(std::string(what) + " needs off-screen OpenGL: " + reason +
-                           " (e.g. `xvfb-run -a mapfuse simulate ...`)");
+    throw render::NoDisplayError(std::string(what) + " needs off-screen OpenGL: " + reason +
+                                 " (e.g. `xvfb-run -a mapfuse simulate ...`)");
 }
 
 }  // namespace mapfuse::sim::detail

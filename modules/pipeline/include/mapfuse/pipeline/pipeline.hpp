@@ -107,7 +107,8 @@ void validatePipeline(const Config& cfg, PluginRegistry& registry);
 
 struct RunOptions {
   std::string out_dir = "out";
-  bool progress = true;  ///< progress bar when stderr is a terminal
+  bool progress = true;                ///< progress bar when stderr is a terminal
+  std::vector<std::string> overrides;  ///< the --set values cfg was loaded with, for report.json
 };
 
 struct RunSummary {
