@@ -1,5 +1,6 @@
 // The program end to end on loopback (issue 26): a refused certificate makes `download` and
-// `agent` exit 1 at once with one message, instead of retrying for the server wait.
+// `agent` exit 5 (a bad configuration) at once with one message, instead of retrying for the server
+// wait.
 #include <signal.h>
 
 #include <chrono>
@@ -71,19 +72,21 @@ TEST(DistributedCli, ARefusedCertificateEndsDownloadAndAgentAtOnce) {
                                " --wait-s 120 --server-wait-s 60 --out " +
                                (w.path() / "res").string();
   // Another deployment's certificate with this deployment's CA: this process's own check.
+  // Wrong certificate files are a bad configuration: exit code 5 (docs/cli.md).
+  constexpr int kBadConfiguration = 5;
   auto r = timed(download + tlsOf(w.path() / "b", "a", "robot-1"));
-  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_EQ(r.exit_code, kBadConfiguration) << r.output;
   EXPECT_NE(r.output.find("is not signed by the CA in"), std::string::npos) << r.output;
   // Another deployment's files throughout: the server's certificate is not signed by our CA.
   r = timed(download + tlsOf(w.path() / "b", "b", "robot-1"));
-  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_EQ(r.exit_code, kBadConfiguration) << r.output;
   EXPECT_NE(r.output.find("the certificate of the server at " + address), std::string::npos)
       << r.output;
   EXPECT_EQ(r.output.find("retry"), std::string::npos) << "retried: " << r.output;
   // An agent as robot 1 with robot 2's certificate.
   r = timed("agent " + (sourceDir() / "test/net/kitchen_two_robots_short.yaml").string() +
             " --robot 1 --server " + address + tlsOf(w.path() / "a", "a", "robot-2"));
-  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_EQ(r.exit_code, kBadConfiguration) << r.output;
   EXPECT_NE(r.output.find("is the certificate of robot 2, not of robot 1"), std::string::npos)
       << r.output;
 }
