@@ -50,7 +50,8 @@ std::optional<Eigen::Vector3d> floorNormal(const PointCloudRGB& map, const Eigen
   std::size_t best = 0;
   Eigen::Vector3d best_n = Eigen::Vector3d::Zero();
   double best_d = 0;
-  for (int it = 0; it < 300; ++it) {
+  // 2000 tries: with the floor a tenth of the points, a triple on it comes up once in 1000.
+  for (int it = 0; it < 2000; ++it) {
     const Eigen::Vector3d a = pts[pick(rng)], b = pts[pick(rng)], c = pts[pick(rng)];
     Eigen::Vector3d nrm = (b - a).cross(c - a);
     if (nrm.norm() < 1e-12) continue;

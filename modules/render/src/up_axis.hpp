@@ -22,7 +22,7 @@ std::optional<Eigen::Vector3d> camerasUp(const std::vector<TrajectoryOverlay>& t
 
 /// The unit normal (signed like `rough`) of the largest plane of `map` whose normal lies within
 /// `max_angle_deg` of `rough` and that holds at least 5 % of the map; nullopt when there is none.
-/// Deterministic (seeded RANSAC over at most 20 000 evenly spaced points).
+/// Deterministic (seeded RANSAC, 2000 tries, over at most 20 000 evenly spaced points).
 std::optional<Eigen::Vector3d> floorNormal(const PointCloudRGB& map, const Eigen::Vector3d& rough,
                                            double max_angle_deg = 30.0);
 
