@@ -266,7 +266,8 @@ void add_serve_command(CLI::App& app, Context& ctx) {
                   "the server is finishing (s)")
       ->capture_default_str();
   cmd->add_option("--crash-after-chunks", a->crash_after_chunks,
-                  "Fault injection for tests: SIGKILL itself after storing N chunks");
+                  "Fault injection for tests: SIGKILL itself after storing N chunks")
+      ->group("");  // hidden from --help
 #ifdef MAPFUSE_HAVE_WEB
   cmd->add_option("--http", a->http, "Also show the out folder in a browser at ADDR:PORT");
   addHttpViewOptions(cmd, a->view);

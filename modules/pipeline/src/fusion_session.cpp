@@ -2,6 +2,8 @@
 // (fusion_session.hpp).
 #include "mapfuse/pipeline/fusion_session.hpp"
 
+#include "mapfuse/pipeline/ate_plot.hpp"
+
 #include <algorithm>
 #include <chrono>
 #include <exception>
@@ -19,6 +21,7 @@
 #include "mapfuse/io/keyframe_codec.hpp"
 #include "mapfuse/io/trajectory_io.hpp"
 #include "mapfuse/mapping/mapper.hpp"
+#include "mapfuse/pipeline/ate_plot.hpp"
 #include "mapfuse/pipeline/output_writer.hpp"
 #include "mapfuse/registration/refiner.hpp"
 #include "mapfuse/render/snapshot.hpp"
@@ -471,6 +474,7 @@ void FusionSession::writeMaps(OutputWriter& out, nlohmann::json& map_report) {
 void FusionSession::writeTrajectoriesAndGraphs(OutputWriter& out,
                                                const std::map<int, Trajectory>& traj) {
   const PoseGraph& g = result_.graph;
+  const std::map<int, Trajectory> ground_truth = groundTruth();
   for (const auto& [id, l] : logs_) {
     if (l->next_seq == 0) continue;
     const fusion::RobotMap& m = l->map;
@@ -478,6 +482,9 @@ void FusionSession::writeTrajectoriesAndGraphs(OutputWriter& out,
     if (spec_.outputs.trajectories)
       out.write("trajectory_" + name, "trajectory_" + name + ".txt",
                 [&](const std::string& p) { io::writeTumTrajectory(traj.at(id), p); });
+    if (spec_.outputs.trajectories && ground_truth.count(id))
+      out.write("groundtruth_" + name, "groundtruth_" + name + ".txt",
+                [&](const std::string& p) { io::writeTumTrajectory(ground_truth.at(id), p); });
     Trajectory keyframes;
     for (const Keyframe& kf : m.keyframes)
       if (g.hasNode({id, kf.index}))
@@ -493,7 +500,8 @@ void FusionSession::writeTrajectoriesAndGraphs(OutputWriter& out,
             [&](const std::string& p) { io::writeG2o(g, p, gopt); });
 }
 
-nlohmann::json FusionSession::accuracyReport(const std::map<int, Trajectory>& traj) const {
+nlohmann::json FusionSession::accuracyReport(const std::map<int, Trajectory>& traj,
+                                             OutputWriter* plots) const {
   // Each group's robots aligned together, with one SE(3), to the ground truth.
   const std::map<int, Trajectory> ground_truth = groundTruth();
   nlohmann::json accuracy = nlohmann::json::object();
@@ -514,7 +522,14 @@ nlohmann::json FusionSession::accuracyReport(const std::map<int, Trajectory>& tr
     if (!all || est_all.size() < 3) continue;
     nlohmann::json ga;
     try {
-      ga["ate_joint"] = eval::computeAte(gt_all, est_all);
+      const eval::AteResult ate = eval::computeAte(gt_all, est_all);
+      ga["ate_joint"] = ate;
+      if (plots) {
+        const std::string k = std::to_string(gi + 1);
+        plots->write("ate_plot_group" + k, "ate_group" + k + ".png", [&](const std::string& p) {
+          writeAtePlot(gt_all, est_all, {}, ate, "group " + k, p);
+        });
+      }
     } catch (const InputError& e) {
       ga["ate_joint"] = {{"error", e.what()}};
     }
@@ -621,7 +636,7 @@ FusionOutputs FusionSession::writeOutputs(OutputWriter& out) {
   nlohmann::json map_report = nlohmann::json::object();
   writeMaps(out, map_report);
   writeTrajectoriesAndGraphs(out, o.trajectories);
-  const nlohmann::json accuracy = accuracyReport(o.trajectories);
+  const nlohmann::json accuracy = accuracyReport(o.trajectories, &out);
 
   std::vector<render::TrajectoryOverlay> overlays;
   if (!result_.groups.empty())

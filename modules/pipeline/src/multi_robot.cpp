@@ -24,6 +24,7 @@
 #include "mapfuse/pipeline/fusion_session.hpp"
 #include "mapfuse/pipeline/live_fusion.hpp"
 #include "mapfuse/pipeline/output_writer.hpp"
+#include "mapfuse/pipeline/provenance.hpp"
 #include "mapfuse/registration/keypoint_registration.hpp"
 #include "mapfuse/registration/refiner.hpp"
 #include "mapfuse/render/snapshot.hpp"
@@ -165,7 +166,7 @@ RunSummary runMultiRobot(const Config& cfg, PluginRegistry& registry, const Pipe
   if (!spec.outputs.snapshots.empty()) {
     const std::string why = render::offscreenUnavailableReason();
     if (!why.empty())
-      throw UnavailableError(why + "; or skip the snapshots with --set outputs.snapshots=[]");
+      throw render::NoDisplayError(why + "; or skip the snapshots with --set outputs.snapshots=[]");
   }
 
   fusion::InProcessTransport transport;
@@ -210,6 +211,7 @@ RunSummary runMultiRobot(const Config& cfg, PluginRegistry& registry, const Pipe
   report = f.report;
   report["fusion"]["mode"] = live ? "live" : "batch";
   if (live) report["live"] = live->report();
+  report["provenance"] = runProvenance(cfg, registry, options.overrides);
   const fusion::TrafficStats traffic = transport.traffic();
   for (const auto& r : robots) {
     nlohmann::json j = r->report();

@@ -20,8 +20,10 @@
 #include "mapfuse/io/grabber.hpp"
 #include "mapfuse/io/trajectory_io.hpp"
 #include "mapfuse/mapping/mapper.hpp"
+#include "mapfuse/pipeline/ate_plot.hpp"
 #include "mapfuse/pipeline/frame_queue.hpp"
 #include "mapfuse/pipeline/output_writer.hpp"
+#include "mapfuse/pipeline/provenance.hpp"
 #include "reports.hpp"
 #if MAPFUSE_HAVE_FUSION
 #include "mapfuse/pipeline/multi_robot.hpp"
@@ -146,6 +148,13 @@ std::vector<render::TrajectoryOverlay> writeRobotOutputs(const PipelineSpec& spe
     if (spec.outputs.trajectories)
       out.write("trajectory_" + name, "trajectory_" + name + ".txt",
                 [&](const std::string& p) { io::writeTumTrajectory(robot.trajectory, p); });
+    if (spec.outputs.trajectories && !robot.ground_truth.empty())
+      out.write("groundtruth_" + name, "groundtruth_" + name + ".txt",
+                [&](const std::string& p) { io::writeTumTrajectory(robot.ground_truth, p); });
+    if (robot.slam && robot.ate)
+      out.write("ate_plot_" + name, "ate_" + name + ".png", [&](const std::string& p) {
+        writeAtePlot(robot.ground_truth, robot.trajectory, {}, *robot.ate, name, p);
+      });
     if (robot.slam) {
       Trajectory keyframes;
       const PoseGraph& graph = robot.slam->graph();
@@ -208,7 +217,7 @@ RunSummary runPipeline(const Config& cfg, PluginRegistry& registry, const RunOpt
   if (!spec.outputs.snapshots.empty()) {
     const std::string why = render::offscreenUnavailableReason();
     if (!why.empty())
-      throw UnavailableError(why + "; or skip the snapshots with --set outputs.snapshots=[]");
+      throw render::NoDisplayError(why + "; or skip the snapshots with --set outputs.snapshots=[]");
   }
   OutputWriter out(options.out_dir);
 
@@ -252,6 +261,7 @@ RunSummary runPipeline(const Config& cfg, PluginRegistry& registry, const RunOpt
   nlohmann::json& report = summary.report;
   report["pipeline"] = spec.name;
   report["config_file"] = cfg.file();
+  report["provenance"] = runProvenance(cfg, registry, options.overrides);
   report["poses"] = spec.poses == PoseSource::kSlam ? "slam" : "ground_truth";
   std::size_t frames_read = 0, frames_skipped = 0;
   for (const auto& robot : robots) {

@@ -152,7 +152,9 @@ class FusionSession {
   std::map<int, Trajectory> groundTruth() const;
   void writeMaps(OutputWriter& out, nlohmann::json& map_report);
   void writeTrajectoriesAndGraphs(OutputWriter& out, const std::map<int, Trajectory>& traj);
-  nlohmann::json accuracyReport(const std::map<int, Trajectory>& traj) const;
+  /// Joint ATE per group; with `plots`, also each group's plot (ate_group<k>.png).
+  nlohmann::json accuracyReport(const std::map<int, Trajectory>& traj,
+                                OutputWriter* plots = nullptr) const;
   nlohmann::json fusionReport() const;
   std::string nameOf(int robot) const;
 
