@@ -29,8 +29,12 @@ mapfuse_add_module(NAME pipeline
   TESTS
     test/frame_queue_test.cpp
     test/pipeline_test.cpp
+    test/plugins_test.cpp
     ${pipeline_multi_robot_tests})
 target_compile_definitions(mapfuse_pipeline PRIVATE ${pipeline_defs})
 if(TARGET mapfuse_pipeline_tests)
   target_compile_definitions(mapfuse_pipeline_tests PRIVATE ${pipeline_defs})
+  if(TARGET mapfuse_test_plugin)  # plugins_test.cpp loads it through `plugins: [...]`
+    add_dependencies(mapfuse_pipeline_tests mapfuse_test_plugin)
+  endif()
 endif()

@@ -1,5 +1,6 @@
 #include "mapfuse/core/registry.hpp"
 
+#include <filesystem>
 #include <fstream>
 
 #include <gtest/gtest.h>
@@ -11,6 +12,7 @@
 namespace mapfuse {
 namespace {
 
+namespace fs = std::filesystem;
 using test::Greeter;
 
 struct PoliteParams {
@@ -89,6 +91,19 @@ TEST(Registry, LoadsAnOutOfTreePluginNamedInYaml) {
   const Config bad = Config::fromString("g: {type: loud, params: {repeat: 0}}\n", "p.yaml");
   EXPECT_THROW(reg.of<Greeter>().create(bad, parseStageSpec(bad, bad.root()["g"], "greeter")),
                ConfigError);
+}
+
+TEST(Registry, LoadingTheSameLibraryAgainRegistersNothingTwice) {
+  // A pipeline is parsed more than once in one process (robots, then the server's fusion).
+  PluginRegistry reg;
+  const std::string path = test::testPath("test_plugin");
+  reg.loadLibrary(path);
+  EXPECT_NO_THROW(reg.loadLibrary(path));
+  // The same file through another spelling of its path is the same library.
+  const fs::path p(path);
+  EXPECT_NO_THROW(reg.loadLibrary((p.parent_path() / "." / p.filename()).string()));
+  EXPECT_EQ(reg.loadedLibraries().size(), 1u);
+  EXPECT_EQ(reg.of<Greeter>().types(), std::vector<std::string>{"loud"});
 }
 
 TEST(Registry, MissingOrInvalidPluginLibrariesAreClearErrors) {
