@@ -26,6 +26,14 @@ std::vector<TypeDescription> PluginRegistry::describeAll() const {
 void PluginRegistry::loadLibrary(const std::string& path) {
   if (!std::filesystem::exists(path))
     throw ConfigError("plugin library '" + path + "' does not exist");
+  // The same library again (a pipeline is parsed for the robots and again for the server's
+  // fusion) is already registered: registering its types twice would be an error.
+  std::error_code ec;
+  const auto canonical = std::filesystem::canonical(path, ec);
+  for (const auto& loaded : libraries_) {
+    std::error_code ec2;
+    if (!ec && std::filesystem::canonical(loaded, ec2) == canonical && !ec2) return;
+  }
   void* handle = dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
   if (handle == nullptr)
     throw ConfigError("cannot load plugin library '" + path + "': " + dlerror());

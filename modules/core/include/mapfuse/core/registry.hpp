@@ -121,6 +121,7 @@ class PluginRegistry {
 
   /// Loads an out-of-tree plugin library and calls its mapfuse_register_plugins().
   /// Throws ConfigError when the file is missing, not a library, or exports no entry point.
+  /// Loading a library that is loaded already (the same file by any path) does nothing.
   void loadLibrary(const std::string& path);
   const std::vector<std::string>& loadedLibraries() const { return libraries_; }
 
