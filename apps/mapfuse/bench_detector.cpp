@@ -17,6 +17,8 @@
 #include "cli.hpp"
 #include "mapfuse/core/config.hpp"
 #include "mapfuse/core/error.hpp"
+#include "mapfuse/core/stats.hpp"
+#include "mapfuse/core/timing.hpp"
 #include "mapfuse/detection/detection_eval.hpp"
 #include "mapfuse/detection/detector.hpp"
 #include "mapfuse/io/image_io.hpp"
@@ -112,13 +114,12 @@ void add_bench_detector(CLI::App& bench, Context& ctx) {
           if (rep == 1) {
             cpu.push_back(cpuMs() - c0);
             wall.push_back(
-                std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - w0)
-                    .count());
+                msSince(w0));
             found += r.detections.empty() ? 0 : 1;
           }
         }
-      const double cm = detection::median(cpu), cp = detection::percentile(cpu, 0.95);
-      const double wm = detection::median(wall), wp = detection::percentile(wall, 0.95);
+      const double cm = median(cpu), cp = percentile(cpu, 95.0);
+      const double wm = median(wall), wp = percentile(wall, 95.0);
       if (out.empty()) first_cpu = cm;
       out.push_back({{"detector", v.name},
                      {"stage", v.stage_yaml},

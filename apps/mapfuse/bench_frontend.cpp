@@ -185,8 +185,7 @@ void runFrontendBench(const FrontendOptions& o, PluginRegistry& registry) {
     const auto grab_start = std::chrono::steady_clock::now();
     GrabResult g = grabber->grab();
     const double grab_ms =
-        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - grab_start)
-            .count();
+        msSince(grab_start);
     if (g.status == GrabResult::Status::kEnd) break;
     if (g.status != GrabResult::Status::kOk) continue;
     times["decode"].add(grab_ms);
@@ -197,7 +196,7 @@ void runFrontendBench(const FrontendOptions& o, PluginRegistry& registry) {
     const auto t0 = std::chrono::steady_clock::now();
     const TrackResult r = builder->addFrame(frame);
     const double wall =
-        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+        msSince(t0);
     builder_ms += wall;
     times["frame_cpu"].add(processCpuMs() - cpu0);
     ++statuses[toString(r.status)];
@@ -233,7 +232,7 @@ void runFrontendBench(const FrontendOptions& o, PluginRegistry& registry) {
   const auto t0 = std::chrono::steady_clock::now();
   builder->finish();
   const double finish_ms =
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+      msSince(t0);
   const double finish_cpu_ms = processCpuMs() - cpu0;
   const double run_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - run_start).count();

@@ -26,6 +26,8 @@
 #include "mapfuse/core/error.hpp"
 #include "mapfuse/core/progress.hpp"
 #include "mapfuse/core/se3.hpp"
+#include "mapfuse/core/stats.hpp"
+#include "mapfuse/core/timing.hpp"
 #include "mapfuse/registration/fast_gicp.hpp"
 #include "mapfuse/registration/gicp.hpp"
 #include "mapfuse/registration/icp.hpp"
@@ -127,10 +129,6 @@ long minorFaults() {
   return u.ru_minflt;
 }
 
-double msSince(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-}
-
 using Engine = std::function<EngineRun()>;
 
 /// Builds the engines named in `wanted` (all known ones when empty) for one frame pair; the
@@ -201,11 +199,6 @@ std::map<std::string, Engine> makeEngines(const Frame& target, const Frame& sour
   }
 #endif
   return engines;
-}
-
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
 }
 
 struct Summary {
@@ -389,13 +382,6 @@ Eigen::Isometry3d readPoseFile(const std::string& path) {
   return orthonormalized(Eigen::Isometry3d(M));
 }
 
-/// Nearest-rank percentile (q in [0, 1]) of a non-empty sample.
-double percentile(std::vector<double> v, double q) {
-  std::sort(v.begin(), v.end());
-  const auto rank = static_cast<std::size_t>(std::ceil(q * static_cast<double>(v.size())));
-  return v[std::min(v.size() - 1, rank == 0 ? 0 : rank - 1)];
-}
-
 struct PairOutcome {
   int target = 0, source = 0;
   double t_err_m = 0, r_err_deg = 0, ms = 0;
@@ -541,16 +527,16 @@ void runSequence(const BenchOptions& o) {
       e["error_failures"] = error_failures;    // ok, but beyond a threshold
       e["failure_reasons"] = reasons;
       e["median_translation_error_m"] = median(t);
-      e["p95_translation_error_m"] = percentile(t, 0.95);
+      e["p95_translation_error_m"] = percentile(t, 95.0);
       e["median_rotation_error_deg"] = median(r);
-      e["p95_rotation_error_deg"] = percentile(r, 0.95);
+      e["p95_rotation_error_deg"] = percentile(r, 95.0);
       e["median_ms"] = median(ms);
       e["failed_pairs"] = failed;
       j["sequence"][name]["gap_" + std::to_string(g)] = e;
       std::snprintf(line, sizeof(line),
                     "%-12s %4d %6zu %8d %8.2f%% %9d %9.2f %9.2f %9.3f %9.3f %8.2f\n", name.c_str(),
                     g, v.size(), failures, 100.0 * rate, status_failures, median(t) * 1e3,
-                    percentile(t, 0.95) * 1e3, median(r), percentile(r, 0.95), median(ms));
+                    percentile(t, 95.0) * 1e3, median(r), percentile(r, 95.0), median(ms));
       table << line;
     }
   }

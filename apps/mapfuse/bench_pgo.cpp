@@ -15,6 +15,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli.hpp"
+#include "mapfuse/core/timing.hpp"
 #include "mapfuse/graph/builtins.hpp"
 #include "mapfuse/graph/optimizer.hpp"
 #include "mapfuse/io/g2o.hpp"
@@ -39,10 +40,6 @@ double certifiedOptimum(const std::string& stem) {
                                                       {"cubicle", 7.171e2}};
   const auto it = known.find(stem);
   return it == known.end() ? 0.0 : it->second;
-}
-
-double msSince(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
 
 struct Row {

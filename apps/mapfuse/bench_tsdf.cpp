@@ -57,10 +57,6 @@ double processCpuMs() {
   return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
 }
 
-double msSince(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-}
-
 /// Calls `f(frame)` for every selected frame with a ground-truth pose.
 template <class F>
 std::size_t forEachFrame(const TsdfBenchOptions& o, const std::string& label, F&& f) {

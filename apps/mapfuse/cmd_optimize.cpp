@@ -12,6 +12,7 @@
 #include "cli.hpp"
 #include "mapfuse/core/config.hpp"
 #include "mapfuse/core/error.hpp"
+#include "mapfuse/core/timing.hpp"
 #include "mapfuse/graph/optimizer.hpp"
 #include "mapfuse/io/g2o.hpp"
 
@@ -30,10 +31,6 @@ struct OptimizeArgs {
   bool json = false;
   bool allow_disconnected = false;
 };
-
-double msSince(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-}
 
 /// Only the options the user gave become params, so a plugin that lacks one says so by name.
 std::unique_ptr<graph::Optimizer> makeOptimizer(Context& ctx, const OptimizeArgs& a,

@@ -12,6 +12,7 @@
 
 #include "cli.hpp"
 #include "mapfuse/core/error.hpp"
+#include "mapfuse/core/timing.hpp"
 #include "mapfuse/io/point_cloud_io.hpp"
 #include "mapfuse/io/trajectory_io.hpp"
 #include "mapfuse/render/snapshot.hpp"
@@ -84,7 +85,7 @@ void run(const RenderArgs& args) {
   const auto start = std::chrono::steady_clock::now();
   render::renderSnapshot(map, overlays, options, args.out_path);
   const double ms =
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+      msSince(start);
   const Eigen::Vector3d up = render::resolveUpAxis(map, overlays, options.up);
   char up_text[96];
   std::snprintf(up_text, sizeof(up_text), "%.3f,%.3f,%.3f", up.x(), up.y(), up.z());

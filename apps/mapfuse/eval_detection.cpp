@@ -12,6 +12,7 @@
 #include "cli.hpp"
 #include "mapfuse/core/config.hpp"
 #include "mapfuse/core/error.hpp"
+#include "mapfuse/core/stats.hpp"
 #include "mapfuse/detection/detection_eval.hpp"
 #include "mapfuse/detection/detector.hpp"
 #include "mapfuse/io/image_io.hpp"
@@ -29,7 +30,6 @@ struct EvalDetectionArgs {
 };
 
 nlohmann::json toJson(const DetectionScore& s) {
-  using detection::median;
   nlohmann::json j;
   j["frames"] = s.frames;
   j["targets"] = s.targets;

@@ -8,6 +8,7 @@ mapfuse_add_module(NAME core
     src/progress.cpp
     src/registry.cpp
     src/se3.cpp
+    src/stats.cpp
     src/timing.cpp
   PUBLIC_DEPS Eigen3::Eigen yaml-cpp spdlog::spdlog nlohmann_json::nlohmann_json
   PRIVATE_DEPS ${CMAKE_DL_LIBS}

@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <numeric>
 
+#include "mapfuse/core/stats.hpp"
+
 namespace mapfuse {
 
 double TimingStats::total() const {
@@ -12,13 +14,7 @@ double TimingStats::total() const {
 }
 
 double TimingStats::percentile(double q) const {
-  if (samples_.empty()) return 0.0;
-  std::vector<double> s = samples_;
-  std::sort(s.begin(), s.end());
-  const double pos = std::clamp(q, 0.0, 100.0) / 100.0 * static_cast<double>(s.size() - 1);
-  const auto lo = static_cast<std::size_t>(pos);
-  const std::size_t hi = std::min(lo + 1, s.size() - 1);
-  return s[lo] + (s[hi] - s[lo]) * (pos - static_cast<double>(lo));
+  return samples_.empty() ? 0.0 : mapfuse::percentile(samples_, q);
 }
 
 double TimingStats::max() const {

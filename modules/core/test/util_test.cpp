@@ -1,4 +1,6 @@
 // Tests for the small utilities: timing statistics, atomic files, progress line, intrinsics.
+#include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 
@@ -8,6 +10,7 @@
 #include "mapfuse/core/error.hpp"
 #include "mapfuse/core/intrinsics.hpp"
 #include "mapfuse/core/progress.hpp"
+#include "mapfuse/core/stats.hpp"
 #include "mapfuse/core/timing.hpp"
 #include "mapfuse/test/support.hpp"
 
@@ -25,6 +28,29 @@ TEST(TimingStats, MedianAndPercentiles) {
   EXPECT_DOUBLE_EQ(s.percentile(95), 4.8);
   EXPECT_DOUBLE_EQ(s.total(), 15.0);
   EXPECT_EQ(s.count(), 5u);
+}
+
+TEST(Stats, PercentileInterpolatesBetweenRanksOnAZeroToHundredScale) {
+  // numpy.percentile([5, 1, 3, 2, 4], q) for q = 0, 25, 50, 90, 100: 1, 2, 3, 4.6, 5.
+  const std::vector<double> v{5.0, 1.0, 3.0, 2.0, 4.0};
+  EXPECT_DOUBLE_EQ(percentile(v, 0.0), 1.0);
+  EXPECT_DOUBLE_EQ(percentile(v, 25.0), 2.0);
+  EXPECT_DOUBLE_EQ(percentile(v, 90.0), 4.6);
+  EXPECT_DOUBLE_EQ(percentile(v, 100.0), 5.0);
+  EXPECT_DOUBLE_EQ(percentile(v, 150.0), 5.0);  // clamped
+  EXPECT_DOUBLE_EQ(median(v), 3.0);
+  EXPECT_DOUBLE_EQ(median({4.0, 1.0, 2.0, 3.0}), 2.5);  // the mean of the middle two
+  EXPECT_DOUBLE_EQ(median({7.0}), 7.0);
+  EXPECT_FLOAT_EQ(static_cast<float>(percentile(std::vector<float>{0.5f, 0.25f}, 50.0)), 0.375f);
+  EXPECT_TRUE(std::isnan(median({})));
+  EXPECT_TRUE(std::isnan(percentile(std::vector<float>{}, 90.0)));
+}
+
+TEST(Timing, MsSinceCountsMillisecondsOfTheSteadyClock) {
+  const auto start = std::chrono::steady_clock::now() - std::chrono::milliseconds(250);
+  const double ms = msSince(start);
+  EXPECT_GE(ms, 250.0);
+  EXPECT_LT(ms, 250.0 + 60'000.0);  // seconds at most, however loaded the machine
 }
 
 TEST(AtomicFile, WritesCompletelyOrNotAtAll) {

@@ -5,18 +5,6 @@
 
 namespace mapfuse::detection {
 
-double percentile(std::vector<double> v, double q) {
-  if (v.empty()) return std::nan("");
-  std::sort(v.begin(), v.end());
-  const double pos = q * static_cast<double>(v.size() - 1);
-  const auto i = static_cast<std::size_t>(pos);
-  const double f = pos - static_cast<double>(i);
-  return i + 1 < v.size() ? v[i] * (1 - f) + v[i + 1] * f : v[i];
-}
-double median(std::vector<double> v) {
-  return percentile(std::move(v), 0.5);
-}
-
 Eigen::Vector3d bodyCentre(const VisibilityRecord& r, double robot_height_m) {
   return r.T_camera_base * Eigen::Vector3d(0, 0, robot_height_m / 2);
 }

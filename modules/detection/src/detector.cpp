@@ -3,6 +3,7 @@
 #include <chrono>
 
 #include "mapfuse/core/error.hpp"
+#include "mapfuse/core/timing.hpp"
 
 namespace mapfuse {
 
@@ -17,7 +18,7 @@ DetectionResult Detector::detect(const Frame& frame) const {
     r = doDetect(frame);
   }
   r.ms =
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+      msSince(start);
   return r;
 }
 

@@ -9,6 +9,7 @@
 
 #include <gtest/gtest.h>
 
+#include "mapfuse/core/stats.hpp"
 #include "mapfuse/detection/detection_eval.hpp"
 #include "mapfuse/detection/haar_histogram.hpp"
 #include "mapfuse/detection/training_data.hpp"

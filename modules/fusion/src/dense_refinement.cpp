@@ -12,16 +12,12 @@
 
 #include "mapfuse/core/log.hpp"
 #include "mapfuse/core/se3.hpp"
+#include "mapfuse/core/timing.hpp"
 
 namespace mapfuse::fusion {
 namespace {
 
 constexpr double kRadToDeg = 180.0 / M_PI;
-
-double msSince(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
-      .count();
-}
 
 /// Runs task(i) for i in [0, n) on `threads` threads; each i is done exactly once, so results
 /// written by index do not depend on the thread count.

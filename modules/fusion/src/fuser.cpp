@@ -5,6 +5,7 @@
 
 #include "mapfuse/core/error.hpp"
 #include "mapfuse/core/log.hpp"
+#include "mapfuse/core/timing.hpp"
 
 namespace mapfuse::fusion {
 
@@ -61,7 +62,7 @@ FusionResult Fuser::fuse(const std::vector<RobotMap>& robots) {
   const auto start = std::chrono::steady_clock::now();
   FusionResult result = doFuse(robots, *optimizer_);
   result.times["total"].add(
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
+      msSince(start));
   return result;
 }
 

@@ -9,6 +9,7 @@
 
 #include "fusion_fixtures.hpp"
 #include "mapfuse/fusion/link_node_fuser.hpp"
+#include "mapfuse/core/timing.hpp"
 #include "mapfuse/io/g2o.hpp"
 #include "mapfuse/test/support.hpp"
 
@@ -99,7 +100,7 @@ TEST_P(FuseData, MatchesTheFullGraphOptimizedAlike) {
   const auto t0 = std::chrono::steady_clock::now();
   const FusionResult f = fuser.fuse(maps);
   const double ms =
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+      msSince(t0);
   ASSERT_EQ(f.groups.size(), 1u);
   EXPECT_EQ(static_cast<int>(f.groups[0].robots.size()), robots);
   std::size_t accepted = 0;

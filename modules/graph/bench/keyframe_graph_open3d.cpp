@@ -1,4 +1,5 @@
 #include "mapfuse/bench/keyframe_graph_open3d.hpp"
+#include "mapfuse/core/timing.hpp"
 
 #include <chrono>
 #include <cstdlib>
@@ -16,11 +17,6 @@
 
 namespace mapfuse::bench {
 namespace {
-
-double msSince(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
-      .count();
-}
 
 double processCpuMs() {
   timespec ts{};

@@ -9,6 +9,7 @@
 #endif
 
 #include "mapfuse/graph/se_sync_objective.hpp"
+#include "mapfuse/core/timing.hpp"
 #include "optimizer_index.hpp"
 
 namespace mapfuse::graph {
@@ -17,10 +18,6 @@ namespace {
 using detail::IndexedGraph;
 using SparseMatrix = Eigen::SparseMatrix<double>;
 using Triplets = std::vector<Eigen::Triplet<double>>;
-
-double msSince(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-}
 
 /// Position of each free node's 3-block in the unknown vector (-1 for anchors).
 std::vector<int> freeBlocks(const IndexedGraph& ig, int* count) {

@@ -8,6 +8,7 @@
 
 #include "mapfuse/core/error.hpp"
 #include "mapfuse/core/log.hpp"
+#include "mapfuse/core/timing.hpp"
 
 namespace mapfuse::graph {
 namespace {
@@ -358,7 +359,7 @@ TrackResult KeyframeGraphBuilder::doAddFrame(const Frame& frame) {
   TrackResult result = processFrame(frame);
   stats_.times["frame_cpu"].add(threadCpuMs() - cpu_start);
   const double total =
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+      msSince(start);
   stats_.times["frame"].add(total);
   stats_.times["graph"].add(std::max(0.0, total - frame_times_.total_ms() - optimize_ms_));
   return result;

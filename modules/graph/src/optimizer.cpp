@@ -6,6 +6,7 @@
 
 #include "mapfuse/core/log.hpp"
 #include "mapfuse/graph/se_sync_objective.hpp"
+#include "mapfuse/core/timing.hpp"
 #include "optimizer_index.hpp"
 
 namespace mapfuse::graph {
@@ -83,7 +84,7 @@ OptimizeResult Optimizer::optimize(PoseGraph& graph) const {
     judge(r);
   }
   r.total_ms =
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+      msSince(t0);
   logger().debug("optimizer {}: {} nodes, {} edges, chi2 {:.6g} -> {:.6g}, {} iterations, {}",
                  r.optimizer, r.nodes, r.edges, r.initial.chi2, r.final_cost.chi2, r.iterations,
                  r.reason);

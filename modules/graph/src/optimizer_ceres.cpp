@@ -9,15 +9,12 @@
 
 #include "mapfuse/core/log.hpp"
 #include "mapfuse/graph/optimizer_init.hpp"
+#include "mapfuse/core/timing.hpp"
 #include "optimizer_index.hpp"
 #include "pose_graph_error_ceres.hpp"
 
 namespace mapfuse::graph {
 namespace {
-
-double msSince(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-}
 
 std::unique_ptr<ceres::LossFunction> makeLoss(RobustLoss loss, double scale) {
   switch (loss) {

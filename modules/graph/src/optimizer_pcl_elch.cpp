@@ -7,6 +7,7 @@
 #include <pcl/registration/elch.h>
 
 #include "mapfuse/graph/optimizer_pcl.hpp"
+#include "mapfuse/core/timing.hpp"
 #include "optimizer_index.hpp"
 
 namespace mapfuse::graph {
@@ -14,10 +15,6 @@ namespace {
 
 using Cloud = pcl::PointCloud<pcl::PointXYZ>;
 using Elch = pcl::registration::ELCH<pcl::PointXYZ>;
-
-double msSince(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-}
 
 /// Splits the edges into a spanning forest (odometry edges first, then the others, each in graph
 /// order) and the rest, the loops.

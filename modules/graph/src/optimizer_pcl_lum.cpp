@@ -8,6 +8,7 @@
 
 #include "mapfuse/graph/optimizer_init.hpp"
 #include "mapfuse/graph/optimizer_pcl.hpp"
+#include "mapfuse/core/timing.hpp"
 #include "optimizer_index.hpp"
 
 namespace mapfuse::graph {
@@ -15,10 +16,6 @@ namespace {
 
 using Cloud = pcl::PointCloud<pcl::PointXYZ>;
 using Lum = pcl::registration::LUM<pcl::PointXYZ>;
-
-double msSince(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-}
 
 Eigen::Vector6f lumPose(const Eigen::Isometry3d& T) {
   Eigen::Vector6f p;

@@ -1,4 +1,5 @@
 #include "mapfuse/bench/open3d_tsdf.hpp"
+#include "mapfuse/core/timing.hpp"
 
 #include <chrono>
 #include <cstring>
@@ -61,7 +62,7 @@ Open3dTsdf::Timing Open3dTsdf::integrate(const std::uint8_t* rgb, const float* d
   Timing t;
   t.cpu_ms = processCpuMs() - c0;
   t.wall_ms =
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+      msSince(t0);
   return t;
 }
 
@@ -70,7 +71,7 @@ double Open3dTsdf::extractMesh(std::vector<Eigen::Vector3f>& vertices,
   const auto t0 = std::chrono::steady_clock::now();
   const auto mesh = impl_->volume.ExtractTriangleMesh();
   const double ms =
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+      msSince(t0);
   vertices.clear();
   triangles.clear();
   for (const auto& v : mesh->vertices_) vertices.push_back(v.cast<float>());

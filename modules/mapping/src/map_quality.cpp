@@ -11,6 +11,7 @@
 #include <Eigen/Eigenvalues>
 
 #include "mapfuse/core/error.hpp"
+#include "mapfuse/core/stats.hpp"
 
 namespace mapfuse::mapping {
 
@@ -142,17 +143,6 @@ std::vector<float> surfaceDistances(const pcl::KdTreeFLANN<pcl::PointXYZ>& tree,
     out[i] = std::min(d_nearest, static_cast<float>(std::sqrt(normal * normal + beyond * beyond)));
   }
   return out;
-}
-
-double percentile(std::vector<float> v, double q) {
-  if (v.empty()) return 0.0;
-  const double pos = q / 100.0 * static_cast<double>(v.size() - 1);
-  const auto lo = static_cast<std::size_t>(std::floor(pos));
-  const std::size_t hi = std::min(v.size() - 1, lo + 1);
-  std::nth_element(v.begin(), v.begin() + lo, v.end());
-  const double a = v[lo];
-  const double b = hi == lo ? a : *std::min_element(v.begin() + lo + 1, v.end());
-  return a + (pos - lo) * (b - a);
 }
 
 }  // namespace

@@ -8,6 +8,7 @@
 #include "credentials_grpc.hpp"
 #include "mapfuse.grpc.pb.h"
 #include "mapfuse/net/outbox.hpp"
+#include "mapfuse/core/timing.hpp"
 #include "retry.hpp"
 
 namespace mapfuse::net {
@@ -83,10 +84,6 @@ class PeerService final : public pb::RobotPeer::Service {
   fusion::KeyframeProvider* provider_;
   bool insecure_;
 };
-
-double msSince(std::chrono::steady_clock::time_point t) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count();
-}
 
 }  // namespace
 

@@ -15,6 +15,7 @@
 #include "mapfuse/core/atomic_file.hpp"
 #include "mapfuse/core/error.hpp"
 #include "mapfuse/core/log.hpp"
+#include "mapfuse/core/timing.hpp"
 #include "mapfuse/eval/report.hpp"
 #include "mapfuse/eval/trajectory_eval.hpp"
 #include "mapfuse/graph/optimizer.hpp"
@@ -115,11 +116,6 @@ struct CpuStages {
   };
   Scope operator()(const std::string& stage) { return Scope{s[stage]}; }
 };
-
-double msSince(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
-      .count();
-}
 
 std::uint64_t fnv1a(const std::string& s, std::uint64_t h = 1469598103934665603ULL) {
   for (unsigned char c : s) {

@@ -9,6 +9,7 @@
 #include "mapfuse/core/error.hpp"
 #include "mapfuse/core/log.hpp"
 #include "mapfuse/core/se3.hpp"
+#include "mapfuse/core/timing.hpp"
 #include "mapfuse/eval/report.hpp"
 #include "mapfuse/graph/graph_builder.hpp"
 #include "mapfuse/io/grabber.hpp"
@@ -25,11 +26,6 @@ namespace mapfuse {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
-
-double msSince(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
-      .count();
-}
 
 int hamming(const std::uint8_t* a, const std::uint8_t* b, int bytes) {
   int d = 0;

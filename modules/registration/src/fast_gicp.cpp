@@ -10,6 +10,7 @@
 
 #include "fast_gicp_kernels.hpp"
 #include "mapfuse/registration/reprojection.hpp"
+#include "mapfuse/core/timing.hpp"
 
 namespace mapfuse::registration {
 namespace detail {
@@ -68,11 +69,6 @@ struct ReturnToPool {
     }
   }
 };
-
-double msSince(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
-      .count();
-}
 
 /// A-posteriori variance factor of a GICP linearisation (cost per degree of freedom): the
 /// regularised covariances have no metric scale, so H / this is the information in metres.

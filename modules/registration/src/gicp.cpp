@@ -1,5 +1,6 @@
 // Refiner `gicp`: PCL's GeneralizedIterativeClosestPoint on the shared voxel clouds.
 #include "mapfuse/registration/gicp.hpp"
+#include "mapfuse/core/timing.hpp"
 
 #include <chrono>
 
@@ -23,11 +24,6 @@ class CountingGicp final
  public:
   int iterations() const { return nr_iterations_; }
 };
-
-double msSince(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
-      .count();
-}
 
 }  // namespace
 

@@ -5,6 +5,8 @@
 #include <cmath>
 #include <string>
 
+#include "mapfuse/core/timing.hpp"
+
 namespace mapfuse::registration::detail {
 namespace {
 
@@ -246,8 +248,7 @@ void finishPclRefinement(RegistrationResult& r, const GridCloud& target, const G
   r.information =
       pointToPlaneInformation(target, source, r.T_target_source,
                               static_cast<float>(inlier_distance_m), 2, r.inliers, r.inlier_rmse_m);
-  r.time.information_ms =
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  r.time.information_ms = msSince(start);
   r.matches = source.points.size();
   r.fitness = r.matches ? static_cast<double>(r.inliers) / static_cast<double>(r.matches) : 0.0;
   if (!r.converged || !r.T_target_source.matrix().allFinite()) {

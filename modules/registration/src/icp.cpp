@@ -1,6 +1,7 @@
 // Refiner `icp`: PCL's point-to-plane IterativeClosestPointWithNormals on the shared voxel clouds,
 // with normals from the image grid.
 #include "mapfuse/registration/icp.hpp"
+#include "mapfuse/core/timing.hpp"
 
 #include <chrono>
 
@@ -23,11 +24,6 @@ class CountingIcp final
  public:
   int iterations() const { return nr_iterations_; }
 };
-
-double msSince(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
-      .count();
-}
 
 }  // namespace
 

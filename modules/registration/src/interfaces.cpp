@@ -5,14 +5,10 @@
 #include "mapfuse/core/error.hpp"
 #include "mapfuse/registration/keypoint_registration.hpp"
 #include "mapfuse/registration/refiner.hpp"
+#include "mapfuse/core/timing.hpp"
 
 namespace mapfuse {
 namespace {
-
-double msSince(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
-      .count();
-}
 
 void checkIntrinsics(const Frame& frame, const char* stage) {
   const std::string problem = frame.intrinsics.validate();

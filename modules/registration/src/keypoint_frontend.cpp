@@ -10,6 +10,7 @@
 
 #include "mapfuse/registration/ransac.hpp"
 #include "mapfuse/registration/reprojection.hpp"
+#include "mapfuse/core/timing.hpp"
 
 namespace mapfuse::registration {
 
@@ -32,11 +33,6 @@ std::string KeypointFrontEndParams::validate() const {
 
 namespace detail {
 namespace {
-
-double msSince(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
-      .count();
-}
 
 /// Median depth of the window around (u, v), or 0 when too few pixels are valid or the window
 /// straddles a depth edge (foreground and background mixed: the lifted point would float).

@@ -1,5 +1,5 @@
 #pragma once
-// Per-stage timing statistics (median / 95th percentile) for report.json.
+// Per-stage timing statistics (median / 95th percentile) for report.json, and msSince().
 #include <chrono>
 #include <map>
 #include <string>
@@ -13,7 +13,7 @@ class TimingStats {
   std::size_t count() const { return samples_.size(); }
   double total() const;
   double median() const { return percentile(50.0); }
-  /// Linear-interpolated percentile, q in [0, 100]; 0 when empty.
+  /// Linear-interpolated percentile (mapfuse::percentile), q in [0, 100]; 0 when empty.
   double percentile(double q) const;
   double max() const;
 
@@ -31,16 +31,19 @@ class StageTimes {
   std::map<std::string, TimingStats> stats_;
 };
 
+/// Milliseconds of the steady clock since `start`.
+inline double msSince(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+      .count();
+}
+
 /// Adds the elapsed milliseconds to `stats` when it goes out of scope.
 class ScopedTimer {
  public:
   explicit ScopedTimer(TimingStats& stats)
       : stats_(stats), start_(std::chrono::steady_clock::now()) {}
   ~ScopedTimer() { stats_.add(elapsedMs()); }
-  double elapsedMs() const {
-    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start_)
-        .count();
-  }
+  double elapsedMs() const { return msSince(start_); }
 
  private:
   TimingStats& stats_;

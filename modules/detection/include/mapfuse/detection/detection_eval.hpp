@@ -71,7 +71,4 @@ class DetectionScorer {
   DetectionScore s_;
 };
 
-double median(std::vector<double> v);
-double percentile(std::vector<double> v, double q);
-
 }  // namespace mapfuse::detection
