@@ -7,6 +7,8 @@
 
 #include "mapfuse/core/atomic_file.hpp"
 #include "mapfuse/core/error.hpp"
+#include "mapfuse/core/log.hpp"
+#include "mapfuse/core/params.hpp"
 
 namespace mapfuse {
 namespace {
@@ -230,5 +232,11 @@ std::string describeNode(const YAML::Node& node) {
   if (node.IsSequence()) return "a list";
   return "a map";
 }
+
+namespace detail {
+void warnDeprecated(const std::string& message) {
+  logger().warn("{}", message);
+}
+}  // namespace detail
 
 }  // namespace mapfuse

@@ -48,6 +48,68 @@ std::string errorOf(const std::string& yaml) {
   return "";
 }
 
+struct GateDemo {
+  int min_inliers = 12;
+  double max_rmse_m = 0.02;
+  template <class V>
+  void visit(V& v) {
+    v.param("min_inliers", min_inliers, "", "Inliers at least.");
+    v.param("max_rmse_m", max_rmse_m, "m", "RMSE at most.");
+  }
+  std::string validate() const { return min_inliers >= 0 ? "" : "min_inliers must be >= 0"; }
+};
+struct NestedDemo {
+  double radius_m = 1.0;
+  GateDemo gate;
+  template <class V>
+  void visit(V& v) {
+    v.param("radius_m", radius_m, "m", "Radius.");
+    v.section("gate", gate, "Acceptance");
+    v.deprecated("gate_min_inliers", gate.min_inliers, "gate.min_inliers");
+  }
+  std::string validate() const { return ""; }
+};
+
+NestedDemo parseNested(const std::string& yaml) {
+  const Config cfg = Config::fromString(yaml, "p.yaml");
+  return parseParams<NestedDemo>(cfg, cfg.root()["params"], "graph 'demo'");
+}
+
+TEST(Params, SectionsAreNestedMapsReadStrictlyAndValidated) {
+  const NestedDemo p = parseNested("params: {radius_m: 2, gate: {min_inliers: 30}}\n");
+  EXPECT_EQ(p.gate.min_inliers, 30);
+  EXPECT_DOUBLE_EQ(p.gate.max_rmse_m, 0.02);
+  EXPECT_EQ(parseNested("params: {gate: }\n").gate.min_inliers, 12);
+  try {
+    parseNested("params:\n  gate: {min_inlier: 3}\n");
+    FAIL();
+  } catch (const ConfigError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("p.yaml:2:"), std::string::npos) << m;
+    EXPECT_NE(m.find("unknown parameter 'min_inlier'"), std::string::npos) << m;
+    EXPECT_NE(m.find("did you mean 'min_inliers'"), std::string::npos) << m;
+  }
+  try {
+    parseNested("params: {gate: {min_inliers: -1}}\n");
+    FAIL();
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("min_inliers must be >= 0"), std::string::npos);
+  }
+  EXPECT_THROW(parseNested("params: {gate: 3}\n"), ConfigError);
+}
+
+TEST(Params, DeprecatedKeysAreReadButOnlyTheNewNamesDescribedAndWritten) {
+  EXPECT_EQ(parseNested("params: {gate_min_inliers: 40}\n").gate.min_inliers, 40);
+  const auto infos = describeParams<NestedDemo>();
+  std::vector<std::string> names;
+  for (const auto& i : infos) names.push_back(i.name);
+  EXPECT_EQ(names, (std::vector<std::string>{"radius_m", "gate.min_inliers", "gate.max_rmse_m"}));
+  EXPECT_EQ(infos[1].doc, "Acceptance: Inliers at least.");
+  const YAML::Node y = paramsToYaml(NestedDemo{});
+  EXPECT_EQ(y["gate"]["min_inliers"].as<int>(), 12);
+  EXPECT_FALSE(y["gate_min_inliers"]);
+}
+
 TEST(Params, DefaultsWhenAbsent) {
   const DemoParams p = parse("other: 1\n");
   EXPECT_DOUBLE_EQ(p.leaf_size_m, 0.01);

@@ -13,6 +13,10 @@
 //   };
 //
 // Enums are written by name: v.choice("norm", norm, {{"hamming", Norm::kHamming}, ...}, "doc").
+// A group of fields with a Params struct of its own is a nested map: v.section("loop_gate", gate,
+// "doc") (described as loop_gate.min_inliers, ...). A renamed key stays readable for old files:
+// v.deprecated("loop_min_inliers", gate.min_inliers, "loop_gate.min_inliers") reads it (with a
+// warning) but describes and writes only the new name.
 #include <cstdint>
 #include <sstream>
 #include <string>
@@ -79,6 +83,9 @@ template <>
 struct ParamType<std::vector<std::string>> {
   static const char* name() { return "list<string>"; }
 };
+
+/// Logs that a deprecated parameter was read (once per call; the message names the new key).
+void warnDeprecated(const std::string& message);
 
 template <class T>
 std::string toYamlText(const T& value) {
@@ -154,6 +161,20 @@ class ParamReader {
                       "'; valid values: " + joinNames(names));
   }
 
+  template <class S>
+  void section(const char* key, S& value, const char* /*doc*/);
+
+  template <class T>
+  void deprecated(const char* key, T& value, const char* replacement) {
+    known_.emplace_back(key);
+    if (!map_ || !map_.IsMap()) return;
+    const YAML::Node node = map_[key];
+    if (!node.IsDefined() || node.IsNull()) return;
+    value = detail::decodeStrict<T>(cfg_, node, key, owner_);
+    detail::warnDeprecated(cfg_.where(node) + ": parameter '" + key + "' of " + owner_ +
+                           " is deprecated; write '" + replacement + "'");
+  }
+
   const std::vector<std::string>& knownKeys() const { return known_; }
 
  private:
@@ -179,6 +200,18 @@ class ParamDescriber {
     }
     infos_.push_back(std::move(info));
   }
+  template <class S>
+  void section(const char* key, S& value, const char* doc) {
+    ParamDescriber inner;
+    value.visit(inner);
+    for (ParamInfo& info : inner.take()) {
+      info.name = std::string(key) + "." + info.name;
+      if (info.doc.rfind("...", 0) != 0) info.doc = std::string(doc) + ": " + info.doc;
+      infos_.push_back(std::move(info));
+    }
+  }
+  template <class T>
+  void deprecated(const char*, T&, const char*) {}
   std::vector<ParamInfo> take() { return std::move(infos_); }
 
  private:
@@ -197,6 +230,14 @@ class ParamWriter {
     for (const auto& [n, e] : table)
       if (e == value) node_[key] = n;
   }
+  template <class S>
+  void section(const char* key, S& value, const char*) {
+    ParamWriter inner;
+    value.visit(inner);
+    node_[key] = inner.node();
+  }
+  template <class T>
+  void deprecated(const char*, T&, const char*) {}
   YAML::Node node() const { return node_; }
 
  private:
@@ -205,9 +246,10 @@ class ParamWriter {
 
 /// Parses `params` (a YAML map or null) into P, strictly: unknown keys and wrong types throw
 /// ConfigError with file:line:column and the valid names; then P::validate() must return "".
+namespace detail {
+/// Reads `params` into `p` through visit(), then fails on any key visit() did not name.
 template <class P>
-P parseParams(const Config& cfg, const YAML::Node& params, const std::string& owner) {
-  P p;
+void readStrictly(const Config& cfg, const YAML::Node& params, const std::string& owner, P& p) {
   if (params.IsDefined() && !params.IsNull() && !params.IsMap())
     throw ConfigError(cfg.where(params) + ": params of " + owner + " must be a map, got '" +
                       describeNode(params) + "'");
@@ -224,6 +266,26 @@ P parseParams(const Config& cfg, const YAML::Node& params, const std::string& ow
                           "; valid parameters: " + joinNames(reader.knownKeys()));
     }
   }
+}
+}  // namespace detail
+
+template <class S>
+void ParamReader::section(const char* key, S& value, const char*) {
+  known_.emplace_back(key);
+  if (!map_ || !map_.IsMap()) return;
+  const YAML::Node node = map_[key];
+  if (!node.IsDefined() || node.IsNull()) return;
+  const std::string owner = owner_ + " (section " + key + ")";
+  detail::readStrictly(cfg_, node, owner, value);
+  const std::string problem = value.validate();
+  if (!problem.empty())
+    throw ConfigError(cfg_.where(node) + ": invalid params of " + owner + ": " + problem);
+}
+
+template <class P>
+P parseParams(const Config& cfg, const YAML::Node& params, const std::string& owner) {
+  P p;
+  detail::readStrictly(cfg, params, owner, p);
   const std::string problem = p.validate();
   if (!problem.empty())
     throw ConfigError(cfg.where(params) + ": invalid params of " + owner + ": " + problem);
