@@ -6,6 +6,7 @@ mapfuse_add_module(NAME fusion
     src/fuser.cpp
     src/link_consistency.cpp
     src/link_node_fuser.cpp
+    src/link_verifier.cpp
     src/transport.cpp
   PUBLIC_DEPS mapfuse::core mapfuse::io mapfuse::graph
   TESTS
@@ -13,4 +14,5 @@ mapfuse_add_module(NAME fusion
     test/link_consistency_test.cpp
     test/link_node_fuser_data_test.cpp
     test/link_node_fuser_test.cpp
+    test/link_verifier_test.cpp
     test/transport_test.cpp)

@@ -5,6 +5,7 @@ mapfuse_add_module(NAME registration
     src/builtins.cpp
     src/fast_gicp.cpp
     src/fast_gicp_kernels.cpp
+    src/gate.cpp
     src/gicp.cpp
     src/grid_cloud.cpp
     src/icp.cpp
@@ -22,6 +23,7 @@ mapfuse_add_module(NAME registration
     test/refiner_test.cpp
     test/fast_gicp_test.cpp
     test/fast_gicp_workspace_test.cpp
+    test/gate_test.cpp
     test/reprojection_test.cpp
   TEST_DEPS opencv_core opencv_imgcodecs opencv_features2d)
 

@@ -135,9 +135,7 @@ std::string DenseRefinementParams::validate() const {
   if (overlap_step_px < 1) return "refine_overlap_step_px must be >= 1";
   if (max_pairs_per_keyframe < 1) return "refine_max_pairs_per_keyframe must be >= 1";
   if (min_index_gap < 1) return "refine_min_index_gap must be >= 1";
-  if (!(min_fitness >= 0.0 && min_fitness <= 1.0)) return "refine_min_fitness must be in [0, 1]";
-  if (!(max_correction_m > 0.0) || !(max_correction_deg > 0.0))
-    return "refine_max_correction_m and refine_max_correction_deg must be > 0";
+  if (const std::string why = gate.validate(); !why.empty()) return "refine_gate." + why;
   if (!(residual_translation_m > 0.0) || !(residual_rotation_deg > 0.0))
     return "refine_residual_translation_m and refine_residual_rotation_deg must be > 0";
   if (threads < 1) return "refine_threads must be >= 1";
@@ -222,18 +220,13 @@ RefinementStats refineDense(PoseGraph& graph, const std::vector<RobotGroup>& gro
 
     std::vector<PoseEdge> added;
     for (const Job& j : jobs) {
-      if (!j.r.ok() || !isUsableInformation(j.r.information)) {
+      const GateCheck check = verifyRefinement(j.guess, j.r, p.gate);
+      if (check.verdict == GateVerdict::kRefinerFailed || !isUsableInformation(j.r.information)) {
         ++st.not_converged;
         continue;
       }
-      if (j.r.fitness < p.min_fitness) {
-        ++st.low_fitness;
-        continue;
-      }
-      const Eigen::Isometry3d D = j.guess.inverse() * j.r.T_target_source;
-      if (D.translation().norm() > p.max_correction_m ||
-          rotationAngle(D) * kRadToDeg > p.max_correction_deg) {
-        ++st.large_correction;
+      if (!check.accepted()) {
+        ++(check.verdict == GateVerdict::kLowOverlap ? st.low_fitness : st.large_correction);
         continue;
       }
       PoseEdge e;

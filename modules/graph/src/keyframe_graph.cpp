@@ -55,18 +55,16 @@ Matrix6d usableInformation(const Matrix6d& information) {
 }  // namespace
 
 std::string KeyframeGraphParams::validate() const {
-  if (track_min_inliers < 3) return "track_min_inliers must be >= 3";
-  if (!(track_min_fitness >= 0 && track_min_fitness <= 1))
-    return "track_min_fitness must be in 0..1";
-  if (!(track_max_rmse_m > 0)) return "track_max_rmse_m must be > 0";
-  if (!(track_max_correction_m > 0) || !(track_max_correction_deg > 0))
-    return "track_max_correction_m and track_max_correction_deg must be > 0";
+  for (const auto& [name, gate] : {std::pair{"track_gate", &track_gate}, {"loop_gate", &loop_gate},
+                                    {"dense_gate", &dense_gate}})
+    if (const std::string why = gate->validate(); !why.empty()) return std::string(name) + "." + why;
+  if (track_gate.min_inliers < 3) return "track_gate.min_inliers must be >= 3";
   if (!(keyframe_translation_m > 0) || !(keyframe_rotation_deg > 0))
     return "keyframe_translation_m and keyframe_rotation_deg must be > 0";
   if (!(keyframe_min_overlap >= 0 && keyframe_min_overlap <= 1))
     return "keyframe_min_overlap must be in 0..1";
-  if (keyframe_min_overlap < track_min_fitness && keyframe_min_overlap > 0)
-    return "keyframe_min_overlap must be >= track_min_fitness (a keyframe is made before tracking "
+  if (keyframe_min_overlap < track_gate.min_fitness && keyframe_min_overlap > 0)
+    return "keyframe_min_overlap must be >= track_gate.min_fitness (a keyframe is made before tracking "
            "fails)";
   if (!(keyframe_min_inlier_ratio >= 0 && keyframe_min_inlier_ratio <= 1))
     return "keyframe_min_inlier_ratio must be in 0..1";
@@ -80,11 +78,7 @@ std::string KeyframeGraphParams::validate() const {
   if (!(loop.min_similarity >= 0 && loop.min_similarity <= 1) ||
       !(loop.min_appearance_similarity >= 0 && loop.min_appearance_similarity <= 1))
     return "loop similarities must be in 0..1";
-  if (loop_min_inliers < 3) return "loop_min_inliers must be >= 3";
-  if (!(loop_min_fitness >= 0 && loop_min_fitness <= 1)) return "loop_min_fitness must be in 0..1";
-  if (!(loop_max_rmse_m > 0)) return "loop_max_rmse_m must be > 0";
-  if (!(loop_max_correction_m > 0) || !(loop_max_correction_deg > 0))
-    return "loop_max_correction_m and loop_max_correction_deg must be > 0";
+  if (loop_gate.min_inliers < 3) return "loop_gate.min_inliers must be >= 3";
   if (!(loop_geometric_min_fitness >= 0 && loop_geometric_min_fitness <= 1))
     return "loop_geometric_min_fitness must be in 0..1";
   if (!(loop_max_residual_m > 0) || !(loop_max_residual_deg > 0))
@@ -92,8 +86,6 @@ std::string KeyframeGraphParams::validate() const {
   if (!(dense_radius_m >= 0)) return "dense_radius_m must be >= 0";
   if (!(dense_max_angle_deg >= 0 && dense_max_angle_deg <= 180))
     return "dense_max_angle_deg must be in 0..180";
-  if (!(dense_min_fitness >= 0 && dense_min_fitness <= 1))
-    return "dense_min_fitness must be in 0..1";
   if (final_pass_candidates < 0) return "final_pass_candidates must be >= 0";
   if (bow_words < 1) return "bow_words must be >= 1";
   if (bow_iterations < 0) return "bow_iterations must be >= 0";
@@ -160,44 +152,36 @@ KeyframeGraphBuilder::Odometry KeyframeGraphBuilder::registerAgainst(
   const RegistrationResult kp = keypoints_->match(target.features, source.features);
   times.matching_ms += kp.time.matching_ms;
   times.ransac_ms += kp.time.ransac_ms;
-  const int min_inliers = is_loop ? p_.loop_min_inliers : p_.track_min_inliers;
-  const bool kp_ok = kp.ok() && static_cast<int>(kp.inliers) >= min_inliers;
+  const RegistrationGate& gate = is_loop ? p_.loop_gate : p_.track_gate;
+  const bool kp_ok = checkKeypoints(kp, gate).accepted();
   out.reason = kp.ok() ? "too few inliers" : reasonOf(kp.status);
   out.detail = kp.ok() ? std::to_string(kp.inliers) + " RANSAC inliers" : kp.message;
-
-  const double min_fitness = is_loop ? p_.loop_min_fitness : p_.track_min_fitness;
-  const double max_rmse = is_loop ? p_.loop_max_rmse_m : p_.track_max_rmse_m;
-  const double max_dt = is_loop ? p_.loop_max_correction_m : p_.track_max_correction_m;
-  const double max_dr = is_loop ? p_.loop_max_correction_deg : p_.track_max_correction_deg;
+  // Without keypoints a loop rests on geometry alone: it must overlap more.
+  RegistrationGate geometric = gate;
+  geometric.min_fitness = p_.loop_geometric_min_fitness;
 
   const auto attempt = [&](const Eigen::Isometry3d& guess, bool from_keypoints) {
-    // From keypoints: their inliers go along, for a refiner that weighs features as well.
+    // From keypoints: their inliers go along, for a refiner that weighs features as well, and
+    // the refined transform must agree with them; a motion-model guess need not.
     const RegistrationResult r =
         from_keypoints ? refiner_->refine(target.refiner, source.refiner, guess, kp.features)
                        : refiner_->refine(target.refiner, source.refiner, guess);
     times.refine_ms += r.time.refine_ms + r.time.information_ms;
-    const bool usable = r.ok() || r.status == RegistrationStatus::kNotConverged;
-    if (!usable) {
-      if (!out.ok) out.reason = reasonOf(r.status), out.detail = r.message;
-      return;
-    }
-    // Without keypoints a loop rests on geometry alone: it must overlap more.
-    const double need = is_loop && !from_keypoints ? p_.loop_geometric_min_fitness : min_fitness;
-    if (r.fitness < need || r.inlier_rmse_m > max_rmse) {
-      if (!out.ok) {
+    const GateCheck check = from_keypoints ? verifyRefinement(guess, r, gate)
+                                           : checkOverlap(r, is_loop ? geometric : gate);
+    if (!check.accepted()) {
+      if (out.ok) return;
+      if (check.verdict == GateVerdict::kRefinerFailed) {
+        out.reason = reasonOf(r.status), out.detail = r.message;
+      } else if (check.verdict == GateVerdict::kLowOverlap) {
         out.reason = "refiner: low overlap";
         out.detail = "fitness " + std::to_string(r.fitness) + ", rmse " +
                      std::to_string(r.inlier_rmse_m) + " m";
+      } else {
+        out.reason = "refiner: disagrees with keypoints";
+        out.detail = describePose(guess.inverse() * r.T_target_source);
       }
       return;
-    }
-    if (from_keypoints) {
-      const Eigen::Isometry3d jump = guess.inverse() * r.T_target_source;
-      if (jump.translation().norm() > max_dt || rotationAngle(jump) * kDegPerRad > max_dr) {
-        if (!out.ok)
-          out.reason = "refiner: disagrees with keypoints", out.detail = describePose(jump);
-        return;
-      }
     }
     out.ok = true;
     out.reason.clear();
@@ -627,19 +611,13 @@ void KeyframeGraphBuilder::densePass() {
       const RegistrationResult r =
           refiner_->refine(cache_.at(static_cast<std::size_t>(i))->refiner,
                            cache_.at(static_cast<std::size_t>(j))->refiner, estimate);
-      const bool usable = r.ok() || r.status == RegistrationStatus::kNotConverged;
-      if (!usable) {
-        countReason("dense rejected: " + reasonOf(r.status));
-        continue;
-      }
-      if (r.fitness < p_.dense_min_fitness || r.inlier_rmse_m > p_.loop_max_rmse_m) {
-        countReason("dense rejected: refiner: low overlap");
-        continue;
-      }
-      const Eigen::Isometry3d jump = estimate.inverse() * r.T_target_source;
-      if (jump.translation().norm() > p_.loop_max_correction_m ||
-          rotationAngle(jump) * kDegPerRad > p_.loop_max_correction_deg) {
-        countReason("dense rejected: refiner: far from the estimate");
+      const GateCheck check = verifyRefinement(estimate, r, p_.dense_gate);
+      if (!check.accepted()) {
+        countReason(check.verdict == GateVerdict::kRefinerFailed ? "dense rejected: " +
+                                                                       reasonOf(r.status)
+                    : check.verdict == GateVerdict::kLowOverlap
+                        ? "dense rejected: refiner: low overlap"
+                        : "dense rejected: refiner: far from the estimate");
         continue;
       }
       PoseEdge e;

@@ -11,6 +11,7 @@
 #include "mapfuse/core/se3.hpp"
 #include "mapfuse/core/timing.hpp"
 #include "mapfuse/eval/report.hpp"
+#include "mapfuse/fusion/link_verifier.hpp"
 #include "mapfuse/graph/graph_builder.hpp"
 #include "mapfuse/io/grabber.hpp"
 #include "mapfuse/pipeline/frame_queue.hpp"
@@ -95,11 +96,8 @@ std::string LinkExchangeParams::validate() const {
   if (!(appearance_ratio > 0 && appearance_ratio <= 1)) return "appearance_ratio must be in (0, 1]";
   if (appearance_candidates < 1) return "appearance_candidates must be >= 1";
   if (max_links_per_peer < 1) return "max_links_per_peer must be >= 1";
-  if (min_inliers < 3) return "min_inliers must be >= 3";
-  if (!(min_fitness >= 0 && min_fitness <= 1)) return "min_fitness must be in 0..1";
-  if (!(max_rmse_m > 0)) return "max_rmse_m must be > 0";
-  if (!(max_correction_m > 0 && max_correction_deg > 0))
-    return "max_correction_m and max_correction_deg must be > 0";
+  if (const std::string why = gate.validate(); !why.empty()) return "gate." + why;
+  if (gate.min_inliers < 3) return "gate.min_inliers must be >= 3";
   return "";
 }
 
@@ -440,6 +438,7 @@ bool RobotRunner::tryLink(const std::string& cue, int peer, double t,
     fusion::LinkNode link;
   } best;
   best.attempt.reason = received.empty() ? "the robot had no keyframes yet" : "no pair registered";
+  const fusion::LinkVerifier verifier(*keypoints_, *refiner_, params_.gate);
   auto consider_failure = [&](LinkAttempt a) {
     if (!best.ok && a.inliers >= best.attempt.inliers) best.attempt = std::move(a);
   };
@@ -455,6 +454,10 @@ bool RobotRunner::tryLink(const std::string& cue, int peer, double t,
     }
     const FeatureSet pf = keypoints_->extract(pk.frame);
     std::optional<RefinerFrame> prf;
+    const auto peerFrame = [&]() -> const RefinerFrame& {
+      if (!prf) prf = refiner_->prepare(pk.frame);
+      return *prf;
+    };
     for (std::int64_t j : own_candidates) {
       ++links_.registrations;
       LinkAttempt a;
@@ -463,37 +466,18 @@ bool RobotRunner::tryLink(const std::string& cue, int peer, double t,
       a.peer = peer;
       a.own_keyframe = j;
       a.peer_keyframe = pk.index;
-      const RegistrationResult kp = keypoints_->match(ownFeatures(j), pf);
-      a.inliers = kp.inliers;
-      if (!kp.ok() || static_cast<int>(kp.inliers) < params_.min_inliers) {
-        a.reason = kp.ok() ? "too few keypoint inliers (" + std::to_string(kp.inliers) + ")"
-                           : std::string("keypoints: ") + toString(kp.status);
-        consider_failure(a);
-        continue;
-      }
-      if (!prf) prf = refiner_->prepare(pk.frame);
-      // The keypoint inliers go along: a refiner with a feature term (fast_gicp feature_weight)
-      // weighs them beside the geometry, as in tracking; others ignore them.
-      const RegistrationResult r =
-          refiner_->refine(ownRefinerFrame(j), *prf, kp.T_target_source, kp.features);
-      a.fitness = r.fitness;
-      a.rmse_m = r.inlier_rmse_m;
-      const Eigen::Isometry3d correction = kp.T_target_source.inverse() * r.T_target_source;
-      const double corr_m = correction.translation().norm();
-      const double corr_deg = Eigen::AngleAxisd(correction.linear()).angle() * 180.0 / M_PI;
-      if (!r.ok()) {
-        a.reason = std::string("refiner: ") + toString(r.status);
-      } else if (r.fitness < params_.min_fitness || r.inlier_rmse_m > params_.max_rmse_m) {
-        a.reason = "refiner fitness " + std::to_string(r.fitness) + ", rmse " +
-                   std::to_string(r.inlier_rmse_m) + " m";
-      } else if (corr_m > params_.max_correction_m || corr_deg > params_.max_correction_deg) {
-        a.reason = "refined and keypoint transforms disagree (" + std::to_string(corr_m) + " m, " +
-                   std::to_string(corr_deg) + " deg)";
-      } else {
+      const fusion::LinkVerification v =
+          verifier.verify(ownFeatures(j), [&]() -> const RefinerFrame& { return ownRefinerFrame(j); },
+                          pf, peerFrame);
+      a.inliers = v.inliers;
+      a.fitness = v.fitness;
+      a.rmse_m = v.rmse_m;
+      a.reason = v.reason;
+      if (v.accepted()) {
         bool gated = false;
         if (detected_in_world && params_.detection_gate_m > 0) {
           const Eigen::Isometry3d T_world_j = slam_->graph().node({spec_.id, j}).T_world_node;
-          const Eigen::Vector3d centre = T_world_j * r.T_target_source.translation();
+          const Eigen::Vector3d centre = T_world_j * v.T_own_peer.translation();
           const double off = (centre - *detected_in_world).norm();
           if (off > params_.detection_gate_m) {
             gated = true;
@@ -508,14 +492,12 @@ bool RobotRunner::tryLink(const std::string& cue, int peer, double t,
             best.attempt = a;
             best.link.observer = {spec_.id, j};
             best.link.observed = {peer, pk.index};
-            best.link.T_observer_observed = r.T_target_source;
-            best.link.information = r.information;
-            if (best.link.information.isZero(0.0))
-              best.link.information = Matrix6d::Identity() * 1e3;
+            best.link.T_observer_observed = v.T_own_peer;
+            best.link.information = v.information;
             best.link.cue = cue;
             best.link.timestamp_s = t;
-            best.link.inliers = kp.inliers;
-            best.link.rmse_m = r.inlier_rmse_m;
+            best.link.inliers = v.inliers;
+            best.link.rmse_m = v.rmse_m;
           }
           continue;
         }

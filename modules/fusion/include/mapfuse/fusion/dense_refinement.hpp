@@ -17,6 +17,7 @@
 #include "mapfuse/fusion/fuser.hpp"
 #include "mapfuse/fusion/robot_map.hpp"
 #include "mapfuse/graph/optimizer.hpp"
+#include "mapfuse/registration/gate.hpp"
 #include "mapfuse/registration/refiner.hpp"
 
 namespace mapfuse::fusion {
@@ -30,9 +31,9 @@ struct DenseRefinementParams {
   int overlap_step_px = 16;              ///< depth samples for the overlap: every n-th pixel
   int max_pairs_per_keyframe = 8;        ///< the most overlapping pairs first, up to this many each
   int min_index_gap = 2;                 ///< same robot: keyframes closer in index are not paired
-  double min_fitness = 0.3;              ///< refiner inliers / source points at least this
-  double max_correction_m = 0.1;         ///< refined pose may move the seed by at most this ...
-  double max_correction_deg = 3.0;       ///< ... and turn it by at most this
+  /// A pair's registration (registration/gate.hpp): fitness 0.3, no RMSE bound, and the refined
+  /// pose moves the fused relative pose (the seed) by at most 10 cm / 3 deg.
+  RegistrationGate gate{0, 0.3, std::numeric_limits<double>::infinity(), 0.1, 3.0, false};
   double residual_translation_m = 0.05;  ///< after optimizing, edges with a larger error ...
   double residual_rotation_deg = 2.0;    ///< ... or this are dropped, and it is optimized again
   int threads = 2;  ///< registrations in parallel (results do not depend on it)
@@ -70,11 +71,13 @@ struct DenseRefinementParams {
             "Also pair keyframes of the same robot (its revisits). false: only keyframes of "
             "different robots are paired; a robot's own pairs are left to its SLAM (loop "
             "closures, keyframe_graph's dense pass), whose graph already relates them.");
-    v.param("refine_min_fitness", min_fitness, "",
-            "Accept a registration when at least this fraction of the source points are inliers.");
-    v.param("refine_max_correction_m", max_correction_m, "m",
-            "Reject a registration that moves the fused relative pose by more than this ...");
-    v.param("refine_max_correction_deg", max_correction_deg, "deg", "... or turns it by more.");
+    v.section("refine_gate", gate,
+              "Refinement: a pair's registration, seeded with the fused relative pose "
+              "(min_inliers unused)");
+    v.deprecated("refine_min_fitness", gate.min_fitness, "refine_gate.min_fitness");
+    v.deprecated("refine_max_correction_m", gate.max_correction_m, "refine_gate.max_correction_m");
+    v.deprecated("refine_max_correction_deg", gate.max_correction_deg,
+                 "refine_gate.max_correction_deg");
     v.param("refine_residual_translation_m", residual_translation_m, "m",
             "After optimizing, drop refinement edges whose error is larger, optimize again ...");
     v.param("refine_residual_rotation_deg", residual_rotation_deg, "deg",

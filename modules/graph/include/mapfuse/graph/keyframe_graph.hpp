@@ -24,6 +24,7 @@
 #include "mapfuse/core/params.hpp"
 #include "mapfuse/graph/graph_builder.hpp"
 #include "mapfuse/graph/loop_closure.hpp"
+#include "mapfuse/registration/gate.hpp"
 
 namespace mapfuse::graph {
 
@@ -37,11 +38,10 @@ struct KeyframeGraphParams {
   // --- origin ---
   OriginMode origin = OriginMode::kIdentity;
   // --- odometry acceptance ---
-  int track_min_inliers = 12;           ///< RANSAC inliers for the keypoint guess to be used
-  double track_min_fitness = 0.35;      ///< refiner fitness (inlier share of the frame's points)
-  double track_max_rmse_m = 0.02;       ///< refiner inlier RMSE
-  double track_max_correction_m = 0.1;  ///< refined vs keypoint guess: larger jumps are suspect
-  double track_max_correction_deg = 5.0;
+  /// A frame against its keyframe (registration/gate.hpp): 12 RANSAC inliers for the keypoint
+  /// guess to be used, refiner fitness 0.35 and RMSE 2 cm, refined vs keypoint guess within
+  /// 10 cm / 5 deg (larger jumps are suspect).
+  RegistrationGate track_gate{12, 0.35, 0.02, 0.1, 5.0, true};
   bool motion_model =
       true;  ///< also try the constant-velocity guess (no keypoints, or a better fit)
   // --- keyframes ---
@@ -51,11 +51,8 @@ struct KeyframeGraphParams {
   double keyframe_min_inlier_ratio = 0.0;  ///< ... or the keypoint inlier ratio fell below this
   // --- loop closures ---
   LoopSearchParams loop;
-  int loop_min_inliers = 25;           ///< RANSAC inliers of a verified loop closure
-  double loop_min_fitness = 0.3;       ///< refiner fitness of a verified loop closure
-  double loop_max_rmse_m = 0.02;       ///< refiner inlier RMSE of a verified loop closure
-  double loop_max_correction_m = 0.1;  ///< refined vs keypoint transform agreement
-  double loop_max_correction_deg = 5.0;
+  /// A verified loop closure: 25 RANSAC inliers, fitness 0.3, RMSE 2 cm, within 10 cm / 5 deg.
+  RegistrationGate loop_gate{25, 0.3, 0.02, 0.1, 5.0, true};
   /// Near candidates whose keypoints fail are refined from the current estimate and accepted
   /// with at least this fitness (geometry only, so stricter); 0 = keypoints required.
   double loop_geometric_min_fitness = 0.0;
@@ -68,7 +65,9 @@ struct KeyframeGraphParams {
   // --- dense pass (finish) ---
   double dense_radius_m = 0.0;        ///< keyframe pairs this close at the optimized poses ...
   double dense_max_angle_deg = 45.0;  ///< ... and viewing directions this close get an edge
-  double dense_min_fitness = 0.5;     ///< refiner fitness of a dense edge
+  /// A dense edge (geometry only, from the optimized poses): fitness 0.5, RMSE 2 cm, within
+  /// 10 cm / 5 deg of the optimized relative pose.
+  RegistrationGate dense_gate{0, 0.5, 0.02, 0.1, 5.0, true};
   // --- optimization ---
   int optimize_every =
       10;  ///< optimize after every M new keyframes (when loops were added); 0 = at finish only
@@ -83,15 +82,8 @@ struct KeyframeGraphParams {
     v.choice("origin", origin,
              {{"identity", OriginMode::kIdentity}, {"ground_truth", OriginMode::kGroundTruth}},
              "Pose of the first frame: identity, or the dataset's ground truth when it has one.");
-    v.param("track_min_inliers", track_min_inliers, "",
-            "RANSAC inliers for the keypoint estimate to seed the refiner.");
-    v.param("track_min_fitness", track_min_fitness, "",
-            "Tracking needs at least this refiner fitness (share of frame points with a match).");
-    v.param("track_max_rmse_m", track_max_rmse_m, "m", "Tracking needs at most this refiner RMSE.");
-    v.param("track_max_correction_m", track_max_correction_m, "m",
-            "A refinement moving the keypoint estimate farther than this is not trusted.");
-    v.param("track_max_correction_deg", track_max_correction_deg, "deg",
-            "A refinement turning the keypoint estimate more than this is not trusted.");
+    v.section("track_gate", track_gate,
+              "Tracking (a frame against its keyframe; the keypoint estimate is the guess)");
     v.param("motion_model", motion_model, "",
             "Also refine from the constant-velocity guess (tracks texture-less frames).");
     v.param("keyframe_translation_m", keyframe_translation_m, "m",
@@ -115,12 +107,7 @@ struct KeyframeGraphParams {
             "Extra candidates anywhere in the map, chosen by appearance alone.");
     v.param("loop_min_appearance_similarity", loop.min_appearance_similarity, "",
             "Appearance-only candidates need at least this similarity (0..1).");
-    v.param("loop_min_inliers", loop_min_inliers, "", "Verified loop: RANSAC inliers at least.");
-    v.param("loop_min_fitness", loop_min_fitness, "", "Verified loop: refiner fitness at least.");
-    v.param("loop_max_rmse_m", loop_max_rmse_m, "m", "Verified loop: refiner RMSE at most.");
-    v.param("loop_max_correction_m", loop_max_correction_m, "m",
-            "Verified loop: refined and keypoint transforms agree within this ...");
-    v.param("loop_max_correction_deg", loop_max_correction_deg, "deg", "... and this.");
+    v.section("loop_gate", loop_gate, "Verified loop closure");
     v.param("loop_geometric_min_fitness", loop_geometric_min_fitness, "",
             "Near candidates without keypoint support: refine from the estimate, accept with this "
             "fitness (0 = keypoints required).");
@@ -135,8 +122,27 @@ struct KeyframeGraphParams {
             "(0 = no dense pass).");
     v.param("dense_max_angle_deg", dense_max_angle_deg, "deg",
             "Dense pass: viewing directions at most this far apart.");
-    v.param("dense_min_fitness", dense_min_fitness, "",
-            "Dense pass: an edge needs at least this refiner fitness.");
+    v.section("dense_gate", dense_gate,
+              "Dense pass (the optimized relative pose is the guess; min_inliers unused)");
+    // The flat keys of earlier versions. loop_max_rmse_m and loop_max_correction_* were the
+    // dense pass's bounds as well.
+    v.deprecated("track_min_inliers", track_gate.min_inliers, "track_gate.min_inliers");
+    v.deprecated("track_min_fitness", track_gate.min_fitness, "track_gate.min_fitness");
+    v.deprecated("track_max_rmse_m", track_gate.max_rmse_m, "track_gate.max_rmse_m");
+    v.deprecated("track_max_correction_m", track_gate.max_correction_m,
+                 "track_gate.max_correction_m");
+    v.deprecated("track_max_correction_deg", track_gate.max_correction_deg,
+                 "track_gate.max_correction_deg");
+    v.deprecated("loop_min_inliers", loop_gate.min_inliers, "loop_gate.min_inliers");
+    v.deprecated("loop_min_fitness", loop_gate.min_fitness, "loop_gate.min_fitness");
+    for (RegistrationGate* g : {&loop_gate, &dense_gate}) {
+      v.deprecated("loop_max_rmse_m", g->max_rmse_m, "loop_gate/dense_gate.max_rmse_m");
+      v.deprecated("loop_max_correction_m", g->max_correction_m,
+                   "loop_gate/dense_gate.max_correction_m");
+      v.deprecated("loop_max_correction_deg", g->max_correction_deg,
+                   "loop_gate/dense_gate.max_correction_deg");
+    }
+    v.deprecated("dense_min_fitness", dense_gate.min_fitness, "dense_gate.min_fitness");
     v.param("bow_words", bow_words, "", "Bag-of-words vocabulary size.");
     v.param("bow_iterations", bow_iterations, "",
             "Clustering rounds when learning the vocabulary.");

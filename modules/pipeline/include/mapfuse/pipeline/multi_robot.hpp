@@ -29,6 +29,7 @@
 #include "mapfuse/fusion/fuser.hpp"
 #include "mapfuse/fusion/transport.hpp"
 #include "mapfuse/pipeline/pipeline.hpp"
+#include "mapfuse/registration/gate.hpp"
 
 namespace mapfuse {
 
@@ -69,11 +70,9 @@ struct LinkExchangeParams {
   int appearance_candidates = 1;    ///< peer keyframes verified per new own keyframe and peer
   double link_interval_s = 1.0;     ///< at most one accepted link per peer in this much time
   int max_links_per_peer = 20;      ///< stop linking a peer after this many accepted links
-  int min_inliers = 30;             ///< keypoint RANSAC inliers of a verified link
-  double min_fitness = 0.3;         ///< refiner fitness of a verified link
-  double max_rmse_m = 0.025;        ///< refiner inlier RMSE of a verified link
-  double max_correction_m = 0.15;   ///< refined vs keypoint transform: larger jumps are rejected
-  double max_correction_deg = 6.0;
+  /// A verified link (fusion/link_verifier.hpp): 30 keypoint RANSAC inliers, refiner fitness
+  /// 0.3 and RMSE 2.5 cm, refined vs keypoint transform within 15 cm / 6 deg.
+  RegistrationGate gate{30, 0.3, 0.025, 0.15, 6.0, false};
 
   template <class V>
   void visit(V& v) {
@@ -108,12 +107,12 @@ struct LinkExchangeParams {
     v.param("link_interval_s", link_interval_s, "s",
             "At most one accepted link per peer within this much time.");
     v.param("max_links_per_peer", max_links_per_peer, "", "Accepted links per peer at most.");
-    v.param("min_inliers", min_inliers, "", "Verified link: keypoint RANSAC inliers at least.");
-    v.param("min_fitness", min_fitness, "", "Verified link: refiner fitness at least.");
-    v.param("max_rmse_m", max_rmse_m, "m", "Verified link: refiner inlier RMSE at most.");
-    v.param("max_correction_m", max_correction_m, "m",
-            "Verified link: refined and keypoint transforms differ by at most this ...");
-    v.param("max_correction_deg", max_correction_deg, "deg", "... and this.");
+    v.section("gate", gate, "Verified link (the keypoint estimate is the guess)");
+    v.deprecated("min_inliers", gate.min_inliers, "gate.min_inliers");
+    v.deprecated("min_fitness", gate.min_fitness, "gate.min_fitness");
+    v.deprecated("max_rmse_m", gate.max_rmse_m, "gate.max_rmse_m");
+    v.deprecated("max_correction_m", gate.max_correction_m, "gate.max_correction_m");
+    v.deprecated("max_correction_deg", gate.max_correction_deg, "gate.max_correction_deg");
   }
   std::string validate() const;
 };
