@@ -19,6 +19,7 @@
 
 #include "cli.hpp"
 #include "mapfuse/core/error.hpp"
+#include "mapfuse/core/timing.hpp"
 #include "mapfuse/io/image_io.hpp"
 #include "mapfuse/io/keyframe_codec.hpp"
 
@@ -38,12 +39,6 @@ struct CodecBenchArgs {
   }
 };
 
-double cpuMs() {
-  timespec t{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
-  return t.tv_sec * 1e3 + t.tv_nsec * 1e-6;
-}
-
 struct Row {
   std::string kind, codec;
   double bytes = 0, max_bytes = 0, encode_ms = 0, decode_ms = 0, encode_wall_ms = 0,
@@ -58,12 +53,12 @@ template <class Encode, class Decode, class Check, class Size>
 void measure(Row& row, int n, Encode&& encode, Decode&& decode, Check&& check, Size&& size) {
   for (int i = 0; i < n; ++i) {
     const auto w0 = std::chrono::steady_clock::now();
-    const double c0 = cpuMs();
+    const double c0 = processCpuMs();
     const auto encoded = encode(i);
-    const double c1 = cpuMs();
+    const double c1 = processCpuMs();
     const auto w1 = std::chrono::steady_clock::now();
     const auto decoded = decode(i, encoded);
-    const double c2 = cpuMs();
+    const double c2 = processCpuMs();
     const auto w2 = std::chrono::steady_clock::now();
     row.lossless = check(i, decoded) && row.lossless;
     row.bytes += static_cast<double>(size(encoded)) / n;

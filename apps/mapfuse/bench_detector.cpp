@@ -26,12 +26,6 @@
 namespace mapfuse::cli {
 namespace {
 
-double cpuMs() {
-  timespec t{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
-  return t.tv_sec * 1e3 + t.tv_nsec * 1e-6;
-}
-
 /// OpenCV's pool at one thread while this object lives; the previous setting is restored.
 class OneOpenCvThread {
  public:
@@ -108,11 +102,11 @@ void add_bench_detector(CLI::App& bench, Context& ctx) {
       std::size_t found = 0;
       for (int rep = 0; rep < 2; ++rep)  // first pass warms caches, second is timed
         for (const auto& f : frames) {
-          const double c0 = cpuMs();
+          const double c0 = threadCpuMs();
           const auto w0 = std::chrono::steady_clock::now();
           const auto r = det->detect(f);
           if (rep == 1) {
-            cpu.push_back(cpuMs() - c0);
+            cpu.push_back(threadCpuMs() - c0);
             wall.push_back(
                 msSince(w0));
             found += r.detections.empty() ? 0 : 1;

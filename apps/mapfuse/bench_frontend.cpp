@@ -82,12 +82,6 @@ struct FrontendOptions {
 
 #if defined(MAPFUSE_BENCH_FRONTEND_AVAILABLE)
 
-double processCpuMs() {
-  timespec ts{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-  return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
-}
-
 /// "orb" or "{type: orb, params: {...}}" -> a YAML stage node.
 std::string stageYaml(const std::string& text) {
   return !text.empty() && text.front() == '{' ? text : "{type: " + text + "}";

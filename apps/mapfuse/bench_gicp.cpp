@@ -114,13 +114,6 @@ std::optional<Eigen::Isometry3d> readPoseBeside(const std::string& depth_path) {
   return orthonormalized(Eigen::Isometry3d(M));
 }
 
-/// Process CPU time in ms: on a machine shared with other jobs it shows what wall time hides.
-double cpuMs() {
-  timespec ts{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-  return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
-}
-
 /// Minor page faults of the process so far: a call that maps fresh memory (e.g. malloc handing
 /// out pages it has just mmapped or trimmed) shows it here, whatever the load of the machine.
 long minorFaults() {
@@ -249,9 +242,9 @@ void runBench(const BenchOptions& o) {
     engines[name]();  // warm-up (page faults, lazy allocations)
     for (int i = 0; i < o.repetitions; ++i) {
       const long f0 = minorFaults();
-      const double c0 = cpuMs();
+      const double c0 = processCpuMs();
       last = engines[name]();
-      cpu.push_back(cpuMs() - c0);
+      cpu.push_back(processCpuMs() - c0);
       faults.push_back(static_cast<double>(minorFaults() - f0));
       ms.push_back(last.ms);
     }

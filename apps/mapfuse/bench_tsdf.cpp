@@ -51,12 +51,6 @@ struct EngineResult {
   mapping::TriangleMesh mesh;
 };
 
-double processCpuMs() {
-  timespec ts{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
-}
-
 /// Calls `f(frame)` for every selected frame with a ground-truth pose.
 template <class F>
 std::size_t forEachFrame(const TsdfBenchOptions& o, const std::string& label, F&& f) {

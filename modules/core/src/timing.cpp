@@ -1,6 +1,7 @@
 #include "mapfuse/core/timing.hpp"
 
 #include <sys/resource.h>
+#include <time.h>
 
 #include <algorithm>
 #include <numeric>
@@ -19,6 +20,21 @@ double TimingStats::percentile(double q) const {
 
 double TimingStats::max() const {
   return samples_.empty() ? 0.0 : *std::max_element(samples_.begin(), samples_.end());
+}
+
+namespace {
+double clockMs(clockid_t clock) {
+  timespec ts{};
+  clock_gettime(clock, &ts);
+  return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
+}
+}  // namespace
+
+double threadCpuMs() {
+  return clockMs(CLOCK_THREAD_CPUTIME_ID);
+}
+double processCpuMs() {
+  return clockMs(CLOCK_PROCESS_CPUTIME_ID);
 }
 
 std::size_t peakRssBytes() {

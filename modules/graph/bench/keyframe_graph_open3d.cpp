@@ -18,12 +18,6 @@
 namespace mapfuse::bench {
 namespace {
 
-double processCpuMs() {
-  timespec ts{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-  return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
-}
-
 }  // namespace
 
 struct Open3dRgbdOdometry::Impl {

@@ -15,13 +15,6 @@ namespace {
 
 constexpr double kDegPerRad = 180.0 / M_PI;
 
-/// CPU time of the calling thread, ms: per-frame figures that a loaded machine does not inflate.
-double threadCpuMs() {
-  timespec ts{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
-}
-
 /// Coarse, countable reason of a registration status (report.json keys).
 std::string reasonOf(RegistrationStatus s) {
   switch (s) {

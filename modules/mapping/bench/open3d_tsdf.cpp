@@ -36,11 +36,6 @@ Open3dTsdf::Open3dTsdf(double voxel_m, double truncation_m, double max_depth_m, 
 Open3dTsdf::~Open3dTsdf() = default;
 
 namespace {
-double processCpuMs() {
-  timespec ts{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
-}
 }  // namespace
 
 Open3dTsdf::Timing Open3dTsdf::integrate(const std::uint8_t* rgb, const float* depth_m, int width,

@@ -17,6 +17,7 @@
 #include "mapfuse/core/error.hpp"
 #include "mapfuse/core/log.hpp"
 #include "mapfuse/core/progress.hpp"
+#include "mapfuse/core/timing.hpp"
 #include "mapfuse/io/image_io.hpp"
 #include "mapfuse/io/trajectory_io.hpp"
 #include "mapfuse/sim/geometry.hpp"
@@ -35,14 +36,6 @@ using Clock = std::chrono::steady_clock;
 
 double secondsSince(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
-}
-
-/// CPU time of the calling thread in ms (the writer threads' figures do not depend on how busy
-/// the machine is).
-double threadCpuMs() {
-  timespec ts{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
 }
 
 /// One rendered frame waiting for noise and PNG encoding.

@@ -50,6 +50,11 @@ class ScopedTimer {
   std::chrono::steady_clock::time_point start_;
 };
 
+/// CPU time of the calling thread, ms (a figure a loaded machine does not inflate).
+double threadCpuMs();
+/// CPU time of the whole process (every thread), ms.
+double processCpuMs();
+
 /// Peak resident set size of this process in bytes (getrusage).
 std::size_t peakRssBytes();
 
