@@ -21,6 +21,7 @@
 #include "mapfuse/core/config.hpp"
 #include "mapfuse/core/error.hpp"
 #include "mapfuse/core/log.hpp"
+#include "mapfuse/core/timing.hpp"
 #include "mapfuse/eval/report.hpp"
 #include "mapfuse/net/credentials.hpp"
 #include "mapfuse/net/download.hpp"
@@ -62,29 +63,18 @@ struct ServeArgs {
   int crash_after_chunks = 0;
 };
 
-/// Thread CPU time: the decode figure should not depend on how busy the machine is.
-double cpuMs() {
-  timespec t{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
-  return static_cast<double>(t.tv_sec) * 1e3 + static_cast<double>(t.tv_nsec) * 1e-6;
-}
-
-/// report.json's `network` section: what each robot's upload weighed, and the keyframe codec's
-/// decode time on this machine.
+/// report.json's `network` section: what each robot's upload weighed. The keyframe codec's
+/// decode time on this machine is added from the fusion, which decodes them (addDecodeTimes).
 nlohmann::json networkReport(const net::UploadStore& store,
                              const std::vector<fusion::RobotUpload>& uploads) {
   nlohmann::json robots = nlohmann::json::array();
   std::size_t total = 0;
   for (const auto& u : store.latestCompleteUploads()) {
-    double decode_ms = 0;
     std::size_t keyframe_bytes = 0, n = 0;
     std::string depth_codec, color_codec;
     for (const auto& up : uploads) {
       if (up.map.robot_id != u.robot) continue;
       for (const auto& k : up.keyframes) {
-        const double t0 = cpuMs();
-        (void)io::decodeKeyframe(k);
-        decode_ms += cpuMs() - t0;
         keyframe_bytes += k.bytes();
         depth_codec = k.depth_codec;
         color_codec = k.color_codec;
@@ -100,9 +90,16 @@ nlohmann::json networkReport(const net::UploadStore& store,
                       {"bytes_per_keyframe", n ? static_cast<double>(keyframe_bytes) / n : 0.0},
                       {"depth_codec", depth_codec},
                       {"color_codec", color_codec},
-                      {"decode_cpu_ms_per_keyframe", n ? decode_ms / n : 0.0}});
+                      {"decode_cpu_ms_per_keyframe", 0.0}});
   }
   return {{"robots", robots}, {"upload_bytes_total", total}};
+}
+
+void addDecodeTimes(nlohmann::json& network, const std::map<int, double>& ms_per_keyframe) {
+  for (auto& r : network["robots"]) {
+    const auto it = ms_per_keyframe.find(r["robot"].get<int>());
+    if (it != ms_per_keyframe.end()) r["decode_cpu_ms_per_keyframe"] = it->second;
+  }
 }
 
 void serve(const ServeArgs& a, Context& ctx) {
@@ -130,6 +127,7 @@ void serve(const ServeArgs& a, Context& ctx) {
       run.out_dir = a.out;
       run.progress = false;
       FusionOutputs f = fuseAndWrite(*cfg, ctx.registry, std::move(uploads), run);
+      addDecodeTimes(network, f.decode_cpu_ms_per_keyframe);
       nlohmann::json report = f.report;
       report["network"] = network;
       const std::string path = (std::filesystem::path(a.out) / "report.json").string();

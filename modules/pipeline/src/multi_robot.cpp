@@ -215,12 +215,19 @@ FusionOutputs fuseAndWrite(const Config& cfg, PluginRegistry& registry,
     ScopedTimer t(times["decode"]);
     const auto c = cpu("decode");
     maps.resize(uploads.size());
+    std::vector<double> decode_ms(uploads.size(), 0.0);
     runEachOnThread(uploads.size(), [&](std::size_t i) {
       fusion::RobotMap m = std::move(uploads[i].map);
       m.keyframes.clear();
+      const double cpu0 = threadCpuMs();
       for (const auto& e : uploads[i].keyframes) m.keyframes.push_back(io::decodeKeyframe(e));
+      decode_ms[i] = threadCpuMs() - cpu0;
       maps[i] = std::move(m);
     });
+    for (std::size_t i = 0; i < maps.size(); ++i)
+      if (!maps[i].keyframes.empty())
+        out.decode_cpu_ms_per_keyframe[maps[i].robot_id] =
+            decode_ms[i] / static_cast<double>(maps[i].keyframes.size());
     for (const auto& m : maps)
       names[m.robot_id] = m.name.empty() ? "robot" + std::to_string(m.robot_id) : m.name;
   }

@@ -238,6 +238,9 @@ struct FusionOutputs {
   std::map<int, Trajectory> trajectories;  ///< per robot, every frame, in its group's frame
   nlohmann::json report;
   std::vector<std::string> outputs;
+  /// Per robot: its keyframes' decode time, thread CPU ms per keyframe (measured as they are
+  /// decoded for the fusion; a figure a busy machine does not inflate).
+  std::map<int, double> decode_cpu_ms_per_keyframe;
 };
 
 /// Server side: decodes the uploads, fuses them with the pipeline's `fusion:` stages, builds the
