@@ -28,6 +28,8 @@
 #include "mapfuse/core/se3.hpp"
 #include "mapfuse/core/stats.hpp"
 #include "mapfuse/core/timing.hpp"
+#include "mapfuse/io/image_io.hpp"
+#include "mapfuse/io/seven_scenes.hpp"
 #include "mapfuse/registration/fast_gicp.hpp"
 #include "mapfuse/registration/gicp.hpp"
 #include "mapfuse/registration/icp.hpp"
@@ -75,27 +77,24 @@ std::vector<std::string> knownEngines() {
   return names;
 }
 
+Intrinsics benchIntrinsics(const BenchOptions& o, int width, int height) {
+  Intrinsics k;
+  k.fx = o.intrinsics[0];
+  k.fy = o.intrinsics[1];
+  k.cx = o.intrinsics[2];
+  k.cy = o.intrinsics[3];
+  k.width = width;
+  k.height = height;
+  if (const std::string bad = k.validate(); !bad.empty()) throw ConfigError("--intrinsics: " + bad);
+  return k;
+}
+
+/// A depth PNG through io's reader (its signature and size checks; 0 and 65535 are no depth).
 Frame readDepthFrame(const std::string& path, const BenchOptions& o) {
-  const cv::Mat raw = cv::imread(path, cv::IMREAD_UNCHANGED);
-  if (raw.empty()) throw IoError(path + ": cannot read the depth image");
-  if (raw.type() != CV_16UC1) throw IoError(path + ": expected a 16-bit single-channel depth PNG");
   Frame f;
   f.source = path;
-  f.intrinsics.fx = o.intrinsics[0];
-  f.intrinsics.fy = o.intrinsics[1];
-  f.intrinsics.cx = o.intrinsics[2];
-  f.intrinsics.cy = o.intrinsics[3];
-  f.intrinsics.width = raw.cols;
-  f.intrinsics.height = raw.rows;
-  if (const std::string bad = f.intrinsics.validate(); !bad.empty())
-    throw ConfigError("--intrinsics: " + bad);
-  f.depth = DepthImage(raw.cols, raw.rows);
-  const float scale = static_cast<float>(1.0 / o.depth_scale);
-  for (int v = 0; v < raw.rows; ++v)
-    for (int u = 0; u < raw.cols; ++u) {
-      const std::uint16_t d = raw.at<std::uint16_t>(v, u);
-      f.depth.at(u, v) = (d == 0 || d == 65535) ? 0.f : static_cast<float>(d) * scale;
-    }
+  f.depth = io::readDepthImage(path, o.depth_scale);
+  f.intrinsics = benchIntrinsics(o, f.depth.width(), f.depth.height());
   return f;
 }
 
@@ -341,39 +340,54 @@ void runBench(const BenchOptions& o) {
 
 // ---- --sequence: failure rate over a whole sequence ----------------------------------------
 
-std::string framePath(const std::string& dir, int index, const char* suffix) {
-  char name[64];
-  std::snprintf(name, sizeof(name), "frame-%06d.%s", index, suffix);
-  return (std::filesystem::path(dir) / name).string();
-}
-
-/// The highest N with "frame-N.depth.png" in dir, or -1.
-int lastFrameIndex(const std::string& dir) {
-  int last = -1;
-  for (const auto& entry : std::filesystem::directory_iterator(dir)) {
-    const std::string name = entry.path().filename().string();
-    int index = -1;
-    char rest[32] = {0};
-    if (std::sscanf(name.c_str(), "frame-%d.%31s", &index, rest) == 2 &&
-        std::string(rest) == "depth.png")
-      last = std::max(last, index);
+/// The frames first..last of a 7-Scenes folder through the `seven_scenes` grabber (depth only),
+/// read in order and handed out by frame number; a frame without ground truth is an error (a
+/// sequence benchmark without it measures nothing).
+class SequenceFrames {
+ public:
+  explicit SequenceFrames(const BenchOptions& o) : grabber_(params(o)) {
+    last_ = o.last >= 0 ? o.last : o.first + static_cast<int>(grabber_.size().value_or(0)) - 1;
   }
-  return last;
-}
+  int last() const { return last_; }
+  /// Frame `index` (not before the previous call's oldest kept frame) and its pose.
+  const std::pair<Frame, Eigen::Isometry3d>& at(int index) {
+    while (cache_.empty() || cache_.rbegin()->first < index) {
+      GrabResult g = grabber_.grab();
+      if (g.status == GrabResult::Status::kEnd)
+        throw IoError(grabber_.describe() + ": no frame " + std::to_string(index));
+      if (g.status != GrabResult::Status::kOk) continue;
+      if (!g.frame.T_world_camera_gt)
+        throw IoError(g.frame.source + ": no ground-truth pose (frame-N.pose.txt) beside it");
+      const auto n = static_cast<int>(g.frame.sequence);
+      const Eigen::Isometry3d T = *g.frame.T_world_camera_gt;
+      cache_.emplace(n, std::make_pair(std::move(g.frame), T));
+    }
+    const auto it = cache_.find(index);
+    if (it == cache_.end()) throw IoError(grabber_.describe() + ": no frame " + std::to_string(index));
+    return it->second;
+  }
+  /// Frames before `index` are not needed again.
+  void dropBefore(int index) { cache_.erase(cache_.begin(), cache_.lower_bound(index)); }
 
-/// A 7-Scenes camera-to-world pose; throws IoError naming the file when it is missing or
-/// malformed (a sequence benchmark without ground truth measures nothing).
-Eigen::Isometry3d readPoseFile(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw IoError(path + ": cannot open the ground-truth pose");
-  Eigen::Matrix4d M;
-  for (int r = 0; r < 4; ++r)
-    for (int c = 0; c < 4; ++c)
-      if (!(in >> M(r, c)))
-        throw IoError(path + ": expected 16 numbers (4x4 camera-to-world), entry " +
-                      std::to_string(4 * r + c + 1) + " is missing or not a number");
-  return orthonormalized(Eigen::Isometry3d(M));
-}
+ private:
+  static io::SevenScenesParams params(const BenchOptions& o) {
+    io::SevenScenesParams p;
+    p.path = o.sequence;
+    p.range.first = o.first;
+    p.range.last = o.last;
+    const Intrinsics k = benchIntrinsics(o, p.camera.width, p.camera.height);
+    p.camera.fx = k.fx;
+    p.camera.fy = k.fy;
+    p.camera.cx = k.cx;
+    p.camera.cy = k.cy;
+    p.depth_units_per_m = o.depth_scale;
+    p.load_color = false;
+    return p;
+  }
+  io::SevenScenesGrabber grabber_;
+  int last_ = -1;
+  std::map<int, std::pair<Frame, Eigen::Isometry3d>> cache_;
+};
 
 struct PairOutcome {
   int target = 0, source = 0;
@@ -396,15 +410,11 @@ void runSequence(const BenchOptions& o) {
   if (!(o.max_translation_error_m > 0)) throw ConfigError("--max-translation-error must be > 0");
   if (!(o.max_rotation_error_deg > 0)) throw ConfigError("--max-rotation-error-deg must be > 0");
   const std::vector<std::string> names = selectEngines(o);
-  const int available = lastFrameIndex(o.sequence);
-  if (available < 0) throw IoError(o.sequence + ": no frame-XXXXXX.depth.png files");
-  const int last = o.last < 0 ? available : o.last;
-  if (o.first < 0 || last < o.first)
+  if (o.first < 0 || (o.last >= 0 && o.last < o.first))
     throw ConfigError("--first/--last: need 0 <= first <= last (got " + std::to_string(o.first) +
-                      ", " + std::to_string(last) + ")");
-  if (last > available)
-    throw ConfigError("--last " + std::to_string(last) + ": the folder ends at frame " +
-                      std::to_string(available));
+                      ", " + std::to_string(o.last) + ")");
+  SequenceFrames frames(o);  // the grabber checks the folder, its frames and the range
+  const int last = frames.last();
 
   std::vector<int> gaps = o.gaps;
   std::sort(gaps.begin(), gaps.end());
@@ -416,22 +426,14 @@ void runSequence(const BenchOptions& o) {
   if (total_pairs == 0) throw ConfigError("--first/--last/--gaps: no frame pair in range");
 
   // Frames are loaded once and dropped when no later pair needs them (targets advance).
-  std::map<int, std::pair<Frame, Eigen::Isometry3d>> cache;
   const auto frame = [&](int index) -> const std::pair<Frame, Eigen::Isometry3d>& {
-    auto it = cache.find(index);
-    if (it == cache.end())
-      it = cache
-               .emplace(index,
-                        std::make_pair(readDepthFrame(framePath(o.sequence, index, "depth.png"), o),
-                                       readPoseFile(framePath(o.sequence, index, "pose.txt"))))
-               .first;
-    return it->second;
+    return frames.at(index);
   };
 
   std::map<std::string, std::map<int, std::vector<PairOutcome>>> outcomes;
   Progress progress("bench gicp sequence", total_pairs);
   for (int i = o.first; i <= last; i += o.stride) {
-    cache.erase(cache.begin(), cache.lower_bound(i));
+    frames.dropBefore(i);
     for (const int g : gaps) {
       if (i + g > last) continue;
       const auto& [target, pose_t] = frame(i);
