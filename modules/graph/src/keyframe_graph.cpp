@@ -135,6 +135,16 @@ Eigen::Isometry3d KeyframeGraphBuilder::worldPose(std::int64_t keyframe) const {
   return graph_.node(node(keyframe)).T_world_node;
 }
 
+const FeatureSet* KeyframeGraphBuilder::doKeyframeFeatures(std::int64_t index) const {
+  if (index < 0 || static_cast<std::size_t>(index) >= cache_.size()) return nullptr;
+  return &cache_[static_cast<std::size_t>(index)]->features;
+}
+
+const RefinerFrame* KeyframeGraphBuilder::doKeyframeRefinerFrame(std::int64_t index) const {
+  if (index < 0 || static_cast<std::size_t>(index) >= cache_.size()) return nullptr;
+  return &cache_[static_cast<std::size_t>(index)]->refiner;
+}
+
 // --- registration of a frame against one keyframe --------------------------------------------
 
 KeyframeGraphBuilder::Odometry KeyframeGraphBuilder::registerAgainst(

@@ -280,7 +280,9 @@ void RobotRunner::keepKeyframe(std::int64_t index, const Frame& frame) {
   auto own = std::make_unique<OwnKeyframe>();
   own->index = index;
   own->timestamp_s = frame.timestamp_s;
-  own->features = keypoints_->extract(frame);
+  // The graph builder extracted them with the same stage (slam.keypoints) already.
+  const FeatureSet* built = slam_->keyframeFeatures(index);
+  own->features = built ? *built : keypoints_->extract(frame);
   fusion::KeyframeSummary s;
   s.robot_id = spec_.id;
   s.index = index;
@@ -304,6 +306,8 @@ const FeatureSet& RobotRunner::ownFeatures(std::int64_t index) {
 }
 
 const RefinerFrame& RobotRunner::ownRefinerFrame(std::int64_t index) {
+  // The graph builder prepared it with the same stage (slam.refiner) already.
+  if (const RefinerFrame* built = slam_->keyframeRefinerFrame(index)) return *built;
   OwnKeyframe& o = *own_.at(index);
   if (!o.refiner_frame)
     o.refiner_frame = refiner_->prepare(slam_->keyframes()[static_cast<std::size_t>(index)].frame);

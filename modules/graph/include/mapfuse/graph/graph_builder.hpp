@@ -109,6 +109,17 @@ class GraphBuilder {
   Trajectory trajectory() const { return doTrajectory(); }
   SlamStats stats() const { return doStats(); }
 
+  /// What the builder computed for keyframe `index` with its own stages, for a caller that
+  /// registers against the keyframe with the same stages (the link exchange): its features and
+  /// its prepared refiner frame. nullptr when the builder keeps none (or no such keyframe); the
+  /// pointers stay valid for the builder's life.
+  const FeatureSet* keyframeFeatures(std::int64_t index) const {
+    return doKeyframeFeatures(index);
+  }
+  const RefinerFrame* keyframeRefinerFrame(std::int64_t index) const {
+    return doKeyframeRefinerFrame(index);
+  }
+
  protected:
   virtual void doSetStages(std::unique_ptr<KeypointRegistration> keypoints,
                            std::unique_ptr<Refiner> refiner,
@@ -119,6 +130,8 @@ class GraphBuilder {
   virtual const std::vector<Keyframe>& doKeyframes() const = 0;
   virtual Trajectory doTrajectory() const = 0;
   virtual SlamStats doStats() const = 0;
+  virtual const FeatureSet* doKeyframeFeatures(std::int64_t) const { return nullptr; }
+  virtual const RefinerFrame* doKeyframeRefinerFrame(std::int64_t) const { return nullptr; }
 
  private:
   int robot_id_ = 1;

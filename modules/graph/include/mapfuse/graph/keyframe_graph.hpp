@@ -175,6 +175,8 @@ class KeyframeGraphBuilder final : public GraphBuilder {
   void doFinish() override;
   const PoseGraph& doGraph() const override { return graph_; }
   const std::vector<Keyframe>& doKeyframes() const override { return keyframes_; }
+  const FeatureSet* doKeyframeFeatures(std::int64_t index) const override;
+  const RefinerFrame* doKeyframeRefinerFrame(std::int64_t index) const override;
   Trajectory doTrajectory() const override;
   SlamStats doStats() const override { return stats_; }
 
