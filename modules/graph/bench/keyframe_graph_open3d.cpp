@@ -1,5 +1,4 @@
 #include "mapfuse/bench/keyframe_graph_open3d.hpp"
-#include "mapfuse/core/timing.hpp"
 
 #include <chrono>
 #include <cstdlib>
@@ -17,6 +16,17 @@
 
 namespace mapfuse::bench {
 namespace {
+
+double msSince(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+      .count();
+}
+
+double processCpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
+}
 
 }  // namespace
 

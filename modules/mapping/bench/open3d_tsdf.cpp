@@ -1,5 +1,4 @@
 #include "mapfuse/bench/open3d_tsdf.hpp"
-#include "mapfuse/core/timing.hpp"
 
 #include <chrono>
 #include <cstring>
@@ -36,6 +35,11 @@ Open3dTsdf::Open3dTsdf(double voxel_m, double truncation_m, double max_depth_m, 
 Open3dTsdf::~Open3dTsdf() = default;
 
 namespace {
+double processCpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
 }  // namespace
 
 Open3dTsdf::Timing Open3dTsdf::integrate(const std::uint8_t* rgb, const float* depth_m, int width,
@@ -57,7 +61,7 @@ Open3dTsdf::Timing Open3dTsdf::integrate(const std::uint8_t* rgb, const float* d
   Timing t;
   t.cpu_ms = processCpuMs() - c0;
   t.wall_ms =
-      msSince(t0);
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   return t;
 }
 
@@ -66,7 +70,7 @@ double Open3dTsdf::extractMesh(std::vector<Eigen::Vector3f>& vertices,
   const auto t0 = std::chrono::steady_clock::now();
   const auto mesh = impl_->volume.ExtractTriangleMesh();
   const double ms =
-      msSince(t0);
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   vertices.clear();
   triangles.clear();
   for (const auto& v : mesh->vertices_) vertices.push_back(v.cast<float>());

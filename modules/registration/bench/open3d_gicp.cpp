@@ -1,5 +1,4 @@
 #include "mapfuse/bench/open3d_gicp.hpp"
-#include "mapfuse/core/timing.hpp"
 
 #include <chrono>
 #include <memory>
@@ -31,7 +30,7 @@ Open3dGicpRun open3dGicp(const std::vector<Eigen::Vector3f>& target,
       reg::ICPConvergenceCriteria(1e-6, 1e-6, max_iterations));
   Open3dGicpRun out;
   out.ms =
-      msSince(start);
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   out.T_target_source = r.transformation_;
   out.fitness = r.fitness_;
   return out;
