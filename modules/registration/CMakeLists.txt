@@ -2,6 +2,7 @@
 mapfuse_add_module(NAME registration
   SOURCES
     src/akaze.cpp
+    src/descriptor_match.cpp
     src/builtins.cpp
     src/fast_gicp.cpp
     src/fast_gicp_kernels.cpp
@@ -24,6 +25,7 @@ mapfuse_add_module(NAME registration
     test/fast_gicp_test.cpp
     test/fast_gicp_workspace_test.cpp
     test/gate_test.cpp
+    test/descriptor_match_test.cpp
     test/reprojection_test.cpp
   TEST_DEPS opencv_core opencv_imgcodecs opencv_features2d)
 

@@ -16,6 +16,7 @@
 #include "mapfuse/io/grabber.hpp"
 #include "mapfuse/pipeline/frame_queue.hpp"
 #include "mapfuse/pipeline/multi_robot.hpp"
+#include "mapfuse/registration/descriptor_match.hpp"
 #include "mapfuse/registration/feature_set.hpp"
 #include "mapfuse/registration/keypoint_registration.hpp"
 #include "mapfuse/registration/refiner.hpp"
@@ -28,56 +29,15 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-int hamming(const std::uint8_t* a, const std::uint8_t* b, int bytes) {
-  int d = 0;
-  int i = 0;
-  for (; i + 8 <= bytes; i += 8) {
-    std::uint64_t x, y;
-    std::memcpy(&x, a + i, 8);
-    std::memcpy(&y, b + i, 8);
-    d += __builtin_popcountll(x ^ y);
-  }
-  for (; i < bytes; ++i) d += __builtin_popcount(static_cast<unsigned>(a[i] ^ b[i]));
-  return d;
-}
-
-float l2(const std::uint8_t* a, const std::uint8_t* b, int bytes) {
-  const auto* x = reinterpret_cast<const float*>(a);
-  const auto* y = reinterpret_cast<const float*>(b);
-  float s = 0.0f;
-  for (int i = 0; i < bytes / 4; ++i) s += (x[i] - y[i]) * (x[i] - y[i]);
-  return std::sqrt(s);
-}
-
 /// Ratio-test matches of (at most `max_query` of) `query`'s descriptors in a peer's summary.
 int appearanceMatches(const FeatureSet& query, const fusion::KeyframeSummary& s, double ratio,
                       int max_query) {
   if (query.extractor != s.extractor || query.descriptor_bytes != s.descriptor_bytes ||
       static_cast<int>(query.kind) != s.descriptor_kind || s.descriptor_bytes == 0)
     return 0;
-  const int bytes = s.descriptor_bytes;
-  const std::size_t rows = s.descriptors.size() / static_cast<std::size_t>(bytes);
-  if (rows < 2) return 0;
-  const std::size_t n = std::min(query.size(), static_cast<std::size_t>(max_query));
-  int good = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    const std::uint8_t* q = query.descriptor(i);
-    double best = kInf, second = kInf;
-    for (std::size_t j = 0; j < rows; ++j) {
-      const std::uint8_t* d = s.descriptors.data() + j * bytes;
-      const double dist =
-          query.kind == DescriptorKind::kBinary ? hamming(q, d, bytes) : l2(q, d, bytes);
-      if (dist < best) {
-        second = best;
-        best = dist;
-      } else if (dist < second) {
-        second = dist;
-      }
-    }
-    const bool close = query.kind == DescriptorKind::kBinary ? best <= 64 : true;
-    if (close && best < ratio * second) ++good;
-  }
-  return good;
+  const std::size_t rows =
+      s.descriptors.size() / static_cast<std::size_t>(s.descriptor_bytes);
+  return countRatioTestMatches(query, s.descriptors.data(), rows, ratio, max_query);
 }
 
 }  // namespace
