@@ -145,17 +145,15 @@ std::string DenseRefinementParams::validate() const {
   return "";
 }
 
-RefinementStats refineDense(PoseGraph& graph, const std::vector<RobotGroup>& groups,
-                            const std::vector<RobotMap>& robots, const Refiner& refiner,
-                            const graph::Optimizer& optimizer, const DenseRefinementParams& p,
-                            graph::OptimizeResult& last) {
-  RefinementStats st;
-  if (p.passes < 1) return st;
-  // The views of each group (a robot alone gets its own group: its revisits pair up too).
+namespace {
+
+/// The views of each group (a robot alone gets its own group: its revisits pair up too).
+std::vector<std::vector<View>> groupViews(const PoseGraph& graph,
+                                          const std::vector<RobotGroup>& groups,
+                                          const std::vector<RobotMap>& robots) {
   std::map<int, const RobotMap*> by_id;
   for (const auto& r : robots) by_id[r.robot_id] = &r;
   std::vector<std::vector<View>> group_views;
-  std::vector<View*> flat;
   for (const RobotGroup& g : groups) {
     std::vector<View> views;
     for (int r : g.robots) {
@@ -169,6 +167,121 @@ RefinementStats refineDense(PoseGraph& graph, const std::vector<RobotGroup>& gro
     }
     group_views.push_back(std::move(views));
   }
+  return group_views;
+}
+
+struct Job {
+  const View* a;
+  const View* b;
+  Eigen::Isometry3d guess;  ///< the fused relative pose, the registration's seed
+  RegistrationResult r;
+};
+
+/// Pass step 1: the overlapping pairs of every group at the current poses, both prepared.
+std::vector<Job> chooseJobs(const std::vector<std::vector<View>>& group_views,
+                            const PoseGraph& graph,
+                            const std::set<std::pair<NodeId, NodeId>>& linked,
+                            const DenseRefinementParams& p, RefinementStats& st) {
+  std::vector<Job> jobs;
+  std::size_t candidates = 0;
+  for (const auto& views : group_views) {
+    const std::vector<Pair> pairs = choosePairs(views, graph, linked, p);
+    candidates += pairs.size();
+    for (const Pair& q : pairs) {
+      const View &a = views[q.a], &b = views[q.b];
+      if (a.prepared.status() != RegistrationStatus::kOk ||
+          b.prepared.status() != RegistrationStatus::kOk)
+        continue;
+      jobs.push_back(
+          {&a, &b, graph.node(a.id).T_world_node.inverse() * graph.node(b.id).T_world_node, {}});
+    }
+  }
+  st.candidates = candidates;
+  return jobs;
+}
+
+/// Pass step 3: the registrations that pass the gate (refine_gate), as edges.
+std::vector<PoseEdge> acceptedEdges(const std::vector<Job>& jobs, const DenseRefinementParams& p,
+                                    RefinementStats& st) {
+  std::vector<PoseEdge> added;
+  for (const Job& j : jobs) {
+    const GateCheck check = verifyRefinement(j.guess, j.r, p.gate);
+    if (check.verdict == GateVerdict::kRefinerFailed || !isUsableInformation(j.r.information)) {
+      ++st.not_converged;
+      continue;
+    }
+    if (!check.accepted()) {
+      ++(check.verdict == GateVerdict::kLowOverlap ? st.low_fitness : st.large_correction);
+      continue;
+    }
+    PoseEdge e;
+    e.from = j.a->id;
+    e.to = j.b->id;
+    e.T_from_to = orthonormalized(j.r.T_target_source);
+    e.information = 0.5 * (j.r.information + j.r.information.transpose());
+    e.kind = e.from.robot == e.to.robot ? EdgeKind::kLoopClosure : EdgeKind::kLink;
+    added.push_back(e);
+  }
+  return added;
+}
+
+/// Pass step 4: the fusion's edges plus `added`, optimized; then robust re-weighting rounds and
+/// the removal of edges still far from the optimum. Returns how many refinement edges stay.
+std::size_t reoptimize(PoseGraph& graph, const std::vector<PoseEdge>& base_edges,
+                       const std::vector<PoseEdge>& added, const graph::Optimizer& optimizer,
+                       const DenseRefinementParams& p, RefinementStats& st,
+                       graph::OptimizeResult& last) {
+  auto rebuild = [&](const std::vector<PoseEdge>& extra) {
+    graph.mutableEdges() = base_edges;
+    for (const PoseEdge& e : extra) graph.addEdge(e);
+  };
+  rebuild(added);
+  last = optimizer.optimize(graph);
+  // Iteratively re-weighted least squares with Cauchy weights on the refinement edges only:
+  // their errors are heavy-tailed (a few pairs converge a centimetre off) while their
+  // information says a tenth of a millimetre for all of them.
+  std::vector<PoseEdge> in_graph = added;  // as they are in the graph (weighted or not)
+  for (int round = 0; round < p.robust_rounds && last.usable; ++round) {
+    in_graph = added;
+    for (PoseEdge& e : in_graph) {
+      const Vector6d r =
+          edgeResidual(e, graph.node(e.from).T_world_node, graph.node(e.to).T_world_node);
+      const double ut = r.head<3>().norm() / p.robust_translation_m;
+      const double ur = r.tail<3>().norm() * kRadToDeg / p.robust_rotation_deg;
+      e.information *= 1.0 / (1.0 + ut * ut + ur * ur);
+    }
+    rebuild(in_graph);
+    last = optimizer.optimize(graph);
+  }
+  // A registration that converged to a wrong surface strains its neighbours less than it is
+  // strained itself: drop the edges still far from the optimum, optimize once more.
+  std::vector<PoseEdge> kept;
+  for (const PoseEdge& e : in_graph) {
+    const Vector6d r =
+        edgeResidual(e, graph.node(e.from).T_world_node, graph.node(e.to).T_world_node);
+    if (r.head<3>().norm() > p.residual_translation_m ||
+        r.tail<3>().norm() * kRadToDeg > p.residual_rotation_deg)
+      ++st.large_residual;
+    else
+      kept.push_back(e);
+  }
+  if (kept.size() != in_graph.size()) {
+    rebuild(kept);
+    last = optimizer.optimize(graph);
+  }
+  return kept.size();
+}
+
+}  // namespace
+
+RefinementStats refineDense(PoseGraph& graph, const std::vector<RobotGroup>& groups,
+                            const std::vector<RobotMap>& robots, const Refiner& refiner,
+                            const graph::Optimizer& optimizer, const DenseRefinementParams& p,
+                            graph::OptimizeResult& last) {
+  RefinementStats st;
+  if (p.passes < 1) return st;
+  std::vector<std::vector<View>> group_views = groupViews(graph, groups, robots);
+  std::vector<View*> flat;
   for (auto& views : group_views)
     for (View& v : views) flat.push_back(&v);
   {
@@ -188,27 +301,7 @@ RefinementStats refineDense(PoseGraph& graph, const std::vector<RobotGroup>& gro
 
   for (int pass = 0; pass < p.passes; ++pass) {
     auto start = std::chrono::steady_clock::now();
-    struct Job {
-      const View* a;
-      const View* b;
-      Eigen::Isometry3d guess;
-      RegistrationResult r;
-    };
-    std::vector<Job> jobs;
-    std::size_t candidates = 0;
-    for (const auto& views : group_views) {
-      const std::vector<Pair> pairs = choosePairs(views, graph, linked, p);
-      candidates += pairs.size();
-      for (const Pair& q : pairs) {
-        const View &a = views[q.a], &b = views[q.b];
-        if (a.prepared.status() != RegistrationStatus::kOk ||
-            b.prepared.status() != RegistrationStatus::kOk)
-          continue;
-        jobs.push_back(
-            {&a, &b, graph.node(a.id).T_world_node.inverse() * graph.node(b.id).T_world_node, {}});
-      }
-    }
-    st.candidates = candidates;
+    std::vector<Job> jobs = chooseJobs(group_views, graph, linked, p, st);
     st.pairs_ms += msSince(start);
 
     start = std::chrono::steady_clock::now();
@@ -218,71 +311,14 @@ RefinementStats refineDense(PoseGraph& graph, const std::vector<RobotGroup>& gro
     st.register_ms += msSince(start);
     st.tried += jobs.size();
 
-    std::vector<PoseEdge> added;
-    for (const Job& j : jobs) {
-      const GateCheck check = verifyRefinement(j.guess, j.r, p.gate);
-      if (check.verdict == GateVerdict::kRefinerFailed || !isUsableInformation(j.r.information)) {
-        ++st.not_converged;
-        continue;
-      }
-      if (!check.accepted()) {
-        ++(check.verdict == GateVerdict::kLowOverlap ? st.low_fitness : st.large_correction);
-        continue;
-      }
-      PoseEdge e;
-      e.from = j.a->id;
-      e.to = j.b->id;
-      e.T_from_to = orthonormalized(j.r.T_target_source);
-      e.information = 0.5 * (j.r.information + j.r.information.transpose());
-      e.kind = e.from.robot == e.to.robot ? EdgeKind::kLoopClosure : EdgeKind::kLink;
-      added.push_back(e);
-    }
-
+    const std::vector<PoseEdge> added = acceptedEdges(jobs, p, st);
     start = std::chrono::steady_clock::now();
-    auto rebuild = [&](const std::vector<PoseEdge>& extra) {
-      graph.mutableEdges() = base_edges;
-      for (const PoseEdge& e : extra) graph.addEdge(e);
-    };
-    rebuild(added);
-    last = optimizer.optimize(graph);
-    // Iteratively re-weighted least squares with Cauchy weights on the refinement edges only:
-    // their errors are heavy-tailed (a few pairs converge a centimetre off) while their
-    // information says a tenth of a millimetre for all of them.
-    std::vector<PoseEdge> in_graph = added;  // as they are in the graph (weighted or not)
-    for (int round = 0; round < p.robust_rounds && last.usable; ++round) {
-      in_graph = added;
-      for (PoseEdge& e : in_graph) {
-        const Vector6d r =
-            edgeResidual(e, graph.node(e.from).T_world_node, graph.node(e.to).T_world_node);
-        const double ut = r.head<3>().norm() / p.robust_translation_m;
-        const double ur = r.tail<3>().norm() * kRadToDeg / p.robust_rotation_deg;
-        e.information *= 1.0 / (1.0 + ut * ut + ur * ur);
-      }
-      rebuild(in_graph);
-      last = optimizer.optimize(graph);
-    }
-    // A registration that converged to a wrong surface strains its neighbours less than it is
-    // strained itself: drop the edges still far from the optimum, optimize once more.
-    std::vector<PoseEdge> kept;
-    for (const PoseEdge& e : in_graph) {
-      const Vector6d r =
-          edgeResidual(e, graph.node(e.from).T_world_node, graph.node(e.to).T_world_node);
-      if (r.head<3>().norm() > p.residual_translation_m ||
-          r.tail<3>().norm() * kRadToDeg > p.residual_rotation_deg)
-        ++st.large_residual;
-      else
-        kept.push_back(e);
-    }
-    if (kept.size() != in_graph.size()) {
-      rebuild(kept);
-      last = optimizer.optimize(graph);
-    }
+    st.accepted = reoptimize(graph, base_edges, added, optimizer, p, st, last);
     st.optimize_ms += msSince(start);
-    st.accepted = kept.size();
     st.passes = pass + 1;
     logger().info(
         "fuser refinement pass {}: {} keyframes, {} pairs registered, {} edges kept (chi2 {:.6g})",
-        pass + 1, flat.size(), jobs.size(), kept.size(), last.final_cost.chi2);
+        pass + 1, flat.size(), jobs.size(), st.accepted, last.final_cost.chi2);
     if (!last.usable) {
       logger().warn("fuser refinement: optimization not usable: {}", last.reason);
       break;

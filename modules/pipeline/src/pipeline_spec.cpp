@@ -154,6 +154,83 @@ PipelineSpec parsePipeline(const Config& cfg, PluginRegistry& registry) {
 }
 
 namespace {
+
+/// `plugins:` — each library is loaded (once per registry, however often the pipeline is parsed).
+std::vector<std::string> loadPlugins(const Config& cfg, const YAML::Node& node,
+                                     PluginRegistry& registry) {
+  std::vector<std::string> plugins;
+  if (!node) return plugins;
+  if (!node.IsSequence())
+    throw ConfigError(cfg.where(node) + ": plugins must be a list of library paths");
+  for (const auto& p : node) {
+    plugins.push_back(p.as<std::string>());
+    try {
+      registry.loadLibrary(plugins.back());
+    } catch (const ConfigError& e) {
+      throw ConfigError(cfg.where(p) + ": " + e.what());
+    }
+  }
+  return plugins;
+}
+
+std::vector<RobotSpec> parseRobots(const Config& cfg, const YAML::Node& robots,
+                                   bool grabber_optional) {
+  std::vector<RobotSpec> out;
+  if (!robots) return out;
+  if (!robots.IsSequence() || robots.size() == 0)
+    throw ConfigError(cfg.where(robots) + ": robots must be a non-empty list");
+  for (std::size_t i = 0; i < robots.size(); ++i) {
+    out.push_back(parseRobot(cfg, robots[i], i, grabber_optional));
+    for (std::size_t j = 0; j < i; ++j)
+      if (out[j].id == out[i].id)
+        throw ConfigError(cfg.where(robots[i]) + ": robot id " + std::to_string(out[i].id) +
+                          " is used twice");
+  }
+  return out;
+}
+
+/// With `simulate:`, the scene's robots: every robot of the scene when `robots:` is absent, and
+/// each listed robot without a grabber must be one of them.
+void addSimulatedRobots(const Config& cfg, const YAML::Node& root, const YAML::Node& robots,
+                        PipelineSpec& spec) {
+#if MAPFUSE_HAVE_SIM
+  (void)root;
+  const sim::Scene scene = sim::loadScene(spec.simulate.scene, spec.simulate.sets);
+  std::vector<std::string> names;
+  for (const auto& r : scene.robots) names.push_back(r.params.name);
+  if (spec.robots.empty())
+    for (std::size_t i = 0; i < names.size(); ++i) {
+      RobotSpec r;
+      r.id = static_cast<int>(i) + 1;
+      r.name = names[i];
+      spec.robots.push_back(r);
+    }
+  for (std::size_t i = 0; i < spec.robots.size(); ++i)
+    if (spec.robots[i].grabber.type.empty() &&
+        std::find(names.begin(), names.end(), spec.robots[i].name) == names.end())
+      throw ConfigError(cfg.where(robots[i]) + ": robot '" + spec.robots[i].name +
+                        "' has no grabber and is not a robot of the scene (" + joinNames(names) +
+                        ")");
+#else
+  (void)robots;
+  (void)spec;
+  throw UnavailableError(cfg.where(root["simulate"]) +
+                         ": this build has no simulator (the sim module is not built)");
+#endif
+}
+
+PoseSource parsePoses(const Config& cfg, const YAML::Node& node) {
+  if (!node) return PipelineSpec{}.poses;
+  const std::string name = node.as<std::string>();
+  std::vector<std::string> names;
+  for (const auto& [n, v] : kPoseSources) {
+    names.emplace_back(n);
+    if (name == n) return v;
+  }
+  throw ConfigError(cfg.where(node) + ": unknown pose source '" + name +
+                    "'; valid: " + joinNames(names));
+}
+
 PipelineSpec parsePipelineChecked(const Config& cfg, PluginRegistry& registry) {
   const YAML::Node& root = cfg.root();
   checkKeys(cfg, root,
@@ -162,70 +239,13 @@ PipelineSpec parsePipelineChecked(const Config& cfg, PluginRegistry& registry) {
             "the pipeline");
   PipelineSpec spec;
   spec.name = root["name"] ? root["name"].as<std::string>() : fs::path(cfg.file()).stem().string();
-  if (root["plugins"]) {
-    if (!root["plugins"].IsSequence())
-      throw ConfigError(cfg.where(root["plugins"]) + ": plugins must be a list of library paths");
-    for (const auto& p : root["plugins"]) {
-      spec.plugins.push_back(p.as<std::string>());
-      try {
-        registry.loadLibrary(spec.plugins.back());
-      } catch (const ConfigError& e) {
-        throw ConfigError(cfg.where(p) + ": " + e.what());
-      }
-    }
-  }
+  spec.plugins = loadPlugins(cfg, root["plugins"], registry);
   spec.simulate = parseSimulate(cfg, root["simulate"]);
   const YAML::Node robots =
       spec.simulate.enabled() ? root["robots"] : require(cfg, root, "robots", "the pipeline");
-  if (robots) {
-    if (!robots.IsSequence() || robots.size() == 0)
-      throw ConfigError(cfg.where(robots) + ": robots must be a non-empty list");
-    for (std::size_t i = 0; i < robots.size(); ++i) {
-      spec.robots.push_back(parseRobot(cfg, robots[i], i, spec.simulate.enabled()));
-      for (std::size_t j = 0; j < i; ++j)
-        if (spec.robots[j].id == spec.robots[i].id)
-          throw ConfigError(cfg.where(robots[i]) + ": robot id " +
-                            std::to_string(spec.robots[i].id) + " is used twice");
-    }
-  }
-  if (spec.simulate.enabled()) {
-#if MAPFUSE_HAVE_SIM
-    const sim::Scene scene = sim::loadScene(spec.simulate.scene, spec.simulate.sets);
-    std::vector<std::string> names;
-    for (const auto& r : scene.robots) names.push_back(r.params.name);
-    if (spec.robots.empty())
-      for (std::size_t i = 0; i < names.size(); ++i) {
-        RobotSpec r;
-        r.id = static_cast<int>(i) + 1;
-        r.name = names[i];
-        spec.robots.push_back(r);
-      }
-    for (std::size_t i = 0; i < spec.robots.size(); ++i)
-      if (spec.robots[i].grabber.type.empty() &&
-          std::find(names.begin(), names.end(), spec.robots[i].name) == names.end())
-        throw ConfigError(cfg.where(robots[i]) + ": robot '" + spec.robots[i].name +
-                          "' has no grabber and is not a robot of the scene (" + joinNames(names) +
-                          ")");
-#else
-    throw UnavailableError(cfg.where(root["simulate"]) +
-                           ": this build has no simulator (the sim module is not built)");
-#endif
-  }
-  if (root["poses"]) {
-    const std::string name = root["poses"].as<std::string>();
-    bool found = false;
-    std::vector<std::string> names;
-    for (const auto& [n, v] : kPoseSources) {
-      names.emplace_back(n);
-      if (name == n) {
-        spec.poses = v;
-        found = true;
-      }
-    }
-    if (!found)
-      throw ConfigError(cfg.where(root["poses"]) + ": unknown pose source '" + name +
-                        "'; valid: " + joinNames(names));
-  }
+  spec.robots = parseRobots(cfg, robots, spec.simulate.enabled());
+  if (spec.simulate.enabled()) addSimulatedRobots(cfg, root, robots, spec);
+  spec.poses = parsePoses(cfg, root["poses"]);
   if (spec.poses == PoseSource::kSlam)
     spec.slam = parseSlam(cfg, root["slam"]);
   else if (root["slam"])
