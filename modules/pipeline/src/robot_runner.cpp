@@ -35,9 +35,18 @@ int appearanceMatches(const FeatureSet& query, const fusion::KeyframeSummary& s,
   if (query.extractor != s.extractor || query.descriptor_bytes != s.descriptor_bytes ||
       static_cast<int>(query.kind) != s.descriptor_kind || s.descriptor_bytes == 0)
     return 0;
-  const std::size_t rows =
-      s.descriptors.size() / static_cast<std::size_t>(s.descriptor_bytes);
+  const std::size_t rows = s.descriptors.size() / static_cast<std::size_t>(s.descriptor_bytes);
   return countRatioTestMatches(query, s.descriptors.data(), rows, ratio, max_query);
+}
+
+/// A detection-triggered link must place the observed camera (T_world_observed) within
+/// `gate_m` of where the detector saw the robot; "" when it does (or there is no such gate).
+std::string detectionGateFailure(const Eigen::Isometry3d& T_world_observed,
+                                 const std::optional<Eigen::Vector3d>& detected_in_world,
+                                 double gate_m) {
+  if (!detected_in_world || gate_m <= 0) return "";
+  const double off = (T_world_observed.translation() - *detected_in_world).norm();
+  return off > gate_m ? "places the robot " + std::to_string(off) + " m from the detection" : "";
 }
 
 }  // namespace
@@ -430,25 +439,22 @@ bool RobotRunner::tryLink(const std::string& cue, int peer, double t,
       a.peer = peer;
       a.own_keyframe = j;
       a.peer_keyframe = pk.index;
-      const fusion::LinkVerification v =
-          verifier.verify(ownFeatures(j), [&]() -> const RefinerFrame& { return ownRefinerFrame(j); },
-                          pf, peerFrame);
+      const fusion::LinkVerification v = verifier.verify(
+          ownFeatures(j), [&]() -> const RefinerFrame& { return ownRefinerFrame(j); }, pf,
+          peerFrame);
       a.inliers = v.inliers;
       a.fitness = v.fitness;
       a.rmse_m = v.rmse_m;
       a.reason = v.reason;
       if (v.accepted()) {
-        bool gated = false;
-        if (detected_in_world && params_.detection_gate_m > 0) {
-          const Eigen::Isometry3d T_world_j = slam_->graph().node({spec_.id, j}).T_world_node;
-          const Eigen::Vector3d centre = T_world_j * v.T_own_peer.translation();
-          const double off = (centre - *detected_in_world).norm();
-          if (off > params_.detection_gate_m) {
-            gated = true;
-            a.reason = "places the robot " + std::to_string(off) + " m from the detection";
-          }
-        }
-        if (!gated) {
+        const std::string off_detection =
+            detected_in_world ? detectionGateFailure(
+                                    slam_->graph().node({spec_.id, j}).T_world_node * v.T_own_peer,
+                                    detected_in_world, params_.detection_gate_m)
+                              : std::string();
+        if (!off_detection.empty()) {
+          a.reason = off_detection;
+        } else {
           a.accepted = true;
           a.reason = "verified";
           if (!best.ok || a.inliers > best.attempt.inliers) {
