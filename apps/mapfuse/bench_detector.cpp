@@ -107,8 +107,7 @@ void add_bench_detector(CLI::App& bench, Context& ctx) {
           const auto r = det->detect(f);
           if (rep == 1) {
             cpu.push_back(threadCpuMs() - c0);
-            wall.push_back(
-                msSince(w0));
+            wall.push_back(msSince(w0));
             found += r.detections.empty() ? 0 : 1;
           }
         }

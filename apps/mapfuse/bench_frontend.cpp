@@ -178,8 +178,7 @@ void runFrontendBench(const FrontendOptions& o, PluginRegistry& registry) {
   while (n < o.frames) {
     const auto grab_start = std::chrono::steady_clock::now();
     GrabResult g = grabber->grab();
-    const double grab_ms =
-        msSince(grab_start);
+    const double grab_ms = msSince(grab_start);
     if (g.status == GrabResult::Status::kEnd) break;
     if (g.status != GrabResult::Status::kOk) continue;
     times["decode"].add(grab_ms);
@@ -189,8 +188,7 @@ void runFrontendBench(const FrontendOptions& o, PluginRegistry& registry) {
     const double cpu0 = processCpuMs();
     const auto t0 = std::chrono::steady_clock::now();
     const TrackResult r = builder->addFrame(frame);
-    const double wall =
-        msSince(t0);
+    const double wall = msSince(t0);
     builder_ms += wall;
     times["frame_cpu"].add(processCpuMs() - cpu0);
     ++statuses[toString(r.status)];
@@ -225,8 +223,7 @@ void runFrontendBench(const FrontendOptions& o, PluginRegistry& registry) {
   const double cpu0 = processCpuMs();
   const auto t0 = std::chrono::steady_clock::now();
   builder->finish();
-  const double finish_ms =
-      msSince(t0);
+  const double finish_ms = msSince(t0);
   const double finish_cpu_ms = processCpuMs() - cpu0;
   const double run_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - run_start).count();

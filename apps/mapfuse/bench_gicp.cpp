@@ -363,7 +363,8 @@ class SequenceFrames {
       cache_.emplace(n, std::make_pair(std::move(g.frame), T));
     }
     const auto it = cache_.find(index);
-    if (it == cache_.end()) throw IoError(grabber_.describe() + ": no frame " + std::to_string(index));
+    if (it == cache_.end())
+      throw IoError(grabber_.describe() + ": no frame " + std::to_string(index));
     return it->second;
   }
   /// Frames before `index` are not needed again.

@@ -84,8 +84,7 @@ void run(const RenderArgs& args) {
 
   const auto start = std::chrono::steady_clock::now();
   render::renderSnapshot(map, overlays, options, args.out_path);
-  const double ms =
-      msSince(start);
+  const double ms = msSince(start);
   const Eigen::Vector3d up = render::resolveUpAxis(map, overlays, options.up);
   char up_text[96];
   std::snprintf(up_text, sizeof(up_text), "%.3f,%.3f,%.3f", up.x(), up.y(), up.z());

@@ -15,9 +15,9 @@ double interpolatedPercentile(std::vector<T>& v, double q) {
   // Selection instead of a full sort: the maps' error samples have millions of values.
   std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(lo), v.end());
   const double a = v[lo];
-  const double b =
-      lo + 1 < v.size() ? *std::min_element(v.begin() + static_cast<std::ptrdiff_t>(lo) + 1, v.end())
-                        : a;
+  const double b = lo + 1 < v.size()
+                       ? *std::min_element(v.begin() + static_cast<std::ptrdiff_t>(lo) + 1, v.end())
+                       : a;
   return a + (b - a) * (pos - static_cast<double>(lo));
 }
 

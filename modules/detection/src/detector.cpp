@@ -17,8 +17,7 @@ DetectionResult Detector::detect(const Frame& frame) const {
   } else {
     r = doDetect(frame);
   }
-  r.ms =
-      msSince(start);
+  r.ms = msSince(start);
   return r;
 }
 

@@ -61,8 +61,7 @@ FusionResult Fuser::fuse(const std::vector<RobotMap>& robots) {
     }
   const auto start = std::chrono::steady_clock::now();
   FusionResult result = doFuse(robots, *optimizer_);
-  result.times["total"].add(
-      msSince(start));
+  result.times["total"].add(msSince(start));
   return result;
 }
 

@@ -42,7 +42,8 @@ LinkVerification LinkVerifier::verify(const FeatureSet& own_features, const Fram
       v.reason = "verified";
       v.T_own_peer = r.T_target_source;
       // A refiner without an information estimate: a fixed, moderate weight.
-      v.information = r.information.isZero(0.0) ? Matrix6d::Identity() * 1e3 : r.information;
+      v.information =
+          r.information.isZero(0.0) ? Matrix6d(Matrix6d::Identity() * 1e3) : r.information;
   }
   return v;
 }

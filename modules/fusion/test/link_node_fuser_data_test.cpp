@@ -8,8 +8,8 @@
 #include <gtest/gtest.h>
 
 #include "fusion_fixtures.hpp"
-#include "mapfuse/fusion/link_node_fuser.hpp"
 #include "mapfuse/core/timing.hpp"
+#include "mapfuse/fusion/link_node_fuser.hpp"
 #include "mapfuse/io/g2o.hpp"
 #include "mapfuse/test/support.hpp"
 
@@ -99,8 +99,7 @@ TEST_P(FuseData, MatchesTheFullGraphOptimizedAlike) {
   fuser.setOptimizer(test::ceres());
   const auto t0 = std::chrono::steady_clock::now();
   const FusionResult f = fuser.fuse(maps);
-  const double ms =
-      msSince(t0);
+  const double ms = msSince(t0);
   ASSERT_EQ(f.groups.size(), 1u);
   EXPECT_EQ(static_cast<int>(f.groups[0].robots.size()), robots);
   std::size_t accepted = 0;

@@ -2,6 +2,7 @@
 #include "mapfuse/fusion/link_verifier.hpp"
 
 #include <cmath>
+#include <optional>
 
 #include <gtest/gtest.h>
 
@@ -31,7 +32,7 @@ RegistrationGate linkGate() {  // the links' defaults (LinkExchangeParams)
 class LinkVerifierTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    kitchen_ = test::dataPath("7scenes-redkitchen");
+    kitchen_ = ::mapfuse::test::dataPath("7scenes-redkitchen");
     if (kitchen_.empty()) GTEST_SKIP() << "shared data '7scenes-redkitchen' not found";
     registration::OrbParams op;
     op.max_features = 600;

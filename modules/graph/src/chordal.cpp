@@ -8,8 +8,8 @@
 #include <Eigen/CholmodSupport>
 #endif
 
-#include "mapfuse/graph/se_sync_objective.hpp"
 #include "mapfuse/core/timing.hpp"
+#include "mapfuse/graph/se_sync_objective.hpp"
 #include "optimizer_index.hpp"
 
 namespace mapfuse::graph {

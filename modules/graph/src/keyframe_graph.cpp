@@ -48,16 +48,19 @@ Matrix6d usableInformation(const Matrix6d& information) {
 }  // namespace
 
 std::string KeyframeGraphParams::validate() const {
-  for (const auto& [name, gate] : {std::pair{"track_gate", &track_gate}, {"loop_gate", &loop_gate},
-                                    {"dense_gate", &dense_gate}})
-    if (const std::string why = gate->validate(); !why.empty()) return std::string(name) + "." + why;
+  for (const auto& [name, gate] : {std::pair{"track_gate", &track_gate},
+                                   {"loop_gate", &loop_gate},
+                                   {"dense_gate", &dense_gate}})
+    if (const std::string why = gate->validate(); !why.empty())
+      return std::string(name) + "." + why;
   if (track_gate.min_inliers < 3) return "track_gate.min_inliers must be >= 3";
   if (!(keyframe_translation_m > 0) || !(keyframe_rotation_deg > 0))
     return "keyframe_translation_m and keyframe_rotation_deg must be > 0";
   if (!(keyframe_min_overlap >= 0 && keyframe_min_overlap <= 1))
     return "keyframe_min_overlap must be in 0..1";
   if (keyframe_min_overlap < track_gate.min_fitness && keyframe_min_overlap > 0)
-    return "keyframe_min_overlap must be >= track_gate.min_fitness (a keyframe is made before tracking "
+    return "keyframe_min_overlap must be >= track_gate.min_fitness (a keyframe is made before "
+           "tracking "
            "fails)";
   if (!(keyframe_min_inlier_ratio >= 0 && keyframe_min_inlier_ratio <= 1))
     return "keyframe_min_inlier_ratio must be in 0..1";
@@ -345,8 +348,7 @@ TrackResult KeyframeGraphBuilder::doAddFrame(const Frame& frame) {
   optimize_ms_ = 0.0;
   TrackResult result = processFrame(frame);
   stats_.times["frame_cpu"].add(threadCpuMs() - cpu_start);
-  const double total =
-      msSince(start);
+  const double total = msSince(start);
   stats_.times["frame"].add(total);
   stats_.times["graph"].add(std::max(0.0, total - frame_times_.total_ms() - optimize_ms_));
   return result;
@@ -616,8 +618,8 @@ void KeyframeGraphBuilder::densePass() {
                            cache_.at(static_cast<std::size_t>(j))->refiner, estimate);
       const GateCheck check = verifyRefinement(estimate, r, p_.dense_gate);
       if (!check.accepted()) {
-        countReason(check.verdict == GateVerdict::kRefinerFailed ? "dense rejected: " +
-                                                                       reasonOf(r.status)
+        countReason(check.verdict == GateVerdict::kRefinerFailed
+                        ? "dense rejected: " + reasonOf(r.status)
                     : check.verdict == GateVerdict::kLowOverlap
                         ? "dense rejected: refiner: low overlap"
                         : "dense rejected: refiner: far from the estimate");

@@ -5,8 +5,8 @@
 #include <cstdio>
 
 #include "mapfuse/core/log.hpp"
-#include "mapfuse/graph/se_sync_objective.hpp"
 #include "mapfuse/core/timing.hpp"
+#include "mapfuse/graph/se_sync_objective.hpp"
 #include "optimizer_index.hpp"
 
 namespace mapfuse::graph {
@@ -83,8 +83,7 @@ OptimizeResult Optimizer::optimize(PoseGraph& graph) const {
     r.final_cost = evaluateCost(graph);
     judge(r);
   }
-  r.total_ms =
-      msSince(t0);
+  r.total_ms = msSince(t0);
   logger().debug("optimizer {}: {} nodes, {} edges, chi2 {:.6g} -> {:.6g}, {} iterations, {}",
                  r.optimizer, r.nodes, r.edges, r.initial.chi2, r.final_cost.chi2, r.iterations,
                  r.reason);

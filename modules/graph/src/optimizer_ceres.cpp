@@ -8,8 +8,8 @@
 #include <ceres/solver.h>
 
 #include "mapfuse/core/log.hpp"
-#include "mapfuse/graph/optimizer_init.hpp"
 #include "mapfuse/core/timing.hpp"
+#include "mapfuse/graph/optimizer_init.hpp"
 #include "optimizer_index.hpp"
 #include "pose_graph_error_ceres.hpp"
 

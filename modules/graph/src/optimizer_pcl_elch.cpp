@@ -6,8 +6,8 @@
 #include <pcl/point_types.h>
 #include <pcl/registration/elch.h>
 
-#include "mapfuse/graph/optimizer_pcl.hpp"
 #include "mapfuse/core/timing.hpp"
+#include "mapfuse/graph/optimizer_pcl.hpp"
 #include "optimizer_index.hpp"
 
 namespace mapfuse::graph {

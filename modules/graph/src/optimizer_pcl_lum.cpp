@@ -6,9 +6,9 @@
 #include <pcl/point_types.h>
 #include <pcl/registration/lum.h>
 
+#include "mapfuse/core/timing.hpp"
 #include "mapfuse/graph/optimizer_init.hpp"
 #include "mapfuse/graph/optimizer_pcl.hpp"
-#include "mapfuse/core/timing.hpp"
 #include "optimizer_index.hpp"
 
 namespace mapfuse::graph {

@@ -7,8 +7,8 @@
 #include "convert.hpp"
 #include "credentials_grpc.hpp"
 #include "mapfuse.grpc.pb.h"
-#include "mapfuse/net/outbox.hpp"
 #include "mapfuse/core/timing.hpp"
+#include "mapfuse/net/outbox.hpp"
 #include "retry.hpp"
 
 namespace mapfuse::net {

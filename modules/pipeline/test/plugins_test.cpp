@@ -39,8 +39,8 @@ TEST(Plugins, AFusionPipelineNamingAPluginRunsToTheEnd) {
   MAPFUSE_REQUIRE_DATA(kitchen, "7scenes-redkitchen");
   PluginRegistry registry;
   registerBuiltins(registry);
-  const std::string grabber = "{type: seven_scenes, params: {path: \"" + kitchen.string() +
-                              "\", first: 0, last: 9}}";
+  const std::string grabber =
+      "{type: seven_scenes, params: {path: \"" + kitchen.string() + "\", first: 0, last: 9}}";
   const Config cfg = Config::fromString(plugins() + "robots:\n  - id: 1\n    grabber: " + grabber +
                                             "\n  - id: 2\n    grabber: " + grabber + R"(
 poses: slam

@@ -9,8 +9,8 @@
 #include <Eigen/Cholesky>
 
 #include "fast_gicp_kernels.hpp"
-#include "mapfuse/registration/reprojection.hpp"
 #include "mapfuse/core/timing.hpp"
+#include "mapfuse/registration/reprojection.hpp"
 
 namespace mapfuse::registration {
 namespace detail {

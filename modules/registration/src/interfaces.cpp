@@ -3,9 +3,9 @@
 #include <chrono>
 
 #include "mapfuse/core/error.hpp"
+#include "mapfuse/core/timing.hpp"
 #include "mapfuse/registration/keypoint_registration.hpp"
 #include "mapfuse/registration/refiner.hpp"
-#include "mapfuse/core/timing.hpp"
 
 namespace mapfuse {
 namespace {

@@ -8,9 +8,9 @@
 #include <opencv2/flann.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "mapfuse/core/timing.hpp"
 #include "mapfuse/registration/ransac.hpp"
 #include "mapfuse/registration/reprojection.hpp"
-#include "mapfuse/core/timing.hpp"
 
 namespace mapfuse::registration {
 

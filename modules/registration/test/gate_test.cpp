@@ -45,8 +45,7 @@ TEST(RegistrationGate, OverlapAndStatus) {
   const Eigen::Isometry3d I = Eigen::Isometry3d::Identity();
   EXPECT_TRUE(verifyRefinement(I, refined(0.3, 0.02, I), gate()).accepted());
   EXPECT_EQ(verifyRefinement(I, refined(0.29, 0.01, I), gate()).verdict, GateVerdict::kLowOverlap);
-  EXPECT_EQ(verifyRefinement(I, refined(0.9, 0.021, I), gate()).verdict,
-            GateVerdict::kLowOverlap);
+  EXPECT_EQ(verifyRefinement(I, refined(0.9, 0.021, I), gate()).verdict, GateVerdict::kLowOverlap);
   RegistrationResult nc = refined(0.9, 0.01, I);
   nc.status = RegistrationStatus::kNotConverged;
   EXPECT_EQ(verifyRefinement(I, nc, gate()).verdict, GateVerdict::kRefinerFailed);
@@ -64,7 +63,8 @@ TEST(RegistrationGate, TheCorrectionIsMeasuredFromTheGuess) {
   // 9 cm and 4 degrees from the guess, in the guess's frame: accepted, with those figures.
   Eigen::Isometry3d near = Eigen::Isometry3d::Identity();
   near.translation() << 0.0, 0.09, 0.0;
-  near.linear() = Eigen::AngleAxisd(4.0 * M_PI / 180.0, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  near.linear() =
+      Eigen::AngleAxisd(4.0 * M_PI / 180.0, Eigen::Vector3d::UnitX()).toRotationMatrix();
   const GateCheck ok = verifyRefinement(guess, refined(0.5, 0.01, guess * near), gate());
   EXPECT_TRUE(ok.accepted());
   EXPECT_NEAR(ok.correction_m, 0.09, 1e-12);

@@ -23,14 +23,14 @@
 namespace mapfuse::fusion {
 
 struct DenseRefinementParams {
-  int passes = 1;                        ///< 0: off
-  double max_distance_m = 1.5;           ///< camera centres farther apart are not compared
-  double max_angle_deg = 45.0;           ///< optical axes turned more are not compared
-  double min_overlap = 0.3;              ///< fraction of depth samples the other view sees too
-  double overlap_tolerance_m = 0.05;     ///< a sample is seen by the other view within this depth
-  int overlap_step_px = 16;              ///< depth samples for the overlap: every n-th pixel
-  int max_pairs_per_keyframe = 8;        ///< the most overlapping pairs first, up to this many each
-  int min_index_gap = 2;                 ///< same robot: keyframes closer in index are not paired
+  int passes = 1;                     ///< 0: off
+  double max_distance_m = 1.5;        ///< camera centres farther apart are not compared
+  double max_angle_deg = 45.0;        ///< optical axes turned more are not compared
+  double min_overlap = 0.3;           ///< fraction of depth samples the other view sees too
+  double overlap_tolerance_m = 0.05;  ///< a sample is seen by the other view within this depth
+  int overlap_step_px = 16;           ///< depth samples for the overlap: every n-th pixel
+  int max_pairs_per_keyframe = 8;     ///< the most overlapping pairs first, up to this many each
+  int min_index_gap = 2;              ///< same robot: keyframes closer in index are not paired
   /// A pair's registration (registration/gate.hpp): fitness 0.3, no RMSE bound, and the refined
   /// pose moves the fused relative pose (the seed) by at most 10 cm / 3 deg.
   RegistrationGate gate{0, 0.3, std::numeric_limits<double>::infinity(), 0.1, 3.0, false};

@@ -18,7 +18,7 @@ namespace mapfuse::fusion {
 
 struct LinkVerification {
   GateVerdict verdict = GateVerdict::kTooFewInliers;
-  std::string reason;  ///< "verified", or why not, in words (report.json link attempts)
+  std::string reason;       ///< "verified", or why not, in words (report.json link attempts)
   std::size_t inliers = 0;  ///< keypoint RANSAC inliers
   double fitness = 0.0;     ///< refiner fitness (0 when the keypoints failed)
   double rmse_m = 0.0;      ///< refiner inlier RMSE

@@ -113,9 +113,7 @@ class GraphBuilder {
   /// registers against the keyframe with the same stages (the link exchange): its features and
   /// its prepared refiner frame. nullptr when the builder keeps none (or no such keyframe); the
   /// pointers stay valid for the builder's life.
-  const FeatureSet* keyframeFeatures(std::int64_t index) const {
-    return doKeyframeFeatures(index);
-  }
+  const FeatureSet* keyframeFeatures(std::int64_t index) const { return doKeyframeFeatures(index); }
   const RefinerFrame* keyframeRefinerFrame(std::int64_t index) const {
     return doKeyframeRefinerFrame(index);
   }

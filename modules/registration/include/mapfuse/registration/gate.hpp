@@ -52,7 +52,7 @@ enum class GateVerdict {
 
 struct GateCheck {
   GateVerdict verdict = GateVerdict::kAccepted;
-  double correction_m = 0.0;    ///< of the refined transform from the guess (when compared)
+  double correction_m = 0.0;  ///< of the refined transform from the guess (when compared)
   double correction_deg = 0.0;
   bool accepted() const { return verdict == GateVerdict::kAccepted; }
 };
