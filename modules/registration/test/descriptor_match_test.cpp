@@ -85,7 +85,9 @@ TEST(DescriptorMatch, RatioTestCountsAgreeWithBruteForce) {
       for (const int max_query : {50, 150, 1000}) {
         const int got = countRatioTestMatches(q, t.descriptors.data(), t.size(), ratio, max_query);
         EXPECT_EQ(got, oracle(q, t, ratio, max_query, 64)) << bytes << " " << ratio;
-        if (ratio == 0.8 && max_query == 1000) EXPECT_GE(got, 90) << "the copies match";
+        if (ratio == 0.8 && max_query == 1000) {
+          EXPECT_GE(got, 90) << "the copies match";
+        }
       }
   }
   const FeatureSet one = randomSet(DescriptorKind::kBinary, 32, 1, rng);
