@@ -25,6 +25,38 @@ TEST(KeyframeGraph, IsRegisteredWithDocumentedParameters) {
   for (const auto& p : descriptions[0].params) EXPECT_FALSE(p.doc.empty()) << p.name;
 }
 
+TEST(KeyframeGraph, RegistrationGatesAreNestedSectionsAndTheFlatKeysStillRead) {
+  const graph::KeyframeGraphParams d;
+  const auto pinned = [](const RegistrationGate& g, int inliers, double fitness, double rmse_m,
+                         double corr_m, double corr_deg) {
+    EXPECT_EQ(g.min_inliers, inliers);
+    EXPECT_DOUBLE_EQ(g.min_fitness, fitness);
+    EXPECT_DOUBLE_EQ(g.max_rmse_m, rmse_m);
+    EXPECT_DOUBLE_EQ(g.max_correction_m, corr_m);
+    EXPECT_DOUBLE_EQ(g.max_correction_deg, corr_deg);
+    EXPECT_TRUE(g.accept_not_converged);
+  };
+  pinned(d.track_gate, 12, 0.35, 0.02, 0.1, 5.0);
+  pinned(d.loop_gate, 25, 0.3, 0.02, 0.1, 5.0);
+  pinned(d.dense_gate, 0, 0.5, 0.02, 0.1, 5.0);
+  const auto parse = [](const std::string& yaml) {
+    const Config cfg = Config::fromString(yaml, "g.yaml");
+    return parseParams<graph::KeyframeGraphParams>(cfg, cfg.root(), "keyframe_graph");
+  };
+  const auto nested = parse("{track_gate: {min_inliers: 20}, loop_gate: {max_rmse_m: 0.03}}");
+  EXPECT_EQ(nested.track_gate.min_inliers, 20);
+  EXPECT_DOUBLE_EQ(nested.loop_gate.max_rmse_m, 0.03);
+  EXPECT_DOUBLE_EQ(nested.dense_gate.max_rmse_m, 0.02);
+  // The flat keys of earlier versions: loop_max_rmse_m bounded the dense pass as well.
+  const auto flat = parse("{track_min_inliers: 20, loop_max_rmse_m: 0.03, dense_min_fitness: 0.6}");
+  EXPECT_EQ(flat.track_gate.min_inliers, 20);
+  EXPECT_DOUBLE_EQ(flat.loop_gate.max_rmse_m, 0.03);
+  EXPECT_DOUBLE_EQ(flat.dense_gate.max_rmse_m, 0.03);
+  EXPECT_DOUBLE_EQ(flat.dense_gate.min_fitness, 0.6);
+  EXPECT_THROW(parse("{track_gate: {min_inliers: 2}}"), ConfigError);  // tracking needs >= 3
+  EXPECT_THROW(parse("{loop_gate: {min_fitness: 1.5}}"), ConfigError);
+}
+
 TEST(KeyframeGraph, DefaultsArePinnedAndValid) {
   const graph::KeyframeGraphParams p;
   EXPECT_EQ(p.validate(), "");
