@@ -45,7 +45,7 @@ nlohmann::json toJson(const DetectionScore& s) {
   const double rot = median(s.rotation_errors_deg);
   j["median_rotation_error_deg"] = std::isnan(rot) ? nlohmann::json() : nlohmann::json(rot);
   j["ms_per_frame"] = median(s.ms);
-  j["ms_per_frame_p95"] = detection::percentile(s.ms, 0.95);
+  j["ms_per_frame_p95"] = percentile(s.ms, 95.0);
   j["false_positives_per_1000_frames"] = s.frames ? 1000.0 * s.fp / s.frames : 0.0;
   nlohmann::json bands = nlohmann::json::array();
   for (const auto& b : s.bands) {
@@ -69,17 +69,15 @@ void printText(const std::string& name, const DetectionScore& s) {
       "%-22s precision %.3f  recall %.3f  (%zu TP, %zu FP, %zu targets, %zu frames)  "
       "median position error %.3f m  %.2f ms/frame  FP/1000 frames %.1f\n",
       name.c_str(), s.precision(), s.recall(), s.tp, s.fp, s.targets, s.frames,
-      detection::median(s.position_errors_m), detection::median(s.ms),
-      s.frames ? 1000.0 * s.fp / s.frames : 0.0);
+      median(s.position_errors_m), median(s.ms), s.frames ? 1000.0 * s.fp / s.frames : 0.0);
   if (s.id_checked)
     std::printf("    robot ids: %zu wrong of %zu checked\n", s.id_wrong, s.id_checked);
   if (!s.rotation_errors_deg.empty())
-    std::printf("    median rotation error %.2f deg\n", detection::median(s.rotation_errors_deg));
+    std::printf("    median rotation error %.2f deg\n", median(s.rotation_errors_deg));
   for (const auto& b : s.bands)
     std::printf("    %.1f-%.1f m: recall %.3f (%zu/%zu), precision %.3f, median error %.3f m\n",
                 b.from_m, b.to_m, b.targets ? 1.0 * b.tp / b.targets : 0.0, b.tp, b.targets,
-                b.tp + b.fp ? 1.0 * b.tp / (b.tp + b.fp) : 1.0,
-                detection::median(b.position_errors_m));
+                b.tp + b.fp ? 1.0 * b.tp / (b.tp + b.fp) : 1.0, median(b.position_errors_m));
 }
 
 /// Frames of the sequence: (colour, depth, timestamp) files. Sim folders: associations.txt;
