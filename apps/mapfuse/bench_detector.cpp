@@ -17,18 +17,14 @@
 #include "cli.hpp"
 #include "mapfuse/core/config.hpp"
 #include "mapfuse/core/error.hpp"
+#include "mapfuse/core/stats.hpp"
+#include "mapfuse/core/timing.hpp"
 #include "mapfuse/detection/detection_eval.hpp"
 #include "mapfuse/detection/detector.hpp"
 #include "mapfuse/io/image_io.hpp"
 
 namespace mapfuse::cli {
 namespace {
-
-double cpuMs() {
-  timespec t{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
-  return t.tv_sec * 1e3 + t.tv_nsec * 1e-6;
-}
 
 /// OpenCV's pool at one thread while this object lives; the previous setting is restored.
 class OneOpenCvThread {
@@ -106,19 +102,17 @@ void add_bench_detector(CLI::App& bench, Context& ctx) {
       std::size_t found = 0;
       for (int rep = 0; rep < 2; ++rep)  // first pass warms caches, second is timed
         for (const auto& f : frames) {
-          const double c0 = cpuMs();
+          const double c0 = threadCpuMs();
           const auto w0 = std::chrono::steady_clock::now();
           const auto r = det->detect(f);
           if (rep == 1) {
-            cpu.push_back(cpuMs() - c0);
-            wall.push_back(
-                std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - w0)
-                    .count());
+            cpu.push_back(threadCpuMs() - c0);
+            wall.push_back(msSince(w0));
             found += r.detections.empty() ? 0 : 1;
           }
         }
-      const double cm = detection::median(cpu), cp = detection::percentile(cpu, 0.95);
-      const double wm = detection::median(wall), wp = detection::percentile(wall, 0.95);
+      const double cm = median(cpu), cp = percentile(cpu, 95.0);
+      const double wm = median(wall), wp = percentile(wall, 95.0);
       if (out.empty()) first_cpu = cm;
       out.push_back({{"detector", v.name},
                      {"stage", v.stage_yaml},

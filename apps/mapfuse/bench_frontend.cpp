@@ -82,12 +82,6 @@ struct FrontendOptions {
 
 #if defined(MAPFUSE_BENCH_FRONTEND_AVAILABLE)
 
-double processCpuMs() {
-  timespec ts{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-  return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
-}
-
 /// "orb" or "{type: orb, params: {...}}" -> a YAML stage node.
 std::string stageYaml(const std::string& text) {
   return !text.empty() && text.front() == '{' ? text : "{type: " + text + "}";
@@ -184,9 +178,7 @@ void runFrontendBench(const FrontendOptions& o, PluginRegistry& registry) {
   while (n < o.frames) {
     const auto grab_start = std::chrono::steady_clock::now();
     GrabResult g = grabber->grab();
-    const double grab_ms =
-        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - grab_start)
-            .count();
+    const double grab_ms = msSince(grab_start);
     if (g.status == GrabResult::Status::kEnd) break;
     if (g.status != GrabResult::Status::kOk) continue;
     times["decode"].add(grab_ms);
@@ -196,8 +188,7 @@ void runFrontendBench(const FrontendOptions& o, PluginRegistry& registry) {
     const double cpu0 = processCpuMs();
     const auto t0 = std::chrono::steady_clock::now();
     const TrackResult r = builder->addFrame(frame);
-    const double wall =
-        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    const double wall = msSince(t0);
     builder_ms += wall;
     times["frame_cpu"].add(processCpuMs() - cpu0);
     ++statuses[toString(r.status)];
@@ -232,8 +223,7 @@ void runFrontendBench(const FrontendOptions& o, PluginRegistry& registry) {
   const double cpu0 = processCpuMs();
   const auto t0 = std::chrono::steady_clock::now();
   builder->finish();
-  const double finish_ms =
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  const double finish_ms = msSince(t0);
   const double finish_cpu_ms = processCpuMs() - cpu0;
   const double run_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - run_start).count();

@@ -22,6 +22,7 @@
 #include "mapfuse/core/config.hpp"
 #include "mapfuse/core/error.hpp"
 #include "mapfuse/core/log.hpp"
+#include "mapfuse/core/timing.hpp"
 #include "mapfuse/eval/report.hpp"
 #include "mapfuse/net/credentials.hpp"
 #include "mapfuse/net/download.hpp"
@@ -74,29 +75,18 @@ struct ServeArgs {
 #endif
 };
 
-/// Thread CPU time: the decode figure should not depend on how busy the machine is.
-double cpuMs() {
-  timespec t{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
-  return static_cast<double>(t.tv_sec) * 1e3 + static_cast<double>(t.tv_nsec) * 1e-6;
-}
-
-/// report.json's `network` section: what each robot's upload weighed, and the keyframe codec's
-/// decode time on this machine.
+/// report.json's `network` section: what each robot's upload weighed. The keyframe codec's
+/// decode time on this machine is added from the fusion, which decodes them (addDecodeTimes).
 nlohmann::json networkReport(const net::UploadStore& store,
                              const std::vector<fusion::RobotUpload>& uploads) {
   nlohmann::json robots = nlohmann::json::array();
   std::size_t total = 0;
   for (const auto& u : store.latestCompleteUploads()) {
-    double decode_ms = 0;
     std::size_t keyframe_bytes = 0, n = 0;
     std::string depth_codec, color_codec;
     for (const auto& up : uploads) {
       if (up.map.robot_id != u.robot) continue;
       for (const auto& k : up.keyframes) {
-        const double t0 = cpuMs();
-        (void)io::decodeKeyframe(k);
-        decode_ms += cpuMs() - t0;
         keyframe_bytes += k.bytes();
         depth_codec = k.depth_codec;
         color_codec = k.color_codec;
@@ -112,9 +102,16 @@ nlohmann::json networkReport(const net::UploadStore& store,
                       {"bytes_per_keyframe", n ? static_cast<double>(keyframe_bytes) / n : 0.0},
                       {"depth_codec", depth_codec},
                       {"color_codec", color_codec},
-                      {"decode_cpu_ms_per_keyframe", n ? decode_ms / n : 0.0}});
+                      {"decode_cpu_ms_per_keyframe", 0.0}});
   }
   return {{"robots", robots}, {"upload_bytes_total", total}};
+}
+
+void addDecodeTimes(nlohmann::json& network, const std::map<int, double>& ms_per_keyframe) {
+  for (auto& r : network["robots"]) {
+    const auto it = ms_per_keyframe.find(r["robot"].get<int>());
+    if (it != ms_per_keyframe.end()) r["decode_cpu_ms_per_keyframe"] = it->second;
+  }
 }
 
 /// What the pipeline's outputs need, checked at start-up instead of after the uploads (issue
@@ -163,6 +160,7 @@ void serve(const ServeArgs& a, Context& ctx) {
       nlohmann::json network = networkReport(*store, uploads);
       OutputWriter out(a.out);
       FusionOutputs f = fuseAndWrite(*cfg, ctx.registry, spec, std::move(uploads), out);
+      addDecodeTimes(network, f.decode_cpu_ms_per_keyframe);
       nlohmann::json report = f.report;
       report["fusion"]["mode"] = "batch";
       report["network"] = network;

@@ -1,9 +1,12 @@
 #include "mapfuse/core/timing.hpp"
 
 #include <sys/resource.h>
+#include <time.h>
 
 #include <algorithm>
 #include <numeric>
+
+#include "mapfuse/core/stats.hpp"
 
 namespace mapfuse {
 
@@ -12,17 +15,26 @@ double TimingStats::total() const {
 }
 
 double TimingStats::percentile(double q) const {
-  if (samples_.empty()) return 0.0;
-  std::vector<double> s = samples_;
-  std::sort(s.begin(), s.end());
-  const double pos = std::clamp(q, 0.0, 100.0) / 100.0 * static_cast<double>(s.size() - 1);
-  const auto lo = static_cast<std::size_t>(pos);
-  const std::size_t hi = std::min(lo + 1, s.size() - 1);
-  return s[lo] + (s[hi] - s[lo]) * (pos - static_cast<double>(lo));
+  return samples_.empty() ? 0.0 : mapfuse::percentile(samples_, q);
 }
 
 double TimingStats::max() const {
   return samples_.empty() ? 0.0 : *std::max_element(samples_.begin(), samples_.end());
+}
+
+namespace {
+double clockMs(clockid_t clock) {
+  timespec ts{};
+  clock_gettime(clock, &ts);
+  return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
+}
+}  // namespace
+
+double threadCpuMs() {
+  return clockMs(CLOCK_THREAD_CPUTIME_ID);
+}
+double processCpuMs() {
+  return clockMs(CLOCK_PROCESS_CPUTIME_ID);
 }
 
 std::size_t peakRssBytes() {

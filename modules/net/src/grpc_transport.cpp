@@ -10,6 +10,7 @@
 #include "convert.hpp"
 #include "credentials_grpc.hpp"
 #include "mapfuse.grpc.pb.h"
+#include "mapfuse/core/timing.hpp"
 #include "mapfuse/net/outbox.hpp"
 #include "retry.hpp"
 
@@ -91,10 +92,6 @@ class PeerService final : public pb::RobotPeer::Service {
   bool insecure_;
   CallerCheck callers_;
 };
-
-double msSince(std::chrono::steady_clock::time_point t) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count();
-}
 
 }  // namespace
 

@@ -13,6 +13,7 @@
 #include "map_scene.hpp"
 #include "mapfuse/core/error.hpp"
 #include "mapfuse/core/log.hpp"
+#include "mapfuse/core/timing.hpp"
 #include "mapfuse/eval/report.hpp"
 #include "mapfuse/eval/trajectory_eval.hpp"
 #include "mapfuse/graph/optimizer.hpp"
@@ -74,6 +75,8 @@ struct FusionSession::Log {
   std::size_t keyframes = 0, bytes = 0;
   bool ended = false;
   std::int64_t last_made_ns = 0;
+  double decode_cpu_ms = 0.0;  ///< thread CPU spent decoding this robot's keyframes
+  std::size_t decoded = 0;     ///< keyframes decoded
 };
 
 FusionSession::FusionSession(const Config& cfg, PluginRegistry& registry, const PipelineSpec& spec)
@@ -189,7 +192,10 @@ void FusionSession::decode() {
     if (!l->undecoded.empty()) pending.push_back(l.get());
   const auto decodeRobot = [&](std::size_t i) {
     Log& l = *pending[i];
+    const double cpu0 = threadCpuMs();
     for (const auto& e : l.undecoded) l.map.keyframes.push_back(io::decodeKeyframe(e));
+    l.decode_cpu_ms += threadCpuMs() - cpu0;
+    l.decoded += l.undecoded.size();
     l.undecoded.clear();
   };
   // Decoding is per robot and independent: one thread per robot (in live rounds a few keyframes
@@ -633,6 +639,9 @@ FusionOutputs FusionSession::writeOutputs(OutputWriter& out) {
   FusionOutputs o;
   o.fusion = result_;
   o.trajectories = fusedTrajectories();
+  for (const auto& [id, l] : logs_)
+    if (l->decoded > 0)
+      o.decode_cpu_ms_per_keyframe[id] = l->decode_cpu_ms / static_cast<double>(l->decoded);
   nlohmann::json map_report = nlohmann::json::object();
   writeMaps(out, map_report);
   writeTrajectoriesAndGraphs(out, o.trajectories);

@@ -9,11 +9,14 @@
 #include "mapfuse/core/error.hpp"
 #include "mapfuse/core/log.hpp"
 #include "mapfuse/core/se3.hpp"
+#include "mapfuse/core/timing.hpp"
 #include "mapfuse/eval/report.hpp"
+#include "mapfuse/fusion/link_verifier.hpp"
 #include "mapfuse/graph/graph_builder.hpp"
 #include "mapfuse/io/grabber.hpp"
 #include "mapfuse/pipeline/frame_queue.hpp"
 #include "mapfuse/pipeline/multi_robot.hpp"
+#include "mapfuse/registration/descriptor_match.hpp"
 #include "mapfuse/registration/feature_set.hpp"
 #include "mapfuse/registration/keypoint_registration.hpp"
 #include "mapfuse/registration/refiner.hpp"
@@ -27,61 +30,24 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-double msSince(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
-      .count();
-}
-
-int hamming(const std::uint8_t* a, const std::uint8_t* b, int bytes) {
-  int d = 0;
-  int i = 0;
-  for (; i + 8 <= bytes; i += 8) {
-    std::uint64_t x, y;
-    std::memcpy(&x, a + i, 8);
-    std::memcpy(&y, b + i, 8);
-    d += __builtin_popcountll(x ^ y);
-  }
-  for (; i < bytes; ++i) d += __builtin_popcount(static_cast<unsigned>(a[i] ^ b[i]));
-  return d;
-}
-
-float l2(const std::uint8_t* a, const std::uint8_t* b, int bytes) {
-  const auto* x = reinterpret_cast<const float*>(a);
-  const auto* y = reinterpret_cast<const float*>(b);
-  float s = 0.0f;
-  for (int i = 0; i < bytes / 4; ++i) s += (x[i] - y[i]) * (x[i] - y[i]);
-  return std::sqrt(s);
-}
-
 /// Ratio-test matches of (at most `max_query` of) `query`'s descriptors in a peer's summary.
 int appearanceMatches(const FeatureSet& query, const fusion::KeyframeSummary& s, double ratio,
                       int max_query) {
   if (query.extractor != s.extractor || query.descriptor_bytes != s.descriptor_bytes ||
       static_cast<int>(query.kind) != s.descriptor_kind || s.descriptor_bytes == 0)
     return 0;
-  const int bytes = s.descriptor_bytes;
-  const std::size_t rows = s.descriptors.size() / static_cast<std::size_t>(bytes);
-  if (rows < 2) return 0;
-  const std::size_t n = std::min(query.size(), static_cast<std::size_t>(max_query));
-  int good = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    const std::uint8_t* q = query.descriptor(i);
-    double best = kInf, second = kInf;
-    for (std::size_t j = 0; j < rows; ++j) {
-      const std::uint8_t* d = s.descriptors.data() + j * bytes;
-      const double dist =
-          query.kind == DescriptorKind::kBinary ? hamming(q, d, bytes) : l2(q, d, bytes);
-      if (dist < best) {
-        second = best;
-        best = dist;
-      } else if (dist < second) {
-        second = dist;
-      }
-    }
-    const bool close = query.kind == DescriptorKind::kBinary ? best <= 64 : true;
-    if (close && best < ratio * second) ++good;
-  }
-  return good;
+  const std::size_t rows = s.descriptors.size() / static_cast<std::size_t>(s.descriptor_bytes);
+  return countRatioTestMatches(query, s.descriptors.data(), rows, ratio, max_query);
+}
+
+/// A detection-triggered link must place the observed camera (T_world_observed) within
+/// `gate_m` of where the detector saw the robot; "" when it does (or there is no such gate).
+std::string detectionGateFailure(const Eigen::Isometry3d& T_world_observed,
+                                 const std::optional<Eigen::Vector3d>& detected_in_world,
+                                 double gate_m) {
+  if (!detected_in_world || gate_m <= 0) return "";
+  const double off = (T_world_observed.translation() - *detected_in_world).norm();
+  return off > gate_m ? "places the robot " + std::to_string(off) + " m from the detection" : "";
 }
 
 }  // namespace
@@ -100,11 +66,8 @@ std::string LinkExchangeParams::validate() const {
   if (!(appearance_ratio > 0 && appearance_ratio <= 1)) return "appearance_ratio must be in (0, 1]";
   if (appearance_candidates < 1) return "appearance_candidates must be >= 1";
   if (max_links_per_peer < 1) return "max_links_per_peer must be >= 1";
-  if (min_inliers < 3) return "min_inliers must be >= 3";
-  if (!(min_fitness >= 0 && min_fitness <= 1)) return "min_fitness must be in 0..1";
-  if (!(max_rmse_m > 0)) return "max_rmse_m must be > 0";
-  if (!(max_correction_m > 0 && max_correction_deg > 0))
-    return "max_correction_m and max_correction_deg must be > 0";
+  if (const std::string why = gate.validate(); !why.empty()) return "gate." + why;
+  if (gate.min_inliers < 3) return "gate.min_inliers must be >= 3";
   return "";
 }
 
@@ -291,7 +254,9 @@ void RobotRunner::keepKeyframe(std::int64_t index, const Frame& frame) {
   auto own = std::make_unique<OwnKeyframe>();
   own->index = index;
   own->timestamp_s = frame.timestamp_s;
-  own->features = keypoints_->extract(frame);
+  // The graph builder extracted them with the same stage (slam.keypoints) already.
+  const FeatureSet* built = slam_->keyframeFeatures(index);
+  own->features = built ? *built : keypoints_->extract(frame);
   fusion::KeyframeSummary s;
   s.robot_id = spec_.id;
   s.index = index;
@@ -338,6 +303,8 @@ const FeatureSet& RobotRunner::ownFeatures(std::int64_t index) {
 }
 
 const RefinerFrame& RobotRunner::ownRefinerFrame(std::int64_t index) {
+  // The graph builder prepared it with the same stage (slam.refiner) already.
+  if (const RefinerFrame* built = slam_->keyframeRefinerFrame(index)) return *built;
   OwnKeyframe& o = *own_.at(index);
   if (!o.refiner_frame)
     o.refiner_frame = refiner_->prepare(slam_->keyframes()[static_cast<std::size_t>(index)].frame);
@@ -472,6 +439,7 @@ bool RobotRunner::tryLink(const std::string& cue, int peer, double t,
     fusion::LinkNode link;
   } best;
   best.attempt.reason = received.empty() ? "the robot had no keyframes yet" : "no pair registered";
+  const fusion::LinkVerifier verifier(*keypoints_, *refiner_, params_.gate);
   auto consider_failure = [&](LinkAttempt a) {
     if (!best.ok && a.inliers >= best.attempt.inliers) best.attempt = std::move(a);
   };
@@ -487,6 +455,10 @@ bool RobotRunner::tryLink(const std::string& cue, int peer, double t,
     }
     const FeatureSet pf = keypoints_->extract(pk.frame);
     std::optional<RefinerFrame> prf;
+    const auto peerFrame = [&]() -> const RefinerFrame& {
+      if (!prf) prf = refiner_->prepare(pk.frame);
+      return *prf;
+    };
     for (std::int64_t j : own_candidates) {
       ++links_.registrations;
       LinkAttempt a;
@@ -495,44 +467,22 @@ bool RobotRunner::tryLink(const std::string& cue, int peer, double t,
       a.peer = peer;
       a.own_keyframe = j;
       a.peer_keyframe = pk.index;
-      const RegistrationResult kp = keypoints_->match(ownFeatures(j), pf);
-      a.inliers = kp.inliers;
-      if (!kp.ok() || static_cast<int>(kp.inliers) < params_.min_inliers) {
-        a.reason = kp.ok() ? "too few keypoint inliers (" + std::to_string(kp.inliers) + ")"
-                           : std::string("keypoints: ") + toString(kp.status);
-        consider_failure(a);
-        continue;
-      }
-      if (!prf) prf = refiner_->prepare(pk.frame);
-      // The keypoint inliers go along: a refiner with a feature term (fast_gicp feature_weight)
-      // weighs them beside the geometry, as in tracking; others ignore them.
-      const RegistrationResult r =
-          refiner_->refine(ownRefinerFrame(j), *prf, kp.T_target_source, kp.features);
-      a.fitness = r.fitness;
-      a.rmse_m = r.inlier_rmse_m;
-      const Eigen::Isometry3d correction = kp.T_target_source.inverse() * r.T_target_source;
-      const double corr_m = correction.translation().norm();
-      const double corr_deg = Eigen::AngleAxisd(correction.linear()).angle() * 180.0 / M_PI;
-      if (!r.ok()) {
-        a.reason = std::string("refiner: ") + toString(r.status);
-      } else if (r.fitness < params_.min_fitness || r.inlier_rmse_m > params_.max_rmse_m) {
-        a.reason = "refiner fitness " + std::to_string(r.fitness) + ", rmse " +
-                   std::to_string(r.inlier_rmse_m) + " m";
-      } else if (corr_m > params_.max_correction_m || corr_deg > params_.max_correction_deg) {
-        a.reason = "refined and keypoint transforms disagree (" + std::to_string(corr_m) + " m, " +
-                   std::to_string(corr_deg) + " deg)";
-      } else {
-        bool gated = false;
-        if (detected_in_world && params_.detection_gate_m > 0) {
-          const Eigen::Isometry3d T_world_j = slam_->graph().node({spec_.id, j}).T_world_node;
-          const Eigen::Vector3d centre = T_world_j * r.T_target_source.translation();
-          const double off = (centre - *detected_in_world).norm();
-          if (off > params_.detection_gate_m) {
-            gated = true;
-            a.reason = "places the robot " + std::to_string(off) + " m from the detection";
-          }
-        }
-        if (!gated) {
+      const fusion::LinkVerification v = verifier.verify(
+          ownFeatures(j), [&]() -> const RefinerFrame& { return ownRefinerFrame(j); }, pf,
+          peerFrame);
+      a.inliers = v.inliers;
+      a.fitness = v.fitness;
+      a.rmse_m = v.rmse_m;
+      a.reason = v.reason;
+      if (v.accepted()) {
+        const std::string off_detection =
+            detected_in_world ? detectionGateFailure(
+                                    slam_->graph().node({spec_.id, j}).T_world_node * v.T_own_peer,
+                                    detected_in_world, params_.detection_gate_m)
+                              : std::string();
+        if (!off_detection.empty()) {
+          a.reason = off_detection;
+        } else {
           a.accepted = true;
           a.reason = "verified";
           if (!best.ok || a.inliers > best.attempt.inliers) {
@@ -540,14 +490,12 @@ bool RobotRunner::tryLink(const std::string& cue, int peer, double t,
             best.attempt = a;
             best.link.observer = {spec_.id, j};
             best.link.observed = {peer, pk.index};
-            best.link.T_observer_observed = r.T_target_source;
-            best.link.information = r.information;
-            if (best.link.information.isZero(0.0))
-              best.link.information = Matrix6d::Identity() * 1e3;
+            best.link.T_observer_observed = v.T_own_peer;
+            best.link.information = v.information;
             best.link.cue = cue;
             best.link.timestamp_s = t;
-            best.link.inliers = kp.inliers;
-            best.link.rmse_m = r.inlier_rmse_m;
+            best.link.inliers = v.inliers;
+            best.link.rmse_m = v.rmse_m;
           }
           continue;
         }

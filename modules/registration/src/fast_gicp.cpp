@@ -9,6 +9,7 @@
 #include <Eigen/Cholesky>
 
 #include "fast_gicp_kernels.hpp"
+#include "mapfuse/core/timing.hpp"
 #include "mapfuse/registration/reprojection.hpp"
 
 namespace mapfuse::registration {
@@ -68,11 +69,6 @@ struct ReturnToPool {
     }
   }
 };
-
-double msSince(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
-      .count();
-}
 
 /// A-posteriori variance factor of a GICP linearisation (cost per degree of freedom): the
 /// regularised covariances have no metric scale, so H / this is the information in metres.

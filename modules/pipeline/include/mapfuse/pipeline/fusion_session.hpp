@@ -68,6 +68,9 @@ struct FusionOutputs {
   nlohmann::json report;
   std::vector<std::string> outputs;             ///< files written
   std::map<std::string, std::string> failures;  ///< output name → why it was not written
+  /// Per robot: its keyframes' decode time, thread CPU ms per keyframe (measured as they are
+  /// decoded for the fusion; a figure a busy machine does not inflate).
+  std::map<int, double> decode_cpu_ms_per_keyframe;
 };
 
 /// One robot's share of the session.
