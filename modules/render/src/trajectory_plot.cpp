@@ -77,7 +77,10 @@ TrajectoryPlotLayout writeTrajectoryPlot(const TrajectoryPlotData& data,
   all.insert(all.end(), data.estimate_m.begin(), data.estimate_m.end());
   for (const auto& p : all)
     if (!p.allFinite()) throw InputError("trajectory plot '" + png_path + "': a non-finite pose");
-  const auto [h1, h2] = horizontalAxes(all, up);
+  // Plain variables, not a structured binding: the lambda below captures them, which C++17
+  // allows only for variables (Clang refuses bindings; GCC accepts them as an extension).
+  const auto axes = horizontalAxes(all, up);
+  const Eigen::Vector3d h1 = axes.first, h2 = axes.second;
 
   // Plot area: below the title, left of the colour bar; equal scale on both axes.
   const int W = options.width_px, H = options.height_px;
