@@ -75,6 +75,7 @@ void useSimulation(const Config& cfg, PipelineSpec& spec, const std::string& sim
     n["type"] = "tum";
     n["params"]["path"] = folder.string();
     r.grabber = parseStageSpec(cfg, n, r.name + ".grabber");
+    r.simulated = true;
   }
 }
 

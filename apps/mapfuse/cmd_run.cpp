@@ -4,6 +4,7 @@
 
 #include "cli.hpp"
 #include "mapfuse/core/config.hpp"
+#include "mapfuse/core/error.hpp"
 #include "mapfuse/core/log.hpp"
 #include "mapfuse/pipeline/pipeline.hpp"
 #include "mapfuse/pipeline/provenance.hpp"
@@ -59,6 +60,15 @@ void add_run_command(CLI::App& app, Context& ctx) {
 #ifdef MAPFUSE_HAVE_WEB
     if (args->view) serveFolderUntilStopped(args->out, args->http);
 #endif
+    // Outputs fail one at a time (the others are written); a run that lost one still fails.
+    const auto failed = summary.report.value("outputs_failed", nlohmann::json::object());
+    if (!failed.empty()) {
+      std::string what;
+      for (const auto& [name, why] : failed.items())
+        what += (what.empty() ? "" : "; ") + name + " (" + why.get<std::string>() + ")";
+      throw IoError(std::to_string(failed.size()) + " output(s) not written: " + what +
+                    "; the others are in " + args->out + " (report.json lists them)");
+    }
   });
 }
 

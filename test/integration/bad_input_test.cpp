@@ -409,13 +409,24 @@ TEST_F(BadInput, FullDiskLeavesNoPartialFile) {
   TinyDisk disk(dir_ / "disk");
   if (!disk.mounted()) GTEST_SKIP() << "cannot mount a tmpfs here (not root?)";
   // Regression: the map (~3 MB) does not fit into 64 KiB, but pcl::io ignored the failed write
-  // and the cut file (64 KiB of it) became map.ply. Now the write fails and leaves no file.
+  // and the cut file (64 KiB of it) became map.ply. Now the map's write fails and leaves no file;
+  // the outputs that fit are still written whole (each output on its own, docs/pipelines.md),
+  // report.json names the failed one, and the run exits 1.
   const auto r = runReplay(seq, dir_ / "disk" / "out");
   EXPECT_EQ(r.exit_code, 1) << r.output;
   EXPECT_NE(r.output.find("map.ply': only"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("disk full?"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("not written: map"), std::string::npos) << r.output;
   EXPECT_EQ(r.output.find("internal error"), std::string::npos) << r.output;
-  EXPECT_TRUE(filesIn(dir_ / "disk").empty()) << "partial output on the full disk";
+  for (const std::string& f : filesIn(dir_ / "disk")) {
+    EXPECT_NE(f, "map.ply") << "a cut map on the full disk";
+    EXPECT_NE(f.front(), '.') << "a temporary file left on the full disk: " << f;
+  }
+  const fs::path report = dir_ / "disk" / "out" / "report.json";
+  if (fs::exists(report)) {
+    const auto j = nlohmann::json::parse(std::ifstream(report));
+    EXPECT_TRUE(j["outputs_failed"].contains("map")) << j["outputs_failed"].dump();
+  }
 }
 
 }  // namespace

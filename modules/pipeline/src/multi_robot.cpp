@@ -157,6 +157,7 @@ RunSummary runMultiRobot(const Config& cfg, PluginRegistry& registry, const Pipe
         n["type"] = "tum";
         n["params"]["path"] = (fs::path(dir) / r.name).string();
         r.grabber = parseStageSpec(cfg, n, r.name + ".grabber");
+        r.simulated = true;
       }
   }
   if (!spec.outputs.snapshots.empty()) {

@@ -49,8 +49,9 @@ const TypeDescription* describeStage(const std::multimap<std::string, TypeDescri
     if (n["params"] && n["params"].IsMap())
       for (const auto& kv : n["params"]) {
         bool known = false;
-        for (const auto& p : it->second.params)
-          known = known || p.name == kv.first.as<std::string>();
+        const std::string key = kv.first.as<std::string>();
+        for (const auto& p : it->second.params)  // a section's keys are "section.key"
+          known = known || p.name == key || p.name.rfind(key + ".", 0) == 0;
         fits = fits && known;
       }
     if (!fits) continue;
@@ -73,14 +74,24 @@ bool isDataPathParam(const std::string& interface_name, const std::string& name)
 void completeStage(YAML::Node stage, const TypeDescription& d, std::vector<std::string>& data) {
   if (!stage["params"] || stage["params"].IsNull())
     stage["params"] = YAML::Node(YAML::NodeType::Map);
-  YAML::Node params = stage["params"];
   for (const auto& p : d.params) {
-    if (!params[p.name]) params[p.name] = YAML::Load(p.default_value);
-    if (isDataPathParam(d.interface_name, p.name) && params[p.name].IsScalar()) {
-      const std::string v = params[p.name].as<std::string>();
+    // A section's parameters are described as "section.key" (params.hpp); in YAML they are a
+    // nested map, which is what the stage reads back.
+    YAML::Node params = stage["params"];
+    std::string key = p.name;
+    for (std::size_t dot = key.find('.'); dot != std::string::npos; dot = key.find('.')) {
+      const std::string section = key.substr(0, dot);
+      if (!params[section] || !params[section].IsMap())
+        params[section] = YAML::Node(YAML::NodeType::Map);
+      params.reset(params[section]);  // rebind, not assign (assigning would copy into it)
+      key = key.substr(dot + 1);
+    }
+    if (!params[key]) params[key] = YAML::Load(p.default_value);
+    if (isDataPathParam(d.interface_name, p.name) && params[key].IsScalar()) {
+      const std::string v = params[key].as<std::string>();
       if (v.empty()) continue;
       const std::string abs = fs::absolute(v).lexically_normal().string();
-      params[p.name] = abs;
+      params[key] = abs;
       data.push_back(abs);
     }
   }

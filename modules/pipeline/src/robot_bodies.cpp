@@ -32,7 +32,7 @@ CarveSetup carveSetup(const Config& cfg, const PipelineSpec& spec) {
   }
 #endif
   for (const RobotSpec& r : spec.robots) {
-    const bool in_scene = r.grabber.type.empty() &&
+    const bool in_scene = (r.simulated || r.grabber.type.empty()) &&
                           std::find(simulated.begin(), simulated.end(), r.name) != simulated.end();
 #if MAPFUSE_HAVE_SIM
     if (in_scene && !s.params.hasBody()) {

@@ -44,6 +44,9 @@ struct RobotSpec {
   /// Where its frames come from. Unset (type "") for a robot of the `simulate:` scene: the
   /// runner reads the simulator's folder for it (tum grabber).
   StageSpec grabber;
+  /// A robot of the `simulate:` scene, also once its grabber has been set to the rendering (the
+  /// fusion's carve step takes its body from the scene).
+  bool simulated = false;
   SlamSpec slam;                  ///< the pipeline's slam stages, with this robot's overrides
   std::string ground_truth_file;  ///< set for simulated robots: their groundtruth.txt
 };
