@@ -453,7 +453,11 @@ std::map<int, Trajectory> FusionSession::groundTruth() const {
 void FusionSession::writeMaps(OutputWriter& out, nlohmann::json& map_report) {
   map_report["merged_from_robot_maps"] = merged_from_robot_maps_;
   map_report["carve"] = carve_report_;
-  for (const auto& [id, cloud] : robot_clouds_) {
+  // Loops below name their elements as variables, not structured bindings: the output lambdas
+  // capture them, which C++17 allows only for variables (Clang refuses bindings).
+  for (const auto& entry : robot_clouds_) {
+    const int id = entry.first;
+    const PointCloudRGB& cloud = entry.second;
     const std::string name = nameOf(id);
     if (exporter_)
       out.write("map_" + name, "map_" + name + ".ply",
@@ -481,7 +485,9 @@ void FusionSession::writeTrajectoriesAndGraphs(OutputWriter& out,
                                                const std::map<int, Trajectory>& traj) {
   const PoseGraph& g = result_.graph;
   const std::map<int, Trajectory> ground_truth = groundTruth();
-  for (const auto& [id, l] : logs_) {
+  for (const auto& entry : logs_) {
+    const int id = entry.first;
+    const auto& l = entry.second;
     if (l->next_seq == 0) continue;
     const fusion::RobotMap& m = l->map;
     const std::string name = nameOf(id);
@@ -693,8 +699,9 @@ void FusionSession::writeLiveOutputs(OutputWriter& out, std::uint64_t version) {
     out.write("map", spec_.outputs.map_file,
               [&](const std::string& p) { exporter_->write(cloud, p); });
   }
-  for (const auto& [id, t] : traj) {
-    const std::string name = nameOf(id);
+  for (const auto& entry : traj) {
+    const Trajectory& t = entry.second;
+    const std::string name = nameOf(entry.first);
     out.write("trajectory_" + name, "trajectory_" + name + ".txt",
               [&](const std::string& p) { io::writeTumTrajectory(t, p); });
   }
