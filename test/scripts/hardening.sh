@@ -52,6 +52,9 @@ asan_exclude='FullKitchen|FullSequence|WholeKitchen|LongRun|Determinism'
 asan_exclude+='|SameInputGivesTheSameOutput|DeterministicForASeed|ReusableAndDeterministic/gicp'
 asan_exclude+='|First150KitchenFrames|LoopsAreFoundAndVerifiedOnARealRevisit|LabMeetsTheIssue7Targets'
 asan_exclude+='|KitchenSplitLinksByAppearance'
+# LeakSanitizer's own tracer crashes at this test's exit under ctest with the GL driver preloaded
+# ("Tracer caught signal 11" after the test passed; it passes alone under ASan): to be found.
+asan_exclude+='|PriorGateDropsMatchesThatDisagree'
 run_asan() {
   local t0; t0=$(stamp)
   configure || { record asan FAIL $(($(stamp) - t0)) "configure failed ($blog)"; return; }
