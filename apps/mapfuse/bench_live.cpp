@@ -1,10 +1,13 @@
 // `mapfuse bench live PIPELINE [--speed X] [--period S] [--set k=v]... [--out DIR]`: a multi-robot
 // pipeline run embedded in live mode, its recordings played at their timestamps (playback.speed),
 // and what the live server did: per keyframe the latency from its creation on the robot to its
-// points in a published fused map (p50/p95), the server thread's CPU per keyframe and as a share of
-// one core per robot, the bytes per keyframe on the stream, the frames the robots dropped.
+// points in the server's fused map (p50/p95; and to a published live folder), the server thread's
+// CPU time per keyframe and as a share of one core per robot, the bytes per keyframe on the stream
+// (keyframes and graph deltas), the frames the robots dropped, the load average around the run.
 #include <cstdio>
+#include <fstream>
 #include <iostream>
+#include <string>
 
 #include <nlohmann/json.hpp>
 
@@ -16,19 +19,28 @@
 namespace mapfuse::cli {
 namespace {
 
+/// The first three fields of /proc/loadavg ("" where there is none): CPU figures need it beside.
+std::string loadAverage() {
+  std::ifstream in("/proc/loadavg");
+  std::string a, b, c;
+  in >> a >> b >> c;
+  return in ? a + " " + b + " " + c : "";
+}
+
 struct LiveBenchArgs {
   std::string pipeline;
   std::vector<std::string> overrides;
   double speed = 1.0;
-  double period_s = 1.0;
+  double period_s = -1.0;  ///< < 0: the pipeline's fusion.live.period_s
   std::string out = "out/bench_live";
   bool json = false;
 };
 
 void run(const LiveBenchArgs& a, Context& ctx) {
   std::vector<std::string> sets = {"fusion.mode=live", "playback.speed=" + std::to_string(a.speed),
-                                   "fusion.live.period_s=" + std::to_string(a.period_s),
                                    "outputs.snapshots=[]"};
+  if (a.period_s >= 0) sets.push_back("fusion.live.period_s=" + std::to_string(a.period_s));
+  const std::string load_before = loadAverage();
   sets.insert(sets.end(), a.overrides.begin(), a.overrides.end());
   const Config cfg = Config::load(a.pipeline, sets);
   RunOptions o;
@@ -43,6 +55,7 @@ void run(const LiveBenchArgs& a, Context& ctx) {
   std::size_t dropped = 0;
   for (const auto& r : s.report["robots"]) dropped += r.value("frames_dropped_live", 0);
   const auto& lat = live["keyframe_latency_ms"];
+  const auto& pub = live["publish_latency_ms"];
   nlohmann::json j = {
       {"pipeline", a.pipeline},
       {"speed", a.speed},
@@ -51,6 +64,15 @@ void run(const LiveBenchArgs& a, Context& ctx) {
       {"latency_p50_ms", lat["median_ms"]},
       {"latency_p95_ms", lat["p95_ms"]},
       {"latency_max_ms", lat["max_ms"]},
+      {"publish_latency_p50_ms", pub["median_ms"]},
+      {"publish_latency_p95_ms", pub["p95_ms"]},
+      {"graph_bytes_per_keyframe", live["graph_bytes_per_keyframe"]},
+      {"warm_fusions", live["warm_fusions"]},
+      {"regroupings", live["regroupings"]},
+      {"map_integrations", live["map_integrations"]},
+      {"map_reintegrations", live["map_reintegrations"]},
+      {"load_average_before", load_before},
+      {"load_average_after", loadAverage()},
       {"server_cpu_ms_per_keyframe", live["server_cpu_ms_per_keyframe"]},
       {"server_cpu_percent_of_a_core_per_robot", share},
       {"bytes_per_keyframe", live["bytes_per_keyframe"]},
@@ -67,16 +89,25 @@ void run(const LiveBenchArgs& a, Context& ctx) {
   std::printf("live %s at %.2fx: %zu robots, %d keyframes in %.1f s\n", a.pipeline.c_str(), a.speed,
               robots, j["keyframes"].get<int>(), robots_s);
   std::printf(
-      "  keyframe made -> in the published fused map: p50 %.0f ms, p95 %.0f ms, max %.0f ms\n",
+      "  keyframe made -> its points in the fused map: p50 %.0f ms, p95 %.0f ms, max %.0f ms\n",
       j["latency_p50_ms"].get<double>(), j["latency_p95_ms"].get<double>(),
       j["latency_max_ms"].get<double>());
   std::printf("  server thread CPU: %.1f ms per keyframe, %.1f %% of one core per robot\n",
               j["server_cpu_ms_per_keyframe"].get<double>(), share);
-  std::printf("  stream: %.1f kB per keyframe; frames dropped by the robots: %zu\n",
-              j["bytes_per_keyframe"].get<double>() / 1e3, dropped);
-  std::printf("  %d live fusions, %d map rebuilds; final joint ATE %.4f m\n",
-              j["fusions"].get<int>(), j["map_rebuilds"].get<int>(),
-              j["ate_joint_rmse_m"].get<double>());
+  std::printf("  ... in a published live folder: p50 %.0f ms, p95 %.0f ms\n",
+              j["publish_latency_p50_ms"].get<double>(), j["publish_latency_p95_ms"].get<double>());
+  std::printf(
+      "  stream: %.1f kB per keyframe (graph deltas %.1f kB of it); frames dropped by the robots: "
+      "%zu\n",
+      j["bytes_per_keyframe"].get<double>() / 1e3,
+      j["graph_bytes_per_keyframe"].get<double>() / 1e3, dropped);
+  std::printf(
+      "  %d live fusions (%d warm-started, %d regrouped), %d keyframe integrations (%d of them "
+      "re-integrations), %d map rebuilds; final joint ATE %.4f m\n",
+      j["fusions"].get<int>(), j["warm_fusions"].get<int>(), j["regroupings"].get<int>(),
+      j["map_integrations"].get<int>(), j["map_reintegrations"].get<int>(),
+      j["map_rebuilds"].get<int>(), j["ate_joint_rmse_m"].get<double>());
+  std::printf("  load average before: %s, after: %s\n", load_before.c_str(), loadAverage().c_str());
 }
 
 }  // namespace
@@ -88,7 +119,7 @@ void add_bench_live(CLI::App& bench, Context& ctx) {
   cmd->add_option("--set", a->overrides, "Override a value: key.path=value (repeatable)");
   cmd->add_option("--speed", a->speed, "Playback speed of the recordings (1: real time)")
       ->capture_default_str();
-  cmd->add_option("--period", a->period_s, "Live fusion period (s)")->capture_default_str();
+  cmd->add_option("--period", a->period_s, "Live fusion period (s; default: the pipeline's)");
   cmd->add_option("--out,-o", a->out, "Output folder")->capture_default_str();
   cmd->add_flag("--json", a->json, "Print JSON");
   cmd->callback([a, &ctx] { run(*a, ctx); });

@@ -406,6 +406,42 @@ std::size_t rejectLargeResiduals(const PoseGraph& g, const std::vector<RobotGrou
   return worst.size();
 }
 
+/// Whether `groups` and `previous` hold the same groups (same robots, same reference robot).
+bool sameGroups(const std::vector<RobotGroup>& groups, const std::vector<RobotGroup>& previous) {
+  if (groups.size() != previous.size()) return false;
+  const auto key = [](const RobotGroup& g) {
+    std::vector<int> r = g.robots;
+    if (!r.empty()) std::sort(r.begin() + 1, r.end());  // reference first
+    return r;
+  };
+  std::set<std::vector<int>> a, b;
+  for (const auto& g : groups) a.insert(key(g));
+  for (const auto& g : previous) b.insert(key(g));
+  return a == b;
+}
+
+/// Warm start (incremental fusion): every node of `merged` fused before starts at its fused pose
+/// in `previous`; a new node where its robot's own graph places it relative to the robot's
+/// latest node fused before (the correction of that node carried over). Fixed nodes (the gauge)
+/// stay where the merge put them. Nodes of a robot with no node fused before keep their pose.
+void warmStart(PoseGraph& merged, const PoseGraph& previous, const Robots& robots) {
+  for (const auto& [robot, map] : robots.maps) {
+    bool have = false;
+    Eigen::Isometry3d correction = Eigen::Isometry3d::Identity();  // fused · own⁻¹
+    for (const auto& [id, own] : map->graph.nodes()) {
+      PoseNode& n = merged.node(id);
+      if (previous.hasNode(id)) {
+        const Eigen::Isometry3d& fused = previous.node(id).T_world_node;
+        correction = fused * own.T_world_node.inverse();
+        have = true;
+        if (!n.fixed) n.T_world_node = fused;
+      } else if (have && !n.fixed) {
+        n.T_world_node = orthonormalized(correction * own.T_world_node);
+      }
+    }
+  }
+}
+
 }  // namespace
 
 std::string LinkNodeFuserParams::validate() const {
@@ -449,28 +485,45 @@ LinkNodeFuser::LinkNodeFuser(Params p) : p_(p) {
 }
 
 FusionResult LinkNodeFuser::doFuse(const std::vector<RobotMap>& robot_maps,
-                                   graph::Optimizer& optimizer) {
+                                   graph::Optimizer& optimizer, const FusionPrior& prior) {
   FusionResult result;
   const Robots robots(robot_maps);
-  result.order = paperUploadOrder(robot_maps);
-  for (int r : result.order)
-    for (const LinkNode& l : robots.maps.at(r)->links) result.links.push_back({l, false, ""});
-
+  const FusionResult* previous = prior.previous;
+  // The previous decisions stand when the links did not change and no robot joined or left.
+  std::set<int> before, now;
+  if (previous)
+    for (const RobotGroup& g : previous->groups) before.insert(g.robots.begin(), g.robots.end());
+  for (const auto& r : robot_maps) now.insert(r.robot_id);
+  const bool reuse = previous && !prior.links_changed && before == now;
+  result.regrouped = !reuse;
   Forest forest;
-  {
+  if (reuse) {
+    result.order = previous->order;
+    result.links = previous->links;
+    result.groups = previous->groups;
+  } else {
+    result.order = paperUploadOrder(robot_maps);
+    for (int r : result.order)
+      for (const LinkNode& l : robots.maps.at(r)->links) result.links.push_back({l, false, ""});
     ScopedTimer t(result.times["reject"]);
     forest = decideLinks(result.links, robots, p_);
   }
   const int rounds = 1 + (p_.post_check == LinkPostCheck::kResidual ? p_.post_check_rounds : 0);
   for (int round = 0; round < rounds; ++round) {
+    bool warm = false;
     {
       ScopedTimer t(result.times["merge"]);
-      result.groups = buildGroups(forest, result.order);
+      if (!reuse || round > 0) result.groups = buildGroups(forest, result.order);
       result.graph = mergeGraphs(result.groups, robots, result.links, p_.fix_reference_first_node);
+      // Warm only when every group is the one fused before: a robot that joined a group is
+      // placed by eq. 5 and the optimizer initialises the whole graph.
+      warm = previous && sameGroups(result.groups, previous->groups);
+      if (warm) warmStart(result.graph, previous->graph, robots);
     }
+    result.warm_started = warm;
     {
       ScopedTimer t(result.times["optimize"]);
-      result.optimizer = optimizer.optimize(result.graph);
+      result.optimizer = optimizer.optimize(result.graph, warm);
     }
     if (result.graph.empty()) break;
     if (!result.optimizer.usable)
@@ -480,6 +533,7 @@ FusionResult LinkNodeFuser::doFuse(const std::vector<RobotMap>& robot_maps,
     if (rejectLargeResiduals(result.graph, result.groups, result.links, p_) == 0) break;
     // Rejections may split a pair or a group: decide the remaining links again, keeping the
     // post-check's rejections.
+    result.regrouped = true;
     std::vector<LinkDecision> remaining;
     std::vector<std::size_t> where;
     for (std::size_t i = 0; i < result.links.size(); ++i) {

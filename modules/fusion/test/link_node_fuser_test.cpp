@@ -194,6 +194,77 @@ TEST(LinkNodeFuser, TwoRobotsMatchTheTruth) {
   EXPECT_EQ(link_edges, 5u);
 }
 
+/// The first `n` nodes of a robot's map (and the edges and links among them): the robot earlier.
+RobotMap firstNodes(const RobotMap& m, std::int64_t n) {
+  RobotMap out;
+  out.robot_id = m.robot_id;
+  out.name = m.name;
+  for (const auto& [id, node] : m.graph.nodes())
+    if (id.index < n) out.graph.addNode(node);
+  for (const PoseEdge& e : m.graph.edges())
+    if (out.graph.hasNode(e.from) && out.graph.hasNode(e.to)) out.graph.addEdge(e);
+  for (const LinkNode& l : m.links)
+    if (l.observer.index < n) out.links.push_back(l);
+  return out;
+}
+
+TEST(LinkNodeFuser, WarmStartFromAnEarlierFusionReachesTheSameOptimum) {
+  Scene s(2, kOdometry);
+  for (auto [j, k] : {std::pair{2, 5}, {9, 11}, {15, 14}}) s.link(1, j, 2, k, kLink);
+  s.link(2, 12, 1, 10, kLink);
+  // Earlier: 18 nodes per robot (every link already found); now: all 24, the same links.
+  std::vector<RobotMap> early;
+  for (const auto& m : s.maps) early.push_back(firstNodes(m, 18));
+  LinkNodeFuser fuser({});
+  fuser.setOptimizer(test::ceres());
+  const FusionResult before = fuser.fuse(early);
+  ASSERT_EQ(before.groups.size(), 1u);
+  EXPECT_TRUE(before.regrouped);
+  EXPECT_FALSE(before.warm_started);
+
+  const FusionResult cold = fuser.fuse(s.maps);
+  FusionPrior prior;
+  prior.previous = &before;
+  prior.links_changed = false;
+  const FusionResult warm = fuser.fuse(s.maps, prior);
+  EXPECT_FALSE(warm.regrouped) << "the links did not change: the decisions stand";
+  EXPECT_TRUE(warm.warm_started);
+  EXPECT_EQ(warm.optimizer.init, graph::InitMode::kOdometry) << "no initialisation";
+  EXPECT_TRUE(warm.optimizer.usable) << warm.optimizer.reason;
+  EXPECT_EQ(acceptedCount(warm), acceptedCount(cold));
+  EXPECT_EQ(warm.graph.nodeCount(), 48u);
+  const test::PoseDifference d = test::maxDifference(warm.graph, cold.graph);
+  EXPECT_LT(d.translation_m, 1e-3) << "the same optimum as from scratch";
+  EXPECT_LT(d.rotation_deg, 0.02);
+  EXPECT_LT(warm.optimizer.final_cost.chi2, cold.optimizer.final_cost.chi2 * 1.001 + 1e-9);
+  expectPoseNear(warm.groups[0].T_reference_robot.at(2), cold.groups[0].T_reference_robot.at(2),
+                 1e-3, 0.02);
+
+  // A new link: decided again, still warm (the same group), still the same optimum.
+  s.link(1, 21, 2, 20, kLink);
+  const FusionResult cold2 = fuser.fuse(s.maps);
+  prior.links_changed = true;
+  const FusionResult warm2 = fuser.fuse(s.maps, prior);
+  EXPECT_TRUE(warm2.regrouped);
+  EXPECT_TRUE(warm2.warm_started);
+  EXPECT_EQ(acceptedCount(warm2), 5u);
+  EXPECT_LT(test::maxDifference(warm2.graph, cold2.graph).translation_m, 1e-3);
+}
+
+TEST(LinkNodeFuser, ARobotJoiningAGroupIsNotWarmStarted) {
+  Scene s(2, kOdometry);
+  const FusionResult apart = fuse(s.maps);  // no links: two groups
+  ASSERT_EQ(apart.groups.size(), 2u);
+  for (auto [j, k] : {std::pair{2, 5}, {9, 11}}) s.link(1, j, 2, k, kLink);
+  LinkNodeFuser fuser({});
+  fuser.setOptimizer(test::ceres());
+  const FusionResult joined = fuser.fuse(s.maps, {&apart, true});
+  ASSERT_EQ(joined.groups.size(), 1u);
+  EXPECT_FALSE(joined.warm_started) << "robot 2 is placed by eq. 5, the optimizer initialises";
+  EXPECT_EQ(joined.optimizer.init, graph::InitMode::kChordal);
+  EXPECT_LT(test::maxDifference(joined.graph, fuse(s.maps).graph).translation_m, 1e-9);
+}
+
 TEST(LinkNodeFuser, ThreeRobotsChainedThroughTheSpanningTree) {
   Scene s(3, kOdometry);
   // Robot 2 found robot 1 and robot 3; robot 1 found nothing: robot 2 is the reference.

@@ -45,6 +45,117 @@ class FakeProvider : public KeyframeProvider {
   int robot_;
 };
 
+/// A robot's map of `n` keyframes on a line, odometry edges, one frame per keyframe.
+RobotMap lineMap(int n) {
+  RobotMap m;
+  m.robot_id = 3;
+  m.name = "robot3";
+  for (int i = 0; i < n; ++i) {
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.translation() = Eigen::Vector3d(0.1 * i, 0.0, 0.0);
+    m.graph.addNode({{3, i}, T, static_cast<double>(i), i == 0});
+    if (i > 0) {
+      PoseEdge e;
+      e.from = {3, i - 1};
+      e.to = {3, i};
+      e.T_from_to.translation() = Eigen::Vector3d(0.1, 0.0, 0.0);
+      m.graph.addEdge(e);
+    }
+    FramePose f;
+    f.timestamp_s = static_cast<double>(i);
+    f.keyframe = i;
+    m.frames.push_back(f);
+  }
+  return m;
+}
+
+bool sameMap(const RobotMap& a, const RobotMap& b) {
+  return diffMaps(a, b).empty() && a.graph.nodeCount() == b.graph.nodeCount();
+}
+
+TEST(GraphDelta, CarriesOnlyWhatChangedAndRebuildsTheMapBitForBit) {
+  const RobotMap before = lineMap(6);
+  RobotMap after = before;
+  // The robot's optimization moved node 4, a loop closure 1 -> 4 came and went, two keyframes
+  // and a link-node were added, the last frame was re-referenced.
+  after.graph.node({3, 4}).T_world_node.translation().y() = 0.02;
+  for (int i = 6; i < 8; ++i) {
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.translation() = Eigen::Vector3d(0.1 * i, 0.0, 0.0);
+    after.graph.addNode({{3, i}, T, static_cast<double>(i), false});
+    PoseEdge e;
+    e.from = {3, i - 1};
+    e.to = {3, i};
+    after.graph.addEdge(e);
+  }
+  std::vector<PoseEdge>& edges = after.graph.mutableEdges();
+  edges.erase(edges.begin() + 2);  // edge 2 -> 3 gone
+  LinkNode l;
+  l.observer = {3, 7};
+  l.observed = {1, 0};
+  after.links.push_back(l);
+  after.frames.back().keyframe = 4;
+  FramePose f;
+  f.timestamp_s = 9.0;
+  f.keyframe = 7;
+  after.frames.push_back(f);
+
+  const GraphDelta d = diffMaps(before, after);
+  EXPECT_TRUE(d.name.empty()) << "the name did not change";
+  ASSERT_EQ(d.nodes.size(), 3u) << "node 4 moved, nodes 6 and 7 are new";
+  EXPECT_EQ(d.nodes[0].id, (NodeId{3, 4}));
+  EXPECT_EQ(d.removed_edges, std::vector<std::uint32_t>{2});
+  EXPECT_EQ(d.edges.size(), 2u);
+  EXPECT_EQ(d.links.size(), 1u);
+  EXPECT_TRUE(d.changesLinks());
+  EXPECT_EQ(d.removed_frames, std::vector<std::uint32_t>{5});
+  EXPECT_EQ(d.frames.size(), 2u);
+  EXPECT_LT(d.bytes(), serializedBytes(after) / 2) << "a delta is smaller than the whole map";
+
+  RobotMap replica = before;
+  applyDelta(replica, d);
+  EXPECT_TRUE(sameMap(replica, after));
+  EXPECT_TRUE(diffMaps(after, after).empty());
+
+  // From nothing: the first delta holds the whole map and the name.
+  RobotMap fresh;
+  fresh.robot_id = 3;
+  const GraphDelta first = diffMaps(RobotMap{}, after);
+  EXPECT_EQ(first.name, "robot3");
+  applyDelta(fresh, first);
+  EXPECT_TRUE(sameMap(fresh, after));
+  EXPECT_EQ(fresh.name, "robot3");
+}
+
+TEST(GraphDelta, ADeltaThatDoesNotFitTheMapIsRefusedAndLeavesItAsItWas) {
+  const RobotMap before = lineMap(3);
+  GraphDelta d;
+  d.removed_edges = {5};
+  RobotMap m = before;
+  EXPECT_THROW(applyDelta(m, d), InputError);
+  EXPECT_TRUE(sameMap(m, before));
+  d = GraphDelta{};
+  PoseEdge e;
+  e.from = {3, 0};
+  e.to = {3, 9};
+  d.edges.push_back(e);
+  try {
+    applyDelta(m, d);
+    FAIL() << "an edge to a node the map does not hold";
+  } catch (const InputError& err) {
+    EXPECT_NE(std::string(err.what()).find("r3:9"), std::string::npos) << err.what();
+  }
+  EXPECT_TRUE(sameMap(m, before));
+  d = GraphDelta{};
+  d.removed_nodes = {{3, 7}};
+  EXPECT_THROW(applyDelta(m, d), InputError);
+  d.removed_nodes = {{3, 2}};
+  d.removed_edges = {1};  // 1 -> 2 goes with its node
+  applyDelta(m, d);
+  EXPECT_EQ(m.graph.nodeCount(), 2u);
+  EXPECT_EQ(m.graph.edgeCount(), 1u);
+}
+
 TEST(InProcessTransport, CountsBytesOfRequestsRepliesAndUploads) {
   InProcessTransport t;
   FakeProvider b(2);

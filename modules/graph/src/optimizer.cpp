@@ -54,9 +54,10 @@ GraphCost evaluateCost(const PoseGraph& graph) {
   return {graph.chi2(), seSyncObjective(graph)};
 }
 
-OptimizeResult Optimizer::optimize(PoseGraph& graph) const {
+OptimizeResult Optimizer::optimize(PoseGraph& graph, bool warm_start) const {
   const auto t0 = std::chrono::steady_clock::now();
   OptimizeResult r;
+  r.warm_start = warm_start;
   r.optimizer = name();
   r.nodes = graph.nodeCount();
   r.edges = graph.edgeCount();

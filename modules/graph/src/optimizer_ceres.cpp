@@ -112,7 +112,8 @@ void CeresOptimizer::doOptimize(PoseGraph& graph, OptimizeResult& r) const {
   // 1. Initialisation (kept only when it improves on the poses passed in, if asked).
   auto t0 = std::chrono::steady_clock::now();
   PoseGraph start = graph;
-  const InitResult init = initialisePoses(start, p_.init);
+  const InitResult init =
+      r.warm_start ? InitResult{InitMode::kOdometry, true, ""} : initialisePoses(start, p_.init);
   r.init = init.mode;
   if (init.ok && init.mode != InitMode::kOdometry) {
     const GraphCost c = evaluateCost(start);

@@ -42,6 +42,15 @@ void Mapper::integrate(const Frame& frame, const Eigen::Isometry3d& T_world_came
   doIntegrate(frame, orthonormalized(T_world_camera));
 }
 
+void Mapper::deintegrate(const Frame& frame, const Eigen::Isometry3d& T_world_camera) {
+  if (!canDeintegrate())
+    throw ConfigError(
+        "mapper: this map kind cannot take a frame back out (only voxel, mean colour, can)");
+  if (frame.depth.empty()) throw InputError("mapper: " + frameName(frame) + " has no depth image");
+  ScopedTimer timer(times_["deintegrate"]);
+  doDeintegrate(frame, orthonormalized(T_world_camera));
+}
+
 void Mapper::exportNative(const std::string& path) const {
   std::string ext = std::filesystem::path(path).extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(),

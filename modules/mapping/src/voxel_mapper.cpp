@@ -150,6 +150,53 @@ VoxelMapper::VoxelMapper(Params params) : params_(params), impl_(std::make_uniqu
 VoxelMapper::~VoxelMapper() = default;
 
 void VoxelMapper::doIntegrate(const Frame& frame, const Eigen::Isometry3d& T_world_camera) {
+  backProject(frame, T_world_camera);
+  insertPoints();
+}
+
+bool VoxelMapper::doCanDeintegrate() const {
+  return params_.color_mode == ColorMode::kMean;
+}
+
+void VoxelMapper::doDeintegrate(const Frame& frame, const Eigen::Isometry3d& T_world_camera) {
+  // The same points as integration made (same frame, same pose, same arithmetic), taken out of
+  // their voxels: counts and colour sums exactly, offset sums up to float rounding. A voxel whose
+  // sums were halved (more than kMaxCount points) loses a share instead; a voxel left with no
+  // point drops out of the extracted map.
+  backProject(frame, T_world_camera);
+  Impl& m = *impl_;
+  ScopedTimer timer(mutableTimes()["voxel_remove"]);
+  std::uint64_t last_key = detail::kEmptyKey;
+  detail::Voxel* last = nullptr;
+  for (const KeyedPoint& p : m.points) {
+    if (p.key != last_key) {
+      last = m.table.find(p.key);
+      last_key = p.key;
+    }
+    if (!last || last->count == 0) continue;
+    detail::Voxel& vox = *last;
+    --vox.count;
+    if (vox.count == 0) {
+      vox.sum_dx = vox.sum_dy = vox.sum_dz = 0.f;
+      vox.rgb = 0;
+      continue;
+    }
+    vox.sum_dx -= p.fx;
+    vox.sum_dy -= p.fy;
+    vox.sum_dz -= p.fz;
+    std::uint64_t rgb = 0;
+    for (int c = 0; c < 3; ++c) {
+      const std::uint32_t have = detail::colorChannel(vox.rgb, c);
+      rgb |= std::uint64_t{have - std::min<std::uint32_t>(have, p.rgb[c])}
+             << (c * detail::kColorBits);
+    }
+    vox.rgb = rgb;
+  }
+  if (m.stats.frames_integrated > 0) --m.stats.frames_integrated;
+  m.stats.points_inserted -= std::min(m.stats.points_inserted, m.points.size());
+}
+
+void VoxelMapper::backProject(const Frame& frame, const Eigen::Isometry3d& T_world_camera) {
   Impl& m = *impl_;
   const DepthImage& depth = frame.depth;
   const int width = depth.width();
@@ -208,7 +255,10 @@ void VoxelMapper::doIntegrate(const Frame& frame, const Eigen::Isometry3d& T_wor
       }
     }
   }
+}
 
+void VoxelMapper::insertPoints() {
+  Impl& m = *impl_;
   {
     ScopedTimer timer(mutableTimes()["voxel_insert"]);
     const bool latest = params_.color_mode == ColorMode::kLatest;

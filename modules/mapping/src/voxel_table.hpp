@@ -138,6 +138,17 @@ class VoxelTable {
   /// Hints the cache to load the slot where a lookup of `key` starts (a few points ahead).
   void prefetch(std::uint64_t key) const { __builtin_prefetch(&slots_[hash(key) & mask_]); }
 
+  /// The voxel of `key`, or null when the table has none.
+  Voxel* find(std::uint64_t key) {
+    std::size_t i = hash(key) & mask_;
+    for (;;) {
+      Voxel& v = slots_[i];
+      if (v.key == key) return &v;
+      if (v.key == kEmptyKey) return nullptr;
+      i = (i + 1) & mask_;
+    }
+  }
+
   /// The voxel of `key`, created empty when new. A reference stays valid until the next call.
   Voxel& findOrInsert(std::uint64_t key) {
     std::size_t i = hash(key) & mask_;

@@ -209,6 +209,45 @@ TEST(VoxelMapper, RayCastBoxMatchesBruteForceBinning) {
   EXPECT_GT(on_top, 100);
 }
 
+TEST(VoxelMapper, AFrameTakenOutAndIntegratedAtANewPoseGivesTheMapBuiltAtThatPose) {
+  // The live map's re-integration: a keyframe integrated at one pose, then moved.
+  BoxScene scene;
+  const Frame other = planeFrame(1.7f, {20, 200, 90});
+  const Eigen::Isometry3d T_other = translation(-0.2, 0.0, 0.0);
+  Eigen::Isometry3d moved = scene.T_world_camera;
+  moved.translation() += Eigen::Vector3d(0.031, -0.012, 0.02);
+  VoxelMapper live(leaf(0.02)), scratch(leaf(0.02));
+  ASSERT_TRUE(live.canDeintegrate());
+  live.integrate(other, T_other);
+  live.integrate(scene.frame, scene.T_world_camera);
+  live.deintegrate(scene.frame, scene.T_world_camera);
+  live.integrate(scene.frame, moved);
+  scratch.integrate(other, T_other);
+  scratch.integrate(scene.frame, moved);
+  EXPECT_EQ(live.stats().frames_integrated, 2u);
+  EXPECT_EQ(live.stats().points_inserted, scratch.stats().points_inserted);
+  const PointCloudRGB a = live.extractPointCloud(), b = scratch.extractPointCloud();
+  ASSERT_EQ(a.size(), b.size());
+  std::size_t colour_diffs = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    EXPECT_LT((a.points[i] - b.points[i]).norm(), 1e-5f) << i;  // float sums: rounding only
+    colour_diffs += a.colors[i] != b.colors[i];
+  }
+  EXPECT_EQ(colour_diffs, 0u);
+
+  // Taken out alone: nothing is left of it.
+  VoxelMapper once(leaf(0.02));
+  once.integrate(scene.frame, scene.T_world_camera);
+  once.deintegrate(scene.frame, scene.T_world_camera);
+  EXPECT_EQ(once.extractPointCloud().size(), 0u);
+
+  VoxelMapperParams latest = leaf(0.02);
+  latest.color_mode = ColorMode::kLatest;
+  VoxelMapper no(latest);
+  EXPECT_FALSE(no.canDeintegrate()) << "the latest colour cannot be taken back";
+  EXPECT_THROW(no.deintegrate(scene.frame, scene.T_world_camera), ConfigError);
+}
+
 TEST(VoxelMapper, SmoothingKeepsExactSurfacesAndEdges) {
   // Noise-free box: the smoothed map stays on the faces (averaging along a face in image space is
   // unbiased to first order) and no point appears between the box and the background.

@@ -60,6 +60,7 @@ bool moved(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b, double max_m,
 
 std::string LiveFusionParams::validate() const {
   if (!(period_s >= 0)) return "period_s must be >= 0";
+  if (!(publish_period_s >= 0)) return "publish_period_s must be >= 0";
   if (!(reintegrate_translation_m > 0 && reintegrate_rotation_deg > 0))
     return "reintegrate_translation_m and reintegrate_rotation_deg must be > 0";
   if (folder.empty() || folder.find("..") != std::string::npos)
@@ -75,8 +76,9 @@ struct FusionSession::Log {
   std::size_t keyframes = 0, bytes = 0;
   bool ended = false;
   std::int64_t last_made_ns = 0;
-  double decode_cpu_ms = 0.0;  ///< thread CPU spent decoding this robot's keyframes
-  std::size_t decoded = 0;     ///< keyframes decoded
+  std::vector<std::int64_t> keyframe_made_ns;  ///< by keyframe index
+  double decode_cpu_ms = 0.0;                  ///< thread CPU spent decoding this robot's keyframes
+  std::size_t decoded = 0;                     ///< keyframes decoded
 };
 
 FusionSession::FusionSession(const Config& cfg, PluginRegistry& registry, const PipelineSpec& spec)
@@ -131,17 +133,20 @@ bool FusionSession::add(const fusion::StreamEntry& e) {
         throw InputError(who + ": keyframe " + std::to_string(e.keyframe.index) + " where " +
                          std::to_string(l.keyframes) + " was next");
       l.undecoded.push_back(e.keyframe);
+      l.keyframe_made_ns.push_back(e.made_ns);
       ++l.keyframes;
       break;
     case fusion::StreamEntry::Kind::kGraph: {
-      if (e.graph.robot_id != e.robot)
-        throw InputError(who + " holds the graph of robot " + std::to_string(e.graph.robot_id));
-      std::vector<Keyframe> keyframes = std::move(l.map.keyframes);
-      const std::string name = l.map.name;
-      l.map = e.graph;
-      l.map.keyframes = std::move(keyframes);
-      if (l.map.name.empty()) l.map.name = name;
-      graphs_changed_ = true;
+      for (const PoseNode& n : e.delta.nodes)
+        if (n.id.robot != e.robot)
+          throw InputError(who + " holds node " + n.id.str() + " of another robot");
+      try {
+        fusion::applyDelta(l.map, e.delta);
+      } catch (const InputError& err) {
+        throw InputError(who + ": " + err.what());
+      }
+      if (!e.delta.empty()) graphs_changed_ = true;
+      if (e.delta.changesLinks()) links_changed_ = true;
       break;
     }
     case fusion::StreamEntry::Kind::kEnd:
@@ -170,8 +175,8 @@ void FusionSession::addUpload(fusion::RobotUpload upload) {
   g.robot = upload.map.robot_id;
   g.seq = seq++;
   g.kind = fusion::StreamEntry::Kind::kGraph;
-  g.graph = std::move(upload.map);
-  g.graph.keyframes.clear();
+  upload.map.keyframes.clear();
+  g.delta = fusion::diffMaps(fusion::RobotMap{}, upload.map);
   add(g);
   fusion::StreamEntry end;
   end.robot = g.robot;
@@ -214,9 +219,10 @@ std::vector<FusionSession::Log*> FusionSession::robotsWithGraph() {
 }
 
 bool FusionSession::fuse(bool refine) {
+  const bool full = refine;  // the final fusion (or live rounds with live.refine)
   refine = refine && unrefined_ != nullptr;
-  // A graph changed, or the last fusion skipped the refinement this one asks for.
-  if (!graphs_changed_ && !(refine && !last_refined_)) return false;
+  // A graph changed, or the last fusion was a live round and this one is the final one.
+  if (!graphs_changed_ && !(full && !last_full_)) return false;
   std::vector<Log*> robots = robotsWithGraph();
   if (robots.empty()) return false;
   const auto start = std::chrono::steady_clock::now();
@@ -240,10 +246,26 @@ bool FusionSession::fuse(bool refine) {
     }
     maps.push_back(std::move(m));
   }
+  // Incremental: from the last fusion, the links decided again only when they changed (the set
+  // of link-nodes whose nodes are all here, or the robots with a graph). The final fusion
+  // (`refine`) decides them again always, as the batch fusion does.
+  std::size_t ready_links = 0;
+  for (const auto& m : maps) ready_links += m.links.size();
+  const std::size_t with_graph = robots.size();
+  fusion::FusionPrior prior;
+  if (fusions_ > 0 && warm_start_) prior.previous = &result_;
+  prior.links_changed =
+      links_changed_ || full || ready_links != fused_links_ || with_graph != fused_robots_;
   std::exception_ptr error;
   try {
-    result_ = (refine || !unrefined_ ? *fuser_ : *unrefined_).fuse(maps);
-    last_refined_ = refine;
+    fusion::FusionResult r = (refine || !unrefined_ ? *fuser_ : *unrefined_).fuse(maps, prior);
+    result_ = std::move(r);
+    last_full_ = full;
+    regroupings_ += result_.regrouped ? 1 : 0;
+    warm_fusions_ += result_.warm_started ? 1 : 0;
+    fused_links_ = ready_links;
+    fused_robots_ = with_graph;
+    links_changed_ = false;
   } catch (...) {
     error = std::current_exception();
   }
@@ -341,42 +363,63 @@ void FusionSession::updateLiveMap(const LiveFusionParams& p) {
   ScopedTimer t(times_["live_map"]);
   CpuScope c(cpu_s_["live_map"], cpu_clock_);
   const PoseGraph& g = result_.graph;
-  const std::vector<int> group =
-      result_.groups.empty() ? std::vector<int>{} : result_.groups[0].robots;
-  std::vector<int> sorted_group = group;
-  std::sort(sorted_group.begin(), sorted_group.end());
-  const bool first_build = !live_;
-  bool rebuild = first_build || sorted_group != live_group_;
-  std::vector<const Keyframe*> todo;
-  for (int r : sorted_group)
+  std::vector<int> group = result_.groups.empty() ? std::vector<int>{} : result_.groups[0].robots;
+  std::sort(group.begin(), group.end());
+  const auto inGroup = [&](int r) { return std::binary_search(group.begin(), group.end(), r); };
+  const auto keyframe = [&](const NodeId& id) -> const Keyframe* {
+    const auto& kfs = logs_.at(id.robot)->map.keyframes;
+    return id.index >= 0 && id.index < static_cast<std::int64_t>(kfs.size())
+               ? &kfs[static_cast<std::size_t>(id.index)]
+               : nullptr;
+  };
+  // What the map holds against what it should: keyframes to add, to move, to take out.
+  std::vector<NodeId> add, move, remove;
+  for (int r : group)
     for (const Keyframe& kf : logs_.at(r)->map.keyframes) {
       const NodeId id{r, kf.index};
       if (!g.hasNode(id) || kf.frame.depth.empty()) continue;
       auto it = live_integrated_.find(id);
       if (it == live_integrated_.end())
-        todo.push_back(&kf);
+        add.push_back(id);
       else if (moved(it->second, g.node(id).T_world_node, p.reintegrate_translation_m,
                      p.reintegrate_rotation_deg))
-        rebuild = true;
+        move.push_back(id);
     }
+  for (const auto& entry : live_integrated_)
+    if (!inGroup(entry.first.robot) || !g.hasNode(entry.first)) remove.push_back(entry.first);
+  // A kind that can take a keyframe back out (voxel) re-integrates only the keyframes that
+  // moved; the others (TSDF, OctoMap) are rebuilt from the stored keyframes at the new poses.
+  const bool rebuild = !live_ || ((!move.empty() || !remove.empty()) && !live_->canDeintegrate());
   if (rebuild) {
-    // Voxel, TSDF and OctoMap maps keep no per-keyframe contributions to take back: a moved
-    // keyframe rebuilds the map from the stored images at the new poses (docs/fusion.md).
+    if (live_) ++rebuilds_;
     live_ = registry_.of<Mapper>().create(cfg_, spec_.mapper);
     live_integrated_.clear();
-    live_group_ = sorted_group;
-    todo.clear();
-    for (int r : sorted_group)
+    add.clear();
+    move.clear();
+    remove.clear();
+    for (int r : group)
       for (const Keyframe& kf : logs_.at(r)->map.keyframes)
-        if (g.hasNode({r, kf.index}) && !kf.frame.depth.empty()) todo.push_back(&kf);
-    if (!first_build) ++rebuilds_;
+        if (g.hasNode({r, kf.index}) && !kf.frame.depth.empty()) add.push_back({r, kf.index});
   }
-  for (const Keyframe* kf : todo) {
-    const NodeId id{kf->robot_id, kf->index};
+  for (const NodeId& id : remove) {
+    live_->deintegrate(keyframe(id)->frame, live_integrated_.at(id));
+    live_integrated_.erase(id);
+  }
+  for (const NodeId& id : move) {
+    const Frame& frame = keyframe(id)->frame;
+    live_->deintegrate(frame, live_integrated_.at(id));
     const Eigen::Isometry3d& T = g.node(id).T_world_node;
-    live_->integrate(kf->frame, T);
+    live_->integrate(frame, T);
     live_integrated_[id] = T;
   }
+  for (const NodeId& id : add) {
+    const Eigen::Isometry3d& T = g.node(id).T_world_node;
+    live_->integrate(keyframe(id)->frame, T);
+    live_integrated_[id] = T;
+  }
+  live_group_ = group;
+  live_integrations_ += add.size() + move.size();
+  live_reintegrations_ += move.size();
 }
 
 bool FusionSession::allEnded() const {
@@ -391,7 +434,22 @@ std::size_t FusionSession::edges() const {
   return n;
 }
 
-std::vector<RobotLogStatus> FusionSession::status() const {
+nlohmann::json RobotLogStatus::toJson() const {
+  return {{"id", robot},
+          {"name", name},
+          {"entries", entries},
+          {"keyframes", keyframes},
+          {"keyframes_in_map", keyframes_in_map},
+          {"keyframes_behind", keyframes_behind},
+          {"lag_s", lag_s},
+          {"nodes", nodes},
+          {"frames", frames},
+          {"links", links},
+          {"bytes", bytes},
+          {"ended", ended}};
+}
+
+std::vector<RobotLogStatus> FusionSession::status(std::int64_t now_ns) const {
   std::vector<RobotLogStatus> out;
   for (const auto& [id, l] : logs_) {
     RobotLogStatus s;
@@ -405,7 +463,19 @@ std::vector<RobotLogStatus> FusionSession::status() const {
     s.bytes = l->bytes;
     s.ended = l->ended;
     s.last_made_ns = l->last_made_ns;
-    for (const Keyframe& kf : l->map.keyframes) s.keyframes_in_map += inMap({id, kf.index});
+    std::int64_t oldest = 0;
+    for (std::size_t i = 0; i < l->keyframes; ++i) {
+      // Undecoded keyframes are not in any map yet.
+      const bool in = i < l->map.keyframes.size() && inMap({id, static_cast<std::int64_t>(i)});
+      if (in) {
+        ++s.keyframes_in_map;
+      } else {
+        ++s.keyframes_behind;
+        if (oldest == 0 && i < l->keyframe_made_ns.size()) oldest = l->keyframe_made_ns[i];
+      }
+    }
+    if (now_ns > 0 && oldest > 0 && now_ns > oldest)
+      s.lag_s = 1e-9 * static_cast<double>(now_ns - oldest);
     out.push_back(s);
   }
   return out;
@@ -691,7 +761,8 @@ FusionOutputs FusionSession::writeOutputs(OutputWriter& out) {
   return o;
 }
 
-void FusionSession::writeLiveOutputs(OutputWriter& out, std::uint64_t version) {
+void FusionSession::writeLiveOutputs(OutputWriter& out, std::uint64_t version,
+                                     const nlohmann::json& extra, std::int64_t now_ns) {
   const std::map<int, Trajectory> traj = fusedTrajectories();
   // The final version (after map()) shows the final fused map.
   if ((fused_ || live_) && exporter_) {
@@ -715,26 +786,22 @@ void FusionSession::writeLiveOutputs(OutputWriter& out, std::uint64_t version) {
   report["pipeline"] = spec_.name;
   report["final"] = allEnded();
   nlohmann::json robots = nlohmann::json::array();
-  for (const RobotLogStatus& s : status())
-    robots.push_back({{"id", s.robot},
-                      {"name", s.name},
-                      {"entries", s.entries},
-                      {"keyframes", s.keyframes},
-                      {"keyframes_in_map", s.keyframes_in_map},
-                      {"nodes", s.nodes},
-                      {"frames", s.frames},
-                      {"links", s.links},
-                      {"bytes", s.bytes},
-                      {"ended", s.ended}});
+  const std::vector<RobotLogStatus> st = status(now_ns);
+  for (const RobotLogStatus& s : st) robots.push_back(s.toJson());
   report["robots"] = robots;
   report["fusion"] = fusionReport();
   report["fusions"] = fusions_;
+  report["regroupings"] = regroupings_;
+  report["warm_fusions"] = warm_fusions_;
+  for (auto it = extra.begin(); it != extra.end(); ++it) report[it.key()] = it.value();
   std::size_t in_map = 0;
-  for (const RobotLogStatus& s : status()) in_map += s.keyframes_in_map;
+  for (const RobotLogStatus& s : st) in_map += s.keyframes_in_map;
   report["map"] = {
       {"type", spec_.mapper.type},
       {"keyframes", in_map},
       {"rebuilds", rebuilds_},
+      {"integrations", live_integrations_},
+      {"reintegrations", live_reintegrations_},
       {"robots", fused_ ? (result_.groups.empty() ? std::vector<int>{} : result_.groups[0].robots)
                         : live_group_}};
   if (!result_.groups.empty()) report["accuracy"] = accuracyReport(traj);

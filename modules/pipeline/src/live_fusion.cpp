@@ -63,6 +63,7 @@ LiveFusion::~LiveFusion() {
     stop_ = true;
   }
   wake_.notify_all();
+  served_cv_.notify_all();
   if (thread_.joinable()) thread_.join();
 }
 
@@ -76,32 +77,60 @@ void LiveFusion::onEntry(const fusion::StreamEntry& entry) {
 
 void LiveFusion::loop() {
   session_.setCpuClock(CLOCK_THREAD_CPUTIME_ID);
-  CpuScope cpu(cpu_s_, CLOCK_THREAD_CPUTIME_ID);
   auto last = std::chrono::steady_clock::now() - std::chrono::hours(1);
   const auto period = std::chrono::duration<double>(params_.period_s);
   for (;;) {
     bool stop = false;
+    std::uint64_t requested = 0;
     {
       std::unique_lock<std::mutex> lock(mutex_);
-      // Coalesce: wait for entries, then until a period has passed since the last round.
-      wake_.wait(lock, [&] { return stop_ || !queue_.empty(); });
+      // Coalesce: wait for entries, then until a period has passed since the last round (a
+      // request to publish does not wait).
+      wake_.wait(lock, [&] { return stop_ || !queue_.empty() || requested_ > served_; });
       wake_.wait_until(lock, last + std::chrono::duration_cast<std::chrono::nanoseconds>(period),
-                       [&] { return stop_; });
+                       [&] { return stop_ || requested_ > served_; });
       stop = stop_;
+      requested = requested_;
     }
     last = std::chrono::steady_clock::now();
-    round();
+    {
+      CpuScope cpu(cpu_s_, CLOCK_THREAD_CPUTIME_ID);  // per round: the report shows it mid-run
+      const bool published = round();
+      if (requested > served_ && !published) {
+        try {
+          publish();
+        } catch (const std::exception& err) {
+          logger().error("live fusion: {}", err.what());
+          errors_.push_back(err.what());
+        }
+      }
+    }
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      served_ = std::max(served_, requested);
+    }
+    served_cv_.notify_all();
     if (stop) return;
   }
 }
 
-void LiveFusion::round() {
+std::uint64_t LiveFusion::publishNow() {
+  std::unique_lock<std::mutex> lock(mutex_);
+  if (stop_) return version();
+  const std::uint64_t mine = ++requested_;
+  wake_.notify_all();
+  served_cv_.wait(lock, [&] { return served_ >= mine || stop_; });
+  lock.unlock();
+  return version();
+}
+
+bool LiveFusion::round() {
   std::deque<fusion::StreamEntry> entries;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     entries.swap(queue_);
   }
-  if (entries.empty()) return;
+  if (entries.empty()) return false;
   ++rounds_;
   for (const auto& e : entries) {
     try {
@@ -115,21 +144,48 @@ void LiveFusion::round() {
     bytes_ += e.bytes();
     if (e.kind == fusion::StreamEntry::Kind::kKeyframe) {
       ++keyframes_;
+      keyframe_bytes_ += e.bytes();
       waiting_.push_back({{e.robot, e.keyframe.index}, e.made_ns});
+    } else if (e.kind == fusion::StreamEntry::Kind::kGraph) {
+      ++graph_entries_;
+      graph_bytes_ += e.bytes();
     }
   }
   try {
     session_.decode();
     // A graph without edges yet (a robot's first keyframe) has nothing to optimize.
     if (session_.edges() > 0 && session_.fuse(params_.refine)) session_.updateLiveMap(params_);
-    publish();
+    // Keyframes now in the fused map: their latency from creation on the robot.
+    const std::int64_t now = nowNs();
+    std::vector<Pending> still;
+    for (const Pending& p : waiting_) {
+      if (session_.inMap(p.id)) {
+        latency_ms_.add(1e-6 * static_cast<double>(now - p.made_ns));
+        unpublished_.push_back(p);
+      } else {
+        still.push_back(p);
+      }
+    }
+    waiting_ = std::move(still);
+    {
+      std::lock_guard<std::mutex> lock(version_mutex_);
+      status_ = session_.status(now);
+    }
+    const auto due = last_publish_ + std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                         std::chrono::duration<double>(params_.publish_period_s));
+    if (version() == 0 || std::chrono::steady_clock::now() >= due) {
+      publish();
+      return true;
+    }
   } catch (const std::exception& err) {
     logger().error("live fusion: {}", err.what());
     errors_.push_back(err.what());
   }
+  return false;
 }
 
 void LiveFusion::publish() {
+  last_publish_ = std::chrono::steady_clock::now();
   std::uint64_t version = 0;
   {
     std::lock_guard<std::mutex> lock(version_mutex_);
@@ -139,21 +195,22 @@ void LiveFusion::publish() {
   const fs::path fresh = target.string() + ".tmp-" + std::to_string(version);
   std::error_code ec;
   fs::remove_all(fresh, ec);
+  const std::int64_t now = nowNs();
   {
     OutputWriter out(fresh.string());
-    session_.writeLiveOutputs(out, version);
+    nlohmann::json extra;
+    extra["live"] = report();
+    session_.writeLiveOutputs(out, version, extra, now);
   }
   replaceFolder(fresh, target);
-  // Keyframes now in a published map: their latency from creation on the robot.
-  const std::int64_t now = nowNs();
-  std::vector<Pending> still;
-  for (const Pending& p : waiting_) {
-    if (session_.inMap(p.id))
-      latency_ms_.add(1e-6 * static_cast<double>(now - p.made_ns));
-    else
-      still.push_back(p);
+  {
+    std::lock_guard<std::mutex> lock(version_mutex_);
+    status_ = session_.status(now);
   }
-  waiting_ = std::move(still);
+  const std::int64_t done = nowNs();
+  for (const Pending& p : unpublished_)
+    publish_latency_ms_.add(1e-6 * static_cast<double>(done - p.made_ns));
+  unpublished_.clear();
 }
 
 void LiveFusion::finish() {
@@ -162,6 +219,7 @@ void LiveFusion::finish() {
     stop_ = true;
   }
   wake_.notify_all();
+  served_cv_.notify_all();
   if (thread_.joinable()) thread_.join();
   session_.setCpuClock(CLOCK_PROCESS_CPUTIME_ID);
 }
@@ -180,20 +238,37 @@ std::uint64_t LiveFusion::version() const {
   return version_;
 }
 
+std::vector<RobotLogStatus> LiveFusion::status() const {
+  std::lock_guard<std::mutex> lock(version_mutex_);
+  return status_;
+}
+
 nlohmann::json LiveFusion::report() const {
   nlohmann::json j;
   j["folder"] = dir_;
   j["period_s"] = params_.period_s;
   j["rounds"] = rounds_;
   j["fusions"] = session_.fusions();
+  j["regroupings"] = session_.regroupings();
+  j["warm_fusions"] = session_.warmFusions();
   j["map_rebuilds"] = session_.mapRebuilds();
+  j["map_integrations"] = session_.liveIntegrations();
+  j["map_reintegrations"] = session_.liveReintegrations();
+  j["reintegrate_translation_m"] = params_.reintegrate_translation_m;
+  j["reintegrate_rotation_deg"] = params_.reintegrate_rotation_deg;
   j["versions"] = version();
   j["entries"] = entries_;
   j["keyframes"] = keyframes_;
   j["bytes"] = bytes_;
   j["bytes_per_keyframe"] = keyframes_ ? static_cast<double>(bytes_) / keyframes_ : 0.0;
+  j["publish_period_s"] = params_.publish_period_s;
+  j["keyframe_bytes"] = keyframe_bytes_;
+  j["graph_entries"] = graph_entries_;
+  j["graph_bytes"] = graph_bytes_;
+  j["graph_bytes_per_keyframe"] = keyframes_ ? static_cast<double>(graph_bytes_) / keyframes_ : 0.0;
   j["keyframe_latency_ms"] = eval::timingToJson(latency_ms_);
   j["keyframes_measured"] = latency_ms_.count();
+  j["publish_latency_ms"] = eval::timingToJson(publish_latency_ms_);
   j["server_thread_cpu_s"] = cpu_s_;
   j["server_cpu_ms_per_keyframe"] = keyframes_ ? 1e3 * cpu_s_ / keyframes_ : 0.0;
   j["errors"] = errors_;

@@ -229,7 +229,6 @@ void RobotRunner::processFrame(const Frame& input) {
     keepKeyframe(i, slam_->keyframes()[static_cast<std::size_t>(i)].frame);
     new_keyframes.push_back(i);
   }
-  if (!new_keyframes.empty() || slam_->graph().edgeCount() != streamed_edges_) streamGraph();
 #if MAPFUSE_HAVE_DETECTION
   if (detected && params_.detection && t.hasPose() &&
       frames_read_ % static_cast<std::size_t>(params_.detect_every) == 0 &&
@@ -240,6 +239,11 @@ void RobotRunner::processFrame(const Frame& input) {
 #endif
   if (params_.appearance && !peers_.empty())
     for (std::int64_t k : new_keyframes) onNewKeyframe(k, frame.timestamp_s);
+  // Then what changed in the graph goes after the keyframes: the new nodes, the poses and edges
+  // its SLAM changed (a loop closure, a removed one), the link-nodes found at this frame.
+  if (!new_keyframes.empty() || slam_->graph().edgeCount() != streamed_.graph.edgeCount() ||
+      link_nodes_.size() != streamed_.links.size())
+    streamGraph();
 }
 
 void RobotRunner::keepKeyframe(std::int64_t index, const Frame& frame) {
@@ -291,10 +295,15 @@ void RobotRunner::stream(fusion::StreamEntry entry) {
 }
 
 void RobotRunner::streamGraph() {
+  fusion::RobotMap now = currentMap();
   fusion::StreamEntry entry;
   entry.kind = fusion::StreamEntry::Kind::kGraph;
-  entry.graph = currentMap();
-  streamed_edges_ = entry.graph.graph.edgeCount();
+  entry.delta = fusion::diffMaps(streamed_, now);
+  if (entry.delta.empty()) return;
+  streamed_ = std::move(now);
+  streamed_frame_.clear();
+  for (std::size_t i = 0; i < streamed_.frames.size(); ++i)
+    streamed_frame_[streamed_.frames[i].timestamp_s] = i;
   stream(std::move(entry));
 }
 
@@ -536,6 +545,13 @@ fusion::RobotMap RobotRunner::currentMap() const {
     f.keyframe = ref->second;
     f.T_keyframe_camera =
         map.graph.node({spec_.id, ref->second}).T_world_node.inverse() * p.T_world_camera;
+    if (auto s = streamed_frame_.find(p.timestamp_s); s != streamed_frame_.end()) {
+      const fusion::FramePose& sent = streamed_.frames[s->second];
+      if (sent.keyframe == f.keyframe &&
+          (sent.T_keyframe_camera.matrix() - f.T_keyframe_camera.matrix()).cwiseAbs().maxCoeff() <
+              1e-9)
+        f.T_keyframe_camera = sent.T_keyframe_camera;
+    }
     if (auto g = gt.find(p.timestamp_s); g != gt.end()) {
       f.has_ground_truth = true;
       f.T_world_camera_gt = g->second;
@@ -556,11 +572,7 @@ void RobotRunner::finish() {
     upload_.keyframes = encoded_;
   }
   // The log ends with the final graph (after the final optimization), then the end entry.
-  fusion::StreamEntry graph;
-  graph.kind = fusion::StreamEntry::Kind::kGraph;
-  graph.graph = upload_.map;
-  streamed_edges_ = graph.graph.graph.edgeCount();
-  stream(std::move(graph));
+  streamGraph();
   fusion::StreamEntry end;
   end.kind = fusion::StreamEntry::Kind::kEnd;
   stream(std::move(end));

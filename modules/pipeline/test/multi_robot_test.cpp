@@ -17,6 +17,7 @@
 #include "mapfuse/io/trajectory_io.hpp"
 #include "mapfuse/mapping/mapper.hpp"
 #include "mapfuse/pipeline/builtins.hpp"
+#include "mapfuse/pipeline/live_fusion.hpp"
 #include "mapfuse/pipeline/output_writer.hpp"
 #include "mapfuse/registration/reprojection.hpp"
 #include "mapfuse/test/support.hpp"
@@ -285,15 +286,17 @@ TEST_F(MultiRobot, StreamsFuseLikeUploadsAndAMidRunSnapshotHoldsExactlyTheStream
   std::optional<fusion::LinkNode> first_link;
   for (const auto& [robot, entries] : sink.entries)
     for (std::size_t i = 0; i < entries.size() && cut.empty(); ++i)
-      if (entries[i].kind == fusion::StreamEntry::Kind::kGraph && !entries[i].graph.links.empty()) {
+      if (entries[i].kind == fusion::StreamEntry::Kind::kGraph && !entries[i].delta.links.empty()) {
         cut[robot] = i + 1;
-        first_link = entries[i].graph.links.front();
+        first_link = entries[i].delta.links.front();
       }
   ASSERT_TRUE(first_link);
   const int observed = first_link->observed.robot;
   for (std::size_t i = 0; i < sink.entries[observed].size() && !cut.count(observed); ++i) {
     const auto& e = sink.entries[observed][i];
-    if (e.kind == fusion::StreamEntry::Kind::kGraph && e.graph.graph.hasNode(first_link->observed))
+    if (e.kind == fusion::StreamEntry::Kind::kGraph &&
+        std::any_of(e.delta.nodes.begin(), e.delta.nodes.end(),
+                    [&](const PoseNode& n) { return n.id == first_link->observed; }))
       cut[observed] = i + 1;
   }
   ASSERT_EQ(cut.size(), 2u);
@@ -331,20 +334,231 @@ TEST_F(MultiRobot, StreamsFuseLikeUploadsAndAMidRunSnapshotHoldsExactlyTheStream
   EXPECT_TRUE(fs::is_regular_file(out / "live" / "map.ply"));
 }
 
+/// A keyframe of `robot` looking at a textured wall 1.5 m ahead (80x60).
+fusion::StreamEntry wallKeyframe(int robot, std::uint64_t seq, std::int64_t index) {
+  Keyframe kf;
+  kf.robot_id = robot;
+  kf.index = index;
+  kf.frame.robot_id = robot;
+  kf.frame.timestamp_s = static_cast<double>(index);
+  kf.frame.intrinsics = Intrinsics{80.0, 80.0, 39.5, 29.5, 80, 60};
+  kf.frame.depth = DepthImage(80, 60, 1.5f);
+  kf.frame.color = ColorImage(80, 60);
+  for (int v = 0; v < 60; ++v)
+    for (int u = 0; u < 80; ++u)
+      for (int c = 0; c < 3; ++c)
+        kf.frame.color.at(u, v, c) = static_cast<std::uint8_t>(3 * u + v * c);
+  fusion::StreamEntry e;
+  e.robot = robot;
+  e.seq = seq;
+  e.keyframe = io::encodeKeyframe(kf);
+  return e;
+}
+
+Eigen::Isometry3d along(double x, double y = 0.0) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.translation() = Eigen::Vector3d(x, y, 0.0);
+  return T;
+}
+
+/// Robot `robot`'s graph of keyframes 0..n-1 on a line 5 cm apart (node k at along(0.05 k)).
+fusion::RobotMap lineGraph(int robot, int n) {
+  fusion::RobotMap m;
+  m.robot_id = robot;
+  m.name = "robot" + std::to_string(robot);
+  for (int i = 0; i < n; ++i) {
+    m.graph.addNode({{robot, i}, along(0.05 * i), static_cast<double>(i), i == 0});
+    if (i > 0) {
+      PoseEdge e;
+      e.from = {robot, i - 1};
+      e.to = {robot, i};
+      e.T_from_to = along(0.05);
+      e.information = Matrix6d::Identity() * 1e4;
+      m.graph.addEdge(e);
+    }
+    fusion::FramePose f;
+    f.timestamp_s = static_cast<double>(i);
+    f.keyframe = i;
+    m.frames.push_back(f);
+  }
+  return m;
+}
+
+/// Two robots' logs built by hand: keyframes and the graph deltas of their maps as they change.
+struct HandLogs {
+  std::map<int, std::vector<fusion::StreamEntry>> log;  // what the robots streamed
+  std::map<int, fusion::RobotMap> sent;                 // their maps as streamed
+  void keyframe(int robot, std::int64_t index) {
+    log[robot].push_back(wallKeyframe(robot, log[robot].size(), index));
+  }
+  void graph(int robot, const fusion::RobotMap& now) {
+    fusion::StreamEntry e;
+    e.robot = robot;
+    e.seq = log[robot].size();
+    e.kind = fusion::StreamEntry::Kind::kGraph;
+    e.delta = fusion::diffMaps(sent[robot], now);
+    sent[robot] = now;
+    log[robot].push_back(e);
+  }
+  /// Round 1: three keyframes each; robot 1's keyframe 1 saw robot 2's keyframe 0.
+  void firstRound() {
+    fusion::RobotMap r1 = lineGraph(1, 3), r2 = lineGraph(2, 3);
+    fusion::LinkNode link;
+    link.observer = {1, 1};
+    link.observed = {2, 0};
+    link.T_observer_observed = along(0.0, 0.5);
+    link.information = Matrix6d::Identity() * 1e4;
+    r1.links.push_back(link);
+    for (int r : {1, 2})
+      for (int i = 0; i < 3; ++i) keyframe(r, i);
+    graph(1, r1);
+    graph(2, r2);
+  }
+};
+
+TEST_F(MultiRobot, LiveSessionIntegratesEachKeyframeOnceAndReintegratesOnlyMovedOnes) {
+  const Config cfg = Config::fromString(splitPipeline("/nonexistent"), "s.yaml");
+  const PipelineSpec spec = parsePipeline(cfg, registry_);
+  HandLogs logs;
+  auto& log = logs.log;
+  FusionSession session(cfg, registry_, spec);
+  std::map<int, std::size_t> fed;
+  const auto feed = [&] {
+    for (auto& [robot, entries] : log)
+      for (; fed[robot] < entries.size(); ++fed[robot]) session.add(entries[fed[robot]]);
+    session.decode();
+    const bool fused = session.fuse(false);
+    LiveFusionParams p;  // re-integration above 5 cm or 2 deg
+    if (fused) session.updateLiveMap(p);
+    return fused;
+  };
+
+  logs.firstRound();
+  ASSERT_TRUE(feed());
+  ASSERT_EQ(session.result().groups.size(), 1u);
+  EXPECT_EQ(session.liveIntegrations(), 6u);
+  EXPECT_EQ(session.regroupings(), 1u);
+  EXPECT_EQ(session.warmFusions(), 0u);
+  EXPECT_FALSE(feed()) << "nothing new: no fusion";
+
+  // Round 2: a new keyframe of robot 2; only the new one is integrated, the fusion is warm and
+  // the links are not decided again.
+  logs.keyframe(2, 3);
+  fusion::RobotMap r2 = lineGraph(2, 4);
+  logs.graph(2, r2);
+  ASSERT_TRUE(feed());
+  EXPECT_EQ(session.liveIntegrations(), 7u) << "each keyframe integrated once";
+  EXPECT_EQ(session.liveReintegrations(), 0u);
+  EXPECT_EQ(session.regroupings(), 1u);
+  EXPECT_EQ(session.warmFusions(), 1u);
+  EXPECT_EQ(session.mapRebuilds(), 0u);
+  for (const RobotLogStatus& st : session.status()) {
+    EXPECT_EQ(st.keyframes_in_map, st.robot == 1 ? 3u : 4u);
+    EXPECT_EQ(st.keyframes_behind, 0u);
+  }
+
+  // Round 3: robot 2's own optimization moves its keyframe 3 by 10 cm (its last edge changed):
+  // that keyframe alone is taken out and integrated again.
+  r2.graph.node({2, 3}).T_world_node = along(0.15, 0.1);
+  r2.graph.mutableEdges().back().T_from_to = along(0.05, 0.1);
+  logs.graph(2, r2);
+  EXPECT_EQ(log[2].back().delta.nodes.size(), 1u);
+  EXPECT_EQ(log[2].back().delta.removed_edges.size(), 1u);
+  ASSERT_TRUE(feed());
+  EXPECT_EQ(session.liveReintegrations(), 1u);
+  EXPECT_EQ(session.liveIntegrations(), 8u);
+  EXPECT_EQ(session.mapRebuilds(), 0u);
+
+  // The live map equals the one a session fed everything at once builds from scratch.
+  FusionSession scratch(cfg, registry_, spec);
+  for (const auto& [robot, entries] : log)
+    for (const auto& e : entries) scratch.add(e);
+  scratch.decode();
+  ASSERT_TRUE(scratch.fuse(false));
+  scratch.updateLiveMap(LiveFusionParams{});
+  for (const auto& [id, n] : scratch.result().graph.nodes())
+    EXPECT_LT(
+        (session.result().graph.node(id).T_world_node.translation() - n.T_world_node.translation())
+            .norm(),
+        1e-4)
+        << id.str();
+  const PointCloudRGB a = session.liveMap()->extractPointCloud();
+  const PointCloudRGB b = scratch.liveMap()->extractPointCloud();
+  ASSERT_EQ(a.size(), b.size());
+  ASSERT_GT(a.size(), 100u);
+  for (std::size_t i = 0; i < a.size(); ++i) ASSERT_LT((a.points[i] - b.points[i]).norm(), 1e-4f);
+}
+
+TEST_F(MultiRobot, ALiveSnapshotHoldsExactlyTheKeyframesStreamedSoFar) {
+  const Config cfg = Config::fromString(splitPipeline("/nonexistent"), "s.yaml");
+  const PipelineSpec spec = parsePipeline(cfg, registry_);
+  test::TempDir out;
+  FusionSession session(cfg, registry_, spec);
+  LiveFusionParams p;
+  p.period_s = 0.0;
+  p.publish_period_s = 1e6;  // only on request (and the first version)
+  LiveFusion live(session, p, out.path().string());
+  HandLogs logs;
+  std::map<int, std::size_t> fed;
+  const auto stream = [&] {
+    for (auto& [robot, entries] : logs.log)
+      for (; fed[robot] < entries.size(); ++fed[robot]) live.onEntry(entries[fed[robot]]);
+    const std::uint64_t v = live.publishNow();
+    const nlohmann::json r =
+        nlohmann::json::parse(readFile((out / "live" / "report.json").string()));
+    EXPECT_EQ(r["version"].get<std::uint64_t>(), v);
+    std::map<int, nlohmann::json> robots;
+    for (const auto& j : r["robots"]) robots[j["id"].get<int>()] = j;
+    return std::make_pair(r, robots);
+  };
+  logs.firstRound();
+  nlohmann::json r;
+  std::map<int, nlohmann::json> robots;
+  std::tie(r, robots) = stream();
+  EXPECT_EQ(robots[1]["keyframes"], 3);
+  EXPECT_EQ(robots[2]["keyframes_in_map"], 3);
+  EXPECT_EQ(r["map"]["keyframes"], 6);
+  EXPECT_TRUE(fs::is_regular_file(out / "live" / "map.ply"));
+
+  // A keyframe without its graph yet: received, not in the map (behind by one).
+  logs.keyframe(2, 3);
+  std::tie(r, robots) = stream();
+  EXPECT_EQ(robots[2]["keyframes"], 4);
+  EXPECT_EQ(robots[2]["keyframes_in_map"], 3);
+  EXPECT_EQ(robots[2]["keyframes_behind"], 1);
+  EXPECT_EQ(r["map"]["keyframes"], 6);
+  const std::uint64_t before = r["version"];
+
+  logs.graph(2, lineGraph(2, 4));
+  std::tie(r, robots) = stream();
+  EXPECT_GT(r["version"].get<std::uint64_t>(), before);
+  EXPECT_EQ(robots[2]["keyframes_in_map"], 4);
+  EXPECT_EQ(robots[2]["keyframes_behind"], 0);
+  EXPECT_EQ(r["map"]["keyframes"], 7);
+  EXPECT_EQ(r["live"]["keyframes"], 7);
+  EXPECT_EQ(live.status().size(), 2u);
+  live.finish();
+  EXPECT_EQ(live.report()["keyframes_measured"], 7) << "every keyframe's latency measured";
+}
+
 TEST_F(MultiRobot, FusionSessionRefusesGapsForeignEntriesAndEntriesAfterTheEnd) {
   const Config cfg = Config::fromString(splitPipeline("/nonexistent"), "x.yaml");
   FusionSession session(cfg, registry_, parsePipeline(cfg, registry_));
   fusion::StreamEntry e;
   e.robot = 1;
   e.kind = fusion::StreamEntry::Kind::kGraph;
-  e.graph.robot_id = 1;
+  e.delta.nodes.push_back({{1, 0}, Eigen::Isometry3d::Identity(), 0.0, false});
   EXPECT_TRUE(session.add(e));
   EXPECT_FALSE(session.add(e)) << "resent";
   e.seq = 3;
   EXPECT_THROW(session.add(e), InputError) << "a gap";
   e.seq = 1;
-  e.graph.robot_id = 2;
-  EXPECT_THROW(session.add(e), InputError) << "robot 2's graph in robot 1's log";
+  e.delta.nodes[0].id.robot = 2;
+  EXPECT_THROW(session.add(e), InputError) << "robot 2's node in robot 1's log";
+  e.delta.nodes.clear();
+  e.delta.removed_edges = {0};
+  EXPECT_THROW(session.add(e), InputError) << "removes an edge the graph does not hold";
+  e.delta.removed_edges.clear();
   e.robot = 9;
   EXPECT_THROW(session.add(e), InputError) << "not a robot of the pipeline";
   fusion::StreamEntry end;
@@ -353,7 +567,6 @@ TEST_F(MultiRobot, FusionSessionRefusesGapsForeignEntriesAndEntriesAfterTheEnd) 
   EXPECT_TRUE(session.add(end));
   end.seq = 1;
   end.kind = fusion::StreamEntry::Kind::kGraph;
-  end.graph.robot_id = 2;
   EXPECT_THROW(session.add(end), InputError) << "after the end";
   EXPECT_FALSE(session.allEnded());
 }

@@ -61,9 +61,21 @@ struct FusionResult {
   graph::OptimizeResult optimizer;  ///< the joint optimization (the last one)
   RefinementStats refinement;       ///< dense refinement (passes 0 when off)
   StageTimes times;                 ///< ms: "merge", "reject", "optimize", "refine", "total"
+  bool regrouped = true;      ///< the links were decided and the robots grouped (eq. 1–5) anew
+  bool warm_started = false;  ///< the optimization started from the previous fusion's poses
 
   const RobotGroup* groupOf(int robot) const;
   bool merged(int a, int b) const;  ///< a and b are in one group
+};
+
+/// An earlier fusion of the same robots to start from: the incremental fusion of a live run
+/// (FusionSession). Without one the fusion starts from scratch (the batch fusion).
+struct FusionPrior {
+  const FusionResult* previous = nullptr;
+  /// The link-nodes changed since `previous` (or a robot joined): the links are decided and the
+  /// robots grouped again. Otherwise `previous`'s decisions and groups stand and only the joint
+  /// optimization runs.
+  bool links_changed = true;
 };
 
 class Fuser {
@@ -77,11 +89,14 @@ class Fuser {
   /// `refine_*`); without one the fused poses come from the link-nodes and the robots' graphs.
   void setRefiner(std::unique_ptr<Refiner> refiner);
   /// Checks inputs (distinct robot ids, links between existing nodes; InputError otherwise),
-  /// times the call, forwards to doFuse().
-  FusionResult fuse(const std::vector<RobotMap>& robots);
+  /// times the call, forwards to doFuse(). With `prior.previous` the fusion is incremental: the
+  /// joint optimization starts from the previous fused poses (warm start) wherever the groups
+  /// are the same, and the links are decided again only when `prior.links_changed`.
+  FusionResult fuse(const std::vector<RobotMap>& robots, const FusionPrior& prior = {});
 
  protected:
-  virtual FusionResult doFuse(const std::vector<RobotMap>& robots, graph::Optimizer& optimizer) = 0;
+  virtual FusionResult doFuse(const std::vector<RobotMap>& robots, graph::Optimizer& optimizer,
+                              const FusionPrior& prior) = 0;
   const Refiner* refiner() const { return refiner_.get(); }  ///< null when none was set
 
  private:

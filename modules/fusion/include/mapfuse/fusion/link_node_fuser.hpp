@@ -13,6 +13,11 @@
 //      still large and optimize once more;
 //   5. with a refiner set (setRefiner), refine densely: register overlapping keyframes of each
 //      group, add them as edges and optimize again (dense_refinement.hpp, params `refine_*`).
+// Incremental (a FusionPrior with the previous result): steps 1–3 are skipped while the links are
+// unchanged (the previous decisions and groups stand), and step 4 starts from the previous fused
+// poses for every group whose robots and reference are unchanged: a node fused before starts at
+// its fused pose, a new node where its robot's own graph puts it relative to the robot's latest
+// node fused before. The optimizer then runs without its initialisation (warm start).
 // Robots no accepted link connects stay separate groups, each in its own first robot's frame.
 #include <string>
 
@@ -89,7 +94,8 @@ class LinkNodeFuser final : public Fuser {
   explicit LinkNodeFuser(Params p);
 
  protected:
-  FusionResult doFuse(const std::vector<RobotMap>& robots, graph::Optimizer& optimizer) override;
+  FusionResult doFuse(const std::vector<RobotMap>& robots, graph::Optimizer& optimizer,
+                      const FusionPrior& prior) override;
 
  private:
   Params p_;

@@ -66,20 +66,55 @@ struct RobotUpload {
   std::vector<io::EncodedKeyframe> keyframes;
 };
 
+/// What changed in a robot's map (its pose graph, link-nodes and frame poses; no images) since its
+/// previous graph entry. Applied in log order to an empty map, a robot's deltas rebuild its map
+/// exactly (applyDelta(diffMaps(a, b)) on a gives b, bit for bit), so the server's replica of a
+/// robot is a function of the log prefix it holds.
+///
+/// Lists change by removals and appends: `removed_*` are positions in the list as it was before
+/// this delta (ascending), removed first; then the new items are appended in order. A robot's
+/// edges change that way (loop closures are appended, a loop closure its optimization rejects is
+/// removed), its link-nodes and frames mostly by appends.
+struct GraphDelta {
+  std::string name;  ///< the robot's name when it changed (its first delta), else empty
+  /// Nodes added, and nodes whose pose (or stamp, or fixed flag) changed: new keyframes and the
+  /// poses the robot's own optimizations moved.
+  std::vector<PoseNode> nodes;
+  std::vector<NodeId> removed_nodes;  ///< nodes gone (before `nodes` is applied)
+  std::vector<std::uint32_t> removed_edges;
+  std::vector<PoseEdge> edges;  ///< edges appended (odometry, loop closures, dense edges)
+  std::vector<std::uint32_t> removed_links;
+  std::vector<LinkNode> links;  ///< link-nodes appended (this robot is the observer)
+  std::vector<std::uint32_t> removed_frames;
+  std::vector<FramePose> frames;  ///< frame poses appended (time order)
+
+  bool empty() const;
+  /// Whether the link-nodes changed (the server groups robots again only then).
+  bool changesLinks() const { return !links.empty() || !removed_links.empty(); }
+  std::size_t bytes() const;  ///< as the wire carries it
+};
+
+/// The delta that turns `before` into `after` (same robot; keyframes are ignored).
+GraphDelta diffMaps(const RobotMap& before, const RobotMap& after);
+/// Applies `delta` to `map` (its graph, links and frames). Throws InputError, naming what is
+/// wrong, when a removed position or node does not exist or an edge names a missing node; `map`
+/// is unchanged then.
+void applyDelta(RobotMap& map, const GraphDelta& delta);
+
 /// One entry of a robot's append-only log (DESIGN §6.1): what the robot made, as it made it. The
 /// server's live fusion is a function of the log prefixes it holds, so a snapshot "as of" given
 /// sequence numbers is deterministic.
 struct StreamEntry {
   enum class Kind {
     kKeyframe,  ///< a new keyframe (encoded images)
-    kGraph,     ///< the robot's graph, link-nodes and frame poses as they are now (no images)
+    kGraph,     ///< what changed in the robot's graph, link-nodes and frame poses (a delta)
     kEnd,       ///< the robot has finished: nothing follows
   };
   int robot = 0;
   std::uint64_t seq = 0;  ///< per robot, 0, 1, 2, ... in the order the robot made them
   Kind kind = Kind::kKeyframe;
   io::EncodedKeyframe keyframe;  ///< kKeyframe
-  RobotMap graph;                ///< kGraph (graph.keyframes empty)
+  GraphDelta delta;              ///< kGraph: relative to the robot's previous kGraph entries
   /// Wall time the robot made it (steady clock, ns since its epoch): latency figures only.
   std::int64_t made_ns = 0;
   std::size_t bytes() const;

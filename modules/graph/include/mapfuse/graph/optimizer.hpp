@@ -36,7 +36,10 @@ struct GraphCost {
 
 /// Result of one optimize() call, as a value with its diagnostics (STYLE §6).
 struct OptimizeResult {
-  std::string optimizer;                ///< registry name of the plugin
+  std::string optimizer;  ///< registry name of the plugin
+  /// Asked to start from the poses passed in, without an initialisation (a warm start from an
+  /// earlier optimum of a grown graph: the incremental fusion). Set by optimize().
+  bool warm_start = false;
   InitMode init = InitMode::kOdometry;  ///< initialisation actually used
   GraphCost initial;                    ///< at the poses passed in
   GraphCost after_init;                 ///< after the initialisation
@@ -65,8 +68,9 @@ class Optimizer {
 
   /// Optimizes the poses of `graph` in place; edges and ids are untouched. Never throws on a
   /// numerical problem: a non-finite solution restores the input poses and is reported as not
-  /// usable. Throws InputError for a graph with edges that refer to missing nodes.
-  OptimizeResult optimize(PoseGraph& graph) const;
+  /// usable. Throws InputError for a graph with edges that refer to missing nodes. With
+  /// `warm_start` the graph's poses are the start (the plugin's initialisation is skipped).
+  OptimizeResult optimize(PoseGraph& graph, bool warm_start = false) const;
 
  protected:
   /// Moves the poses and fills the solver's fields of `result`: init, after_init (evaluateCost()

@@ -55,6 +55,15 @@ class Mapper {
   void rebuild(const std::vector<Keyframe>& keyframes,
                const std::function<Eigen::Isometry3d(const Keyframe&)>& T_world_keyframe);
 
+  /// True when deintegrate() can take a frame back out (voxel in mean colour mode). TSDF and
+  /// OctoMap cannot: their voxels keep a clamped weight or log-odds and a running colour, not
+  /// sums, so a frame's share is lost once integrated (they are rebuilt instead).
+  bool canDeintegrate() const { return doCanDeintegrate(); }
+  /// Takes a frame integrated at `T_world_camera` (the same pose, bit for bit) back out of the
+  /// map, so it can be integrated again at a corrected pose without rebuilding the map. Throws
+  /// ConfigError unless canDeintegrate().
+  void deintegrate(const Frame& frame, const Eigen::Isometry3d& T_world_camera);
+
   /// True when merge(other) is possible: `other` is the same kind with the same parameters and
   /// the kind can add another map into its own (voxel, in mean colour mode).
   bool canMerge(const Mapper& other) const { return &other != this && doCanMerge(other); }
@@ -73,6 +82,9 @@ class Mapper {
   virtual mapping::VoxelSet doExtractVoxels() const { return {}; }
   virtual std::vector<std::string> doNativeFormats() const { return {}; }
   virtual bool doCanMerge(const Mapper& /*other*/) const { return false; }
+  virtual bool doCanDeintegrate() const { return false; }
+  /// Called only when doCanDeintegrate(), with the pose integrate() passed to doIntegrate().
+  virtual void doDeintegrate(const Frame& /*frame*/, const Eigen::Isometry3d& /*T*/) {}
   /// Called only when doCanMerge(other).
   virtual void doMerge(const Mapper& /*other*/) {}
   /// Called with an extension from doNativeFormats() (lower case).

@@ -72,8 +72,14 @@ class VoxelMapper final : public Mapper {
   MapStats doStats() const override;
   bool doCanMerge(const Mapper& other) const override;
   void doMerge(const Mapper& other) override;
+  bool doCanDeintegrate() const override;
+  void doDeintegrate(const Frame& frame, const Eigen::Isometry3d& T_world_camera) override;
 
  private:
+  /// The frame's points at the pose, with their voxels, into the scratch list.
+  void backProject(const Frame& frame, const Eigen::Isometry3d& T_world_camera);
+  /// The scratch list into the voxels.
+  void insertPoints();
   struct Impl;
   Params params_;
   std::unique_ptr<Impl> impl_;

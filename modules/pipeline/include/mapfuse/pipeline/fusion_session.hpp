@@ -38,9 +38,12 @@ class OutputWriter;
 
 /// `fusion.live:` of a pipeline: how the server fuses while the robots run.
 struct LiveFusionParams {
-  double period_s = 2.0;  ///< fuse and publish at most this often (and once at the end)
-  /// A keyframe already in the live map whose fused pose moves by more than this makes the map
-  /// be rebuilt at the new poses (smaller moves are left until the end).
+  double period_s = 0.5;          ///< fuse and update the live map at most this often
+  double publish_period_s = 2.0;  ///< write <out>/<folder>/ at most this often (and at the end)
+  /// A keyframe already in the live map whose fused pose moves by more than this is integrated
+  /// again at its new pose (voxel: taken out at the old pose first; TSDF, OctoMap: the map is
+  /// rebuilt). Smaller moves stay in the live map as they are; the final map is built from
+  /// scratch at the final poses.
   double reintegrate_translation_m = 0.05;
   double reintegrate_rotation_deg = 2.0;
   /// Run the fusion's dense refinement (fusion.refiner) in live rounds too; the final fusion
@@ -50,9 +53,13 @@ struct LiveFusionParams {
 
   template <class V>
   void visit(V& v) {
-    v.param("period_s", period_s, "s", "Fuse and publish the live outputs at most this often.");
+    v.param("period_s", period_s, "s",
+            "Add what the robots streamed, fuse and update the live map at most this often.");
+    v.param("publish_period_s", publish_period_s, "s",
+            "Write the live outputs folder at most this often (and once at the end).");
     v.param("reintegrate_translation_m", reintegrate_translation_m, "m",
-            "A mapped keyframe whose fused pose moves more than this rebuilds the live map.");
+            "A keyframe in the live map whose fused pose moves more than this is integrated again "
+            "at the new pose (voxel: moved out and in; tsdf, octomap: the live map is rebuilt).");
     v.param("reintegrate_rotation_deg", reintegrate_rotation_deg, "deg", "... or turns this much.");
     v.param("refine", refine, "",
             "Also run the dense refinement in live rounds (the final fusion always does).");
@@ -73,19 +80,27 @@ struct FusionOutputs {
   std::map<int, double> decode_cpu_ms_per_keyframe;
 };
 
-/// One robot's share of the session.
+/// One robot's share of the session: what the server holds of it and how far the fused map is
+/// behind it (report.json `robots`, the live report, the server's Status).
 struct RobotLogStatus {
   int robot = 0;
   std::string name;
   std::uint64_t entries = 0;         ///< entries held (next seq)
   std::size_t keyframes = 0;         ///< keyframes received
-  std::size_t nodes = 0;             ///< nodes of its latest graph
-  std::size_t frames = 0;            ///< frame poses of its latest graph
+  std::size_t nodes = 0;             ///< nodes of its graph
+  std::size_t frames = 0;            ///< frames with a pose (its graph's frame poses)
   std::size_t links = 0;             ///< link-nodes it found
   std::size_t bytes = 0;             ///< bytes of the entries received
-  std::size_t keyframes_in_map = 0;  ///< of its keyframes, in the live fused map
+  std::size_t keyframes_in_map = 0;  ///< of its keyframes, in the fused map
+  /// Keyframes received but not yet in the fused map (in a group other than the largest, or not
+  /// fused yet): the lag in keyframes, clock-free.
+  std::size_t keyframes_behind = 0;
+  /// Seconds from when the robot made the oldest of those keyframes to `now_ns` (0 when none is
+  /// behind). The robot's stamps are its steady clock: comparable on one machine only.
+  double lag_s = 0.0;
   bool ended = false;
   std::int64_t last_made_ns = 0;  ///< when the robot made its last entry (steady clock)
+  nlohmann::json toJson() const;
 };
 
 class FusionSession {
@@ -118,25 +133,45 @@ class FusionSession {
   void carve();
   /// Batch: the fused map of the largest group and every robot's own map, from scratch.
   void map();
-  /// Live: the fused map of the largest group, incrementally (new keyframes integrated once; a
-  /// rebuild when the group changed or a mapped keyframe moved more than the thresholds).
+  /// Live: the fused map of the largest group, incrementally. Each new keyframe is integrated
+  /// once; a mapped keyframe whose fused pose moved by more than live.reintegrate_* is taken out
+  /// at its old pose and integrated at the new one (voxel); a map kind that cannot take a frame
+  /// out (TSDF, OctoMap) is rebuilt from the stored keyframes instead. Keyframes of robots that
+  /// left the group are taken out (or the map rebuilt) the same way.
   void updateLiveMap(const LiveFusionParams& params);
 
   // --- Outputs -------------------------------------------------------------------------------
   /// After fuse() and map(): maps, native map formats, trajectories, keyframe poses, graphs and
   /// snapshots, each on its own through `out`; then the report's body (without report.json).
   FusionOutputs writeOutputs(OutputWriter& out);
-  /// The live outputs (map, trajectories, fused graph, report.json with `version`) into `dir`.
-  void writeLiveOutputs(OutputWriter& out, std::uint64_t version);
+  /// The live outputs (map, trajectories, fused graph, report.json with `version`, the robots'
+  /// status as of `now_ns` and the keys of `extra`) into `out`.
+  void writeLiveOutputs(OutputWriter& out, std::uint64_t version,
+                        const nlohmann::json& extra = nlohmann::json::object(),
+                        std::int64_t now_ns = 0);
 
   // --- State ---------------------------------------------------------------------------------
   bool allEnded() const;
   /// Edges of the robots' latest graphs, together.
   std::size_t edges() const;
-  std::vector<RobotLogStatus> status() const;
+  /// Per robot, as of `now_ns` (steady clock; 0: lag_s left 0).
+  std::vector<RobotLogStatus> status(std::int64_t now_ns = 0) const;
   const fusion::FusionResult& result() const { return result_; }
   std::size_t fusions() const { return fusions_; }
+  /// Of the fusions, those that decided the links and grouped the robots again, and those whose
+  /// optimization started from the previous fusion's poses.
+  std::size_t regroupings() const { return regroupings_; }
+  std::size_t warmFusions() const { return warm_fusions_; }
+  /// Whether a fusion starts from the previous one (default true; false: every fusion from
+  /// scratch, as the batch fusion).
+  void setWarmStart(bool warm) { warm_start_ = warm; }
   std::size_t mapRebuilds() const { return rebuilds_; }
+  /// Keyframes integrated into the live map (each new one once, plus the re-integrations), and
+  /// of those the re-integrations of keyframes that moved by more than the thresholds.
+  std::size_t liveIntegrations() const { return live_integrations_; }
+  std::size_t liveReintegrations() const { return live_reintegrations_; }
+  /// The live map (null before the first updateLiveMap()).
+  const Mapper* liveMap() const { return live_.get(); }
   /// CPU seconds of the calling threads per step ("decode", "fuse", "map", "snapshots", ...).
   const std::map<std::string, double>& cpuSeconds() const { return cpu_s_; }
   const StageTimes& times() const { return times_; }
@@ -170,7 +205,11 @@ class FusionSession {
   std::map<int, std::unique_ptr<Log>> logs_;  ///< robot id ascending
   std::map<int, Trajectory> ground_truth_;
   bool graphs_changed_ = false;
-  bool last_refined_ = false;  ///< the last fusion ran the dense refinement
+  bool links_changed_ = false;  ///< link-nodes changed since the last fusion (regroup)
+  bool warm_start_ = true;      ///< fusions start from the last one (setWarmStart)
+  std::size_t fused_links_ = 0, fused_robots_ = 0;  ///< usable links, robots of the last fusion
+  std::size_t regroupings_ = 0, warm_fusions_ = 0;
+  bool last_full_ = false;  ///< the last fusion was a final one (fuse(true))
   clockid_t cpu_clock_ = CLOCK_PROCESS_CPUTIME_ID;
   std::size_t fusions_ = 0, rebuilds_ = 0;
   fusion::FusionResult result_;
@@ -184,6 +223,7 @@ class FusionSession {
   std::unique_ptr<Mapper> live_;
   std::vector<int> live_group_;
   std::map<NodeId, Eigen::Isometry3d> live_integrated_;
+  std::size_t live_integrations_ = 0, live_reintegrations_ = 0;
   StageTimes times_;
   std::map<std::string, double> cpu_s_;
 };

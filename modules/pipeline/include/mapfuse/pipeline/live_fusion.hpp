@@ -1,11 +1,14 @@
 #pragma once
 // Live fusion (docs/fusion.md "Live mode"): a server thread that feeds the robots' stream entries
 // into a FusionSession while the robots run. Entries are coalesced: at most every `period_s` the
-// thread adds what arrived, decodes the new keyframes, fuses again if a graph changed (without
-// the dense refinement unless `live.refine`), integrates the new keyframes into the live map and
-// publishes the live outputs: <out>/<live.folder>/ with map, trajectories, fused graph and
-// report.json ("version" increasing by one per publication). A publication replaces the whole
-// folder at once (a directory swap), so a reader never sees files of two versions side by side.
+// thread adds what arrived, decodes the new keyframes, fuses again if a graph changed (warm-started
+// from the last fusion, the links decided again only when they changed; without the dense
+// refinement unless `live.refine`) and integrates the new keyframes into the live map (and again
+// those that moved). At most every `publish_period_s` it publishes the live outputs:
+// <out>/<live.folder>/ with map, trajectories, fused graph and report.json ("version" increasing
+// by one per publication). A publication replaces the whole folder at once (a directory swap), so
+// a reader never sees files of two versions side by side.
+#include <chrono>
 #include <condition_variable>
 #include <cstdint>
 #include <deque>
@@ -32,6 +35,10 @@ class LiveFusion final : public fusion::StreamSink {
 
   /// Queues an entry for the server thread (any thread).
   void onEntry(const fusion::StreamEntry& entry) override;
+  /// Publishes on request (any thread): waits until the server thread has added every entry
+  /// queued so far, fused, mapped and written a new version; returns that version. Returns at
+  /// once after finish().
+  std::uint64_t publishNow();
   /// Runs a last round with every entry received and stops the thread. The session is then the
   /// caller's (the final fusion runs on it).
   void finish();
@@ -39,6 +46,9 @@ class LiveFusion final : public fusion::StreamSink {
   void publishFinal();
 
   std::uint64_t version() const;
+  /// Per robot, as of the last publication (any thread): frames, keyframes, links, bytes,
+  /// keyframes in the map and behind it, lag (FusionSession::status()).
+  std::vector<RobotLogStatus> status() const;
   /// report.json's `live` section: rounds, fusions, map rebuilds, versions, per-keyframe latency
   /// from its creation on the robot to its points in a published map (p50/p95), CPU of the server
   /// thread (total and per keyframe), entries and bytes, errors.
@@ -50,7 +60,9 @@ class LiveFusion final : public fusion::StreamSink {
     std::int64_t made_ns = 0;
   };
   void loop();
-  void round();
+  /// Adds what arrived, fuses, maps; publishes when publish_period_s has passed. Returns whether
+  /// it published.
+  bool round();
   void publish();
 
   FusionSession& session_;
@@ -59,16 +71,23 @@ class LiveFusion final : public fusion::StreamSink {
 
   mutable std::mutex mutex_;
   std::condition_variable wake_;
+  std::condition_variable served_cv_;
   std::deque<fusion::StreamEntry> queue_;
   bool stop_ = false;
+  std::uint64_t requested_ = 0, served_ = 0;  ///< publishNow() requests made and served
 
   // Server thread only (then the caller's after finish()).
-  std::vector<Pending> waiting_;  ///< keyframes received, not yet in a published map
-  TimingStats latency_ms_;        ///< keyframe made → published in the map
+  std::vector<Pending> waiting_;      ///< keyframes received, not yet in the fused map
+  std::vector<Pending> unpublished_;  ///< in the fused map, not yet in a published folder
+  TimingStats latency_ms_;            ///< keyframe made → its points in the fused map
+  TimingStats publish_latency_ms_;    ///< keyframe made → in a published live folder
+  std::chrono::steady_clock::time_point last_publish_{};
   std::size_t rounds_ = 0, entries_ = 0, keyframes_ = 0, bytes_ = 0;
+  std::size_t keyframe_bytes_ = 0, graph_entries_ = 0, graph_bytes_ = 0;
   double cpu_s_ = 0.0;  ///< the server thread's CPU
   std::vector<std::string> errors_;
   std::uint64_t version_ = 0;
+  std::vector<RobotLogStatus> status_;  ///< as of the last publication (version_mutex_)
   mutable std::mutex version_mutex_;
   std::thread thread_;  // last: starts after everything above exists
 };

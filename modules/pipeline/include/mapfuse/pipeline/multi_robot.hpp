@@ -200,10 +200,14 @@ class RobotRunner : public fusion::KeyframeProvider {
                const std::optional<Eigen::Vector3d>& detected_in_world);
   const FeatureSet& ownFeatures(std::int64_t index);
   const RefinerFrame& ownRefinerFrame(std::int64_t index);
-  /// The robot's graph, link-nodes and frame poses as they are now (an upload without images).
+  /// The robot's graph, link-nodes and frame poses as they are now (an upload without images). A
+  /// frame whose keyframe-relative pose differs from the one streamed last only by rounding
+  /// (1e-9: it is recomputed through the keyframe's re-optimized pose) keeps the streamed value,
+  /// so the deltas do not resend every frame after each optimization.
   fusion::RobotMap currentMap() const;
   /// Numbers and sends one entry of the robot's log (Transport::stream).
   void stream(fusion::StreamEntry entry);
+  /// Streams what changed in the map since the last graph entry (nothing when nothing did).
   void streamGraph();
 
   const Config& cfg_;
@@ -238,8 +242,9 @@ class RobotRunner : public fusion::KeyframeProvider {
   LinkStats links_;
   bool finished_ = false;
   fusion::RobotUpload upload_;
-  std::uint64_t stream_seq_ = 0;    ///< next entry of the robot's log
-  std::size_t streamed_edges_ = 0;  ///< edges of the last graph streamed
+  std::uint64_t stream_seq_ = 0;  ///< next entry of the robot's log
+  fusion::RobotMap streamed_;     ///< the map as the server has it (all graph entries so far)
+  std::map<double, std::size_t> streamed_frame_;  ///< frame time → its index in streamed_.frames
 };
 
 /// The key of a cached rendering of `simulate:` (OUT/sim/rendering.key): the scene file's text, the
