@@ -1,5 +1,6 @@
 // `mapfuse run PIPELINE.yaml [--set key.path=value]... [--out DIR]`
 // `mapfuse run --from out/report.json [--set ...] [--out DIR]`: the configuration a run recorded.
+#include <filesystem>
 #include <iostream>
 
 #include "cli.hpp"
@@ -9,6 +10,7 @@
 #include "mapfuse/pipeline/pipeline.hpp"
 #include "mapfuse/pipeline/provenance.hpp"
 #ifdef MAPFUSE_HAVE_WEB
+#include "mapfuse/web/viewer_server.hpp"
 #include "view_flags.hpp"
 #endif
 
@@ -24,6 +26,7 @@ void add_run_command(CLI::App& app, Context& ctx) {
     bool view = false;
 #ifdef MAPFUSE_HAVE_WEB
     HttpViewArgs http;
+    CLI::Option* http_option = nullptr;  ///< --http given: view
 #endif
   };
   auto args = std::make_shared<Args>();
@@ -37,9 +40,13 @@ void add_run_command(CLI::App& app, Context& ctx) {
   cmd->add_option("--out,-o", args->out, "Output folder")->capture_default_str();
   cmd->add_flag("--no-progress", args->no_progress, "No progress bar");
 #ifdef MAPFUSE_HAVE_WEB
-  cmd->add_flag("--view", args->view, "Then show the outputs in a browser (until Ctrl-C)");
-  cmd->add_option("--http", args->http.http, "The viewer's address with --view (ADDR:PORT)")
-      ->capture_default_str();
+  cmd->add_flag("--view", args->view,
+                "Show the run in a browser while it goes on (the live folder with fusion.mode: "
+                "live), then its outputs until Ctrl-C");
+  args->http_option =
+      cmd->add_option("--http", args->http.http,
+                      "The viewer's address (ADDR:PORT; port 0 picks one); implies --view")
+          ->capture_default_str();
   addHttpViewOptions(cmd, args->http);
 #endif
   cmd->callback([&ctx, args] {
@@ -52,13 +59,22 @@ void add_run_command(CLI::App& app, Context& ctx) {
     options.out_dir = args->out;
     options.progress = !args->no_progress;
     options.overrides = args->overrides;
+#ifdef MAPFUSE_HAVE_WEB
+    // The viewer starts before the run: it shows <out>/live while a live run publishes there,
+    // then the final outputs (docs/viewer.md).
+    std::unique_ptr<web::ViewerServer> viewer;
+    if (args->view || args->http_option->count() > 0) {
+      std::filesystem::create_directories(args->out);
+      viewer = startViewer(args->out, args->http);
+    }
+#endif
     const RunSummary summary = runPipeline(cfg, ctx.registry, options);
     std::cout << "mapfuse run: " << summary.report.value("frames_read", 0) << " frames, "
               << summary.report["map"].value("points", 0) << " map points, "
               << summary.report.value("wall_time_s", 0.0) << " s\n";
     for (const auto& f : summary.outputs) std::cout << "  wrote " << f << "\n";
 #ifdef MAPFUSE_HAVE_WEB
-    if (args->view) serveFolderUntilStopped(args->out, args->http);
+    if (viewer) serveUntilStopped(*viewer, args->out);
 #endif
     // Outputs fail one at a time (the others are written); a run that lost one still fails.
     const auto failed = summary.report.value("outputs_failed", nlohmann::json::object());

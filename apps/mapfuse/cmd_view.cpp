@@ -54,13 +54,17 @@ std::unique_ptr<web::ViewerServer> startViewer(const std::string& folder, const 
   return server;
 }
 
-void serveFolderUntilStopped(const std::string& folder, const HttpViewArgs& a) {
-  auto server = startViewer(folder, a);
+void serveUntilStopped(web::ViewerServer& server, const std::string& folder) {
   std::cout << "serving " << folder << " until Ctrl-C" << std::endl;
   std::signal(SIGINT, onViewStopSignal);
   std::signal(SIGTERM, onViewStopSignal);
   while (!g_view_stop) std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  server->stop();
+  server.stop();
+}
+
+void serveFolderUntilStopped(const std::string& folder, const HttpViewArgs& a) {
+  auto server = startViewer(folder, a);
+  serveUntilStopped(*server, folder);
 }
 
 void add_view_command(CLI::App& app, Context&) {

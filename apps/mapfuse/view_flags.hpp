@@ -30,4 +30,7 @@ std::unique_ptr<web::ViewerServer> startViewer(const std::string& folder, const 
 /// startViewer, then serves until SIGINT or SIGTERM.
 void serveFolderUntilStopped(const std::string& folder, const HttpViewArgs& args);
 
+/// Serves with `server` until SIGINT or SIGTERM, then stops it.
+void serveUntilStopped(web::ViewerServer& server, const std::string& folder);
+
 }  // namespace mapfuse::cli

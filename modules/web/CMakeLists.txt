@@ -16,6 +16,7 @@ mapfuse_add_module(NAME web
     src/headless_browser.cpp
     src/map_payload.cpp
     src/output_folder.cpp
+    src/point_owners.cpp
     src/up_direction.cpp
     src/view_bench.cpp
     src/viewer_server.cpp
@@ -26,6 +27,7 @@ mapfuse_add_module(NAME web
     test/browser_test.cpp
     test/map_payload_test.cpp
     test/output_folder_test.cpp
+    test/point_owners_test.cpp
     test/server_test.cpp
   TEST_DEPS mapfuse::io PkgConfig::MAPFUSE_HTTPLIB opencv_core opencv_imgcodecs)
 

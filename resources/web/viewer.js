@@ -20,7 +20,9 @@ const viewer = (() => {
     box: null,          // {c: Vector3, h: Vector3} of the map
     pointsShown: 0,
     pointsTotal: 0,
-    firstFrame: false,
+    version: '',       // last /api/version version seen
+    refreshes: 0,
+    mapGroups: [],
   };
 
   const container = document.getElementById('view');
@@ -120,20 +122,22 @@ const viewer = (() => {
     return res.json();
   }
 
-  // /api/map: docs/formats.md "Viewer map payload".
+  // /api/map: docs/viewer.md "Map payload" (MFMAP02): the points ordered by robot, with an index
+  // of the ranges.
   function parseMap(buf) {
     const dv = new DataView(buf);
     const magic = String.fromCharCode(...new Uint8Array(buf, 0, 7));
-    if (magic !== 'MFMAP01') throw new Error('/api/map: not a map payload');
-    const n = dv.getUint32(8, true), total = dv.getUint32(12, true);
+    if (magic !== 'MFMAP02') throw new Error('/api/map: not a map payload');
+    const n = dv.getUint32(8, true), total = dv.getUint32(12, true), m = dv.getUint32(40, true);
     const lo = [0, 1, 2].map((a) => dv.getFloat32(16 + 4 * a, true));
     const hi = [0, 1, 2].map((a) => dv.getFloat32(28 + 4 * a, true));
+    const index = JSON.parse(new TextDecoder().decode(new Uint8Array(buf, 44, m)));
     return {
-      n, total,
+      n, total, groups: index.groups,
       c: new THREE.Vector3((lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, (lo[2] + hi[2]) / 2),
       h: new THREE.Vector3((hi[0] - lo[0]) / 2, (hi[1] - lo[1]) / 2, (hi[2] - lo[2]) / 2),
-      positions: new Int16Array(buf, 40, 3 * n),
-      colors: new Uint8Array(buf, 40 + 6 * n, 3 * n),
+      positions: new Int16Array(buf, 44 + m, 3 * n),
+      colors: new Uint8Array(buf, 44 + m + 6 * n, 3 * n),
     };
   }
 
@@ -156,19 +160,32 @@ const viewer = (() => {
     disposeChildren(mapGroup);
     state.pointsShown = m.n;
     state.pointsTotal = m.total;
+    state.mapGroups = m.groups;
     if (m.n === 0) return;
-    const g = new THREE.BufferGeometry();
-    // Normalised int16 positions: the GPU maps them to [-1, 1]; the object's scale and position
-    // put that cube on the map's bounding box.
-    g.setAttribute('position', new THREE.BufferAttribute(m.positions, 3, true));
-    g.setAttribute('color', new THREE.BufferAttribute(m.colors, 3, true));
-    const mat = new THREE.PointsMaterial({size: 2, sizeAttenuation: false,
-                                          vertexColors: THREE.VertexColors});
-    const pts = new THREE.Points(g, mat);
-    pts.frustumCulled = false;
-    pts.position.copy(m.c);
-    pts.scale.set(Math.max(m.h.x, 1e-9), Math.max(m.h.y, 1e-9), Math.max(m.h.z, 1e-9));
-    mapGroup.add(pts);
+    // One draw per robot's range (a robot switched off is not drawn); the ranges are views of
+    // the one buffer, nothing is copied.
+    let start = 0;
+    for (const grp of m.groups) {
+      if (grp.count === 0) continue;
+      const g = new THREE.BufferGeometry();
+      // Normalised int16 positions: the GPU maps them to [-1, 1]; the object's scale and position
+      // put that cube on the map's bounding box.
+      g.setAttribute('position', new THREE.BufferAttribute(
+          m.positions.subarray(3 * start, 3 * (start + grp.count)), 3, true));
+      g.setAttribute('color', new THREE.BufferAttribute(
+          m.colors.subarray(3 * start, 3 * (start + grp.count)), 3, true));
+      start += grp.count;
+      const mat = new THREE.PointsMaterial({size: 2, sizeAttenuation: false,
+                                            vertexColors: THREE.VertexColors});
+      const pts = new THREE.Points(g, mat);
+      pts.frustumCulled = false;
+      pts.position.copy(m.c);
+      pts.scale.set(Math.max(m.h.x, 1e-9), Math.max(m.h.y, 1e-9), Math.max(m.h.z, 1e-9));
+      pts.userData.robot = grp.robot;
+      pts.userData.count = grp.count;
+      mapGroup.add(pts);
+    }
+    applyMapColours();
     mark('map_built');
     const first = state.box === null;
     state.box = {c: m.c, h: m.h};
@@ -176,6 +193,22 @@ const viewer = (() => {
   }
 
   function robotVisible(name) { return !state.hidden.has(name); }
+  function robotColour(name) {
+    const r = state.robots.find((x) => x.name === name);
+    return r ? r.color : null;
+  }
+
+  // "colour by robot": each robot's points in its colour instead of the map's own colours.
+  function applyMapColours() {
+    const byRobot = document.getElementById('colour-by-robot').checked;
+    for (const o of mapGroup.children) {
+      const c = byRobot ? robotColour(o.userData.robot) : null;
+      o.material.vertexColors = c ? THREE.NoColors : THREE.VertexColors;
+      o.material.color.set(c || 0xffffff);
+      o.material.needsUpdate = true;
+    }
+    requestRender();
+  }
 
   async function loadTrajectories() {
     const j = await getJson('api/trajectories');
@@ -201,6 +234,7 @@ const viewer = (() => {
       marker.userData.robot = r.name;
       trajGroup.add(line, marker);
     }
+    applyMapColours();
     applyVisibility();
   }
 
@@ -251,6 +285,11 @@ const viewer = (() => {
     for (const o of linkGroup.children)
       o.visible = showLinks && o.userData.robots.every((p) => p.every((n) => !n || robotVisible(n)));
     mapGroup.visible = document.getElementById('show-map').checked;
+    // A robot's points go with it; points of no known robot stay.
+    for (const o of mapGroup.children) o.visible = !o.userData.robot || robotVisible(o.userData.robot);
+    let drawn = 0;
+    if (mapGroup.visible) for (const o of mapGroup.children) if (o.visible) drawn += o.userData.count;
+    document.getElementById('status').dataset.pointsDrawn = String(drawn);
     requestRender();
   }
 
@@ -261,17 +300,23 @@ const viewer = (() => {
     for (const k of Object.keys(sent)) s += sent[k].bytes || 0;
     return s;
   }
+  // A finished run's report.json and a live one name the counters differently (docs/viewer.md).
+  function first(...vs) { return vs.find((v) => v !== undefined && v !== null); }
   function robotRow(r, rep) {
     const slam = r.slam || {};
-    const links = r.links && r.links.links_found !== undefined ? r.links.links_found
-                                                                : r.links_uploaded;
     const net = ((rep.network || {}).robots || []).find((x) => x.robot === r.id);
-    let bytes = sumBytes(r.bytes_sent);
-    if (net && net.upload_bytes !== undefined) bytes = net.upload_bytes;
-    const lag = r.lag_s !== undefined ? r.lag_s : (net && net.lag_s !== undefined ? net.lag_s : null);
-    return {frames: r.frames_read, keyframes: slam.keyframes !== undefined ? slam.keyframes
-                                                                         : r.keyframes_uploaded,
-            links, lost: slam.lost, bytes, lag};
+    const links = first(r.links && typeof r.links === 'object' ? r.links.links_found : r.links,
+                        r.links_uploaded);
+    const bytes = first(net ? net.upload_bytes : undefined, sumBytes(r.bytes_sent),
+                        typeof r.bytes === 'number' ? r.bytes : undefined);
+    return {
+      frames: first(r.frames_read, r.frames),
+      keyframes: first(slam.keyframes, r.keyframes, r.keyframes_uploaded),
+      links,
+      lost: first(slam.lost, r.lost, r.frames_lost),
+      bytes,
+      lag: first(r.lag_s, net ? net.lag_s : undefined),
+    };
   }
   function cell(v) { return v === undefined || v === null ? '—' : String(v); }
 
@@ -305,7 +350,8 @@ const viewer = (() => {
       for (const f of ['frames', 'keyframes', 'links', 'lost', 'bytes', 'lag']) {
         const td = document.createElement('td');
         td.dataset.field = f;
-        td.textContent = f === 'lag' && row.lag !== null ? Number(row.lag).toFixed(2) : cell(row[f]);
+        const v = row[f];
+        td.textContent = f === 'lag' && typeof v === 'number' ? v.toFixed(2) : cell(v);
         tr.appendChild(td);
       }
       tbody.appendChild(tr);
@@ -338,7 +384,10 @@ const viewer = (() => {
     const s = document.getElementById('status');
     s.dataset.points = String(state.pointsShown);
     s.dataset.pointsTotal = String(state.pointsTotal);
-    const v = state.report.version !== undefined ? ' · version ' + state.report.version : '';
+    const live = state.report.mode === 'live' && !state.report.final;
+    s.dataset.live = live ? '1' : '0';
+    const v = state.report.version !== undefined
+        ? (live ? ' · live, version ' : ' · version ') + state.report.version : '';
     s.textContent = state.pointsShown.toLocaleString('en') + ' points shown of ' +
         state.pointsTotal.toLocaleString('en') + v;
   }
@@ -351,10 +400,13 @@ const viewer = (() => {
     links: loadLinks,
   };
 
-  async function refresh(first) {
-    const v = await getJson('api/version');
+  async function refresh(first, known) {
+    const v = known || await getJson('api/version');
     const changed = Object.keys(loaders).filter((k) => first || v.parts[k] !== state.parts[k]);
-    if (changed.length === 0) return;
+    if (changed.length === 0) {
+      state.version = v.version;
+      return;
+    }
     const has = (k) => changed.includes(k);
     // Everything is fetched at once; the links need the trajectories' robot ids.
     const [scene] = await Promise.all([
@@ -368,8 +420,11 @@ const viewer = (() => {
     ]);
     if (scene) applyScene(scene);
     if (changed.includes('report') || changed.includes('trajectories')) renderReport();
+    // Only now: a refresh that failed half-way is tried again at the next answer.
     state.parts = v.parts;
+    state.version = v.version;
     document.body.dataset.version = v.version;
+    document.body.dataset.refreshes = String(++state.refreshes);
     renderStatus();
     applyVisibility();
   }
@@ -394,6 +449,7 @@ const viewer = (() => {
     document.getElementById('preset-perspective').onclick = () => preset('perspective');
     document.getElementById('show-map').onchange = applyVisibility;
     document.getElementById('show-links').onchange = applyVisibility;
+    document.getElementById('colour-by-robot').onchange = applyMapColours;
     document.getElementById('save-png').onclick = () => {
       renderer.render(scene, camera);
       const a = document.createElement('a');
@@ -409,15 +465,19 @@ const viewer = (() => {
       document.getElementById('status').textContent = 'error: ' + e.message;
       document.body.dataset.error = e.message;
     }
-    // A live server replaces the files atomically: poll and reload what changed.
-    let busy = false;
-    setInterval(() => {
-      if (busy) return;
-      busy = true;
-      refresh(false).catch((e) => {
+    // Then follow the folder: ask for the next version (the server holds the request until one
+    // is published, up to 20 s) and reload what changed; a second between tries after an error.
+    for (;;) {
+      try {
+        const v = await getJson('api/version?after=' + encodeURIComponent(state.version) +
+                                '&wait_s=20');
+        if (v.version !== state.version) await refresh(false, v);
+        else await new Promise((ok) => setTimeout(ok, 200));
+      } catch (e) {
         document.getElementById('status').textContent = 'error: ' + e.message;
-      }).finally(() => { busy = false; });
-    }, 1000);
+        await new Promise((ok) => setTimeout(ok, 1000));
+      }
+    }
   }
 
   start();

@@ -107,8 +107,12 @@ HeadlessBrowser::HeadlessBrowser(BrowserOptions options) : options_(std::move(op
   if (pid_ < 0) throw IoError("cannot start chromium (fork failed)");
   if (pid_ == 0) {
     setpgid(0, 0);  // its own process group: the GPU and renderer processes end with it
-    dup2(to[0], 3);
-    dup2(from[1], 4);
+    // Out of the way first: when pipe2 handed out fds 3 and 4 themselves (a process with nothing
+    // else open), dup2 onto the same number would keep O_CLOEXEC and Chromium would find its
+    // pipes closed. F_DUPFD's copies are inheritable.
+    const int in = fcntl(to[0], F_DUPFD, 10), out = fcntl(from[1], F_DUPFD, 10);
+    dup2(in, 3);
+    dup2(out, 4);
     const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
     if (fd >= 0) {
       dup2(fd, 1);

@@ -15,6 +15,7 @@
 #include "mapfuse/io/trajectory_io.hpp"
 #include "mapfuse/web/access.hpp"
 #include "mapfuse/web/map_payload.hpp"
+#include "mapfuse/web/point_owners.hpp"
 #include "mapfuse/web/up_direction.hpp"
 
 namespace mapfuse::web {
@@ -35,6 +36,17 @@ std::string stampOf(const std::string& dir, const std::string& name) {
     return s.str();
   } catch (const AccessError&) {
     return "";
+  }
+}
+
+/// Modification time of a file inside `dir` (0 when absent or leading outside).
+std::int64_t mtimeNs(const std::string& dir, const std::string& name) {
+  try {
+    struct stat st {};
+    if (::stat(resolveInside(dir, name).c_str(), &st) != 0) return 0;
+    return static_cast<std::int64_t>(st.st_mtim.tv_sec) * 1000000000 + st.st_mtim.tv_nsec;
+  } catch (const AccessError&) {
+    return 0;
   }
 }
 
@@ -69,7 +81,7 @@ std::optional<NodeId> parseNode(const std::string& s) {
 }  // namespace
 
 std::string FolderStamps::combined() const {
-  return hashed(report + "|" + map + "|" + trajectories + "|" + links);
+  return hashed(folder + "|" + report + "|" + map + "|" + trajectories + "|" + links);
 }
 
 std::string robotColor(std::size_t i) {
@@ -81,6 +93,7 @@ std::string robotColor(std::size_t i) {
 
 struct OutputFolder::Cache {
   mutable std::mutex mutex;
+  mutable std::mutex encode_mutex;  ///< held while a map is read and encoded
   std::string report_stamp;
   nlohmann::json report = nlohmann::json::object();
   std::string map_stamp;
@@ -88,10 +101,15 @@ struct OutputFolder::Cache {
   PointCloudRGB sample;  ///< at most 20000 map points, for the floor
   std::string graph_stamp;
   PoseGraph graph;
+  std::string scene_key;  ///< the stamps scene was computed from
+  nlohmann::json scene;
 };
 
-OutputFolder::OutputFolder(std::string dir, std::size_t point_budget)
-    : dir_(std::move(dir)), budget_(point_budget), cache_(std::make_unique<Cache>()) {
+OutputFolder::OutputFolder(std::string dir, std::size_t point_budget, std::string live_name)
+    : dir_(std::move(dir)),
+      budget_(point_budget),
+      live_name_(std::move(live_name)),
+      cache_(std::make_unique<Cache>()) {
   std::error_code ec;
   if (!fs::is_directory(dir_, ec)) throw IoError("'" + dir_ + "' is not a folder");
   cache_->map = std::make_shared<const std::string>(encodeMapPayload({}, budget_));
@@ -99,13 +117,32 @@ OutputFolder::OutputFolder(std::string dir, std::size_t point_budget)
 
 OutputFolder::~OutputFolder() = default;
 
+std::string OutputFolder::current() const {
+  if (live_name_.empty()) return dir_;
+  const fs::path live = fs::path(dir_) / live_name_;
+  std::error_code ec;
+  if (!fs::is_directory(live, ec)) return dir_;
+  // Only a folder that really is inside dir_: a symlink named "live" leading elsewhere is not
+  // followed.
+  const fs::path real_dir = fs::canonical(dir_, ec);
+  if (ec) return dir_;
+  const fs::path real_live = fs::canonical(live, ec);
+  if (ec || real_live.parent_path() != real_dir) return dir_;
+  const std::int64_t live_t = mtimeNs(live.string(), "report.json");
+  if (live_t == 0) return dir_;
+  const std::int64_t final_t = mtimeNs(dir_, "report.json");
+  return live_t > final_t ? live.string() : dir_;
+}
+
 FolderStamps OutputFolder::stamps() const {
   FolderStamps s;
-  s.report = stampOf(dir_, "report.json");
+  s.folder = current();
+  const std::string& d = s.folder;
+  s.report = stampOf(d, "report.json");
   for (const char* n : kMapNames)
-    if (s.map = stampOf(dir_, n); !s.map.empty()) break;
-  for (const auto& n : trajectoryFiles(dir_)) s.trajectories += n + "=" + stampOf(dir_, n) + ";";
-  s.links = s.report + "|" + stampOf(dir_, "graph_fused.g2o");
+    if (s.map = stampOf(d, n); !s.map.empty()) break;
+  for (const auto& n : trajectoryFiles(d)) s.trajectories += n + "=" + stampOf(d, n) + ";";
+  s.links = s.report + "|" + stampOf(d, "graph_fused.g2o");
   return s;
 }
 
@@ -114,6 +151,7 @@ nlohmann::json OutputFolder::versionJson() const {
   const nlohmann::json r = report();
   return {{"version", s.combined()},
           {"report_version", r.contains("version") ? r["version"] : nlohmann::json()},
+          {"live", s.folder != dir_},
           {"parts",
            {{"report", hashed(s.report)},
             {"map", hashed(s.map)},
@@ -122,86 +160,136 @@ nlohmann::json OutputFolder::versionJson() const {
 }
 
 nlohmann::json OutputFolder::report() const {
-  const std::string stamp = stampOf(dir_, "report.json");
+  const std::string dir = current();
+  const std::string stamp = stampOf(dir, "report.json");
   std::lock_guard<std::mutex> lock(cache_->mutex);
   if (stamp.empty() || stamp == cache_->report_stamp) return cache_->report;
   try {
-    std::ifstream in(resolveInside(dir_, "report.json"));
+    std::ifstream in(resolveInside(dir, "report.json"));
     cache_->report = nlohmann::json::parse(in);
     cache_->report_stamp = stamp;
   } catch (const std::exception& e) {
     // A half-written report cannot happen with atomic writers; keep the last good one anyway.
-    logger().warn("viewer: {}/report.json: {}", dir_, e.what());
+    logger().warn("viewer: {}/report.json: {}", dir, e.what());
   }
   return cache_->report;
 }
 
-std::shared_ptr<const std::string> OutputFolder::mapPayload() const {
-  std::string name, stamp;
-  for (const char* n : kMapNames)
-    if (stamp = stampOf(dir_, n); !stamp.empty()) {
-      name = n;
-      break;
-    }
-  std::lock_guard<std::mutex> lock(cache_->mutex);
-  if (stamp.empty() || stamp == cache_->map_stamp) return cache_->map;
-  try {
-    const PointCloudRGB cloud = io::readPointCloud(resolveInside(dir_, name));
-    cache_->map = std::make_shared<const std::string>(encodeMapPayload(cloud, budget_));
-    cache_->sample = decodeMapPayload(encodeMapPayload(cloud, 20000));
-    cache_->map_stamp = stamp;
-  } catch (const Error& e) {
-    logger().warn("viewer: {}/{}: {}", dir_, name, e.what());
-  }
-  return cache_->map;
-}
+namespace {
 
-nlohmann::json OutputFolder::trajectories() const {
-  // The report's robot order (its ids and colours) where it has one, then any other file.
+/// The robots of a folder: the report's order (its ids and colours) where it has one, then any
+/// other trajectory file's.
+std::vector<std::pair<std::string, int>> robotsOf(const std::string& dir, const nlohmann::json& r) {
   std::vector<std::pair<std::string, int>> robots;
-  const nlohmann::json r = report();
   if (r.contains("robots") && r["robots"].is_array())
     for (const auto& j : r["robots"])
-      if (j.is_object() && j.contains("name"))
+      if (j.is_object() && j.contains("name") && j["name"].is_string())
         robots.emplace_back(j["name"].get<std::string>(), j.value("id", 0));
-  for (const auto& f : trajectoryFiles(dir_)) {
+  for (const auto& f : trajectoryFiles(dir)) {
     const std::string name = f.substr(11, f.size() - 15);
     if (std::none_of(robots.begin(), robots.end(), [&](const auto& p) { return p.first == name; }))
       robots.emplace_back(name, 0);
   }
+  return robots;
+}
+
+/// trajectory_<name>.txt of `dir`; empty when it has none (yet) or it cannot be read.
+Trajectory trajectoryOf(const std::string& dir, const std::string& name) {
+  try {
+    return io::readTumTrajectory(resolveInside(dir, "trajectory_" + name + ".txt"));
+  } catch (const Error&) {
+    return {};
+  }
+}
+
+}  // namespace
+
+std::shared_ptr<const std::string> OutputFolder::mapPayload() const {
+  const std::string dir = current();
+  std::string name, stamp;
+  for (const char* n : kMapNames)
+    if (stamp = stampOf(dir, n); !stamp.empty()) {
+      name = n;
+      break;
+    }
+  // One encoding at a time, outside the cache's lock: the other endpoints (the version a page
+  // waits on) keep answering while a big map is read.
+  std::lock_guard<std::mutex> encoding(cache_->encode_mutex);
+  {
+    std::lock_guard<std::mutex> lock(cache_->mutex);
+    if (stamp.empty() || stamp == cache_->map_stamp) return cache_->map;
+  }
+  try {
+    const PointCloudRGB cloud = io::readPointCloud(resolveInside(dir, name));
+    // Each point's robot (point_owners.hpp): the robots' paths, and their own maps where the
+    // folder has them (map_<robot>.ply of the final outputs).
+    const auto robots = robotsOf(dir, report());
+    std::vector<std::string> names;
+    std::vector<RobotPoints> points(robots.size());
+    std::vector<PointCloudRGB> own(robots.size());
+    for (std::size_t i = 0; i < robots.size(); ++i) {
+      names.push_back(robots[i].first);
+      for (const auto& p : trajectoryOf(dir, robots[i].first))
+        points[i].cameras.push_back(p.T_world_camera.translation().cast<float>());
+      const std::string own_name = "map_" + robots[i].first + ".ply";
+      if (stampOf(dir, own_name).empty()) continue;
+      try {
+        own[i] = io::readPointCloud(resolveInside(dir, own_name));
+        points[i].own_map = &own[i];
+      } catch (const Error& e) {
+        logger().warn("viewer: {}/{}: {}", dir, own_name, e.what());
+      }
+    }
+    const std::vector<int> owner = assignOwners(cloud, points);
+    auto payload =
+        std::make_shared<const std::string>(encodeMapPayload(cloud, budget_, owner, names));
+    PointCloudRGB sample = decodeMapPayload(encodeMapPayload(cloud, 20000));
+    std::lock_guard<std::mutex> lock(cache_->mutex);
+    cache_->map = std::move(payload);
+    cache_->sample = std::move(sample);
+    cache_->map_stamp = stamp;
+  } catch (const Error& e) {
+    logger().warn("viewer: {}/{}: {}", dir, name, e.what());
+  }
+  std::lock_guard<std::mutex> lock(cache_->mutex);
+  return cache_->map;
+}
+
+nlohmann::json OutputFolder::trajectories() const {
+  const std::string dir = current();
+  const auto robots = robotsOf(dir, report());
   nlohmann::json out = nlohmann::json::array();
   for (std::size_t i = 0; i < robots.size(); ++i) {
-    const auto& [name, id] = robots[i];
     nlohmann::json poses = nlohmann::json::array();
-    try {
-      for (const auto& p :
-           io::readTumTrajectory(resolveInside(dir_, "trajectory_" + name + ".txt"))) {
-        const Eigen::Vector3d t = p.T_world_camera.translation();
-        const Eigen::Quaterniond q(p.T_world_camera.linear());
-        poses.push_back({p.timestamp_s, t.x(), t.y(), t.z(), q.x(), q.y(), q.z(), q.w()});
-      }
-    } catch (const Error&) {
-      // No trajectory (yet): the robot is still listed, with its colour.
+    // No trajectory (yet): the robot is still listed, with its colour.
+    for (const auto& p : trajectoryOf(dir, robots[i].first)) {
+      const Eigen::Vector3d t = p.T_world_camera.translation();
+      const Eigen::Quaterniond q(p.T_world_camera.linear());
+      poses.push_back({p.timestamp_s, t.x(), t.y(), t.z(), q.x(), q.y(), q.z(), q.w()});
     }
-    out.push_back({{"name", name}, {"id", id}, {"color", robotColor(i)}, {"poses", poses}});
+    out.push_back({{"name", robots[i].first},
+                   {"id", robots[i].second},
+                   {"color", robotColor(i)},
+                   {"poses", poses}});
   }
   return {{"robots", out}};
 }
 
 nlohmann::json OutputFolder::links() const {
+  const std::string dir = current();
   const nlohmann::json r = report();
   nlohmann::json out = nlohmann::json::array();
   if (!r.contains("fusion") || !r["fusion"].contains("links")) return {{"links", out}};
-  const std::string stamp = stampOf(dir_, "graph_fused.g2o");
+  const std::string stamp = stampOf(dir, "graph_fused.g2o");
   std::lock_guard<std::mutex> lock(cache_->mutex);
   if (!stamp.empty() && stamp != cache_->graph_stamp) {
     try {
       io::G2oReadOptions o;
       o.ids = io::G2oIds::kAuto;
-      cache_->graph = io::readG2o(resolveInside(dir_, "graph_fused.g2o"), o);
+      cache_->graph = io::readG2o(resolveInside(dir, "graph_fused.g2o"), o);
       cache_->graph_stamp = stamp;
     } catch (const Error& e) {
-      logger().warn("viewer: {}/graph_fused.g2o: {}", dir_, e.what());
+      logger().warn("viewer: {}/graph_fused.g2o: {}", dir, e.what());
     }
   }
   const PoseGraph& g = cache_->graph;
@@ -222,10 +310,18 @@ nlohmann::json OutputFolder::links() const {
 
 nlohmann::json OutputFolder::scene() const {
   (void)mapPayload();  // brings the sample up to date
+  // The floor search (RANSAC over the sample) runs once per change of what it reads.
+  const FolderStamps st = stamps();
+  const std::string key = st.folder + "|" + st.report + "|" + st.map + "|" + st.trajectories;
+  {
+    std::lock_guard<std::mutex> lock(cache_->mutex);
+    if (key == cache_->scene_key) return cache_->scene;
+  }
+  const std::string& dir = st.folder;
   std::vector<Trajectory> trajs;
-  for (const auto& f : trajectoryFiles(dir_)) {
+  for (const auto& f : trajectoryFiles(dir)) {
     try {
-      trajs.push_back(io::readTumTrajectory(resolveInside(dir_, f)));
+      trajs.push_back(io::readTumTrajectory(resolveInside(dir, f)));
     } catch (const Error&) {
     }
   }
@@ -235,10 +331,14 @@ nlohmann::json OutputFolder::scene() const {
     sample = cache_->sample;
   }
   const UpDirection up = estimateUp(report(), sample, trajs);
-  return {{"up", {up.up.x(), up.up.y(), up.up.z()}},
-          {"up_source", up.source},
-          {"floor_offset_m", up.floor_offset_m},
-          {"floor_inliers", up.floor_inliers}};
+  nlohmann::json j = {{"up", {up.up.x(), up.up.y(), up.up.z()}},
+                      {"up_source", up.source},
+                      {"floor_offset_m", up.floor_offset_m},
+                      {"floor_inliers", up.floor_inliers}};
+  std::lock_guard<std::mutex> lock(cache_->mutex);
+  cache_->scene_key = key;
+  cache_->scene = j;
+  return j;
 }
 
 }  // namespace mapfuse::web

@@ -1,5 +1,7 @@
 #include "mapfuse/web/viewer_server.hpp"
 
+#include <atomic>
+#include <chrono>
 #include <cstdlib>
 #include <filesystem>
 #include <thread>
@@ -19,6 +21,9 @@ std::string ViewerOptions::validate() const {
   if (folder.empty()) return "no folder to serve";
   if (port < 0 || port > 65535) return "port " + std::to_string(port) + " is not 0..65535";
   if (point_budget < 1) return "point budget must be >= 1";
+  if (live_folder.find('/') != std::string::npos || live_folder == "." || live_folder == "..")
+    return "live folder '" + live_folder + "' must be a plain name inside the folder";
+  if (!(max_wait_s >= 0)) return "max_wait_s must be >= 0";
   if (!isLoopbackHost(host)) {
     if (!allow_remote)
       return "binding " + host +
@@ -111,9 +116,49 @@ struct ViewerServer::Impl {
   httplib::Server http;
   std::thread thread;
   int port = 0;
+  std::atomic<bool> stopping{false};
+  std::atomic<int> waiting{0};  ///< version requests being held open
+  /// Held-open requests at most: each takes one of cpp-httplib's 8 threads; beyond this the
+  /// answer is immediate (the page then asks again after a second).
+  static constexpr int kMaxWaiting = 4;
 
   explicit Impl(ViewerOptions o)
-      : options(std::move(o)), folder(options.folder, options.point_budget) {}
+      : options(std::move(o)), folder(options.folder, options.point_budget, options.live_folder) {}
+
+  /// /api/version?after=V&wait_s=S: answers at once when the version is not V, else when it
+  /// changes or after S seconds (at most max_wait_s), whichever comes first. The folder's files
+  /// are stat()ed every 100 ms while a request waits; nothing is read until one changed.
+  nlohmann::json version(const httplib::Request& req) {
+    const std::string after = req.get_param_value("after");
+    double wait_s = 0;
+    if (req.has_param("wait_s")) {
+      const std::string w = req.get_param_value("wait_s");
+      char* end = nullptr;
+      wait_s = std::strtod(w.c_str(), &end);
+      if (w.empty() || *end != '\0' || !(wait_s >= 0))
+        throw ConfigError("wait_s '" + w + "' is not a number of seconds >= 0");
+    }
+    wait_s = std::min(wait_s, options.max_wait_s);
+    struct Slot {
+      std::atomic<int>& n;
+      bool held;
+      ~Slot() {
+        if (held) --n;
+      }
+    } slot{waiting, ++waiting <= kMaxWaiting};
+    if (!slot.held) {
+      --waiting;
+      wait_s = 0;
+    }
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(wait_s);
+    for (;;) {
+      const FolderStamps s = folder.stamps();
+      if (after.empty() || s.combined() != after || stopping ||
+          std::chrono::steady_clock::now() >= deadline)
+        return folder.versionJson();
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+  }
 
   /// The request may go on; otherwise `res` holds the refusal.
   bool admit(const httplib::Request& req, httplib::Response& res) {
@@ -190,8 +235,8 @@ struct ViewerServer::Impl {
     http.Get("/api/report", [this](const httplib::Request&, httplib::Response& res) {
       json(res, folder.report());
     });
-    http.Get("/api/version", [this](const httplib::Request&, httplib::Response& res) {
-      json(res, folder.versionJson());
+    http.Get("/api/version", [this](const httplib::Request& req, httplib::Response& res) {
+      json(res, version(req));
     });
     http.Get("/api/trajectories", [this](const httplib::Request&, httplib::Response& res) {
       json(res, folder.trajectories());
@@ -217,6 +262,15 @@ struct ViewerServer::Impl {
           } catch (...) {
           }
           logger().warn("viewer: {} {}: {}", req.method, req.path, what);
+          // A bad parameter is the request's fault.
+          try {
+            std::rethrow_exception(ep);
+          } catch (const ConfigError&) {
+            res.status = 400;
+            res.set_content(what + "\n", "text/plain");
+            return;
+          } catch (...) {
+          }
           res.status = 500;
           res.set_content(what + "\n", "text/plain");
         });
@@ -227,8 +281,9 @@ ViewerServer::ViewerServer(ViewerOptions options) {
   if (const std::string why = options.validate(); !why.empty()) throw ConfigError(why);
   impl_ = std::make_unique<Impl>(std::move(options));
   impl_->routes();
-  // The map is read and encoded before the URL is given out, so the first page load is quick.
-  (void)impl_->folder.mapPayload();
+  // The map is read and encoded (and its up direction found) before the URL is given out, so
+  // the first page load is quick.
+  (void)impl_->folder.scene();
   const auto& o = impl_->options;
   if (o.port == 0)
     impl_->port = impl_->http.bind_to_any_port(o.host);
@@ -259,6 +314,7 @@ std::string ViewerServer::url() const {
 
 void ViewerServer::stop() {
   if (!impl_) return;
+  impl_->stopping = true;  // requests waiting for a new version answer now
   impl_->http.stop();
   if (impl_->thread.joinable()) impl_->thread.join();
 }

@@ -1,5 +1,6 @@
 // The viewer page in a real browser (headless Chromium, SwiftShader WebGL) against the real
 // server on loopback, on a known output folder: what it draws and what its table says.
+#include <fcntl.h>
 #include <filesystem>
 #include <thread>
 
@@ -44,6 +45,10 @@ class BrowserTest : public ::testing::Test {
     if (!fs::exists(threeJsDir() + "/three.min.js"))
       GTEST_SKIP() << "three.js not found in " << threeJsDir() << " (Debian package libjs-three)";
     test::writeFixtureFolder(dir.path());
+    open();
+  }
+  /// The server on the folder and the page loaded in a fresh browser.
+  void open() {
     ViewerOptions o;
     o.folder = dir.path().string();
     o.port = 0;
@@ -54,11 +59,32 @@ class BrowserTest : public ::testing::Test {
     ASSERT_EQ(browser->evaluate("document.body.dataset.error || ''"), "");
   }
   cv::Mat screenshot() { return decodePng(browser->screenshotPng()); }
+  /// Clicks an element and waits for the frame it causes.
+  void click(const std::string& selector) {
+    browser->evaluate("document.querySelector('" + selector + "').click()");
+    browser->evaluate(
+        "new Promise((ok) => requestAnimationFrame(() => requestAnimationFrame(ok)))");
+  }
+  std::string status(const std::string& field) {
+    return browser->evaluate("document.getElementById('status').dataset." + field)
+        .get<std::string>();
+  }
 
   mapfuse::test::TempDir dir;
   std::unique_ptr<ViewerServer> server;
   std::unique_ptr<HeadlessBrowser> browser;
 };
+
+TEST(HeadlessBrowserStart, WhenItsPipesAreFds3And4) {
+  // A process with nothing open but stdin/out/err gets fds 3 and 4 for the browser's pipes: the
+  // very numbers Chromium reads them on (it once found them closed there and exited).
+  if (const std::string why = browserUnavailableReason(); !why.empty()) GTEST_SKIP() << why;
+  if (fcntl(3, F_GETFD) != -1 || fcntl(4, F_GETFD) != -1)
+    GTEST_SKIP() << "fds 3 and 4 are taken in this process";
+  HeadlessBrowser browser;
+  browser.open("about:blank");
+  EXPECT_EQ(browser.evaluate("6 * 7"), 42);
+}
 
 TEST_F(BrowserTest, DrawsTheMapAndEachRobotInItsColour) {
   const cv::Mat img = screenshot();
@@ -74,13 +100,35 @@ TEST_F(BrowserTest, DrawsTheMapAndEachRobotInItsColour) {
             std::to_string(test::roomCloud().size()));
   EXPECT_EQ(browser->evaluate("document.getElementById('status').dataset.links"), "1");
   EXPECT_EQ(browser->evaluate("document.getElementById('up-info').dataset.upSource"), "floor");
+}
 
-  // Switching robot1 off takes its colour away, robot2's stays.
-  browser->evaluate("document.querySelector('tr[data-robot=robot1] .robot-toggle').click()");
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+TEST_F(BrowserTest, RobotSwitchHidesItsPointsAndPath) {
+  // Points in their robot's colour: robot1 has the y < 0 half of the room, robot2 the other.
+  click("#colour-by-robot");
+  const cv::Mat both = screenshot();
+  const int r1 = countColour(both, kRobot1, 10), r2 = countColour(both, kRobot2, 10);
+  EXPECT_GT(r1, 2000);  // far more than its path and marker (measured: about 100 pixels)
+  EXPECT_GT(r2, 2000);
+  EXPECT_EQ(status("pointsDrawn"), std::to_string(test::roomCloud().size()));
+
+  // Switching robot1 off takes every pixel of its colour away, robot2's stay.
+  click("tr[data-robot=robot1] .robot-toggle");
   const cv::Mat off = screenshot();
   EXPECT_LT(countColour(off, kRobot1, 10), 5);
-  EXPECT_GT(countColour(off, kRobot2, 10), 40);
+  EXPECT_GT(countColour(off, kRobot2, 10), r2 * 9 / 10);
+  const int left = std::stoi(status("pointsDrawn"));
+  EXPECT_GT(left, 0);
+  EXPECT_LT(left, static_cast<int>(test::roomCloud().size()));
+
+  // In the map's own colours too: with both off, hardly anything but the background is left.
+  click("#colour-by-robot");
+  click("tr[data-robot=robot2] .robot-toggle");
+  const cv::Mat none = screenshot();
+  const int view_px = (none.cols - 440) * none.rows;
+  EXPECT_GT(countColour(none, kBackground, 2), view_px * 99 / 100);
+  EXPECT_EQ(status("pointsDrawn"), "0");
+  click("tr[data-robot=robot1] .robot-toggle");
+  EXPECT_LT(countColour(screenshot(), kBackground, 2), view_px * 95 / 100);
 }
 
 TEST_F(BrowserTest, RobotTableEqualsTheReport) {
@@ -120,6 +168,36 @@ TEST_F(BrowserTest, PresetsAndPngExport) {
   ASSERT_FALSE(png.empty());
   EXPECT_GT(countColour(png, {150, 120, 90}, 12, 0), png.cols * png.rows / 10);
   EXPECT_NO_THROW(browser->evaluate("document.getElementById('save-png').click()"));
+}
+
+TEST_F(BrowserTest, FollowsALiveFolderThenTheFinalOutputs) {
+  // A live run publishes versions into live/; the page shows each as it comes, then the final
+  // outputs the run writes at its end.
+  fs::remove_all(dir.path());
+  fs::create_directories(dir.path());
+  test::publishLiveVersion(dir.path(), 1, test::roomUpTo(-2.0f));
+  open();
+  EXPECT_EQ(status("live"), "1");
+  EXPECT_EQ(status("pointsTotal"), std::to_string(test::roomUpTo(-2.0f).size()));
+  for (int v = 2; v <= 3; ++v) {
+    const PointCloudRGB map = test::roomUpTo(-2.0f + 2.0f * (v - 1));
+    test::publishLiveVersion(dir.path(), v, map);
+    EXPECT_NO_THROW(browser->waitFor("document.getElementById('status').dataset.pointsTotal === '" +
+                                         std::to_string(map.size()) + "'",
+                                     20));
+  }
+  // The live table's counters.
+  EXPECT_EQ(
+      browser->evaluate("document.querySelector('tr[data-robot=robot1] td[data-field=frames]')"
+                        ".textContent"),
+      "40");
+  EXPECT_EQ(browser->evaluate("document.querySelector('tr[data-robot=robot1] td[data-field=lag]')"
+                              ".textContent"),
+            "0.75");
+  std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  test::writeFixtureFolder(dir.path());
+  EXPECT_NO_THROW(browser->waitFor("document.getElementById('status').dataset.live === '0'", 20));
+  EXPECT_EQ(status("pointsTotal"), std::to_string(test::roomCloud().size()));
 }
 
 TEST_F(BrowserTest, ReloadsWhenTheFolderIsRewritten) {

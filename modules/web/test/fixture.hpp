@@ -95,4 +95,47 @@ inline void writeFixtureFolder(const std::filesystem::path& dir,
   writeFileAtomically((dir / "report.json").string(), fixtureReport().dump(2));
 }
 
+/// report.json of a live version (as LiveFusion publishes it).
+inline nlohmann::json liveReport(int version) {
+  nlohmann::json r = nlohmann::json::parse(R"({
+    "mode": "live", "final": false, "pipeline": "fixture",
+    "robots": [
+      {"id": 1, "name": "robot1", "frames": 40, "keyframes": 6, "links": 1, "bytes": 250000,
+       "lost": 1, "lag_s": 0.75},
+      {"id": 2, "name": "robot2", "frames": 30, "keyframes": 4, "links": 0, "bytes": 160000}
+    ],
+    "fusion": {"groups": [{"robots": [1, 2]}], "links": []}
+  })");
+  r["version"] = version;
+  return r;
+}
+
+/// Publishes `dir`/live as a live run does: a fresh folder put in place of the old one.
+inline void publishLiveVersion(const std::filesystem::path& dir, int version,
+                               const PointCloudRGB& map) {
+  namespace fs = std::filesystem;
+  const fs::path fresh = dir / ("live.tmp-" + std::to_string(version));
+  fs::create_directories(fresh);
+  io::writePly(map, (fresh / "map.ply").string());
+  io::writeTumTrajectory(robotPath(-1.0, 10 + version), (fresh / "trajectory_robot1.txt").string());
+  io::writeTumTrajectory(robotPath(1.0, 10 + version), (fresh / "trajectory_robot2.txt").string());
+  writeFileAtomically((fresh / "report.json").string(), liveReport(version).dump(2));
+  const fs::path live = dir / "live", old = dir / "live.old";
+  fs::remove_all(old);
+  if (fs::exists(live)) fs::rename(live, old);
+  fs::rename(fresh, live);
+  fs::remove_all(old);
+}
+
+/// The room, cut at x <= `x_max_m` (a map that grows along x as the robots drive).
+inline PointCloudRGB roomUpTo(float x_max_m) {
+  PointCloudRGB all = roomCloud(), c;
+  for (std::size_t i = 0; i < all.size(); ++i)
+    if (all.points[i].x() <= x_max_m) {
+      c.points.push_back(all.points[i]);
+      c.colors.push_back(all.colors[i]);
+    }
+  return c;
+}
+
 }  // namespace mapfuse::web::test

@@ -25,8 +25,11 @@ PointCloudRGB randomCloud(std::size_t n, unsigned seed) {
 TEST(MapPayload, RoundTripWithinQuantisation) {
   const PointCloudRGB cloud = randomCloud(5000, 1);
   const std::string payload = encodeMapPayload(cloud, 10000);
-  EXPECT_EQ(payload.size(), kMapHeaderBytes + 9 * cloud.size());
-  EXPECT_EQ(std::memcmp(payload.data(), "MFMAP01", 8), 0);
+  std::uint32_t index_bytes = 0;
+  std::memcpy(&index_bytes, payload.data() + 40, 4);
+  EXPECT_EQ(index_bytes % 4, 0u);
+  EXPECT_EQ(payload.size(), kMapHeaderBytes + index_bytes + 9 * cloud.size());
+  EXPECT_EQ(std::memcmp(payload.data(), "MFMAP02", 8), 0);
   std::size_t total = 0;
   const PointCloudRGB back = decodeMapPayload(payload, &total);
   EXPECT_EQ(total, cloud.size());
@@ -66,10 +69,35 @@ TEST(MapPayload, EmptyAndUncolouredMaps) {
   EXPECT_NEAR(back.points[1].z(), 3.0f, 1e-3f);
 }
 
+TEST(MapPayload, PointsAreGroupedByTheirRobot) {
+  const PointCloudRGB cloud = randomCloud(1000, 4);
+  std::vector<int> owner(cloud.size());
+  for (std::size_t i = 0; i < owner.size(); ++i)
+    owner[i] = static_cast<int>(i % 3) - 1;  // -1, 0, 1
+  std::vector<MapGroup> groups;
+  const PointCloudRGB back =
+      decodeMapPayload(encodeMapPayload(cloud, 600, owner, {"alpha", "beta"}), nullptr, &groups);
+  ASSERT_EQ(groups.size(), 3u);
+  // No robot first, then in the robots' order; counts as the even spread kept them.
+  EXPECT_EQ(groups[0].robot, "");
+  EXPECT_EQ(groups[1].robot, "alpha");
+  EXPECT_EQ(groups[2].robot, "beta");
+  std::size_t expect[3] = {0, 0, 0};
+  for (std::size_t k = 0; k < 600; ++k) ++expect[(k * 1000 / 600) % 3];
+  for (int g = 0; g < 3; ++g) EXPECT_EQ(groups[g].count, expect[g]) << g;
+  // Each range holds exactly its robot's points: alpha's first point is source point 1.
+  EXPECT_NEAR(back.points[groups[0].count].x(), cloud.points[1].x(), 1e-3f);
+  EXPECT_EQ(back.colors[groups[0].count], cloud.colors[1]);
+  EXPECT_THROW(encodeMapPayload(cloud, 10, {1, 2}, {"a"}), InputError);  // owners of a wrong size
+}
+
 TEST(MapPayload, MalformedIsRefused) {
   std::string p = encodeMapPayload(randomCloud(10, 3), 10);
   EXPECT_THROW(decodeMapPayload(p.substr(0, p.size() - 1)), InputError);
-  EXPECT_THROW(decodeMapPayload("MFMAP01"), InputError);
+  EXPECT_THROW(decodeMapPayload("MFMAP02"), InputError);
+  std::string bad_index = p;
+  bad_index[kMapHeaderBytes] = '[';  // not the index's JSON object any more
+  EXPECT_THROW(decodeMapPayload(bad_index), InputError);
   p[0] = 'X';
   EXPECT_THROW(decodeMapPayload(p), InputError);
 }

@@ -1,7 +1,9 @@
 #include "mapfuse/web/output_folder.hpp"
 
+#include <chrono>
 #include <filesystem>
 #include <random>
+#include <thread>
 
 #include <gtest/gtest.h>
 
@@ -83,6 +85,72 @@ TEST(OutputFolder, SymlinksLeadingOutAreNotRead) {
   const nlohmann::json t = f.trajectories()["robots"];
   ASSERT_EQ(t.size(), 1u);
   EXPECT_TRUE(t[0]["poses"].empty());
+}
+
+TEST(OutputFolder, FollowsTheLiveFolderThenTheFinalOutputs) {
+  mapfuse::test::TempDir dir;
+  // An earlier run's outputs, then a live run starts publishing into live/.
+  test::writeFixtureFolder(dir.path());
+  OutputFolder f(dir.path().string(), 100000);
+  EXPECT_EQ(f.current(), dir.path().string());
+  EXPECT_FALSE(f.versionJson()["live"].get<bool>());
+  std::this_thread::sleep_for(std::chrono::milliseconds(20));  // a later mtime, on any file system
+  test::publishLiveVersion(dir.path(), 1, test::roomUpTo(-1.0f));
+  EXPECT_EQ(f.current(), (dir.path() / "live").string());
+  const nlohmann::json v1 = f.versionJson();
+  EXPECT_TRUE(v1["live"].get<bool>());
+  EXPECT_EQ(v1["report_version"], 1);
+  std::size_t total = 0;
+  (void)decodeMapPayload(*f.mapPayload(), &total);
+  EXPECT_EQ(total, test::roomUpTo(-1.0f).size());
+  EXPECT_EQ(f.trajectories()["robots"][0]["poses"].size(), 11u);
+
+  test::publishLiveVersion(dir.path(), 2, test::roomUpTo(1.0f));
+  const nlohmann::json v2 = f.versionJson();
+  EXPECT_NE(v2["version"], v1["version"]);
+  EXPECT_EQ(v2["report_version"], 2);
+  (void)decodeMapPayload(*f.mapPayload(), &total);
+  EXPECT_EQ(total, test::roomUpTo(1.0f).size());
+
+  // The run ends: its own outputs, newer than the last live version, are shown.
+  std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  test::writeFixtureFolder(dir.path());
+  EXPECT_EQ(f.current(), dir.path().string());
+  EXPECT_FALSE(f.versionJson()["live"].get<bool>());
+  (void)decodeMapPayload(*f.mapPayload(), &total);
+  EXPECT_EQ(total, test::roomCloud().size());
+
+  // Not following: the folder itself, always.
+  test::publishLiveVersion(dir.path(), 3, test::roomUpTo(0.0f));
+  EXPECT_EQ(OutputFolder(dir.path().string(), 10, "").current(), dir.path().string());
+  EXPECT_EQ(f.current(), (dir.path() / "live").string());
+}
+
+TEST(OutputFolder, ALiveFolderLeadingOutIsNotFollowed) {
+  mapfuse::test::TempDir dir;
+  test::publishLiveVersion(dir.path() / "elsewhere", 1, test::roomUpTo(0.0f));
+  fs::create_directories(dir.path() / "out");
+  fs::create_directory_symlink(dir.path() / "elsewhere" / "live", dir.path() / "out" / "live");
+  OutputFolder f((dir.path() / "out").string(), 1000);
+  EXPECT_EQ(f.current(), (dir.path() / "out").string());
+  EXPECT_TRUE(f.report().empty());
+}
+
+TEST(OutputFolder, MapPointsAreGroupedByRobot) {
+  mapfuse::test::TempDir dir;
+  test::writeFixtureFolder(dir.path());
+  OutputFolder f(dir.path().string(), 1000000);
+  std::vector<MapGroup> groups;
+  const PointCloudRGB map = decodeMapPayload(*f.mapPayload(), nullptr, &groups);
+  ASSERT_EQ(groups.size(), 2u);
+  EXPECT_EQ(groups[0].robot, "robot1");
+  EXPECT_EQ(groups[1].robot, "robot2");
+  // robot1 drives along y = -1, robot2 along y = +1: each has its half of the room.
+  for (std::size_t i = 0; i < map.size(); ++i) {
+    const float y = map.points[i].y();
+    if (std::abs(y) < 0.2f) continue;  // the middle is a matter of 25 cm cells
+    EXPECT_EQ(i < groups[0].count, y < 0) << i << " y " << y;
+  }
 }
 
 TEST(OutputFolder, MissingFolderIsAnError) {

@@ -6,8 +6,10 @@
 #include <netinet/in.h>
 #include <sys/socket.h>
 #include <unistd.h>
+#include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <thread>
 
 #include <gtest/gtest.h>
 
@@ -102,6 +104,49 @@ TEST_F(ViewerServerTest, ServesThePageThreeAndTheApi) {
   const Reply head = get(port, "/api/report", "", "HEAD");
   EXPECT_EQ(head.status, 200);
   EXPECT_TRUE(head.body.empty());
+}
+
+TEST_F(ViewerServerTest, VersionRequestWaitsForTheNextVersion) {
+  ViewerServer s(options());
+  const int port = s.port();
+  const nlohmann::json v1 = nlohmann::json::parse(get(port, "/api/version").body);
+  // A version other than the current one: answered at once, with the current one.
+  const Reply other = get(port, "/api/version?after=stale&wait_s=20");
+  EXPECT_EQ(nlohmann::json::parse(other.body)["version"], v1["version"]);
+  // The current one: held until the folder changes (a live version published).
+  Reply held;
+  std::thread waiter([&] {
+    held = get(port, "/api/version?after=" + v1["version"].get<std::string>() + "&wait_s=20");
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(400));
+  test::publishLiveVersion(dir.path() / "out", 5, test::roomUpTo(0.0f));
+  waiter.join();
+  ASSERT_EQ(held.status, 200);
+  const nlohmann::json v2 = nlohmann::json::parse(held.body);
+  EXPECT_NE(v2["version"], v1["version"]);
+  EXPECT_EQ(v2["report_version"], 5);
+  EXPECT_TRUE(v2["live"].get<bool>());
+  // Nothing changes: answered after wait_s with the same version.
+  const Reply same =
+      get(port, "/api/version?after=" + v2["version"].get<std::string>() + "&wait_s=0.2");
+  EXPECT_EQ(nlohmann::json::parse(same.body)["version"], v2["version"]);
+  EXPECT_EQ(get(port, "/api/version?after=x&wait_s=soon").status, 400);
+  EXPECT_EQ(get(port, "/api/version?after=x&wait_s=-1").status, 400);
+}
+
+TEST_F(ViewerServerTest, StopAnswersWaitingRequests) {
+  auto s = std::make_unique<ViewerServer>(options());
+  const int port = s->port();
+  const std::string v =
+      nlohmann::json::parse(get(port, "/api/version").body)["version"].get<std::string>();
+  Reply held;
+  std::thread waiter([&] { held = get(port, "/api/version?after=" + v + "&wait_s=25"); });
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  const auto t0 = std::chrono::steady_clock::now();
+  s->stop();  // the held request is answered now, not after its 25 s
+  waiter.join();
+  EXPECT_EQ(held.status, 200);
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(10));
 }
 
 TEST_F(ViewerServerTest, NothingOutsideTheFolders) {

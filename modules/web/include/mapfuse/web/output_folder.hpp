@@ -1,9 +1,15 @@
 #pragma once
-// What the viewer shows of one output folder (`mapfuse run --out DIR`, or the folder a live
-// `mapfuse serve` refreshes atomically): report.json, the fused map, each robot's trajectory, the
-// link-nodes as pairs of poses, the map's up direction, and a version that changes whenever one
-// of these files is replaced. Every file is resolved inside the folder: a name that is a symlink
-// leading out of it is refused (AccessError), so the viewer never serves anything else.
+// What the viewer shows of one output folder (`mapfuse run --out DIR`, `mapfuse serve --out DIR`):
+// report.json, the fused map, each robot's trajectory, the link-nodes as pairs of poses, the map's
+// up direction, and a version that changes whenever one of these files is replaced.
+//
+// A live run publishes into DIR/live (fusion.live.folder), replacing that whole folder at once
+// per version, and writes DIR's own outputs at the end. The folder shown is the current one:
+// DIR/live while its report.json is newer than DIR/report.json (or DIR has none), else DIR itself;
+// so a page follows a run from its first live version to its final outputs.
+//
+// Every file is resolved inside the folder: a name (or a live folder) that is a symlink leading
+// out of it is refused (AccessError), so the viewer never serves anything else.
 #include <cstddef>
 #include <map>
 #include <memory>
@@ -16,6 +22,7 @@ namespace mapfuse::web {
 
 /// The parts of a folder the page loads separately; each has its own version stamp.
 struct FolderStamps {
+  std::string folder;  ///< the folder they were taken in (OutputFolder::current())
   std::string report, map, trajectories, links;
   /// Changes whenever any part does; also carries report.json's own "version" when it has one.
   std::string combined() const;
@@ -23,15 +30,19 @@ struct FolderStamps {
 
 class OutputFolder {
  public:
-  /// `point_budget`: most points /api/map sends. Throws IoError when `dir` is not a folder.
-  OutputFolder(std::string dir, std::size_t point_budget);
+  /// `point_budget`: most points /api/map sends; `live_name`: the live folder inside `dir`
+  /// ("" = never follow one). Throws IoError when `dir` is not a folder.
+  OutputFolder(std::string dir, std::size_t point_budget, std::string live_name = "live");
   ~OutputFolder();
 
   const std::string& dir() const { return dir_; }
+  /// The folder read now: dir()/live during a live run, else dir().
+  std::string current() const;
 
   /// Stats the files (cheap): what the page polls.
   FolderStamps stamps() const;
-  /// {"version", "report_version", "parts": {...}}.
+  /// {"version", "report_version", "live", "parts": {...}}; "live" is true while the live folder
+  /// is shown.
   nlohmann::json versionJson() const;
 
   /// report.json as it is ({} when the folder has none yet).
@@ -51,6 +62,7 @@ class OutputFolder {
   struct Cache;
   std::string dir_;
   std::size_t budget_;
+  std::string live_name_;
   std::unique_ptr<Cache> cache_;
 };
 

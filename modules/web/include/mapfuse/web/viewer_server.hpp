@@ -21,6 +21,9 @@ struct ViewerOptions {
   std::string page_dir;                ///< "": webResourceDir()
   std::string three_dir;               ///< "": threeJsDir()
   std::size_t point_budget = 1000000;  ///< most points /api/map sends
+  /// The live folder inside `folder` shown while it is newer (output_folder.hpp); "" = never.
+  std::string live_folder = "live";
+  double max_wait_s = 25;  ///< longest a /api/version?after= request is held open
 
   /// What is wrong, in words ("" when valid).
   std::string validate() const;
