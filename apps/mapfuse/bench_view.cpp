@@ -28,9 +28,10 @@ void add_bench_view(CLI::App& bench, Context&) {
               << " bytes, server read+encode " << r.server_prepare_ms << " ms\n";
     for (std::size_t i = 0; i < r.runs.size(); ++i)
       std::cout << "run " << i + 1 << ": first complete frame " << r.runs[i].first_frame_ms
-                << " ms, " << r.runs[i].bytes_transferred << " bytes loaded, "
-                << r.runs[i].points_shown << " points drawn; milestones (ms) "
-                << r.runs[i].milestones.dump() << "\n";
+                << " ms (browser CPU " << r.runs[i].browser_cpu_ms << " ms), "
+                << r.runs[i].bytes_transferred << " bytes loaded, " << r.runs[i].points_shown
+                << " points drawn; milestones (ms) " << r.runs[i].milestones.dump()
+                << "; files [start, end] (ms) " << r.runs[i].resources.dump() << "\n";
     const nlohmann::json j = r;
     std::cout << "median first frame " << j["first_frame_ms_median"].get<double>() << " ms\n";
     if (!json_out->empty()) writeOutput(*json_out, j.dump(2) + "\n");

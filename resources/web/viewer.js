@@ -25,6 +25,24 @@ const viewer = (() => {
     mapGroups: [],
   };
 
+  // The first answers: the map asked for by index.html, the rest here, before the renderer is
+  // made (SwiftShader's context takes a while); each is used once.
+  const prefetched = window.mapfusePrefetch || {};
+  function once(key, ask) {
+    const p = prefetched[key];
+    delete prefetched[key];
+    return p || ask();
+  }
+
+  for (const k of ['version', 'report', 'trajectories', 'links', 'scene']) {
+    if (prefetched[k]) continue;
+    prefetched[k] = fetch('api/' + k, {cache: 'no-store'}).then((r) => {
+      if (!r.ok) throw new Error('/api/' + k + ': HTTP ' + r.status);
+      return r.json();
+    });
+    prefetched[k].catch(() => {});  // the error is seen where the answer is taken
+  }
+
   const container = document.getElementById('view');
   // preserveDrawingBuffer: the Save PNG button reads the canvas after it was presented.
   const renderer = new THREE.WebGLRenderer({antialias: false, preserveDrawingBuffer: true});
@@ -149,12 +167,12 @@ const viewer = (() => {
     group.remove(...group.children);
   }
 
-  let mapLoads = 0;
   async function loadMap() {
-    // The first load takes the page's preload; later ones must not come from any cache.
-    const res = await fetch('api/map', mapLoads++ === 0 ? {} : {cache: 'no-store'});
-    if (!res.ok) throw new Error('/api/map: HTTP ' + res.status);
-    const buf = await res.arrayBuffer();
+    const buf = await once('map', async () => {
+      const res = await fetch('api/map', {cache: 'no-store'});
+      if (!res.ok) throw new Error('/api/map: HTTP ' + res.status);
+      return res.arrayBuffer();
+    });
     mark('map_fetched');
     const m = parseMap(buf);
     disposeChildren(mapGroup);
@@ -211,7 +229,7 @@ const viewer = (() => {
   }
 
   async function loadTrajectories() {
-    const j = await getJson('api/trajectories');
+    const j = await once('trajectories', () => getJson('api/trajectories'));
     state.robots = j.robots;
     disposeChildren(trajGroup);
     for (const r of state.robots) {
@@ -245,7 +263,7 @@ const viewer = (() => {
   }
 
   async function loadLinks() {
-    const j = await getJson('api/links');
+    const j = await once('links', () => getJson('api/links'));
     state.links = j.links;
     disposeChildren(linkGroup);
     for (const accepted of [true, false]) {
@@ -394,14 +412,14 @@ const viewer = (() => {
 
   // ---- loading and polling ----
   const loaders = {
-    report: async () => { state.report = await getJson('api/report'); },
+    report: async () => { state.report = await once('report', () => getJson('api/report')); },
     map: loadMap,
     trajectories: loadTrajectories,
     links: loadLinks,
   };
 
   async function refresh(first, known) {
-    const v = known || await getJson('api/version');
+    const v = known || await once('version', () => getJson('api/version'));
     const changed = Object.keys(loaders).filter((k) => first || v.parts[k] !== state.parts[k]);
     if (changed.length === 0) {
       state.version = v.version;
@@ -410,7 +428,7 @@ const viewer = (() => {
     const has = (k) => changed.includes(k);
     // Everything is fetched at once; the links need the trajectories' robot ids.
     const [scene] = await Promise.all([
-      has('map') || has('trajectories') ? getJson('api/scene') : null,
+      has('map') || has('trajectories') ? once('scene', () => getJson('api/scene')) : null,
       has('report') ? loaders.report() : null,
       has('map') ? loadMap() : null,
       (async () => {

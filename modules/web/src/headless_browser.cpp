@@ -9,6 +9,8 @@
 #include <csignal>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
+#include <sstream>
 #include <thread>
 #include <vector>
 
@@ -250,6 +252,33 @@ nlohmann::json HeadlessBrowser::waitFor(const std::string& expression, double ti
                   " s");
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
+}
+
+double HeadlessBrowser::cpuSeconds() const {
+  const double tick = static_cast<double>(sysconf(_SC_CLK_TCK));
+  double total = 0;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator("/proc", ec)) {
+    const std::string name = e.path().filename().string();
+    if (name.empty() || name.find_first_not_of("0123456789") != std::string::npos) continue;
+    std::ifstream in(e.path() / "stat");
+    std::string line;
+    if (!std::getline(in, line)) continue;
+    // "pid (comm) state ppid pgrp ...": fields after the command's closing parenthesis, where
+    // utime and stime are the 12th and 13th.
+    const auto close = line.rfind(')');
+    if (close == std::string::npos) continue;
+    std::istringstream rest(line.substr(close + 2));
+    std::string field;
+    long long pgrp = 0, utime = 0, stime = 0;
+    for (int i = 1; rest >> field && i <= 13; ++i) {
+      if (i == 3) pgrp = std::atoll(field.c_str());
+      if (i == 12) utime = std::atoll(field.c_str());
+      if (i == 13) stime = std::atoll(field.c_str());
+    }
+    if (pgrp == pid_) total += static_cast<double>(utime + stime) / tick;
+  }
+  return total;
 }
 
 std::string HeadlessBrowser::screenshotPng() {

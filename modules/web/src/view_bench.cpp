@@ -33,8 +33,10 @@ ViewBenchResult benchView(const ViewBenchOptions& o) {
   ViewerServer server(vo);
   for (int i = 0; i < o.runs; ++i) {
     HeadlessBrowser browser(o.browser);
+    const double cpu0 = browser.cpuSeconds();
     browser.open(server.url());
     browser.waitFor("document.body.dataset.ready || document.body.dataset.error", o.timeout_s);
+    const double cpu1 = browser.cpuSeconds();
     if (const auto err = browser.evaluate("document.body.dataset.error || ''");
         !err.get<std::string>().empty())
       throw Error("bench view: the page failed: " + err.get<std::string>());
@@ -51,6 +53,12 @@ ViewBenchResult benchView(const ViewBenchOptions& o) {
         browser.evaluate("document.getElementById('status').dataset.points").get<std::string>());
     run.milestones = nlohmann::json::parse(
         browser.evaluate("document.body.dataset.marks || '{}'").get<std::string>());
+    // The waits (50 ms evaluations) run in the page too: a few ms, counted here.
+    run.browser_cpu_ms = 1e3 * (cpu1 - cpu0);
+    run.resources = browser.evaluate(
+        "Object.fromEntries(performance.getEntriesByType('resource').map((e) => "
+        "[e.name.replace(location.origin + '/', ''), [Math.round(e.startTime), "
+        "Math.round(e.responseEnd)]]))");
     result.runs.push_back(run);
     if (i == 0 && !o.screenshot_path.empty())
       writeFileAtomically(o.screenshot_path, browser.screenshotPng());
@@ -65,7 +73,9 @@ void to_json(nlohmann::json& j, const ViewBenchResult& r) {
     runs.push_back({{"first_frame_ms", run.first_frame_ms},
                     {"bytes_transferred", run.bytes_transferred},
                     {"points_shown", run.points_shown},
-                    {"milestones_ms", run.milestones}});
+                    {"browser_cpu_ms", run.browser_cpu_ms},
+                    {"milestones_ms", run.milestones},
+                    {"resources_ms", run.resources}});
     ms.push_back(run.first_frame_ms);
   }
   std::sort(ms.begin(), ms.end());

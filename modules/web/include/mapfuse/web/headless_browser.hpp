@@ -38,6 +38,9 @@ class HeadlessBrowser {
   nlohmann::json waitFor(const std::string& expression, double timeout_s);
   /// A PNG of the page's viewport.
   std::string screenshotPng();
+  /// CPU seconds (user + system) used so far by the browser's processes (its process group:
+  /// browser, renderer, GPU); those that already exited are not counted.
+  double cpuSeconds() const;
 
  private:
   nlohmann::json call(const std::string& method, const nlohmann::json& params, bool in_page);

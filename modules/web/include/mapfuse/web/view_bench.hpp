@@ -25,7 +25,11 @@ struct ViewBenchRun {
   double first_frame_ms = 0;     ///< performance.now() at the first complete frame
   double bytes_transferred = 0;  ///< every resource of the page (transferSize, headers too)
   std::size_t points_shown = 0;
+  /// CPU (user + system) of every browser process from navigation start to the first complete
+  /// frame: the cost a busy machine does not inflate, unlike the wall time above.
+  double browser_cpu_ms = 0;
   nlohmann::json milestones;  ///< ms since navigation start: script, map_fetched, map_built, ...
+  nlohmann::json resources;   ///< per loaded file: [start, end] in ms since navigation start
 };
 
 struct ViewBenchResult {
