@@ -571,9 +571,9 @@ FusionResult LinkNodeFuser::doFuse(const std::vector<RobotMap>& robot_maps,
     }
   std::size_t accepted = 0;
   for (const auto& d : result.links) accepted += d.accepted ? 1 : 0;
-  logger().info("fuser link_node: {} robots in {} group(s), {} of {} links accepted, chi2 {:.6g}",
-                robot_maps.size(), result.groups.size(), accepted, result.links.size(),
-                result.optimizer.final_cost.chi2);
+  logger().debug("fuser link_node: {} robots in {} group(s), {} of {} links accepted, chi2 {:.6g}",
+                 robot_maps.size(), result.groups.size(), accepted, result.links.size(),
+                 result.optimizer.final_cost.chi2);
   return result;
 }
 

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <chrono>
 #include <exception>
+#include <filesystem>
 #include <optional>
 #include <set>
 
@@ -30,6 +31,7 @@
 #include "threads.hpp"
 
 namespace mapfuse {
+namespace fs = std::filesystem;
 
 namespace {
 
@@ -61,6 +63,7 @@ bool moved(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b, double max_m,
 std::string LiveFusionParams::validate() const {
   if (!(period_s >= 0)) return "period_s must be >= 0";
   if (!(publish_period_s >= 0)) return "publish_period_s must be >= 0";
+  if (!(map_publish_period_s >= 0)) return "map_publish_period_s must be >= 0";
   if (!(reintegrate_translation_m > 0 && reintegrate_rotation_deg > 0))
     return "reintegrate_translation_m and reintegrate_rotation_deg must be > 0";
   if (folder.empty() || folder.find("..") != std::string::npos)
@@ -354,6 +357,7 @@ void FusionSession::map() {
     fused_cloud_ = fused_->extractPointCloud();
   }
   merged_from_robot_maps_ = merge;
+  ++map_revision_;
   robot_clouds_.clear();
   for (std::size_t i = 0; i < maps.size(); ++i)
     robot_clouds_[maps[i]->robot_id] = std::move(clouds[i]);
@@ -417,6 +421,7 @@ void FusionSession::updateLiveMap(const LiveFusionParams& p) {
     live_->integrate(keyframe(id)->frame, T);
     live_integrated_[id] = T;
   }
+  if (rebuild || !add.empty() || !move.empty() || !remove.empty()) ++map_revision_;
   live_group_ = group;
   live_integrations_ += add.size() + move.size();
   live_reintegrations_ += move.size();
@@ -761,14 +766,26 @@ FusionOutputs FusionSession::writeOutputs(OutputWriter& out) {
   return o;
 }
 
-void FusionSession::writeLiveOutputs(OutputWriter& out, std::uint64_t version,
-                                     const nlohmann::json& extra, std::int64_t now_ns) {
+bool FusionSession::writeLiveOutputs(OutputWriter& out, std::uint64_t version,
+                                     const nlohmann::json& extra, std::int64_t now_ns,
+                                     const std::string& reuse_map_from, std::uint64_t map_version) {
   const std::map<int, Trajectory> traj = fusedTrajectories();
   // The final version (after map()) shows the final fused map.
+  bool has_map = false;
+  const bool reuse = !reuse_map_from.empty();
   if ((fused_ || live_) && exporter_) {
-    const PointCloudRGB cloud = fused_ ? fused_cloud_ : live_->extractPointCloud();
-    out.write("map", spec_.outputs.map_file,
-              [&](const std::string& p) { exporter_->write(cloud, p); });
+    if (reuse) {
+      const fs::path from = fs::path(reuse_map_from) / spec_.outputs.map_file;
+      has_map = out.write("map", spec_.outputs.map_file, [&](const std::string& p) {
+        std::error_code ec;
+        fs::create_hard_link(from, p, ec);
+        if (ec) fs::copy_file(from, p);  // throws naming both files
+      });
+    } else {
+      const PointCloudRGB cloud = fused_ ? fused_cloud_ : live_->extractPointCloud();
+      has_map = out.write("map", spec_.outputs.map_file,
+                          [&](const std::string& p) { exporter_->write(cloud, p); });
+    }
   }
   for (const auto& entry : traj) {
     const Trajectory& t = entry.second;
@@ -802,10 +819,13 @@ void FusionSession::writeLiveOutputs(OutputWriter& out, std::uint64_t version,
       {"rebuilds", rebuilds_},
       {"integrations", live_integrations_},
       {"reintegrations", live_reintegrations_},
+      {"file_version", has_map ? (reuse ? map_version : version) : 0},
+      {"file_reused", has_map && reuse},
       {"robots", fused_ ? (result_.groups.empty() ? std::vector<int>{} : result_.groups[0].robots)
                         : live_group_}};
   if (!result_.groups.empty()) report["accuracy"] = accuracyReport(traj);
   out.writeReport(report);
+  return has_map;
 }
 
 FusionOutputs finishFusion(FusionSession& session, OutputWriter& out) {

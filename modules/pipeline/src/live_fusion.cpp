@@ -95,10 +95,11 @@ void LiveFusion::loop() {
     last = std::chrono::steady_clock::now();
     {
       CpuScope cpu(cpu_s_, CLOCK_THREAD_CPUTIME_ID);  // per round: the report shows it mid-run
-      const bool published = round();
-      if (requested > served_ && !published) {
+      const bool want = requested > served_;
+      const bool published = round(want);
+      if (want && !published) {
         try {
-          publish();
+          publish(true);
         } catch (const std::exception& err) {
           logger().error("live fusion: {}", err.what());
           errors_.push_back(err.what());
@@ -124,7 +125,7 @@ std::uint64_t LiveFusion::publishNow() {
   return version();
 }
 
-bool LiveFusion::round() {
+bool LiveFusion::round(bool requested) {
   std::deque<fusion::StreamEntry> entries;
   {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -173,8 +174,8 @@ bool LiveFusion::round() {
     }
     const auto due = last_publish_ + std::chrono::duration_cast<std::chrono::nanoseconds>(
                                          std::chrono::duration<double>(params_.publish_period_s));
-    if (version() == 0 || std::chrono::steady_clock::now() >= due) {
-      publish();
+    if (requested || version() == 0 || std::chrono::steady_clock::now() >= due) {
+      publish(requested);
       return true;
     }
   } catch (const std::exception& err) {
@@ -184,8 +185,18 @@ bool LiveFusion::round() {
   return false;
 }
 
-void LiveFusion::publish() {
-  last_publish_ = std::chrono::steady_clock::now();
+void LiveFusion::publish(bool requested) {
+  const auto start = std::chrono::steady_clock::now();
+  last_publish_ = start;
+  // The map file: written when the folder has none yet, or when the map changed and a map
+  // publication is due (or asked for); else the previous version's file, linked.
+  const std::uint64_t revision = session_.mapRevision();
+  const bool changed = !map_in_folder_ || revision != map_revision_;
+  const bool map_due =
+      requested ||
+      start >= last_map_publish_ + std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                       std::chrono::duration<double>(params_.map_publish_period_s));
+  const bool write_map = !map_in_folder_ || (changed && map_due);
   std::uint64_t version = 0;
   {
     std::lock_guard<std::mutex> lock(version_mutex_);
@@ -200,13 +211,24 @@ void LiveFusion::publish() {
     OutputWriter out(fresh.string());
     nlohmann::json extra;
     extra["live"] = report();
-    session_.writeLiveOutputs(out, version, extra, now);
+    const bool has_map =
+        session_.writeLiveOutputs(out, version, extra, now, write_map ? "" : dir_, map_version_);
+    if (has_map && write_map) {
+      ++map_writes_;
+      map_revision_ = revision;
+      map_version_ = version;
+      last_map_publish_ = start;
+    } else if (has_map) {
+      ++map_reuses_;
+    }
+    map_in_folder_ = has_map;
   }
   replaceFolder(fresh, target);
   {
     std::lock_guard<std::mutex> lock(version_mutex_);
     status_ = session_.status(now);
   }
+  if (!map_in_folder_ || map_revision_ != revision) return;  // their points not published yet
   const std::int64_t done = nowNs();
   for (const Pending& p : unpublished_)
     publish_latency_ms_.add(1e-6 * static_cast<double>(done - p.made_ns));
@@ -226,7 +248,7 @@ void LiveFusion::finish() {
 
 void LiveFusion::publishFinal() {
   try {
-    publish();
+    publish(true);
   } catch (const std::exception& err) {
     logger().error("live fusion: final publication: {}", err.what());
     errors_.push_back(err.what());
@@ -262,6 +284,9 @@ nlohmann::json LiveFusion::report() const {
   j["bytes"] = bytes_;
   j["bytes_per_keyframe"] = keyframes_ ? static_cast<double>(bytes_) / keyframes_ : 0.0;
   j["publish_period_s"] = params_.publish_period_s;
+  j["map_publish_period_s"] = params_.map_publish_period_s;
+  j["map_writes"] = map_writes_;
+  j["map_reuses"] = map_reuses_;
   j["keyframe_bytes"] = keyframe_bytes_;
   j["graph_entries"] = graph_entries_;
   j["graph_bytes"] = graph_bytes_;

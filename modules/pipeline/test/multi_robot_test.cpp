@@ -10,6 +10,7 @@
 #include <thread>
 
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 
 #include "../src/robot_bodies.hpp"  // the carve step is internal to the pipeline
 #include "mapfuse/core/atomic_file.hpp"
@@ -24,6 +25,12 @@
 
 namespace mapfuse {
 namespace {
+
+/// The inode of `p` (0 if it does not exist): a file linked into a new folder keeps it.
+ino_t fileInode(const std::filesystem::path& p) {
+  struct stat st {};
+  return ::stat(p.c_str(), &st) == 0 ? st.st_ino : 0;
+}
 namespace fs = std::filesystem;
 
 std::string splitPipeline(const std::string& kitchen, const std::string& extra = "") {
@@ -520,7 +527,13 @@ TEST_F(MultiRobot, ALiveSnapshotHoldsExactlyTheKeyframesStreamedSoFar) {
   EXPECT_EQ(r["map"]["keyframes"], 6);
   EXPECT_TRUE(fs::is_regular_file(out / "live" / "map.ply"));
 
-  // A keyframe without its graph yet: received, not in the map (behind by one).
+  const std::uint64_t first = r["version"];
+  EXPECT_EQ(r["map"]["file_version"], first);
+  const auto inode = [&] { return fileInode(out / "live" / "map.ply"); };
+  const ino_t first_inode = inode();
+
+  // A keyframe without its graph yet: received, not in the map (behind by one). The map did not
+  // change: the new version holds the same map file (linked, not written again).
   logs.keyframe(2, 3);
   std::tie(r, robots) = stream();
   EXPECT_EQ(robots[2]["keyframes"], 4);
@@ -528,7 +541,13 @@ TEST_F(MultiRobot, ALiveSnapshotHoldsExactlyTheKeyframesStreamedSoFar) {
   EXPECT_EQ(robots[2]["keyframes_behind"], 1);
   EXPECT_EQ(r["map"]["keyframes"], 6);
   const std::uint64_t before = r["version"];
+  EXPECT_GT(before, first);
+  EXPECT_EQ(inode(), first_inode) << "unchanged map written again";
+  EXPECT_EQ(r["map"]["file_version"], first);
+  EXPECT_TRUE(r["map"]["file_reused"].get<bool>());
+  EXPECT_EQ(r["live"]["map_writes"], 1);
 
+  // Its graph: the map changed, and a request writes it (map_publish_period_s not waited).
   logs.graph(2, lineGraph(2, 4));
   std::tie(r, robots) = stream();
   EXPECT_GT(r["version"].get<std::uint64_t>(), before);
@@ -536,9 +555,68 @@ TEST_F(MultiRobot, ALiveSnapshotHoldsExactlyTheKeyframesStreamedSoFar) {
   EXPECT_EQ(robots[2]["keyframes_behind"], 0);
   EXPECT_EQ(r["map"]["keyframes"], 7);
   EXPECT_EQ(r["live"]["keyframes"], 7);
+  EXPECT_NE(inode(), first_inode) << "changed map not written";
+  EXPECT_EQ(r["map"]["file_version"], r["version"]);
+  EXPECT_FALSE(r["map"]["file_reused"].get<bool>());
+  EXPECT_EQ(r["live"]["map_writes"], 2);
   EXPECT_EQ(live.status().size(), 2u);
   live.finish();
   EXPECT_EQ(live.report()["keyframes_measured"], 7) << "every keyframe's latency measured";
+}
+
+TEST_F(MultiRobot, TheLiveMapFileIsWrittenOnItsOwnPeriod) {
+  const Config cfg = Config::fromString(splitPipeline("/nonexistent"), "s.yaml");
+  const PipelineSpec spec = parsePipeline(cfg, registry_);
+  test::TempDir out;
+  FusionSession session(cfg, registry_, spec);
+  LiveFusionParams p;
+  p.period_s = 0.0;
+  p.publish_period_s = 0.0;      // every round publishes
+  p.map_publish_period_s = 1e6;  // the map only in the first version and on request
+  LiveFusion live(session, p, out.path().string());
+  HandLogs logs;
+  std::map<int, std::size_t> fed;
+  const auto feed = [&] {
+    for (auto& [robot, entries] : logs.log)
+      for (; fed[robot] < entries.size(); ++fed[robot]) live.onEntry(entries[fed[robot]]);
+  };
+  const auto report = [&] {
+    return nlohmann::json::parse(readFile((out / "live" / "report.json").string()));
+  };
+  // Waits for a version made after everything fed so far was added to the map.
+  const auto waitForKeyframesInMap = [&](int n) {
+    for (int i = 0; i < 2000; ++i) {
+      if (fs::exists(out / "live" / "report.json")) {
+        const nlohmann::json j = report();
+        if (j["map"]["keyframes"] == n) return j;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    ADD_FAILURE() << "no version with " << n << " keyframes in the map";
+    return report();
+  };
+  logs.firstRound();
+  feed();
+  nlohmann::json r = waitForKeyframesInMap(6);
+  const std::uint64_t first = r["map"]["file_version"];
+  EXPECT_GT(first, 0u);
+  const ino_t first_inode = fileInode(out / "live" / "map.ply");
+
+  // A changed map, published by the period: trajectories and report new, the map file not yet.
+  logs.keyframe(2, 3);
+  logs.graph(2, lineGraph(2, 4));
+  feed();
+  r = waitForKeyframesInMap(7);
+  EXPECT_EQ(r["map"]["file_version"], first) << "map written before its period";
+  EXPECT_EQ(fileInode(out / "live" / "map.ply"), first_inode);
+  EXPECT_EQ(r["live"]["map_writes"], 1);
+
+  // A request writes it.
+  const std::uint64_t v = live.publishNow();
+  r = report();
+  EXPECT_EQ(r["map"]["file_version"], v);
+  EXPECT_NE(fileInode(out / "live" / "map.ply"), first_inode);
+  live.finish();
 }
 
 TEST_F(MultiRobot, FusionSessionRefusesGapsForeignEntriesAndEntriesAfterTheEnd) {

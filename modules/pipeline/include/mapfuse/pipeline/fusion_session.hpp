@@ -40,6 +40,10 @@ class OutputWriter;
 struct LiveFusionParams {
   double period_s = 0.5;          ///< fuse and update the live map at most this often
   double publish_period_s = 2.0;  ///< write <out>/<folder>/ at most this often (and at the end)
+  /// Write the live map file at most this often (and on request and at the end); a version in
+  /// between, or one whose map has not changed since the last written, links the file of the
+  /// version before instead of writing it (the same file, no copy).
+  double map_publish_period_s = 10.0;
   /// A keyframe already in the live map whose fused pose moves by more than this is integrated
   /// again at its new pose (voxel: taken out at the old pose first; TSDF, OctoMap: the map is
   /// rebuilt). Smaller moves stay in the live map as they are; the final map is built from
@@ -57,6 +61,9 @@ struct LiveFusionParams {
             "Add what the robots streamed, fuse and update the live map at most this often.");
     v.param("publish_period_s", publish_period_s, "s",
             "Write the live outputs folder at most this often (and once at the end).");
+    v.param("map_publish_period_s", map_publish_period_s, "s",
+            "Write the live map file at most this often (and on request and at the end); other "
+            "versions, and those whose map did not change, link the previous version's file.");
     v.param("reintegrate_translation_m", reintegrate_translation_m, "m",
             "A keyframe in the live map whose fused pose moves more than this is integrated again "
             "at the new pose (voxel: moved out and in; tsdf, octomap: the live map is rebuilt).");
@@ -145,10 +152,14 @@ class FusionSession {
   /// snapshots, each on its own through `out`; then the report's body (without report.json).
   FusionOutputs writeOutputs(OutputWriter& out);
   /// The live outputs (map, trajectories, fused graph, report.json with `version`, the robots'
-  /// status as of `now_ns` and the keys of `extra`) into `out`.
-  void writeLiveOutputs(OutputWriter& out, std::uint64_t version,
+  /// status as of `now_ns` and the keys of `extra`) into `out`. With `reuse_map_from` (a folder
+  /// holding the map file of an earlier version, written in version `map_version`), the map file
+  /// is a hard link to that one (a copy where links fail) instead of being written again.
+  /// Returns whether the folder holds a map file.
+  bool writeLiveOutputs(OutputWriter& out, std::uint64_t version,
                         const nlohmann::json& extra = nlohmann::json::object(),
-                        std::int64_t now_ns = 0);
+                        std::int64_t now_ns = 0, const std::string& reuse_map_from = "",
+                        std::uint64_t map_version = 0);
 
   // --- State ---------------------------------------------------------------------------------
   bool allEnded() const;
@@ -170,6 +181,9 @@ class FusionSession {
   /// of those the re-integrations of keyframes that moved by more than the thresholds.
   std::size_t liveIntegrations() const { return live_integrations_; }
   std::size_t liveReintegrations() const { return live_reintegrations_; }
+  /// Changes of the map the live outputs show (live map updates that changed it, the final
+  /// map()): equal revisions, the same map.
+  std::uint64_t mapRevision() const { return map_revision_; }
   /// The live map (null before the first updateLiveMap()).
   const Mapper* liveMap() const { return live_.get(); }
   /// CPU seconds of the calling threads per step ("decode", "fuse", "map", "snapshots", ...).
@@ -224,6 +238,7 @@ class FusionSession {
   std::vector<int> live_group_;
   std::map<NodeId, Eigen::Isometry3d> live_integrated_;
   std::size_t live_integrations_ = 0, live_reintegrations_ = 0;
+  std::uint64_t map_revision_ = 0;
   StageTimes times_;
   std::map<std::string, double> cpu_s_;
 };

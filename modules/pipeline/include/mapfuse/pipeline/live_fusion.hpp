@@ -7,7 +7,10 @@
 // those that moved). At most every `publish_period_s` it publishes the live outputs:
 // <out>/<live.folder>/ with map, trajectories, fused graph and report.json ("version" increasing
 // by one per publication). A publication replaces the whole folder at once (a directory swap), so
-// a reader never sees files of two versions side by side.
+// a reader never sees files of two versions side by side. The map file, the costly one, is
+// written at most every `map_publish_period_s` (and on request and at the end) and only when the
+// map changed; other versions hard-link the previous version's file (report.json's
+// map.file_version says which version wrote it).
 #include <chrono>
 #include <condition_variable>
 #include <cstdint>
@@ -60,10 +63,12 @@ class LiveFusion final : public fusion::StreamSink {
     std::int64_t made_ns = 0;
   };
   void loop();
-  /// Adds what arrived, fuses, maps; publishes when publish_period_s has passed. Returns whether
-  /// it published.
-  bool round();
-  void publish();
+  /// Adds what arrived, fuses, maps; publishes when publish_period_s has passed or `requested`.
+  /// Returns whether it published.
+  bool round(bool requested);
+  /// `requested` (publishNow(), the final version): a changed map is written even before
+  /// map_publish_period_s has passed.
+  void publish(bool requested);
 
   FusionSession& session_;
   LiveFusionParams params_;
@@ -82,6 +87,11 @@ class LiveFusion final : public fusion::StreamSink {
   TimingStats latency_ms_;            ///< keyframe made → its points in the fused map
   TimingStats publish_latency_ms_;    ///< keyframe made → in a published live folder
   std::chrono::steady_clock::time_point last_publish_{};
+  std::chrono::steady_clock::time_point last_map_publish_{};
+  bool map_in_folder_ = false;      ///< the published folder holds a map file
+  std::uint64_t map_revision_ = 0;  ///< FusionSession::mapRevision() of that file
+  std::uint64_t map_version_ = 0;   ///< the version that wrote it
+  std::size_t map_writes_ = 0, map_reuses_ = 0;
   std::size_t rounds_ = 0, entries_ = 0, keyframes_ = 0, bytes_ = 0;
   std::size_t keyframe_bytes_ = 0, graph_entries_ = 0, graph_bytes_ = 0;
   double cpu_s_ = 0.0;  ///< the server thread's CPU
