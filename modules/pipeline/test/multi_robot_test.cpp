@@ -545,7 +545,7 @@ TEST_F(MultiRobot, ALiveSnapshotHoldsExactlyTheKeyframesStreamedSoFar) {
   EXPECT_EQ(inode(), first_inode) << "unchanged map written again";
   EXPECT_EQ(r["map"]["file_version"], first);
   EXPECT_TRUE(r["map"]["file_reused"].get<bool>());
-  EXPECT_EQ(r["live"]["map_writes"], 1);
+  EXPECT_EQ(live.report()["map_writes"], 1);
 
   // Its graph: the map changed, and a request writes it (map_publish_period_s not waited).
   logs.graph(2, lineGraph(2, 4));
@@ -558,7 +558,7 @@ TEST_F(MultiRobot, ALiveSnapshotHoldsExactlyTheKeyframesStreamedSoFar) {
   EXPECT_NE(inode(), first_inode) << "changed map not written";
   EXPECT_EQ(r["map"]["file_version"], r["version"]);
   EXPECT_FALSE(r["map"]["file_reused"].get<bool>());
-  EXPECT_EQ(r["live"]["map_writes"], 2);
+  EXPECT_EQ(live.report()["map_writes"], 2);
   EXPECT_EQ(live.status().size(), 2u);
   live.finish();
   EXPECT_EQ(live.report()["keyframes_measured"], 7) << "every keyframe's latency measured";
