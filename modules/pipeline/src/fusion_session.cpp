@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <exception>
 #include <optional>
 #include <set>
@@ -582,16 +583,34 @@ nlohmann::json FusionSession::fusionReport() const {
   }
   std::size_t accepted = 0;
   nlohmann::json links = nlohmann::json::array();
+  // With ground truth (the simulator's), each link's error: its transform against the true
+  // relative pose of the two keyframes, found by their timestamps.
+  const std::map<int, Trajectory> ground_truth = groundTruth();
+  const auto truthOf = [&](const NodeId& n) -> std::optional<Eigen::Isometry3d> {
+    auto gt = ground_truth.find(n.robot);
+    auto l = logs_.find(n.robot);
+    if (gt == ground_truth.end() || l == logs_.end() || !l->second->map.graph.hasNode(n))
+      return std::nullopt;
+    const double t = l->second->map.graph.node(n).timestamp_s;
+    const Trajectory& poses = gt->second;
+    auto it = std::lower_bound(poses.begin(), poses.end(), t - 1e-6,
+                               [](const StampedPose& p, double x) { return p.timestamp_s < x; });
+    if (it == poses.end() || std::abs(it->timestamp_s - t) > 1e-6) return std::nullopt;
+    return it->T_world_camera;
+  };
   for (const auto& d : fr.links) {
     accepted += d.accepted ? 1 : 0;
-    links.push_back({{"observer", d.link.observer.str()},
+    nlohmann::json j{{"observer", d.link.observer.str()},
                      {"observed", d.link.observed.str()},
                      {"cue", d.link.cue},
                      {"t_s", d.link.timestamp_s},
                      {"inliers", d.link.inliers},
                      {"rmse_m", d.link.rmse_m},
                      {"accepted", d.accepted},
-                     {"reason", d.reason}});
+                     {"reason", d.reason}};
+    const auto a = truthOf(d.link.observer), b = truthOf(d.link.observed);
+    if (a && b) j["error_vs_truth"] = poseError(d.link.T_observer_observed, a->inverse() * *b);
+    links.push_back(j);
   }
   nlohmann::json j = {{"fuser", spec_.fusion.fuser.type},
                       {"optimizer", spec_.fusion.optimizer.type},
