@@ -148,6 +148,20 @@ const RefinerFrame* KeyframeGraphBuilder::doKeyframeRefinerFrame(std::int64_t in
   return &cache_[static_cast<std::size_t>(index)]->refiner;
 }
 
+std::size_t KeyframeGraphBuilder::doReleaseImages(std::int64_t index) {
+  // Every registration against a keyframe reads cache_ (features, refiner frame), never its
+  // images: they are only the caller's.
+  if (index < 0 || static_cast<std::size_t>(index) >= keyframes_.size() ||
+      !cache_[static_cast<std::size_t>(index)])
+    return 0;
+  Frame& f = keyframes_[static_cast<std::size_t>(index)].frame;
+  const std::size_t bytes = (f.color.empty() ? 0 : f.color.pixelCount() * ColorImage::kChannels) +
+                            (f.depth.empty() ? 0 : f.depth.pixelCount() * sizeof(float));
+  f.color = ColorImage();
+  f.depth = DepthImage();
+  return bytes;
+}
+
 // --- registration of a frame against one keyframe --------------------------------------------
 
 KeyframeGraphBuilder::Odometry KeyframeGraphBuilder::registerAgainst(

@@ -197,6 +197,46 @@ TEST(KeyframeGraph, SameInputGivesTheSameOutput) {
     EXPECT_EQ(runs[0][i].T_world_camera.matrix(), runs[1][i].T_world_camera.matrix()) << i;
 }
 
+TEST(KeyframeGraph, ReleasedKeyframeImagesChangeNothingButMemory) {
+  // A robot encodes each new keyframe at once and lets the builder drop its images: tracking,
+  // loop closures and the dense pass register against the builder's cache, so the trajectory
+  // is the same to the bit, and the images are gone.
+  MAPFUSE_REQUIRE_DATA(dir, "7scenes-redkitchen");
+  const auto frames = test::loadSevenScenesFrames(dir.string(), 0, 59);
+  test::SlamStages stages;
+  stages.builder = "{type: keyframe_graph, params: {dense_radius_m: 0.3}}";
+  std::vector<Trajectory> runs;
+  std::size_t freed = 0, keyframes = 0;
+  for (int release = 0; release < 2; ++release) {
+    PluginRegistry registry;
+    auto builder = test::makeBuilder(registry, stages);
+    for (const Frame& f : frames) {
+      builder->addFrame(f);
+      if (release)
+        for (std::size_t k = 0; k < builder->keyframes().size(); ++k)
+          freed += builder->releaseImages(static_cast<std::int64_t>(k));
+    }
+    builder->finish();
+    runs.push_back(builder->trajectory());
+    if (release) {
+      keyframes = builder->keyframes().size();
+      for (const Keyframe& kf : builder->keyframes()) {
+        EXPECT_TRUE(kf.frame.depth.empty()) << kf.index;
+        EXPECT_TRUE(kf.frame.color.empty()) << kf.index;
+        EXPECT_EQ(kf.frame.intrinsics.width, 640) << kf.index;  // the rest of the frame stays
+      }
+      EXPECT_EQ(builder->releaseImages(0), 0u);  // once
+      EXPECT_EQ(builder->releaseImages(-1), 0u);
+      EXPECT_GT(builder->stats().dense_edges_proposed, 0u);  // the cache served the dense pass
+    }
+  }
+  ASSERT_GT(keyframes, 2u);
+  EXPECT_EQ(freed, keyframes * 640 * 480 * (3 + sizeof(float)));
+  ASSERT_EQ(runs[0].size(), runs[1].size());
+  for (std::size_t i = 0; i < runs[0].size(); ++i)
+    EXPECT_EQ(runs[0][i].T_world_camera.matrix(), runs[1][i].T_world_camera.matrix()) << i;
+}
+
 /// A refiner that keeps the guess and records the keypoint correspondences it was given.
 class RecordingRefiner final : public Refiner {
  public:

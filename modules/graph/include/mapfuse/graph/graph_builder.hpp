@@ -118,6 +118,14 @@ class GraphBuilder {
     return doKeyframeRefinerFrame(index);
   }
 
+  /// Drops keyframe `index`'s images (colour and depth; the rest of keyframes()[index].frame
+  /// stays), for a caller that took what it needs of them when the keyframe was made (a robot
+  /// encodes each new keyframe for its peers and the server at once). Tracking, loop closures and
+  /// the dense pass against it keep working where the builder registers against its cached
+  /// features and refiner frame, never the images. Returns the bytes freed; 0 when the builder
+  /// keeps no such cache (then the images stay) or they were released already.
+  std::size_t releaseImages(std::int64_t index) { return doReleaseImages(index); }
+
  protected:
   virtual void doSetStages(std::unique_ptr<KeypointRegistration> keypoints,
                            std::unique_ptr<Refiner> refiner,
@@ -130,6 +138,7 @@ class GraphBuilder {
   virtual SlamStats doStats() const = 0;
   virtual const FeatureSet* doKeyframeFeatures(std::int64_t) const { return nullptr; }
   virtual const RefinerFrame* doKeyframeRefinerFrame(std::int64_t) const { return nullptr; }
+  virtual std::size_t doReleaseImages(std::int64_t) { return 0; }
 
  private:
   int robot_id_ = 1;

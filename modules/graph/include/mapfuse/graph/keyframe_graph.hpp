@@ -177,6 +177,7 @@ class KeyframeGraphBuilder final : public GraphBuilder {
   const std::vector<Keyframe>& doKeyframes() const override { return keyframes_; }
   const FeatureSet* doKeyframeFeatures(std::int64_t index) const override;
   const RefinerFrame* doKeyframeRefinerFrame(std::int64_t index) const override;
+  std::size_t doReleaseImages(std::int64_t index) override;
   Trajectory doTrajectory() const override;
   SlamStats doStats() const override { return stats_; }
 
