@@ -227,6 +227,7 @@ void RobotRunner::processFrame(const Frame& input) {
   for (auto i = static_cast<std::int64_t>(encoded_.size());
        i < static_cast<std::int64_t>(slam_->keyframes().size()); ++i) {
     keepKeyframe(i, slam_->keyframes()[static_cast<std::size_t>(i)].frame);
+    slam_->releaseImages(i);  // encoded now; the builder registers against its own cache
     new_keyframes.push_back(i);
   }
   if (!new_keyframes.empty() || slam_->graph().edgeCount() != streamed_edges_) streamGraph();
