@@ -19,7 +19,7 @@ slam:
   refiner: {type: fast_gicp, params: {voxel_m: 0.03, pixel_stride: 3, feature_weight: 1.0}}
   graph: {type: keyframe_graph}
   optimizer: {type: ceres}
-detector: {type: haar_histogram}
+detector: {type: haar_histogram, params: {max_detections: 3}}
 links:
   detection: true
   appearance: true
