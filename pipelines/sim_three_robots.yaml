@@ -19,6 +19,10 @@ slam:
   refiner: {type: fast_gicp, params: {voxel_m: 0.03, pixel_stride: 3, feature_weight: 1.0}}
   graph: {type: keyframe_graph}
   optimizer: {type: ceres}
+# Up to 3 robots per frame, not the paper's single target: every robot in view is masked out of
+# SLAM's depth. With one box, robot1 masked robot2 while robot3 (1.1 m away, 11 % of the view)
+# drove through frames 171-185 unmasked and its odometry jumped 7 deg; robot1's own ATE
+# 0.406 -> 0.176 m (docs/scale.md).
 detector: {type: haar_histogram, params: {max_detections: 3}}
 links:
   detection: true
