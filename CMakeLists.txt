@@ -36,7 +36,7 @@ if(MAPFUSE_BUILD_TESTS)
 endif()
 
 # Modules in dependency order (DESIGN §2); each is one library target mapfuse::<name>.
-set(MAPFUSE_ALL_MODULES core io registration detection graph fusion mapping render sim eval net pipeline web)
+set(MAPFUSE_ALL_MODULES core io codec registration detection graph fusion mapping render sim eval net pipeline web)
 set(MAPFUSE_MODULES "${MAPFUSE_ALL_MODULES}" CACHE STRING
   "Modules to build (a subset for quick work on one module; dependencies must be included)")
 foreach(module ${MAPFUSE_ALL_MODULES})

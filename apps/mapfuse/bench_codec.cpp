@@ -18,10 +18,10 @@
 #include <nlohmann/json.hpp>
 
 #include "cli.hpp"
+#include "mapfuse/codec/keyframe_codec.hpp"
 #include "mapfuse/core/error.hpp"
 #include "mapfuse/core/timing.hpp"
 #include "mapfuse/io/image_io.hpp"
-#include "mapfuse/io/keyframe_codec.hpp"
 
 namespace mapfuse::cli {
 namespace {
@@ -100,26 +100,27 @@ void run(const CodecBenchArgs& a) {
   };
   auto byteCount = [](const std::vector<std::uint8_t>& b) { return b.size(); };
   std::vector<Row> rows;
-  for (const auto& codec : io::depthCodecs()) {
+  for (const auto& name : codec::depthCodecs()) {
     if (!a.wants("depth")) break;
-    Row row{"depth", codec};
+    Row row{"depth", name};
+    const auto depth_codec = codec::makeDepthCodec(name);
     measure(
-        row, n, [&](int i) { return io::encodeDepth(depths[i], codec, a.units_per_metre); },
+        row, n, [&](int i) { return depth_codec->encode(depths[i], a.units_per_metre); },
         [&](int i, const std::vector<std::uint8_t>& b) {
-          return io::decodeDepth(b.data(), b.size(), codec, depths[i].width(), depths[i].height(),
-                                 a.units_per_metre);
+          return depth_codec->decode(b.data(), b.size(), depths[i].width(), depths[i].height(),
+                                     a.units_per_metre);
         },
         sameDepth, byteCount);
     rows.push_back(row);
   }
   // Colour through the keyframe codec itself (encodeKeyframe without depth).
-  std::vector<io::KeyframeCodecOptions> colour_options;
+  std::vector<codec::KeyframeCodecOptions> colour_options;
   for (const int q : a.jpeg_qualities) {
-    io::KeyframeCodecOptions o;
+    codec::KeyframeCodecOptions o;
     o.jpeg_quality = q;
     colour_options.push_back(o);
   }
-  io::KeyframeCodecOptions png;
+  codec::KeyframeCodecOptions png;
   png.color_codec = "png";
   colour_options.push_back(png);
   std::vector<Keyframe> colour_keyframes(static_cast<std::size_t>(n));
@@ -134,13 +135,13 @@ void run(const CodecBenchArgs& a) {
     row.lossless = o.color_codec == "png";
     double psnr_sum = 0;
     measure(
-        row, n, [&](int i) { return io::encodeKeyframe(colour_keyframes[i], o).color; },
+        row, n, [&](int i) { return codec::encodeKeyframe(colour_keyframes[i], o).color; },
         [&](int i, const std::vector<std::uint8_t>& b) {
-          io::EncodedKeyframe e;
+          codec::EncodedKeyframe e;
           e.intrinsics = Intrinsics{585, 585, 320, 240, colors[i].width(), colors[i].height()};
           e.color_codec = o.color_codec;
           e.color = b;
-          return io::decodeKeyframe(e);
+          return codec::decodeKeyframe(e);
         },
         [&](int i, const Keyframe& k) {
           if (k.frame.color.pixelCount() != colors[i].pixelCount()) return false;
@@ -158,10 +159,8 @@ void run(const CodecBenchArgs& a) {
     row.psnr_db = psnr_sum / n;
     rows.push_back(row);
   }
-  // Whole keyframes: the earlier defaults (palette_rans + JPEG q90) and the later ones
-  // (palette_rans4 + JPEG q80) for a comparison in the same run, then the default codecs on one
-  // thread, then depth and colour on two. The keyframes are
-  // built before timing (copying the images is not the codec's work).
+  // Whole keyframes: the default codecs on one thread, then depth and colour on two. The
+  // keyframes are built before timing (copying the images is not the codec's work).
   std::vector<Keyframe> keyframes(static_cast<std::size_t>(n));
   for (int i = 0; i < n; ++i) {
     keyframes[i].frame.depth = depths[i];
@@ -175,29 +174,28 @@ void run(const CodecBenchArgs& a) {
     int jpeg_quality;
     int threads;
   };
-  const io::KeyframeCodecOptions defaults_for_rows;
+  const codec::KeyframeCodecOptions defaults_for_rows;
   const std::vector<FrameVariant> variants{
-      {"s3: rans q90", "palette_rans", 90, 1},
-      {"s5: rans4 q80", "palette_rans4", 80, 1},
       {"1 thread", defaults_for_rows.depth_codec, defaults_for_rows.jpeg_quality, 1},
       {"2 threads", defaults_for_rows.depth_codec, defaults_for_rows.jpeg_quality, 2}};
   for (const auto& variant : variants) {
     if (!a.wants("frame")) break;
-    io::KeyframeCodecOptions o;
+    codec::KeyframeCodecOptions o;
     o.depth_codec = variant.depth_codec;
     o.jpeg_quality = variant.jpeg_quality;
     o.threads = variant.threads;
     const int threads = variant.threads;
     Row row{"frame", variant.name};
+    const codec::KeyframeCodec keyframe_codec(o);
     measure(
-        row, n, [&](int i) { return io::encodeKeyframe(keyframes[i], o); },
-        [&](int, const io::EncodedKeyframe& e) { return io::decodeKeyframe(e, threads); },
+        row, n, [&](int i) { return keyframe_codec.encode(keyframes[i]); },
+        [&](int, const codec::EncodedKeyframe& e) { return keyframe_codec.decode(e, threads); },
         [&](int i, const Keyframe& k) { return sameDepth(i, k.frame.depth); },
-        [](const io::EncodedKeyframe& e) { return e.bytes(); });
+        [](const codec::EncodedKeyframe& e) { return e.bytes(); });
     rows.push_back(row);
   }
 
-  const io::KeyframeCodecOptions defaults;
+  const codec::KeyframeCodecOptions defaults;
   const Row* default_depth = nullptr;
   const Row* default_colour = nullptr;
   for (const auto& r : rows) {

@@ -9,7 +9,7 @@ mapfuse_add_module(NAME fusion
     src/link_node_fuser.cpp
     src/link_verifier.cpp
     src/transport.cpp
-  PUBLIC_DEPS mapfuse::core mapfuse::io mapfuse::graph
+  PUBLIC_DEPS mapfuse::core mapfuse::io mapfuse::codec mapfuse::graph
   TESTS
     test/body_carve_test.cpp
     test/dense_refinement_test.cpp

@@ -17,25 +17,6 @@ if(NOT TARGET SQLite::SQLite3)
 endif()
 list(APPEND io_private_deps SQLite::SQLite3)
 
-# libjpeg-turbo (Debian libjpeg62-turbo-dev): the keyframe codec's colour JPEG, RGB in and out
-# without OpenCV's conversions (src/jpeg_codec.cpp); required.
-find_package(JPEG QUIET)
-if(NOT JPEG_FOUND)
-  message(FATAL_ERROR "mapfuse io: libjpeg (Debian package libjpeg62-turbo-dev, in "
-                      "cmake/debian-packages.txt) was not found; it encodes and decodes the "
-                      "keyframe codec's colour. Install it with cmake/install-deps.sh.")
-endif()
-list(APPEND io_private_deps JPEG::JPEG)
-
-# zstd: lossless depth codecs of the keyframe codec (keyframe_codec.cpp); optional.
-find_package(PkgConfig QUIET)
-if(PkgConfig_FOUND)
-  pkg_check_modules(MAPFUSE_ZSTD QUIET IMPORTED_TARGET libzstd)
-endif()
-if(MAPFUSE_ZSTD_FOUND)
-  list(APPEND io_private_deps PkgConfig::MAPFUSE_ZSTD)
-endif()
-
 mapfuse_add_module(NAME io
   SOURCES
     src/bag_grabber.cpp
@@ -48,10 +29,6 @@ mapfuse_add_module(NAME io
     src/grabber.cpp
     src/grabber_params.cpp
     src/image_io.cpp
-    src/jpeg_codec.cpp
-    src/keyframe_codec.cpp
-    src/keyframe_codec_rans4.cpp
-    src/keyframe_codec_rans8.cpp
     src/openni2_grabber.cpp
     src/pcd_reader.cpp
     src/point_cloud_io.cpp
@@ -70,14 +47,10 @@ mapfuse_add_module(NAME io
     test/camera_model_test.cpp
     test/cdr_test.cpp
     test/image_io_test.cpp
-    test/keyframe_codec_test.cpp
   TEST_DEPS opencv_core opencv_imgproc opencv_imgcodecs SQLite::SQLite3)
 
 if(TARGET mapfuse_openni2)
   target_compile_definitions(mapfuse_io PRIVATE MAPFUSE_HAVE_OPENNI2=1)
-endif()
-if(MAPFUSE_ZSTD_FOUND)
-  target_compile_definitions(mapfuse_io PRIVATE MAPFUSE_HAVE_ZSTD=1)
 endif()
 if(TARGET mapfuse_rosbag)
   target_compile_definitions(mapfuse_io PRIVATE MAPFUSE_HAVE_ROSBAG=1)

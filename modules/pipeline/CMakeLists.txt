@@ -2,7 +2,7 @@
 # and registers every module's built-in plugins. It is the one place that knows all modules, so
 # the `mapfuse` program stays thin.
 set(pipeline_optional_modules detection fusion sim)
-set(pipeline_deps mapfuse::core mapfuse::io mapfuse::registration mapfuse::graph mapfuse::mapping
+set(pipeline_deps mapfuse::core mapfuse::io mapfuse::codec mapfuse::registration mapfuse::graph mapfuse::mapping
   mapfuse::render mapfuse::eval)
 set(pipeline_defs)
 set(pipeline_multi_robot_sources)

@@ -9,6 +9,7 @@ set(MAPFUSE_FUZZ_SECONDS 60 CACHE STRING "Seconds each fuzz target runs under ct
 set(MAPFUSE_FUZZ_TARGETS pipeline_yaml tum_trajectory tum_lists seven_scenes redwood_log g2o
   point_cloud image keyframe_codec cdr)
 set(fuzz_deps_pipeline_yaml mapfuse::pipeline)
+set(fuzz_deps_keyframe_codec mapfuse::codec)
 # The server's upload chunks (protobuf), when the net module is configured.
 if(TARGET mapfuse_net)
   list(APPEND MAPFUSE_FUZZ_TARGETS net_chunks)
@@ -17,7 +18,7 @@ endif()
 
 # Seed corpora come from the test data at test time (never stored in the repository).
 add_executable(mapfuse_fuzz_seeds seeds.cpp)
-target_link_libraries(mapfuse_fuzz_seeds PRIVATE mapfuse::io)
+target_link_libraries(mapfuse_fuzz_seeds PRIVATE mapfuse::io mapfuse::codec)
 # The CDR writer of the test helpers makes the cdr target's seeds.
 target_include_directories(mapfuse_fuzz_seeds PRIVATE ${PROJECT_SOURCE_DIR}/test/support/include)
 if(TARGET mapfuse_net)

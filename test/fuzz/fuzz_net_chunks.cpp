@@ -1,6 +1,6 @@
 // What the map server does with an upload chunk a robot sent (net::checkChunk, then
-// net::assembleUpload and io::decodeKeyframe): the payload is a serialized pb::RobotMap (chunk 0)
-// or pb::EncodedKeyframe (chunk >= 1). First byte: bit 0 keyframe (else map), bit 1 the chunk's
+// net::assembleUpload and codec::decodeKeyframe): the payload is a serialized pb::RobotMap (chunk
+// 0) or pb::EncodedKeyframe (chunk >= 1). First byte: bit 0 keyframe (else map), bit 1 the chunk's
 // robot is 2 (else 1). Built when the net module is (MAPFUSE_MODULES with net and fusion).
 #include <cstddef>
 #include <cstdint>
@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "fuzz_support.hpp"
-#include "mapfuse/io/keyframe_codec.hpp"
+#include "mapfuse/codec/keyframe_codec.hpp"
 #include "mapfuse/net/chunks.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
@@ -34,7 +34,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     net::Chunk map = map_chunk;
     map.total = 2;
     const fusion::RobotUpload upload = net::assembleUpload({map, c});
-    for (const auto& k : upload.keyframes) (void)io::decodeKeyframe(k);
+    for (const auto& k : upload.keyframes) (void)codec::decodeKeyframe(k);
   });
   return 0;
 }

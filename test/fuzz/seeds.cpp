@@ -12,10 +12,10 @@
 #include <string>
 #include <vector>
 
+#include "mapfuse/codec/keyframe_codec.hpp"
 #include "mapfuse/core/atomic_file.hpp"
 #include "mapfuse/core/error.hpp"
 #include "mapfuse/io/image_io.hpp"
-#include "mapfuse/io/keyframe_codec.hpp"
 #include "mapfuse/io/point_cloud_io.hpp"
 #include "mapfuse/io/seven_scenes.hpp"
 #include "mapfuse/io/trajectory_io.hpp"
@@ -75,13 +75,14 @@ void keyframeSeeds(Corpus& corpus, const Frame& frame) {
   kf.robot_id = 2;
   kf.index = 7;
   kf.frame = frame;
-  for (std::size_t d = 0; d < io::depthCodecs().size() && d < 16; ++d) {
+  // Depth codecs by their index in fuzz_keyframe_codec.cpp's kDepthCodecs.
+  for (const auto& [d, depth] : {std::pair{0u, "png"}, std::pair{8u, "palette_rans8"}}) {
     for (const auto& [ci, color] :
-         {std::pair{0, "jpeg"}, std::pair{1, "png"}, std::pair{2, "none"}}) {
-      io::KeyframeCodecOptions o;
-      o.depth_codec = io::depthCodecs()[d];
+         {std::pair{0u, "jpeg"}, std::pair{1u, "png"}, std::pair{2u, "none"}}) {
+      codec::KeyframeCodecOptions o;
+      o.depth_codec = depth;
       o.color_codec = color;
-      const io::EncodedKeyframe e = io::encodeKeyframe(kf, o);
+      const codec::EncodedKeyframe e = codec::encodeKeyframe(kf, o);
       std::string s;
       s += static_cast<char>((d & 3) | (ci << 2) | 16);  // codec index bits 2-3: in byte 8
       for (int v : {e.depth_width, e.depth_height}) {
@@ -259,7 +260,7 @@ int main(int argc, char** argv) {
       Keyframe kf;
       kf.robot_id = 1;
       kf.frame = first;
-      upload.keyframes.push_back(io::encodeKeyframe(kf));
+      upload.keyframes.push_back(codec::encodeKeyframe(kf));
       Corpus chunks(out, "net_chunks");
       for (const auto& c : net::splitUpload(upload))
         chunks.add(c.kind == net::ChunkKind::kMap ? '\0' : '\1', c.payload);

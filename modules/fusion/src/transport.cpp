@@ -79,7 +79,7 @@ void InProcessTransport::count(int robot, const std::string& kind, std::size_t b
   c.bytes += bytes;
 }
 
-std::vector<io::EncodedKeyframe> InProcessTransport::requestKeyframes(
+std::vector<codec::EncodedKeyframe> InProcessTransport::requestKeyframes(
     const KeyframeRequest& request) {
   KeyframeProvider* p = provider(request.target);
   count(request.requester, "requests", requestBytes(request));

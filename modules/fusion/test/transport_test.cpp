@@ -25,11 +25,11 @@ Keyframe syntheticKeyframe(int robot, std::int64_t index) {
 class FakeProvider : public KeyframeProvider {
  public:
   explicit FakeProvider(int robot) : robot_(robot) {}
-  std::vector<io::EncodedKeyframe> provideKeyframes(const KeyframeRequest& r) override {
+  std::vector<codec::EncodedKeyframe> provideKeyframes(const KeyframeRequest& r) override {
     last_ = r;
-    std::vector<io::EncodedKeyframe> out;
+    std::vector<codec::EncodedKeyframe> out;
     for (int i = 0; i < r.latest; ++i)
-      out.push_back(io::encodeKeyframe(syntheticKeyframe(robot_, i)));
+      out.push_back(codec::encodeKeyframe(syntheticKeyframe(robot_, i)));
     return out;
   }
   std::vector<KeyframeSummary> provideSummaries(const SummaryRequest&) override {
@@ -82,8 +82,8 @@ TEST(InProcessTransport, UnknownRobotIsUnavailable) {
 
 TEST(KeyframeCodec, DepthIsLosslessAtItsUnitsAndColourDecodes) {
   const Keyframe kf = syntheticKeyframe(3, 5);
-  const io::EncodedKeyframe e = io::encodeKeyframe(kf);
-  const Keyframe back = io::decodeKeyframe(e);
+  const codec::EncodedKeyframe e = codec::encodeKeyframe(kf);
+  const Keyframe back = codec::decodeKeyframe(e);
   EXPECT_EQ(back.robot_id, 3);
   EXPECT_EQ(back.index, 5);
   ASSERT_EQ(back.frame.depth.width(), 640);
@@ -97,13 +97,13 @@ TEST(KeyframeCodec, DepthIsLosslessAtItsUnitsAndColourDecodes) {
 }
 
 TEST(KeyframeCodec, CorruptDepthIsAnInputError) {
-  io::EncodedKeyframe e = io::encodeKeyframe(syntheticKeyframe(1, 0));
+  codec::EncodedKeyframe e = codec::encodeKeyframe(syntheticKeyframe(1, 0));
   e.depth.resize(e.depth.size() / 3);
-  EXPECT_THROW(io::decodeKeyframe(e), InputError);
+  EXPECT_THROW(codec::decodeKeyframe(e), InputError);
   e.depth.clear();
   e.depth_codec = "nope";
   e.depth.assign(10, 0);
-  EXPECT_THROW(io::decodeKeyframe(e), InputError);
+  EXPECT_THROW(codec::decodeKeyframe(e), InputError);
 }
 
 }  // namespace

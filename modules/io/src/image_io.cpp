@@ -13,18 +13,7 @@
 #include "mapfuse/core/atomic_file.hpp"
 #include "mapfuse/core/error.hpp"
 #include "mapfuse/io/depth_units.hpp"
-
-namespace mapfuse::io::detail {
-
-/// The size a PNG (IHDR) or JPEG (SOFn) states in its header, read without decoding (OpenCV 4.6
-/// has no header-only call). Also used by keyframe_codec.cpp, which declares it.
-struct EncodedSize {
-  enum Kind { kOther, kRead, kCorrupt } kind;  // not PNG/JPEG; size read; PNG/JPEG without one
-  std::uint32_t width = 0, height = 0;
-};
-EncodedSize encodedImageSize(const std::uint8_t* data, std::size_t size);
-
-}  // namespace mapfuse::io::detail
+#include "mapfuse/io/image_header.hpp"
 
 namespace mapfuse::io::detail {
 

@@ -114,7 +114,7 @@ Eigen::Isometry3d fromProto(const pb::Pose& p) {
   return T;
 }
 
-void toProto(const io::EncodedKeyframe& k, pb::EncodedKeyframe* out) {
+void toProto(const codec::EncodedKeyframe& k, pb::EncodedKeyframe* out) {
   out->set_robot_id(k.robot_id);
   out->set_index(k.index);
   out->set_sequence(k.sequence);
@@ -131,8 +131,8 @@ void toProto(const io::EncodedKeyframe& k, pb::EncodedKeyframe* out) {
   out->set_color(k.color.data(), k.color.size());
 }
 
-io::EncodedKeyframe fromProto(const pb::EncodedKeyframe& m) {
-  io::EncodedKeyframe k;
+codec::EncodedKeyframe fromProto(const pb::EncodedKeyframe& m) {
+  codec::EncodedKeyframe k;
   k.robot_id = m.robot_id();
   k.index = m.index();
   k.sequence = m.sequence();

@@ -2,17 +2,17 @@
 // C++ types ↔ protobuf messages (proto/mapfuse.proto). fromProto() checks what a peer could get
 // wrong (sizes, non-finite poses, edges to unknown nodes) and throws InputError naming it.
 #include "mapfuse.pb.h"
+#include "mapfuse/codec/keyframe_codec.hpp"
 #include "mapfuse/fusion/robot_map.hpp"
 #include "mapfuse/fusion/transport.hpp"
-#include "mapfuse/io/keyframe_codec.hpp"
 
 namespace mapfuse::net {
 
 void toProto(const Eigen::Isometry3d& T, pb::Pose* out);
 Eigen::Isometry3d fromProto(const pb::Pose& p);
 
-void toProto(const io::EncodedKeyframe& k, pb::EncodedKeyframe* out);
-io::EncodedKeyframe fromProto(const pb::EncodedKeyframe& m);
+void toProto(const codec::EncodedKeyframe& k, pb::EncodedKeyframe* out);
+codec::EncodedKeyframe fromProto(const pb::EncodedKeyframe& m);
 
 void toProto(const fusion::KeyframeSummary& s, pb::KeyframeSummary* out);
 fusion::KeyframeSummary fromProto(const pb::KeyframeSummary& m);

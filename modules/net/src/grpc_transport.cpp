@@ -255,7 +255,8 @@ void GrpcTransport::registerRobot(int robot, fusion::KeyframeProvider* provider)
   logger().info("robot {}: peer service on port {}", robot, impl_->port);
 }
 
-std::vector<io::EncodedKeyframe> GrpcTransport::requestKeyframes(const fusion::KeyframeRequest& r) {
+std::vector<codec::EncodedKeyframe> GrpcTransport::requestKeyframes(
+    const fusion::KeyframeRequest& r) {
   refuseWhenOnlyAnswering(r.target);
   auto& stub = impl_->peer(r.target);
   pb::KeyframeRequest request;
@@ -270,7 +271,7 @@ std::vector<io::EncodedKeyframe> GrpcTransport::requestKeyframes(const fusion::K
   });
   impl_->count(r.requester, "requests", request.ByteSizeLong());
   impl_->count(r.target, "keyframes", reply.ByteSizeLong());
-  std::vector<io::EncodedKeyframe> out;
+  std::vector<codec::EncodedKeyframe> out;
   for (const auto& k : reply.keyframes()) out.push_back(fromProto(k));
   return out;
 }

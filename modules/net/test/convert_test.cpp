@@ -14,7 +14,7 @@ void expectSamePose(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
 }
 
 TEST(Convert, KeyframeRoundTripKeepsOptionalFields) {
-  io::EncodedKeyframe k = testing::syntheticKeyframe(3, 5, 1000, 1);
+  codec::EncodedKeyframe k = testing::syntheticKeyframe(3, 5, 1000, 1);
   k.color_intrinsics = Intrinsics{500, 501, 300, 200, 640, 480};
   k.T_world_camera_gt = Eigen::Isometry3d(Eigen::Translation3d(1, 2, 3));
   pb::EncodedKeyframe m;
@@ -25,7 +25,7 @@ TEST(Convert, KeyframeRoundTripKeepsOptionalFields) {
   EXPECT_EQ(back.sequence, 50);
   EXPECT_EQ(back.depth, k.depth);
   EXPECT_EQ(back.color, k.color);
-  EXPECT_EQ(back.depth_codec, "palette_rans");
+  EXPECT_EQ(back.depth_codec, "palette_rans8");
   ASSERT_TRUE(back.color_intrinsics.has_value());
   EXPECT_DOUBLE_EQ(back.color_intrinsics->fy, 501);
   ASSERT_TRUE(back.T_world_camera_gt.has_value());

@@ -11,16 +11,16 @@
 
 namespace mapfuse::net::testing {
 
-inline io::EncodedKeyframe syntheticKeyframe(int robot, std::int64_t index, std::size_t bytes,
-                                             unsigned seed) {
+inline codec::EncodedKeyframe syntheticKeyframe(int robot, std::int64_t index, std::size_t bytes,
+                                                unsigned seed) {
   std::mt19937 rng(seed);
-  io::EncodedKeyframe k;
+  codec::EncodedKeyframe k;
   k.robot_id = robot;
   k.index = index;
   k.sequence = 10 * index;
   k.timestamp_s = 0.5 * static_cast<double>(index);
   k.intrinsics = Intrinsics{525, 525, 319.5, 239.5, 640, 480};
-  k.depth_codec = "palette_rans";
+  k.depth_codec = "palette_rans8";
   k.depth_width = 640;
   k.depth_height = 480;
   k.depth.resize(bytes / 2);
@@ -76,8 +76,8 @@ inline fusion::RobotUpload syntheticUpload(int robot, int keyframes, std::size_t
 class FakeProvider : public fusion::KeyframeProvider {
  public:
   explicit FakeProvider(int robot) : robot_(robot) {}
-  std::vector<io::EncodedKeyframe> provideKeyframes(const fusion::KeyframeRequest& r) override {
-    std::vector<io::EncodedKeyframe> out;
+  std::vector<codec::EncodedKeyframe> provideKeyframes(const fusion::KeyframeRequest& r) override {
+    std::vector<codec::EncodedKeyframe> out;
     for (int i = 0; i < r.latest; ++i)
       out.push_back(syntheticKeyframe(robot_, i, 3000, static_cast<unsigned>(i)));
     return out;

@@ -1,5 +1,6 @@
 #include "mapfuse/pipeline/builtins.hpp"
 
+#include "mapfuse/codec/builtins.hpp"
 #include "mapfuse/graph/builtins.hpp"
 #include "mapfuse/io/builtins.hpp"
 #include "mapfuse/mapping/builtins.hpp"
@@ -15,6 +16,7 @@ namespace mapfuse {
 
 void registerBuiltins(PluginRegistry& registry) {
   io::registerBuiltins(registry);
+  codec::registerBuiltins(registry);
   mapping::registerBuiltins(registry);
   registration::registerBuiltins(registry);
   graph::registerBuiltins(registry);

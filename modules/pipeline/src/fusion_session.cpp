@@ -11,6 +11,7 @@
 #include <set>
 
 #include "map_scene.hpp"
+#include "mapfuse/codec/keyframe_codec.hpp"
 #include "mapfuse/core/error.hpp"
 #include "mapfuse/core/log.hpp"
 #include "mapfuse/core/timing.hpp"
@@ -19,7 +20,6 @@
 #include "mapfuse/graph/optimizer.hpp"
 #include "mapfuse/io/exporter.hpp"
 #include "mapfuse/io/g2o.hpp"
-#include "mapfuse/io/keyframe_codec.hpp"
 #include "mapfuse/io/trajectory_io.hpp"
 #include "mapfuse/mapping/mapper.hpp"
 #include "mapfuse/pipeline/ate_plot.hpp"
@@ -70,7 +70,7 @@ std::string LiveFusionParams::validate() const {
 /// One robot's replicated log: its decoded keyframes and its latest graph.
 struct FusionSession::Log {
   fusion::RobotMap map;  ///< latest graph, links, frames; map.keyframes decoded, by index
-  std::vector<io::EncodedKeyframe> undecoded;
+  std::vector<codec::EncodedKeyframe> undecoded;
   std::uint64_t next_seq = 0;
   std::size_t keyframes = 0, bytes = 0;
   bool ended = false;
@@ -193,7 +193,7 @@ void FusionSession::decode() {
   const auto decodeRobot = [&](std::size_t i) {
     Log& l = *pending[i];
     const double cpu0 = threadCpuMs();
-    for (const auto& e : l.undecoded) l.map.keyframes.push_back(io::decodeKeyframe(e));
+    for (const auto& e : l.undecoded) l.map.keyframes.push_back(codec::decodeKeyframe(e));
     l.decode_cpu_ms += threadCpuMs() - cpu0;
     l.decoded += l.undecoded.size();
     l.undecoded.clear();

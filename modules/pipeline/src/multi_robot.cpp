@@ -42,22 +42,8 @@
 namespace mapfuse {
 namespace fs = std::filesystem;
 
-io::KeyframeCodecOptions parseCodecOptions(const Config& cfg, const YAML::Node& node) {
-  io::KeyframeCodecOptions o;
-  if (!node || node.IsNull()) return o;
-  checkKeys(cfg, node, {"depth", "color", "jpeg_quality", "threads"}, "codec");
-  try {
-    if (node["depth"]) o.depth_codec = node["depth"].as<std::string>();
-    if (node["color"]) o.color_codec = node["color"].as<std::string>();
-    if (node["jpeg_quality"]) o.jpeg_quality = node["jpeg_quality"].as<int>();
-    if (node["threads"]) o.threads = node["threads"].as<int>();
-  } catch (const YAML::BadConversion& e) {
-    throw ConfigError(cfg.file() + ":" + std::to_string(e.mark.line + 1) + ":" +
-                      std::to_string(e.mark.column + 1) + ": wrong type in codec: " + e.msg);
-  }
-  if (const std::string why = o.validate(); !why.empty())
-    throw ConfigError(cfg.where(node) + ": codec: " + why);
-  return o;
+codec::KeyframeCodecOptions parseCodecOptions(const Config& cfg, const YAML::Node& node) {
+  return codec::parseCodecOptions(cfg, node);
 }
 
 void validateMultiRobot(const Config& cfg, PluginRegistry& registry, const PipelineSpec& spec) {

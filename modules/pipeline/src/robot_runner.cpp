@@ -248,7 +248,7 @@ void RobotRunner::keepKeyframe(std::int64_t index, const Frame& frame) {
   kf.robot_id = spec_.id;
   kf.index = index;
   kf.frame = frame;
-  io::EncodedKeyframe encoded = io::encodeKeyframe(kf, codec_);
+  codec::EncodedKeyframe encoded = codec::encodeKeyframe(kf, codec_);
   links_.times["encode"].add(msSince(start));
 
   auto own = std::make_unique<OwnKeyframe>();
@@ -339,9 +339,9 @@ void RobotRunner::onDetection(const Frame& frame, const DetectionResult& d,
     r.target = peer;
     r.up_to_time_s = t;
     r.latest = params_.latest_keyframes;
-    const std::optional<std::vector<io::EncodedKeyframe>> answer = requestKeyframes(r);
+    const std::optional<std::vector<codec::EncodedKeyframe>> answer = requestKeyframes(r);
     if (!answer) continue;
-    const std::vector<io::EncodedKeyframe>& received = *answer;
+    const std::vector<codec::EncodedKeyframe>& received = *answer;
     if (received.empty()) {  // it had made none before t: ask again at the next detection
       ps->last_request_s = -kInf;
       continue;
@@ -412,10 +412,10 @@ void RobotRunner::onNewKeyframe(std::int64_t index, double t) {
     }
 }
 
-std::optional<std::vector<io::EncodedKeyframe>> RobotRunner::requestKeyframes(
+std::optional<std::vector<codec::EncodedKeyframe>> RobotRunner::requestKeyframes(
     const fusion::KeyframeRequest& r) {
   const auto start = std::chrono::steady_clock::now();
-  std::vector<io::EncodedKeyframe> received;
+  std::vector<codec::EncodedKeyframe> received;
   try {
     received = transport_.requestKeyframes(r);
   } catch (const UnavailableError& e) {
@@ -429,7 +429,7 @@ std::optional<std::vector<io::EncodedKeyframe>> RobotRunner::requestKeyframes(
 }
 
 bool RobotRunner::tryLink(const std::string& cue, int peer, double t,
-                          const std::vector<io::EncodedKeyframe>& received,
+                          const std::vector<codec::EncodedKeyframe>& received,
                           const std::vector<std::int64_t>& own_candidates,
                           const std::optional<Eigen::Vector3d>& detected_in_world) {
   const auto start = std::chrono::steady_clock::now();
@@ -443,10 +443,10 @@ bool RobotRunner::tryLink(const std::string& cue, int peer, double t,
   auto consider_failure = [&](LinkAttempt a) {
     if (!best.ok && a.inliers >= best.attempt.inliers) best.attempt = std::move(a);
   };
-  for (const io::EncodedKeyframe& e : received) {
+  for (const codec::EncodedKeyframe& e : received) {
     Keyframe pk;
     try {
-      pk = io::decodeKeyframe(e);
+      pk = codec::decodeKeyframe(e);
     } catch (const InputError& err) {
       LinkAttempt a;
       a.reason = std::string("corrupt keyframe: ") + err.what();
@@ -567,10 +567,11 @@ void RobotRunner::finish() {
   transport_.upload(upload_);
 }
 
-std::vector<io::EncodedKeyframe> RobotRunner::provideKeyframes(const fusion::KeyframeRequest& r) {
+std::vector<codec::EncodedKeyframe> RobotRunner::provideKeyframes(
+    const fusion::KeyframeRequest& r) {
   std::unique_lock<std::mutex> lock(mutex_);
   progressed_.wait(lock, [&] { return progress_s_ >= r.up_to_time_s; });
-  std::vector<io::EncodedKeyframe> out;
+  std::vector<codec::EncodedKeyframe> out;
   if (!r.indices.empty()) {
     for (std::int64_t i : r.indices)
       if (i >= 0 && i < static_cast<std::int64_t>(encoded_.size()) &&

@@ -231,7 +231,7 @@ TEST_F(MultiRobot, BadLinkParamsAndMissingFusionStagesAreConfigErrors) {
     EXPECT_NE(std::string(e.what()).find("threads must be 1 or 2"), std::string::npos) << e.what();
   }
   const Config two = Config::fromString(base + "codec: {threads: 2, jpeg_quality: 85}\n", "x.yaml");
-  const io::KeyframeCodecOptions o = parseCodecOptions(two, parsePipeline(two, registry_).codec);
+  const codec::KeyframeCodecOptions o = parseCodecOptions(two, parsePipeline(two, registry_).codec);
   EXPECT_EQ(o.threads, 2);
   EXPECT_EQ(o.jpeg_quality, 85);
   try {

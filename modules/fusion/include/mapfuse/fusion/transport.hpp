@@ -15,8 +15,8 @@
 #include <string>
 #include <vector>
 
+#include "mapfuse/codec/keyframe_codec.hpp"
 #include "mapfuse/fusion/robot_map.hpp"
-#include "mapfuse/io/keyframe_codec.hpp"
 
 namespace mapfuse::fusion {
 
@@ -56,14 +56,14 @@ struct SummaryRequest {
 class KeyframeProvider {
  public:
   virtual ~KeyframeProvider() = default;
-  virtual std::vector<io::EncodedKeyframe> provideKeyframes(const KeyframeRequest& request) = 0;
+  virtual std::vector<codec::EncodedKeyframe> provideKeyframes(const KeyframeRequest& request) = 0;
   virtual std::vector<KeyframeSummary> provideSummaries(const SummaryRequest& request) = 0;
 };
 
 /// A robot's upload to the server, keyframes encoded.
 struct RobotUpload {
   RobotMap map;  ///< map.keyframes is empty; the images travel in `keyframes`
-  std::vector<io::EncodedKeyframe> keyframes;
+  std::vector<codec::EncodedKeyframe> keyframes;
 };
 
 /// One entry of a robot's append-only log (DESIGN §6.1): what the robot made, as it made it. The
@@ -78,8 +78,8 @@ struct StreamEntry {
   int robot = 0;
   std::uint64_t seq = 0;  ///< per robot, 0, 1, 2, ... in the order the robot made them
   Kind kind = Kind::kKeyframe;
-  io::EncodedKeyframe keyframe;  ///< kKeyframe
-  RobotMap graph;                ///< kGraph (graph.keyframes empty)
+  codec::EncodedKeyframe keyframe;  ///< kKeyframe
+  RobotMap graph;                   ///< kGraph (graph.keyframes empty)
   /// Wall time the robot made it (steady clock, ns since its epoch): latency figures only.
   std::int64_t made_ns = 0;
   std::size_t bytes() const;
@@ -114,7 +114,7 @@ class Transport {
   /// Makes `robot` reachable by its peers.
   virtual void registerRobot(int robot, KeyframeProvider* provider) = 0;
   /// Robot↔robot. Throws UnavailableError when the target cannot be reached.
-  virtual std::vector<io::EncodedKeyframe> requestKeyframes(const KeyframeRequest& request) = 0;
+  virtual std::vector<codec::EncodedKeyframe> requestKeyframes(const KeyframeRequest& request) = 0;
   virtual std::vector<KeyframeSummary> requestSummaries(const SummaryRequest& request) = 0;
   /// Robot→server: the robot's final graph, links and keyframes.
   virtual void upload(const RobotUpload& upload) = 0;
@@ -129,7 +129,7 @@ class Transport {
 class InProcessTransport : public Transport {
  public:
   void registerRobot(int robot, KeyframeProvider* provider) override;
-  std::vector<io::EncodedKeyframe> requestKeyframes(const KeyframeRequest& request) override;
+  std::vector<codec::EncodedKeyframe> requestKeyframes(const KeyframeRequest& request) override;
   std::vector<KeyframeSummary> requestSummaries(const SummaryRequest& request) override;
   void upload(const RobotUpload& upload) override;
   /// Handed to the sink and counted as "stream"; without a sink nothing is carried.

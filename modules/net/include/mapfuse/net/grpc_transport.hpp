@@ -82,7 +82,7 @@ class GrpcTransport : public fusion::Transport {
   /// Starts the RobotPeer service for `robot` (must be options.robot). Throws IoError when the
   /// address cannot be bound.
   void registerRobot(int robot, fusion::KeyframeProvider* provider) override;
-  std::vector<io::EncodedKeyframe> requestKeyframes(const fusion::KeyframeRequest& r) override;
+  std::vector<codec::EncodedKeyframe> requestKeyframes(const fusion::KeyframeRequest& r) override;
   std::vector<fusion::KeyframeSummary> requestSummaries(const fusion::SummaryRequest& r) override;
   /// Saves the upload to the outbox (with a state dir), then sends what the server lacks.
   /// Throws UnavailableError when the server stays unreachable, InputError when it refuses.

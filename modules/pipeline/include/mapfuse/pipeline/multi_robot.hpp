@@ -121,7 +121,7 @@ struct LinkExchangeParams {
 
 /// The pipeline's `codec:` section (keys depth, color, jpeg_quality, threads; null: the defaults).
 /// Throws ConfigError naming the position for an unknown key, a wrong type or an invalid value.
-io::KeyframeCodecOptions parseCodecOptions(const Config& cfg, const YAML::Node& node);
+codec::KeyframeCodecOptions parseCodecOptions(const Config& cfg, const YAML::Node& node);
 
 /// One link attempt, for report.json.
 struct LinkAttempt {
@@ -176,7 +176,7 @@ class RobotRunner : public fusion::KeyframeProvider {
   Trajectory groundTruth() const { return ground_truth_; }
 
   // KeyframeProvider: thread-safe; waits until this robot has reached the requester's time.
-  std::vector<io::EncodedKeyframe> provideKeyframes(const fusion::KeyframeRequest& r) override;
+  std::vector<codec::EncodedKeyframe> provideKeyframes(const fusion::KeyframeRequest& r) override;
   std::vector<fusion::KeyframeSummary> provideSummaries(const fusion::SummaryRequest& r) override;
 
  private:
@@ -191,11 +191,11 @@ class RobotRunner : public fusion::KeyframeProvider {
                    const Eigen::Isometry3d& T_world_camera);
   void onNewKeyframe(std::int64_t index, double t);
   /// Sends a keyframe request, counting and timing it; nullopt when the peer did not answer.
-  std::optional<std::vector<io::EncodedKeyframe>> requestKeyframes(
+  std::optional<std::vector<codec::EncodedKeyframe>> requestKeyframes(
       const fusion::KeyframeRequest& r);
   /// Registers peer keyframes against own keyframes; adds the best verified one as a link-node.
   bool tryLink(const std::string& cue, int peer, double t,
-               const std::vector<io::EncodedKeyframe>& received,
+               const std::vector<codec::EncodedKeyframe>& received,
                const std::vector<std::int64_t>& own_candidates,
                const std::optional<Eigen::Vector3d>& detected_in_world);
   const FeatureSet& ownFeatures(std::int64_t index);
@@ -217,14 +217,14 @@ class RobotRunner : public fusion::KeyframeProvider {
   std::unique_ptr<Detector> detector_;
   std::unique_ptr<KeypointRegistration> keypoints_;  ///< for links (the builder has its own)
   std::unique_ptr<Refiner> refiner_;
-  io::KeyframeCodecOptions codec_;
+  codec::KeyframeCodecOptions codec_;
   PlaybackParams playback_;
 
   // Shared with provider calls from other threads.
   mutable std::mutex mutex_;
   std::condition_variable progressed_;
   double progress_s_ = -1e300;  ///< frames before this time are done (+inf at the end)
-  std::vector<io::EncodedKeyframe> encoded_;        ///< by node index
+  std::vector<codec::EncodedKeyframe> encoded_;     ///< by node index
   std::vector<fusion::KeyframeSummary> summaries_;  ///< by node index
 
   // Robot thread only.

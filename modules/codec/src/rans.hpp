@@ -1,19 +1,20 @@
 #pragma once
-// The model and rANS primitives palette_rans4 and palette_rans8 share (keyframe_codec_rans4.cpp,
-// keyframe_codec_rans8.cpp): symbol alphabet and contexts, LOCO-I's median predictor, frequency
-// normalisation, Giesen's division-free rANS encoder step, the per-thread working memory and the
-// decoders' reading of the stream header, palette and frequency tables. Both formats are pinned by
-// tests, so a change here changes two formats' bytes: give it a new codec name instead.
+// The static-table rANS coder of the depth codecs (J. Duda 2013; the 32-bit state / 16-bit word
+// variant of F. Giesen's ryg_rans) and the parts of palette_rans8's model around it: symbol
+// alphabet and contexts, LOCO-I's median predictor, frequency normalisation, the division-free
+// encoder step, the per-thread working memory, and the stream header, palette and frequency
+// tables. palette_rans8's bytes are pinned by tests: a change here that changes them needs a new
+// codec name and magic.
 #include <algorithm>
 #include <cstddef>
 #include <cstdint>
 #include <string>
 #include <vector>
 
-#include "codec_bytes.hpp"
+#include "bytes.hpp"
 #include "mapfuse/core/error.hpp"
 
-namespace mapfuse::io::detail::rans_model {
+namespace mapfuse::codec::detail::rans {
 
 constexpr std::uint32_t kMaxPalette = 4096;
 constexpr std::uint32_t kNoPalette = 0xffffffffu;
@@ -103,11 +104,11 @@ inline void ransPut(std::uint32_t& x, std::uint16_t*& p, const EncSymbol& e) {
   x += e.bias + q * e.cmpl_freq;
 }
 
-/// Working memory kept per thread across calls (both codecs share it: a thread codes one
-/// keyframe at a time). A keyframe's buffers (about 2 MB for 640x480) allocated and freed on every
-/// call cost more than the coding itself where page faults are expensive: glibc returns the freed
-/// top of the heap to the system, and the next call faults every page in again (a whole keyframe
-/// took 16.6 instead of 8.0 ms CPU in one measurement).
+/// Working memory kept per thread across calls (a thread codes one keyframe at a time). A
+/// keyframe's buffers (about 2 MB for 640x480) allocated and freed on every call cost more than the
+/// coding itself where page faults are expensive: glibc returns the freed top of the heap to the
+/// system, and the next call faults every page in again (a whole keyframe took 16.6 instead of 8.0
+/// ms CPU in one measurement).
 struct Workspace {
   std::vector<std::uint16_t> syms, words, to_rank, ranks;
   std::vector<std::uint8_t> seen;
@@ -252,4 +253,4 @@ inline DecodeInput readStream(ByteReader& in, int width, std::uint32_t max_strip
   return d;
 }
 
-}  // namespace mapfuse::io::detail::rans_model
+}  // namespace mapfuse::codec::detail::rans

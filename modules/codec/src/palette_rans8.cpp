@@ -1,20 +1,20 @@
-// palette_rans8: palette_rans4's palette ranks, median predictor, context model and rANS tables,
-// with the pixels of N = 8 strips laid out as the eight 16-bit lanes of an SSE2 register.
+// palette_rans8, the default depth codec: palette ranks, LOCO-I's median predictor, a row-context
+// model and static rANS tables (rans.hpp), with the pixels of N = 8 strips laid out as the eight
+// 16-bit lanes of an SSE2 register.
 //
-// Why a new format (palette_rans4 stays decodable): profiled on the 7-Scenes kitchen, most of
-// palette_rans4's time was not its rANS chains but the scalar passes around them: the
-// encoder's symbol pass (~2.2 of ~3.3 ms) and the decoder's value pass (~1.6 of ~3.3 ms), a
-// handful of min/max and selects per pixel, one strip after the other. Here the image is cut
-// into eight vertical strips and every row is kept in lane order (pixel u of strips 0..7
-// adjacent), so that the predictor, the symbols and the contexts of pixel u of all eight
-// strips are one SSE2 vector operation each (x86-64's baseline; no CPU dispatch needed), and
-// the rANS pass runs eight independent states instead of four. The model is palette_rans4's,
-// except that each strip is its own image for the neighbours: at a strip's first column the
-// left and up-left pixels are the upper one, at its last column the up-right pixel is the
-// upper one (palette_rans4 looked across the strip border).
+// Structured-light depth takes few distinct values per frame (the sensor quantises disparity);
+// each value is replaced by its rank among them, so neighbouring differences are tiny at every
+// range, and the median predictor leaves residuals that are mostly 0. The image is cut into eight
+// vertical strips and every row is kept in lane order (pixel u of strips 0..7 adjacent), so that
+// the predictor, the symbols and the contexts of pixel u of all eight strips are one SSE2 vector
+// operation each (x86-64's baseline; no CPU dispatch needed), and the rANS pass runs eight
+// independent states. Each strip is its own image for the neighbours: at a strip's first column
+// the left and up-left pixels are the upper one, at its last column the up-right pixel is the
+// upper one. (Measured against the formats it replaced: docs/formats.md.)
 //
-// Body (after the depth container's header):
-//   u8 strips N (8 when the width is a multiple of 8 and ≥ 64, else 4, 2, 1 as palette_rans4),
+// Container: "MFN8", u16 divisor (always 1), u32 pixel count (little endian), then the body:
+//   u8 strips N (8 when the width is a multiple of 8 and ≥ 64, else 4 when a multiple of 4 and
+//       ≥ 32, 2 when even and ≥ 16, else 1),
 //   u8 scale bits (11)
 //   u32 palette count (0xffffffff: no palette, ranks are the values), u32 palette bytes, the
 //       palette as ascending delta varints
@@ -31,8 +31,6 @@
 // residual, 1 non-zero, 2 invalid or the strip's first column). Symbol: zig-zagged residual
 // 0..253, 254 = escape (three more symbols in the escape contexts give z − 254, low byte
 // first), 255 = invalid pixel.
-#include "keyframe_codec_rans8.hpp"
-
 #include <algorithm>
 #include <cstdlib>
 #include <cstring>
@@ -44,14 +42,21 @@
 #include <emmintrin.h>
 #endif
 
-#include "codec_bytes.hpp"
+#include "builtin_codecs.hpp"
+#include "bytes.hpp"
+#include "legacy_formats.hpp"
 #include "mapfuse/core/error.hpp"
-#include "rans_model.hpp"
+#include "rans.hpp"
 
-namespace mapfuse::io::detail {
+namespace mapfuse::codec {
 namespace {
 
-using namespace rans_model;  // NOLINT: the shared model, rans_model.hpp
+using namespace detail::rans;  // NOLINT: the coder and its tables, rans.hpp
+using detail::ByteReader;
+using detail::putU32;
+using detail::putVarint;
+using detail::unzigzag;
+using detail::zigzag;
 
 const char* const kWhat = "keyframe depth (palette_rans8)";
 
@@ -546,9 +551,22 @@ void decodeStrips(const std::uint16_t* words, std::size_t word_count, const std:
     if (st[s].x != kStateLow) corrupt("corrupt data (final state)");
 }
 
-}  // namespace
+/// Container header: magic, u16 divisor, u32 pixel count (little endian).
+constexpr std::size_t kContainerHeader = 10;
+constexpr char kMagic[] = "MFN8";
 
-void rans8Encode(const std::uint16_t* raw, int width, int height, std::vector<std::uint8_t>& out) {
+void putU16(std::vector<std::uint8_t>& out, std::uint32_t v) {
+  out.push_back(static_cast<std::uint8_t>(v));
+  out.push_back(static_cast<std::uint8_t>(v >> 8));
+}
+std::uint32_t getU16(const std::uint8_t* p) {
+  return static_cast<std::uint32_t>(p[0]) | static_cast<std::uint32_t>(p[1]) << 8;
+}
+std::uint32_t getU32(const std::uint8_t* p) {
+  return getU16(p) | getU16(p + 2) << 16;
+}
+
+void encodeBody(const std::uint16_t* raw, int width, int height, std::vector<std::uint8_t>& out) {
   const std::size_t pixels = static_cast<std::size_t>(width) * static_cast<std::size_t>(height);
   const int strips = stripsFor(width);
   const std::uint16_t* const to_rank = writeStream(raw, pixels, strips, workspace(), out);
@@ -562,8 +580,8 @@ void rans8Encode(const std::uint16_t* raw, int width, int height, std::vector<st
     encodeStrips<1>(raw, to_rank, width, height, out);
 }
 
-DepthImage rans8Decode(const std::uint8_t* data, std::size_t size, int width, int height,
-                       double units_per_metre) {
+DepthImage decodeBody(const std::uint8_t* data, std::size_t size, int width, int height,
+                      double units_per_metre) {
   const std::string what(kWhat);  // ByteReader keeps a reference
   ByteReader in(data, size, what);
   const DecodeInput d = readStream(in, width, 8, units_per_metre, workspace(), kWhat);
@@ -583,4 +601,36 @@ DepthImage rans8Decode(const std::uint8_t* data, std::size_t size, int width, in
   return out;
 }
 
-}  // namespace mapfuse::io::detail
+}  // namespace
+
+std::vector<std::uint8_t> PaletteRans8::doEncode(const std::uint16_t* units, int width,
+                                                 int height) const {
+  // Into a buffer kept per thread, then copied at its exact size: the buffer's capacity (a raw
+  // image's worth) is neither allocated per call nor carried by the keyframe.
+  thread_local std::vector<std::uint8_t> buffer;
+  buffer.clear();
+  for (int k = 0; k < 4; ++k) buffer.push_back(static_cast<std::uint8_t>(kMagic[k]));
+  putU16(buffer, 1);  // the container's divisor field; palette ranks need none
+  putU32(buffer, static_cast<std::uint32_t>(static_cast<std::size_t>(width) * height));
+  encodeBody(units, width, height, buffer);
+  return std::vector<std::uint8_t>(buffer.begin(), buffer.end());
+}
+
+DepthImage PaletteRans8::doDecode(const std::uint8_t* data, std::size_t size, int width, int height,
+                                  double units_per_metre) const {
+  if (size < kContainerHeader) corrupt("truncated data (no header)");
+  if (std::memcmp(data, kMagic, 4) != 0) {
+    // A dropped format sent under this name (its bytes renamed): say which it is.
+    if (const char* dropped = droppedFormatOfMagic(data, size)) throwDroppedFormat(dropped);
+    corrupt("corrupt data (wrong magic)");
+  }
+  if (getU16(data + 4) != 1) corrupt("corrupt data (divisor)");
+  const std::uint32_t count = getU32(data + 6);
+  if (count != static_cast<std::uint32_t>(width) * static_cast<std::uint32_t>(height))
+    corrupt(std::to_string(count) + " pixels, expected " + std::to_string(width) + "x" +
+            std::to_string(height));
+  return decodeBody(data + kContainerHeader, size - kContainerHeader, width, height,
+                    units_per_metre);
+}
+
+}  // namespace mapfuse::codec

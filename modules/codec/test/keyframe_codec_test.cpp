@@ -1,4 +1,4 @@
-#include "mapfuse/io/keyframe_codec.hpp"
+#include "mapfuse/codec/keyframe_codec.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -19,7 +19,10 @@
 #include "mapfuse/io/image_io.hpp"
 #include "mapfuse/test/support.hpp"
 
-namespace mapfuse::io {
+namespace mapfuse::codec {
+using io::kMillimetreDepthUnitsPerMetre;
+using io::readColorImage;
+using io::readDepthImage;
 namespace {
 
 /// A depth image like a Kinect's: smooth surfaces at millimetre steps, holes, edges, a few
@@ -69,9 +72,9 @@ void expectSameDepth(const DepthImage& a, const DepthImage& b, double units_per_
   EXPECT_EQ(differing, 0u);
 }
 
-class DepthCodec : public ::testing::TestWithParam<std::string> {};
+class EveryDepthCodec : public ::testing::TestWithParam<std::string> {};
 
-TEST_P(DepthCodec, LosslessRoundTrip) {
+TEST_P(EveryDepthCodec, LosslessRoundTrip) {
   for (const double units : {1000.0, 5000.0}) {
     const DepthImage depth = syntheticDepth(64, 48, 11, units);
     const auto bytes = encodeDepth(depth, GetParam(), units);
@@ -80,7 +83,7 @@ TEST_P(DepthCodec, LosslessRoundTrip) {
   }
 }
 
-TEST_P(DepthCodec, EdgeImages) {
+TEST_P(EveryDepthCodec, EdgeImages) {
   // All invalid, all valid at the 16-bit maximum, one pixel.
   DepthImage empty(17, 5);
   DepthImage full(17, 5, 65535.0f / 1000.0f);
@@ -93,7 +96,7 @@ TEST_P(DepthCodec, EdgeImages) {
   }
 }
 
-TEST_P(DepthCodec, CorruptAndTruncatedInputThrowInputError) {
+TEST_P(EveryDepthCodec, CorruptAndTruncatedInputThrowInputError) {
   const DepthImage depth = syntheticDepth(64, 48, 5, 1000.0);
   const auto bytes = encodeDepth(depth, GetParam(), 1000.0);
   const std::string codec = GetParam();
@@ -125,7 +128,7 @@ TEST_P(DepthCodec, CorruptAndTruncatedInputThrowInputError) {
   EXPECT_FALSE(decodes(garbage, 64, 48));
 }
 
-INSTANTIATE_TEST_SUITE_P(AllCodecs, DepthCodec, ::testing::ValuesIn(depthCodecs()),
+INSTANTIATE_TEST_SUITE_P(AllCodecs, EveryDepthCodec, ::testing::ValuesIn(depthCodecs()),
                          [](const auto& info) { return info.param; });
 
 TEST(KeyframeCodec, DefaultsPinned) {
@@ -211,13 +214,10 @@ TEST(KeyframeCodec, ClaimedSizesAreBoundedBeforeAllocating) {
   // Fuzz finding keyframe_codec/huge-size-17s: a keyframe claiming a 10304x10280 depth image
   // allocated ~600 MB before its payload turned out to be too short.
   const Keyframe kf = syntheticKeyframe(32, 24);
-  EncodedKeyframe rvl = encodeKeyframe(kf, [] {
-    KeyframeCodecOptions o;
-    o.depth_codec = "rvl";
-    return o;
-  }());
+  const EncodedKeyframe rans8 = encodeKeyframe(kf);
   EXPECT_NE(inputErrorOf([&] {
-              (void)decodeDepth(rvl.depth.data(), rvl.depth.size(), "rvl", 10304, 10280, 1000.0);
+              (void)decodeDepth(rans8.depth.data(), rans8.depth.size(), "palette_rans8", 10304,
+                                10280, 1000.0);
             }).find("bad size 10304x10280"),
             std::string::npos);
   // A depth PNG whose header disagrees with the keyframe's size is refused before cv::imdecode
@@ -277,21 +277,6 @@ void roundTripWidths(const std::string& codec, const std::vector<int>& widths, u
   }
 }
 
-TEST(KeyframeCodec, PaletteRans4StripsEscapesAndNoPalette) {
-  // Widths that give 1, 2 and 4 interleaved strips.
-  roundTripWidths("palette_rans4", {1, 7, 15, 16, 30, 32, 36, 64, 640}, 21, 640, 48, 9, false);
-}
-
-TEST(KeyframeCodec, PaletteRans4FormatIsPinned) {
-  // The bytes of a fixed image: a change of the format must come with a new codec name and
-  // magic (stored uploads and peers still send palette_rans4), not silently.
-  const DepthImage depth = syntheticDepth(64, 48, 11, 1000.0);
-  const auto bytes = encodeDepth(depth, "palette_rans4", 1000.0);
-  EXPECT_EQ(std::string(bytes.begin(), bytes.begin() + 4), "MFN4");
-  EXPECT_EQ(bytes.size(), 1974u);
-  EXPECT_EQ(fnv1a(bytes), 1198247899379052101ull);
-}
-
 TEST(KeyframeCodec, PaletteRans8LanesEscapesAndNoPalette) {
   // Widths of 1, 2, 4 and 8 strips (8 lanes from 64 on, a multiple of 8): every width up to 80,
   // then 640.
@@ -325,10 +310,11 @@ TEST(KeyframeCodec, PaletteRans8ErrorsNameTheCodec) {
       EXPECT_NE(std::string(e.what()).find("palette_rans8"), std::string::npos) << e.what();
     }
   }
-  // palette_rans4's bytes are not palette_rans8's (the magic is the format tag).
-  const auto rans4 = encodeDepth(depth, "palette_rans4", 5000.0);
+  // Another magic is refused (the magic is the format tag).
+  auto renamed = bytes;
+  renamed[3] = 'X';
   EXPECT_NE(inputErrorOf([&] {
-              (void)decodeDepth(rans4.data(), rans4.size(), "palette_rans8", 640, 24, 5000.0);
+              (void)decodeDepth(renamed.data(), renamed.size(), "palette_rans8", 640, 24, 5000.0);
             }).find("wrong magic"),
             std::string::npos);
 }
@@ -345,7 +331,7 @@ TEST(KeyframeCodec, QuantisationRoundsAndDropsInvalidDepth) {
   for (const int width : {8, 13, 64}) {
     DepthImage d(width, 3);
     for (std::size_t i = 0; i < d.pixelCount(); ++i) d.data()[i] = cases[i % cases.size()].first;
-    for (const std::string codec : {"palette_rans8", "rvl"}) {
+    for (const std::string codec : {"palette_rans8", "png"}) {
       const auto bytes = encodeDepth(d, codec, 5000.0);
       const DepthImage back = decodeDepth(bytes.data(), bytes.size(), codec, width, 3, 5000.0);
       for (std::size_t i = 0; i < d.pixelCount(); ++i)
@@ -464,4 +450,4 @@ TEST(KeyframeCodec, JpegColourIsWhatOpenCvWroteAndDecodes) {
 }
 
 }  // namespace
-}  // namespace mapfuse::io
+}  // namespace mapfuse::codec

@@ -1,6 +1,5 @@
-// Byte-level helpers shared by the keyframe depth codecs (keyframe_codec.cpp,
-// keyframe_codec_rans4.cpp): little-endian u32, LEB128 varints, zigzag residuals, and a bounds-
-// checked reader whose errors name the codec ("<what>: truncated data").
+// Byte-level helpers of the depth codecs: little-endian u32, LEB128 varints, zigzag residuals, and
+// a bounds-checked reader whose errors name the codec ("<what>: truncated data").
 #pragma once
 #include <cstddef>
 #include <cstdint>
@@ -9,7 +8,7 @@
 
 #include "mapfuse/core/error.hpp"
 
-namespace mapfuse::io::detail {
+namespace mapfuse::codec::detail {
 
 inline void putU32(std::vector<std::uint8_t>& out, std::uint32_t v) {
   for (int k = 0; k < 4; ++k) out.push_back(static_cast<std::uint8_t>(v >> (8 * k)));
@@ -70,4 +69,4 @@ class ByteReader {
   const std::string& what_;
 };
 
-}  // namespace mapfuse::io::detail
+}  // namespace mapfuse::codec::detail

@@ -1,14 +1,18 @@
-#include "jpeg_codec.hpp"
-
+// jpeg: colour as baseline JPEG (4:2:0, standard Huffman tables) through libjpeg(-turbo)
+// directly: RGB in and out without OpenCV's BGR conversions and intermediate cv::Mat (0.6 of
+// 2.2 ms per 640x480 keyframe). The files are byte for byte what cv::imencode writes at the same
+// quality, and decode to the same pixels (a unit test compares both with OpenCV).
 #include <csetjmp>
 #include <cstdio>  // jpeglib.h needs FILE
 #include <string>
 
 #include <jpeglib.h>
 
+#include "builtin_codecs.hpp"
 #include "mapfuse/core/error.hpp"
+#include "mapfuse/io/image_header.hpp"
 
-namespace mapfuse::io::detail {
+namespace mapfuse::codec {
 namespace {
 
 /// libjpeg reports errors through error_exit, which must not return: it longjmps back to the
@@ -63,8 +67,6 @@ void termDestination(j_compress_ptr c) {
   auto* d = reinterpret_cast<VectorDestination*>(c->dest);
   d->out->resize(d->out->size() - d->pub.free_in_buffer);
 }
-
-}  // namespace
 
 std::vector<std::uint8_t> encodeJpegRgb(const std::uint8_t* rgb, int width, int height,
                                         int quality) {
@@ -150,4 +152,16 @@ ColorImage decodeJpegRgb(const std::uint8_t* data, std::size_t size, long long m
   return image;
 }
 
-}  // namespace mapfuse::io::detail
+}  // namespace
+
+std::vector<std::uint8_t> JpegColor::doEncode(const ColorImage& color) const {
+  return encodeJpegRgb(color.data(), color.width(), color.height(), params_.quality);
+}
+
+ColorImage JpegColor::doDecode(const std::uint8_t* data, std::size_t size) const {
+  if (io::detail::encodedImageSize(data, size).kind != io::detail::EncodedSize::kRead)
+    throw InputError("keyframe colour: not a PNG or JPEG image");
+  return decodeJpegRgb(data, size, kMaxPixels, "colour");
+}
+
+}  // namespace mapfuse::codec
