@@ -2,7 +2,7 @@
 // C++ types ↔ protobuf messages (proto/mapfuse.proto). fromProto() checks what a peer could get
 // wrong (sizes, non-finite poses, edges to unknown nodes) and throws InputError naming it.
 #include "mapfuse.pb.h"
-#include "mapfuse/codec/keyframe_codec.hpp"
+#include "mapfuse/codec/encoded_keyframe.hpp"
 #include "mapfuse/fusion/robot_map.hpp"
 #include "mapfuse/fusion/transport.hpp"
 
