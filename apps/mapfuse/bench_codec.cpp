@@ -1,27 +1,37 @@
-// `mapfuse bench codec --sequence DIR`: bytes per keyframe and encode/decode time of every depth
-// codec of the keyframe codec (DESIGN §6: "the codec is chosen for size and speed") and of the
-// JPEG/PNG colour options, on a 7-Scenes folder, next to the dataset's own PNG + JPEG files.
-// Times are CPU time of the process (the machine is shared; wall time is printed too); the check
-// that depth came back exact is not timed, nor the colour's PSNR against the input. The last rows
-// are whole keyframes (default codecs) on one thread and with depth and colour on two threads.
-// `--kinds frame` (or depth, colour) measures only those rows, e.g. to profile one of them.
+// `mapfuse bench codec --sequence DIR`: bytes and encode/decode time per frame of the keyframe
+// codec's depth and colour codecs (DESIGN §6: "the codec is chosen for size and speed"), side by
+// side with what a user would otherwise pick (OpenCV's imencode PNG / JPEG, zstd of the raw
+// depth) as ratios, and whole keyframes of every codec profile. DIR is a 7-Scenes folder or a
+// TUM-layout folder (the simulator writes those). Times are CPU time of the process (the machine
+// is shared; wall time is printed too); the check that depth came back exact is not timed, nor
+// the colour's PSNR against the input. `--kinds frame` (or depth, colour) measures only those
+// rows, e.g. to profile one of them.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <ctime>
 #include <filesystem>
 #include <iostream>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#ifdef MAPFUSE_HAVE_ZSTD
+#include <zstd.h>
+#endif
 
 #include "cli.hpp"
 #include "mapfuse/codec/keyframe_codec.hpp"
+#include "mapfuse/core/config.hpp"
 #include "mapfuse/core/error.hpp"
+#include "mapfuse/core/registry.hpp"
 #include "mapfuse/core/timing.hpp"
-#include "mapfuse/io/image_io.hpp"
+#include "mapfuse/io/builtins.hpp"
+#include "mapfuse/io/grabber.hpp"
 
 namespace mapfuse::cli {
 namespace {
@@ -31,7 +41,7 @@ struct CodecBenchArgs {
   int frames = 40;
   int stride = 25;
   double units_per_metre = 5000.0;  ///< what the pipeline uses (KeyframeCodecOptions default)
-  std::vector<int> jpeg_qualities{90, 85, 80};
+  std::vector<int> jpeg_qualities{90, 80, 70};
   bool json = false;
   std::vector<std::string> kinds{"depth", "colour", "frame"};  ///< which rows to measure
   bool wants(const char* kind) const {
@@ -41,9 +51,11 @@ struct CodecBenchArgs {
 
 struct Row {
   std::string kind, codec;
+  std::string peer;  ///< the row this one is compared with ("" for none)
   double bytes = 0, max_bytes = 0, encode_ms = 0, decode_ms = 0, encode_wall_ms = 0,
          decode_wall_ms = 0;
-  double psnr_db = 0;  ///< colour: mean PSNR of the decoded image against the input
+  double psnr_db = 0;       ///< colour: mean PSNR of the decoded image against the input
+  double colour_bytes = 0;  ///< frame: of which colour
   bool lossless = true;
 };
 
@@ -70,176 +82,359 @@ void measure(Row& row, int n, Encode&& encode, Decode&& decode, Check&& check, S
   }
 }
 
-void run(const CodecBenchArgs& a) {
+/// Frames of a 7-Scenes or TUM-layout folder through the io grabbers.
+std::vector<Frame> readFrames(const CodecBenchArgs& a) {
   namespace fs = std::filesystem;
-  std::vector<DepthImage> depths;
-  std::vector<ColorImage> colors;
-  double dataset_bytes = 0;
-  for (int k = 0; k < a.frames; ++k) {
-    char name[64];
-    std::snprintf(name, sizeof(name), "frame-%06d", k * a.stride);
-    const fs::path depth_file = fs::path(a.sequence) / (std::string(name) + ".depth.png");
-    const fs::path color_file = fs::path(a.sequence) / (std::string(name) + ".color.jpg");
-    if (!fs::exists(depth_file)) break;
-    depths.push_back(io::readDepthImage(depth_file.string(), io::kMillimetreDepthUnitsPerMetre));
-    colors.push_back(io::readColorImage(color_file.string()));
-    dataset_bytes += static_cast<double>(fs::file_size(depth_file) + fs::file_size(color_file));
+  const bool tum = fs::exists(fs::path(a.sequence) / "rgb.txt");
+  if (!tum && !fs::exists(fs::path(a.sequence) / "frame-000000.depth.png"))
+    throw IoError(
+        a.sequence +
+        ": neither a 7-Scenes folder (frame-000000.depth.png) nor a TUM folder (rgb.txt)");
+  PluginRegistry registry;
+  io::registerBuiltins(registry);
+  YAML::Node params;
+  params["path"] = a.sequence;
+  params["stride"] = a.stride;
+  const Config cfg = Config::fromString("{}", "<bench codec>");
+  auto grabber =
+      registry.of<Grabber>().create(cfg, StageSpec{tum ? "tum" : "seven_scenes", params, {}});
+  std::vector<Frame> frames;
+  while (static_cast<int>(frames.size()) < a.frames) {
+    GrabResult g = grabber->grab();
+    if (g.status == GrabResult::Status::kEnd) break;
+    if (g.status == GrabResult::Status::kOk) frames.push_back(std::move(g.frame));
   }
-  if (depths.empty())
-    throw IoError(a.sequence + ": no frame-000000.depth.png (a 7-Scenes folder?)");
-  const int n = static_cast<int>(depths.size());
-  dataset_bytes /= n;
+  if (frames.empty()) throw IoError(a.sequence + ": no frames");
+  return frames;
+}
 
-  auto sameDepth = [&](int i, const DepthImage& d) {
-    if (d.pixelCount() != depths[i].pixelCount()) return false;
+double psnr(const ColorImage& a, const ColorImage& b) {
+  if (a.pixelCount() != b.pixelCount()) return 0.0;
+  double squared = 0;
+  const std::size_t values = 3 * a.pixelCount();
+  for (std::size_t p = 0; p < values; ++p) {
+    const double d = double(a.data()[p]) - double(b.data()[p]);
+    squared += d * d;
+  }
+  return squared == 0 ? 99.0 : 10.0 * std::log10(255.0 * 255.0 * double(values) / squared);
+}
+
+cv::Mat bgrOf(const ColorImage& c) {
+  cv::Mat bgr;
+  cv::cvtColor(cv::Mat(c.height(), c.width(), CV_8UC3, const_cast<std::uint8_t*>(c.data())), bgr,
+               cv::COLOR_RGB2BGR);
+  return bgr;
+}
+
+ColorImage rgbOf(const cv::Mat& bgr) {
+  ColorImage out(bgr.cols, bgr.rows);
+  cv::Mat dst(bgr.rows, bgr.cols, CV_8UC3, out.data());
+  cv::cvtColor(bgr, dst, cv::COLOR_BGR2RGB);
+  return out;
+}
+
+/// The rows of one run.
+class CodecBench {
+ public:
+  CodecBench(const CodecBenchArgs& a, std::vector<Frame> frames)
+      : a_(a), frames_(std::move(frames)), n_(static_cast<int>(frames_.size())) {}
+
+  void depthRows();
+  void colourRows();
+  void frameRows();
+  void print(double dataset_bytes) const;
+
+ private:
+  std::vector<std::uint16_t> units(int i) const {
+    const DepthImage& d = frames_[i].depth;
+    std::vector<std::uint16_t> u(d.pixelCount());
+    for (std::size_t p = 0; p < u.size(); ++p) {
+      const double z = d.data()[p];
+      u[p] = z > 0 && std::isfinite(z)
+                 ? static_cast<std::uint16_t>(std::lround(z * a_.units_per_metre))
+                 : 0;
+    }
+    return u;
+  }
+  bool sameDepth(int i, const DepthImage& d) const {
+    if (d.pixelCount() != frames_[i].depth.pixelCount()) return false;
     for (std::size_t p = 0; p < d.pixelCount(); ++p)
-      if (std::lround(d.data()[p] * a.units_per_metre) !=
-          std::lround(depths[i].data()[p] * a.units_per_metre))
+      if (std::lround(d.data()[p] * a_.units_per_metre) !=
+          std::lround(frames_[i].depth.data()[p] * a_.units_per_metre))
         return false;
     return true;
+  }
+
+  const CodecBenchArgs& a_;
+  std::vector<Frame> frames_;
+  int n_;
+  std::vector<Row> rows_;
+};
+
+std::size_t byteCount(const std::vector<std::uint8_t>& b) {
+  return b.size();
+}
+
+void CodecBench::depthRows() {
+  const auto depthUnits = [&](int i, const std::vector<std::uint16_t>& u) {
+    DepthImage d(frames_[i].depth.width(), frames_[i].depth.height());
+    for (std::size_t p = 0; p < u.size(); ++p)
+      d.data()[p] = static_cast<float>(u[p] / a_.units_per_metre);
+    return sameDepth(i, d);
   };
-  auto byteCount = [](const std::vector<std::uint8_t>& b) { return b.size(); };
-  std::vector<Row> rows;
+  // Peers first: what a user would write without mapfuse.
+  {
+    Row row{"depth", "opencv png", ""};
+    measure(
+        row, n_,
+        [&](int i) {
+          const std::vector<std::uint16_t> u = units(i);
+          std::vector<std::uint8_t> out;
+          cv::imencode(".png",
+                       cv::Mat(frames_[i].depth.height(), frames_[i].depth.width(), CV_16UC1,
+                               const_cast<std::uint16_t*>(u.data())),
+                       out);
+          return out;
+        },
+        [&](int, const std::vector<std::uint8_t>& b) {
+          const cv::Mat m = cv::imdecode(b, cv::IMREAD_UNCHANGED);
+          return std::vector<std::uint16_t>(m.ptr<std::uint16_t>(0),
+                                            m.ptr<std::uint16_t>(0) + m.total());
+        },
+        depthUnits, byteCount);
+    rows_.push_back(row);
+  }
+#ifdef MAPFUSE_HAVE_ZSTD
+  {
+    Row row{"depth", "zstd -3 raw", ""};
+    measure(
+        row, n_,
+        [&](int i) {
+          const std::vector<std::uint16_t> u = units(i);
+          std::vector<std::uint8_t> out(ZSTD_compressBound(2 * u.size()));
+          out.resize(ZSTD_compress(out.data(), out.size(), u.data(), 2 * u.size(), 3));
+          return out;
+        },
+        [&](int i, const std::vector<std::uint8_t>& b) {
+          std::vector<std::uint16_t> u(frames_[i].depth.pixelCount());
+          ZSTD_decompress(u.data(), 2 * u.size(), b.data(), b.size());
+          return u;
+        },
+        depthUnits, byteCount);
+    rows_.push_back(row);
+  }
+#endif
   for (const auto& name : codec::depthCodecs()) {
-    if (!a.wants("depth")) break;
-    Row row{"depth", name};
+    Row row{"depth", name, "opencv png"};
     const auto depth_codec = codec::makeDepthCodec(name);
     measure(
-        row, n, [&](int i) { return depth_codec->encode(depths[i], a.units_per_metre); },
+        row, n_, [&](int i) { return depth_codec->encode(frames_[i].depth, a_.units_per_metre); },
         [&](int i, const std::vector<std::uint8_t>& b) {
-          return depth_codec->decode(b.data(), b.size(), depths[i].width(), depths[i].height(),
-                                     a.units_per_metre);
+          return depth_codec->decode(b.data(), b.size(), frames_[i].depth.width(),
+                                     frames_[i].depth.height(), a_.units_per_metre);
         },
-        sameDepth, byteCount);
-    rows.push_back(row);
+        [&](int i, const DepthImage& d) { return sameDepth(i, d); }, byteCount);
+    rows_.push_back(row);
   }
-  // Colour through the keyframe codec itself (encodeKeyframe without depth).
-  std::vector<codec::KeyframeCodecOptions> colour_options;
-  for (const int q : a.jpeg_qualities) {
-    codec::KeyframeCodecOptions o;
-    o.jpeg_quality = q;
-    colour_options.push_back(o);
+}
+
+void CodecBench::colourRows() {
+  std::vector<Keyframe> colour_keyframes(static_cast<std::size_t>(n_));
+  for (int i = 0; i < n_; ++i) {
+    colour_keyframes[i].frame.color = frames_[i].color;
+    colour_keyframes[i].frame.intrinsics = frames_[i].intrinsics;
   }
-  codec::KeyframeCodecOptions png;
-  png.color_codec = "png";
-  colour_options.push_back(png);
-  std::vector<Keyframe> colour_keyframes(static_cast<std::size_t>(n));
-  for (int i = 0; i < n; ++i) {
-    colour_keyframes[i].frame.color = colors[i];
-    colour_keyframes[i].frame.intrinsics =
-        Intrinsics{585, 585, 320, 240, colors[i].width(), colors[i].height()};
-  }
-  for (const auto& o : colour_options) {
-    if (!a.wants("colour")) break;
-    Row row{"colour", o.color_codec == "jpeg" ? "jpeg q" + std::to_string(o.jpeg_quality) : "png"};
-    row.lossless = o.color_codec == "png";
+  const auto colourCheck = [&](double& psnr_sum) {
+    return [&](int i, const ColorImage& c) {
+      psnr_sum += psnr(c, frames_[i].color);
+      return c.pixelCount() == frames_[i].color.pixelCount();
+    };
+  };
+  for (const int q : a_.jpeg_qualities) {
+    const std::string peer = "opencv jpeg q" + std::to_string(q);
     double psnr_sum = 0;
+    Row cv_row{"colour", peer, ""};
+    cv_row.lossless = false;
     measure(
-        row, n, [&](int i) { return codec::encodeKeyframe(colour_keyframes[i], o).color; },
+        cv_row, n_,
+        [&](int i) {
+          std::vector<std::uint8_t> out;
+          cv::imencode(".jpg", bgrOf(frames_[i].color), out, {cv::IMWRITE_JPEG_QUALITY, q});
+          return out;
+        },
+        [&](int, const std::vector<std::uint8_t>& b) {
+          return rgbOf(cv::imdecode(b, cv::IMREAD_COLOR));
+        },
+        colourCheck(psnr_sum), byteCount);
+    cv_row.psnr_db = psnr_sum / n_;
+    rows_.push_back(cv_row);
+    for (const bool optimize : {false, true}) {
+      codec::KeyframeCodecOptions o;
+      o.jpeg_quality = q;
+      o.jpeg_optimize = optimize;
+      const codec::KeyframeCodec keyframe_codec(o);
+      Row row{"colour", "jpeg q" + std::to_string(q) + (optimize ? " opt" : ""), peer};
+      row.lossless = false;
+      psnr_sum = 0;
+      measure(
+          row, n_, [&](int i) { return keyframe_codec.encode(colour_keyframes[i]).color; },
+          [&](int i, const std::vector<std::uint8_t>& b) {
+            codec::EncodedKeyframe e;
+            e.intrinsics = frames_[i].intrinsics;
+            e.color_codec = "jpeg";
+            e.color = b;
+            return keyframe_codec.decode(e).frame.color;
+          },
+          colourCheck(psnr_sum), byteCount);
+      row.psnr_db = psnr_sum / n_;
+      rows_.push_back(row);
+    }
+  }
+  {
+    Row cv_row{"colour", "opencv png", ""};
+    measure(
+        cv_row, n_,
+        [&](int i) {
+          std::vector<std::uint8_t> out;
+          cv::imencode(".png", bgrOf(frames_[i].color), out);
+          return out;
+        },
+        [&](int, const std::vector<std::uint8_t>& b) {
+          return rgbOf(cv::imdecode(b, cv::IMREAD_COLOR));
+        },
+        [&](int i, const ColorImage& c) { return psnr(c, frames_[i].color) == 99.0; }, byteCount);
+    rows_.push_back(cv_row);
+    codec::KeyframeCodecOptions o;
+    o.color_codec = "png";
+    const codec::KeyframeCodec keyframe_codec(o);
+    Row row{"colour", "png", "opencv png"};
+    measure(
+        row, n_, [&](int i) { return keyframe_codec.encode(colour_keyframes[i]).color; },
         [&](int i, const std::vector<std::uint8_t>& b) {
           codec::EncodedKeyframe e;
-          e.intrinsics = Intrinsics{585, 585, 320, 240, colors[i].width(), colors[i].height()};
-          e.color_codec = o.color_codec;
+          e.intrinsics = frames_[i].intrinsics;
+          e.color_codec = "png";
           e.color = b;
-          return codec::decodeKeyframe(e);
+          return keyframe_codec.decode(e).frame.color;
         },
-        [&](int i, const Keyframe& k) {
-          if (k.frame.color.pixelCount() != colors[i].pixelCount()) return false;
-          double squared = 0;
-          const std::size_t values = 3 * colors[i].pixelCount();
-          for (std::size_t p = 0; p < values; ++p) {
-            const double d = double(k.frame.color.data()[p]) - double(colors[i].data()[p]);
-            squared += d * d;
-          }
-          psnr_sum +=
-              squared == 0 ? 99.0 : 10.0 * std::log10(255.0 * 255.0 * double(values) / squared);
-          return true;
-        },
-        byteCount);
-    row.psnr_db = psnr_sum / n;
-    rows.push_back(row);
+        [&](int i, const ColorImage& c) { return psnr(c, frames_[i].color) == 99.0; }, byteCount);
+    rows_.push_back(row);
   }
-  // Whole keyframes: the default codecs on one thread, then depth and colour on two. The
-  // keyframes are built before timing (copying the images is not the codec's work).
-  std::vector<Keyframe> keyframes(static_cast<std::size_t>(n));
-  for (int i = 0; i < n; ++i) {
-    keyframes[i].frame.depth = depths[i];
-    keyframes[i].frame.color = colors[i];
-    keyframes[i].frame.intrinsics =
-        Intrinsics{585, 585, 320, 240, depths[i].width(), depths[i].height()};
-  }
-  struct FrameVariant {
-    std::string name;
-    std::string depth_codec;
-    int jpeg_quality;
-    int threads;
-  };
-  const codec::KeyframeCodecOptions defaults_for_rows;
-  const std::vector<FrameVariant> variants{
-      {"1 thread", defaults_for_rows.depth_codec, defaults_for_rows.jpeg_quality, 1},
-      {"2 threads", defaults_for_rows.depth_codec, defaults_for_rows.jpeg_quality, 2}};
-  for (const auto& variant : variants) {
-    if (!a.wants("frame")) break;
-    codec::KeyframeCodecOptions o;
-    o.depth_codec = variant.depth_codec;
-    o.jpeg_quality = variant.jpeg_quality;
-    o.threads = variant.threads;
-    const int threads = variant.threads;
-    Row row{"frame", variant.name};
+}
+
+void CodecBench::frameRows() {
+  // Whole keyframes of every profile, on one thread and (the default) on two. The keyframes are
+  // built before timing (copying the images is not the codec's work).
+  std::vector<Keyframe> keyframes(static_cast<std::size_t>(n_));
+  for (int i = 0; i < n_; ++i) keyframes[i].frame = frames_[i];
+  std::vector<std::pair<std::string, codec::KeyframeCodecOptions>> variants;
+  for (const auto& profile : codec::codecProfiles())
+    variants.emplace_back(profile, codec::profileOptions(profile));
+  codec::KeyframeCodecOptions two = codec::profileOptions("default");
+  two.threads = 2;
+  variants.emplace_back("default, 2 threads", two);
+  for (const auto& [name, o] : variants) {
     const codec::KeyframeCodec keyframe_codec(o);
+    const int threads = o.threads;
+    Row row{"frame", name, ""};
+    double colour = 0;
     measure(
-        row, n, [&](int i) { return keyframe_codec.encode(keyframes[i]); },
+        row, n_,
+        [&](int i) {
+          codec::EncodedKeyframe e = keyframe_codec.encode(keyframes[i]);
+          colour += static_cast<double>(e.color.size()) / n_;
+          return e;
+        },
         [&](int, const codec::EncodedKeyframe& e) { return keyframe_codec.decode(e, threads); },
         [&](int i, const Keyframe& k) { return sameDepth(i, k.frame.depth); },
         [](const codec::EncodedKeyframe& e) { return e.bytes(); });
-    rows.push_back(row);
+    row.colour_bytes = colour;
+    rows_.push_back(row);
   }
+}
 
-  const codec::KeyframeCodecOptions defaults;
-  const Row* default_depth = nullptr;
-  const Row* default_colour = nullptr;
-  for (const auto& r : rows) {
-    if (r.kind == "depth" && r.codec == defaults.depth_codec) default_depth = &r;
-    if (r.kind == "colour" && r.codec == "jpeg q" + std::to_string(defaults.jpeg_quality))
-      default_colour = &r;
-  }
-  if (a.json) {
+const Row* find(const std::vector<Row>& rows, const std::string& kind, const std::string& codec) {
+  for (const auto& r : rows)
+    if (r.kind == kind && r.codec == codec) return &r;
+  return nullptr;
+}
+
+void CodecBench::print(double dataset_bytes) const {
+  if (a_.json) {
     nlohmann::json j;
-    j["frames"] = n;
+    j["frames"] = n_;
+    j["sequence"] = a_.sequence;
     j["dataset_bytes_per_frame"] = dataset_bytes;
-    for (const auto& r : rows)
-      j["rows"].push_back({{"kind", r.kind},
-                           {"codec", r.codec},
-                           {"bytes", r.bytes},
-                           {"max_bytes", r.max_bytes},
-                           {"psnr_db", r.psnr_db},
-                           {"encode_ms", r.encode_ms},
-                           {"decode_ms", r.decode_ms},
-                           {"encode_wall_ms", r.encode_wall_ms},
-                           {"decode_wall_ms", r.decode_wall_ms},
-                           {"lossless", r.lossless}});
+    for (const auto& r : rows_) {
+      nlohmann::json row{{"kind", r.kind},
+                         {"codec", r.codec},
+                         {"bytes", r.bytes},
+                         {"max_bytes", r.max_bytes},
+                         {"psnr_db", r.psnr_db},
+                         {"encode_ms", r.encode_ms},
+                         {"decode_ms", r.decode_ms},
+                         {"encode_wall_ms", r.encode_wall_ms},
+                         {"decode_wall_ms", r.decode_wall_ms},
+                         {"lossless", r.lossless}};
+      if (r.kind == "frame") row["colour_bytes"] = r.colour_bytes;
+      if (const Row* p = find(rows_, r.kind, r.peer)) {
+        row["peer"] = r.peer;
+        row["bytes_vs_peer"] = r.bytes / p->bytes;
+        row["encode_vs_peer"] = r.encode_ms / p->encode_ms;
+        row["decode_vs_peer"] = r.decode_ms / p->decode_ms;
+      }
+      j["rows"].push_back(row);
+    }
     std::cout << j.dump(2) << "\n";
     return;
   }
-  std::printf("%d frames of %s (every %d-th); CPU ms (wall ms)\n", n, a.sequence.c_str(), a.stride);
-  std::printf("%-7s %-13s %10s %10s %8s %16s %16s %s\n", "kind", "codec", "bytes", "max", "vs png",
-              "encode ms", "decode ms", "lossless / PSNR");
-  const double png_depth = rows.empty() ? 0.0 : rows.front().bytes;
-  for (const auto& r : rows) {
-    char quality[32];
+  std::printf(
+      "%d frames of %s (every %d-th); CPU ms (wall ms); ratios against the peer row "
+      "(OpenCV's imencode, what a user would write)\n",
+      n_, a_.sequence.c_str(), a_.stride);
+  std::printf("%-7s %-19s %9s %9s %14s %14s %-18s %s\n", "kind", "codec", "bytes", "max",
+              "encode ms", "decode ms", "vs peer (B/enc/dec)", "lossless / PSNR");
+  for (const auto& r : rows_) {
+    char quality[32], ratio[40] = "";
     if (r.kind == "colour" && !r.lossless)
       std::snprintf(quality, sizeof(quality), "%.2f dB", r.psnr_db);
     else
       std::snprintf(quality, sizeof(quality), "%s", r.lossless ? "yes" : "no");
-    std::printf("%-7s %-13s %10.0f %10.0f %8.2f %7.2f (%6.2f) %7.2f (%6.2f) %s\n", r.kind.c_str(),
-                r.codec.c_str(), r.bytes, r.max_bytes,
-                r.kind == "depth" ? r.bytes / png_depth : 0.0, r.encode_ms, r.encode_wall_ms,
-                r.decode_ms, r.decode_wall_ms, quality);
+    if (r.kind == "frame")
+      std::snprintf(ratio, sizeof(ratio), "colour %.0f B", r.colour_bytes);
+    else if (const Row* p = find(rows_, r.kind, r.peer))
+      std::snprintf(ratio, sizeof(ratio), "%.2f / %.2f / %.2f", r.bytes / p->bytes,
+                    r.encode_ms / p->encode_ms, r.decode_ms / p->decode_ms);
+    std::printf("%-7s %-19s %9.0f %9.0f %6.2f (%5.2f) %6.2f (%5.2f) %-18s %s\n", r.kind.c_str(),
+                r.codec.c_str(), r.bytes, r.max_bytes, r.encode_ms, r.encode_wall_ms, r.decode_ms,
+                r.decode_wall_ms, ratio, quality);
   }
-  std::printf("dataset's own PNG + JPEG: %.0f bytes per frame\n", dataset_bytes);
-  if (default_depth && default_colour && a.wants("frame"))
-    std::printf("default codecs (%s + %s): %.0f bytes per keyframe with its header\n",
-                default_depth->codec.c_str(), default_colour->codec.c_str(), rows.back().bytes);
+  if (dataset_bytes > 0) std::printf("dataset's own files: %.0f bytes per frame\n", dataset_bytes);
+}
+
+/// The dataset's own depth + colour files per frame (7-Scenes layout only; 0 otherwise).
+double datasetBytes(const CodecBenchArgs& a, int n) {
+  namespace fs = std::filesystem;
+  double total = 0;
+  for (int k = 0; k < n; ++k) {
+    char name[64];
+    std::snprintf(name, sizeof(name), "frame-%06d", k * a.stride);
+    const fs::path depth = fs::path(a.sequence) / (std::string(name) + ".depth.png");
+    const fs::path color = fs::path(a.sequence) / (std::string(name) + ".color.jpg");
+    if (!fs::exists(depth) || !fs::exists(color)) return 0.0;
+    total += static_cast<double>(fs::file_size(depth) + fs::file_size(color));
+  }
+  return n > 0 ? total / n : 0.0;
+}
+
+void run(const CodecBenchArgs& a) {
+  std::vector<Frame> frames = readFrames(a);
+  const int n = static_cast<int>(frames.size());
+  CodecBench bench(a, std::move(frames));
+  if (a.wants("depth")) bench.depthRows();
+  if (a.wants("colour")) bench.colourRows();
+  if (a.wants("frame")) bench.frameRows();
+  bench.print(datasetBytes(a, n));
 }
 
 }  // namespace
@@ -248,7 +443,8 @@ void add_bench_codec(CLI::App& bench, Context& /*ctx*/) {
   auto o = std::make_shared<CodecBenchArgs>();
   auto* cmd =
       bench.add_subcommand("codec", "Keyframe codecs: bytes and encode/decode ms per frame");
-  cmd->add_option("--sequence", o->sequence, "7-Scenes folder (frame-XXXXXX.{depth.png,color.jpg})")
+  cmd->add_option("--sequence", o->sequence,
+                  "7-Scenes folder (frame-XXXXXX.*) or TUM-layout folder (rgb.txt, depth.txt)")
       ->required();
   cmd->add_option("--frames", o->frames, "Frames to measure");
   cmd->add_option("--stride", o->stride, "Every K-th frame of the folder");

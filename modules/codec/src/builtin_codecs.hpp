@@ -61,9 +61,14 @@ class PngDepth final : public DepthCodec {
 struct JpegParams {
   /// 80 by measurement on the 7-Scenes kitchen (docs/distributed.md).
   int quality = 80;
+  /// Huffman tables optimised for each image (libjpeg's optimize_coding): the same decoded
+  /// pixels in 2-4 % fewer bytes, for an extra pass over the coefficients when encoding.
+  bool optimize = false;
   template <class V>
   void visit(V& v) {
     v.param("quality", quality, "", "JPEG quality 1..100");
+    v.param("optimize", optimize, "",
+            "Huffman tables optimised per image: same pixels, 2-4 % fewer bytes");
   }
   std::string validate() const {
     return quality >= 1 && quality <= 100 ? "" : "quality must be in 1..100";

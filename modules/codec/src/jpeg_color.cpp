@@ -68,8 +68,8 @@ void termDestination(j_compress_ptr c) {
   d->out->resize(d->out->size() - d->pub.free_in_buffer);
 }
 
-std::vector<std::uint8_t> encodeJpegRgb(const std::uint8_t* rgb, int width, int height,
-                                        int quality) {
+std::vector<std::uint8_t> encodeJpegRgb(const std::uint8_t* rgb, int width, int height, int quality,
+                                        bool optimize) {
   std::vector<std::uint8_t> out;
   std::vector<JSAMPROW> rows(static_cast<std::size_t>(height));
   for (int v = 0; v < height; ++v)
@@ -96,6 +96,7 @@ std::vector<std::uint8_t> encodeJpegRgb(const std::uint8_t* rgb, int width, int 
   cinfo.in_color_space = JCS_RGB;
   jpeg_set_defaults(&cinfo);  // 4:2:0, baseline, standard Huffman tables, as cv::imencode
   jpeg_set_quality(&cinfo, quality, TRUE);
+  cinfo.optimize_coding = optimize ? TRUE : FALSE;  // lossless: only the entropy coding changes
   jpeg_start_compress(&cinfo, TRUE);
   jpeg_write_scanlines(&cinfo, rows.data(), static_cast<JDIMENSION>(height));
   jpeg_finish_compress(&cinfo);
@@ -155,7 +156,8 @@ ColorImage decodeJpegRgb(const std::uint8_t* data, std::size_t size, long long m
 }  // namespace
 
 std::vector<std::uint8_t> JpegColor::doEncode(const ColorImage& color) const {
-  return encodeJpegRgb(color.data(), color.width(), color.height(), params_.quality);
+  return encodeJpegRgb(color.data(), color.width(), color.height(), params_.quality,
+                       params_.optimize);
 }
 
 ColorImage JpegColor::doDecode(const std::uint8_t* data, std::size_t size) const {

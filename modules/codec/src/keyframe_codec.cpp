@@ -77,7 +77,10 @@ std::unique_ptr<ColorCodec> createColor(const PluginRegistry& registry,
                                         const KeyframeCodecOptions& o) {
   if (o.color_codec == "none") return nullptr;
   YAML::Node params;
-  if (o.color_codec == "jpeg") params["quality"] = o.jpeg_quality;
+  if (o.color_codec == "jpeg") {
+    params["quality"] = o.jpeg_quality;
+    params["optimize"] = o.jpeg_optimize;
+  }
   return create<ColorCodec>(registry, o.color_codec, "colour", params);
 }
 
@@ -107,14 +110,43 @@ std::string KeyframeCodecOptions::validate() const {
   return "";
 }
 
+std::vector<std::string> codecProfiles() {
+  return {"default", "live"};
+}
+
+KeyframeCodecOptions profileOptions(const std::string& profile) {
+  KeyframeCodecOptions o;
+  if (profile == "default") return o;
+  if (profile == "live") {
+    // ≤ 100 kB per keyframe on the 7-Scenes kitchen and the simulator, joint ATE within 0.2 mm
+    // of the default's (docs/distributed.md, "Keyframe codec"): the depth stays exact, the
+    // colour is coded coarser, with its Huffman tables optimised.
+    o.jpeg_quality = 60;
+    o.jpeg_optimize = true;
+    return o;
+  }
+  std::string names;
+  for (const auto& p : codecProfiles()) names += (names.empty() ? "" : ", ") + p;
+  throw InputError("unknown codec profile '" + profile + "' (" + names + ")");
+}
+
 KeyframeCodecOptions parseCodecOptions(const Config& cfg, const YAML::Node& node) {
   KeyframeCodecOptions o;
   if (!node || node.IsNull()) return o;
-  checkKeys(cfg, node, {"depth", "color", "jpeg_quality", "threads"}, "codec");
+  checkKeys(cfg, node, {"profile", "depth", "color", "jpeg_quality", "jpeg_optimize", "threads"},
+            "codec");
   try {
+    if (node["profile"]) {
+      const std::string profile = node["profile"].as<std::string>();
+      if (!contains(codecProfiles(), profile))
+        throw ConfigError(cfg.where(node["profile"]) + ": codec: unknown profile '" + profile +
+                          "' (" + joined(codecProfiles()) + ")");
+      o = profileOptions(profile);
+    }
     if (node["depth"]) o.depth_codec = node["depth"].as<std::string>();
     if (node["color"]) o.color_codec = node["color"].as<std::string>();
     if (node["jpeg_quality"]) o.jpeg_quality = node["jpeg_quality"].as<int>();
+    if (node["jpeg_optimize"]) o.jpeg_optimize = node["jpeg_optimize"].as<bool>();
     if (node["threads"]) o.threads = node["threads"].as<int>();
   } catch (const YAML::BadConversion& e) {
     throw ConfigError(cfg.file() + ":" + std::to_string(e.mark.line + 1) + ":" +

@@ -1,6 +1,7 @@
 // The codec interfaces and their registry: which formats are built in, plugins through a
 // registry, formats of earlier builds refused with a message that says what to do, and the
 // default codec's bytes on real data pinned.
+#include <algorithm>
 #include <cstdint>
 #include <cstring>
 #include <functional>
@@ -59,9 +60,11 @@ TEST(CodecRegistry, TheDefaultAndOneAlternativeOfEach) {
                                                  "depth_codec/palette_rans8", "depth_codec/png"}));
   // The colour quality is the jpeg codec's parameter, with its default.
   const auto descriptions = registry.describeAll();
-  ASSERT_EQ(descriptions.front().params.size(), 1u);
-  EXPECT_EQ(descriptions.front().params.front().name, "quality");
-  EXPECT_EQ(descriptions.front().params.front().default_value, "80");
+  ASSERT_EQ(descriptions.front().params.size(), 2u);
+  EXPECT_EQ(descriptions.front().params[0].name, "quality");
+  EXPECT_EQ(descriptions.front().params[0].default_value, "80");
+  EXPECT_EQ(descriptions.front().params[1].name, "optimize");
+  EXPECT_EQ(descriptions.front().params[1].default_value, "false");
 }
 
 TEST(DroppedFormats, AreRefusedNamingWhatWroteThemAndWhatToUse) {
@@ -155,6 +158,59 @@ TEST(KeyframeCodec, PluginCodecsComeFromTheRegistry) {
               (void)decodeKeyframe(e);
             }).find("unknown depth codec 'raw16' (palette_rans8, png)"),
             std::string::npos);
+}
+
+TEST(CodecProfiles, SelectedInYamlWithOverrides) {
+  EXPECT_EQ(codecProfiles(), (std::vector<std::string>{"default", "live"}));
+  const KeyframeCodecOptions defaults = profileOptions("default");
+  EXPECT_EQ(defaults.jpeg_quality, KeyframeCodecOptions{}.jpeg_quality);
+  EXPECT_FALSE(defaults.jpeg_optimize);
+  const KeyframeCodecOptions live = profileOptions("live");
+  EXPECT_EQ(live.depth_codec, "palette_rans8") << "depth stays exact";
+  EXPECT_EQ(live.jpeg_quality, 60);
+  EXPECT_TRUE(live.jpeg_optimize);
+  EXPECT_EQ(live.validate(), "");
+  const Config cfg = Config::fromString(
+      "a: {profile: live}\nb: {profile: live, jpeg_quality: 90, threads: 2}\nc: {profile: lve}\n"
+      "d: {jpeg_optimize: true}\n",
+      "p.yaml");
+  const KeyframeCodecOptions a = parseCodecOptions(cfg, cfg.root()["a"]);
+  EXPECT_EQ(a.jpeg_quality, 60);
+  EXPECT_TRUE(a.jpeg_optimize);
+  const KeyframeCodecOptions b = parseCodecOptions(cfg, cfg.root()["b"]);
+  EXPECT_EQ(b.jpeg_quality, 90) << "keys after the profile override it";
+  EXPECT_TRUE(b.jpeg_optimize);
+  EXPECT_EQ(b.threads, 2);
+  EXPECT_NE(errorOf<ConfigError>([&] {
+              (void)parseCodecOptions(cfg, cfg.root()["c"]);
+            }).find("p.yaml:3:"),
+            std::string::npos);
+  EXPECT_TRUE(parseCodecOptions(cfg, cfg.root()["d"]).jpeg_optimize);
+  EXPECT_THROW(profileOptions("lve"), InputError);
+}
+
+TEST(JpegColour, OptimizedHuffmanTablesKeepThePixelsInFewerBytes) {
+  // A textured image: optimize changes only the entropy coding, so the decoded colour is the
+  // same, and the stream is smaller than with the standard tables.
+  Keyframe kf = smallKeyframe();
+  kf.frame.color = ColorImage(160, 120);
+  kf.frame.intrinsics = Intrinsics{100.0, 100.0, 80.0, 60.0, 160, 120};
+  kf.frame.depth = DepthImage();
+  for (int v = 0; v < 120; ++v)
+    for (int u = 0; u < 160; ++u)
+      for (int c = 0; c < 3; ++c)
+        kf.frame.color.at(u, v, c) =
+            static_cast<std::uint8_t>((u * u / 7 + v * (c + 3) + ((u ^ v) & 15) * 5) & 0xff);
+  KeyframeCodecOptions o;
+  o.jpeg_quality = 70;
+  const EncodedKeyframe standard = encodeKeyframe(kf, o);
+  o.jpeg_optimize = true;
+  const EncodedKeyframe optimized = encodeKeyframe(kf, o);
+  EXPECT_LT(optimized.color.size(), standard.color.size());
+  const Keyframe a = decodeKeyframe(standard), b = decodeKeyframe(optimized);
+  ASSERT_EQ(a.frame.color.pixelCount(), b.frame.color.pixelCount());
+  EXPECT_TRUE(
+      std::equal(a.frame.color.data(), a.frame.color.data() + 3 * 160 * 120, b.frame.color.data()));
 }
 
 /// FNV-1a of a byte string.

@@ -46,6 +46,8 @@ struct KeyframeCodecOptions {
   /// 1..100. 80 by measurement on the 7-Scenes kitchen (docs/distributed.md): every keyframe
   /// under 100 kB (q90: 15 % of them above), and the decoded colour closest to the dataset's own.
   int jpeg_quality = 80;
+  /// JPEG Huffman tables optimised per image: the same decoded pixels in 2-4 % fewer bytes.
+  bool jpeg_optimize = false;
   double depth_units_per_metre = 5000.0;
   /// 2: depth and colour are encoded on two threads (about the colour's time less wall time per
   /// keyframe); 1: on the calling thread only.
@@ -55,8 +57,15 @@ struct KeyframeCodecOptions {
   std::string validate() const;
 };
 
-/// The `codec:` section of a pipeline (keys depth, color, jpeg_quality, threads; null: the
-/// defaults). Throws ConfigError with the position for unknown keys, wrong types or values.
+/// Named sets of options (`codec: {profile: NAME}`): "default" (KeyframeCodecOptions{}) and
+/// "live", for streaming while the robots run (docs/distributed.md, "Keyframe codec").
+std::vector<std::string> codecProfiles();
+/// The options of a profile; throws InputError for an unknown name.
+KeyframeCodecOptions profileOptions(const std::string& profile);
+
+/// The `codec:` section of a pipeline (keys profile, then depth, color, jpeg_quality,
+/// jpeg_optimize, threads over the profile's values; null: the defaults). Throws ConfigError
+/// with the position for unknown keys, wrong types or values.
 KeyframeCodecOptions parseCodecOptions(const Config& cfg, const YAML::Node& node);
 
 /// Encoder and decoder of keyframes with the codecs of a registry (the built-ins by default).
