@@ -44,6 +44,7 @@ mapfuse_add_module(NAME io
     src/camera_model.cpp
     src/cdr.cpp
     src/dataset_util.cpp
+    src/depth_registration.cpp
     src/g2o.cpp
     src/grabber.cpp
     src/grabber_params.cpp
@@ -68,6 +69,7 @@ mapfuse_add_module(NAME io
     test/files_test.cpp
     test/grabber_test.cpp
     test/camera_model_test.cpp
+    test/depth_registration_test.cpp
     test/cdr_test.cpp
     test/image_io_test.cpp
     test/keyframe_codec_test.cpp

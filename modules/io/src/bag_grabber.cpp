@@ -145,6 +145,7 @@ struct BagIndex {
   };
   Intrinsics intrinsics;
   std::optional<Intrinsics> color_intrinsics;
+  Intrinsics depth_camera;  ///< of the recorded depth images (before registration)
   std::string intrinsics_from;
   std::vector<Pair> all;
   std::vector<std::size_t> selected;
@@ -155,6 +156,7 @@ struct BagIndex {
   /// Set when the camera's lens distortion is removed (undistort: true and a distorted model).
   std::optional<Undistorter> undistort_depth, undistort_color;
   std::string distortion;  ///< for describe()
+  std::optional<DepthRegistration> registration;
 };
 
 }  // namespace detail
@@ -173,6 +175,15 @@ std::string BagParams::validate() const {
   if (!gt_topic.empty() && gt_parent_frame.empty()) return "gt_parent_frame must be set";
   if (!std::isfinite(clock_offset_s)) return "clock_offset_s must be finite";
   if (camera == BagCamera::kFile && camera_file.empty()) return "camera: file needs camera_file";
+  if (registration.enabled) {
+    if (auto e = registration.validate(); !e.empty()) return e;
+    if (camera == BagCamera::kCustom)
+      return "registration needs the depth camera's intrinsics: camera: camera_info (both "
+             "CameraInfo topics) or camera: file with registration.depth_camera_file";
+    if (camera == BagCamera::kFile && registration.depth_camera_file.empty())
+      return "registration with camera: file needs registration.depth_camera_file";
+    if (!load_color) return "registration needs the colour camera (load_color: true)";
+  }
   return "";
 }
 
@@ -181,6 +192,22 @@ namespace {
 void useModels(const BagParams& p, BagIndex& x, const CameraModel& depth,
                const std::optional<CameraModel>& color) {
   x.intrinsics = depth.pinhole;
+  x.depth_camera = depth.pinhole;
+  if (p.registration.enabled) {
+    // Both images end up in the colour camera: undistort each with its own model, then reproject
+    // the depth (depth_registration.hpp).
+    x.intrinsics = color->pinhole;
+    x.registration.emplace(depth.pinhole, color->pinhole, p.registration.transform());
+    x.distortion = "depth " + depth.describe() + ", colour " + color->describe() +
+                   ", depth registered to colour";
+    if (!p.undistort) {
+      if (depth.distorted() || color->distorted()) x.distortion += " (not undistorted)";
+      return;
+    }
+    if (depth.distorted()) x.undistort_depth.emplace(depth);
+    if (color->distorted()) x.undistort_color.emplace(*color);
+    return;
+  }
   if (color && !detail::sameIntrinsics(depth.pinhole, color->pinhole))
     x.color_intrinsics = color->pinhole;
   x.distortion = depth.describe();
@@ -198,12 +225,18 @@ void useModels(const BagParams& p, BagIndex& x, const CameraModel& depth,
 void loadIntrinsics(BagReader& r, const BagParams& p, BagIndex& x) {
   if (p.camera == BagCamera::kCustom) {
     x.intrinsics = p.custom.intrinsics();
+    x.depth_camera = x.intrinsics;
     x.intrinsics_from = "custom intrinsics";
     return;
   }
   if (p.camera == BagCamera::kFile) {
     const CameraModel m = readCameraModel(p.camera_file);
     x.intrinsics_from = "camera " + p.camera_file;
+    if (p.registration.enabled) {
+      x.intrinsics_from += ", depth camera " + p.registration.depth_camera_file;
+      useModels(p, x, readCameraModel(p.registration.depth_camera_file), m);
+      return;
+    }
     useModels(p, x, m, std::nullopt);
     return;
   }
@@ -221,7 +254,13 @@ void loadIntrinsics(BagReader& r, const BagParams& p, BagIndex& x) {
                   "' or '" + p.color_info_topic +
                   "' (its topics: " + detail::topicList(r.topics()) +
                   "); name the topics or set camera: custom with fx, fy, cx, cy");
+  if (p.registration.enabled && (!depth || !color))
+    throw IoError("recording '" + r.path() +
+                  "': registration needs both cameras' CameraInfo, but '" +
+                  (depth ? p.color_info_topic : p.depth_info_topic) +
+                  "' is missing (its topics: " + detail::topicList(r.topics()) + ")");
   x.intrinsics_from = "intrinsics from " + (depth ? p.depth_info_topic : p.color_info_topic);
+  if (p.registration.enabled) x.intrinsics_from += " and " + p.color_info_topic;
   useModels(p, x, depth ? *depth : *color, depth ? color : std::nullopt);
 }
 
@@ -339,9 +378,13 @@ GrabResult BagGrabber::doGrab() {
   {
     ScopedTimer t(mutableTimes()["depth_decode"]);
     const auto m = reader_->readImage(p_.depth_topic, pair.depth);
-    f.depth = detail::bagDepthImage(m, p_.depth_units_per_m, x.decoder, ImageSize::of(x.intrinsics),
-                                    f.source);
+    f.depth = detail::bagDepthImage(m, p_.depth_units_per_m, x.decoder,
+                                    ImageSize::of(x.depth_camera), f.source);
     if (x.undistort_depth) f.depth = x.undistort_depth->depth(f.depth, f.source);
+  }
+  if (x.registration) {
+    ScopedTimer t(mutableTimes()["depth_registration"]);
+    f.depth = x.registration->apply(f.depth, f.source);
   }
   if (pair.color) {
     ScopedTimer t(mutableTimes()["color_decode"]);

@@ -8,6 +8,9 @@
 //   intrinsics  sensor_msgs/CameraInfo (the first message of the info topics), `camera: custom`
 //            or `camera: file`; lens distortion is removed at the grabber (camera_model.hpp), so
 //            frames are undistorted pinhole images with the CameraInfo's K
+//   registration (optional)  depth recorded by its own camera is reprojected into the colour
+//            camera with the extrinsic `registration.T_color_depth` (depth_registration.hpp);
+//            the frames then carry the colour camera's K for both images
 //   ground truth (optional)  geometry_msgs/PoseStamped, nav_msgs/Odometry (the pose of the
 //            camera), or tf2_msgs/TFMessage (/tf, /tf_static): the transform from gt_parent_frame
 //            to gt_child_frame (default: the colour image's frame_id), composed along the tf tree
@@ -23,6 +26,7 @@
 #include <string>
 
 #include "mapfuse/core/params.hpp"
+#include "mapfuse/io/depth_registration.hpp"
 #include "mapfuse/io/grabber.hpp"
 #include "mapfuse/io/grabber_params.hpp"
 
@@ -49,6 +53,7 @@ struct BagParams {
   double gt_max_gap_s = 0.1;
   bool load_color = true;
   double clock_offset_s = 0.0;
+  DepthRegistrationParams registration;
 
   template <class V>
   void visit(V& v) {
@@ -86,6 +91,9 @@ struct BagParams {
     v.param("clock_offset_s", clock_offset_s, "s",
             "Added to every frame's stamp: puts robots recorded on separate clocks on one clock "
             "(robots exchange data by time).");
+    v.section("registration", registration,
+              "Depth-to-colour registration (depth camera K from depth_info_topic, colour K from "
+              "color_info_topic)");
   }
   std::string validate() const;
 };
