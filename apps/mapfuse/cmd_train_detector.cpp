@@ -1,11 +1,14 @@
-// `mapfuse train-detector`: trains the robot cascade (paper §III.B) from simulator output and
-// robot-free images, writes the OpenCV cascade XML and the grey-histogram template beside it.
+// `mapfuse train-detector`: trains the robot cascade (paper §III.B) from simulator output,
+// annotated photos and robot-free images, writes the OpenCV cascade XML and the grey-histogram
+// template beside it. `mapfuse train-detector export` writes simulator output as annotated
+// photo folders (opencv_annotation or YOLO), the form a real robot's photos come in.
 #include <chrono>
 #include <iostream>
 
 #include "cli.hpp"
 #include "mapfuse/core/error.hpp"
 #include "mapfuse/core/log.hpp"
+#include "mapfuse/detection/annotation_export.hpp"
 #include "mapfuse/detection/cascade_trainer.hpp"
 #include "mapfuse/detection/grey_histogram.hpp"
 #include "mapfuse/detection/training_data.hpp"
@@ -22,6 +25,43 @@ struct TrainArgs {
   int histogram_bins = 32;
   double histogram_central = 0.6;
 };
+
+struct ExportArgs {
+  std::vector<std::string> sim_dirs;
+  std::string out, format = "yolo";
+  detection::AnnotationExportParams params;
+};
+
+void add_export_command(CLI::App& parent) {
+  auto* cmd = parent.add_subcommand(
+      "export",
+      "Write simulator output as an annotated photo folder (YOLO labels or an opencv_annotation "
+      "file) for --annotated");
+  auto a = std::make_shared<ExportArgs>();
+  cmd->add_option("sim_dirs", a->sim_dirs,
+                  "Simulator output folders (or robot folders) with visibility.txt")
+      ->required();
+  cmd->add_option("--out,-o", a->out, "Folder to create (must not exist)")->required();
+  cmd->add_option("--format", a->format, "yolo or opencv")->capture_default_str();
+  cmd->add_option("--min-visible", a->params.min_visible_fraction,
+                  "A robot less visible than this makes its frame ambiguous: left out")
+      ->capture_default_str();
+  cmd->add_option("--negative-stride", a->params.negative_frame_stride,
+                  "Write every n-th robot-free frame as a photo without robots")
+      ->capture_default_str();
+  cmd->add_option("--stride", a->params.stride, "Consider every n-th frame")->capture_default_str();
+  cmd->add_flag("--depth", a->params.depth,
+                "Also write <photo>.depth.png (16-bit millimetres) beside each photo, for "
+                "eval detection's size check and positions");
+  cmd->callback([a] {
+    a->params.format = detection::parseAnnotationFormat(a->format);
+    const auto s = detection::exportAnnotations(a->sim_dirs, a->out, a->params);
+    std::cout << "exported " << s.photos << " photos (" << s.boxes << " robot boxes, "
+              << s.negatives << " without robots; " << s.skipped_partial
+              << " frames with a partly visible robot left out) from " << s.robot_folders
+              << " robot folders; train with --annotated " << s.annotations << "\n";
+  });
+}
 }  // namespace
 
 void add_train_detector_command(CLI::App& app, Context& /*ctx*/) {
@@ -40,9 +80,9 @@ void add_train_detector_command(CLI::App& app, Context& /*ctx*/) {
   cmd->add_option("--negative-stride", a->negative_stride, "Use every n-th image of --negatives");
   cmd->add_option("--negative-first", a->negative_first, "First image index of --negatives");
   cmd->add_option("--negative-last", a->negative_last, "Last image index of --negatives (-1: all)");
-  cmd->add_option("--out", a->out,
-                  "Cascade XML to write; the template goes to <out>_histogram.yaml")
-      ->required();
+  cmd->add_option("--output,-o", a->out,
+                  "Cascade XML to write; the template goes to <name>_histogram.yaml");
+  addDeprecatedAlias(*cmd, "--out", "--output", a->out);
   auto& t = a->trainer;
   cmd->add_option("--window-width", t.window_width, "Detection window width, px");
   cmd->add_option("--window-height", t.window_height, "Detection window height, px");
@@ -59,14 +99,17 @@ void add_train_detector_command(CLI::App& app, Context& /*ctx*/) {
                   "Smallest visible fraction of a positive");
   cmd->add_option("--augmentations", d.augmentations, "Jittered copies per positive");
   cmd->add_option("--histogram-bins", a->histogram_bins, "Bins of the grey-histogram template");
-  cmd->callback([a] {
+  add_export_command(*cmd);
+  cmd->callback([a, cmd] {
+    if (cmd->get_subcommand("export")->parsed()) return;
+    if (a->out.empty()) throw ConfigError("train-detector: --output FILE.xml is required");
     const auto start = std::chrono::steady_clock::now();
     auto& log = logger();
     a->data.window_width = a->trainer.window_width;
     a->data.window_height = a->trainer.window_height;
     a->data.seed = a->trainer.seed;
     if (a->out.size() < 5 || a->out.substr(a->out.size() - 4) != ".xml")
-      throw ConfigError("--out must name a .xml file, got '" + a->out + "'");
+      throw ConfigError("--output must name a .xml file, got '" + a->out + "'");
     detection::TrainingData data;
     if (a->positives.empty() && a->annotated.empty())
       throw ConfigError("train-detector: give --positives (simulator folders) or --annotated");

@@ -1,11 +1,14 @@
 // `mapfuse eval detection`: precision, recall and position error of a pipeline's detector stage on
 // a simulated robot folder (visibility.txt), with and without the histogram check, per distance
-// band; or false positives per 1000 frames on a robot-free folder (--no-robots, e.g. 7-Scenes).
+// band; or false positives per 1000 frames on a robot-free folder (--no-robots, e.g. 7-Scenes); or
+// precision, recall and IoU on annotated photos (--annotated: opencv_annotation file or YOLO
+// folder, the format train-detector --annotated reads).
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
 #include <map>
+#include <optional>
 
 #include <nlohmann/json.hpp>
 
@@ -15,6 +18,7 @@
 #include "mapfuse/core/stats.hpp"
 #include "mapfuse/detection/detection_eval.hpp"
 #include "mapfuse/detection/detector.hpp"
+#include "mapfuse/io/camera_model.hpp"
 #include "mapfuse/io/image_io.hpp"
 
 namespace mapfuse::cli {
@@ -23,9 +27,10 @@ namespace fs = std::filesystem;
 using detection::DetectionScore;
 
 struct EvalDetectionArgs {
-  std::string pipeline, sequence, json, dump;
-  bool no_robots = false, json_flag = false;
-  int frames = 0, first = 0;
+  std::string pipeline, sequence, annotated, camera, dump;
+  JsonOption json;
+  bool no_robots = false;
+  int frames = 0, first = 0, min_height_px = 48;
   detection::DetectionEvalOptions options;
 };
 
@@ -130,6 +135,99 @@ Intrinsics sceneIntrinsics(const std::string& robot_dir, bool sim) {
   return k;
 }
 
+/// The camera of annotated photos: --camera, else camera.yaml beside the annotations (what
+/// `train-detector export` writes), else the Kinect default; nullopt when none (sized per photo).
+std::optional<Intrinsics> annotatedCamera(const std::string& annotated, const std::string& camera) {
+  if (!camera.empty()) {
+    const io::CameraModel m = io::readCameraModel(camera);
+    if (m.distorted())
+      throw ConfigError("--camera " + camera + ": the photos must be undistorted (" + m.describe() +
+                        ")");
+    return m.pinhole;
+  }
+  fs::path path = fs::path(annotated).lexically_normal();
+  if (path.filename().empty()) path = path.parent_path();  // "folder/"
+  std::vector<fs::path> candidates{path.parent_path() / "camera.yaml"};
+  if (fs::is_directory(path)) candidates.insert(candidates.begin(), path / "camera.yaml");
+  for (const fs::path& p : candidates)
+    if (fs::exists(p)) return io::readCameraModel(p.string()).pinhole;
+  return std::nullopt;
+}
+
+nlohmann::json toJson(const detection::AnnotatedScore& s) {
+  const double iou = s.meanIou();
+  return {{"images", s.images},
+          {"targets", s.targets},
+          {"true_positives", s.tp},
+          {"false_positives", s.fp},
+          {"ignored", s.ignored},
+          {"precision", s.precision()},
+          {"recall", s.recall()},
+          {"mean_iou", std::isnan(iou) ? nlohmann::json() : nlohmann::json(iou)},
+          {"median_iou", s.ious.empty() ? nlohmann::json() : nlohmann::json(median(s.ious))},
+          {"ms_per_frame", median(s.ms)}};
+}
+
+void printText(const std::string& name, const detection::AnnotatedScore& s) {
+  std::printf(
+      "%-22s precision %.3f  recall %.3f  (%zu TP, %zu FP, %zu targets, %zu ignored, %zu "
+      "photos)  mean IoU %.3f  %.2f ms/photo\n",
+      name.c_str(), s.precision(), s.recall(), s.tp, s.fp, s.targets, s.ignored, s.images,
+      s.meanIou(), median(s.ms));
+}
+
+/// --annotated: every photo of the annotations through each detector. Depth is read from
+/// <photo>.depth.png (16-bit millimetres) when it exists beside the photo.
+nlohmann::json evalAnnotated(
+    const EvalDetectionArgs& a,
+    const std::vector<std::pair<std::string, std::unique_ptr<Detector>>>& detectors,
+    std::string& dump) {
+  const auto images = detection::readAnnotations(a.annotated);
+  const auto camera = annotatedCamera(a.annotated, a.camera);
+  std::vector<detection::AnnotatedScorer> scorers(
+      detectors.size(), detection::AnnotatedScorer(a.options, a.min_height_px));
+  const std::size_t first = static_cast<std::size_t>(std::max(0, a.first));
+  const std::size_t last = a.frames > 0
+                               ? std::min(images.size(), first + static_cast<std::size_t>(a.frames))
+                               : images.size();
+  for (std::size_t i = first; i < last; ++i) {
+    Frame frame;
+    frame.sequence = static_cast<std::int64_t>(i);
+    frame.source = images[i].image;
+    frame.color = io::readColorImage(images[i].image);
+    frame.intrinsics = camera.value_or(Intrinsics{});
+    if (!camera) {  // unknown camera: the Kinect's focal length on this photo's size
+      frame.intrinsics.width = frame.color.width();
+      frame.intrinsics.height = frame.color.height();
+      frame.intrinsics.cx = (frame.color.width() - 1) / 2.0;
+      frame.intrinsics.cy = (frame.color.height() - 1) / 2.0;
+    }
+    const fs::path depth = fs::path(images[i].image).replace_extension(".depth.png");
+    if (fs::exists(depth))
+      frame.depth = io::readDepthImage(depth.string(), io::kMillimetreDepthUnitsPerMetre);
+    for (std::size_t d = 0; d < detectors.size(); ++d) {
+      const DetectionResult result = detectors[d].second->detect(frame);
+      const auto outcomes = scorers[d].add(images[i], result);
+      if (d != 0 || a.dump.empty()) continue;
+      for (std::size_t k = 0; k < result.detections.size(); ++k) {
+        const Detection& det = result.detections[k];
+        static const char* const kNames[] = {"fp", "tp", "ignored"};
+        char line[512];
+        std::snprintf(line, sizeof line, "%zu,%s,%d,%d,%d,%d,%.6f,%s\n", i, images[i].image.c_str(),
+                      det.x, det.y, det.width, det.height, det.score, kNames[outcomes[k].kind]);
+        dump += line;
+      }
+    }
+  }
+  nlohmann::json j = toJson(scorers[0].score());
+  for (std::size_t d = 1; d < detectors.size(); ++d)
+    j[detectors[d].first] = toJson(scorers[d].score());
+  if (a.json.path != "-")
+    for (std::size_t d = 0; d < detectors.size(); ++d)
+      printText(detectors[d].first, scorers[d].score());
+  return j;
+}
+
 }  // namespace
 
 void add_eval_detection(CLI::App& eval, Context& ctx) {
@@ -138,10 +236,25 @@ void add_eval_detection(CLI::App& eval, Context& ctx) {
   auto a = std::make_shared<EvalDetectionArgs>();
   cmd->add_option("--pipeline", a->pipeline, "Pipeline YAML with a top-level detector: stage")
       ->required();
-  cmd->add_option("--sequence", a->sequence,
-                  "Simulated robot folder (SIMDIR/robotK with visibility.txt), or with "
-                  "--no-robots a folder of frames without robots (7-Scenes)")
-      ->required();
+  auto* sequence =
+      cmd->add_option("--sequence", a->sequence,
+                      "Simulated robot folder (SIMDIR/robotK with visibility.txt), or with "
+                      "--no-robots a folder of frames without robots (7-Scenes)");
+  auto* annotated = cmd->add_option(
+      "--annotated", a->annotated,
+      "Annotated photos instead of --sequence: an opencv_annotation file or a YOLO folder (as "
+      "train-detector --annotated reads; `train-detector export` writes them)");
+  sequence->excludes(annotated);
+  cmd->add_option("--camera", a->camera,
+                  "--annotated: the photos' camera (ROS camera-info .yaml or Open3D .json); "
+                  "default camera.yaml beside the annotations, else 525 px focal length");
+  cmd->add_option("--min-height", a->min_height_px,
+                  "--annotated: boxes lower than this (px) are not targets (detections on "
+                  "them count neither way)")
+      ->capture_default_str();
+  cmd->add_option("--min-iou", a->options.min_iou,
+                  "IoU with a robot's box (grown like the training crops) for a true positive")
+      ->capture_default_str();
   cmd->add_flag("--no-robots", a->no_robots,
                 "The sequence has no robots: every detection is a false positive");
   cmd->add_option("--frames", a->frames, "Evaluate at most this many frames (0: all)");
@@ -149,13 +262,16 @@ void add_eval_detection(CLI::App& eval, Context& ctx) {
   cmd->add_option("--min-visible", a->options.min_visible_fraction, "Target: visible fraction");
   cmd->add_option("--min-distance", a->options.min_distance_m, "Target: nearest distance, m");
   cmd->add_option("--max-distance", a->options.max_distance_m, "Target: farthest distance, m");
-  cmd->add_flag("--json", a->json_flag, "Print one JSON object instead of the text summary");
-  cmd->add_option("--out", a->json, "Also write the JSON object to this file");
+  a->json.add(*cmd, "the scores");
+  addDeprecatedAlias(*cmd, "--out", "--json FILE", a->json.path);
   cmd->add_option("--dump", a->dump,
                   "Write every detection of the detector stage to this CSV file (frame, box, "
                   "score, outcome, ground-truth and estimated distance), e.g. to choose a "
                   "threshold on a validation scene");
   cmd->callback([a, &ctx] {
+    if (a->sequence.empty() == a->annotated.empty())
+      throw ConfigError("eval detection: give --sequence or --annotated");
+    const std::string json_path = a->json.target();
     const Config cfg = Config::load(a->pipeline);
     const YAML::Node node = cfg.root()["detector"];
     if (!node) throw ConfigError(a->pipeline + ": no top-level 'detector:' stage");
@@ -171,6 +287,16 @@ void add_eval_detection(CLI::App& eval, Context& ctx) {
       params["verify_histogram"] = !on;
       StageSpec other{spec.type, params, spec.node};
       detectors.emplace_back(on ? "without_histogram" : "with_histogram", reg.create(cfg, other));
+    }
+    if (!a->annotated.empty()) {
+      std::string dump = "photo,image,x,y,width,height,score,outcome\n";
+      nlohmann::json j = evalAnnotated(*a, detectors, dump);
+      if (!a->dump.empty()) writeOutput(a->dump, dump);
+      j["pipeline"] = a->pipeline;
+      j["annotated"] = a->annotated;
+      j["detector_type"] = spec.type;
+      if (!json_path.empty()) writeOutput(json_path, j.dump(2) + "\n");
+      return;
     }
     bool sim = false;
     double depth_scale = 0;
@@ -224,11 +350,8 @@ void add_eval_detection(CLI::App& eval, Context& ctx) {
     j["no_robots"] = a->no_robots;
     for (std::size_t d = 1; d < detectors.size(); ++d)
       j[detectors[d].first] = toJson(scorers[d].score());
-    if (!a->json.empty()) writeOutput(a->json, j.dump(2) + "\n");
-    if (a->json_flag) {
-      std::cout << j.dump(2) << "\n";
-      return;
-    }
+    if (!json_path.empty()) writeOutput(json_path, j.dump(2) + "\n");
+    if (json_path == "-") return;
     for (std::size_t d = 0; d < detectors.size(); ++d)
       printText(detectors[d].first, scorers[d].score());
   });

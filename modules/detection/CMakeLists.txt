@@ -7,6 +7,7 @@ set(detection_sources
   src/grey_histogram.cpp
   src/haar_histogram.cpp
   src/training_data.cpp
+  src/annotation_export.cpp
   src/detection_eval.cpp)
 set(detection_tests
   test/annotations_test.cpp
@@ -61,7 +62,8 @@ endif()
 # Needs a display (ctest runs under xvfb-run); skips with the reason without one.
 if(MAPFUSE_BUILD_TESTS AND "sim" IN_LIST MAPFUSE_MODULES AND "render" IN_LIST MAPFUSE_MODULES
    AND EXISTS ${PROJECT_SOURCE_DIR}/modules/sim/CMakeLists.txt)
-  add_executable(mapfuse_detection_sim_tests test/unseen_scene_test.cpp)
+  add_executable(mapfuse_detection_sim_tests test/unseen_scene_test.cpp
+    test/annotated_training_test.cpp)
   target_link_libraries(mapfuse_detection_sim_tests PRIVATE mapfuse_detection mapfuse_sim
     mapfuse_render mapfuse_io mapfuse_test_support GTest::gtest GTest::gtest_main)
   mapfuse_target_warnings(mapfuse_detection_sim_tests)

@@ -108,4 +108,70 @@ std::vector<DetectionOutcome> DetectionScorer::add(const std::vector<VisibilityR
   return outcomes;
 }
 
+double AnnotatedScore::meanIou() const {
+  if (ious.empty()) return std::nan("");
+  double sum = 0;
+  for (double v : ious) sum += v;
+  return sum / static_cast<double>(ious.size());
+}
+
+AnnotatedScorer::AnnotatedScorer(DetectionEvalOptions o, int min_box_height_px)
+    : o_(std::move(o)), min_box_height_px_(min_box_height_px) {}
+
+std::vector<DetectionOutcome> AnnotatedScorer::add(const AnnotatedImage& image,
+                                                   const DetectionResult& r) {
+  ++s_.images;
+  s_.ms.push_back(r.ms);
+  struct Gt {
+    std::array<int, 4> box;
+    bool target;
+    bool matched = false;
+  };
+  std::vector<Gt> gts;
+  for (const auto& b : image.boxes) {
+    const bool target = b[3] - b[1] + 1 >= min_box_height_px_;
+    gts.push_back(
+        {cropForBox(b[0], b[1], b[2], b[3], o_.box_margin, o_.window_width, o_.window_height),
+         target});
+    if (target) ++s_.targets;
+  }
+  // Greedy matching by IoU over all (detection, box) pairs, best first, so that the result does
+  // not depend on the detections' order.
+  struct Pair {
+    double iou;
+    std::size_t d, g;
+  };
+  std::vector<Pair> pairs;
+  for (std::size_t d = 0; d < r.detections.size(); ++d)
+    for (std::size_t g = 0; g < gts.size(); ++g) {
+      const double v = iou(gts[g].box, r.detections[d]);
+      if (v >= o_.min_iou) pairs.push_back({v, d, g});
+    }
+  std::stable_sort(pairs.begin(), pairs.end(),
+                   [](const Pair& a, const Pair& b) { return a.iou > b.iou; });
+  std::vector<DetectionOutcome> out(r.detections.size(),
+                                    {DetectionOutcome::kFalsePositive, std::nan("")});
+  std::vector<bool> decided(r.detections.size(), false);
+  for (const Pair& p : pairs) {
+    if (decided[p.d]) continue;
+    Gt& g = gts[p.g];
+    if (!g.target) {  // on a robot too small to be asked for: neither way
+      decided[p.d] = true;
+      out[p.d].kind = DetectionOutcome::kIgnored;
+      continue;
+    }
+    if (g.matched) continue;
+    g.matched = true;
+    decided[p.d] = true;
+    out[p.d].kind = DetectionOutcome::kTruePositive;
+    s_.ious.push_back(p.iou);
+  }
+  for (const auto& o : out) {
+    if (o.kind == DetectionOutcome::kTruePositive) ++s_.tp;
+    if (o.kind == DetectionOutcome::kFalsePositive) ++s_.fp;
+    if (o.kind == DetectionOutcome::kIgnored) ++s_.ignored;
+  }
+  return out;
+}
+
 }  // namespace mapfuse::detection

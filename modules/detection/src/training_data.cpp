@@ -285,6 +285,7 @@ std::vector<AnnotatedImage> readOpencvAnnotations(const std::string& path) {
       const int w = parseInt(f[4 + 4 * b], where), h = parseInt(f[5 + 4 * b], where);
       if (w <= 0 || h <= 0) throw IoError(where + ": box " + std::to_string(b + 1) + " is empty");
       a.boxes.push_back({x, y, x + w - 1, y + h - 1});
+      a.labels.push_back(-1);
     }
     out.push_back(std::move(a));
   }
@@ -302,7 +303,19 @@ std::vector<AnnotatedImage> readYoloFolder(const std::string& dir) {
   std::sort(images.begin(), images.end());
   std::vector<AnnotatedImage> out;
   for (const auto& image : images) {
-    const std::string txt = fs::path(image).replace_extension(".txt").string();
+    std::string txt = fs::path(image).replace_extension(".txt").string();
+    if (!fs::exists(txt)) {  // Ultralytics: .../images/x.png -> .../labels/x.txt
+      const fs::path rel = fs::path(image).lexically_relative(dir);
+      std::vector<fs::path> parts(rel.begin(), rel.end());
+      for (auto& part : parts)
+        if (part == "images") {
+          part = "labels";
+          break;
+        }
+      fs::path labels = dir;
+      for (const auto& part : parts) labels /= part;
+      txt = labels.replace_extension(".txt").string();
+    }
     if (!fs::exists(txt)) continue;  // not annotated: not a positive, not a known negative
     const cv::Mat m = cv::imread(image, cv::IMREAD_GRAYSCALE);
     if (m.empty()) throw IoError(image + ": cannot read image");
@@ -317,7 +330,8 @@ std::vector<AnnotatedImage> readYoloFolder(const std::string& dir) {
       if (f.empty()) continue;
       const std::string where = txt + ":" + std::to_string(n);
       if (f.size() != 5) throw IoError(where + ": expected 'class cx cy w h' (normalised)");
-      parseInt(f[0], where);
+      const int label = parseInt(f[0], where);
+      if (label < 0) throw IoError(where + ": class " + f[0] + " is negative");
       const double cx = parseNumber(f[1], where), cy = parseNumber(f[2], where);
       const double w = parseNumber(f[3], where), h = parseNumber(f[4], where);
       if (cx < 0 || cx > 1 || cy < 0 || cy > 1 || w <= 0 || w > 1 || h <= 0 || h > 1)
@@ -326,6 +340,7 @@ std::vector<AnnotatedImage> readYoloFolder(const std::string& dir) {
       a.boxes.push_back({static_cast<int>(std::lround(u0)), static_cast<int>(std::lround(v0)),
                          static_cast<int>(std::lround(u0 + w * m.cols)) - 1,
                          static_cast<int>(std::lround(v0 + h * m.rows)) - 1});
+      a.labels.push_back(label);
     }
     out.push_back(std::move(a));
   }
@@ -343,8 +358,11 @@ void addAnnotatedImages(const std::vector<AnnotatedImage>& images, const Trainin
   for (const auto& a : images) {
     const GrayImage grey = readGrey(a.image);
     const cv::Mat img = view(grey);
-    for (const auto& b : a.boxes)
-      if (b[3] - b[1] + 1 >= p.min_box_height_px) addPositive(img, b, -1, p, rng, data);
+    for (std::size_t i = 0; i < a.boxes.size(); ++i) {
+      const auto& b = a.boxes[i];
+      const int label = i < a.labels.size() ? a.labels[i] : -1;
+      if (b[3] - b[1] + 1 >= p.min_box_height_px) addPositive(img, b, label, p, rng, data);
+    }
     // The rest of an annotated photo is background; its robots are forbidden, grown 2x.
     NegativeImage neg{grey, {}};
     for (const auto& b : a.boxes) {

@@ -71,4 +71,32 @@ class DetectionScorer {
   DetectionScore s_;
 };
 
+/// Scores against annotated photos (AnnotatedImage: boxes an annotator drew, no depth or pose
+/// needed). Each annotated box is grown to the detector's box convention (cropForBox with
+/// DetectionEvalOptions::box_margin and the window aspect) before matching, as in
+/// DetectionScorer. A box lower than min_box_height_px is not a target: detections on it count
+/// neither way (the detector is not asked to find robots that small). A detection overlapping a
+/// target with IoU >= min_iou is a true positive (each target once, best IoU first); any other is
+/// a false positive.
+struct AnnotatedScore {
+  std::size_t images = 0, targets = 0, tp = 0, fp = 0, ignored = 0;
+  std::vector<double> ious;  ///< IoU of every true positive with its target
+  std::vector<double> ms;
+  double precision() const { return tp + fp ? static_cast<double>(tp) / (tp + fp) : 1.0; }
+  double recall() const { return targets ? static_cast<double>(tp) / targets : 0.0; }
+  double meanIou() const;  ///< NaN without true positives
+};
+
+class AnnotatedScorer {
+ public:
+  AnnotatedScorer(DetectionEvalOptions o, int min_box_height_px);
+  std::vector<DetectionOutcome> add(const AnnotatedImage& image, const DetectionResult& result);
+  const AnnotatedScore& score() const { return s_; }
+
+ private:
+  DetectionEvalOptions o_;
+  int min_box_height_px_;
+  AnnotatedScore s_;
+};
+
 }  // namespace mapfuse::detection

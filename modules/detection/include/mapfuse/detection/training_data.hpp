@@ -78,13 +78,17 @@ void addNegativeImages(const std::string& dir, int stride, int first, int last, 
 struct AnnotatedImage {
   std::string image;
   std::vector<std::array<int, 4>> boxes;
+  /// Per box its appearance label: the YOLO class (robots of one look share a class, and the
+  /// histogram template keeps one histogram per class); -1 from opencv_annotation files.
+  std::vector<int> labels;
 };
 /// opencv_annotation's file: "image n x y w h [x y w h ...]" per line, image paths relative to
 /// the file. IoError naming file:line when malformed.
 std::vector<AnnotatedImage> readOpencvAnnotations(const std::string& path);
 /// A YOLO-labelled folder: each image with a .txt beside it ("class cx cy w h" per robot,
-/// normalised to the image size; an empty .txt: a photo without robots). Images without a .txt
-/// are skipped.
+/// normalised to the image size; an empty .txt: a photo without robots), or the images/ +
+/// labels/ layout of Ultralytics data sets (labels/x.txt for images/x.png). Images without a
+/// label file are skipped.
 std::vector<AnnotatedImage> readYoloFolder(const std::string& dir);
 /// A folder: YOLO; a file: opencv_annotation.
 std::vector<AnnotatedImage> readAnnotations(const std::string& path);
