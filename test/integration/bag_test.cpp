@@ -2,11 +2,13 @@
 // bags with Debian's rosbag_storage, ROS 2 bags with SQLite and the CDR writer of the test
 // helpers. A bag must give the folder's frames bit for bit and the folder's SLAM trajectory; bad
 // recordings give one error naming the file and topic, exit != 0 and no outputs.
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <optional>
 #include <sstream>
 
 #include <gtest/gtest.h>
@@ -21,6 +23,7 @@
 #include "mapfuse/core/registry.hpp"
 #include "mapfuse/io/bag.hpp"
 #include "mapfuse/io/builtins.hpp"
+#include "mapfuse/io/depth_registration.hpp"
 #include "mapfuse/io/seven_scenes.hpp"
 #include "mapfuse/test/cdr_writer.hpp"
 #include "mapfuse/test/support.hpp"
@@ -101,6 +104,10 @@ struct Layout {
   bool with_color_topic = true;
   /// Lens distortion applied to both images (each with its own K) and written to CameraInfo.
   std::vector<double> radtan;
+  /// Added to every stamp written (a recorder whose clock is off).
+  double stamp_offset_s = 0.0;
+  /// CameraInfo K written instead of the frames' (a depth camera of its own).
+  std::optional<Intrinsics> depth_info, color_info;
 };
 
 /// `image` as a lens with radtan coefficients `d` and matrix K would have seen it: each
@@ -227,18 +234,19 @@ struct Sink {
 
 void writeRecording(const Recording& r, const Layout& l, const Sink& sink) {
   const Frame& f0 = r.frames.front();
-  sink.info("/camera/depth/camera_info", 0.0, "camera", f0.intrinsics, l);
-  sink.info("/camera/rgb/camera_info", 0.0, "camera", *f0.color_intrinsics, l);
-  sink.tf("/tf_static", 0.0, "base", "camera", baseToCamera());
+  const double t0 = l.stamp_offset_s;
+  sink.info("/camera/depth/camera_info", t0, "camera", l.depth_info.value_or(f0.intrinsics), l);
+  sink.info("/camera/rgb/camera_info", t0, "camera", l.color_info.value_or(*f0.color_intrinsics),
+            l);
+  sink.tf("/tf_static", t0, "base", "camera", baseToCamera());
   for (int i = 0; i < static_cast<int>(r.frames.size()); ++i) {
     const Frame& f = r.frames[static_cast<std::size_t>(i)];
-    sink.tf("/tf", f.timestamp_s, "/world", "base",
-            *f.T_world_camera_gt * baseToCamera().inverse());
+    const double t = f.timestamp_s + l.stamp_offset_s;
+    sink.tf("/tf", t, "/world", "base", *f.T_world_camera_gt * baseToCamera().inverse());
     // Colour 5 ms after depth: within max_time_diff_s, so pairing by stamp is exercised.
-    sink.image("/camera/depth/image", f.timestamp_s, "camera", depthMessage(r, i, l.depth));
+    sink.image("/camera/depth/image", t, "camera", depthMessage(r, i, l.depth));
     if (l.with_color_topic)
-      sink.image("/camera/rgb/image_color", f.timestamp_s + 0.005, "camera",
-                 colorMessage(r, i, l.color));
+      sink.image("/camera/rgb/image_color", t + 0.005, "camera", colorMessage(r, i, l.color));
   }
 }
 
@@ -764,6 +772,188 @@ TEST(BagCameraModel, UndistortedFramesMatchThePinholeOriginals) {
     EXPECT_LT(good.colour_mad, 3.0);
     EXPECT_GT(bad.colour_mad, 6.0);
   }
+}
+
+}  // namespace
+
+namespace {
+
+/// A sensor whose depth camera sits beside the colour camera (Kinect-like, 5 cm baseline, a
+/// slight rotation, its own K): the kitchen's depth frames, taken as what the colour camera
+/// would measure, are moved into that depth camera (z-buffered reprojection) and written as the
+/// recording's depth; the grabber's registration must give the original depth back.
+TEST(BagRegistration, UnregisteredDepthIsRegisteredBackToTheColourCamera) {
+  MAPFUSE_REQUIRE_DATA(folder, "7scenes-redkitchen");
+  TempDir dir;
+  Recording r = kitchen(folder, 10);
+  r.frames.resize(4);
+  const Intrinsics kc = r.frames.front().intrinsics;  // the originals' grid: the colour camera
+  const Intrinsics kd{570.0, 570.0, 316.0, 243.0, 640, 480};
+  Eigen::Isometry3d T_color_depth = Eigen::Isometry3d::Identity();
+  T_color_depth.linear() = (Eigen::AngleAxisd(0.02, Eigen::Vector3d::UnitY()) *
+                            Eigen::AngleAxisd(-0.01, Eigen::Vector3d::UnitX()))
+                               .toRotationMatrix();
+  T_color_depth.translation() = Eigen::Vector3d(-0.05, 0.002, 0.004);
+  Recording unregistered = r;
+  const io::DepthRegistration to_depth(kc, kd, T_color_depth.inverse());
+  for (std::size_t i = 0; i < r.frames.size(); ++i) {
+    const DepthImage d = to_depth.apply(r.frames[i].depth, "test");
+    cv::Mat raw(d.height(), d.width(), CV_16UC1);
+    for (int v = 0; v < d.height(); ++v)
+      for (int u = 0; u < d.width(); ++u)
+        raw.at<std::uint16_t>(v, u) = static_cast<std::uint16_t>(std::lround(d.at(u, v) * 1000));
+    unregistered.depth_raw[i] = raw;
+  }
+  Layout l(ColorAs::kJpeg, DepthAs::k16UC1);
+  l.depth_info = kd;
+  l.color_info = kc;  // the colour images keep their size; only K matters here
+  const fs::path bag = writeBag({"rosbag2", false}, unregistered, l, dir.path());
+  const Eigen::Quaterniond q(T_color_depth.rotation());
+  char reg[256];
+  std::snprintf(reg, sizeof reg,
+                ", registration: {enabled: true, T_color_depth: [%.9f, %.9f, %.9f, %.12f, "
+                "%.12f, %.12f, %.12f]}",
+                T_color_depth.translation().x(), T_color_depth.translation().y(),
+                T_color_depth.translation().z(), q.x(), q.y(), q.z(), q.w());
+  const auto on = grabAll(*makeGrabber(bagYaml({"rosbag2", false}, bag, reg)));
+  const auto off = grabAll(*makeGrabber(bagYaml({"rosbag2", false}, bag)));
+  ASSERT_EQ(on.size(), r.frames.size());
+  for (std::size_t i = 0; i < on.size(); ++i) {
+    const DepthImage& a = on[i].depth;
+    const DepthImage& b = r.frames[i].depth;
+    EXPECT_EQ(on[i].intrinsics.fx, kc.fx);
+    EXPECT_FALSE(on[i].color_intrinsics.has_value());
+    ASSERT_EQ(a.width(), b.width());
+    std::size_t valid = 0, recovered = 0, far = 0, off_close = 0;
+    std::vector<double> err;
+    for (int v = 0; v < b.height(); ++v)
+      for (int u = 0; u < b.width(); ++u) {
+        const float zb = b.at(u, v);
+        if (!(zb > 0)) continue;
+        ++valid;
+        const float za = a.at(u, v), zo = off[i].depth.at(u, v);
+        if (zo > 0 && std::abs(zo - zb) < 0.01f) ++off_close;
+        if (!(za > 0)) continue;
+        ++recovered;
+        err.push_back(std::abs(za - zb));
+        if (std::abs(za - zb) > 0.05) ++far;
+      }
+    std::sort(err.begin(), err.end());
+    const double median = err[err.size() / 2], p95 = err[err.size() * 95 / 100];
+    std::printf(
+        "frame %zu: %zu of %zu depths recovered (%.4f), median error %.2g m, p95 %.2g m, "
+        "beyond 5 cm %.4f; unregistered within 1 cm %.3f\n",
+        i, recovered, valid, 1.0 * recovered / valid, median, p95, 1.0 * far / recovered,
+        1.0 * off_close / valid);
+    // Measured: 0.969-0.972 recovered (the rest: the strips each reprojection disoccludes, and
+    // the border), median 0.25 mm and p95 0.48 mm (millimetre rounding of the recording),
+    // 0.02 % beyond 5 cm; without registration 0.20 within 1 cm.
+    EXPECT_GE(1.0 * recovered / valid, 0.95);
+    EXPECT_LT(median, 1e-3);
+    EXPECT_LT(p95, 2e-3);
+    EXPECT_LT(1.0 * far / recovered, 0.005);
+    EXPECT_LT(1.0 * off_close / valid, 0.4);  // without registration: another camera's depth
+  }
+}
+
+}  // namespace
+
+namespace {
+
+/// The kitchen frames first..last as the folder grabber yields them (bags for two robots).
+Recording kitchenRange(const fs::path& folder, int first, int last) {
+  Recording r;
+  r.folder = folder;
+  auto g = makeGrabber("{type: seven_scenes, params: {path: '" + folder.string() +
+                       "', first: " + std::to_string(first) + ", last: " + std::to_string(last) +
+                       ", color_fx: 525, color_fy: 525}}");
+  r.frames = grabAll(*g);
+  for (const Frame& f : r.frames) {
+    char name[64];
+    std::snprintf(name, sizeof(name), "frame-%06d", static_cast<int>(f.sequence));
+    r.jpeg.push_back(fileBytes(folder / (std::string(name) + ".color.jpg")));
+    r.depth_png.push_back(fileBytes(folder / (std::string(name) + ".depth.png")));
+    r.depth_raw.push_back(
+        cv::imread((folder / (std::string(name) + ".depth.png")).string(), cv::IMREAD_UNCHANGED));
+  }
+  return r;
+}
+
+/// What robots exchanged by time: per robot the link attempts (time, peer, keyframes, outcome)
+/// and the counts of keyframes and summaries received.
+std::string exchangeOf(const fs::path& out) {
+  std::ifstream in(out / "report.json");
+  const auto j = nlohmann::json::parse(in);
+  nlohmann::json e = nlohmann::json::array();
+  for (const auto& r : j.at("robots")) {
+    nlohmann::json attempts = nlohmann::json::array();
+    for (const auto& a : r.at("links").at("attempts"))
+      // Times to the microsecond: the offset's round trip (+1000 s in the bag, -1000 s in the
+      // grabber) moves the last digits of a double, not the time.
+      attempts.push_back({std::llround(a.at("t_s").get<double>() * 1e6), a.at("peer"),
+                          a.at("own_keyframe"), a.at("peer_keyframe"), a.at("accepted"),
+                          a.at("inliers")});
+    e.push_back({{"id", r.at("id")},
+                 {"keyframes_received", r.at("links").at("keyframes_received")},
+                 {"summaries_received", r.at("links").at("summaries_received")},
+                 {"links_found", r.at("links").at("links_found")},
+                 {"attempts", attempts}});
+  }
+  return e.dump(1);
+}
+
+/// Robots recorded on separate clocks (docs/own-robots.md, "Clocks"): robot2's recorder ran
+/// 1000 s ahead. With the compensating clock_offset_s the two-robot template exchanges the same
+/// keyframes at the same times and gives the same links and trajectories as the recordings on one
+/// clock; without it, robot1 asks robot2 for keyframes "up to now" and gets none of them.
+TEST(BagClocks, CompensatedClockOffsetGivesTheSameExchangeLinksAndTrajectories) {
+  MAPFUSE_REQUIRE_DATA(folder, "7scenes-redkitchen");
+  TempDir dir;
+  // The kitchen's frames 0-44 and 20-64: the robots share frames 20-44, so appearance links
+  // exist, and each robot's keyframes reach the other only once it has got that far in time.
+  const Recording r1 = kitchenRange(folder, 0, 44), r2 = kitchenRange(folder, 20, 64);
+  for (const char* d : {"r1", "r2", "r2_ahead"}) fs::create_directories(dir / d);
+  const fs::path b1 = writeBag({"rosbag2", false}, r1, {}, dir / "r1");
+  const fs::path b2 = writeBag({"rosbag2", false}, r2, {}, dir / "r2");
+  Layout ahead;
+  ahead.stamp_offset_s = 1000.0;
+  const fs::path b2_ahead = writeBag({"rosbag2", false}, r2, ahead, dir / "r2_ahead");
+  const std::string pipeline =
+      (mapfuse::test::sourceDir() / "pipelines" / "fuse_two_robots_bag.yaml").string();
+  const auto run = [&](const std::string& name, const fs::path& second, double offset_s) {
+    const std::string sets =
+        " --no-progress --set outputs.snapshots=[] --set mapper.params.leaf_size_m=0.05"
+        " --set robots.0.grabber.type=rosbag2 --set robots.1.grabber.type=rosbag2"
+        " --set robots.0.grabber.params.gt_topic=/tf --set robots.1.grabber.params.gt_topic=/tf"
+        " --set robots.0.grabber.params.path=" +
+        b1.string() + " --set robots.1.grabber.params.path=" + second.string() +
+        " --set robots.1.grabber.params.clock_offset_s=" + std::to_string(offset_s);
+    const auto res = runMapfuse("run " + pipeline + sets + " --out " + (dir / name).string());
+    EXPECT_EQ(res.exit_code, 0) << res.output;
+    return dir / name;
+  };
+  const fs::path same = run("one_clock", b2, 0.0);
+  const fs::path compensated = run("compensated", b2_ahead, -1000.0);
+  const fs::path ignored = run("ignored", b2_ahead, 0.0);
+  const std::string e_same = exchangeOf(same), e_comp = exchangeOf(compensated);
+  std::printf("one clock: %s\nuncompensated: %s\n", e_same.c_str(), exchangeOf(ignored).c_str());
+  int links = 0;
+  for (const auto& r : nlohmann::json::parse(e_same)) links += r.at("links_found").get<int>();
+  ASSERT_GT(links, 0) << "no link to compare";
+  EXPECT_EQ(e_same, e_comp);
+  for (const char* t : {"trajectory_robot1.txt", "trajectory_robot2.txt"}) {
+    const auto a = readTrajectory(same / t), b = readTrajectory(compensated / t);
+    ASSERT_GT(a.size(), 10u) << t;
+    ASSERT_EQ(a.size(), b.size()) << t;
+    double worst = 0;
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      EXPECT_NEAR(a[i].t, b[i].t, 1e-9) << t << " " << i;
+      for (int k = 0; k < 7; ++k) worst = std::max(worst, std::abs(a[i].v[k] - b[i].v[k]));
+    }
+    EXPECT_LE(worst, 1e-9) << t << ": largest pose difference " << worst;
+  }
+  // The control: the same recordings with robot2's clock left 1000 s ahead exchange otherwise.
+  EXPECT_NE(e_same, exchangeOf(ignored));
 }
 
 }  // namespace
