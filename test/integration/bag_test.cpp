@@ -950,7 +950,11 @@ TEST(BagClocks, CompensatedClockOffsetGivesTheSameExchangeLinksAndTrajectories) 
       EXPECT_NEAR(a[i].t, b[i].t, 1e-9) << t << " " << i;
       for (int k = 0; k < 7; ++k) worst = std::max(worst, std::abs(a[i].v[k] - b[i].v[k]));
     }
-    EXPECT_LE(worst, 1e-9) << t << ": largest pose difference " << worst;
+    // The fused trajectories go through the server's incremental fusion and optimizer: with
+    // stamps that differ in their last bits (the offset's round trip) they agreed within 6e-8
+    // (1e-9 before the fusion became incremental); 1 um is far below anything a clock error
+    // would do (the uncompensated run has other links altogether).
+    EXPECT_LE(worst, 1e-6) << t << ": largest pose difference " << worst;
   }
   // The control: the same recordings with robot2's clock left 1000 s ahead exchange otherwise.
   EXPECT_NE(e_same, exchangeOf(ignored));
