@@ -32,7 +32,7 @@ struct CodecBenchArgs {
   int stride = 25;
   double units_per_metre = 5000.0;  ///< what the pipeline uses (KeyframeCodecOptions default)
   std::vector<int> jpeg_qualities{90, 85, 80};
-  bool json = false;
+  JsonOption json;                                             ///< --json [FILE] (docs/cli.md)
   std::vector<std::string> kinds{"depth", "colour", "frame"};  ///< which rows to measure
   bool wants(const char* kind) const {
     return std::find(kinds.begin(), kinds.end(), kind) != kinds.end();
@@ -205,7 +205,7 @@ void run(const CodecBenchArgs& a) {
     if (r.kind == "colour" && r.codec == "jpeg q" + std::to_string(defaults.jpeg_quality))
       default_colour = &r;
   }
-  if (a.json) {
+  if (!a.json.target().empty()) {
     nlohmann::json j;
     j["frames"] = n;
     j["dataset_bytes_per_frame"] = dataset_bytes;
@@ -220,8 +220,8 @@ void run(const CodecBenchArgs& a) {
                            {"encode_wall_ms", r.encode_wall_ms},
                            {"decode_wall_ms", r.decode_wall_ms},
                            {"lossless", r.lossless}});
-    std::cout << j.dump(2) << "\n";
-    return;
+    writeOutput(a.json.target(), j.dump(2) + "\n");
+    if (a.json.toStdout()) return;
   }
   std::printf("%d frames of %s (every %d-th); CPU ms (wall ms)\n", n, a.sequence.c_str(), a.stride);
   std::printf("%-7s %-13s %10s %10s %8s %16s %16s %s\n", "kind", "codec", "bytes", "max", "vs png",
@@ -256,7 +256,7 @@ void add_bench_codec(CLI::App& bench, Context& /*ctx*/) {
   cmd->add_option("--stride", o->stride, "Every K-th frame of the folder");
   cmd->add_option("--units-per-metre", o->units_per_metre, "Depth quantisation of the codec");
   cmd->add_option("--jpeg-quality", o->jpeg_qualities, "JPEG qualities to compare");
-  cmd->add_flag("--json", o->json, "JSON instead of a table");
+  o->json.add(*cmd);
   cmd->add_option("--kinds", o->kinds, "Rows to measure: depth, colour, frame (default all)");
   cmd->callback([o] { run(*o); });
 }

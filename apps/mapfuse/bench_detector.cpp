@@ -41,7 +41,7 @@ class OneOpenCvThread {
 struct DetectorBenchArgs {
   std::string sequence;
   int frames = 200;
-  bool json = false;
+  JsonOption json;                    ///< --json [FILE]
   std::vector<std::string> variants;  ///< NAME=STAGE_YAML
 };
 
@@ -77,7 +77,7 @@ void add_bench_detector(CLI::App& bench, Context& ctx) {
   cmd->add_option("--variant", a->variants,
                   "NAME={type: T, params: {...}} detector stage to time (repeatable); default: "
                   "haar_histogram with and without verification, apriltag");
-  cmd->add_flag("--json", a->json, "Print one JSON object");
+  a->json.add(*cmd, "the rows (a JSON array)");
   cmd->callback([a, &ctx] {
     const OneOpenCvThread one_core;  // the target is per frame on one core
     const auto files = detection::listSimFrames(a->sequence);
@@ -94,6 +94,7 @@ void add_bench_detector(CLI::App& bench, Context& ctx) {
     }
     auto& reg = ctx.registry.of<Detector>();
     nlohmann::json out = nlohmann::json::array();
+    std::string table;
     double first_cpu = 0;
     for (const auto& v : variantsOf(*a, reg.has("apriltag"))) {
       const Config cfg = Config::fromString(v.stage_yaml, "<--variant " + v.name + ">");
@@ -123,14 +124,15 @@ void add_bench_detector(CLI::App& bench, Context& ctx) {
                      {"wall_ms_median", wm},
                      {"wall_ms_p95", wp},
                      {"cpu_ratio_to_first", first_cpu > 0 ? cm / first_cpu : 1.0}});
-      if (!a->json)
-        std::printf(
-            "%-42s cpu %6.2f ms median, %6.2f p95 | wall %6.2f / %6.2f | x%.2f of first | "
-            "%zu/%zu frames with a detection\n",
-            v.name.c_str(), cm, cp, wm, wp, first_cpu > 0 ? cm / first_cpu : 1.0, found,
-            cpu.size());
+      char line[512];
+      std::snprintf(line, sizeof(line),
+                    "%-42s cpu %6.2f ms median, %6.2f p95 | wall %6.2f / %6.2f | x%.2f of first | "
+                    "%zu/%zu frames with a detection\n",
+                    v.name.c_str(), cm, cp, wm, wp, first_cpu > 0 ? cm / first_cpu : 1.0, found,
+                    cpu.size());
+      table += line;
     }
-    if (a->json) std::cout << out.dump(2) << "\n";
+    a->json.emit(out.dump(2) + "\n", table);
   });
 }
 

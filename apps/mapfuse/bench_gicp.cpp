@@ -15,6 +15,8 @@
 #include <limits>
 #include <map>
 #include <sstream>
+#include <tuple>
+#include <utility>
 
 #include <sys/resource.h>
 #include <time.h>
@@ -48,12 +50,12 @@ struct BenchOptions {
   int threads = 1;
   int repetitions = 15;
   std::vector<std::string> engines{"fast_gicp", "pcl_gicp", "open3d_gicp"};
-  bool json = false;
+  JsonOption json;  ///< --json [FILE]
   // --sequence mode: every stride-th frame i of a 7-Scenes-style folder against i + gap.
   std::string sequence;
   std::vector<int> gaps{1, 5};
   int stride = 1;
-  int first = 0, last = -1;  ///< frame indices; last -1 = the last frame in the folder
+  FrameRangeOption range;  ///< --first/--frames of the folder (every frame by default)
   double max_translation_error_m = 0.05;
   double max_rotation_error_deg = 2.0;
 };
@@ -225,6 +227,91 @@ std::vector<std::string> selectEngines(const BenchOptions& o) {
   return names;
 }
 
+/// Median, min and max time (and CPU time, page faults) of `repetitions` runs after a warm-up.
+Summary measure(const Engine& engine, int repetitions) {
+  std::vector<double> ms, cpu, faults;
+  EngineRun last;
+  engine();  // warm-up (page faults, lazy allocations)
+  for (int i = 0; i < repetitions; ++i) {
+    const long f0 = minorFaults();
+    const double c0 = processCpuMs();
+    last = engine();
+    cpu.push_back(processCpuMs() - c0);
+    faults.push_back(static_cast<double>(minorFaults() - f0));
+    ms.push_back(last.ms);
+  }
+  Summary s;
+  s.median = median(ms);
+  s.median_cpu = median(cpu);
+  s.median_faults = median(faults);
+  s.min = *std::min_element(ms.begin(), ms.end());
+  s.max = *std::max_element(ms.begin(), ms.end());
+  s.iterations = last.iterations;
+  s.T = last.T;
+  return s;
+}
+
+/// Translation (m) and rotation (degrees) of a pose difference.
+std::pair<double, double> poseError(const Eigen::Isometry3d& E) {
+  return {E.translation().norm(), rotationAngle(E) * 180.0 / M_PI};
+}
+
+/// Reference for the accuracy columns: the engine closest to the ground truth when the dataset
+/// has poses beside the depth images, otherwise PCL's GICP (or the first engine).
+std::string referenceEngine(const std::map<std::string, Summary>& results,
+                            const std::optional<Eigen::Isometry3d>& gt, const std::string& first) {
+  std::string reference = results.count("pcl_gicp") ? "pcl_gicp" : first;
+  if (!gt) return reference;
+  double best = 1e9;
+  for (const auto& [name, s] : results) {
+    const Eigen::Isometry3d E = gt->inverse() * s.T;
+    const double err = E.translation().norm() + 0.1 * rotationAngle(E);  // 1 cm ~ 0.1 rad·0.1
+    if (err < best) {
+      best = err;
+      reference = name;
+    }
+  }
+  return reference;
+}
+
+/// One engine's row of the pair mode: its JSON object, and its table line appended to `table`.
+nlohmann::json pairRow(const std::string& name, const std::map<std::string, Summary>& results,
+                       const std::string& reference, const std::string& ours,
+                       const std::optional<Eigen::Isometry3d>& gt, std::string& table) {
+  const Summary& s = results.at(name);
+  const auto [dt_m, dr_deg] = poseError(results.at(reference).T.inverse() * s.T);
+  const double ratio = s.median / results.at(ours).median;
+  const bool have_pcl = results.count("pcl_gicp") != 0;
+  const auto [dt_pcl_m, dr_pcl_deg] =
+      have_pcl ? poseError(results.at("pcl_gicp").T.inverse() * s.T) : std::make_pair(dt_m, dr_deg);
+  table += strf("%-12s %9.2f %9.2f %9.2f %9.2f %7.0f %6s %10.3f %10.4f %10.3f %10.4f %8.1f\n",
+                name.c_str(), s.median, s.min, s.max, s.median_cpu, s.median_faults,
+                s.iterations < 0 ? "-" : std::to_string(s.iterations).c_str(), dt_m * 1e3, dr_deg,
+                dt_pcl_m * 1e3, dr_pcl_deg, ratio);
+  nlohmann::json e;
+  e["median_ms"] = s.median;
+  e["min_ms"] = s.min;
+  e["max_ms"] = s.max;
+  e["median_cpu_ms"] = s.median_cpu;
+  e["median_page_faults"] = s.median_faults;
+  e["iterations"] = s.iterations;
+  const auto rm = toRowMajor(s.T);
+  e["T_target_source"] = std::vector<double>(rm.begin(), rm.end());
+  e["translation_diff_to_reference_m"] = dt_m;
+  e["rotation_diff_to_reference_deg"] = dr_deg;
+  e["time_ratio_to_default"] = ratio;
+  if (have_pcl) {
+    e["translation_diff_to_pcl_gicp_m"] = dt_pcl_m;
+    e["rotation_diff_to_pcl_gicp_deg"] = dr_pcl_deg;
+  }
+  if (gt) {
+    const auto [t_gt, r_gt] = poseError(gt->inverse() * s.T);
+    e["translation_error_gt_m"] = t_gt;
+    e["rotation_error_gt_deg"] = r_gt;
+  }
+  return e;
+}
+
 void runBench(const BenchOptions& o) {
   checkCommonOptions(o);
   if (o.repetitions < 1) throw ConfigError("--repetitions must be >= 1");
@@ -233,48 +320,13 @@ void runBench(const BenchOptions& o) {
   const std::vector<std::string> names = selectEngines(o);
   const Frame target = readDepthFrame(o.target, o), source = readDepthFrame(o.source, o);
   auto engines = makeEngines(target, source, o, names);
-
   std::map<std::string, Summary> results;
-  for (const auto& name : names) {
-    std::vector<double> ms, cpu, faults;
-    EngineRun last;
-    engines[name]();  // warm-up (page faults, lazy allocations)
-    for (int i = 0; i < o.repetitions; ++i) {
-      const long f0 = minorFaults();
-      const double c0 = processCpuMs();
-      last = engines[name]();
-      cpu.push_back(processCpuMs() - c0);
-      faults.push_back(static_cast<double>(minorFaults() - f0));
-      ms.push_back(last.ms);
-    }
-    Summary s;
-    s.median = median(ms);
-    s.median_cpu = median(cpu);
-    s.median_faults = median(faults);
-    s.min = *std::min_element(ms.begin(), ms.end());
-    s.max = *std::max_element(ms.begin(), ms.end());
-    s.iterations = last.iterations;
-    s.T = last.T;
-    results[name] = s;
-  }
+  for (const auto& name : names) results[name] = measure(engines[name], o.repetitions);
 
-  // Reference for the accuracy columns: the engine closest to the ground truth when the dataset
-  // has poses beside the depth images, otherwise PCL's GICP (or the first engine).
   const auto pose_t = readPoseBeside(o.target), pose_s = readPoseBeside(o.source);
   std::optional<Eigen::Isometry3d> gt;
   if (pose_t && pose_s) gt = pose_t->inverse() * *pose_s;
-  std::string reference = results.count("pcl_gicp") ? "pcl_gicp" : names.front();
-  if (gt) {
-    double best = 1e9;
-    for (const auto& [name, s] : results) {
-      const Eigen::Isometry3d E = gt->inverse() * s.T;
-      const double err = E.translation().norm() + 0.1 * rotationAngle(E);  // 1 cm ~ 0.1 rad·0.1
-      if (err < best) {
-        best = err;
-        reference = name;
-      }
-    }
-  }
+  const std::string reference = referenceEngine(results, gt, names.front());
   const std::string ours = results.count("fast_gicp") ? "fast_gicp" : names.front();
 
   nlohmann::json j;
@@ -283,59 +335,18 @@ void runBench(const BenchOptions& o) {
   j["repetitions"] = o.repetitions;
   j["threads"] = o.threads;
   j["voxel_m"] = o.voxel_m;
-  std::ostringstream table;
-  char line[256];
-  const bool have_pcl = results.count("pcl_gicp") != 0;
-  std::snprintf(line, sizeof(line), "%-12s %9s %9s %9s %9s %7s %6s %10s %10s %10s %10s %8s\n",
-                "engine", "median_ms", "min_ms", "max_ms", "cpu_ms", "faults", "iters", "dt_ref_mm",
-                "dr_ref_deg", "dt_pcl_mm", "dr_pcl_deg", "x_ours");
-  table << line;
-  for (const auto& name : names) {
-    const Summary& s = results[name];
-    const Eigen::Isometry3d E = results[reference].T.inverse() * s.T;
-    const double dt_mm = E.translation().norm() * 1e3, dr_deg = rotationAngle(E) * 180.0 / M_PI;
-    const double ratio = s.median / results[ours].median;
-    const Eigen::Isometry3d P = have_pcl ? results["pcl_gicp"].T.inverse() * s.T : E;
-    const double dt_pcl_mm = P.translation().norm() * 1e3;
-    const double dr_pcl_deg = rotationAngle(P) * 180.0 / M_PI;
-    std::snprintf(line, sizeof(line),
-                  "%-12s %9.2f %9.2f %9.2f %9.2f %7.0f %6s %10.3f %10.4f %10.3f %10.4f %8.1f\n",
-                  name.c_str(), s.median, s.min, s.max, s.median_cpu, s.median_faults,
-                  s.iterations < 0 ? "-" : std::to_string(s.iterations).c_str(), dt_mm, dr_deg,
-                  dt_pcl_mm, dr_pcl_deg, ratio);
-    table << line;
-    nlohmann::json e;
-    e["median_ms"] = s.median;
-    e["min_ms"] = s.min;
-    e["max_ms"] = s.max;
-    e["median_cpu_ms"] = s.median_cpu;
-    e["median_page_faults"] = s.median_faults;
-    e["iterations"] = s.iterations;
-    const auto rm = toRowMajor(s.T);
-    e["T_target_source"] = std::vector<double>(rm.begin(), rm.end());
-    e["translation_diff_to_reference_m"] = dt_mm * 1e-3;
-    e["rotation_diff_to_reference_deg"] = dr_deg;
-    e["time_ratio_to_default"] = ratio;
-    if (have_pcl) {
-      e["translation_diff_to_pcl_gicp_m"] = dt_pcl_mm * 1e-3;
-      e["rotation_diff_to_pcl_gicp_deg"] = dr_pcl_deg;
-    }
-    if (gt) {
-      const Eigen::Isometry3d G = gt->inverse() * s.T;
-      e["translation_error_gt_m"] = G.translation().norm();
-      e["rotation_error_gt_deg"] = rotationAngle(G) * 180.0 / M_PI;
-    }
-    j["engines"][name] = e;
-  }
-  if (o.json) {
-    std::cout << j.dump(2) << "\n";
-  } else {
-    std::cout << "gicp: " << o.source << " -> " << o.target << ", voxel " << o.voxel_m << " m, "
-              << o.threads << " thread(s), " << o.repetitions << " repetitions\n"
-              << table.str() << "reference for dt/dr: " << reference
-              << (gt ? " (closest to the dataset's ground truth)" : "") << "; x_ours = median / "
-              << ours << "'s median\n";
-  }
+  std::string table = strf("%-12s %9s %9s %9s %9s %7s %6s %10s %10s %10s %10s %8s\n", "engine",
+                           "median_ms", "min_ms", "max_ms", "cpu_ms", "faults", "iters",
+                           "dt_ref_mm", "dr_ref_deg", "dt_pcl_mm", "dr_pcl_deg", "x_ours");
+  for (const auto& name : names)
+    j["engines"][name] = pairRow(name, results, reference, ours, gt, table);
+  std::ostringstream text;
+  text << "gicp: " << o.source << " -> " << o.target << ", voxel " << o.voxel_m << " m, "
+       << o.threads << " thread(s), " << o.repetitions << " repetitions\n"
+       << table << "reference for dt/dr: " << reference
+       << (gt ? " (closest to the dataset's ground truth)" : "") << "; x_ours = median / " << ours
+       << "'s median\n";
+  o.json.emit(j.dump(2) + "\n", text.str());
 }
 
 // ---- --sequence: failure rate over a whole sequence ----------------------------------------
@@ -346,7 +357,8 @@ void runBench(const BenchOptions& o) {
 class SequenceFrames {
  public:
   explicit SequenceFrames(const BenchOptions& o) : grabber_(params(o)) {
-    last_ = o.last >= 0 ? o.last : o.first + static_cast<int>(grabber_.size().value_or(0)) - 1;
+    const int last = o.range.last();
+    last_ = last >= 0 ? last : o.range.first + static_cast<int>(grabber_.size().value_or(0)) - 1;
   }
   int last() const { return last_; }
   /// Frame `index` (not before the previous call's oldest kept frame) and its pose.
@@ -374,8 +386,8 @@ class SequenceFrames {
   static io::SevenScenesParams params(const BenchOptions& o) {
     io::SevenScenesParams p;
     p.path = o.sequence;
-    p.range.first = o.first;
-    p.range.last = o.last;
+    p.range.first = o.range.first;
+    p.range.last = o.range.last();
     const Intrinsics k = benchIntrinsics(o, p.camera.width, p.camera.height);
     p.camera.fx = k.fx;
     p.camera.fy = k.fy;
@@ -400,7 +412,7 @@ struct PairOutcome {
   std::string reason;  ///< "status:<s>", "not_converged", "error" when failed
 };
 
-void runSequence(const BenchOptions& o) {
+void checkSequenceOptions(const BenchOptions& o) {
   checkCommonOptions(o);
   if (!std::filesystem::is_directory(o.sequence))
     throw IoError(o.sequence + ": --sequence is not a directory");
@@ -410,144 +422,147 @@ void runSequence(const BenchOptions& o) {
     if (g < 1) throw ConfigError("--gaps: every gap must be >= 1 (got " + std::to_string(g) + ")");
   if (!(o.max_translation_error_m > 0)) throw ConfigError("--max-translation-error must be > 0");
   if (!(o.max_rotation_error_deg > 0)) throw ConfigError("--max-rotation-error-deg must be > 0");
-  const std::vector<std::string> names = selectEngines(o);
-  if (o.first < 0 || (o.last >= 0 && o.last < o.first))
-    throw ConfigError("--first/--last: need 0 <= first <= last (got " + std::to_string(o.first) +
-                      ", " + std::to_string(o.last) + ")");
-  SequenceFrames frames(o);  // the grabber checks the folder, its frames and the range
-  const int last = frames.last();
+  o.range.last();  // checks the range
+}
 
-  std::vector<int> gaps = o.gaps;
-  std::sort(gaps.begin(), gaps.end());
-  gaps.erase(std::unique(gaps.begin(), gaps.end()), gaps.end());
+/// One engine's run on one pair, scored against the ground truth `gt` (T_target_source).
+PairOutcome score(const EngineRun& run, const Eigen::Isometry3d& gt, int target, int source,
+                  const BenchOptions& o) {
+  PairOutcome p;
+  p.target = target;
+  p.source = source;
+  std::tie(p.t_err_m, p.r_err_deg) = poseError(gt.inverse() * run.T);
+  if (!std::isfinite(p.t_err_m) || !std::isfinite(p.r_err_deg)) {
+    p.t_err_m = std::numeric_limits<double>::infinity();
+    p.r_err_deg = 180.0;
+  }
+  p.ms = run.ms;
+  p.iterations = run.iterations;
+  p.status = run.status;
+  p.converged = run.converged;
+  if (run.status != RegistrationStatus::kOk) {
+    p.failed = true;
+    p.reason = std::string("status:") + toString(run.status);
+  } else if (!run.converged) {
+    p.failed = true;
+    p.reason = "not_converged";
+  } else if (p.t_err_m > o.max_translation_error_m || p.r_err_deg > o.max_rotation_error_deg) {
+    p.failed = true;
+    p.reason = "error";
+  }
+  return p;
+}
+
+/// Outcomes by engine and gap.
+using Outcomes = std::map<std::string, std::map<int, std::vector<PairOutcome>>>;
+
+/// Every stride-th frame i in first..last against i + gap for each gap. Frames are loaded once
+/// and dropped when no later pair needs them (targets advance).
+Outcomes runPairs(const BenchOptions& o, const std::vector<std::string>& names,
+                  const std::vector<int>& gaps, SequenceFrames& frames) {
+  const int last = frames.last();
   std::size_t total_pairs = 0;
-  for (int i = o.first; i <= last; i += o.stride)
+  for (int i = o.range.first; i <= last; i += o.stride)
     for (const int g : gaps)
       if (i + g <= last) ++total_pairs;
-  if (total_pairs == 0) throw ConfigError("--first/--last/--gaps: no frame pair in range");
-
-  // Frames are loaded once and dropped when no later pair needs them (targets advance).
-  const auto frame = [&](int index) -> const std::pair<Frame, Eigen::Isometry3d>& {
-    return frames.at(index);
-  };
-
-  std::map<std::string, std::map<int, std::vector<PairOutcome>>> outcomes;
+  if (total_pairs == 0) throw ConfigError("--first/--frames/--gaps: no frame pair in range");
+  Outcomes outcomes;
   Progress progress("bench gicp sequence", total_pairs);
-  for (int i = o.first; i <= last; i += o.stride) {
+  for (int i = o.range.first; i <= last; i += o.stride) {
     frames.dropBefore(i);
     for (const int g : gaps) {
       if (i + g > last) continue;
-      const auto& [target, pose_t] = frame(i);
-      const auto& [source, pose_s] = frame(i + g);
-      const Eigen::Isometry3d gt = pose_t.inverse() * pose_s;
-      auto engines = makeEngines(target, source, o, names);
-      for (const auto& name : names) {
-        const EngineRun run = engines[name]();
-        PairOutcome p;
-        p.target = i;
-        p.source = i + g;
-        const Eigen::Isometry3d E = gt.inverse() * run.T;
-        p.t_err_m = E.translation().norm();
-        p.r_err_deg = rotationAngle(E) * 180.0 / M_PI;
-        if (!std::isfinite(p.t_err_m) || !std::isfinite(p.r_err_deg)) {
-          p.t_err_m = std::numeric_limits<double>::infinity();
-          p.r_err_deg = 180.0;
-        }
-        p.ms = run.ms;
-        p.iterations = run.iterations;
-        p.status = run.status;
-        p.converged = run.converged;
-        if (run.status != RegistrationStatus::kOk) {
-          p.failed = true;
-          p.reason = std::string("status:") + toString(run.status);
-        } else if (!run.converged) {
-          p.failed = true;
-          p.reason = "not_converged";
-        } else if (p.t_err_m > o.max_translation_error_m ||
-                   p.r_err_deg > o.max_rotation_error_deg) {
-          p.failed = true;
-          p.reason = "error";
-        }
-        outcomes[name][g].push_back(p);
-      }
+      const auto& target = frames.at(i);
+      const auto& source = frames.at(i + g);
+      const Eigen::Isometry3d gt = target.second.inverse() * source.second;
+      auto engines = makeEngines(target.first, source.first, o, names);
+      for (const auto& name : names)
+        outcomes[name][g].push_back(score(engines[name](), gt, i, i + g, o));
       progress.tick();
     }
   }
   progress.finish();
+  return outcomes;
+}
+
+/// The summary of one engine at one gap: its JSON object, and its table line appended to `table`.
+nlohmann::json gapRow(const std::string& name, int gap, const std::vector<PairOutcome>& v,
+                      std::string& table) {
+  std::vector<double> t, r, ms;
+  int failures = 0, status_failures = 0, error_failures = 0;
+  std::map<std::string, int> reasons;
+  nlohmann::json failed = nlohmann::json::array();
+  for (const auto& p : v) {
+    t.push_back(p.t_err_m);
+    r.push_back(p.r_err_deg);
+    ms.push_back(p.ms);
+    if (!p.failed) continue;
+    ++failures;
+    ++reasons[p.reason];
+    (p.reason == "error" ? error_failures : status_failures) += 1;
+    failed.push_back({{"target", p.target},
+                      {"source", p.source},
+                      {"reason", p.reason},
+                      {"translation_error_m", std::isfinite(p.t_err_m) ? p.t_err_m : -1.0},
+                      {"rotation_error_deg", p.r_err_deg}});
+  }
+  const double rate = static_cast<double>(failures) / static_cast<double>(v.size());
+  nlohmann::json e;
+  e["pairs"] = v.size();
+  e["failures"] = failures;
+  e["failure_rate"] = rate;
+  e["status_failures"] = status_failures;  // not ok / not converged, as the engine says
+  e["error_failures"] = error_failures;    // ok, but beyond a threshold
+  e["failure_reasons"] = reasons;
+  e["median_translation_error_m"] = median(t);
+  e["p95_translation_error_m"] = percentile(t, 95.0);
+  e["median_rotation_error_deg"] = median(r);
+  e["p95_rotation_error_deg"] = percentile(r, 95.0);
+  e["median_ms"] = median(ms);
+  e["failed_pairs"] = failed;
+  table += strf("%-12s %4d %6zu %8d %8.2f%% %9d %9.2f %9.2f %9.3f %9.3f %8.2f\n", name.c_str(), gap,
+                v.size(), failures, 100.0 * rate, status_failures, median(t) * 1e3,
+                percentile(t, 95.0) * 1e3, median(r), percentile(r, 95.0), median(ms));
+  return e;
+}
+
+void runSequence(const BenchOptions& o) {
+  checkSequenceOptions(o);
+  const std::vector<std::string> names = selectEngines(o);
+  SequenceFrames frames(o);  // the grabber checks the folder, its frames and the range
+  const int last = frames.last();
+  std::vector<int> gaps = o.gaps;
+  std::sort(gaps.begin(), gaps.end());
+  gaps.erase(std::unique(gaps.begin(), gaps.end()), gaps.end());
+  Outcomes outcomes = runPairs(o, names, gaps, frames);
 
   nlohmann::json j;
-  nlohmann::json& settings = j["settings"];
-  settings["first"] = o.first;
-  settings["last"] = last;
-  settings["stride"] = o.stride;
-  settings["gaps"] = gaps;
-  settings["voxel_m"] = o.voxel_m;
-  settings["threads"] = o.threads;
-  settings["max_translation_error_m"] = o.max_translation_error_m;
-  settings["max_rotation_error_deg"] = o.max_rotation_error_deg;
-  settings["guess"] = "identity";
-  std::ostringstream table;
-  char line[256];
-  std::snprintf(line, sizeof(line), "%-12s %4s %6s %8s %9s %9s %9s %9s %9s %9s %8s\n", "engine",
-                "gap", "pairs", "failures", "fail_rate", "status", "t_med_mm", "t_p95_mm",
-                "r_med_deg", "r_p95_deg", "ms_med");
-  table << line;
-  for (const auto& name : names) {
-    for (const int g : gaps) {
-      const auto& v = outcomes[name][g];
-      std::vector<double> t, r, ms;
-      int failures = 0, status_failures = 0, error_failures = 0;
-      std::map<std::string, int> reasons;
-      nlohmann::json failed = nlohmann::json::array();
-      for (const auto& p : v) {
-        t.push_back(p.t_err_m);
-        r.push_back(p.r_err_deg);
-        ms.push_back(p.ms);
-        if (!p.failed) continue;
-        ++failures;
-        ++reasons[p.reason];
-        (p.reason == "error" ? error_failures : status_failures) += 1;
-        failed.push_back({{"target", p.target},
-                          {"source", p.source},
-                          {"reason", p.reason},
-                          {"translation_error_m", std::isfinite(p.t_err_m) ? p.t_err_m : -1.0},
-                          {"rotation_error_deg", p.r_err_deg}});
-      }
-      if (v.empty()) continue;
-      const double rate = static_cast<double>(failures) / static_cast<double>(v.size());
-      nlohmann::json e;
-      e["pairs"] = v.size();
-      e["failures"] = failures;
-      e["failure_rate"] = rate;
-      e["status_failures"] = status_failures;  // not ok / not converged, as the engine says
-      e["error_failures"] = error_failures;    // ok, but beyond a threshold
-      e["failure_reasons"] = reasons;
-      e["median_translation_error_m"] = median(t);
-      e["p95_translation_error_m"] = percentile(t, 95.0);
-      e["median_rotation_error_deg"] = median(r);
-      e["p95_rotation_error_deg"] = percentile(r, 95.0);
-      e["median_ms"] = median(ms);
-      e["failed_pairs"] = failed;
-      j["sequence"][name]["gap_" + std::to_string(g)] = e;
-      std::snprintf(line, sizeof(line),
-                    "%-12s %4d %6zu %8d %8.2f%% %9d %9.2f %9.2f %9.3f %9.3f %8.2f\n", name.c_str(),
-                    g, v.size(), failures, 100.0 * rate, status_failures, median(t) * 1e3,
-                    percentile(t, 95.0) * 1e3, median(r), percentile(r, 95.0), median(ms));
-      table << line;
-    }
-  }
-  if (o.json) {
-    std::cout << j.dump(2) << "\n";
-  } else {
-    std::cout << "gicp sequence: " << o.sequence << ", frames " << o.first << ".." << last
-              << " every " << o.stride << ", identity guess, voxel " << o.voxel_m << " m, "
-              << o.threads << " thread(s); failure = status not ok, not converged, or error > "
-              << o.max_translation_error_m * 1e3 << " mm / " << o.max_rotation_error_deg
-              << " deg against the ground truth\n"
-              << table.str()
-              << "status = failures the engine reported itself; errors over all pairs; ms as in "
-                 "the pair mode (fast_gicp from depth, PCL align only)\n";
-  }
+  j["settings"] = {{"first", o.range.first},
+                   {"last", last},
+                   {"stride", o.stride},
+                   {"gaps", gaps},
+                   {"voxel_m", o.voxel_m},
+                   {"threads", o.threads},
+                   {"max_translation_error_m", o.max_translation_error_m},
+                   {"max_rotation_error_deg", o.max_rotation_error_deg},
+                   {"guess", "identity"}};
+  std::string table =
+      strf("%-12s %4s %6s %8s %9s %9s %9s %9s %9s %9s %8s\n", "engine", "gap", "pairs", "failures",
+           "fail_rate", "status", "t_med_mm", "t_p95_mm", "r_med_deg", "r_p95_deg", "ms_med");
+  for (const auto& name : names)
+    for (const int g : gaps)
+      if (!outcomes[name][g].empty())
+        j["sequence"][name]["gap_" + std::to_string(g)] = gapRow(name, g, outcomes[name][g], table);
+  std::ostringstream text;
+  text << "gicp sequence: " << o.sequence << ", frames " << o.range.first << ".." << last
+       << " every " << o.stride << ", identity guess, voxel " << o.voxel_m << " m, " << o.threads
+       << " thread(s); failure = status not ok, not converged, or error > "
+       << o.max_translation_error_m * 1e3 << " mm / " << o.max_rotation_error_deg
+       << " deg against the ground truth\n"
+       << table
+       << "status = failures the engine reported itself; errors over all pairs; ms as in the "
+          "pair mode (fast_gicp from depth, PCL align only)\n";
+  o.json.emit(j.dump(2) + "\n", text.str());
 }
 
 }  // namespace
@@ -564,8 +579,7 @@ void add_bench_gicp(CLI::App& bench, Context& /*ctx*/) {
   cmd->add_option("--gaps", o->gaps, "--sequence: frame gaps i -> i+gap (default 1,5)")
       ->delimiter(',');
   cmd->add_option("--stride", o->stride, "--sequence: every K-th frame as target");
-  cmd->add_option("--first", o->first, "--sequence: first frame index");
-  cmd->add_option("--last", o->last, "--sequence: last frame index (default: the folder's last)");
+  o->range.add(*cmd, /*old_last=*/true);
   cmd->add_option("--max-translation-error", o->max_translation_error_m,
                   "--sequence: failure above this translation error, m");
   cmd->add_option("--max-rotation-error-deg", o->max_rotation_error_deg,
@@ -579,7 +593,7 @@ void add_bench_gicp(CLI::App& bench, Context& /*ctx*/) {
   cmd->add_option("--repetitions", o->repetitions, "Timed runs per engine");
   cmd->add_option("--engines", o->engines, "fast_gicp, pcl_gicp, pcl_icp, open3d_gicp")
       ->delimiter(',');
-  cmd->add_flag("--json", o->json, "Print one JSON object on stdout instead of the table");
+  o->json.add(*cmd);
   cmd->callback([o] { o->sequence.empty() ? runBench(*o) : runSequence(*o); });
 }
 

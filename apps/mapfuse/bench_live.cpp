@@ -22,7 +22,7 @@ struct LiveBenchArgs {
   double speed = 1.0;
   double period_s = 1.0;
   std::string out = "out/bench_live";
-  bool json = false;
+  JsonOption json;  ///< --json [FILE] (docs/cli.md)
 };
 
 void run(const LiveBenchArgs& a, Context& ctx) {
@@ -60,9 +60,9 @@ void run(const LiveBenchArgs& a, Context& ctx) {
       {"robots_wall_time_s", robots_s},
       {"ate_joint_rmse_m",
        s.report["accuracy"].value("/group1/ate_joint/translation_m/rmse"_json_pointer, 0.0)}};
-  if (a.json) {
-    std::cout << j.dump(2) << std::endl;
-    return;
+  if (!a.json.target().empty()) {
+    writeOutput(a.json.target(), j.dump(2) + "\n");
+    if (a.json.toStdout()) return;
   }
   std::printf("live %s at %.2fx: %zu robots, %d keyframes in %.1f s\n", a.pipeline.c_str(), a.speed,
               robots, j["keyframes"].get<int>(), robots_s);
@@ -90,7 +90,7 @@ void add_bench_live(CLI::App& bench, Context& ctx) {
       ->capture_default_str();
   cmd->add_option("--period", a->period_s, "Live fusion period (s)")->capture_default_str();
   cmd->add_option("--out,-o", a->out, "Output folder")->capture_default_str();
-  cmd->add_flag("--json", a->json, "Print JSON");
+  a->json.add(*cmd);
   cmd->callback([a, &ctx] { run(*a, ctx); });
 }
 

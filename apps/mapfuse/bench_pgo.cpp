@@ -29,7 +29,7 @@ struct PgoBenchArgs {
   bool with_pcl = true;
   int threads = 1;
   int repeat = 1;
-  bool json = false;
+  JsonOption json;  ///< --json [FILE]
 };
 
 /// Certified optima (Rosen et al., "SE-Sync", IJRR 2019, Table 1), for the ratio column only.
@@ -47,6 +47,50 @@ struct Row {
   graph::OptimizeResult result;
   double read_ms = 0, write_ms = 0, end_to_end_ms = 0;  ///< best of `repeat`
 };
+
+nlohmann::json toJson(const std::vector<Row>& rows) {
+  nlohmann::json out = nlohmann::json::array();
+  for (const auto& r : rows) {
+    const double f_star = certifiedOptimum(r.dataset);
+    out.push_back({{"dataset", r.dataset},
+                   {"optimizer", r.optimizer},
+                   {"init", r.init},
+                   {"usable", r.result.usable},
+                   {"reason", r.result.reason},
+                   {"iterations", r.result.iterations},
+                   {"final_se_sync", r.result.final_cost.se_sync},
+                   {"final_chi2", r.result.final_cost.chi2},
+                   {"ratio_to_certified", f_star > 0 ? r.result.final_cost.se_sync / f_star : 0.0},
+                   {"time_ms",
+                    {{"read", r.read_ms},
+                     {"init", r.result.init_ms},
+                     {"optimize", r.result.solve_ms},
+                     {"write", r.write_ms},
+                     {"end_to_end", r.end_to_end_ms}}}});
+  }
+  return out;
+}
+
+std::string table(const std::vector<Row>& rows) {
+  std::string t;
+  char line[512];
+  std::snprintf(line, sizeof(line), "%-16s %-9s %-14s %5s %13s %9s %9s %9s %9s %9s  %s\n",
+                "dataset", "optimizer", "init", "iter", "final F", "F/F*", "read ms", "init ms",
+                "opt ms", "total ms", "result");
+  t += line;
+  for (const auto& r : rows) {
+    const double f_star = certifiedOptimum(r.dataset);
+    char ratio[32] = "-";
+    if (f_star > 0)
+      std::snprintf(ratio, sizeof(ratio), "%.4f", r.result.final_cost.se_sync / f_star);
+    std::snprintf(line, sizeof(line), "%-16s %-9s %-14s %5d %13.6g %9s %9.1f %9.1f %9.1f %9.1f  ",
+                  r.dataset.c_str(), r.optimizer.c_str(), r.init.c_str(), r.result.iterations,
+                  r.result.final_cost.se_sync, ratio, r.read_ms, r.result.init_ms,
+                  r.result.solve_ms, r.end_to_end_ms);
+    t += line + (r.result.usable ? std::string("usable") : r.result.reason) + "\n";
+  }
+  return t;
+}
 
 void run(const PgoBenchArgs& a) {
   PluginRegistry registry;
@@ -91,42 +135,7 @@ void run(const PgoBenchArgs& a) {
     std::filesystem::remove(tmp);
   }
 
-  if (a.json) {
-    nlohmann::json out = nlohmann::json::array();
-    for (const auto& r : rows) {
-      const double f_star = certifiedOptimum(r.dataset);
-      out.push_back(
-          {{"dataset", r.dataset},
-           {"optimizer", r.optimizer},
-           {"init", r.init},
-           {"usable", r.result.usable},
-           {"reason", r.result.reason},
-           {"iterations", r.result.iterations},
-           {"final_se_sync", r.result.final_cost.se_sync},
-           {"final_chi2", r.result.final_cost.chi2},
-           {"ratio_to_certified", f_star > 0 ? r.result.final_cost.se_sync / f_star : 0.0},
-           {"time_ms",
-            {{"read", r.read_ms},
-             {"init", r.result.init_ms},
-             {"optimize", r.result.solve_ms},
-             {"write", r.write_ms},
-             {"end_to_end", r.end_to_end_ms}}}});
-    }
-    std::cout << out.dump(2) << "\n";
-    return;
-  }
-  std::printf("%-16s %-9s %-14s %5s %13s %9s %9s %9s %9s %9s  %s\n", "dataset", "optimizer", "init",
-              "iter", "final F", "F/F*", "read ms", "init ms", "opt ms", "total ms", "result");
-  for (const auto& r : rows) {
-    const double f_star = certifiedOptimum(r.dataset);
-    char ratio[32] = "-";
-    if (f_star > 0)
-      std::snprintf(ratio, sizeof(ratio), "%.4f", r.result.final_cost.se_sync / f_star);
-    std::printf("%-16s %-9s %-14s %5d %13.6g %9s %9.1f %9.1f %9.1f %9.1f  %s\n", r.dataset.c_str(),
-                r.optimizer.c_str(), r.init.c_str(), r.result.iterations,
-                r.result.final_cost.se_sync, ratio, r.read_ms, r.result.init_ms, r.result.solve_ms,
-                r.end_to_end_ms, r.result.usable ? "usable" : r.result.reason.c_str());
-  }
+  a.json.emit(toJson(rows).dump(2) + "\n", table(rows));
 }
 
 }  // namespace
@@ -143,7 +152,7 @@ void add_bench_pgo(CLI::App& bench, Context& /*ctx*/) {
   cmd->add_option("--repeat", a->repeat, "Runs per configuration; the fastest is shown")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
-  cmd->add_flag("--json", a->json, "JSON array on stdout");
+  a->json.add(*cmd, "the rows (a JSON array)");
   cmd->callback([a] { run(*a); });
 }
 

@@ -34,12 +34,13 @@ namespace {
 
 struct TsdfBenchOptions {
   std::string sequence;
-  int first = 0, last = -1, stride = 1;
+  FrameRangeOption range;
+  int stride = 1;
   mapping::TsdfMapperParams tsdf;
   std::vector<std::string> engines{"mapfuse", "open3d"};
   std::string mesh_path;  ///< mapfuse's mesh, when given
   bool compare = true;    ///< score mapfuse's mesh against Open3D's
-  bool json = false;
+  JsonOption json;        ///< --json [FILE]
 };
 
 struct EngineResult {
@@ -56,12 +57,13 @@ template <class F>
 std::size_t forEachFrame(const TsdfBenchOptions& o, const std::string& label, F&& f) {
   io::SevenScenesParams p;
   p.path = o.sequence;
-  p.range.first = o.first;
-  p.range.last = o.last;
+  p.range.first = o.range.first;
+  p.range.last = o.range.last(o.stride);
   p.range.stride = o.stride;
   if (const std::string bad = p.validate(); !bad.empty()) throw ConfigError("bench tsdf: " + bad);
   io::SevenScenesGrabber grabber(p);
-  Progress progress(label, grabber.size().value_or(0), !o.json && Progress::stderrIsTerminal());
+  Progress progress(label, grabber.size().value_or(0),
+                    !o.json.toStdout() && Progress::stderrIsTerminal());
   std::size_t n = 0;
   for (;;) {
     GrabResult g = grabber.grab();
@@ -123,15 +125,7 @@ EngineResult runOpen3d(const TsdfBenchOptions& o) {
 }
 #endif
 
-std::string fixed(double v, int digits) {
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), "%.*f", digits, v);
-  return buf;
-}
-
-void runTsdfBench(const TsdfBenchOptions& o) {
-  if (const std::string bad = o.tsdf.validate(); !bad.empty())
-    throw ConfigError("bench tsdf: " + bad);
+std::vector<EngineResult> runEngines(const TsdfBenchOptions& o) {
   std::vector<EngineResult> results;
   for (const auto& e : o.engines) {
     if (e == "mapfuse") {
@@ -140,79 +134,87 @@ void runTsdfBench(const TsdfBenchOptions& o) {
 #if defined(MAPFUSE_HAVE_OPEN3D_TSDF)
       results.push_back(runOpen3d(o));
 #else
-      if (!o.json) std::cerr << "open3d: not built (Open3D not found), skipped\n";
+      if (!o.json.toStdout()) std::cerr << "open3d: not built (Open3D not found), skipped\n";
 #endif
     } else {
       throw ConfigError("bench tsdf: unknown engine '" + e + "'; valid engines: mapfuse, open3d");
     }
   }
+  return results;
+}
+
+/// One engine's JSON object, and its table line appended to `table`.
+nlohmann::json engineRow(const EngineResult& r, std::string& table) {
+  const double mean = r.integrate_ms.count() ? r.integrate_ms.total() / r.integrate_ms.count() : 0;
+  table += strf("  %-8s  %6zu  %9.2f  %6.2f  %7.2f  %6.2f  %7.0f  %9zu  %9zu  %8.0f\n",
+                r.name.c_str(), r.integrate_ms.count(), r.integrate_ms.median(),
+                r.integrate_cpu_ms.median(), mean, r.integrate_ms.percentile(95), r.extract_ms,
+                r.vertices, r.triangles, r.peak_rss_bytes / 1048576.0);
+  return {{"frames", r.integrate_ms.count()},
+          {"integrate_median_ms", r.integrate_ms.median()},
+          {"integrate_cpu_median_ms", r.integrate_cpu_ms.median()},
+          {"integrate_mean_ms", mean},
+          {"integrate_p95_ms", r.integrate_ms.percentile(95)},
+          {"extract_mesh_ms", r.extract_ms},
+          {"vertices", r.vertices},
+          {"triangles", r.triangles},
+          {"map_memory_bytes", r.memory_bytes},
+          {"peak_rss_bytes", r.peak_rss_bytes}};
+}
+
+/// The second engine against the first: time ratios and, with `compare`, how close the meshes
+/// are (into `j` and `table`).
+void compareEngines(const TsdfBenchOptions& o, const EngineResult& a, const EngineResult& b,
+                    nlohmann::json& j, std::string& table) {
+  const double ratio = b.integrate_ms.median() / a.integrate_ms.median();
+  const double cpu_ratio = a.integrate_cpu_ms.median() > 0
+                               ? b.integrate_cpu_ms.median() / a.integrate_cpu_ms.median()
+                               : 0;
+  const double mesh_ratio = a.extract_ms > 0 ? b.extract_ms / a.extract_ms : 0;
+  j["ratio_integrate_median"] = ratio;
+  j["ratio_integrate_cpu_median"] = cpu_ratio;
+  j["ratio_extract_mesh"] = mesh_ratio;
+  table += "  " + b.name + " / " + a.name + ": integration x" + fixed(ratio, 2) + " (CPU time x" +
+           fixed(cpu_ratio, 2) + "), mesh extraction x" + fixed(mesh_ratio, 2) +
+           " (above 1: " + a.name + " is faster)\n";
+  if (!o.compare || a.mesh.empty() || b.mesh.empty()) return;
+  // mapfuse's vertices against Open3D's surface (area samples at 4 per voxel face), so the
+  // two engines' lattices (Open3D samples voxel centres, mapfuse voxel corners) do not count.
+  mapping::MapQualityOptions q_opt;
+  q_opt.threshold_m = o.tsdf.voxel_size_m;
+  q_opt.reference_samples = std::min<std::size_t>(8000000, 4 * b.triangles);
+  const auto q = mapping::evaluateMap(a.mesh, b.mesh, q_opt);
+  j["mesh_agreement"] = {{"median_m", q.accuracy_median_m},
+                         {"p90_m", q.accuracy_p90_m},
+                         {"completeness", q.completeness},
+                         {"threshold_m", q.threshold_m}};
+  table += "  mesh agreement (" + a.name + " vertices -> " + b.name + " surface): median " +
+           fixed(q.accuracy_median_m * 1000, 2) + " mm, p90 " + fixed(q.accuracy_p90_m * 1000, 2) +
+           " mm, " + b.name + " covered " + fixed(100 * q.completeness, 1) +
+           " % within one voxel\n";
+}
+
+void runTsdfBench(const TsdfBenchOptions& o) {
+  if (const std::string bad = o.tsdf.validate(); !bad.empty())
+    throw ConfigError("bench tsdf: " + bad);
+  const std::vector<EngineResult> results = runEngines(o);
   nlohmann::json j;
   j["sequence"] = o.sequence;
   j["voxel_size_m"] = o.tsdf.voxel_size_m;
   j["truncation_m"] = o.tsdf.truncation_m;
   j["max_depth_m"] = o.tsdf.max_depth_m;
   j["threads"] = 1;
-  std::ostringstream t;
-  t << "TSDF integration, " << o.sequence << ", voxel " << o.tsdf.voxel_size_m << " m, truncation "
-    << o.tsdf.truncation_m << " m, depth <= " << o.tsdf.max_depth_m << " m, 1 thread\n"
-    << "  engine    frames  median ms  cpu ms  mean ms  p95 ms  mesh ms   vertices  triangles  "
-       "peak RSS MiB\n";
-  for (const auto& r : results) {
-    const double mean =
-        r.integrate_ms.count() ? r.integrate_ms.total() / r.integrate_ms.count() : 0;
-    j["engines"][r.name] = {{"frames", r.integrate_ms.count()},
-                            {"integrate_median_ms", r.integrate_ms.median()},
-                            {"integrate_cpu_median_ms", r.integrate_cpu_ms.median()},
-                            {"integrate_mean_ms", mean},
-                            {"integrate_p95_ms", r.integrate_ms.percentile(95)},
-                            {"extract_mesh_ms", r.extract_ms},
-                            {"vertices", r.vertices},
-                            {"triangles", r.triangles},
-                            {"map_memory_bytes", r.memory_bytes},
-                            {"peak_rss_bytes", r.peak_rss_bytes}};
-    char line[256];
-    std::snprintf(line, sizeof(line),
-                  "  %-8s  %6zu  %9.2f  %6.2f  %7.2f  %6.2f  %7.0f  %9zu  %9zu  %8.0f\n",
-                  r.name.c_str(), r.integrate_ms.count(), r.integrate_ms.median(),
-                  r.integrate_cpu_ms.median(), mean, r.integrate_ms.percentile(95), r.extract_ms,
-                  r.vertices, r.triangles, r.peak_rss_bytes / 1048576.0);
-    t << line;
-  }
-  if (results.size() == 2 && results[0].integrate_ms.median() > 0) {
-    const double ratio = results[1].integrate_ms.median() / results[0].integrate_ms.median();
-    const double cpu_ratio =
-        results[0].integrate_cpu_ms.median() > 0
-            ? results[1].integrate_cpu_ms.median() / results[0].integrate_cpu_ms.median()
-            : 0;
-    const double mesh_ratio =
-        results[0].extract_ms > 0 ? results[1].extract_ms / results[0].extract_ms : 0;
-    j["ratio_integrate_median"] = ratio;
-    j["ratio_integrate_cpu_median"] = cpu_ratio;
-    j["ratio_extract_mesh"] = mesh_ratio;
-    t << "  " << results[1].name << " / " << results[0].name << ": integration x" << fixed(ratio, 2)
-      << " (CPU time x" << fixed(cpu_ratio, 2) << "), mesh extraction x" << fixed(mesh_ratio, 2)
-      << " (above 1: " << results[0].name << " is faster)\n";
-    if (o.compare && !results[0].mesh.empty() && !results[1].mesh.empty()) {
-      // mapfuse's vertices against Open3D's surface (area samples at 4 per voxel face), so the
-      // two engines' lattices (Open3D samples voxel centres, mapfuse voxel corners) do not count.
-      mapping::MapQualityOptions q_opt;
-      q_opt.threshold_m = o.tsdf.voxel_size_m;
-      q_opt.reference_samples = std::min<std::size_t>(8000000, 4 * results[1].triangles);
-      const auto q = mapping::evaluateMap(results[0].mesh, results[1].mesh, q_opt);
-      j["mesh_agreement"] = {{"median_m", q.accuracy_median_m},
-                             {"p90_m", q.accuracy_p90_m},
-                             {"completeness", q.completeness},
-                             {"threshold_m", q.threshold_m}};
-      t << "  mesh agreement (" << results[0].name << " vertices -> " << results[1].name
-        << " surface): median " << fixed(q.accuracy_median_m * 1000, 2) << " mm, p90 "
-        << fixed(q.accuracy_p90_m * 1000, 2) << " mm, " << results[1].name << " covered "
-        << fixed(100 * q.completeness, 1) << " % within one voxel\n";
-    }
-  }
-  if (o.json)
-    std::cout << j.dump(2) << "\n";
-  else
-    std::cout << t.str();
+  std::ostringstream head;
+  head << "TSDF integration, " << o.sequence << ", voxel " << o.tsdf.voxel_size_m
+       << " m, truncation " << o.tsdf.truncation_m << " m, depth <= " << o.tsdf.max_depth_m
+       << " m, 1 thread\n"
+       << "  engine    frames  median ms  cpu ms  mean ms  p95 ms  mesh ms   vertices  triangles  "
+          "peak RSS MiB\n";
+  std::string table = head.str();
+  for (const auto& r : results) j["engines"][r.name] = engineRow(r, table);
+  if (results.size() == 2 && results[0].integrate_ms.median() > 0)
+    compareEngines(o, results[0], results[1], j, table);
+  o.json.emit(j.dump(2) + "\n", table);
 }
 
 }  // namespace
@@ -227,8 +229,7 @@ void add_bench_tsdf(CLI::App& bench, Context& /*ctx*/) {
                   "7-Scenes folder (frame-XXXXXX.{color.jpg,depth.png,pose.txt}); default "
                   "$MAPFUSE_DATA/7scenes-redkitchen")
       ->required(o->sequence.empty());
-  cmd->add_option("--first", o->first, "First frame number")->capture_default_str();
-  cmd->add_option("--last", o->last, "Last frame number (-1: the last)")->capture_default_str();
+  o->range.add(*cmd, /*old_last=*/true);
   cmd->add_option("--stride", o->stride, "Every n-th frame")->capture_default_str();
   cmd->add_option("--voxel", o->tsdf.voxel_size_m, "Voxel size, m")->capture_default_str();
   cmd->add_option("--truncation", o->tsdf.truncation_m, "Truncation distance, m")
@@ -236,9 +237,9 @@ void add_bench_tsdf(CLI::App& bench, Context& /*ctx*/) {
   cmd->add_option("--max-depth", o->tsdf.max_depth_m, "Farthest depth used, m")
       ->capture_default_str();
   cmd->add_option("--engines", o->engines, "mapfuse, open3d")->delimiter(',');
-  cmd->add_option("--mesh", o->mesh_path, "Write mapfuse's mesh to this PLY");
+  cmd->add_option("--mesh", o->mesh_path, "Write mapfuse's mesh to this PLY")->type_name("FILE");
   cmd->add_flag("!--no-compare", o->compare, "Do not score mapfuse's mesh against Open3D's");
-  cmd->add_flag("--json", o->json, "Print one JSON object on stdout instead of the table");
+  o->json.add(*cmd);
   cmd->callback([o] { runTsdfBench(*o); });
 }
 

@@ -28,7 +28,33 @@ struct JsonOption {
   CLI::Option* option = nullptr;
   void add(CLI::App& cmd, const std::string& what = "the result");
   /// After parsing: "-" when --json was given without FILE.
-  const std::string& target();
+  std::string target() const;
+  /// True when the JSON replaces the table on stdout (progress and notes stay quiet then).
+  bool toStdout() const { return target() == "-"; }
+  /// Prints `table` unless the JSON goes to stdout, and writes `json_text` where --json says.
+  void emit(const std::string& json_text, const std::string& table) const;
+};
+
+/// The one frame-range spelling (docs/cli.md): `--first N` (the first frame number) and
+/// `--frames K` (how many frames from there; 0: to the end). A command that used to take
+/// `--last M` keeps it hidden: it warns and means frames N..M.
+struct FrameRangeOption {
+  int first = 0;
+  int frames = 0;  ///< 0: to the last frame
+  /// Adds --first and --frames (and the hidden --last when `old_last`).
+  void add(CLI::App& cmd, bool old_last = false);
+  /// The same with other words: `prefix` names the options (`--<prefix>first`,
+  /// `--<prefix>frames`, `--<prefix>last`), the docs say what they count.
+  void add(CLI::App& cmd, bool old_last, const std::string& prefix, const std::string& first_doc,
+           const std::string& frames_doc);
+  /// The last frame number of the range when every `stride`-th frame is taken, or -1 for "to
+  /// the end" (the grabbers' FrameRange::last). Throws ConfigError for a range that is empty.
+  int last(int stride = 1) const;
+
+ private:
+  std::string prefix_;
+  int old_last_ = -1;
+  bool has_old_last_ = false;
 };
 
 void warnDeprecated(const std::string& old_name, const std::string& new_name);
@@ -54,6 +80,21 @@ struct Context {
   /// Exit code a command wants main() to return (0 unless it sets it).
   int exit_code = 0;
 };
+
+/// printf into a std::string (tables built before --json decides where they go).
+#if defined(__GNUC__)
+__attribute__((format(printf, 1, 2)))
+#endif
+std::string
+strf(const char* format, ...);
+
+/// `v` with `digits` decimals ("%.*f").
+std::string fixed(double v, int digits);
+
+/// The output convention in --help (docs/cli.md): every `--out` of every (sub-)command shows as
+/// `--out DIR` (a folder the command writes into), every `--output` as `--output FILE` (the one
+/// file it writes).
+void nameOutputTypes(CLI::App& app);
 
 /// Writes `text` to `path` atomically, or to stdout when path is "-" or empty.
 void writeOutput(const std::string& path, const std::string& text);

@@ -58,12 +58,6 @@ void addTrajectoryOptions(CLI::App& cmd, TrajectoryArgs& args) {
   args.json.add(cmd);
 }
 
-std::string fixed(double v, int digits) {
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), "%.*f", digits, v);
-  return buf;
-}
-
 /// `text` left-aligned in a column of `width` characters (at least one space after it).
 std::string column(const std::string& text, std::size_t width) {
   return text + std::string(text.size() < width ? width - text.size() : 1, ' ');
@@ -92,16 +86,10 @@ std::string alignmentLine(eval::Alignment a, const eval::SimilarityTransform& T)
 }
 
 /// Table to stdout (unless JSON goes there), JSON to stdout or atomically to a file.
-void emit(TrajectoryArgs& args, nlohmann::json j, const std::string& table) {
+void emit(const TrajectoryArgs& args, nlohmann::json j, const std::string& table) {
   j["gt"] = args.gt_path;
   j["est"] = args.est_path;
-  const std::string& json_path = args.json.target();
-  if (json_path == "-") {
-    std::cout << j.dump(2) << "\n";
-    return;
-  }
-  std::cout << table;
-  if (!json_path.empty()) eval::writeJsonAtomically(json_path, j);
+  args.json.emit(j.dump(2) + "\n", table);
 }
 
 void add_eval_ate(CLI::App& eval_cmd, Context& /*ctx*/) {

@@ -57,82 +57,94 @@ nlohmann::json costJson(const graph::GraphCost& c) {
   return {{"chi2", c.chi2}, {"se_sync", c.se_sync}};
 }
 
+/// Milliseconds of the phases `mapfuse optimize` times itself (the optimizer times the rest).
+struct PhaseTimes {
+  double read_ms = 0, write_ms = 0, total_ms = 0;
+};
+
+nlohmann::json resultJson(const OptimizeArgs& a, const io::G2oReadResult& in,
+                          const graph::OptimizeResult& r, const PhaseTimes& t) {
+  return {{"inputs", a.inputs},
+          {"output", r.usable ? a.output : ""},
+          {"optimizer", r.optimizer},
+          {"init", graph::toString(r.init)},
+          {"nodes", r.nodes},
+          {"edges", r.edges},
+          {"robots", in.graph.robots()},
+          {"fixed_nodes", r.fixed_nodes},
+          {"duplicate_edges", in.duplicate_edges},
+          {"initial", costJson(r.initial)},
+          {"after_init", costJson(r.after_init)},
+          {"final", costJson(r.final_cost)},
+          {"iterations", r.iterations},
+          {"converged", r.converged},
+          {"usable", r.usable},
+          {"reason", r.reason},
+          {"termination", r.termination},
+          {"time_ms",
+           {{"read", t.read_ms},
+            {"init", r.init_ms},
+            {"optimize", r.solve_ms},
+            {"write", t.write_ms},
+            {"total", t.total_ms}}}};
+}
+
+std::string table(const OptimizeArgs& a, const io::G2oReadResult& in,
+                  const graph::OptimizeResult& r, const PhaseTimes& t) {
+  std::string s;
+  s += strf("graph        %zu nodes, %zu edges, %zu robot(s), %zu fixed\n", r.nodes, r.edges,
+            in.graph.robots().size(), r.fixed_nodes);
+  s += strf("optimizer    %s, init %s, %d iterations, %s\n", r.optimizer.c_str(),
+            graph::toString(r.init), r.iterations, r.converged ? "converged" : "not converged");
+  s += strf("chi2         initial %.6g  after init %.6g  final %.6g\n", r.initial.chi2,
+            r.after_init.chi2, r.final_cost.chi2);
+  s += strf("SE-Sync F    initial %.6g  after init %.6g  final %.6g\n", r.initial.se_sync,
+            r.after_init.se_sync, r.final_cost.se_sync);
+  s += strf("time [ms]    read %.1f  init %.1f  optimize %.1f  write %.1f  total %.1f\n", t.read_ms,
+            r.init_ms, r.solve_ms, t.write_ms, t.total_ms);
+  s += "result       " + std::string(r.usable ? "usable" : "NOT usable") + ": " + r.reason + "\n";
+  s += "solver       " + r.termination + "\n";
+  if (r.usable) s += "wrote        " + a.output + "\n";
+  return s;
+}
+
+/// Parts of a graph without an edge between them keep whatever relative placement the input
+/// had; that is rarely what the user meant (a missing inter-robot edge, a cut file).
+void requireConnected(const OptimizeArgs& a, const PoseGraph& graph) {
+  const auto parts = graph.connectedComponents();
+  if (parts.size() <= 1 || a.allow_disconnected) return;
+  throw InputError("the pose graph of " + joinNames(a.inputs) + " has " +
+                   std::to_string(parts.size()) +
+                   " disconnected parts (the second starts at node " + parts[1].front().str() +
+                   ", " + std::to_string(parts[1].size()) +
+                   " nodes); nothing written. --allow-disconnected optimizes each part on its "
+                   "own, anchored at its first node");
+}
+
 void run(Context& ctx, OptimizeArgs& a, const CLI::App& cmd) {
   const auto t_start = std::chrono::steady_clock::now();
   auto optimizer = makeOptimizer(ctx, a, cmd);
-
+  PhaseTimes t;
   auto t0 = std::chrono::steady_clock::now();
   io::G2oReadOptions ropt;
   ropt.ids = a.symbol_ids ? io::G2oIds::kSymbol : io::G2oIds::kAuto;
   io::G2oReadResult in = io::readG2oDetailed(a.inputs, ropt);
-  const double read_ms = msSince(t0);
-  // Parts of a graph without an edge between them keep whatever relative placement the input
-  // had; that is rarely what the user meant (a missing inter-robot edge, a cut file).
-  if (const auto parts = in.graph.connectedComponents(); parts.size() > 1 && !a.allow_disconnected)
-    throw InputError("the pose graph of " + joinNames(a.inputs) + " has " +
-                     std::to_string(parts.size()) +
-                     " disconnected parts (the second starts at node " + parts[1].front().str() +
-                     ", " + std::to_string(parts[1].size()) +
-                     " nodes); nothing written. --allow-disconnected optimizes each part on its "
-                     "own, anchored at its first node");
+  t.read_ms = msSince(t0);
+  requireConnected(a, in.graph);
 
   const graph::OptimizeResult r = optimizer->optimize(in.graph);
-
-  double write_ms = 0.0;
   if (r.usable) {
     t0 = std::chrono::steady_clock::now();
     io::G2oWriteOptions wopt;
     wopt.ids =
         a.symbol_ids || in.ids == io::G2oIds::kSymbol ? io::G2oIds::kSymbol : io::G2oIds::kAuto;
     io::writeG2o(in.graph, a.output, wopt);
-    write_ms = msSince(t0);
+    t.write_ms = msSince(t0);
   } else {
     ctx.exit_code = kExitUnusable;
   }
-  const double total_ms = msSince(t_start);
-
-  const std::string& json_path = a.json.target();
-  if (!json_path.empty()) {
-    nlohmann::json j = {{"inputs", a.inputs},
-                        {"output", r.usable ? a.output : ""},
-                        {"optimizer", r.optimizer},
-                        {"init", graph::toString(r.init)},
-                        {"nodes", r.nodes},
-                        {"edges", r.edges},
-                        {"robots", in.graph.robots()},
-                        {"fixed_nodes", r.fixed_nodes},
-                        {"duplicate_edges", in.duplicate_edges},
-                        {"initial", costJson(r.initial)},
-                        {"after_init", costJson(r.after_init)},
-                        {"final", costJson(r.final_cost)},
-                        {"iterations", r.iterations},
-                        {"converged", r.converged},
-                        {"usable", r.usable},
-                        {"reason", r.reason},
-                        {"termination", r.termination},
-                        {"time_ms",
-                         {{"read", read_ms},
-                          {"init", r.init_ms},
-                          {"optimize", r.solve_ms},
-                          {"write", write_ms},
-                          {"total", total_ms}}}};
-    writeOutput(json_path, j.dump(2) + "\n");
-  }
-  if (json_path != "-") {
-    std::printf("graph        %zu nodes, %zu edges, %zu robot(s), %zu fixed\n", r.nodes, r.edges,
-                in.graph.robots().size(), r.fixed_nodes);
-    std::printf("optimizer    %s, init %s, %d iterations, %s\n", r.optimizer.c_str(),
-                graph::toString(r.init), r.iterations, r.converged ? "converged" : "not converged");
-    std::printf("chi2         initial %.6g  after init %.6g  final %.6g\n", r.initial.chi2,
-                r.after_init.chi2, r.final_cost.chi2);
-    std::printf("SE-Sync F    initial %.6g  after init %.6g  final %.6g\n", r.initial.se_sync,
-                r.after_init.se_sync, r.final_cost.se_sync);
-    std::printf("time [ms]    read %.1f  init %.1f  optimize %.1f  write %.1f  total %.1f\n",
-                read_ms, r.init_ms, r.solve_ms, write_ms, total_ms);
-    std::printf("result       %s: %s\n", r.usable ? "usable" : "NOT usable", r.reason.c_str());
-    std::printf("solver       %s\n", r.termination.c_str());
-    if (r.usable) std::printf("wrote        %s\n", a.output.c_str());
-  }
+  t.total_ms = msSince(t_start);
+  a.json.emit(resultJson(a, in, r, t).dump(2) + "\n", table(a, in, r, t));
   if (!r.usable)
     std::cerr << "mapfuse: optimize: result not usable, nothing written: " << r.reason << "\n";
 }

@@ -16,7 +16,8 @@ namespace {
 struct TrainArgs {
   std::vector<std::string> positives, annotated, negatives;
   std::string out;
-  int negative_stride = 5, negative_first = 0, negative_last = -1;
+  int negative_stride = 5;
+  FrameRangeOption negatives_range;  ///< --negative-first / --negative-frames
   detection::CascadeTrainerParams trainer;
   detection::TrainingDataParams data;
   int histogram_bins = 32;
@@ -38,11 +39,11 @@ void add_train_detector_command(CLI::App& app, Context& /*ctx*/) {
   cmd->add_option("--negatives", a->negatives,
                   "Folders of robot-free images (.png/.jpg, e.g. a 7-Scenes sequence)");
   cmd->add_option("--negative-stride", a->negative_stride, "Use every n-th image of --negatives");
-  cmd->add_option("--negative-first", a->negative_first, "First image index of --negatives");
-  cmd->add_option("--negative-last", a->negative_last, "Last image index of --negatives (-1: all)");
-  cmd->add_option("--out", a->out,
-                  "Cascade XML to write; the template goes to <out>_histogram.yaml")
-      ->required();
+  a->negatives_range.add(*cmd, /*old_last=*/true, "negative-", "First image index of --negatives",
+                         "How many images of --negatives from --negative-first (0: all)");
+  cmd->add_option("--output", a->out,
+                  "Cascade XML to write; the template goes to <output>_histogram.yaml (required)");
+  addDeprecatedAlias(*cmd, "--out", "--output", a->out);
   auto& t = a->trainer;
   cmd->add_option("--window-width", t.window_width, "Detection window width, px");
   cmd->add_option("--window-height", t.window_height, "Detection window height, px");
@@ -65,8 +66,9 @@ void add_train_detector_command(CLI::App& app, Context& /*ctx*/) {
     a->data.window_width = a->trainer.window_width;
     a->data.window_height = a->trainer.window_height;
     a->data.seed = a->trainer.seed;
+    if (a->out.empty()) throw ConfigError("train-detector: --output FILE.xml is required");
     if (a->out.size() < 5 || a->out.substr(a->out.size() - 4) != ".xml")
-      throw ConfigError("--out must name a .xml file, got '" + a->out + "'");
+      throw ConfigError("--output must name a .xml file, got '" + a->out + "'");
     detection::TrainingData data;
     if (a->positives.empty() && a->annotated.empty())
       throw ConfigError("train-detector: give --positives (simulator folders) or --annotated");
@@ -74,8 +76,8 @@ void add_train_detector_command(CLI::App& app, Context& /*ctx*/) {
     for (const auto& path : a->annotated)
       detection::addAnnotatedImages(detection::readAnnotations(path), a->data, data);
     for (const auto& n : a->negatives)
-      detection::addNegativeImages(n, a->negative_stride, a->negative_first, a->negative_last,
-                                   data);
+      detection::addNegativeImages(n, a->negative_stride, a->negatives_range.first,
+                                   a->negatives_range.last(a->negative_stride), data);
     log.info("train-detector: {} sim frames, {} robot boxes -> {} positives, {} negative images",
              data.sim_frames, data.positive_boxes, data.set.positives.size(), data.negative_images);
     if (data.set.positives.empty())

@@ -23,8 +23,9 @@ namespace fs = std::filesystem;
 using detection::DetectionScore;
 
 struct EvalDetectionArgs {
-  std::string pipeline, sequence, json, dump;
-  bool no_robots = false, json_flag = false;
+  std::string pipeline, sequence, dump;
+  JsonOption json;  ///< --json [FILE] (docs/cli.md)
+  bool no_robots = false;
   int frames = 0, first = 0;
   detection::DetectionEvalOptions options;
 };
@@ -149,8 +150,8 @@ void add_eval_detection(CLI::App& eval, Context& ctx) {
   cmd->add_option("--min-visible", a->options.min_visible_fraction, "Target: visible fraction");
   cmd->add_option("--min-distance", a->options.min_distance_m, "Target: nearest distance, m");
   cmd->add_option("--max-distance", a->options.max_distance_m, "Target: farthest distance, m");
-  cmd->add_flag("--json", a->json_flag, "Print one JSON object instead of the text summary");
-  cmd->add_option("--out", a->json, "Also write the JSON object to this file");
+  a->json.add(*cmd);
+  addDeprecatedAlias(*cmd, "--out", "--json FILE", a->json.path);
   cmd->add_option("--dump", a->dump,
                   "Write every detection of the detector stage to this CSV file (frame, box, "
                   "score, outcome, ground-truth and estimated distance), e.g. to choose a "
@@ -224,11 +225,8 @@ void add_eval_detection(CLI::App& eval, Context& ctx) {
     j["no_robots"] = a->no_robots;
     for (std::size_t d = 1; d < detectors.size(); ++d)
       j[detectors[d].first] = toJson(scorers[d].score());
-    if (!a->json.empty()) writeOutput(a->json, j.dump(2) + "\n");
-    if (a->json_flag) {
-      std::cout << j.dump(2) << "\n";
-      return;
-    }
+    if (!a->json.target().empty()) writeOutput(a->json.target(), j.dump(2) + "\n");
+    if (a->json.toStdout()) return;
     for (std::size_t d = 0; d < detectors.size(); ++d)
       printText(detectors[d].first, scorers[d].score());
   });

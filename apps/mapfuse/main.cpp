@@ -41,6 +41,7 @@ int main(int argc, char** argv) {
 #define MAPFUSE_COMMAND(name) cli::add_##name##_command(app, ctx);
 #include "commands.inc"
 #undef MAPFUSE_COMMAND
+  cli::nameOutputTypes(app);
 
   try {
     registerBuiltins(ctx.registry);

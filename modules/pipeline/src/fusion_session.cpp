@@ -743,7 +743,7 @@ void FusionSession::writeLiveOutputs(OutputWriter& out, std::uint64_t version) {
 
 FusionOutputs finishFusion(FusionSession& session, OutputWriter& out) {
   const auto wall_start = std::chrono::steady_clock::now();
-  const double cpu_start = cpuSeconds();
+  const double cpu_start_ms = processCpuMs();
   session.setCpuClock(CLOCK_PROCESS_CPUTIME_ID);
   session.decode();
   session.fuse();
@@ -758,7 +758,7 @@ FusionOutputs finishFusion(FusionSession& session, OutputWriter& out) {
   std::map<std::string, double> cpu = session.cpuSeconds();
   for (const auto& [stage, seconds] : cpu) cpu_j[stage] = seconds;
   cpu_j["fuse_and_map"] = cpu["fuse"] + cpu["map"];
-  cpu_j["total"] = cpuSeconds() - cpu_start;
+  cpu_j["total"] = (processCpuMs() - cpu_start_ms) / 1e3;
   o.report["server_cpu_s"] = cpu_j;
   return o;
 }

@@ -16,11 +16,11 @@
 #include "mapfuse/io/grabber.hpp"
 #include "mapfuse/pipeline/frame_queue.hpp"
 #include "mapfuse/pipeline/multi_robot.hpp"
+#include "mapfuse/pipeline/reports.hpp"
 #include "mapfuse/registration/descriptor_match.hpp"
 #include "mapfuse/registration/feature_set.hpp"
 #include "mapfuse/registration/keypoint_registration.hpp"
 #include "mapfuse/registration/refiner.hpp"
-#include "reports.hpp"
 #if MAPFUSE_HAVE_DETECTION
 #include "mapfuse/detection/detector.hpp"
 #endif

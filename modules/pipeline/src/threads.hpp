@@ -7,6 +7,8 @@
 #include <thread>
 #include <vector>
 
+#include "mapfuse/core/timing.hpp"
+
 namespace mapfuse {
 
 /// Runs task(0) … task(n-1) on one thread each, waits for all, then rethrows the first error (by
@@ -29,23 +31,19 @@ void runEachOnThread(std::size_t n, Task&& task) {
     if (e) std::rethrow_exception(e);
 }
 
-/// CPU seconds of `clock` (CLOCK_PROCESS_CPUTIME_ID: every thread; CLOCK_THREAD_CPUTIME_ID: the
-/// calling thread).
-inline double cpuSeconds(clockid_t clock = CLOCK_PROCESS_CPUTIME_ID) {
-  timespec ts{};
-  clock_gettime(clock, &ts);
-  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
-}
-
-/// Adds the CPU seconds spent during its lifetime to a slot.
+/// Adds the CPU seconds spent during its lifetime to a slot: the calling thread's with
+/// CLOCK_THREAD_CPUTIME_ID, else the process's (core's threadCpuMs / processCpuMs).
 class CpuScope {
  public:
-  CpuScope(double& slot, clockid_t clock) : slot_(slot), clock_(clock), start_(cpuSeconds(clock)) {}
-  ~CpuScope() { slot_ += cpuSeconds(clock_) - start_; }
+  CpuScope(double& slot, clockid_t clock) : slot_(slot), clock_(clock), start_(cpuMs(clock)) {}
+  ~CpuScope() { slot_ += (cpuMs(clock_) - start_) / 1e3; }
   CpuScope(const CpuScope&) = delete;
   CpuScope& operator=(const CpuScope&) = delete;
 
  private:
+  static double cpuMs(clockid_t clock) {
+    return clock == CLOCK_THREAD_CPUTIME_ID ? threadCpuMs() : processCpuMs();
+  }
   double& slot_;
   clockid_t clock_;
   double start_;
