@@ -24,7 +24,7 @@
 #include "mapfuse/pipeline/frame_queue.hpp"
 #include "mapfuse/pipeline/output_writer.hpp"
 #include "mapfuse/pipeline/provenance.hpp"
-#include "reports.hpp"
+#include "mapfuse/pipeline/reports.hpp"
 #if MAPFUSE_HAVE_FUSION
 #include "mapfuse/pipeline/multi_robot.hpp"
 #endif
@@ -186,6 +186,111 @@ std::vector<render::TrajectoryOverlay> writeRobotOutputs(const PipelineSpec& spe
   return overlays;
 }
 
+/// Every robot's stages, built before the first frame is read so that a wrong parameter costs
+/// nothing; grabbers last, since they open their sources.
+std::vector<RobotRun> createRobots(const Config& cfg, PluginRegistry& registry,
+                                   const PipelineSpec& spec) {
+  std::vector<RobotRun> robots;
+  for (const auto& r : spec.robots) {
+    RobotRun run;
+    run.spec = r;
+    if (spec.poses == PoseSource::kSlam) run.slam = createSlam(cfg, registry, spec.slam, r.id);
+    run.grabber = registry.of<Grabber>().create(cfg, r.grabber);
+    run.grabber->setRobotId(r.id);
+    robots.push_back(std::move(run));
+  }
+  return robots;
+}
+
+/// A run that mapped nothing writes nothing, and says why.
+void requireMappedFrames(const std::vector<RobotRun>& robots) {
+  std::size_t with_pose = 0;
+  for (const auto& robot : robots) with_pose += robot.trajectory.size();
+  if (with_pose > 0) return;
+  std::string why;
+  for (const auto& robot : robots)
+    for (const auto& [reason, n] : robot.skipped)
+      why += (why.empty() ? "" : ", ") + std::to_string(n) + " " + reason;
+  throw InputError("no frame could be mapped (" + (why.empty() ? "the sequence is empty" : why) +
+                   "); nothing was written");
+}
+
+/// The map (exporter and the mapper's native formats), per-robot files, then the snapshots.
+void writeOutputs(const PipelineSpec& spec, const std::vector<RobotRun>& robots, Mapper& mapper,
+                  const PointCloudRGB& map, Exporter* exporter, OutputWriter& out) {
+  if (exporter)
+    out.write("map", spec.outputs.map_file, [&](const std::string& p) { exporter->write(map, p); });
+  for (const std::string& ext : mapper.nativeFormats()) {  // map.ot, map.bt, map_mesh.ply
+    const bool mesh = ext == ".ply";
+    out.write(mesh ? "mesh" : "octomap" + ext, mesh ? "map_mesh.ply" : "map" + ext,
+              [&](const std::string& p) { mapper.exportNative(p); });
+  }
+  const std::vector<render::TrajectoryOverlay> overlays = writeRobotOutputs(spec, robots, out);
+  for (const auto& view : spec.outputs.snapshots) {
+    render::SnapshotOptions so;
+    so.view = render::parseView(view);
+    so.width_px = spec.outputs.snapshot_width;
+    so.height_px = spec.outputs.snapshot_height;
+    out.write("snapshot_" + view, view + ".png", [&](const std::string& p) {
+      render::renderSnapshot(snapshotSceneOf(mapper, map), overlays, so, p);
+    });
+  }
+}
+
+nlohmann::json mapReport(const PipelineSpec& spec, const Mapper& mapper, const PointCloudRGB& map) {
+  const MapStats stats = mapper.stats();
+  nlohmann::json j = {{"type", spec.mapper.type},
+                      {"points", map.size()},
+                      {"cells", stats.cells},
+                      {"frames_integrated", stats.frames_integrated},
+                      {"points_inserted", stats.points_inserted},
+                      {"memory_bytes", stats.memory_bytes}};
+  if (!map.empty()) {
+    const auto [lo, hi] = map.bounds();
+    j["bounds_min_m"] = {lo.x(), lo.y(), lo.z()};
+    j["bounds_max_m"] = {hi.x(), hi.y(), hi.z()};
+  }
+  return j;
+}
+
+/// Every stage's timing: the mapper's, each grabber's and each robot's SLAM.
+nlohmann::json timingReport(const std::vector<RobotRun>& robots, const Mapper& mapper) {
+  nlohmann::json timing = eval::timingToJson(mapper.times());
+  for (const auto& robot : robots) {
+    for (const auto& [stage, stage_stats] : robot.grabber->times().all())
+      timing[stage] = eval::timingToJson(stage_stats);
+    if (robot.slam) {
+      const SlamStats slam_stats = robot.slam->stats();  // a value: keep it alive for the loop
+      for (const auto& [stage, stage_stats] : slam_stats.times.all())
+        timing[stage] = eval::timingToJson(stage_stats);
+    }
+  }
+  return timing;
+}
+
+/// report.json: every figure a user would check (wall_time_s is added by the caller).
+nlohmann::json runReport(const Config& cfg, PluginRegistry& registry, const RunOptions& options,
+                         const PipelineSpec& spec, const std::vector<RobotRun>& robots,
+                         const Mapper& mapper, const PointCloudRGB& map) {
+  nlohmann::json report;
+  report["pipeline"] = spec.name;
+  report["config_file"] = cfg.file();
+  report["provenance"] = runProvenance(cfg, registry, options.overrides);
+  report["poses"] = spec.poses == PoseSource::kSlam ? "slam" : "ground_truth";
+  std::size_t frames_read = 0, frames_skipped = 0;
+  for (const auto& robot : robots) {
+    report["robots"].push_back(robotReport(robot));
+    frames_read += robot.frames_read;
+    for (const auto& kv : robot.skipped) frames_skipped += kv.second;
+  }
+  report["frames_read"] = frames_read;
+  report["frames_skipped"] = frames_skipped;
+  report["map"] = mapReport(spec, mapper, map);
+  report["timing_ms"] = timingReport(robots, mapper);
+  report["memory"] = eval::peakMemoryJson();
+  return report;
+}
+
 }  // namespace
 
 RunSummary runPipeline(const Config& cfg, PluginRegistry& registry, const RunOptions& options) {
@@ -199,21 +304,11 @@ RunSummary runPipeline(const Config& cfg, PluginRegistry& registry, const RunOpt
 #endif
   }
 
-  // Every stage is built before the first frame is read, so a wrong parameter costs nothing;
-  // grabbers last, since they open their sources.
   std::unique_ptr<Mapper> mapper = registry.of<Mapper>().create(cfg, spec.mapper);
   std::unique_ptr<Exporter> exporter;
   if (!spec.outputs.map.type.empty())
     exporter = registry.of<Exporter>().create(cfg, spec.outputs.map);
-  std::vector<RobotRun> robots;
-  for (const auto& r : spec.robots) {
-    RobotRun run;
-    run.spec = r;
-    if (spec.poses == PoseSource::kSlam) run.slam = createSlam(cfg, registry, spec.slam, r.id);
-    run.grabber = registry.of<Grabber>().create(cfg, r.grabber);
-    run.grabber->setRobotId(r.id);
-    robots.push_back(std::move(run));
-  }
+  std::vector<RobotRun> robots = createRobots(cfg, registry, spec);
   if (!spec.outputs.snapshots.empty()) {
     const std::string why = render::offscreenUnavailableReason();
     if (!why.empty())
@@ -224,80 +319,16 @@ RunSummary runPipeline(const Config& cfg, PluginRegistry& registry, const RunOpt
   // Frames -> poses -> map, robot after robot.
   const auto playback = parseParams<PlaybackParams>(cfg, spec.playback, "playback");
   for (auto& robot : robots) runRobot(robot, *mapper, playback, options.progress);
-
-  std::size_t with_pose = 0;
-  for (const auto& robot : robots) with_pose += robot.trajectory.size();
-  if (with_pose == 0) {
-    std::string why;
-    for (const auto& robot : robots)
-      for (const auto& [reason, n] : robot.skipped)
-        why += (why.empty() ? "" : ", ") + std::to_string(n) + " " + reason;
-    throw InputError("no frame could be mapped (" + (why.empty() ? "the sequence is empty" : why) +
-                     "); nothing was written");
-  }
+  requireMappedFrames(robots);
 
   // Outputs, each on its own (a failing one is listed in report.json) and atomically.
-  RunSummary summary;
   const PointCloudRGB map = mapper->extractPointCloud();
-  if (exporter)
-    out.write("map", spec.outputs.map_file, [&](const std::string& p) { exporter->write(map, p); });
-  for (const std::string& ext : mapper->nativeFormats()) {  // map.ot, map.bt, map_mesh.ply
-    const bool mesh = ext == ".ply";
-    out.write(mesh ? "mesh" : "octomap" + ext, mesh ? "map_mesh.ply" : "map" + ext,
-              [&](const std::string& p) { mapper->exportNative(p); });
-  }
-  const std::vector<render::TrajectoryOverlay> overlays = writeRobotOutputs(spec, robots, out);
-  for (const auto& view : spec.outputs.snapshots) {
-    render::SnapshotOptions so;
-    so.view = render::parseView(view);
-    so.width_px = spec.outputs.snapshot_width;
-    so.height_px = spec.outputs.snapshot_height;
-    out.write("snapshot_" + view, view + ".png", [&](const std::string& p) {
-      render::renderSnapshot(snapshotSceneOf(*mapper, map), overlays, so, p);
-    });
-  }
-
-  // report.json: every figure a user would check.
-  nlohmann::json& report = summary.report;
-  report["pipeline"] = spec.name;
-  report["config_file"] = cfg.file();
-  report["provenance"] = runProvenance(cfg, registry, options.overrides);
-  report["poses"] = spec.poses == PoseSource::kSlam ? "slam" : "ground_truth";
-  std::size_t frames_read = 0, frames_skipped = 0;
-  for (const auto& robot : robots) {
-    report["robots"].push_back(robotReport(robot));
-    frames_read += robot.frames_read;
-    for (const auto& kv : robot.skipped) frames_skipped += kv.second;
-  }
-  report["frames_read"] = frames_read;
-  report["frames_skipped"] = frames_skipped;
-  const MapStats stats = mapper->stats();
-  report["map"] = {{"type", spec.mapper.type},
-                   {"points", map.size()},
-                   {"cells", stats.cells},
-                   {"frames_integrated", stats.frames_integrated},
-                   {"points_inserted", stats.points_inserted},
-                   {"memory_bytes", stats.memory_bytes}};
-  if (!map.empty()) {
-    const auto [lo, hi] = map.bounds();
-    report["map"]["bounds_min_m"] = {lo.x(), lo.y(), lo.z()};
-    report["map"]["bounds_max_m"] = {hi.x(), hi.y(), hi.z()};
-  }
-  nlohmann::json timing = eval::timingToJson(mapper->times());
-  for (const auto& robot : robots) {
-    for (const auto& [stage, stage_stats] : robot.grabber->times().all())
-      timing[stage] = eval::timingToJson(stage_stats);
-    if (robot.slam) {
-      const SlamStats slam_stats = robot.slam->stats();  // a value: keep it alive for the loop
-      for (const auto& [stage, stage_stats] : slam_stats.times.all())
-        timing[stage] = eval::timingToJson(stage_stats);
-    }
-  }
-  report["timing_ms"] = timing;
-  report["memory"] = eval::peakMemoryJson();
-  report["wall_time_s"] =
+  writeOutputs(spec, robots, *mapper, map, exporter.get(), out);
+  RunSummary summary;
+  summary.report = runReport(cfg, registry, options, spec, robots, *mapper, map);
+  summary.report["wall_time_s"] =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
-  out.writeReport(report);
+  out.writeReport(summary.report);
   summary.outputs = out.files();
   return summary;
 }
