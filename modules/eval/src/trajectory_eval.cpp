@@ -244,30 +244,32 @@ void to_json(nlohmann::json& j, const SimilarityTransform& t) {
   j = nlohmann::json{{"scale", t.scale}, {"T_gt_est", toRowMajor(t.T_gt_est)}};
 }
 
+namespace {
+
+/// The fields ATE and RPE results share, under the same names.
+template <class Result>
+nlohmann::json resultJson(const char* metric, const Result& r) {
+  return nlohmann::json{{"metric", metric},
+                        {"alignment", alignmentName(r.alignment)},
+                        {"max_time_diff_s", r.max_time_diff_s},
+                        {"gt_poses", r.gt_poses},
+                        {"est_poses", r.est_poses},
+                        {"matched", r.matched},
+                        {"translation_m", r.translation_m},
+                        {"rotation_deg", r.rotation_deg},
+                        {"transform", r.transform}};
+}
+
+}  // namespace
+
 void to_json(nlohmann::json& j, const AteResult& r) {
-  j = nlohmann::json{{"metric", "ate"},
-                     {"alignment", alignmentName(r.alignment)},
-                     {"max_time_diff_s", r.max_time_diff_s},
-                     {"gt_poses", r.gt_poses},
-                     {"est_poses", r.est_poses},
-                     {"matched", r.matched},
-                     {"translation_m", r.translation_m},
-                     {"rotation_deg", r.rotation_deg},
-                     {"transform", r.transform}};
+  j = resultJson("ate", r);
 }
 
 void to_json(nlohmann::json& j, const RpeResult& r) {
-  j = nlohmann::json{{"metric", "rpe"},
-                     {"delta", r.delta},
-                     {"delta_unit", deltaUnitName(r.delta_unit)},
-                     {"alignment", alignmentName(r.alignment)},
-                     {"max_time_diff_s", r.max_time_diff_s},
-                     {"gt_poses", r.gt_poses},
-                     {"est_poses", r.est_poses},
-                     {"matched", r.matched},
-                     {"translation_m", r.translation_m},
-                     {"rotation_deg", r.rotation_deg},
-                     {"transform", r.transform}};
+  j = resultJson("rpe", r);
+  j["delta"] = r.delta;
+  j["delta_unit"] = deltaUnitName(r.delta_unit);
 }
 
 }  // namespace mapfuse::eval
