@@ -15,8 +15,8 @@
 #include <string>
 #include <vector>
 
+#include "mapfuse/codec/encoded_keyframe.hpp"
 #include "mapfuse/fusion/robot_map.hpp"
-#include "mapfuse/io/keyframe_codec.hpp"
 
 namespace mapfuse::fusion {
 
@@ -56,14 +56,14 @@ struct SummaryRequest {
 class KeyframeProvider {
  public:
   virtual ~KeyframeProvider() = default;
-  virtual std::vector<io::EncodedKeyframe> provideKeyframes(const KeyframeRequest& request) = 0;
+  virtual std::vector<codec::EncodedKeyframe> provideKeyframes(const KeyframeRequest& request) = 0;
   virtual std::vector<KeyframeSummary> provideSummaries(const SummaryRequest& request) = 0;
 };
 
 /// A robot's upload to the server, keyframes encoded.
 struct RobotUpload {
   RobotMap map;  ///< map.keyframes is empty; the images travel in `keyframes`
-  std::vector<io::EncodedKeyframe> keyframes;
+  std::vector<codec::EncodedKeyframe> keyframes;
 };
 
 /// What changed in a robot's map (its pose graph, link-nodes and frame poses; no images) since its
@@ -113,8 +113,8 @@ struct StreamEntry {
   int robot = 0;
   std::uint64_t seq = 0;  ///< per robot, 0, 1, 2, ... in the order the robot made them
   Kind kind = Kind::kKeyframe;
-  io::EncodedKeyframe keyframe;  ///< kKeyframe
-  GraphDelta delta;              ///< kGraph: relative to the robot's previous kGraph entries
+  codec::EncodedKeyframe keyframe;  ///< kKeyframe
+  GraphDelta delta;                 ///< kGraph: relative to the robot's previous kGraph entries
   /// Wall time the robot made it (steady clock, ns since its epoch): latency figures only.
   std::int64_t made_ns = 0;
   std::size_t bytes() const;
@@ -149,7 +149,7 @@ class Transport {
   /// Makes `robot` reachable by its peers.
   virtual void registerRobot(int robot, KeyframeProvider* provider) = 0;
   /// Robot↔robot. Throws UnavailableError when the target cannot be reached.
-  virtual std::vector<io::EncodedKeyframe> requestKeyframes(const KeyframeRequest& request) = 0;
+  virtual std::vector<codec::EncodedKeyframe> requestKeyframes(const KeyframeRequest& request) = 0;
   virtual std::vector<KeyframeSummary> requestSummaries(const SummaryRequest& request) = 0;
   /// Robot→server: the robot's final graph, links and keyframes.
   virtual void upload(const RobotUpload& upload) = 0;
@@ -164,7 +164,7 @@ class Transport {
 class InProcessTransport : public Transport {
  public:
   void registerRobot(int robot, KeyframeProvider* provider) override;
-  std::vector<io::EncodedKeyframe> requestKeyframes(const KeyframeRequest& request) override;
+  std::vector<codec::EncodedKeyframe> requestKeyframes(const KeyframeRequest& request) override;
   std::vector<KeyframeSummary> requestSummaries(const SummaryRequest& request) override;
   void upload(const RobotUpload& upload) override;
   /// Handed to the sink and counted as "stream"; without a sink nothing is carried.
