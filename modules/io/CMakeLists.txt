@@ -25,6 +25,7 @@ mapfuse_add_module(NAME io
     src/camera_model.cpp
     src/cdr.cpp
     src/dataset_util.cpp
+    src/depth_registration.cpp
     src/g2o.cpp
     src/grabber.cpp
     src/grabber_params.cpp
@@ -45,6 +46,7 @@ mapfuse_add_module(NAME io
     test/files_test.cpp
     test/grabber_test.cpp
     test/camera_model_test.cpp
+    test/depth_registration_test.cpp
     test/cdr_test.cpp
     test/image_io_test.cpp
   TEST_DEPS opencv_core opencv_imgproc opencv_imgcodecs SQLite::SQLite3)
