@@ -25,6 +25,7 @@
 #include "mapfuse/eval/report.hpp"
 #include "mapfuse/net/credentials.hpp"
 #include "mapfuse/net/grpc_transport.hpp"
+#include "mapfuse/net/log_sender.hpp"
 #include "mapfuse/pipeline/multi_robot.hpp"
 #include "mapfuse/pipeline/pipeline.hpp"
 
@@ -58,7 +59,41 @@ struct AgentArgs {
   double server_wait_s = net::RetryPolicy::server().unreachable_wait_s;
   double peer_wait_s = net::RetryPolicy::peer().unreachable_wait_s;
   bool progress = false;
+  net::LiveUploadOptions live;
+  std::string shared_pose;
 };
+
+/// agent_report.json's `live_upload`: what streaming the log did.
+nlohmann::json liveUploadJson(const net::LiveUploadReport& r) {
+  std::vector<double> lat = r.ack_latency_ms;
+  std::sort(lat.begin(), lat.end());
+  nlohmann::json j = {{"entries", r.entries},
+                      {"skipped_held_by_server", r.skipped_held},
+                      {"writes", r.sent},
+                      {"acknowledged", r.acknowledged},
+                      {"streams", r.streams},
+                      {"payload_bytes_sent", r.bytes_sent},
+                      {"outbox_peak_bytes", r.outbox_peak_bytes},
+                      {"keyframes_memory_only", r.memory_only},
+                      {"keyframes_degraded", r.keyframes_degraded},
+                      {"degraded_bytes_saved", r.degraded_bytes_saved},
+                      {"catch_up_s", r.catch_up_s},
+                      {"frame_changes", r.frame_changes}};
+  if (!lat.empty())
+    j["ack_latency_ms"] = {{"median", lat[lat.size() / 2]},
+                           {"p95", lat[static_cast<std::size_t>(0.95 * (lat.size() - 1))]}};
+  if (r.frame) {
+    const Eigen::Isometry3d& T = r.frame->T_group_robot;
+    std::vector<double> m;
+    for (int row = 0; row < 4; ++row)
+      for (int c = 0; c < 4; ++c) m.push_back(T.matrix()(row, c));
+    j["shared_frame"] = {{"reference_robot", r.frame->reference_robot},
+                         {"members", r.frame->members},
+                         {"T_group_robot", m},
+                         {"version", r.frame->version}};
+  }
+  return j;
+}
 
 /// A simulated robot (no grabber in the pipeline) reads the rendering of the pipeline's scene:
 /// `mapfuse simulate SCENE --out DIR` (or an earlier `mapfuse run`, in <out>/sim).
@@ -139,14 +174,27 @@ void runAgent(const AgentArgs& a, Context& ctx) {
   o.server_retry.unreachable_wait_s = a.server_wait_s;
   o.peer_retry.unreachable_wait_s = a.peer_wait_s;
   o.state_dir = a.state.empty() ? std::filesystem::path() : std::filesystem::path(a.state);
+  o.live = spec.fusion.mode == FusionMode::kLive;
+  o.live_upload = a.live;
+  o.live_upload.shared_pose_file = !a.shared_pose.empty() ? std::filesystem::path(a.shared_pose)
+                                   : a.state.empty()
+                                       ? std::filesystem::path()
+                                       : std::filesystem::path(a.state) / "shared_pose.tum";
+  if (const std::string why = o.live_upload.validate(); !why.empty()) throw ConfigError(why);
   net::GrpcTransport transport(o);
   transport.checkServerTls();  // a refused certificate is reported now, not after the run
+  // Live: the log streams while the robot runs. A server that holds this robot's whole log (a
+  // previous run of this agent finished it) is handled like a complete upload below.
+  const bool log_complete = o.live && transport.startLive();
   // A previous run of this agent may have finished the robot's upload (then killed while
   // sending it, or while waiting for its peers): finish the upload, and run the robot again only
   // when a peer may still ask it for keyframes. That run answers from its own frames, asks its
   // peers nothing, and its upload does not replace the one the server holds.
   std::unique_ptr<PeersDoneWatch> watch;
-  if (const std::string done = transport.resumePreviousUpload(); !done.empty()) {
+  const std::string done = log_complete            ? std::string("live log")
+                           : transport.streaming() ? std::string()
+                                                   : transport.resumePreviousUpload();
+  if (!done.empty()) {
     if (peersDone(transport, o.peers)) {
       logger().info(
           "robot {}: upload {} is complete on the server and so are its peers'; "
@@ -188,6 +236,13 @@ void runAgent(const AgentArgs& a, Context& ctx) {
     for (const auto& [kind, c] : it->second)
       bytes[kind] = {{"messages", c.messages}, {"bytes", c.bytes}};
   report["bytes_sent"] = bytes;
+  if (const auto live = transport.liveReport()) {
+    report["live_upload"] = liveUploadJson(*live);
+    if (live->frame)
+      std::cout << "robot " << a.robot << ": shared frame: group of robot "
+                << live->frame->reference_robot << " (" << live->frame->members.size() << " robots)"
+                << std::endl;
+  }
   report["upload"] = {{"upload_id", up.upload_id},
                       {"chunks", up.chunks},
                       {"chunks_sent", up.chunks_sent},
@@ -235,6 +290,17 @@ void add_agent_command(CLI::App& app, Context& ctx) {
                   "Keep retrying an unreachable peer this long, then take it as gone (s)")
       ->capture_default_str();
   cmd->add_flag("--progress", a->progress, "Progress bar");
+  cmd->add_option("--max-upload-kbps", a->live.max_upload_kbps,
+                  "Live: bandwidth budget of the upload (kbit/s; 0: none). Graph changes always "
+                  "go; keyframes wait, and go at a lower colour quality when they would wait long")
+      ->capture_default_str();
+  cmd->add_option("--max-outbox-mb", a->live.max_outbox_mb,
+                  "Live: bound of the on-disk outbox (MB; 0: none). Beyond it keyframes are kept "
+                  "in memory only until sent")
+      ->capture_default_str();
+  cmd->add_option("--shared-pose", a->shared_pose,
+                  "Live: TUM file of this robot's pose in the shared frame, growing as it runs "
+                  "(default: STATE/shared_pose.tum)");
   cmd->callback([a, &ctx] { runAgent(*a, ctx); });
 }
 

@@ -14,20 +14,26 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <map>
+#include <mutex>
+#include <optional>
 #include <thread>
 
 #include <nlohmann/json.hpp>
 
 #include "cli.hpp"
+#include "mapfuse/core/atomic_file.hpp"
 #include "mapfuse/core/config.hpp"
 #include "mapfuse/core/error.hpp"
 #include "mapfuse/core/log.hpp"
+#include "mapfuse/core/params.hpp"
 #include "mapfuse/core/timing.hpp"
 #include "mapfuse/eval/report.hpp"
 #include "mapfuse/net/credentials.hpp"
 #include "mapfuse/net/download.hpp"
 #include "mapfuse/net/map_server.hpp"
 #include "mapfuse/pipeline/fusion_session.hpp"
+#include "mapfuse/pipeline/live_fusion.hpp"
 #include "mapfuse/pipeline/output_writer.hpp"
 #include "mapfuse/pipeline/pipeline.hpp"
 #include "mapfuse/render/snapshot.hpp"
@@ -69,6 +75,7 @@ struct ServeArgs {
   bool exit_after_fuse = false;
   double exit_grace_s = 10.0;
   int crash_after_chunks = 0;
+  double gone_after_s = 0.0;
 #ifdef MAPFUSE_HAVE_WEB
   std::string http;  ///< the viewer's ADDR:PORT; "" = no viewer
   HttpViewArgs view;
@@ -134,6 +141,132 @@ void checkOutputsCanBeWritten(const PipelineSpec& spec, const std::string& out) 
         why);
 }
 
+/// report.json's `network` section of a live run: what each robot's log weighed.
+nlohmann::json liveNetworkReport(const net::UploadStore& store) {
+  nlohmann::json robots = nlohmann::json::array();
+  std::size_t total = 0;
+  for (const auto& l : store.logs()) {
+    total += l.bytes;
+    robots.push_back({{"robot", l.robot},
+                      {"log_entries", l.entries},
+                      {"keyframes", l.keyframes},
+                      {"log_bytes", l.bytes},
+                      {"ended", l.ended}});
+  }
+  return {{"robots", robots}, {"log_bytes_total", total}};
+}
+
+/// The shared frames of the last live publication (<out>/<live folder>/report.json, groups with
+/// T_reference_robot per robot name), re-read when it changes: what an acknowledgement tells a
+/// robot is what the server has published.
+class PublishedFrames {
+ public:
+  PublishedFrames(const PipelineSpec& spec, std::filesystem::path report)
+      : report_(std::move(report)) {
+    for (const auto& r : spec.robots) ids_[r.name] = r.id;
+  }
+  std::optional<net::SharedFrame> frame(int robot) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    refresh();
+    const auto it = frames_.find(robot);
+    if (it == frames_.end()) return std::nullopt;
+    return it->second;
+  }
+
+ private:
+  void refresh() {
+    const auto now = std::chrono::steady_clock::now();
+    if (now - checked_ < std::chrono::milliseconds(250)) return;
+    checked_ = now;
+    std::error_code ec;
+    const auto mtime = std::filesystem::last_write_time(report_, ec);
+    if (ec || mtime == mtime_) return;
+    try {
+      const nlohmann::json j = nlohmann::json::parse(readFile(report_.string()));
+      std::map<int, net::SharedFrame> frames;
+      for (const auto& g : j.at("fusion").at("groups")) {
+        const std::vector<int> members = g.at("robots").get<std::vector<int>>();
+        if (members.empty() || !g.contains("T_reference_robot")) continue;
+        for (const auto& [name, m] : g.at("T_reference_robot").items()) {
+          const auto id = ids_.find(name);
+          const std::vector<double> v = m.get<std::vector<double>>();
+          if (id == ids_.end() || v.size() != 16) continue;
+          net::SharedFrame f;
+          f.reference_robot = members.front();
+          f.members = members;
+          for (int r = 0; r < 4; ++r)
+            for (int c = 0; c < 4; ++c) f.T_group_robot.matrix()(r, c) = v[4 * r + c];
+          f.version = j.value("version", std::uint64_t{0});
+          frames[id->second] = f;
+        }
+      }
+      frames_ = std::move(frames);
+      mtime_ = mtime;
+    } catch (const std::exception& e) {
+      logger().debug("live frames: {}: {}", report_.string(), e.what());  // mid-swap: next time
+    }
+  }
+
+  std::filesystem::path report_;
+  std::map<std::string, int> ids_;
+  std::mutex mutex_;
+  std::chrono::steady_clock::time_point checked_{};
+  std::filesystem::file_time_type mtime_{};
+  std::map<int, net::SharedFrame> frames_;
+};
+
+/// A live server (fusion.mode: live): one FusionSession fed by a LiveFusion from the stored
+/// logs while the robots stream, <out>/live/ refreshed as in `mapfuse run`; the final fusion
+/// when every robot has ended writes the same outputs as the embedded run.
+class LiveServe {
+ public:
+  LiveServe(const Config& cfg, PluginRegistry& registry, const PipelineSpec& spec,
+            const std::string& out)
+      : spec_(spec),
+        out_(out),
+        session_(cfg, registry, spec),
+        params_(parseParams<LiveFusionParams>(cfg, spec.fusion.live, "fusion.live")),
+        live_(session_, params_, out),
+        frames_(spec, std::filesystem::path(out) / params_.folder / "report.json") {}
+
+  net::LiveHooks hooks() {
+    net::LiveHooks h;
+    h.entry = [this](fusion::StreamEntry e) { live_.onEntry(e); };
+    h.frame = [this](int robot) { return frames_.frame(robot); };
+    h.finish = [this](const net::UploadStore& store) { return finish(store); };
+    return h;
+  }
+
+ private:
+  net::FuseResult finish(const net::UploadStore& store) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (done_) return result_;  // a Fuse call after the final fusion: the same result
+    live_.finish();
+    OutputWriter out(out_);
+    FusionOutputs f = finishFusion(session_, out);
+    live_.publishFinal();
+    nlohmann::json report = f.report;
+    report["fusion"]["mode"] = "live";
+    report["live"] = live_.report();
+    report["network"] = liveNetworkReport(store);
+    out.writeReport(report);
+    result_ = net::FuseResult(out.files());
+    for (const auto& [name, reason] : out.failures()) result_.failed.push_back({name, reason});
+    done_ = true;
+    return result_;
+  }
+
+  const PipelineSpec& spec_;
+  std::string out_;
+  FusionSession session_;
+  LiveFusionParams params_;
+  LiveFusion live_;
+  PublishedFrames frames_;
+  std::mutex mutex_;
+  bool done_ = false;
+  net::FuseResult result_;
+};
+
 void serve(const ServeArgs& a, Context& ctx) {
   checkTls(a.tls);
   if (a.store.empty()) throw ConfigError("--store DIR is required");
@@ -150,12 +283,18 @@ void serve(const ServeArgs& a, Context& ctx) {
   std::unique_ptr<Config> cfg;
   PipelineSpec spec;
   net::FuseFunction fuse;
+  net::LiveHooks live_hooks;
+  std::unique_ptr<LiveServe> live;
   const net::UploadStore* store = nullptr;
   if (!a.pipeline.empty()) {
     cfg = std::make_unique<Config>(Config::load(a.pipeline, a.overrides));
     validatePipeline(*cfg, ctx.registry);  // bad YAML fails now, not after the uploads
     spec = parsePipeline(*cfg, ctx.registry);
     checkOutputsCanBeWritten(spec, a.out);
+    if (spec.fusion.mode == FusionMode::kLive) {
+      live = std::make_unique<LiveServe>(*cfg, ctx.registry, spec, a.out);
+      live_hooks = live->hooks();
+    }
     fuse = [&](std::vector<fusion::RobotUpload> uploads) {
       nlohmann::json network = networkReport(*store, uploads);
       OutputWriter out(a.out);
@@ -171,7 +310,8 @@ void serve(const ServeArgs& a, Context& ctx) {
       return result;
     };
   }
-  net::MapServer server(o, fuse);
+  o.gone_after_s = a.gone_after_s;
+  net::MapServer server(o, fuse, live_hooks);
   store = &server.store();
   for (const auto& u : server.store().uploads())
     std::cout << "holds robot " << u.robot << " upload " << u.upload_id << ": " << u.chunks << "/"
@@ -262,6 +402,10 @@ void add_serve_command(CLI::App& app, Context& ctx) {
   cmd->add_option("--exit-grace-s", a->exit_grace_s,
                   "With --exit-after-fuse: stay this long at most for every robot to learn that "
                   "the server is finishing (s)")
+      ->capture_default_str();
+  cmd->add_option("--gone-after-s", a->gone_after_s,
+                  "Live: a robot silent this long while the others have ended is taken as gone "
+                  "and the final fusion uses what it streamed (s; 0: wait for it)")
       ->capture_default_str();
   cmd->add_option("--crash-after-chunks", a->crash_after_chunks,
                   "Fault injection for tests: SIGKILL itself after storing N chunks")

@@ -53,6 +53,8 @@ mapfuse_add_module(NAME net
     src/tls_check.cpp
     src/download.cpp
     src/grpc_transport.cpp
+    src/log_entry.cpp
+    src/log_sender.cpp
     src/map_server.cpp
     src/outbox.cpp
     src/store.cpp
@@ -64,6 +66,7 @@ mapfuse_add_module(NAME net
     test/grpc_test.cpp
     test/load_test.cpp
     test/reconnect_test.cpp
+    test/live_test.cpp
     test/tls_refusal_test.cpp
   TEST_DEPS mapfuse_net_proto SQLite::SQLite3 OpenSSL::Crypto mapfuse_fault_proxy)
 if(TARGET mapfuse_net_tests)
@@ -90,6 +93,27 @@ if(MAPFUSE_BUILD_TESTS AND "pipeline" IN_LIST MAPFUSE_MODULES)
             ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/test/net/sim_rendezvous_short.yaml)
   set_tests_properties(net.distributed_sim PROPERTIES LABELS "net;integration;sim" TIMEOUT 1200
     SKIP_RETURN_CODE 77 ENVIRONMENT "AGENT_KILL_AT_CRASH=1")
+  # The pipelines fuse live by default: the two tests above stream the robots' logs (server killed
+  # mid-stream, agent 2 killed mid-run, both restarted; joint ATE within 2 mm of the embedded live
+  # run). The batch upload keeps its own test; a robot killed for good still counts with what it
+  # streamed.
+  add_test(NAME net.distributed_batch
+    COMMAND ${PROJECT_SOURCE_DIR}/test/net/distributed.sh $<TARGET_FILE:mapfuse>
+            ${PROJECT_SOURCE_DIR})
+  set_tests_properties(net.distributed_batch PROPERTIES LABELS "net;integration" TIMEOUT 900
+    SKIP_RETURN_CODE 77 ENVIRONMENT "FUSION_MODE=batch")
+  add_test(NAME net.distributed_robot_gone
+    COMMAND ${PROJECT_SOURCE_DIR}/test/net/distributed.sh $<TARGET_FILE:mapfuse>
+            ${PROJECT_SOURCE_DIR})
+  set_tests_properties(net.distributed_robot_gone PROPERTIES LABELS "net;integration" TIMEOUT 900
+    SKIP_RETURN_CODE 77
+    ENVIRONMENT "KILL_FOR_GOOD=1;GONE_AFTER_S=10;PEER_WAIT_S=5;AGENT_KILL_AFTER_S=20")
+  # A server without a display whose pipeline lists snapshots (issue 27).
+  add_test(NAME net.serve_without_display
+    COMMAND ${PROJECT_SOURCE_DIR}/test/net/serve_without_display.sh $<TARGET_FILE:mapfuse>
+            ${PROJECT_SOURCE_DIR})
+  set_tests_properties(net.serve_without_display PROPERTIES LABELS "net;integration" TIMEOUT 600
+    SKIP_RETURN_CODE 77)
   # It used to be flaky (2 of 3 clean-clone runs failed, agent 2 refused for 300 s by a
   # server that had fused and exited: the restarted agent's answer-only run sent its upload again;
   # docs/distributed.md, Reconnect.ARunOnlyToAnswerSendsNothingEvenItsOwnUploadAgain).

@@ -11,6 +11,11 @@
 #    store: its upload is complete, so are its peer's, and it must exit at once without running;
 # 4. the fused outputs must match the embedded `mapfuse run` (trajectories within 1e-6 m, same map
 #    point count) and the store must hold no chunk twice.
+# FUSION_MODE=live (default; the pipeline's fusion.mode) streams every robot's log while it runs:
+# the server fuses live, refreshes <out>/live/ and the agents learn their shared frame; the server
+# is killed mid-stream (after CRASH_AFTER stored entries). FUSION_MODE=batch uploads at the end.
+# KILL_FOR_GOOD=1: agent 2 is killed and never restarted; the server (--gone-after-s) fuses what it
+# streamed, and the check is that robot 2's keyframes are in the fused map.
 # Exit 77 (ctest: skipped) when the 7-Scenes data is absent, or for a simulated pipeline without a
 # display and without xvfb-run.
 set -euo pipefail
@@ -31,6 +36,10 @@ if grep -q "^simulate:" "$PIPELINE" && [[ -z ${DISPLAY:-} ]]; then
   echo "SKIP: a simulated pipeline needs an X server (xvfb-run)"
   exit 77
 fi
+MODE=${FUSION_MODE:-live}
+SET=(--set "fusion.mode=$MODE")
+KILL_FOR_GOOD=${KILL_FOR_GOOD:-0}
+if [[ $MODE == live ]]; then CRASH_AFTER=${CRASH_AFTER:-40}; else CRASH_AFTER=${CRASH_AFTER:-3}; fi
 W=$(mktemp -d "${TMPDIR:-/tmp}/mapfuse-net-XXXXXX")
 PIDS=()
 cleanup() {
@@ -50,6 +59,7 @@ tls() { echo --tls-ca "$W/certs/ca.pem" --tls-cert "$W/certs/$1.pem" --tls-key "
 
 start_server() {  # extra args
   "$BIN" serve --listen "127.0.0.1:$PS" --store "$W/store" --robots 2 --pipeline "$PIPELINE" \
+    "${SET[@]}" --gone-after-s "${GONE_AFTER_S:-0}" \
     --out "$W/distributed" --exit-after-fuse $(tls server) "$@" >>"$W/server.log" 2>&1 &
   SERVER=$!
   PIDS+=("$SERVER")
@@ -58,19 +68,21 @@ start_server() {  # extra args
 SIM_ARGS=()
 if grep -q "^simulate:" "$PIPELINE"; then
   log "embedded run of the same pipeline (renders the scene)"
-  "$BIN" run "$PIPELINE" --out "$W/embedded" --no-progress >"$W/embedded.log" 2>&1
+  "$BIN" run "$PIPELINE" "${SET[@]}" --out "$W/embedded" --no-progress >"$W/embedded.log" 2>&1
   SIM_ARGS=(--sim-dir "$W/embedded/sim")
 fi
 start_agent() {  # robot, own port, peer id, peer port
   "$BIN" agent "$PIPELINE" --robot "$1" --server "127.0.0.1:$PS" --listen "127.0.0.1:$2" \
-    --peers "$3=127.0.0.1:$4" --state "$W/state$1" "${SIM_ARGS[@]}" $(tls "robot-$1") \
+    --peers "$3=127.0.0.1:$4" --state "$W/state$1" "${SIM_ARGS[@]}" "${SET[@]}" \
+    --peer-wait-s "${PEER_WAIT_S:-60}" $(tls "robot-$1") \
     >>"$W/agent$1.log" 2>&1 &
   eval "AGENT$1=$!"
   PIDS+=("$!")
 }
 
-# The server dies (SIGKILL, by itself) after storing 3 chunks of the first upload.
-start_server --crash-after-chunks 3
+# The server dies (SIGKILL, by itself) after storing CRASH_AFTER chunks (batch: of the first
+# upload) or log entries (live: mid-stream, while both robots run).
+start_server --crash-after-chunks "$CRASH_AFTER"
 start_agent 1 "$P1" 2 "$P2"
 start_agent 2 "$P2" 1 "$P1"
 
@@ -87,7 +99,11 @@ else
 fi
 kill -9 "$AGENT2" 2>/dev/null && log "agent 2 killed (SIGKILL) after ${SECONDS} s"
 wait "$AGENT2" 2>/dev/null || true
-start_agent 2 "$P2" 1 "$P1"
+if [[ $KILL_FOR_GOOD == 1 ]]; then
+  log "agent 2 stays dead"
+else
+  start_agent 2 "$P2" 1 "$P1"
+fi
 
 # Restart the server whenever it is gone, until it has fused.
 for _ in $(seq 1 600); do
@@ -100,7 +116,9 @@ for _ in $(seq 1 600); do
 done
 SERVER_DONE_AT=$SECONDS  # the server has fused and exited (--exit-after-fuse)
 wait "$AGENT1" || { log "agent 1 failed"; tail -n 30 "$W/agent1.log"; exit 1; }
-wait "$AGENT2" || { log "agent 2 failed"; tail -n 30 "$W/agent2.log"; exit 1; }
+if [[ $KILL_FOR_GOOD != 1 ]]; then
+  wait "$AGENT2" || { log "agent 2 failed"; tail -n 30 "$W/agent2.log"; exit 1; }
+fi
 # Agents leave once the final fusion is done: the server tells them it is finishing before it
 # exits (issue 22: agent 1 once retried "unreachable" for its whole 10-minute linger).
 LEFT_AFTER=$((SECONDS - SERVER_DONE_AT))
@@ -115,9 +133,13 @@ if grep -q "only to answer" "$W/agent2.log"; then
   log "restarted agent 2 had its upload in its outbox and ran again only to answer robot 1"
 fi
 
+if [[ $MODE == live && -f $W/distributed/live/report.json ]]; then
+  log "live outputs: $(python3 -c 'import json,sys; r=json.load(open(sys.argv[1])); print("version", r["version"], "final", r["final"])' "$W/distributed/live/report.json")"
+fi
 # Agent 2 restarted when its upload is complete (the CI failure of issue 9: it ran its robot again
 # and waited for robot 1, which had exited). The server (restarted, fusing only on request) holds
 # both uploads: the agent must say so and exit 0 without running.
+if [[ $KILL_FOR_GOOD != 1 ]]; then
 "$BIN" serve --listen "127.0.0.1:$PS" --store "$W/store" --robots 0 --out "$W/again" $(tls server) \
   >>"$W/server_again.log" 2>&1 &
 SERVER=$!
@@ -133,22 +155,52 @@ tail -n 1 "$W/agent2.log" | grep -q "not running again" ||
 log "agent 2 restarted after the end: $(tail -n 1 "$W/agent2.log")"
 kill "$SERVER" 2>/dev/null || true
 wait "$SERVER" 2>/dev/null || true
+fi
 
 if [[ ${#SIM_ARGS[@]} -eq 0 ]]; then
   log "embedded run of the same pipeline"
-  "$BIN" run "$PIPELINE" --out "$W/embedded" --no-progress >"$W/embedded.log" 2>&1
+  "$BIN" run "$PIPELINE" "${SET[@]}" --out "$W/embedded" --no-progress >"$W/embedded.log" 2>&1
 fi
 
-python3 - "$W" <<'PY'
+python3 - "$W" "$MODE" "$KILL_FOR_GOOD" <<'PY'
 import json, sqlite3, sys, glob, os
-w = sys.argv[1]
+w, mode, for_good = sys.argv[1], sys.argv[2], sys.argv[3] == "1"
 db = sqlite3.connect(os.path.join(w, "store", "chunks.sqlite"))
-dup = db.execute("SELECT COUNT(*) FROM (SELECT 1 FROM chunks GROUP BY robot, upload, seq HAVING COUNT(*) > 1)").fetchone()[0]
-uploads = db.execute("SELECT robot, upload, COUNT(*), MAX(total) FROM chunks GROUP BY robot, upload").fetchall()
-print("[check] store uploads:", uploads, "duplicate rows:", dup)
-assert dup == 0, "duplicate chunks in the store"
-assert all(n == t for _, _, n, t in uploads), "incomplete upload"
-assert len({r for r, *_ in uploads}) == 2
+re, rd = (json.load(open(os.path.join(w, d, "report.json"))) for d in ("embedded", "distributed"))
+def ate(r):
+    return r["accuracy"]["group1"]["ate_joint"]["rmse_m"]
+if mode == "live":
+    dup = db.execute("SELECT COUNT(*) FROM (SELECT 1 FROM entries GROUP BY robot, seq HAVING COUNT(*) > 1)").fetchone()[0]
+    logs = db.execute("SELECT robot, COUNT(*), SUM(kind = 0), MAX(kind = 2) FROM entries GROUP BY robot").fetchall()
+    print("[check] store logs (robot, entries, keyframes, ended):", logs, "duplicate rows:", dup)
+    assert dup == 0, "duplicate entries in the store"
+    assert len(logs) == 2
+    for robot in (1, 2):
+        a = json.load(open(os.path.join(w, "state%d" % robot, "agent_report.json"))) if os.path.exists(os.path.join(w, "state%d" % robot, "agent_report.json")) else None
+        if a and "live_upload" in a:
+            lu = a["live_upload"]
+            print("[check] agent %d: %d entries, %d acknowledged in its last run, shared frame %s" % (
+                robot, lu["entries"], lu["acknowledged"], lu.get("shared_frame", {}).get("members")))
+        poses = os.path.join(w, "state%d" % robot, "shared_pose.tum")
+        n = sum(1 for l in open(poses) if l.strip() and not l.startswith("#")) if os.path.exists(poses) else 0
+        print("[check] agent %d: %d live poses in the shared frame" % (robot, n))
+        assert n > 0, "no live pose written"
+    print("[check] joint ATE embedded live %.4f m, distributed live %.4f m" % (ate(re), ate(rd)))
+    if for_good:
+        kf2 = [l for l in logs if l[0] == 2][0][2]
+        print("[check] robot 2 (killed for good) streamed %d keyframes; ended: %d" % (kf2, [l for l in logs if l[0] == 2][0][3]))
+        assert kf2 > 0
+        assert rd["map"]["points"] > 0
+        print("[check] OK: the fused map of %d points holds what robot 2 streamed" % rd["map"]["points"])
+        sys.exit(0)
+    assert abs(ate(re) - ate(rd)) <= 0.002, "live distributed ATE differs from the embedded live run by more than 2 mm"
+else:
+  dup = db.execute("SELECT COUNT(*) FROM (SELECT 1 FROM chunks GROUP BY robot, upload, seq HAVING COUNT(*) > 1)").fetchone()[0]
+  uploads = db.execute("SELECT robot, upload, COUNT(*), MAX(total) FROM chunks GROUP BY robot, upload").fetchall()
+  print("[check] store uploads:", uploads, "duplicate rows:", dup)
+  assert dup == 0, "duplicate chunks in the store"
+  assert all(n == t for _, _, n, t in uploads), "incomplete upload"
+  assert len({r for r, *_ in uploads}) == 2
 
 def traj(path):
     rows = {}
@@ -165,12 +217,14 @@ for f in sorted(glob.glob(os.path.join(w, "embedded", "trajectory_*.txt"))):
         worst = max(worst, max(abs(x - y) for x, y in zip(a[t], b[t])))
 print("[check] largest trajectory difference embedded vs distributed: %.3g m" % worst)
 assert worst <= 1e-6, "trajectories differ"
-re, rd = (json.load(open(os.path.join(w, d, "report.json"))) for d in ("embedded", "distributed"))
 pe, pd = re["map"]["points"], rd["map"]["points"]
 print("[check] map points embedded %d, distributed %d" % (pe, pd))
 assert pe == pd, "map point counts differ"
 for r in rd["network"]["robots"]:
-    print("[check] robot %d: %d keyframes, %.0f bytes per keyframe, decode %.2f ms, upload %d bytes"
-          % (r["robot"], r["keyframes"], r["bytes_per_keyframe"], r["decode_cpu_ms_per_keyframe"], r["upload_bytes"]))
+    if mode == "live":
+        print("[check] robot %d: %d log entries, %d keyframes, %d bytes" % (r["robot"], r["log_entries"], r["keyframes"], r["log_bytes"]))
+    else:
+        print("[check] robot %d: %d keyframes, %.0f bytes per keyframe, decode %.2f ms, upload %d bytes"
+              % (r["robot"], r["keyframes"], r["bytes_per_keyframe"], r["decode_cpu_ms_per_keyframe"], r["upload_bytes"]))
 PY
 log "OK after ${SECONDS} s"

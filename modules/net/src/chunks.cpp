@@ -6,27 +6,12 @@
 #include <map>
 #include <memory>
 
-#include <google/protobuf/io/coded_stream.h>
-#include <google/protobuf/io/zero_copy_stream_impl_lite.h>
 #include <openssl/evp.h>
 
 #include "convert.hpp"
 #include "mapfuse/core/error.hpp"
 
 namespace mapfuse::net {
-namespace {
-
-std::string serialize(const google::protobuf::MessageLite& m, const std::string& what) {
-  std::string out;
-  google::protobuf::io::StringOutputStream stream(&out);
-  google::protobuf::io::CodedOutputStream coded(&stream);
-  coded.SetSerializationDeterministic(true);  // same upload, same bytes, same id
-  if (!m.SerializeToCodedStream(&coded)) throw InputError(what + ": cannot serialize");
-  coded.Trim();
-  return out;
-}
-
-}  // namespace
 
 std::uint32_t crc32(const std::string& data) {
   static const std::array<std::uint32_t, 256> table = [] {
@@ -48,14 +33,15 @@ std::vector<Chunk> splitUpload(const fusion::RobotUpload& upload) {
   std::vector<Chunk> chunks;
   pb::RobotMap map;
   toProto(upload.map, &map);
-  chunks.push_back({robot, "", 0, 0, ChunkKind::kMap, serialize(map, "robot map")});
+  chunks.push_back({robot, "", 0, 0, ChunkKind::kMap, serializeDeterministic(map, "robot map")});
   for (const auto& k : upload.keyframes) {
     if (k.robot_id != robot)
       throw InputError("upload of robot " + std::to_string(robot) + " holds a keyframe of robot " +
                        std::to_string(k.robot_id));
     pb::EncodedKeyframe m;
     toProto(k, &m);
-    chunks.push_back({robot, "", 0, 0, ChunkKind::kKeyframe, serialize(m, "keyframe")});
+    chunks.push_back(
+        {robot, "", 0, 0, ChunkKind::kKeyframe, serializeDeterministic(m, "keyframe")});
   }
   // Upload id: SHA-256 over every payload (first 16 bytes, hex).
   std::unique_ptr<EVP_MD_CTX, decltype(&EVP_MD_CTX_free)> sha(EVP_MD_CTX_new(), EVP_MD_CTX_free);

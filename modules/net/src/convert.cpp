@@ -3,9 +3,23 @@
 #include <cmath>
 #include <string>
 
+#include <google/protobuf/io/coded_stream.h>
+#include <google/protobuf/io/zero_copy_stream_impl_lite.h>
+
 #include "mapfuse/core/error.hpp"
 
 namespace mapfuse::net {
+
+std::string serializeDeterministic(const google::protobuf::MessageLite& m,
+                                   const std::string& what) {
+  std::string out;
+  google::protobuf::io::StringOutputStream stream(&out);
+  google::protobuf::io::CodedOutputStream coded(&stream);
+  coded.SetSerializationDeterministic(true);  // the same content, the same bytes and ids
+  if (!m.SerializeToCodedStream(&coded)) throw InputError(what + ": cannot serialize");
+  coded.Trim();
+  return out;
+}
 namespace {
 
 void toProto(const Intrinsics& k, pb::Intrinsics* out) {
@@ -101,6 +115,20 @@ void toProto(const Eigen::Isometry3d& T, pb::Pose* out) {
 }
 
 Eigen::Isometry3d fromProto(const pb::Pose& p) {
+  if (p.matrix_size() > 0) {
+    if (p.matrix_size() != 12) throw InputError("pose: a matrix of 12 values expected");
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 4; ++c) {
+        const double x = p.matrix(4 * r + c);
+        if (!std::isfinite(x)) throw InputError("pose: non-finite value");
+        T.matrix()(r, c) = x;
+      }
+    const double err = (T.linear() * T.linear().transpose() - Eigen::Matrix3d::Identity()).norm();
+    if (err > 1e-6 || T.linear().determinant() < 0)
+      throw InputError("pose: the rotation is not orthonormal");
+    return T;
+  }
   const double v[7] = {p.tx(), p.ty(), p.tz(), p.qx(), p.qy(), p.qz(), p.qw()};
   for (const double x : v)
     if (!std::isfinite(x)) throw InputError("pose: non-finite value");
@@ -217,42 +245,113 @@ fusion::SummaryRequest fromProto(const pb::SummaryRequest& m) {
   return r;
 }
 
+// Per-element conversions of a robot map and a graph change (file scope: inside an unnamed
+// namespace they would hide the overloads above).
+/// A pose exactly as held (12 doubles): what the receiver decodes is bit for bit the sender's.
+static void toProtoExact(const Eigen::Isometry3d& T, pb::Pose* out) {
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 4; ++c) out->add_matrix(T.matrix()(r, c));
+}
+
+static void toProto(const PoseNode& node, pb::PoseNode* n, bool exact) {
+  toProto(node.id, n->mutable_id());
+  if (exact)
+    toProtoExact(node.T_world_node, n->mutable_t_world_node());
+  else
+    toProto(node.T_world_node, n->mutable_t_world_node());
+  n->set_timestamp_s(node.timestamp_s);
+  n->set_fixed(node.fixed);
+}
+
+static PoseNode fromProto(const pb::PoseNode& n) {
+  PoseNode node;
+  node.id = fromProto(n.id());
+  node.T_world_node = fromProto(n.t_world_node());
+  node.timestamp_s = n.timestamp_s();
+  node.fixed = n.fixed();
+  return node;
+}
+
+static void toProto(const PoseEdge& e, pb::PoseEdge* m, bool exact) {
+  toProto(e.from, m->mutable_from());
+  toProto(e.to, m->mutable_to());
+  if (exact)
+    toProtoExact(e.T_from_to, m->mutable_t_from_to());
+  else
+    toProto(e.T_from_to, m->mutable_t_from_to());
+  informationToProto(e.information, m->mutable_information());
+  m->set_kind(kindToProto(e.kind));
+}
+
+static PoseEdge fromProto(const pb::PoseEdge& e, const std::string& what) {
+  PoseEdge edge;
+  edge.from = fromProto(e.from());
+  edge.to = fromProto(e.to());
+  edge.T_from_to = fromProto(e.t_from_to());
+  edge.information = informationFromProto(e.information(), what + " edge");
+  edge.kind = kindFromProto(e.kind());
+  return edge;
+}
+
+static void toProto(const fusion::LinkNode& l, pb::LinkNode* m, bool exact) {
+  toProto(l.observer, m->mutable_observer());
+  toProto(l.observed, m->mutable_observed());
+  if (exact)
+    toProtoExact(l.T_observer_observed, m->mutable_t_observer_observed());
+  else
+    toProto(l.T_observer_observed, m->mutable_t_observer_observed());
+  informationToProto(l.information, m->mutable_information());
+  m->set_cue(l.cue);
+  m->set_timestamp_s(l.timestamp_s);
+  m->set_inliers(l.inliers);
+  m->set_rmse_m(l.rmse_m);
+}
+
+static fusion::LinkNode fromProto(const pb::LinkNode& l, const std::string& what) {
+  fusion::LinkNode link;
+  link.observer = fromProto(l.observer());
+  link.observed = fromProto(l.observed());
+  link.T_observer_observed = fromProto(l.t_observer_observed());
+  link.information = informationFromProto(l.information(), what + " link");
+  link.cue = l.cue();
+  link.timestamp_s = l.timestamp_s();
+  link.inliers = l.inliers();
+  link.rmse_m = l.rmse_m();
+  return link;
+}
+
+static void toProto(const fusion::FramePose& f, pb::FramePose* m, bool exact) {
+  m->set_timestamp_s(f.timestamp_s);
+  m->set_keyframe(f.keyframe);
+  if (exact)
+    toProtoExact(f.T_keyframe_camera, m->mutable_t_keyframe_camera());
+  else
+    toProto(f.T_keyframe_camera, m->mutable_t_keyframe_camera());
+  if (f.has_ground_truth) {
+    if (exact)
+      toProtoExact(f.T_world_camera_gt, m->mutable_t_world_camera_gt());
+    else
+      toProto(f.T_world_camera_gt, m->mutable_t_world_camera_gt());
+  }
+}
+
+static fusion::FramePose fromProto(const pb::FramePose& f) {
+  fusion::FramePose frame;
+  frame.timestamp_s = f.timestamp_s();
+  frame.keyframe = f.keyframe();
+  frame.T_keyframe_camera = fromProto(f.t_keyframe_camera());
+  frame.has_ground_truth = f.has_t_world_camera_gt();
+  if (frame.has_ground_truth) frame.T_world_camera_gt = fromProto(f.t_world_camera_gt());
+  return frame;
+}
+
 void toProto(const fusion::RobotMap& map, pb::RobotMap* out) {
   out->set_robot_id(map.robot_id);
   out->set_name(map.name);
-  for (const auto& [id, node] : map.graph.nodes()) {
-    auto* n = out->add_nodes();
-    toProto(node.id, n->mutable_id());
-    toProto(node.T_world_node, n->mutable_t_world_node());
-    n->set_timestamp_s(node.timestamp_s);
-    n->set_fixed(node.fixed);
-  }
-  for (const auto& e : map.graph.edges()) {
-    auto* m = out->add_edges();
-    toProto(e.from, m->mutable_from());
-    toProto(e.to, m->mutable_to());
-    toProto(e.T_from_to, m->mutable_t_from_to());
-    informationToProto(e.information, m->mutable_information());
-    m->set_kind(kindToProto(e.kind));
-  }
-  for (const auto& l : map.links) {
-    auto* m = out->add_links();
-    toProto(l.observer, m->mutable_observer());
-    toProto(l.observed, m->mutable_observed());
-    toProto(l.T_observer_observed, m->mutable_t_observer_observed());
-    informationToProto(l.information, m->mutable_information());
-    m->set_cue(l.cue);
-    m->set_timestamp_s(l.timestamp_s);
-    m->set_inliers(l.inliers);
-    m->set_rmse_m(l.rmse_m);
-  }
-  for (const auto& f : map.frames) {
-    auto* m = out->add_frames();
-    m->set_timestamp_s(f.timestamp_s);
-    m->set_keyframe(f.keyframe);
-    toProto(f.T_keyframe_camera, m->mutable_t_keyframe_camera());
-    if (f.has_ground_truth) toProto(f.T_world_camera_gt, m->mutable_t_world_camera_gt());
-  }
+  for (const auto& [id, node] : map.graph.nodes()) toProto(node, out->add_nodes(), false);
+  for (const auto& e : map.graph.edges()) toProto(e, out->add_edges(), false);
+  for (const auto& l : map.links) toProto(l, out->add_links(), false);
+  for (const auto& f : map.frames) toProto(f, out->add_frames(), false);
 }
 
 fusion::RobotMap fromProto(const pb::RobotMap& m) {
@@ -260,45 +359,55 @@ fusion::RobotMap fromProto(const pb::RobotMap& m) {
   map.robot_id = m.robot_id();
   map.name = m.name();
   const std::string what = "robot map " + std::to_string(map.robot_id);
-  for (const auto& n : m.nodes()) {
-    PoseNode node;
-    node.id = fromProto(n.id());
-    node.T_world_node = fromProto(n.t_world_node());
-    node.timestamp_s = n.timestamp_s();
-    node.fixed = n.fixed();
-    map.graph.addNode(node);
-  }
-  for (const auto& e : m.edges()) {
-    PoseEdge edge;
-    edge.from = fromProto(e.from());
-    edge.to = fromProto(e.to());
-    edge.T_from_to = fromProto(e.t_from_to());
-    edge.information = informationFromProto(e.information(), what + " edge");
-    edge.kind = kindFromProto(e.kind());
-    map.graph.addEdge(edge);  // InputError for unknown nodes
-  }
-  for (const auto& l : m.links()) {
-    fusion::LinkNode link;
-    link.observer = fromProto(l.observer());
-    link.observed = fromProto(l.observed());
-    link.T_observer_observed = fromProto(l.t_observer_observed());
-    link.information = informationFromProto(l.information(), what + " link");
-    link.cue = l.cue();
-    link.timestamp_s = l.timestamp_s();
-    link.inliers = l.inliers();
-    link.rmse_m = l.rmse_m();
-    map.links.push_back(link);
-  }
-  for (const auto& f : m.frames()) {
-    fusion::FramePose frame;
-    frame.timestamp_s = f.timestamp_s();
-    frame.keyframe = f.keyframe();
-    frame.T_keyframe_camera = fromProto(f.t_keyframe_camera());
-    frame.has_ground_truth = f.has_t_world_camera_gt();
-    if (frame.has_ground_truth) frame.T_world_camera_gt = fromProto(f.t_world_camera_gt());
-    map.frames.push_back(frame);
-  }
+  for (const auto& n : m.nodes()) map.graph.addNode(fromProto(n));
+  for (const auto& e : m.edges())
+    map.graph.addEdge(fromProto(e, what));  // InputError: unknown nodes
+  for (const auto& l : m.links()) map.links.push_back(fromProto(l, what));
+  for (const auto& f : m.frames()) map.frames.push_back(fromProto(f));
   return map;
+}
+
+void toProto(const fusion::GraphDelta& d, pb::GraphChange* out) {
+  out->set_name(d.name);
+  for (const auto& n : d.nodes) toProto(n, out->add_nodes(), true);
+  for (const auto& id : d.removed_nodes) toProto(id, out->add_removed_nodes());
+  for (const auto i : d.removed_edges) out->add_removed_edges(i);
+  for (const auto& e : d.edges) toProto(e, out->add_edges(), true);
+  for (const auto i : d.removed_links) out->add_removed_links(i);
+  for (const auto& l : d.links) toProto(l, out->add_links(), true);
+  for (const auto i : d.removed_frames) out->add_removed_frames(i);
+  for (const auto& f : d.frames) toProto(f, out->add_frames(), true);
+}
+
+fusion::GraphDelta fromProto(const pb::GraphChange& m) {
+  fusion::GraphDelta d;
+  d.name = m.name();
+  const std::string what = "graph change";
+  for (const auto& n : m.nodes()) d.nodes.push_back(fromProto(n));
+  for (const auto& id : m.removed_nodes()) d.removed_nodes.push_back(fromProto(id));
+  d.removed_edges.assign(m.removed_edges().begin(), m.removed_edges().end());
+  for (const auto& e : m.edges()) d.edges.push_back(fromProto(e, what));
+  d.removed_links.assign(m.removed_links().begin(), m.removed_links().end());
+  for (const auto& l : m.links()) d.links.push_back(fromProto(l, what));
+  d.removed_frames.assign(m.removed_frames().begin(), m.removed_frames().end());
+  for (const auto& f : m.frames()) d.frames.push_back(fromProto(f));
+  return d;
+}
+
+void toProto(const SharedFrame& f, pb::SharedFrame* out) {
+  out->set_reference_robot(f.reference_robot);
+  for (const int r : f.members) out->add_members(r);
+  toProto(f.T_group_robot, out->mutable_t_group_robot());
+  out->set_version(f.version);
+}
+
+SharedFrame fromProto(const pb::SharedFrame& m) {
+  SharedFrame f;
+  f.reference_robot = m.reference_robot();
+  f.members.assign(m.members().begin(), m.members().end());
+  f.T_group_robot = fromProto(m.t_group_robot());
+  f.version = m.version();
+  return f;
 }
 
 }  // namespace mapfuse::net

@@ -5,8 +5,13 @@
 #include "mapfuse/fusion/robot_map.hpp"
 #include "mapfuse/fusion/transport.hpp"
 #include "mapfuse/io/keyframe_codec.hpp"
+#include "mapfuse/net/log_entry.hpp"
 
 namespace mapfuse::net {
+
+/// Serializes with a deterministic field order (the same content gives the same bytes: upload
+/// ids, CRCs). Throws InputError naming `what`.
+std::string serializeDeterministic(const google::protobuf::MessageLite& m, const std::string& what);
 
 void toProto(const Eigen::Isometry3d& T, pb::Pose* out);
 Eigen::Isometry3d fromProto(const pb::Pose& p);
@@ -22,6 +27,13 @@ fusion::KeyframeRequest fromProto(const pb::KeyframeRequest& m);
 
 void toProto(const fusion::SummaryRequest& r, pb::SummaryRequest* out);
 fusion::SummaryRequest fromProto(const pb::SummaryRequest& m);
+
+/// A graph change with its poses exact (12 doubles each).
+void toProto(const fusion::GraphDelta& d, pb::GraphChange* out);
+fusion::GraphDelta fromProto(const pb::GraphChange& m);
+
+void toProto(const SharedFrame& f, pb::SharedFrame* out);
+SharedFrame fromProto(const pb::SharedFrame& m);
 
 /// The map without its keyframe images (those travel as EncodedKeyframe chunks).
 void toProto(const fusion::RobotMap& map, pb::RobotMap* out);

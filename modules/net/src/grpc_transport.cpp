@@ -9,6 +9,7 @@
 
 #include "convert.hpp"
 #include "credentials_grpc.hpp"
+#include "log_link.hpp"
 #include "mapfuse.grpc.pb.h"
 #include "mapfuse/core/timing.hpp"
 #include "mapfuse/net/outbox.hpp"
@@ -216,7 +217,34 @@ GrpcTransport::GrpcTransport(GrpcTransportOptions options) : impl_(std::make_uni
 }
 
 GrpcTransport::~GrpcTransport() {
+  log_.reset();
   shutdown();
+}
+
+bool GrpcTransport::startLive() {
+  if (!impl_->options.live || log_) return false;
+  auto link = std::make_unique<detail::LogSenderLink>();
+  link->stub = &impl_->mapServer();
+  link->policy = impl_->options.server_retry;
+  link->far_end = impl_->serverEnd();
+  const int robot = impl_->options.robot;
+  link->count = [this, robot](std::size_t bytes) { impl_->count(robot, "stream", bytes); };
+  log_ = std::make_unique<LogSender>(robot, impl_->options.state_dir, impl_->options.live_upload,
+                                     std::move(link));
+  return log_->start();
+}
+
+void GrpcTransport::stream(const fusion::StreamEntry& entry) {
+  if (log_ && kept_upload_.empty()) log_->add(entry);
+}
+
+bool GrpcTransport::streaming() const {
+  return log_ && log_->serverIsLive();
+}
+
+std::optional<LiveUploadReport> GrpcTransport::liveReport() const {
+  if (!log_) return std::nullopt;
+  return log_->report();
 }
 
 void GrpcTransport::shutdown() {
@@ -297,6 +325,21 @@ std::vector<fusion::KeyframeSummary> GrpcTransport::requestSummaries(
 }
 
 void GrpcTransport::upload(const fusion::RobotUpload& upload) {
+  if (log_ && log_->serverIsLive()) {
+    // Live: the log carried everything (its end included); wait for its last acknowledgements.
+    last_upload_ = UploadReport{};
+    last_upload_.upload_id = "live";
+    if (!kept_upload_.empty()) return;  // the server holds the whole log (a previous run)
+    log_->drain(impl_->options.server_retry.unreachable_wait_s);
+    const LiveUploadReport r = log_->report();
+    last_upload_.chunks = r.entries;
+    last_upload_.chunks_sent = r.acknowledged;
+    last_upload_.attempts = r.streams;
+    last_upload_.ack_latency_ms = r.ack_latency_ms;
+    logger().info("robot {}: live log complete on the server ({} entries, {} sent now)",
+                  impl_->options.robot, r.entries, r.acknowledged);
+    return;
+  }
   const auto chunks = splitUpload(upload);
   if (!kept_upload_.empty()) {
     // A run only to answer the peers sends nothing, also when it made the same upload again (the

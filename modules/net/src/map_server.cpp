@@ -95,6 +95,86 @@ class MapServer::Service final : public pb::MapServer::Service {
     return grpc::Status::OK;
   }
 
+  grpc::Status GetLogStatus(grpc::ServerContext* ctx, const pb::LogStatusRequest* in,
+                            pb::LogStatusReply* out) override {
+    if (auto s = admit(*ctx, in->robot(), "log status"); !s.ok()) return s;
+    const UploadStore::LogInfo l = owner_.store_->logOf(in->robot());
+    out->set_held_below(l.held_below);
+    for (const auto seq : l.held_above) out->add_held_above(seq);
+    out->set_ended(l.ended);
+    out->set_live(owner_.live_.enabled());
+    return grpc::Status::OK;
+  }
+
+  grpc::Status StreamLog(grpc::ServerContext* ctx,
+                         grpc::ServerReaderWriter<pb::EntryAck, pb::LogEntry>* stream) override {
+    if (!owner_.live_.enabled())
+      return grpc::Status(grpc::StatusCode::FAILED_PRECONDITION,
+                          "this server does not fuse live (its pipeline's fusion.mode is batch, or "
+                          "it has no --pipeline): the agent uploads at the end");
+    pb::LogEntry m;
+    std::size_t received = 0, duplicates = 0;
+    int robot = -1;
+    while (stream->Read(&m)) {
+      if (auto s = admit(*ctx, m.robot(), "log entry"); !s.ok()) return s;
+      robot = m.robot();
+      WireEntry w;
+      w.robot = m.robot();
+      w.seq = m.seq();
+      w.kind = static_cast<EntryKind>(m.kind());
+      w.lane_seq = m.lane_seq();
+      w.made_ns = m.made_ns();
+      w.made_unix_ns = m.made_unix_ns();
+      w.made_total = m.made_total();
+      w.payload = std::move(*m.mutable_payload());
+      std::string why = crc32(w.payload) != m.crc32() ? "CRC mismatch" : checkEntry(w);
+      UploadStore::PutResult r;
+      if (why.empty()) {
+        try {
+          r = owner_.takeEntry(w);  // durable (and handed to the fusion) before the ack below
+        } catch (const InputError& e) {
+          why = e.what();
+        } catch (const Error& e) {
+          logger().error("store: {}", e.what());
+          return grpc::Status(grpc::StatusCode::UNAVAILABLE, "store failure");
+        }
+      }
+      pb::EntryAck ack;
+      ack.set_seq(w.seq);
+      if (!why.empty()) {
+        logger().warn("server: refused entry {} of robot {} from {}: {}", w.seq, w.robot,
+                      describeCaller(*ctx), why);
+        ack.set_stored(false);
+        ack.set_error(why);
+        stream->Write(ack);
+        return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, why);
+      }
+      if (owner_.options_.crash_after_chunks > 0 && !r.duplicate &&
+          ++stored_chunks_ >= owner_.options_.crash_after_chunks) {
+        logger().warn("server: fault injection: SIGKILL after {} stored chunks/entries",
+                      stored_chunks_.load());
+        ::raise(SIGKILL);
+      }
+      ack.set_stored(true);
+      ack.set_duplicate(r.duplicate);
+      if (owner_.live_.frame)
+        if (const auto f = owner_.live_.frame(w.robot)) toProto(*f, ack.mutable_frame());
+      ++received;
+      duplicates += r.duplicate;
+      if (!stream->Write(ack)) break;
+    }
+    if (robot >= 0) {
+      const UploadStore::LogInfo l = owner_.store_->logOf(robot);
+      logger().info("robot {}: log stream: {} entries received ({} already stored), {} held{}",
+                    robot, received, duplicates, l.entries,
+                    l.ended              ? ", ended"
+                    : ctx->IsCancelled() ? ", stream cut"
+                                         : "");
+      if (l.ended) owner_.maybeFuse();
+    }
+    return grpc::Status::OK;
+  }
+
   grpc::Status Status(grpc::ServerContext* ctx, const pb::StatusRequest*,
                       pb::ServerStatus* out) override {
     if (auto s = admit(*ctx, -1, "status"); !s.ok()) return s;
@@ -108,6 +188,7 @@ class MapServer::Service final : public pb::MapServer::Service {
       r->set_bytes(u.bytes);
       r->set_keyframes(u.keyframes);
     }
+    liveStatus(out);
     out->set_expected_robots(owner_.options_.expected_robots);
     const FuseOutcome f = owner_.lastFusion();
     out->set_fused(f.ok);
@@ -165,6 +246,40 @@ class MapServer::Service final : public pb::MapServer::Service {
   }
 
  private:
+  /// Status rows of the live logs: what the server holds, how far behind the robot it is.
+  void liveStatus(pb::ServerStatus* out) {
+    if (!owner_.live_.enabled()) return;
+    const auto logs = owner_.store_->logs();
+    std::map<int, LogSequencer::RobotState> seq;
+    std::map<int, MapServer::LiveRobot> robots;
+    {
+      std::lock_guard<std::mutex> lock(owner_.live_mutex_);
+      seq = owner_.sequencer_->state();
+      robots = owner_.live_robots_;
+    }
+    const auto now_unix = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                              std::chrono::system_clock::now().time_since_epoch())
+                              .count();
+    for (const auto& l : logs) {
+      auto* r = out->add_robots();
+      r->set_robot(l.robot);
+      r->set_live(true);
+      r->set_entries(l.entries);
+      r->set_keyframes(l.keyframes);
+      r->set_bytes(l.bytes);
+      r->set_complete(l.ended);
+      r->set_ended(l.ended);
+      r->set_frames(static_cast<std::uint32_t>(seq[l.robot].frames));
+      r->set_links(static_cast<std::uint32_t>(seq[l.robot].links));
+      const MapServer::LiveRobot& lr = robots[l.robot];
+      if (!l.ended && lr.newest_made_unix_ns > 0)
+        r->set_lag_s(1e-9 * static_cast<double>(now_unix - lr.newest_made_unix_ns));
+      r->set_behind_entries(lr.made_total > l.entries ? lr.made_total - l.entries : 0);
+      if (owner_.live_.frame)
+        if (const auto f = owner_.live_.frame(l.robot)) toProto(*f, r->mutable_frame());
+    }
+  }
+
   /// Who may do this: with TLS a certificate of the deployment, and for uploads the robot it
   /// names. Each refusal is logged with the rule and the caller, and its reason goes back to the
   /// caller, which reports it at once instead of retrying.
@@ -207,8 +322,8 @@ class MapServer::Service final : public pb::MapServer::Service {
   std::atomic<int> stored_chunks_{0};
 };
 
-MapServer::MapServer(MapServerOptions options, FuseFunction fuse)
-    : options_(std::move(options)), fuse_(std::move(fuse)) {
+MapServer::MapServer(MapServerOptions options, FuseFunction fuse, LiveHooks live)
+    : options_(std::move(options)), fuse_(std::move(fuse)), live_(std::move(live)) {
   if (const std::string why = options_.tls.validate(); !why.empty())
     throw ConfigError("server: " + why);
   if (!options_.tls.insecure && robotIdOfCertificate(options_.tls.cert_file) != 0)
@@ -220,6 +335,18 @@ MapServer::MapServer(MapServerOptions options, FuseFunction fuse)
     logger().info("store: robot {} upload {}: {}/{} chunks, {} keyframes, {} bytes{}", u.robot,
                   u.upload_id, u.chunks, u.total, u.keyframes, u.bytes,
                   u.complete ? ", complete" : "");
+  if (live_.enabled()) {
+    sequencer_ = std::make_unique<LogSequencer>(live_.entry);
+    // A restarted server rebuilds its live state from the store: the same entries, the same
+    // lanes, the same fused state.
+    for (const auto& l : store_->logs()) {
+      std::size_t n = 0;
+      for (const auto& e : store_->entries(l.robot)) n += sequencer_->add(e);
+      live_robots_[l.robot].made_total = l.entries;
+      logger().info("store: robot {} log: {} entries ({} keyframes, {} bytes){}, {} replayed",
+                    l.robot, l.entries, l.keyframes, l.bytes, l.ended ? ", ended" : "", n);
+    }
+  }
   callers_ = std::make_unique<CallerCheck>(options_.tls);
   service_ = std::make_unique<Service>(*this);
   server_ = std::make_unique<GrpcServerHolder>();
@@ -235,11 +362,74 @@ MapServer::MapServer(MapServerOptions options, FuseFunction fuse)
                 options_.tls.insecure ? "INSECURE: no TLS, no authentication" : "mutual TLS",
                 store_->path().string());
   maybeFuse();  // everything may have arrived before a restart
+  if (live_.enabled() && options_.gone_after_s > 0)
+    gone_watch_ = std::thread([this] { watchGoneRobots(); });
 }
 
 MapServer::~MapServer() {
+  stopping_ = true;
   shutdown();
+  if (gone_watch_.joinable()) gone_watch_.join();
   if (fuse_thread_.joinable()) fuse_thread_.join();
+}
+
+UploadStore::PutResult MapServer::takeEntry(const WireEntry& w) {
+  const UploadStore::PutResult r = store_->putEntry(w);
+  std::lock_guard<std::mutex> lock(live_mutex_);
+  LiveRobot& lr = live_robots_[w.robot];
+  lr.last_entry = std::chrono::steady_clock::now();
+  lr.newest_made_unix_ns = std::max(lr.newest_made_unix_ns, w.made_unix_ns);
+  lr.made_total = std::max(lr.made_total, w.made_total);
+  if (lr.gone) {
+    logger().info("robot {}: back after it was taken as gone", w.robot);
+    lr.gone = false;
+  }
+  if (!r.duplicate) sequencer_->add(w);
+  return r;
+}
+
+std::set<int> MapServer::liveRobotsDone() {
+  std::set<int> done;
+  for (const auto& l : store_->logs())
+    if (l.ended) done.insert(l.robot);
+  std::lock_guard<std::mutex> lock(live_mutex_);
+  for (const auto& [robot, lr] : live_robots_)
+    if (lr.gone) done.insert(robot);
+  return done;
+}
+
+void MapServer::watchGoneRobots() {
+  // A robot that stopped streaming while every other expected robot has ended is waited for
+  // gone_after_s, then fused as it is: what it streamed still counts (issue 22).
+  while (!stopping_) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(250));
+    std::set<int> ended;
+    for (const auto& l : store_->logs())
+      if (l.ended) ended.insert(l.robot);
+    if (options_.expected_robots <= 0 ||
+        static_cast<int>(ended.size()) < options_.expected_robots - 1 ||
+        static_cast<int>(ended.size()) >= options_.expected_robots)
+      continue;
+    bool newly_gone = false;
+    {
+      std::lock_guard<std::mutex> lock(live_mutex_);
+      const auto now = std::chrono::steady_clock::now();
+      for (auto& [robot, lr] : live_robots_) {
+        if (ended.count(robot) || lr.gone) continue;
+        const auto since = lr.last_entry == std::chrono::steady_clock::time_point{}
+                               ? started_
+                               : std::max(started_, lr.last_entry);
+        if (std::chrono::duration<double>(now - since).count() < options_.gone_after_s) continue;
+        lr.gone = true;
+        newly_gone = true;
+        logger().warn(
+            "robot {}: nothing for {:.0f} s while the others have ended: taken as gone; the "
+            "final fusion uses what it streamed",
+            robot, options_.gone_after_s);
+      }
+    }
+    if (newly_gone) maybeFuse();
+  }
 }
 
 void MapServer::shutdown() {
@@ -269,6 +459,8 @@ bool MapServer::announceFinishing(double grace_s) {
   // then) or after this announcement (finishing).
   std::set<int> robots;
   for (const auto& u : store_->latestCompleteUploads()) robots.insert(u.robot);
+  for (const auto& l : store_->logs())
+    if (l.ended) robots.insert(l.robot);
   std::unique_lock<std::mutex> lock(mutex_);
   finishing_ = true;
   logger().info("server: finishing; telling {} robots before exiting (at most {:.0f} s)",
@@ -283,7 +475,9 @@ bool MapServer::announceFinishing(double grace_s) {
 
 void MapServer::maybeFuse() {
   if (options_.expected_robots <= 0) return;
-  if (static_cast<int>(store_->latestCompleteUploads().size()) < options_.expected_robots) return;
+  const std::size_t done =
+      live_.enabled() ? liveRobotsDone().size() : store_->latestCompleteUploads().size();
+  if (static_cast<int>(done) < options_.expected_robots) return;
   std::lock_guard<std::mutex> lock(mutex_);
   if (fusing_ || fused_) return;
   fusing_ = true;
@@ -293,6 +487,28 @@ void MapServer::maybeFuse() {
 
 FuseOutcome MapServer::fuseNow() {
   FuseOutcome outcome;
+  if (live_.enabled()) {
+    try {
+      logger().info("server: final fusion of the live logs");
+      FuseResult r = live_.finish(*store_);
+      outcome.outputs = std::move(r.outputs);
+      outcome.failed = std::move(r.failed);
+      outcome.ok = true;
+      logger().info("server: fusion done, {} outputs{}", outcome.outputs.size(),
+                    outcome.failed.empty()
+                        ? std::string()
+                        : ", " + std::to_string(outcome.failed.size()) + " failed");
+    } catch (const std::exception& e) {
+      outcome.error = e.what();
+      logger().error("server: fusion failed: {}", e.what());
+    }
+    std::lock_guard<std::mutex> lock(mutex_);
+    last_ = outcome;
+    fusing_ = false;
+    fused_ = fused_ || outcome.ok;
+    fused_cv_.notify_all();
+    return outcome;
+  }
   try {
     std::vector<fusion::RobotUpload> uploads;
     for (const auto& u : store_->latestCompleteUploads())

@@ -92,8 +92,12 @@ class Backoff {
       const double left_s = policy_.unreachable_wait_s - waited_s;
       if (left_s <= 0) return false;
       sleep_s = std::min(sleep_s, left_s);
-      logger().warn("{}: unreachable ({}); retry {} in {:.1f} s (giving up in {:.0f} s)", what_,
-                    s.error_message(), failures_, sleep_s, left_s);
+      if (left_s > 1e6)  // retried for as long as it takes (a live log while the robot runs)
+        logger().warn("{}: unreachable ({}); retry {} in {:.1f} s", what_, s.error_message(),
+                      failures_, sleep_s);
+      else
+        logger().warn("{}: unreachable ({}); retry {} in {:.1f} s (giving up in {:.0f} s)", what_,
+                      s.error_message(), failures_, sleep_s, left_s);
     } else {
       if (++other_failures_ >= policy_.max_attempts) return false;
       logger().info("{}: {} (attempt {}/{}), retrying in {:.1f} s", what_, describeStatus(s),

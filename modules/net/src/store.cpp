@@ -67,6 +67,16 @@ CREATE TABLE IF NOT EXISTS chunks (
   received  REAL    NOT NULL DEFAULT (julianday('now')),
   UNIQUE (robot, upload, seq)
 );
+CREATE TABLE IF NOT EXISTS entries (
+  robot     INTEGER NOT NULL,
+  seq       INTEGER NOT NULL,
+  kind      INTEGER NOT NULL,
+  lane_seq  INTEGER NOT NULL,
+  payload   BLOB    NOT NULL,
+  made_ns   INTEGER NOT NULL,
+  received  REAL    NOT NULL DEFAULT (julianday('now')),
+  UNIQUE (robot, seq)
+);
 )sql";
 
 }  // namespace
@@ -193,6 +203,100 @@ std::vector<UploadStore::UploadInfo> UploadStore::latestCompleteUploads() const 
   std::vector<UploadInfo> out;
   for (const auto& [robot, u] : latest) out.push_back(u);
   return out;
+}
+
+UploadStore::PutResult UploadStore::putEntry(const WireEntry& e) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  // One statement, one transaction (see put()); UNIQUE (robot, seq) makes a resent entry a no-op.
+  Statement ins(db_,
+                "INSERT OR IGNORE INTO entries (robot, seq, kind, lane_seq, payload, made_ns) "
+                "VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
+                path_);
+  ins.bind(1, e.robot);
+  ins.bind(2, static_cast<std::int64_t>(e.seq));
+  ins.bind(3, static_cast<int>(e.kind));
+  ins.bind(4, static_cast<std::int64_t>(e.lane_seq));
+  ins.bindBlob(5, e.payload);
+  ins.bind(6, e.made_ns);
+  if (ins.step() != SQLITE_DONE) throw IoError(path_.string() + ": " + sqlite3_errmsg(db_));
+  PutResult r;
+  r.stored = true;
+  r.duplicate = sqlite3_changes(db_) == 0;
+  return r;
+}
+
+std::vector<UploadStore::LogInfo> UploadStore::logs() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  std::map<int, LogInfo> by_robot;
+  {
+    Statement q(db_,
+                "SELECT robot, COUNT(*), SUM(LENGTH(payload)), SUM(kind = 0), MAX(made_ns), "
+                "MAX(CASE WHEN kind = 2 THEN seq + 1 ELSE 0 END) FROM entries GROUP BY robot",
+                path_);
+    while (q.step() == SQLITE_ROW) {
+      LogInfo l;
+      l.robot = static_cast<int>(q.integer(0));
+      l.entries = static_cast<std::uint64_t>(q.integer(1));
+      l.bytes = static_cast<std::uint64_t>(q.integer(2));
+      l.keyframes = static_cast<std::uint32_t>(q.integer(3));
+      l.last_made_ns = q.integer(4);
+      l.end_seq_plus_one = static_cast<std::uint64_t>(q.integer(5));
+      by_robot[l.robot] = l;
+    }
+  }
+  for (auto& [robot, l] : by_robot) {
+    Statement q(db_, "SELECT seq FROM entries WHERE robot = ?1 ORDER BY seq", path_);
+    q.bind(1, robot);
+    while (q.step() == SQLITE_ROW) {
+      const auto seq = static_cast<std::uint64_t>(q.integer(0));
+      if (seq == l.held_below && l.held_above.empty())
+        ++l.held_below;
+      else
+        l.held_above.push_back(seq);
+    }
+    // Ended: the end entry is stored and so is everything before it.
+    l.ended = l.end_seq_plus_one > 0 && l.held_below >= l.end_seq_plus_one;
+  }
+  std::vector<LogInfo> out;
+  for (auto& kv : by_robot) out.push_back(std::move(kv.second));
+  return out;
+}
+
+UploadStore::LogInfo UploadStore::logOf(int robot) const {
+  for (auto& l : logs())
+    if (l.robot == robot) return l;
+  LogInfo none;
+  none.robot = robot;
+  return none;
+}
+
+std::vector<WireEntry> UploadStore::entries(int robot) const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  Statement q(db_,
+              "SELECT seq, kind, lane_seq, payload, made_ns FROM entries WHERE robot = ?1 "
+              "ORDER BY rowid",
+              path_);
+  q.bind(1, robot);
+  std::vector<WireEntry> out;
+  while (q.step() == SQLITE_ROW) {
+    WireEntry e;
+    e.robot = robot;
+    e.seq = static_cast<std::uint64_t>(q.integer(0));
+    e.kind = static_cast<EntryKind>(q.integer(1));
+    e.lane_seq = static_cast<std::uint64_t>(q.integer(2));
+    e.payload = q.blob(3);
+    e.made_ns = q.integer(4);
+    out.push_back(std::move(e));
+  }
+  return out;
+}
+
+std::size_t UploadStore::duplicateEntryRows() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  Statement q(
+      db_, "SELECT COUNT(*) FROM (SELECT 1 FROM entries GROUP BY robot, seq HAVING COUNT(*) > 1)",
+      path_);
+  return q.step() == SQLITE_ROW ? static_cast<std::size_t>(q.integer(0)) : 0;
 }
 
 std::size_t UploadStore::duplicateRows() const {

@@ -3,6 +3,8 @@
 #include <fcntl.h>
 #include <netdb.h>
 #include <poll.h>
+#include <pthread.h>
+#include <signal.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
@@ -356,8 +358,33 @@ struct ProbeResult {
   bool closed_after_handshake = false;
 };
 
+/// OpenSSL writes to the probe's socket with write(): a far end that closed it (a link cut, a
+/// proxy refusing connections) would raise SIGPIPE, whose default action ends the process. The
+/// signal is blocked on this thread for the probe, and one raised meanwhile is taken, not
+/// delivered.
+class SigpipeBlocked {
+ public:
+  SigpipeBlocked() {
+    sigemptyset(&pipe_);
+    sigaddset(&pipe_, SIGPIPE);
+    pthread_sigmask(SIG_BLOCK, &pipe_, &old_);
+  }
+  ~SigpipeBlocked() {
+    const timespec zero{0, 0};
+    while (sigtimedwait(&pipe_, nullptr, &zero) > 0) {
+    }
+    pthread_sigmask(SIG_SETMASK, &old_, nullptr);
+  }
+  SigpipeBlocked(const SigpipeBlocked&) = delete;
+  SigpipeBlocked& operator=(const SigpipeBlocked&) = delete;
+
+ private:
+  sigset_t pipe_, old_;
+};
+
 ProbeResult probeOnce(const std::string& address, const TlsOptions& tls,
                       const std::string& expected_name, double timeout_s) {
+  const SigpipeBlocked no_sigpipe;
   const auto deadline =
       Clock::now() + std::chrono::milliseconds(static_cast<long long>(timeout_s * 1e3));
   const std::string far_end =

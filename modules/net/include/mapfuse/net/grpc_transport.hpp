@@ -9,12 +9,14 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "mapfuse/fusion/transport.hpp"
 #include "mapfuse/net/chunks.hpp"
 #include "mapfuse/net/credentials.hpp"
+#include "mapfuse/net/log_sender.hpp"
 
 namespace mapfuse::net {
 
@@ -58,6 +60,10 @@ struct GrpcTransportOptions {
   RetryPolicy peer_retry = RetryPolicy::peer();
   std::filesystem::path state_dir;  ///< outbox for unsent uploads ("" = none)
   int upload_window = 8;            ///< chunks in flight before waiting for acknowledgements
+  /// Stream the robot's log while it runs (the pipeline's fusion.mode: live) instead of
+  /// uploading at the end; falls back to the upload when the server does not fuse live.
+  bool live = false;
+  LiveUploadOptions live_upload;
 };
 
 /// What the last upload did.
@@ -86,7 +92,19 @@ class GrpcTransport : public fusion::Transport {
   std::vector<fusion::KeyframeSummary> requestSummaries(const fusion::SummaryRequest& r) override;
   /// Saves the upload to the outbox (with a state dir), then sends what the server lacks.
   /// Throws UnavailableError when the server stays unreachable, InputError when it refuses.
+  /// Live: waits until the server has acknowledged the whole log instead (the end included).
   void upload(const fusion::RobotUpload& upload) override;
+  /// Live: one entry of the robot's log, to the outbox and on to the server (never waits).
+  void stream(const fusion::StreamEntry& entry) override;
+  /// Live (options.live): asks the server what it holds of this robot's log and starts
+  /// streaming. Returns true when the server holds the whole log already (a previous run of
+  /// this agent finished it; the robot then runs again only to answer its peers, see
+  /// keepUpload). Without a live server the robot uploads at the end (returns false).
+  bool startLive();
+  /// Whether the robot's log streams to a live server (after startLive()).
+  bool streaming() const;
+  /// Live: what the stream did (null before startLive()).
+  std::optional<LiveUploadReport> liveReport() const;
   fusion::TrafficStats traffic() const override;
 
   /// Sends uploads a previous process left in the outbox. Returns how many.
@@ -129,6 +147,7 @@ class GrpcTransport : public fusion::Transport {
   struct Impl;
   void refuseWhenOnlyAnswering(int target) const;
   std::unique_ptr<Impl> impl_;
+  std::unique_ptr<LogSender> log_;
   UploadReport last_upload_;
   std::string kept_upload_;
 };

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "mapfuse/net/chunks.hpp"
+#include "mapfuse/net/log_entry.hpp"
 
 struct sqlite3;
 
@@ -56,6 +57,29 @@ class UploadStore {
   std::vector<UploadInfo> latestCompleteUploads() const;
   /// Rows whose (robot, upload, seq) occurs more than once: 0 by construction (for tests).
   std::size_t duplicateRows() const;
+
+  // --- Live logs (table `entries`, one row per (robot, seq)) --------------------------------
+  /// Stores a log entry durably (committed like put()), or finds it there. Throws IoError.
+  PutResult putEntry(const WireEntry& entry);
+  struct LogInfo {
+    int robot = 0;
+    std::uint64_t entries = 0;              ///< rows
+    std::uint64_t held_below = 0;           ///< every seq below is stored
+    std::vector<std::uint64_t> held_above;  ///< stored seqs above a gap
+    std::uint64_t end_seq_plus_one = 0;     ///< 0: no end entry
+    bool ended = false;                     ///< end entry and everything before it stored
+    std::uint64_t bytes = 0;                ///< payload bytes
+    std::uint32_t keyframes = 0;
+    std::int64_t last_made_ns = 0;  ///< newest made_ns stored
+  };
+  /// Per robot that streamed (robot ascending).
+  std::vector<LogInfo> logs() const;
+  /// One robot's (all zero when it streamed nothing).
+  LogInfo logOf(int robot) const;
+  /// A robot's entries in the order they were stored (replay after a restart).
+  std::vector<WireEntry> entries(int robot) const;
+  /// Entry rows whose (robot, seq) occurs more than once: 0 by construction (for tests).
+  std::size_t duplicateEntryRows() const;
 
   const std::filesystem::path& path() const { return path_; }
 

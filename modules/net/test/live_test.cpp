@@ -1,0 +1,413 @@
+// Live logs (issue 22, docs/distributed.md "Live"): the wire form of a robot's entries, the
+// server's lane order, the store, and a real stream over gRPC with mutual TLS on loopback that
+// survives a restart of the server, a restart of the agent and an outage of the link.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <chrono>
+#include <fstream>
+#include <mutex>
+#include <random>
+#include <sstream>
+#include <thread>
+
+#include "mapfuse/core/error.hpp"
+#include "mapfuse/net/grpc_transport.hpp"
+#include "mapfuse/net/log_entry.hpp"
+#include "mapfuse/net/map_server.hpp"
+#include "mapfuse/net/store.hpp"
+#include "mapfuse/test/fault_proxy.hpp"
+#include "mapfuse/test/support.hpp"
+#include "net_test_support.hpp"
+
+namespace mapfuse::net {
+namespace {
+
+using testing::quickRetries;
+using testing::tlsFor;
+
+/// The first `n` keyframes of a synthetic robot's map (nodes, edges, frames; its link once the
+/// observer node exists).
+fusion::RobotMap prefixMap(const fusion::RobotMap& full, int n) {
+  fusion::RobotMap m;
+  m.robot_id = full.robot_id;
+  m.name = full.name;
+  for (const auto& [id, node] : full.graph.nodes())
+    if (id.index < n) m.graph.addNode(node);
+  for (const auto& e : full.graph.edges())
+    if (e.from.index < n && e.to.index < n) m.graph.addEdge(e);
+  for (const auto& f : full.frames)
+    if (f.keyframe < n) m.frames.push_back(f);
+  if (n >= 2) m.links = full.links;
+  return m;
+}
+
+/// A robot's log as the robot runner makes it: per keyframe, the keyframe, then the graph change;
+/// halfway, its own optimization moves every node a little; then the end.
+std::vector<fusion::StreamEntry> syntheticLog(int robot, int keyframes) {
+  const fusion::RobotUpload full = testing::syntheticUpload(robot, keyframes);
+  std::vector<fusion::StreamEntry> log;
+  fusion::RobotMap before;
+  before.robot_id = robot;
+  for (int i = 0; i < keyframes; ++i) {
+    fusion::StreamEntry k;
+    k.robot = robot;
+    k.seq = log.size();
+    k.kind = fusion::StreamEntry::Kind::kKeyframe;
+    k.keyframe = full.keyframes[static_cast<std::size_t>(i)];
+    log.push_back(k);
+    fusion::RobotMap after = prefixMap(full.map, i + 1);
+    if (i >= keyframes / 2)
+      for (auto& [id, node] : after.graph.nodes())
+        after.graph.node(id).T_world_node.translation().z() += 1e-3 * (i - id.index);
+    fusion::StreamEntry g;
+    g.robot = robot;
+    g.seq = log.size();
+    g.kind = fusion::StreamEntry::Kind::kGraph;
+    g.delta = fusion::diffMaps(before, after);
+    log.push_back(g);
+    before = after;
+  }
+  fusion::StreamEntry end;
+  end.robot = robot;
+  end.seq = log.size();
+  end.kind = fusion::StreamEntry::Kind::kEnd;
+  log.push_back(end);
+  return log;
+}
+
+std::vector<WireEntry> wire(const std::vector<fusion::StreamEntry>& log) {
+  LaneCounter lanes;
+  std::vector<WireEntry> out;
+  for (const auto& e : log) out.push_back(lanes.encode(e));
+  return out;
+}
+
+/// What a sequence of delivered entries rebuilds: the map (deltas applied in order) and the
+/// keyframe indices in delivery order; checks the end comes last.
+struct Replica {
+  fusion::RobotMap map;
+  std::vector<std::int64_t> keyframes;
+  std::size_t entries = 0;
+  bool ended = false;
+  void add(const fusion::StreamEntry& e) {
+    ASSERT_FALSE(ended) << "an entry after the end";
+    ASSERT_EQ(e.seq, entries) << "renumbered without gaps";
+    ++entries;
+    switch (e.kind) {
+      case fusion::StreamEntry::Kind::kKeyframe:
+        keyframes.push_back(e.keyframe.index);
+        break;
+      case fusion::StreamEntry::Kind::kGraph:
+        fusion::applyDelta(map, e.delta);
+        break;
+      case fusion::StreamEntry::Kind::kEnd:
+        ended = true;
+        break;
+    }
+  }
+};
+
+void expectSameMap(const fusion::RobotMap& a, const fusion::RobotMap& b) {
+  ASSERT_EQ(a.graph.nodes().size(), b.graph.nodes().size());
+  for (const auto& [id, node] : a.graph.nodes()) {
+    ASSERT_TRUE(b.graph.hasNode(id)) << id.str();
+    EXPECT_TRUE(node.T_world_node.matrix() == b.graph.node(id).T_world_node.matrix())
+        << id.str() << ": not bit for bit";
+  }
+  EXPECT_EQ(a.graph.edges().size(), b.graph.edges().size());
+  EXPECT_EQ(a.links.size(), b.links.size());
+  EXPECT_EQ(a.frames.size(), b.frames.size());
+}
+
+TEST(LiveLog, GraphChangesCrossTheWireBitForBit) {
+  const auto log = syntheticLog(2, 6);
+  fusion::RobotMap sent, received;
+  sent.robot_id = received.robot_id = 2;
+  for (const auto& w : wire(log)) {
+    const fusion::StreamEntry e = decodeEntry(w);
+    if (e.kind != fusion::StreamEntry::Kind::kGraph) continue;
+    fusion::applyDelta(received, e.delta);
+  }
+  for (const auto& e : log)
+    if (e.kind == fusion::StreamEntry::Kind::kGraph) fusion::applyDelta(sent, e.delta);
+  expectSameMap(sent, received);
+  EXPECT_EQ(received.links.size(), 1u);
+}
+
+TEST(LiveLog, AnEntryOfAnotherRobotOrACorruptOneIsRefusedWithAReason) {
+  auto w = wire(syntheticLog(1, 2));
+  w[0].robot = 3;  // robot 1's keyframe sent as robot 3's
+  EXPECT_NE(checkEntry(w[0]).find("keyframe of robot 1"), std::string::npos) << checkEntry(w[0]);
+  w[1].payload = "garbage";
+  EXPECT_NE(checkEntry(w[1]), "");
+  w[2].lane_seq = 7;  // keyframe 1 numbered 7 in its lane
+  EXPECT_NE(checkEntry(w[2]).find("numbered as keyframe 7"), std::string::npos) << checkEntry(w[2]);
+}
+
+TEST(LiveLog, TheSequencerRebuildsTheSameLogWhateverTheArrivalOrder) {
+  const auto log = syntheticLog(1, 8);
+  const auto entries = wire(log);
+  Replica in_order;
+  {
+    LogSequencer seq([&](fusion::StreamEntry e) { in_order.add(e); });
+    for (const auto& w : entries) seq.add(w);
+  }
+  ASSERT_TRUE(in_order.ended);
+  for (unsigned seed = 1; seed <= 20; ++seed) {
+    std::vector<WireEntry> shuffled = entries;
+    std::mt19937 rng(seed);
+    std::shuffle(shuffled.begin(), shuffled.end(), rng);
+    // ... and some sent twice (a resend after a cut stream).
+    shuffled.push_back(shuffled[seed % shuffled.size()]);
+    Replica r;
+    LogSequencer seq([&](fusion::StreamEntry e) { r.add(e); });
+    for (const auto& w : shuffled) seq.add(w);
+    ASSERT_TRUE(r.ended) << "seed " << seed;
+    EXPECT_EQ(r.entries, log.size()) << "each entry once";
+    std::vector<std::int64_t> expected(8);
+    for (int i = 0; i < 8; ++i) expected[static_cast<std::size_t>(i)] = i;
+    EXPECT_EQ(r.keyframes, expected) << "keyframes in index order, seed " << seed;
+    expectSameMap(in_order.map, r.map);
+  }
+}
+
+TEST(LiveLog, GraphChangesGoAheadOfKeyframesThatAreLate) {
+  const auto entries = wire(syntheticLog(1, 4));
+  Replica r;
+  LogSequencer seq([&](fusion::StreamEntry e) { r.add(e); });
+  // Every graph entry arrives, no keyframe yet (an agent catching up after an outage).
+  for (const auto& w : entries)
+    if (w.kind == EntryKind::kGraph) seq.add(w);
+  EXPECT_EQ(r.map.graph.nodes().size(), 4u) << "the whole graph is fused before the images";
+  EXPECT_TRUE(r.keyframes.empty());
+  for (const auto& w : entries)
+    if (w.kind == EntryKind::kEnd) seq.add(w);
+  EXPECT_FALSE(r.ended) << "the end waits for its keyframes";
+  for (const auto& w : entries)
+    if (w.kind == EntryKind::kKeyframe) seq.add(w);
+  EXPECT_TRUE(r.ended);
+  EXPECT_EQ(r.keyframes.size(), 4u);
+  EXPECT_EQ(seq.state().at(1).frames, 4u);
+  EXPECT_EQ(seq.state().at(1).links, 1u);
+}
+
+TEST(LiveLog, TheStoreHoldsEachEntryOnceAndKnowsWhatIsMissing) {
+  test::TempDir dir;
+  UploadStore store(dir.path());
+  const auto entries = wire(syntheticLog(1, 3));  // 7 entries, the end last
+  for (std::size_t i = 0; i < entries.size(); ++i)
+    if (i != 2) {
+      EXPECT_FALSE(store.putEntry(entries[i]).duplicate);
+    }
+  EXPECT_TRUE(store.putEntry(entries[0]).duplicate);
+  UploadStore::LogInfo l = store.logOf(1);
+  EXPECT_EQ(l.held_below, 2u);
+  EXPECT_EQ(l.held_above, (std::vector<std::uint64_t>{3, 4, 5, 6}));
+  EXPECT_FALSE(l.ended) << "the end is there, entry 2 is not";
+  store.putEntry(entries[2]);
+  l = store.logOf(1);
+  EXPECT_TRUE(l.ended);
+  EXPECT_EQ(l.keyframes, 3u);
+  EXPECT_EQ(store.duplicateEntryRows(), 0u);
+  EXPECT_EQ(store.entries(1).size(), entries.size());
+}
+
+/// A live server whose fusion records what it is handed.
+class LiveStream : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    createDeploymentCertificates(certs_.path(), {1, 2});
+    startServer("127.0.0.1:0");
+  }
+  void startServer(const std::string& address) {
+    MapServerOptions o;
+    o.listen_address = address;
+    o.store_dir = store_.path();
+    o.tls = tlsFor(certs_.path(), "server");
+    o.expected_robots = 1;
+    LiveHooks h;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      replica_ = Replica{};
+      replica_.map.robot_id = 1;
+    }
+    h.entry = [this](fusion::StreamEntry e) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      replica_.add(e);
+    };
+    h.finish = [this](const UploadStore&) {
+      ++finished_;
+      return FuseResult{};
+    };
+    h.frame = [this](int robot) -> std::optional<SharedFrame> {
+      if (robot != 1 || !give_frame_) return std::nullopt;
+      return frame_;
+    };
+    server_ = std::make_unique<MapServer>(o, FuseFunction{}, h);
+    port_ = server_->port();
+  }
+  GrpcTransportOptions robot(int id) {
+    GrpcTransportOptions o;
+    o.robot = id;
+    o.server_address = "127.0.0.1:" + std::to_string(port_);
+    o.tls = tlsFor(certs_.path(), robotName(id));
+    o.server_retry = quickRetries();
+    o.server_retry.unreachable_wait_s = 30;
+    o.live = true;
+    o.state_dir = state_.path();
+    return o;
+  }
+  Replica replica() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return replica_;
+  }
+
+  test::TempDir certs_, store_, state_;
+  std::unique_ptr<MapServer> server_;
+  int port_ = 0;
+  std::mutex mutex_;
+  Replica replica_;
+  std::atomic<int> finished_{0};
+  std::atomic<bool> give_frame_{false};
+  SharedFrame frame_;
+};
+
+TEST_F(LiveStream, TheServerHoldsTheWholeLogOnceAfterItsRestartMidStream) {
+  const auto log = syntheticLog(1, 10);
+  GrpcTransport agent(robot(1));
+  ASSERT_FALSE(agent.startLive());
+  ASSERT_TRUE(agent.streaming());
+  for (std::size_t i = 0; i < 8; ++i) agent.stream(log[i]);
+  for (int i = 0; i < 100 && server_->store().logOf(1).entries < 8; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  ASSERT_EQ(server_->store().logOf(1).entries, 8u);
+  server_.reset();  // the server dies mid-stream; the robot goes on
+  for (std::size_t i = 8; i < 15; ++i) agent.stream(log[i]);
+  startServer("127.0.0.1:" + std::to_string(port_));  // same store, same port
+  for (std::size_t i = 15; i < log.size(); ++i) agent.stream(log[i]);
+  agent.upload({});  // live: waits for the last acknowledgement
+  ASSERT_TRUE(server_->waitFused(10));
+  EXPECT_EQ(finished_, 1);
+  EXPECT_EQ(server_->store().duplicateEntryRows(), 0u);
+  EXPECT_TRUE(server_->store().logOf(1).ended);
+  const Replica r = replica();  // replayed from the store, then streamed
+  EXPECT_TRUE(r.ended);
+  EXPECT_EQ(r.entries, log.size());
+  EXPECT_EQ(r.keyframes.size(), 10u);
+  Replica expected;
+  for (const auto& e : log) expected.add(e);
+  expectSameMap(expected.map, r.map);
+  const auto rep = agent.liveReport();
+  ASSERT_TRUE(rep);
+  EXPECT_GE(rep->streams, 2u) << "reconnected";
+  EXPECT_EQ(rep->entries, log.size());
+  EXPECT_FALSE(rep->catch_up_s.empty());
+}
+
+TEST_F(LiveStream, ARestartedAgentSendsOnlyWhatTheServerLacks) {
+  const auto log = syntheticLog(1, 10);
+  {
+    GrpcTransport agent(robot(1));
+    ASSERT_FALSE(agent.startLive());
+    for (std::size_t i = 0; i < 12; ++i) agent.stream(log[i]);
+    for (int i = 0; i < 100 && server_->store().logOf(1).entries < 6; ++i)
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    // Killed here: what it did not send stays in its outbox.
+  }
+  const std::uint64_t held = server_->store().logOf(1).entries;
+  ASSERT_GE(held, 6u);
+  GrpcTransport again(robot(1));  // the same state folder; it runs its robot again
+  ASSERT_FALSE(again.startLive());
+  for (const auto& e : log) again.stream(e);
+  again.upload({});
+  ASSERT_TRUE(server_->waitFused(10));
+  EXPECT_EQ(server_->store().duplicateEntryRows(), 0u);
+  const auto rep = again.liveReport();
+  ASSERT_TRUE(rep);
+  EXPECT_GE(rep->skipped_held, held) << "what the server held is not sent again";
+  EXPECT_LE(rep->acknowledged, log.size() - held);
+  const Replica r = replica();
+  EXPECT_TRUE(r.ended);
+  EXPECT_EQ(r.entries, log.size());
+  // A third start: the whole log is on the server, the robot has nothing to send.
+  GrpcTransport third(robot(1));
+  EXPECT_TRUE(third.startLive());
+}
+
+TEST_F(LiveStream, TheRobotLearnsItsSharedFrameAndWritesItsPoseInIt) {
+  frame_.reference_robot = 2;
+  frame_.members = {2, 1};
+  frame_.T_group_robot.translation() = Eigen::Vector3d(10, 0, 0);
+  frame_.version = 4;
+  give_frame_ = true;
+  const auto log = syntheticLog(1, 4);
+  auto o = robot(1);
+  o.live_upload.shared_pose_file = state_.path() / "pose.tum";
+  GrpcTransport agent(o);
+  ASSERT_FALSE(agent.startLive());
+  for (std::size_t i = 0; i < 2; ++i) agent.stream(log[i]);  // keyframe 0, its graph
+  for (int i = 0; i < 100 && !(agent.liveReport() && agent.liveReport()->frame); ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  for (std::size_t i = 2; i < log.size(); ++i) agent.stream(log[i]);
+  agent.upload({});
+  const auto rep = agent.liveReport();
+  ASSERT_TRUE(rep && rep->frame);
+  EXPECT_EQ(rep->frame->reference_robot, 2);
+  EXPECT_EQ(rep->frame->members, (std::vector<int>{2, 1}));
+  EXPECT_EQ(rep->frame_changes, 1u);
+  // The pose file grows one line per frame; frames after the frame was learnt are shifted by it.
+  std::ifstream in(o.live_upload.shared_pose_file);
+  std::string line;
+  std::vector<double> xs;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    double t, x;
+    std::istringstream(line) >> t >> x;
+    xs.push_back(x);
+  }
+  ASSERT_EQ(xs.size(), 4u);
+  EXPECT_LT(xs.front(), 1.0) << "before the frame was known: its own frame";
+  EXPECT_GT(xs.back(), 10.0) << "in the group's frame";
+}
+
+TEST_F(LiveStream, GraphChangesGoFirstWhenTheLinkComesBack) {
+  test::FaultProxyOptions p;
+  p.target_port = port_;
+  p.bytes_per_s = 100000;  // 11 keyframes of 20 kB: two seconds behind the graph
+  test::FaultProxy proxy(p);
+  auto o = robot(1);
+  o.server_address = "127.0.0.1:" + std::to_string(proxy.port());
+  GrpcTransport agent(o);
+  ASSERT_FALSE(agent.startLive());
+  const auto log = syntheticLog(1, 12);
+  agent.stream(log[0]);
+  agent.stream(log[1]);
+  for (int i = 0; i < 100 && server_->store().logOf(1).entries < 2; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  proxy.setDown(true);  // an outage: the robot keeps mapping
+  for (std::size_t i = 2; i < log.size() - 1; ++i) agent.stream(log[i]);
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  const std::size_t stored_during = server_->store().logOf(1).entries;
+  proxy.setDown(false);
+  // Right after the link returns the server holds the robot's graph before all its images.
+  bool graph_first = false;
+  for (int i = 0; i < 400; ++i) {
+    const Replica r = replica();
+    if (r.map.graph.nodes().size() == 11 && r.keyframes.size() < 11) graph_first = true;
+    if (r.keyframes.size() == 11) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  agent.stream(log.back());
+  agent.upload({});
+  EXPECT_EQ(stored_during, 2u) << "nothing got through the outage";
+  EXPECT_TRUE(graph_first) << "the graph changes went ahead of the keyframes";
+  EXPECT_TRUE(replica().ended);
+  const auto rep = agent.liveReport();
+  ASSERT_TRUE(rep);
+  ASSERT_FALSE(rep->catch_up_s.empty());
+  EXPECT_LT(rep->catch_up_s.back(), 10.0);
+}
+
+}  // namespace
+}  // namespace mapfuse::net
