@@ -520,6 +520,9 @@ bool LogSender::start() {
   }
   bool ended = false;
   const bool live = s.askHeld(s.link->policy, &ended);
+  // The whole log on the server (a previous run finished it): nothing to send, whether or not
+  // this server fuses live (one restarted only to serve the results does not).
+  if (ended) return true;
   if (!live) {
     logger().warn(
         "robot {}: the server does not fuse live (its pipeline says fusion.mode: batch): the "
@@ -527,7 +530,6 @@ bool LogSender::start() {
         s.robot);
     return false;
   }
-  if (ended) return true;
   s.started = true;
   s.thread = std::thread([this] { impl_->run(); });
   s.watchdog = std::thread([this] { impl_->watch(); });

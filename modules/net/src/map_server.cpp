@@ -248,11 +248,12 @@ class MapServer::Service final : public pb::MapServer::Service {
  private:
   /// Status rows of the live logs: what the server holds, how far behind the robot it is.
   void liveStatus(pb::ServerStatus* out) {
-    if (!owner_.live_.enabled()) return;
+    // Also without a live fusion (a server restarted only to serve the results): which logs
+    // have ended tells a restarted agent that its robot and its peers are done.
     const auto logs = owner_.store_->logs();
     std::map<int, LogSequencer::RobotState> seq;
     std::map<int, MapServer::LiveRobot> robots;
-    {
+    if (owner_.live_.enabled()) {
       std::lock_guard<std::mutex> lock(owner_.live_mutex_);
       seq = owner_.sequencer_->state();
       robots = owner_.live_robots_;
