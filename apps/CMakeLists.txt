@@ -20,6 +20,7 @@ set(needs_bench_detector detection)
 set(needs_bench_codec net)
 set(needs_bench_tsdf mapping)
 set(needs_bench_live fusion)
+set(needs_bench_badlink net)
 function(mapfuse_command_available var key)
   set(${var} TRUE PARENT_SCOPE)
   if(DEFINED needs_${key} AND NOT TARGET mapfuse_${needs_${key}})
@@ -44,7 +45,7 @@ file(CONFIGURE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/generated/commands.inc CONTENT
 
 # `mapfuse bench <name>`: one file per benchmark (bench_<name>.cpp defines
 # mapfuse::cli::add_bench_<name>(CLI::App& bench, Context&)).
-set(MAPFUSE_BENCHES gicp pgo frontend detector codec tsdf view live)
+set(MAPFUSE_BENCHES gicp pgo frontend detector codec tsdf view live badlink)
 set(bench_list "")
 foreach(b ${MAPFUSE_BENCHES})
   mapfuse_command_available(ok bench_${b})
