@@ -1,5 +1,6 @@
 // `mapfuse bench badlink PIPELINE [--latency-ms 150] [--link-kbps 2000] [--outage-s 30]
-//                      [--outage-at-s 10] [--cap-kbps 1000] [--speed 1] [--out DIR] [--json [FILE]]`
+//                      [--outage-at-s 10] [--cap-kbps 1000] [--speed 1] [--out DIR] [--json
+//                      [FILE]]`
 // Live mapping over a bad radio link (issue 27, docs/distributed.md "Live over a bad link"): the
 // pipeline runs three times at its recording's pace, each robot fusing live,
 //   clean   — `mapfuse run` (embedded, live), the reference;
@@ -18,13 +19,13 @@
 #include <fcntl.h>
 
 #include <algorithm>
-#include <cstring>
-#include <map>
 #include <chrono>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <sstream>
 #include <thread>
 
@@ -166,8 +167,8 @@ nlohmann::json runClean(const BadLinkArgs& a, const std::vector<std::string>& se
   for (const auto& s : sets) args.insert(args.end(), {"--set", s});
   const auto start = std::chrono::steady_clock::now();
   Child run(selfExe(), args, dir / "clean.log");
-  if (run.wait() != 0) throw IoError("bench badlink: the clean run failed (see " +
-                                   (dir / "clean.log").string() + ")");
+  if (run.wait() != 0)
+    throw IoError("bench badlink: the clean run failed (see " + (dir / "clean.log").string() + ")");
   const double wall =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return summarize("clean", dir / "clean", wall, {});
@@ -187,7 +188,7 @@ nlohmann::json runBadLink(const BadLinkArgs& a, const std::vector<std::string>& 
   const fs::path certs = w / "certs";
   net::createDeploymentCertificates(certs, robots);
   const auto tls = [&](const std::string& who) {
-    return std::vector<std::string>{"--tls-ca",  (certs / "ca.pem").string(),
+    return std::vector<std::string>{"--tls-ca",   (certs / "ca.pem").string(),
                                     "--tls-cert", (certs / (who + ".pem")).string(),
                                     "--tls-key",  (certs / (who + ".key")).string()};
   };
@@ -213,14 +214,21 @@ nlohmann::json runBadLink(const BadLinkArgs& a, const std::vector<std::string>& 
                                  std::to_string(a.link_kbps), "--outage", outage},
         w / log));
   };
-  for (int r : robots) proxy(to_server[r], server_port, "proxy_server_" + std::to_string(r) + ".log");
+  for (int r : robots)
+    proxy(to_server[r], server_port, "proxy_server_" + std::to_string(r) + ".log");
   for (int r : robots) proxy(to_peer[r], peer_port[r], "proxy_peer_" + std::to_string(r) + ".log");
 
-  std::vector<std::string> serve = {"serve",      "--listen", "127.0.0.1:" + std::to_string(server_port),
-                                    "--store",    (w / "store").string(),
-                                    "--robots",   std::to_string(robots.size()),
-                                    "--pipeline", a.pipeline,
-                                    "--out",      (w / "out").string(),
+  std::vector<std::string> serve = {"serve",
+                                    "--listen",
+                                    "127.0.0.1:" + std::to_string(server_port),
+                                    "--store",
+                                    (w / "store").string(),
+                                    "--robots",
+                                    std::to_string(robots.size()),
+                                    "--pipeline",
+                                    a.pipeline,
+                                    "--out",
+                                    (w / "out").string(),
                                     "--exit-after-fuse"};
   for (const auto& s : sets) serve.insert(serve.end(), {"--set", s});
   for (const auto& t : tls("server")) serve.push_back(t);
@@ -230,17 +238,23 @@ nlohmann::json runBadLink(const BadLinkArgs& a, const std::vector<std::string>& 
   std::vector<std::unique_ptr<Child>> agents;
   std::vector<fs::path> reports;
   for (int r : robots) {
-    std::vector<std::string> args = {"agent",    a.pipeline,
-                                     "--robot",  std::to_string(r),
-                                     "--server", "127.0.0.1:" + std::to_string(to_server[r]),
-                                     "--listen", "127.0.0.1:" + std::to_string(peer_port[r]),
-                                     "--state",  (w / ("state" + std::to_string(r))).string(),
-                                     "--max-upload-kbps", std::to_string(cap_kbps)};
+    std::vector<std::string> args = {"agent",
+                                     a.pipeline,
+                                     "--robot",
+                                     std::to_string(r),
+                                     "--server",
+                                     "127.0.0.1:" + std::to_string(to_server[r]),
+                                     "--listen",
+                                     "127.0.0.1:" + std::to_string(peer_port[r]),
+                                     "--state",
+                                     (w / ("state" + std::to_string(r))).string(),
+                                     "--max-upload-kbps",
+                                     std::to_string(cap_kbps)};
     std::string peers;
     for (int p : robots)
       if (p != r)
-        peers += (peers.empty() ? "" : ",") + std::to_string(p) + "=127.0.0.1:" +
-                 std::to_string(to_peer[p]);
+        peers += (peers.empty() ? "" : ",") + std::to_string(p) +
+                 "=127.0.0.1:" + std::to_string(to_peer[p]);
     if (!peers.empty()) args.insert(args.end(), {"--peers", peers});
     for (const auto& s : sets) args.insert(args.end(), {"--set", s});
     for (const auto& t : tls("robot-" + std::to_string(r))) args.push_back(t);
@@ -249,8 +263,7 @@ nlohmann::json runBadLink(const BadLinkArgs& a, const std::vector<std::string>& 
     reports.push_back(w / ("state" + std::to_string(r)) / "agent_report.json");
   }
   for (auto& agent : agents)
-    if (agent->wait() != 0)
-      logger().warn("bench badlink: an agent failed (see {})", w.string());
+    if (agent->wait() != 0) logger().warn("bench badlink: an agent failed (see {})", w.string());
   if (server.wait() != 0)
     throw IoError("bench badlink: the server failed (see " + (w / "server.log").string() + ")");
   const double wall =
@@ -298,9 +311,8 @@ void run(const BadLinkArgs& a, Context& ctx) {
     os << "bench badlink: " << a.pipeline << ", every link " << a.latency_ms << " ms, "
        << a.link_kbps << " kbit/s, one " << a.outage_s << " s outage each\n";
     char line[256];
-    std::snprintf(line, sizeof line, "%-8s %8s %10s %9s %10s %9s %10s %11s %9s\n", "run",
-                  "wall_s", "ATE_m", "dATE_mm", "keyframes", "kf_vs", "points", "catchup_max",
-                  "degraded");
+    std::snprintf(line, sizeof line, "%-8s %8s %10s %9s %10s %9s %10s %11s %9s\n", "run", "wall_s",
+                  "ATE_m", "dATE_mm", "keyframes", "kf_vs", "points", "catchup_max", "degraded");
     os << line;
     for (const auto& r : runs) {
       std::snprintf(line, sizeof line, "%-8s %8.1f %10.4f %9.2f %10d %9.3f %10d %11.1f %9d\n",

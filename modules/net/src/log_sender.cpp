@@ -386,7 +386,8 @@ struct LogSender::Impl {
         backoff.reset();
         continue;
       }
-      if (!retryable(status)) {
+      // CANCELLED: the watchdog cut a stream whose acknowledgements stopped; reconnect.
+      if (!retryable(status) && status.error_code() != grpc::StatusCode::CANCELLED) {
         std::lock_guard<std::mutex> lock(m);
         refusal = describeStatus(status);
         cv.notify_all();
@@ -398,7 +399,10 @@ struct LogSender::Impl {
         catching_up = true;
       }
       try {
-        if (!backoff.retryAfter(status)) backoff.reset();
+        const grpc::Status retry_as = status.error_code() == grpc::StatusCode::CANCELLED
+                                          ? grpc::Status(grpc::StatusCode::UNAVAILABLE, "cut")
+                                          : status;
+        if (!backoff.retryAfter(retry_as)) backoff.reset();
       } catch (const ConfigError& e) {
         std::lock_guard<std::mutex> lock(m);
         refusal = e.what();

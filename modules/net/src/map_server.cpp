@@ -163,6 +163,9 @@ class MapServer::Service final : public pb::MapServer::Service {
       duplicates += r.duplicate;
       if (!stream->Write(ack)) break;
     }
+    if (robot < 0)
+      logger().info("server: a log stream from {} ended before its first entry",
+                    describeCaller(*ctx));
     if (robot >= 0) {
       const UploadStore::LogInfo l = owner_.store_->logOf(robot);
       logger().info("robot {}: log stream: {} entries received ({} already stored), {} held{}",
