@@ -125,7 +125,12 @@ nlohmann::json readJson(const fs::path& p) {
 }
 
 double jointAte(const nlohmann::json& report) {
-  return report.at("accuracy").at("group1").at("ate_joint").at("translation_m").at("rmse").get<double>();
+  return report.at("accuracy")
+      .at("group1")
+      .at("ate_joint")
+      .at("translation_m")
+      .at("rmse")
+      .get<double>();
 }
 
 /// One run's figures from its report.json (and the agents' reports).
