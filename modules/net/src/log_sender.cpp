@@ -16,7 +16,7 @@
 #include "log_link.hpp"
 #include "mapfuse/core/atomic_file.hpp"
 #include "mapfuse/core/log.hpp"
-#include "mapfuse/io/keyframe_codec.hpp"
+#include "mapfuse/codec/keyframe_codec.hpp"
 #include "retry.hpp"
 
 namespace mapfuse::net {
@@ -186,13 +186,13 @@ struct LogSender::Impl {
     try {
       const fusion::StreamEntry e = decodeEntry(w);
       if (e.keyframe.color_codec == "jpeg") {
-        io::KeyframeCodecOptions c;
+        codec::KeyframeCodecOptions c;
         c.depth_codec = e.keyframe.depth_codec;
         c.depth_units_per_metre = e.keyframe.depth_units_per_metre;
         c.jpeg_quality = o.degraded_jpeg_quality;
-        Keyframe kf = io::decodeKeyframe(e.keyframe);
+        Keyframe kf = codec::decodeKeyframe(e.keyframe);
         pb::EncodedKeyframe m;
-        io::EncodedKeyframe re = io::encodeKeyframe(kf, c);
+        codec::EncodedKeyframe re = codec::encodeKeyframe(kf, c);
         re.sequence = e.keyframe.sequence;
         toProto(re, &m);
         payload = serializeDeterministic(m, "degraded keyframe");
