@@ -1,8 +1,7 @@
 // `mapfuse bench badlink PIPELINE [--latency-ms 150] [--link-kbps 2000] [--outage-s 30]
-//                      [--outage-at-s 10] [--cap-kbps 1000] [--speed 1] [--out DIR] [--json
-//                      [FILE]]`
-// Live mapping over a bad radio link (issue 27, docs/distributed.md "Live over a bad link"): the
-// pipeline runs three times at its recording's pace, each robot fusing live,
+//                      [--outage-at-s 10] [--cap-kbps 1000] [--speed 0] [--out DIR] [--json FILE]`
+// Live mapping over a bad radio link (docs/distributed.md "Live over a bad link"): the
+// pipeline runs three times, each fusing live,
 //   clean   — `mapfuse run` (embedded, live), the reference;
 //   badlink — `mapfuse serve` + one `mapfuse agent` per robot on loopback with mutual TLS, every
 //             link (agent→server, agent→peer) through a fault proxy (`mapfuse_test_proxy`, beside
@@ -55,7 +54,7 @@ struct BadLinkArgs {
   double outage_s = 30;
   double outage_at_s = 10;
   double cap_kbps = 1000;
-  double speed = 1.0;
+  double speed = 0.0;  ///< 0: as fast as possible (deterministic), 1: the recording's pace
   std::string out = "out/bench_badlink";
   std::string json;  ///< also write the figures here
 };
@@ -349,7 +348,9 @@ void add_bench_badlink(CLI::App& bench, Context& ctx) {
                   "apart (s)");
   cmd->add_option("--cap-kbps", a->cap_kbps,
                   "The third run's upload budget per robot (--max-upload-kbps; 0: no third run)");
-  cmd->add_option("--speed", a->speed, "Playback speed (1: the recording's pace)");
+  cmd->add_option("--speed", a->speed,
+                  "Playback speed (0: as fast as possible, the runs comparable frame for frame; "
+                  "1: the recording's pace, frames dropped when a robot falls behind)");
   cmd->add_option("--out,-o", a->out, "Folder of the runs");
   cmd->add_option("--json", a->json, "Also write the figures as JSON to this file");
   cmd->callback([a, &ctx] { run(*a, ctx); });
