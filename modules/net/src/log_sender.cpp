@@ -14,9 +14,9 @@
 
 #include "convert.hpp"
 #include "log_link.hpp"
+#include "mapfuse/codec/keyframe_codec.hpp"
 #include "mapfuse/core/atomic_file.hpp"
 #include "mapfuse/core/log.hpp"
-#include "mapfuse/codec/keyframe_codec.hpp"
 #include "retry.hpp"
 
 namespace mapfuse::net {
