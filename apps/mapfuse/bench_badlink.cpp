@@ -56,7 +56,7 @@ struct BadLinkArgs {
   double cap_kbps = 1000;
   double speed = 0.0;  ///< 0: as fast as possible (deterministic), 1: the recording's pace
   std::string out = "out/bench_badlink";
-  std::string json;  ///< also write the figures here
+  JsonOption json;  ///< --json [FILE] (docs/cli.md)
 };
 
 int freePort() {
@@ -328,8 +328,7 @@ void run(const BadLinkArgs& a, Context& ctx) {
       os << line;
     }
   }
-  std::cout << os.str() << std::flush;
-  if (!a.json.empty()) writeFileAtomically(a.json, j.dump(2) + "\n");
+  a.json.emit(j.dump(2) + "\n", os.str());
 }
 
 }  // namespace
@@ -352,7 +351,7 @@ void add_bench_badlink(CLI::App& bench, Context& ctx) {
                   "Playback speed (0: as fast as possible, the runs comparable frame for frame; "
                   "1: the recording's pace, frames dropped when a robot falls behind)");
   cmd->add_option("--out,-o", a->out, "Folder of the runs");
-  cmd->add_option("--json", a->json, "Also write the figures as JSON to this file");
+  a->json.add(*cmd, "the figures");
   cmd->callback([a, &ctx] { run(*a, ctx); });
 }
 
