@@ -42,7 +42,7 @@ struct CodecBenchArgs {
   int stride = 25;
   double units_per_metre = 5000.0;  ///< what the pipeline uses (KeyframeCodecOptions default)
   std::vector<int> jpeg_qualities{90, 80, 70};
-  bool json = false;
+  JsonOption json;                                             ///< --json [FILE] (docs/cli.md)
   std::vector<std::string> kinds{"depth", "colour", "frame"};  ///< which rows to measure
   bool wants(const char* kind) const {
     return std::find(kinds.begin(), kinds.end(), kind) != kinds.end();
@@ -360,7 +360,7 @@ const Row* find(const std::vector<Row>& rows, const std::string& kind, const std
 }
 
 void CodecBench::print(double dataset_bytes) const {
-  if (a_.json) {
+  if (!a_.json.target().empty()) {
     nlohmann::json j;
     j["frames"] = n_;
     j["sequence"] = a_.sequence;
@@ -385,8 +385,8 @@ void CodecBench::print(double dataset_bytes) const {
       }
       j["rows"].push_back(row);
     }
-    std::cout << j.dump(2) << "\n";
-    return;
+    writeOutput(a_.json.target(), j.dump(2) + "\n");
+    if (a_.json.toStdout()) return;
   }
   std::printf(
       "%d frames of %s (every %d-th); CPU ms (wall ms); ratios against the peer row "
@@ -450,7 +450,7 @@ void add_bench_codec(CLI::App& bench, Context& /*ctx*/) {
   cmd->add_option("--stride", o->stride, "Every K-th frame of the folder");
   cmd->add_option("--units-per-metre", o->units_per_metre, "Depth quantisation of the codec");
   cmd->add_option("--jpeg-quality", o->jpeg_qualities, "JPEG qualities to compare");
-  cmd->add_flag("--json", o->json, "JSON instead of a table");
+  o->json.add(*cmd);
   cmd->add_option("--kinds", o->kinds, "Rows to measure: depth, colour, frame (default all)");
   cmd->callback([o] { run(*o); });
 }
