@@ -37,15 +37,37 @@ endif()
 
 # Modules in dependency order (DESIGN §2); each is one library target mapfuse::<name>.
 set(MAPFUSE_ALL_MODULES core io codec registration detection graph fusion mapping render sim eval net pipeline web)
-set(MAPFUSE_MODULES "${MAPFUSE_ALL_MODULES}" CACHE STRING
-  "Modules to build (a subset for quick work on one module; dependencies must be included)")
+# `all` (the default) follows this list as it grows. Build folders configured before `all`
+# existed cached the whole list of their day, so a version that adds a module (codec) failed to
+# configure in them ("target mapfuse::codec not found"); that list is read as `all` once.
+set(MAPFUSE_MODULES all CACHE STRING
+  "Modules to build: all, or a subset for quick work on one module (dependencies must be included)")
+set(mapfuse_modules_before_codec core io registration detection graph fusion mapping render sim eval
+  net pipeline web)
+set(mapfuse_cached_modules ${MAPFUSE_MODULES})
+list(SORT mapfuse_cached_modules)
+list(SORT mapfuse_modules_before_codec)
+if(mapfuse_cached_modules STREQUAL mapfuse_modules_before_codec)
+  message(STATUS "mapfuse: MAPFUSE_MODULES held every module of an earlier version: now 'all'")
+  set(MAPFUSE_MODULES all CACHE STRING
+    "Modules to build: all, or a subset for quick work on one module (dependencies must be included)"
+    FORCE)
+endif()
+if(MAPFUSE_MODULES STREQUAL "all")
+  # A normal variable shadows the cache entry here and below: modules test `IN_LIST MAPFUSE_MODULES`.
+  set(MAPFUSE_MODULES ${MAPFUSE_ALL_MODULES})
+endif()
 foreach(module ${MAPFUSE_ALL_MODULES})
   if(module IN_LIST MAPFUSE_MODULES AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/modules/${module}/CMakeLists.txt)
     add_subdirectory(modules/${module})
   endif()
 endforeach()
 
-add_subdirectory(apps)
+# The program reaches every module through the pipeline module; a subset without it builds
+# libraries (and their tests) only.
+if(TARGET mapfuse_pipeline)
+  add_subdirectory(apps)
+endif()
 if(MAPFUSE_BUILD_TESTS)
   add_subdirectory(test)
 endif()

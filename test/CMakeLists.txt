@@ -11,6 +11,10 @@ add_test(NAME repo.plugins_table
           ${PROJECT_SOURCE_DIR}/docs/plugins.md)
 # `make demo` / `make test` on a fresh machine: xvfb-run is installed by `deps`, after make has
 # read the Makefile (a sandboxed PATH with fake dpkg-query, apt-get, cmake and mapfuse).
+# A build folder from before the codec module (MAPFUSE_MODULES cached as that day's full list)
+# configures today's tree with every module.
+add_test(NAME repo.module_cache
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scripts/module_cache.sh ${PROJECT_SOURCE_DIR})
 add_test(NAME repo.fresh_machine
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scripts/fresh_machine.sh ${PROJECT_SOURCE_DIR})
 
