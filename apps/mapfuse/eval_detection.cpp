@@ -222,7 +222,7 @@ nlohmann::json evalAnnotated(
   nlohmann::json j = toJson(scorers[0].score());
   for (std::size_t d = 1; d < detectors.size(); ++d)
     j[detectors[d].first] = toJson(scorers[d].score());
-  if (a.json.path != "-")
+  if (!a.json.toStdout())  // bare --json: stdout holds the JSON alone
     for (std::size_t d = 0; d < detectors.size(); ++d)
       printText(detectors[d].first, scorers[d].score());
   return j;

@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli_runner.hpp"
+#include "mapfuse/test/support.hpp"
 
 namespace mapfuse::test {
 namespace {
@@ -234,6 +235,25 @@ TEST(CliConventions, TheOldLastIsAFrameRangeThatWarns) {
   const auto out = runMapfuse("eval detection --pipeline none.yaml --sequence none --out x.json");
   EXPECT_NE(out.output.find("--out is deprecated; use --json FILE"), std::string::npos)
       << out.output;
+}
+
+// `eval detection --annotated DIR --json` without FILE: stdout is the JSON alone (the per-detector
+// table lines went to stdout before it, so the output did not parse).
+TEST(CliConventions, EvalDetectionOnPhotosWithBareJsonPrintsOnlyTheJson) {
+  MAPFUSE_REQUIRE_DATA(kitchen, "7scenes-redkitchen");
+  TempDir dir;
+  fs::copy_file(kitchen / "frame-000000.color.jpg", dir / "a.jpg");
+  std::ofstream(dir / "a.txt") << "0 0.5 0.5 0.2 0.2\n";  // YOLO: class cx cy w h
+  const auto pipeline = sourceDir() / "pipelines" / "sim_rendezvous.yaml";
+  const std::string eval =
+      "eval detection --pipeline " + pipeline.string() + " --annotated " + dir.path().string();
+  const auto bare = runMapfuse(eval + " --json");
+  ASSERT_EQ(bare.exit_code, 0) << bare.output;
+  ASSERT_TRUE(nlohmann::json::accept(bare.output)) << bare.output;
+  EXPECT_EQ(nlohmann::json::parse(bare.output)["images"], 1);
+  const auto table = runMapfuse(eval);
+  ASSERT_EQ(table.exit_code, 0) << table.output;
+  EXPECT_NE(table.output.find("precision"), std::string::npos) << table.output;
 }
 
 }  // namespace
