@@ -304,15 +304,17 @@ std::vector<AnnotatedImage> readYoloFolder(const std::string& dir) {
   std::vector<AnnotatedImage> out;
   for (const auto& image : images) {
     std::string txt = fs::path(image).replace_extension(".txt").string();
-    if (!fs::exists(txt)) {  // Ultralytics: .../images/x.png -> .../labels/x.txt
-      const fs::path rel = fs::path(image).lexically_relative(dir);
-      std::vector<fs::path> parts(rel.begin(), rel.end());
-      for (auto& part : parts)
-        if (part == "images") {
-          part = "labels";
+    if (!fs::exists(txt)) {
+      // Ultralytics: the last "images" in the image's path becomes "labels", whether the folder
+      // given is the data set (DIR/images/x.png) or its images folder itself (DIR = .../images).
+      const fs::path whole = fs::absolute(image).lexically_normal();
+      std::vector<fs::path> parts(whole.begin(), whole.end());
+      for (auto it = parts.rbegin(); it != parts.rend(); ++it)
+        if (*it == "images") {
+          *it = "labels";
           break;
         }
-      fs::path labels = dir;
+      fs::path labels;
       for (const auto& part : parts) labels /= part;
       txt = labels.replace_extension(".txt").string();
     }
@@ -344,7 +346,10 @@ std::vector<AnnotatedImage> readYoloFolder(const std::string& dir) {
     }
     out.push_back(std::move(a));
   }
-  if (out.empty()) throw IoError("YOLO folder '" + dir + "' holds no image with a .txt beside it");
+  if (out.empty())
+    throw IoError(
+        "YOLO folder '" + dir +
+        "' holds no image with a .txt beside it (or in the labels/ folder beside images/)");
   return out;
 }
 

@@ -79,6 +79,25 @@ TEST(Annotations, OpencvAndYoloFormatsGiveTheSameBoxesAndTrainingData) {
   EXPECT_LT(mean / static_cast<double>(da.crops[0].pixelCount()), 120.0);
 }
 
+// The Ultralytics layout (DATA/images/x.png, DATA/labels/x.txt) is read whether the folder given
+// is DATA or DATA/images (the form data.yaml files name).
+TEST(Annotations, YoloLabelsBesideTheImagesFolderAreFoundFromEitherFolder) {
+  test::TempDir dir;
+  fs::create_directories(dir / "data" / "images" / "train");
+  fs::create_directories(dir / "data" / "labels" / "train");
+  cv::imwrite((dir / "data" / "images" / "train" / "p.png").string(),
+              cv::Mat(20, 40, CV_8UC1, cv::Scalar(0)));
+  std::ofstream(dir / "data" / "labels" / "train" / "p.txt") << "0 0.5 0.5 0.5 0.5\n";
+  for (const fs::path& folder :
+       {dir / "data", dir / "data" / "images", dir / "data" / "images" / "train"}) {
+    const auto photos = readYoloFolder(folder.string());
+    ASSERT_EQ(photos.size(), 1u) << folder;
+    ASSERT_EQ(photos[0].boxes.size(), 1u) << folder;
+    EXPECT_EQ(photos[0].boxes[0][0], 10) << folder;  // u0
+    EXPECT_EQ(photos[0].boxes[0][1], 5) << folder;   // v0
+  }
+}
+
 TEST(Annotations, MalformedLinesNameFileAndLine) {
   test::TempDir dir;
   const auto ann = dir / "a.txt";
