@@ -394,8 +394,9 @@ TEST_F(LiveStream, GraphChangesGoFirstWhenTheLinkComesBack) {
   bool graph_first = false;
   for (int i = 0; i < 400; ++i) {
     const Replica r = replica();
-    if (r.map.graph.nodes().size() == 11 && r.keyframes.size() < 11) graph_first = true;
-    if (r.keyframes.size() == 11) break;
+    // 12 keyframes and 12 graph changes in all; all 12 nodes there before the 12th keyframe.
+    if (r.map.graph.nodes().size() == 12 && r.keyframes.size() < 12) graph_first = true;
+    if (r.keyframes.size() == 12) break;
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
   agent.stream(log.back());
