@@ -139,7 +139,7 @@ nlohmann::json summarize(const std::string& name, const fs::path& dir, double wa
   nlohmann::json j = {{"run", name},
                       {"wall_s", wall_s},
                       {"ate_joint_m", jointAte(r)},
-                      {"map_keyframes", r.at("map").value("keyframes", 0)},
+                      {"map_keyframes", r.at("map").value("frames_integrated", 0)},
                       {"map_points", r.at("map").value("points", 0)}};
   std::vector<double> catch_up;
   std::size_t degraded = 0, bytes = 0, saved = 0;
