@@ -107,7 +107,7 @@ if(MAPFUSE_BUILD_TESTS AND "pipeline" IN_LIST MAPFUSE_MODULES)
             ${PROJECT_SOURCE_DIR})
   set_tests_properties(net.distributed_robot_gone PROPERTIES LABELS "net;integration" TIMEOUT 900
     SKIP_RETURN_CODE 77
-    ENVIRONMENT "KILL_FOR_GOOD=1;GONE_AFTER_S=10;PEER_WAIT_S=5;AGENT_KILL_AFTER_S=20")
+    ENVIRONMENT "KILL_FOR_GOOD=1;GONE_AFTER_S=10;PEER_WAIT_S=5;KILL_AT_ENTRIES=8")
   # A server without a display whose pipeline lists snapshots (issue 27).
   add_test(NAME net.serve_without_display
     COMMAND ${PROJECT_SOURCE_DIR}/test/net/serve_without_display.sh $<TARGET_FILE:mapfuse>

@@ -92,7 +92,15 @@ start_agent 2 "$P2" 1 "$P1"
 # restarted agent then sends that upload and runs again only to answer robot 1 (issue 9: that
 # run sent its upload again after the server had fused and exited, and waited 300 s for it). On
 # a fast machine the 8 s kill lands there too; the second mode reaches it on any machine.
-if [[ ${AGENT_KILL_AT_CRASH:-0} == 1 ]]; then
+if [[ $KILL_FOR_GOOD == 1 ]]; then
+  # Killed once the server holds a few of its entries (keyframes and graph changes): what it
+  # streamed must still be fused.
+  for _ in $(seq 1 3000); do
+    n=$(python3 -c 'import sqlite3,sys; print(sqlite3.connect(sys.argv[1]).execute("SELECT COUNT(*) FROM entries WHERE robot = 2").fetchone()[0])' "$W/store/chunks.sqlite" 2>/dev/null || echo 0)
+    ((n >= ${KILL_AT_ENTRIES:-8})) && break
+    sleep 0.2
+  done
+elif [[ ${AGENT_KILL_AT_CRASH:-0} == 1 ]]; then
   for _ in $(seq 1 3000); do kill -0 "$SERVER" 2>/dev/null || break; sleep 0.2; done
 else
   sleep "${AGENT_KILL_AFTER_S:-8}"
@@ -184,14 +192,19 @@ if mode == "live":
         poses = os.path.join(w, "state%d" % robot, "shared_pose.tum")
         n = sum(1 for l in open(poses) if l.strip() and not l.startswith("#")) if os.path.exists(poses) else 0
         print("[check] agent %d: %d live poses in the shared frame" % (robot, n))
-        assert n > 0, "no live pose written"
+        assert n > 0 or (for_good and robot == 2), "no live pose written"
     print("[check] joint ATE embedded live %.4f m, distributed live %.4f m" % (ate(re), ate(rd)))
     if for_good:
         kf2 = [l for l in logs if l[0] == 2][0][2]
         print("[check] robot 2 (killed for good) streamed %d keyframes; ended: %d" % (kf2, [l for l in logs if l[0] == 2][0][3]))
         assert kf2 > 0
-        assert rd["map"]["points"] > 0
-        print("[check] OK: the fused map of %d points holds what robot 2 streamed" % rd["map"]["points"])
+        t2 = os.path.join(w, "distributed", "trajectory_robot2.txt")
+        n2 = sum(1 for l in open(t2) if l.strip() and not l.startswith("#")) if os.path.exists(t2) else 0
+        groups = rd["fusion"]["groups"]
+        print("[check] robot 2's fused trajectory: %d poses; groups %s" % (n2, [g["robots"] for g in groups]))
+        assert n2 > 0, "robot 2's streamed frames are not in the fused result"
+        assert any(2 in g["robots"] for g in groups), "robot 2 is not in the fusion"
+        print("[check] OK: robot 2's streamed log is fused (map of %d points)" % rd["map"]["points"])
         sys.exit(0)
     assert abs(ate(re) - ate(rd)) <= 0.002, "live distributed ATE differs from the embedded live run by more than 2 mm"
 else:
