@@ -22,12 +22,8 @@ set -euo pipefail
 BIN=${1:?mapfuse binary}
 SRC=${2:?source dir}
 PIPELINE=${3:-$SRC/test/net/kitchen_two_robots_short.yaml}
-DATA=${MAPFUSE_DATA:-$SRC/../shared/data}
-if [[ ! -d $DATA/7scenes-redkitchen ]]; then
-  echo "SKIP: 7scenes-redkitchen not under $DATA (set MAPFUSE_DATA)"
-  exit 77
-fi
-export MAPFUSE_DATA=$DATA
+# shellcheck source=common.sh
+source "$SRC/test/net/common.sh"
 # A simulated pipeline renders its scene (VTK): without a display, run again under xvfb-run.
 if grep -q "^simulate:" "$PIPELINE" && [[ -z ${DISPLAY:-} ]]; then
   if command -v xvfb-run >/dev/null && [[ -z ${MAPFUSE_UNDER_XVFB:-} ]]; then
@@ -40,22 +36,8 @@ MODE=${FUSION_MODE:-live}
 SET=(--set "fusion.mode=$MODE")
 KILL_FOR_GOOD=${KILL_FOR_GOOD:-0}
 if [[ $MODE == live ]]; then CRASH_AFTER=${CRASH_AFTER:-40}; else CRASH_AFTER=${CRASH_AFTER:-3}; fi
-W=$(mktemp -d "${TMPDIR:-/tmp}/mapfuse-net-XXXXXX")
-PIDS=()
-cleanup() {
-  for p in "${PIDS[@]}"; do kill "$p" 2>/dev/null || true; done
-  wait 2>/dev/null || true
-  [[ ${KEEP:-0} == 1 ]] || rm -rf "$W"
-}
-trap cleanup EXIT
-log() { echo "[distributed.sh] $*"; }
-
-free_port() { python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); print(s.getsockname()[1])'; }
-PS=$(free_port); P1=$(free_port); P2=$(free_port)
+net_setup distributed
 log "work dir $W, ports server $PS, robot1 $P1, robot2 $P2"
-
-"$BIN" certs --out "$W/certs" --robots 1,2 >/dev/null
-tls() { echo --tls-ca "$W/certs/ca.pem" --tls-cert "$W/certs/$1.pem" --tls-key "$W/certs/$1.key"; }
 
 start_server() {  # extra args
   "$BIN" serve --listen "127.0.0.1:$PS" --store "$W/store" --robots 2 --pipeline "$PIPELINE" \
@@ -193,7 +175,6 @@ if mode == "live":
         n = sum(1 for l in open(poses) if l.strip() and not l.startswith("#")) if os.path.exists(poses) else 0
         print("[check] agent %d: %d live poses in the shared frame" % (robot, n))
         assert n > 0 or (for_good and robot == 2), "no live pose written"
-    print("[check] joint ATE embedded live %.4f m, distributed live %.4f m" % (ate(re), ate(rd)))
     if for_good:
         kf2 = [l for l in logs if l[0] == 2][0][2]
         print("[check] robot 2 (killed for good) streamed %d keyframes; ended: %d" % (kf2, [l for l in logs if l[0] == 2][0][3]))
@@ -206,6 +187,8 @@ if mode == "live":
         assert any(2 in g["robots"] for g in groups), "robot 2 is not in the fusion"
         print("[check] OK: robot 2's streamed log is fused (map of %d points)" % rd["map"]["points"])
         sys.exit(0)
+    # Not for a robot killed for good: it may have streamed too little to be linked (no group1).
+    print("[check] joint ATE embedded live %.4f m, distributed live %.4f m" % (ate(re), ate(rd)))
     assert abs(ate(re) - ate(rd)) <= 0.002, "live distributed ATE differs from the embedded live run by more than 2 mm"
 else:
   dup = db.execute("SELECT COUNT(*) FROM (SELECT 1 FROM chunks GROUP BY robot, upload, seq HAVING COUNT(*) > 1)").fetchone()[0]

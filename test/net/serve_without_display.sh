@@ -11,25 +11,9 @@ set -euo pipefail
 BIN=${1:?mapfuse binary}
 SRC=${2:?source dir}
 PIPELINE=$SRC/test/net/kitchen_tiny_snapshots.yaml
-DATA=${MAPFUSE_DATA:-$SRC/../shared/data}
-if [[ ! -d $DATA/7scenes-redkitchen ]]; then
-  echo "SKIP: 7scenes-redkitchen not under $DATA (set MAPFUSE_DATA)"
-  exit 77
-fi
-export MAPFUSE_DATA=$DATA
-W=$(mktemp -d "${TMPDIR:-/tmp}/mapfuse-nodisplay-XXXXXX")
-PIDS=()
-cleanup() {
-  for p in "${PIDS[@]}"; do kill "$p" 2>/dev/null || true; done
-  wait 2>/dev/null || true
-  [[ ${KEEP:-0} == 1 ]] || rm -rf "$W"
-}
-trap cleanup EXIT
-log() { echo "[serve_without_display.sh] $*"; }
-free_port() { python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); print(s.getsockname()[1])'; }
-PS=$(free_port); P1=$(free_port); P2=$(free_port)
-"$BIN" certs --out "$W/certs" --robots 1,2 >/dev/null
-tls() { echo --tls-ca "$W/certs/ca.pem" --tls-cert "$W/certs/$1.pem" --tls-key "$W/certs/$1.key"; }
+# shellcheck source=common.sh
+source "$SRC/test/net/common.sh"
+net_setup serve_without_display
 mkdir -p "$W/empty-path"
 
 # No display and no Xvfb to start: DISPLAY unset, PATH with nothing on it.
