@@ -491,36 +491,8 @@ void MapServer::maybeFuse() {
 
 FuseOutcome MapServer::fuseNow() {
   FuseOutcome outcome;
-  if (live_.enabled()) {
-    try {
-      logger().info("server: final fusion of the live logs");
-      FuseResult r = live_.finish(*store_);
-      outcome.outputs = std::move(r.outputs);
-      outcome.failed = std::move(r.failed);
-      outcome.ok = true;
-      logger().info("server: fusion done, {} outputs{}", outcome.outputs.size(),
-                    outcome.failed.empty()
-                        ? std::string()
-                        : ", " + std::to_string(outcome.failed.size()) + " failed");
-    } catch (const std::exception& e) {
-      outcome.error = e.what();
-      logger().error("server: fusion failed: {}", e.what());
-    }
-    std::lock_guard<std::mutex> lock(mutex_);
-    last_ = outcome;
-    fusing_ = false;
-    fused_ = fused_ || outcome.ok;
-    fused_cv_.notify_all();
-    return outcome;
-  }
   try {
-    std::vector<fusion::RobotUpload> uploads;
-    for (const auto& u : store_->latestCompleteUploads())
-      uploads.push_back(assembleUpload(store_->chunks(u.robot, u.upload_id)));
-    if (uploads.empty()) throw InputError("no complete upload yet");
-    logger().info("server: fusing {} robots", uploads.size());
-    if (!fuse_) throw UnavailableError("this server has no fusion configured (--pipeline)");
-    FuseResult r = fuse_(std::move(uploads));
+    FuseResult r = live_.enabled() ? fuseLiveLogs() : fuseUploads();
     outcome.outputs = std::move(r.outputs);
     outcome.failed = std::move(r.failed);
     outcome.ok = true;
@@ -538,6 +510,21 @@ FuseOutcome MapServer::fuseNow() {
   fused_ = fused_ || outcome.ok;
   fused_cv_.notify_all();
   return outcome;
+}
+
+FuseResult MapServer::fuseLiveLogs() {
+  logger().info("server: final fusion of the live logs");
+  return live_.finish(*store_);
+}
+
+FuseResult MapServer::fuseUploads() {
+  std::vector<fusion::RobotUpload> uploads;
+  for (const auto& u : store_->latestCompleteUploads())
+    uploads.push_back(assembleUpload(store_->chunks(u.robot, u.upload_id)));
+  if (uploads.empty()) throw InputError("no complete upload yet");
+  logger().info("server: fusing {} robots", uploads.size());
+  if (!fuse_) throw UnavailableError("this server has no fusion configured (--pipeline)");
+  return fuse_(std::move(uploads));
 }
 
 }  // namespace mapfuse::net

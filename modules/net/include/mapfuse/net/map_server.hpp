@@ -106,6 +106,8 @@ class MapServer {
  private:
   class Service;
   void maybeFuse();  ///< starts the fusion in the background when all expected robots are done
+  FuseResult fuseLiveLogs();  ///< the final fusion of the robots' live logs (fuseNow, live)
+  FuseResult fuseUploads();   ///< the latest complete upload of every robot (fuseNow, batch)
   /// Live: stores and sequences one entry (the caller acknowledges it).
   UploadStore::PutResult takeEntry(const WireEntry& entry);
   /// Live robots that have ended, or are gone (gone_after_s).
