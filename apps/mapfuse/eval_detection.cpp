@@ -16,6 +16,7 @@
 #include "mapfuse/core/config.hpp"
 #include "mapfuse/core/error.hpp"
 #include "mapfuse/core/stats.hpp"
+#include "mapfuse/detection/annotation_export.hpp"
 #include "mapfuse/detection/detection_eval.hpp"
 #include "mapfuse/detection/detector.hpp"
 #include "mapfuse/io/camera_model.hpp"
@@ -118,21 +119,8 @@ std::vector<FrameFiles> listFrames(const std::string& dir, bool& sim, double& de
 }
 
 Intrinsics sceneIntrinsics(const std::string& robot_dir, bool sim) {
-  Intrinsics k;
   if (!sim) return {585.0, 585.0, 320.0, 240.0, 640, 480};  // 7-Scenes
-  const fs::path scene = fs::path(robot_dir).parent_path() / "scene.yaml";
-  if (!fs::exists(scene)) return k;
-  const Config cfg = Config::load(scene.string());
-  const YAML::Node cam = cfg.root()["camera"];
-  if (cam && cam.IsMap()) {
-    if (cam["fx"]) k.fx = cam["fx"].as<double>();
-    if (cam["fy"]) k.fy = cam["fy"].as<double>();
-    if (cam["cx"]) k.cx = cam["cx"].as<double>();
-    if (cam["cy"]) k.cy = cam["cy"].as<double>();
-    if (cam["width"]) k.width = cam["width"].as<int>();
-    if (cam["height"]) k.height = cam["height"].as<int>();
-  }
-  return k;
+  return detection::simulatedCamera(robot_dir);
 }
 
 /// The camera of annotated photos: --camera, else camera.yaml beside the annotations (what

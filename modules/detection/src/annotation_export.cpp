@@ -36,27 +36,6 @@ std::string AnnotationExportParams::validate() const {
 
 namespace {
 
-/// The simulated camera from SIMDIR/scene.yaml (`camera:`), else the simulator's default.
-Intrinsics sceneCamera(const fs::path& robot_dir) {
-  Intrinsics k;
-  const fs::path scene = robot_dir.parent_path() / "scene.yaml";
-  if (!fs::exists(scene)) return k;
-  try {
-    const YAML::Node cam = YAML::LoadFile(scene.string())["camera"];
-    if (cam && cam.IsMap()) {
-      if (cam["fx"]) k.fx = cam["fx"].as<double>();
-      if (cam["fy"]) k.fy = cam["fy"].as<double>();
-      if (cam["cx"]) k.cx = cam["cx"].as<double>();
-      if (cam["cy"]) k.cy = cam["cy"].as<double>();
-      if (cam["width"]) k.width = cam["width"].as<int>();
-      if (cam["height"]) k.height = cam["height"].as<int>();
-    }
-  } catch (const YAML::Exception& e) {
-    throw IoError("cannot read '" + scene.string() + "': " + e.what());
-  }
-  return k;
-}
-
 void writeCameraYaml(const fs::path& path, const Intrinsics& k) {
   std::ofstream out(path);
   out << "# The simulated camera (ROS camera-info YAML; no distortion).\n"
@@ -104,6 +83,26 @@ std::string temporaryName(const fs::path& out) {
 
 }  // namespace
 
+Intrinsics simulatedCamera(const std::string& robot_dir) {
+  Intrinsics k;
+  const fs::path scene = fs::path(robot_dir).parent_path() / "scene.yaml";
+  if (!fs::exists(scene)) return k;
+  try {
+    const YAML::Node cam = YAML::LoadFile(scene.string())["camera"];
+    if (cam && cam.IsMap()) {
+      if (cam["fx"]) k.fx = cam["fx"].as<double>();
+      if (cam["fy"]) k.fy = cam["fy"].as<double>();
+      if (cam["cx"]) k.cx = cam["cx"].as<double>();
+      if (cam["cy"]) k.cy = cam["cy"].as<double>();
+      if (cam["width"]) k.width = cam["width"].as<int>();
+      if (cam["height"]) k.height = cam["height"].as<int>();
+    }
+  } catch (const YAML::Exception& e) {
+    throw IoError("cannot read '" + scene.string() + "': " + e.what());
+  }
+  return k;
+}
+
 AnnotationExportSummary exportAnnotations(const std::vector<std::string>& sim_dirs,
                                           const std::string& out_dir,
                                           const AnnotationExportParams& p) {
@@ -124,7 +123,7 @@ AnnotationExportSummary exportAnnotations(const std::vector<std::string>& sim_di
     std::optional<Intrinsics> camera;
     for (const auto& robot : robots) {
       const fs::path dir(robot);
-      const Intrinsics k = sceneCamera(dir);
+      const Intrinsics k = simulatedCamera(dir.string());
       if (!camera) camera = k;
       std::map<long long, std::vector<VisibilityRecord>> vis;
       for (const auto& r : readVisibility((dir / "visibility.txt").string()))

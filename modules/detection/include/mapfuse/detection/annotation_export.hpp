@@ -15,6 +15,8 @@
 #include <string>
 #include <vector>
 
+#include "mapfuse/core/intrinsics.hpp"
+
 namespace mapfuse::detection {
 
 enum class AnnotationFormat { kOpencv, kYolo };
@@ -39,6 +41,11 @@ struct AnnotationExportSummary {
   std::size_t robot_folders = 0;    ///< simulated robot folders read
   std::string annotations;          ///< what to pass to --annotated: the file or the folder
 };
+
+/// The camera of a simulated robot folder SIMDIR/robotK: SIMDIR/scene.yaml's `camera:` (fx, fy, cx,
+/// cy, width, height; absent keys and an absent file give the simulator's default, Intrinsics{}).
+/// IoError naming the file when it cannot be read.
+Intrinsics simulatedCamera(const std::string& robot_dir);
 
 /// Writes the annotated folder `out_dir` from simulator output folders (SIMDIR or SIMDIR/robotK):
 ///   images/<sim>_<robot>_<frame>.png   the colour frames (hard links where the file system
