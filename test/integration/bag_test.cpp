@@ -77,10 +77,11 @@ std::string folderGrabberYaml(const fs::path& kitchen, int stride = 1) {
          ", last: " + std::to_string(kFrames * stride - 1) + ", color_fx: 525, color_fy: 525}}";
 }
 
-Recording kitchen(const fs::path& folder, int stride = 1) {
+/// The frames the folder grabber `grabber_yaml` yields from `folder`, with their files' bytes.
+Recording recordingOf(const fs::path& folder, const std::string& grabber_yaml) {
   Recording r;
   r.folder = folder;
-  auto g = makeGrabber(folderGrabberYaml(folder, stride));
+  auto g = makeGrabber(grabber_yaml);
   r.frames = grabAll(*g);
   for (const Frame& f : r.frames) {
     char name[64];
@@ -91,6 +92,10 @@ Recording kitchen(const fs::path& folder, int stride = 1) {
         cv::imread((folder / (std::string(name) + ".depth.png")).string(), cv::IMREAD_UNCHANGED));
   }
   return r;
+}
+
+Recording kitchen(const fs::path& folder, int stride = 1) {
+  return recordingOf(folder, folderGrabberYaml(folder, stride));
 }
 
 enum class ColorAs { kRgb8, kBgr8, kJpeg, kYuv422 };
@@ -862,21 +867,9 @@ namespace {
 
 /// The kitchen frames first..last as the folder grabber yields them (bags for two robots).
 Recording kitchenRange(const fs::path& folder, int first, int last) {
-  Recording r;
-  r.folder = folder;
-  auto g = makeGrabber("{type: seven_scenes, params: {path: '" + folder.string() +
-                       "', first: " + std::to_string(first) + ", last: " + std::to_string(last) +
-                       ", color_fx: 525, color_fy: 525}}");
-  r.frames = grabAll(*g);
-  for (const Frame& f : r.frames) {
-    char name[64];
-    std::snprintf(name, sizeof(name), "frame-%06d", static_cast<int>(f.sequence));
-    r.jpeg.push_back(fileBytes(folder / (std::string(name) + ".color.jpg")));
-    r.depth_png.push_back(fileBytes(folder / (std::string(name) + ".depth.png")));
-    r.depth_raw.push_back(
-        cv::imread((folder / (std::string(name) + ".depth.png")).string(), cv::IMREAD_UNCHANGED));
-  }
-  return r;
+  return recordingOf(folder, "{type: seven_scenes, params: {path: '" + folder.string() +
+                                 "', first: " + std::to_string(first) + ", last: " +
+                                 std::to_string(last) + ", color_fx: 525, color_fy: 525}}");
 }
 
 /// What robots exchanged by time: per robot the link attempts (time, peer, keyframes, outcome)
