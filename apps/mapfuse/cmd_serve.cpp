@@ -156,64 +156,22 @@ nlohmann::json liveNetworkReport(const net::UploadStore& store) {
   return {{"robots", robots}, {"log_bytes_total", total}};
 }
 
-/// The shared frames of the last live publication (<out>/<live folder>/report.json, groups with
-/// T_reference_robot per robot name), re-read when it changes: what an acknowledgement tells a
-/// robot is what the server has published.
-class PublishedFrames {
- public:
-  PublishedFrames(const PipelineSpec& spec, std::filesystem::path report)
-      : report_(std::move(report)) {
-    for (const auto& r : spec.robots) ids_[r.name] = r.id;
+/// Robot `robot`'s shared frame as of the last live publication: what an acknowledgement tells
+/// a robot is what the server has published.
+std::optional<net::SharedFrame> publishedFrame(const LiveFusion& live, int robot) {
+  const LiveFusion::PublishedGroups published = live.groups();
+  for (const fusion::RobotGroup& g : published.groups) {
+    const auto T = g.T_reference_robot.find(robot);
+    if (g.robots.empty() || T == g.T_reference_robot.end()) continue;
+    net::SharedFrame f;
+    f.reference_robot = g.robots.front();
+    f.members = g.robots;
+    f.T_group_robot = T->second;
+    f.version = published.version;
+    return f;
   }
-  std::optional<net::SharedFrame> frame(int robot) {
-    std::lock_guard<std::mutex> lock(mutex_);
-    refresh();
-    const auto it = frames_.find(robot);
-    if (it == frames_.end()) return std::nullopt;
-    return it->second;
-  }
-
- private:
-  void refresh() {
-    const auto now = std::chrono::steady_clock::now();
-    if (now - checked_ < std::chrono::milliseconds(250)) return;
-    checked_ = now;
-    std::error_code ec;
-    const auto mtime = std::filesystem::last_write_time(report_, ec);
-    if (ec || mtime == mtime_) return;
-    try {
-      const nlohmann::json j = nlohmann::json::parse(readFile(report_.string()));
-      std::map<int, net::SharedFrame> frames;
-      for (const auto& g : j.at("fusion").at("groups")) {
-        const std::vector<int> members = g.at("robots").get<std::vector<int>>();
-        if (members.empty() || !g.contains("T_reference_robot")) continue;
-        for (const auto& [name, m] : g.at("T_reference_robot").items()) {
-          const auto id = ids_.find(name);
-          const std::vector<double> v = m.get<std::vector<double>>();
-          if (id == ids_.end() || v.size() != 16) continue;
-          net::SharedFrame f;
-          f.reference_robot = members.front();
-          f.members = members;
-          for (int r = 0; r < 4; ++r)
-            for (int c = 0; c < 4; ++c) f.T_group_robot.matrix()(r, c) = v[4 * r + c];
-          f.version = j.value("version", std::uint64_t{0});
-          frames[id->second] = f;
-        }
-      }
-      frames_ = std::move(frames);
-      mtime_ = mtime;
-    } catch (const std::exception& e) {
-      logger().debug("live frames: {}: {}", report_.string(), e.what());  // mid-swap: next time
-    }
-  }
-
-  std::filesystem::path report_;
-  std::map<std::string, int> ids_;
-  std::mutex mutex_;
-  std::chrono::steady_clock::time_point checked_{};
-  std::filesystem::file_time_type mtime_{};
-  std::map<int, net::SharedFrame> frames_;
-};
+  return std::nullopt;
+}
 
 /// A live server (fusion.mode: live): one FusionSession fed by a LiveFusion from the stored
 /// logs while the robots stream, <out>/live/ refreshed as in `mapfuse run`; the final fusion
@@ -222,17 +180,15 @@ class LiveServe {
  public:
   LiveServe(const Config& cfg, PluginRegistry& registry, const PipelineSpec& spec,
             const std::string& out)
-      : spec_(spec),
-        out_(out),
+      : out_(out),
         session_(cfg, registry, spec),
         params_(parseParams<LiveFusionParams>(cfg, spec.fusion.live, "fusion.live")),
-        live_(session_, params_, out),
-        frames_(spec, std::filesystem::path(out) / params_.folder / "report.json") {}
+        live_(session_, params_, out) {}
 
   net::LiveHooks hooks() {
     net::LiveHooks h;
     h.entry = [this](fusion::StreamEntry e) { live_.onEntry(e); };
-    h.frame = [this](int robot) { return frames_.frame(robot); };
+    h.frame = [this](int robot) { return publishedFrame(live_, robot); };
     h.finish = [this](const net::UploadStore& store) { return finish(store); };
     return h;
   }
@@ -256,12 +212,10 @@ class LiveServe {
     return result_;
   }
 
-  const PipelineSpec& spec_;
   std::string out_;
   FusionSession session_;
   LiveFusionParams params_;
   LiveFusion live_;
-  PublishedFrames frames_;
   std::mutex mutex_;
   bool done_ = false;
   net::FuseResult result_;

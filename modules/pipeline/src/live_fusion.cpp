@@ -227,6 +227,7 @@ void LiveFusion::publish(bool requested) {
   {
     std::lock_guard<std::mutex> lock(version_mutex_);
     status_ = session_.status(now);
+    groups_ = {version, session_.result().groups};
   }
   if (!map_in_folder_ || map_revision_ != revision) return;  // their points not published yet
   const std::int64_t done = nowNs();
@@ -263,6 +264,11 @@ std::uint64_t LiveFusion::version() const {
 std::vector<RobotLogStatus> LiveFusion::status() const {
   std::lock_guard<std::mutex> lock(version_mutex_);
   return status_;
+}
+
+LiveFusion::PublishedGroups LiveFusion::groups() const {
+  std::lock_guard<std::mutex> lock(version_mutex_);
+  return groups_;
 }
 
 nlohmann::json LiveFusion::report() const {

@@ -52,6 +52,13 @@ class LiveFusion final : public fusion::StreamSink {
   /// Per robot, as of the last publication (any thread): frames, keyframes, links, bytes,
   /// keyframes in the map and behind it, lag (FusionSession::status()).
   std::vector<RobotLogStatus> status() const;
+  /// The groups of the last published version (robots, each robot's T_reference_robot) and that
+  /// version (any thread): what the server tells each robot of its shared frame.
+  struct PublishedGroups {
+    std::uint64_t version = 0;
+    std::vector<fusion::RobotGroup> groups;
+  };
+  PublishedGroups groups() const;
   /// report.json's `live` section: rounds, fusions, map rebuilds, versions, per-keyframe latency
   /// from its creation on the robot to its points in a published map (p50/p95), CPU of the server
   /// thread (total and per keyframe), entries and bytes, errors.
@@ -98,6 +105,7 @@ class LiveFusion final : public fusion::StreamSink {
   std::vector<std::string> errors_;
   std::uint64_t version_ = 0;
   std::vector<RobotLogStatus> status_;  ///< as of the last publication (version_mutex_)
+  PublishedGroups groups_;              ///< as of the last publication (version_mutex_)
   mutable std::mutex version_mutex_;
   std::thread thread_;  // last: starts after everything above exists
 };
