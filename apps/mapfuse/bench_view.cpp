@@ -28,12 +28,18 @@ void add_bench_view(CLI::App& bench, Context&) {
     std::ostringstream out;
     out << "map: " << r.map_points_total << " points, payload " << r.map_payload_bytes
         << " bytes, server read+encode " << r.server_prepare_ms << " ms\n";
-    for (std::size_t i = 0; i < r.runs.size(); ++i)
-      out << "run " << i + 1 << ": first complete frame " << r.runs[i].first_frame_ms
-          << " ms (browser CPU " << r.runs[i].browser_cpu_ms << " ms), "
-          << r.runs[i].bytes_transferred << " bytes loaded, " << r.runs[i].points_shown
-          << " points drawn; milestones (ms) " << r.runs[i].milestones.dump()
-          << "; files [start, end] (ms) " << r.runs[i].resources.dump() << "\n";
+    for (std::size_t i = 0; i < r.runs.size(); ++i) {
+      const web::ViewBenchRun& run = r.runs[i];
+      out << "run " << i + 1 << ": first complete frame " << run.first_frame_ms << " ms at load "
+          << run.load_average << "; " << run.bytes_transferred << " bytes loaded, "
+          << run.points_shown << " points drawn\n  phases (ms):";
+      for (const char* phase : web::kViewPhases)
+        out << " " << phase << " " << static_cast<long>(run.breakdown[phase].get<double>() + 0.5);
+      out << "\n  browser CPU " << run.browser_cpu_ms << " ms:";
+      for (const auto& [kind, ms] : run.cpu_ms_by_process.items())
+        out << " " << kind << " " << ms.get<double>();
+      out << "\n";
+    }
     const nlohmann::json j = r;
     out << "median first frame " << j["first_frame_ms_median"].get<double>() << " ms\n";
     json->emit(j.dump(2) + "\n", out.str());

@@ -2,12 +2,12 @@
 // (docs/viewer.md). three.js r111 (Debian libjs-three) is loaded as the global THREE.
 'use strict';
 
-// Milestones of the first load (ms since navigation start), in the DOM for the benchmark.
-const marks = {script: performance.now()};
+// Milestones of the first load: performance marks (ms since navigation start), each set once;
+// `mapfuse bench view` reads them (docs/viewer.md, "Tests and the benchmark").
 function mark(name) {
-  if (!(name in marks)) marks[name] = performance.now();
-  document.body.dataset.marks = JSON.stringify(marks);
+  if (performance.getEntriesByName(name, 'mark').length === 0) performance.mark(name);
 }
+mark('script');  // three.js, OrbitControls and this file downloaded and compiled
 
 const viewer = (() => {
   const state = {
@@ -22,7 +22,11 @@ const viewer = (() => {
     pointsTotal: 0,
     version: '',       // last /api/version version seen
     refreshes: 0,
-    mapGroups: [],
+    chunks: new Map(),     // map chunk id -> THREE.Points
+    materials: new Map(),  // robot name -> its chunks' material
+    mapVersion: '',        // the map version the page holds (deltas start from it)
+    mapDeltas: 0,          // deltas applied
+    mapBytes: 0,           // map payload bytes received
   };
 
   // The first answers: the map asked for by index.html, the rest here, before the renderer is
@@ -39,6 +43,9 @@ const viewer = (() => {
     prefetched[k] = fetch('api/' + k, {cache: 'no-store'}).then((r) => {
       if (!r.ok) throw new Error('/api/' + k + ': HTTP ' + r.status);
       return r.json();
+    }).then((j) => {
+      mark(k + '_received');
+      return j;
     });
     prefetched[k].catch(() => {});  // the error is seen where the answer is taken
   }
@@ -49,6 +56,7 @@ const viewer = (() => {
   renderer.setPixelRatio(1);
   renderer.setClearColor(0x1e2329, 1);
   container.appendChild(renderer.domElement);
+  mark('webgl_context');
   const scene = new THREE.Scene();
   const camera = new THREE.PerspectiveCamera(60, 1, 0.01, 1000);
   let controls = null;
@@ -140,22 +148,22 @@ const viewer = (() => {
     return res.json();
   }
 
-  // /api/map: docs/viewer.md "Map payload" (MFMAP02): the points ordered by robot, with an index
-  // of the ranges.
+  // /api/map: docs/formats.md, "Viewer map payload" (MFMAP03): chunks of points (one block of
+  // space and one robot each), four components a point, so WebGL takes the arrays as they are.
   function parseMap(buf) {
     const dv = new DataView(buf);
     const magic = String.fromCharCode(...new Uint8Array(buf, 0, 7));
-    if (magic !== 'MFMAP02') throw new Error('/api/map: not a map payload');
+    if (magic !== 'MFMAP03') throw new Error('/api/map: not a map payload');
     const n = dv.getUint32(8, true), total = dv.getUint32(12, true), m = dv.getUint32(40, true);
     const lo = [0, 1, 2].map((a) => dv.getFloat32(16 + 4 * a, true));
     const hi = [0, 1, 2].map((a) => dv.getFloat32(28 + 4 * a, true));
     const index = JSON.parse(new TextDecoder().decode(new Uint8Array(buf, 44, m)));
     return {
-      n, total, groups: index.groups,
+      n, total, index,
       c: new THREE.Vector3((lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, (lo[2] + hi[2]) / 2),
       h: new THREE.Vector3((hi[0] - lo[0]) / 2, (hi[1] - lo[1]) / 2, (hi[2] - lo[2]) / 2),
-      positions: new Int16Array(buf, 44 + m, 3 * n),
-      colors: new Uint8Array(buf, 44 + m + 6 * n, 3 * n),
+      positions: new Int16Array(buf, 44 + m, 4 * n),
+      colors: new Uint8Array(buf, 44 + m + 8 * n, 4 * n),
     };
   }
 
@@ -167,42 +175,75 @@ const viewer = (() => {
     group.remove(...group.children);
   }
 
-  async function loadMap() {
-    const buf = await once('map', async () => {
-      const res = await fetch('api/map', {cache: 'no-store'});
+  // One material per robot (its chunks share it): "colour by robot" changes one object each.
+  function mapMaterial(robot) {
+    if (!state.materials.has(robot)) {
+      state.materials.set(robot, new THREE.PointsMaterial(
+          {size: 2, sizeAttenuation: false, vertexColors: THREE.VertexColors}));
+    }
+    return state.materials.get(robot);
+  }
+
+  function fetchMap() {
+    const since = state.mapVersion ? '?since=' + encodeURIComponent(state.mapVersion) : '';
+    return fetch('api/map' + since, {cache: 'no-store'}).then((res) => {
       if (!res.ok) throw new Error('/api/map: HTTP ' + res.status);
       return res.arrayBuffer();
     });
-    mark('map_fetched');
-    const m = parseMap(buf);
-    disposeChildren(mapGroup);
-    state.pointsShown = m.n;
-    state.pointsTotal = m.total;
-    state.mapGroups = m.groups;
-    if (m.n === 0) return;
-    // One draw per robot's range (a robot switched off is not drawn); the ranges are views of
-    // the one buffer, nothing is copied.
+  }
+
+  // The map, whole or as a delta from the version the page holds (its chunks named in "keep"
+  // stay, the others go, the payload's are added).
+  async function loadMap() {
+    let buf = await once('map', fetchMap);
+    let m = parseMap(buf);
+    if (m.index.base && m.index.base !== state.mapVersion) {
+      state.mapVersion = '';  // a delta from a version this page does not hold: the whole map
+      buf = await fetchMap();
+      m = parseMap(buf);
+    }
+    mark('map_parsed');
+    const keep = new Set(m.index.keep);
+    for (const [id, o] of state.chunks) {
+      if (keep.has(id)) continue;
+      o.geometry.dispose();
+      mapGroup.remove(o);
+      state.chunks.delete(id);
+    }
+    // Each chunk's arrays are views of the one buffer, handed to WebGL as they are: normalised
+    // int16 positions (the object's position and scale put [-1, 1] on the chunk's block) and
+    // uint8 colours.
     let start = 0;
-    for (const grp of m.groups) {
-      if (grp.count === 0) continue;
+    for (const c of m.index.chunks) {
       const g = new THREE.BufferGeometry();
-      // Normalised int16 positions: the GPU maps them to [-1, 1]; the object's scale and position
-      // put that cube on the map's bounding box.
       g.setAttribute('position', new THREE.BufferAttribute(
-          m.positions.subarray(3 * start, 3 * (start + grp.count)), 3, true));
+          m.positions.subarray(4 * start, 4 * (start + c.count)), 4, true));
       g.setAttribute('color', new THREE.BufferAttribute(
-          m.colors.subarray(3 * start, 3 * (start + grp.count)), 3, true));
-      start += grp.count;
-      const mat = new THREE.PointsMaterial({size: 2, sizeAttenuation: false,
-                                            vertexColors: THREE.VertexColors});
-      const pts = new THREE.Points(g, mat);
+          m.colors.subarray(4 * start, 4 * (start + c.count)), 4, true));
+      start += c.count;
+      const pts = new THREE.Points(g, mapMaterial(c.robot));
       pts.frustumCulled = false;
-      pts.position.copy(m.c);
-      pts.scale.set(Math.max(m.h.x, 1e-9), Math.max(m.h.y, 1e-9), Math.max(m.h.z, 1e-9));
-      pts.userData.robot = grp.robot;
-      pts.userData.count = grp.count;
+      pts.position.set(c.centre[0], c.centre[1], c.centre[2]);
+      pts.scale.setScalar(c.half);
+      pts.userData = {robot: c.robot, count: c.count, id: c.id};
+      const old = state.chunks.get(c.id);
+      if (old) {
+        old.geometry.dispose();
+        mapGroup.remove(old);
+      }
+      state.chunks.set(c.id, pts);
       mapGroup.add(pts);
     }
+    if (m.index.base) ++state.mapDeltas;
+    state.mapVersion = m.index.version;
+    state.pointsShown = 0;
+    for (const o of state.chunks.values()) state.pointsShown += o.userData.count;
+    state.pointsTotal = m.total;
+    state.mapBytes += buf.byteLength;
+    const s = document.getElementById('status');
+    s.dataset.mapVersion = state.mapVersion;
+    s.dataset.mapDeltas = String(state.mapDeltas);
+    s.dataset.mapBytes = String(state.mapBytes);
     applyMapColours();
     mark('map_built');
     const first = state.box === null;
@@ -219,11 +260,12 @@ const viewer = (() => {
   // "colour by robot": each robot's points in its colour instead of the map's own colours.
   function applyMapColours() {
     const byRobot = document.getElementById('colour-by-robot').checked;
-    for (const o of mapGroup.children) {
-      const c = byRobot ? robotColour(o.userData.robot) : null;
-      o.material.vertexColors = c ? THREE.NoColors : THREE.VertexColors;
-      o.material.color.set(c || 0xffffff);
-      o.material.needsUpdate = true;
+    for (const [robot, mat] of state.materials) {
+      const c = byRobot ? robotColour(robot) : null;
+      const vc = c ? THREE.NoColors : THREE.VertexColors;
+      if (mat.vertexColors !== vc) mat.needsUpdate = true;
+      mat.vertexColors = vc;
+      mat.color.set(c || 0xffffff);
     }
     requestRender();
   }
@@ -449,12 +491,18 @@ const viewer = (() => {
 
   function markFirstFrame() {
     // The frame is complete once the GPU has drawn it: finish, then the next animation frame.
+    // render(): three.js compiles the shaders, uploads the buffers and queues the draws (this
+    // page's side); finish(): the GPU process draws them (SwiftShader: the CPU rasterises).
     mark('loaded');
     holdFrames = false;
+    renderer.compile(scene, camera);
+    mark('shaders_compiled');
     renderer.render(scene, camera);
+    mark('render_submitted');
     renderer.getContext().finish();
     mark('rendered');
     requestAnimationFrame(() => {
+      mark('first_frame');
       document.body.dataset.firstFrameMs = performance.now().toFixed(1);
       document.body.dataset.ready = '1';
     });

@@ -10,6 +10,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <sstream>
 #include <thread>
 #include <vector>
@@ -255,8 +256,37 @@ nlohmann::json HeadlessBrowser::waitFor(const std::string& expression, double ti
 }
 
 double HeadlessBrowser::cpuSeconds() const {
-  const double tick = static_cast<double>(sysconf(_SC_CLK_TCK));
   double total = 0;
+  for (const auto& [kind, s] : cpuSecondsByProcess()) total += s;
+  return total;
+}
+
+namespace {
+
+/// What a Chromium process does, from its command line: "browser" (no --type), "renderer",
+/// "gpu-process", "network" (the network service), "utility" (other services), "zygote", ...
+std::string processKind(const fs::path& proc) {
+  std::ifstream in(proc / "cmdline", std::ios::binary);
+  const std::string cmd((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const auto value = [&](const std::string& flag) -> std::string {
+    const auto at = cmd.find(flag);
+    if (at == std::string::npos) return "";
+    const auto start = at + flag.size();
+    // Chromium rewrites its helpers' command lines into one space-separated string.
+    return cmd.substr(start, cmd.find_first_of(std::string(" \0", 2), start) - start);
+  };
+  const std::string type = value("--type=");
+  if (type.empty()) return "browser";
+  if (type == "utility" && value("--utility-sub-type=").find("network") != std::string::npos)
+    return "network";
+  return type;
+}
+
+}  // namespace
+
+std::map<std::string, double> HeadlessBrowser::cpuSecondsByProcess() const {
+  const double tick = static_cast<double>(sysconf(_SC_CLK_TCK));
+  std::map<std::string, double> by_kind;
   std::error_code ec;
   for (const auto& e : fs::directory_iterator("/proc", ec)) {
     const std::string name = e.path().filename().string();
@@ -276,9 +306,9 @@ double HeadlessBrowser::cpuSeconds() const {
       if (i == 12) utime = std::atoll(field.c_str());
       if (i == 13) stime = std::atoll(field.c_str());
     }
-    if (pgrp == pid_) total += static_cast<double>(utime + stime) / tick;
+    if (pgrp == pid_) by_kind[processKind(e.path())] += static_cast<double>(utime + stime) / tick;
   }
-  return total;
+  return by_kind;
 }
 
 std::string HeadlessBrowser::screenshotPng() {

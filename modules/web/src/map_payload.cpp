@@ -3,6 +3,10 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <functional>
+#include <limits>
+#include <set>
+#include <string_view>
 
 #include <nlohmann/json.hpp>
 
@@ -23,132 +27,292 @@ T get(const std::string& in, std::size_t offset) {
   return v;
 }
 
+std::uint64_t splitmix(std::uint64_t x) {
+  x += 0x9e3779b97f4a7c15ull;
+  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ull;
+  x = (x ^ (x >> 27)) * 0x94d049bb133111ebull;
+  return x ^ (x >> 31);
+}
+
+/// A point's own hash: its position on a 1 mm grid and its colour, nothing of its index.
+std::uint64_t pointHash(const Eigen::Vector3f& p, const std::array<std::uint8_t, 3>& rgb) {
+  std::uint64_t h = 0;
+  for (int a = 0; a < 3; ++a)
+    h = splitmix(h ^ static_cast<std::uint64_t>(std::llround(static_cast<double>(p[a]) * 1e3)));
+  return splitmix(h ^ (static_cast<std::uint64_t>(rgb[0]) << 16 | rgb[1] << 8 | rgb[2]));
+}
+
+/// Edge of the blocks (metres): a power of two at least half the map's longest side (at most
+/// 3 blocks along it, 27 in all), at least 1 m. Every chunk is one draw call, and SwiftShader
+/// (software WebGL) pays for each; a growing map keeps its blocks until it doubles in size.
+float blockSize(const Eigen::Vector3f& lo, const Eigen::Vector3f& hi) {
+  const float extent = (hi - lo).maxCoeff();
+  float b = 1.0f;
+  while (b * 2 < extent) b *= 2;
+  return b;
+}
+
 }  // namespace
 
-std::size_t downsampledCount(std::size_t n, std::size_t budget) {
-  return std::min(n, budget);
+std::size_t MapChunks::points() const {
+  std::size_t n = 0;
+  for (const auto& c : chunks) n += c.count();
+  return n;
+}
+
+double sampleFraction(std::size_t n, std::size_t budget) {
+  if (n <= budget) return 1.0;
+  int k = 1;
+  while (std::pow(2.0, -k / 4.0) * static_cast<double>(n) > static_cast<double>(budget)) ++k;
+  return std::pow(2.0, -k / 4.0);
+}
+
+MapChunks chunkMap(const PointCloudRGB& cloud, std::size_t budget, const std::vector<int>& owner,
+                   const std::vector<std::string>& robots, const std::string& version) {
+  if (!owner.empty() && owner.size() != cloud.size())
+    throw InputError("map payload: " + std::to_string(owner.size()) + " owners for " +
+                     std::to_string(cloud.size()) + " points");
+  MapChunks out;
+  out.version = version;
+  out.total = cloud.size();
+  const bool has_colors = cloud.colors.size() == cloud.points.size();
+  const auto colour = [&](std::size_t i) {
+    return has_colors ? cloud.colors[i] : std::array<std::uint8_t, 3>{255, 255, 255};
+  };
+  // The kept points, by their hash against the sample fraction; more than the budget (the hash
+  // is not an exact count) takes the next step down.
+  std::vector<std::pair<std::uint64_t, std::size_t>> kept;
+  for (double f = sampleFraction(cloud.size(), budget);; f *= std::pow(2.0, -0.25)) {
+    kept.clear();
+    const auto threshold =
+        static_cast<std::uint64_t>(std::min(f * 18446744073709551616.0, 18446744073709551615.0));
+    for (std::size_t i = 0; i < cloud.size(); ++i) {
+      if (!cloud.points[i].allFinite()) continue;
+      const std::uint64_t h = pointHash(cloud.points[i], colour(i));
+      if (f >= 1.0 || h < threshold) kept.emplace_back(h, i);
+    }
+    if (kept.size() <= budget) break;
+  }
+  if (kept.empty()) return out;
+  out.lo = out.hi = cloud.points[kept[0].second];
+  for (const auto& [h, i] : kept) {
+    out.lo = out.lo.cwiseMin(cloud.points[i]);
+    out.hi = out.hi.cwiseMax(cloud.points[i]);
+  }
+  const float block = blockSize(out.lo, out.hi);
+  const auto robot_of = [&](std::size_t i) {
+    const int o = owner.empty() ? -1 : owner[i];
+    return o >= 0 && static_cast<std::size_t>(o) < robots.size() ? o : -1;
+  };
+  // Each kept point's chunk as one number (robot, then block x, y, z; 16 bits each), sorted
+  // with the points' hashes: chunk after chunk, hash order within a chunk (independent of the
+  // storage order).
+  struct Kept {
+    std::uint64_t key, hash;
+    std::size_t i;
+  };
+  std::vector<Kept> order;
+  order.reserve(kept.size());
+  for (const auto& [h, i] : kept) {
+    const Eigen::Vector3i b = (cloud.points[i] / block).array().floor().cast<int>();
+    std::uint64_t key = static_cast<std::uint64_t>(robot_of(i) + 1);
+    for (int a = 0; a < 3; ++a) key = key << 16 | static_cast<std::uint16_t>(b[a] + 32768);
+    order.push_back({key, h, i});
+  }
+  std::sort(order.begin(), order.end(), [](const Kept& x, const Kept& y) {
+    return x.key != y.key ? x.key < y.key : x.hash < y.hash;
+  });
+  for (std::size_t start = 0; start < order.size();) {
+    std::size_t end = start;
+    while (end < order.size() && order[end].key == order[start].key) ++end;
+    const std::size_t first = order[start].i;
+    const Eigen::Vector3i b = (cloud.points[first] / block).array().floor().cast<int>();
+    const int r = robot_of(first);
+    MapChunks::Chunk c;
+    c.robot = r < 0 ? std::string() : robots[static_cast<std::size_t>(r)];
+    c.id = std::to_string(b.x()) + "," + std::to_string(b.y()) + "," + std::to_string(b.z()) + "/" +
+           c.robot;
+    c.half = block / 2;
+    c.centre = (b.cast<float>() + Eigen::Vector3f::Constant(0.5f)) * block;
+    c.positions.assign(8 * (end - start), '\0');
+    c.colours.assign(4 * (end - start), '\xff');
+    for (std::size_t k = 0; k < end - start; ++k) {
+      const std::size_t i = order[start + k].i;
+      for (int a = 0; a < 3; ++a) {
+        const float q =
+            std::clamp((cloud.points[i][a] - c.centre[a]) / c.half, -1.0f, 1.0f) * 32767.0f;
+        put(c.positions, 8 * k + 2 * a, static_cast<std::int16_t>(std::lround(q)));
+      }
+      std::memcpy(c.colours.data() + 4 * k, colour(i).data(), 3);
+    }
+    c.hash = std::hash<std::string>{}(c.positions) ^
+             (std::hash<std::string>{}(c.colours) * 0x9e3779b97f4a7c15ull);
+    out.chunks.push_back(std::move(c));
+    start = end;
+  }
+  std::sort(out.chunks.begin(), out.chunks.end(),
+            [](const auto& x, const auto& y) { return x.id < y.id; });
+  return out;
+}
+
+std::string mapPayload(const MapChunks& now, const MapChunks* base) {
+  std::set<std::pair<std::string, std::uint64_t>> held;
+  if (base)
+    for (const auto& c : base->chunks) held.emplace(c.id, c.hash);
+  nlohmann::json chunks = nlohmann::json::array(), keep = nlohmann::json::array();
+  std::vector<const MapChunks::Chunk*> sent;
+  std::size_t n = 0;
+  for (const auto& c : now.chunks) {
+    if (held.count({c.id, c.hash})) {
+      keep.push_back(c.id);
+      continue;
+    }
+    chunks.push_back({{"id", c.id},
+                      {"robot", c.robot},
+                      {"count", c.count()},
+                      {"centre", {c.centre.x(), c.centre.y(), c.centre.z()}},
+                      {"half", c.half}});
+    sent.push_back(&c);
+    n += c.count();
+  }
+  std::string index = nlohmann::json{
+      {"version", now.version},
+      {"base", base ? base->version : std::string()},
+      {"keep", keep},
+      {"chunks", chunks}}.dump();
+  index.resize((index.size() + 3) / 4 * 4, ' ');
+  const std::size_t pos_offset = kMapHeaderBytes + index.size();
+  const std::size_t color_offset = pos_offset + 8 * n;
+  std::string out(color_offset + 4 * n, '\0');
+  std::memcpy(out.data(), kMapMagic, sizeof(kMapMagic));
+  put(out, 8, static_cast<std::uint32_t>(n));
+  put(out, 12, static_cast<std::uint32_t>(std::min<std::size_t>(now.total, UINT32_MAX)));
+  for (int a = 0; a < 3; ++a) {
+    put(out, 16 + 4 * a, now.lo[a]);
+    put(out, 28 + 4 * a, now.hi[a]);
+  }
+  put(out, 40, static_cast<std::uint32_t>(index.size()));
+  std::memcpy(out.data() + kMapHeaderBytes, index.data(), index.size());
+  std::size_t k = 0;
+  for (const auto* c : sent) {
+    std::memcpy(out.data() + pos_offset + 8 * k, c->positions.data(), c->positions.size());
+    std::memcpy(out.data() + color_offset + 4 * k, c->colours.data(), c->colours.size());
+    k += c->count();
+  }
+  return out;
 }
 
 std::string encodeMapPayload(const PointCloudRGB& cloud, std::size_t budget,
                              const std::vector<int>& owner,
                              const std::vector<std::string>& robots) {
-  if (!owner.empty() && owner.size() != cloud.size())
-    throw InputError("map payload: " + std::to_string(owner.size()) + " owners for " +
-                     std::to_string(cloud.size()) + " points");
-  const std::size_t total = cloud.size();
-  const std::size_t n = downsampledCount(total, budget);
-  // Payload point k comes from point floor(k * total / n): evenly spread, deterministic; then
-  // the kept points are ordered by robot (stable: storage order within a robot).
-  std::vector<std::size_t> kept(n);
-  for (std::size_t k = 0; k < n; ++k)
-    kept[k] = static_cast<std::size_t>((static_cast<unsigned __int128>(k) * total) / n);
-  auto group_of = [&](std::size_t i) {
-    const int o = owner.empty() ? -1 : owner[i];
-    return o >= 0 && static_cast<std::size_t>(o) < robots.size() ? o : -1;
-  };
-  // -1 (no robot) sorts first; its range is drawn whatever is switched off.
-  std::stable_sort(kept.begin(), kept.end(),
-                   [&](std::size_t a, std::size_t b) { return group_of(a) < group_of(b); });
-  nlohmann::json groups = nlohmann::json::array();
-  for (std::size_t k = 0; k < n;) {
-    const int g = group_of(kept[k]);
-    std::size_t e = k;
-    while (e < n && group_of(kept[e]) == g) ++e;
-    groups.push_back(
-        {{"robot", g < 0 ? std::string() : robots[static_cast<std::size_t>(g)]}, {"count", e - k}});
-    k = e;
-  }
-  std::string index = nlohmann::json{{"groups", groups}}.dump();
-  index.resize((index.size() + 3) / 4 * 4, ' ');
+  return mapPayload(chunkMap(cloud, budget, owner, robots));
+}
 
-  Eigen::Vector3f lo = Eigen::Vector3f::Zero(), hi = Eigen::Vector3f::Zero();
-  bool first = true;
-  for (std::size_t i : kept) {
-    const Eigen::Vector3f& p = cloud.points[i];
-    if (!p.allFinite()) continue;
-    lo = first ? p : lo.cwiseMin(p);
-    hi = first ? p : hi.cwiseMax(p);
-    first = false;
-  }
-  const std::size_t pos_offset = kMapHeaderBytes + index.size();
-  const std::size_t color_offset = pos_offset + 6 * n;
-  std::string out(color_offset + 3 * n, '\0');
-  std::memcpy(out.data(), kMapMagic, sizeof(kMapMagic));
-  put(out, 8, static_cast<std::uint32_t>(n));
-  put(out, 12, static_cast<std::uint32_t>(std::min<std::size_t>(total, UINT32_MAX)));
-  for (int a = 0; a < 3; ++a) {
-    put(out, 16 + 4 * a, lo[a]);
-    put(out, 28 + 4 * a, hi[a]);
-  }
-  put(out, 40, static_cast<std::uint32_t>(index.size()));
-  std::memcpy(out.data() + kMapHeaderBytes, index.data(), index.size());
-  const Eigen::Vector3f c = 0.5f * (lo + hi);
-  const Eigen::Vector3f h = (0.5f * (hi - lo)).cwiseMax(1e-9f);
-  const bool has_colors = cloud.colors.size() == cloud.points.size();
-  for (std::size_t k = 0; k < n; ++k) {
-    const std::size_t i = kept[k];
-    Eigen::Vector3f p = cloud.points[i];
-    if (!p.allFinite()) p = c;  // a NaN point is drawn at the centre rather than breaking the box
-    for (int a = 0; a < 3; ++a) {
-      const float q = std::clamp((p[a] - c[a]) / h[a], -1.0f, 1.0f) * 32767.0f;
-      put(out, pos_offset + 6 * k + 2 * a, static_cast<std::int16_t>(std::lround(q)));
-    }
-    const std::array<std::uint8_t, 3> rgb =
-        has_colors ? cloud.colors[i] : std::array<std::uint8_t, 3>{255, 255, 255};
-    std::memcpy(out.data() + color_offset + 3 * k, rgb.data(), 3);
+PointCloudRGB DecodedMap::cloud() const {
+  PointCloudRGB out;
+  for (const auto& c : chunks) {
+    out.points.insert(out.points.end(), c.points.points.begin(), c.points.points.end());
+    out.colors.insert(out.colors.end(), c.points.colors.begin(), c.points.colors.end());
   }
   return out;
 }
 
-PointCloudRGB decodeMapPayload(const std::string& payload, std::size_t* total,
-                               std::vector<MapGroup>* groups) {
+DecodedMap decodeMap(const std::string& payload) {
   if (payload.size() < kMapHeaderBytes || std::memcmp(payload.data(), kMapMagic, 8) != 0)
-    throw InputError("map payload: no MFMAP02 header");
+    throw InputError("map payload: no MFMAP03 header");
   const std::size_t n = get<std::uint32_t>(payload, 8);
   const std::size_t m = get<std::uint32_t>(payload, 40);
-  const std::size_t expected = kMapHeaderBytes + m + 9 * n;
+  const std::size_t expected = kMapHeaderBytes + m + 12 * n;
   if (m % 4 != 0 || payload.size() != expected)
     throw InputError("map payload: " + std::to_string(payload.size()) + " bytes for " +
                      std::to_string(n) + " points and a " + std::to_string(m) +
                      "-byte index, expected " + std::to_string(expected) +
                      " (and an index of a multiple of 4 bytes)");
-  std::vector<MapGroup> index;
+  DecodedMap d;
+  d.total = get<std::uint32_t>(payload, 12);
+  for (int a = 0; a < 3; ++a) {
+    d.lo[a] = get<float>(payload, 16 + 4 * a);
+    d.hi[a] = get<float>(payload, 28 + 4 * a);
+  }
+  const std::size_t pos_offset = kMapHeaderBytes + m;
+  const std::size_t color_offset = pos_offset + 8 * n;
   try {
     const nlohmann::json j = nlohmann::json::parse(payload.substr(kMapHeaderBytes, m));
-    std::size_t sum = 0;
-    for (const auto& g : j.at("groups")) {
-      index.push_back({g.at("robot").get<std::string>(), g.at("count").get<std::size_t>()});
-      sum += index.back().count;
+    d.version = j.at("version").get<std::string>();
+    d.base = j.at("base").get<std::string>();
+    d.keep = j.at("keep").get<std::vector<std::string>>();
+    std::size_t k = 0;
+    for (const auto& c : j.at("chunks")) {
+      DecodedMap::Chunk chunk;
+      chunk.id = c.at("id").get<std::string>();
+      chunk.robot = c.at("robot").get<std::string>();
+      const std::size_t count = c.at("count").get<std::size_t>();
+      if (count > n - k)
+        throw InputError("chunks hold more than the payload's " + std::to_string(n) + " points");
+      const auto centre = c.at("centre").get<std::array<float, 3>>();
+      const float half = c.at("half").get<float>();
+      chunk.points.reserve(count);
+      for (std::size_t i = k; i < k + count; ++i) {
+        Eigen::Vector3f p;
+        for (int a = 0; a < 3; ++a)
+          p[a] =
+              centre[a] + half * get<std::int16_t>(payload, pos_offset + 8 * i + 2 * a) / 32767.0f;
+        chunk.points.points.push_back(p);
+        std::array<std::uint8_t, 3> rgb;
+        std::memcpy(rgb.data(), payload.data() + color_offset + 4 * i, 3);
+        chunk.points.colors.push_back(rgb);
+      }
+      k += count;
+      d.chunks.push_back(std::move(chunk));
     }
-    if (sum != n)
-      throw InputError("groups hold " + std::to_string(sum) + " points, not " + std::to_string(n));
+    if (k != n)
+      throw InputError("chunks hold " + std::to_string(k) + " points, not " + std::to_string(n));
   } catch (const nlohmann::json::exception& e) {
     throw InputError(std::string("map payload: bad index: ") + e.what());
   } catch (const InputError& e) {
     throw InputError(std::string("map payload: bad index: ") + e.what());
   }
-  if (total) *total = get<std::uint32_t>(payload, 12);
-  if (groups) *groups = index;
-  Eigen::Vector3f lo, hi;
-  for (int a = 0; a < 3; ++a) {
-    lo[a] = get<float>(payload, 16 + 4 * a);
-    hi[a] = get<float>(payload, 28 + 4 * a);
+  return d;
+}
+
+DecodedMap applyMapDelta(const DecodedMap& held, const DecodedMap& delta) {
+  if (delta.base.empty()) return delta;
+  if (delta.base != held.version)
+    throw InputError("map delta: its base is version '" + delta.base + "', the page holds '" +
+                     held.version + "'");
+  DecodedMap out = delta;
+  out.base.clear();
+  out.keep.clear();
+  out.chunks.clear();
+  std::map<std::string, const DecodedMap::Chunk*> by_id;
+  for (const auto& c : held.chunks) by_id[c.id] = &c;
+  for (const auto& id : delta.keep) {
+    const auto it = by_id.find(id);
+    if (it == by_id.end())
+      throw InputError("map delta: keeps chunk '" + id + "', which version '" + held.version +
+                       "' does not hold");
+    out.chunks.push_back(*it->second);
   }
-  const Eigen::Vector3f c = 0.5f * (lo + hi), h = 0.5f * (hi - lo);
-  PointCloudRGB cloud;
-  cloud.reserve(n);
-  const std::size_t pos_offset = kMapHeaderBytes + m;
-  const std::size_t color_offset = pos_offset + 6 * n;
-  for (std::size_t k = 0; k < n; ++k) {
-    Eigen::Vector3f p;
-    for (int a = 0; a < 3; ++a)
-      p[a] = c[a] + h[a] * get<std::int16_t>(payload, pos_offset + 6 * k + 2 * a) / 32767.0f;
-    cloud.points.push_back(p);
-    std::array<std::uint8_t, 3> rgb;
-    std::memcpy(rgb.data(), payload.data() + color_offset + 3 * k, 3);
-    cloud.colors.push_back(rgb);
+  out.chunks.insert(out.chunks.end(), delta.chunks.begin(), delta.chunks.end());
+  std::sort(out.chunks.begin(), out.chunks.end(),
+            [](const auto& a, const auto& b) { return a.id < b.id; });
+  return out;
+}
+
+PointCloudRGB decodeMapPayload(const std::string& payload, std::size_t* total,
+                               std::vector<MapGroup>* groups) {
+  const DecodedMap d = decodeMap(payload);
+  if (total) *total = d.total;
+  if (groups) {
+    groups->clear();
+    for (const auto& c : d.chunks) {
+      auto g = std::find_if(groups->begin(), groups->end(),
+                            [&](const MapGroup& x) { return x.robot == c.robot; });
+      if (g == groups->end()) g = groups->insert(groups->end(), MapGroup{c.robot, 0});
+      g->count += c.points.size();
+    }
   }
-  return cloud;
+  return d.cloud();
 }
 
 }  // namespace mapfuse::web

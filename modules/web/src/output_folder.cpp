@@ -2,6 +2,7 @@
 
 #include <sys/stat.h>
 #include <algorithm>
+#include <deque>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -24,6 +25,8 @@ namespace fs = std::filesystem;
 namespace {
 
 const char* const kMapNames[] = {"map.ply", "map.pcd"};
+/// Map versions a delta can start from: a page further behind gets the whole map.
+constexpr std::size_t kMapHistory = 16;
 
 /// "mtime-size-inode" of a file inside `dir` ("" when absent or leading outside).
 std::string stampOf(const std::string& dir, const std::string& name) {
@@ -97,7 +100,10 @@ struct OutputFolder::Cache {
   std::string report_stamp;
   nlohmann::json report = nlohmann::json::object();
   std::string map_stamp;
-  std::shared_ptr<const std::string> map;
+  std::shared_ptr<const std::string> map;  ///< the full payload of `chunks`
+  std::shared_ptr<const MapChunks> chunks;
+  /// The last versions' chunks (ids and hashes only, no points): the bases deltas can have.
+  std::deque<MapChunks> history;
   PointCloudRGB sample;  ///< at most 20000 map points, for the floor
   std::string graph_stamp;
   PoseGraph graph;
@@ -112,7 +118,8 @@ OutputFolder::OutputFolder(std::string dir, std::size_t point_budget, std::strin
       cache_(std::make_unique<Cache>()) {
   std::error_code ec;
   if (!fs::is_directory(dir_, ec)) throw IoError("'" + dir_ + "' is not a folder");
-  cache_->map = std::make_shared<const std::string>(encodeMapPayload({}, budget_));
+  cache_->chunks = std::make_shared<const MapChunks>();
+  cache_->map = std::make_shared<const std::string>(web::mapPayload(*cache_->chunks));
 }
 
 OutputFolder::~OutputFolder() = default;
@@ -204,6 +211,17 @@ Trajectory trajectoryOf(const std::string& dir, const std::string& name) {
 
 }  // namespace
 
+std::shared_ptr<const std::string> OutputFolder::mapPayload(const std::string& since) const {
+  const auto full = mapPayload();
+  std::lock_guard<std::mutex> lock(cache_->mutex);
+  if (since.empty()) return full;
+  // A delta from a version still remembered; the full map otherwise (the page takes either).
+  for (const MapChunks& base : cache_->history)
+    if (base.version == since)
+      return std::make_shared<const std::string>(web::mapPayload(*cache_->chunks, &base));
+  return full;
+}
+
 std::shared_ptr<const std::string> OutputFolder::mapPayload() const {
   const std::string dir = current();
   std::string name, stamp;
@@ -241,11 +259,17 @@ std::shared_ptr<const std::string> OutputFolder::mapPayload() const {
       }
     }
     const std::vector<int> owner = assignOwners(cloud, points);
-    auto payload =
-        std::make_shared<const std::string>(encodeMapPayload(cloud, budget_, owner, names));
+    auto chunks =
+        std::make_shared<const MapChunks>(chunkMap(cloud, budget_, owner, names, hashed(stamp)));
+    auto payload = std::make_shared<const std::string>(web::mapPayload(*chunks));
     PointCloudRGB sample = decodeMapPayload(encodeMapPayload(cloud, 20000));
+    MapChunks light = *chunks;  // what a delta needs of a base: ids and hashes
+    for (auto& c : light.chunks) c.positions.clear(), c.colours.clear();
     std::lock_guard<std::mutex> lock(cache_->mutex);
     cache_->map = std::move(payload);
+    cache_->chunks = std::move(chunks);
+    cache_->history.push_back(std::move(light));
+    if (cache_->history.size() > kMapHistory) cache_->history.pop_front();
     cache_->sample = std::move(sample);
     cache_->map_stamp = stamp;
   } catch (const Error& e) {

@@ -247,8 +247,9 @@ struct ViewerServer::Impl {
     http.Get("/api/scene", [this](const httplib::Request&, httplib::Response& res) {
       json(res, folder.scene());
     });
-    http.Get("/api/map", [this](const httplib::Request&, httplib::Response& res) {
-      const auto payload = folder.mapPayload();
+    http.Get("/api/map", [this](const httplib::Request& req, httplib::Response& res) {
+      // ?since=V: only what changed since the map version the page holds (a delta).
+      const auto payload = folder.mapPayload(req.get_param_value("since"));
       res.set_content(*payload, "application/octet-stream");
       res.set_header("Cache-Control", "no-store");
     });

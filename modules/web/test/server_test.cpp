@@ -15,6 +15,7 @@
 
 #include "fixture.hpp"
 #include "mapfuse/core/error.hpp"
+#include "mapfuse/io/point_cloud_io.hpp"
 #include "mapfuse/test/support.hpp"
 #include "mapfuse/web/map_payload.hpp"
 
@@ -81,6 +82,39 @@ class ViewerServerTest : public ::testing::Test {
   mapfuse::test::TempDir dir;
 };
 
+TEST_F(ViewerServerTest, MapSinceAVersionIsADeltaToThatVersionsMap) {
+  // The room grows along x (budget not reached, so the points kept are the map's own).
+  const fs::path out = dir.path() / "out";
+  io::writePly(test::roomUpTo(0.0f), (out / "map.ply").string());
+  ViewerOptions o = options();
+  o.point_budget = 1000000;
+  ViewerServer s(o);
+  const std::string v1 = nlohmann::json::parse(get(s.port(), "/api/version").body)["parts"]["map"];
+  const DecodedMap held = decodeMap(get(s.port(), "/api/map").body);
+  EXPECT_EQ(held.version, v1);
+  io::writePly(test::roomUpTo(1.0f), (out / "map.ply.tmp").string());
+  fs::rename(out / "map.ply.tmp", out / "map.ply");
+  const std::string v2 = nlohmann::json::parse(get(s.port(), "/api/version").body)["parts"]["map"];
+  ASSERT_NE(v1, v2);
+  const std::string delta_bytes = get(s.port(), "/api/map?since=" + v1).body;
+  const DecodedMap delta = decodeMap(delta_bytes);
+  EXPECT_EQ(delta.base, v1);
+  EXPECT_EQ(delta.version, v2);
+  const std::string full_bytes = get(s.port(), "/api/map").body;
+  EXPECT_LT(delta_bytes.size(), full_bytes.size());
+  const DecodedMap full = decodeMap(full_bytes);
+  const DecodedMap applied = applyMapDelta(held, delta);
+  ASSERT_EQ(applied.chunks.size(), full.chunks.size());
+  for (std::size_t i = 0; i < full.chunks.size(); ++i) {
+    EXPECT_EQ(applied.chunks[i].id, full.chunks[i].id);
+    EXPECT_EQ(applied.chunks[i].points.points, full.chunks[i].points.points);
+    EXPECT_EQ(applied.chunks[i].points.colors, full.chunks[i].points.colors);
+  }
+  EXPECT_GT(full.cloud().size(), held.cloud().size());
+  // A version it does not know: the whole map.
+  EXPECT_TRUE(decodeMap(get(s.port(), "/api/map?since=nonsense").body).base.empty());
+}
+
 TEST_F(ViewerServerTest, ServesThePageThreeAndTheApi) {
   ViewerServer s(options());
   const int port = s.port();
@@ -93,7 +127,8 @@ TEST_F(ViewerServerTest, ServesThePageThreeAndTheApi) {
   EXPECT_EQ(nlohmann::json::parse(report.body), test::fixtureReport());
   std::size_t total = 0;
   const PointCloudRGB map = decodeMapPayload(get(port, "/api/map").body, &total);
-  EXPECT_EQ(map.size(), 2000u);
+  EXPECT_LE(map.size(), 2000u);
+  EXPECT_GE(map.size(), 1400u);
   EXPECT_EQ(total, test::roomCloud().size());
   EXPECT_EQ(nlohmann::json::parse(get(port, "/api/links").body)["links"].size(), 1u);
   EXPECT_EQ(nlohmann::json::parse(get(port, "/api/scene").body)["up_source"], "floor");

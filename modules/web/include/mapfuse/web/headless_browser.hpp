@@ -4,6 +4,7 @@
 // the child's fds 3 and 4), so no WebSocket client and no open debugging port are needed.
 // WebGL is drawn by SwiftShader (software), as on a machine without a GPU.
 #include <sys/types.h>
+#include <map>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -41,6 +42,9 @@ class HeadlessBrowser {
   /// CPU seconds (user + system) used so far by the browser's processes (its process group:
   /// browser, renderer, GPU); those that already exited are not counted.
   double cpuSeconds() const;
+  /// The same per kind of process: "browser", "renderer", "gpu-process" (WebGL: SwiftShader
+  /// rasterises there), "network", "utility", "zygote".
+  std::map<std::string, double> cpuSecondsByProcess() const;
 
  private:
   nlohmann::json call(const std::string& method, const nlohmann::json& params, bool in_page);

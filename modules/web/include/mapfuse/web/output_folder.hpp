@@ -50,6 +50,9 @@ class OutputFolder {
   /// The binary map payload (map_payload.hpp), re-encoded only when the map file changed.
   /// Empty map (header only) when the folder has no map yet.
   std::shared_ptr<const std::string> mapPayload() const;
+  /// The map as a delta from version `since` (a payload's "version", the same as versionJson's
+  /// parts.map) when that version is one of the last 16 read; else the whole map.
+  std::shared_ptr<const std::string> mapPayload(const std::string& since) const;
   /// {"robots": [{"name", "id", "color": "#rrggbb", "poses": [[t,x,y,z,qx,qy,qz,qw], ...]}]}.
   nlohmann::json trajectories() const;
   /// {"links": [{"observer", "observed", "accepted", "cue", "a": [x,y,z], "b": [x,y,z]}]}:
