@@ -175,50 +175,89 @@ std::optional<net::SharedFrame> publishedFrame(const LiveFusion& live, int robot
 
 /// A live server (fusion.mode: live): one FusionSession fed by a LiveFusion from the stored
 /// logs while the robots stream, <out>/live/ refreshed as in `mapfuse run`; the final fusion
-/// when every robot has ended writes the same outputs as the embedded run.
+/// when every robot has ended writes the same outputs as the embedded run. A robot taken as gone
+/// that streams again gets a new session and live fusion (restart()), into which the server
+/// replays its whole store, and another final round.
 class LiveServe {
  public:
   LiveServe(const Config& cfg, PluginRegistry& registry, const PipelineSpec& spec,
             const std::string& out)
-      : out_(out),
-        session_(cfg, registry, spec),
+      : cfg_(cfg),
+        registry_(registry),
+        spec_(spec),
+        out_(out),
         params_(parseParams<LiveFusionParams>(cfg, spec.fusion.live, "fusion.live")),
-        live_(session_, params_, out) {}
+        state_(std::make_shared<State>(cfg, registry, spec, params_, out)) {}
 
   net::LiveHooks hooks() {
     net::LiveHooks h;
-    h.entry = [this](fusion::StreamEntry e) { live_.onEntry(e); };
-    h.frame = [this](int robot) { return publishedFrame(live_, robot); };
-    h.finish = [this](const net::UploadStore& store) { return finish(store); };
+    h.entry = [this](fusion::StreamEntry e) { state()->live.onEntry(e); };
+    h.frame = [this](int robot) { return publishedFrame(state()->live, robot); };
+    h.finish = [this](const net::UploadStore& store, const net::LiveHooks::FinalRound& round) {
+      return finish(store, round);
+    };
+    h.restart = [this] { restart(); };
     return h;
   }
 
  private:
-  net::FuseResult finish(const net::UploadStore& store) {
-    std::lock_guard<std::mutex> lock(mutex_);
-    if (done_) return result_;  // a Fuse call after the final fusion: the same result
-    live_.finish();
-    OutputWriter out(out_);
-    FusionOutputs f = finishFusion(session_, out);
-    live_.publishFinal();
-    nlohmann::json report = f.report;
-    report["fusion"]["mode"] = "live";
-    report["live"] = live_.report();
-    report["network"] = liveNetworkReport(store);
-    out.writeReport(report);
-    result_ = net::FuseResult(out.files());
-    for (const auto& [name, reason] : out.failures()) result_.failed.push_back({name, reason});
-    done_ = true;
-    return result_;
+  /// One final round's state: its session and the live fusion that feeds it.
+  struct State {
+    State(const Config& cfg, PluginRegistry& registry, const PipelineSpec& spec,
+          const LiveFusionParams& params, const std::string& out)
+        : session(cfg, registry, spec), live(session, params, out) {}
+    FusionSession session;
+    LiveFusion live;
+    std::mutex mutex;  ///< the final fusion
+    bool done = false;
+    net::FuseResult result;
+  };
+
+  std::shared_ptr<State> state() {
+    std::lock_guard<std::mutex> lock(state_mutex_);
+    return state_;
   }
 
+  void restart() {
+    auto fresh = std::make_shared<State>(cfg_, registry_, spec_, params_, out_);
+    std::shared_ptr<State> old;
+    {
+      std::lock_guard<std::mutex> lock(state_mutex_);
+      old = std::move(state_);
+      state_ = std::move(fresh);
+    }
+    logger().info("serve: a new live fusion for the next final round");
+  }
+
+  net::FuseResult finish(const net::UploadStore& store, const net::LiveHooks::FinalRound& round) {
+    const std::shared_ptr<State> s = state();
+    std::lock_guard<std::mutex> lock(s->mutex);
+    if (s->done) return s->result;  // a Fuse call after the final fusion: the same result
+    s->live.finish();
+    OutputWriter out(out_);
+    FusionOutputs f = finishFusion(s->session, out);
+    s->live.publishFinal();
+    nlohmann::json report = f.report;
+    report["fusion"]["mode"] = "live";
+    report["fusion"]["final_round"] = round.round;
+    report["fusion"]["robots_gone"] = round.gone;
+    report["fusion"]["robots_never_streamed"] = round.unseen_gone;
+    report["live"] = s->live.report();
+    report["network"] = liveNetworkReport(store);
+    out.writeReport(report);
+    s->result = net::FuseResult(out.files());
+    for (const auto& [name, reason] : out.failures()) s->result.failed.push_back({name, reason});
+    s->done = true;
+    return s->result;
+  }
+
+  const Config& cfg_;
+  PluginRegistry& registry_;
+  const PipelineSpec& spec_;
   std::string out_;
-  FusionSession session_;
   LiveFusionParams params_;
-  LiveFusion live_;
-  std::mutex mutex_;
-  bool done_ = false;
-  net::FuseResult result_;
+  std::mutex state_mutex_;
+  std::shared_ptr<State> state_;
 };
 
 void serve(const ServeArgs& a, Context& ctx) {
@@ -358,8 +397,10 @@ void add_serve_command(CLI::App& app, Context& ctx) {
                   "the server is finishing (s)")
       ->capture_default_str();
   cmd->add_option("--gone-after-s", a->gone_after_s,
-                  "Live: a robot silent this long while the others have ended is taken as gone "
-                  "and the final fusion uses what it streamed (s; 0: wait for it)")
+                  "Live: robots silent this long (or that never streamed, since the start) once "
+                  "the others have ended are taken as gone and the final fusion uses what they "
+                  "streamed; one that streams again later is fused in a new final round (s; 0: "
+                  "wait for them)")
       ->capture_default_str();
   cmd->add_option("--crash-after-chunks", a->crash_after_chunks,
                   "Fault injection for tests: SIGKILL itself after storing N chunks")

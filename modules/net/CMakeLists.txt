@@ -114,6 +114,12 @@ if(MAPFUSE_BUILD_TESTS AND "pipeline" IN_LIST MAPFUSE_MODULES)
             ${PROJECT_SOURCE_DIR})
   set_tests_properties(net.serve_without_display PROPERTIES LABELS "net;integration" TIMEOUT 600
     SKIP_RETURN_CODE 77)
+  # A robot that arrives after the server took it as gone is fused in a second final round.
+  add_test(NAME net.serve_robot_late
+    COMMAND ${PROJECT_SOURCE_DIR}/test/net/serve_robot_late.sh $<TARGET_FILE:mapfuse>
+            ${PROJECT_SOURCE_DIR})
+  set_tests_properties(net.serve_robot_late PROPERTIES LABELS "net;integration" TIMEOUT 300
+    SKIP_RETURN_CODE 77)
   # It used to be flaky (2 of 3 clean-clone runs failed, agent 2 refused for 300 s by a
   # server that had fused and exited: the restarted agent's answer-only run sent its upload again;
   # docs/distributed.md, Reconnect.ARunOnlyToAnswerSendsNothingEvenItsOwnUploadAgain).

@@ -53,11 +53,29 @@ pb::ServerStatus waitForFusion(pb::MapServer::Stub& stub, const DownloadOptions&
           return stub.Status(&ctx, request, &reply);
         },
         &far_end);
-    if (reply.fused()) return reply;
+    const bool over = std::chrono::steady_clock::now() >= until;
+    // A live server whose robot, taken as gone, came back fuses again: with time left, the
+    // download waits for that round instead of fetching one that lacks the robot's entries.
+    if (reply.fused() && reply.fusion_outdated() && !over) {
+      logger().info(
+          "download: the server's final round {} is outdated (a robot taken as gone "
+          "streamed again); waiting for the next round",
+          reply.fusion_round());
+      std::this_thread::sleep_for(std::chrono::seconds(1));
+      continue;
+    }
+    if (reply.fused()) {
+      if (reply.fusion_outdated())
+        logger().warn(
+            "download: the server's final round {} is outdated (a robot taken as gone "
+            "streamed again, another round follows); downloading it anyway",
+            reply.fusion_round());
+      return reply;
+    }
     if (!reply.fusion_error().empty())
       throw UnavailableError("download: the fusion of the server at " + o.server_address +
                              " failed: " + reply.fusion_error());
-    if (std::chrono::steady_clock::now() >= until)
+    if (over)
       throw UnavailableError(
           "download: the server at " + o.server_address + " has not fused yet" +
           (o.wait_for_fusion_s > 0 ? std::string() : " (wait for the fusion with --wait-s)"));

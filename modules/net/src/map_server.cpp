@@ -196,6 +196,8 @@ class MapServer::Service final : public pb::MapServer::Service {
     const FuseOutcome f = owner_.lastFusion();
     out->set_fused(f.ok);
     out->set_fusion_error(f.error);
+    out->set_fusion_round(static_cast<std::uint32_t>(owner_.fusionRound()));
+    out->set_fusion_outdated(owner_.fusionOutdated());
     for (const auto& o : f.outputs) out->add_outputs(o);
     for (const auto& o : f.failed) {
       auto* failed = out->add_failed_outputs();
@@ -279,6 +281,7 @@ class MapServer::Service final : public pb::MapServer::Service {
       if (!l.ended && lr.newest_made_unix_ns > 0)
         r->set_lag_s(1e-9 * static_cast<double>(now_unix - lr.newest_made_unix_ns));
       r->set_behind_entries(lr.made_total > l.entries ? lr.made_total - l.entries : 0);
+      r->set_gone(lr.gone);
       if (owner_.live_.frame)
         if (const auto f = owner_.live_.frame(l.robot)) toProto(*f, r->mutable_frame());
     }
@@ -380,6 +383,7 @@ MapServer::~MapServer() {
 UploadStore::PutResult MapServer::takeEntry(const WireEntry& w) {
   const UploadStore::PutResult r = store_->putEntry(w);
   std::lock_guard<std::mutex> lock(live_mutex_);
+  const bool first = live_robots_.count(w.robot) == 0;
   LiveRobot& lr = live_robots_[w.robot];
   lr.last_entry = std::chrono::steady_clock::now();
   lr.newest_made_unix_ns = std::max(lr.newest_made_unix_ns, w.made_unix_ns);
@@ -387,50 +391,100 @@ UploadStore::PutResult MapServer::takeEntry(const WireEntry& w) {
   if (lr.gone) {
     logger().info("robot {}: back after it was taken as gone", w.robot);
     lr.gone = false;
+  } else if (first && unseen_gone_) {
+    logger().info(
+        "robot {}: its first entry, after the robots that had sent nothing were taken "
+        "as gone",
+        w.robot);
   }
-  if (!r.duplicate) sequencer_->add(w);
+  if (r.duplicate) return r;
+  if (needs_restart_ && live_.restart) {
+    // A final fusion has started without this entry: the next final round, on a live state
+    // rebuilt from the store, holds it (and every other entry) once.
+    if (!late_)
+      logger().warn(
+          "robot {}: entry {} arrived after the final fusion had started without it: the server "
+          "fuses again when this robot's log ends or it is gone again",
+          w.robot, w.seq);
+    late_ = true;
+    if (!final_running_) restartLiveLocked();  // replays the store, this entry included
+    return r;
+  }
+  sequencer_->add(w);
   return r;
 }
 
-std::set<int> MapServer::liveRobotsDone() {
+void MapServer::restartLiveLocked() {
+  needs_restart_ = false;
+  live_.restart();
+  sequencer_ = std::make_unique<LogSequencer>(live_.entry);
+  std::size_t n = 0;
+  for (const auto& l : store_->logs())
+    for (const auto& e : store_->entries(l.robot)) n += sequencer_->add(e);
+  logger().info("server: live state rebuilt from the store for the next final round ({} entries)",
+                n);
+}
+
+std::size_t MapServer::liveRobotsDone() {
   std::set<int> done;
   for (const auto& l : store_->logs())
     if (l.ended) done.insert(l.robot);
   std::lock_guard<std::mutex> lock(live_mutex_);
   for (const auto& [robot, lr] : live_robots_)
     if (lr.gone) done.insert(robot);
-  return done;
+  std::size_t n = done.size();
+  const std::size_t expected = static_cast<std::size_t>(std::max(0, options_.expected_robots));
+  if (unseen_gone_ && expected > live_robots_.size()) n += expected - live_robots_.size();
+  return n;
 }
 
 void MapServer::watchGoneRobots() {
-  // A robot that stopped streaming while every other expected robot has ended is waited for
-  // gone_after_s, then fused as it is: what it streamed still counts (issue 22).
+  // Once a robot's log has ended, the robots that have not ended are waited for until each has
+  // been silent for gone_after_s (one that never streamed: since the server started), then they
+  // are taken as gone and fused as they are: what they streamed still counts (issue 22).
+  using Clock = std::chrono::steady_clock;
   while (!stopping_) {
     std::this_thread::sleep_for(std::chrono::milliseconds(250));
+    if (late_) maybeFuse();  // a round that had to wait for the one before it to end
+    if (options_.expected_robots <= 0) continue;
     std::set<int> ended;
     for (const auto& l : store_->logs())
       if (l.ended) ended.insert(l.robot);
-    if (options_.expected_robots <= 0 ||
-        static_cast<int>(ended.size()) < options_.expected_robots - 1 ||
-        static_cast<int>(ended.size()) >= options_.expected_robots)
-      continue;
+    if (ended.empty()) continue;
     bool newly_gone = false;
     {
       std::lock_guard<std::mutex> lock(live_mutex_);
-      const auto now = std::chrono::steady_clock::now();
-      for (auto& [robot, lr] : live_robots_) {
+      const auto now = Clock::now();
+      auto silent = [&](Clock::time_point last) {
+        const auto since = last == Clock::time_point{} ? started_ : std::max(started_, last);
+        return std::chrono::duration<double>(now - since).count() >= options_.gone_after_s;
+      };
+      const std::size_t expected = static_cast<std::size_t>(options_.expected_robots);
+      const std::size_t unseen =
+          !unseen_gone_ && expected > live_robots_.size() ? expected - live_robots_.size() : 0;
+      std::vector<int> waiting;  // neither ended nor gone
+      bool all_silent = unseen == 0 || silent({});
+      for (const auto& [robot, lr] : live_robots_) {
         if (ended.count(robot) || lr.gone) continue;
-        const auto since = lr.last_entry == std::chrono::steady_clock::time_point{}
-                               ? started_
-                               : std::max(started_, lr.last_entry);
-        if (std::chrono::duration<double>(now - since).count() < options_.gone_after_s) continue;
-        lr.gone = true;
-        newly_gone = true;
+        waiting.push_back(robot);
+        all_silent = all_silent && silent(lr.last_entry);
+      }
+      if (!all_silent || (waiting.empty() && unseen == 0)) continue;
+      for (const int robot : waiting) {
+        live_robots_[robot].gone = true;
         logger().warn(
             "robot {}: nothing for {:.0f} s while the others have ended: taken as gone; the "
             "final fusion uses what it streamed",
             robot, options_.gone_after_s);
       }
+      if (unseen > 0) {
+        unseen_gone_ = true;
+        logger().warn(
+            "{} of the {} expected robots sent nothing in the {:.0f} s since the server started "
+            "while the others have ended: taken as gone; the final fusion runs without them",
+            unseen, expected, options_.gone_after_s);
+      }
+      newly_gone = true;
     }
     if (newly_gone) maybeFuse();
   }
@@ -451,11 +505,20 @@ FuseOutcome MapServer::lastFusion() const {
   return last_;
 }
 
-bool MapServer::waitFused(double timeout_s) {
+bool MapServer::waitFused(double timeout_s, int round) {
   std::unique_lock<std::mutex> lock(mutex_);
   return fused_cv_.wait_for(lock,
                             std::chrono::milliseconds(static_cast<long long>(timeout_s * 1e3)),
-                            [&] { return fused_; });
+                            [&] { return fused_ && fused_round_ >= round; });
+}
+
+int MapServer::fusionRound() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return fused_round_;
+}
+
+bool MapServer::fusionOutdated() const {
+  return late_;
 }
 
 bool MapServer::announceFinishing(double grace_s) {
@@ -480,41 +543,75 @@ bool MapServer::announceFinishing(double grace_s) {
 void MapServer::maybeFuse() {
   if (options_.expected_robots <= 0) return;
   const std::size_t done =
-      live_.enabled() ? liveRobotsDone().size() : store_->latestCompleteUploads().size();
+      live_.enabled() ? liveRobotsDone() : store_->latestCompleteUploads().size();
   if (static_cast<int>(done) < options_.expected_robots) return;
   std::lock_guard<std::mutex> lock(mutex_);
-  if (fusing_ || fused_) return;
+  if (fusing_ || (fused_ && !late_)) return;
   fusing_ = true;
   if (fuse_thread_.joinable()) fuse_thread_.join();
   fuse_thread_ = std::thread([this] { fuseNow(); });
 }
 
 FuseOutcome MapServer::fuseNow() {
+  LiveHooks::FinalRound round;
+  if (live_.enabled()) {
+    std::lock_guard<std::mutex> lock(live_mutex_);
+    // A live state that a final fusion used up (or that entries after it made outdated) is
+    // rebuilt from the store first.
+    if (needs_restart_ && live_.restart) restartLiveLocked();
+    needs_restart_ = true;
+    final_running_ = true;
+    late_ = false;
+    for (const auto& [robot, lr] : live_robots_)
+      if (lr.gone) round.gone.push_back(robot);
+    const std::size_t expected = static_cast<std::size_t>(std::max(0, options_.expected_robots));
+    if (unseen_gone_ && expected > live_robots_.size())
+      round.unseen_gone = static_cast<int>(expected - live_robots_.size());
+  }
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    round.round = ++round_;
+  }
   FuseOutcome outcome;
   try {
-    FuseResult r = live_.enabled() ? fuseLiveLogs() : fuseUploads();
+    FuseResult r = live_.enabled() ? fuseLiveLogs(round) : fuseUploads();
     outcome.outputs = std::move(r.outputs);
     outcome.failed = std::move(r.failed);
     outcome.ok = true;
-    logger().info("server: fusion done, {} outputs{}", outcome.outputs.size(),
-                  outcome.failed.empty()
-                      ? std::string()
-                      : ", " + std::to_string(outcome.failed.size()) + " failed");
+    logger().info(
+        "server: fusion done{}, {} outputs{}",
+        round.round > 1 ? " (final round " + std::to_string(round.round) + ")" : std::string(),
+        outcome.outputs.size(),
+        outcome.failed.empty() ? std::string()
+                               : ", " + std::to_string(outcome.failed.size()) + " failed");
   } catch (const std::exception& e) {
     outcome.error = e.what();
     logger().error("server: fusion failed: {}", e.what());
+  }
+  if (live_.enabled()) {
+    std::lock_guard<std::mutex> lock(live_mutex_);
+    final_running_ = false;
+    // Entries came while it ran: the live state goes on from the whole store at once.
+    if (late_ && needs_restart_ && live_.restart) restartLiveLocked();
   }
   std::lock_guard<std::mutex> lock(mutex_);
   last_ = outcome;
   fusing_ = false;
   fused_ = fused_ || outcome.ok;
+  if (outcome.ok) fused_round_ = round.round;
   fused_cv_.notify_all();
   return outcome;
 }
 
-FuseResult MapServer::fuseLiveLogs() {
-  logger().info("server: final fusion of the live logs");
-  return live_.finish(*store_);
+FuseResult MapServer::fuseLiveLogs(const LiveHooks::FinalRound& round) {
+  if (round.round > 1)
+    logger().info(
+        "server: final fusion of the live logs, round {} (robots came back after they "
+        "were taken as gone)",
+        round.round);
+  else
+    logger().info("server: final fusion of the live logs");
+  return live_.finish(*store_, round);
 }
 
 FuseResult MapServer::fuseUploads() {

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <chrono>
 #include <fstream>
+#include <map>
 #include <mutex>
 #include <random>
 #include <sstream>
@@ -236,7 +237,7 @@ class LiveStream : public ::testing::Test {
       std::lock_guard<std::mutex> lock(mutex_);
       replica_.add(e);
     };
-    h.finish = [this](const UploadStore&) {
+    h.finish = [this](const UploadStore&, const LiveHooks::FinalRound&) {
       ++finished_;
       return FuseResult{};
     };
@@ -408,6 +409,147 @@ TEST_F(LiveStream, GraphChangesGoFirstWhenTheLinkComesBack) {
   ASSERT_TRUE(rep);
   ASSERT_FALSE(rep->catch_up_s.empty());
   EXPECT_LT(rep->catch_up_s.back(), 10.0);
+}
+
+/// A live server expecting robots 1 and 2 that takes robots silent for 1 s as gone (once one
+/// has ended); its fusion records what each final round was handed, per robot.
+class LiveGone : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    createDeploymentCertificates(certs_.path(), {1, 2});
+    MapServerOptions o;
+    o.listen_address = "127.0.0.1:0";
+    o.store_dir = store_.path();
+    o.tls = tlsFor(certs_.path(), "server");
+    o.expected_robots = 2;
+    o.gone_after_s = 1.0;
+    LiveHooks h;
+    h.entry = [this](fusion::StreamEntry e) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      Replica& r = replicas_[e.robot];
+      r.map.robot_id = e.robot;
+      r.add(e);
+    };
+    h.finish = [this](const UploadStore&, const LiveHooks::FinalRound& round) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      rounds_.push_back(replicas_);
+      round_info_.push_back(round);
+      return FuseResult{};
+    };
+    h.restart = [this] {
+      std::lock_guard<std::mutex> lock(mutex_);
+      replicas_.clear();
+      ++restarts_;
+    };
+    server_ = std::make_unique<MapServer>(o, FuseFunction{}, h);
+  }
+  GrpcTransportOptions robot(int id) {
+    GrpcTransportOptions o;
+    o.robot = id;
+    o.server_address = "127.0.0.1:" + std::to_string(server_->port());
+    o.tls = tlsFor(certs_.path(), robotName(id));
+    o.server_retry = quickRetries();
+    o.server_retry.unreachable_wait_s = 30;
+    o.live = true;
+    o.state_dir = id == 1 ? state1_.path() : state2_.path();
+    return o;
+  }
+  /// Robot `id` streams its whole log and waits for the last acknowledgement.
+  void streamWholeLog(int id, const std::vector<fusion::StreamEntry>& log) {
+    GrpcTransport agent(robot(id));
+    ASSERT_FALSE(agent.startLive());
+    for (const auto& e : log) agent.stream(e);
+    agent.upload({});
+  }
+  std::vector<std::map<int, Replica>> rounds() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return rounds_;
+  }
+  /// Each entry of `log` exactly once in the replica (Replica::add refuses a gap or a repeat),
+  /// the end last.
+  static void expectWholeLogOnce(const std::map<int, Replica>& round, int robot,
+                                 const std::vector<fusion::StreamEntry>& log, int keyframes) {
+    const auto it = round.find(robot);
+    ASSERT_NE(it, round.end()) << "robot " << robot << " is not in the round";
+    EXPECT_TRUE(it->second.ended) << "robot " << robot;
+    EXPECT_EQ(it->second.entries, log.size()) << "robot " << robot;
+    EXPECT_EQ(it->second.keyframes.size(), static_cast<std::size_t>(keyframes))
+        << "robot " << robot;
+  }
+
+  test::TempDir certs_, store_, state1_, state2_;
+  std::unique_ptr<MapServer> server_;
+  std::mutex mutex_;
+  std::map<int, Replica> replicas_;
+  std::vector<std::map<int, Replica>> rounds_;
+  std::vector<LiveHooks::FinalRound> round_info_;
+  int restarts_ = 0;
+};
+
+TEST_F(LiveGone, ARobotThatNeverStreamedIsTakenAsGone) {
+  // Robot 2 was killed before its first entry: the server must not wait for it for ever.
+  const auto log1 = syntheticLog(1, 6);
+  streamWholeLog(1, log1);
+  ASSERT_TRUE(server_->waitFused(20)) << "the server waited for robot 2, which never streamed";
+  const auto r = rounds();
+  ASSERT_EQ(r.size(), 1u);
+  expectWholeLogOnce(r[0], 1, log1, 6);
+  EXPECT_EQ(r[0].count(2), 0u);
+  EXPECT_EQ(round_info_[0].unseen_gone, 1);
+  EXPECT_EQ(server_->fusionRound(), 1);
+  EXPECT_FALSE(server_->fusionOutdated());
+}
+
+TEST_F(LiveGone, ARobotThatArrivesAfterItWasTakenAsGoneIsFusedOnceInANewRound) {
+  const auto log1 = syntheticLog(1, 6), log2 = syntheticLog(2, 5);
+  streamWholeLog(1, log1);
+  ASSERT_TRUE(server_->waitFused(20));
+  ASSERT_EQ(rounds().size(), 1u);
+  // Robot 2 starts late: its entries are stored and acknowledged as always, and the server
+  // fuses again with every robot's entries once.
+  streamWholeLog(2, log2);
+  ASSERT_TRUE(server_->waitFused(20, 2)) << "no final round with the robot that came late";
+  const auto r = rounds();
+  ASSERT_EQ(r.size(), 2u);
+  expectWholeLogOnce(r[1], 1, log1, 6);
+  expectWholeLogOnce(r[1], 2, log2, 5);
+  EXPECT_EQ(round_info_[1].round, 2);
+  EXPECT_EQ(round_info_[1].unseen_gone, 0);
+  EXPECT_EQ(restarts_, 1);
+  EXPECT_EQ(server_->store().duplicateEntryRows(), 0u);
+  EXPECT_FALSE(server_->fusionOutdated());
+}
+
+TEST_F(LiveGone, ARobotGoneMidRunThatComesBackIsFusedOnceInANewRound) {
+  // Robot 2 streams half its log and falls silent (an outage longer than --gone-after-s): the
+  // first final round has that half; when it streams the rest, a second round has all of it.
+  const auto log1 = syntheticLog(1, 6), log2 = syntheticLog(2, 6);
+  GrpcTransport agent2(robot(2));
+  ASSERT_FALSE(agent2.startLive());
+  const std::size_t half = 6;  // three keyframes and their graph changes
+  for (std::size_t i = 0; i < half; ++i) agent2.stream(log2[i]);
+  for (int i = 0; i < 200 && server_->store().logOf(2).entries < half; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  streamWholeLog(1, log1);
+  ASSERT_TRUE(server_->waitFused(20));
+  {
+    const auto r = rounds();
+    ASSERT_EQ(r.size(), 1u);
+    expectWholeLogOnce(r[0], 1, log1, 6);
+    ASSERT_EQ(r[0].count(2), 1u);
+    EXPECT_EQ(r[0].at(2).entries, half);
+    EXPECT_FALSE(r[0].at(2).ended);
+    EXPECT_EQ(round_info_[0].gone, std::vector<int>{2});
+  }
+  for (std::size_t i = half; i < log2.size(); ++i) agent2.stream(log2[i]);
+  agent2.upload({});
+  ASSERT_TRUE(server_->waitFused(20, 2)) << "no final round with the rest of robot 2's log";
+  const auto r = rounds();
+  ASSERT_EQ(r.size(), 2u);
+  expectWholeLogOnce(r[1], 1, log1, 6);
+  expectWholeLogOnce(r[1], 2, log2, 6);
+  EXPECT_TRUE(round_info_[1].gone.empty());
+  EXPECT_EQ(server_->store().duplicateEntryRows(), 0u);
 }
 
 }  // namespace

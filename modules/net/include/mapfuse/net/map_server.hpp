@@ -38,9 +38,11 @@ struct MapServerOptions {
   /// Fault injection for the crash tests: SIGKILL this process right after storing this many
   /// chunks or log entries, before acknowledging the last one (0 = never).
   int crash_after_chunks = 0;
-  /// Live: a robot whose log has not ended and from which nothing came for this long, while every
-  /// other expected robot has ended, is taken as gone for good: the final fusion runs with what
-  /// it streamed (0: wait for it forever).
+  /// Live: once at least one robot's log has ended and every other expected robot has sent
+  /// nothing for this long (one that never sent anything: since the server started), those
+  /// robots are taken as gone and the final fusion runs with what they streamed (0: wait for
+  /// them forever). A robot taken as gone that streams again is taken into a new final round
+  /// (docs/distributed.md "A robot that is gone, and one that comes back").
   double gone_after_s = 0.0;
 };
 
@@ -64,8 +66,21 @@ struct LiveHooks {
   /// Each robot's entries, each once, in lane order (LogSequencer), renumbered per robot;
   /// called with the server's lock held, also for the replay of the store at start-up.
   std::function<void(fusion::StreamEntry)> entry;
-  /// Every expected robot's log has ended (or the robot is gone): the final fusion.
-  std::function<FuseResult(const UploadStore&)> finish;
+  /// Every expected robot's log has ended (or the robot is gone): the final fusion. `round`
+  /// counts the final fusions of this process (1, then 2, ... when robots taken as gone came
+  /// back), `gone` lists the robots taken as gone (ids; a robot that never streamed is not
+  /// known by id and is counted in `unseen_gone`).
+  struct FinalRound {
+    int round = 1;
+    std::vector<int> gone;
+    int unseen_gone = 0;
+  };
+  std::function<FuseResult(const UploadStore&, const FinalRound&)> finish;
+  /// A final fusion ran without entries that arrived later (a robot taken as gone came back):
+  /// drop the live state; the server then replays its whole store into it, as at a restart, so
+  /// the next final round holds every entry exactly once. Called with the server's live lock
+  /// held, never while finish() runs.
+  std::function<void()> restart;
   /// The robot's group in the last live fusion; nullopt while it is in none (optional).
   std::function<std::optional<SharedFrame>(int robot)> frame;
   bool enabled() const { return static_cast<bool>(entry); }
@@ -90,8 +105,14 @@ class MapServer {
   const UploadStore& store() const { return *store_; }
   /// Runs the fusion now on the latest complete upload of every robot (blocking).
   FuseOutcome fuseNow();
-  /// Blocks until a fusion has finished (true) or `timeout_s` passed (false).
-  bool waitFused(double timeout_s);
+  /// Blocks until a fusion has finished (true) or `timeout_s` passed (false); with `round` > 1,
+  /// until that final round (live) has finished.
+  bool waitFused(double timeout_s, int round = 1);
+  /// Final fusions run so far (live: a robot taken as gone that came back makes another).
+  int fusionRound() const;
+  /// Live: entries arrived after the last final fusion had started (a robot taken as gone came
+  /// back): another final round follows when its log ends or it is gone again.
+  bool fusionOutdated() const;
   /// The last fusion, if any.
   FuseOutcome lastFusion() const;
   /// For a server about to exit after its fusion (serve --exit-after-fuse): from now on Status
@@ -106,13 +127,16 @@ class MapServer {
  private:
   class Service;
   void maybeFuse();  ///< starts the fusion in the background when all expected robots are done
-  FuseResult fuseLiveLogs();  ///< the final fusion of the robots' live logs (fuseNow, live)
-  FuseResult fuseUploads();   ///< the latest complete upload of every robot (fuseNow, batch)
+  /// The final fusion of the robots' live logs (fuseNow, live).
+  FuseResult fuseLiveLogs(const LiveHooks::FinalRound& round);
+  FuseResult fuseUploads();  ///< the latest complete upload of every robot (fuseNow, batch)
   /// Live: stores and sequences one entry (the caller acknowledges it).
   UploadStore::PutResult takeEntry(const WireEntry& entry);
-  /// Live robots that have ended, or are gone (gone_after_s).
-  std::set<int> liveRobotsDone();
+  /// How many expected robots are done: their log ended, or they are gone (gone_after_s).
+  std::size_t liveRobotsDone();
   void watchGoneRobots();
+  /// Live, with live_mutex_ held: a fresh live state from the whole store (LiveHooks::restart).
+  void restartLiveLocked();
 
   MapServerOptions options_;
   FuseFunction fuse_;
@@ -125,7 +149,9 @@ class MapServer {
   mutable std::mutex mutex_;
   std::condition_variable fused_cv_, told_cv_;
   bool fusing_ = false, fused_ = false, finishing_ = false;
-  std::set<int> told_;  ///< robots that asked for the status since the fusion or finishing_
+  int round_ = 0;        ///< fusions started
+  int fused_round_ = 0;  ///< the round of the last fusion that succeeded
+  std::set<int> told_;   ///< robots that asked for the status since the fusion or finishing_
   FuseOutcome last_;
   std::thread fuse_thread_;
 
@@ -140,6 +166,12 @@ class MapServer {
     bool gone = false;
   };
   std::map<int, LiveRobot> live_robots_;  ///< under live_mutex_
+  // Final rounds (under live_mutex_): a final fusion finishes the live state, so an entry that
+  // arrives after one started needs a fresh one (needs_restart_) and another round (late_).
+  bool unseen_gone_ = false;       ///< expected robots that never streamed are taken as gone
+  bool final_running_ = false;     ///< a final fusion runs on the live state
+  bool needs_restart_ = false;     ///< a final fusion has used the live state up
+  std::atomic<bool> late_{false};  ///< entries arrived after the last final fusion started
   std::chrono::steady_clock::time_point started_ = std::chrono::steady_clock::now();
   std::atomic<bool> stopping_{false};
   std::thread gone_watch_;
