@@ -220,6 +220,12 @@ void HeadlessBrowser::open(const std::string& url) {
   session_ = attached["sessionId"].get<std::string>();
 }
 
+void HeadlessBrowser::navigate(const std::string& url) {
+  const nlohmann::json r = call("Page.navigate", {{"url", url}}, true);
+  if (r.contains("errorText") && !r["errorText"].get<std::string>().empty())
+    throw Error("chromium: cannot open " + url + ": " + r["errorText"].get<std::string>());
+}
+
 nlohmann::json HeadlessBrowser::evaluate(const std::string& expression) {
   const nlohmann::json r =
       call("Runtime.evaluate",

@@ -100,9 +100,13 @@ ViewBenchResult benchView(const ViewBenchOptions& o) {
   ViewerServer server(vo);
   for (int i = 0; i < o.runs; ++i) {
     HeadlessBrowser browser(o.browser);
+    // The browser is started and has a blank page loaded before the page is opened in it, as a
+    // user's browser would: its own start-up is not the viewer's time (nor CPU).
+    browser.open("about:blank");
+    browser.waitFor("document.readyState === 'complete'", o.timeout_s);
     const auto by0 = browser.cpuSecondsByProcess();
     const double cpu0 = browser.cpuSeconds();
-    browser.open(server.url());
+    browser.navigate(server.url());
     browser.waitFor("document.body.dataset.ready || document.body.dataset.error", o.timeout_s);
     const auto by1 = browser.cpuSecondsByProcess();
     const double cpu1 = browser.cpuSeconds();

@@ -31,6 +31,8 @@ class HeadlessBrowser {
 
   /// Opens `url` in a new page, which later calls act on.
   void open(const std::string& url);
+  /// Navigates the open page to `url` (its load goes on after this returns).
+  void navigate(const std::string& url);
   /// The value of a JavaScript expression in the page (promises awaited); throws Error when it
   /// throws.
   nlohmann::json evaluate(const std::string& expression);
