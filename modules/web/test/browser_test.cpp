@@ -1,6 +1,7 @@
 // The viewer page in a real browser (headless Chromium, SwiftShader WebGL) against the real
 // server on loopback, on a known output folder: what it draws and what its table says.
 #include <fcntl.h>
+#include <cstring>
 #include <filesystem>
 #include <thread>
 
@@ -11,6 +12,8 @@
 #include "fixture.hpp"
 #include "mapfuse/test/support.hpp"
 #include "mapfuse/web/headless_browser.hpp"
+#include "mapfuse/web/map_payload.hpp"
+#include "mapfuse/web/output_folder.hpp"
 #include "mapfuse/web/viewer_server.hpp"
 
 namespace mapfuse::web {
@@ -198,6 +201,68 @@ TEST_F(BrowserTest, FollowsALiveFolderThenTheFinalOutputs) {
   test::writeFixtureFolder(dir.path());
   EXPECT_NO_THROW(browser->waitFor("document.getElementById('status').dataset.live === '0'", 20));
   EXPECT_EQ(status("pointsTotal"), std::to_string(test::roomCloud().size()));
+}
+
+/// Per chunk of a full map payload, in id order: [id, count, sum of its int16 position words,
+/// sum of its colour bytes] (what the page holds, summed the same way, must equal it).
+nlohmann::json chunkSums(const std::string& payload) {
+  std::uint32_t n = 0, m = 0;
+  std::memcpy(&n, payload.data() + 8, 4);
+  std::memcpy(&m, payload.data() + 40, 4);
+  const nlohmann::json index = nlohmann::json::parse(payload.substr(kMapHeaderBytes, m));
+  EXPECT_EQ(index["base"], "");
+  nlohmann::json out = nlohmann::json::array();
+  std::size_t k = 0;
+  for (const auto& c : index["chunks"]) {
+    const std::size_t count = c["count"].get<std::size_t>();
+    double sp = 0, sc = 0;
+    for (std::size_t i = 4 * k; i < 4 * (k + count); ++i) {
+      std::int16_t q = 0;
+      std::memcpy(&q, payload.data() + kMapHeaderBytes + m + 2 * i, 2);
+      sp += q;
+      sc += static_cast<unsigned char>(payload[kMapHeaderBytes + m + 8 * n + i]);
+    }
+    out.push_back({c["id"], count, sp, sc});
+    k += count;
+  }
+  return out;
+}
+
+TEST_F(BrowserTest, ALiveMapArrivesAsDeltasThatMakeTheFullMap) {
+  // Each new live version of a growing map comes as a delta from the one the page holds; what
+  // the page then draws is, chunk by chunk and byte by byte, the full map of that version.
+  fs::remove_all(dir.path());
+  fs::create_directories(dir.path());
+  test::publishLiveVersion(dir.path(), 1, test::roomUpTo(-1.0f));
+  open();
+  int shown = std::stoi(status("points"));
+  // Versions 2 and 3 grow; 4 is version 1's map again (chunks of 2 and 3 must go).
+  for (int v = 2; v <= 4; ++v) {
+    test::publishLiveVersion(dir.path(), v,
+                             test::roomUpTo(v == 4 ? -1.0f : -1.0f + 1.0f * (v - 1)));
+    // The server's own reading of the folder, done a second time: the full map of this version.
+    const OutputFolder folder(dir.path().string(), ViewerOptions{}.point_budget);
+    const std::string map_version = folder.versionJson()["parts"]["map"];
+    ASSERT_NO_THROW(browser->waitFor(
+        "document.getElementById('status').dataset.mapVersion === '" + map_version + "'", 20));
+    EXPECT_EQ(status("mapDeltas"), std::to_string(v - 1));
+    const int now = std::stoi(status("points"));
+    if (v < 4) {
+      EXPECT_GT(now, shown) << "version " << v;
+    }
+    shown = now;
+    const nlohmann::json held = nlohmann::json::parse(
+        browser
+            ->evaluate("JSON.stringify([...viewer.state.chunks.values()].map((o) => {"
+                       "  let sp = 0, sc = 0;"
+                       "  for (const q of o.geometry.attributes.position.array) sp += q;"
+                       "  for (const c of o.geometry.attributes.color.array) sc += c;"
+                       "  return [o.userData.id, o.userData.count, sp, sc];"
+                       "}).sort((a, b) => (a[0] < b[0] ? -1 : 1)))")
+            .get<std::string>());
+    EXPECT_EQ(held, chunkSums(*folder.mapPayload())) << "version " << v;
+  }
+  EXPECT_EQ(shown, static_cast<int>(test::roomUpTo(-1.0f).size()));
 }
 
 TEST_F(BrowserTest, ReloadsWhenTheFolderIsRewritten) {
