@@ -57,6 +57,24 @@ const viewer = (() => {
   renderer.setClearColor(0x1e2329, 1);
   container.appendChild(renderer.domElement);
   mark('webgl_context');
+  // Software WebGL (SwiftShader) on a loaded machine can lose its context. three.js keeps the
+  // geometry on the page and uploads it again once the browser restores the context (it calls
+  // preventDefault, which asks for that); the page then draws again by itself.
+  const contextState = {losses: 0, restores: 0, waiting: []};
+  renderer.domElement.addEventListener('webglcontextlost', (e) => {
+    e.preventDefault();
+    document.getElementById('status').dataset.contextLosses = String(++contextState.losses);
+  });
+  renderer.domElement.addEventListener('webglcontextrestored', () => {
+    document.getElementById('status').dataset.contextRestores = String(++contextState.restores);
+    renderQueued = false;
+    requestRender();
+    for (const ok of contextState.waiting.splice(0)) ok();
+  });
+  function contextRestored() {
+    return renderer.getContext().isContextLost()
+        ? new Promise((ok) => contextState.waiting.push(ok)) : null;
+  }
   const scene = new THREE.Scene();
   const camera = new THREE.PerspectiveCamera(60, 1, 0.01, 1000);
   let controls = null;
@@ -74,6 +92,8 @@ const viewer = (() => {
     requestAnimationFrame(() => {
       renderQueued = false;
       renderer.render(scene, camera);
+      const s = document.getElementById('status');
+      s.dataset.frames = String(Number(s.dataset.frames || 0) + 1);
     });
   }
 
@@ -489,7 +509,8 @@ const viewer = (() => {
     applyVisibility();
   }
 
-  function markFirstFrame() {
+  async function markFirstFrame() {
+    await contextRestored();  // a context lost during the load: the first frame is after it
     // The frame is complete once the GPU has drawn it: finish, then the next animation frame.
     // render(): three.js compiles the shaders, uploads the buffers and queues the draws (this
     // page's side); finish(): the GPU process draws them (SwiftShader: the CPU rasterises).
@@ -525,7 +546,7 @@ const viewer = (() => {
     };
     try {
       await refresh(true);
-      markFirstFrame();
+      await markFirstFrame();
     } catch (e) {
       holdFrames = false;
       document.getElementById('status').textContent = 'error: ' + e.message;
@@ -547,5 +568,5 @@ const viewer = (() => {
   }
 
   start();
-  return {state, preset};
+  return {state, preset, gl: () => renderer.getContext()};
 })();

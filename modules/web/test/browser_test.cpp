@@ -105,6 +105,30 @@ TEST_F(BrowserTest, DrawsTheMapAndEachRobotInItsColour) {
   EXPECT_EQ(browser->evaluate("document.getElementById('up-info').dataset.upSource"), "floor");
 }
 
+TEST_F(BrowserTest, DrawsAgainWhenItsLostWebGLContextIsRestored) {
+  // What SwiftShader does on a loaded machine, done on purpose (WEBGL_lose_context): the context
+  // goes, the view with it; when the browser gives it back the page draws the map again by
+  // itself, its geometry uploaded anew.
+  const cv::Vec3b floor{150, 120, 90};
+  const int floor_px = countColour(screenshot(), floor, 12);
+  ASSERT_GT(floor_px, 2000);
+  browser->evaluate(
+      "window.loseContext = viewer.gl().getExtension('WEBGL_lose_context'); "
+      "loseContext.loseContext()");
+  ASSERT_NO_THROW(
+      browser->waitFor("document.getElementById('status').dataset.contextLosses === '1'", 10));
+  EXPECT_LT(countColour(screenshot(), floor, 12), 100);  // a lost context shows nothing
+  const std::string frames =
+      browser->evaluate("document.getElementById('status').dataset.frames || '0'");
+  browser->evaluate("loseContext.restoreContext()");
+  ASSERT_NO_THROW(
+      browser->waitFor("document.getElementById('status').dataset.contextRestores === '1'", 10));
+  ASSERT_NO_THROW(browser->waitFor(
+      "Number(document.getElementById('status').dataset.frames || 0) > " + frames, 10));
+  EXPECT_GT(countColour(screenshot(), floor, 12), floor_px * 9 / 10);
+  EXPECT_EQ(browser->evaluate("document.body.dataset.error || ''"), "");
+}
+
 TEST_F(BrowserTest, RobotSwitchHidesItsPointsAndPath) {
   // Points in their robot's colour: robot1 has the y < 0 half of the room, robot2 the other.
   click("#colour-by-robot");
