@@ -62,3 +62,14 @@ if(MAPFUSE_SIM_APRILTAG_LIBRARY AND MAPFUSE_SIM_APRILTAG_INCLUDE_DIR)
     target_compile_definitions(mapfuse_sim_tests PRIVATE MAPFUSE_SIM_HAVE_APRILTAG=1)
   endif()
 endif()
+
+# The six-robot hall's convoy through the whole program (`mapfuse run`, rendering included): all six
+# robots in one group, joint ATE bounded (test/six_robots_short.sh; exit 77 = skipped without an X
+# server). Needs the program, which needs the pipeline module.
+if(MAPFUSE_BUILD_TESTS AND "pipeline" IN_LIST MAPFUSE_MODULES)
+  add_test(NAME sim.six_robots_short
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test/six_robots_short.sh $<TARGET_FILE:mapfuse>
+            ${PROJECT_SOURCE_DIR})
+  set_tests_properties(sim.six_robots_short PROPERTIES LABELS "sim;integration" TIMEOUT 900
+    SKIP_RETURN_CODE 77)
+endif()

@@ -35,7 +35,8 @@ robots:
 )";
 
 TEST(Scene, ReadyScenesParse) {
-  for (const char* name : {"two_robots_room.yaml", "three_robots_office.yaml"}) {
+  for (const char* name :
+       {"two_robots_room.yaml", "three_robots_office.yaml", "six_robots_hall.yaml"}) {
     SCOPED_TRACE(name);
     const Scene s = loadScene(scenePath(name));
     EXPECT_GE(s.robots.size(), 2u);
@@ -194,6 +195,55 @@ TEST(Scene, EveryOfficeRobotMeetsAnother) {
       if (a != b) seen += framesSeeing(s, a, b).size();
     EXPECT_GE(seen, 45u) << "robot " << a;
   }
+}
+
+/// Frames in which any part of `seen`'s base (radius 0.175 m, at 0.25 m height) is in `seer`'s
+/// image, in front of the camera, at any distance: what "never in view" is checked against.
+int framesWithAnyOfIt(const Scene& s, std::size_t seer, std::size_t seen) {
+  const SceneMotion motion(s);
+  const Intrinsics K = s.camera.intrinsics();
+  int n = 0;
+  for (int f = 0; f < s.frameCount(); ++f) {
+    const double t = motion.frameTime(f);
+    const Eigen::Vector3d p = motion.cameraAt(seer, t).inverse() *
+                              (motion.basesAt(t)[seen] * Eigen::Vector3d(0, 0, 0.25));
+    if (p.z() < 0.1) continue;
+    const Eigen::Vector2d uv = K.project(p);
+    const double margin = K.fx * 0.175 / p.z();
+    if (uv.x() > -margin && uv.x() < K.width + margin && uv.y() > -margin &&
+        uv.y() < K.height + margin)
+      ++n;
+  }
+  return n;
+}
+
+TEST(Scene, SixRobotsAreJoinedOnlyThroughOthers) {
+  // The hall's convoy: robots k and k+1 meet (0.8-4 m, whole base in view) for a good part of
+  // the run; robots three or more apart never have any part of each other in view, so only a
+  // chain of meetings joins them; the meetings join all six.
+  const Scene s = loadScene(scenePath("six_robots_hall.yaml"));
+  ASSERT_EQ(s.robots.size(), 6u);
+  const int n = s.frameCount();
+  std::vector<int> group(6);
+  for (int i = 0; i < 6; ++i) group[static_cast<std::size_t>(i)] = i;
+  const auto root = [&](int i) {
+    while (group[static_cast<std::size_t>(i)] != i) i = group[static_cast<std::size_t>(i)];
+    return i;
+  };
+  for (std::size_t a = 0; a < 6; ++a)
+    for (std::size_t b = a + 1; b < 6; ++b) {
+      const std::size_t met = framesSeeing(s, a, b).size() + framesSeeing(s, b, a).size();
+      if (b - a == 1) {
+        EXPECT_GE(met, static_cast<std::size_t>(n / 2)) << a << "-" << b;
+      }
+      if (b - a >= 3) {
+        EXPECT_EQ(framesWithAnyOfIt(s, a, b), 0) << "robot" << a + 1 << " sees robot" << b + 1;
+        EXPECT_EQ(framesWithAnyOfIt(s, b, a), 0) << "robot" << b + 1 << " sees robot" << a + 1;
+      }
+      if (met > 0)
+        group[static_cast<std::size_t>(root(static_cast<int>(b)))] = root(static_cast<int>(a));
+    }
+  for (int i = 1; i < 6; ++i) EXPECT_EQ(root(i), root(0)) << "robot" << i + 1;
 }
 
 /// Mean absolute horizontal + vertical gradient, 8-bit levels.
