@@ -185,6 +185,21 @@ struct GrpcTransport::Impl {
     backoff.fail(status);
   }
 
+  /// The server's copy of a peer's keyframes (MapServer.PeerKeyframes), one attempt: whether it
+  /// answered. Live only (a batch server holds no keyframes while the robots run).
+  bool keyframesFromServer(const pb::KeyframeRequest& request, pb::KeyframeBatch* reply) {
+    if (options.server_address.empty() || !options.live) return false;
+    grpc::ClientContext ctx;
+    ctx.set_deadline(deadlineIn(std::min(10.0, options.server_retry.call_deadline_s)));
+    reply->Clear();
+    const grpc::Status s = mapServer().PeerKeyframes(&ctx, request, reply);
+    if (s.ok()) return true;
+    logger().debug("keyframes of robot {} from the server: {}", request.target(),
+                   describeStatus(s));
+    reply->Clear();
+    return false;
+  }
+
   FarEnd serverEnd() const { return {options.server_address, options.tls, kServerName}; }
   FarEnd peerEnd(int robot) const {
     const auto it = options.peers.find(robot);
@@ -291,14 +306,27 @@ std::vector<codec::EncodedKeyframe> GrpcTransport::requestKeyframes(
   toProto(r, &request);
   pb::KeyframeBatch reply;
   const std::string what = "keyframes from robot " + std::to_string(r.target);
+  bool from_server = false;
   impl_->callPeer(r.target, what, [&] {
     grpc::ClientContext ctx;
     ctx.set_deadline(deadlineIn(impl_->options.peer_retry.call_deadline_s));
     reply.Clear();
-    return stub.RequestKeyframes(&ctx, request, &reply);
+    const grpc::Status s = stub.RequestKeyframes(&ctx, request, &reply);
+    // The peer is unreachable: the server's copy of its log may hold the answer (#27).
+    if (s.error_code() == grpc::StatusCode::UNAVAILABLE &&
+        impl_->keyframesFromServer(request, &reply)) {
+      from_server = true;
+      return grpc::Status::OK;
+    }
+    return s;
   });
   impl_->count(r.requester, "requests", request.ByteSizeLong());
-  impl_->count(r.target, "keyframes", reply.ByteSizeLong());
+  impl_->count(r.target, from_server ? "keyframes_from_server" : "keyframes", reply.ByteSizeLong());
+  if (from_server)
+    logger().info(
+        "{}: robot {} unreachable; answered from the server's copy of its log ({} "
+        "keyframes)",
+        what, r.target, reply.keyframes_size());
   std::vector<codec::EncodedKeyframe> out;
   for (const auto& k : reply.keyframes()) out.push_back(fromProto(k));
   return out;

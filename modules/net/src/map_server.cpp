@@ -18,6 +18,48 @@ class GrpcServerHolder {
   std::unique_ptr<grpc::Server> server;
 };
 
+namespace {
+
+/// The server's copy of robot `r.target()`'s keyframes, selected as the robot itself answers
+/// (RobotRunner::provideKeyframes): the listed indices, or the `latest` newest, made before
+/// `up_to_time_s`. Answered only when the keyframe lane held without a gap reaches past that
+/// time (or the log has ended): then it holds every keyframe the robot had made before it, and
+/// the answer is the robot's own. Returns why not otherwise.
+std::string keyframesFromStore(const UploadStore& store, const pb::KeyframeRequest& r,
+                               pb::KeyframeBatch* out) {
+  const UploadStore::LogInfo log = store.logOf(r.target());
+  std::map<std::uint64_t, pb::EncodedKeyframe> lane;  // by lane_seq
+  for (const WireEntry& e : store.entries(r.target())) {
+    if (e.kind != EntryKind::kKeyframe) continue;
+    pb::EncodedKeyframe k;
+    if (k.ParseFromString(e.payload)) lane.emplace(e.lane_seq, std::move(k));
+  }
+  std::vector<const pb::EncodedKeyframe*> held;  // lane_seq 0, 1, ... without a gap
+  for (auto it = lane.begin(); it != lane.end() && it->first == held.size(); ++it)
+    held.push_back(&it->second);
+  const double t = r.up_to_time_s();
+  const bool past = std::any_of(held.begin(), held.end(), [&](const pb::EncodedKeyframe* k) {
+    return k->timestamp_s() >= t;
+  });
+  if (!log.ended && !past)
+    return "the server holds " + std::to_string(held.size()) + " keyframes of robot " +
+           std::to_string(r.target()) +
+           (held.empty() ? std::string()
+                         : " up to t = " + std::to_string(held.back()->timestamp_s()) + " s") +
+           ", not every keyframe it made before t = " + std::to_string(t) + " s";
+  if (r.indices_size() > 0) {
+    for (const std::int64_t i : r.indices())
+      for (const pb::EncodedKeyframe* k : held)
+        if (k->index() == i && k->timestamp_s() < t) *out->add_keyframes() = *k;
+    return {};
+  }
+  for (auto it = held.rbegin(); it != held.rend() && out->keyframes_size() < r.latest(); ++it)
+    if ((*it)->timestamp_s() < t) *out->add_keyframes() = **it;  // newest first
+  return {};
+}
+
+}  // namespace
+
 class MapServer::Service final : public pb::MapServer::Service {
  public:
   explicit Service(MapServer& owner) : owner_(owner) {}
@@ -175,6 +217,26 @@ class MapServer::Service final : public pb::MapServer::Service {
                                          : "");
       if (l.ended) owner_.maybeFuse();
     }
+    return grpc::Status::OK;
+  }
+
+  grpc::Status PeerKeyframes(grpc::ServerContext* ctx, const pb::KeyframeRequest* in,
+                             pb::KeyframeBatch* out) override {
+    if (auto s = admit(*ctx, in->requester(), "peer keyframes"); !s.ok()) return s;
+    if (!owner_.live_.enabled())
+      return grpc::Status(grpc::StatusCode::FAILED_PRECONDITION,
+                          "this server does not fuse live: it holds no robot's keyframes while "
+                          "the robots run");
+    const std::string why = keyframesFromStore(*owner_.store_, *in, out);
+    if (!why.empty()) return grpc::Status(grpc::StatusCode::UNAVAILABLE, why);
+    if (out->ByteSizeLong() > kMaxChunkBytes)
+      return grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
+                          "keyframes reply of " + std::to_string(out->ByteSizeLong()) +
+                              " bytes exceeds the limit of " + std::to_string(kMaxChunkBytes));
+    logger().info(
+        "server: robot {} asked for {} keyframes of robot {} (unreachable for it): "
+        "answered from the store",
+        in->requester(), out->keyframes_size(), in->target());
     return grpc::Status::OK;
   }
 

@@ -552,5 +552,103 @@ TEST_F(LiveGone, ARobotGoneMidRunThatComesBackIsFusedOnceInANewRound) {
   EXPECT_EQ(server_->store().duplicateEntryRows(), 0u);
 }
 
+/// A robot's answers as the robot runner gives them (unpaced): its keyframes made before the
+/// requester's time, the listed indices or the `latest` newest first.
+class LogProvider : public fusion::KeyframeProvider {
+ public:
+  explicit LogProvider(std::vector<codec::EncodedKeyframe> keyframes)
+      : keyframes_(std::move(keyframes)) {}
+  std::vector<codec::EncodedKeyframe> provideKeyframes(const fusion::KeyframeRequest& r) override {
+    std::vector<codec::EncodedKeyframe> out;
+    for (auto it = keyframes_.rbegin();
+         it != keyframes_.rend() && static_cast<int>(out.size()) < r.latest; ++it)
+      if (it->timestamp_s < r.up_to_time_s) out.push_back(*it);
+    return out;
+  }
+  std::vector<fusion::KeyframeSummary> provideSummaries(const fusion::SummaryRequest&) override {
+    return {};
+  }
+
+ private:
+  std::vector<codec::EncodedKeyframe> keyframes_;
+};
+
+TEST_F(LiveGone, AKeyframeRequestDuringAPeerOutageIsAnsweredByTheServerOrWhenTheLinkReturns) {
+  // Robot 2 answers its peers through a fault proxy and streams its log to the server, which
+  // holds its first 5 keyframes (t = 0 ... 2 s) when robot 1's link to robot 2 goes down.
+  const auto log2 = syntheticLog(2, 8);  // keyframe i at t = 0.5 i
+  std::vector<codec::EncodedKeyframe> keyframes;
+  for (const auto& e : log2)
+    if (e.kind == fusion::StreamEntry::Kind::kKeyframe) keyframes.push_back(e.keyframe);
+  LogProvider provider(keyframes);
+  auto o2 = robot(2);
+  o2.listen_address = "127.0.0.1:0";
+  GrpcTransport agent2(o2);
+  agent2.registerRobot(2, &provider);
+  ASSERT_FALSE(agent2.startLive());
+  for (std::size_t i = 0; i < 10; ++i) agent2.stream(log2[i]);
+  for (int i = 0; i < 200 && server_->store().logOf(2).entries < 10; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  ASSERT_EQ(server_->store().logOf(2).entries, 10u);
+  test::FaultProxyOptions p;
+  p.target_port = agent2.peerPort();
+  test::FaultProxy proxy(p);
+  auto o1 = robot(1);
+  o1.peers = {{2, "127.0.0.1:" + std::to_string(proxy.port())}};
+  o1.peer_retry = quickRetries();
+  o1.peer_retry.unreachable_wait_s = 20;
+  GrpcTransport agent1(o1);
+
+  fusion::KeyframeRequest r;
+  r.requester = 1;
+  r.target = 2;
+  r.up_to_time_s = 1.6;  // keyframes 3, 2, 1
+  r.latest = 3;
+  const auto direct = agent1.requestKeyframes(r);
+  ASSERT_EQ(direct.size(), 3u);
+  EXPECT_EQ(direct[0].index, 3);
+
+  proxy.setDown(true);  // the link to robot 2 is down; the server is reachable
+  for (int i = 0; i < 100 && proxy.cut() == 0; ++i)  // the proxy cuts within its 20 ms poll
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  ASSERT_EQ(proxy.cut(), 1u);
+  const auto served = agent1.requestKeyframes(r);
+  ASSERT_EQ(served.size(), direct.size()) << "answered from the server's copy";
+  for (std::size_t i = 0; i < served.size(); ++i) {
+    EXPECT_EQ(served[i].index, direct[i].index);
+    EXPECT_EQ(served[i].timestamp_s, direct[i].timestamp_s);
+    EXPECT_TRUE(served[i].depth == direct[i].depth && served[i].color == direct[i].color)
+        << "keyframe " << served[i].index << ": not the peer's bytes";
+  }
+  auto traffic = agent1.traffic();
+  EXPECT_EQ(traffic.by_robot[2]["keyframes_from_server"].messages, 1u);
+
+  // Past what the server holds (t = 3.2 s): the request is kept and retried, and answered by
+  // robot 2 once the link is back.
+  fusion::KeyframeRequest later = r;
+  later.up_to_time_s = 3.2;  // keyframes 6, 5, 4
+  const auto start = std::chrono::steady_clock::now();
+  std::thread back([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+    proxy.setDown(false);
+  });
+  std::vector<codec::EncodedKeyframe> after;
+  try {
+    after = agent1.requestKeyframes(later);
+  } catch (const Error& e) {
+    ADD_FAILURE() << e.what();
+  }
+  back.join();
+  const double waited_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  ASSERT_EQ(after.size(), 3u);
+  EXPECT_EQ(after[0].index, 6);
+  EXPECT_EQ(after[2].index, 4);
+  EXPECT_GE(waited_s, 1.4) << "answered before the link came back";
+  traffic = agent1.traffic();
+  EXPECT_EQ(traffic.by_robot[2]["keyframes"].messages, 2u) << "the peer answered twice";
+  EXPECT_EQ(traffic.by_robot[2]["keyframes_from_server"].messages, 1u);
+}
+
 }  // namespace
 }  // namespace mapfuse::net

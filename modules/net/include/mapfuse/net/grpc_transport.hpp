@@ -88,6 +88,9 @@ class GrpcTransport : public fusion::Transport {
   /// Starts the RobotPeer service for `robot` (must be options.robot). Throws IoError when the
   /// address cannot be bound.
   void registerRobot(int robot, fusion::KeyframeProvider* provider) override;
+  /// Live: while the peer is unreachable, each retry also asks the server for its copy of the
+  /// peer's keyframes, which it answers only when it holds them past `r.up_to_time_s` (the
+  /// peer's own answer then); counted as "keyframes_from_server".
   std::vector<codec::EncodedKeyframe> requestKeyframes(const fusion::KeyframeRequest& r) override;
   std::vector<fusion::KeyframeSummary> requestSummaries(const fusion::SummaryRequest& r) override;
   /// Saves the upload to the outbox (with a state dir), then sends what the server lacks.
