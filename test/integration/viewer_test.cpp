@@ -6,6 +6,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 #include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -266,14 +267,24 @@ TEST_F(Viewer, WatchesALiveRunGrow) {
   if (HasFatalFailure()) return;
   // Every point count the page showed while it was live, in order.
   std::vector<long> live_counts;
+  std::string live_lost;  // the first robot's "lost" cell while a live version was shown
   const auto t0 = std::chrono::steady_clock::now();
   while (std::chrono::steady_clock::now() - t0 < std::chrono::seconds(50)) {
     const bool live = status("live") == "1";
     const long n = std::stol(status("pointsTotal").get<std::string>());
     if (!live && fs::exists(out / "report.json")) break;  // the final outputs are shown
     if (live && (live_counts.empty() || live_counts.back() != n)) live_counts.push_back(n);
+    if (live)
+      live_lost = browser
+                      ->evaluate(
+                          "(document.querySelector('#robots tbody td[data-field=lost]') "
+                          "|| {}).textContent || ''")
+                      .get<std::string>();
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
   }
+  // The live report tells each robot's lost frames (a number, not "—").
+  EXPECT_TRUE(!live_lost.empty() && std::all_of(live_lost.begin(), live_lost.end(), ::isdigit))
+      << "lost frames in the live table: '" << live_lost << "'";
   ASSERT_GE(live_counts.size(), 2u) << "the page saw too few live versions; output:\n"
                                     << process->output();
   EXPECT_GT(*std::max_element(live_counts.begin(), live_counts.end()), live_counts.front());

@@ -85,7 +85,7 @@ std::vector<T> applyList(const std::vector<T>& list, const std::vector<std::uint
 bool GraphDelta::empty() const {
   return name.empty() && nodes.empty() && removed_nodes.empty() && removed_edges.empty() &&
          edges.empty() && removed_links.empty() && links.empty() && removed_frames.empty() &&
-         frames.empty();
+         frames.empty() && frames_lost < 0;
 }
 
 std::size_t GraphDelta::bytes() const {
@@ -104,6 +104,7 @@ GraphDelta diffMaps(const RobotMap& before, const RobotMap& after) {
   diffList(before.graph.edges(), after.graph.edges(), d.removed_edges, d.edges);
   diffList(before.links, after.links, d.removed_links, d.links);
   diffList(before.frames, after.frames, d.removed_frames, d.frames);
+  if (after.frames_lost != before.frames_lost) d.frames_lost = after.frames_lost;
   return d;
 }
 
@@ -127,6 +128,7 @@ void applyDelta(RobotMap& map, const GraphDelta& d) {
     map.links = std::move(links);
     map.frames = std::move(frames);
     if (!d.name.empty()) map.name = d.name;
+    if (d.frames_lost >= 0) map.frames_lost = d.frames_lost;
     return;
   }
   // Built aside and swapped in: a bad delta leaves the map as it was.
@@ -154,6 +156,7 @@ void applyDelta(RobotMap& map, const GraphDelta& d) {
   map.links = std::move(links);
   map.frames = std::move(frames);
   if (!d.name.empty()) map.name = d.name;
+  if (d.frames_lost >= 0) map.frames_lost = d.frames_lost;
 }
 
 std::size_t TrafficStats::totalBytes() const {

@@ -128,6 +128,24 @@ TEST(GraphDelta, CarriesOnlyWhatChangedAndRebuildsTheMapBitForBit) {
   EXPECT_EQ(fresh.name, "robot3");
 }
 
+TEST(GraphDelta, CarriesTheLostFrameCountWhenItChanged) {
+  // Frames lost while tracking is lost add no pose: the count alone is a change to send.
+  RobotMap before = lineMap(4), after = before;
+  EXPECT_EQ(before.frames_lost, -1);  // not told
+  after.frames_lost = 3;
+  const GraphDelta d = diffMaps(before, after);
+  EXPECT_FALSE(d.empty());
+  EXPECT_EQ(d.frames_lost, 3);
+  RobotMap replica = before;
+  applyDelta(replica, d);
+  EXPECT_EQ(replica.frames_lost, 3);
+  EXPECT_TRUE(diffMaps(after, after).empty());
+  EXPECT_EQ(diffMaps(after, after).frames_lost, -1);
+  // A delta that does not tell leaves the count as it was.
+  applyDelta(replica, diffMaps(before, before));
+  EXPECT_EQ(replica.frames_lost, 3);
+}
+
 TEST(GraphDelta, ADeltaThatDoesNotFitTheMapIsRefusedAndLeavesItAsItWas) {
   const RobotMap before = lineMap(3);
   GraphDelta d;

@@ -377,6 +377,7 @@ void toProto(const fusion::GraphDelta& d, pb::GraphChange* out) {
   for (const auto& l : d.links) toProto(l, out->add_links(), true);
   for (const auto i : d.removed_frames) out->add_removed_frames(i);
   for (const auto& f : d.frames) toProto(f, out->add_frames(), true);
+  if (d.frames_lost >= 0) out->set_frames_lost(static_cast<std::uint64_t>(d.frames_lost));
 }
 
 fusion::GraphDelta fromProto(const pb::GraphChange& m) {
@@ -391,6 +392,7 @@ fusion::GraphDelta fromProto(const pb::GraphChange& m) {
   for (const auto& l : m.links()) d.links.push_back(fromProto(l, what));
   d.removed_frames.assign(m.removed_frames().begin(), m.removed_frames().end());
   for (const auto& f : m.frames()) d.frames.push_back(fromProto(f));
+  if (m.has_frames_lost()) d.frames_lost = static_cast<std::int64_t>(m.frames_lost());
   return d;
 }
 

@@ -136,6 +136,20 @@ TEST(LiveLog, GraphChangesCrossTheWireBitForBit) {
   EXPECT_EQ(received.links.size(), 1u);
 }
 
+TEST(LiveLog, TheLostFrameCountCrossesTheWire) {
+  std::vector<fusion::StreamEntry> log(2);
+  for (std::size_t i = 0; i < 2; ++i) {
+    log[i].robot = 1;
+    log[i].seq = i;
+    log[i].kind = fusion::StreamEntry::Kind::kGraph;
+  }
+  log[0].delta.frames_lost = 7;
+  log[1].delta.name = "robot1";  // a change that does not tell the count
+  const auto w = wire(log);
+  EXPECT_EQ(decodeEntry(w[0]).delta.frames_lost, 7);
+  EXPECT_EQ(decodeEntry(w[1]).delta.frames_lost, -1);  // not told, not 0
+}
+
 TEST(LiveLog, AnEntryOfAnotherRobotOrACorruptOneIsRefusedWithAReason) {
   auto w = wire(syntheticLog(1, 2));
   w[0].robot = 3;  // robot 1's keyframe sent as robot 3's

@@ -441,18 +441,20 @@ std::size_t FusionSession::edges() const {
 }
 
 nlohmann::json RobotLogStatus::toJson() const {
-  return {{"id", robot},
-          {"name", name},
-          {"entries", entries},
-          {"keyframes", keyframes},
-          {"keyframes_in_map", keyframes_in_map},
-          {"keyframes_behind", keyframes_behind},
-          {"lag_s", lag_s},
-          {"nodes", nodes},
-          {"frames", frames},
-          {"links", links},
-          {"bytes", bytes},
-          {"ended", ended}};
+  nlohmann::json j = {{"id", robot},
+                      {"name", name},
+                      {"entries", entries},
+                      {"keyframes", keyframes},
+                      {"keyframes_in_map", keyframes_in_map},
+                      {"keyframes_behind", keyframes_behind},
+                      {"lag_s", lag_s},
+                      {"nodes", nodes},
+                      {"frames", frames},
+                      {"links", links},
+                      {"bytes", bytes},
+                      {"ended", ended}};
+  if (lost >= 0) j["lost"] = lost;  // a robot that never told (an older agent): no figure
+  return j;
 }
 
 std::vector<RobotLogStatus> FusionSession::status(std::int64_t now_ns) const {
@@ -467,6 +469,7 @@ std::vector<RobotLogStatus> FusionSession::status(std::int64_t now_ns) const {
     s.frames = l->map.frames.size();
     s.links = l->map.links.size();
     s.bytes = l->bytes;
+    s.lost = l->map.frames_lost;
     s.ended = l->ended;
     s.last_made_ns = l->last_made_ns;
     std::int64_t oldest = 0;

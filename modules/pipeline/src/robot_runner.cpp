@@ -243,7 +243,8 @@ void RobotRunner::processFrame(const Frame& input) {
   // Then what changed in the graph goes after the keyframes: the new nodes, the poses and edges
   // its SLAM changed (a loop closure, a removed one), the link-nodes found at this frame.
   if (!new_keyframes.empty() || slam_->graph().edgeCount() != streamed_.graph.edgeCount() ||
-      link_nodes_.size() != streamed_.links.size())
+      link_nodes_.size() != streamed_.links.size() ||
+      static_cast<std::int64_t>(slam_->stats().lost) != streamed_.frames_lost)
     streamGraph();
 }
 
@@ -536,6 +537,7 @@ fusion::RobotMap RobotRunner::currentMap() const {
   map.name = spec_.name;
   map.graph = slam_->graph();
   map.links = link_nodes_;
+  map.frames_lost = static_cast<std::int64_t>(slam_->stats().lost);
   std::map<double, Eigen::Isometry3d> gt;
   for (const auto& p : ground_truth_) gt[p.timestamp_s] = p.T_world_camera;
   for (const StampedPose& p : slam_->trajectory()) {

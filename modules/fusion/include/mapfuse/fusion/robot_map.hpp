@@ -31,6 +31,7 @@ struct RobotMap {
   std::vector<LinkNode> links;      ///< link-nodes this robot found (it is the observer)
   std::vector<Keyframe> keyframes;  ///< keyframes[i].index == node i (may be empty: graph only)
   std::vector<FramePose> frames;    ///< every frame that got a pose, in time order
+  std::int64_t frames_lost = -1;    ///< frames whose tracking was lost so far (-1: not told)
 };
 
 }  // namespace mapfuse::fusion

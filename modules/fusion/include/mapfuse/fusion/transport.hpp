@@ -87,6 +87,7 @@ struct GraphDelta {
   std::vector<LinkNode> links;  ///< link-nodes appended (this robot is the observer)
   std::vector<std::uint32_t> removed_frames;
   std::vector<FramePose> frames;  ///< frame poses appended (time order)
+  std::int64_t frames_lost = -1;  ///< the robot's lost-frame count when it changed, else -1
 
   bool empty() const;
   /// Whether the link-nodes changed (the server groups robots again only then).

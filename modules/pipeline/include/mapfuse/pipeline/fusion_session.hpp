@@ -98,6 +98,7 @@ struct RobotLogStatus {
   std::size_t frames = 0;            ///< frames with a pose (its graph's frame poses)
   std::size_t links = 0;             ///< link-nodes it found
   std::size_t bytes = 0;             ///< bytes of the entries received
+  std::int64_t lost = -1;            ///< frames whose tracking the robot lost (-1: not told)
   std::size_t keyframes_in_map = 0;  ///< of its keyframes, in the fused map
   /// Keyframes received but not yet in the fused map (in a group other than the largest, or not
   /// fused yet): the lag in keyframes, clock-free.
