@@ -7,6 +7,7 @@
 #include <memory>
 
 #include "cli.hpp"
+#include "crash_report.hpp"
 #include "mapfuse/core/error.hpp"
 #include "mapfuse/core/log.hpp"
 #include "mapfuse/pipeline/builtins.hpp"
@@ -15,6 +16,7 @@
 
 int main(int argc, char** argv) {
   using namespace mapfuse;
+  cli::installCrashReport();
   cli::Context ctx;
   CLI::App app{"mapfuse: fuse the RGB-D maps of several robots into one coloured map", "mapfuse"};
   app.set_version_flag("--version", std::string("mapfuse ") + MAPFUSE_VERSION);

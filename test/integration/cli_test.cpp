@@ -29,6 +29,37 @@ std::size_t fileCount(const fs::path& dir) {
   return n;
 }
 
+// A crash in the field (an agent died of SIGSEGV in a distributed run, with nothing in its log
+// to say where) must leave the call stack in the log, and still end the process as the signal
+// would (status 128 + 11 for the shell, a core file where enabled).
+TEST(Cli, AFatalSignalPrintsTheCallStackAndEndsTheProcessAsBefore) {
+  TempDir dir;
+  const fs::path store = dir.path() / "store";
+  const std::string cmd = "cd '" + dir.path().string() + "' && { '" +
+                          (binaryDir() / "bin" / "mapfuse").string() +
+                          "' serve --insecure --listen 127.0.0.1:0 --store '" + store.string() +
+                          "' --robots 1 2>err.txt & pid=$!; for i in $(seq 1 600); do "
+                          "[ -e '" +
+                          store.string() +
+                          "' ] && break; sleep 0.05; done; "
+                          "kill -SEGV $pid; wait $pid; echo $?; }";
+  const CliResult r = [&] {
+    CliResult out;
+    FILE* pipe = popen(cmd.c_str(), "r");
+    char buf[256];
+    while (pipe != nullptr && fgets(buf, sizeof buf, pipe) != nullptr) out.output += buf;
+    if (pipe != nullptr) pclose(pipe);
+    return out;
+  }();
+  EXPECT_EQ(r.output, "139\n") << "the shell's status of a process killed by SIGSEGV";
+  std::ifstream in(dir.path() / "err.txt");
+  const std::string err((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_NE(err.find("mapfuse: fatal signal SEGV (Segmentation fault); call stack:"),
+            std::string::npos)
+      << err;
+  EXPECT_NE(err.find("mapfuse("), std::string::npos) << "frames of the program\n" << err;
+}
+
 TEST(Cli, VersionAndHelp) {
   EXPECT_EQ(runMapfuse("--version").exit_code, 0);
   const auto help = runMapfuse("--help");

@@ -105,9 +105,9 @@ for _ in $(seq 1 600); do
   sleep 1
 done
 SERVER_DONE_AT=$SECONDS  # the server has fused and exited (--exit-after-fuse)
-wait "$AGENT1" || { log "agent 1 failed"; tail -n 30 "$W/agent1.log"; exit 1; }
+wait "$AGENT1" || { log "agent 1 failed"; show_log "$W/agent1.log"; exit 1; }
 if [[ $KILL_FOR_GOOD != 1 ]]; then
-  wait "$AGENT2" || { log "agent 2 failed"; tail -n 30 "$W/agent2.log"; exit 1; }
+  wait "$AGENT2" || { log "agent 2 failed"; show_log "$W/agent2.log"; exit 1; }
 fi
 # Agents leave once the final fusion is done: the server tells them it is finishing before it
 # exits (issue 22: agent 1 once retried "unreachable" for its whole 10-minute linger).
@@ -117,7 +117,11 @@ if ((LEFT_AFTER > 30)); then
   log "an agent lingered ${LEFT_AFTER} s for a server that had finished"; exit 1
 fi
 grep -q "refused\|error" "$W/server.log" && grep "refused\|error" "$W/server.log" | head -5 || true
-[[ -f $W/distributed/report.json ]] || { log "no fused report"; tail -n 30 "$W/server.log"; exit 1; }
+# A process that crashed and was restarted (a server by the loop above) is a failure all the same.
+for f in "$W"/server.log "$W"/agent*.log; do
+  if grep -q "^mapfuse: fatal signal" "$f"; then log "$(basename "$f"): a crash"; show_log "$f"; exit 1; fi
+done
+[[ -f $W/distributed/report.json ]] || { log "no fused report"; show_log "$W/server.log"; exit 1; }
 log "distributed run done after ${SECONDS} s"
 if grep -q "only to answer" "$W/agent2.log"; then
   log "restarted agent 2 had its upload in its outbox and ran again only to answer robot 1"

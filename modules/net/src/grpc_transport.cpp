@@ -5,6 +5,7 @@
 #include <chrono>
 #include <deque>
 #include <set>
+#include <shared_mutex>
 #include <thread>
 
 #include "convert.hpp"
@@ -27,6 +28,8 @@ class PeerService final : public pb::RobotPeer::Service {
   grpc::Status RequestKeyframes(grpc::ServerContext* ctx, const pb::KeyframeRequest* in,
                                 pb::KeyframeBatch* out) override {
     if (auto s = admit(*ctx, in->requester(), in->target(), "keyframes"); !s.ok()) return s;
+    const std::shared_lock<std::shared_mutex> lock(provider_mutex_);
+    if (provider_ == nullptr) return stopped();
     try {
       const auto keyframes = provider_->provideKeyframes(fromProto(*in));
       for (const auto& k : keyframes) toProto(k, out->add_keyframes());
@@ -39,6 +42,8 @@ class PeerService final : public pb::RobotPeer::Service {
   grpc::Status RequestSummaries(grpc::ServerContext* ctx, const pb::SummaryRequest* in,
                                 pb::SummaryBatch* out) override {
     if (auto s = admit(*ctx, in->requester(), in->target(), "summaries"); !s.ok()) return s;
+    const std::shared_lock<std::shared_mutex> lock(provider_mutex_);
+    if (provider_ == nullptr) return stopped();
     try {
       const auto summaries = provider_->provideSummaries(fromProto(*in));
       for (const auto& k : summaries) toProto(k, out->add_summaries());
@@ -48,7 +53,19 @@ class PeerService final : public pb::RobotPeer::Service {
     return checkSize(*out, "summaries");
   }
 
+  /// Another provider, or none (nullptr: the robot's run object is going away). Waits for the
+  /// calls in progress: once it returns, no call uses the previous provider.
+  void setProvider(fusion::KeyframeProvider* provider) {
+    const std::unique_lock<std::shared_mutex> lock(provider_mutex_);
+    provider_ = provider;
+  }
+
  private:
+  grpc::Status stopped() const {
+    return grpc::Status(grpc::StatusCode::UNAVAILABLE,
+                        "robot " + std::to_string(robot_) + " no longer answers: its run is over");
+  }
+
   grpc::Status admit(const grpc::ServerContext& ctx, int requester, int target,
                      const char* what) const {
     if (!insecure_) {
@@ -89,6 +106,8 @@ class PeerService final : public pb::RobotPeer::Service {
   }
 
   int robot_;
+  /// Held shared by every call using provider_, exclusively to change it.
+  std::shared_mutex provider_mutex_;
   fusion::KeyframeProvider* provider_;
   bool insecure_;
   CallerCheck callers_;
@@ -268,7 +287,13 @@ void GrpcTransport::registerRobot(int robot, fusion::KeyframeProvider* provider)
   if (robot != impl_->options.robot)
     throw ConfigError("transport of robot " + std::to_string(impl_->options.robot) +
                       " cannot serve robot " + std::to_string(robot));
-  if (impl_->options.listen_address.empty() || provider == nullptr || impl_->server) return;
+  if (impl_->service) {
+    // The service keeps running (the port stays this robot's); a provider that goes away (its
+    // destructor passes nullptr) is never called again: peers get UNAVAILABLE instead.
+    impl_->service->setProvider(provider);
+    return;
+  }
+  if (impl_->options.listen_address.empty() || provider == nullptr) return;
   impl_->service = std::make_unique<PeerService>(robot, provider, impl_->options.tls);
   grpc::ServerBuilder builder;
   builder.AddListeningPort(impl_->options.listen_address, serverCredentials(impl_->options.tls),

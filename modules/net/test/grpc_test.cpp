@@ -3,7 +3,10 @@
 // oversized chunks, a truncated stream. After each refusal the server keeps serving.
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <chrono>
+#include <condition_variable>
+#include <mutex>
 #include <thread>
 
 #include "credentials_grpc.hpp"
@@ -85,6 +88,72 @@ TEST_F(Services, PeerRequestsOverMutualTls) {
   GrpcTransport t3(o3);
   EXPECT_THROW(t3.requestKeyframes({1, 2, 5.0, 3, {}}), ConfigError);
   EXPECT_THROW(t1.requestKeyframes({1, 3, 5.0, 3, {}}), UnavailableError) << "no address";
+}
+
+/// Counts its calls; provideKeyframes blocks until released when `hold` is set.
+class HeldProvider : public FakeProvider {
+ public:
+  using FakeProvider::FakeProvider;
+  std::vector<codec::EncodedKeyframe> provideKeyframes(const fusion::KeyframeRequest& r) override {
+    ++calls;
+    if (hold) {
+      std::unique_lock<std::mutex> lock(m);
+      cv.wait(lock, [&] { return released; });
+    }
+    auto out = FakeProvider::provideKeyframes(r);
+    returned = true;
+    return out;
+  }
+  void release() {
+    {
+      std::lock_guard<std::mutex> lock(m);
+      released = true;
+    }
+    cv.notify_all();
+  }
+  std::atomic<int> calls{0};
+  std::atomic<bool> hold{false}, returned{false};
+
+ private:
+  std::mutex m;
+  std::condition_variable cv;
+  bool released = false;
+};
+
+// A robot's run object unregisters itself (registerRobot(id, nullptr)) before it is destroyed
+// while its agent keeps the port, e.g. waiting for its peers. The peer service went on calling
+// the destroyed object: agent 1 of the distributed test died of a segmentation fault when the
+// restarted agent 2 asked it for keyframes.
+TEST_F(Services, APeerWhoseRunIsOverIsNeverCalledAgain) {
+  auto o2 = robot(2);
+  o2.listen_address = "127.0.0.1:0";
+  GrpcTransport t2(o2);
+  HeldProvider p2(2);
+  t2.registerRobot(2, &p2);
+  auto o1 = robot(1);
+  o1.peers[2] = "127.0.0.1:" + std::to_string(t2.peerPort());
+  o1.peer_retry.unreachable_wait_s = 0.5;
+  GrpcTransport t1(o1);
+  ASSERT_EQ(t1.requestKeyframes({1, 2, 5.0, 2, {}}).size(), 2u);
+  ASSERT_EQ(p2.calls, 1);
+
+  // Unregistering waits for a call in progress: once it returns, the provider may go away.
+  p2.hold = true;
+  std::thread asking([&] { t1.requestKeyframes({1, 2, 5.0, 2, {}}); });
+  while (p2.calls < 2) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  std::thread releasing([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    p2.release();
+  });
+  t2.registerRobot(2, nullptr);
+  EXPECT_TRUE(p2.returned) << "registerRobot(nullptr) returned while the provider was in use";
+  asking.join();
+  releasing.join();
+
+  // Afterwards the peer is told the robot no longer answers; the provider is not called.
+  EXPECT_THROW(t1.requestKeyframes({1, 2, 5.0, 2, {}}), UnavailableError);
+  EXPECT_EQ(p2.calls, 2);
+  EXPECT_NE(t2.peerPort(), 0) << "the port stays this robot's";
 }
 
 TEST_F(Services, UploadsAreStoredAndFused) {

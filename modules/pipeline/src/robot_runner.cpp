@@ -123,8 +123,10 @@ RobotRunner::RobotRunner(const Config& cfg, PluginRegistry& registry, const Pipe
 }
 
 RobotRunner::~RobotRunner() {
-  transport_.registerRobot(spec_.id, nullptr);
+  // Peers' calls waiting for this robot's progress return first; then the transport, which
+  // waits for the calls in progress, stops calling this object.
   setProgress(kInf);
+  transport_.registerRobot(spec_.id, nullptr);
 }
 
 void RobotRunner::setProgress(double t) {

@@ -86,7 +86,8 @@ class GrpcTransport : public fusion::Transport {
   GrpcTransport& operator=(const GrpcTransport&) = delete;
 
   /// Starts the RobotPeer service for `robot` (must be options.robot). Throws IoError when the
-  /// address cannot be bound.
+  /// address cannot be bound. Called again, it swaps the provider; nullptr (the provider is
+  /// going away) waits for the calls in progress, and peers then get UNAVAILABLE.
   void registerRobot(int robot, fusion::KeyframeProvider* provider) override;
   std::vector<codec::EncodedKeyframe> requestKeyframes(const fusion::KeyframeRequest& r) override;
   std::vector<fusion::KeyframeSummary> requestSummaries(const fusion::SummaryRequest& r) override;
