@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <exception>
 #include <limits>
 
 #include "mapfuse/core/error.hpp"
@@ -57,7 +58,8 @@ std::string LinkExchangeParams::validate() const {
   if (!(mask_margin >= 0 && mask_margin <= 1)) return "mask_margin must be in 0..1";
   if (latest_keyframes < 1) return "latest_keyframes must be >= 1";
   if (own_keyframes < 0) return "own_keyframes must be >= 0 (0 = all)";
-  if (request_interval_s < 0 || link_interval_s < 0) return "intervals must be >= 0";
+  if (request_interval_s < 0 || link_interval_s < 0 || empty_retry_s < 0)
+    return "intervals must be >= 0";
   if (!(min_detection_range_m >= 0 && max_detection_range_m > min_detection_range_m))
     return "need 0 <= min_detection_range_m < max_detection_range_m";
   if (detection_gate_m < 0) return "detection_gate_m must be >= 0";
@@ -85,6 +87,31 @@ struct RobotRunner::PeerState {
   std::int64_t next_summary = 0;
   std::vector<fusion::KeyframeSummary> summaries;
   std::set<std::int64_t> tried;  ///< peer keyframes already verified by appearance
+  // Played at a speed:
+  bool busy = false;          ///< a request to this peer is in flight
+  double retry_at_s = -kInf;  ///< a detection asks no sooner (after an empty answer)
+  /// Own keyframes (index, time) made while busy, for appearance, oldest first.
+  std::deque<std::pair<std::int64_t, double>> waiting;
+};
+
+/// One request to a peer made from the link worker (played at a speed), what it was for, and
+/// its answer.
+struct RobotRunner::LinkRequest {
+  int peer = 0;
+  std::string cue;         ///< "detection" or "appearance"
+  double t = 0.0;          ///< the robot's time when it asked
+  bool summaries = false;  ///< a summary request (appearance), else a keyframe request
+  fusion::SummaryRequest summary_request;
+  fusion::KeyframeRequest keyframe_request;
+  std::vector<std::int64_t> own_candidates;  ///< own keyframes to register the answer against
+  std::optional<Eigen::Vector3d> detected_in_world;
+  std::chrono::steady_clock::time_point posted;
+  // The answer (worker thread, then the robot's thread).
+  std::vector<fusion::KeyframeSummary> got_summaries;
+  std::vector<codec::EncodedKeyframe> got_keyframes;
+  double request_ms = 0.0;
+  std::string unavailable;  ///< the peer could not be reached: why
+  std::exception_ptr error;
 };
 
 RobotRunner::RobotRunner(const Config& cfg, PluginRegistry& registry, const PipelineSpec& spec,
@@ -125,6 +152,170 @@ RobotRunner::RobotRunner(const Config& cfg, PluginRegistry& registry, const Pipe
 RobotRunner::~RobotRunner() {
   transport_.registerRobot(spec_.id, nullptr);
   setProgress(kInf);
+  stopLinkWorker();
+}
+
+void RobotRunner::stopLinkWorker() {
+  {
+    std::lock_guard<std::mutex> lock(link_mutex_);
+    link_stop_ = true;
+  }
+  link_cv_.notify_all();
+  if (link_thread_.joinable()) link_thread_.join();
+}
+
+void RobotRunner::postRequest(std::shared_ptr<LinkRequest> request) {
+  peer_state_.at(request->peer)->busy = true;
+  request->posted = std::chrono::steady_clock::now();
+  ++links_.async_requests;
+  {
+    std::lock_guard<std::mutex> lock(link_mutex_);
+    if (!link_thread_.joinable()) link_thread_ = std::thread([this] { linkWorker(); });
+    link_todo_.push_back(std::move(request));
+    ++link_in_flight_;
+  }
+  link_cv_.notify_all();
+}
+
+void RobotRunner::linkWorker() {
+  for (;;) {
+    std::shared_ptr<LinkRequest> job;
+    {
+      std::unique_lock<std::mutex> lock(link_mutex_);
+      link_cv_.wait(lock, [&] { return link_stop_ || !link_todo_.empty(); });
+      if (link_stop_) return;
+      job = std::move(link_todo_.front());
+      link_todo_.pop_front();
+    }
+    const auto start = std::chrono::steady_clock::now();
+    try {
+      if (job->summaries)
+        job->got_summaries = transport_.requestSummaries(job->summary_request);
+      else
+        job->got_keyframes = transport_.requestKeyframes(job->keyframe_request);
+    } catch (const UnavailableError& e) {
+      job->unavailable = e.what();
+    } catch (...) {
+      job->error = std::current_exception();
+    }
+    job->request_ms = msSince(start);
+    {
+      std::lock_guard<std::mutex> lock(link_mutex_);
+      link_done_.push_back(std::move(job));
+    }
+    link_cv_.notify_all();
+  }
+}
+
+void RobotRunner::collectAnswers(bool wait_all) {
+  for (;;) {
+    std::vector<std::shared_ptr<LinkRequest>> done;
+    {
+      std::unique_lock<std::mutex> lock(link_mutex_);
+      if (wait_all)
+        link_cv_.wait(lock, [&] { return !link_done_.empty() || link_in_flight_ == 0; });
+      done.swap(link_done_);
+      link_in_flight_ -= done.size();
+    }
+    if (done.empty()) return;
+    for (const auto& answer : done) {
+      if (answer->error) std::rethrow_exception(answer->error);
+      handleAnswer(*answer);
+    }
+    if (!wait_all) return;
+  }
+}
+
+void RobotRunner::handleAnswer(LinkRequest& a) {
+  PeerState& ps = *peer_state_.at(a.peer);
+  ps.busy = false;
+  links_.times["answer_wait"].add(msSince(a.posted));
+  if (!a.unavailable.empty()) {
+    logger().warn("{}: robot {} did not answer: {}", spec_.name, a.peer, a.unavailable);
+    startWaiting(a.peer);
+    return;
+  }
+  if (a.summaries) {
+    links_.summaries_received += a.got_summaries.size();
+    for (auto& got : a.got_summaries) {
+      ps.next_summary = std::max(ps.next_summary, got.index + 1);
+      ps.summaries.push_back(std::move(got));
+    }
+    const std::int64_t index = a.own_candidates.front();
+    if (ps.links < params_.max_links_per_peer && a.t - ps.last_link_s >= params_.link_interval_s) {
+      const FeatureSet& mine = ownFeatures(index);
+      std::vector<std::pair<int, std::int64_t>> scored;
+      for (const auto& sm : ps.summaries) {
+        if (ps.tried.count(sm.index)) continue;
+        const int m =
+            appearanceMatches(mine, sm, params_.appearance_ratio, params_.summary_descriptors);
+        if (m >= params_.appearance_min_matches) scored.emplace_back(m, sm.index);
+      }
+      if (!scored.empty()) {
+        std::sort(scored.begin(), scored.end(), [](const auto& x, const auto& y) {
+          return x.first != y.first ? x.first > y.first : x.second < y.second;
+        });
+        auto next = std::make_shared<LinkRequest>();
+        next->peer = a.peer;
+        next->cue = "appearance";
+        next->t = a.t;
+        next->own_candidates = {index};
+        fusion::KeyframeRequest& r = next->keyframe_request;
+        r.requester = spec_.id;
+        r.target = a.peer;
+        r.up_to_time_s = a.t;
+        for (std::size_t i = 0;
+             i < scored.size() && static_cast<int>(i) < params_.appearance_candidates; ++i) {
+          r.indices.push_back(scored[i].second);
+          ps.tried.insert(scored[i].second);
+        }
+        postRequest(std::move(next));
+        return;
+      }
+    }
+    startWaiting(a.peer);
+    return;
+  }
+  links_.times["request"].add(a.request_ms);
+  ++links_.requests;
+  links_.keyframes_received += a.got_keyframes.size();
+  if (a.got_keyframes.empty()) {
+    ++links_.empty_answers;
+    if (a.cue == "detection") ps.retry_at_s = now_s_ + params_.empty_retry_s;
+  } else {
+    if (a.cue == "detection")
+      logger().debug("{}: asked robot {} at t={:.2f} s, {} keyframes back at t={:.2f} s",
+                     spec_.name, a.peer, a.t, a.got_keyframes.size(), now_s_);
+    tryLink(a.cue, a.peer, a.t, a.got_keyframes, a.own_candidates, a.detected_in_world);
+  }
+  startWaiting(a.peer);
+}
+
+void RobotRunner::postSummaryRequest(int peer, std::int64_t index, double t) {
+  auto request = std::make_shared<LinkRequest>();
+  request->peer = peer;
+  request->cue = "appearance";
+  request->t = t;
+  request->summaries = true;
+  request->own_candidates = {index};
+  fusion::SummaryRequest& sr = request->summary_request;
+  sr.requester = spec_.id;
+  sr.target = peer;
+  sr.up_to_time_s = t;
+  sr.first_index = peer_state_.at(peer)->next_summary;
+  postRequest(std::move(request));
+}
+
+void RobotRunner::startWaiting(int peer) {
+  PeerState& ps = *peer_state_.at(peer);
+  if (ps.busy || ps.waiting.empty()) return;
+  if (ps.links >= params_.max_links_per_peer) {
+    ps.waiting.clear();
+    return;
+  }
+  const auto [index, t] = ps.waiting.front();
+  ps.waiting.pop_front();
+  postSummaryRequest(peer, index, t);
 }
 
 void RobotRunner::setProgress(double t) {
@@ -176,6 +367,7 @@ bool RobotRunner::step() {
 
 void RobotRunner::processFrame(const Frame& input) {
   setProgress(input.timestamp_s);
+  now_s_ = input.timestamp_s;
   ++frames_read_;
   if (input.T_world_camera_gt)
     ground_truth_.push_back({input.timestamp_s, *input.T_world_camera_gt});
@@ -238,6 +430,7 @@ void RobotRunner::processFrame(const Frame& input) {
     onDetection(frame, *detected, t.T_world_camera);
   }
 #endif
+  if (paced()) collectAnswers(false);  // link-nodes from answers that are back
   if (params_.appearance && !peers_.empty())
     for (std::int64_t k : new_keyframes) onNewKeyframe(k, frame.timestamp_s);
   // Then what changed in the graph goes after the keyframes: the new nodes, the poses and edges
@@ -341,6 +534,7 @@ void RobotRunner::onDetection(const Frame& frame, const DetectionResult& d,
     auto& ps = peer_state_[peer];
     if (!ps) ps = std::make_unique<PeerState>();
     if (ps->links >= params_.max_links_per_peer) continue;
+    if (paced() && (ps->busy || t < ps->retry_at_s)) continue;
     if (t - ps->last_request_s < params_.request_interval_s) continue;
     if (t - ps->last_link_s < params_.link_interval_s) continue;
     ps->last_request_s = t;
@@ -349,6 +543,22 @@ void RobotRunner::onDetection(const Frame& frame, const DetectionResult& d,
     r.target = peer;
     r.up_to_time_s = t;
     r.latest = params_.latest_keyframes;
+    if (paced()) {  // the answer is registered when it is back (collectAnswers)
+      auto request = std::make_shared<LinkRequest>();
+      request->peer = peer;
+      request->cue = "detection";
+      request->t = t;
+      request->keyframe_request = r;
+      for (auto it = own_.rbegin(); it != own_.rend(); ++it) {
+        request->own_candidates.push_back(it->first);
+        if (params_.own_keyframes > 0 &&
+            static_cast<int>(request->own_candidates.size()) >= params_.own_keyframes)
+          break;
+      }
+      request->detected_in_world = where;
+      postRequest(std::move(request));
+      continue;
+    }
     const std::optional<std::vector<codec::EncodedKeyframe>> answer = requestKeyframes(r);
     if (!answer) continue;
     const std::vector<codec::EncodedKeyframe>& received = *answer;
@@ -380,6 +590,13 @@ void RobotRunner::onNewKeyframe(std::int64_t index, double t) {
       auto& ps = peer_state_[peer];
       if (!ps) ps = std::make_unique<PeerState>();
       if (ps->links >= params_.max_links_per_peer) continue;
+      if (paced()) {  // through the worker: one request to a peer at a time
+        if (ps->busy)
+          ps->waiting.emplace_back(index, t);
+        else
+          postSummaryRequest(peer, index, t);
+        continue;
+      }
       fusion::SummaryRequest sr;
       sr.requester = spec_.id;
       sr.target = peer;
@@ -566,6 +783,7 @@ void RobotRunner::finish() {
   if (finished_) return;
   finished_ = true;
   setProgress(kInf);
+  if (paced()) collectAnswers(true);  // the requests in flight, and the links they give
   slam_->finish();
   upload_.map = currentMap();
   {
@@ -583,28 +801,33 @@ void RobotRunner::finish() {
 std::vector<codec::EncodedKeyframe> RobotRunner::provideKeyframes(
     const fusion::KeyframeRequest& r) {
   std::unique_lock<std::mutex> lock(mutex_);
-  progressed_.wait(lock, [&] { return progress_s_ >= r.up_to_time_s; });
+  // Unpaced: as of the requester's time, once this robot has got there (deterministic). Played
+  // at a speed: at once, what it has (the robots' recordings start at different times, so their
+  // clocks are not comparable, and a real robot cannot wait either).
+  if (!paced()) progressed_.wait(lock, [&] { return progress_s_ >= r.up_to_time_s; });
+  const double as_of = paced() ? kInf : r.up_to_time_s;
   std::vector<codec::EncodedKeyframe> out;
   if (!r.indices.empty()) {
     for (std::int64_t i : r.indices)
       if (i >= 0 && i < static_cast<std::int64_t>(encoded_.size()) &&
-          encoded_[static_cast<std::size_t>(i)].timestamp_s < r.up_to_time_s)
+          encoded_[static_cast<std::size_t>(i)].timestamp_s < as_of)
         out.push_back(encoded_[static_cast<std::size_t>(i)]);
     return out;
   }
   for (auto it = encoded_.rbegin();
        it != encoded_.rend() && static_cast<int>(out.size()) < r.latest; ++it)
-    if (it->timestamp_s < r.up_to_time_s) out.push_back(*it);
+    if (it->timestamp_s < as_of) out.push_back(*it);
   return out;  // newest first
 }
 
 std::vector<fusion::KeyframeSummary> RobotRunner::provideSummaries(
     const fusion::SummaryRequest& r) {
   std::unique_lock<std::mutex> lock(mutex_);
-  progressed_.wait(lock, [&] { return progress_s_ >= r.up_to_time_s; });
+  if (!paced()) progressed_.wait(lock, [&] { return progress_s_ >= r.up_to_time_s; });
+  const double as_of = paced() ? kInf : r.up_to_time_s;
   std::vector<fusion::KeyframeSummary> out;
   for (const auto& s : summaries_)
-    if (s.index >= r.first_index && s.timestamp_s < r.up_to_time_s) out.push_back(s);
+    if (s.index >= r.first_index && s.timestamp_s < as_of) out.push_back(s);
   return out;
 }
 
@@ -640,6 +863,8 @@ nlohmann::json RobotRunner::report() const {
                 {"summaries_received", links_.summaries_received},
                 {"registrations", links_.registrations},
                 {"links_found", links_.links_accepted},
+                {"async_requests", links_.async_requests},
+                {"empty_answers", links_.empty_answers},
                 {"attempts", attempts},
                 {"timing_ms", eval::timingToJson(links_.times)}};
   j["grabber_timing_ms"] = eval::timingToJson(grabber_->times());

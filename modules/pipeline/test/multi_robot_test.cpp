@@ -3,8 +3,10 @@
 #include "mapfuse/pipeline/multi_robot.hpp"
 
 #include <atomic>
+#include <condition_variable>
 #include <filesystem>
 #include <fstream>
+#include <future>
 #include <mutex>
 #include <optional>
 #include <thread>
@@ -15,6 +17,7 @@
 #include "../src/robot_bodies.hpp"  // the carve step is internal to the pipeline
 #include "mapfuse/core/atomic_file.hpp"
 #include "mapfuse/core/error.hpp"
+#include "mapfuse/io/seven_scenes.hpp"
 #include "mapfuse/io/trajectory_io.hpp"
 #include "mapfuse/mapping/mapper.hpp"
 #include "mapfuse/pipeline/builtins.hpp"
@@ -146,6 +149,58 @@ class RecordingRefiner final : public Refiner {
   }
 };
 
+/// Hands a robot's frames out one at a time, as the test releases them (robot id → frames it may
+/// read), so a robot played at a speed can be held still and stepped without dropping a frame.
+struct FrameGate {
+  std::mutex mutex;
+  std::condition_variable released;
+  std::map<int, int> permits;
+  bool open = false;
+  void release(int robot) {
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      ++permits[robot];
+    }
+    released.notify_all();
+  }
+  void openAll() {
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      open = true;
+    }
+    released.notify_all();
+  }
+  void take(int robot) {
+    std::unique_lock<std::mutex> lock(mutex);
+    released.wait(lock, [&] { return open || permits[robot] > 0; });
+    if (!open) --permits[robot];
+  }
+  void giveBack(int robot) { release(robot); }
+};
+FrameGate& frameGate() {
+  static FrameGate gate;
+  return gate;
+}
+/// Grabber `gated_seven_scenes`: seven_scenes, each frame read only once frameGate() releases it.
+class GatedSevenScenes final : public Grabber {
+ public:
+  using Params = io::SevenScenesParams;
+  explicit GatedSevenScenes(Params p) : inner_(std::move(p)) {}
+
+ protected:
+  GrabResult doGrab() override {
+    frameGate().take(robotId());
+    GrabResult r = inner_.grab();
+    if (r.status != GrabResult::Status::kOk) frameGate().giveBack(robotId());
+    return r;
+  }
+  std::optional<std::size_t> doSize() const override { return inner_.size(); }
+  std::string doDescribe() const override { return "gated " + inner_.describe(); }
+
+ private:
+  io::SevenScenesGrabber inner_;
+};
+
 class MultiRobot : public ::testing::Test {
  protected:
   void SetUp() override { registerBuiltins(registry_); }
@@ -206,6 +261,50 @@ TEST_F(MultiRobot, KitchenSplitLinksByAppearanceFusesAndRejectsAnInjectedWrongLi
   o.out_dir = (out / "d").string();
   const FusionOutputs d = fuseAndWrite(cfg, registry_, again, o);
   for (int r : {1, 2}) EXPECT_EQ(maxDifference(a.trajectories.at(r), d.trajectories.at(r)), 0.0);
+}
+
+TEST_F(MultiRobot, APacedRobotDoesNotWaitForAStalledPeerAndLinksOnceThePeerHasProgressed) {
+  // Played in real time a robot cannot wait for a peer to reach its time (the kitchen split's
+  // robot 2 starts 16 s into the sequence: waiting, it dropped all but 5 frames). Robot 1 here has
+  // not read a frame when robot 2's first keyframe asks it for summaries.
+  MAPFUSE_REQUIRE_DATA(kitchen, "7scenes-redkitchen");
+  registry_.of<Grabber>().add<GatedSevenScenes>("gated_seven_scenes", "test: frames as released");
+  std::string yaml = splitPipeline(kitchen.string(), "playback: {speed: 1.0}\n");
+  for (std::size_t at; (at = yaml.find("type: seven_scenes")) != std::string::npos;)
+    yaml.replace(at, 18, "type: gated_seven_scenes");
+  const Config cfg = Config::fromString(yaml, "split.yaml");
+  const PipelineSpec spec = parsePipeline(cfg, registry_);
+  FrameGate& gate = frameGate();
+  fusion::InProcessTransport transport;
+  auto robot1 = std::make_unique<RobotRunner>(cfg, registry_, spec, 1, transport);
+  auto robot2 = std::make_unique<RobotRunner>(cfg, registry_, spec, 2, transport);
+  struct OpenAtExit {  // the grabbers' threads must not wait for a release when the robots go
+    ~OpenAtExit() { frameGate().openAll(); }
+  } open_at_exit;
+
+  auto first = std::async(std::launch::async, [&] {
+    gate.release(2);
+    return robot2->step();
+  });
+  const bool returned = first.wait_for(std::chrono::seconds(60)) == std::future_status::ready;
+  if (!returned) robot1->finish();  // the old runner waits for robot 1: let it go
+  EXPECT_TRUE(first.get());
+  ASSERT_TRUE(returned) << "robot 2's step waited for robot 1, which had not started";
+  for (int i = 0; i < 600 && transport.traffic().by_robot[2]["requests"].messages == 0; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  ASSERT_GE(transport.traffic().by_robot[2]["requests"].messages, 1u)
+      << "robot 2's first keyframe asks robot 1 for its summaries";
+
+  // Robot 1 runs (robot 2 holds still: its frames are not released), then robot 2 goes on.
+  do gate.release(1);
+  while (robot1->step());
+  robot1->finish();
+  do gate.release(2);
+  while (robot2->step());
+  robot2->finish();
+  const auto& links = robot2->upload().map.links;
+  ASSERT_GE(links.size(), 1u) << robot2->report()["links"].dump(1);
+  for (const auto& l : links) EXPECT_EQ(l.observed.robot, 1);
 }
 
 TEST_F(MultiRobot, LinkVerificationHandsTheKeypointInliersToTheRefiner) {

@@ -8,16 +8,22 @@
 //
 // The same RobotRunner runs as a thread of `mapfuse run` (InProcessTransport) and as the process
 // `mapfuse agent` (the net module's transport). Everything a robot says to another robot or to the
-// server goes through fusion::Transport, and the answers to its peers are deterministic: a request
-// made at the requester's time t is answered with what the robot had made from frames before t.
+// server goes through fusion::Transport. Played as fast as it goes (playback.speed 0, the
+// default) a robot's answers are deterministic: a request made at the requester's time t is
+// answered with what the robot had made from frames before t, once it has got that far, and the
+// requester waits for the answer. Played at a speed (real time) nobody waits, as on real robots:
+// a robot answers at once with what it has made so far, and asks its peers from a worker thread
+// (one request per peer at a time), adding the link-node when the answer is back.
 #include <condition_variable>
 #include <cstdint>
+#include <deque>
 #include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
 #include <set>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -60,7 +66,10 @@ struct LinkExchangeParams {
   /// The own keyframes the received ones are compared with, most recent first ("compares the
   /// received data with that at its own nodes until matching one of them"); 0 = all.
   int own_keyframes = 12;
-  double request_interval_s = 1.0;     ///< after asking a robot, wait this long before asking again
+  double request_interval_s = 1.0;  ///< after asking a robot, wait this long before asking again
+  /// Played at a speed: after a robot answered a detection's request with no keyframes (it had
+  /// made none yet), ask it again no sooner than this (robot time).
+  double empty_retry_s = 2.0;
   double min_detection_range_m = 0.5;  ///< detections closer or farther are ignored
   double max_detection_range_m = 4.5;
   /// A detection-triggered link must put the observed keyframe's camera within this distance of
@@ -91,6 +100,9 @@ struct LinkExchangeParams {
             "Own keyframes (most recent first) compared with the received ones; 0 = all.");
     v.param("request_interval_s", request_interval_s, "s",
             "After asking a robot for keyframes, wait this long before asking it again.");
+    v.param("empty_retry_s", empty_retry_s, "s",
+            "With playback at a speed: after an answer without keyframes, ask that robot again "
+            "no sooner than this.");
     v.param("min_detection_range_m", min_detection_range_m, "m",
             "Detections closer than this are ignored.");
     v.param("max_detection_range_m", max_detection_range_m, "m",
@@ -146,8 +158,14 @@ struct LinkStats {
   std::size_t summaries_received = 0;
   std::size_t registrations = 0;  ///< own/peer keyframe pairs registered
   std::size_t links_accepted = 0;
+  /// Played at a speed: requests made from the worker thread, and keyframe requests answered
+  /// with no keyframes.
+  std::size_t async_requests = 0;
+  std::size_t empty_answers = 0;
   std::vector<LinkAttempt> attempts;  ///< the verified and the closest failed ones
-  StageTimes times;                   ///< ms: detect, request, register, encode
+  /// ms: detect, request, register, encode; played at a speed also `answer_wait` (a request
+  /// posted to its answer handled on the robot's thread)
+  StageTimes times;
 };
 
 /// One robot of a pipeline.
@@ -176,7 +194,9 @@ class RobotRunner : public fusion::KeyframeProvider {
   nlohmann::json report() const;
   Trajectory groundTruth() const { return ground_truth_; }
 
-  // KeyframeProvider: thread-safe; waits until this robot has reached the requester's time.
+  // KeyframeProvider: thread-safe. Unpaced: waits until this robot has reached the requester's
+  // time and answers with what it made before it. Played at a speed: answers at once with every
+  // keyframe (summary) it has made so far.
   std::vector<codec::EncodedKeyframe> provideKeyframes(const fusion::KeyframeRequest& r) override;
   std::vector<fusion::KeyframeSummary> provideSummaries(const fusion::SummaryRequest& r) override;
 
@@ -184,6 +204,22 @@ class RobotRunner : public fusion::KeyframeProvider {
   struct OwnKeyframe;
   struct PeerState;
   struct Candidate;
+  struct LinkRequest;
+
+  /// Played at a speed (playback.speed > 0): link requests go through the worker thread.
+  bool paced() const { return playback_.speed > 0; }
+  /// Hands `request` to the worker (started on first use); the peer is busy until its answer.
+  void postRequest(std::shared_ptr<LinkRequest> request);
+  /// Handles the answers that are back (all requests in flight, and what they lead to, when
+  /// `wait_all`).
+  void collectAnswers(bool wait_all);
+  void handleAnswer(LinkRequest& answer);
+  /// Asks `peer` for its new summaries for own keyframe `index` made at `t` (appearance, paced).
+  void postSummaryRequest(int peer, std::int64_t index, double t);
+  /// The next own keyframe waiting for `peer` to be free, if any (appearance, paced).
+  void startWaiting(int peer);
+  void linkWorker();
+  void stopLinkWorker();
 
   void setProgress(double t);
   void processFrame(const Frame& frame);
@@ -246,6 +282,16 @@ class RobotRunner : public fusion::KeyframeProvider {
   std::uint64_t stream_seq_ = 0;  ///< next entry of the robot's log
   fusion::RobotMap streamed_;     ///< the map as the server has it (all graph entries so far)
   std::map<double, std::size_t> streamed_frame_;  ///< frame time → its index in streamed_.frames
+  double now_s_ = -1e300;                         ///< the latest frame's time
+
+  // The link worker (played at a speed): requests to send, answers back, requests in flight.
+  std::mutex link_mutex_;
+  std::condition_variable link_cv_;
+  std::deque<std::shared_ptr<LinkRequest>> link_todo_;
+  std::vector<std::shared_ptr<LinkRequest>> link_done_;
+  std::size_t link_in_flight_ = 0;
+  bool link_stop_ = false;
+  std::thread link_thread_;
 };
 
 /// The key of a cached rendering of `simulate:` (OUT/sim/rendering.key): the scene file's text, the
