@@ -53,7 +53,17 @@ void run(const LiveBenchArgs& a, Context& ctx) {
   const double cpu_s = live.value("server_thread_cpu_s", 0.0);
   const double share = robots_s > 0 && robots > 0 ? 100.0 * cpu_s / robots_s / robots : 0.0;
   std::size_t dropped = 0;
-  for (const auto& r : s.report["robots"]) dropped += r.value("frames_dropped_live", 0);
+  nlohmann::json per_robot = nlohmann::json::array();
+  for (const auto& r : s.report["robots"]) {
+    dropped += r.value("frames_dropped_live", 0);
+    const nlohmann::json links = r.value("links", nlohmann::json::object());
+    per_robot.push_back({{"name", r.value("name", "")},
+                         {"frames_read", r.value("frames_read", 0)},
+                         {"frames_dropped", r.value("frames_dropped_live", 0)},
+                         {"links_found", links.value("links_found", 0)},
+                         {"link_answer_wait_ms", links.value("/timing_ms/answer_wait"_json_pointer,
+                                                             nlohmann::json::object())}});
+  }
   const auto& lat = live["keyframe_latency_ms"];
   const auto& pub = live["publish_latency_ms"];
   nlohmann::json j = {
@@ -80,6 +90,10 @@ void run(const LiveBenchArgs& a, Context& ctx) {
       {"fusions", live["fusions"]},
       {"map_rebuilds", live["map_rebuilds"]},
       {"robots_wall_time_s", robots_s},
+      {"per_robot", per_robot},
+      {"latency_parts_ms", live["latency_parts_ms"]},
+      {"round_ms", live["round_ms"]},
+      {"server_thread_cpu_s_by_stage", live["server_thread_cpu_s_by_stage"]},
       {"ate_joint_rmse_m",
        s.report["accuracy"].value("/group1/ate_joint/translation_m/rmse"_json_pointer, 0.0)}};
   if (!a.json.target().empty()) {
@@ -107,6 +121,33 @@ void run(const LiveBenchArgs& a, Context& ctx) {
       j["fusions"].get<int>(), j["warm_fusions"].get<int>(), j["regroupings"].get<int>(),
       j["map_integrations"].get<int>(), j["map_reintegrations"].get<int>(),
       j["map_rebuilds"].get<int>(), j["ate_joint_rmse_m"].get<double>());
+  const auto& parts = j["latency_parts_ms"];
+  const auto q = [&](const char* part, const char* stat) {
+    return parts[part].value(stat, 0.0) / 1e3;
+  };
+  std::printf(
+      "  latency parts p50/p95: arrival %.2f/%.2f s, queue %.2f/%.2f s, mapping round %.2f/%.2f s; "
+      "keyframes that waited for their graph %d, for a link %d\n",
+      q("arrival", "median_ms"), q("arrival", "p95_ms"), q("queue", "median_ms"),
+      q("queue", "p95_ms"), q("round", "median_ms"), q("round", "p95_ms"),
+      parts.value("keyframes_that_waited_for_their_graph", 0),
+      parts.value("keyframes_that_waited_for_a_link", 0));
+  std::printf(
+      "  keyframes whose robot was in the group already (%d): made -> in the fused map p50 %.2f "
+      "s, p95 %.2f s\n",
+      parts["in_group"].value("count", 0), q("in_group", "median_ms"), q("in_group", "p95_ms"));
+  std::printf("  per round (wall, p50/p95 ms):");
+  for (const auto& [stage, t] : j["round_ms"].items())
+    std::printf(" %s %.0f/%.0f (x%d)", stage.c_str(), t.value("median_ms", 0.0),
+                t.value("p95_ms", 0.0), t.value("count", 0));
+  std::printf("\n  server thread CPU by stage (s):");
+  for (const auto& [stage, cpu] : j["server_thread_cpu_s_by_stage"].items())
+    std::printf(" %s %.2f", stage.c_str(), cpu.get<double>());
+  std::printf("\n");
+  for (const auto& r : per_robot)
+    std::printf("  %s: %d frames read, %d dropped, %d links\n",
+                r["name"].get<std::string>().c_str(), r["frames_read"].get<int>(),
+                r["frames_dropped"].get<int>(), r["links_found"].get<int>());
   std::printf("  load average before: %s, after: %s\n", load_before.c_str(), loadAverage().c_str());
 }
 

@@ -68,9 +68,10 @@ LiveFusion::~LiveFusion() {
 }
 
 void LiveFusion::onEntry(const fusion::StreamEntry& entry) {
+  const std::int64_t received = nowNs();
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    queue_.push_back(entry);
+    queue_.push_back({entry, received});
   }
   wake_.notify_all();
 }
@@ -126,14 +127,19 @@ std::uint64_t LiveFusion::publishNow() {
 }
 
 bool LiveFusion::round(bool requested) {
-  std::deque<fusion::StreamEntry> entries;
+  std::deque<Queued> entries;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     entries.swap(queue_);
   }
   if (entries.empty()) return false;
   ++rounds_;
-  for (const auto& e : entries) {
+  const std::int64_t round_start = nowNs();
+  const auto msFrom = [](std::int64_t from, std::int64_t to) {
+    return 1e-6 * static_cast<double>(to - from);
+  };
+  for (const Queued& q : entries) {
+    const fusion::StreamEntry& e = q.entry;
     try {
       if (!session_.add(e)) continue;
     } catch (const Error& err) {
@@ -146,28 +152,50 @@ bool LiveFusion::round(bool requested) {
     if (e.kind == fusion::StreamEntry::Kind::kKeyframe) {
       ++keyframes_;
       keyframe_bytes_ += e.bytes();
-      waiting_.push_back({{e.robot, e.keyframe.index}, e.made_ns});
+      Pending p;
+      p.id = {e.robot, e.keyframe.index};
+      p.made_ns = e.made_ns;
+      p.received_ns = q.received_ns;
+      waiting_.push_back(p);
     } else if (e.kind == fusion::StreamEntry::Kind::kGraph) {
       ++graph_entries_;
       graph_bytes_ += e.bytes();
     }
   }
   try {
+    const std::int64_t added = nowNs();
+    round_ms_["add"].add(msFrom(round_start, added));
     session_.decode();
+    const std::int64_t decoded = nowNs();
+    round_ms_["decode"].add(msFrom(added, decoded));
     // A graph without edges yet (a robot's first keyframe) has nothing to optimize.
-    if (session_.edges() > 0 && session_.fuse(params_.refine)) session_.updateLiveMap(params_);
-    // Keyframes now in the fused map: their latency from creation on the robot.
+    if (session_.edges() > 0 && session_.fuse(params_.refine)) {
+      const std::int64_t fused = nowNs();
+      round_ms_["fuse"].add(msFrom(decoded, fused));
+      session_.updateLiveMap(params_);
+      round_ms_["live_map"].add(msFrom(fused, nowNs()));
+    }
+    // Keyframes now in the fused map: their latency from creation on the robot, and its parts.
     const std::int64_t now = nowNs();
     std::vector<Pending> still;
-    for (const Pending& p : waiting_) {
+    for (Pending& p : waiting_) {
       if (session_.inMap(p.id)) {
-        latency_ms_.add(1e-6 * static_cast<double>(now - p.made_ns));
+        latency_ms_.add(msFrom(p.made_ns, now));
+        arrival_ms_.add(msFrom(p.made_ns, p.received_ns));
+        queue_ms_.add(msFrom(p.received_ns, round_start));
+        mapping_round_ms_.add(msFrom(round_start, now));
+        if (p.rounds_missed > 0) ++(p.missed_for_group ? waited_for_group_ : waited_for_graph_);
+        if (p.rounds_missed == 0 || !p.missed_for_group)
+          latency_in_group_ms_.add(msFrom(p.made_ns, now));
         unpublished_.push_back(p);
       } else {
+        ++p.rounds_missed;
+        p.missed_for_group = session_.result().graph.hasNode(p.id);
         still.push_back(p);
       }
     }
     waiting_ = std::move(still);
+    stage_cpu_s_ = session_.cpuSeconds();
     {
       std::lock_guard<std::mutex> lock(version_mutex_);
       status_ = session_.status(now);
@@ -187,6 +215,13 @@ bool LiveFusion::round(bool requested) {
 
 void LiveFusion::publish(bool requested) {
   const auto start = std::chrono::steady_clock::now();
+  CpuScope cpu(publish_cpu_s_, CLOCK_THREAD_CPUTIME_ID);
+  struct Timed {  // the publication's wall time, with or without writing the map file
+    StageTimes& times;
+    std::chrono::steady_clock::time_point start;
+    const bool& map;
+    ~Timed() { times[map ? "publish_with_map" : "publish_without_map"].add(msSince(start)); }
+  };
   last_publish_ = start;
   // The map file: written when the folder has none yet, or when the map changed and a map
   // publication is due (or asked for); else the previous version's file, linked.
@@ -197,6 +232,7 @@ void LiveFusion::publish(bool requested) {
       start >= last_map_publish_ + std::chrono::duration_cast<std::chrono::nanoseconds>(
                                        std::chrono::duration<double>(params_.map_publish_period_s));
   const bool write_map = !map_in_folder_ || (changed && map_due);
+  const Timed timed{round_ms_, start, write_map};
   std::uint64_t version = 0;
   {
     std::lock_guard<std::mutex> lock(version_mutex_);
@@ -300,6 +336,16 @@ nlohmann::json LiveFusion::report() const {
   j["keyframe_latency_ms"] = eval::timingToJson(latency_ms_);
   j["keyframes_measured"] = latency_ms_.count();
   j["publish_latency_ms"] = eval::timingToJson(publish_latency_ms_);
+  j["latency_parts_ms"] = {{"arrival", eval::timingToJson(arrival_ms_)},
+                           {"queue", eval::timingToJson(queue_ms_)},
+                           {"round", eval::timingToJson(mapping_round_ms_)},
+                           {"in_group", eval::timingToJson(latency_in_group_ms_)},
+                           {"keyframes_that_waited_for_their_graph", waited_for_graph_},
+                           {"keyframes_that_waited_for_a_link", waited_for_group_}};
+  j["round_ms"] = eval::timingToJson(round_ms_);
+  nlohmann::json cpu = stage_cpu_s_;
+  cpu["publish"] = publish_cpu_s_;
+  j["server_thread_cpu_s_by_stage"] = cpu;
   j["server_thread_cpu_s"] = cpu_s_;
   j["server_cpu_ms_per_keyframe"] = keyframes_ ? 1e3 * cpu_s_ / keyframes_ : 0.0;
   j["errors"] = errors_;

@@ -15,6 +15,7 @@
 #include <condition_variable>
 #include <cstdint>
 #include <deque>
+#include <map>
 #include <mutex>
 #include <string>
 #include <thread>
@@ -68,6 +69,13 @@ class LiveFusion final : public fusion::StreamSink {
   struct Pending {
     NodeId id;
     std::int64_t made_ns = 0;
+    std::int64_t received_ns = 0;   ///< when the server got it (onEntry)
+    int rounds_missed = 0;          ///< rounds after it was added that did not map it
+    bool missed_for_group = false;  ///< at the last of those its robot was in another group
+  };
+  struct Queued {
+    fusion::StreamEntry entry;
+    std::int64_t received_ns = 0;
   };
   void loop();
   /// Adds what arrived, fuses, maps; publishes when publish_period_s has passed or `requested`.
@@ -84,7 +92,7 @@ class LiveFusion final : public fusion::StreamSink {
   mutable std::mutex mutex_;
   std::condition_variable wake_;
   std::condition_variable served_cv_;
-  std::deque<fusion::StreamEntry> queue_;
+  std::deque<Queued> queue_;
   bool stop_ = false;
   std::uint64_t requested_ = 0, served_ = 0;  ///< publishNow() requests made and served
 
@@ -93,6 +101,18 @@ class LiveFusion final : public fusion::StreamSink {
   std::vector<Pending> unpublished_;  ///< in the fused map, not yet in a published folder
   TimingStats latency_ms_;            ///< keyframe made → its points in the fused map
   TimingStats publish_latency_ms_;    ///< keyframe made → in a published live folder
+  // The latency's parts, per keyframe in the fused map: made → received by the server thread's
+  // queue (arrival), → start of the round that mapped it (queue: the period, the rounds before,
+  // the rounds it missed), → mapped (round: add, decode, fuse, live map of that round).
+  TimingStats arrival_ms_, queue_ms_, mapping_round_ms_;
+  /// The latency of the keyframes that never missed a round for want of a link (their robot was
+  /// in the largest group already): what the server adds, without the wait for the robots to meet.
+  TimingStats latency_in_group_ms_;
+  std::size_t waited_for_graph_ = 0;  ///< keyframes that missed a round: no fused node yet
+  std::size_t waited_for_group_ = 0;  ///< ... their robot not in the largest group yet
+  StageTimes round_ms_;               ///< per round, wall: add, decode, fuse, live_map, publish
+  double publish_cpu_s_ = 0.0;        ///< the server thread's CPU in publish()
+  std::map<std::string, double> stage_cpu_s_;  ///< the session's steps' CPU in the live rounds
   std::chrono::steady_clock::time_point last_publish_{};
   std::chrono::steady_clock::time_point last_map_publish_{};
   bool map_in_folder_ = false;      ///< the published folder holds a map file
