@@ -365,6 +365,14 @@ void FusionSession::map() {
 }
 
 void FusionSession::updateLiveMap(const LiveFusionParams& p) {
+  updateLiveMap(p, LiveMapStep::kAll);
+}
+
+void FusionSession::addToLiveMap(const LiveFusionParams& p) {
+  updateLiveMap(p, LiveMapStep::kAddNew);
+}
+
+void FusionSession::updateLiveMap(const LiveFusionParams& p, LiveMapStep step) {
   ScopedTimer t(times_["live_map"]);
   CpuScope c(cpu_s_["live_map"], cpu_clock_);
   const PoseGraph& g = result_.graph;
@@ -395,6 +403,10 @@ void FusionSession::updateLiveMap(const LiveFusionParams& p) {
   // A kind that can take a keyframe back out (voxel) re-integrates only the keyframes that
   // moved; the others (TSDF, OctoMap) are rebuilt from the stored keyframes at the new poses.
   const bool rebuild = !live_ || ((!move.empty() || !remove.empty()) && !live_->canDeintegrate());
+  if (step == LiveMapStep::kAddNew && !rebuild) {  // the moves and removals come after
+    move.clear();
+    remove.clear();
+  }
   if (rebuild) {
     if (live_) ++rebuilds_;
     live_ = registry_.of<Mapper>().create(cfg_, spec_.mapper);

@@ -168,15 +168,18 @@ bool LiveFusion::round(bool requested) {
     session_.decode();
     const std::int64_t decoded = nowNs();
     round_ms_["decode"].add(msFrom(added, decoded));
-    // A graph without edges yet (a robot's first keyframe) has nothing to optimize.
-    if (session_.edges() > 0 && session_.fuse(params_.refine)) {
-      const std::int64_t fused = nowNs();
-      round_ms_["fuse"].add(msFrom(decoded, fused));
-      session_.updateLiveMap(params_);
-      round_ms_["live_map"].add(msFrom(fused, nowNs()));
+    // A graph without edges yet (a robot's first keyframe) has nothing to optimize. New
+    // keyframes go into the map first; the ones the fusion moved are integrated again after the
+    // latencies are taken (their points are in the map already, at their last integration's pose).
+    const bool fused = session_.edges() > 0 && session_.fuse(params_.refine);
+    if (fused) {
+      const std::int64_t fused_ns = nowNs();
+      round_ms_["fuse"].add(msFrom(decoded, fused_ns));
+      session_.addToLiveMap(params_);
+      round_ms_["live_map_new"].add(msFrom(fused_ns, nowNs()));
     }
-    // Keyframes now in the fused map: their latency from creation on the robot, and its parts.
     const std::int64_t now = nowNs();
+    // Keyframes now in the fused map: their latency from creation on the robot, and its parts.
     std::vector<Pending> still;
     for (Pending& p : waiting_) {
       if (session_.inMap(p.id)) {
@@ -195,6 +198,11 @@ bool LiveFusion::round(bool requested) {
       }
     }
     waiting_ = std::move(still);
+    if (fused) {
+      const std::int64_t moving = nowNs();
+      session_.updateLiveMap(params_);
+      round_ms_["live_map_moved"].add(msFrom(moving, nowNs()));
+    }
     stage_cpu_s_ = session_.cpuSeconds();
     {
       std::lock_guard<std::mutex> lock(version_mutex_);

@@ -595,6 +595,50 @@ TEST_F(MultiRobot, LiveSessionIntegratesEachKeyframeOnceAndReintegratesOnlyMoved
   for (std::size_t i = 0; i < a.size(); ++i) ASSERT_LT((a.points[i] - b.points[i]).norm(), 1e-4f);
 }
 
+TEST_F(MultiRobot, ALiveRoundMapsItsNewKeyframesBeforeItMovesTheOldOnes) {
+  // A live round takes a keyframe's latency once it is in the map: new keyframes are integrated
+  // first (addToLiveMap), the ones the fusion moved are integrated again after (updateLiveMap).
+  const Config cfg = Config::fromString(splitPipeline("/nonexistent"), "s.yaml");
+  const PipelineSpec spec = parsePipeline(cfg, registry_);
+  HandLogs logs;
+  FusionSession session(cfg, registry_, spec);
+  std::map<int, std::size_t> fed;
+  const auto add = [&] {
+    for (auto& [robot, entries] : logs.log)
+      for (; fed[robot] < entries.size(); ++fed[robot]) session.add(entries[fed[robot]]);
+    session.decode();
+    return session.fuse(false);
+  };
+  const LiveFusionParams p;
+  logs.firstRound();
+  logs.keyframe(2, 3);
+  fusion::RobotMap r2 = lineGraph(2, 4);
+  logs.graph(2, r2);
+  ASSERT_TRUE(add());
+  session.updateLiveMap(p);
+  ASSERT_EQ(session.liveIntegrations(), 7u);
+
+  // Robot 2's new keyframe 4, and its optimization moved keyframe 3 by 10 cm.
+  logs.keyframe(2, 4);
+  r2 = lineGraph(2, 5);
+  r2.graph.node({2, 3}).T_world_node = along(0.15, 0.1);
+  r2.graph.node({2, 4}).T_world_node = along(0.20, 0.1);
+  r2.graph.mutableEdges()[2].T_from_to = along(0.05, 0.1);
+  logs.graph(2, r2);
+  ASSERT_TRUE(add());
+  const std::uint64_t revision = session.mapRevision();
+  session.addToLiveMap(p);
+  EXPECT_TRUE(session.inMap({2, 4}));
+  EXPECT_EQ(session.liveIntegrations(), 8u) << "the new keyframe alone";
+  EXPECT_EQ(session.liveReintegrations(), 0u) << "keyframe 3 waits";
+  EXPECT_GT(session.mapRevision(), revision);
+  session.updateLiveMap(p);
+  EXPECT_EQ(session.liveReintegrations(), 1u);
+  EXPECT_EQ(session.liveIntegrations(), 9u);
+  session.updateLiveMap(p);
+  EXPECT_EQ(session.liveIntegrations(), 9u) << "nothing left to do";
+}
+
 TEST_F(MultiRobot, ALiveSnapshotHoldsExactlyTheKeyframesStreamedSoFar) {
   const Config cfg = Config::fromString(splitPipeline("/nonexistent"), "s.yaml");
   const PipelineSpec spec = parsePipeline(cfg, registry_);

@@ -146,6 +146,10 @@ class FusionSession {
   /// out (TSDF, OctoMap) is rebuilt from the stored keyframes instead. Keyframes of robots that
   /// left the group are taken out (or the map rebuilt) the same way.
   void updateLiveMap(const LiveFusionParams& params);
+  /// The first part of updateLiveMap() alone: the new keyframes integrated (or, when the map must
+  /// be rebuilt, all of it); the re-integrations and removals are left to the next
+  /// updateLiveMap(). A live round puts new keyframes into the map before it moves old ones.
+  void addToLiveMap(const LiveFusionParams& params);
 
   // --- Outputs -------------------------------------------------------------------------------
   /// After fuse() and map(): maps, native map formats, trajectories, keyframe poses, graphs and
@@ -209,6 +213,8 @@ class FusionSession {
                                 OutputWriter* plots = nullptr) const;
   nlohmann::json fusionReport() const;
   std::string nameOf(int robot) const;
+  enum class LiveMapStep { kAll, kAddNew };
+  void updateLiveMap(const LiveFusionParams& params, LiveMapStep step);
 
   const Config& cfg_;
   PluginRegistry& registry_;
