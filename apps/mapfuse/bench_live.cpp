@@ -136,6 +136,10 @@ void run(const LiveBenchArgs& a, Context& ctx) {
       "  keyframes whose robot was in the group already (%d): made -> in the fused map p50 %.2f "
       "s, p95 %.2f s\n",
       parts["in_group"].value("count", 0), q("in_group", "median_ms"), q("in_group", "p95_ms"));
+  std::printf(
+      "  ... of it the server thread's CPU between their arrival and their mapping: p50 %.2f s, "
+      "p95 %.2f s (a core of its own, plus up to one period's wait)\n",
+      q("in_group_server_cpu", "median_ms"), q("in_group_server_cpu", "p95_ms"));
   std::printf("  per round (wall, p50/p95 ms):");
   for (const auto& [stage, t] : j["round_ms"].items())
     std::printf(" %s %.0f/%.0f (x%d)", stage.c_str(), t.value("median_ms", 0.0),

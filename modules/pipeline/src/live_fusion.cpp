@@ -7,6 +7,7 @@
 #include <filesystem>
 
 #include <fcntl.h>
+#include <pthread.h>
 #include <sys/syscall.h>
 #include <unistd.h>
 
@@ -20,6 +21,13 @@ namespace mapfuse {
 namespace fs = std::filesystem;
 
 namespace {
+
+/// `clock`'s time in ns (a thread's CPU clock read from another thread).
+std::int64_t clockNs(clockid_t clock) {
+  timespec ts{};
+  ::clock_gettime(clock, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
+}
 
 std::int64_t nowNs() {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(
@@ -69,15 +77,22 @@ LiveFusion::~LiveFusion() {
 
 void LiveFusion::onEntry(const fusion::StreamEntry& entry) {
   const std::int64_t received = nowNs();
+  const std::int64_t received_cpu =
+      thread_clock_known_.load() ? clockNs(thread_clock_.load()) : std::int64_t{-1};
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    queue_.push_back({entry, received});
+    queue_.push_back({entry, received, received_cpu});
   }
   wake_.notify_all();
 }
 
 void LiveFusion::loop() {
   session_.setCpuClock(CLOCK_THREAD_CPUTIME_ID);
+  clockid_t mine{};
+  if (::pthread_getcpuclockid(::pthread_self(), &mine) == 0) {
+    thread_clock_ = mine;
+    thread_clock_known_ = true;
+  }
   auto last = std::chrono::steady_clock::now() - std::chrono::hours(1);
   const auto period = std::chrono::duration<double>(params_.period_s);
   for (;;) {
@@ -156,6 +171,7 @@ bool LiveFusion::round(bool requested) {
       p.id = {e.robot, e.keyframe.index};
       p.made_ns = e.made_ns;
       p.received_ns = q.received_ns;
+      p.received_cpu_ns = q.received_cpu_ns;
       waiting_.push_back(p);
     } else if (e.kind == fusion::StreamEntry::Kind::kGraph) {
       ++graph_entries_;
@@ -179,6 +195,7 @@ bool LiveFusion::round(bool requested) {
       round_ms_["live_map_new"].add(msFrom(fused_ns, nowNs()));
     }
     const std::int64_t now = nowNs();
+    const std::int64_t now_cpu = clockNs(CLOCK_THREAD_CPUTIME_ID);
     // Keyframes now in the fused map: their latency from creation on the robot, and its parts.
     std::vector<Pending> still;
     for (Pending& p : waiting_) {
@@ -188,8 +205,10 @@ bool LiveFusion::round(bool requested) {
         queue_ms_.add(msFrom(p.received_ns, round_start));
         mapping_round_ms_.add(msFrom(round_start, now));
         if (p.rounds_missed > 0) ++(p.missed_for_group ? waited_for_group_ : waited_for_graph_);
-        if (p.rounds_missed == 0 || !p.missed_for_group)
+        if (p.rounds_missed == 0 || !p.missed_for_group) {
           latency_in_group_ms_.add(msFrom(p.made_ns, now));
+          if (p.received_cpu_ns >= 0) server_cpu_to_map_ms_.add(msFrom(p.received_cpu_ns, now_cpu));
+        }
         unpublished_.push_back(p);
       } else {
         ++p.rounds_missed;
@@ -348,6 +367,7 @@ nlohmann::json LiveFusion::report() const {
                            {"queue", eval::timingToJson(queue_ms_)},
                            {"round", eval::timingToJson(mapping_round_ms_)},
                            {"in_group", eval::timingToJson(latency_in_group_ms_)},
+                           {"in_group_server_cpu", eval::timingToJson(server_cpu_to_map_ms_)},
                            {"keyframes_that_waited_for_their_graph", waited_for_graph_},
                            {"keyframes_that_waited_for_a_link", waited_for_group_}};
   j["round_ms"] = eval::timingToJson(round_ms_);

@@ -11,9 +11,11 @@
 // written at most every `map_publish_period_s` (and on request and at the end) and only when the
 // map changed; other versions hard-link the previous version's file (report.json's
 // map.file_version says which version wrote it).
+#include <atomic>
 #include <chrono>
 #include <condition_variable>
 #include <cstdint>
+#include <ctime>
 #include <deque>
 #include <map>
 #include <mutex>
@@ -69,13 +71,15 @@ class LiveFusion final : public fusion::StreamSink {
   struct Pending {
     NodeId id;
     std::int64_t made_ns = 0;
-    std::int64_t received_ns = 0;   ///< when the server got it (onEntry)
-    int rounds_missed = 0;          ///< rounds after it was added that did not map it
-    bool missed_for_group = false;  ///< at the last of those its robot was in another group
+    std::int64_t received_ns = 0;       ///< when the server got it (onEntry)
+    std::int64_t received_cpu_ns = -1;  ///< the server thread's CPU clock then (-1: unknown)
+    int rounds_missed = 0;              ///< rounds after it was added that did not map it
+    bool missed_for_group = false;      ///< at the last of those its robot was in another group
   };
   struct Queued {
     fusion::StreamEntry entry;
     std::int64_t received_ns = 0;
+    std::int64_t received_cpu_ns = -1;
   };
   void loop();
   /// Adds what arrived, fuses, maps; publishes when publish_period_s has passed or `requested`.
@@ -108,6 +112,9 @@ class LiveFusion final : public fusion::StreamSink {
   /// The latency of the keyframes that never missed a round for want of a link (their robot was
   /// in the largest group already): what the server adds, without the wait for the robots to meet.
   TimingStats latency_in_group_ms_;
+  /// Per keyframe in the fused map: the server thread's CPU time from its arrival to its mapping
+  /// (what a core of its own would take, without the period's wait; load does not inflate it).
+  TimingStats server_cpu_to_map_ms_;
   std::size_t waited_for_graph_ = 0;  ///< keyframes that missed a round: no fused node yet
   std::size_t waited_for_group_ = 0;  ///< ... their robot not in the largest group yet
   StageTimes round_ms_;               ///< per round, wall: add, decode, fuse, live_map, publish
@@ -127,6 +134,8 @@ class LiveFusion final : public fusion::StreamSink {
   std::vector<RobotLogStatus> status_;  ///< as of the last publication (version_mutex_)
   PublishedGroups groups_;              ///< as of the last publication (version_mutex_)
   mutable std::mutex version_mutex_;
+  std::atomic<clockid_t> thread_clock_{CLOCK_THREAD_CPUTIME_ID};  ///< the server thread's CPU
+  std::atomic<bool> thread_clock_known_{false};
   std::thread thread_;  // last: starts after everything above exists
 };
 
