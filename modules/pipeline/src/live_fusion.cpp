@@ -240,14 +240,21 @@ bool LiveFusion::round(bool requested) {
   return false;
 }
 
-void LiveFusion::publish(bool requested) {
+void LiveFusion::publish(bool requested, bool final) {
   const auto start = std::chrono::steady_clock::now();
-  CpuScope cpu(publish_cpu_s_, CLOCK_THREAD_CPUTIME_ID);
+  // The final version (after the final fusion, on the caller's thread) is not the server thread's.
+  CpuScope cpu(final ? final_publish_cpu_s_ : publish_cpu_s_, CLOCK_THREAD_CPUTIME_ID);
   struct Timed {  // the publication's wall time, with or without writing the map file
     StageTimes& times;
     std::chrono::steady_clock::time_point start;
     const bool& map;
-    ~Timed() { times[map ? "publish_with_map" : "publish_without_map"].add(msSince(start)); }
+    bool final;
+    ~Timed() {
+      times[final ? "publish_final"
+            : map ? "publish_with_map"
+                  : "publish_without_map"]
+          .add(msSince(start));
+    }
   };
   last_publish_ = start;
   // The map file: written when the folder has none yet, or when the map changed and a map
@@ -259,7 +266,7 @@ void LiveFusion::publish(bool requested) {
       start >= last_map_publish_ + std::chrono::duration_cast<std::chrono::nanoseconds>(
                                        std::chrono::duration<double>(params_.map_publish_period_s));
   const bool write_map = !map_in_folder_ || (changed && map_due);
-  const Timed timed{round_ms_, start, write_map};
+  const Timed timed{round_ms_, start, write_map, final};
   std::uint64_t version = 0;
   {
     std::lock_guard<std::mutex> lock(version_mutex_);
@@ -312,7 +319,7 @@ void LiveFusion::finish() {
 
 void LiveFusion::publishFinal() {
   try {
-    publish(true);
+    publish(true, true);
   } catch (const std::exception& err) {
     logger().error("live fusion: final publication: {}", err.what());
     errors_.push_back(err.what());
@@ -373,6 +380,7 @@ nlohmann::json LiveFusion::report() const {
   j["round_ms"] = eval::timingToJson(round_ms_);
   nlohmann::json cpu = stage_cpu_s_;
   cpu["publish"] = publish_cpu_s_;
+  if (final_publish_cpu_s_ > 0) cpu["publish_final (not the server thread)"] = final_publish_cpu_s_;
   j["server_thread_cpu_s_by_stage"] = cpu;
   j["server_thread_cpu_s"] = cpu_s_;
   j["server_cpu_ms_per_keyframe"] = keyframes_ ? 1e3 * cpu_s_ / keyframes_ : 0.0;

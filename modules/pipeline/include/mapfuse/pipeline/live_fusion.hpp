@@ -87,7 +87,8 @@ class LiveFusion final : public fusion::StreamSink {
   bool round(bool requested);
   /// `requested` (publishNow(), the final version): a changed map is written even before
   /// map_publish_period_s has passed.
-  void publish(bool requested);
+  /// `final`: the last version, published by publishFinal() on the caller's thread.
+  void publish(bool requested, bool final = false);
 
   FusionSession& session_;
   LiveFusionParams params_;
@@ -119,6 +120,7 @@ class LiveFusion final : public fusion::StreamSink {
   std::size_t waited_for_group_ = 0;  ///< ... their robot not in the largest group yet
   StageTimes round_ms_;               ///< per round, wall: add, decode, fuse, live_map, publish
   double publish_cpu_s_ = 0.0;        ///< the server thread's CPU in publish()
+  double final_publish_cpu_s_ = 0.0;  ///< the CPU of the final publication (caller's thread)
   std::map<std::string, double> stage_cpu_s_;  ///< the session's steps' CPU in the live rounds
   std::chrono::steady_clock::time_point last_publish_{};
   std::chrono::steady_clock::time_point last_map_publish_{};
