@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <chrono>
 #include <fstream>
+#include <map>
 #include <mutex>
 #include <random>
 #include <sstream>
@@ -236,7 +237,7 @@ class LiveStream : public ::testing::Test {
       std::lock_guard<std::mutex> lock(mutex_);
       replica_.add(e);
     };
-    h.finish = [this](const UploadStore&) {
+    h.finish = [this](const UploadStore&, const LiveHooks::FinalRound&) {
       ++finished_;
       return FuseResult{};
     };
@@ -408,6 +409,245 @@ TEST_F(LiveStream, GraphChangesGoFirstWhenTheLinkComesBack) {
   ASSERT_TRUE(rep);
   ASSERT_FALSE(rep->catch_up_s.empty());
   EXPECT_LT(rep->catch_up_s.back(), 10.0);
+}
+
+/// A live server expecting robots 1 and 2 that takes robots silent for 1 s as gone (once one
+/// has ended); its fusion records what each final round was handed, per robot.
+class LiveGone : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    createDeploymentCertificates(certs_.path(), {1, 2});
+    MapServerOptions o;
+    o.listen_address = "127.0.0.1:0";
+    o.store_dir = store_.path();
+    o.tls = tlsFor(certs_.path(), "server");
+    o.expected_robots = 2;
+    o.gone_after_s = 1.0;
+    LiveHooks h;
+    h.entry = [this](fusion::StreamEntry e) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      Replica& r = replicas_[e.robot];
+      r.map.robot_id = e.robot;
+      r.add(e);
+    };
+    h.finish = [this](const UploadStore&, const LiveHooks::FinalRound& round) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      rounds_.push_back(replicas_);
+      round_info_.push_back(round);
+      return FuseResult{};
+    };
+    h.restart = [this] {
+      std::lock_guard<std::mutex> lock(mutex_);
+      replicas_.clear();
+      ++restarts_;
+    };
+    server_ = std::make_unique<MapServer>(o, FuseFunction{}, h);
+  }
+  GrpcTransportOptions robot(int id) {
+    GrpcTransportOptions o;
+    o.robot = id;
+    o.server_address = "127.0.0.1:" + std::to_string(server_->port());
+    o.tls = tlsFor(certs_.path(), robotName(id));
+    o.server_retry = quickRetries();
+    o.server_retry.unreachable_wait_s = 30;
+    o.live = true;
+    o.state_dir = id == 1 ? state1_.path() : state2_.path();
+    return o;
+  }
+  /// Robot `id` streams its whole log and waits for the last acknowledgement.
+  void streamWholeLog(int id, const std::vector<fusion::StreamEntry>& log) {
+    GrpcTransport agent(robot(id));
+    ASSERT_FALSE(agent.startLive());
+    for (const auto& e : log) agent.stream(e);
+    agent.upload({});
+  }
+  std::vector<std::map<int, Replica>> rounds() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return rounds_;
+  }
+  /// Each entry of `log` exactly once in the replica (Replica::add refuses a gap or a repeat),
+  /// the end last.
+  static void expectWholeLogOnce(const std::map<int, Replica>& round, int robot,
+                                 const std::vector<fusion::StreamEntry>& log, int keyframes) {
+    const auto it = round.find(robot);
+    ASSERT_NE(it, round.end()) << "robot " << robot << " is not in the round";
+    EXPECT_TRUE(it->second.ended) << "robot " << robot;
+    EXPECT_EQ(it->second.entries, log.size()) << "robot " << robot;
+    EXPECT_EQ(it->second.keyframes.size(), static_cast<std::size_t>(keyframes))
+        << "robot " << robot;
+  }
+
+  test::TempDir certs_, store_, state1_, state2_;
+  std::unique_ptr<MapServer> server_;
+  std::mutex mutex_;
+  std::map<int, Replica> replicas_;
+  std::vector<std::map<int, Replica>> rounds_;
+  std::vector<LiveHooks::FinalRound> round_info_;
+  int restarts_ = 0;
+};
+
+TEST_F(LiveGone, ARobotThatNeverStreamedIsTakenAsGone) {
+  // Robot 2 was killed before its first entry: the server must not wait for it for ever.
+  const auto log1 = syntheticLog(1, 6);
+  streamWholeLog(1, log1);
+  ASSERT_TRUE(server_->waitFused(20)) << "the server waited for robot 2, which never streamed";
+  const auto r = rounds();
+  ASSERT_EQ(r.size(), 1u);
+  expectWholeLogOnce(r[0], 1, log1, 6);
+  EXPECT_EQ(r[0].count(2), 0u);
+  EXPECT_EQ(round_info_[0].unseen_gone, 1);
+  EXPECT_EQ(server_->fusionRound(), 1);
+  EXPECT_FALSE(server_->fusionOutdated());
+}
+
+TEST_F(LiveGone, ARobotThatArrivesAfterItWasTakenAsGoneIsFusedOnceInANewRound) {
+  const auto log1 = syntheticLog(1, 6), log2 = syntheticLog(2, 5);
+  streamWholeLog(1, log1);
+  ASSERT_TRUE(server_->waitFused(20));
+  ASSERT_EQ(rounds().size(), 1u);
+  // Robot 2 starts late: its entries are stored and acknowledged as always, and the server
+  // fuses again with every robot's entries once.
+  streamWholeLog(2, log2);
+  ASSERT_TRUE(server_->waitFused(20, 2)) << "no final round with the robot that came late";
+  const auto r = rounds();
+  ASSERT_EQ(r.size(), 2u);
+  expectWholeLogOnce(r[1], 1, log1, 6);
+  expectWholeLogOnce(r[1], 2, log2, 5);
+  EXPECT_EQ(round_info_[1].round, 2);
+  EXPECT_EQ(round_info_[1].unseen_gone, 0);
+  EXPECT_EQ(restarts_, 1);
+  EXPECT_EQ(server_->store().duplicateEntryRows(), 0u);
+  EXPECT_FALSE(server_->fusionOutdated());
+}
+
+TEST_F(LiveGone, ARobotGoneMidRunThatComesBackIsFusedOnceInANewRound) {
+  // Robot 2 streams half its log and falls silent (an outage longer than --gone-after-s): the
+  // first final round has that half; when it streams the rest, a second round has all of it.
+  const auto log1 = syntheticLog(1, 6), log2 = syntheticLog(2, 6);
+  GrpcTransport agent2(robot(2));
+  ASSERT_FALSE(agent2.startLive());
+  const std::size_t half = 6;  // three keyframes and their graph changes
+  for (std::size_t i = 0; i < half; ++i) agent2.stream(log2[i]);
+  for (int i = 0; i < 200 && server_->store().logOf(2).entries < half; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  streamWholeLog(1, log1);
+  ASSERT_TRUE(server_->waitFused(20));
+  {
+    const auto r = rounds();
+    ASSERT_EQ(r.size(), 1u);
+    expectWholeLogOnce(r[0], 1, log1, 6);
+    ASSERT_EQ(r[0].count(2), 1u);
+    EXPECT_EQ(r[0].at(2).entries, half);
+    EXPECT_FALSE(r[0].at(2).ended);
+    EXPECT_EQ(round_info_[0].gone, std::vector<int>{2});
+  }
+  for (std::size_t i = half; i < log2.size(); ++i) agent2.stream(log2[i]);
+  agent2.upload({});
+  ASSERT_TRUE(server_->waitFused(20, 2)) << "no final round with the rest of robot 2's log";
+  const auto r = rounds();
+  ASSERT_EQ(r.size(), 2u);
+  expectWholeLogOnce(r[1], 1, log1, 6);
+  expectWholeLogOnce(r[1], 2, log2, 6);
+  EXPECT_TRUE(round_info_[1].gone.empty());
+  EXPECT_EQ(server_->store().duplicateEntryRows(), 0u);
+}
+
+/// A robot's answers as the robot runner gives them (unpaced): its keyframes made before the
+/// requester's time, the listed indices or the `latest` newest first.
+class LogProvider : public fusion::KeyframeProvider {
+ public:
+  explicit LogProvider(std::vector<codec::EncodedKeyframe> keyframes)
+      : keyframes_(std::move(keyframes)) {}
+  std::vector<codec::EncodedKeyframe> provideKeyframes(const fusion::KeyframeRequest& r) override {
+    std::vector<codec::EncodedKeyframe> out;
+    for (auto it = keyframes_.rbegin();
+         it != keyframes_.rend() && static_cast<int>(out.size()) < r.latest; ++it)
+      if (it->timestamp_s < r.up_to_time_s) out.push_back(*it);
+    return out;
+  }
+  std::vector<fusion::KeyframeSummary> provideSummaries(const fusion::SummaryRequest&) override {
+    return {};
+  }
+
+ private:
+  std::vector<codec::EncodedKeyframe> keyframes_;
+};
+
+TEST_F(LiveGone, AKeyframeRequestDuringAPeerOutageIsAnsweredByTheServerOrWhenTheLinkReturns) {
+  // Robot 2 answers its peers through a fault proxy and streams its log to the server, which
+  // holds its first 5 keyframes (t = 0 ... 2 s) when robot 1's link to robot 2 goes down.
+  const auto log2 = syntheticLog(2, 8);  // keyframe i at t = 0.5 i
+  std::vector<codec::EncodedKeyframe> keyframes;
+  for (const auto& e : log2)
+    if (e.kind == fusion::StreamEntry::Kind::kKeyframe) keyframes.push_back(e.keyframe);
+  LogProvider provider(keyframes);
+  auto o2 = robot(2);
+  o2.listen_address = "127.0.0.1:0";
+  GrpcTransport agent2(o2);
+  agent2.registerRobot(2, &provider);
+  ASSERT_FALSE(agent2.startLive());
+  for (std::size_t i = 0; i < 10; ++i) agent2.stream(log2[i]);
+  for (int i = 0; i < 200 && server_->store().logOf(2).entries < 10; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  ASSERT_EQ(server_->store().logOf(2).entries, 10u);
+  test::FaultProxyOptions p;
+  p.target_port = agent2.peerPort();
+  test::FaultProxy proxy(p);
+  auto o1 = robot(1);
+  o1.peers = {{2, "127.0.0.1:" + std::to_string(proxy.port())}};
+  o1.peer_retry = quickRetries();
+  o1.peer_retry.unreachable_wait_s = 20;
+  GrpcTransport agent1(o1);
+
+  fusion::KeyframeRequest r;
+  r.requester = 1;
+  r.target = 2;
+  r.up_to_time_s = 1.6;  // keyframes 3, 2, 1
+  r.latest = 3;
+  const auto direct = agent1.requestKeyframes(r);
+  ASSERT_EQ(direct.size(), 3u);
+  EXPECT_EQ(direct[0].index, 3);
+
+  proxy.setDown(true);  // the link to robot 2 is down; the server is reachable
+  for (int i = 0; i < 100 && proxy.cut() == 0; ++i)  // the proxy cuts within its 20 ms poll
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  ASSERT_EQ(proxy.cut(), 1u);
+  const auto served = agent1.requestKeyframes(r);
+  ASSERT_EQ(served.size(), direct.size()) << "answered from the server's copy";
+  for (std::size_t i = 0; i < served.size(); ++i) {
+    EXPECT_EQ(served[i].index, direct[i].index);
+    EXPECT_EQ(served[i].timestamp_s, direct[i].timestamp_s);
+    EXPECT_TRUE(served[i].depth == direct[i].depth && served[i].color == direct[i].color)
+        << "keyframe " << served[i].index << ": not the peer's bytes";
+  }
+  auto traffic = agent1.traffic();
+  EXPECT_EQ(traffic.by_robot[2]["keyframes_from_server"].messages, 1u);
+
+  // Past what the server holds (t = 3.2 s): the request is kept and retried, and answered by
+  // robot 2 once the link is back.
+  fusion::KeyframeRequest later = r;
+  later.up_to_time_s = 3.2;  // keyframes 6, 5, 4
+  const auto start = std::chrono::steady_clock::now();
+  std::thread back([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+    proxy.setDown(false);
+  });
+  std::vector<codec::EncodedKeyframe> after;
+  try {
+    after = agent1.requestKeyframes(later);
+  } catch (const Error& e) {
+    ADD_FAILURE() << e.what();
+  }
+  back.join();
+  const double waited_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  ASSERT_EQ(after.size(), 3u);
+  EXPECT_EQ(after[0].index, 6);
+  EXPECT_EQ(after[2].index, 4);
+  EXPECT_GE(waited_s, 1.4) << "answered before the link came back";
+  traffic = agent1.traffic();
+  EXPECT_EQ(traffic.by_robot[2]["keyframes"].messages, 2u) << "the peer answered twice";
+  EXPECT_EQ(traffic.by_robot[2]["keyframes_from_server"].messages, 1u);
 }
 
 }  // namespace

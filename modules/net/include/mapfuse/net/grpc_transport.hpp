@@ -89,6 +89,9 @@ class GrpcTransport : public fusion::Transport {
   /// address cannot be bound. Called again, it swaps the provider; nullptr (the provider is
   /// going away) waits for the calls in progress, and peers then get UNAVAILABLE.
   void registerRobot(int robot, fusion::KeyframeProvider* provider) override;
+  /// Live: while the peer is unreachable, each retry also asks the server for its copy of the
+  /// peer's keyframes, which it answers only when it holds them past `r.up_to_time_s` (the
+  /// peer's own answer then); counted as "keyframes_from_server".
   std::vector<codec::EncodedKeyframe> requestKeyframes(const fusion::KeyframeRequest& r) override;
   std::vector<fusion::KeyframeSummary> requestSummaries(const fusion::SummaryRequest& r) override;
   /// Saves the upload to the outbox (with a state dir), then sends what the server lacks.
