@@ -6,7 +6,9 @@
 # centre), inside a ring of posts. All paths are one path turned by 40 deg per robot, driven at
 # the same speed, so the convoy keeps its shape: robots k and k+1 meet most of the time, robots
 # three or more apart (robot1 and robot4, 5, 6; robot2 and 5, 6; robot3 and 6) are never in
-# each other's view and are joined only through the others. Render with
+# each other's view. Some of them see places the other saw (robot1-robot4 and robot3-robot6 get
+# appearance links); robot1-robot5, 1-6, 2-5 and 2-6 do not, and are joined only through the
+# others (docs/scale.md). Render with
 #   xvfb-run -a mapfuse simulate resources/sim/six_robots_hall.yaml --out sim_hall
 seed: 31
 room:
