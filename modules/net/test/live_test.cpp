@@ -341,16 +341,23 @@ TEST_F(LiveStream, TheRobotLearnsItsSharedFrameAndWritesItsPoseInIt) {
   frame_.members = {2, 1};
   frame_.T_group_robot.translation() = Eigen::Vector3d(10, 0, 0);
   frame_.version = 4;
-  give_frame_ = true;
   const auto log = syntheticLog(1, 4);
   auto o = robot(1);
   o.live_upload.shared_pose_file = state_.path() / "pose.tum";
   GrpcTransport agent(o);
   ASSERT_FALSE(agent.startLive());
-  for (std::size_t i = 0; i < 2; ++i) agent.stream(log[i]);  // keyframe 0, its graph
-  for (int i = 0; i < 100 && !(agent.liveReport() && agent.liveReport()->frame); ++i)
+  // Keyframe 0 and its graph are acknowledged without a frame (the first pose line is in the
+  // robot's own frame); the server gives the frame from the next acknowledgement on. (Giving it
+  // from the start raced: an acknowledgement that came back between the two stream() calls made
+  // the first line shifted too.)
+  for (std::size_t i = 0; i < 2; ++i) agent.stream(log[i]);
+  for (int i = 0; i < 500 && !(agent.liveReport() && agent.liveReport()->acknowledged >= 2); ++i)
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  for (std::size_t i = 2; i < log.size(); ++i) agent.stream(log[i]);
+  give_frame_ = true;
+  agent.stream(log[2]);  // keyframe 1: its acknowledgement carries the frame
+  for (int i = 0; i < 500 && !(agent.liveReport() && agent.liveReport()->frame); ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  for (std::size_t i = 3; i < log.size(); ++i) agent.stream(log[i]);
   agent.upload({});
   const auto rep = agent.liveReport();
   ASSERT_TRUE(rep && rep->frame);
