@@ -11,10 +11,13 @@
 // written at most every `map_publish_period_s` (and on request and at the end) and only when the
 // map changed; other versions hard-link the previous version's file (report.json's
 // map.file_version says which version wrote it).
+#include <atomic>
 #include <chrono>
 #include <condition_variable>
 #include <cstdint>
+#include <ctime>
 #include <deque>
+#include <map>
 #include <mutex>
 #include <string>
 #include <thread>
@@ -68,6 +71,15 @@ class LiveFusion final : public fusion::StreamSink {
   struct Pending {
     NodeId id;
     std::int64_t made_ns = 0;
+    std::int64_t received_ns = 0;       ///< when the server got it (onEntry)
+    std::int64_t received_cpu_ns = -1;  ///< the server thread's CPU clock then (-1: unknown)
+    int rounds_missed = 0;              ///< rounds after it was added that did not map it
+    bool missed_for_group = false;      ///< at the last of those its robot was in another group
+  };
+  struct Queued {
+    fusion::StreamEntry entry;
+    std::int64_t received_ns = 0;
+    std::int64_t received_cpu_ns = -1;
   };
   void loop();
   /// Adds what arrived, fuses, maps; publishes when publish_period_s has passed or `requested`.
@@ -75,7 +87,8 @@ class LiveFusion final : public fusion::StreamSink {
   bool round(bool requested);
   /// `requested` (publishNow(), the final version): a changed map is written even before
   /// map_publish_period_s has passed.
-  void publish(bool requested);
+  /// `final`: the last version, published by publishFinal() on the caller's thread.
+  void publish(bool requested, bool final = false);
 
   FusionSession& session_;
   LiveFusionParams params_;
@@ -84,7 +97,7 @@ class LiveFusion final : public fusion::StreamSink {
   mutable std::mutex mutex_;
   std::condition_variable wake_;
   std::condition_variable served_cv_;
-  std::deque<fusion::StreamEntry> queue_;
+  std::deque<Queued> queue_;
   bool stop_ = false;
   std::uint64_t requested_ = 0, served_ = 0;  ///< publishNow() requests made and served
 
@@ -93,6 +106,22 @@ class LiveFusion final : public fusion::StreamSink {
   std::vector<Pending> unpublished_;  ///< in the fused map, not yet in a published folder
   TimingStats latency_ms_;            ///< keyframe made → its points in the fused map
   TimingStats publish_latency_ms_;    ///< keyframe made → in a published live folder
+  // The latency's parts, per keyframe in the fused map: made → received by the server thread's
+  // queue (arrival), → start of the round that mapped it (queue: the period, the rounds before,
+  // the rounds it missed), → mapped (round: add, decode, fuse, live map of that round).
+  TimingStats arrival_ms_, queue_ms_, mapping_round_ms_;
+  /// The latency of the keyframes that never missed a round for want of a link (their robot was
+  /// in the largest group already): what the server adds, without the wait for the robots to meet.
+  TimingStats latency_in_group_ms_;
+  /// Per keyframe in the fused map: the server thread's CPU time from its arrival to its mapping
+  /// (what a core of its own would take, without the period's wait; load does not inflate it).
+  TimingStats server_cpu_to_map_ms_;
+  std::size_t waited_for_graph_ = 0;  ///< keyframes that missed a round: no fused node yet
+  std::size_t waited_for_group_ = 0;  ///< ... their robot not in the largest group yet
+  StageTimes round_ms_;               ///< per round, wall: add, decode, fuse, live_map, publish
+  double publish_cpu_s_ = 0.0;        ///< the server thread's CPU in publish()
+  double final_publish_cpu_s_ = 0.0;  ///< the CPU of the final publication (caller's thread)
+  std::map<std::string, double> stage_cpu_s_;  ///< the session's steps' CPU in the live rounds
   std::chrono::steady_clock::time_point last_publish_{};
   std::chrono::steady_clock::time_point last_map_publish_{};
   bool map_in_folder_ = false;      ///< the published folder holds a map file
@@ -107,6 +136,8 @@ class LiveFusion final : public fusion::StreamSink {
   std::vector<RobotLogStatus> status_;  ///< as of the last publication (version_mutex_)
   PublishedGroups groups_;              ///< as of the last publication (version_mutex_)
   mutable std::mutex version_mutex_;
+  std::atomic<clockid_t> thread_clock_{CLOCK_THREAD_CPUTIME_ID};  ///< the server thread's CPU
+  std::atomic<bool> thread_clock_known_{false};
   std::thread thread_;  // last: starts after everything above exists
 };
 
