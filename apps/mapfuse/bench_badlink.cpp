@@ -142,7 +142,7 @@ nlohmann::json summarize(const std::string& name, const fs::path& dir, double wa
                       {"map_keyframes", r.at("map").value("frames_integrated", 0)},
                       {"map_points", r.at("map").value("points", 0)}};
   std::vector<double> catch_up;
-  std::size_t degraded = 0, bytes = 0, saved = 0;
+  std::size_t degraded = 0, bytes = 0, saved = 0, refined = 0;
   for (const auto& a : agent_reports) {
     if (!fs::exists(a)) continue;
     const nlohmann::json ar = readJson(a);
@@ -151,6 +151,7 @@ nlohmann::json summarize(const std::string& name, const fs::path& dir, double wa
     for (double c : lu.value("catch_up_s", std::vector<double>{})) catch_up.push_back(c);
     degraded += lu.value("keyframes_degraded", std::size_t{0});
     saved += lu.value("degraded_bytes_saved", std::size_t{0});
+    refined += lu.value("keyframes_refined", std::size_t{0});
     bytes += lu.value("payload_bytes_sent", std::size_t{0});
   }
   if (!agent_reports.empty()) {
@@ -160,6 +161,7 @@ nlohmann::json summarize(const std::string& name, const fs::path& dir, double wa
     j["log_payload_bytes"] = bytes;
     j["keyframes_degraded"] = degraded;
     j["degraded_bytes_saved"] = saved;
+    j["keyframes_refined"] = refined;
   }
   return j;
 }

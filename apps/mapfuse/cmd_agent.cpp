@@ -77,6 +77,8 @@ nlohmann::json liveUploadJson(const net::LiveUploadReport& r) {
                       {"keyframes_memory_only", r.memory_only},
                       {"keyframes_degraded", r.keyframes_degraded},
                       {"degraded_bytes_saved", r.degraded_bytes_saved},
+                      {"keyframes_refined", r.keyframes_refined},
+                      {"refined_bytes", r.refined_bytes},
                       {"catch_up_s", r.catch_up_s},
                       {"frame_changes", r.frame_changes}};
   if (!lat.empty())

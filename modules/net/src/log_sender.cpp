@@ -36,8 +36,9 @@ std::int64_t unixNs() {
       .count();
 }
 
-pb::LogEntry toMessage(const WireEntry& w) {
+pb::LogEntry toMessage(const WireEntry& w, bool refinement) {
   pb::LogEntry m;
+  m.set_refinement(refinement);
   m.set_robot(w.robot);
   m.set_seq(w.seq);
   m.set_kind(static_cast<pb::EntryKind>(w.kind));
@@ -95,6 +96,9 @@ struct LogSender::Impl {
     bool on_disk = false;
     bool in_flight = false;
     bool degraded = false;
+    /// A degraded keyframe's full-quality payload, sent again once it is acknowledged.
+    std::string full_payload;
+    bool refinement = false;  ///< that resend (same seq, replaces the stored payload)
   };
 
   int robot = 0;
@@ -150,16 +154,37 @@ struct LogSender::Impl {
     refilled = now;
   }
 
-  /// The next entry to write (lock held): graph lane first, then keyframes within the budget.
+  bool refinementsPending() const {
+    return std::any_of(queue.begin(), queue.end(),
+                       [](const auto& q) { return q.second.refinement; });
+  }
+  /// Nothing but refinements left: the backlog of the robot's own entries is empty.
+  bool backlogEmpty() const {
+    return std::all_of(queue.begin(), queue.end(),
+                       [](const auto& q) { return q.second.refinement; });
+  }
+
+  /// The next entry to write (lock held): graph lane first, then keyframes within the budget,
+  /// then refinements (the end waits for them, so the final fusion has the full quality).
   /// Returns queue.end() when none; `wait_s` then says how long until the budget allows one.
   std::map<std::uint64_t, Pending>::iterator pick(double& wait_s) {
     wait_s = 0.5;
-    auto keyframe = queue.end();
+    auto keyframe = queue.end(), refinement = queue.end();
+    const bool refining = refinementsPending();
     for (auto it = queue.begin(); it != queue.end(); ++it) {
       if (it->second.in_flight) continue;
-      if (it->second.w.isGraphLane()) return it;  // always: graph changes are never held
-      if (keyframe == queue.end()) keyframe = it;
+      if (it->second.w.isGraphLane()) {
+        // Graph changes are never held; the end waits for the refinements.
+        if (it->second.w.kind != EntryKind::kEnd || !refining) return it;
+        continue;
+      }
+      if (it->second.refinement) {
+        if (refinement == queue.end()) refinement = it;
+      } else if (keyframe == queue.end()) {
+        keyframe = it;
+      }
     }
+    if (keyframe == queue.end()) keyframe = refinement;
     if (keyframe == queue.end() || o.max_upload_kbps <= 0) return keyframe;
     refill();
     const double need = std::min<double>(static_cast<double>(keyframe->second.w.payload.size()),
@@ -174,11 +199,12 @@ struct LogSender::Impl {
   void maybeDegrade(std::unique_lock<std::mutex>& lock, std::uint64_t seq) {
     if (o.max_upload_kbps <= 0) return;
     auto it = queue.find(seq);
-    if (it == queue.end() || it->second.degraded || it->second.w.kind != EntryKind::kKeyframe)
+    if (it == queue.end() || it->second.degraded || it->second.refinement ||
+        it->second.w.kind != EntryKind::kKeyframe)
       return;
     std::size_t backlog = 0;
     for (const auto& [s, p] : queue)
-      if (!p.in_flight && !p.w.isGraphLane()) backlog += p.w.payload.size();
+      if (!p.in_flight && !p.w.isGraphLane() && !p.refinement) backlog += p.w.payload.size();
     if (static_cast<double>(backlog) / rateBytesPerS() <= o.degrade_backlog_s) return;
     const WireEntry w = it->second.w;
     lock.unlock();
@@ -207,16 +233,39 @@ struct LogSender::Impl {
     if (payload.empty() || payload.size() >= it->second.w.payload.size()) return;
     ++rep.keyframes_degraded;
     rep.degraded_bytes_saved += it->second.w.payload.size() - payload.size();
+    if (o.refine_degraded) it->second.full_payload = std::move(it->second.w.payload);
     it->second.w.payload = std::move(payload);
   }
 
   void onAck(const pb::EntryAck& ack) {
     const auto it = queue.find(ack.seq());
-    if (it != queue.end()) {
+    if (it != queue.end() && it->second.refinement != ack.refinement()) {
+      // An acknowledgement of the other one (a refinement queued while the degraded entry's
+      // acknowledgement of an earlier stream was still due): nothing to forget.
+    } else if (it != queue.end() && ack.refinement()) {
+      ++rep.keyframes_refined;
+      rep.refined_bytes += it->second.w.payload.size();
+      in_flight_bytes -= std::min(in_flight_bytes, it->second.w.payload.size());
+      queue.erase(it);
+      if (!refinementsPending())
+        logger().info(
+            "robot {}: the {} keyframes sent at a lower quality under the budget are "
+            "on the server at full quality now ({} kB)",
+            robot, rep.keyframes_refined, rep.refined_bytes / 1000);
+    } else if (it != queue.end()) {
       ++rep.acknowledged;
       rep.ack_latency_ms.push_back(1e-6 * static_cast<double>(steadyNs() - it->second.w.made_ns));
       in_flight_bytes -= std::min(in_flight_bytes, it->second.w.payload.size());
+      std::string full = std::move(it->second.full_payload);
+      WireEntry w = std::move(it->second.w);
       forget(it);
+      if (!full.empty()) {  // refined later: the same keyframe at full quality
+        Pending p;
+        w.payload = std::move(full);
+        p.w = std::move(w);
+        p.refinement = true;
+        queue.emplace(ack.seq(), std::move(p));
+      }
     }
     last_progress = last_ack = Clock::now();
     if (ack.has_frame()) {
@@ -253,7 +302,7 @@ struct LogSender::Impl {
     bool broken = false;
     std::size_t in_flight = 0;
     for (;;) {
-      if (catching_up && queue.empty()) {
+      if (catching_up && backlogEmpty()) {
         rep.catch_up_s.push_back(std::chrono::duration<double>(Clock::now() - opened).count());
         logger().info("robot {}: caught up {:.1f} s after the link came back", robot,
                       rep.catch_up_s.back());
@@ -269,7 +318,7 @@ struct LogSender::Impl {
         if (next == queue.end()) continue;
         next->second.in_flight = true;
         ++in_flight;
-        const pb::LogEntry msg = toMessage(next->second.w);
+        const pb::LogEntry msg = toMessage(next->second.w, next->second.refinement);
         const std::size_t bytes = next->second.w.payload.size();
         if (o.max_upload_kbps > 0) tokens -= static_cast<double>(bytes);
         in_flight_bytes += bytes;
@@ -297,6 +346,17 @@ struct LogSender::Impl {
       if (!got) {
         broken = true;
         break;
+      }
+      if (!ack.stored() && ack.refinement()) {  // the degraded copy stays: not fatal
+        logger().warn("robot {}: refinement of keyframe entry {} not applied: {}", robot, ack.seq(),
+                      ack.error());
+        --in_flight;
+        const auto it = queue.find(ack.seq());
+        if (it != queue.end() && it->second.refinement) {
+          in_flight_bytes -= std::min(in_flight_bytes, it->second.w.payload.size());
+          queue.erase(it);
+        }
+        continue;
       }
       if (!ack.stored()) {
         refusal = "entry " + std::to_string(ack.seq()) + " refused: " + ack.error();
@@ -331,11 +391,27 @@ struct LogSender::Impl {
     std::lock_guard<std::mutex> lock(m);
     held_below = reply.held_below();
     held.insert(reply.held_above().begin(), reply.held_above().end());
-    for (auto it = queue.begin(); it != queue.end();)
-      if (it->first < held_below || held.count(it->first))
-        forget(it++);
-      else
+    for (auto it = queue.begin(); it != queue.end();) {
+      if (it->second.refinement || !(it->first < held_below || held.count(it->first))) {
         ++it;
+      } else if (!it->second.full_payload.empty()) {
+        // The server has its degraded copy (its acknowledgement was lost with the stream): what
+        // is left to send is the refinement.
+        if (it->second.on_disk) {
+          std::error_code ec;
+          const auto size = fs::file_size(fileOf(it->first), ec);
+          if (!ec) outbox_bytes -= std::min<std::size_t>(outbox_bytes, size);
+          fs::remove(fileOf(it->first), ec);
+          it->second.on_disk = false;
+        }
+        it->second.w.payload = std::move(it->second.full_payload);
+        it->second.full_payload.clear();
+        it->second.refinement = true;
+        ++it;
+      } else {
+        forget(it++);
+      }
+    }
     live = reply.live();
     if (ended) *ended = reply.ended();
     return reply.live();
@@ -555,7 +631,7 @@ void LogSender::add(const fusion::StreamEntry& entry) {
   }
   Impl::Pending p;
   if (!s.dir.empty()) {
-    const std::string bytes = toMessage(w).SerializeAsString();
+    const std::string bytes = toMessage(w, false).SerializeAsString();
     const double limit = s.o.max_outbox_mb * 1e6;
     if (w.isGraphLane() || s.o.max_outbox_mb <= 0 ||
         static_cast<double>(s.outbox_bytes + bytes.size()) <= limit) {

@@ -170,6 +170,32 @@ class MapServer::Service final : public pb::MapServer::Service {
       w.made_total = m.made_total();
       w.payload = std::move(*m.mutable_payload());
       std::string why = crc32(w.payload) != m.crc32() ? "CRC mismatch" : checkEntry(w);
+      if (why.empty() && m.refinement()) {
+        // A keyframe at full quality replacing the one sent at a lower quality: the final
+        // fusion rebuilds its live state from the store, so it uses this one.
+        if (w.kind != EntryKind::kKeyframe) why = "a refinement that is not a keyframe";
+        try {
+          if (why.empty() && !owner_.store_->refineEntry(w))
+            why = "a refinement of entry " + std::to_string(w.seq) +
+                  ", which the server does not hold as a keyframe";
+        } catch (const Error& e) {
+          logger().error("store: {}", e.what());
+          return grpc::Status(grpc::StatusCode::UNAVAILABLE, "store failure");
+        }
+        // A refinement that cannot be applied is answered, not fatal: the degraded copy stays.
+        if (!why.empty())
+          logger().warn("server: refinement of entry {} of robot {} not applied: {}", w.seq,
+                        w.robot, why);
+        else
+          owner_.refined_ = true;
+        pb::EntryAck ack;
+        ack.set_seq(w.seq);
+        ack.set_stored(why.empty());
+        ack.set_refinement(true);
+        ack.set_error(why);
+        if (!stream->Write(ack)) break;
+        continue;
+      }
       UploadStore::PutResult r;
       if (why.empty()) {
         try {
@@ -620,7 +646,9 @@ FuseOutcome MapServer::fuseNow() {
     std::lock_guard<std::mutex> lock(live_mutex_);
     // A live state that a final fusion used up (or that entries after it made outdated) is
     // rebuilt from the store first.
-    if (needs_restart_ && live_.restart) restartLiveLocked();
+    // Keyframes refined at full quality since the live state was built: the final round is made
+    // from the store's copies.
+    if ((needs_restart_ || refined_.exchange(false)) && live_.restart) restartLiveLocked();
     needs_restart_ = true;
     final_running_ = true;
     late_ = false;

@@ -225,6 +225,17 @@ UploadStore::PutResult UploadStore::putEntry(const WireEntry& e) {
   return r;
 }
 
+bool UploadStore::refineEntry(const WireEntry& e) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  Statement up(db_, "UPDATE entries SET payload = ?1 WHERE robot = ?2 AND seq = ?3 AND kind = 0",
+               path_);
+  up.bindBlob(1, e.payload);
+  up.bind(2, e.robot);
+  up.bind(3, static_cast<std::int64_t>(e.seq));
+  if (up.step() != SQLITE_DONE) throw IoError(path_.string() + ": " + sqlite3_errmsg(db_));
+  return sqlite3_changes(db_) > 0;
+}
+
 std::vector<UploadStore::LogInfo> UploadStore::logs() const {
   std::lock_guard<std::mutex> lock(mutex_);
   std::map<int, LogInfo> by_robot;

@@ -5,13 +5,16 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdlib>
 #include <fstream>
+#include <iostream>
 #include <map>
 #include <mutex>
 #include <random>
 #include <sstream>
 #include <thread>
 
+#include "mapfuse/codec/keyframe_codec.hpp"
 #include "mapfuse/core/error.hpp"
 #include "mapfuse/net/grpc_transport.hpp"
 #include "mapfuse/net/log_entry.hpp"
@@ -245,6 +248,12 @@ class LiveStream : public ::testing::Test {
       if (robot != 1 || !give_frame_) return std::nullopt;
       return frame_;
     };
+    h.restart = [this] {
+      std::lock_guard<std::mutex> lock(mutex_);
+      replica_ = Replica{};
+      replica_.map.robot_id = 1;
+      ++restarts_;
+    };
     server_ = std::make_unique<MapServer>(o, FuseFunction{}, h);
     port_ = server_->port();
   }
@@ -270,6 +279,7 @@ class LiveStream : public ::testing::Test {
   std::mutex mutex_;
   Replica replica_;
   std::atomic<int> finished_{0};
+  int restarts_ = 0;
   std::atomic<bool> give_frame_{false};
   SharedFrame frame_;
 };
@@ -648,6 +658,67 @@ TEST_F(LiveGone, AKeyframeRequestDuringAPeerOutageIsAnsweredByTheServerOrWhenThe
   traffic = agent1.traffic();
   EXPECT_EQ(traffic.by_robot[2]["keyframes"].messages, 2u) << "the peer answered twice";
   EXPECT_EQ(traffic.by_robot[2]["keyframes_from_server"].messages, 1u);
+}
+
+/// A keyframe of real images (a textured 160 x 120 colour image, a depth ramp), encoded as the
+/// robot encodes it: JPEG colour, so that the budget can re-encode it at a lower quality.
+codec::EncodedKeyframe imageKeyframe(int robot, std::int64_t index) {
+  Keyframe kf;
+  kf.robot_id = robot;
+  kf.index = index;
+  kf.frame.robot_id = robot;
+  kf.frame.sequence = 10 * index;
+  kf.frame.timestamp_s = 0.5 * static_cast<double>(index);
+  kf.frame.intrinsics = Intrinsics{130, 130, 79.5, 59.5, 160, 120};
+  kf.frame.color = ColorImage(160, 120);
+  kf.frame.depth = DepthImage(160, 120);
+  std::mt19937 rng(static_cast<unsigned>(index) + 1);
+  for (int v = 0; v < 120; ++v)
+    for (int u = 0; u < 160; ++u) {
+      for (int c = 0; c < 3; ++c)
+        kf.frame.color.at(u, v, c) =
+            static_cast<std::uint8_t>((u * (c + 1) + v * 3) % 256 ^ (rng() & 63));
+      kf.frame.depth.at(u, v) = 1.0f + 0.002f * static_cast<float>(u + v);
+    }
+  return codec::encodeKeyframe(kf);
+}
+
+TEST_F(LiveStream, KeyframesDegradedUnderTheBudgetAreRefinedAtFullQualityBeforeTheEnd) {
+  auto log = syntheticLog(1, 8);
+  std::map<std::uint64_t, std::vector<std::uint8_t>> full_colour;  // by seq
+  for (auto& e : log)
+    if (e.kind == fusion::StreamEntry::Kind::kKeyframe) {
+      e.keyframe = imageKeyframe(1, e.keyframe.index);
+      full_colour[e.seq] = e.keyframe.color;
+    }
+  auto o = robot(1);
+  o.live_upload.max_upload_kbps = 1200;  // 150 kB/s: the 8 keyframes are seconds of backlog
+  o.live_upload.degrade_backlog_s = 0.3;
+  GrpcTransport agent(o);
+  ASSERT_FALSE(agent.startLive());
+  for (const auto& e : log) agent.stream(e);
+  agent.upload({});  // waits for the end, which waits for the refinements
+  ASSERT_TRUE(server_->waitFused(30));
+  const auto rep = agent.liveReport();
+  ASSERT_TRUE(rep);
+  std::cout << "[refine] keyframes degraded " << rep->keyframes_degraded << " (saved "
+            << rep->degraded_bytes_saved << " B), refined " << rep->keyframes_refined << " ("
+            << rep->refined_bytes << " B)\n";
+  EXPECT_GT(rep->keyframes_degraded, 0u) << "nothing was degraded: the test proves nothing";
+  EXPECT_EQ(rep->keyframes_refined, rep->keyframes_degraded);
+  // The server holds every keyframe at full quality (the robot's own bytes) ...
+  std::size_t checked = 0;
+  for (const WireEntry& w : server_->store().entries(1)) {
+    if (w.kind != EntryKind::kKeyframe) continue;
+    const fusion::StreamEntry e = decodeEntry(w);
+    EXPECT_EQ(e.keyframe.color, full_colour.at(w.seq)) << "keyframe entry " << w.seq;
+    ++checked;
+  }
+  EXPECT_EQ(checked, 8u);
+  // ... and its final fusion was made from them: the live state was rebuilt from the store.
+  EXPECT_EQ(restarts_, 1);
+  EXPECT_EQ(replica().entries, log.size());
+  EXPECT_EQ(server_->store().duplicateEntryRows(), 0u);
 }
 
 }  // namespace

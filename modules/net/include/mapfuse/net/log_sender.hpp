@@ -34,6 +34,9 @@ struct LiveUploadOptions {
   /// `degraded_jpeg_quality` (its colour; depth stays lossless).
   double degrade_backlog_s = 4.0;
   int degraded_jpeg_quality = 30;
+  /// A degraded keyframe is sent again at full quality once the backlog has cleared, before the
+  /// log's end (the final fusion then has every keyframe at full quality).
+  bool refine_degraded = true;
   std::filesystem::path shared_pose_file;  ///< live pose in the shared frame (TUM, "" = none)
   std::string validate() const;
 };
@@ -50,7 +53,11 @@ struct LiveUploadReport {
   std::size_t memory_only = 0;           ///< keyframes not written to the full outbox
   std::size_t keyframes_degraded = 0;    ///< re-encoded under the budget
   std::size_t degraded_bytes_saved = 0;  ///< by that
-  std::vector<double> ack_latency_ms;    ///< per acknowledged entry: made → acknowledged
+  /// Degraded keyframes sent again at full quality once the backlog had cleared (before the
+  /// log's end), and their payload bytes.
+  std::size_t keyframes_refined = 0;
+  std::size_t refined_bytes = 0;
+  std::vector<double> ack_latency_ms;  ///< per acknowledged entry: made → acknowledged
   /// Per reconnection after a failed stream: seconds from the reconnection to an empty backlog.
   std::vector<double> catch_up_s;
   std::size_t frame_changes = 0;  ///< times the shared frame changed

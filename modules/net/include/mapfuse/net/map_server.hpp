@@ -168,10 +168,11 @@ class MapServer {
   std::map<int, LiveRobot> live_robots_;  ///< under live_mutex_
   // Final rounds (under live_mutex_): a final fusion finishes the live state, so an entry that
   // arrives after one started needs a fresh one (needs_restart_) and another round (late_).
-  bool unseen_gone_ = false;       ///< expected robots that never streamed are taken as gone
-  bool final_running_ = false;     ///< a final fusion runs on the live state
-  bool needs_restart_ = false;     ///< a final fusion has used the live state up
-  std::atomic<bool> late_{false};  ///< entries arrived after the last final fusion started
+  bool unseen_gone_ = false;          ///< expected robots that never streamed are taken as gone
+  bool final_running_ = false;        ///< a final fusion runs on the live state
+  bool needs_restart_ = false;        ///< a final fusion has used the live state up
+  std::atomic<bool> late_{false};     ///< entries arrived after the last final fusion started
+  std::atomic<bool> refined_{false};  ///< stored keyframes refined since the live state was built
   std::chrono::steady_clock::time_point started_ = std::chrono::steady_clock::now();
   std::atomic<bool> stopping_{false};
   std::thread gone_watch_;

@@ -61,6 +61,10 @@ class UploadStore {
   // --- Live logs (table `entries`, one row per (robot, seq)) --------------------------------
   /// Stores a log entry durably (committed like put()), or finds it there. Throws IoError.
   PutResult putEntry(const WireEntry& entry);
+  /// Replaces the payload of the stored keyframe entry (entry.robot, entry.seq) by
+  /// entry.payload (committed like put()): a keyframe sent at a lower quality first, refined
+  /// later. Returns false when there is no such keyframe entry. Throws IoError.
+  bool refineEntry(const WireEntry& entry);
   struct LogInfo {
     int robot = 0;
     std::uint64_t entries = 0;              ///< rows
