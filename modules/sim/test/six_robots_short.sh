@@ -5,8 +5,7 @@
 # 60 frames per robot at 10 frames/s (the first 6 s: each robot reaches the places the robot
 # ahead of it saw first). Checks that the fusion puts all six robots in one group, which needs the
 # chain of links 1-2-3-4-5-6 (robots three apart never see each other), and bounds the joint ATE
-# (measured 0.064 m with 11 links accepted; the run is deterministic, the bound leaves room for
-# other compilers' floating point).
+# (measured 0.064 and 0.059 m on two builds, 11 links accepted each time).
 # Exit 77 (ctest: skipped) without a display and without xvfb-run.
 set -euo pipefail
 BIN=${1:?mapfuse binary}
