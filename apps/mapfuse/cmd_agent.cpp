@@ -28,6 +28,7 @@
 #include "mapfuse/net/log_sender.hpp"
 #include "mapfuse/pipeline/multi_robot.hpp"
 #include "mapfuse/pipeline/pipeline.hpp"
+#include "mapfuse/pipeline/simulated_robot.hpp"
 
 namespace mapfuse::cli {
 namespace {
@@ -106,10 +107,7 @@ void useSimulation(const Config& cfg, PipelineSpec& spec, const std::string& sim
     const auto folder = std::filesystem::path(sim_dir) / r.name;
     if (!std::filesystem::is_directory(folder))
       throw ConfigError(folder.string() + ": no rendering of " + r.name);
-    YAML::Node n;
-    n["type"] = "tum";
-    n["params"]["path"] = folder.string();
-    r.grabber = parseStageSpec(cfg, n, r.name + ".grabber");
+    r.grabber = simulatedGrabber(cfg, folder, r.name + ".grabber");
     r.simulated = true;
   }
 }

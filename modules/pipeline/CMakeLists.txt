@@ -29,6 +29,7 @@ mapfuse_add_module(NAME pipeline
     src/pipeline_spec.cpp
     src/provenance.cpp
     src/seen_reference.cpp
+    src/simulated_robot.cpp
     ${pipeline_multi_robot_sources}
   PUBLIC_DEPS ${pipeline_deps}
   TESTS
@@ -36,6 +37,7 @@ mapfuse_add_module(NAME pipeline
     test/pipeline_test.cpp
     test/plugins_test.cpp
     test/seen_reference_test.cpp
+    test/simulated_robot_test.cpp
     ${pipeline_multi_robot_tests})
 target_compile_definitions(mapfuse_pipeline PRIVATE ${pipeline_defs})
 # The version and git commit report.json records (provenance.cpp), refreshed at every build.

@@ -1,6 +1,7 @@
 // The embedded multi-robot run and the server side (paper §III.C–D): robots as threads talking
 // through an InProcessTransport, then the fuser, the maps at the fused poses, and the outputs.
 #include "mapfuse/pipeline/multi_robot.hpp"
+#include "mapfuse/pipeline/simulated_robot.hpp"
 
 #include <chrono>
 #include <cstdio>
@@ -139,10 +140,7 @@ RunSummary runMultiRobot(const Config& cfg, PluginRegistry& registry, const Pipe
         {"scene", spec.simulate.scene}, {"folder", dir}, {"seconds", msSince(start) / 1e3}};
     for (auto& r : spec.robots)
       if (r.grabber.type.empty()) {
-        YAML::Node n;
-        n["type"] = "tum";
-        n["params"]["path"] = (fs::path(dir) / r.name).string();
-        r.grabber = parseStageSpec(cfg, n, r.name + ".grabber");
+        r.grabber = simulatedGrabber(cfg, fs::path(dir) / r.name, r.name + ".grabber");
         r.simulated = true;
       }
   }
