@@ -813,7 +813,13 @@ bool FusionSession::writeLiveOutputs(OutputWriter& out, std::uint64_t version,
         if (ec) fs::copy_file(from, p);  // throws naming both files
       });
     } else {
-      const PointCloudRGB cloud = fused_ ? fused_cloud_ : live_->extractPointCloud();
+      // Timed apart (CPU of the calling thread): what a live version with its map file costs.
+      PointCloudRGB cloud;
+      {
+        CpuScope c(cpu_s_["publish_extract_map"], cpu_clock_);
+        cloud = fused_ ? fused_cloud_ : live_->extractPointCloud();
+      }
+      CpuScope c(cpu_s_["publish_write_map_file"], cpu_clock_);
       has_map = out.write("map", spec_.outputs.map_file,
                           [&](const std::string& p) { exporter_->write(cloud, p); });
     }
