@@ -50,7 +50,7 @@ void run(const LiveBenchArgs& a, Context& ctx) {
   const nlohmann::json& live = s.report.at("live");
   const double robots_s = s.report.value("robots_wall_time_s", 0.0);
   const std::size_t robots = s.report["robots"].size();
-  const double cpu_s = live.value("server_thread_cpu_s", 0.0);
+  const double cpu_s = live.value("server_thread_cpu_s", 0.0) + live.value("map_writer_cpu_s", 0.0);
   const double share = robots_s > 0 && robots > 0 ? 100.0 * cpu_s / robots_s / robots : 0.0;
   std::size_t dropped = 0;
   nlohmann::json per_robot = nlohmann::json::array();
@@ -106,8 +106,10 @@ void run(const LiveBenchArgs& a, Context& ctx) {
       "  keyframe made -> its points in the fused map: p50 %.0f ms, p95 %.0f ms, max %.0f ms\n",
       j["latency_p50_ms"].get<double>(), j["latency_p95_ms"].get<double>(),
       j["latency_max_ms"].get<double>());
-  std::printf("  server thread CPU: %.1f ms per keyframe, %.1f %% of one core per robot\n",
-              j["server_cpu_ms_per_keyframe"].get<double>(), share);
+  std::printf(
+      "  server CPU (its thread and the background map-file writes): %.1f ms per keyframe, %.1f "
+      "%% of one core per robot\n",
+      j["server_cpu_ms_per_keyframe"].get<double>(), share);
   std::printf("  ... in a published live folder: p50 %.0f ms, p95 %.0f ms\n",
               j["publish_latency_p50_ms"].get<double>(), j["publish_latency_p95_ms"].get<double>());
   std::printf(

@@ -797,6 +797,17 @@ FusionOutputs FusionSession::writeOutputs(OutputWriter& out) {
   return o;
 }
 
+PointCloudRGB FusionSession::liveMapCloud() {
+  CpuScope c(cpu_s_["publish_extract_map"], cpu_clock_);
+  return live_ ? live_->extractPointCloud() : PointCloudRGB{};
+}
+
+bool FusionSession::writeMapFile(const PointCloudRGB& cloud, const std::string& path) const {
+  if (!exporter_) return false;
+  exporter_->write(cloud, path);
+  return true;
+}
+
 bool FusionSession::writeLiveOutputs(OutputWriter& out, std::uint64_t version,
                                      const nlohmann::json& extra, std::int64_t now_ns,
                                      const std::string& reuse_map_from, std::uint64_t map_version) {

@@ -73,6 +73,24 @@ LiveFusion::~LiveFusion() {
   wake_.notify_all();
   served_cv_.notify_all();
   if (thread_.joinable()) thread_.join();
+  if (auto w = takeMapWrite()) {
+    std::error_code ec;
+    fs::remove_all(w->folder, ec);
+  }
+}
+
+std::shared_ptr<LiveFusion::MapWrite> LiveFusion::takeMapWrite() {
+  if (map_writer_.joinable()) map_writer_.join();
+  std::shared_ptr<MapWrite> w = std::move(map_write_);
+  map_write_.reset();
+  if (w) {
+    map_writer_cpu_s_ += w->cpu_s;
+    if (!w->ok) {
+      logger().error("live fusion: {}", w->error);
+      errors_.push_back(w->error);
+    }
+  }
+  return w;
 }
 
 void LiveFusion::onEntry(const fusion::StreamEntry& entry) {
@@ -247,7 +265,7 @@ void LiveFusion::publish(bool requested, bool final) {
   struct Timed {  // the publication's wall time, with or without writing the map file
     StageTimes& times;
     std::chrono::steady_clock::time_point start;
-    const bool& map;
+    bool map;
     bool final;
     ~Timed() {
       times[final ? "publish_final"
@@ -257,6 +275,24 @@ void LiveFusion::publish(bool requested, bool final) {
     }
   };
   last_publish_ = start;
+  // A map file written in the background since the last version, now done: this version links
+  // it (its keyframes are published with this version).
+  std::string link_from = dir_;
+  std::string staged;
+  std::vector<Pending> published_now;
+  if (map_write_ && (map_write_->done.load() || requested || final)) {
+    const std::shared_ptr<MapWrite> w = takeMapWrite();
+    staged = w->folder;
+    if (w->ok) {
+      map_revision_ = w->revision;
+      map_version_ = w->version;
+      ++map_writes_;
+      link_from = w->folder;
+      published_now = std::move(w->covered);
+    } else {
+      unpublished_.insert(unpublished_.begin(), w->covered.begin(), w->covered.end());
+    }
+  }
   // The map file: written when the folder has none yet, or when the map changed and a map
   // publication is due (or asked for); else the previous version's file, linked.
   const std::uint64_t revision = session_.mapRevision();
@@ -266,11 +302,46 @@ void LiveFusion::publish(bool requested, bool final) {
       start >= last_map_publish_ + std::chrono::duration_cast<std::chrono::nanoseconds>(
                                        std::chrono::duration<double>(params_.map_publish_period_s));
   const bool write_map = !map_in_folder_ || (changed && map_due);
-  const Timed timed{round_ms_, start, write_map, final};
+  // A due map file of a live round is written on its own thread from a copy of the map (unless
+  // one is being written: then a later version writes it), and this version links the previous
+  // file. A request, the final version (both wait for a write in flight and take it, above) and
+  // the first map file are written here.
+  const bool deferred =
+      write_map && map_in_folder_ && !requested && !final && session_.liveMap() != nullptr;
+  const bool background = deferred && !map_write_;
+  const Timed timed{round_ms_, start, write_map && !deferred, final};
   std::uint64_t version = 0;
   {
     std::lock_guard<std::mutex> lock(version_mutex_);
     version = ++version_;
+  }
+  if (background) {
+    auto w = std::make_shared<MapWrite>();
+    w->cloud = session_.liveMapCloud();
+    w->folder = dir_ + ".map-" + std::to_string(version);
+    w->revision = revision;
+    w->version = version;
+    w->covered = std::move(unpublished_);
+    unpublished_.clear();
+    last_map_publish_ = start;
+    ++background_map_writes_;
+    map_write_ = w;
+    const std::string file = (fs::path(w->folder) / session_.spec().outputs.map_file).string();
+    map_writer_ = std::thread([this, w, file] {
+      const double cpu0 = threadCpuMs();
+      try {
+        std::error_code ec;
+        fs::remove_all(w->folder, ec);
+        fs::create_directories(w->folder);
+        w->ok = session_.writeMapFile(w->cloud, file);
+        if (!w->ok) w->error = "no map output to write";
+      } catch (const std::exception& e) {
+        w->error = std::string("map file ") + file + ": " + e.what();
+      }
+      w->cloud = PointCloudRGB{};
+      w->cpu_s = (threadCpuMs() - cpu0) / 1e3;
+      w->done = true;
+    });
   }
   const fs::path target(dir_);
   const fs::path fresh = target.string() + ".tmp-" + std::to_string(version);
@@ -281,9 +352,10 @@ void LiveFusion::publish(bool requested, bool final) {
     OutputWriter out(fresh.string());
     nlohmann::json extra;
     extra["live"] = report();
-    const bool has_map =
-        session_.writeLiveOutputs(out, version, extra, now, write_map ? "" : dir_, map_version_);
-    if (has_map && write_map) {
+    const bool inline_map = write_map && !deferred;
+    const bool has_map = session_.writeLiveOutputs(out, version, extra, now,
+                                                   inline_map ? "" : link_from, map_version_);
+    if (has_map && inline_map) {
       ++map_writes_;
       map_revision_ = revision;
       map_version_ = version;
@@ -294,6 +366,17 @@ void LiveFusion::publish(bool requested, bool final) {
     map_in_folder_ = has_map;
   }
   replaceFolder(fresh, target);
+  if (!staged.empty()) {  // linked into the folder (or failed): the staging folder goes
+    std::error_code ec;
+    fs::remove_all(staged, ec);
+  }
+  if (map_in_folder_) {
+    const std::int64_t linked = nowNs();
+    for (const Pending& p : published_now)
+      publish_latency_ms_.add(1e-6 * static_cast<double>(linked - p.made_ns));
+  } else {
+    unpublished_.insert(unpublished_.begin(), published_now.begin(), published_now.end());
+  }
   {
     std::lock_guard<std::mutex> lock(version_mutex_);
     status_ = session_.status(now);
@@ -314,6 +397,7 @@ void LiveFusion::finish() {
   wake_.notify_all();
   served_cv_.notify_all();
   if (thread_.joinable()) thread_.join();
+  if (map_writer_.joinable()) map_writer_.join();  // the final version takes it (publishFinal)
   session_.setCpuClock(CLOCK_PROCESS_CPUTIME_ID);
 }
 
@@ -362,6 +446,7 @@ nlohmann::json LiveFusion::report() const {
   j["publish_period_s"] = params_.publish_period_s;
   j["map_publish_period_s"] = params_.map_publish_period_s;
   j["map_writes"] = map_writes_;
+  j["map_writes_in_background"] = background_map_writes_;
   j["map_reuses"] = map_reuses_;
   j["keyframe_bytes"] = keyframe_bytes_;
   j["graph_entries"] = graph_entries_;
@@ -380,10 +465,14 @@ nlohmann::json LiveFusion::report() const {
   j["round_ms"] = eval::timingToJson(round_ms_);
   nlohmann::json cpu = stage_cpu_s_;
   cpu["publish"] = publish_cpu_s_;
+  cpu["publish_write_map_file_in_background (its own thread)"] = map_writer_cpu_s_;
   if (final_publish_cpu_s_ > 0) cpu["publish_final (not the server thread)"] = final_publish_cpu_s_;
   j["server_thread_cpu_s_by_stage"] = cpu;
   j["server_thread_cpu_s"] = cpu_s_;
-  j["server_cpu_ms_per_keyframe"] = keyframes_ ? 1e3 * cpu_s_ / keyframes_ : 0.0;
+  j["map_writer_cpu_s"] = map_writer_cpu_s_;
+  // The server's CPU: its thread's and the background map writes'.
+  j["server_cpu_ms_per_keyframe"] =
+      keyframes_ ? 1e3 * (cpu_s_ + map_writer_cpu_s_) / keyframes_ : 0.0;
   j["errors"] = errors_;
   return j;
 }

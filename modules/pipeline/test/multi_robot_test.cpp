@@ -639,6 +639,66 @@ TEST_F(MultiRobot, ALiveRoundMapsItsNewKeyframesBeforeItMovesTheOldOnes) {
   EXPECT_EQ(session.liveIntegrations(), 9u) << "nothing left to do";
 }
 
+TEST_F(MultiRobot, ALiveRoundWritesADueMapFileBesideTheRoundsAndALaterVersionLinksIt) {
+  // The map file is the costliest part of a version (rendezvous at real time: 44 % of the server
+  // thread's wall time); a round's due map file is written on a thread of its own while that
+  // version links the previous file, and the next version links the new one.
+  const Config cfg = Config::fromString(splitPipeline("/nonexistent"), "s.yaml");
+  const PipelineSpec spec = parsePipeline(cfg, registry_);
+  test::TempDir out;
+  FusionSession session(cfg, registry_, spec);
+  LiveFusionParams p;
+  p.period_s = 0.0;
+  p.publish_period_s = 0.0;      // every round publishes
+  p.map_publish_period_s = 0.0;  // and its map file is always due
+  LiveFusion live(session, p, out.path().string());
+  HandLogs logs;
+  std::map<int, std::size_t> fed;
+  const auto feed = [&] {
+    for (auto& [robot, entries] : logs.log)
+      for (; fed[robot] < entries.size(); ++fed[robot]) live.onEntry(entries[fed[robot]]);
+  };
+  const auto report = [&] {
+    return nlohmann::json::parse(readFile((out / "live" / "report.json").string()));
+  };
+  logs.firstRound();
+  feed();
+  const std::uint64_t first = live.publishNow();
+  ASSERT_EQ(report()["map"]["file_version"], first);
+  const ino_t first_inode = fileInode(out / "live" / "map.ply");
+
+  logs.keyframe(2, 3);
+  logs.graph(2, lineGraph(2, 4));
+  feed();
+  // The rounds publish by themselves; the one that has the new keyframe in its map starts the
+  // file in the background and links the first version's.
+  nlohmann::json r;
+  for (int i = 0; i < 600; ++i) {
+    r = report();
+    if (r["live"].value("map_writes_in_background", 0) >= 1) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  ASSERT_EQ(r["live"].value("map_writes_in_background", 0), 1) << r["live"].dump(1);
+  EXPECT_EQ(r["map"]["keyframes"], 7);
+  EXPECT_EQ(r["map"]["file_version"], first) << "the previous file, linked";
+  EXPECT_TRUE(r["map"]["file_reused"].get<bool>());
+  const std::uint64_t started = r["version"];
+
+  // A request waits for that file and links it: it holds all 7 keyframes (their publication
+  // latency is counted), written once, in the version that started it.
+  const std::uint64_t v = live.publishNow();
+  r = report();
+  EXPECT_GT(v, started);
+  EXPECT_EQ(r["map"]["file_version"], started);
+  EXPECT_TRUE(r["map"]["file_reused"].get<bool>());
+  EXPECT_NE(fileInode(out / "live" / "map.ply"), first_inode);
+  EXPECT_EQ(r["live"]["map_writes"], 2);
+  EXPECT_EQ(live.report()["publish_latency_ms"]["count"], 7);
+  for (const auto& e : fs::directory_iterator(out.path()))
+    EXPECT_EQ(e.path().filename().string().find("live.map-"), std::string::npos)
+        << "staging folder left: " << e.path();
+}
+
 TEST_F(MultiRobot, ALiveSnapshotHoldsExactlyTheKeyframesStreamedSoFar) {
   const Config cfg = Config::fromString(splitPipeline("/nonexistent"), "s.yaml");
   const PipelineSpec spec = parsePipeline(cfg, registry_);

@@ -165,6 +165,13 @@ class FusionSession {
                         std::int64_t now_ns = 0, const std::string& reuse_map_from = "",
                         std::uint64_t map_version = 0);
 
+  /// The live map as a point cloud (empty before the first updateLiveMap()), and a cloud written
+  /// as the map file at `path` with the pipeline's map output; false when there is none. For a
+  /// map file written on another thread: writeMapFile() may run beside the session's other steps,
+  /// not beside writeLiveOutputs() or writeOutputs().
+  PointCloudRGB liveMapCloud();
+  bool writeMapFile(const PointCloudRGB& cloud, const std::string& path) const;
+
   // --- State ---------------------------------------------------------------------------------
   bool allEnded() const;
   /// Edges of the robots' latest graphs, together.

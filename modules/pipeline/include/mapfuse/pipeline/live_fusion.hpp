@@ -18,6 +18,7 @@
 #include <ctime>
 #include <deque>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <string>
 #include <thread>
@@ -76,6 +77,20 @@ class LiveFusion final : public fusion::StreamSink {
     int rounds_missed = 0;              ///< rounds after it was added that did not map it
     bool missed_for_group = false;      ///< at the last of those its robot was in another group
   };
+  /// A version's map file written on a thread of its own (the rounds go on meanwhile); the next
+  /// publication after it is done links it into its folder.
+  struct MapWrite {
+    PointCloudRGB cloud;
+    std::string folder;  ///< holds the map file
+    std::uint64_t revision = 0, version = 0;
+    std::vector<Pending> covered;  ///< keyframes in it, not yet in a published map
+    std::atomic<bool> done{false};
+    bool ok = false;
+    std::string error;
+    double cpu_s = 0.0;  ///< the writing thread's CPU
+  };
+  /// Waits for the map write in flight (if any) and takes it.
+  std::shared_ptr<MapWrite> takeMapWrite();
   struct Queued {
     fusion::StreamEntry entry;
     std::int64_t received_ns = 0;
@@ -116,11 +131,15 @@ class LiveFusion final : public fusion::StreamSink {
   /// Per keyframe in the fused map: the server thread's CPU time from its arrival to its mapping
   /// (what a core of its own would take, without the period's wait; load does not inflate it).
   TimingStats server_cpu_to_map_ms_;
-  std::size_t waited_for_graph_ = 0;  ///< keyframes that missed a round: no fused node yet
-  std::size_t waited_for_group_ = 0;  ///< ... their robot not in the largest group yet
-  StageTimes round_ms_;               ///< per round, wall: add, decode, fuse, live_map, publish
-  double publish_cpu_s_ = 0.0;        ///< the server thread's CPU in publish()
-  double final_publish_cpu_s_ = 0.0;  ///< the CPU of the final publication (caller's thread)
+  std::size_t waited_for_graph_ = 0;     ///< keyframes that missed a round: no fused node yet
+  std::size_t waited_for_group_ = 0;     ///< ... their robot not in the largest group yet
+  StageTimes round_ms_;                  ///< per round, wall: add, decode, fuse, live_map, publish
+  double publish_cpu_s_ = 0.0;           ///< the server thread's CPU in publish()
+  double final_publish_cpu_s_ = 0.0;     ///< the CPU of the final publication (caller's thread)
+  std::shared_ptr<MapWrite> map_write_;  ///< in flight, or done and not linked yet
+  std::thread map_writer_;
+  std::size_t background_map_writes_ = 0;
+  double map_writer_cpu_s_ = 0.0;              ///< the map writes' threads' CPU (server CPU too)
   std::map<std::string, double> stage_cpu_s_;  ///< the session's steps' CPU in the live rounds
   std::chrono::steady_clock::time_point last_publish_{};
   std::chrono::steady_clock::time_point last_map_publish_{};
