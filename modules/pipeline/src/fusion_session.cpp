@@ -797,6 +797,17 @@ FusionOutputs FusionSession::writeOutputs(OutputWriter& out) {
   return o;
 }
 
+PointCloudRGB FusionSession::liveMapCloud() {
+  CpuScope c(cpu_s_["publish_extract_map"], cpu_clock_);
+  return live_ ? live_->extractPointCloud() : PointCloudRGB{};
+}
+
+bool FusionSession::writeMapFile(const PointCloudRGB& cloud, const std::string& path) const {
+  if (!exporter_) return false;
+  exporter_->write(cloud, path);
+  return true;
+}
+
 bool FusionSession::writeLiveOutputs(OutputWriter& out, std::uint64_t version,
                                      const nlohmann::json& extra, std::int64_t now_ns,
                                      const std::string& reuse_map_from, std::uint64_t map_version) {
@@ -813,7 +824,13 @@ bool FusionSession::writeLiveOutputs(OutputWriter& out, std::uint64_t version,
         if (ec) fs::copy_file(from, p);  // throws naming both files
       });
     } else {
-      const PointCloudRGB cloud = fused_ ? fused_cloud_ : live_->extractPointCloud();
+      // Timed apart (CPU of the calling thread): what a live version with its map file costs.
+      PointCloudRGB cloud;
+      {
+        CpuScope c(cpu_s_["publish_extract_map"], cpu_clock_);
+        cloud = fused_ ? fused_cloud_ : live_->extractPointCloud();
+      }
+      CpuScope c(cpu_s_["publish_write_map_file"], cpu_clock_);
       has_map = out.write("map", spec_.outputs.map_file,
                           [&](const std::string& p) { exporter_->write(cloud, p); });
     }
