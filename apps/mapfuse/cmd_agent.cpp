@@ -185,6 +185,9 @@ void runAgent(const AgentArgs& a, Context& ctx) {
   if (const std::string why = o.live_upload.validate(); !why.empty()) throw ConfigError(why);
   net::GrpcTransport transport(o);
   transport.checkServerTls();  // a refused certificate is reported now, not after the run
+  // Peers reach this robot from now on (their calls wait for the robot), also while the server
+  // is asked what it holds, which waits for a server that is down.
+  transport.startPeerService();
   // Live: the log streams while the robot runs. A server that holds this robot's whole log (a
   // previous run of this agent finished it) is handled like a complete upload below.
   const bool log_complete = o.live && transport.startLive();

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
 #include <deque>
 #include <set>
 #include <shared_mutex>
@@ -23,13 +24,17 @@ namespace {
 class PeerService final : public pb::RobotPeer::Service {
  public:
   PeerService(int robot, fusion::KeyframeProvider* provider, const TlsOptions& tls)
-      : robot_(robot), provider_(provider), insecure_(tls.insecure), callers_(tls) {}
+      : robot_(robot),
+        provider_(provider),
+        registered_(provider != nullptr),
+        insecure_(tls.insecure),
+        callers_(tls) {}
 
   grpc::Status RequestKeyframes(grpc::ServerContext* ctx, const pb::KeyframeRequest* in,
                                 pb::KeyframeBatch* out) override {
     if (auto s = admit(*ctx, in->requester(), in->target(), "keyframes"); !s.ok()) return s;
-    const std::shared_lock<std::shared_mutex> lock(provider_mutex_);
-    if (provider_ == nullptr) return stopped();
+    std::shared_lock<std::shared_mutex> lock(provider_mutex_);
+    if (!awaitProvider(lock, *ctx)) return stopped();
     try {
       const auto keyframes = provider_->provideKeyframes(fromProto(*in));
       for (const auto& k : keyframes) toProto(k, out->add_keyframes());
@@ -42,8 +47,8 @@ class PeerService final : public pb::RobotPeer::Service {
   grpc::Status RequestSummaries(grpc::ServerContext* ctx, const pb::SummaryRequest* in,
                                 pb::SummaryBatch* out) override {
     if (auto s = admit(*ctx, in->requester(), in->target(), "summaries"); !s.ok()) return s;
-    const std::shared_lock<std::shared_mutex> lock(provider_mutex_);
-    if (provider_ == nullptr) return stopped();
+    std::shared_lock<std::shared_mutex> lock(provider_mutex_);
+    if (!awaitProvider(lock, *ctx)) return stopped();
     try {
       const auto summaries = provider_->provideSummaries(fromProto(*in));
       for (const auto& k : summaries) toProto(k, out->add_summaries());
@@ -58,9 +63,20 @@ class PeerService final : public pb::RobotPeer::Service {
   void setProvider(fusion::KeyframeProvider* provider) {
     const std::unique_lock<std::shared_mutex> lock(provider_mutex_);
     provider_ = provider;
+    registered_ = registered_ || provider != nullptr;
+    provider_cv_.notify_all();
   }
 
  private:
+  /// A service started before its robot (GrpcTransport::startPeerService) holds a call until
+  /// the robot is there, as a robot holds one until it reaches the requester's time; false when
+  /// there is no provider (any more) to answer it.
+  bool awaitProvider(std::shared_lock<std::shared_mutex>& lock, const grpc::ServerContext& ctx) {
+    while (provider_ == nullptr && !registered_ && !ctx.IsCancelled())
+      provider_cv_.wait_for(lock, std::chrono::milliseconds(200));
+    return provider_ != nullptr;
+  }
+
   grpc::Status stopped() const {
     return grpc::Status(grpc::StatusCode::UNAVAILABLE,
                         "robot " + std::to_string(robot_) + " no longer answers: its run is over");
@@ -108,7 +124,9 @@ class PeerService final : public pb::RobotPeer::Service {
   int robot_;
   /// Held shared by every call using provider_, exclusively to change it.
   std::shared_mutex provider_mutex_;
+  std::condition_variable_any provider_cv_;  ///< a provider was set
   fusion::KeyframeProvider* provider_;
+  bool registered_;  ///< a provider was set once (after it goes away, calls are refused)
   bool insecure_;
   CallerCheck callers_;
 };
@@ -309,6 +327,16 @@ void GrpcTransport::registerRobot(int robot, fusion::KeyframeProvider* provider)
     return;
   }
   if (impl_->options.listen_address.empty() || provider == nullptr) return;
+  startService(provider);
+}
+
+void GrpcTransport::startPeerService() {
+  if (impl_->options.listen_address.empty() || impl_->service) return;
+  startService(nullptr);
+}
+
+void GrpcTransport::startService(fusion::KeyframeProvider* provider) {
+  const int robot = impl_->options.robot;
   impl_->service = std::make_unique<PeerService>(robot, provider, impl_->options.tls);
   grpc::ServerBuilder builder;
   builder.AddListeningPort(impl_->options.listen_address, serverCredentials(impl_->options.tls),

@@ -728,5 +728,45 @@ TEST_F(LiveStream, KeyframesDegradedUnderTheBudgetAreRefinedAtFullQualityBeforeT
   EXPECT_EQ(server_->store().duplicateEntryRows(), 0u);
 }
 
+TEST_F(LiveGone, APeerServiceStartedBeforeItsRobotHoldsCallsUntilTheRobotRuns) {
+  // An agent starts its peer service before it asks the server what it holds (which waits for
+  // a server that is down): a peer asking meanwhile is held, not refused as unreachable, which
+  // after the peer wait would take this robot as gone.
+  const auto log2 = syntheticLog(2, 4);
+  std::vector<codec::EncodedKeyframe> keyframes;
+  for (const auto& e : log2)
+    if (e.kind == fusion::StreamEntry::Kind::kKeyframe) keyframes.push_back(e.keyframe);
+  LogProvider provider(keyframes);
+  auto o2 = robot(2);
+  o2.listen_address = "127.0.0.1:0";
+  GrpcTransport agent2(o2);
+  agent2.startPeerService();
+  ASSERT_GT(agent2.peerPort(), 0);
+  auto o1 = robot(1);
+  o1.peers = {{2, "127.0.0.1:" + std::to_string(agent2.peerPort())}};
+  o1.peer_retry = quickRetries();
+  o1.peer_retry.unreachable_wait_s = 1.0;  // unreachable for 1 s: gone
+  GrpcTransport agent1(o1);
+  std::thread robot_starts([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+    agent2.registerRobot(2, &provider);
+  });
+  fusion::KeyframeRequest r;
+  r.requester = 1;
+  r.target = 2;
+  r.up_to_time_s = 10.0;
+  r.latest = 3;
+  std::vector<codec::EncodedKeyframe> got;
+  try {
+    got = agent1.requestKeyframes(r);
+  } catch (const Error& e) {
+    ADD_FAILURE() << e.what();
+  }
+  robot_starts.join();
+  ASSERT_EQ(got.size(), 3u);
+  EXPECT_EQ(got[0].index, 3);
+  agent2.registerRobot(2, nullptr);  // the robot goes away: later calls are refused at once
+}
+
 }  // namespace
 }  // namespace mapfuse::net

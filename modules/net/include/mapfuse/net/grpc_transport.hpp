@@ -89,6 +89,11 @@ class GrpcTransport : public fusion::Transport {
   /// address cannot be bound. Called again, it swaps the provider; nullptr (the provider is
   /// going away) waits for the calls in progress, and peers then get UNAVAILABLE.
   void registerRobot(int robot, fusion::KeyframeProvider* provider) override;
+  /// Starts the RobotPeer service before the robot exists (an agent, before it asks the server
+  /// what it holds, which may wait minutes for a server that is down): peers' calls are then held
+  /// until registerRobot() gives the provider, instead of finding this robot unreachable and
+  /// taking it as gone. Throws IoError when the address cannot be bound.
+  void startPeerService();
   /// Live: while the peer is unreachable, each retry also asks the server for its copy of the
   /// peer's keyframes, which it answers only when it holds them past `r.up_to_time_s` (the
   /// peer's own answer then); counted as "keyframes_from_server".
@@ -150,6 +155,7 @@ class GrpcTransport : public fusion::Transport {
  private:
   struct Impl;
   void refuseWhenOnlyAnswering(int target) const;
+  void startService(fusion::KeyframeProvider* provider);
   std::unique_ptr<Impl> impl_;
   std::unique_ptr<LogSender> log_;
   UploadReport last_upload_;
