@@ -28,6 +28,7 @@
 #include "mapfuse/net/log_sender.hpp"
 #include "mapfuse/pipeline/multi_robot.hpp"
 #include "mapfuse/pipeline/pipeline.hpp"
+#include "mapfuse/pipeline/simulated_robot.hpp"
 
 namespace mapfuse::cli {
 namespace {
@@ -108,10 +109,7 @@ void useSimulation(const Config& cfg, PipelineSpec& spec, const std::string& sim
     const auto folder = std::filesystem::path(sim_dir) / r.name;
     if (!std::filesystem::is_directory(folder))
       throw ConfigError(folder.string() + ": no rendering of " + r.name);
-    YAML::Node n;
-    n["type"] = "tum";
-    n["params"]["path"] = folder.string();
-    r.grabber = parseStageSpec(cfg, n, r.name + ".grabber");
+    r.grabber = simulatedGrabber(cfg, folder, r.name + ".grabber");
     r.simulated = true;
   }
 }
@@ -185,6 +183,9 @@ void runAgent(const AgentArgs& a, Context& ctx) {
   if (const std::string why = o.live_upload.validate(); !why.empty()) throw ConfigError(why);
   net::GrpcTransport transport(o);
   transport.checkServerTls();  // a refused certificate is reported now, not after the run
+  // Peers reach this robot from now on (their calls wait for the robot), also while the server
+  // is asked what it holds, which waits for a server that is down.
+  transport.startPeerService();
   // Live: the log streams while the robot runs. A server that holds this robot's whole log (a
   // previous run of this agent finished it) is handled like a complete upload below.
   const bool log_complete = o.live && transport.startLive();
