@@ -38,7 +38,7 @@ TEST(Cli, AFatalSignalPrintsTheCallStackAndEndsTheProcessAsBefore) {
   const std::string cmd = "cd '" + dir.path().string() + "' && { '" +
                           (binaryDir() / "bin" / "mapfuse").string() +
                           "' serve --insecure --listen 127.0.0.1:0 --store '" + store.string() +
-                          "' --robots 1 2>err.txt & pid=$!; for i in $(seq 1 600); do "
+                          "' --robots 1 >out.txt 2>err.txt & pid=$!; for i in $(seq 1 600); do "
                           "[ -e '" +
                           store.string() +
                           "' ] && break; sleep 0.05; done; "

@@ -730,8 +730,14 @@ TEST_F(MultiRobot, ALiveSnapshotHoldsExactlyTheKeyframesStreamedSoFar) {
   EXPECT_EQ(r["map"]["keyframes"], 6);
   EXPECT_TRUE(fs::is_regular_file(out / "live" / "map.ply"));
 
-  const std::uint64_t first = r["version"];
-  EXPECT_EQ(r["map"]["file_version"], first);
+  // The live thread publishes its first version by itself, so the version asked for may hold
+  // that version's map file (when its map already had all six keyframes) or write its own: the
+  // counts below are taken from here (CI once saw the request return version 2 holding
+  // version 1's file).
+  const std::uint64_t first = r["map"]["file_version"];
+  EXPECT_LE(first, r["version"].get<std::uint64_t>());
+  const int writes = live.report()["map_writes"];
+  EXPECT_GE(writes, 1);
   const auto inode = [&] { return fileInode(out / "live" / "map.ply"); };
   const ino_t first_inode = inode();
 
@@ -748,7 +754,7 @@ TEST_F(MultiRobot, ALiveSnapshotHoldsExactlyTheKeyframesStreamedSoFar) {
   EXPECT_EQ(inode(), first_inode) << "unchanged map written again";
   EXPECT_EQ(r["map"]["file_version"], first);
   EXPECT_TRUE(r["map"]["file_reused"].get<bool>());
-  EXPECT_EQ(live.report()["map_writes"], 1);
+  EXPECT_EQ(live.report()["map_writes"], writes);
 
   // Its graph: the map changed, and a request writes it (map_publish_period_s not waited).
   logs.graph(2, lineGraph(2, 4));
@@ -761,7 +767,7 @@ TEST_F(MultiRobot, ALiveSnapshotHoldsExactlyTheKeyframesStreamedSoFar) {
   EXPECT_NE(inode(), first_inode) << "changed map not written";
   EXPECT_EQ(r["map"]["file_version"], r["version"]);
   EXPECT_FALSE(r["map"]["file_reused"].get<bool>());
-  EXPECT_EQ(live.report()["map_writes"], 2);
+  EXPECT_EQ(live.report()["map_writes"], writes + 1);
   EXPECT_EQ(live.status().size(), 2u);
   live.finish();
   EXPECT_EQ(live.report()["keyframes_measured"], 7) << "every keyframe's latency measured";
