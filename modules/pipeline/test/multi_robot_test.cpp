@@ -663,8 +663,14 @@ TEST_F(MultiRobot, ALiveRoundWritesADueMapFileBesideTheRoundsAndALaterVersionLin
   };
   logs.firstRound();
   feed();
-  const std::uint64_t first = live.publishNow();
-  ASSERT_EQ(report()["map"]["file_version"], first);
+  // The live thread may have published a version with these six keyframes by itself: the
+  // request then holds that version's file (the hardening run saw file_version 1 in version 2).
+  const std::uint64_t asked = live.publishNow();
+  const std::uint64_t first = report()["map"]["file_version"];
+  ASSERT_LE(first, asked);
+  ASSERT_EQ(report()["map"]["keyframes"], 6);
+  const int writes = live.report()["map_writes"];
+  const int in_background = live.report().value("map_writes_in_background", 0);
   const ino_t first_inode = fileInode(out / "live" / "map.ply");
 
   logs.keyframe(2, 3);
@@ -675,10 +681,10 @@ TEST_F(MultiRobot, ALiveRoundWritesADueMapFileBesideTheRoundsAndALaterVersionLin
   nlohmann::json r;
   for (int i = 0; i < 600; ++i) {
     r = report();
-    if (r["live"].value("map_writes_in_background", 0) >= 1) break;
+    if (r["live"].value("map_writes_in_background", 0) >= in_background + 1) break;
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
   }
-  ASSERT_EQ(r["live"].value("map_writes_in_background", 0), 1) << r["live"].dump(1);
+  ASSERT_EQ(r["live"].value("map_writes_in_background", 0), in_background + 1) << r["live"].dump(1);
   EXPECT_EQ(r["map"]["keyframes"], 7);
   EXPECT_EQ(r["map"]["file_version"], first) << "the previous file, linked";
   EXPECT_TRUE(r["map"]["file_reused"].get<bool>());
@@ -692,7 +698,7 @@ TEST_F(MultiRobot, ALiveRoundWritesADueMapFileBesideTheRoundsAndALaterVersionLin
   EXPECT_EQ(r["map"]["file_version"], started);
   EXPECT_TRUE(r["map"]["file_reused"].get<bool>());
   EXPECT_NE(fileInode(out / "live" / "map.ply"), first_inode);
-  EXPECT_EQ(r["live"]["map_writes"], 2);
+  EXPECT_EQ(r["live"]["map_writes"], writes + 1);
   EXPECT_EQ(live.report()["publish_latency_ms"]["count"], 7);
   for (const auto& e : fs::directory_iterator(out.path()))
     EXPECT_EQ(e.path().filename().string().find("live.map-"), std::string::npos)

@@ -84,8 +84,12 @@ MapChunks chunkMap(const PointCloudRGB& cloud, std::size_t budget, const std::ve
   std::vector<std::pair<std::uint64_t, std::size_t>> kept;
   for (double f = sampleFraction(cloud.size(), budget);; f *= std::pow(2.0, -0.25)) {
     kept.clear();
-    const auto threshold =
-        static_cast<std::uint64_t>(std::min(f * 18446744073709551616.0, 18446744073709551615.0));
+    // f * 2^64, saturated: 18446744073709551615.0 is 2^64 as a double, and converting 2^64 to
+    // uint64 is undefined behaviour (UBSan: "outside the range of representable values").
+    const double scaled = f * 18446744073709551616.0;
+    const std::uint64_t threshold = scaled >= 18446744073709551616.0
+                                        ? std::numeric_limits<std::uint64_t>::max()
+                                        : static_cast<std::uint64_t>(scaled);
     for (std::size_t i = 0; i < cloud.size(); ++i) {
       if (!cloud.points[i].allFinite()) continue;
       const std::uint64_t h = pointHash(cloud.points[i], colour(i));
