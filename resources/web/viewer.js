@@ -261,6 +261,8 @@ const viewer = (() => {
     state.pointsTotal = m.total;
     state.mapBytes += buf.byteLength;
     const s = document.getElementById('status');
+    // With the version, so that a reader who sees the new version sees its point count too.
+    s.dataset.points = String(state.pointsShown);
     s.dataset.mapVersion = state.mapVersion;
     s.dataset.mapDeltas = String(state.mapDeltas);
     s.dataset.mapBytes = String(state.mapBytes);
