@@ -5,6 +5,7 @@ mapfuse_add_module(NAME fusion
     src/builtins.cpp
     src/dense_refinement.cpp
     src/fuser.cpp
+    src/keyframe_images.cpp
     src/link_consistency.cpp
     src/link_node_fuser.cpp
     src/link_verifier.cpp
@@ -13,6 +14,7 @@ mapfuse_add_module(NAME fusion
   TESTS
     test/body_carve_test.cpp
     test/dense_refinement_test.cpp
+    test/keyframe_images_test.cpp
     test/link_consistency_test.cpp
     test/link_node_fuser_data_test.cpp
     test/link_node_fuser_test.cpp

@@ -43,7 +43,7 @@ PixelRect projectedRect(const Eigen::Isometry3d& T_camera_base, const Eigen::Vec
 }  // namespace
 
 std::size_t carveBoxes(DepthImage& depth, const Intrinsics& K, const std::vector<PlacedBody>& boxes,
-                       double margin_m) {
+                       double margin_m, std::vector<std::uint32_t>* cleared_pixels) {
   if (depth.width() != K.width || depth.height() != K.height)
     throw InputError("carve: depth image is " + std::to_string(depth.width()) + "x" +
                      std::to_string(depth.height()) + ", intrinsics say " +
@@ -64,6 +64,10 @@ std::size_t carveBoxes(DepthImage& depth, const Intrinsics& K, const std::vector
         if ((q.array() >= lo.array()).all() && (q.array() <= hi.array()).all()) {
           d = 0.0f;
           ++cleared;
+          if (cleared_pixels)
+            cleared_pixels->push_back(static_cast<std::uint32_t>(v) *
+                                          static_cast<std::uint32_t>(depth.width()) +
+                                      static_cast<std::uint32_t>(u));
         }
       }
   }
@@ -95,6 +99,32 @@ RobotBody BodyCarveParams::body() const {
   return b;
 }
 
+namespace {
+
+/// The bodies of the other robots of `robot`'s group at time `t_s`, in the camera of its keyframe
+/// at fused pose T_world_camera.
+std::vector<PlacedBody> placeBodies(int robot, double t_s, const Eigen::Isometry3d& T_world_camera,
+                                    const FusionResult& fusion,
+                                    const std::map<int, Trajectory>& trajectories,
+                                    const std::map<int, RobotBody>& bodies,
+                                    const BodyCarveParams& params) {
+  const Eigen::Isometry3d T_camera_world = T_world_camera.inverse();
+  std::vector<PlacedBody> placed;
+  for (const auto& [other, body] : bodies) {
+    if (other == robot || !fusion.merged(other, robot)) continue;
+    const auto traj = trajectories.find(other);
+    if (traj == trajectories.end()) continue;
+    const auto T_world_other =
+        io::poseAtTime(traj->second, t_s, params.max_gap_s, params.max_gap_s);
+    if (!T_world_other) continue;
+    placed.push_back(
+        {T_camera_world * *T_world_other * body.T_base_camera.inverse(), body.min_m, body.max_m});
+  }
+  return placed;
+}
+
+}  // namespace
+
 BodyCarveStats carveRobotBodies(std::vector<RobotMap>& maps, const FusionResult& fusion,
                                 const std::map<int, Trajectory>& trajectories,
                                 const std::map<int, RobotBody>& bodies,
@@ -107,19 +137,9 @@ BodyCarveStats carveRobotBodies(std::vector<RobotMap>& maps, const FusionResult&
     for (Keyframe& kf : m.keyframes) {
       if (kf.frame.depth.empty() || !g.hasNode({m.robot_id, kf.index})) continue;
       ++stats.keyframes;
-      const Eigen::Isometry3d T_camera_world =
-          g.node({m.robot_id, kf.index}).T_world_node.inverse();
-      std::vector<PlacedBody> placed;
-      for (const auto& [robot, body] : bodies) {
-        if (robot == m.robot_id || !fusion.merged(robot, m.robot_id)) continue;
-        const auto traj = trajectories.find(robot);
-        if (traj == trajectories.end()) continue;
-        const auto T_world_other =
-            io::poseAtTime(traj->second, kf.frame.timestamp_s, params.max_gap_s, params.max_gap_s);
-        if (!T_world_other) continue;
-        placed.push_back({T_camera_world * *T_world_other * body.T_base_camera.inverse(),
-                          body.min_m, body.max_m});
-      }
+      const std::vector<PlacedBody> placed =
+          placeBodies(m.robot_id, kf.frame.timestamp_s, g.node({m.robot_id, kf.index}).T_world_node,
+                      fusion, trajectories, bodies, params);
       stats.placements += placed.size();
       if (placed.empty()) continue;
       const std::size_t n =
@@ -128,6 +148,41 @@ BodyCarveStats carveRobotBodies(std::vector<RobotMap>& maps, const FusionResult&
       stats.keyframes_carved += n > 0;
     }
   }
+  return stats;
+}
+
+BodyCarveStats carveRobotBodies(const KeyframeImages& images, const std::vector<int>& robots,
+                                const FusionResult& fusion,
+                                const std::map<int, Trajectory>& trajectories,
+                                const std::map<int, RobotBody>& bodies,
+                                const BodyCarveParams& params, CarveMasks& masks) {
+  if (const std::string why = params.validate(); !why.empty()) throw ConfigError("carve: " + why);
+  BodyCarveStats stats;
+  if (!params.enabled || bodies.empty()) return stats;
+  const PoseGraph& g = fusion.graph;
+  for (int robot : robots)
+    for (std::int64_t index : images.withDepth(robot)) {
+      const NodeId id{robot, index};
+      if (!g.hasNode(id)) continue;
+      ++stats.keyframes;
+      std::shared_ptr<const Frame> frame = images.frame(id, ImageNeed::kDepth);
+      const std::vector<PlacedBody> placed = placeBodies(
+          robot, frame->timestamp_s, g.node(id).T_world_node, fusion, trajectories, bodies, params);
+      stats.placements += placed.size();
+      if (placed.empty()) continue;
+      // Carved on a copy of the depth, kept as the pixels it cleared.
+      DepthImage depth = frame->depth;
+      const Intrinsics K = frame->intrinsics;
+      frame.reset();
+      std::vector<std::uint32_t> cleared;
+      const std::size_t n = carveBoxes(depth, K, placed, params.margin_m, &cleared);
+      stats.pixels += n;
+      stats.keyframes_carved += n > 0;
+      if (n > 0) {
+        std::sort(cleared.begin(), cleared.end());
+        masks[id] = std::move(cleared);
+      }
+    }
   return stats;
 }
 

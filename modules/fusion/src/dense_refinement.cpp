@@ -37,10 +37,10 @@ void parallelFor(std::size_t n, int threads, Task&& task) {
   for (auto& th : pool) th.join();
 }
 
-/// One keyframe of a group: its node, its frame and a sparse sample of its depth (camera frame).
+/// One keyframe of a group: its node, a sparse sample of its depth (camera frame) and what the
+/// refiner prepared of it. Its images are read from the KeyframeImages when needed.
 struct View {
   NodeId id;
-  const Frame* frame = nullptr;
   std::vector<Eigen::Vector3f> samples;
   RefinerFrame prepared;
 };
@@ -57,13 +57,14 @@ std::vector<Eigen::Vector3f> depthSamples(const Frame& f, int step) {
   return out;
 }
 
-/// Fraction of a's depth samples that b sees at the same depth, with T_b_a at the fused poses.
-double seenFraction(const View& a, const View& b, const Eigen::Isometry3d& T_b_a, double tol) {
+/// Fraction of a's depth samples that b's frame sees at the same depth, with T_b_a at the fused
+/// poses.
+double seenFraction(const View& a, const Frame& b, const Eigen::Isometry3d& T_b_a, double tol) {
   if (a.samples.empty()) return 0.0;
   const Eigen::Matrix3f R = T_b_a.linear().cast<float>();
   const Eigen::Vector3f t = T_b_a.translation().cast<float>();
-  const Intrinsics& K = b.frame->intrinsics;
-  const DepthImage& d = b.frame->depth;
+  const Intrinsics& K = b.intrinsics;
+  const DepthImage& d = b.depth;
   std::size_t seen = 0;
   for (const Eigen::Vector3f& p : a.samples) {
     const Eigen::Vector3f q = R * p + t;
@@ -83,12 +84,20 @@ struct Pair {
 };
 
 /// Pairs of one group's views with enough overlap at the current poses, most overlapping first,
-/// each view in at most max_pairs_per_keyframe of them.
+/// each view in at most max_pairs_per_keyframe of them. The overlap of a pair reads both views'
+/// depth; the pairs are gathered by the view whose depth is read, so each view's depth is
+/// decoded once (one per thread at a time), not once per pair.
 std::vector<Pair> choosePairs(const std::vector<View>& views, const PoseGraph& graph,
                               const std::set<std::pair<NodeId, NodeId>>& linked,
-                              const DenseRefinementParams& p) {
+                              const KeyframeImages& images, const DenseRefinementParams& p) {
   const double cos_max = std::cos(p.max_angle_deg / kRadToDeg);
-  std::vector<Pair> all;
+  struct Candidate {
+    std::size_t i, j;
+    Eigen::Isometry3d T_b_a;              ///< i's camera into j's
+    double seen_ij = 0.0, seen_ji = 0.0;  ///< of i's samples seen by j, and of j's by i
+  };
+  std::vector<Candidate> candidates;
+  std::vector<std::vector<std::size_t>> read_by(views.size());  ///< candidates reading a view
   for (std::size_t i = 0; i < views.size(); ++i)
     for (std::size_t j = i + 1; j < views.size(); ++j) {
       const NodeId &a = views[i].id, &b = views[j].id;
@@ -99,12 +108,26 @@ std::vector<Pair> choosePairs(const std::vector<View>& views, const PoseGraph& g
       const Eigen::Isometry3d& Tb = graph.node(b).T_world_node;
       if ((Ta.translation() - Tb.translation()).norm() > p.max_distance_m) continue;
       if (Ta.linear().col(2).dot(Tb.linear().col(2)) < cos_max) continue;
-      const Eigen::Isometry3d T_b_a = Tb.inverse() * Ta;
-      const double o =
-          std::min(seenFraction(views[i], views[j], T_b_a, p.overlap_tolerance_m),
-                   seenFraction(views[j], views[i], T_b_a.inverse(), p.overlap_tolerance_m));
-      if (o >= p.min_overlap) all.push_back({i, j, o});
+      read_by[i].push_back(candidates.size());
+      read_by[j].push_back(candidates.size());
+      candidates.push_back({i, j, Tb.inverse() * Ta});
     }
+  parallelFor(views.size(), p.threads, [&](std::size_t v) {
+    if (read_by[v].empty()) return;
+    const std::shared_ptr<const Frame> frame = images.frame(views[v].id, ImageNeed::kDepth);
+    for (std::size_t c : read_by[v]) {
+      Candidate& q = candidates[c];
+      if (q.j == v)
+        q.seen_ij = seenFraction(views[q.i], *frame, q.T_b_a, p.overlap_tolerance_m);
+      else
+        q.seen_ji = seenFraction(views[q.j], *frame, q.T_b_a.inverse(), p.overlap_tolerance_m);
+    }
+  });
+  std::vector<Pair> all;
+  for (const Candidate& q : candidates) {
+    const double o = std::min(q.seen_ij, q.seen_ji);
+    if (o >= p.min_overlap) all.push_back({q.i, q.j, o});
+  }
   std::stable_sort(all.begin(), all.end(),
                    [](const Pair& x, const Pair& y) { return x.overlap > y.overlap; });
   std::vector<int> used(views.size(), 0);
@@ -150,21 +173,15 @@ namespace {
 /// The views of each group (a robot alone gets its own group: its revisits pair up too).
 std::vector<std::vector<View>> groupViews(const PoseGraph& graph,
                                           const std::vector<RobotGroup>& groups,
-                                          const std::vector<RobotMap>& robots) {
-  std::map<int, const RobotMap*> by_id;
-  for (const auto& r : robots) by_id[r.robot_id] = &r;
+                                          const KeyframeImages& images) {
   std::vector<std::vector<View>> group_views;
   for (const RobotGroup& g : groups) {
     std::vector<View> views;
-    for (int r : g.robots) {
-      auto it = by_id.find(r);
-      if (it == by_id.end()) continue;
-      for (const Keyframe& kf : it->second->keyframes) {
-        const NodeId id{r, kf.index};
-        if (kf.frame.depth.empty() || !graph.hasNode(id)) continue;
-        views.push_back({id, &kf.frame, {}, {}});
+    for (int r : g.robots)
+      for (std::int64_t index : images.withDepth(r)) {
+        const NodeId id{r, index};
+        if (graph.hasNode(id)) views.push_back({id, {}, {}});
       }
-    }
     group_views.push_back(std::move(views));
   }
   return group_views;
@@ -181,11 +198,12 @@ struct Job {
 std::vector<Job> chooseJobs(const std::vector<std::vector<View>>& group_views,
                             const PoseGraph& graph,
                             const std::set<std::pair<NodeId, NodeId>>& linked,
-                            const DenseRefinementParams& p, RefinementStats& st) {
+                            const KeyframeImages& images, const DenseRefinementParams& p,
+                            RefinementStats& st) {
   std::vector<Job> jobs;
   std::size_t candidates = 0;
   for (const auto& views : group_views) {
-    const std::vector<Pair> pairs = choosePairs(views, graph, linked, p);
+    const std::vector<Pair> pairs = choosePairs(views, graph, linked, images, p);
     candidates += pairs.size();
     for (const Pair& q : pairs) {
       const View &a = views[q.a], &b = views[q.b];
@@ -278,17 +296,26 @@ RefinementStats refineDense(PoseGraph& graph, const std::vector<RobotGroup>& gro
                             const std::vector<RobotMap>& robots, const Refiner& refiner,
                             const graph::Optimizer& optimizer, const DenseRefinementParams& p,
                             graph::OptimizeResult& last) {
+  return refineDense(graph, groups, MapImages(robots), refiner, optimizer, p, last);
+}
+
+RefinementStats refineDense(PoseGraph& graph, const std::vector<RobotGroup>& groups,
+                            const KeyframeImages& images, const Refiner& refiner,
+                            const graph::Optimizer& optimizer, const DenseRefinementParams& p,
+                            graph::OptimizeResult& last) {
   RefinementStats st;
   if (p.passes < 1) return st;
-  std::vector<std::vector<View>> group_views = groupViews(graph, groups, robots);
+  std::vector<std::vector<View>> group_views = groupViews(graph, groups, images);
   std::vector<View*> flat;
   for (auto& views : group_views)
     for (View& v : views) flat.push_back(&v);
   {
+    // Each keyframe decoded once, its samples and the refiner's data kept, its images let go.
     const auto start = std::chrono::steady_clock::now();
     parallelFor(flat.size(), p.threads, [&](std::size_t i) {
-      flat[i]->samples = depthSamples(*flat[i]->frame, p.overlap_step_px);
-      flat[i]->prepared = refiner.prepare(*flat[i]->frame);
+      const std::shared_ptr<const Frame> frame = images.frame(flat[i]->id, ImageNeed::kAll);
+      flat[i]->samples = depthSamples(*frame, p.overlap_step_px);
+      flat[i]->prepared = refiner.prepare(*frame);
     });
     st.prepare_ms = msSince(start);
   }
@@ -301,7 +328,7 @@ RefinementStats refineDense(PoseGraph& graph, const std::vector<RobotGroup>& gro
 
   for (int pass = 0; pass < p.passes; ++pass) {
     auto start = std::chrono::steady_clock::now();
-    std::vector<Job> jobs = chooseJobs(group_views, graph, linked, p, st);
+    std::vector<Job> jobs = chooseJobs(group_views, graph, linked, images, p, st);
     st.pairs_ms += msSince(start);
 
     start = std::chrono::steady_clock::now();

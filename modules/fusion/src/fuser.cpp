@@ -31,7 +31,8 @@ void Fuser::setRefiner(std::unique_ptr<Refiner> refiner) {
   refiner_ = std::move(refiner);
 }
 
-FusionResult Fuser::fuse(const std::vector<RobotMap>& robots, const FusionPrior& prior) {
+FusionResult Fuser::fuse(const std::vector<RobotMap>& robots, const FusionPrior& prior,
+                         const KeyframeImages* images) {
   if (!optimizer_) throw ConfigError("fuser: setOptimizer() must be called before fuse()");
   std::set<int> ids;
   for (const auto& r : robots) {
@@ -60,7 +61,7 @@ FusionResult Fuser::fuse(const std::vector<RobotMap>& robots, const FusionPrior&
                          " has an invalid transform");
     }
   const auto start = std::chrono::steady_clock::now();
-  FusionResult result = doFuse(robots, *optimizer_, prior);
+  FusionResult result = doFuse(robots, *optimizer_, prior, images);
   result.times["total"].add(msSince(start));
   return result;
 }

@@ -7,6 +7,7 @@
 #include <deque>
 #include <limits>
 #include <map>
+#include <optional>
 #include <set>
 
 #include "mapfuse/core/error.hpp"
@@ -485,7 +486,8 @@ LinkNodeFuser::LinkNodeFuser(Params p) : p_(p) {
 }
 
 FusionResult LinkNodeFuser::doFuse(const std::vector<RobotMap>& robot_maps,
-                                   graph::Optimizer& optimizer, const FusionPrior& prior) {
+                                   graph::Optimizer& optimizer, const FusionPrior& prior,
+                                   const KeyframeImages* images) {
   FusionResult result;
   const Robots robots(robot_maps);
   const FusionResult* previous = prior.previous;
@@ -549,8 +551,10 @@ FusionResult LinkNodeFuser::doFuse(const std::vector<RobotMap>& robot_maps,
     ScopedTimer t(result.times["refine"]);
     PoseGraph fused = result.graph;
     graph::OptimizeResult last;
-    result.refinement = refineDense(result.graph, result.groups, robot_maps, *refiner(), optimizer,
-                                    p_.refine, last);
+    std::optional<MapImages> in_maps;
+    if (!images) in_maps.emplace(robot_maps);
+    result.refinement = refineDense(result.graph, result.groups, images ? *images : *in_maps,
+                                    *refiner(), optimizer, p_.refine, last);
     if (result.refinement.tried > 0) {
       if (last.usable) {
         result.optimizer = last;

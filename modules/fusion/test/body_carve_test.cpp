@@ -7,6 +7,7 @@
 #include <cmath>
 #include <limits>
 
+#include "mapfuse/codec/keyframe_codec.hpp"
 #include "mapfuse/core/camera_mount.hpp"
 #include "mapfuse/core/error.hpp"
 #include "mapfuse/fusion/body_carve.hpp"
@@ -178,6 +179,42 @@ TEST(BodyCarve, AFusedTrajectoryPlacesTheOtherRobotInAKeyframe) {
   t.scene.depth = t.maps[0].keyframes[0].frame.depth;
   EXPECT_EQ(t.scene.kept(Hit::kBody), 0u);
   EXPECT_EQ(t.scene.kept(Hit::kWall), t.scene.count(Hit::kWall));
+}
+
+TEST(BodyCarve, AsMasksOverEncodedKeyframesTheSamePixelsAsInPlace) {
+  // The server carves keyframes it keeps encoded: the carve reads each one's depth and keeps
+  // what it clears as a mask, which the store applies to every later decode.
+  TwoRobots t;
+  KeyframeStore store(0);
+  for (RobotMap& m : t.maps)
+    for (Keyframe& kf : m.keyframes) {
+      codec::EncodedKeyframe e = codec::encodeKeyframe(kf);
+      kf = codec::decodeKeyframe(e);  // in place on the images the server sees
+      store.add(std::move(e));
+      store.check({kf.robot_id, kf.index});
+    }
+  BodyCarveParams p;
+  CarveMasks masks;
+  const BodyCarveStats a =
+      carveRobotBodies(store, {1, 2}, t.fusion, t.trajectories, t.bodies, p, masks);
+  const BodyCarveStats b = carveRobotBodies(t.maps, t.fusion, t.trajectories, t.bodies, p);
+  EXPECT_EQ(a.keyframes, b.keyframes);
+  EXPECT_EQ(a.placements, b.placements);
+  EXPECT_EQ(a.keyframes_carved, 1u);
+  EXPECT_EQ(a.pixels, b.pixels);
+  ASSERT_EQ(masks.size(), 1u);
+  EXPECT_EQ(masks.begin()->first, (NodeId{1, 0}));
+  EXPECT_EQ(masks.begin()->second.size(), a.pixels);
+  // Not changed until the mask is given to the store; then every decode is the carved depth.
+  const DepthImage& carved = t.maps[0].keyframes[0].frame.depth;
+  const auto same = [&](const DepthImage& d) {
+    return std::equal(d.data(), d.data() + d.pixelCount(), carved.data());
+  };
+  EXPECT_FALSE(same(store.frame({1, 0})->depth));
+  for (const auto& [id, pixels] : masks) store.addMask(id, pixels);
+  EXPECT_TRUE(same(store.frame({1, 0})->depth));
+  EXPECT_TRUE(same(store.frame({1, 0}, ImageNeed::kDepth)->depth));
+  EXPECT_LE(store.stats().decoded_peak, 1u);
 }
 
 TEST(BodyCarve, InterpolatedBetweenFusedPoses) {

@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include "fusion_fixtures.hpp"
+#include "mapfuse/codec/keyframe_codec.hpp"
 #include "mapfuse/core/error.hpp"
 #include "mapfuse/fusion/link_node_fuser.hpp"
 #include "mapfuse/registration/fast_gicp.hpp"
@@ -203,6 +204,55 @@ TEST(DenseRefinement, WithinRobotPairsCanBeLeftToTheRobots) {
   const double none = s.error(fuse(s, false)).translation_m;
   EXPECT_LT(s.error(across).translation_m, 0.75 * none);
   EXPECT_LT(s.error(all).translation_m, s.error(across).translation_m);
+}
+
+FusionResult fuse(const std::vector<RobotMap>& maps, int passes, const KeyframeImages* images) {
+  LinkNodeFuserParams p;
+  p.refine.passes = passes;
+  LinkNodeFuser fuser(p);
+  fuser.setOptimizer(test::ceres());
+  registration::FastGicpParams gp;
+  gp.cloud.voxel_m = 0.03;
+  gp.cloud.pixel_stride = 1;
+  fuser.setRefiner(std::make_unique<registration::FastGicpRefiner>(gp));
+  return fuser.fuse(maps, {}, images);
+}
+
+TEST(DenseRefinement, FromEncodedKeyframesDecodedOneAtATimeAsFromDecodedMaps) {
+  // The server keeps keyframes encoded: the refinement reads them from a store, one keyframe at
+  // a time. The result is the same as from maps holding the same (decoded) images, and the store
+  // never holds more than one decoded image per refinement thread (no cache here).
+  const Scene s;
+  std::vector<RobotMap> decoded = s.maps, bare = s.maps;
+  KeyframeStore store(0);
+  for (std::size_t r = 0; r < s.maps.size(); ++r) {
+    bare[r].keyframes.clear();
+    for (Keyframe& kf : decoded[r].keyframes) {
+      codec::EncodedKeyframe e = codec::encodeKeyframe(kf);
+      kf = codec::decodeKeyframe(e);  // the images the server sees
+      store.add(std::move(e));
+      store.check({kf.robot_id, kf.index});
+    }
+  }
+  for (int passes : {1, 2}) {
+    const FusionResult a = fuse(decoded, passes, nullptr);
+    const FusionResult b = fuse(bare, passes, &store);
+    ASSERT_GT(a.refinement.tried, 10u);
+    EXPECT_EQ(a.refinement.keyframes, b.refinement.keyframes);
+    EXPECT_EQ(a.refinement.candidates, b.refinement.candidates);
+    EXPECT_EQ(a.refinement.tried, b.refinement.tried);
+    EXPECT_EQ(a.refinement.accepted, b.refinement.accepted);
+    ASSERT_EQ(a.graph.nodes().size(), b.graph.nodes().size());
+    for (const auto& [id, n] : a.graph.nodes())
+      EXPECT_TRUE(n.T_world_node.matrix() == b.graph.node(id).T_world_node.matrix()) << id.str();
+  }
+  const KeyframeStoreStats st = store.stats();
+  EXPECT_EQ(st.keyframes, 24u);
+  EXPECT_LE(st.decoded_peak, 2u) << "refine_threads 2: at most two decoded images at once";
+  // Per pass: each keyframe once for the overlap tests (depth only); once to prepare it.
+  EXPECT_LE(st.depth_decodes, 24u * 3);
+  EXPECT_GT(st.depth_decodes, 24u);
+  EXPECT_EQ(st.decodes, 24u + 24u * 2);
 }
 
 TEST(DenseRefinement, ParamsAreValidated) {

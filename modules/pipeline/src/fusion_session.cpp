@@ -59,6 +59,19 @@ bool moved(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b, double max_m,
          Eigen::AngleAxisd(d.linear()).angle() * 180.0 / M_PI > max_deg;
 }
 
+/// report.json `server_keyframes`: how the server held the keyframes (docs/scale.md, "Memory").
+nlohmann::json keyframeStoreJson(const fusion::KeyframeStoreStats& st) {
+  return {{"keyframes", st.keyframes},
+          {"encoded_bytes", st.encoded_bytes},
+          {"decodes", st.decodes},
+          {"depth_decodes", st.depth_decodes},
+          {"cache_hits", st.cache_hits},
+          {"decoded_peak", st.decoded_peak},
+          {"decoded_peak_bytes", st.decoded_peak_bytes},
+          {"carved_keyframes", st.masked_keyframes},
+          {"carved_pixels", st.masked_pixels}};
+}
+
 }  // namespace
 
 std::string LiveFusionParams::validate() const {
@@ -72,21 +85,23 @@ std::string LiveFusionParams::validate() const {
   return "";
 }
 
-/// One robot's replicated log: its decoded keyframes and its latest graph.
+/// One robot's replicated log: its latest graph (its keyframes are in the session's store).
 struct FusionSession::Log {
-  fusion::RobotMap map;  ///< latest graph, links, frames; map.keyframes decoded, by index
-  std::vector<codec::EncodedKeyframe> undecoded;
+  fusion::RobotMap map;  ///< latest graph, links, frames; no keyframes (store_ holds them)
   std::uint64_t next_seq = 0;
   std::size_t keyframes = 0, bytes = 0;
   bool ended = false;
   std::int64_t last_made_ns = 0;
   std::vector<std::int64_t> keyframe_made_ns;  ///< by keyframe index
   double decode_cpu_ms = 0.0;                  ///< thread CPU spent decoding this robot's keyframes
-  std::size_t decoded = 0;                     ///< keyframes decoded
+  std::size_t decoded = 0;  ///< keyframes decoded once (decode()): the first `decoded` ones
 };
 
 FusionSession::FusionSession(const Config& cfg, PluginRegistry& registry, const PipelineSpec& spec)
-    : cfg_(cfg), registry_(registry), spec_(spec) {
+    : cfg_(cfg),
+      registry_(registry),
+      spec_(spec),
+      store_(std::make_unique<fusion::KeyframeStore>()) {
   if (!spec_.fusion.enabled())
     throw ConfigError(cfg.file() + ": the pipeline has no `fusion:` section");
   fuser_ = registry.of<fusion::Fuser>().create(cfg, spec_.fusion.fuser);
@@ -136,7 +151,7 @@ bool FusionSession::add(const fusion::StreamEntry& e) {
       if (e.keyframe.index != static_cast<std::int64_t>(l.keyframes))
         throw InputError(who + ": keyframe " + std::to_string(e.keyframe.index) + " where " +
                          std::to_string(l.keyframes) + " was next");
-      l.undecoded.push_back(e.keyframe);
+      store_->add(e.keyframe);
       l.keyframe_made_ns.push_back(e.made_ns);
       ++l.keyframes;
       break;
@@ -196,16 +211,16 @@ void FusionSession::setGroundTruth(std::map<int, Trajectory> ground_truth) {
 void FusionSession::decode() {
   ScopedTimer t(times_["decode"]);
   CpuScope c(cpu_s_["decode"], cpu_clock_);
+  // Each keyframe is decoded once here, so a bad one fails on arrival and its decode time is
+  // measured; then only its encoded form stays (the stages decode what they need when they
+  // need it, store_).
   std::vector<Log*> pending;
   for (auto& [id, l] : logs_)
-    if (!l->undecoded.empty()) pending.push_back(l.get());
+    if (l->decoded < l->keyframes) pending.push_back(l.get());
   const auto decodeRobot = [&](std::size_t i) {
     Log& l = *pending[i];
-    const double cpu0 = threadCpuMs();
-    for (const auto& e : l.undecoded) l.map.keyframes.push_back(codec::decodeKeyframe(e));
-    l.decode_cpu_ms += threadCpuMs() - cpu0;
-    l.decoded += l.undecoded.size();
-    l.undecoded.clear();
+    for (; l.decoded < l.keyframes; ++l.decoded)
+      l.decode_cpu_ms += store_->check({l.map.robot_id, static_cast<std::int64_t>(l.decoded)});
   };
   // Decoding is per robot and independent: one thread per robot (in live rounds a few keyframes
   // at a time, on the calling thread, whose CPU is what is measured then).
@@ -231,7 +246,8 @@ bool FusionSession::fuse(bool refine) {
   if (robots.empty()) return false;
   const auto start = std::chrono::steady_clock::now();
   CpuScope c(cpu_s_["fuse"], cpu_clock_);
-  // The fuser reads the robots' maps in place (moved in and back: the images are not copied).
+  // The fuser reads the robots' maps in place (moved in and back) and the keyframes' images from
+  // the store.
   // A link-node to a node not received yet (its robot's graph is on its way) waits for it.
   std::set<NodeId> nodes;
   for (Log* l : robots)
@@ -262,7 +278,8 @@ bool FusionSession::fuse(bool refine) {
       links_changed_ || full || ready_links != fused_links_ || with_graph != fused_robots_;
   std::exception_ptr error;
   try {
-    fusion::FusionResult r = (refine || !unrefined_ ? *fuser_ : *unrefined_).fuse(maps, prior);
+    fusion::FusionResult r =
+        (refine || !unrefined_ ? *fuser_ : *unrefined_).fuse(maps, prior, store_.get());
     result_ = std::move(r);
     last_full_ = full;
     regroupings_ += result_.regrouped ? 1 : 0;
@@ -287,23 +304,15 @@ bool FusionSession::fuse(bool refine) {
 
 void FusionSession::carve() {
   // Robots out of each other's keyframes at their fused poses, before any map is built. The
-  // carve step reads the maps together: moved out of the logs and back (no image is copied).
+  // carve reads each keyframe's depth once; what it clears is kept as a mask the store applies
+  // to every decode from now on.
   const std::map<int, Trajectory> trajectories = fusedTrajectories();
-  std::vector<Log*> logs;
-  std::vector<fusion::RobotMap> maps;
-  for (auto& [id, l] : logs_)
-    if (l->next_seq > 0) {
-      logs.push_back(l.get());
-      maps.push_back(std::move(l->map));
-    }
-  std::exception_ptr error;
-  try {
-    carve_report_ = carveRobots(cfg_, spec_, maps, result_, trajectories);
-  } catch (...) {
-    error = std::current_exception();
-  }
-  for (std::size_t i = 0; i < logs.size(); ++i) logs[i]->map = std::move(maps[i]);
-  if (error) std::rethrow_exception(error);
+  std::vector<int> robots;
+  for (const auto& [id, l] : logs_)
+    if (l->next_seq > 0) robots.push_back(id);
+  fusion::CarveMasks masks;
+  carve_report_ = carveRobots(cfg_, spec_, *store_, robots, result_, trajectories, masks);
+  for (const auto& [id, pixels] : masks) store_->addMask(id, pixels);
 }
 
 void FusionSession::map() {
@@ -315,14 +324,19 @@ void FusionSession::map() {
   const auto inMain = [&](int robot) {
     return std::find(main_group.begin(), main_group.end(), robot) != main_group.end();
   };
+  // Each keyframe decoded when it is integrated and let go right after.
   const auto integrate = [&](Mapper& mapper, const fusion::RobotMap& m) {
-    for (const Keyframe& kf : m.keyframes)
-      if (g.hasNode({m.robot_id, kf.index}) && !kf.frame.depth.empty())
-        mapper.integrate(kf.frame, g.node({m.robot_id, kf.index}).T_world_node);
+    for (std::int64_t index : store_->withDepth(m.robot_id))
+      if (g.hasNode({m.robot_id, index}))
+        mapper.integrate(*store_->frame({m.robot_id, index}),
+                         g.node({m.robot_id, index}).T_world_node);
   };
   std::vector<const fusion::RobotMap*> maps;
   for (const auto& [id, l] : logs_)
     if (l->next_seq > 0) maps.push_back(&l->map);
+  // The final map replaces the live one (the outputs and inMap() read the final map from now on;
+  // a later live round rebuilds it): its memory goes to the maps below.
+  live_.reset();
   fused_ = registry_.of<Mapper>().create(cfg_, spec_.mapper);
   std::vector<std::unique_ptr<Mapper>> alone;
   for (std::size_t i = 0; i < maps.size(); ++i)
@@ -341,6 +355,7 @@ void FusionSession::map() {
     } else {
       integrate(*alone[i], *maps[i]);
       clouds[i] = alone[i]->extractPointCloud();
+      if (!merge || !inMain(maps[i]->robot_id)) alone[i].reset();  // its cloud is all it gives
     }
   });
   if (merge) {
@@ -349,10 +364,12 @@ void FusionSession::map() {
     bool first = true;
     for (std::size_t i = 0; i < maps.size(); ++i) {
       if (!inMain(maps[i]->robot_id)) continue;
-      if (first)
+      if (first) {
         fused_ = std::move(alone[i]);
-      else
+      } else {
         fused_->merge(*alone[i]);
+        alone[i].reset();  // merged: not kept beside the fused map
+      }
       first = false;
     }
     fused_cloud_ = fused_->extractPointCloud();
@@ -379,18 +396,14 @@ void FusionSession::updateLiveMap(const LiveFusionParams& p, LiveMapStep step) {
   std::vector<int> group = result_.groups.empty() ? std::vector<int>{} : result_.groups[0].robots;
   std::sort(group.begin(), group.end());
   const auto inGroup = [&](int r) { return std::binary_search(group.begin(), group.end(), r); };
-  const auto keyframe = [&](const NodeId& id) -> const Keyframe* {
-    const auto& kfs = logs_.at(id.robot)->map.keyframes;
-    return id.index >= 0 && id.index < static_cast<std::int64_t>(kfs.size())
-               ? &kfs[static_cast<std::size_t>(id.index)]
-               : nullptr;
-  };
+  // Keyframes are decoded from the store when integrated or taken out.
+  const auto keyframe = [&](const NodeId& id) { return store_->frame(id); };
   // What the map holds against what it should: keyframes to add, to move, to take out.
   std::vector<NodeId> add, move, remove;
   for (int r : group)
-    for (const Keyframe& kf : logs_.at(r)->map.keyframes) {
-      const NodeId id{r, kf.index};
-      if (!g.hasNode(id) || kf.frame.depth.empty()) continue;
+    for (std::int64_t index : store_->withDepth(r)) {
+      const NodeId id{r, index};
+      if (!g.hasNode(id)) continue;
       auto it = live_integrated_.find(id);
       if (it == live_integrated_.end())
         add.push_back(id);
@@ -415,15 +428,16 @@ void FusionSession::updateLiveMap(const LiveFusionParams& p, LiveMapStep step) {
     move.clear();
     remove.clear();
     for (int r : group)
-      for (const Keyframe& kf : logs_.at(r)->map.keyframes)
-        if (g.hasNode({r, kf.index}) && !kf.frame.depth.empty()) add.push_back({r, kf.index});
+      for (std::int64_t index : store_->withDepth(r))
+        if (g.hasNode({r, index})) add.push_back({r, index});
   }
   for (const NodeId& id : remove) {
-    live_->deintegrate(keyframe(id)->frame, live_integrated_.at(id));
+    live_->deintegrate(*keyframe(id), live_integrated_.at(id));
     live_integrated_.erase(id);
   }
   for (const NodeId& id : move) {
-    const Frame& frame = keyframe(id)->frame;
+    const std::shared_ptr<const Frame> kf = keyframe(id);
+    const Frame& frame = *kf;
     live_->deintegrate(frame, live_integrated_.at(id));
     const Eigen::Isometry3d& T = g.node(id).T_world_node;
     live_->integrate(frame, T);
@@ -431,7 +445,7 @@ void FusionSession::updateLiveMap(const LiveFusionParams& p, LiveMapStep step) {
   }
   for (const NodeId& id : add) {
     const Eigen::Isometry3d& T = g.node(id).T_world_node;
-    live_->integrate(keyframe(id)->frame, T);
+    live_->integrate(*keyframe(id), T);
     live_integrated_[id] = T;
   }
   if (rebuild || !add.empty() || !move.empty() || !remove.empty()) ++map_revision_;
@@ -487,7 +501,7 @@ std::vector<RobotLogStatus> FusionSession::status(std::int64_t now_ns) const {
     std::int64_t oldest = 0;
     for (std::size_t i = 0; i < l->keyframes; ++i) {
       // Undecoded keyframes are not in any map yet.
-      const bool in = i < l->map.keyframes.size() && inMap({id, static_cast<std::int64_t>(i)});
+      const bool in = i < l->decoded && inMap({id, static_cast<std::int64_t>(i)});
       if (in) {
         ++s.keyframes_in_map;
       } else {
@@ -508,9 +522,7 @@ bool FusionSession::inMap(const NodeId& id) const {
   if (result_.groups.empty() || !result_.graph.hasNode(id)) return false;
   const auto& main = result_.groups[0].robots;
   if (std::find(main.begin(), main.end(), id.robot) == main.end()) return false;
-  const auto& kfs = logs_.at(id.robot)->map.keyframes;
-  return id.index >= 0 && id.index < static_cast<std::int64_t>(kfs.size()) &&
-         !kfs[static_cast<std::size_t>(id.index)].frame.depth.empty();
+  return store_->hasDepth(id);
 }
 
 std::map<int, Trajectory> FusionSession::fusedTrajectories() const {
@@ -589,9 +601,11 @@ void FusionSession::writeTrajectoriesAndGraphs(OutputWriter& out,
       out.write("groundtruth_" + name, "groundtruth_" + name + ".txt",
                 [&](const std::string& p) { io::writeTumTrajectory(ground_truth.at(id), p); });
     Trajectory keyframes;
-    for (const Keyframe& kf : m.keyframes)
-      if (g.hasNode({id, kf.index}))
-        keyframes.push_back({kf.frame.timestamp_s, g.node({id, kf.index}).T_world_node});
+    for (std::size_t i = 0; i < l->decoded; ++i) {
+      const NodeId n{id, static_cast<std::int64_t>(i)};
+      if (g.hasNode(n))
+        keyframes.push_back({store_->encoded(n).timestamp_s, g.node(n).T_world_node});
+    }
     out.write("keyframes_" + name, "keyframes_" + name + ".txt",
               [&](const std::string& p) { io::writeTumTrajectory(keyframes, p); });
     out.write("graph_" + name, "graph_" + name + ".g2o",
@@ -663,16 +677,7 @@ nlohmann::json FusionSession::accuracyReport(const std::map<int, Trajectory>& tr
   return accuracy;
 }
 
-nlohmann::json FusionSession::fusionReport() const {
-  const fusion::FusionResult& fr = result_;
-  nlohmann::json groups = nlohmann::json::array();
-  for (const auto& gr : fr.groups) {
-    nlohmann::json j{{"robots", gr.robots}};
-    for (const auto& [r, T] : gr.T_reference_robot) j["T_reference_robot"][nameOf(r)] = rowMajor(T);
-    groups.push_back(j);
-  }
-  std::size_t accepted = 0;
-  nlohmann::json links = nlohmann::json::array();
+nlohmann::json FusionSession::linksReport() const {
   // With ground truth (the simulator's), each link's error: its transform against the true
   // relative pose of the two keyframes, found by their timestamps.
   const std::map<int, Trajectory> ground_truth = groundTruth();
@@ -688,8 +693,8 @@ nlohmann::json FusionSession::fusionReport() const {
     if (it == poses.end() || std::abs(it->timestamp_s - t) > 1e-6) return std::nullopt;
     return it->T_world_camera;
   };
-  for (const auto& d : fr.links) {
-    accepted += d.accepted ? 1 : 0;
+  nlohmann::json links = nlohmann::json::array();
+  for (const auto& d : result_.links) {
     nlohmann::json j{{"observer", d.link.observer.str()},
                      {"observed", d.link.observed.str()},
                      {"cue", d.link.cue},
@@ -702,6 +707,37 @@ nlohmann::json FusionSession::fusionReport() const {
     if (a && b) j["error_vs_truth"] = poseError(d.link.T_observer_observed, a->inverse() * *b);
     links.push_back(j);
   }
+  return links;
+}
+
+nlohmann::json FusionSession::refinementReport() const {
+  const fusion::RefinementStats& rs = result_.refinement;
+  return {{"refiner", spec_.fusion.refiner.type},
+          {"passes", rs.passes},
+          {"keyframes", rs.keyframes},
+          {"pairs_candidates", rs.candidates},
+          {"pairs_tried", rs.tried},
+          {"pairs_accepted", rs.accepted},
+          {"not_converged", rs.not_converged},
+          {"low_fitness", rs.low_fitness},
+          {"large_correction", rs.large_correction},
+          {"large_residual", rs.large_residual},
+          {"prepare_ms", rs.prepare_ms},
+          {"pairs_ms", rs.pairs_ms},
+          {"register_ms", rs.register_ms},
+          {"optimize_ms", rs.optimize_ms}};
+}
+
+nlohmann::json FusionSession::fusionReport() const {
+  const fusion::FusionResult& fr = result_;
+  nlohmann::json groups = nlohmann::json::array();
+  for (const auto& gr : fr.groups) {
+    nlohmann::json j{{"robots", gr.robots}};
+    for (const auto& [r, T] : gr.T_reference_robot) j["T_reference_robot"][nameOf(r)] = rowMajor(T);
+    groups.push_back(j);
+  }
+  std::size_t accepted = 0;
+  for (const auto& d : fr.links) accepted += d.accepted ? 1 : 0;
   nlohmann::json j = {{"fuser", spec_.fusion.fuser.type},
                       {"optimizer", spec_.fusion.optimizer.type},
                       {"merged", fr.groups.size() == 1},
@@ -710,7 +746,7 @@ nlohmann::json FusionSession::fusionReport() const {
                       {"links_proposed", fr.links.size()},
                       {"links_accepted", accepted},
                       {"links_rejected", fr.links.size() - accepted},
-                      {"links", links},
+                      {"links", linksReport()},
                       {"optimization",
                        {{"initial_chi2", fr.optimizer.initial.chi2},
                         {"final_chi2", fr.optimizer.final_cost.chi2},
@@ -719,23 +755,7 @@ nlohmann::json FusionSession::fusionReport() const {
                         {"reason", fr.optimizer.reason},
                         {"total_ms", fr.optimizer.total_ms}}},
                       {"timing_ms", eval::timingToJson(fr.times)}};
-  if (!spec_.fusion.refiner.type.empty()) {
-    const fusion::RefinementStats& rs = fr.refinement;
-    j["refinement"] = {{"refiner", spec_.fusion.refiner.type},
-                       {"passes", rs.passes},
-                       {"keyframes", rs.keyframes},
-                       {"pairs_candidates", rs.candidates},
-                       {"pairs_tried", rs.tried},
-                       {"pairs_accepted", rs.accepted},
-                       {"not_converged", rs.not_converged},
-                       {"low_fitness", rs.low_fitness},
-                       {"large_correction", rs.large_correction},
-                       {"large_residual", rs.large_residual},
-                       {"prepare_ms", rs.prepare_ms},
-                       {"pairs_ms", rs.pairs_ms},
-                       {"register_ms", rs.register_ms},
-                       {"optimize_ms", rs.optimize_ms}};
-  }
+  if (!spec_.fusion.refiner.type.empty()) j["refinement"] = refinementReport();
   if (fr.groups.size() > 1) {
     std::string msg = "robots were not all merged: groups";
     for (const auto& gr : fr.groups) {
@@ -795,6 +815,7 @@ FusionOutputs FusionSession::writeOutputs(OutputWriter& out) {
   report["accuracy"] = accuracy;
   report["map"] = map_report;
   report["server_timing_ms"] = eval::timingToJson(times_);
+  report["server_keyframes"] = keyframeStoreJson(store_->stats());
   o.outputs = out.files();
   o.failures = out.failures();
   return o;

@@ -123,6 +123,25 @@ void renderSimulation(const PipelineSpec& spec, const std::string& dir) {
 #endif
 }
 
+/// A robot's part of report.json `robots`: its own report, what it sent and uploaded.
+nlohmann::json robotReport(const RobotRunner& r, const fusion::TrafficStats& traffic) {
+  nlohmann::json j = r.report();
+  nlohmann::json bytes = nlohmann::json::object();
+  if (auto it = traffic.by_robot.find(r.id()); it != traffic.by_robot.end())
+    for (const auto& [kind, c] : it->second)
+      bytes[kind] = {{"messages", c.messages}, {"bytes", c.bytes}};
+  j["bytes_sent"] = bytes;
+  std::size_t kf_bytes = 0;
+  for (const auto& k : r.upload().keyframes) kf_bytes += k.bytes();
+  j["keyframes_uploaded"] = r.upload().keyframes.size();
+  j["bytes_per_keyframe"] =
+      r.upload().keyframes.empty()
+          ? 0.0
+          : static_cast<double>(kf_bytes) / static_cast<double>(r.upload().keyframes.size());
+  j["links_uploaded"] = r.upload().map.links.size();
+  return j;
+}
+
 }  // namespace
 
 RunSummary runMultiRobot(const Config& cfg, PluginRegistry& registry, const PipelineSpec& spec_in,
@@ -175,6 +194,13 @@ RunSummary runMultiRobot(const Config& cfg, PluginRegistry& registry, const Pipe
   std::map<int, Trajectory> gt;
   for (const auto& r : robots)
     if (!r->groundTruth().empty()) gt[r->id()] = r->groundTruth();
+  // What the report needs of the robots, then the robots go: their SLAM state (every keyframe's
+  // features and refiner frame) is of no use to the server, whose final steps get that memory.
+  // Every message they sent is in the traffic by now.
+  const fusion::TrafficStats traffic = transport.traffic();
+  nlohmann::json robot_reports = nlohmann::json::array();
+  for (const auto& r : robots) robot_reports.push_back(robotReport(*r, traffic));
+  robots.clear();
   if (live) {
     // Every entry is in the session; the final fusion finishes the live state.
     live->finish();
@@ -193,24 +219,7 @@ RunSummary runMultiRobot(const Config& cfg, PluginRegistry& registry, const Pipe
   report["fusion"]["mode"] = live ? "live" : "batch";
   if (live) report["live"] = live->report();
   report["provenance"] = runProvenance(cfg, registry, options.overrides);
-  const fusion::TrafficStats traffic = transport.traffic();
-  for (const auto& r : robots) {
-    nlohmann::json j = r->report();
-    nlohmann::json bytes = nlohmann::json::object();
-    if (auto it = traffic.by_robot.find(r->id()); it != traffic.by_robot.end())
-      for (const auto& [kind, c] : it->second)
-        bytes[kind] = {{"messages", c.messages}, {"bytes", c.bytes}};
-    j["bytes_sent"] = bytes;
-    std::size_t kf_bytes = 0;
-    for (const auto& k : r->upload().keyframes) kf_bytes += k.bytes();
-    j["keyframes_uploaded"] = r->upload().keyframes.size();
-    j["bytes_per_keyframe"] =
-        r->upload().keyframes.empty()
-            ? 0.0
-            : static_cast<double>(kf_bytes) / static_cast<double>(r->upload().keyframes.size());
-    j["links_uploaded"] = r->upload().map.links.size();
-    report["robots"].push_back(j);
-  }
+  for (auto& j : robot_reports) report["robots"].push_back(std::move(j));
   report["bytes_total"] = traffic.totalBytes();
   if (!sim_report.is_null()) report["simulation"] = sim_report;
   report["robots_wall_time_s"] = robots_s;

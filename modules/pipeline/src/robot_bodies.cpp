@@ -47,13 +47,15 @@ CarveSetup carveSetup(const Config& cfg, const PipelineSpec& spec) {
 }
 
 nlohmann::json carveRobots(const Config& cfg, const PipelineSpec& spec,
-                           std::vector<fusion::RobotMap>& maps, const fusion::FusionResult& fused,
-                           const std::map<int, Trajectory>& trajectories) {
+                           const fusion::KeyframeImages& images, const std::vector<int>& robots,
+                           const fusion::FusionResult& fused,
+                           const std::map<int, Trajectory>& trajectories,
+                           fusion::CarveMasks& masks) {
   const CarveSetup setup = carveSetup(cfg, spec);
   const auto start = std::chrono::steady_clock::now();
   const std::clock_t cpu_start = std::clock();
-  const fusion::BodyCarveStats st =
-      fusion::carveRobotBodies(maps, fused, trajectories, setup.bodies, setup.params);
+  const fusion::BodyCarveStats st = fusion::carveRobotBodies(images, robots, fused, trajectories,
+                                                             setup.bodies, setup.params, masks);
   return {{"robots_with_body", setup.bodies.size()},
           {"margin_m", setup.params.margin_m},
           {"keyframes", st.keyframes},

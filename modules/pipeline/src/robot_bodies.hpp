@@ -24,10 +24,13 @@ struct CarveSetup {
 CarveSetup carveSetup(const Config& cfg, const PipelineSpec& spec);
 
 /// The server's carve step, between the fusion and the maps: clears every robot's body from the
-/// other robots' keyframes in `maps` at the fused `trajectories` (fusion::carveRobotBodies).
-/// Returns what it did for report.json (`map.carve`).
+/// other robots' keyframes (those of `robots` in `images`) at the fused `trajectories`
+/// (fusion::carveRobotBodies); `masks` gets the pixels to clear per keyframe. Returns what it did
+/// for report.json (`map.carve`).
 nlohmann::json carveRobots(const Config& cfg, const PipelineSpec& spec,
-                           std::vector<fusion::RobotMap>& maps, const fusion::FusionResult& fused,
-                           const std::map<int, Trajectory>& trajectories);
+                           const fusion::KeyframeImages& images, const std::vector<int>& robots,
+                           const fusion::FusionResult& fused,
+                           const std::map<int, Trajectory>& trajectories,
+                           fusion::CarveMasks& masks);
 
 }  // namespace mapfuse

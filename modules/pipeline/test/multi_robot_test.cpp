@@ -15,6 +15,7 @@
 #include <sys/stat.h>
 
 #include "../src/robot_bodies.hpp"  // the carve step is internal to the pipeline
+#include "mapfuse/codec/keyframe_codec.hpp"
 #include "mapfuse/core/atomic_file.hpp"
 #include "mapfuse/core/error.hpp"
 #include "mapfuse/io/seven_scenes.hpp"
@@ -862,6 +863,99 @@ TEST_F(MultiRobot, FusionSessionRefusesGapsForeignEntriesAndEntriesAfterTheEnd) 
   end.kind = fusion::StreamEntry::Kind::kGraph;
   EXPECT_THROW(session.add(end), InputError) << "after the end";
   EXPECT_FALSE(session.allEnded());
+}
+
+/// A robot's whole log without running it: `n` keyframes 5 cm apart along x (every robot on the
+/// same path), facing a wall 2 m ahead with bumps on it, its odometry exact.
+fusion::RobotUpload syntheticUpload(int robot, int n) {
+  fusion::RobotUpload u;
+  u.map.robot_id = robot;
+  u.map.name = "robot" + std::to_string(robot);
+  for (int i = 0; i < n; ++i) {
+    const double t = robot * 1000.0 + i;
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.translation() = Eigen::Vector3d(0.05 * i, 0.0, 0.0);
+    u.map.graph.addNode({{robot, i}, T, t, i == 0});
+    if (i > 0) {
+      PoseEdge e;
+      e.from = {robot, i - 1};
+      e.to = {robot, i};
+      e.T_from_to.translation() = Eigen::Vector3d(0.05, 0.0, 0.0);
+      e.information = Matrix6d::Identity() * 1e4;
+      u.map.graph.addEdge(e);
+    }
+    fusion::FramePose f;
+    f.timestamp_s = t;
+    f.keyframe = i;
+    f.has_ground_truth = true;
+    f.T_world_camera_gt = T;
+    u.map.frames.push_back(f);
+    Keyframe kf;
+    kf.robot_id = robot;
+    kf.index = i;
+    kf.frame.robot_id = robot;
+    kf.frame.timestamp_s = t;
+    kf.frame.intrinsics = {60.0, 60.0, 39.5, 29.5, 80, 60};
+    kf.frame.depth = DepthImage(80, 60);
+    kf.frame.color = ColorImage(80, 60, 128);
+    for (int v = 0; v < 60; ++v)
+      for (int c = 0; c < 80; ++c) {
+        const double x = (c - 39.5) / 60.0 * 2.0 + 0.05 * i;  // the wall point's world x
+        kf.frame.depth.at(c, v) =
+            static_cast<float>(2.0 - 0.1 * std::sin(6.0 * x) * std::cos(0.1 * v));
+      }
+    u.keyframes.push_back(codec::encodeKeyframe(kf));
+  }
+  return u;
+}
+
+TEST_F(MultiRobot, TheServerHoldsAFewDecodedKeyframesNotEveryRobotsEveryOne) {
+  // Keyframes stay encoded on the server: the live map, the dense refinement, the carve and the
+  // final maps decode one keyframe at a time (docs/scale.md, "Memory"). A step that kept every
+  // keyframe decoded would hold 2 x 40 images here.
+  std::string text = splitPipeline("/nonexistent");
+  const std::string fusion = "  optimizer: {type: ceres}\n";
+  text.replace(text.find(fusion, text.find("\nfusion:")), fusion.size(),
+               fusion +
+                   "  refiner: {type: fast_gicp, params: {voxel_m: 0.05, pixel_stride: 2}}\n"
+                   "  carve: {body_min_m: [-0.2, -0.2, 0.02], body_max_m: [0.2, 0.2, 0.5], "
+                   "camera_m: [0.0, 0.0, 0.3]}\n");
+  const Config cfg = Config::fromString(text, "memory.yaml");
+  const PipelineSpec spec = parsePipeline(cfg, registry_);
+  FusionSession session(cfg, registry_, spec);
+  constexpr int kKeyframes = 40;
+  for (int r = 1; r <= 2; ++r) {
+    fusion::RobotUpload u = syntheticUpload(r, kKeyframes);
+    if (r == 1) {
+      fusion::LinkNode l;
+      l.observer = {1, 0};
+      l.observed = {2, 0};
+      l.information = Matrix6d::Identity() * 1e4;
+      l.cue = "injected";
+      l.timestamp_s = 1000.0;
+      u.map.links.push_back(l);
+    }
+    session.addUpload(std::move(u));
+  }
+  // A live round first (its map rebuilt from every keyframe), then the final steps.
+  session.decode();
+  ASSERT_TRUE(session.fuse(false));
+  session.updateLiveMap(LiveFusionParams{});
+  ASSERT_NE(session.liveMap(), nullptr);
+  EXPECT_EQ(session.liveIntegrations(), 2u * kKeyframes);
+  test::TempDir out;
+  OutputWriter writer(out.path().string());
+  const FusionOutputs o = finishFusion(session, writer);
+  ASSERT_TRUE(o.fusion.merged(1, 2));
+  EXPECT_GT(o.fusion.refinement.keyframes, 0u);
+  EXPECT_GT(o.report["map"]["points"].get<std::size_t>(), 1000u);
+  EXPECT_EQ(o.report["map"]["carve"]["keyframes"].get<std::size_t>(), 2u * kKeyframes);
+  const fusion::KeyframeStoreStats st = session.keyframeStats();
+  EXPECT_EQ(st.keyframes, 2u * kKeyframes);
+  EXPECT_GE(st.decodes + st.depth_decodes, 5u * kKeyframes) << "each step decoded them again";
+  // The cache and one image per thread of a step (the maps: one per robot and the fused map).
+  EXPECT_LE(st.decoded_peak, fusion::KeyframeStore::kDefaultCache + 4) << st.decoded_peak;
+  EXPECT_EQ(o.report["server_keyframes"]["decoded_peak"].get<std::size_t>(), st.decoded_peak);
 }
 
 TEST_F(MultiRobot, RobotBodiesAreCarvedOnlyWhenThePipelineKnowsThem) {

@@ -13,6 +13,7 @@
 // The robots' own detector masks (links.mask_detections) act earlier, on every frame, but only
 // where the detector fired; this carve covers every keyframe and needs no detection.
 #include <cstddef>
+#include <cstdint>
 #include <map>
 #include <string>
 #include <vector>
@@ -23,6 +24,7 @@
 #include "mapfuse/core/intrinsics.hpp"
 #include "mapfuse/core/trajectory.hpp"
 #include "mapfuse/fusion/fuser.hpp"
+#include "mapfuse/fusion/keyframe_images.hpp"
 #include "mapfuse/fusion/robot_map.hpp"
 
 namespace mapfuse::fusion {
@@ -45,9 +47,9 @@ struct PlacedBody {
 /// grown by `margin_m` sideways and on top but not below its bottom (the floor under a robot
 /// stays). Only the pixels inside the projection of a box's corners are tested (the whole image
 /// when a corner is behind the camera). `K` must match the image's size (InputError otherwise).
-/// Returns how many pixels were cleared.
+/// Returns how many pixels were cleared; with `cleared`, their row-major indices are appended.
 std::size_t carveBoxes(DepthImage& depth, const Intrinsics& K, const std::vector<PlacedBody>& boxes,
-                       double margin_m);
+                       double margin_m, std::vector<std::uint32_t>* cleared = nullptr);
 
 /// The pipeline's `fusion.carve` section.
 struct BodyCarveParams {
@@ -98,5 +100,17 @@ BodyCarveStats carveRobotBodies(std::vector<RobotMap>& maps, const FusionResult&
                                 const std::map<int, Trajectory>& trajectories,
                                 const std::map<int, RobotBody>& bodies,
                                 const BodyCarveParams& params);
+
+/// Per keyframe, the depth pixels a carve cleared (row-major indices, ascending).
+using CarveMasks = std::map<NodeId, std::vector<std::uint32_t>>;
+
+/// The same carve over keyframes read one at a time (the server's, kept encoded): the images are
+/// not changed; `masks` gets each carved keyframe's cleared pixels (KeyframeStore::addMask), the
+/// pixels the carve above clears in place. `robots`: whose keyframes, in this order.
+BodyCarveStats carveRobotBodies(const KeyframeImages& images, const std::vector<int>& robots,
+                                const FusionResult& fusion,
+                                const std::map<int, Trajectory>& trajectories,
+                                const std::map<int, RobotBody>& bodies,
+                                const BodyCarveParams& params, CarveMasks& masks);
 
 }  // namespace mapfuse::fusion

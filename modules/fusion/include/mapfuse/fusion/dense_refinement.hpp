@@ -15,6 +15,7 @@
 
 #include "mapfuse/core/pose_graph.hpp"
 #include "mapfuse/fusion/fuser.hpp"
+#include "mapfuse/fusion/keyframe_images.hpp"
 #include "mapfuse/fusion/robot_map.hpp"
 #include "mapfuse/graph/optimizer.hpp"
 #include "mapfuse/registration/gate.hpp"
@@ -102,6 +103,13 @@ struct DenseRefinementParams {
 /// Keyframes without depth are skipped. The robots' keyframes are read, never changed.
 RefinementStats refineDense(PoseGraph& graph, const std::vector<RobotGroup>& groups,
                             const std::vector<RobotMap>& robots, const Refiner& refiner,
+                            const graph::Optimizer& optimizer, const DenseRefinementParams& p,
+                            graph::OptimizeResult& last);
+/// The same with the keyframes' images read from `images`, one keyframe at a time (the server
+/// keeps them encoded): each keyframe is decoded once to prepare it and once per pass for the
+/// overlap tests, and only the refiner's prepared data and a sparse depth sample stay.
+RefinementStats refineDense(PoseGraph& graph, const std::vector<RobotGroup>& groups,
+                            const KeyframeImages& images, const Refiner& refiner,
                             const graph::Optimizer& optimizer, const DenseRefinementParams& p,
                             graph::OptimizeResult& last);
 

@@ -17,6 +17,7 @@
 
 #include "mapfuse/core/pose_graph.hpp"
 #include "mapfuse/core/timing.hpp"
+#include "mapfuse/fusion/keyframe_images.hpp"
 #include "mapfuse/fusion/link.hpp"
 #include "mapfuse/fusion/robot_map.hpp"
 #include "mapfuse/graph/optimizer.hpp"
@@ -91,12 +92,15 @@ class Fuser {
   /// Checks inputs (distinct robot ids, links between existing nodes; InputError otherwise),
   /// times the call, forwards to doFuse(). With `prior.previous` the fusion is incremental: the
   /// joint optimization starts from the previous fused poses (warm start) wherever the groups
-  /// are the same, and the links are decided again only when `prior.links_changed`.
-  FusionResult fuse(const std::vector<RobotMap>& robots, const FusionPrior& prior = {});
+  /// are the same, and the links are decided again only when `prior.links_changed`. The dense
+  /// refinement reads the keyframes' images from `images` when given (the server keeps them
+  /// encoded, the robots' maps have none), else from the robots' keyframes.
+  FusionResult fuse(const std::vector<RobotMap>& robots, const FusionPrior& prior = {},
+                    const KeyframeImages* images = nullptr);
 
  protected:
   virtual FusionResult doFuse(const std::vector<RobotMap>& robots, graph::Optimizer& optimizer,
-                              const FusionPrior& prior) = 0;
+                              const FusionPrior& prior, const KeyframeImages* images) = 0;
   const Refiner* refiner() const { return refiner_.get(); }  ///< null when none was set
 
  private:

@@ -95,7 +95,7 @@ class LinkNodeFuser final : public Fuser {
 
  protected:
   FusionResult doFuse(const std::vector<RobotMap>& robots, graph::Optimizer& optimizer,
-                      const FusionPrior& prior) override;
+                      const FusionPrior& prior, const KeyframeImages* images) override;
 
  private:
   Params p_;

@@ -4,13 +4,14 @@
 //
 //   log entries / uploads → decode → fuse → refine → carve → map → outputs
 //
-// It holds the robots' replicated logs (per robot: its decoded keyframes and its latest graph with
-// link-nodes and frame poses), the groups, the fused graph and the maps. The batch fusion is the
+// It holds the robots' replicated logs (per robot: its keyframes, kept encoded and decoded when a
+// step needs one, and its latest graph with link-nodes and frame poses), the groups, the fused
+// graph and the maps. The batch fusion is the
 // session fed whole uploads, each step run once. A live run (LiveFusion, live_fusion.hpp) feeds it
-// entries while the robots run: keyframes are decoded once as they arrive and integrated into the
-// fused map once; the graphs are fused again only when one changed; a map is rebuilt only when a
-// keyframe it holds moved by more than a threshold. Everything is a function of the entries held,
-// so a state "as of" given sequence numbers is reproducible.
+// entries while the robots run: keyframes are checked (decoded once) as they arrive and integrated
+// into the fused map once; the graphs are fused again only when one changed; a map is rebuilt only
+// when a keyframe it holds moved by more than a threshold. Everything is a function of the entries
+// held, so a state "as of" given sequence numbers is reproducible.
 #include <cstdint>
 #include <ctime>
 #include <map>
@@ -27,6 +28,7 @@
 #include "mapfuse/core/timing.hpp"
 #include "mapfuse/core/trajectory.hpp"
 #include "mapfuse/fusion/fuser.hpp"
+#include "mapfuse/fusion/keyframe_images.hpp"
 #include "mapfuse/fusion/transport.hpp"
 #include "mapfuse/pipeline/pipeline.hpp"
 
@@ -130,7 +132,9 @@ class FusionSession {
   void setGroundTruth(std::map<int, Trajectory> ground_truth);
 
   // --- The steps -----------------------------------------------------------------------------
-  /// Decodes the keyframes received since the last call (one thread per robot).
+  /// Decodes the keyframes received since the last call once (one thread per robot): a bad one
+  /// fails here, and their decode time is measured. They stay encoded; the steps below decode
+  /// a keyframe when they need it and let it go (keyframeStats()).
   void decode();
   /// Fuses the robots' latest graphs (eq. 1–5, link rejection, joint optimization, and the dense
   /// refinement when `refine` and a refiner is configured) when a graph changed since the last
@@ -201,6 +205,8 @@ class FusionSession {
   /// CPU seconds of the calling threads per step ("decode", "fuse", "map", "snapshots", ...).
   const std::map<std::string, double>& cpuSeconds() const { return cpu_s_; }
   const StageTimes& times() const { return times_; }
+  /// The keyframe store's counters: decodes, cache hits, the most decoded images alive at once.
+  fusion::KeyframeStoreStats keyframeStats() const { return store_->stats(); }
   const PipelineSpec& spec() const { return spec_; }
   /// Whether keyframe `id` is in the fused map (the live one, or the final one after map()).
   bool inMap(const NodeId& id) const;
@@ -220,6 +226,8 @@ class FusionSession {
   nlohmann::json accuracyReport(const std::map<int, Trajectory>& traj,
                                 OutputWriter* plots = nullptr) const;
   nlohmann::json fusionReport() const;
+  nlohmann::json linksReport() const;
+  nlohmann::json refinementReport() const;
   std::string nameOf(int robot) const;
   enum class LiveMapStep { kAll, kAddNew };
   void updateLiveMap(const LiveFusionParams& params, LiveMapStep step);
@@ -230,7 +238,8 @@ class FusionSession {
   std::unique_ptr<fusion::Fuser> fuser_;
   std::unique_ptr<fusion::Fuser> unrefined_;  ///< the same without the refiner (live rounds)
   std::unique_ptr<Exporter> exporter_;
-  std::map<int, std::unique_ptr<Log>> logs_;  ///< robot id ascending
+  std::map<int, std::unique_ptr<Log>> logs_;      ///< robot id ascending
+  std::unique_ptr<fusion::KeyframeStore> store_;  ///< every robot's keyframes, encoded
   std::map<int, Trajectory> ground_truth_;
   bool graphs_changed_ = false;
   bool links_changed_ = false;  ///< link-nodes changed since the last fusion (regroup)
