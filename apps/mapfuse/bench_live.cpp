@@ -50,7 +50,7 @@ void run(const LiveBenchArgs& a, Context& ctx) {
   const nlohmann::json& live = s.report.at("live");
   const double robots_s = s.report.value("robots_wall_time_s", 0.0);
   const std::size_t robots = s.report["robots"].size();
-  const double cpu_s = live.value("server_thread_cpu_s", 0.0) + live.value("map_writer_cpu_s", 0.0);
+  const double cpu_s = live.value("server_thread_cpu_s", 0.0) + live.value("publisher_cpu_s", 0.0);
   const double share = robots_s > 0 && robots > 0 ? 100.0 * cpu_s / robots_s / robots : 0.0;
   std::size_t dropped = 0;
   nlohmann::json per_robot = nlohmann::json::array();

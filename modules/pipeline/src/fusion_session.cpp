@@ -59,6 +59,16 @@ bool moved(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b, double max_m,
          Eigen::AngleAxisd(d.linear()).angle() * 180.0 / M_PI > max_deg;
 }
 
+/// How far a mapped keyframe moved, in units of the re-integration thresholds (the larger of
+/// translation and rotation): moved keyframes are re-integrated the farthest first.
+double moveScore(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b,
+                 const LiveFusionParams& p) {
+  const Eigen::Isometry3d d = a.inverse() * b;
+  return std::max(
+      d.translation().norm() / p.reintegrate_translation_m,
+      Eigen::AngleAxisd(d.linear()).angle() * 180.0 / M_PI / p.reintegrate_rotation_deg);
+}
+
 }  // namespace
 
 std::string LiveFusionParams::validate() const {
@@ -67,6 +77,7 @@ std::string LiveFusionParams::validate() const {
   if (!(map_publish_period_s >= 0)) return "map_publish_period_s must be >= 0";
   if (!(reintegrate_translation_m > 0 && reintegrate_rotation_deg > 0))
     return "reintegrate_translation_m and reintegrate_rotation_deg must be > 0";
+  if (max_reintegrations_per_round < 0) return "max_reintegrations_per_round must be >= 0";
   if (folder.empty() || folder.find("..") != std::string::npos)
     return "folder must be a name inside the output folder";
   return "";
@@ -364,15 +375,16 @@ void FusionSession::map() {
     robot_clouds_[maps[i]->robot_id] = std::move(clouds[i]);
 }
 
-void FusionSession::updateLiveMap(const LiveFusionParams& p) {
-  updateLiveMap(p, LiveMapStep::kAll);
+void FusionSession::updateLiveMap(const LiveFusionParams& p, int max_moves) {
+  updateLiveMap(p, LiveMapStep::kAll, max_moves, {});
 }
 
-void FusionSession::addToLiveMap(const LiveFusionParams& p) {
-  updateLiveMap(p, LiveMapStep::kAddNew);
+void FusionSession::addToLiveMap(const LiveFusionParams& p, const OnIntegrated& on_integrated) {
+  updateLiveMap(p, LiveMapStep::kAddNew, 0, on_integrated);
 }
 
-void FusionSession::updateLiveMap(const LiveFusionParams& p, LiveMapStep step) {
+void FusionSession::updateLiveMap(const LiveFusionParams& p, LiveMapStep step, int max_moves,
+                                  const OnIntegrated& on_integrated) {
   ScopedTimer t(times_["live_map"]);
   CpuScope c(cpu_s_["live_map"], cpu_clock_);
   const PoseGraph& g = result_.graph;
@@ -387,6 +399,7 @@ void FusionSession::updateLiveMap(const LiveFusionParams& p, LiveMapStep step) {
   };
   // What the map holds against what it should: keyframes to add, to move, to take out.
   std::vector<NodeId> add, move, remove;
+  std::vector<std::pair<double, NodeId>> moves;  // (how far, which), the farthest first
   for (int r : group)
     for (const Keyframe& kf : logs_.at(r)->map.keyframes) {
       const NodeId id{r, kf.index};
@@ -396,8 +409,11 @@ void FusionSession::updateLiveMap(const LiveFusionParams& p, LiveMapStep step) {
         add.push_back(id);
       else if (moved(it->second, g.node(id).T_world_node, p.reintegrate_translation_m,
                      p.reintegrate_rotation_deg))
-        move.push_back(id);
+        moves.emplace_back(moveScore(it->second, g.node(id).T_world_node, p), id);
     }
+  std::stable_sort(moves.begin(), moves.end(),
+                   [](const auto& a, const auto& b) { return a.first > b.first; });
+  for (const auto& m : moves) move.push_back(m.second);
   for (const auto& entry : live_integrated_)
     if (!inGroup(entry.first.robot) || !g.hasNode(entry.first)) remove.push_back(entry.first);
   // A kind that can take a keyframe back out (voxel) re-integrates only the keyframes that
@@ -406,6 +422,12 @@ void FusionSession::updateLiveMap(const LiveFusionParams& p, LiveMapStep step) {
   if (step == LiveMapStep::kAddNew && !rebuild) {  // the moves and removals come after
     move.clear();
     remove.clear();
+  }
+  // At most max_moves re-integrations now (a rebuild has none: it integrates everything anew).
+  live_moves_pending_ = false;
+  if (max_moves > 0 && !rebuild && move.size() > static_cast<std::size_t>(max_moves)) {
+    move.resize(static_cast<std::size_t>(max_moves));
+    live_moves_pending_ = true;
   }
   if (rebuild) {
     if (live_) ++rebuilds_;
@@ -433,6 +455,7 @@ void FusionSession::updateLiveMap(const LiveFusionParams& p, LiveMapStep step) {
     const Eigen::Isometry3d& T = g.node(id).T_world_node;
     live_->integrate(keyframe(id)->frame, T);
     live_integrated_[id] = T;
+    if (on_integrated) on_integrated(id);
   }
   if (rebuild || !add.empty() || !move.empty() || !remove.empty()) ++map_revision_;
   live_group_ = group;
@@ -805,6 +828,11 @@ PointCloudRGB FusionSession::liveMapCloud() {
   return live_ ? live_->extractPointCloud() : PointCloudRGB{};
 }
 
+PointCloudRGB FusionSession::currentMapCloud() {
+  if (fused_) return fused_cloud_;
+  return liveMapCloud();
+}
+
 bool FusionSession::writeMapFile(const PointCloudRGB& cloud, const std::string& path) const {
   if (!exporter_) return false;
   exporter_->write(cloud, path);
@@ -814,41 +842,23 @@ bool FusionSession::writeMapFile(const PointCloudRGB& cloud, const std::string& 
 bool FusionSession::writeLiveOutputs(OutputWriter& out, std::uint64_t version,
                                      const nlohmann::json& extra, std::int64_t now_ns,
                                      const std::string& reuse_map_from, std::uint64_t map_version) {
-  const std::map<int, Trajectory> traj = fusedTrajectories();
-  // The final version (after map()) shows the final fused map.
-  bool has_map = false;
+  LiveOutputs o = liveOutputs(version, extra, now_ns);
   const bool reuse = !reuse_map_from.empty();
-  if ((fused_ || live_) && exporter_) {
-    if (reuse) {
-      const fs::path from = fs::path(reuse_map_from) / spec_.outputs.map_file;
-      has_map = out.write("map", spec_.outputs.map_file, [&](const std::string& p) {
-        std::error_code ec;
-        fs::create_hard_link(from, p, ec);
-        if (ec) fs::copy_file(from, p);  // throws naming both files
-      });
-    } else {
-      // Timed apart (CPU of the calling thread): what a live version with its map file costs.
-      PointCloudRGB cloud;
-      {
-        CpuScope c(cpu_s_["publish_extract_map"], cpu_clock_);
-        cloud = fused_ ? fused_cloud_ : live_->extractPointCloud();
-      }
-      CpuScope c(cpu_s_["publish_write_map_file"], cpu_clock_);
-      has_map = out.write("map", spec_.outputs.map_file,
-                          [&](const std::string& p) { exporter_->write(cloud, p); });
-    }
-  }
-  for (const auto& entry : traj) {
-    const Trajectory& t = entry.second;
-    const std::string name = nameOf(entry.first);
-    out.write("trajectory_" + name, "trajectory_" + name + ".txt",
-              [&](const std::string& p) { io::writeTumTrajectory(t, p); });
-  }
-  io::G2oWriteOptions gopt;
-  gopt.ids = io::G2oIds::kAuto;
-  out.write("graph_fused", "graph_fused.g2o",
-            [&](const std::string& p) { io::writeG2o(result_.graph, p, gopt); });
-  nlohmann::json report;
+  PointCloudRGB cloud;
+  if (o.has_map && !reuse) cloud = currentMapCloud();
+  return writeLiveOutputs(out, o, reuse ? nullptr : &cloud, reuse_map_from, map_version);
+}
+
+FusionSession::LiveOutputs FusionSession::liveOutputs(std::uint64_t version,
+                                                      const nlohmann::json& extra,
+                                                      std::int64_t now_ns) const {
+  LiveOutputs o;
+  o.version = version;
+  const std::map<int, Trajectory> traj = fusedTrajectories();
+  for (const auto& entry : traj) o.trajectories[nameOf(entry.first)] = entry.second;
+  o.graph = result_.graph;
+  o.has_map = (fused_ || live_) && exporter_;
+  nlohmann::json& report = o.report;
   report["version"] = version;
   report["mode"] = "live";
   report["pipeline"] = spec_.name;
@@ -870,12 +880,41 @@ bool FusionSession::writeLiveOutputs(OutputWriter& out, std::uint64_t version,
       {"rebuilds", rebuilds_},
       {"integrations", live_integrations_},
       {"reintegrations", live_reintegrations_},
-      {"file_version", has_map ? (reuse ? map_version : version) : 0},
-      {"file_reused", has_map && reuse},
       {"robots", fused_ ? (result_.groups.empty() ? std::vector<int>{} : result_.groups[0].robots)
                         : live_group_}};
   if (!result_.groups.empty()) report["accuracy"] = accuracyReport(traj);
-  out.writeReport(report);
+  return o;
+}
+
+bool FusionSession::writeLiveOutputs(OutputWriter& out, LiveOutputs& o, const PointCloudRGB* cloud,
+                                     const std::string& reuse_map_from,
+                                     std::uint64_t map_version) const {
+  bool has_map = false;
+  const bool reuse = cloud == nullptr;
+  if (o.has_map && reuse && !reuse_map_from.empty()) {
+    const fs::path from = fs::path(reuse_map_from) / spec_.outputs.map_file;
+    has_map = out.write("map", spec_.outputs.map_file, [&](const std::string& p) {
+      std::error_code ec;
+      fs::create_hard_link(from, p, ec);
+      if (ec) fs::copy_file(from, p);  // throws naming both files
+    });
+  } else if (o.has_map && !reuse) {
+    has_map = out.write("map", spec_.outputs.map_file,
+                        [&](const std::string& p) { exporter_->write(*cloud, p); });
+  }
+  for (const auto& entry : o.trajectories) {
+    const Trajectory& t = entry.second;
+    out.write("trajectory_" + entry.first, "trajectory_" + entry.first + ".txt",
+              [&](const std::string& p) { io::writeTumTrajectory(t, p); });
+  }
+  io::G2oWriteOptions gopt;
+  gopt.ids = io::G2oIds::kAuto;
+  out.write("graph_fused", "graph_fused.g2o",
+            [&](const std::string& p) { io::writeG2o(o.graph, p, gopt); });
+  nlohmann::json& map = o.report["map"];
+  map["file_version"] = has_map ? (reuse ? map_version : o.version) : 0;
+  map["file_reused"] = has_map && reuse;
+  out.writeReport(o.report);
   return has_map;
 }
 

@@ -35,6 +35,10 @@ std::int64_t nowNs() {
       .count();
 }
 
+double msBetween(std::int64_t from_ns, std::int64_t to_ns) {
+  return 1e-6 * static_cast<double>(to_ns - from_ns);
+}
+
 /// Puts folder `fresh` in place of `target` at once: an exchange of the two names where the
 /// kernel can (renameat2 RENAME_EXCHANGE), else two renames. `fresh` is removed afterwards.
 void replaceFolder(const fs::path& fresh, const fs::path& target) {
@@ -73,24 +77,22 @@ LiveFusion::~LiveFusion() {
   wake_.notify_all();
   served_cv_.notify_all();
   if (thread_.joinable()) thread_.join();
-  if (auto w = takeMapWrite()) {
-    std::error_code ec;
-    fs::remove_all(w->folder, ec);
-  }
+  joinPublisher();
 }
 
-std::shared_ptr<LiveFusion::MapWrite> LiveFusion::takeMapWrite() {
-  if (map_writer_.joinable()) map_writer_.join();
-  std::shared_ptr<MapWrite> w = std::move(map_write_);
-  map_write_.reset();
-  if (w) {
-    map_writer_cpu_s_ += w->cpu_s;
-    if (!w->ok) {
-      logger().error("live fusion: {}", w->error);
-      errors_.push_back(w->error);
-    }
-  }
-  return w;
+void LiveFusion::setPublishGate(std::function<void()> gate) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  publish_gate_ = std::move(gate);
+}
+
+void LiveFusion::joinPublisher() {
+  if (publisher_.joinable()) publisher_.join();
+}
+
+void LiveFusion::addError(const std::string& what) {
+  logger().error("live fusion: {}", what);
+  std::lock_guard<std::mutex> lock(pub_mutex_);
+  pub_.errors.push_back(what);
 }
 
 void LiveFusion::onEntry(const fusion::StreamEntry& entry) {
@@ -118,9 +120,13 @@ void LiveFusion::loop() {
     std::uint64_t requested = 0;
     {
       std::unique_lock<std::mutex> lock(mutex_);
-      // Coalesce: wait for entries, then until a period has passed since the last round (a
+      // Coalesce: wait for entries (or moved keyframes left to integrate, or a due version the
+      // publisher is now free for), then until a period has passed since the last round (a
       // request to publish does not wait).
-      wake_.wait(lock, [&] { return stop_ || !queue_.empty() || requested_ > served_; });
+      wake_.wait(lock, [&] {
+        return stop_ || !queue_.empty() || requested_ > served_ || moves_pending_ ||
+               (publish_waiting_ && publisher_done_.load());
+      });
       wake_.wait_until(lock, last + std::chrono::duration_cast<std::chrono::nanoseconds>(period),
                        [&] { return stop_ || requested_ > served_; });
       stop = stop_;
@@ -135,8 +141,7 @@ void LiveFusion::loop() {
         try {
           publish(true);
         } catch (const std::exception& err) {
-          logger().error("live fusion: {}", err.what());
-          errors_.push_back(err.what());
+          addError(err.what());
         }
       }
     }
@@ -165,19 +170,43 @@ bool LiveFusion::round(bool requested) {
     std::lock_guard<std::mutex> lock(mutex_);
     entries.swap(queue_);
   }
-  if (entries.empty()) return false;
-  ++rounds_;
+  if (entries.empty() && !moves_pending_ && !publish_waiting_) return false;
   const std::int64_t round_start = nowNs();
-  const auto msFrom = [](std::int64_t from, std::int64_t to) {
-    return 1e-6 * static_cast<double>(to - from);
-  };
+  try {
+    bool fused = false;
+    if (!entries.empty()) {
+      ++rounds_;
+      addEntries(entries);
+      fused = mapNewKeyframes(round_start);
+    }
+    // Then the keyframes the fusion moved (their points are in the map already, at their last
+    // integration's pose): a few per round, the farthest first, so that a regrouping that moves
+    // many does not hold up the next rounds' new keyframes.
+    if (fused || moves_pending_) {
+      const std::int64_t moving = nowNs();
+      session_.updateLiveMap(params_, params_.max_reintegrations_per_round);
+      moves_pending_ = session_.liveMovesPending();
+      round_ms_["live_map_moved"].add(1e-6 * static_cast<double>(nowNs() - moving));
+    }
+    stage_cpu_s_ = session_.cpuSeconds();
+    {
+      std::lock_guard<std::mutex> lock(version_mutex_);
+      status_ = session_.status(nowNs());
+    }
+    return maybePublish(requested);
+  } catch (const std::exception& err) {
+    addError(err.what());
+  }
+  return false;
+}
+
+void LiveFusion::addEntries(const std::deque<Queued>& entries) {
   for (const Queued& q : entries) {
     const fusion::StreamEntry& e = q.entry;
     try {
       if (!session_.add(e)) continue;
     } catch (const Error& err) {
-      logger().error("live fusion: {}", err.what());
-      errors_.push_back(err.what());
+      addError(err.what());
       continue;
     }
     ++entries_;
@@ -196,103 +225,119 @@ bool LiveFusion::round(bool requested) {
       graph_bytes_ += e.bytes();
     }
   }
-  try {
-    const std::int64_t added = nowNs();
-    round_ms_["add"].add(msFrom(round_start, added));
-    session_.decode();
-    const std::int64_t decoded = nowNs();
-    round_ms_["decode"].add(msFrom(added, decoded));
-    // A graph without edges yet (a robot's first keyframe) has nothing to optimize. New
-    // keyframes go into the map first; the ones the fusion moved are integrated again after the
-    // latencies are taken (their points are in the map already, at their last integration's pose).
-    const bool fused = session_.edges() > 0 && session_.fuse(params_.refine);
-    if (fused) {
-      const std::int64_t fused_ns = nowNs();
-      round_ms_["fuse"].add(msFrom(decoded, fused_ns));
-      session_.addToLiveMap(params_);
-      round_ms_["live_map_new"].add(msFrom(fused_ns, nowNs()));
-    }
-    const std::int64_t now = nowNs();
-    const std::int64_t now_cpu = clockNs(CLOCK_THREAD_CPUTIME_ID);
-    // Keyframes now in the fused map: their latency from creation on the robot, and its parts.
-    std::vector<Pending> still;
-    for (Pending& p : waiting_) {
-      if (session_.inMap(p.id)) {
-        latency_ms_.add(msFrom(p.made_ns, now));
-        arrival_ms_.add(msFrom(p.made_ns, p.received_ns));
-        queue_ms_.add(msFrom(p.received_ns, round_start));
-        mapping_round_ms_.add(msFrom(round_start, now));
-        if (p.rounds_missed > 0) ++(p.missed_for_group ? waited_for_group_ : waited_for_graph_);
-        if (p.rounds_missed == 0 || !p.missed_for_group) {
-          latency_in_group_ms_.add(msFrom(p.made_ns, now));
-          if (p.received_cpu_ns >= 0) server_cpu_to_map_ms_.add(msFrom(p.received_cpu_ns, now_cpu));
-        }
-        unpublished_.push_back(p);
-      } else {
-        ++p.rounds_missed;
-        p.missed_for_group = session_.result().graph.hasNode(p.id);
-        still.push_back(p);
-      }
-    }
-    waiting_ = std::move(still);
-    if (fused) {
-      const std::int64_t moving = nowNs();
-      session_.updateLiveMap(params_);
-      round_ms_["live_map_moved"].add(msFrom(moving, nowNs()));
-    }
-    stage_cpu_s_ = session_.cpuSeconds();
-    {
-      std::lock_guard<std::mutex> lock(version_mutex_);
-      status_ = session_.status(now);
-    }
-    const auto due = last_publish_ + std::chrono::duration_cast<std::chrono::nanoseconds>(
-                                         std::chrono::duration<double>(params_.publish_period_s));
-    if (requested || version() == 0 || std::chrono::steady_clock::now() >= due) {
-      publish(requested);
-      return true;
-    }
-  } catch (const std::exception& err) {
-    logger().error("live fusion: {}", err.what());
-    errors_.push_back(err.what());
+}
+
+bool LiveFusion::mapNewKeyframes(std::int64_t round_start) {
+  const std::int64_t added = nowNs();
+  round_ms_["add"].add(msBetween(round_start, added));
+  session_.decode();
+  const std::int64_t decoded = nowNs();
+  round_ms_["decode"].add(msBetween(added, decoded));
+  // A graph without edges yet (a robot's first keyframe) has nothing to optimize.
+  const bool fused = session_.edges() > 0 && session_.fuse(params_.refine);
+  std::map<NodeId, std::pair<std::int64_t, std::int64_t>> integrated;  // wall, thread CPU
+  if (fused) {
+    const std::int64_t fused_ns = nowNs();
+    round_ms_["fuse"].add(msBetween(decoded, fused_ns));
+    session_.addToLiveMap(params_, [&](const NodeId& id) {
+      integrated[id] = {nowNs(), clockNs(CLOCK_THREAD_CPUTIME_ID)};
+    });
+    round_ms_["live_map_new"].add(msBetween(fused_ns, nowNs()));
   }
-  return false;
+  takeLatencies(round_start, integrated);
+  return fused;
+}
+
+void LiveFusion::takeLatencies(
+    std::int64_t round_start,
+    const std::map<NodeId, std::pair<std::int64_t, std::int64_t>>& integrated) {
+  const std::int64_t now = nowNs();
+  const std::int64_t now_cpu = clockNs(CLOCK_THREAD_CPUTIME_ID);
+  std::vector<Pending> still;
+  for (Pending& p : waiting_) {
+    if (!session_.inMap(p.id)) {
+      ++p.rounds_missed;
+      p.missed_for_group = session_.result().graph.hasNode(p.id);
+      still.push_back(p);
+      continue;
+    }
+    // In the map since its own integration (or, in a map held otherwise, since now).
+    const auto it = integrated.find(p.id);
+    const std::int64_t at = it != integrated.end() ? it->second.first : now;
+    const std::int64_t at_cpu = it != integrated.end() ? it->second.second : now_cpu;
+    latency_ms_.add(msBetween(p.made_ns, at));
+    arrival_ms_.add(msBetween(p.made_ns, p.received_ns));
+    queue_ms_.add(msBetween(p.received_ns, round_start));
+    mapping_round_ms_.add(msBetween(round_start, at));
+    if (p.rounds_missed > 0) ++(p.missed_for_group ? waited_for_group_ : waited_for_graph_);
+    if (p.rounds_missed == 0 || !p.missed_for_group) {
+      latency_in_group_ms_.add(msBetween(p.made_ns, at));
+      if (p.received_cpu_ns >= 0) server_cpu_to_map_ms_.add(msBetween(p.received_cpu_ns, at_cpu));
+    } else {
+      latency_before_link_ms_.add(msBetween(p.made_ns, at));
+    }
+    unpublished_.push_back(p);
+  }
+  waiting_ = std::move(still);
+}
+
+bool LiveFusion::maybePublish(bool requested) {
+  const auto due = last_publish_ + std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                       std::chrono::duration<double>(params_.publish_period_s));
+  publish_waiting_ = false;
+  if (!requested && versions_made_ > 0 && std::chrono::steady_clock::now() < due) return false;
+  if (!requested && !publisher_done_.load()) {  // the last one is still being written
+    publish_waiting_ = true;
+    return false;
+  }
+  publish(requested);
+  return true;
 }
 
 void LiveFusion::publish(bool requested, bool final) {
-  const auto start = std::chrono::steady_clock::now();
-  // The final version (after the final fusion, on the caller's thread) is not the server thread's.
-  CpuScope cpu(final ? final_publish_cpu_s_ : publish_cpu_s_, CLOCK_THREAD_CPUTIME_ID);
-  struct Timed {  // the publication's wall time, with or without writing the map file
-    StageTimes& times;
-    std::chrono::steady_clock::time_point start;
-    bool map;
-    bool final;
-    ~Timed() {
-      times[final ? "publish_final"
-            : map ? "publish_with_map"
-                  : "publish_without_map"]
-          .add(msSince(start));
-    }
-  };
-  last_publish_ = start;
-  // A map file written in the background since the last version, now done: this version links
-  // it (its keyframes are published with this version).
-  std::string link_from = dir_;
-  std::string staged;
-  std::vector<Pending> published_now;
-  if (map_write_ && (map_write_->done.load() || requested || final)) {
-    const std::shared_ptr<MapWrite> w = takeMapWrite();
-    staged = w->folder;
-    if (w->ok) {
-      map_revision_ = w->revision;
-      map_version_ = w->version;
-      ++map_writes_;
-      link_from = w->folder;
-      published_now = std::move(w->covered);
-    } else {
-      unpublished_.insert(unpublished_.begin(), w->covered.begin(), w->covered.end());
-    }
+  joinPublisher();
+  std::shared_ptr<Publication> pub;
+  {
+    // The final version (after the final fusion, on the caller's thread) is not the server
+    // thread's.
+    double other = 0.0;
+    CpuScope cpu(final ? other : publish_cpu_s_, CLOCK_THREAD_CPUTIME_ID);
+    const auto start = std::chrono::steady_clock::now();
+    pub = snapshot(requested, final);
+    if (!final) round_ms_["publish_snapshot"].add(msSince(start));
   }
+  if (!pub->background) {
+    write(*pub);
+    return;
+  }
+  publisher_done_ = false;
+  publisher_ = std::thread([this, pub] {
+    std::function<void()> gate;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      gate = publish_gate_;
+    }
+    if (gate) gate();
+    write(*pub);
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      publisher_done_ = true;
+    }
+    wake_.notify_all();
+  });
+}
+
+std::shared_ptr<LiveFusion::Publication> LiveFusion::snapshot(bool requested, bool final) {
+  const auto start = std::chrono::steady_clock::now();
+  const std::int64_t now = nowNs();
+  last_publish_ = start;
+  auto pub = std::make_shared<Publication>();
+  pub->final = final;
+  pub->background = !requested && !final;
+  const std::uint64_t version = ++versions_made_;
+  nlohmann::json extra;
+  extra["live"] = report();
+  pub->outputs = session_.liveOutputs(version, extra, now);
   // The map file: written when the folder has none yet, or when the map changed and a map
   // publication is due (or asked for); else the previous version's file, linked.
   const std::uint64_t revision = session_.mapRevision();
@@ -301,92 +346,72 @@ void LiveFusion::publish(bool requested, bool final) {
       requested ||
       start >= last_map_publish_ + std::chrono::duration_cast<std::chrono::nanoseconds>(
                                        std::chrono::duration<double>(params_.map_publish_period_s));
-  const bool write_map = !map_in_folder_ || (changed && map_due);
-  // A due map file of a live round is written on its own thread from a copy of the map (unless
-  // one is being written: then a later version writes it), and this version links the previous
-  // file. A request, the final version (both wait for a write in flight and take it, above) and
-  // the first map file are written here.
-  const bool deferred =
-      write_map && map_in_folder_ && !requested && !final && session_.liveMap() != nullptr;
-  const bool background = deferred && !map_write_;
-  const Timed timed{round_ms_, start, write_map && !deferred, final};
-  std::uint64_t version = 0;
-  {
-    std::lock_guard<std::mutex> lock(version_mutex_);
-    version = ++version_;
-  }
-  if (background) {
-    auto w = std::make_shared<MapWrite>();
-    w->cloud = session_.liveMapCloud();
-    w->folder = dir_ + ".map-" + std::to_string(version);
-    w->revision = revision;
-    w->version = version;
-    w->covered = std::move(unpublished_);
-    unpublished_.clear();
+  const bool write_map = pub->outputs.has_map && (!map_in_folder_ || (changed && map_due));
+  if (write_map) {
+    pub->cloud = std::make_unique<PointCloudRGB>(session_.currentMapCloud());
     last_map_publish_ = start;
-    ++background_map_writes_;
-    map_write_ = w;
-    const std::string file = (fs::path(w->folder) / session_.spec().outputs.map_file).string();
-    map_writer_ = std::thread([this, w, file] {
-      const double cpu0 = threadCpuMs();
-      try {
-        std::error_code ec;
-        fs::remove_all(w->folder, ec);
-        fs::create_directories(w->folder);
-        w->ok = session_.writeMapFile(w->cloud, file);
-        if (!w->ok) w->error = "no map output to write";
-      } catch (const std::exception& e) {
-        w->error = std::string("map file ") + file + ": " + e.what();
-      }
-      w->cloud = PointCloudRGB{};
-      w->cpu_s = (threadCpuMs() - cpu0) / 1e3;
-      w->done = true;
-    });
   }
-  const fs::path target(dir_);
-  const fs::path fresh = target.string() + ".tmp-" + std::to_string(version);
-  std::error_code ec;
-  fs::remove_all(fresh, ec);
-  const std::int64_t now = nowNs();
-  {
-    OutputWriter out(fresh.string());
-    nlohmann::json extra;
-    extra["live"] = report();
-    const bool inline_map = write_map && !deferred;
-    const bool has_map = session_.writeLiveOutputs(out, version, extra, now,
-                                                   inline_map ? "" : link_from, map_version_);
-    if (has_map && inline_map) {
-      ++map_writes_;
-      map_revision_ = revision;
-      map_version_ = version;
-      last_map_publish_ = start;
-    } else if (has_map) {
-      ++map_reuses_;
-    }
-    map_in_folder_ = has_map;
+  pub->revision = write_map ? revision : map_revision_;
+  // The keyframes mapped so far are in this version's map file if it is written now or the map
+  // has not changed since the file was.
+  if (pub->outputs.has_map && (write_map || !changed)) {
+    pub->covered = std::move(unpublished_);
+    unpublished_.clear();
+    std::lock_guard<std::mutex> lock(pub_mutex_);
+    pub->covered.insert(pub->covered.end(), pub_.not_published.begin(), pub_.not_published.end());
+    pub_.not_published.clear();
   }
-  replaceFolder(fresh, target);
-  if (!staged.empty()) {  // linked into the folder (or failed): the staging folder goes
+  pub->groups = {version, session_.result().groups};
+  return pub;
+}
+
+void LiveFusion::write(Publication& pub) {
+  const auto start = std::chrono::steady_clock::now();
+  double cpu_s = 0.0;
+  const std::uint64_t version = pub.outputs.version;
+  const bool writes_map = pub.cloud != nullptr;
+  bool has_map = false;
+  try {
+    CpuScope cpu(cpu_s, CLOCK_THREAD_CPUTIME_ID);
+    const fs::path target(dir_);
+    const fs::path fresh = target.string() + ".tmp-" + std::to_string(version);
     std::error_code ec;
-    fs::remove_all(staged, ec);
+    fs::remove_all(fresh, ec);
+    {
+      OutputWriter out(fresh.string());
+      has_map = session_.writeLiveOutputs(out, pub.outputs, pub.cloud.get(),
+                                          map_in_folder_ ? dir_ : "", map_version_);
+    }
+    pub.cloud.reset();
+    replaceFolder(fresh, target);
+  } catch (const std::exception& err) {
+    addError(err.what());
+    has_map = false;
   }
-  if (map_in_folder_) {
-    const std::int64_t linked = nowNs();
-    for (const Pending& p : published_now)
-      publish_latency_ms_.add(1e-6 * static_cast<double>(linked - p.made_ns));
-  } else {
-    unpublished_.insert(unpublished_.begin(), published_now.begin(), published_now.end());
-  }
-  {
-    std::lock_guard<std::mutex> lock(version_mutex_);
-    status_ = session_.status(now);
-    groups_ = {version, session_.result().groups};
-  }
-  if (!map_in_folder_ || map_revision_ != revision) return;  // their points not published yet
   const std::int64_t done = nowNs();
-  for (const Pending& p : unpublished_)
-    publish_latency_ms_.add(1e-6 * static_cast<double>(done - p.made_ns));
-  unpublished_.clear();
+  if (has_map && writes_map) {
+    map_revision_ = pub.revision;
+    map_version_ = version;
+  }
+  map_in_folder_ = has_map;
+  {
+    std::lock_guard<std::mutex> lock(pub_mutex_);
+    if (has_map) {
+      for (const Pending& p : pub.covered) pub_.latency_ms.add(msBetween(p.made_ns, done));
+      ++(writes_map ? pub_.map_writes : pub_.map_reuses);
+      if (writes_map && pub.background) ++pub_.map_writes_in_background;
+    } else {
+      pub_.not_published.insert(pub_.not_published.end(), pub.covered.begin(), pub.covered.end());
+    }
+    pub_.wall_ms[pub.final    ? "publish_final"
+                 : writes_map ? "publish_with_map"
+                              : "publish_without_map"]
+        .add(msSince(start));
+    (pub.final ? pub_.final_cpu_s : pub_.publisher_cpu_s) += cpu_s;
+  }
+  std::lock_guard<std::mutex> lock(version_mutex_);
+  version_ = std::max(version_, version);
+  groups_ = pub.groups;
 }
 
 void LiveFusion::finish() {
@@ -397,7 +422,7 @@ void LiveFusion::finish() {
   wake_.notify_all();
   served_cv_.notify_all();
   if (thread_.joinable()) thread_.join();
-  if (map_writer_.joinable()) map_writer_.join();  // the final version takes it (publishFinal)
+  joinPublisher();  // the final version comes after it (publishFinal)
   session_.setCpuClock(CLOCK_PROCESS_CPUTIME_ID);
 }
 
@@ -405,8 +430,7 @@ void LiveFusion::publishFinal() {
   try {
     publish(true, true);
   } catch (const std::exception& err) {
-    logger().error("live fusion: final publication: {}", err.what());
-    errors_.push_back(err.what());
+    addError(std::string("final publication: ") + err.what());
   }
 }
 
@@ -438,6 +462,7 @@ nlohmann::json LiveFusion::report() const {
   j["map_reintegrations"] = session_.liveReintegrations();
   j["reintegrate_translation_m"] = params_.reintegrate_translation_m;
   j["reintegrate_rotation_deg"] = params_.reintegrate_rotation_deg;
+  j["max_reintegrations_per_round"] = params_.max_reintegrations_per_round;
   j["versions"] = version();
   j["entries"] = entries_;
   j["keyframes"] = keyframes_;
@@ -445,35 +470,38 @@ nlohmann::json LiveFusion::report() const {
   j["bytes_per_keyframe"] = keyframes_ ? static_cast<double>(bytes_) / keyframes_ : 0.0;
   j["publish_period_s"] = params_.publish_period_s;
   j["map_publish_period_s"] = params_.map_publish_period_s;
-  j["map_writes"] = map_writes_;
-  j["map_writes_in_background"] = background_map_writes_;
-  j["map_reuses"] = map_reuses_;
   j["keyframe_bytes"] = keyframe_bytes_;
   j["graph_entries"] = graph_entries_;
   j["graph_bytes"] = graph_bytes_;
   j["graph_bytes_per_keyframe"] = keyframes_ ? static_cast<double>(graph_bytes_) / keyframes_ : 0.0;
   j["keyframe_latency_ms"] = eval::timingToJson(latency_ms_);
   j["keyframes_measured"] = latency_ms_.count();
-  j["publish_latency_ms"] = eval::timingToJson(publish_latency_ms_);
   j["latency_parts_ms"] = {{"arrival", eval::timingToJson(arrival_ms_)},
                            {"queue", eval::timingToJson(queue_ms_)},
                            {"round", eval::timingToJson(mapping_round_ms_)},
                            {"in_group", eval::timingToJson(latency_in_group_ms_)},
+                           {"before_first_link", eval::timingToJson(latency_before_link_ms_)},
                            {"in_group_server_cpu", eval::timingToJson(server_cpu_to_map_ms_)},
                            {"keyframes_that_waited_for_their_graph", waited_for_graph_},
                            {"keyframes_that_waited_for_a_link", waited_for_group_}};
   j["round_ms"] = eval::timingToJson(round_ms_);
   nlohmann::json cpu = stage_cpu_s_;
-  cpu["publish"] = publish_cpu_s_;
-  cpu["publish_write_map_file_in_background (its own thread)"] = map_writer_cpu_s_;
-  if (final_publish_cpu_s_ > 0) cpu["publish_final (not the server thread)"] = final_publish_cpu_s_;
+  cpu["publish_snapshot"] = publish_cpu_s_;
+  std::lock_guard<std::mutex> lock(pub_mutex_);
+  j["publish_latency_ms"] = eval::timingToJson(pub_.latency_ms);
+  j["publish_ms"] = eval::timingToJson(pub_.wall_ms);
+  j["map_writes"] = pub_.map_writes;
+  j["map_writes_in_background"] = pub_.map_writes_in_background;
+  j["map_reuses"] = pub_.map_reuses;
+  cpu["publisher (its own thread)"] = pub_.publisher_cpu_s;
+  if (pub_.final_cpu_s > 0) cpu["publish_final (not the server thread)"] = pub_.final_cpu_s;
   j["server_thread_cpu_s_by_stage"] = cpu;
   j["server_thread_cpu_s"] = cpu_s_;
-  j["map_writer_cpu_s"] = map_writer_cpu_s_;
-  // The server's CPU: its thread's and the background map writes'.
+  j["publisher_cpu_s"] = pub_.publisher_cpu_s;
+  // The server's CPU: its thread's and the publisher's.
   j["server_cpu_ms_per_keyframe"] =
-      keyframes_ ? 1e3 * (cpu_s_ + map_writer_cpu_s_) / keyframes_ : 0.0;
-  j["errors"] = errors_;
+      keyframes_ ? 1e3 * (cpu_s_ + pub_.publisher_cpu_s) / keyframes_ : 0.0;
+  j["errors"] = pub_.errors;
   return j;
 }
 

@@ -639,10 +639,65 @@ TEST_F(MultiRobot, ALiveRoundMapsItsNewKeyframesBeforeItMovesTheOldOnes) {
   EXPECT_EQ(session.liveIntegrations(), 9u) << "nothing left to do";
 }
 
-TEST_F(MultiRobot, ALiveRoundWritesADueMapFileBesideTheRoundsAndALaterVersionLinksIt) {
-  // The map file is the costliest part of a version (rendezvous at real time: 44 % of the server
-  // thread's wall time); a round's due map file is written on a thread of its own while that
-  // version links the previous file, and the next version links the new one.
+TEST_F(MultiRobot, ALiveRoundReintegratesAtMostItsShareOfMovedKeyframes) {
+  // A regrouping can move every keyframe of a robot; integrating them all again in one round held
+  // up the next rounds' new keyframes (8-10 s of wall time in the kitchen at real time). A round
+  // re-integrates at most max_moves of them; the next rounds do the rest, and the map ends the
+  // same as when all are done at once.
+  const Config cfg = Config::fromString(splitPipeline("/nonexistent"), "s.yaml");
+  const PipelineSpec spec = parsePipeline(cfg, registry_);
+  HandLogs logs;
+  FusionSession capped(cfg, registry_, spec), all(cfg, registry_, spec);
+  std::map<int, std::size_t> fed;
+  const auto add = [&] {
+    bool fused = true;
+    for (FusionSession* s : {&capped, &all}) {
+      for (auto& [robot, entries] : logs.log)
+        for (std::size_t i = fed[robot]; i < entries.size(); ++i) s->add(entries[i]);
+      s->decode();
+      fused = s->fuse(false) && fused;
+    }
+    for (auto& [robot, entries] : logs.log) fed[robot] = entries.size();
+    return fused;
+  };
+  const LiveFusionParams p;
+  logs.firstRound();
+  logs.keyframe(2, 3);
+  logs.graph(2, lineGraph(2, 4));
+  ASSERT_TRUE(add());
+  capped.updateLiveMap(p, 2);
+  all.updateLiveMap(p);
+  ASSERT_EQ(capped.liveIntegrations(), 7u) << "new keyframes are not capped";
+  EXPECT_FALSE(capped.liveMovesPending());
+
+  // Robot 2's optimization moves its keyframes 1, 2, 3 by 10, 20 and 30 cm.
+  fusion::RobotMap r2 = lineGraph(2, 4);
+  for (int i = 1; i < 4; ++i) {
+    r2.graph.node({2, i}).T_world_node = along(0.05 * i, 0.1 * i);
+    r2.graph.mutableEdges()[static_cast<std::size_t>(i - 1)].T_from_to = along(0.05, 0.1);
+  }
+  logs.graph(2, r2);
+  ASSERT_TRUE(add());
+  capped.updateLiveMap(p, 2);
+  EXPECT_EQ(capped.liveReintegrations(), 2u);
+  EXPECT_TRUE(capped.liveMovesPending());
+  capped.updateLiveMap(p, 2);
+  EXPECT_EQ(capped.liveReintegrations(), 3u);
+  EXPECT_FALSE(capped.liveMovesPending());
+  all.updateLiveMap(p);
+  ASSERT_EQ(all.liveReintegrations(), 3u);
+  const PointCloudRGB a = capped.liveMapCloud(), b = all.liveMapCloud();
+  ASSERT_EQ(a.size(), b.size());
+  ASSERT_GT(a.size(), 0u);
+  for (std::size_t i = 0; i < a.size(); ++i)
+    ASSERT_LT((a.points[i] - b.points[i]).norm(), 1e-4f) << "point " << i;
+}
+
+TEST_F(MultiRobot, LiveRoundsGoOnWhileAVersionIsWrittenInTheBackground) {
+  // Publishing (the map's points, the files, the folder swap) took 0.5-1 s of the server
+  // thread's wall time per version at real time, and every keyframe queued meanwhile waited.
+  // The server thread now takes a snapshot and a publisher thread writes it: held at its start,
+  // the publisher must not hold up the rounds.
   const Config cfg = Config::fromString(splitPipeline("/nonexistent"), "s.yaml");
   const PipelineSpec spec = parsePipeline(cfg, registry_);
   test::TempDir out;
@@ -661,47 +716,64 @@ TEST_F(MultiRobot, ALiveRoundWritesADueMapFileBesideTheRoundsAndALaterVersionLin
   const auto report = [&] {
     return nlohmann::json::parse(readFile((out / "live" / "report.json").string()));
   };
+  const auto inMap = [&](int robot) {
+    for (const RobotLogStatus& s : live.status())
+      if (s.robot == robot) return s.keyframes_in_map;
+    return std::size_t{0};
+  };
   logs.firstRound();
   feed();
-  // The live thread may have published a version with these six keyframes by itself: the
-  // request then holds that version's file (the hardening run saw file_version 1 in version 2).
-  const std::uint64_t asked = live.publishNow();
-  const std::uint64_t first = report()["map"]["file_version"];
-  ASSERT_LE(first, asked);
+  live.publishNow();  // written on the server thread (a request)
   ASSERT_EQ(report()["map"]["keyframes"], 6);
-  const int writes = live.report()["map_writes"];
-  const int in_background = live.report().value("map_writes_in_background", 0);
-  const ino_t first_inode = fileInode(out / "live" / "map.ply");
 
+  std::promise<void> release;
+  std::shared_future<void> released = release.get_future().share();
+  std::atomic<int> held{0};
+  live.setPublishGate([&] {
+    ++held;
+    released.wait();
+  });
   logs.keyframe(2, 3);
   logs.graph(2, lineGraph(2, 4));
   feed();
-  // The rounds publish by themselves; the one that has the new keyframe in its map starts the
-  // file in the background and links the first version's.
-  nlohmann::json r;
-  for (int i = 0; i < 600; ++i) {
-    r = report();
-    if (r["live"].value("map_writes_in_background", 0) >= in_background + 1) break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  }
-  ASSERT_EQ(r["live"].value("map_writes_in_background", 0), in_background + 1) << r["live"].dump(1);
-  EXPECT_EQ(r["map"]["keyframes"], 7);
-  EXPECT_EQ(r["map"]["file_version"], first) << "the previous file, linked";
-  EXPECT_TRUE(r["map"]["file_reused"].get<bool>());
-  const std::uint64_t started = r["version"];
+  for (int i = 0; i < 6000 && held == 0; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  ASSERT_EQ(held, 1) << "no version started in the background";
+  // The publisher is held: the next keyframes still get into the map.
+  logs.keyframe(2, 4);
+  logs.graph(2, lineGraph(2, 5));
+  feed();
+  for (int i = 0; i < 6000 && inMap(2) < 5; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  EXPECT_EQ(inMap(2), 5u) << "a round waited for the publisher";
+  EXPECT_EQ(held, 1) << "a second version started before the first was written";
+  EXPECT_EQ(report()["map"]["keyframes"], 6) << "the held version is not in the folder yet";
+  live.setPublishGate({});
+  release.set_value();
 
-  // A request waits for that file and links it: it holds all 7 keyframes (their publication
-  // latency is counted), written once, in the version that started it.
+  // Once the publisher is free, the version that waited for it is published by the rounds (no
+  // new entry, no request), its changed map file written in the background.
+  nlohmann::json r;
+  for (int i = 0; i < 6000; ++i) {
+    r = report();
+    if (r["map"]["keyframes"] == 8) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  EXPECT_EQ(r["map"]["keyframes"], 8);
+  EXPECT_EQ(r["map"]["file_version"], r["version"]);
+  // The publisher counts the version once it is in place (version() then says it).
+  for (int i = 0; i < 6000 && live.version() < r["version"].get<std::uint64_t>(); ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  EXPECT_GE(live.report()["map_writes_in_background"].get<int>(), 1);
+
+  // A request after it: the folder holds all 8 keyframes, each version a whole folder.
   const std::uint64_t v = live.publishNow();
   r = report();
-  EXPECT_GT(v, started);
-  EXPECT_EQ(r["map"]["file_version"], started);
-  EXPECT_TRUE(r["map"]["file_reused"].get<bool>());
-  EXPECT_NE(fileInode(out / "live" / "map.ply"), first_inode);
-  EXPECT_EQ(r["live"]["map_writes"], writes + 1);
-  EXPECT_EQ(live.report()["publish_latency_ms"]["count"], 7);
+  EXPECT_EQ(r["version"], v);
+  EXPECT_EQ(r["map"]["keyframes"], 8);
+  EXPECT_EQ(live.report()["publish_latency_ms"]["count"], 8);
   for (const auto& e : fs::directory_iterator(out.path()))
-    EXPECT_EQ(e.path().filename().string().find("live.map-"), std::string::npos)
+    EXPECT_EQ(e.path().filename().string().find("live."), std::string::npos)
         << "staging folder left: " << e.path();
 }
 

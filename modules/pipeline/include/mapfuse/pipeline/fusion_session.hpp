@@ -13,6 +13,7 @@
 // so a state "as of" given sequence numbers is reproducible.
 #include <cstdint>
 #include <ctime>
+#include <functional>
 #include <map>
 #include <memory>
 #include <string>
@@ -53,6 +54,10 @@ struct LiveFusionParams {
   /// Run the fusion's dense refinement (fusion.refiner) in live rounds too; the final fusion
   /// always runs it when one is configured.
   bool refine = false;
+  /// A round re-integrates at most this many moved keyframes (the ones that moved most first);
+  /// the others wait for the next rounds, which come after the new keyframes of those rounds.
+  /// 0: no limit. Only the live map's look mid-run depends on it, never the final map.
+  int max_reintegrations_per_round = 4;
   std::string folder = "live";  ///< the live outputs, inside the output folder
 
   template <class V>
@@ -68,6 +73,9 @@ struct LiveFusionParams {
             "A keyframe in the live map whose fused pose moves more than this is integrated again "
             "at the new pose (voxel: moved out and in; tsdf, octomap: the live map is rebuilt).");
     v.param("reintegrate_rotation_deg", reintegrate_rotation_deg, "deg", "... or turns this much.");
+    v.param("max_reintegrations_per_round", max_reintegrations_per_round, "",
+            "Moved keyframes integrated again per round at most (the most moved first; the rest "
+            "in the next rounds, after their new keyframes); 0: no limit.");
     v.param("refine", refine, "",
             "Also run the dense refinement in live rounds (the final fusion always does).");
     v.param("folder", folder, "", "Folder of the live outputs inside the output folder.");
@@ -146,11 +154,17 @@ class FusionSession {
   /// at its old pose and integrated at the new one (voxel); a map kind that cannot take a frame
   /// out (TSDF, OctoMap) is rebuilt from the stored keyframes instead. Keyframes of robots that
   /// left the group are taken out (or the map rebuilt) the same way.
-  void updateLiveMap(const LiveFusionParams& params);
+  /// `max_moves` > 0: at most that many moved keyframes are integrated again (those that moved
+  /// most first); liveMovesPending() then says whether some wait.
+  void updateLiveMap(const LiveFusionParams& params, int max_moves = 0);
+  /// Called with each keyframe right after its points went into the live map.
+  using OnIntegrated = std::function<void(const NodeId&)>;
   /// The first part of updateLiveMap() alone: the new keyframes integrated (or, when the map must
   /// be rebuilt, all of it); the re-integrations and removals are left to the next
   /// updateLiveMap(). A live round puts new keyframes into the map before it moves old ones.
-  void addToLiveMap(const LiveFusionParams& params);
+  void addToLiveMap(const LiveFusionParams& params, const OnIntegrated& on_integrated = {});
+  /// Whether the last updateLiveMap() left moved keyframes for later (its `max_moves`).
+  bool liveMovesPending() const { return live_moves_pending_; }
 
   // --- Outputs -------------------------------------------------------------------------------
   /// After fuse() and map(): maps, native map formats, trajectories, keyframe poses, graphs and
@@ -165,6 +179,26 @@ class FusionSession {
                         const nlohmann::json& extra = nlohmann::json::object(),
                         std::int64_t now_ns = 0, const std::string& reuse_map_from = "",
                         std::uint64_t map_version = 0);
+  /// A live version's content, copied from the session (the fusion's thread) so that another
+  /// thread can write it while the session goes on: trajectories, fused graph, report body.
+  struct LiveOutputs {
+    std::uint64_t version = 0;
+    std::map<std::string, Trajectory> trajectories;  ///< by robot name
+    PoseGraph graph;
+    nlohmann::json report;  ///< report.json without map.file_* and outputs
+    bool has_map = false;   ///< a map exists (live or final) and the pipeline exports one
+  };
+  LiveOutputs liveOutputs(std::uint64_t version, const nlohmann::json& extra = {},
+                          std::int64_t now_ns = 0) const;
+  /// Writes `o` into `out`: the map file from `cloud` when given, else a hard link to the one in
+  /// `reuse_map_from` (written in version `map_version`). Reads only the session's pipeline and
+  /// exporter: may run on another thread beside the session's steps. Returns whether the folder
+  /// holds a map file.
+  bool writeLiveOutputs(OutputWriter& out, LiveOutputs& o, const PointCloudRGB* cloud,
+                        const std::string& reuse_map_from, std::uint64_t map_version) const;
+  /// The map the live outputs show: the final one after map(), else the live one (empty
+  /// before either).
+  PointCloudRGB currentMapCloud();
 
   /// The live map as a point cloud (empty before the first updateLiveMap()), and a cloud written
   /// as the map file at `path` with the pipeline's map output; false when there is none. For a
@@ -222,7 +256,8 @@ class FusionSession {
   nlohmann::json fusionReport() const;
   std::string nameOf(int robot) const;
   enum class LiveMapStep { kAll, kAddNew };
-  void updateLiveMap(const LiveFusionParams& params, LiveMapStep step);
+  void updateLiveMap(const LiveFusionParams& params, LiveMapStep step, int max_moves,
+                     const OnIntegrated& on_integrated);
 
   const Config& cfg_;
   PluginRegistry& registry_;
@@ -252,6 +287,7 @@ class FusionSession {
   std::vector<int> live_group_;
   std::map<NodeId, Eigen::Isometry3d> live_integrated_;
   std::size_t live_integrations_ = 0, live_reintegrations_ = 0;
+  bool live_moves_pending_ = false;
   std::uint64_t map_revision_ = 0;
   StageTimes times_;
   std::map<std::string, double> cpu_s_;
