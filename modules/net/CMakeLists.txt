@@ -108,6 +108,13 @@ if(MAPFUSE_BUILD_TESTS AND "pipeline" IN_LIST MAPFUSE_MODULES)
   set_tests_properties(net.distributed_robot_gone PROPERTIES LABELS "net;integration" TIMEOUT 900
     SKIP_RETURN_CODE 77
     ENVIRONMENT "KILL_FOR_GOOD=1;GONE_AFTER_S=10;PEER_WAIT_S=5;KILL_AT_ENTRIES=8")
+  # `mapfuse bench live --transport grpc` (serve and agents as processes, mutual TLS) on the short
+  # kitchen: it produces its figures (not checked against targets: that is the benchmark's).
+  add_test(NAME bench.live_grpc_short
+    COMMAND ${PROJECT_SOURCE_DIR}/test/net/bench_live_grpc.sh $<TARGET_FILE:mapfuse>
+            ${PROJECT_SOURCE_DIR})
+  set_tests_properties(bench.live_grpc_short PROPERTIES LABELS "net;integration;bench" TIMEOUT 600
+    SKIP_RETURN_CODE 77)
   # A server without a display whose pipeline lists snapshots (issue 27).
   add_test(NAME net.serve_without_display
     COMMAND ${PROJECT_SOURCE_DIR}/test/net/serve_without_display.sh $<TARGET_FILE:mapfuse>
