@@ -383,22 +383,10 @@ void FusionSession::addToLiveMap(const LiveFusionParams& p, const OnIntegrated& 
   updateLiveMap(p, LiveMapStep::kAddNew, 0, on_integrated);
 }
 
-void FusionSession::updateLiveMap(const LiveFusionParams& p, LiveMapStep step, int max_moves,
-                                  const OnIntegrated& on_integrated) {
-  ScopedTimer t(times_["live_map"]);
-  CpuScope c(cpu_s_["live_map"], cpu_clock_);
+FusionSession::LiveMapPlan FusionSession::planLiveMap(const LiveFusionParams& p,
+                                                      const std::vector<int>& group) const {
   const PoseGraph& g = result_.graph;
-  std::vector<int> group = result_.groups.empty() ? std::vector<int>{} : result_.groups[0].robots;
-  std::sort(group.begin(), group.end());
-  const auto inGroup = [&](int r) { return std::binary_search(group.begin(), group.end(), r); };
-  const auto keyframe = [&](const NodeId& id) -> const Keyframe* {
-    const auto& kfs = logs_.at(id.robot)->map.keyframes;
-    return id.index >= 0 && id.index < static_cast<std::int64_t>(kfs.size())
-               ? &kfs[static_cast<std::size_t>(id.index)]
-               : nullptr;
-  };
-  // What the map holds against what it should: keyframes to add, to move, to take out.
-  std::vector<NodeId> add, move, remove;
+  LiveMapPlan plan;
   std::vector<std::pair<double, NodeId>> moves;  // (how far, which), the farthest first
   for (int r : group)
     for (const Keyframe& kf : logs_.at(r)->map.keyframes) {
@@ -406,16 +394,37 @@ void FusionSession::updateLiveMap(const LiveFusionParams& p, LiveMapStep step, i
       if (!g.hasNode(id) || kf.frame.depth.empty()) continue;
       auto it = live_integrated_.find(id);
       if (it == live_integrated_.end())
-        add.push_back(id);
+        plan.add.push_back(id);
       else if (moved(it->second, g.node(id).T_world_node, p.reintegrate_translation_m,
                      p.reintegrate_rotation_deg))
         moves.emplace_back(moveScore(it->second, g.node(id).T_world_node, p), id);
     }
   std::stable_sort(moves.begin(), moves.end(),
                    [](const auto& a, const auto& b) { return a.first > b.first; });
-  for (const auto& m : moves) move.push_back(m.second);
+  for (const auto& m : moves) plan.move.push_back(m.second);
   for (const auto& entry : live_integrated_)
-    if (!inGroup(entry.first.robot) || !g.hasNode(entry.first)) remove.push_back(entry.first);
+    if (!std::binary_search(group.begin(), group.end(), entry.first.robot) ||
+        !g.hasNode(entry.first))
+      plan.remove.push_back(entry.first);
+  return plan;
+}
+
+void FusionSession::updateLiveMap(const LiveFusionParams& p, LiveMapStep step, int max_moves,
+                                  const OnIntegrated& on_integrated) {
+  ScopedTimer t(times_["live_map"]);
+  CpuScope c(cpu_s_["live_map"], cpu_clock_);
+  const PoseGraph& g = result_.graph;
+  std::vector<int> group = result_.groups.empty() ? std::vector<int>{} : result_.groups[0].robots;
+  std::sort(group.begin(), group.end());
+  const auto keyframe = [&](const NodeId& id) -> const Keyframe* {
+    const auto& kfs = logs_.at(id.robot)->map.keyframes;
+    return id.index >= 0 && id.index < static_cast<std::int64_t>(kfs.size())
+               ? &kfs[static_cast<std::size_t>(id.index)]
+               : nullptr;
+  };
+  // What the map holds against what it should: keyframes to add, to move, to take out.
+  LiveMapPlan plan = planLiveMap(p, group);
+  std::vector<NodeId>&add = plan.add, &move = plan.move, &remove = plan.remove;
   // A kind that can take a keyframe back out (voxel) re-integrates only the keyframes that
   // moved; the others (TSDF, OctoMap) are rebuilt from the stored keyframes at the new poses.
   const bool rebuild = !live_ || ((!move.empty() || !remove.empty()) && !live_->canDeintegrate());

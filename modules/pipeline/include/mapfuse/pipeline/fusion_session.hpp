@@ -256,6 +256,12 @@ class FusionSession {
   nlohmann::json fusionReport() const;
   std::string nameOf(int robot) const;
   enum class LiveMapStep { kAll, kAddNew };
+  /// What the live map holds against what it should: keyframes of `group` (sorted) to add, those
+  /// that moved (the farthest first), those to take out.
+  struct LiveMapPlan {
+    std::vector<NodeId> add, move, remove;
+  };
+  LiveMapPlan planLiveMap(const LiveFusionParams& params, const std::vector<int>& group) const;
   void updateLiveMap(const LiveFusionParams& params, LiveMapStep step, int max_moves,
                      const OnIntegrated& on_integrated);
 
