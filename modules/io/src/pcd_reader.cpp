@@ -51,105 +51,132 @@ class HeaderParser {
 
   Header parse() {
     std::size_t pos = 0;
-    bool seen_size = false, seen_type = false, seen_count = false, seen_width = false,
-         seen_height = false, seen_points = false, seen_fields = false;
-    std::vector<std::string> seen;  // keys of the lines read, each allowed once
     for (;;) {
-      if (pos >= bytes_.size()) refuseHeader("no DATA line");
-      if (line_ >= kMaxHeaderLines)
-        refuseHeader("no DATA line in the first " + std::to_string(kMaxHeaderLines) + " lines");
-      std::size_t end = bytes_.find('\n', pos);
-      const std::size_t next = end == std::string::npos ? bytes_.size() : end + 1;
-      if (end == std::string::npos) end = bytes_.size();
-      std::string_view line(bytes_.data() + pos, end - pos);
-      pos = next;
-      ++line_;
-      if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
-      for (const char c : line)
-        if ((static_cast<unsigned char>(c) < 0x20 && c != '\t') ||
-            static_cast<unsigned char>(c) > 0x7e)
-          refuseLine("not ASCII text");
+      const auto line = nextLine(pos);
       const auto words = splitWords(line);
       if (words.empty() || words[0][0] == '#') continue;
       std::string key(words[0]);
       if (key == "COLUMNS") key = "FIELDS";  // the name before PCD v0.7
       const std::vector<std::string_view> values(words.begin() + 1, words.end());
-      for (const auto& k : seen)
+      for (const auto& k : seen_)
         if (k == key) refuseLine("a second " + key + " line (each header line is given once)");
-      seen.push_back(key);
-      if (key == "VERSION") {
-        continue;
-      } else if (key == "FIELDS") {
-        if (values.empty()) refuseLine("FIELDS without field names");
-        for (const auto& v : values) {
-          Field f;
-          f.name = std::string(v);
-          if (f.name != "_")
-            for (const auto& other : h_.fields)
-              if (other.name == f.name) refuseLine("field '" + f.name + "' is given twice");
-          h_.fields.push_back(std::move(f));
-        }
-        seen_fields = true;
-      } else if (key == "SIZE" || key == "TYPE" || key == "COUNT") {
-        if (!seen_fields) refuseLine(key + " before FIELDS");
-        if (values.size() != h_.fields.size())
-          refuseLine(key + " has " + std::to_string(values.size()) + " values for " +
-                     std::to_string(h_.fields.size()) + " fields");
-        for (std::size_t i = 0; i < values.size(); ++i) {
-          Field& f = h_.fields[i];
-          const std::string v(values[i]);
-          if (key == "SIZE") {
-            if (v != "1" && v != "2" && v != "4" && v != "8")
-              refuseLine("SIZE value '" + v + "' (a PCD field has 1, 2, 4 or 8 bytes)");
-            f.size = static_cast<unsigned>(v[0] - '0');
-          } else if (key == "TYPE") {
-            if (v != "I" && v != "U" && v != "F" && v != "i" && v != "u" && v != "f")
-              refuseLine("TYPE value '" + v + "' (a PCD field is of type I, U or F)");
-            f.type = static_cast<char>(v[0] & ~0x20);
-          } else {
-            f.count = number(v, "COUNT");
-            if (f.count == 0) refuseLine("COUNT value '0' (a field has at least one value)");
-          }
-        }
-        (key == "SIZE" ? seen_size : key == "TYPE" ? seen_type : seen_count) = true;
-      } else if (key == "WIDTH" || key == "HEIGHT" || key == "POINTS") {
-        if (values.size() != 1) refuseLine(key + " needs one value");
-        const std::uint64_t v = number(values[0], key.c_str());
-        if (key == "WIDTH") {
-          h_.width = v;
-          seen_width = true;
-        } else if (key == "HEIGHT") {
-          h_.height = v;
-          seen_height = true;
-        } else {
-          h_.points = v;
-          seen_points = true;
-        }
-      } else if (key == "VIEWPOINT") {
-        if (values.size() != 7) refuseLine("VIEWPOINT needs 7 values (tx ty tz qw qx qy qz)");
-      } else if (key == "DATA") {
-        if (values.size() != 1) refuseLine("DATA needs one value");
-        if (values[0] == "ascii")
-          h_.encoding = Encoding::kAscii;
-        else if (values[0] == "binary")
-          h_.encoding = Encoding::kBinary;
-        else if (values[0] == "binary_compressed")
-          h_.encoding = Encoding::kCompressed;
-        else
-          refuseLine("DATA '" + std::string(values[0]) +
-                     "' (expected ascii, binary or binary_compressed)");
+      seen_.push_back(key);
+      if (key == "DATA") {
+        readData(values);
         h_.data_offset = pos;
         break;
-      } else {
-        refuseLine("unknown keyword '" + key + "'");
       }
+      readLine(key, values);
     }
     h_.lines = line_;
-    if (!seen_fields) refuseHeader("no FIELDS line before DATA");
+    if (!seen_fields_) refuseHeader("no FIELDS line before DATA");
     // SIZE, TYPE and COUNT default to 4, F and 1, as in PCL; the combinations must exist.
-    (void)seen_size;
-    (void)seen_type;
-    (void)seen_count;
+    layOutFields();
+    countPoints();
+    return h_;
+  }
+
+ private:
+  /// The header line at `pos` (without its line end), `pos` moved past it; refused when it is
+  /// not ASCII text or when the file ends (or passes kMaxHeaderLines) before a DATA line.
+  std::string_view nextLine(std::size_t& pos) {
+    if (pos >= bytes_.size()) refuseHeader("no DATA line");
+    if (line_ >= kMaxHeaderLines)
+      refuseHeader("no DATA line in the first " + std::to_string(kMaxHeaderLines) + " lines");
+    std::size_t end = bytes_.find('\n', pos);
+    const std::size_t next = end == std::string::npos ? bytes_.size() : end + 1;
+    if (end == std::string::npos) end = bytes_.size();
+    std::string_view line(bytes_.data() + pos, end - pos);
+    pos = next;
+    ++line_;
+    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+    for (const char c : line)
+      if ((static_cast<unsigned char>(c) < 0x20 && c != '\t') ||
+          static_cast<unsigned char>(c) > 0x7e)
+        refuseLine("not ASCII text");
+    return line;
+  }
+
+  /// One header line before DATA.
+  void readLine(const std::string& key, const std::vector<std::string_view>& values) {
+    if (key == "VERSION") {
+      return;
+    } else if (key == "FIELDS") {
+      readFields(values);
+    } else if (key == "SIZE" || key == "TYPE" || key == "COUNT") {
+      readFieldValues(key, values);
+    } else if (key == "WIDTH" || key == "HEIGHT" || key == "POINTS") {
+      if (values.size() != 1) refuseLine(key + " needs one value");
+      const std::uint64_t v = number(values[0], key.c_str());
+      if (key == "WIDTH") {
+        h_.width = v;
+        seen_width_ = true;
+      } else if (key == "HEIGHT") {
+        h_.height = v;
+        seen_height_ = true;
+      } else {
+        h_.points = v;
+        seen_points_ = true;
+      }
+    } else if (key == "VIEWPOINT") {
+      if (values.size() != 7) refuseLine("VIEWPOINT needs 7 values (tx ty tz qw qx qy qz)");
+    } else {
+      refuseLine("unknown keyword '" + key + "'");
+    }
+  }
+
+  void readFields(const std::vector<std::string_view>& values) {
+    if (values.empty()) refuseLine("FIELDS without field names");
+    for (const auto& v : values) {
+      Field f;
+      f.name = std::string(v);
+      if (f.name != "_")
+        for (const auto& other : h_.fields)
+          if (other.name == f.name) refuseLine("field '" + f.name + "' is given twice");
+      h_.fields.push_back(std::move(f));
+    }
+    seen_fields_ = true;
+  }
+
+  /// SIZE, TYPE or COUNT: one value per field.
+  void readFieldValues(const std::string& key, const std::vector<std::string_view>& values) {
+    if (!seen_fields_) refuseLine(key + " before FIELDS");
+    if (values.size() != h_.fields.size())
+      refuseLine(key + " has " + std::to_string(values.size()) + " values for " +
+                 std::to_string(h_.fields.size()) + " fields");
+    for (std::size_t i = 0; i < values.size(); ++i) {
+      Field& f = h_.fields[i];
+      const std::string v(values[i]);
+      if (key == "SIZE") {
+        if (v != "1" && v != "2" && v != "4" && v != "8")
+          refuseLine("SIZE value '" + v + "' (a PCD field has 1, 2, 4 or 8 bytes)");
+        f.size = static_cast<unsigned>(v[0] - '0');
+      } else if (key == "TYPE") {
+        if (v != "I" && v != "U" && v != "F" && v != "i" && v != "u" && v != "f")
+          refuseLine("TYPE value '" + v + "' (a PCD field is of type I, U or F)");
+        f.type = static_cast<char>(v[0] & ~0x20);
+      } else {
+        f.count = number(v, "COUNT");
+        if (f.count == 0) refuseLine("COUNT value '0' (a field has at least one value)");
+      }
+    }
+  }
+
+  void readData(const std::vector<std::string_view>& values) {
+    if (values.size() != 1) refuseLine("DATA needs one value");
+    if (values[0] == "ascii")
+      h_.encoding = Encoding::kAscii;
+    else if (values[0] == "binary")
+      h_.encoding = Encoding::kBinary;
+    else if (values[0] == "binary_compressed")
+      h_.encoding = Encoding::kCompressed;
+    else
+      refuseLine("DATA '" + std::string(values[0]) +
+                 "' (expected ascii, binary or binary_compressed)");
+  }
+
+  /// Each field's offset in a point, and the point's size.
+  void layOutFields() {
     std::uint64_t offset = 0;
     for (Field& f : h_.fields) {
       if (f.type == 'F' && f.size != 4 && f.size != 8)
@@ -159,24 +186,25 @@ class HeaderParser {
       offset += f.size * f.count;  // f.count < 10^9: no overflow with any number of fields
     }
     h_.point_step = offset;
-    // Points: WIDTH x HEIGHT, which POINTS must equal; without WIDTH and HEIGHT (PCD v0.6)
-    // POINTS alone, one row.
-    if (!seen_width && !seen_height) {
-      if (!seen_points) refuseHeader("no WIDTH, HEIGHT or POINTS line");
+  }
+
+  /// Points: WIDTH x HEIGHT, which POINTS must equal; without WIDTH and HEIGHT (PCD v0.6)
+  /// POINTS alone, one row.
+  void countPoints() {
+    if (!seen_width_ && !seen_height_) {
+      if (!seen_points_) refuseHeader("no WIDTH, HEIGHT or POINTS line");
       h_.width = h_.points;
       h_.height = 1;
     } else {
-      if (!seen_width) refuseHeader("HEIGHT without WIDTH");
-      if (!seen_height) h_.height = 1;
-      if (!seen_points) h_.points = h_.width * h_.height;
+      if (!seen_width_) refuseHeader("HEIGHT without WIDTH");
+      if (!seen_height_) h_.height = 1;
+      if (!seen_points_) h_.points = h_.width * h_.height;
       if (h_.width * h_.height != h_.points)  // each below 10^9: no overflow
         refuseHeader("WIDTH " + std::to_string(h_.width) + " x HEIGHT " +
                      std::to_string(h_.height) + " is not POINTS " + std::to_string(h_.points));
     }
-    return h_;
   }
 
- private:
   [[noreturn]] void refuseHeader(const std::string& why) const {
     throw IoError("cannot read PCD '" + path_ + "': " + why);
   }
@@ -196,6 +224,8 @@ class HeaderParser {
   const std::string& path_;
   Header h_;
   int line_ = 0;
+  std::vector<std::string> seen_;  // keys of the lines read, each allowed once
+  bool seen_width_ = false, seen_height_ = false, seen_points_ = false, seen_fields_ = false;
 };
 
 /// LZF (liblzf's format, as PCL writes it) into exactly `out_len` bytes; false when the data is
@@ -332,146 +362,191 @@ struct Column {
   double at(std::size_t i) const { return valueAt(base + i * stride, type, size); }
 };
 
-}  // namespace
+int fieldIndex(const Header& h, const char* name) {
+  for (std::size_t i = 0; i < h.fields.size(); ++i)
+    if (h.fields[i].name == name) return static_cast<int>(i);
+  return -1;
+}
 
-PointCloudRGB parsePcd(const std::string& bytes, const std::string& path) {
-  const Header h = HeaderParser(bytes, path).parse();
-  const std::uint64_t n = h.points, step = h.point_step;
-  const std::uint64_t file_size = bytes.size();
-  const auto refuseSizes = [&](const std::string& why) {
-    throw IoError("cannot read PCD '" + path + "': the header announces " + std::to_string(n) +
-                  " points of " + std::to_string(step) + " bytes, " + why);
-  };
-  // Nothing is allocated for the points before the file is known to be able to hold them: in
-  // no encoding more than 88 bytes per byte of the file (LZF, the densest, expands 88 times).
-  if (n > (88 * file_size + 64) / step)
-    refuseSizes("more bytes of point data than a file of " + std::to_string(file_size) +
-                " bytes can hold");
+/// The point data of one file being read: the header, where the body starts and how big it is.
+class PointData {
+ public:
+  PointData(const Header& h, const std::string& bytes, const std::string& path)
+      : h_(h), bytes_(bytes), path_(path), n_(h.points), step_(h.point_step) {}
 
-  const auto fieldIndex = [&](const char* name) -> int {
-    for (std::size_t i = 0; i < h.fields.size(); ++i)
-      if (h.fields[i].name == name) return static_cast<int>(i);
-    return -1;
-  };
-  for (const char* f : {"x", "y", "z"})
-    if (fieldIndex(f) < 0) throw IoError("PCD '" + path + "' has no '" + f + "' field");
-  int rgb = fieldIndex("rgb");
-  if (rgb < 0) rgb = fieldIndex("rgba");
-  if (rgb >= 0 && h.fields[rgb].size != 4)
-    throw IoError("cannot read PCD '" + path + "': field '" + h.fields[rgb].name + "' has SIZE " +
-                  std::to_string(h.fields[rgb].size) + " (a packed colour has 4 bytes)");
-  const bool has_normals = fieldIndex("normal_x") >= 0;
+  /// Refuses a header whose points cannot be in the file or that lacks x, y, z (before anything
+  /// is allocated for the points).
+  void check() const {
+    // In no encoding more than 88 bytes per byte of the file (LZF, the densest, expands 88 times).
+    if (n_ > (88 * fileSize() + 64) / step_)
+      refuseSizes("more bytes of point data than a file of " + std::to_string(fileSize()) +
+                  " bytes can hold");
+    for (const char* f : {"x", "y", "z"})
+      if (fieldIndex(h_, f) < 0) throw IoError("PCD '" + path_ + "' has no '" + f + "' field");
+    const int rgb = colourField();
+    if (rgb >= 0 && h_.fields[rgb].size != 4)
+      throw IoError("cannot read PCD '" + path_ + "': field '" + h_.fields[rgb].name +
+                    "' has SIZE " + std::to_string(h_.fields[rgb].size) +
+                    " (a packed colour has 4 bytes)");
+  }
 
-  PointCloudRGB out;
-  if (n == 0) return out;
+  /// The points as a cloud (decoding ASCII or LZF first).
+  PointCloudRGB read() {
+    PointCloudRGB out;
+    if (n_ == 0) return out;
+    data_ = reinterpret_cast<const unsigned char*>(bytes_.data()) + h_.data_offset;
+    if (h_.encoding == Encoding::kAscii) {
+      decodeAscii();
+    } else if (h_.encoding == Encoding::kBinary) {
+      if (n_ > body() / step_)
+        refuseSizes("but the file is truncated (" + std::to_string(body()) + " bytes)");
+    } else {
+      decompress();
+    }
+    toCloud(out);
+    return out;
+  }
 
-  const std::size_t body = file_size > h.data_offset ? file_size - h.data_offset : 0;
-  const auto* data = reinterpret_cast<const unsigned char*>(bytes.data()) + h.data_offset;
-  std::vector<unsigned char> buffer;  // decoded points (ASCII, compressed)
-  bool field_major = false;           // binary_compressed stores all x, then all y, ...
-  if (h.encoding == Encoding::kAscii) {
+ private:
+  std::uint64_t fileSize() const { return bytes_.size(); }
+  std::size_t body() const { return fileSize() > h_.data_offset ? fileSize() - h_.data_offset : 0; }
+  int colourField() const {
+    const int rgb = fieldIndex(h_, "rgb");
+    return rgb >= 0 ? rgb : fieldIndex(h_, "rgba");
+  }
+  [[noreturn]] void refuseSizes(const std::string& why) const {
+    throw IoError("cannot read PCD '" + path_ + "': the header announces " + std::to_string(n_) +
+                  " points of " + std::to_string(step_) + " bytes, " + why);
+  }
+
+  /// ASCII points, one a line, into buffer_.
+  void decodeAscii() {
     std::uint64_t values = 0;
-    for (const auto& f : h.fields) values += f.count;
+    for (const auto& f : h_.fields) values += f.count;
     // Each value takes at least one character and one separator.
-    if (n > (body + 1) / (2 * values))
-      refuseSizes("but the file holds only " + std::to_string(body) + " bytes of ASCII data");
-    buffer.resize(n * step);
-    std::size_t pos = h.data_offset;
-    int line_no = h.lines;
+    if (n_ > (body() + 1) / (2 * values))
+      refuseSizes("but the file holds only " + std::to_string(body()) + " bytes of ASCII data");
+    buffer_.resize(n_ * step_);
+    std::size_t pos = h_.data_offset;
+    int line_no = h_.lines;
     std::uint64_t i = 0;
     std::vector<std::string_view> words;
-    while (i < n) {
-      if (pos >= bytes.size())
-        throw IoError("cannot read PCD '" + path + "': the file ends after " + std::to_string(i) +
-                      " of " + std::to_string(n) + " points");
-      std::size_t end = bytes.find('\n', pos);
-      if (end == std::string::npos) end = bytes.size();
-      const std::string_view line(bytes.data() + pos, end - pos);
+    while (i < n_) {
+      if (pos >= bytes_.size())
+        throw IoError("cannot read PCD '" + path_ + "': the file ends after " + std::to_string(i) +
+                      " of " + std::to_string(n_) + " points");
+      std::size_t end = bytes_.find('\n', pos);
+      if (end == std::string::npos) end = bytes_.size();
+      const std::string_view line(bytes_.data() + pos, end - pos);
       pos = end + 1;
       ++line_no;
       words = splitWords(line);
       if (!words.empty() && words.back() == "\r") words.pop_back();
       if (!words.empty() && words.back().back() == '\r') words.back().remove_suffix(1);
       if (words.empty()) continue;
-      const auto refuseLine = [&](const std::string& why) {
-        throw IoError("cannot read PCD '" + path + "': line " + std::to_string(line_no) + ": " +
-                      why);
-      };
-      if (words.size() != values)
-        refuseLine(std::to_string(words.size()) + " values, expected " + std::to_string(values));
-      std::size_t w = 0;
-      unsigned char* point = buffer.data() + i * step;
-      for (const auto& f : h.fields)
-        for (std::uint64_t c = 0; c < f.count; ++c, ++w)
-          if (!parseValue(words[w], f.type, f.size, point + f.offset + c * f.size))
-            refuseLine("'" + std::string(words[w]) + "' is not a value of field '" + f.name +
-                       "' (TYPE " + f.type + ", SIZE " + std::to_string(f.size) + ")");
+      parseAsciiPoint(words, values, line_no, buffer_.data() + i * step_);
       ++i;
     }
-    data = buffer.data();
-  } else if (h.encoding == Encoding::kBinary) {
-    if (n > body / step)
-      refuseSizes("but the file is truncated (" + std::to_string(body) + " bytes)");
-  } else {
+    data_ = buffer_.data();
+  }
+
+  void parseAsciiPoint(const std::vector<std::string_view>& words, std::uint64_t values,
+                       int line_no, unsigned char* point) const {
+    const auto refuseLine = [&](const std::string& why) {
+      throw IoError("cannot read PCD '" + path_ + "': line " + std::to_string(line_no) + ": " +
+                    why);
+    };
+    if (words.size() != values)
+      refuseLine(std::to_string(words.size()) + " values, expected " + std::to_string(values));
+    std::size_t w = 0;
+    for (const auto& f : h_.fields)
+      for (std::uint64_t c = 0; c < f.count; ++c, ++w)
+        if (!parseValue(words[w], f.type, f.size, point + f.offset + c * f.size))
+          refuseLine("'" + std::string(words[w]) + "' is not a value of field '" + f.name +
+                     "' (TYPE " + f.type + ", SIZE " + std::to_string(f.size) + ")");
+  }
+
+  /// binary_compressed: LZF of all x, then all y, ... into buffer_.
+  void decompress() {
     // The body starts with the compressed and the uncompressed size (uint32, as PCL writes them).
     std::uint32_t sizes[2] = {0, 0};
-    if (body < sizeof sizes) refuseSizes("but the compressed data has no size header");
-    std::memcpy(sizes, data, sizeof sizes);
+    if (body() < sizeof sizes) refuseSizes("but the compressed data has no size header");
+    std::memcpy(sizes, data_, sizeof sizes);
     const std::uint64_t compressed = sizes[0], uncompressed = sizes[1];
-    if (compressed > body - sizeof sizes)
+    if (compressed > body() - sizeof sizes)
       refuseSizes("but its data claims " + std::to_string(compressed) +
-                  " compressed bytes, more than the " + std::to_string(body - sizeof sizes) +
+                  " compressed bytes, more than the " + std::to_string(body() - sizeof sizes) +
                   " the file holds");
-    if (uncompressed != n * step)
+    if (uncompressed != n_ * step_)
       refuseSizes("but its data claims " + std::to_string(uncompressed) + " uncompressed bytes");
     if (uncompressed > 88 * compressed + 8)
       refuseSizes("but " + std::to_string(compressed) + " compressed bytes cannot hold " +
                   std::to_string(uncompressed) + " bytes");
-    buffer.resize(uncompressed);
-    if (!lzfDecompress(data + sizeof sizes, compressed, buffer.data(), buffer.size()))
-      throw IoError("cannot read PCD '" + path + "': the compressed data is corrupt (LZF)");
-    data = buffer.data();
-    field_major = true;
+    buffer_.resize(uncompressed);
+    if (!lzfDecompress(data_ + sizeof sizes, compressed, buffer_.data(), buffer_.size()))
+      throw IoError("cannot read PCD '" + path_ + "': the compressed data is corrupt (LZF)");
+    data_ = buffer_.data();
+    field_major_ = true;
   }
 
-  const auto column = [&](int index) {
+  Column column(int index) const {
     Column c;
     if (index < 0) return c;
-    const Field& f = h.fields[static_cast<std::size_t>(index)];
-    c.base = data + (field_major ? n * f.offset : f.offset);
-    c.stride = field_major ? f.size * f.count : step;
+    const Field& f = h_.fields[static_cast<std::size_t>(index)];
+    c.base = data_ + (field_major_ ? n_ * f.offset : f.offset);
+    c.stride = field_major_ ? f.size * f.count : step_;
     c.type = f.type;
     c.size = f.size;
     return c;
-  };
-  const Column x = column(fieldIndex("x")), y = column(fieldIndex("y")),
-               z = column(fieldIndex("z")), colour = column(rgb);
-  const Column nx = column(fieldIndex("normal_x")), ny = column(fieldIndex("normal_y")),
-               nz = column(fieldIndex("normal_z"));
-  const auto f = [](const Column& c, std::size_t i) {
-    if (!c) return 0.f;
-    const double v = c.at(i);  // a double beyond float's range becomes an infinity, as in PCL
-    constexpr double kMax = std::numeric_limits<float>::max();
-    if (v > kMax) return std::numeric_limits<float>::infinity();
-    if (v < -kMax) return -std::numeric_limits<float>::infinity();
-    return static_cast<float>(v);
-  };
-  out.points.resize(n);
-  out.colors.resize(n);
-  if (has_normals) out.normals.resize(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    out.points[i] = Eigen::Vector3f(f(x, i), f(y, i), f(z, i));
-    if (colour) {
-      std::uint32_t bits = 0;
-      std::memcpy(&bits, colour.base + i * colour.stride, 4);
-      out.colors[i] = {static_cast<std::uint8_t>(bits >> 16), static_cast<std::uint8_t>(bits >> 8),
-                       static_cast<std::uint8_t>(bits)};
-    } else {
-      out.colors[i] = {255, 255, 255};
-    }
-    if (has_normals) out.normals[i] = Eigen::Vector3f(f(nx, i), f(ny, i), f(nz, i));
   }
-  return out;
+  Column column(const char* name) const { return column(fieldIndex(h_, name)); }
+
+  /// Positions, packed colours (white without) and normals from the decoded points.
+  void toCloud(PointCloudRGB& out) const {
+    const bool has_normals = fieldIndex(h_, "normal_x") >= 0;
+    const Column x = column("x"), y = column("y"), z = column("z"), colour = column(colourField());
+    const Column nx = column("normal_x"), ny = column("normal_y"), nz = column("normal_z");
+    const auto f = [](const Column& c, std::size_t i) {
+      if (!c) return 0.f;
+      const double v = c.at(i);  // a double beyond float's range becomes an infinity, as in PCL
+      constexpr double kMax = std::numeric_limits<float>::max();
+      if (v > kMax) return std::numeric_limits<float>::infinity();
+      if (v < -kMax) return -std::numeric_limits<float>::infinity();
+      return static_cast<float>(v);
+    };
+    out.points.resize(n_);
+    out.colors.resize(n_);
+    if (has_normals) out.normals.resize(n_);
+    for (std::size_t i = 0; i < n_; ++i) {
+      out.points[i] = Eigen::Vector3f(f(x, i), f(y, i), f(z, i));
+      if (colour) {
+        std::uint32_t bits = 0;
+        std::memcpy(&bits, colour.base + i * colour.stride, 4);
+        out.colors[i] = {static_cast<std::uint8_t>(bits >> 16),
+                         static_cast<std::uint8_t>(bits >> 8), static_cast<std::uint8_t>(bits)};
+      } else {
+        out.colors[i] = {255, 255, 255};
+      }
+      if (has_normals) out.normals[i] = Eigen::Vector3f(f(nx, i), f(ny, i), f(nz, i));
+    }
+  }
+
+  const Header& h_;
+  const std::string& bytes_;
+  const std::string& path_;
+  const std::uint64_t n_, step_;
+  const unsigned char* data_ = nullptr;  // the points as stored or as decoded into buffer_
+  std::vector<unsigned char> buffer_;    // decoded points (ASCII, compressed)
+  bool field_major_ = false;             // binary_compressed stores all x, then all y, ...
+};
+
+}  // namespace
+
+PointCloudRGB parsePcd(const std::string& bytes, const std::string& path) {
+  const Header h = HeaderParser(bytes, path).parse();
+  PointData points(h, bytes, path);
+  points.check();
+  return points.read();
 }
 
 }  // namespace mapfuse::io::detail
