@@ -1,5 +1,7 @@
 #include "mapfuse/sim/geometry.hpp"
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <random>
@@ -169,13 +171,36 @@ Scene resolveLayout(const Scene& scene) {
   return out;
 }
 
-std::vector<Surface> buildStaticScene(const Scene& scene) {
-  std::vector<Surface> out;
+namespace {
+
+/// The seeds of the static scene's materials, drawn in order: floor, ceiling, walls, furniture,
+/// posters.
+class MaterialSeeds {
+ public:
+  explicit MaterialSeeds(std::uint64_t scene_seed) : scene_seed_(scene_seed) {}
+  std::uint64_t operator()() { return mixSeed(scene_seed_, 0x5ce4e, next_++); }
+
+ private:
+  std::uint64_t scene_seed_;
+  std::uint64_t next_ = 0;
+};
+
+struct WallDef {
+  V3 origin, along;
+};
+
+/// Walls facing inwards: north (y = +hy), south, east (x = +hx), west.
+std::array<WallDef, 4> wallsOf(const Scene& scene) {
+  const float hx = 0.5f * scene.room.size_m[0], hy = 0.5f * scene.room.size_m[1];
+  return {{{{-hx, hy, 0}, {2 * hx, 0, 0}},
+           {{hx, -hy, 0}, {-2 * hx, 0, 0}},
+           {{hx, hy, 0}, {0, -2 * hy, 0}},
+           {{-hx, -hy, 0}, {0, 2 * hy, 0}}}};
+}
+
+void addRoom(const Scene& scene, MaterialSeeds& seedOf, std::vector<Surface>& out) {
   const auto& room = scene.room;
   const float hx = 0.5f * room.size_m[0], hy = 0.5f * room.size_m[1], H = room.height_m;
-  std::uint64_t next = 0;
-  auto seedOf = [&] { return mixSeed(scene.seed, 0x5ce4e, next++); };
-
   Surface floor = surface("floor", material(room.floor, rgb(room.floor_color), seedOf()));
   floor.mesh.addQuad({-hx, -hy, 0}, {2 * hx, 0, 0}, {0, 2 * hy, 0},
                      textureRepeatMetres(room.floor));
@@ -184,21 +209,16 @@ std::vector<Surface> buildStaticScene(const Scene& scene) {
   ceiling.mesh.addQuad({-hx, -hy, H}, {0, 2 * hy, 0}, {2 * hx, 0, 0},
                        textureRepeatMetres(room.ceiling));
   out.push_back(std::move(ceiling));
-  // Walls facing inwards: north (y = +hy), south, east (x = +hx), west.
-  struct WallDef {
-    V3 origin, along;
-  };
-  const WallDef walls[4] = {{{-hx, hy, 0}, {2 * hx, 0, 0}},
-                            {{hx, -hy, 0}, {-2 * hx, 0, 0}},
-                            {{hx, hy, 0}, {0, -2 * hy, 0}},
-                            {{-hx, -hy, 0}, {0, 2 * hy, 0}}};
+  const auto walls = wallsOf(scene);
   for (int w = 0; w < 4; ++w) {
     Surface wall =
         surface("wall " + std::to_string(w), material(room.walls, rgb(room.wall_color), seedOf()));
     wall.mesh.addQuad(walls[w].origin, walls[w].along, {0, 0, H}, textureRepeatMetres(room.walls));
     out.push_back(std::move(wall));
   }
+}
 
+void addFurniture(const Scene& scene, MaterialSeeds& seedOf, std::vector<Surface>& out) {
   for (std::size_t i = 0; i < scene.furniture.size(); ++i) {
     const auto& f = scene.furniture[i];
     const Material m = material(f.texture, rgb(f.color), seedOf());
@@ -229,8 +249,13 @@ std::vector<Surface> buildStaticScene(const Scene& scene) {
     }
     out.push_back(std::move(s));
   }
+}
 
-  // Posters at seeded places on the walls, 5 mm in front of them, not overlapping.
+/// Posters at seeded places on the walls, 5 mm in front of them, not overlapping.
+void addPosters(const Scene& scene, MaterialSeeds& seedOf, std::vector<Surface>& out) {
+  const float hx = 0.5f * scene.room.size_m[0], hy = 0.5f * scene.room.size_m[1],
+              H = scene.room.height_m;
+  const auto walls = wallsOf(scene);
   std::mt19937_64 rng(mixSeed(scene.seed, 0x9057e5));
   std::uniform_real_distribution<double> uni(0.0, 1.0);
   struct Placed {
@@ -269,6 +294,16 @@ std::vector<Surface> buildStaticScene(const Scene& scene) {
     out.push_back(std::move(s));
     ++p;
   }
+}
+
+}  // namespace
+
+std::vector<Surface> buildStaticScene(const Scene& scene) {
+  std::vector<Surface> out;
+  MaterialSeeds seeds(scene.seed);
+  addRoom(scene, seeds, out);
+  addFurniture(scene, seeds, out);
+  addPosters(scene, seeds, out);
   return out;
 }
 

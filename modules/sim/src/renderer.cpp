@@ -80,6 +80,106 @@ struct SceneRenderer::Impl {
       for (auto& a : robot_actors[i]) a->SetVisibility(visible);
     }
   }
+
+  /// The full render's colour and metric depth into `out` (labels cleared, robots emptied).
+  void readBack(RenderedView& out) {
+    const int W = width, H = height;
+    // Fresh pages cost a page fault each 4 KiB: the read-back buffers are kept, and so are the
+    // caller's images when they have the right size.
+    // (An image moved from keeps its size but has no pixels.)
+    const auto fits = [&](const auto& image) {
+      return !image.empty() && image.width() == W && image.height() == H;
+    };
+    if (!fits(out.color)) out.color = ColorImage(W, H);
+    if (!fits(out.depth)) out.depth = DepthImage(W, H);
+    if (!fits(out.labels))
+      out.labels = GrayImage(W, H);
+    else
+      std::fill(out.labels.data(), out.labels.data() + out.labels.pixelCount(), std::uint8_t{0});
+    out.robots.clear();
+    zbuf.resize(static_cast<std::size_t>(W) * H);
+    window->GetPixelData(0, 0, W - 1, H - 1, 0, rgb, 0);
+    window->GetZbufferData(0, 0, W - 1, H - 1, zbuf.data());
+    const unsigned char* src = rgb->GetPointer(0);
+    const float* z = zbuf.data();
+    double clip[2];
+    renderer->GetActiveCamera()->GetClippingRange(clip);
+    for (int v = 0; v < H; ++v) {
+      const int row = H - 1 - v;  // OpenGL rows start at the bottom
+      std::copy(src + static_cast<std::size_t>(row) * W * 3,
+                src + static_cast<std::size_t>(row + 1) * W * 3, out.color.row(v));
+      for (int u = 0; u < W; ++u) {
+        const float d = z[static_cast<std::size_t>(row) * W + u];
+        out.depth.at(u, v) = d < 1.0f ? metricDepth(d, clip[0], clip[1]) : 0.0f;
+      }
+    }
+  }
+
+  /// Robot `robot` in the view of the last full render (zbuf): rendered alone inside its
+  /// projected box, its visible pixels labelled robot + 1 in `labels`.
+  RobotInView robotInView(int camera_robot, int robot, const Eigen::Isometry3d& T_camera_base,
+                          GrayImage& labels) {
+    const int W = width, H = height;
+    RobotInView r;
+    r.robot_index = robot;
+    r.T_camera_base = T_camera_base;
+    const auto& K = scene.camera;
+    double u0 = 1e300, v0 = 1e300, u1 = -1e300, v1 = -1e300;
+    std::size_t in_front = 0;
+    for (const auto& p : robot_vertices) {
+      const Eigen::Vector3d q = r.T_camera_base * p;
+      if (q.z() <= near_m) continue;
+      ++in_front;
+      const double u = K.fx * q.x() / q.z() + K.cx, v = K.fy * q.y() / q.z() + K.cy;
+      u0 = std::min(u0, u), u1 = std::max(u1, u), v0 = std::min(v0, v), v1 = std::max(v1, v);
+    }
+    if (in_front == 0) return r;
+    // Clamped as doubles: a vertex just in front of the camera projects far outside the image
+    // (and beyond the range of int).
+    const auto px = [](double x, int lo, int hi) {
+      return static_cast<int>(std::clamp(x, static_cast<double>(lo), static_cast<double>(hi)));
+    };
+    const int bu0 = px(std::floor(u0), 0, W), bv0 = px(std::floor(v0), 0, H);
+    const int bu1 = px(std::ceil(u1), -1, W - 1), bv1 = px(std::ceil(v1), -1, H - 1);
+    if (bu0 > bu1 || bv0 > bv1) return r;
+    // Share of the silhouette inside the image, estimated from the projected box (all vertices
+    // in front) or from the vertex count (some behind the camera).
+    const double box_area = std::max(1e-9, (u1 - u0) * (v1 - v0));
+    const double inside_share =
+        in_front == robot_vertices.size()
+            ? std::clamp((std::min(u1, W - 0.5) - std::max(u0, -0.5)) *
+                             (std::min(v1, H - 0.5) - std::max(v0, -0.5)) / box_area,
+                         0.0, 1.0)
+            : static_cast<double>(in_front) / robot_vertices.size();
+
+    showOnly(camera_robot, robot);
+    window->Render();
+    const int row0 = H - 1 - bv1, row1 = H - 1 - bv0;
+    const int bw = bu1 - bu0 + 1;
+    zrobot.resize(static_cast<std::size_t>(bw) * (row1 - row0 + 1));
+    window->GetZbufferData(bu0, row0, bu1, row1, zrobot.data());
+    const float* zo = zrobot.data();
+    const float* z = zbuf.data();
+    for (int row = row0; row <= row1; ++row) {
+      const int v = H - 1 - row;
+      for (int u = bu0; u <= bu1; ++u) {
+        const float d_alone = zo[static_cast<std::size_t>(row - row0) * bw + (u - bu0)];
+        if (!(d_alone < 1.0f)) continue;
+        ++r.silhouette_px;
+        const float d_full = z[static_cast<std::size_t>(row) * W + u];
+        if (std::abs(d_alone - d_full) > 1e-6f) continue;
+        ++r.visible_px;
+        labels.at(u, v) = static_cast<std::uint8_t>(robot + 1);
+        if (r.u_min < 0) r.u_min = r.u_max = u, r.v_min = r.v_max = v;
+        r.u_min = std::min(r.u_min, u), r.u_max = std::max(r.u_max, u);
+        r.v_min = std::min(r.v_min, v), r.v_max = std::max(r.v_max, v);
+      }
+    }
+    if (r.silhouette_px > 0)
+      r.visible_fraction = static_cast<double>(r.visible_px) / r.silhouette_px * inside_share;
+    r.in_view = r.visible_px >= min_visible_px;
+    return r;
+  }
 };
 
 SceneRenderer::SceneRenderer(const Scene& scene, int min_visible_px) : impl_(new Impl) {
@@ -171,7 +271,6 @@ RenderedView SceneRenderer::render(int camera_robot, const Eigen::Isometry3d& T_
 void SceneRenderer::render(int camera_robot, const Eigen::Isometry3d& T_world_camera,
                            const std::vector<Eigen::Isometry3d>& T_world_base, RenderedView& out) {
   Impl& m = *impl_;
-  const int W = m.width, H = m.height;
   if (T_world_base.size() != m.robot_actors.size())
     throw InputError("render: " + std::to_string(T_world_base.size()) + " robot poses for " +
                      std::to_string(m.robot_actors.size()) + " robots");
@@ -189,107 +288,15 @@ void SceneRenderer::render(int camera_robot, const Eigen::Isometry3d& T_world_ca
   };
   m.window->Render();
   lap(m.times["draw"]);
-
-  // Fresh pages cost a page fault each 4 KiB: the read-back buffers are kept, and so are the
-  // caller's images when they have the right size.
-  // (An image moved from keeps its size but has no pixels.)
-  const auto fits = [&](const auto& image) {
-    return !image.empty() && image.width() == W && image.height() == H;
-  };
-  if (!fits(out.color)) out.color = ColorImage(W, H);
-  if (!fits(out.depth)) out.depth = DepthImage(W, H);
-  if (!fits(out.labels))
-    out.labels = GrayImage(W, H);
-  else
-    std::fill(out.labels.data(), out.labels.data() + out.labels.pixelCount(), std::uint8_t{0});
-  out.robots.clear();
-  m.zbuf.resize(static_cast<std::size_t>(W) * H);
-  m.window->GetPixelData(0, 0, W - 1, H - 1, 0, m.rgb, 0);
-  m.window->GetZbufferData(0, 0, W - 1, H - 1, m.zbuf.data());
-  const unsigned char* src = m.rgb->GetPointer(0);
-  const float* z = m.zbuf.data();
-  double clip[2];
-  m.renderer->GetActiveCamera()->GetClippingRange(clip);
-  for (int v = 0; v < H; ++v) {
-    const int row = H - 1 - v;  // OpenGL rows start at the bottom
-    std::copy(src + static_cast<std::size_t>(row) * W * 3,
-              src + static_cast<std::size_t>(row + 1) * W * 3, out.color.row(v));
-    for (int u = 0; u < W; ++u) {
-      const float d = z[static_cast<std::size_t>(row) * W + u];
-      out.depth.at(u, v) = d < 1.0f ? metricDepth(d, clip[0], clip[1]) : 0.0f;
-    }
-  }
-
+  m.readBack(out);
   lap(m.times["readback"]);
   // Each other robot alone: its silhouette; where its depth equals the full render's, it is the
   // visible surface.
   const Eigen::Isometry3d T_camera_world = T_world_camera.inverse();
-  const auto& K = m.scene.camera;
   for (std::size_t i = 0; i < m.robot_actors.size(); ++i) {
     if (static_cast<int>(i) == camera_robot) continue;
-    RobotInView r;
-    r.robot_index = static_cast<int>(i);
-    r.T_camera_base = T_camera_world * T_world_base[i];
-    double u0 = 1e300, v0 = 1e300, u1 = -1e300, v1 = -1e300;
-    std::size_t in_front = 0;
-    for (const auto& p : m.robot_vertices) {
-      const Eigen::Vector3d q = r.T_camera_base * p;
-      if (q.z() <= m.near_m) continue;
-      ++in_front;
-      const double u = K.fx * q.x() / q.z() + K.cx, v = K.fy * q.y() / q.z() + K.cy;
-      u0 = std::min(u0, u), u1 = std::max(u1, u), v0 = std::min(v0, v), v1 = std::max(v1, v);
-    }
-    if (in_front == 0) {
-      out.robots.push_back(r);
-      continue;
-    }
-    // Clamped as doubles: a vertex just in front of the camera projects far outside the image
-    // (and beyond the range of int).
-    const auto px = [](double x, int lo, int hi) {
-      return static_cast<int>(std::clamp(x, static_cast<double>(lo), static_cast<double>(hi)));
-    };
-    const int bu0 = px(std::floor(u0), 0, W), bv0 = px(std::floor(v0), 0, H);
-    const int bu1 = px(std::ceil(u1), -1, W - 1), bv1 = px(std::ceil(v1), -1, H - 1);
-    if (bu0 > bu1 || bv0 > bv1) {
-      out.robots.push_back(r);
-      continue;
-    }
-    // Share of the silhouette inside the image, estimated from the projected box (all vertices
-    // in front) or from the vertex count (some behind the camera).
-    const double box_area = std::max(1e-9, (u1 - u0) * (v1 - v0));
-    const double inside_share =
-        in_front == m.robot_vertices.size()
-            ? std::clamp((std::min(u1, W - 0.5) - std::max(u0, -0.5)) *
-                             (std::min(v1, H - 0.5) - std::max(v0, -0.5)) / box_area,
-                         0.0, 1.0)
-            : static_cast<double>(in_front) / m.robot_vertices.size();
-
-    m.showOnly(camera_robot, static_cast<int>(i));
-    m.window->Render();
-    const int row0 = H - 1 - bv1, row1 = H - 1 - bv0;
-    const int bw = bu1 - bu0 + 1;
-    m.zrobot.resize(static_cast<std::size_t>(bw) * (row1 - row0 + 1));
-    m.window->GetZbufferData(bu0, row0, bu1, row1, m.zrobot.data());
-    const float* zo = m.zrobot.data();
-    for (int row = row0; row <= row1; ++row) {
-      const int v = H - 1 - row;
-      for (int u = bu0; u <= bu1; ++u) {
-        const float d_alone = zo[static_cast<std::size_t>(row - row0) * bw + (u - bu0)];
-        if (!(d_alone < 1.0f)) continue;
-        ++r.silhouette_px;
-        const float d_full = z[static_cast<std::size_t>(row) * W + u];
-        if (std::abs(d_alone - d_full) > 1e-6f) continue;
-        ++r.visible_px;
-        out.labels.at(u, v) = static_cast<std::uint8_t>(i + 1);
-        if (r.u_min < 0) r.u_min = r.u_max = u, r.v_min = r.v_max = v;
-        r.u_min = std::min(r.u_min, u), r.u_max = std::max(r.u_max, u);
-        r.v_min = std::min(r.v_min, v), r.v_max = std::max(r.v_max, v);
-      }
-    }
-    if (r.silhouette_px > 0)
-      r.visible_fraction = static_cast<double>(r.visible_px) / r.silhouette_px * inside_share;
-    r.in_view = r.visible_px >= m.min_visible_px;
-    out.robots.push_back(r);
+    out.robots.push_back(m.robotInView(camera_robot, static_cast<int>(i),
+                                       T_camera_world * T_world_base[i], out.labels));
   }
   m.showOnly(camera_robot, -1);
   lap(m.times["visibility"]);

@@ -166,30 +166,15 @@ std::string listHeader(const char* what, const std::string& robot) {
          " (mapfuse simulator)\n# file: timestamp filename\n";
 }
 
-}  // namespace
-
-std::string frameFileName(double timestamp_s) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.6f.png", timestamp_s);
-  return buf;
-}
-
-SimulationSummary simulate(const Scene& input, const SimulateOptions& opt) {
-  if (opt.out_dir.empty()) throw ConfigError("simulate: no output folder given");
-  if (opt.stride < 1 || opt.first_frame < 0 || opt.frames < 0)
-    throw ConfigError("simulate: frames >= 0, first_frame >= 0 and stride >= 1 are required");
-  const auto t_start = Clock::now();
-  Scene scene = resolveLayout(input);
-  if (opt.frames > 0) scene.frames = opt.frames;
-  scene.frames = scene.frameCount();
-
+/// Each robot's folder (with rgb/ and depth/) and the headers of its lists.
+std::vector<RobotOutput> createRobotFolders(const Scene& scene, const std::string& out_dir) {
   std::error_code ec;
-  fs::create_directories(opt.out_dir, ec);
-  if (ec) throw IoError("cannot create output folder '" + opt.out_dir + "': " + ec.message());
+  fs::create_directories(out_dir, ec);
+  if (ec) throw IoError("cannot create output folder '" + out_dir + "': " + ec.message());
   std::vector<RobotOutput> outputs(scene.robots.size());
   for (std::size_t i = 0; i < scene.robots.size(); ++i) {
     auto& o = outputs[i];
-    o.dir = fs::path(opt.out_dir) / scene.robots[i].params.name;
+    o.dir = fs::path(out_dir) / scene.robots[i].params.name;
     for (const char* sub : {"rgb", "depth"}) {
       fs::create_directories(o.dir / sub, ec);
       if (ec)
@@ -199,25 +184,48 @@ SimulationSummary simulate(const Scene& input, const SimulateOptions& opt) {
     o.depth_txt = listHeader("depth", scene.robots[i].params.name);
     o.associations_txt = "# t_rgb rgb_file t_depth depth_file\n";
   }
+  return outputs;
+}
 
-  {
-    YAML::Emitter yaml;
-    yaml << sceneToYaml(scene);
-    writeFileAtomically(
-        (fs::path(opt.out_dir) / "scene.yaml").string(),
-        "# resolved scene written by mapfuse simulate\n" + std::string(yaml.c_str()) + "\n");
-  }
+/// The resolved scene.yaml, the static scene's mesh and (optionally) the top view.
+void writeSceneFiles(const Scene& scene, const SimulateOptions& opt) {
+  YAML::Emitter yaml;
+  yaml << sceneToYaml(scene);
+  writeFileAtomically(
+      (fs::path(opt.out_dir) / "scene.yaml").string(),
+      "# resolved scene written by mapfuse simulate\n" + std::string(yaml.c_str()) + "\n");
   writeMeshPly(buildStaticScene(scene), (fs::path(opt.out_dir) / "scene_mesh.ply").string());
   if (opt.top_view) writeTopView(scene, (fs::path(opt.out_dir) / "top_view.png").string());
+}
 
+/// One rendered frame of robot `o` at time t into its lists, ground truth and visibility.
+void recordFrame(const Scene& scene, const RenderedView& view, int frame, double t,
+                 const Eigen::Isometry3d& T_world_camera, const std::string& name, RobotOutput& o) {
+  char stamp[32];
+  std::snprintf(stamp, sizeof stamp, "%.6f", t);
+  o.rgb_txt += std::string(stamp) + " rgb/" + name + "\n";
+  o.depth_txt += std::string(stamp) + " depth/" + name + "\n";
+  o.associations_txt += std::string(stamp) + " rgb/" + name + " " + stamp + " depth/" + name + "\n";
+  o.groundtruth.push_back({t, T_world_camera});
+  for (const auto& r : view.robots) {
+    VisibilityRecord rec;
+    rec.timestamp_s = t;
+    rec.frame = frame;
+    rec.robot_id = scene.robots[static_cast<std::size_t>(r.robot_index)].params.id;
+    rec.in_view = r.in_view;
+    rec.visible_fraction = r.visible_fraction;
+    rec.visible_px = r.visible_px;
+    rec.u_min = r.u_min, rec.v_min = r.v_min, rec.u_max = r.u_max, rec.v_max = r.v_max;
+    rec.T_camera_base = r.T_camera_base;
+    o.visibility.push_back(rec);
+  }
+}
+
+/// Renders every robot at every frame; images are written by a FrameWriter's threads.
+void renderFrames(const Scene& scene, const SimulateOptions& opt, const std::vector<int>& frames,
+                  std::vector<RobotOutput>& outputs, SimulationSummary& summary) {
   SceneRenderer renderer(scene, opt.min_visible_px);
   const SceneMotion motion(scene);
-  std::vector<int> frames;
-  for (int f = opt.first_frame; f < scene.frames; f += opt.stride) frames.push_back(f);
-
-  SimulationSummary summary;
-  summary.robots = static_cast<int>(scene.robots.size());
-  summary.frames_per_robot = static_cast<int>(frames.size());
   Progress progress("simulate", frames.size() * scene.robots.size(),
                     opt.progress && Progress::stderrIsTerminal());
   {
@@ -235,25 +243,7 @@ SimulationSummary simulate(const Scene& input, const SimulateOptions& opt) {
         summary.render_s += secondsSince(t_render);
 
         const std::string name = frameFileName(t);
-        char stamp[32];
-        std::snprintf(stamp, sizeof stamp, "%.6f", t);
-        o.rgb_txt += std::string(stamp) + " rgb/" + name + "\n";
-        o.depth_txt += std::string(stamp) + " depth/" + name + "\n";
-        o.associations_txt +=
-            std::string(stamp) + " rgb/" + name + " " + stamp + " depth/" + name + "\n";
-        o.groundtruth.push_back({t, T_world_camera});
-        for (const auto& r : view.robots) {
-          VisibilityRecord rec;
-          rec.timestamp_s = t;
-          rec.frame = f;
-          rec.robot_id = scene.robots[static_cast<std::size_t>(r.robot_index)].params.id;
-          rec.in_view = r.in_view;
-          rec.visible_fraction = r.visible_fraction;
-          rec.visible_px = r.visible_px;
-          rec.u_min = r.u_min, rec.v_min = r.v_min, rec.u_max = r.u_max, rec.v_max = r.v_max;
-          rec.T_camera_base = r.T_camera_base;
-          o.visibility.push_back(rec);
-        }
+        recordFrame(scene, view, f, t, T_world_camera, name, o);
         writer.push({std::move(view.color), std::move(view.depth),
                      mixSeed(scene.seed, 0xd15ea5e + i, static_cast<std::uint64_t>(f)),
                      (o.dir / "rgb" / name).string(), (o.dir / "depth" / name).string()});
@@ -265,7 +255,10 @@ SimulationSummary simulate(const Scene& input, const SimulateOptions& opt) {
     for (const auto& [name, stats] : renderer.times().all()) summary.stages[name] = stats;
   }
   progress.finish();
+}
 
+/// rgb.txt, depth.txt, associations.txt, groundtruth.txt and visibility.txt of every robot.
+void writeRobotLists(const Scene& scene, const std::vector<RobotOutput>& outputs) {
   for (std::size_t i = 0; i < outputs.size(); ++i) {
     const auto& o = outputs[i];
     writeFileAtomically((o.dir / "rgb.txt").string(), o.rgb_txt);
@@ -276,6 +269,35 @@ SimulationSummary simulate(const Scene& input, const SimulateOptions& opt) {
                                " (mapfuse simulator)\ntimestamp tx ty tz qx qy qz qw");
     writeFileAtomically((o.dir / "visibility.txt").string(), formatVisibility(o.visibility));
   }
+}
+
+}  // namespace
+
+std::string frameFileName(double timestamp_s) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.6f.png", timestamp_s);
+  return buf;
+}
+
+SimulationSummary simulate(const Scene& input, const SimulateOptions& opt) {
+  if (opt.out_dir.empty()) throw ConfigError("simulate: no output folder given");
+  if (opt.stride < 1 || opt.first_frame < 0 || opt.frames < 0)
+    throw ConfigError("simulate: frames >= 0, first_frame >= 0 and stride >= 1 are required");
+  const auto t_start = Clock::now();
+  Scene scene = resolveLayout(input);
+  if (opt.frames > 0) scene.frames = opt.frames;
+  scene.frames = scene.frameCount();
+
+  std::vector<RobotOutput> outputs = createRobotFolders(scene, opt.out_dir);
+  writeSceneFiles(scene, opt);
+  std::vector<int> frames;
+  for (int f = opt.first_frame; f < scene.frames; f += opt.stride) frames.push_back(f);
+
+  SimulationSummary summary;
+  summary.robots = static_cast<int>(scene.robots.size());
+  summary.frames_per_robot = static_cast<int>(frames.size());
+  renderFrames(scene, opt, frames, outputs, summary);
+  writeRobotLists(scene, outputs);
   summary.total_s = secondsSince(t_start);
   logger().info("simulate: {} robots x {} frames in {:.1f} s ({:.1f} rendered frames/s)",
                 summary.robots, summary.frames_per_robot, summary.total_s,
