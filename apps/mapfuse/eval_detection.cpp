@@ -216,46 +216,119 @@ nlohmann::json evalAnnotated(
   return j;
 }
 
+using Detectors = std::vector<std::pair<std::string, std::unique_ptr<Detector>>>;
+
+/// The pipeline's detector stage and, for haar_histogram, the same stage with the paper's
+/// histogram check switched the other way, for the comparison.
+Detectors pipelineDetectors(const Config& cfg, const StageSpec& spec, Context& ctx) {
+  auto& reg = ctx.registry.of<Detector>();
+  Detectors detectors;
+  detectors.emplace_back("detector", reg.create(cfg, spec));
+  if (spec.type == "haar_histogram") {
+    YAML::Node params = spec.params && spec.params.IsMap() ? YAML::Clone(spec.params)
+                                                           : YAML::Node(YAML::NodeType::Map);
+    const bool on = !params["verify_histogram"] || params["verify_histogram"].as<bool>();
+    params["verify_histogram"] = !on;
+    StageSpec other{spec.type, params, spec.node};
+    detectors.emplace_back(on ? "without_histogram" : "with_histogram", reg.create(cfg, other));
+  }
+  return detectors;
+}
+
+/// --sequence: every frame (of --first/--frames) through each detector, scored against
+/// visibility.txt (none with --no-robots); the first detector's detections appended to `dump`.
+std::vector<detection::DetectionScorer> evalSequence(const EvalDetectionArgs& a,
+                                                     const Detectors& detectors,
+                                                     std::string& dump) {
+  bool sim = false;
+  double depth_scale = 0;
+  const auto frames = listFrames(a.sequence, sim, depth_scale);
+  const Intrinsics k = sceneIntrinsics(a.sequence, sim);
+  std::map<long long, std::vector<detection::VisibilityRecord>> vis;
+  if (sim && !a.no_robots)
+    for (const auto& r :
+         detection::readVisibility((fs::path(a.sequence) / "visibility.txt").string()))
+      vis[std::llround(r.timestamp_s * 1e6)].push_back(r);
+  std::vector<detection::DetectionScorer> scorers(detectors.size(),
+                                                  detection::DetectionScorer(a.options));
+  const std::size_t first = static_cast<std::size_t>(std::max(0, a.first));
+  const std::size_t last = a.frames > 0
+                               ? std::min(frames.size(), first + static_cast<std::size_t>(a.frames))
+                               : frames.size();
+  for (std::size_t i = first; i < last; ++i) {
+    Frame frame;
+    frame.intrinsics = k;
+    frame.timestamp_s = frames[i].t;
+    frame.sequence = static_cast<std::int64_t>(i);
+    frame.source = frames[i].color;
+    frame.color = io::readColorImage(frames[i].color);
+    if (!frames[i].depth.empty()) frame.depth = io::readDepthImage(frames[i].depth, depth_scale);
+    const auto it = vis.find(std::llround(frames[i].t * 1e6));
+    static const std::vector<detection::VisibilityRecord> none;
+    for (std::size_t d = 0; d < detectors.size(); ++d) {
+      const DetectionResult result = detectors[d].second->detect(frame);
+      const auto outcomes = scorers[d].add(it == vis.end() ? none : it->second, result);
+      if (d != 0 || a.dump.empty()) continue;
+      for (std::size_t k = 0; k < result.detections.size(); ++k) {
+        const Detection& det = result.detections[k];
+        static const char* const kNames[] = {"fp", "tp", "ignored"};
+        char line[256];
+        std::snprintf(line, sizeof line, "%zu,%.6f,%d,%d,%d,%d,%.6f,%s,%.4f,%.4f,%.4f\n", i,
+                      frames[i].t, det.x, det.y, det.width, det.height, det.score,
+                      kNames[outcomes[k].kind], outcomes[k].distance_m,
+                      det.has_position ? det.position_camera.norm() : std::nan(""),
+                      det.has_position ? det.position_camera.z() : std::nan(""));
+        dump += line;
+      }
+    }
+  }
+  return scorers;
+}
+
+void addOptions(CLI::App& cmd, EvalDetectionArgs& a) {
+  cmd.add_option("--pipeline", a.pipeline, "Pipeline YAML with a top-level detector: stage")
+      ->required();
+  auto* sequence =
+      cmd.add_option("--sequence", a.sequence,
+                     "Simulated robot folder (SIMDIR/robotK with visibility.txt), or with "
+                     "--no-robots a folder of frames without robots (7-Scenes)");
+  auto* annotated = cmd.add_option(
+      "--annotated", a.annotated,
+      "Annotated photos instead of --sequence: an opencv_annotation file or a YOLO folder (as "
+      "train-detector --annotated reads; `train-detector export` writes them)");
+  sequence->excludes(annotated);
+  cmd.add_option("--camera", a.camera,
+                 "--annotated: the photos' camera (ROS camera-info .yaml or Open3D .json); "
+                 "default camera.yaml beside the annotations, else 525 px focal length");
+  cmd.add_option("--min-height", a.min_height_px,
+                 "--annotated: boxes lower than this (px) are not targets (detections on "
+                 "them count neither way)")
+      ->capture_default_str();
+  cmd.add_option("--min-iou", a.options.min_iou,
+                 "IoU with a robot's box (grown like the training crops) for a true positive")
+      ->capture_default_str();
+  cmd.add_flag("--no-robots", a.no_robots,
+               "The sequence has no robots: every detection is a false positive");
+  cmd.add_option("--frames", a.frames, "Evaluate at most this many frames (0: all)");
+  cmd.add_option("--first", a.first, "Index of the first frame evaluated");
+  cmd.add_option("--min-visible", a.options.min_visible_fraction, "Target: visible fraction");
+  cmd.add_option("--min-distance", a.options.min_distance_m, "Target: nearest distance, m");
+  cmd.add_option("--max-distance", a.options.max_distance_m, "Target: farthest distance, m");
+  a.json.add(cmd, "the scores");
+  addDeprecatedAlias(cmd, "--out", "--json FILE", a.json.path);
+  cmd.add_option("--dump", a.dump,
+                 "Write every detection of the detector stage to this CSV file (frame, box, "
+                 "score, outcome, ground-truth and estimated distance), e.g. to choose a "
+                 "threshold on a validation scene");
+}
+
 }  // namespace
 
 void add_eval_detection(CLI::App& eval, Context& ctx) {
   auto* cmd = eval.add_subcommand(
       "detection", "Precision, recall and position error of a pipeline's detector stage");
   auto a = std::make_shared<EvalDetectionArgs>();
-  cmd->add_option("--pipeline", a->pipeline, "Pipeline YAML with a top-level detector: stage")
-      ->required();
-  auto* sequence =
-      cmd->add_option("--sequence", a->sequence,
-                      "Simulated robot folder (SIMDIR/robotK with visibility.txt), or with "
-                      "--no-robots a folder of frames without robots (7-Scenes)");
-  auto* annotated = cmd->add_option(
-      "--annotated", a->annotated,
-      "Annotated photos instead of --sequence: an opencv_annotation file or a YOLO folder (as "
-      "train-detector --annotated reads; `train-detector export` writes them)");
-  sequence->excludes(annotated);
-  cmd->add_option("--camera", a->camera,
-                  "--annotated: the photos' camera (ROS camera-info .yaml or Open3D .json); "
-                  "default camera.yaml beside the annotations, else 525 px focal length");
-  cmd->add_option("--min-height", a->min_height_px,
-                  "--annotated: boxes lower than this (px) are not targets (detections on "
-                  "them count neither way)")
-      ->capture_default_str();
-  cmd->add_option("--min-iou", a->options.min_iou,
-                  "IoU with a robot's box (grown like the training crops) for a true positive")
-      ->capture_default_str();
-  cmd->add_flag("--no-robots", a->no_robots,
-                "The sequence has no robots: every detection is a false positive");
-  cmd->add_option("--frames", a->frames, "Evaluate at most this many frames (0: all)");
-  cmd->add_option("--first", a->first, "Index of the first frame evaluated");
-  cmd->add_option("--min-visible", a->options.min_visible_fraction, "Target: visible fraction");
-  cmd->add_option("--min-distance", a->options.min_distance_m, "Target: nearest distance, m");
-  cmd->add_option("--max-distance", a->options.max_distance_m, "Target: farthest distance, m");
-  a->json.add(*cmd, "the scores");
-  addDeprecatedAlias(*cmd, "--out", "--json FILE", a->json.path);
-  cmd->add_option("--dump", a->dump,
-                  "Write every detection of the detector stage to this CSV file (frame, box, "
-                  "score, outcome, ground-truth and estimated distance), e.g. to choose a "
-                  "threshold on a validation scene");
+  addOptions(*cmd, *a);
   cmd->callback([a, &ctx] {
     if (a->sequence.empty() == a->annotated.empty())
       throw ConfigError("eval detection: give --sequence or --annotated");
@@ -264,18 +337,7 @@ void add_eval_detection(CLI::App& eval, Context& ctx) {
     const YAML::Node node = cfg.root()["detector"];
     if (!node) throw ConfigError(a->pipeline + ": no top-level 'detector:' stage");
     const StageSpec spec = parseStageSpec(cfg, node, "detector");
-    auto& reg = ctx.registry.of<Detector>();
-    std::vector<std::pair<std::string, std::unique_ptr<Detector>>> detectors;
-    detectors.emplace_back("detector", reg.create(cfg, spec));
-    if (spec.type == "haar_histogram") {
-      // The same stage with the paper's histogram check switched off, for the comparison.
-      YAML::Node params = spec.params && spec.params.IsMap() ? YAML::Clone(spec.params)
-                                                             : YAML::Node(YAML::NodeType::Map);
-      const bool on = !params["verify_histogram"] || params["verify_histogram"].as<bool>();
-      params["verify_histogram"] = !on;
-      StageSpec other{spec.type, params, spec.node};
-      detectors.emplace_back(on ? "without_histogram" : "with_histogram", reg.create(cfg, other));
-    }
+    const Detectors detectors = pipelineDetectors(cfg, spec, ctx);
     if (!a->annotated.empty()) {
       std::string dump = "photo,image,x,y,width,height,score,outcome\n";
       nlohmann::json j = evalAnnotated(*a, detectors, dump);
@@ -286,50 +348,9 @@ void add_eval_detection(CLI::App& eval, Context& ctx) {
       if (!json_path.empty()) writeOutput(json_path, j.dump(2) + "\n");
       return;
     }
-    bool sim = false;
-    double depth_scale = 0;
-    const auto frames = listFrames(a->sequence, sim, depth_scale);
-    const Intrinsics k = sceneIntrinsics(a->sequence, sim);
-    std::map<long long, std::vector<detection::VisibilityRecord>> vis;
-    if (sim && !a->no_robots)
-      for (const auto& r :
-           detection::readVisibility((fs::path(a->sequence) / "visibility.txt").string()))
-        vis[std::llround(r.timestamp_s * 1e6)].push_back(r);
-    std::vector<detection::DetectionScorer> scorers(detectors.size(),
-                                                    detection::DetectionScorer(a->options));
-    const std::size_t first = static_cast<std::size_t>(std::max(0, a->first));
-    const std::size_t last =
-        a->frames > 0 ? std::min(frames.size(), first + static_cast<std::size_t>(a->frames))
-                      : frames.size();
     std::string dump =
         "frame,timestamp_s,x,y,width,height,score,outcome,gt_distance_m,distance_m,z_m\n";
-    for (std::size_t i = first; i < last; ++i) {
-      Frame frame;
-      frame.intrinsics = k;
-      frame.timestamp_s = frames[i].t;
-      frame.sequence = static_cast<std::int64_t>(i);
-      frame.source = frames[i].color;
-      frame.color = io::readColorImage(frames[i].color);
-      if (!frames[i].depth.empty()) frame.depth = io::readDepthImage(frames[i].depth, depth_scale);
-      const auto it = vis.find(std::llround(frames[i].t * 1e6));
-      static const std::vector<detection::VisibilityRecord> none;
-      for (std::size_t d = 0; d < detectors.size(); ++d) {
-        const DetectionResult result = detectors[d].second->detect(frame);
-        const auto outcomes = scorers[d].add(it == vis.end() ? none : it->second, result);
-        if (d != 0 || a->dump.empty()) continue;
-        for (std::size_t k = 0; k < result.detections.size(); ++k) {
-          const Detection& det = result.detections[k];
-          static const char* const kNames[] = {"fp", "tp", "ignored"};
-          char line[256];
-          std::snprintf(line, sizeof line, "%zu,%.6f,%d,%d,%d,%d,%.6f,%s,%.4f,%.4f,%.4f\n", i,
-                        frames[i].t, det.x, det.y, det.width, det.height, det.score,
-                        kNames[outcomes[k].kind], outcomes[k].distance_m,
-                        det.has_position ? det.position_camera.norm() : std::nan(""),
-                        det.has_position ? det.position_camera.z() : std::nan(""));
-          dump += line;
-        }
-      }
-    }
+    const auto scorers = evalSequence(*a, detectors, dump);
     if (!a->dump.empty()) writeOutput(a->dump, dump);
     nlohmann::json j = toJson(scorers[0].score());
     j["pipeline"] = a->pipeline;

@@ -277,15 +277,42 @@ bool encodeRow8(const std::uint16_t* r, const std::uint16_t* prev, const std::ui
   return false;
 }
 
+/// Encoder pass 1 for one row of N lanes without SSE2 (or N < 8): what encodeRow8 computes.
 template <int N>
-void encodeStrips(const std::uint16_t* raw, const std::uint16_t* to_rank, int width, int height,
-                  std::vector<std::uint8_t>& out) {
+void encodeRowScalar(const std::uint16_t* r, const std::uint16_t* prev, const std::uint8_t* ctx,
+                     std::uint16_t* cur, std::uint8_t* sym_row, std::uint16_t* srow, int sw,
+                     std::vector<std::uint32_t>* escapes) {
+  std::int32_t a[N];
+  std::uint32_t cls[N];
+  for (int s = 0; s < N; ++s) {
+    a[s] = prev[s];
+    cls[s] = 2;
+  }
+  for (int u = 0; u < sw; ++u)
+    for (int s = 0; s < N; ++s) {
+      const int i = u * N + s;
+      const std::int32_t rank = r[i];
+      const std::uint32_t z = zigzag(rank - median(a[s], prev[i], prev[i - N]));
+      std::uint32_t sym = std::min(z, kEscape);
+      if (rank == 0) {
+        sym = kInvalid;
+      } else {
+        if (z >= kEscape) escapes[s].push_back(z - kEscape);
+        a[s] = rank;
+      }
+      cur[i] = static_cast<std::uint16_t>(a[s]);
+      sym_row[i] = static_cast<std::uint8_t>(sym);
+      srow[i] = static_cast<std::uint16_t>((ctx[i] + cls[s]) << 8 | sym);
+      cls[s] = symbolClass(sym);
+    }
+}
+
+/// Pass 1, forwards: every pixel's context and symbol (context × 256 + symbol) in lane order into
+/// `syms`, the escaped residuals of each strip in its own list (in the strip's coding order).
+template <int N>
+void laneSymbols(const std::uint16_t* raw, const std::uint16_t* to_rank, int width, int height,
+                 std::uint16_t* syms, Workspace& scratch_memory) {
   const int sw = width / N;
-  const std::size_t pixels = static_cast<std::size_t>(width) * static_cast<std::size_t>(height);
-  // Pass 1, forwards: every pixel's context and symbol (context × 256 + symbol) in lane order,
-  // the escaped residuals of each strip in its own list (in the strip's coding order).
-  Workspace& scratch_memory = workspace();
-  std::uint16_t* const syms = sized(scratch_memory.syms, pixels);
   std::uint16_t* const r = sized(scratch_memory.ranks, static_cast<std::size_t>(width));
   std::vector<std::uint32_t>* const escapes = scratch_memory.escapes;
   for (int s = 0; s < N; ++s) escapes[s].clear();
@@ -300,35 +327,15 @@ void encodeStrips(const std::uint16_t* raw, const std::uint16_t* to_rank, int wi
     rows.computeContexts();
     const std::uint8_t* ctx = rows.contexts();
     std::uint16_t* srow = syms + static_cast<std::size_t>(v) * width;
-    if (!encodeRow8<N>(r, prev, ctx, cur, sym_row, srow, sw, escapes)) {
-      std::int32_t a[N];
-      std::uint32_t cls[N];
-      for (int s = 0; s < N; ++s) {
-        a[s] = prev[s];
-        cls[s] = 2;
-      }
-      for (int u = 0; u < sw; ++u)
-        for (int s = 0; s < N; ++s) {
-          const int i = u * N + s;
-          const std::int32_t rank = r[i];
-          const std::uint32_t z = zigzag(rank - median(a[s], prev[i], prev[i - N]));
-          std::uint32_t sym = std::min(z, kEscape);
-          if (rank == 0) {
-            sym = kInvalid;
-          } else {
-            if (z >= kEscape) escapes[s].push_back(z - kEscape);
-            a[s] = rank;
-          }
-          cur[i] = static_cast<std::uint16_t>(a[s]);
-          sym_row[i] = static_cast<std::uint8_t>(sym);
-          srow[i] = static_cast<std::uint16_t>((ctx[i] + cls[s]) << 8 | sym);
-          cls[s] = symbolClass(sym);
-        }
-    }
+    if (!encodeRow8<N>(r, prev, ctx, cur, sym_row, srow, sw, escapes))
+      encodeRowScalar<N>(r, prev, ctx, cur, sym_row, srow, sw, escapes);
     rows.next();
   }
+}
 
-  // Tables.
+/// Symbol counts per context (kContexts × 256) of the pixels and the escapes' three bytes.
+void countSymbols(const std::uint16_t* syms, std::size_t pixels, int strips,
+                  Workspace& scratch_memory) {
   std::vector<std::uint32_t>& counts = scratch_memory.counts;
   counts.assign(kContexts * 256u, 0);
   {
@@ -348,15 +355,17 @@ void encodeStrips(const std::uint16_t* raw, const std::uint16_t* to_rank, int wi
     for (; k < pixels; ++k) ++counts[sp[k]];
     for (std::size_t c = 0; c < stride; ++c) counts[c] += h[c] + h[stride + c] + h[2 * stride + c];
   }
-  std::size_t escape_count = 0;
-  for (int s = 0; s < N; ++s) {
-    escape_count += escapes[s].size();
-    for (const std::uint32_t e : escapes[s]) {
+  for (int s = 0; s < strips; ++s)
+    for (const std::uint32_t e : scratch_memory.escapes[s]) {
       ++counts[kEscapeContext * 256u + (e & 0xffu)];
       ++counts[(kEscapeContext + 1) * 256u + ((e >> 8) & 0xffu)];
       ++counts[(kEscapeContext + 2) * 256u + (e >> 16)];
     }
-  }
+}
+
+/// Each context's normalised table into `out`; returns the encoder's symbols.
+std::vector<EncSymbol> writeTables(const std::vector<std::uint32_t>& counts,
+                                   std::vector<std::uint8_t>& out) {
   std::vector<EncSymbol> enc(kContexts * 256u);
   std::uint32_t freq[256];
   for (int c = 0; c < kContexts; ++c) {
@@ -375,9 +384,17 @@ void encodeStrips(const std::uint16_t* raw, const std::uint16_t* to_rank, int wi
       start += freq[s];
     }
   }
+  return enc;
+}
 
-  // Pass 2, backwards through the decoding order (rows, then columns, then strips), into a word
-  // buffer filled from its end. At most one word per symbol.
+/// Pass 2, backwards through the decoding order (rows, then columns, then strips), into a word
+/// buffer filled from its end (at most one word per symbol), then appended to `out`.
+template <int N>
+void writeWords(const std::uint16_t* syms, std::size_t pixels, const EncSymbol* e,
+                Workspace& scratch_memory, std::vector<std::uint8_t>& out) {
+  std::vector<std::uint32_t>* const escapes = scratch_memory.escapes;
+  std::size_t escape_count = 0;
+  for (int s = 0; s < N; ++s) escape_count += escapes[s].size();
   const std::size_t capacity = pixels + 3 * escape_count + 2 * N + 8;
   std::uint16_t* const end = sized(scratch_memory.words, capacity) + capacity;
   std::uint16_t* p = end;
@@ -387,7 +404,6 @@ void encodeStrips(const std::uint16_t* raw, const std::uint16_t* to_rank, int wi
     x[s] = kStateLow;
     escape_at[s] = escapes[s].size();
   }
-  const EncSymbol* const e = enc.data();
   for (std::size_t k = pixels; k >= static_cast<std::size_t>(N); k -= N)
     encodeColumn(x, escapes, escape_at, syms + k - N, e, p, ReverseIndex<N>());
   for (int s = N - 1; s >= 0; --s) {
@@ -401,6 +417,18 @@ void encodeStrips(const std::uint16_t* raw, const std::uint16_t* to_rank, int wi
     *o++ = static_cast<std::uint8_t>(*p);
     *o++ = static_cast<std::uint8_t>(*p >> 8);
   }
+}
+
+template <int N>
+void encodeStrips(const std::uint16_t* raw, const std::uint16_t* to_rank, int width, int height,
+                  std::vector<std::uint8_t>& out) {
+  const std::size_t pixels = static_cast<std::size_t>(width) * static_cast<std::size_t>(height);
+  Workspace& scratch_memory = workspace();
+  std::uint16_t* const syms = sized(scratch_memory.syms, pixels);
+  laneSymbols<N>(raw, to_rank, width, height, syms, scratch_memory);
+  countSymbols(syms, pixels, N, scratch_memory);
+  const std::vector<EncSymbol> enc = writeTables(scratch_memory.counts, out);
+  writeWords<N>(syms, pixels, enc.data(), scratch_memory, out);
 }
 
 /// One rANS decoding step; returns the table entry (symbol in bits 0-7, its class in 30-31).
