@@ -29,22 +29,10 @@
 #include "mapfuse/pipeline/multi_robot.hpp"
 #include "mapfuse/pipeline/pipeline.hpp"
 #include "mapfuse/pipeline/simulated_robot.hpp"
+#include "tls_flags.hpp"
 
 namespace mapfuse::cli {
 namespace {
-
-/// --tls-ca/--tls-cert/--tls-key or --insecure (the same in `serve` and `agent`).
-void addTlsOptions(CLI::App* cmd, net::TlsOptions& tls) {
-  cmd->add_option("--tls-ca", tls.ca_file, "Deployment CA certificate (mapfuse certs)");
-  cmd->add_option("--tls-cert", tls.cert_file, "This process's certificate");
-  cmd->add_option("--tls-key", tls.key_file, "Its private key");
-  cmd->add_flag("--insecure", tls.insecure,
-                "No TLS and no authentication (trusted networks and tests only)");
-}
-
-void checkTls(const net::TlsOptions& tls) {
-  if (const std::string why = tls.validate(); !why.empty()) throw ConfigError(why);
-}
 
 struct AgentArgs {
   std::string pipeline;
@@ -157,14 +145,7 @@ class PeersDoneWatch {
   std::thread thread_;  // last: starts after the flags exist
 };
 
-void runAgent(const AgentArgs& a, Context& ctx) {
-  checkTls(a.tls);
-  const Config cfg = Config::load(a.pipeline, a.overrides);
-  PipelineSpec spec = parsePipeline(cfg, ctx.registry);
-  if (!spec.fusion.enabled())
-    throw ConfigError(a.pipeline + ": not a multi-robot pipeline (no fusion:)");
-  if (spec.simulate.enabled()) useSimulation(cfg, spec, a.sim_dir);
-
+net::GrpcTransportOptions transportOptions(const AgentArgs& a, const PipelineSpec& spec) {
   net::GrpcTransportOptions o;
   o.robot = a.robot;
   o.server_address = a.server;
@@ -181,22 +162,87 @@ void runAgent(const AgentArgs& a, Context& ctx) {
                                        ? std::filesystem::path()
                                        : std::filesystem::path(a.state) / "shared_pose.tum";
   if (const std::string why = o.live_upload.validate(); !why.empty()) throw ConfigError(why);
+  return o;
+}
+
+/// The upload of a previous run of this agent that the server holds complete ("live log", an
+/// upload id), or "" when there is none. A previous run may have finished the robot's upload
+/// (then been killed while sending it, or while waiting for its peers).
+std::string previousUpload(net::GrpcTransport& transport, bool live) {
+  // Live: the log streams while the robot runs. A server that holds this robot's whole log (a
+  // previous run of this agent finished it) is handled like a complete upload.
+  const bool log_complete = live && transport.startLive();
+  return log_complete            ? std::string("live log")
+         : transport.streaming() ? std::string()
+                                 : transport.resumePreviousUpload();
+}
+
+/// Runs the robot; with `watch` (running only to answer its peers) it stops as soon as they are
+/// done, instead of at the end of a run nobody needs any more (issue 22: leave within seconds
+/// of the final fusion). Returns false when it left early, without an upload.
+bool runRobot(RobotRunner& runner, const PeersDoneWatch* watch, const AgentArgs& a) {
+  if (!watch) {
+    runner.run(a.progress);  // ends with the upload (finish())
+    return true;
+  }
+  while (!watch->done() && runner.step()) {
+  }
+  if (watch->done()) {
+    logger().info("robot {}: its peers finished during this run; leaving", a.robot);
+    return false;
+  }
+  runner.finish();
+  return true;
+}
+
+/// agent_report.json: the runner's report with what this robot sent.
+nlohmann::json agentReport(const RobotRunner& runner, net::GrpcTransport& transport, int robot) {
+  const auto& up = transport.lastUpload();
+  nlohmann::json report = runner.report();
+  nlohmann::json bytes = nlohmann::json::object();
+  const auto traffic = transport.traffic();
+  if (auto it = traffic.by_robot.find(robot); it != traffic.by_robot.end())
+    for (const auto& [kind, c] : it->second)
+      bytes[kind] = {{"messages", c.messages}, {"bytes", c.bytes}};
+  report["bytes_sent"] = bytes;
+  if (const auto live = transport.liveReport()) {
+    report["live_upload"] = liveUploadJson(*live);
+    if (live->frame)
+      std::cout << "robot " << robot << ": shared frame: group of robot "
+                << live->frame->reference_robot << " (" << live->frame->members.size() << " robots)"
+                << std::endl;
+  }
+  report["upload"] = {{"upload_id", up.upload_id},
+                      {"chunks", up.chunks},
+                      {"chunks_sent", up.chunks_sent},
+                      {"streams", up.attempts}};
+  std::vector<double> lat = up.ack_latency_ms;
+  std::sort(lat.begin(), lat.end());
+  if (!lat.empty())
+    report["upload"]["ack_latency_ms"] = {
+        {"median", lat[lat.size() / 2]}, {"p95", lat[static_cast<std::size_t>(0.95 * lat.size())]}};
+  return report;
+}
+
+void runAgent(const AgentArgs& a, Context& ctx) {
+  checkTls(a.tls);
+  const Config cfg = Config::load(a.pipeline, a.overrides);
+  PipelineSpec spec = parsePipeline(cfg, ctx.registry);
+  if (!spec.fusion.enabled())
+    throw ConfigError(a.pipeline + ": not a multi-robot pipeline (no fusion:)");
+  if (spec.simulate.enabled()) useSimulation(cfg, spec, a.sim_dir);
+
+  const net::GrpcTransportOptions o = transportOptions(a, spec);
   net::GrpcTransport transport(o);
   transport.checkServerTls();  // a refused certificate is reported now, not after the run
   // Peers reach this robot from now on (their calls wait for the robot), also while the server
   // is asked what it holds, which waits for a server that is down.
   transport.startPeerService();
-  // Live: the log streams while the robot runs. A server that holds this robot's whole log (a
-  // previous run of this agent finished it) is handled like a complete upload below.
-  const bool log_complete = o.live && transport.startLive();
-  // A previous run of this agent may have finished the robot's upload (then killed while
-  // sending it, or while waiting for its peers): finish the upload, and run the robot again only
+  // After a complete upload of a previous run: finish the upload, and run the robot again only
   // when a peer may still ask it for keyframes. That run answers from its own frames, asks its
   // peers nothing, and its upload does not replace the one the server holds.
   std::unique_ptr<PeersDoneWatch> watch;
-  const std::string done = log_complete            ? std::string("live log")
-                           : transport.streaming() ? std::string()
-                                                   : transport.resumePreviousUpload();
+  const std::string done = previousUpload(transport, o.live);
   if (!done.empty()) {
     if (peersDone(transport, o.peers)) {
       logger().info(
@@ -217,44 +263,9 @@ void runAgent(const AgentArgs& a, Context& ctx) {
 
   RobotRunner runner(cfg, ctx.registry, spec, a.robot, transport);
   logger().info("robot {}: running (peers on {})", a.robot, transport.peerPort());
-  if (watch) {
-    // Running only to answer its peers: stop as soon as they are done, instead of at the end of
-    // a run nobody needs any more (issue 22: leave within seconds of the final fusion).
-    while (!watch->done() && runner.step()) {
-    }
-    if (watch->done()) {
-      logger().info("robot {}: its peers finished during this run; leaving", a.robot);
-      return;
-    }
-    runner.finish();
-  } else {
-    runner.run(a.progress);  // ends with the upload (finish())
-  }
+  if (!runRobot(runner, watch.get(), a)) return;
   const auto& up = transport.lastUpload();
-
-  nlohmann::json report = runner.report();
-  nlohmann::json bytes = nlohmann::json::object();
-  const auto traffic = transport.traffic();
-  if (auto it = traffic.by_robot.find(a.robot); it != traffic.by_robot.end())
-    for (const auto& [kind, c] : it->second)
-      bytes[kind] = {{"messages", c.messages}, {"bytes", c.bytes}};
-  report["bytes_sent"] = bytes;
-  if (const auto live = transport.liveReport()) {
-    report["live_upload"] = liveUploadJson(*live);
-    if (live->frame)
-      std::cout << "robot " << a.robot << ": shared frame: group of robot "
-                << live->frame->reference_robot << " (" << live->frame->members.size() << " robots)"
-                << std::endl;
-  }
-  report["upload"] = {{"upload_id", up.upload_id},
-                      {"chunks", up.chunks},
-                      {"chunks_sent", up.chunks_sent},
-                      {"streams", up.attempts}};
-  std::vector<double> lat = up.ack_latency_ms;
-  std::sort(lat.begin(), lat.end());
-  if (!lat.empty())
-    report["upload"]["ack_latency_ms"] = {
-        {"median", lat[lat.size() / 2]}, {"p95", lat[static_cast<std::size_t>(0.95 * lat.size())]}};
+  const nlohmann::json report = agentReport(runner, transport, a.robot);
   if (!a.state.empty())
     eval::writeJsonAtomically((std::filesystem::path(a.state) / "agent_report.json").string(),
                               report);

@@ -37,6 +37,7 @@
 #include "mapfuse/pipeline/output_writer.hpp"
 #include "mapfuse/pipeline/pipeline.hpp"
 #include "mapfuse/render/snapshot.hpp"
+#include "tls_flags.hpp"
 #ifdef MAPFUSE_HAVE_WEB
 #include "mapfuse/web/viewer_server.hpp"
 #include "view_flags.hpp"
@@ -44,19 +45,6 @@
 
 namespace mapfuse::cli {
 namespace {
-
-/// --tls-ca/--tls-cert/--tls-key or --insecure (the same in `serve` and `agent`).
-void addTlsOptions(CLI::App* cmd, net::TlsOptions& tls) {
-  cmd->add_option("--tls-ca", tls.ca_file, "Deployment CA certificate (mapfuse certs)");
-  cmd->add_option("--tls-cert", tls.cert_file, "This process's certificate");
-  cmd->add_option("--tls-key", tls.key_file, "Its private key");
-  cmd->add_flag("--insecure", tls.insecure,
-                "No TLS and no authentication (trusted networks and tests only)");
-}
-
-void checkTls(const net::TlsOptions& tls) {
-  if (const std::string why = tls.validate(); !why.empty()) throw ConfigError(why);
-}
 
 std::atomic<bool> g_stop{false};  // set by SIGINT / SIGTERM only
 extern "C" void onStopSignal(int) {
@@ -260,8 +248,7 @@ class LiveServe {
   std::shared_ptr<State> state_;
 };
 
-void serve(const ServeArgs& a, Context& ctx) {
-  checkTls(a.tls);
+net::MapServerOptions serverOptions(const ServeArgs& a) {
   if (a.store.empty()) throw ConfigError("--store DIR is required");
   net::MapServerOptions o;
   o.listen_address = a.listen;
@@ -272,55 +259,41 @@ void serve(const ServeArgs& a, Context& ctx) {
   o.crash_after_chunks = a.crash_after_chunks;
   if (a.sync != "full" && a.sync != "normal") throw ConfigError("--sync: full or normal");
   o.sync = a.sync == "full" ? net::UploadStore::Sync::kFull : net::UploadStore::Sync::kNormal;
-
-  std::unique_ptr<Config> cfg;
-  PipelineSpec spec;
-  net::FuseFunction fuse;
-  net::LiveHooks live_hooks;
-  std::unique_ptr<LiveServe> live;
-  const net::UploadStore* store = nullptr;
-  if (!a.pipeline.empty()) {
-    cfg = std::make_unique<Config>(Config::load(a.pipeline, a.overrides));
-    validatePipeline(*cfg, ctx.registry);  // bad YAML fails now, not after the uploads
-    spec = parsePipeline(*cfg, ctx.registry);
-    checkOutputsCanBeWritten(spec, a.out);
-    if (spec.fusion.mode == FusionMode::kLive) {
-      live = std::make_unique<LiveServe>(*cfg, ctx.registry, spec, a.out);
-      live_hooks = live->hooks();
-    }
-    fuse = [&](std::vector<fusion::RobotUpload> uploads) {
-      nlohmann::json network = networkReport(*store, uploads);
-      OutputWriter out(a.out);
-      FusionOutputs f = fuseAndWrite(*cfg, ctx.registry, spec, std::move(uploads), out);
-      addDecodeTimes(network, f.decode_cpu_ms_per_keyframe);
-      nlohmann::json report = f.report;
-      report["fusion"]["mode"] = "batch";
-      report["network"] = network;
-      out.writeReport(report);
-      // The outputs that failed one at a time travel with the result (Status, download).
-      net::FuseResult result(out.files());
-      for (const auto& [name, reason] : out.failures()) result.failed.push_back({name, reason});
-      return result;
-    };
-  }
   o.gone_after_s = a.gone_after_s;
-  net::MapServer server(o, fuse, live_hooks);
-  store = &server.store();
+  return o;
+}
+
+/// The batch fusion of the uploads, with the same outputs as `mapfuse run` and report.json's
+/// `network` section from `store` (set once the server has opened it).
+net::FuseFunction batchFusion(const Config& cfg, PluginRegistry& registry, const PipelineSpec& spec,
+                              const std::string& out_dir, const net::UploadStore* const& store) {
+  return [&cfg, &registry, &spec, out_dir, &store](std::vector<fusion::RobotUpload> uploads) {
+    nlohmann::json network = networkReport(*store, uploads);
+    OutputWriter out(out_dir);
+    FusionOutputs f = fuseAndWrite(cfg, registry, spec, std::move(uploads), out);
+    addDecodeTimes(network, f.decode_cpu_ms_per_keyframe);
+    nlohmann::json report = f.report;
+    report["fusion"]["mode"] = "batch";
+    report["network"] = network;
+    out.writeReport(report);
+    // The outputs that failed one at a time travel with the result (Status, download).
+    net::FuseResult result(out.files());
+    for (const auto& [name, reason] : out.failures()) result.failed.push_back({name, reason});
+    return result;
+  };
+}
+
+void printHeldUploads(const net::MapServer& server) {
   for (const auto& u : server.store().uploads())
     std::cout << "holds robot " << u.robot << " upload " << u.upload_id << ": " << u.chunks << "/"
               << u.total << " chunks, " << u.keyframes << " keyframes, " << u.bytes << " bytes"
               << (u.complete ? " (complete)" : "") << "\n";
   std::cout << "listening on port " << server.port() << std::endl;
-#ifdef MAPFUSE_HAVE_WEB
-  std::unique_ptr<web::ViewerServer> viewer;  // the out folder, in a browser (docs/viewer.md)
-  if (!a.http.empty()) {
-    std::filesystem::create_directories(a.out);
-    HttpViewArgs v = a.view;
-    v.http = a.http;
-    viewer = startViewer(a.out, v);
-  }
-#endif
+}
 
+/// Until SIGINT/SIGTERM, or with --exit-after-fuse until the fusion has run; then shuts down
+/// and reports the fusion's outcome.
+void serveUntilStopped(net::MapServer& server, const ServeArgs& a, Context& ctx) {
   std::signal(SIGINT, onStopSignal);
   std::signal(SIGTERM, onStopSignal);
   while (!g_stop) {
@@ -340,6 +313,41 @@ void serve(const ServeArgs& a, Context& ctx) {
     ctx.exit_code = 1;
   }
   for (const auto& out : f.outputs) std::cout << out << "\n";
+}
+
+void serve(const ServeArgs& a, Context& ctx) {
+  checkTls(a.tls);
+  const net::MapServerOptions o = serverOptions(a);
+  std::unique_ptr<Config> cfg;
+  PipelineSpec spec;
+  net::FuseFunction fuse;
+  net::LiveHooks live_hooks;
+  std::unique_ptr<LiveServe> live;
+  const net::UploadStore* store = nullptr;
+  if (!a.pipeline.empty()) {
+    cfg = std::make_unique<Config>(Config::load(a.pipeline, a.overrides));
+    validatePipeline(*cfg, ctx.registry);  // bad YAML fails now, not after the uploads
+    spec = parsePipeline(*cfg, ctx.registry);
+    checkOutputsCanBeWritten(spec, a.out);
+    if (spec.fusion.mode == FusionMode::kLive) {
+      live = std::make_unique<LiveServe>(*cfg, ctx.registry, spec, a.out);
+      live_hooks = live->hooks();
+    }
+    fuse = batchFusion(*cfg, ctx.registry, spec, a.out, store);
+  }
+  net::MapServer server(o, fuse, live_hooks);
+  store = &server.store();
+  printHeldUploads(server);
+#ifdef MAPFUSE_HAVE_WEB
+  std::unique_ptr<web::ViewerServer> viewer;  // the out folder, in a browser (docs/viewer.md)
+  if (!a.http.empty()) {
+    std::filesystem::create_directories(a.out);
+    HttpViewArgs v = a.view;
+    v.http = a.http;
+    viewer = startViewer(a.out, v);
+  }
+#endif
+  serveUntilStopped(server, a, ctx);
 }
 
 struct DownloadArgs {
