@@ -52,60 +52,53 @@ void addSyntheticPairs(const Eigen::Isometry3d& T_st, const Matrix6d& informatio
     }
 }
 
-}  // namespace
-
-std::string PclLumParams::validate() const {
-  if (max_iterations < 1) return "max_iterations must be >= 1";
-  if (!(convergence_threshold >= 0)) return "convergence_threshold must be >= 0";
-  if (max_nodes < 2) return "max_nodes must be >= 2";
+/// Why LUM cannot solve this graph, "" when it can.
+std::string lumRefusal(const detail::IndexedGraph& ig, int max_nodes) {
+  const int n = static_cast<int>(ig.ids.size());
+  if (n > max_nodes)
+    return "graph has " + std::to_string(n) + " nodes, more than max_nodes " +
+           std::to_string(max_nodes) + " (LUM solves a dense 6(n-1) system)";
+  if (ig.anchorCount() != 1)
+    return "LUM holds exactly one node fixed; this graph has " + std::to_string(ig.anchorCount()) +
+           " fixed nodes or components (use the ceres optimizer)";
   return "";
 }
 
-void PclLumOptimizer::doOptimize(PoseGraph& graph, OptimizeResult& r) const {
-  auto t0 = std::chrono::steady_clock::now();
-  const InitResult init = initialisePoses(graph, p_.init);
-  r.init = init.ok ? init.mode : InitMode::kOdometry;
-  if (!init.ok) r.termination = "initialisation failed (" + init.message + "). ";
-  r.after_init = evaluateCost(graph);
-  r.init_ms = msSince(t0);
-
-  t0 = std::chrono::steady_clock::now();
-  const detail::IndexedGraph ig = detail::indexGraph(graph);
-  const int n = static_cast<int>(ig.ids.size());
-  if (n > p_.max_nodes) {
-    r.solver_failed = true;
-    r.termination += "graph has " + std::to_string(n) + " nodes, more than max_nodes " +
-                     std::to_string(p_.max_nodes) + " (LUM solves a dense 6(n-1) system)";
-    return;
-  }
-  if (ig.anchorCount() != 1) {
-    r.solver_failed = true;
-    r.termination += "LUM holds exactly one node fixed; this graph has " +
-                     std::to_string(ig.anchorCount()) +
-                     " fixed nodes or components (use the ceres optimizer)";
-    return;
-  }
-  // LUM vertex 0 is the reference at the origin: express poses relative to the anchor.
+/// LUM vertex 0 is the reference at the origin (the anchor node); the others follow in node
+/// order.
+struct LumVertices {
   int anchor = 0;
-  while (!ig.anchor[anchor]) ++anchor;
-  std::vector<int> vertex(n);  // node index -> LUM vertex
-  std::vector<int> node_of(n);
-  vertex[anchor] = 0;
-  node_of[0] = anchor;
-  for (int k = 0, v = 1; k < n; ++k)
-    if (k != anchor) {
-      vertex[k] = v;
-      node_of[v++] = k;
-    }
-  const std::vector<Eigen::Isometry3d> T = detail::posesOf(graph, ig);
-  const Eigen::Isometry3d T_anchor_inv = T[anchor].inverse();
+  std::vector<int> vertex;   // node index -> LUM vertex
+  std::vector<int> node_of;  // LUM vertex -> node index
+};
 
+LumVertices lumVertices(const detail::IndexedGraph& ig) {
+  const int n = static_cast<int>(ig.ids.size());
+  LumVertices lv;
+  while (!ig.anchor[lv.anchor]) ++lv.anchor;
+  lv.vertex.resize(n);
+  lv.node_of.resize(n);
+  lv.vertex[lv.anchor] = 0;
+  lv.node_of[0] = lv.anchor;
+  for (int k = 0, v = 1; k < n; ++k)
+    if (k != lv.anchor) {
+      lv.vertex[k] = v;
+      lv.node_of[v++] = k;
+    }
+  return lv;
+}
+
+/// The clouds (poses relative to the anchor) and the synthetic correspondences of every edge.
+void loadLum(const detail::IndexedGraph& ig, const LumVertices& lv,
+             const std::vector<Eigen::Isometry3d>& T, Lum& lum) {
+  const int n = static_cast<int>(ig.ids.size());
+  const Eigen::Isometry3d T_anchor_inv = T[lv.anchor].inverse();
   std::vector<Cloud::Ptr> clouds(n);
   for (auto& c : clouds) c.reset(new Cloud);
   // One LUM edge per unordered vertex pair (LUM keeps one); parallel edges share its pairs.
   std::map<std::pair<int, int>, pcl::CorrespondencesPtr> pairs;
   for (const auto& e : ig.edges) {
-    int s = vertex[e.i], t = vertex[e.j];
+    int s = lv.vertex[e.i], t = lv.vertex[e.j];
     Eigen::Isometry3d T_st = e.edge->T_from_to;
     if (s > t) {
       std::swap(s, t);
@@ -115,27 +108,25 @@ void PclLumOptimizer::doOptimize(PoseGraph& graph, OptimizeResult& r) const {
     if (!corrs) corrs.reset(new pcl::Correspondences);
     addSyntheticPairs(T_st, e.edge->information, *clouds[s], *clouds[t], *corrs);
   }
-  Lum lum;
   for (int v = 0; v < n; ++v)
-    lum.addPointCloud(
-        clouds[v], v == 0 ? Eigen::Vector6f::Zero().eval() : lumPose(T_anchor_inv * T[node_of[v]]));
+    lum.addPointCloud(clouds[v], v == 0 ? Eigen::Vector6f::Zero().eval()
+                                        : lumPose(T_anchor_inv * T[lv.node_of[v]]));
   for (const auto& [st, corrs] : pairs) lum.setCorrespondences(st.first, st.second, corrs);
   lum.setMaxIterations(1);
   lum.setConvergenceThreshold(0.0f);
+}
 
-  // Our own loop, one LUM iteration at a time, to count iterations, test convergence and guard
-  // the step: PCL's 6D incidence correction (lum.hpp, incidenceCorrection) is only exact for small
-  // angles, and with large yaw combined with roll/pitch a full LUM step can increase the error or
-  // diverge. A step that raises chi2 is halved (in LUM's Euler coordinates) up to 6 times; if none
-  // helps, we stop.
-  auto write = [&](PoseGraph& g) {
-    for (int v = 1; v < n; ++v)
-      g.node(ig.ids[node_of[v]]).T_world_node = T[anchor] * fromLumPose(lum.getPose(v));
-  };
+// Our own loop, one LUM iteration at a time, to count iterations, test convergence and guard
+// the step: PCL's 6D incidence correction (lum.hpp, incidenceCorrection) is only exact for small
+// angles, and with large yaw combined with roll/pitch a full LUM step can increase the error or
+// diverge. A step that raises chi2 is halved (in LUM's Euler coordinates) up to 6 times; if none
+// helps, we stop (returns true).
+template <class Write>
+bool iterateGuarded(Lum& lum, int n, const Write& write, const PoseGraph& graph,
+                    const PclLumParams& p, OptimizeResult& r) {
   PoseGraph trial = graph;
   double cost = trial.chi2();
-  bool stalled = false;
-  for (r.iterations = 0; r.iterations < p_.max_iterations;) {
+  for (r.iterations = 0; r.iterations < p.max_iterations;) {
     std::vector<Eigen::Vector6f> before(n);
     for (int v = 1; v < n; ++v) before[v] = lum.getPose(v);
     lum.compute();
@@ -155,16 +146,52 @@ void PclLumOptimizer::doOptimize(PoseGraph& graph, OptimizeResult& r) const {
     }
     if (!accepted) {
       for (int v = 1; v < n; ++v) lum.setPose(v, before[v]);
-      stalled = true;
-      break;
+      return true;
     }
     double sum = 0.0;
     for (int v = 1; v < n; ++v) sum += (lum.getPose(v) - before[v]).norm();
-    if (sum <= p_.convergence_threshold * (n - 1)) {
+    if (sum <= p.convergence_threshold * (n - 1)) {
       r.converged = true;
       break;
     }
   }
+  return false;
+}
+
+}  // namespace
+
+std::string PclLumParams::validate() const {
+  if (max_iterations < 1) return "max_iterations must be >= 1";
+  if (!(convergence_threshold >= 0)) return "convergence_threshold must be >= 0";
+  if (max_nodes < 2) return "max_nodes must be >= 2";
+  return "";
+}
+
+void PclLumOptimizer::doOptimize(PoseGraph& graph, OptimizeResult& r) const {
+  auto t0 = std::chrono::steady_clock::now();
+  const InitResult init = initialisePoses(graph, p_.init);
+  r.init = init.ok ? init.mode : InitMode::kOdometry;
+  if (!init.ok) r.termination = "initialisation failed (" + init.message + "). ";
+  r.after_init = evaluateCost(graph);
+  r.init_ms = msSince(t0);
+
+  t0 = std::chrono::steady_clock::now();
+  const detail::IndexedGraph ig = detail::indexGraph(graph);
+  if (const std::string why = lumRefusal(ig, p_.max_nodes); !why.empty()) {
+    r.solver_failed = true;
+    r.termination += why;
+    return;
+  }
+  const int n = static_cast<int>(ig.ids.size());
+  const LumVertices lv = lumVertices(ig);
+  const std::vector<Eigen::Isometry3d> T = detail::posesOf(graph, ig);
+  Lum lum;
+  loadLum(ig, lv, T, lum);
+  auto write = [&](PoseGraph& g) {
+    for (int v = 1; v < n; ++v)
+      g.node(ig.ids[lv.node_of[v]]).T_world_node = T[lv.anchor] * fromLumPose(lum.getPose(v));
+  };
+  const bool stalled = iterateGuarded(lum, n, write, graph, p_, r);
   write(graph);
   r.termination += r.converged ? "LUM pose updates below convergence_threshold"
                    : stalled   ? "LUM step no longer reduces the error (stopped)"
