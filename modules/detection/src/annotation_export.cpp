@@ -103,6 +103,119 @@ Intrinsics simulatedCamera(const std::string& robot_dir) {
   return k;
 }
 
+namespace {
+
+/// The boxes of the robots of frame `f` that may be annotated (visible enough); nullopt when a
+/// robot is in view but only partly visible (an ambiguous frame, left out).
+std::optional<std::vector<VisibilityRecord>> annotatableBoxes(
+    const std::map<long long, std::vector<VisibilityRecord>>& vis, const SimFrameFiles& f,
+    double min_visible_fraction) {
+  std::vector<VisibilityRecord> boxes;
+  bool partial = false;
+  const auto it = vis.find(std::llround(f.timestamp_s * 1e6));
+  if (it != vis.end())
+    for (const auto& r : it->second) {
+      if (r.visible_px <= 0 || r.u_min < 0) continue;
+      if (r.in_view && r.visible_fraction >= min_visible_fraction)
+        boxes.push_back(r);
+      else
+        partial = true;
+    }
+  if (partial) return std::nullopt;
+  return boxes;
+}
+
+/// Writes the photos and labels into the temporary folder `tmp` (renamed by the caller).
+class AnnotationWriter {
+ public:
+  AnnotationWriter(const fs::path& tmp, const AnnotationExportParams& p) : tmp_(tmp), p_(p) {
+    fs::create_directories(tmp_ / "images");
+    if (p_.format == AnnotationFormat::kOpencv) opencv_.open(tmp_ / "annotations.txt");
+  }
+
+  /// Every stride-th frame of one simulated robot folder.
+  void addRobot(const std::string& robot) {
+    const fs::path dir(robot);
+    const Intrinsics k = simulatedCamera(dir.string());
+    if (!camera_) camera_ = k;
+    std::map<long long, std::vector<VisibilityRecord>> vis;
+    for (const auto& r : readVisibility((dir / "visibility.txt").string()))
+      vis[std::llround(r.timestamp_s * 1e6)].push_back(r);
+    // <sim>_<robot>: unique as long as the simulator folders have different names.
+    const std::string prefix =
+        fs::absolute(dir).lexically_normal().parent_path().filename().string() + "_" +
+        dir.filename().string();
+    ++s_.robot_folders;
+    int free_count = 0;
+    const auto frames = listSimFrames(robot);
+    for (std::size_t i = 0; i < frames.size(); i += static_cast<std::size_t>(p_.stride)) {
+      const SimFrameFiles& f = frames[i];
+      const auto boxes = annotatableBoxes(vis, f, p_.min_visible_fraction);
+      if (!boxes) {
+        ++s_.skipped_partial;
+        continue;
+      }
+      if (boxes->empty() && free_count++ % p_.negative_frame_stride != 0) continue;
+      char stem[64];
+      std::snprintf(stem, sizeof stem, "_%06d", f.frame);
+      writePhoto(prefix + stem, f, *boxes);
+    }
+  }
+
+  /// annotations.txt, or YOLO's classes.txt; camera.yaml.
+  AnnotationExportSummary finish(const std::vector<std::string>& robots) {
+    if (p_.format == AnnotationFormat::kOpencv) {
+      opencv_.close();
+      if (!opencv_) throw IoError("cannot write '" + (tmp_ / "annotations.txt").string() + "'");
+    } else {
+      // classes.txt: YOLO's class names, one per line (robot 1, robot 2, ...).
+      int classes = 1;
+      for (const auto& robot : robots) {
+        for (const auto& r : readVisibility((fs::path(robot) / "visibility.txt").string()))
+          classes = std::max(classes, r.robot_id);
+      }
+      std::ofstream names(tmp_ / "images" / "classes.txt");
+      for (int c = 1; c <= classes; ++c) names << "robot" << c << "\n";
+    }
+    writeCameraYaml(tmp_ / "camera.yaml", camera_.value_or(Intrinsics{}));
+    return s_;
+  }
+
+ private:
+  void writePhoto(const std::string& name, const SimFrameFiles& f,
+                  const std::vector<VisibilityRecord>& boxes) {
+    linkOrCopy(f.rgb, tmp_ / "images" / (name + ".png"));
+    if (p_.depth) writeDepthMillimetres(f.depth, tmp_ / "images" / (name + ".depth.png"));
+    if (p_.format == AnnotationFormat::kYolo) {
+      std::ofstream txt(tmp_ / "images" / (name + ".txt"));
+      if (!boxes.empty()) {  // normalised to the photo itself, whatever the scene file says
+        const cv::Mat photo = cv::imread(f.rgb, cv::IMREAD_UNCHANGED);
+        if (photo.empty()) throw IoError(f.rgb + ": cannot read image");
+        for (const auto& r : boxes) txt << yoloLine(r, photo.cols, photo.rows);
+      }
+      if (!txt)
+        throw IoError("cannot write '" + (tmp_ / "images" / (name + ".txt")).string() + "'");
+    } else {
+      opencv_ << "images/" << name << ".png " << boxes.size();
+      for (const auto& r : boxes)
+        opencv_ << " " << r.u_min << " " << r.v_min << " " << r.u_max - r.u_min + 1 << " "
+                << r.v_max - r.v_min + 1;
+      opencv_ << "\n";
+    }
+    ++s_.photos;
+    s_.boxes += boxes.size();
+    if (boxes.empty()) ++s_.negatives;
+  }
+
+  const fs::path tmp_;
+  const AnnotationExportParams& p_;
+  std::ofstream opencv_;
+  std::optional<Intrinsics> camera_;
+  AnnotationExportSummary s_;
+};
+
+}  // namespace
+
 AnnotationExportSummary exportAnnotations(const std::vector<std::string>& sim_dirs,
                                           const std::string& out_dir,
                                           const AnnotationExportParams& p) {
@@ -117,82 +230,9 @@ AnnotationExportSummary exportAnnotations(const std::vector<std::string>& sim_di
   const fs::path tmp = temporaryName(out);
   AnnotationExportSummary s;
   try {
-    fs::create_directories(tmp / "images");
-    std::ofstream opencv;
-    if (p.format == AnnotationFormat::kOpencv) opencv.open(tmp / "annotations.txt");
-    std::optional<Intrinsics> camera;
-    for (const auto& robot : robots) {
-      const fs::path dir(robot);
-      const Intrinsics k = simulatedCamera(dir.string());
-      if (!camera) camera = k;
-      std::map<long long, std::vector<VisibilityRecord>> vis;
-      for (const auto& r : readVisibility((dir / "visibility.txt").string()))
-        vis[std::llround(r.timestamp_s * 1e6)].push_back(r);
-      // <sim>_<robot>: unique as long as the simulator folders have different names.
-      const std::string prefix =
-          fs::absolute(dir).lexically_normal().parent_path().filename().string() + "_" +
-          dir.filename().string();
-      ++s.robot_folders;
-      int free_count = 0;
-      const auto frames = listSimFrames(robot);
-      for (std::size_t i = 0; i < frames.size(); i += static_cast<std::size_t>(p.stride)) {
-        const SimFrameFiles& f = frames[i];
-        std::vector<VisibilityRecord> boxes;
-        bool partial = false;
-        const auto it = vis.find(std::llround(f.timestamp_s * 1e6));
-        if (it != vis.end())
-          for (const auto& r : it->second) {
-            if (r.visible_px <= 0 || r.u_min < 0) continue;
-            if (r.in_view && r.visible_fraction >= p.min_visible_fraction)
-              boxes.push_back(r);
-            else
-              partial = true;
-          }
-        if (partial) {
-          ++s.skipped_partial;
-          continue;
-        }
-        if (boxes.empty() && free_count++ % p.negative_frame_stride != 0) continue;
-        char stem[64];
-        std::snprintf(stem, sizeof stem, "_%06d", f.frame);
-        const std::string name = prefix + stem;
-        linkOrCopy(f.rgb, tmp / "images" / (name + ".png"));
-        if (p.depth) writeDepthMillimetres(f.depth, tmp / "images" / (name + ".depth.png"));
-        if (p.format == AnnotationFormat::kYolo) {
-          std::ofstream txt(tmp / "images" / (name + ".txt"));
-          if (!boxes.empty()) {  // normalised to the photo itself, whatever the scene file says
-            const cv::Mat photo = cv::imread(f.rgb, cv::IMREAD_UNCHANGED);
-            if (photo.empty()) throw IoError(f.rgb + ": cannot read image");
-            for (const auto& r : boxes) txt << yoloLine(r, photo.cols, photo.rows);
-          }
-          if (!txt)
-            throw IoError("cannot write '" + (tmp / "images" / (name + ".txt")).string() + "'");
-        } else {
-          opencv << "images/" << name << ".png " << boxes.size();
-          for (const auto& r : boxes)
-            opencv << " " << r.u_min << " " << r.v_min << " " << r.u_max - r.u_min + 1 << " "
-                   << r.v_max - r.v_min + 1;
-          opencv << "\n";
-        }
-        ++s.photos;
-        s.boxes += boxes.size();
-        if (boxes.empty()) ++s.negatives;
-      }
-    }
-    if (p.format == AnnotationFormat::kOpencv) {
-      opencv.close();
-      if (!opencv) throw IoError("cannot write '" + (tmp / "annotations.txt").string() + "'");
-    } else {
-      // classes.txt: YOLO's class names, one per line (robot 1, robot 2, ...).
-      int classes = 1;
-      for (const auto& robot : robots) {
-        for (const auto& r : readVisibility((fs::path(robot) / "visibility.txt").string()))
-          classes = std::max(classes, r.robot_id);
-      }
-      std::ofstream names(tmp / "images" / "classes.txt");
-      for (int c = 1; c <= classes; ++c) names << "robot" << c << "\n";
-    }
-    writeCameraYaml(tmp / "camera.yaml", camera.value_or(Intrinsics{}));
+    AnnotationWriter writer(tmp, p);
+    for (const auto& robot : robots) writer.addRobot(robot);
+    s = writer.finish(robots);
     fs::rename(tmp, out);
   } catch (...) {
     std::error_code ec;

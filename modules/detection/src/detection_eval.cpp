@@ -23,6 +23,85 @@ double iou(const std::array<int, 4>& a, const Detection& d) {
   return inter /
          (static_cast<double>(a[2]) * a[3] + static_cast<double>(d.width) * d.height - inter);
 }
+
+/// A robot in the frame, as a detection may match it.
+struct Gt {
+  std::array<int, 4> box;
+  bool target;
+  double distance;
+  Eigen::Vector3d centre;
+  const VisibilityRecord* record;
+  bool matched = false;
+};
+
+/// The distance band holding d (the last band includes its upper edge), or nullptr.
+BandScore* bandOf(DetectionScore& s, const DetectionEvalOptions& o, double d) {
+  for (auto& b : s.bands)
+    if (d >= b.from_m && d < b.to_m + (b.to_m == o.max_distance_m ? 1e-9 : 0)) return &b;
+  return nullptr;
+}
+
+/// The robots seen in the frame, the targets among them counted into `s`.
+std::vector<Gt> groundTruth(const std::vector<VisibilityRecord>& seen,
+                            const DetectionEvalOptions& o, DetectionScore& s) {
+  std::vector<Gt> gts;
+  for (const auto& v : seen) {
+    if (v.visible_px <= 0 || v.u_min < 0) continue;
+    const Eigen::Vector3d c = bodyCentre(v, o.robot_height_m);
+    const double dist = c.norm();
+    const bool target = v.in_view && v.visible_fraction >= o.min_visible_fraction &&
+                        dist >= o.min_distance_m && dist <= o.max_distance_m;
+    gts.push_back({cropForBox(v.u_min, v.v_min, v.u_max, v.v_max, o.box_margin, o.window_width,
+                              o.window_height),
+                   target, dist, c, &v});
+    if (target) {
+      ++s.targets;
+      for (auto& b : s.bands)
+        if (dist >= b.from_m && dist < b.to_m + (b.to_m == o.max_distance_m ? 1e-9 : 0))
+          ++b.targets;
+    }
+  }
+  return gts;
+}
+
+/// Best-overlapping robot; targets first so a target is not lost to an ignored neighbour.
+Gt* bestMatch(std::vector<Gt>& gts, const Detection& d, double min_iou) {
+  Gt* best = nullptr;
+  double best_iou = 0;
+  for (auto& g : gts) {
+    const double v = iou(g.box, d);
+    if (v >= min_iou && !(g.target && g.matched) &&
+        (!best || (g.target && !best->target) || (g.target == best->target && v > best_iou))) {
+      best = &g;
+      best_iou = v;
+    }
+  }
+  return best;
+}
+
+/// A detection matched to target `best`: its id, rotation and position errors.
+void scoreTruePositive(const Detection& d, const Gt& best, const DetectionEvalOptions& o,
+                       DetectionScore& s) {
+  ++s.tp;
+  if (d.robot_id >= 0) {
+    ++s.id_checked;
+    if (d.robot_id != best.record->robot_id) ++s.id_wrong;
+  }
+  if (d.T_camera_robot)
+    s.rotation_errors_deg.push_back(
+        Eigen::AngleAxisd(best.record->T_camera_base.linear().transpose() *
+                          d.T_camera_robot->linear())
+            .angle() *
+        180.0 / M_PI);
+  BandScore* b = bandOf(s, o, best.distance);
+  if (b) ++b->tp;
+  if (d.has_position) {
+    const double e = (d.position_camera - best.centre).norm();
+    s.position_errors_m.push_back(e);
+    if (b) b->position_errors_m.push_back(e);
+  }
+}
+
 }  // namespace
 
 std::vector<DetectionOutcome> DetectionScorer::add(const std::vector<VisibilityRecord>& seen,
@@ -30,53 +109,14 @@ std::vector<DetectionOutcome> DetectionScorer::add(const std::vector<VisibilityR
   std::vector<DetectionOutcome> outcomes;
   ++s_.frames;
   s_.ms.push_back(r.ms);
-  struct Gt {
-    std::array<int, 4> box;
-    bool target;
-    double distance;
-    Eigen::Vector3d centre;
-    const VisibilityRecord* record;
-    bool matched = false;
-  };
-  std::vector<Gt> gts;
-  for (const auto& v : seen) {
-    if (v.visible_px <= 0 || v.u_min < 0) continue;
-    const Eigen::Vector3d c = bodyCentre(v, o_.robot_height_m);
-    const double dist = c.norm();
-    const bool target = v.in_view && v.visible_fraction >= o_.min_visible_fraction &&
-                        dist >= o_.min_distance_m && dist <= o_.max_distance_m;
-    gts.push_back({cropForBox(v.u_min, v.v_min, v.u_max, v.v_max, o_.box_margin, o_.window_width,
-                              o_.window_height),
-                   target, dist, c, &v});
-    if (target) {
-      ++s_.targets;
-      for (auto& b : s_.bands)
-        if (dist >= b.from_m && dist < b.to_m + (b.to_m == o_.max_distance_m ? 1e-9 : 0))
-          ++b.targets;
-    }
-  }
-  auto bandOf = [&](double d) -> BandScore* {
-    for (auto& b : s_.bands)
-      if (d >= b.from_m && d < b.to_m + (b.to_m == o_.max_distance_m ? 1e-9 : 0)) return &b;
-    return nullptr;
-  };
+  std::vector<Gt> gts = groundTruth(seen, o_, s_);
   for (const auto& d : r.detections) {
-    // Best-overlapping robot; targets first so a target is not lost to an ignored neighbour.
-    Gt* best = nullptr;
-    double best_iou = 0;
-    for (auto& g : gts) {
-      const double v = iou(g.box, d);
-      if (v >= o_.min_iou && !(g.target && g.matched) &&
-          (!best || (g.target && !best->target) || (g.target == best->target && v > best_iou))) {
-        best = &g;
-        best_iou = v;
-      }
-    }
+    Gt* best = bestMatch(gts, d, o_.min_iou);
     if (!best) {
       outcomes.push_back({DetectionOutcome::kFalsePositive, std::nan("")});
       ++s_.fp;
       if (d.has_position)
-        if (BandScore* b = bandOf(d.position_camera.norm())) ++b->fp;
+        if (BandScore* b = bandOf(s_, o_, d.position_camera.norm())) ++b->fp;
       continue;
     }
     if (!best->target) {
@@ -86,24 +126,7 @@ std::vector<DetectionOutcome> DetectionScorer::add(const std::vector<VisibilityR
     }
     best->matched = true;
     outcomes.push_back({DetectionOutcome::kTruePositive, best->distance});
-    ++s_.tp;
-    if (d.robot_id >= 0) {
-      ++s_.id_checked;
-      if (d.robot_id != best->record->robot_id) ++s_.id_wrong;
-    }
-    if (d.T_camera_robot)
-      s_.rotation_errors_deg.push_back(
-          Eigen::AngleAxisd(best->record->T_camera_base.linear().transpose() *
-                            d.T_camera_robot->linear())
-              .angle() *
-          180.0 / M_PI);
-    BandScore* b = bandOf(best->distance);
-    if (b) ++b->tp;
-    if (d.has_position) {
-      const double e = (d.position_camera - best->centre).norm();
-      s_.position_errors_m.push_back(e);
-      if (b) b->position_errors_m.push_back(e);
-    }
+    scoreTruePositive(d, *best, o_, s_);
   }
   return outcomes;
 }
