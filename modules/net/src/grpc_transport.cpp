@@ -252,6 +252,92 @@ struct GrpcTransport::Impl {
     }
     return *map_server;
   }
+
+  /// An upload's first step: the chunks the server does not hold yet (GetUploadStatus, retried
+  /// with the upload's backoff).
+  std::vector<const Chunk*> missingChunks(const std::vector<Chunk>& chunks, int robot,
+                                          const std::string& upload_id, Backoff& backoff) {
+    auto& stub = mapServer();
+    pb::UploadStatusRequest sreq;
+    sreq.set_robot(robot);
+    sreq.set_upload_id(upload_id);
+    pb::UploadStatusReply sreply;
+    grpc::Status status;
+    do {
+      grpc::ClientContext ctx;
+      ctx.set_deadline(deadlineIn(options.server_retry.call_deadline_s));
+      sreply.Clear();
+      status = stub.GetUploadStatus(&ctx, sreq, &sreply);
+    } while (!status.ok() && backoff.retryAfter(status));
+    if (!status.ok()) backoff.fail(status);
+    const std::set<std::uint32_t> stored(sreply.stored_seqs().begin(), sreply.stored_seqs().end());
+    std::vector<const Chunk*> missing;
+    for (const auto& c : chunks)
+      if (!stored.count(c.seq)) missing.push_back(&c);
+    return missing;
+  }
+
+  /// What one upload stream did.
+  struct UploadRound {
+    std::size_t acknowledged = 0;
+    std::string refusal;  ///< a chunk the server refused (not retried)
+    grpc::Status status;  ///< the stream's end
+  };
+
+  /// An upload's second step: one stream of the missing chunks, at most upload_window of them
+  /// unacknowledged; each acknowledgement means "stored durably".
+  UploadRound streamChunks(const std::vector<const Chunk*>& missing, int robot, Backoff& backoff,
+                           UploadReport& report) {
+    grpc::ClientContext ctx;
+    ctx.set_deadline(deadlineIn(options.server_retry.call_deadline_s +
+                                1.0 * static_cast<double>(missing.size())));
+    auto stream = mapServer().Upload(&ctx);
+    std::deque<std::pair<std::uint32_t, std::chrono::steady_clock::time_point>> in_flight;
+    const std::size_t window = static_cast<std::size_t>(std::max(1, options.upload_window));
+    std::size_t next = 0;
+    bool broken = false;
+    UploadRound round;
+    while ((next < missing.size() || !in_flight.empty()) && !broken) {
+      while (next < missing.size() && in_flight.size() < window) {
+        const Chunk& c = *missing[next++];
+        pb::UploadChunk m;
+        m.set_robot(c.robot);
+        m.set_upload_id(c.upload_id);
+        m.set_seq(c.seq);
+        m.set_total(c.total);
+        m.set_kind(static_cast<pb::ChunkKind>(c.kind));
+        m.set_payload(c.payload);
+        m.set_crc32(crc32(c.payload));
+        in_flight.emplace_back(c.seq, std::chrono::steady_clock::now());
+        if (!stream->Write(m)) {
+          broken = true;
+          break;
+        }
+        count(robot, "upload", m.ByteSizeLong());
+        ++report.chunks_sent;
+      }
+      if (broken) break;
+      pb::ChunkAck ack;
+      if (!stream->Read(&ack)) {
+        broken = true;
+        break;
+      }
+      if (!ack.stored()) {
+        round.refusal = "chunk " + std::to_string(ack.seq()) + " refused: " + ack.error();
+        broken = true;
+        break;
+      }
+      ++round.acknowledged;
+      backoff.reset();  // progress: an outage after this one gets the whole wait again
+      if (!in_flight.empty() && in_flight.front().first == ack.seq()) {
+        report.ack_latency_ms.push_back(msSince(in_flight.front().second));
+        in_flight.pop_front();
+      }
+    }
+    if (!broken) stream->WritesDone();
+    round.status = stream->Finish();
+    return round;
+  }
 };
 
 GrpcTransport::GrpcTransport(GrpcTransportOptions options) : impl_(std::make_unique<Impl>()) {
@@ -524,7 +610,6 @@ UploadReport GrpcTransport::sendChunks(const std::vector<Chunk>& chunks) {
   const int robot = chunks.front().robot;
   report.upload_id = chunks.front().upload_id;
   report.chunks = chunks.size();
-  auto& stub = impl_->mapServer();
   const RetryPolicy& policy = impl_->options.server_retry;
   const std::string what = "upload " + report.upload_id + " of robot " + std::to_string(robot) +
                            " to the server at " + impl_->options.server_address;
@@ -536,81 +621,19 @@ UploadReport GrpcTransport::sendChunks(const std::vector<Chunk>& chunks) {
   for (;;) {
     ++report.attempts;
     // 1. What does the server have already? (after a restart of either side)
-    pb::UploadStatusRequest sreq;
-    sreq.set_robot(robot);
-    sreq.set_upload_id(report.upload_id);
-    pb::UploadStatusReply sreply;
-    grpc::Status status;
-    do {
-      grpc::ClientContext ctx;
-      ctx.set_deadline(deadlineIn(policy.call_deadline_s));
-      sreply.Clear();
-      status = stub.GetUploadStatus(&ctx, sreq, &sreply);
-    } while (!status.ok() && backoff.retryAfter(status));
-    if (!status.ok()) backoff.fail(status);
-    const std::set<std::uint32_t> stored(sreply.stored_seqs().begin(), sreply.stored_seqs().end());
-    std::vector<const Chunk*> missing;
-    for (const auto& c : chunks)
-      if (!stored.count(c.seq)) missing.push_back(&c);
+    const std::vector<const Chunk*> missing =
+        impl_->missingChunks(chunks, robot, report.upload_id, backoff);
     if (missing.empty()) {
       logger().info("robot {}: {} complete on the server ({} chunks, {} sent now)", robot,
                     report.upload_id, report.chunks, report.chunks_sent);
       return report;
     }
-
     // 2. Stream the missing chunks; each acknowledgement means "stored durably".
-    grpc::ClientContext ctx;
-    ctx.set_deadline(
-        deadlineIn(policy.call_deadline_s + 1.0 * static_cast<double>(missing.size())));
-    auto stream = stub.Upload(&ctx);
-    std::deque<std::pair<std::uint32_t, std::chrono::steady_clock::time_point>> in_flight;
-    std::size_t next = 0, acknowledged = 0;
-    bool broken = false;
-    std::string refusal;
-    while ((next < missing.size() || !in_flight.empty()) && !broken) {
-      while (next < missing.size() && in_flight.size() < static_cast<std::size_t>(std::max(
-                                                             1, impl_->options.upload_window))) {
-        const Chunk& c = *missing[next++];
-        pb::UploadChunk m;
-        m.set_robot(c.robot);
-        m.set_upload_id(c.upload_id);
-        m.set_seq(c.seq);
-        m.set_total(c.total);
-        m.set_kind(static_cast<pb::ChunkKind>(c.kind));
-        m.set_payload(c.payload);
-        m.set_crc32(crc32(c.payload));
-        in_flight.emplace_back(c.seq, std::chrono::steady_clock::now());
-        if (!stream->Write(m)) {
-          broken = true;
-          break;
-        }
-        impl_->count(robot, "upload", m.ByteSizeLong());
-        ++report.chunks_sent;
-      }
-      if (broken) break;
-      pb::ChunkAck ack;
-      if (!stream->Read(&ack)) {
-        broken = true;
-        break;
-      }
-      if (!ack.stored()) {
-        refusal = "chunk " + std::to_string(ack.seq()) + " refused: " + ack.error();
-        broken = true;
-        break;
-      }
-      ++acknowledged;
-      backoff.reset();  // progress: an outage after this one gets the whole wait again
-      if (!in_flight.empty() && in_flight.front().first == ack.seq()) {
-        report.ack_latency_ms.push_back(msSince(in_flight.front().second));
-        in_flight.pop_front();
-      }
-    }
-    if (!broken) stream->WritesDone();
-    status = stream->Finish();
-    if (!refusal.empty()) throw InputError(what + ": " + refusal);
-    if (!status.ok()) {
-      if (!backoff.retryAfter(status)) backoff.fail(status);
-    } else if (acknowledged == 0 && ++rounds_without_progress >= policy.max_attempts) {
+    const Impl::UploadRound round = impl_->streamChunks(missing, robot, backoff, report);
+    if (!round.refusal.empty()) throw InputError(what + ": " + round.refusal);
+    if (!round.status.ok()) {
+      if (!backoff.retryAfter(round.status)) backoff.fail(round.status);
+    } else if (round.acknowledged == 0 && ++rounds_without_progress >= policy.max_attempts) {
       throw UnavailableError(what + ": the server ends the stream without storing anything");
     }
     // Loop: the status call tells what is still missing (also after a clean finish).

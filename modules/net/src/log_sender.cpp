@@ -316,22 +316,11 @@ struct LogSender::Impl {
         maybeDegrade(lock, seq);
         next = queue.find(seq);
         if (next == queue.end()) continue;
-        next->second.in_flight = true;
         ++in_flight;
-        const pb::LogEntry msg = toMessage(next->second.w, next->second.refinement);
-        const std::size_t bytes = next->second.w.payload.size();
-        if (o.max_upload_kbps > 0) tokens -= static_cast<double>(bytes);
-        in_flight_bytes += bytes;
-        lock.unlock();
-        const bool ok = stream->Write(msg);
-        lock.lock();
-        if (!ok) {
+        if (!write(lock, *stream, next->second)) {
           broken = true;
           break;
         }
-        ++rep.sent;
-        rep.bytes_sent += bytes;
-        if (link->count) link->count(msg.ByteSizeLong());
         continue;
       }
       if (in_flight == 0) {
@@ -339,32 +328,10 @@ struct LogSender::Impl {
         cv.wait_for(lock, std::chrono::duration<double>(wait_s));
         continue;
       }
-      lock.unlock();
-      pb::EntryAck ack;
-      const bool got = stream->Read(&ack);
-      lock.lock();
-      if (!got) {
+      if (!readAck(lock, *stream, in_flight)) {
         broken = true;
         break;
       }
-      if (!ack.stored() && ack.refinement()) {  // the degraded copy stays: not fatal
-        logger().warn("robot {}: refinement of keyframe entry {} not applied: {}", robot, ack.seq(),
-                      ack.error());
-        --in_flight;
-        const auto it = queue.find(ack.seq());
-        if (it != queue.end() && it->second.refinement) {
-          in_flight_bytes -= std::min(in_flight_bytes, it->second.w.payload.size());
-          queue.erase(it);
-        }
-        continue;
-      }
-      if (!ack.stored()) {
-        refusal = "entry " + std::to_string(ack.seq()) + " refused: " + ack.error();
-        broken = true;
-        break;
-      }
-      --in_flight;
-      onAck(ack);
     }
     call = nullptr;
     for (auto& [seq, p] : queue) p.in_flight = false;
@@ -372,6 +339,53 @@ struct LogSender::Impl {
     lock.unlock();
     if (!broken) stream->WritesDone();
     return stream->Finish();
+  }
+
+  /// Writes one queued entry (the lock released during the write); false when the stream broke.
+  template <class Stream>
+  bool write(std::unique_lock<std::mutex>& lock, Stream& stream, Pending& p) {
+    p.in_flight = true;
+    const pb::LogEntry msg = toMessage(p.w, p.refinement);
+    const std::size_t bytes = p.w.payload.size();
+    if (o.max_upload_kbps > 0) tokens -= static_cast<double>(bytes);
+    in_flight_bytes += bytes;
+    lock.unlock();
+    const bool ok = stream.Write(msg);
+    lock.lock();
+    if (!ok) return false;
+    ++rep.sent;
+    rep.bytes_sent += bytes;
+    if (link->count) link->count(msg.ByteSizeLong());
+    return true;
+  }
+
+  /// Reads one acknowledgement (the lock released during the read); false when the stream broke
+  /// or the server refused the entry (then `refusal` says why).
+  template <class Stream>
+  bool readAck(std::unique_lock<std::mutex>& lock, Stream& stream, std::size_t& in_flight) {
+    lock.unlock();
+    pb::EntryAck ack;
+    const bool got = stream.Read(&ack);
+    lock.lock();
+    if (!got) return false;
+    if (!ack.stored() && ack.refinement()) {  // the degraded copy stays: not fatal
+      logger().warn("robot {}: refinement of keyframe entry {} not applied: {}", robot, ack.seq(),
+                    ack.error());
+      --in_flight;
+      const auto it = queue.find(ack.seq());
+      if (it != queue.end() && it->second.refinement) {
+        in_flight_bytes -= std::min(in_flight_bytes, it->second.w.payload.size());
+        queue.erase(it);
+      }
+      return true;
+    }
+    if (!ack.stored()) {
+      refusal = "entry " + std::to_string(ack.seq()) + " refused: " + ack.error();
+      return false;
+    }
+    --in_flight;
+    onAck(ack);
+    return true;
   }
 
   /// What the server holds of this robot's log; drops it from the queue.

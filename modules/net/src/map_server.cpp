@@ -160,90 +160,117 @@ class MapServer::Service final : public pb::MapServer::Service {
     while (stream->Read(&m)) {
       if (auto s = admit(*ctx, m.robot(), "log entry"); !s.ok()) return s;
       robot = m.robot();
-      WireEntry w;
-      w.robot = m.robot();
-      w.seq = m.seq();
-      w.kind = static_cast<EntryKind>(m.kind());
-      w.lane_seq = m.lane_seq();
-      w.made_ns = m.made_ns();
-      w.made_unix_ns = m.made_unix_ns();
-      w.made_total = m.made_total();
-      w.payload = std::move(*m.mutable_payload());
-      std::string why = crc32(w.payload) != m.crc32() ? "CRC mismatch" : checkEntry(w);
+      const WireEntry w = fromProto(m);
+      const std::string why = crc32(w.payload) != m.crc32() ? "CRC mismatch" : checkEntry(w);
+      pb::EntryAck ack;
       if (why.empty() && m.refinement()) {
-        // A keyframe at full quality replacing the one sent at a lower quality: the final
-        // fusion rebuilds its live state from the store, so it uses this one.
-        if (w.kind != EntryKind::kKeyframe) why = "a refinement that is not a keyframe";
-        try {
-          if (why.empty() && !owner_.store_->refineEntry(w))
-            why = "a refinement of entry " + std::to_string(w.seq) +
-                  ", which the server does not hold as a keyframe";
-        } catch (const Error& e) {
-          logger().error("store: {}", e.what());
-          return grpc::Status(grpc::StatusCode::UNAVAILABLE, "store failure");
-        }
-        // A refinement that cannot be applied is answered, not fatal: the degraded copy stays.
-        if (!why.empty())
-          logger().warn("server: refinement of entry {} of robot {} not applied: {}", w.seq,
-                        w.robot, why);
-        else
-          owner_.refined_ = true;
-        pb::EntryAck ack;
-        ack.set_seq(w.seq);
-        ack.set_stored(why.empty());
-        ack.set_refinement(true);
-        ack.set_error(why);
+        if (auto s = applyRefinement(w, ack); !s.ok()) return s;
         if (!stream->Write(ack)) break;
         continue;
       }
-      UploadStore::PutResult r;
-      if (why.empty()) {
-        try {
-          r = owner_.takeEntry(w);  // durable (and handed to the fusion) before the ack below
-        } catch (const InputError& e) {
-          why = e.what();
-        } catch (const Error& e) {
-          logger().error("store: {}", e.what());
-          return grpc::Status(grpc::StatusCode::UNAVAILABLE, "store failure");
-        }
-      }
-      pb::EntryAck ack;
-      ack.set_seq(w.seq);
-      if (!why.empty()) {
-        logger().warn("server: refused entry {} of robot {} from {}: {}", w.seq, w.robot,
-                      describeCaller(*ctx), why);
-        ack.set_stored(false);
-        ack.set_error(why);
-        stream->Write(ack);
-        return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, why);
-      }
-      if (owner_.options_.crash_after_chunks > 0 && !r.duplicate &&
-          ++stored_chunks_ >= owner_.options_.crash_after_chunks) {
-        logger().warn("server: fault injection: SIGKILL after {} stored chunks/entries",
-                      stored_chunks_.load());
-        ::raise(SIGKILL);
-      }
-      ack.set_stored(true);
-      ack.set_duplicate(r.duplicate);
-      if (owner_.live_.frame)
-        if (const auto f = owner_.live_.frame(w.robot)) toProto(*f, ack.mutable_frame());
+      bool duplicate = false;
+      if (auto s = storeEntry(*ctx, w, why, stream, ack, duplicate); !s.ok()) return s;
       ++received;
-      duplicates += r.duplicate;
+      duplicates += duplicate;
       if (!stream->Write(ack)) break;
     }
-    if (robot < 0)
-      logger().info("server: a log stream from {} ended before its first entry",
-                    describeCaller(*ctx));
-    if (robot >= 0) {
-      const UploadStore::LogInfo l = owner_.store_->logOf(robot);
-      logger().info("robot {}: log stream: {} entries received ({} already stored), {} held{}",
-                    robot, received, duplicates, l.entries,
-                    l.ended              ? ", ended"
-                    : ctx->IsCancelled() ? ", stream cut"
-                                         : "");
-      if (l.ended) owner_.maybeFuse();
-    }
+    logStreamEnd(*ctx, robot, received, duplicates);
     return grpc::Status::OK;
+  }
+
+  static WireEntry fromProto(pb::LogEntry& m) {
+    WireEntry w;
+    w.robot = m.robot();
+    w.seq = m.seq();
+    w.kind = static_cast<EntryKind>(m.kind());
+    w.lane_seq = m.lane_seq();
+    w.made_ns = m.made_ns();
+    w.made_unix_ns = m.made_unix_ns();
+    w.made_total = m.made_total();
+    w.payload = std::move(*m.mutable_payload());
+    return w;
+  }
+
+  /// A keyframe at full quality replacing the one sent at a lower quality: the final fusion
+  /// rebuilds its live state from the store, so it uses this one. One that cannot be applied is
+  /// answered in `ack`, not fatal (the degraded copy stays); a store failure ends the stream.
+  grpc::Status applyRefinement(const WireEntry& w, pb::EntryAck& ack) {
+    std::string why;
+    if (w.kind != EntryKind::kKeyframe) why = "a refinement that is not a keyframe";
+    try {
+      if (why.empty() && !owner_.store_->refineEntry(w))
+        why = "a refinement of entry " + std::to_string(w.seq) +
+              ", which the server does not hold as a keyframe";
+    } catch (const Error& e) {
+      logger().error("store: {}", e.what());
+      return grpc::Status(grpc::StatusCode::UNAVAILABLE, "store failure");
+    }
+    if (!why.empty())
+      logger().warn("server: refinement of entry {} of robot {} not applied: {}", w.seq, w.robot,
+                    why);
+    else
+      owner_.refined_ = true;
+    ack.set_seq(w.seq);
+    ack.set_stored(why.empty());
+    ack.set_refinement(true);
+    ack.set_error(why);
+    return grpc::Status::OK;
+  }
+
+  /// Stores an entry durably (and hands it to the fusion) and fills its acknowledgement; an
+  /// entry refused (`why`, or by the store) is answered and ends the stream (INVALID_ARGUMENT).
+  grpc::Status storeEntry(grpc::ServerContext& ctx, const WireEntry& w, std::string why,
+                          grpc::ServerReaderWriter<pb::EntryAck, pb::LogEntry>* stream,
+                          pb::EntryAck& ack, bool& duplicate) {
+    UploadStore::PutResult r;
+    if (why.empty()) {
+      try {
+        r = owner_.takeEntry(w);  // durable (and handed to the fusion) before the ack
+      } catch (const InputError& e) {
+        why = e.what();
+      } catch (const Error& e) {
+        logger().error("store: {}", e.what());
+        return grpc::Status(grpc::StatusCode::UNAVAILABLE, "store failure");
+      }
+    }
+    ack.set_seq(w.seq);
+    if (!why.empty()) {
+      logger().warn("server: refused entry {} of robot {} from {}: {}", w.seq, w.robot,
+                    describeCaller(ctx), why);
+      ack.set_stored(false);
+      ack.set_error(why);
+      stream->Write(ack);
+      return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, why);
+    }
+    if (owner_.options_.crash_after_chunks > 0 && !r.duplicate &&
+        ++stored_chunks_ >= owner_.options_.crash_after_chunks) {
+      logger().warn("server: fault injection: SIGKILL after {} stored chunks/entries",
+                    stored_chunks_.load());
+      ::raise(SIGKILL);
+    }
+    ack.set_stored(true);
+    ack.set_duplicate(r.duplicate);
+    if (owner_.live_.frame)
+      if (const auto f = owner_.live_.frame(w.robot)) toProto(*f, ack.mutable_frame());
+    duplicate = r.duplicate;
+    return grpc::Status::OK;
+  }
+
+  /// Logs what a log stream brought; a robot whose log has ended may complete the fusion.
+  void logStreamEnd(grpc::ServerContext& ctx, int robot, std::size_t received,
+                    std::size_t duplicates) {
+    if (robot < 0) {
+      logger().info("server: a log stream from {} ended before its first entry",
+                    describeCaller(ctx));
+      return;
+    }
+    const UploadStore::LogInfo l = owner_.store_->logOf(robot);
+    logger().info("robot {}: log stream: {} entries received ({} already stored), {} held{}", robot,
+                  received, duplicates, l.entries,
+                  l.ended             ? ", ended"
+                  : ctx.IsCancelled() ? ", stream cut"
+                                      : "");
+    if (l.ended) owner_.maybeFuse();
   }
 
   grpc::Status PeerKeyframes(grpc::ServerContext* ctx, const pb::KeyframeRequest* in,
