@@ -114,7 +114,9 @@ struct KeyframeGraphBuilder::Odometry {
   Eigen::Isometry3d T_keyframe_camera = Eigen::Isometry3d::Identity();
   Matrix6d information = Matrix6d::Identity();
   double fitness = 0.0;
-  double inlier_ratio = 0.0;  ///< keypoint inliers / matches (0 without keypoints)
+  double inlier_ratio = 0.0;    ///< keypoint inliers / matches (0 without keypoints)
+  bool from_keypoints = false;  ///< the accepted estimate started from the keypoints' one
+  std::size_t keypoint_inliers = 0;
 };
 
 KeyframeGraphBuilder::KeyframeGraphBuilder(Params params)
@@ -174,6 +176,7 @@ KeyframeGraphBuilder::Odometry KeyframeGraphBuilder::registerAgainst(
   times.ransac_ms += kp.time.ransac_ms;
   const RegistrationGate& gate = is_loop ? p_.loop_gate : p_.track_gate;
   const bool kp_ok = checkKeypoints(kp, gate).accepted();
+  out.keypoint_inliers = kp.ok() ? kp.inliers : 0;
   out.reason = kp.ok() ? "too few inliers" : reasonOf(kp.status);
   out.detail = kp.ok() ? std::to_string(kp.inliers) + " RANSAC inliers" : kp.message;
   // Without keypoints a loop rests on geometry alone: it must overlap more.
@@ -209,6 +212,7 @@ KeyframeGraphBuilder::Odometry KeyframeGraphBuilder::registerAgainst(
     out.information = usableInformation(r.information);
     out.fitness = r.fitness;
     out.inlier_ratio = from_keypoints ? kp.fitness : 0.0;
+    out.from_keypoints = from_keypoints;
   };
 
   if (kp_ok) attempt(kp.T_target_source, true);
@@ -460,6 +464,12 @@ TrackResult KeyframeGraphBuilder::track(const Frame& frame, Cached c) {
   }
   recordFrontEnd();
   lost_in_a_row_ = 0;
+  logger().debug(
+      "keyframe_graph: frame {} ({:.3f} s) against keyframe {}: {} ({} of {} keypoints "
+      "lifted, {} inliers, fitness {:.3f}, {})",
+      frame.sequence, frame.timestamp_s, reference_,
+      o.from_keypoints ? "keypoints" : "motion model", c.features.size(), c.features.detected,
+      o.keypoint_inliers, o.fitness, describePose(o.T_keyframe_camera));
 
   const Eigen::Isometry3d T_world_camera = worldPose(reference_) * o.T_keyframe_camera;
   if (last_pose_) {

@@ -19,7 +19,7 @@ FeatureSet AkazeRegistration::doExtract(const Frame& frame) const {
                                  p_.octaves, p_.octave_layers);
   const cv::Mat gray = detail::grayImage(frame.color);
   std::vector<cv::KeyPoint> keypoints;
-  akaze->detect(gray, keypoints);
+  akaze->detect(gray, keypoints, detail::depthDetectionMask(frame, p_.frontend));
   // AKAZE has no feature budget of its own: keep the strongest before describing.
   if (p_.max_features > 0) cv::KeyPointsFilter::retainBest(keypoints, p_.max_features);
   cv::Mat descriptors;

@@ -70,6 +70,40 @@ cv::Mat grayImage(const ColorImage& color) {
   return gray;
 }
 
+cv::Mat depthDetectionMask(const Frame& frame, const KeypointFrontEndParams& p) {
+  if (!p.detect_with_depth_only || frame.depth.empty() || frame.color.empty()) return {};
+  const Intrinsics& K = frame.intrinsics;
+  const double du = p.color_to_depth_offset_px[0], dv = p.color_to_depth_offset_px[1];
+  const int width = frame.color.width(), height = frame.color.height();
+  // Colour column / row -> depth column / row (the mapping is separable in u and v).
+  std::vector<int> du_of(static_cast<std::size_t>(width)), dv_of(static_cast<std::size_t>(height));
+  for (int u = 0; u < width; ++u) {
+    double x = u;
+    if (frame.color_intrinsics)
+      x = (x - frame.color_intrinsics->cx) / frame.color_intrinsics->fx * K.fx + K.cx;
+    du_of[static_cast<std::size_t>(u)] = static_cast<int>(std::lround(x + du));
+  }
+  for (int v = 0; v < height; ++v) {
+    double y = v;
+    if (frame.color_intrinsics)
+      y = (y - frame.color_intrinsics->cy) / frame.color_intrinsics->fy * K.fy + K.cy;
+    dv_of[static_cast<std::size_t>(v)] = static_cast<int>(std::lround(y + dv));
+  }
+  cv::Mat mask(height, width, CV_8U, cv::Scalar(0));
+  for (int v = 0; v < height; ++v) {
+    const int y = dv_of[static_cast<std::size_t>(v)];
+    if (y < 0 || y >= frame.depth.height()) continue;
+    auto* row = mask.ptr<std::uint8_t>(v);
+    for (int u = 0; u < width; ++u) {
+      const int x = du_of[static_cast<std::size_t>(u)];
+      if (x < 0 || x >= frame.depth.width()) continue;
+      const float z = frame.depth.at(x, y);
+      if (z >= p.min_depth_m && z <= p.max_depth_m) row[u] = 255;
+    }
+  }
+  return mask;
+}
+
 FeatureSet liftFeatures(const Frame& frame, const std::vector<cv::KeyPoint>& keypoints,
                         const cv::Mat& descriptors, const KeypointFrontEndParams& p,
                         const std::string& extractor) {

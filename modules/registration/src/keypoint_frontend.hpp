@@ -18,6 +18,11 @@ namespace mapfuse::registration::detail {
 /// 8-bit grey view of an RGB colour image (copy; BT.601 weights as cv::cvtColor).
 cv::Mat grayImage(const ColorImage& color);
 
+/// Detection mask in colour pixels (255 where the depth pixel the keypoint would be lifted from
+/// has a depth in min..max_depth_m), or an empty Mat (no mask) when detect_with_depth_only is
+/// off. Colour pixels map to depth as in liftFeatures.
+cv::Mat depthDetectionMask(const Frame& frame, const KeypointFrontEndParams& p);
+
 /// Keeps the keypoints with a usable depth and packs them with their descriptor rows.
 /// Status kTooFewFeatures when fewer than min_features survive.
 FeatureSet liftFeatures(const Frame& frame, const std::vector<cv::KeyPoint>& keypoints,

@@ -20,7 +20,8 @@ FeatureSet OrbRegistration::doExtract(const Frame& frame) const {
                              2, cv::ORB::HARRIS_SCORE, 31, p_.fast_threshold);
   std::vector<cv::KeyPoint> keypoints;
   cv::Mat descriptors;
-  orb->detectAndCompute(detail::grayImage(frame.color), cv::noArray(), keypoints, descriptors);
+  orb->detectAndCompute(detail::grayImage(frame.color),
+                        detail::depthDetectionMask(frame, p_.frontend), keypoints, descriptors);
   return detail::liftFeatures(frame, keypoints, descriptors, p_.frontend, "orb");
 }
 

@@ -20,7 +20,8 @@ FeatureSet SiftRegistration::doExtract(const Frame& frame) const {
                                p_.edge_threshold, p_.sigma);
   std::vector<cv::KeyPoint> keypoints;
   cv::Mat descriptors;
-  sift->detectAndCompute(detail::grayImage(frame.color), cv::noArray(), keypoints, descriptors);
+  sift->detectAndCompute(detail::grayImage(frame.color),
+                         detail::depthDetectionMask(frame, p_.frontend), keypoints, descriptors);
   return detail::liftFeatures(frame, keypoints, descriptors, p_.frontend, "sift");
 }
 

@@ -230,6 +230,68 @@ TEST(KeypointRegistration, DepthEdgeTestCanAllowForTheNoiseOfFarDepth) {
   EXPECT_NE(p.validate(), "");
 }
 
+/// Blocks of 12 px, each `lo` or `hi` grey by a fixed pseudo-random pattern: corners everywhere.
+void paintBlocks(ColorImage& c, int v0, int v1, std::uint8_t lo, std::uint8_t hi) {
+  for (int v = v0; v < v1; ++v)
+    for (int u = 0; u < c.width(); ++u) {
+      const unsigned b =
+          static_cast<unsigned>(u / 12) * 7919u + static_cast<unsigned>(v / 12) * 104729u;
+      const std::uint8_t g = ((b * 2654435761u) >> 13) & 1u ? hi : lo;
+      for (int ch = 0; ch < ColorImage::kChannels; ++ch) c.at(u, v, ch) = g;
+    }
+}
+
+TEST(KeypointRegistration, KeypointsAreDetectedWhereTheDepthIs) {
+  // The simulated office seen across the room: the strongest corners (posters on a wall 6 m
+  // away) are beyond the sensor's range, the weaker ones (the floor) have depth. Detected over
+  // the whole image, the 150 strongest keypoints are all on the far wall and none can be lifted:
+  // too_few_features, and tracking falls back to geometry alone. Detected only where the depth
+  // is, the budget goes to the floor.
+  Frame f;
+  f.intrinsics = {525.0, 525.0, 319.5, 239.5, 640, 480};
+  f.color = ColorImage(640, 480, 0);
+  paintBlocks(f.color, 0, 240, 0, 255);     // far wall: full contrast, no depth
+  paintBlocks(f.color, 240, 480, 90, 150);  // floor: 60 grey levels, depth 2 m
+  f.depth = DepthImage(640, 480, 0.0f);
+  for (int v = 240; v < 480; ++v)
+    for (int u = 0; u < 640; ++u) f.depth.at(u, v) = 2.0f;
+  registration::OrbParams p;
+  p.max_features = 150;
+  p.frontend.detect_with_depth_only = false;
+  const FeatureSet everywhere = registration::OrbRegistration(p).extract(f);
+  EXPECT_EQ(everywhere.status, RegistrationStatus::kTooFewFeatures) << everywhere.size();
+  p.frontend.detect_with_depth_only = true;
+  const FeatureSet with_depth = registration::OrbRegistration(p).extract(f);
+  ASSERT_EQ(with_depth.status, RegistrationStatus::kOk);
+  EXPECT_GE(with_depth.size(), 50u);
+  for (const auto& px : with_depth.pixels) EXPECT_GE(px.y(), 239.0f);
+}
+
+TEST(KeypointRegistration, TheDetectionMaskFollowsTheColourToDepthMapping) {
+  Frame f;
+  f.intrinsics = {585.0, 585.0, 320.0, 240.0, 640, 480};
+  f.color = ColorImage(640, 480, 100);
+  f.depth = DepthImage(640, 480, 0.0f);
+  f.depth.at(425, 345) = 2.0f;
+  f.depth.at(600, 10) = 9.0f;  // beyond max_depth_m
+  registration::KeypointFrontEndParams p;
+  cv::Mat m = registration::detail::depthDetectionMask(f, p);
+  ASSERT_EQ(m.rows, 480);
+  ASSERT_EQ(m.cols, 640);
+  EXPECT_EQ(cv::countNonZero(m), 1);
+  EXPECT_EQ(m.at<std::uint8_t>(345, 425), 255);
+  p.color_to_depth_offset_px = {5.0, -3.0};  // colour (420, 348) is depth (425, 345)
+  m = registration::detail::depthDetectionMask(f, p);
+  EXPECT_EQ(m.at<std::uint8_t>(348, 420), 255);
+  EXPECT_EQ(cv::countNonZero(m), 1);
+  p.color_to_depth_offset_px = {0.0, 0.0};
+  f.color_intrinsics = Intrinsics{525.0, 525.0, 320.0, 240.0, 640, 480};
+  m = registration::detail::depthDetectionMask(f, p);  // colour 105 * 525 / 585 + 320 px
+  EXPECT_EQ(m.at<std::uint8_t>(334, 414), 255);
+  p.detect_with_depth_only = false;
+  EXPECT_TRUE(registration::detail::depthDetectionMask(f, p).empty());
+}
+
 TEST(KeypointRegistration, PriorGateDropsMatchesThatDisagree) {
   MAPFUSE_REQUIRE_DATA(dir, "7scenes-redkitchen");
   const Frame target = test::loadSevenScenes(dir, 100), source = test::loadSevenScenes(dir, 105);

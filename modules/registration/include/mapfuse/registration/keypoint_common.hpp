@@ -34,6 +34,10 @@ struct KeypointFrontEndParams {
   double min_depth_m = 0.3;
   double max_depth_m = 5.0;
   int min_features = 12;  ///< fewer lifted keypoints: status too_few_features
+  /// Detect keypoints only where the depth image has depth in min..max_depth_m: otherwise
+  /// keypoints that can never be lifted (beyond the sensor's range, masked robots) take the
+  /// max_features budget, and a frame whose strongest corners are far away keeps none.
+  bool detect_with_depth_only = true;
   // --- matching ---
   MatcherKind matcher = MatcherKind::kBruteForce;
   double ratio = 0.8;         ///< Lowe's ratio test (best / second best); 1 disables it
@@ -60,6 +64,9 @@ struct KeypointFrontEndParams {
     v.param("min_depth_m", min_depth_m, "m", "Ignore depth below this.");
     v.param("max_depth_m", max_depth_m, "m", "Ignore depth beyond this.");
     v.param("min_features", min_features, "", "Fewer lifted keypoints is too_few_features.");
+    v.param("detect_with_depth_only", detect_with_depth_only, "",
+            "Detect keypoints only at colour pixels whose depth is in min..max_depth_m, so "
+            "keypoints that cannot be lifted (too far, masked) do not take the feature budget.");
     v.choice("matcher", matcher, {{"bf", MatcherKind::kBruteForce}, {"flann", MatcherKind::kFlann}},
              "Descriptor matcher: bf (exhaustive) or flann (LSH / KD-trees).");
     v.param("ratio", ratio, "", "Lowe's ratio test threshold; 1 disables it.");
