@@ -77,6 +77,8 @@ std::string KeyframeGraphParams::validate() const {
   if (loop_gate.min_inliers < 3) return "loop_gate.min_inliers must be >= 3";
   if (!(loop_geometric_min_fitness >= 0 && loop_geometric_min_fitness <= 1))
     return "loop_geometric_min_fitness must be in 0..1";
+  if (!(motion_max_disagreement_m > 0) || !(motion_max_disagreement_deg > 0))
+    return "motion_max_disagreement_m and motion_max_disagreement_deg must be > 0";
   if (!(loop_max_residual_m > 0) || !(loop_max_residual_deg > 0))
     return "loop_max_residual_m and loop_max_residual_deg must be > 0";
   if (!(dense_radius_m >= 0)) return "dense_radius_m must be >= 0";
@@ -183,6 +185,18 @@ KeyframeGraphBuilder::Odometry KeyframeGraphBuilder::registerAgainst(
   RegistrationGate geometric = gate;
   geometric.min_fitness = p_.loop_geometric_min_fitness;
 
+  // The keypoints' refined estimate when only its overlap was too low (keypoints and geometry
+  // agree on it); see below.
+  std::optional<Odometry> agreed;
+  const auto accept = [&](Odometry& o, const RegistrationResult& r, bool from_keypoints) {
+    o.ok = true;
+    o.reason.clear();
+    o.T_keyframe_camera = r.T_target_source;
+    o.information = usableInformation(r.information);
+    o.fitness = r.fitness;
+    o.inlier_ratio = from_keypoints ? kp.fitness : 0.0;
+    o.from_keypoints = from_keypoints;
+  };
   const auto attempt = [&](const Eigen::Isometry3d& guess, bool from_keypoints) {
     // From keypoints: their inliers go along, for a refiner that weighs features as well, and
     // the refined transform must agree with them; a motion-model guess need not.
@@ -192,7 +206,37 @@ KeyframeGraphBuilder::Odometry KeyframeGraphBuilder::registerAgainst(
     times.refine_ms += r.time.refine_ms + r.time.information_ms;
     const GateCheck check = from_keypoints ? verifyRefinement(guess, r, gate)
                                            : checkOverlap(r, is_loop ? geometric : gate);
+    if (from_keypoints && check.verdict == GateVerdict::kLowOverlap &&
+        check.correction_m <= gate.max_correction_m &&
+        check.correction_deg <= gate.max_correction_deg && r.ok()) {
+      agreed.emplace();
+      accept(*agreed, r, true);
+    }
+    // A geometry-only estimate that contradicts keypoints the geometry agreed with is not a
+    // fallback but a different answer: against a far wall or a strip of floor GICP slides to a
+    // local optimum that can overlap better than the true pose (office, robot1 frames 856-859:
+    // 200-250 keypoint inliers agreed with their refinement to 2 mm at overlap 0.29-0.32; the
+    // motion model's refinement, 7 cm and 1.5 deg away, was taken). The agreed estimate is
+    // taken instead. When the keypoints' own refinement moved far from them, the keypoints are
+    // the suspect and the motion model answers as before.
+    if (!is_loop && !from_keypoints && agreed && check.accepted() && !out.ok) {
+      const Eigen::Isometry3d d = agreed->T_keyframe_camera.inverse() * r.T_target_source;
+      if (d.translation().norm() > p_.motion_max_disagreement_m ||
+          rotationAngle(d) * kDegPerRad > p_.motion_max_disagreement_deg) {
+        logger().trace(
+            "keyframe_graph: motion-model estimate against keyframe {} is {} from the "
+            "keypoints' (fitness {:.3f}); keeping the keypoints'",
+            keyframe, describePose(d), agreed->fitness);
+        out = *agreed;
+        return;
+      }
+    }
     if (!check.accepted()) {
+      logger().trace(
+          "keyframe_graph: {} refinement against keyframe {} rejected ({}): {}, fitness "
+          "{:.3f}, correction {:.3f} m {:.2f} deg",
+          from_keypoints ? "keypoint" : "motion-model", keyframe, static_cast<int>(check.verdict),
+          r.message, r.fitness, check.correction_m, check.correction_deg);
       if (out.ok) return;
       if (check.verdict == GateVerdict::kRefinerFailed) {
         out.reason = reasonOf(r.status), out.detail = r.message;
@@ -206,13 +250,7 @@ KeyframeGraphBuilder::Odometry KeyframeGraphBuilder::registerAgainst(
       }
       return;
     }
-    out.ok = true;
-    out.reason.clear();
-    out.T_keyframe_camera = r.T_target_source;
-    out.information = usableInformation(r.information);
-    out.fitness = r.fitness;
-    out.inlier_ratio = from_keypoints ? kp.fitness : 0.0;
-    out.from_keypoints = from_keypoints;
+    accept(out, r, from_keypoints);
   };
 
   if (kp_ok) attempt(kp.T_target_source, true);

@@ -299,6 +299,117 @@ TEST(KeyframeGraph, KeypointGuessesGoToTheRefinerWithTheirInliers) {
   EXPECT_GE(log->min_pairs, 12u);  // track_min_inliers
 }
 
+/// Scripted stages for a camera driving straight ahead along z: the keypoints always give the
+/// true motion, and so does their refinement, at an overlap (0.28) below the tracking gate; the
+/// geometry-only refinement from the motion model slides 6 cm sideways at a better overlap
+/// (0.6), as GICP did on a strip of floor in the simulated office.
+struct ScriptedData final : RefinerFrameData {
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();
+};
+Eigen::Isometry3d truthBetween(const RefinerFrameData& t, const RefinerFrameData& s) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.translation() =
+      static_cast<const ScriptedData&>(s).position - static_cast<const ScriptedData&>(t).position;
+  return T;
+}
+class ScriptedKeypoints final : public KeypointRegistration {
+ protected:
+  FeatureSet doExtract(const Frame& frame) const override {
+    FeatureSet f;
+    f.extractor = "scripted";
+    f.status = RegistrationStatus::kOk;
+    f.descriptor_bytes = 32;
+    f.fx = f.fy = frame.intrinsics.fx;
+    for (int i = 0; i < 20; ++i) {
+      f.pixels.emplace_back(10.0f * static_cast<float>(i), 5.0f);
+      f.points.push_back(frame.T_world_camera_gt->translation().cast<float>());
+      for (int b = 0; b < 32; ++b) f.descriptors.push_back(static_cast<std::uint8_t>(i * 7 + b));
+    }
+    return f;
+  }
+  RegistrationResult doMatch(const FeatureSet& target, const FeatureSet& source,
+                             const std::optional<Eigen::Isometry3d>&) const override {
+    RegistrationResult r;
+    r.status = RegistrationStatus::kOk;
+    r.T_target_source.translation() = (source.points[0] - target.points[0]).cast<double>();
+    r.matches = r.inliers = 200;
+    r.fitness = 1.0;
+    r.features.pairs.resize(200);  // the refiner is told these are keypoints
+    r.features.fx = r.features.fy = target.fx;
+    return r;
+  }
+};
+class ScriptedRefiner final : public Refiner {
+ protected:
+  std::string doName() const override { return "scripted"; }
+  std::shared_ptr<const RefinerFrameData> doPrepare(const Frame& frame,
+                                                    RegistrationStatus& status) const override {
+    auto data = std::make_shared<ScriptedData>();
+    data->points = 1000;
+    data->position = frame.T_world_camera_gt->translation();
+    status = RegistrationStatus::kOk;
+    return data;
+  }
+  RegistrationResult result(const Eigen::Isometry3d& T, double fitness) const {
+    RegistrationResult r;
+    r.status = RegistrationStatus::kOk;
+    r.converged = true;
+    r.T_target_source = T;
+    r.fitness = fitness;
+    r.inlier_rmse_m = 0.01;
+    r.inliers = r.matches = 1000;
+    r.information = Matrix6d::Identity() * 1e4;
+    return r;
+  }
+  RegistrationResult doRefine(const RefinerFrameData& t, const RefinerFrameData& s,
+                              const Eigen::Isometry3d&) const override {
+    Eigen::Isometry3d slid = truthBetween(t, s);
+    slid.translation().x() += 0.06;
+    return result(slid, 0.6);
+  }
+  RegistrationResult doRefineWithFeatures(const RefinerFrameData& t, const RefinerFrameData& s,
+                                          const Eigen::Isometry3d&,
+                                          const FeatureConstraints&) const override {
+    return result(truthBetween(t, s), 0.28);
+  }
+};
+
+/// Largest position error of the tracked poses over 15 frames, 1.5 cm apart along z.
+double worstScriptedError(const std::string& builder_yaml) {
+  PluginRegistry registry;
+  registration::registerBuiltins(registry);
+  graph::registerBuiltins(registry);
+  auto builder = test::createStage<GraphBuilder>(registry, builder_yaml);
+  builder->setStages(std::make_unique<ScriptedKeypoints>(), std::make_unique<ScriptedRefiner>(),
+                     test::createStage<graph::Optimizer>(registry, "{type: ceres}"));
+  double worst = 0.0;
+  for (int i = 0; i < 15; ++i) {
+    Frame f;
+    f.sequence = static_cast<std::uint64_t>(i);
+    f.timestamp_s = i / 30.0;
+    f.intrinsics = {525.0, 525.0, 319.5, 239.5, 640, 480};
+    f.color = ColorImage(640, 480, 100);
+    f.depth = DepthImage(640, 480, 2.0f);
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.translation() = Eigen::Vector3d(0.0, 0.0, 0.015 * i);
+    f.T_world_camera_gt = T;
+    const TrackResult r = builder->addFrame(f);
+    EXPECT_TRUE(r.hasPose()) << i;
+    if (r.hasPose())
+      worst = std::max(worst, (r.T_world_camera.translation() - T.translation()).norm());
+  }
+  return worst;
+}
+
+TEST(KeyframeGraph, AMotionModelEstimateThatContradictsAgreeingKeypointsIsNotTaken) {
+  // Off (the default, and the old behaviour): the motion model's estimate is taken whenever it
+  // overlaps enough, 6 cm off at every keyframe. With the bound the keypoints' is kept.
+  EXPECT_GT(worstScriptedError("{type: keyframe_graph}"), 0.1);
+  EXPECT_LT(worstScriptedError("{type: keyframe_graph, params: {motion_max_disagreement_m: "
+                               "0.03, motion_max_disagreement_deg: 1}}"),
+            1e-6);
+}
+
 TEST(KeyframeGraph, DensePassAddsEdgesBetweenOverlappingKeyframes) {
   MAPFUSE_REQUIRE_DATA(dir, "7scenes-redkitchen");
   const auto frames = test::loadSevenScenesFrames(dir.string(), 0, 99);

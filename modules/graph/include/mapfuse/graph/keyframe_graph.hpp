@@ -14,6 +14,7 @@
 // keyframes ranked by appearance. Each failure is counted with its reason.
 #include <cstdint>
 #include <deque>
+#include <limits>
 #include <map>
 #include <memory>
 #include <optional>
@@ -44,6 +45,11 @@ struct KeyframeGraphParams {
   RegistrationGate track_gate{12, 0.35, 0.02, 0.1, 5.0, true};
   bool motion_model =
       true;  ///< also try the constant-velocity guess (no keypoints, or a better fit)
+  /// When the keypoints' refinement agreed with them but overlapped too little, a motion-model
+  /// estimate farther than this from it is a different answer, and the keypoints' is kept.
+  /// Infinite = off (the motion model's estimate is taken whenever it overlaps enough).
+  double motion_max_disagreement_m = std::numeric_limits<double>::infinity();
+  double motion_max_disagreement_deg = std::numeric_limits<double>::infinity();
   // --- keyframes ---
   double keyframe_translation_m = 0.1;     ///< new keyframe when the frame moved this far ...
   double keyframe_rotation_deg = 10.0;     ///< ... or turned this much from its keyframe ...
@@ -86,6 +92,11 @@ struct KeyframeGraphParams {
               "Tracking (a frame against its keyframe; the keypoint estimate is the guess)");
     v.param("motion_model", motion_model, "",
             "Also refine from the constant-velocity guess (tracks texture-less frames).");
+    v.param("motion_max_disagreement_m", motion_max_disagreement_m, "m",
+            "When keypoints and their refinement agree but overlap too little, a motion-model "
+            "estimate farther than this from theirs is refused and theirs kept (.inf = off) ...");
+    v.param("motion_max_disagreement_deg", motion_max_disagreement_deg, "deg",
+            "... or turned more than this from theirs.");
     v.param("keyframe_translation_m", keyframe_translation_m, "m",
             "New keyframe when the frame is this far from its keyframe.");
     v.param("keyframe_rotation_deg", keyframe_rotation_deg, "deg",
