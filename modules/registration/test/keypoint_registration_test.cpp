@@ -267,6 +267,33 @@ TEST(KeypointRegistration, KeypointsAreDetectedWhereTheDepthIs) {
   for (const auto& px : with_depth.pixels) EXPECT_GE(px.y(), 239.0f);
 }
 
+TEST(KeypointRegistration, LowContrastFramesAreDetectedAgainAtTheLowFastThreshold) {
+  // Blocks 12 grey levels apart (the simulated office's walls up close): FAST at 20 finds no
+  // corner, at 7 it does. A frame with enough keypoints at 20 is not detected again.
+  Frame f;
+  f.intrinsics = {525.0, 525.0, 319.5, 239.5, 640, 480};
+  f.color = ColorImage(640, 480, 0);
+  paintBlocks(f.color, 0, 480, 100, 112);
+  f.depth = DepthImage(640, 480, 2.0f);
+  registration::OrbParams p;
+  p.max_features = 300;
+  const FeatureSet at20 = registration::OrbRegistration(p).extract(f);
+  EXPECT_EQ(at20.status, RegistrationStatus::kTooFewFeatures);
+  p.low_fast_threshold = 7;
+  const FeatureSet at7 = registration::OrbRegistration(p).extract(f);
+  EXPECT_EQ(at7.status, RegistrationStatus::kOk);
+  EXPECT_GE(at7.size(), 100u);
+  paintBlocks(f.color, 0, 480, 0, 255);  // high contrast: the first detection is kept
+  p.retry_below = 50;
+  const FeatureSet strong = registration::OrbRegistration(p).extract(f);
+  p.low_fast_threshold = 0;
+  const FeatureSet strong_off = registration::OrbRegistration(p).extract(f);
+  EXPECT_GE(strong.size(), 50u);
+  EXPECT_EQ(strong.pixels, strong_off.pixels);
+  p.low_fast_threshold = 20;
+  EXPECT_NE(p.validate(), "");
+}
+
 TEST(KeypointRegistration, TheDetectionMaskFollowsTheColourToDepthMapping) {
   Frame f;
   f.intrinsics = {585.0, 585.0, 320.0, 240.0, 640, 480};
