@@ -77,6 +77,51 @@ double gicpVariance(const detail::GicpLinearization& lin) {
   return std::max(1e-12, lin.cost / dof);
 }
 
+detail::LinearizeOptions linearizeOptions(const FastGicpParams& p) {
+  detail::LinearizeOptions o;
+  o.window = p.association_window;
+  o.max_d2 = static_cast<float>(p.max_correspondence_m * p.max_correspondence_m);
+  o.inlier_d2 = static_cast<float>(p.inlier_distance_m * p.inlier_distance_m);
+  o.threads = p.threads;
+  // sigma_z^2 / voxel^2 = (depth_noise / voxel)^2 z^4.
+  o.depth_variance = static_cast<float>(std::pow(p.depth_noise / p.cloud.voxel_m, 2));
+  return o;
+}
+
+/// One Gauss-Newton update from the GICP linearisation `lin` at T (and the features, when given).
+Vector6d gaussNewtonStep(const detail::GicpLinearization& lin, const FeatureConstraints* features,
+                         const Eigen::Isometry3d& T, int step, double feature_weight) {
+  if (!features) return lin.H.ldlt().solve(-lin.b);
+  // Joint cost: GICP in metric units (its Hessian over the a-posteriori variance factor, the
+  // coarse level's fewer points counted `step` times) plus the weighted features.
+  const FeatureLinearization f = linearizeFeatures(*features, T);
+  const double scale = step / gicpVariance(lin);
+  return (scale * lin.H + feature_weight * f.H)
+      .ldlt()
+      .solve(-(scale * lin.b + feature_weight * f.b));
+}
+
+/// The scores and status of a solution from the linearisation there.
+void scoreSolution(const detail::GicpLinearization& fin, std::size_t source_points,
+                   RegistrationResult& r) {
+  r.matches = fin.pairs;
+  r.inliers = fin.inliers;
+  r.inlier_rmse_m =
+      fin.inliers ? std::sqrt(fin.inlier_sq_m2 / static_cast<double>(fin.inliers)) : 0.0;
+  r.fitness = source_points == 0
+                  ? 0.0
+                  : static_cast<double>(fin.inliers) / static_cast<double>(source_points);
+  if (fin.pairs < 6 || fin.inliers < 6) {
+    r.status = RegistrationStatus::kTooFewPoints;
+    r.message = std::to_string(fin.pairs) + " correspondences at the solution";
+  } else if (!r.converged) {
+    r.status = RegistrationStatus::kNotConverged;
+    r.message = "no convergence in " + std::to_string(r.iterations) + " iterations";
+  } else {
+    r.status = RegistrationStatus::kOk;
+  }
+}
+
 }  // namespace
 
 std::string FastGicpParams::validate() const {
@@ -138,13 +183,7 @@ RegistrationResult FastGicpRefiner::refineJoint(const RefinerFrameData& target_d
   const auto& source = static_cast<const FastGicpFrame&>(source_data).grid;
   RegistrationResult r;
   auto start = std::chrono::steady_clock::now();
-  detail::LinearizeOptions o;
-  o.window = p_.association_window;
-  o.max_d2 = static_cast<float>(p_.max_correspondence_m * p_.max_correspondence_m);
-  o.inlier_d2 = static_cast<float>(p_.inlier_distance_m * p_.inlier_distance_m);
-  o.threads = p_.threads;
-  // sigma_z^2 / voxel^2 = (depth_noise / voxel)^2 z^4.
-  o.depth_variance = static_cast<float>(std::pow(p_.depth_noise / p_.cloud.voxel_m, 2));
+  detail::LinearizeOptions o = linearizeOptions(p_);
 
   Eigen::Isometry3d T = guess;
   detail::GicpLinearization last;  // of the final fine iteration, reused for the information
@@ -156,18 +195,7 @@ RegistrationResult FastGicpRefiner::refineJoint(const RefinerFrameData& target_d
     for (int it = 0; it < p_.max_iterations; ++it) {
       const detail::GicpLinearization lin = detail::linearizeGicp(target, source, T, o);
       if (lin.pairs < 6) break;
-      Vector6d delta;
-      if (features) {
-        // Joint cost: GICP in metric units (its Hessian over the a-posteriori variance factor,
-        // the coarse level's fewer points counted `step` times) plus the weighted features.
-        const FeatureLinearization f = linearizeFeatures(*features, T);
-        const double scale = step / gicpVariance(lin);
-        delta = (scale * lin.H + p_.feature_weight * f.H)
-                    .ldlt()
-                    .solve(-(scale * lin.b + p_.feature_weight * f.b));
-      } else {
-        delta = lin.H.ldlt().solve(-lin.b);
-      }
+      const Vector6d delta = gaussNewtonStep(lin, features, T, step, p_.feature_weight);
       if (!delta.allFinite()) break;
       T = detail::applyLeftUpdate(T, delta);
       ++r.iterations;
@@ -202,22 +230,7 @@ RegistrationResult FastGicpRefiner::refineJoint(const RefinerFrameData& target_d
     r.information +=
         p_.feature_weight * detail::leftToRightInformation(linearizeFeatures(*features, T).H, T);
   r.time.information_ms = msSince(start);
-  r.matches = fin.pairs;
-  r.inliers = fin.inliers;
-  r.inlier_rmse_m =
-      fin.inliers ? std::sqrt(fin.inlier_sq_m2 / static_cast<double>(fin.inliers)) : 0.0;
-  r.fitness = source.points.empty()
-                  ? 0.0
-                  : static_cast<double>(fin.inliers) / static_cast<double>(source.points.size());
-  if (fin.pairs < 6 || fin.inliers < 6) {
-    r.status = RegistrationStatus::kTooFewPoints;
-    r.message = std::to_string(fin.pairs) + " correspondences at the solution";
-  } else if (!r.converged) {
-    r.status = RegistrationStatus::kNotConverged;
-    r.message = "no convergence in " + std::to_string(r.iterations) + " iterations";
-  } else {
-    r.status = RegistrationStatus::kOk;
-  }
+  scoreSolution(fin, source.points.size(), r);
   return r;
 }
 
