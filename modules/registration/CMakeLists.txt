@@ -6,6 +6,7 @@ mapfuse_add_module(NAME registration
     src/builtins.cpp
     src/fast_gicp.cpp
     src/fast_gicp_kernels.cpp
+    src/front_end_registration.cpp
     src/gate.cpp
     src/gicp.cpp
     src/grid_cloud.cpp

@@ -12,8 +12,6 @@ std::string AkazeParams::validate() const {
   return frontend.validate();
 }
 
-AkazeRegistration::AkazeRegistration(Params params) : p_(std::move(params)) {}
-
 FeatureSet AkazeRegistration::doExtract(const Frame& frame) const {
   auto akaze = cv::AKAZE::create(cv::AKAZE::DESCRIPTOR_MLDB, 0, 3, static_cast<float>(p_.threshold),
                                  p_.octaves, p_.octave_layers);
@@ -25,11 +23,6 @@ FeatureSet AkazeRegistration::doExtract(const Frame& frame) const {
   cv::Mat descriptors;
   akaze->compute(gray, keypoints, descriptors);
   return detail::liftFeatures(frame, keypoints, descriptors, p_.frontend, "akaze");
-}
-
-RegistrationResult AkazeRegistration::doMatch(const FeatureSet& target, const FeatureSet& source,
-                                              const std::optional<Eigen::Isometry3d>& prior) const {
-  return detail::matchAndEstimate(target, source, prior, p_.frontend);
 }
 
 }  // namespace mapfuse::registration

@@ -12,8 +12,6 @@ std::string OrbParams::validate() const {
   return frontend.validate();
 }
 
-OrbRegistration::OrbRegistration(Params params) : p_(std::move(params)) {}
-
 FeatureSet OrbRegistration::doExtract(const Frame& frame) const {
   // A detector per call: cheap, and keeps the stage free of mutable state (thread-safe).
   auto orb = cv::ORB::create(p_.max_features, static_cast<float>(p_.scale_factor), p_.levels, 31, 0,
@@ -22,11 +20,6 @@ FeatureSet OrbRegistration::doExtract(const Frame& frame) const {
   cv::Mat descriptors;
   orb->detectAndCompute(detail::grayImage(frame.color), cv::noArray(), keypoints, descriptors);
   return detail::liftFeatures(frame, keypoints, descriptors, p_.frontend, "orb");
-}
-
-RegistrationResult OrbRegistration::doMatch(const FeatureSet& target, const FeatureSet& source,
-                                            const std::optional<Eigen::Isometry3d>& prior) const {
-  return detail::matchAndEstimate(target, source, prior, p_.frontend);
 }
 
 }  // namespace mapfuse::registration

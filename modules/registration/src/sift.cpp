@@ -13,8 +13,6 @@ std::string SiftParams::validate() const {
   return frontend.validate();
 }
 
-SiftRegistration::SiftRegistration(Params params) : p_(std::move(params)) {}
-
 FeatureSet SiftRegistration::doExtract(const Frame& frame) const {
   auto sift = cv::SIFT::create(p_.max_features, p_.octave_layers, p_.contrast_threshold,
                                p_.edge_threshold, p_.sigma);
@@ -22,11 +20,6 @@ FeatureSet SiftRegistration::doExtract(const Frame& frame) const {
   cv::Mat descriptors;
   sift->detectAndCompute(detail::grayImage(frame.color), cv::noArray(), keypoints, descriptors);
   return detail::liftFeatures(frame, keypoints, descriptors, p_.frontend, "sift");
-}
-
-RegistrationResult SiftRegistration::doMatch(const FeatureSet& target, const FeatureSet& source,
-                                             const std::optional<Eigen::Isometry3d>& prior) const {
-  return detail::matchAndEstimate(target, source, prior, p_.frontend);
 }
 
 }  // namespace mapfuse::registration

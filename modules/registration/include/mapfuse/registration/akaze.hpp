@@ -2,8 +2,8 @@
 // Keypoint registration with AKAZE (cv::AKAZE): nonlinear scale space, binary M-LDB descriptors.
 #include <string>
 
+#include "mapfuse/registration/front_end_registration.hpp"
 #include "mapfuse/registration/keypoint_common.hpp"
-#include "mapfuse/registration/keypoint_registration.hpp"
 
 namespace mapfuse::registration {
 
@@ -25,18 +25,12 @@ struct AkazeParams {
   std::string validate() const;
 };
 
-class AkazeRegistration final : public KeypointRegistration {
+class AkazeRegistration final : public FrontEndRegistration<AkazeParams> {
  public:
-  using Params = AkazeParams;
-  explicit AkazeRegistration(Params params);
+  using FrontEndRegistration::FrontEndRegistration;
 
  protected:
   FeatureSet doExtract(const Frame& frame) const override;
-  RegistrationResult doMatch(const FeatureSet& target, const FeatureSet& source,
-                             const std::optional<Eigen::Isometry3d>& prior) const override;
-
- private:
-  Params p_;
 };
 
 }  // namespace mapfuse::registration

@@ -3,8 +3,8 @@
 // Fast enough for every frame; the default front-end.
 #include <string>
 
+#include "mapfuse/registration/front_end_registration.hpp"
 #include "mapfuse/registration/keypoint_common.hpp"
-#include "mapfuse/registration/keypoint_registration.hpp"
 
 namespace mapfuse::registration {
 
@@ -26,18 +26,12 @@ struct OrbParams {
   std::string validate() const;
 };
 
-class OrbRegistration final : public KeypointRegistration {
+class OrbRegistration final : public FrontEndRegistration<OrbParams> {
  public:
-  using Params = OrbParams;
-  explicit OrbRegistration(Params params);
+  using FrontEndRegistration::FrontEndRegistration;
 
  protected:
   FeatureSet doExtract(const Frame& frame) const override;
-  RegistrationResult doMatch(const FeatureSet& target, const FeatureSet& source,
-                             const std::optional<Eigen::Isometry3d>& prior) const override;
-
- private:
-  Params p_;
 };
 
 }  // namespace mapfuse::registration

@@ -2,8 +2,8 @@
 // Keypoint registration with SIFT (cv::SIFT): float descriptors, slower but more distinctive.
 #include <string>
 
+#include "mapfuse/registration/front_end_registration.hpp"
 #include "mapfuse/registration/keypoint_common.hpp"
-#include "mapfuse/registration/keypoint_registration.hpp"
 
 namespace mapfuse::registration {
 
@@ -27,18 +27,12 @@ struct SiftParams {
   std::string validate() const;
 };
 
-class SiftRegistration final : public KeypointRegistration {
+class SiftRegistration final : public FrontEndRegistration<SiftParams> {
  public:
-  using Params = SiftParams;
-  explicit SiftRegistration(Params params);
+  using FrontEndRegistration::FrontEndRegistration;
 
  protected:
   FeatureSet doExtract(const Frame& frame) const override;
-  RegistrationResult doMatch(const FeatureSet& target, const FeatureSet& source,
-                             const std::optional<Eigen::Isometry3d>& prior) const override;
-
- private:
-  Params p_;
 };
 
 }  // namespace mapfuse::registration
