@@ -11,22 +11,14 @@
 
 #include "mapfuse/core/error.hpp"
 #include "mapfuse/test/support.hpp"
+#include "test_helpers.hpp"
 
 namespace mapfuse::io {
 namespace {
 
 namespace fs = std::filesystem;
 
-template <class F>
-std::string ioErrorOf(F&& f) {
-  try {
-    f();
-  } catch (const IoError& e) {
-    return e.what();
-  }
-  ADD_FAILURE() << "expected IoError";
-  return "";
-}
+using testing::ioErrorOf;
 
 TEST(ImageIo, SevenScenesColourAndDepth) {
   MAPFUSE_REQUIRE_DATA(dir, "7scenes-redkitchen");

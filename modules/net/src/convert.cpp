@@ -412,4 +412,13 @@ SharedFrame fromProto(const pb::SharedFrame& m) {
   return f;
 }
 
+void toProto(const Chunk& c, pb::UploadChunk* out) {
+  out->set_robot(c.robot);
+  out->set_upload_id(c.upload_id);
+  out->set_seq(c.seq);
+  out->set_total(c.total);
+  out->set_kind(static_cast<pb::ChunkKind>(c.kind));
+  out->set_payload(c.payload);
+}
+
 }  // namespace mapfuse::net

@@ -5,6 +5,7 @@
 #include "mapfuse/codec/encoded_keyframe.hpp"
 #include "mapfuse/fusion/robot_map.hpp"
 #include "mapfuse/fusion/transport.hpp"
+#include "mapfuse/net/chunks.hpp"
 #include "mapfuse/net/log_entry.hpp"
 
 namespace mapfuse::net {
@@ -38,5 +39,8 @@ SharedFrame fromProto(const pb::SharedFrame& m);
 /// The map without its keyframe images (those travel as EncodedKeyframe chunks).
 void toProto(const fusion::RobotMap& map, pb::RobotMap* out);
 fusion::RobotMap fromProto(const pb::RobotMap& m);
+
+/// An upload chunk as sent and as kept in the outbox (without its CRC, which the sender adds).
+void toProto(const Chunk& c, pb::UploadChunk* out);
 
 }  // namespace mapfuse::net

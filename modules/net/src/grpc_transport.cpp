@@ -301,12 +301,7 @@ struct GrpcTransport::Impl {
       while (next < missing.size() && in_flight.size() < window) {
         const Chunk& c = *missing[next++];
         pb::UploadChunk m;
-        m.set_robot(c.robot);
-        m.set_upload_id(c.upload_id);
-        m.set_seq(c.seq);
-        m.set_total(c.total);
-        m.set_kind(static_cast<pb::ChunkKind>(c.kind));
-        m.set_payload(c.payload);
+        toProto(c, &m);
         m.set_crc32(crc32(c.payload));
         in_flight.emplace_back(c.seq, std::chrono::steady_clock::now());
         if (!stream->Write(m)) {

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 
+#include "convert.hpp"
 #include "mapfuse.pb.h"
 #include "mapfuse/core/atomic_file.hpp"
 #include "mapfuse/core/error.hpp"
@@ -25,12 +26,7 @@ void Outbox::save(const std::vector<Chunk>& chunks) {
   std::filesystem::create_directories(dir);
   for (const auto& c : chunks) {
     pb::UploadChunk m;
-    m.set_robot(c.robot);
-    m.set_upload_id(c.upload_id);
-    m.set_seq(c.seq);
-    m.set_total(c.total);
-    m.set_kind(static_cast<pb::ChunkKind>(c.kind));
-    m.set_payload(c.payload);
+    toProto(c, &m);
     writeFileAtomically((dir / (std::to_string(c.seq) + ".chunk")).string(), m.SerializeAsString());
   }
   writeFileAtomically((dir / kComplete).string(), std::to_string(chunks.size()) + "\n");
