@@ -180,32 +180,37 @@ nlohmann::json runClean(const BadLinkArgs& a, const std::vector<std::string>& se
   return summarize("clean", dir / "clean", wall, {});
 }
 
-nlohmann::json runBadLink(const BadLinkArgs& a, const std::vector<std::string>& sets,
-                          const std::vector<int>& robots, const fs::path& dir,
-                          const std::string& name, double cap_kbps) {
-  const fs::path w = dir / name;
-  fs::remove_all(w);
-  fs::create_directories(w);
-  const std::string exe = selfExe();
-  const std::string proxy_exe = (fs::path(exe).parent_path() / "mapfuse_test_proxy").string();
-  if (!fs::exists(proxy_exe))
-    throw UnavailableError("bench badlink: " + proxy_exe +
-                           " not found (built with the tests: MAPFUSE_BUILD_TESTS=ON)");
-  const fs::path certs = w / "certs";
-  net::createDeploymentCertificates(certs, robots);
-  const auto tls = [&](const std::string& who) {
-    return std::vector<std::string>{"--tls-ca",   (certs / "ca.pem").string(),
-                                    "--tls-cert", (certs / (who + ".pem")).string(),
-                                    "--tls-key",  (certs / (who + ".key")).string()};
-  };
-  const int server_port = freePort();
-  std::map<int, int> peer_port, to_server, to_peer;
+/// The loopback ports of one run: the server's, and per robot its peer service and the two
+/// proxies in front of the server and of that peer service.
+struct Ports {
+  int server = 0;
+  std::map<int, int> peer, to_server, to_peer;
+};
+
+Ports choosePorts(const std::vector<int>& robots) {
+  Ports p;
+  p.server = freePort();
   for (int r : robots) {
-    peer_port[r] = freePort();
-    to_server[r] = freePort();
-    to_peer[r] = freePort();
+    p.peer[r] = freePort();
+    p.to_server[r] = freePort();
+    p.to_peer[r] = freePort();
   }
-  // Every link through its own proxy, each with one outage, staggered by 5 s.
+  return p;
+}
+
+std::string proxyExe() {
+  const std::string exe = (fs::path(selfExe()).parent_path() / "mapfuse_test_proxy").string();
+  if (!fs::exists(exe))
+    throw UnavailableError("bench badlink: " + exe +
+                           " not found (built with the tests: MAPFUSE_BUILD_TESTS=ON)");
+  return exe;
+}
+
+/// Every link through its own proxy, each with one outage, staggered by 5 s.
+std::vector<std::unique_ptr<Child>> startProxies(const BadLinkArgs& a,
+                                                 const std::vector<int>& robots, const Ports& ports,
+                                                 const fs::path& w) {
+  const std::string proxy_exe = proxyExe();
   std::vector<std::unique_ptr<Child>> procs;
   int k = 0;
   const auto proxy = [&](int listen, int target, const std::string& log) {
@@ -221,51 +226,84 @@ nlohmann::json runBadLink(const BadLinkArgs& a, const std::vector<std::string>& 
         w / log));
   };
   for (int r : robots)
-    proxy(to_server[r], server_port, "proxy_server_" + std::to_string(r) + ".log");
-  for (int r : robots) proxy(to_peer[r], peer_port[r], "proxy_peer_" + std::to_string(r) + ".log");
+    proxy(ports.to_server.at(r), ports.server, "proxy_server_" + std::to_string(r) + ".log");
+  for (int r : robots)
+    proxy(ports.to_peer.at(r), ports.peer.at(r), "proxy_peer_" + std::to_string(r) + ".log");
+  return procs;
+}
 
+/// --tls-ca/--tls-cert/--tls-key of `who` (server, robot-N) from the run's certificates.
+std::vector<std::string> tlsArgs(const fs::path& certs, const std::string& who) {
+  return {"--tls-ca",   (certs / "ca.pem").string(),
+          "--tls-cert", (certs / (who + ".pem")).string(),
+          "--tls-key",  (certs / (who + ".key")).string()};
+}
+
+std::vector<std::string> serveArgs(const BadLinkArgs& a, const std::vector<std::string>& sets,
+                                   std::size_t robots, const Ports& ports, const fs::path& w) {
   std::vector<std::string> serve = {"serve",
                                     "--listen",
-                                    "127.0.0.1:" + std::to_string(server_port),
+                                    "127.0.0.1:" + std::to_string(ports.server),
                                     "--store",
                                     (w / "store").string(),
                                     "--robots",
-                                    std::to_string(robots.size()),
+                                    std::to_string(robots),
                                     "--pipeline",
                                     a.pipeline,
                                     "--out",
                                     (w / "out").string(),
                                     "--exit-after-fuse"};
   for (const auto& s : sets) serve.insert(serve.end(), {"--set", s});
-  for (const auto& t : tls("server")) serve.push_back(t);
+  for (const auto& t : tlsArgs(w / "certs", "server")) serve.push_back(t);
+  return serve;
+}
+
+/// Robot r's agent: to the server and to its peers through their proxies.
+std::vector<std::string> agentArgs(const BadLinkArgs& a, const std::vector<std::string>& sets,
+                                   const std::vector<int>& robots, int r, const Ports& ports,
+                                   const fs::path& w, double cap_kbps) {
+  std::vector<std::string> args = {"agent",
+                                   a.pipeline,
+                                   "--robot",
+                                   std::to_string(r),
+                                   "--server",
+                                   "127.0.0.1:" + std::to_string(ports.to_server.at(r)),
+                                   "--listen",
+                                   "127.0.0.1:" + std::to_string(ports.peer.at(r)),
+                                   "--state",
+                                   (w / ("state" + std::to_string(r))).string(),
+                                   "--max-upload-kbps",
+                                   std::to_string(cap_kbps)};
+  std::string peers;
+  for (int p : robots)
+    if (p != r)
+      peers += (peers.empty() ? "" : ",") + std::to_string(p) +
+               "=127.0.0.1:" + std::to_string(ports.to_peer.at(p));
+  if (!peers.empty()) args.insert(args.end(), {"--peers", peers});
+  for (const auto& s : sets) args.insert(args.end(), {"--set", s});
+  for (const auto& t : tlsArgs(w / "certs", "robot-" + std::to_string(r))) args.push_back(t);
+  return args;
+}
+
+nlohmann::json runBadLink(const BadLinkArgs& a, const std::vector<std::string>& sets,
+                          const std::vector<int>& robots, const fs::path& dir,
+                          const std::string& name, double cap_kbps) {
+  const fs::path w = dir / name;
+  fs::remove_all(w);
+  fs::create_directories(w);
+  const std::string exe = selfExe();
+  proxyExe();  // refused before the certificates are made
+  net::createDeploymentCertificates(w / "certs", robots);
+  const Ports ports = choosePorts(robots);
+  const std::vector<std::unique_ptr<Child>> proxies = startProxies(a, robots, ports, w);
   const auto start = std::chrono::steady_clock::now();
-  Child server(exe, serve, w / "server.log");
+  Child server(exe, serveArgs(a, sets, robots.size(), ports, w), w / "server.log");
   std::this_thread::sleep_for(std::chrono::seconds(2));
   std::vector<std::unique_ptr<Child>> agents;
   std::vector<fs::path> reports;
   for (int r : robots) {
-    std::vector<std::string> args = {"agent",
-                                     a.pipeline,
-                                     "--robot",
-                                     std::to_string(r),
-                                     "--server",
-                                     "127.0.0.1:" + std::to_string(to_server[r]),
-                                     "--listen",
-                                     "127.0.0.1:" + std::to_string(peer_port[r]),
-                                     "--state",
-                                     (w / ("state" + std::to_string(r))).string(),
-                                     "--max-upload-kbps",
-                                     std::to_string(cap_kbps)};
-    std::string peers;
-    for (int p : robots)
-      if (p != r)
-        peers += (peers.empty() ? "" : ",") + std::to_string(p) +
-                 "=127.0.0.1:" + std::to_string(to_peer[p]);
-    if (!peers.empty()) args.insert(args.end(), {"--peers", peers});
-    for (const auto& s : sets) args.insert(args.end(), {"--set", s});
-    for (const auto& t : tls("robot-" + std::to_string(r))) args.push_back(t);
-    agents.push_back(
-        std::make_unique<Child>(exe, args, w / ("agent" + std::to_string(r) + ".log")));
+    agents.push_back(std::make_unique<Child>(exe, agentArgs(a, sets, robots, r, ports, w, cap_kbps),
+                                             w / ("agent" + std::to_string(r) + ".log")));
     reports.push_back(w / ("state" + std::to_string(r)) / "agent_report.json");
   }
   for (auto& agent : agents)
