@@ -67,20 +67,17 @@ double sampleFraction(std::size_t n, std::size_t budget) {
   return std::pow(2.0, -k / 4.0);
 }
 
-MapChunks chunkMap(const PointCloudRGB& cloud, std::size_t budget, const std::vector<int>& owner,
-                   const std::vector<std::string>& robots, const std::string& version) {
-  if (!owner.empty() && owner.size() != cloud.size())
-    throw InputError("map payload: " + std::to_string(owner.size()) + " owners for " +
-                     std::to_string(cloud.size()) + " points");
-  MapChunks out;
-  out.version = version;
-  out.total = cloud.size();
+namespace {
+
+std::array<std::uint8_t, 3> colourOf(const PointCloudRGB& cloud, std::size_t i) {
   const bool has_colors = cloud.colors.size() == cloud.points.size();
-  const auto colour = [&](std::size_t i) {
-    return has_colors ? cloud.colors[i] : std::array<std::uint8_t, 3>{255, 255, 255};
-  };
-  // The kept points, by their hash against the sample fraction; more than the budget (the hash
-  // is not an exact count) takes the next step down.
+  return has_colors ? cloud.colors[i] : std::array<std::uint8_t, 3>{255, 255, 255};
+}
+
+/// The kept points (hash, index), by their hash against the sample fraction; more than the
+/// budget (the hash is not an exact count) takes the next step down.
+std::vector<std::pair<std::uint64_t, std::size_t>> samplePoints(const PointCloudRGB& cloud,
+                                                                std::size_t budget) {
   std::vector<std::pair<std::uint64_t, std::size_t>> kept;
   for (double f = sampleFraction(cloud.size(), budget);; f *= std::pow(2.0, -0.25)) {
     kept.clear();
@@ -92,66 +89,103 @@ MapChunks chunkMap(const PointCloudRGB& cloud, std::size_t budget, const std::ve
                                         : static_cast<std::uint64_t>(scaled);
     for (std::size_t i = 0; i < cloud.size(); ++i) {
       if (!cloud.points[i].allFinite()) continue;
-      const std::uint64_t h = pointHash(cloud.points[i], colour(i));
+      const std::uint64_t h = pointHash(cloud.points[i], colourOf(cloud, i));
       if (f >= 1.0 || h < threshold) kept.emplace_back(h, i);
     }
-    if (kept.size() <= budget) break;
+    if (kept.size() <= budget) return kept;
   }
-  if (kept.empty()) return out;
-  out.lo = out.hi = cloud.points[kept[0].second];
-  for (const auto& [h, i] : kept) {
-    out.lo = out.lo.cwiseMin(cloud.points[i]);
-    out.hi = out.hi.cwiseMax(cloud.points[i]);
-  }
-  const float block = blockSize(out.lo, out.hi);
-  const auto robot_of = [&](std::size_t i) {
+}
+
+/// A kept point with its chunk as one number (robot, then block x, y, z; 16 bits each).
+struct Kept {
+  std::uint64_t key, hash;
+  std::size_t i;
+};
+
+/// The points' chunks of one map: owner, robot names and the block edge.
+struct ChunkLayout {
+  const PointCloudRGB& cloud;
+  const std::vector<int>& owner;
+  const std::vector<std::string>& robots;
+  float block;
+
+  int robotOf(std::size_t i) const {
     const int o = owner.empty() ? -1 : owner[i];
     return o >= 0 && static_cast<std::size_t>(o) < robots.size() ? o : -1;
-  };
-  // Each kept point's chunk as one number (robot, then block x, y, z; 16 bits each), sorted
-  // with the points' hashes: chunk after chunk, hash order within a chunk (independent of the
-  // storage order).
-  struct Kept {
-    std::uint64_t key, hash;
-    std::size_t i;
-  };
-  std::vector<Kept> order;
-  order.reserve(kept.size());
-  for (const auto& [h, i] : kept) {
-    const Eigen::Vector3i b = (cloud.points[i] / block).array().floor().cast<int>();
-    std::uint64_t key = static_cast<std::uint64_t>(robot_of(i) + 1);
-    for (int a = 0; a < 3; ++a) key = key << 16 | static_cast<std::uint16_t>(b[a] + 32768);
-    order.push_back({key, h, i});
   }
-  std::sort(order.begin(), order.end(), [](const Kept& x, const Kept& y) {
-    return x.key != y.key ? x.key < y.key : x.hash < y.hash;
-  });
-  for (std::size_t start = 0; start < order.size();) {
-    std::size_t end = start;
-    while (end < order.size() && order[end].key == order[start].key) ++end;
-    const std::size_t first = order[start].i;
-    const Eigen::Vector3i b = (cloud.points[first] / block).array().floor().cast<int>();
-    const int r = robot_of(first);
+  Eigen::Vector3i blockOf(std::size_t i) const {
+    return (cloud.points[i] / block).array().floor().cast<int>();
+  }
+
+  /// The kept points sorted chunk after chunk, hash order within a chunk (independent of the
+  /// storage order).
+  std::vector<Kept> order(const std::vector<std::pair<std::uint64_t, std::size_t>>& kept) const {
+    std::vector<Kept> order;
+    order.reserve(kept.size());
+    for (const auto& [h, i] : kept) {
+      const Eigen::Vector3i b = blockOf(i);
+      std::uint64_t key = static_cast<std::uint64_t>(robotOf(i) + 1);
+      for (int a = 0; a < 3; ++a) key = key << 16 | static_cast<std::uint16_t>(b[a] + 32768);
+      order.push_back({key, h, i});
+    }
+    std::sort(order.begin(), order.end(), [](const Kept& x, const Kept& y) {
+      return x.key != y.key ? x.key < y.key : x.hash < y.hash;
+    });
+    return order;
+  }
+
+  /// One chunk of the points [first, last) of `order` (all of one key): positions quantised to
+  /// 16 bits in the block's cube, colours as RGBA.
+  MapChunks::Chunk chunk(const Kept* first, const Kept* last) const {
+    const Eigen::Vector3i b = blockOf(first->i);
+    const int r = robotOf(first->i);
     MapChunks::Chunk c;
     c.robot = r < 0 ? std::string() : robots[static_cast<std::size_t>(r)];
     c.id = std::to_string(b.x()) + "," + std::to_string(b.y()) + "," + std::to_string(b.z()) + "/" +
            c.robot;
     c.half = block / 2;
     c.centre = (b.cast<float>() + Eigen::Vector3f::Constant(0.5f)) * block;
-    c.positions.assign(8 * (end - start), '\0');
-    c.colours.assign(4 * (end - start), '\xff');
-    for (std::size_t k = 0; k < end - start; ++k) {
-      const std::size_t i = order[start + k].i;
+    const std::size_t n = static_cast<std::size_t>(last - first);
+    c.positions.assign(8 * n, '\0');
+    c.colours.assign(4 * n, '\xff');
+    for (std::size_t k = 0; k < n; ++k) {
+      const std::size_t i = first[k].i;
       for (int a = 0; a < 3; ++a) {
         const float q =
             std::clamp((cloud.points[i][a] - c.centre[a]) / c.half, -1.0f, 1.0f) * 32767.0f;
         put(c.positions, 8 * k + 2 * a, static_cast<std::int16_t>(std::lround(q)));
       }
-      std::memcpy(c.colours.data() + 4 * k, colour(i).data(), 3);
+      std::memcpy(c.colours.data() + 4 * k, colourOf(cloud, i).data(), 3);
     }
     c.hash = std::hash<std::string>{}(c.positions) ^
              (std::hash<std::string>{}(c.colours) * 0x9e3779b97f4a7c15ull);
-    out.chunks.push_back(std::move(c));
+    return c;
+  }
+};
+
+}  // namespace
+
+MapChunks chunkMap(const PointCloudRGB& cloud, std::size_t budget, const std::vector<int>& owner,
+                   const std::vector<std::string>& robots, const std::string& version) {
+  if (!owner.empty() && owner.size() != cloud.size())
+    throw InputError("map payload: " + std::to_string(owner.size()) + " owners for " +
+                     std::to_string(cloud.size()) + " points");
+  MapChunks out;
+  out.version = version;
+  out.total = cloud.size();
+  const auto kept = samplePoints(cloud, budget);
+  if (kept.empty()) return out;
+  out.lo = out.hi = cloud.points[kept[0].second];
+  for (const auto& [h, i] : kept) {
+    out.lo = out.lo.cwiseMin(cloud.points[i]);
+    out.hi = out.hi.cwiseMax(cloud.points[i]);
+  }
+  const ChunkLayout layout{cloud, owner, robots, blockSize(out.lo, out.hi)};
+  const std::vector<Kept> order = layout.order(kept);
+  for (std::size_t start = 0; start < order.size();) {
+    std::size_t end = start;
+    while (end < order.size() && order[end].key == order[start].key) ++end;
+    out.chunks.push_back(layout.chunk(order.data() + start, order.data() + end));
     start = end;
   }
   std::sort(out.chunks.begin(), out.chunks.end(),
