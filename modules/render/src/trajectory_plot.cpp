@@ -58,11 +58,8 @@ void text(cv::Mat& img, const std::string& s, cv::Point at, double scale, int th
               cv::LINE_AA);
 }
 
-}  // namespace
-
-TrajectoryPlotLayout writeTrajectoryPlot(const TrajectoryPlotData& data,
-                                         const std::string& png_path,
-                                         const TrajectoryPlotOptions& options) {
+void checkPlotInput(const TrajectoryPlotData& data, const std::string& png_path,
+                    const TrajectoryPlotOptions& options) {
   if (options.width_px < 200 || options.height_px < 200 || options.width_px > 8192 ||
       options.height_px > 8192)
     throw ConfigError("trajectory plot: size must be within 200..8192 px");
@@ -72,74 +69,102 @@ TrajectoryPlotLayout writeTrajectoryPlot(const TrajectoryPlotData& data,
                                               : "one error per estimated pose is needed"));
   if (!data.up.allFinite() || data.up.norm() < 1e-9)
     throw InputError("trajectory plot '" + png_path + "': the up axis must be non-zero");
-  const Eigen::Vector3d up = data.up.normalized();
-  std::vector<Eigen::Vector3d> all = data.ground_truth_m;
-  all.insert(all.end(), data.estimate_m.begin(), data.estimate_m.end());
-  for (const auto& p : all)
-    if (!p.allFinite()) throw InputError("trajectory plot '" + png_path + "': a non-finite pose");
-  // Plain variables, not a structured binding: the lambda below captures them, which C++17
-  // allows only for variables (Clang refuses bindings; GCC accepts them as an extension).
-  const auto axes = horizontalAxes(all, up);
-  const Eigen::Vector3d h1 = axes.first, h2 = axes.second;
+}
 
-  // Plot area: below the title, left of the colour bar; equal scale on both axes.
-  const int W = options.width_px, H = options.height_px;
-  const int top = 60, bottom = 40, left = 30, right = 110;
-  Eigen::Vector2d lo = Eigen::Vector2d::Constant(1e300), hi = -lo;
-  for (const auto& p : all) {
-    const Eigen::Vector2d q(p.dot(h1), p.dot(h2));
-    lo = lo.cwiseMin(q);
-    hi = hi.cwiseMax(q);
+/// The view from above: plot area below the title, left of the colour bar; equal scale on both
+/// axes.
+struct PlotFrame {
+  static constexpr int kTop = 60, kBottom = 40, kLeft = 30, kRight = 110;
+  int W = 0, H = 0;
+  Eigen::Vector3d h1, h2;
+  Eigen::Vector2d extent, centre;
+  double m_per_px = 1;
+
+  PlotFrame(const std::vector<Eigen::Vector3d>& all, const Eigen::Vector3d& up, int width,
+            int height)
+      : W(width), H(height) {
+    const auto axes = horizontalAxes(all, up);
+    h1 = axes.first;
+    h2 = axes.second;
+    Eigen::Vector2d lo = Eigen::Vector2d::Constant(1e300), hi = -lo;
+    for (const auto& p : all) {
+      const Eigen::Vector2d q(p.dot(h1), p.dot(h2));
+      lo = lo.cwiseMin(q);
+      hi = hi.cwiseMax(q);
+    }
+    extent = (hi - lo).cwiseMax(1e-3);
+    m_per_px = std::max(extent.x() / (W - kLeft - kRight), extent.y() / (H - kTop - kBottom));
+    centre = 0.5 * (lo + hi);
   }
-  const Eigen::Vector2d extent = (hi - lo).cwiseMax(1e-3);
-  const double m_per_px =
-      std::max(extent.x() / (W - left - right), extent.y() / (H - top - bottom));
-  const Eigen::Vector2d centre = 0.5 * (lo + hi);
-  const auto toPx = [&](const Eigen::Vector3d& p) {
+
+  cv::Point toPx(const Eigen::Vector3d& p) const {
     const Eigen::Vector2d q(p.dot(h1), p.dot(h2));
     // h2 up the image (rows grow downwards).
-    return cv::Point(static_cast<int>(std::lround(left + 0.5 * (W - left - right) +
+    return cv::Point(static_cast<int>(std::lround(kLeft + 0.5 * (W - kLeft - kRight) +
                                                   (q.x() - centre.x()) / m_per_px)),
-                     static_cast<int>(std::lround(top + 0.5 * (H - top - bottom) -
+                     static_cast<int>(std::lround(kTop + 0.5 * (H - kTop - kBottom) -
                                                   (q.y() - centre.y()) / m_per_px)));
-  };
+  }
+};
 
-  cv::Mat img(H, W, CV_8UC3, cv::Scalar(255, 255, 255));
-  TrajectoryPlotLayout layout;
-  layout.metres_per_px = m_per_px;
-  // Ground truth: a grey line under everything.
+/// Ground truth as a grey line under everything; the estimate with each segment in the colour
+/// of its larger end's error.
+void drawPaths(const TrajectoryPlotData& data, const PlotFrame& f, double max_error, cv::Mat& img,
+               TrajectoryPlotLayout& layout) {
   for (std::size_t i = 1; i < data.ground_truth_m.size(); ++i)
-    cv::line(img, toPx(data.ground_truth_m[i - 1]), toPx(data.ground_truth_m[i]),
+    cv::line(img, f.toPx(data.ground_truth_m[i - 1]), f.toPx(data.ground_truth_m[i]),
              cv::Scalar(150, 150, 150), 2, cv::LINE_AA);
-  // The estimate: each segment in the colour of its larger end's error.
-  const double max_error =
-      options.max_error_m > 0
-          ? options.max_error_m
-          : std::max(1e-9, *std::max_element(data.error_m.begin(), data.error_m.end()));
   for (std::size_t i = 0; i < data.estimate_m.size(); ++i) {
-    const cv::Point p = toPx(data.estimate_m[i]);
+    const cv::Point p = f.toPx(data.estimate_m[i]);
     layout.estimate_px.emplace_back(p.x, p.y);
     const cv::Scalar c = errorColour(data.error_m[i] / max_error);
-    if (i > 0) cv::line(img, toPx(data.estimate_m[i - 1]), p, c, 3, cv::LINE_AA);
+    if (i > 0) cv::line(img, f.toPx(data.estimate_m[i - 1]), p, c, 3, cv::LINE_AA);
     if (data.estimate_m.size() == 1) cv::circle(img, p, 4, c, cv::FILLED, cv::LINE_AA);
   }
+}
 
-  // Title, legend, scale bar, colour bar.
-  text(img, data.title, {left, 35}, 0.75, 2);
+/// Title, legend, scale bar, colour bar.
+void drawLegend(const std::string& title, const PlotFrame& f, double max_error, cv::Mat& img) {
+  const int W = f.W, H = f.H, left = PlotFrame::kLeft;
+  text(img, title, {left, 35}, 0.75, 2);
   cv::line(img, {left, H - 18}, {left + 30, H - 18}, cv::Scalar(150, 150, 150), 2, cv::LINE_AA);
   text(img, "ground truth", {left + 38, H - 13}, 0.5);
-  const double bar_m = std::pow(10.0, std::floor(std::log10(0.25 * extent.maxCoeff())));
-  const int bar_px = static_cast<int>(std::lround(bar_m / m_per_px));
+  const double bar_m = std::pow(10.0, std::floor(std::log10(0.25 * f.extent.maxCoeff())));
+  const int bar_px = static_cast<int>(std::lround(bar_m / f.m_per_px));
   const int bx = left + 170;
   cv::line(img, {bx, H - 18}, {bx + bar_px, H - 18}, cv::Scalar(20, 20, 20), 2);
   text(img, metres(bar_m), {bx + bar_px + 8, H - 13}, 0.5);
-  const int cx = W - right + 30, cy0 = top + 20, cy1 = H - bottom - 20;
+  const int cx = W - PlotFrame::kRight + 30, cy0 = PlotFrame::kTop + 20,
+            cy1 = H - PlotFrame::kBottom - 20;
   for (int y = cy0; y <= cy1; ++y)
     cv::line(img, {cx, y}, {cx + 20, y},
              errorColour(1.0 - static_cast<double>(y - cy0) / std::max(1, cy1 - cy0)), 1);
   text(img, metres(max_error), {cx - 10, cy0 - 8}, 0.45);
   text(img, "0 m", {cx - 4, cy1 + 18}, 0.45);
   text(img, "error", {cx - 6, cy0 - 26}, 0.45);
+}
+
+}  // namespace
+
+TrajectoryPlotLayout writeTrajectoryPlot(const TrajectoryPlotData& data,
+                                         const std::string& png_path,
+                                         const TrajectoryPlotOptions& options) {
+  checkPlotInput(data, png_path, options);
+  const Eigen::Vector3d up = data.up.normalized();
+  std::vector<Eigen::Vector3d> all = data.ground_truth_m;
+  all.insert(all.end(), data.estimate_m.begin(), data.estimate_m.end());
+  for (const auto& p : all)
+    if (!p.allFinite()) throw InputError("trajectory plot '" + png_path + "': a non-finite pose");
+  const PlotFrame frame(all, up, options.width_px, options.height_px);
+  cv::Mat img(frame.H, frame.W, CV_8UC3, cv::Scalar(255, 255, 255));
+  TrajectoryPlotLayout layout;
+  layout.metres_per_px = frame.m_per_px;
+  const double max_error =
+      options.max_error_m > 0
+          ? options.max_error_m
+          : std::max(1e-9, *std::max_element(data.error_m.begin(), data.error_m.end()));
+  drawPaths(data, frame, max_error, img, layout);
+  drawLegend(data.title, frame, max_error, img);
 
   std::vector<unsigned char> png;
   if (!cv::imencode(".png", img, png))
