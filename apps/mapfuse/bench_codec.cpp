@@ -238,6 +238,50 @@ void CodecBench::depthRows() {
   }
 }
 
+/// A colour row of OpenCV's encoder `ext` (".jpg", ".png") with `params`, the peer of the
+/// codec's rows.
+template <class Check>
+Row opencvColourRow(const std::vector<Frame>& frames, const std::string& name,
+                    const std::string& ext, const std::vector<int>& params, bool lossless,
+                    Check&& check) {
+  Row row{"colour", name, ""};
+  row.lossless = lossless;
+  measure(
+      row, static_cast<int>(frames.size()),
+      [&](int i) {
+        std::vector<std::uint8_t> out;
+        cv::imencode(ext, bgrOf(frames[i].color), out, params);
+        return out;
+      },
+      [&](int, const std::vector<std::uint8_t>& b) {
+        return rgbOf(cv::imdecode(b, cv::IMREAD_COLOR));
+      },
+      check, byteCount);
+  return row;
+}
+
+/// A colour row of the keyframe codec with options `o` (its colour codec `o.color_codec`).
+template <class Check>
+Row codecColourRow(const std::vector<Frame>& frames, const std::vector<Keyframe>& keyframes,
+                   const std::string& name, const std::string& peer,
+                   const codec::KeyframeCodecOptions& o, bool lossless, Check&& check) {
+  const codec::KeyframeCodec keyframe_codec(o);
+  Row row{"colour", name, peer};
+  row.lossless = lossless;
+  measure(
+      row, static_cast<int>(frames.size()),
+      [&](int i) { return keyframe_codec.encode(keyframes[i]).color; },
+      [&](int i, const std::vector<std::uint8_t>& b) {
+        codec::EncodedKeyframe e;
+        e.intrinsics = frames[i].intrinsics;
+        e.color_codec = o.color_codec;
+        e.color = b;
+        return keyframe_codec.decode(e).frame.color;
+      },
+      check, byteCount);
+  return row;
+}
+
 void CodecBench::colourRows() {
   std::vector<Keyframe> colour_keyframes(static_cast<std::size_t>(n_));
   for (int i = 0; i < n_; ++i) {
@@ -253,73 +297,28 @@ void CodecBench::colourRows() {
   for (const int q : a_.jpeg_qualities) {
     const std::string peer = "opencv jpeg q" + std::to_string(q);
     double psnr_sum = 0;
-    Row cv_row{"colour", peer, ""};
-    cv_row.lossless = false;
-    measure(
-        cv_row, n_,
-        [&](int i) {
-          std::vector<std::uint8_t> out;
-          cv::imencode(".jpg", bgrOf(frames_[i].color), out, {cv::IMWRITE_JPEG_QUALITY, q});
-          return out;
-        },
-        [&](int, const std::vector<std::uint8_t>& b) {
-          return rgbOf(cv::imdecode(b, cv::IMREAD_COLOR));
-        },
-        colourCheck(psnr_sum), byteCount);
+    Row cv_row = opencvColourRow(frames_, peer, ".jpg", {cv::IMWRITE_JPEG_QUALITY, q}, false,
+                                 colourCheck(psnr_sum));
     cv_row.psnr_db = psnr_sum / n_;
     rows_.push_back(cv_row);
     for (const bool optimize : {false, true}) {
       codec::KeyframeCodecOptions o;
       o.jpeg_quality = q;
       o.jpeg_optimize = optimize;
-      const codec::KeyframeCodec keyframe_codec(o);
-      Row row{"colour", "jpeg q" + std::to_string(q) + (optimize ? " opt" : ""), peer};
-      row.lossless = false;
+      o.color_codec = "jpeg";
       psnr_sum = 0;
-      measure(
-          row, n_, [&](int i) { return keyframe_codec.encode(colour_keyframes[i]).color; },
-          [&](int i, const std::vector<std::uint8_t>& b) {
-            codec::EncodedKeyframe e;
-            e.intrinsics = frames_[i].intrinsics;
-            e.color_codec = "jpeg";
-            e.color = b;
-            return keyframe_codec.decode(e).frame.color;
-          },
-          colourCheck(psnr_sum), byteCount);
+      Row row = codecColourRow(frames_, colour_keyframes,
+                               "jpeg q" + std::to_string(q) + (optimize ? " opt" : ""), peer, o,
+                               false, colourCheck(psnr_sum));
       row.psnr_db = psnr_sum / n_;
       rows_.push_back(row);
     }
   }
-  {
-    Row cv_row{"colour", "opencv png", ""};
-    measure(
-        cv_row, n_,
-        [&](int i) {
-          std::vector<std::uint8_t> out;
-          cv::imencode(".png", bgrOf(frames_[i].color), out);
-          return out;
-        },
-        [&](int, const std::vector<std::uint8_t>& b) {
-          return rgbOf(cv::imdecode(b, cv::IMREAD_COLOR));
-        },
-        [&](int i, const ColorImage& c) { return psnr(c, frames_[i].color) == 99.0; }, byteCount);
-    rows_.push_back(cv_row);
-    codec::KeyframeCodecOptions o;
-    o.color_codec = "png";
-    const codec::KeyframeCodec keyframe_codec(o);
-    Row row{"colour", "png", "opencv png"};
-    measure(
-        row, n_, [&](int i) { return keyframe_codec.encode(colour_keyframes[i]).color; },
-        [&](int i, const std::vector<std::uint8_t>& b) {
-          codec::EncodedKeyframe e;
-          e.intrinsics = frames_[i].intrinsics;
-          e.color_codec = "png";
-          e.color = b;
-          return keyframe_codec.decode(e).frame.color;
-        },
-        [&](int i, const ColorImage& c) { return psnr(c, frames_[i].color) == 99.0; }, byteCount);
-    rows_.push_back(row);
-  }
+  const auto exact = [&](int i, const ColorImage& c) { return psnr(c, frames_[i].color) == 99.0; };
+  rows_.push_back(opencvColourRow(frames_, "opencv png", ".png", {}, true, exact));
+  codec::KeyframeCodecOptions o;
+  o.color_codec = "png";
+  rows_.push_back(codecColourRow(frames_, colour_keyframes, "png", "opencv png", o, true, exact));
 }
 
 void CodecBench::frameRows() {
