@@ -5,6 +5,7 @@
 #include <cmath>
 #include <vector>
 
+#include "mapfuse/core/error.hpp"
 #include "mapfuse/core/timing.hpp"
 #include "voxel_table.hpp"
 
@@ -304,23 +305,27 @@ void VoxelMapper::doReset() {
   impl_->stats = MapStats{};
 }
 
-PointCloudRGB VoxelMapper::doExtractPointCloud() const {
-  const auto& table = impl_->table;
-  const auto min_count = static_cast<std::uint32_t>(params_.min_points_per_voxel);
-  // (key, slot) pairs sorted by key: the output does not depend on the table's layout, so runs
-  // are byte-identical. Sorting the compact pairs rather than pointers avoids a cache miss per
-  // comparison.
+namespace {
+
+/// The point cloud of the voxels in [begin, end) holding at least min_points_per_voxel points
+/// (empty slots skipped), sorted by key: the output does not depend on the table's layout, so
+/// runs are byte-identical.
+PointCloudRGB extractCloud(const detail::Voxel* begin, const detail::Voxel* end,
+                           const VoxelMapperParams& params) {
+  const auto min_count = static_cast<std::uint32_t>(params.min_points_per_voxel);
+  // (key, slot) pairs sorted by key. Sorting the compact pairs rather than pointers avoids a
+  // cache miss per comparison.
   std::vector<std::pair<std::uint64_t, const detail::Voxel*>> kept;
-  kept.reserve(table.size());
-  for (const auto& v : table)
-    if (v.key != detail::kEmptyKey && v.count >= min_count) kept.emplace_back(v.key, &v);
+  kept.reserve(static_cast<std::size_t>(end - begin));
+  for (const detail::Voxel* v = begin; v != end; ++v)
+    if (v->key != detail::kEmptyKey && v->count >= min_count) kept.emplace_back(v->key, v);
   std::sort(kept.begin(), kept.end(),
             [](const auto& a, const auto& b) { return a.first < b.first; });
 
   PointCloudRGB cloud;
   cloud.reserve(kept.size());
-  const double leaf = params_.leaf_size_m;
-  const bool latest = params_.color_mode == ColorMode::kLatest;
+  const double leaf = params.leaf_size_m;
+  const bool latest = params.color_mode == ColorMode::kLatest;
   auto channel = [&](const detail::Voxel& v, int c) {
     const std::uint32_t sum = detail::colorChannel(v.rgb, c);
     if (latest) return static_cast<std::uint8_t>(sum);
@@ -336,6 +341,47 @@ PointCloudRGB VoxelMapper::doExtractPointCloud() const {
     cloud.colors.push_back({channel(*v, 0), channel(*v, 1), channel(*v, 2)});
   }
   return cloud;
+}
+
+/// VoxelMapper::snapshot(): the voxels a point cloud would show, copied; it only extracts.
+class FrozenVoxels final : public Mapper {
+ public:
+  FrozenVoxels(const VoxelMapperParams& params, std::vector<detail::Voxel> voxels, MapStats stats)
+      : params_(params), voxels_(std::move(voxels)), stats_(stats) {}
+
+ protected:
+  void doIntegrate(const Frame&, const Eigen::Isometry3d&) override {
+    throw ConfigError("voxel mapper: a snapshot of a map cannot integrate frames");
+  }
+  void doReset() override { voxels_.clear(); }
+  PointCloudRGB doExtractPointCloud() const override {
+    return extractCloud(voxels_.data(), voxels_.data() + voxels_.size(), params_);
+  }
+  MapStats doStats() const override {
+    MapStats s = stats_;
+    s.memory_bytes = voxels_.capacity() * sizeof(detail::Voxel);
+    return s;
+  }
+
+ private:
+  VoxelMapperParams params_;
+  std::vector<detail::Voxel> voxels_;
+  MapStats stats_;
+};
+
+}  // namespace
+
+PointCloudRGB VoxelMapper::doExtractPointCloud() const {
+  return extractCloud(impl_->table.begin(), impl_->table.end(), params_);
+}
+
+std::unique_ptr<Mapper> VoxelMapper::doSnapshot() const {
+  const auto min_count = static_cast<std::uint32_t>(params_.min_points_per_voxel);
+  std::vector<detail::Voxel> kept;
+  kept.reserve(impl_->table.size());
+  for (const detail::Voxel& v : impl_->table)
+    if (v.key != detail::kEmptyKey && v.count >= min_count) kept.push_back(v);
+  return std::make_unique<FrozenVoxels>(params_, std::move(kept), doStats());
 }
 
 bool VoxelMapper::doCanMerge(const Mapper& other) const {

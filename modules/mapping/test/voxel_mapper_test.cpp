@@ -209,6 +209,27 @@ TEST(VoxelMapper, RayCastBoxMatchesBruteForceBinning) {
   EXPECT_GT(on_top, 100);
 }
 
+TEST(VoxelMapper, ASnapshotExtractsTheMapAsItWasWhenTaken) {
+  // The live server takes a snapshot on its fusion thread and extracts it on the publisher's
+  // while the map goes on: the same points as the map's own extraction then, not what the map
+  // holds later.
+  BoxScene scene;
+  VoxelMapper map(leaf(0.02));
+  map.integrate(scene.frame, scene.T_world_camera);
+  const PointCloudRGB before = map.extractPointCloud();
+  const std::unique_ptr<Mapper> frozen = map.snapshot();
+  ASSERT_NE(frozen, nullptr);
+  map.integrate(planeFrame(1.7f, {20, 200, 90}), translation(-0.2, 0.0, 0.0));
+  ASSERT_GT(map.extractPointCloud().size(), before.size());
+  const PointCloudRGB cloud = frozen->extractPointCloud();
+  ASSERT_EQ(cloud.size(), before.size());
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    ASSERT_EQ(cloud.points[i], before.points[i]) << i;
+    ASSERT_EQ(cloud.colors[i], before.colors[i]) << i;
+  }
+  EXPECT_THROW(frozen->integrate(scene.frame, scene.T_world_camera), ConfigError);
+}
+
 TEST(VoxelMapper, AFrameTakenOutAndIntegratedAtANewPoseGivesTheMapBuiltAtThatPose) {
   // The live map's re-integration: a keyframe integrated at one pose, then moved.
   BoxScene scene;

@@ -837,6 +837,11 @@ PointCloudRGB FusionSession::liveMapCloud() {
   return live_ ? live_->extractPointCloud() : PointCloudRGB{};
 }
 
+std::unique_ptr<Mapper> FusionSession::liveMapSnapshot() {
+  CpuScope c(cpu_s_["publish_snapshot_map"], cpu_clock_);
+  return fused_ || !live_ ? nullptr : live_->snapshot();
+}
+
 PointCloudRGB FusionSession::currentMapCloud() {
   if (fused_) return fused_cloud_;
   return liveMapCloud();

@@ -14,6 +14,7 @@
 #include "mapfuse/core/error.hpp"
 #include "mapfuse/core/log.hpp"
 #include "mapfuse/eval/report.hpp"
+#include "mapfuse/mapping/mapper.hpp"
 #include "mapfuse/pipeline/output_writer.hpp"
 #include "threads.hpp"
 
@@ -348,7 +349,10 @@ std::shared_ptr<LiveFusion::Publication> LiveFusion::snapshot(bool requested, bo
                                        std::chrono::duration<double>(params_.map_publish_period_s));
   const bool write_map = pub->outputs.has_map && (!map_in_folder_ || (changed && map_due));
   if (write_map) {
-    pub->cloud = std::make_unique<PointCloudRGB>(session_.currentMapCloud());
+    // A frozen copy (voxel: its voxels copied) is extracted by the publisher; without one the
+    // points are extracted here.
+    pub->frozen = session_.liveMapSnapshot();
+    if (!pub->frozen) pub->cloud = std::make_unique<PointCloudRGB>(session_.currentMapCloud());
     last_map_publish_ = start;
   }
   pub->revision = write_map ? revision : map_revision_;
@@ -369,10 +373,14 @@ void LiveFusion::write(Publication& pub) {
   const auto start = std::chrono::steady_clock::now();
   double cpu_s = 0.0;
   const std::uint64_t version = pub.outputs.version;
-  const bool writes_map = pub.cloud != nullptr;
+  const bool writes_map = pub.cloud != nullptr || pub.frozen != nullptr;
   bool has_map = false;
   try {
     CpuScope cpu(cpu_s, CLOCK_THREAD_CPUTIME_ID);
+    if (pub.frozen) {
+      pub.cloud = std::make_unique<PointCloudRGB>(pub.frozen->extractPointCloud());
+      pub.frozen.reset();
+    }
     const fs::path target(dir_);
     const fs::path fresh = target.string() + ".tmp-" + std::to_string(version);
     std::error_code ec;

@@ -3,6 +3,7 @@
 // implementation; the only virtual calls are here, once per frame.
 #include <cstddef>
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -73,6 +74,12 @@ class Mapper {
   /// ConfigError unless canMerge(other).
   void merge(const Mapper& other);
 
+  /// A frozen copy of the map whose extractPointCloud() gives what this one's gives now, cheap to
+  /// take (voxel: its occupied voxels copied, without the sort and the conversion), for the live
+  /// server to extract and write on another thread while this map goes on. Null when the kind
+  /// has none (extract here then). The copy only extracts: integrating into it is an error.
+  std::unique_ptr<Mapper> snapshot() const { return doSnapshot(); }
+
  protected:
   virtual void doIntegrate(const Frame& frame, const Eigen::Isometry3d& T_world_camera) = 0;
   virtual void doReset() = 0;
@@ -87,6 +94,7 @@ class Mapper {
   virtual void doDeintegrate(const Frame& /*frame*/, const Eigen::Isometry3d& /*T*/) {}
   /// Called only when doCanMerge(other).
   virtual void doMerge(const Mapper& /*other*/) {}
+  virtual std::unique_ptr<Mapper> doSnapshot() const { return nullptr; }
   /// Called with an extension from doNativeFormats() (lower case).
   virtual void doExportNative(const std::string& path, const std::string& extension) const;
   StageTimes& mutableTimes() { return times_; }

@@ -74,6 +74,7 @@ class VoxelMapper final : public Mapper {
   void doMerge(const Mapper& other) override;
   bool doCanDeintegrate() const override;
   void doDeintegrate(const Frame& frame, const Eigen::Isometry3d& T_world_camera) override;
+  std::unique_ptr<Mapper> doSnapshot() const override;
 
  private:
   /// The frame's points at the pose, with their voxels, into the scratch list.

@@ -199,6 +199,9 @@ class FusionSession {
   /// The map the live outputs show: the final one after map(), else the live one (empty
   /// before either).
   PointCloudRGB currentMapCloud();
+  /// A frozen copy of the live map to extract on another thread (Mapper::snapshot()); null after
+  /// map() (the final map is extracted already) or when the map kind has none.
+  std::unique_ptr<Mapper> liveMapSnapshot();
 
   /// The live map as a point cloud (empty before the first updateLiveMap()), and a cloud written
   /// as the map file at `path` with the pipeline's map output; false when there is none. For a

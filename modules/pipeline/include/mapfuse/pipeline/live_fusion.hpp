@@ -88,6 +88,7 @@ class LiveFusion final : public fusion::StreamSink {
   struct Publication {
     FusionSession::LiveOutputs outputs;
     std::unique_ptr<PointCloudRGB> cloud;  ///< the map file's points; null: link the last file
+    std::unique_ptr<Mapper> frozen;        ///< ... or a frozen map to take them from (writer)
     std::uint64_t revision = 0;            ///< FusionSession::mapRevision() of the map file
     std::vector<Pending> covered;          ///< keyframes whose points its map file holds
     PublishedGroups groups;
