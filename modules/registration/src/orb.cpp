@@ -15,8 +15,6 @@ std::string OrbParams::validate() const {
   return frontend.validate();
 }
 
-OrbRegistration::OrbRegistration(Params params) : p_(std::move(params)) {}
-
 FeatureSet OrbRegistration::doExtract(const Frame& frame) const {
   const cv::Mat gray = detail::grayImage(frame.color);
   const cv::Mat mask = detail::depthDetectionMask(frame, p_.frontend);
@@ -35,11 +33,6 @@ FeatureSet OrbRegistration::doExtract(const Frame& frame) const {
     if (low.size() > out.size()) out = std::move(low);
   }
   return out;
-}
-
-RegistrationResult OrbRegistration::doMatch(const FeatureSet& target, const FeatureSet& source,
-                                            const std::optional<Eigen::Isometry3d>& prior) const {
-  return detail::matchAndEstimate(target, source, prior, p_.frontend);
 }
 
 }  // namespace mapfuse::registration
