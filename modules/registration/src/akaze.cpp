@@ -12,24 +12,17 @@ std::string AkazeParams::validate() const {
   return frontend.validate();
 }
 
-AkazeRegistration::AkazeRegistration(Params params) : p_(std::move(params)) {}
-
 FeatureSet AkazeRegistration::doExtract(const Frame& frame) const {
   auto akaze = cv::AKAZE::create(cv::AKAZE::DESCRIPTOR_MLDB, 0, 3, static_cast<float>(p_.threshold),
                                  p_.octaves, p_.octave_layers);
   const cv::Mat gray = detail::grayImage(frame.color);
   std::vector<cv::KeyPoint> keypoints;
-  akaze->detect(gray, keypoints);
+  akaze->detect(gray, keypoints, detail::depthDetectionMask(frame, p_.frontend));
   // AKAZE has no feature budget of its own: keep the strongest before describing.
   if (p_.max_features > 0) cv::KeyPointsFilter::retainBest(keypoints, p_.max_features);
   cv::Mat descriptors;
   akaze->compute(gray, keypoints, descriptors);
   return detail::liftFeatures(frame, keypoints, descriptors, p_.frontend, "akaze");
-}
-
-RegistrationResult AkazeRegistration::doMatch(const FeatureSet& target, const FeatureSet& source,
-                                              const std::optional<Eigen::Isometry3d>& prior) const {
-  return detail::matchAndEstimate(target, source, prior, p_.frontend);
 }
 
 }  // namespace mapfuse::registration

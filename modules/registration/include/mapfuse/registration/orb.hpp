@@ -3,8 +3,8 @@
 // Fast enough for every frame; the default front-end.
 #include <string>
 
+#include "mapfuse/registration/front_end_registration.hpp"
 #include "mapfuse/registration/keypoint_common.hpp"
-#include "mapfuse/registration/keypoint_registration.hpp"
 
 namespace mapfuse::registration {
 
@@ -13,6 +13,10 @@ struct OrbParams {
   double scale_factor = 1.2;  ///< pyramid decimation ratio
   int levels = 8;             ///< pyramid levels
   int fast_threshold = 20;    ///< FAST corner threshold, grey levels
+  /// Low-contrast frames (ORB-SLAM's minThFAST): when fewer than retry_below keypoints are
+  /// lifted at fast_threshold, detect again at this lower threshold. 0 = off.
+  int low_fast_threshold = 0;
+  int retry_below = 100;
   KeypointFrontEndParams frontend;
 
   template <class V>
@@ -21,23 +25,22 @@ struct OrbParams {
     v.param("scale_factor", scale_factor, "", "Pyramid decimation ratio (> 1).");
     v.param("levels", levels, "", "Number of pyramid levels.");
     v.param("fast_threshold", fast_threshold, "grey levels", "FAST corner threshold.");
+    v.param("low_fast_threshold", low_fast_threshold, "grey levels",
+            "Low-contrast frames: detect again at this FAST threshold when fewer than "
+            "retry_below keypoints were lifted (0 = off).");
+    v.param("retry_below", retry_below, "",
+            "Lifted keypoints below which low_fast_threshold is tried.");
     frontend.visit(v);
   }
   std::string validate() const;
 };
 
-class OrbRegistration final : public KeypointRegistration {
+class OrbRegistration final : public FrontEndRegistration<OrbParams> {
  public:
-  using Params = OrbParams;
-  explicit OrbRegistration(Params params);
+  using FrontEndRegistration::FrontEndRegistration;
 
  protected:
   FeatureSet doExtract(const Frame& frame) const override;
-  RegistrationResult doMatch(const FeatureSet& target, const FeatureSet& source,
-                             const std::optional<Eigen::Isometry3d>& prior) const override;
-
- private:
-  Params p_;
 };
 
 }  // namespace mapfuse::registration
