@@ -100,19 +100,15 @@ Frame readDepthFrame(const std::string& path, const BenchOptions& o) {
   return f;
 }
 
-/// Ground truth from 7-Scenes-style "<stem>.pose.txt" beside "<stem>.depth.png", when present.
+/// Ground truth from 7-Scenes-style "<stem>.pose.txt" beside "<stem>.depth.png", when present
+/// (read and checked by io, as the seven_scenes grabber reads it).
 std::optional<Eigen::Isometry3d> readPoseBeside(const std::string& depth_path) {
   std::string p = depth_path;
   const auto at = p.rfind(".depth.png");
   if (at == std::string::npos) return std::nullopt;
   p.replace(at, std::string::npos, ".pose.txt");
-  std::ifstream in(p);
-  if (!in) return std::nullopt;
-  Eigen::Matrix4d M;
-  for (int r = 0; r < 4; ++r)
-    for (int c = 0; c < 4; ++c) in >> M(r, c);
-  if (!in) return std::nullopt;
-  return orthonormalized(Eigen::Isometry3d(M));
+  if (!std::filesystem::exists(p)) return std::nullopt;
+  return io::readSevenScenesPose(p);
 }
 
 /// Minor page faults of the process so far: a call that maps fresh memory (e.g. malloc handing

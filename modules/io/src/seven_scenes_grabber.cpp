@@ -133,4 +133,8 @@ std::string SevenScenesGrabber::doDescribe() const {
          ", " + std::to_string(selected_.size()) + " frames)";
 }
 
+Eigen::Isometry3d readSevenScenesPose(const std::string& path) {
+  return detail::parseRigid4x4(detail::readNumbers(path), path + ":");
+}
+
 }  // namespace mapfuse::io

@@ -166,6 +166,24 @@ TEST(SevenScenes, CorruptDepthNamesTheFile) {
   EXPECT_FALSE(r.frame.T_world_camera_gt.has_value());
 }
 
+// The pose file as the grabber reads it, for tools that read one frame's pose without the grabber
+// (bench gicp): a truncated or non-rigid matrix is an error naming the file, not "no pose".
+TEST(SevenScenes, PoseFileIsCheckedAsTheGrabberChecksIt) {
+  test::TempDir tmp;
+  writeText(tmp / "ok.pose.txt", "1 0 0 0.5\n0 1 0 0\n0 0 1 0\n0 0 0 1\n");
+  EXPECT_NEAR(readSevenScenesPose((tmp / "ok.pose.txt").string()).translation().x(), 0.5, 1e-12);
+  writeText(tmp / "short.pose.txt", "1 0 0 0.5\n0 1 0 0\n");
+  EXPECT_NE(ioErrorOf([&] {
+              readSevenScenesPose((tmp / "short.pose.txt").string());
+            }).find("short.pose.txt: expected a 4x4 matrix"),
+            std::string::npos);
+  writeText(tmp / "scaled.pose.txt", "2 0 0 0\n0 2 0 0\n0 0 2 0\n0 0 0 1\n");
+  EXPECT_NE(ioErrorOf([&] {
+              readSevenScenesPose((tmp / "scaled.pose.txt").string());
+            }).find("not a rigid transform"),
+            std::string::npos);
+}
+
 /// A TUM folder in a TempDir made of the single TUM frame of rgbd-single-frames, listed 3 times.
 struct TumFolder {
   test::TempDir tmp;

@@ -70,4 +70,8 @@ class SevenScenesGrabber final : public Grabber {
   ImageDecoder decoder_;  ///< reuses decode buffers from frame to frame
 };
 
+/// A 7-Scenes pose file (frame-XXXXXX.pose.txt: the depth camera's 4x4 camera-to-world), checked
+/// as the grabber checks it; IoError naming the file when it is unreadable or not a rigid 4x4.
+Eigen::Isometry3d readSevenScenesPose(const std::string& path);
+
 }  // namespace mapfuse::io
