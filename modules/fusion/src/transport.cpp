@@ -204,16 +204,25 @@ std::size_t StreamEntry::bytes() const {
 }
 
 void InProcessTransport::registerRobot(int robot, KeyframeProvider* provider) {
-  std::lock_guard<std::mutex> lock(mutex_);
-  providers_[robot] = provider;
+  Slot& s = slot(robot);
+  const std::unique_lock<std::shared_mutex> wait_for_calls(s.calls);
+  s.provider = provider;
 }
 
-KeyframeProvider* InProcessTransport::provider(int robot) const {
+InProcessTransport::Slot& InProcessTransport::slot(int robot) const {
   std::lock_guard<std::mutex> lock(mutex_);
-  auto it = providers_.find(robot);
-  if (it == providers_.end() || it->second == nullptr)
-    throw UnavailableError("robot " + std::to_string(robot) + " is not reachable");
-  return it->second;
+  auto& s = providers_[robot];
+  if (!s) s = std::make_unique<Slot>();
+  return *s;
+}
+
+template <class Reply, class Call>
+Reply InProcessTransport::call(int target, Call&& c) const {
+  Slot& s = slot(target);
+  const std::shared_lock<std::shared_mutex> lock(s.calls);
+  if (s.provider == nullptr)
+    throw UnavailableError("robot " + std::to_string(target) + " is not reachable");
+  return c(*s.provider);
 }
 
 void InProcessTransport::count(int robot, const std::string& kind, std::size_t bytes) {
@@ -225,9 +234,10 @@ void InProcessTransport::count(int robot, const std::string& kind, std::size_t b
 
 std::vector<codec::EncodedKeyframe> InProcessTransport::requestKeyframes(
     const KeyframeRequest& request) {
-  KeyframeProvider* p = provider(request.target);
-  count(request.requester, "requests", requestBytes(request));
-  auto reply = p->provideKeyframes(request);
+  auto reply = call<std::vector<codec::EncodedKeyframe>>(request.target, [&](KeyframeProvider& p) {
+    count(request.requester, "requests", requestBytes(request));
+    return p.provideKeyframes(request);
+  });
   std::size_t bytes = 0;
   for (const auto& k : reply) bytes += k.bytes();
   count(request.target, "keyframes", bytes);
@@ -235,9 +245,10 @@ std::vector<codec::EncodedKeyframe> InProcessTransport::requestKeyframes(
 }
 
 std::vector<KeyframeSummary> InProcessTransport::requestSummaries(const SummaryRequest& request) {
-  KeyframeProvider* p = provider(request.target);
-  count(request.requester, "requests", kSummaryRequestBytes);
-  auto reply = p->provideSummaries(request);
+  auto reply = call<std::vector<KeyframeSummary>>(request.target, [&](KeyframeProvider& p) {
+    count(request.requester, "requests", kSummaryRequestBytes);
+    return p.provideSummaries(request);
+  });
   std::size_t bytes = 0;
   for (const auto& s : reply) bytes += s.bytes();
   count(request.target, "summaries", bytes);

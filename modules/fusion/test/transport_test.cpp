@@ -1,5 +1,11 @@
 #include <gtest/gtest.h>
 
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <mutex>
+#include <thread>
+
 #include "mapfuse/codec/keyframe_codec.hpp"
 #include "mapfuse/core/error.hpp"
 #include "mapfuse/fusion/transport.hpp"
@@ -200,6 +206,63 @@ TEST(InProcessTransport, CountsBytesOfRequestsRepliesAndUploads) {
             stats.bytes(1) + serializedBytes(up.map) + reply[0].bytes() + reply[1].bytes());
   EXPECT_EQ(t.takeUploads().size(), 1u);
   EXPECT_TRUE(t.takeUploads().empty());
+}
+
+/// A provider whose calls block until released, to hold a call in progress.
+class BlockingProvider : public FakeProvider {
+ public:
+  BlockingProvider() : FakeProvider(2) {}
+  std::vector<codec::EncodedKeyframe> provideKeyframes(const KeyframeRequest& r) override {
+    std::unique_lock<std::mutex> lock(m_);
+    entered_ = true;
+    cv_.notify_all();
+    cv_.wait(lock, [&] { return released_; });
+    return FakeProvider::provideKeyframes(r);
+  }
+  void awaitCall() {
+    std::unique_lock<std::mutex> lock(m_);
+    cv_.wait(lock, [&] { return entered_; });
+  }
+  void release() {
+    std::lock_guard<std::mutex> lock(m_);
+    released_ = true;
+    cv_.notify_all();
+  }
+
+ private:
+  std::mutex m_;
+  std::condition_variable cv_;
+  bool entered_ = false, released_ = false;
+};
+
+TEST(InProcessTransport, UnregisteringWaitsForCallsInProgressAndLaterCallsAreRefused) {
+  // A robot that ends unregisters and is destroyed: a peer's call still running in it must
+  // finish first (it used a pointer taken before the unregistering), and later calls are refused.
+  InProcessTransport t;
+  auto provider = std::make_unique<BlockingProvider>();
+  t.registerRobot(2, provider.get());
+  KeyframeRequest r;
+  r.requester = 1;
+  r.target = 2;
+  r.latest = 1;
+  std::size_t replied = 0;
+  std::thread peer([&] { replied = t.requestKeyframes(r).size(); });
+  provider->awaitCall();
+  std::atomic<bool> unregistered{false};
+  std::thread owner([&] {
+    t.registerRobot(2, nullptr);
+    unregistered = true;
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  EXPECT_FALSE(unregistered) << "unregistered while a call was still running in the provider";
+  provider->release();
+  peer.join();
+  owner.join();
+  EXPECT_TRUE(unregistered);
+  EXPECT_EQ(replied, 1u);
+  provider.reset();
+  EXPECT_THROW(t.requestKeyframes(r), UnavailableError);
+  EXPECT_EQ(t.traffic().by_robot.at(1).at("requests").messages, 1u);
 }
 
 TEST(InProcessTransport, UnknownRobotIsUnavailable) {

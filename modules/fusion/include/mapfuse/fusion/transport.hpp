@@ -12,6 +12,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <shared_mutex>
 #include <string>
 #include <vector>
 
@@ -164,6 +165,8 @@ class Transport {
 /// Uploads are kept for the server side (takeUploads()).
 class InProcessTransport : public Transport {
  public:
+  /// registerRobot(robot, nullptr) waits for the calls to that robot in progress; later calls
+  /// throw UnavailableError, so a provider may be destroyed once it has unregistered.
   void registerRobot(int robot, KeyframeProvider* provider) override;
   std::vector<codec::EncodedKeyframe> requestKeyframes(const KeyframeRequest& request) override;
   std::vector<KeyframeSummary> requestSummaries(const SummaryRequest& request) override;
@@ -177,11 +180,19 @@ class InProcessTransport : public Transport {
   std::vector<RobotUpload> takeUploads();
 
  private:
-  KeyframeProvider* provider(int robot) const;
+  /// A robot's provider and the lock its calls hold (shared) and unregistering takes (unique).
+  /// Slots are never removed, so a call may hold one after mutex_ is released.
+  struct Slot {
+    KeyframeProvider* provider = nullptr;
+    std::shared_mutex calls;
+  };
+  Slot& slot(int robot) const;
+  template <class Reply, class Call>
+  Reply call(int target, Call&& c) const;
   void count(int robot, const std::string& kind, std::size_t bytes);
 
   mutable std::mutex mutex_;
-  std::map<int, KeyframeProvider*> providers_;
+  mutable std::map<int, std::unique_ptr<Slot>> providers_;
   std::vector<RobotUpload> uploads_;
   TrafficStats traffic_;
   StreamSink* sink_ = nullptr;
