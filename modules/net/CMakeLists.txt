@@ -108,6 +108,15 @@ if(MAPFUSE_BUILD_TESTS AND "pipeline" IN_LIST MAPFUSE_MODULES)
   set_tests_properties(net.distributed_robot_gone PROPERTIES LABELS "net;integration" TIMEOUT 900
     SKIP_RETURN_CODE 77
     ENVIRONMENT "KILL_FOR_GOOD=1;GONE_AFTER_S=10;PEER_WAIT_S=5;KILL_AT_ENTRIES=8")
+  # Six robots, one server, six agents over loopback with mutual TLS (the six-robot hall's convoy,
+  # test/net/sim_six_robots_short.yaml): the server is killed mid-stream and agent 3 mid-run, both
+  # restarted; all six must end in one group, joint ATE within 2 mm of the embedded live run.
+  add_test(NAME net.distributed_six
+    COMMAND ${PROJECT_SOURCE_DIR}/test/net/distributed.sh $<TARGET_FILE:mapfuse>
+            ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/test/net/sim_six_robots_short.yaml)
+  set_tests_properties(net.distributed_six PROPERTIES LABELS "net;integration;sim" TIMEOUT 1500
+    SKIP_RETURN_CODE 77
+    ENVIRONMENT "ROBOTS=6;KILL_ROBOT=3;KILL_AT_ENTRIES=10;SAME_GROUP=1;CRASH_AFTER=60")
   # A server without a display whose pipeline lists snapshots (issue 27).
   add_test(NAME net.serve_without_display
     COMMAND ${PROJECT_SOURCE_DIR}/test/net/serve_without_display.sh $<TARGET_FILE:mapfuse>

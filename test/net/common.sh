@@ -1,7 +1,8 @@
 # Set-up shared by the loopback scripts in test/net (sourced after BIN and SRC are set):
-#   net_setup NAME     the shared data (exit 77 without 7-Scenes), a work folder $W removed at exit
-#                      (KEEP=1 keeps it), $PIDS killed at exit, three free ports $PS $P1 $P2,
-#                      certificates for the server and robots 1, 2 in $W/certs;
+#   net_setup NAME [N] the shared data (exit 77 without 7-Scenes), a work folder $W removed at exit
+#                      (KEEP=1 keeps it), $PIDS killed at exit, free ports $PS (server) and
+#                      ${PORT[1]}..${PORT[N]} (robots; N = 2 by default, also $P1 $P2),
+#                      certificates for the server and robots 1..N in $W/certs;
 #   log MSG...         "[NAME] MSG";  tls WHO   the --tls-* flags of WHO (server, 1, 2);
 #   show_log FILE      its last lines, and the call stack of a fatal signal resolved to functions.
 net_setup() {
@@ -15,8 +16,14 @@ net_setup() {
   W=$(mktemp -d "${TMPDIR:-/tmp}/mapfuse-$NET_NAME-XXXXXX")
   PIDS=()
   trap net_cleanup EXIT
-  PS=$(free_port); P1=$(free_port); P2=$(free_port)
-  "$BIN" certs --out "$W/certs" --robots 1,2 >/dev/null
+  local n=${2:-2} r ids=() ports
+  # All ports from one call, each socket held until all are bound: no port comes twice.
+  read -r -a ports <<<"$(free_ports $((n + 1)))"
+  PS=${ports[0]}
+  PORT=()
+  for ((r = 1; r <= n; ++r)); do PORT[r]=${ports[r]}; ids+=("$r"); done
+  P1=${PORT[1]} P2=${PORT[2]}
+  "$BIN" certs --out "$W/certs" --robots "$(IFS=,; echo "${ids[*]}")" >/dev/null
 }
 net_cleanup() {
   for p in "${PIDS[@]}"; do kill "$p" 2>/dev/null || true; done
@@ -24,7 +31,18 @@ net_cleanup() {
   [[ ${KEEP:-0} == 1 ]] || rm -rf "$W"
 }
 log() { echo "[$NET_NAME.sh] $*"; }
-free_port() { python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); print(s.getsockname()[1])'; }
+# The --peers value of robot R among robots 1..N: every other robot at its port.
+peers_of() {
+  local r=$1 n=$2 i out=()
+  for ((i = 1; i <= n; ++i)); do ((i == r)) || out+=("$i=127.0.0.1:${PORT[i]}"); done
+  (IFS=,; echo "${out[*]}")
+}
+free_ports() {
+  python3 -c 'import socket, sys
+s = [socket.socket() for _ in range(int(sys.argv[1]))]
+for x in s: x.bind(("127.0.0.1", 0))
+print(" ".join(str(x.getsockname()[1]) for x in s))' "$1"
+}
 tls() { echo --tls-ca "$W/certs/ca.pem" --tls-cert "$W/certs/$1.pem" --tls-key "$W/certs/$1.key"; }
 show_log() {
   tail -n "${2:-40}" "$1"

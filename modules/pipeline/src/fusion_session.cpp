@@ -256,8 +256,11 @@ bool FusionSession::fuse(bool refine) {
   std::size_t ready_links = 0;
   for (const auto& m : maps) ready_links += m.links.size();
   const std::size_t with_graph = robots.size();
+  // Live rounds start from the last solution; a refined fusion (the final one) from scratch, so
+  // that a distributed run and the embedded one, whose live rounds fall elsewhere, end with the
+  // same files.
   fusion::FusionPrior prior;
-  if (fusions_ > 0 && warm_start_) prior.previous = &result_;
+  if (fusions_ > 0 && warm_start_ && !full) prior.previous = &result_;
   prior.links_changed =
       links_changed_ || full || ready_links != fused_links_ || with_graph != fused_robots_;
   std::exception_ptr error;

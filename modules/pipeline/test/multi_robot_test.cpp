@@ -438,6 +438,17 @@ TEST_F(MultiRobot, StreamsFuseLikeUploadsAndAMidRunSnapshotHoldsExactlyTheStream
   EXPECT_EQ(report["map"]["keyframes"].get<std::size_t>(), in_map);
   EXPECT_LT(in_map, uploads[0].keyframes.size() + uploads[1].keyframes.size());
   EXPECT_TRUE(fs::is_regular_file(out / "live" / "map.ply"));
+
+  // The rest of the streams, then the final fusion: the batch result, file for file, whatever
+  // live rounds came before (it used to start from the last live round, so a distributed run,
+  // whose rounds fall elsewhere, ended millimetres away from the embedded one).
+  for (const auto& [robot, entries] : sink.entries)
+    for (std::size_t i = cut[robot]; i < entries.size(); ++i) session.add(entries[i]);
+  OutputWriter after_live((out / "after_live").string());
+  finishFusion(session, after_live);
+  for (const char* f : {"trajectory_robot1.txt", "trajectory_robot2.txt", "graph_fused.g2o"})
+    EXPECT_EQ(readFile((out / "batch" / f).string()), readFile((out / "after_live" / f).string()))
+        << f;
 }
 
 /// A keyframe of `robot` looking at a textured wall 1.5 m ahead (80x60).

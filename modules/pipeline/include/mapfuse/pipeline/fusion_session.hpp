@@ -134,7 +134,10 @@ class FusionSession {
   void decode();
   /// Fuses the robots' latest graphs (eq. 1–5, link rejection, joint optimization, and the dense
   /// refinement when `refine` and a refiner is configured) when a graph changed since the last
-  /// fusion; returns whether it ran. Link-nodes to nodes not received yet wait for them.
+  /// fusion; returns whether it ran. Link-nodes to nodes not received yet wait for them. An
+  /// unrefined (live) round starts from the last solution; a refined one (the final fusion, or
+  /// a live round with `live.refine`) from scratch, as the batch fusion does: its result depends
+  /// only on the logs, not on when earlier rounds ran.
   bool fuse(bool refine = true);
   /// Robots' bodies out of each other's keyframes at the fused poses (`fusion.carve`); the final
   /// fusion runs it before map(), live rounds do not.
