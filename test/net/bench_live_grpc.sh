@@ -9,12 +9,9 @@ set -euo pipefail
 BIN=${1:?mapfuse binary}
 SRC=${2:?source dir}
 PIPELINE=${3:-$SRC/test/net/kitchen_two_robots_short.yaml}
-DATA=${MAPFUSE_DATA:-$SRC/../shared/data}
-if [[ ! -d $DATA/7scenes-redkitchen ]]; then
-  echo "SKIP: 7scenes-redkitchen not under $DATA (set MAPFUSE_DATA)"
-  exit 77
-fi
-export MAPFUSE_DATA=$DATA
+# shellcheck source=common.sh
+source "$SRC/test/net/common.sh"
+require_data
 W=$(mktemp -d "${TMPDIR:-/tmp}/mapfuse-bench-live-XXXXXX")
 trap '[[ ${KEEP:-0} == 1 ]] || rm -rf "$W"' EXIT
 if ! "$BIN" bench live "$PIPELINE" --transport grpc --speed 1 --out "$W/out" --json "$W/b.json" \

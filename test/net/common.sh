@@ -1,18 +1,24 @@
 # Set-up shared by the loopback scripts in test/net (sourced after BIN and SRC are set):
-#   net_setup NAME [N] the shared data (exit 77 without 7-Scenes), a work folder $W removed at exit
+#   require_data       the shared data (exit 77 without 7-Scenes) in $MAPFUSE_DATA;
+#   net_setup NAME [N] require_data, a work folder $W removed at exit
 #                      (KEEP=1 keeps it), $PIDS killed at exit, free ports $PS (server) and
 #                      ${PORT[1]}..${PORT[N]} (robots; N = 2 by default, also $P1 $P2),
 #                      certificates for the server and robots 1..N in $W/certs;
 #   log MSG...         "[NAME] MSG";  tls WHO   the --tls-* flags of WHO (server, 1, 2);
 #   show_log FILE      its last lines, and the call stack of a fatal signal resolved to functions.
-net_setup() {
-  NET_NAME=$1
+# The shared data ($MAPFUSE_DATA, default ../shared/data beside the source), exported; exit 77
+# (ctest: skipped) without the 7-Scenes kitchen.
+require_data() {
   DATA=${MAPFUSE_DATA:-$SRC/../shared/data}
   if [[ ! -d $DATA/7scenes-redkitchen ]]; then
     echo "SKIP: 7scenes-redkitchen not under $DATA (set MAPFUSE_DATA)"
     exit 77
   fi
   export MAPFUSE_DATA=$DATA
+}
+net_setup() {
+  NET_NAME=$1
+  require_data
   W=$(mktemp -d "${TMPDIR:-/tmp}/mapfuse-$NET_NAME-XXXXXX")
   PIDS=()
   trap net_cleanup EXIT

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Distributed run on loopback (docs/distributed.md), used by the ctest net.distributed_script:
 #   distributed.sh MAPFUSE_BINARY SOURCE_DIR [PIPELINE]
-# 1. certificates for the server and robots 1..ROBOTS (default 2; the pipeline's robot count);
+# 1. certificates for the server and robots 1..ROBOTS (default 2; set it to the pipeline's robot count);
 # 2. `mapfuse serve` and one `mapfuse agent` per robot on ports picked free at run time, mutual
 #    TLS, every robot a peer of every other; the server SIGKILLs itself after storing a few chunks
 #    (fault injection) and is restarted on the same store; agent KILL_ROBOT (default 2) is

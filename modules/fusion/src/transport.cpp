@@ -216,8 +216,8 @@ InProcessTransport::Slot& InProcessTransport::slot(int robot) const {
   return *s;
 }
 
-template <class Reply, class Call>
-Reply InProcessTransport::call(int target, Call&& c) const {
+template <class Call>
+auto InProcessTransport::call(int target, Call&& c) const {
   Slot& s = slot(target);
   const std::shared_lock<std::shared_mutex> lock(s.calls);
   if (s.provider == nullptr)
@@ -234,7 +234,7 @@ void InProcessTransport::count(int robot, const std::string& kind, std::size_t b
 
 std::vector<codec::EncodedKeyframe> InProcessTransport::requestKeyframes(
     const KeyframeRequest& request) {
-  auto reply = call<std::vector<codec::EncodedKeyframe>>(request.target, [&](KeyframeProvider& p) {
+  auto reply = call(request.target, [&](KeyframeProvider& p) {
     count(request.requester, "requests", requestBytes(request));
     return p.provideKeyframes(request);
   });
@@ -245,7 +245,7 @@ std::vector<codec::EncodedKeyframe> InProcessTransport::requestKeyframes(
 }
 
 std::vector<KeyframeSummary> InProcessTransport::requestSummaries(const SummaryRequest& request) {
-  auto reply = call<std::vector<KeyframeSummary>>(request.target, [&](KeyframeProvider& p) {
+  auto reply = call(request.target, [&](KeyframeProvider& p) {
     count(request.requester, "requests", kSummaryRequestBytes);
     return p.provideSummaries(request);
   });

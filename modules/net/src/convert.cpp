@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <string>
+#include <utility>
 
 #include <google/protobuf/io/coded_stream.h>
 #include <google/protobuf/io/zero_copy_stream_impl_lite.h>
@@ -419,6 +420,34 @@ void toProto(const Chunk& c, pb::UploadChunk* out) {
   out->set_total(c.total);
   out->set_kind(static_cast<pb::ChunkKind>(c.kind));
   out->set_payload(c.payload);
+}
+
+pb::LogEntry toProto(const WireEntry& w, bool refinement) {
+  pb::LogEntry m;
+  m.set_refinement(refinement);
+  m.set_robot(w.robot);
+  m.set_seq(w.seq);
+  m.set_kind(static_cast<pb::EntryKind>(w.kind));
+  m.set_lane_seq(w.lane_seq);
+  m.set_payload(w.payload);
+  m.set_crc32(crc32(w.payload));
+  m.set_made_ns(w.made_ns);
+  m.set_made_unix_ns(w.made_unix_ns);
+  m.set_made_total(w.made_total);
+  return m;
+}
+
+WireEntry entryFromProto(pb::LogEntry& m) {
+  WireEntry w;
+  w.robot = m.robot();
+  w.seq = m.seq();
+  w.kind = static_cast<EntryKind>(m.kind());
+  w.lane_seq = m.lane_seq();
+  w.payload = std::move(*m.mutable_payload());
+  w.made_ns = m.made_ns();
+  w.made_unix_ns = m.made_unix_ns();
+  w.made_total = m.made_total();
+  return w;
 }
 
 }  // namespace mapfuse::net

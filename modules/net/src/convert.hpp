@@ -43,4 +43,10 @@ fusion::RobotMap fromProto(const pb::RobotMap& m);
 /// An upload chunk as sent and as kept in the outbox (without its CRC, which the sender adds).
 void toProto(const Chunk& c, pb::UploadChunk* out);
 
+/// A live log entry as sent and as kept in the outbox (with the CRC of its payload).
+pb::LogEntry toProto(const WireEntry& w, bool refinement);
+/// The entry a LogEntry message carries; its payload is moved out of `m` (the other fields,
+/// refinement and crc32 included, stay readable).
+WireEntry entryFromProto(pb::LogEntry& m);
+
 }  // namespace mapfuse::net

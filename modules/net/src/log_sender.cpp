@@ -36,34 +36,6 @@ std::int64_t unixNs() {
       .count();
 }
 
-pb::LogEntry toMessage(const WireEntry& w, bool refinement) {
-  pb::LogEntry m;
-  m.set_refinement(refinement);
-  m.set_robot(w.robot);
-  m.set_seq(w.seq);
-  m.set_kind(static_cast<pb::EntryKind>(w.kind));
-  m.set_lane_seq(w.lane_seq);
-  m.set_payload(w.payload);
-  m.set_crc32(crc32(w.payload));
-  m.set_made_ns(w.made_ns);
-  m.set_made_unix_ns(w.made_unix_ns);
-  m.set_made_total(w.made_total);
-  return m;
-}
-
-WireEntry fromMessage(const pb::LogEntry& m) {
-  WireEntry w;
-  w.robot = m.robot();
-  w.seq = m.seq();
-  w.kind = static_cast<EntryKind>(m.kind());
-  w.lane_seq = m.lane_seq();
-  w.payload = m.payload();
-  w.made_ns = m.made_ns();
-  w.made_unix_ns = m.made_unix_ns();
-  w.made_total = m.made_total();
-  return w;
-}
-
 bool sameGroup(const SharedFrame& a, const SharedFrame& b) {
   return a.reference_robot == b.reference_robot && a.members == b.members;
 }
@@ -345,7 +317,7 @@ struct LogSender::Impl {
   template <class Stream>
   bool write(std::unique_lock<std::mutex>& lock, Stream& stream, Pending& p) {
     p.in_flight = true;
-    const pb::LogEntry msg = toMessage(p.w, p.refinement);
+    const pb::LogEntry msg = toProto(p.w, p.refinement);
     const std::size_t bytes = p.w.payload.size();
     if (o.max_upload_kbps > 0) tokens -= static_cast<double>(bytes);
     in_flight_bytes += bytes;
@@ -603,7 +575,7 @@ bool LogSender::start() {
         continue;
       }
       Impl::Pending p;
-      p.w = fromMessage(m);
+      p.w = entryFromProto(m);
       p.on_disk = true;
       s.outbox_bytes += f.file_size();
       s.queue[p.w.seq] = std::move(p);
@@ -645,7 +617,7 @@ void LogSender::add(const fusion::StreamEntry& entry) {
   }
   Impl::Pending p;
   if (!s.dir.empty()) {
-    const std::string bytes = toMessage(w, false).SerializeAsString();
+    const std::string bytes = toProto(w, false).SerializeAsString();
     const double limit = s.o.max_outbox_mb * 1e6;
     if (w.isGraphLane() || s.o.max_outbox_mb <= 0 ||
         static_cast<double>(s.outbox_bytes + bytes.size()) <= limit) {

@@ -160,7 +160,7 @@ class MapServer::Service final : public pb::MapServer::Service {
     while (stream->Read(&m)) {
       if (auto s = admit(*ctx, m.robot(), "log entry"); !s.ok()) return s;
       robot = m.robot();
-      const WireEntry w = fromProto(m);
+      const WireEntry w = entryFromProto(m);
       const std::string why = crc32(w.payload) != m.crc32() ? "CRC mismatch" : checkEntry(w);
       pb::EntryAck ack;
       if (why.empty() && m.refinement()) {
@@ -176,19 +176,6 @@ class MapServer::Service final : public pb::MapServer::Service {
     }
     logStreamEnd(*ctx, robot, received, duplicates);
     return grpc::Status::OK;
-  }
-
-  static WireEntry fromProto(pb::LogEntry& m) {
-    WireEntry w;
-    w.robot = m.robot();
-    w.seq = m.seq();
-    w.kind = static_cast<EntryKind>(m.kind());
-    w.lane_seq = m.lane_seq();
-    w.made_ns = m.made_ns();
-    w.made_unix_ns = m.made_unix_ns();
-    w.made_total = m.made_total();
-    w.payload = std::move(*m.mutable_payload());
-    return w;
   }
 
   /// A keyframe at full quality replacing the one sent at a lower quality: the final fusion

@@ -187,8 +187,9 @@ class InProcessTransport : public Transport {
     std::shared_mutex calls;
   };
   Slot& slot(int robot) const;
-  template <class Reply, class Call>
-  Reply call(int target, Call&& c) const;
+  /// c(provider) under the slot's shared lock; UnavailableError when nobody is registered.
+  template <class Call>
+  auto call(int target, Call&& c) const;
   void count(int robot, const std::string& kind, std::size_t bytes);
 
   mutable std::mutex mutex_;
