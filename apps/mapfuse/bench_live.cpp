@@ -79,10 +79,11 @@ nlohmann::json readJson(const fs::path& p) {
   }
 }
 
-/// The server's figures: the live section of its last live version, the final joint ATE.
+/// The server's figures: the live section of its final report (written after the final version,
+/// so it counts that version's publication too) and the final joint ATE.
 void readServer(const std::string& out, LiveRun& r) {
-  r.live = readJson(fs::path(out) / "live" / "report.json").at("live");
   const nlohmann::json report = readJson(fs::path(out) / "report.json");
+  r.live = report.at("live");
   r.ate_m = report.value("/accuracy/group1/ate_joint/translation_m/rmse"_json_pointer, 0.0);
 }
 

@@ -4,6 +4,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <exception>
 #include <map>
 #include <set>
 #include <thread>
@@ -28,13 +29,22 @@ void parallelFor(std::size_t n, int threads, Task&& task) {
     for (std::size_t i = 0; i < n; ++i) task(i);
     return;
   }
+  // A task that throws (a keyframe that cannot be decoded, no memory) must reach the caller, not
+  // end the process: the first error by index is rethrown once every thread has joined.
   std::atomic<std::size_t> next{0};
+  std::vector<std::exception_ptr> errors(n);
   std::vector<std::thread> pool;
   for (std::size_t k = 0; k < t; ++k)
     pool.emplace_back([&] {
-      for (std::size_t i = next++; i < n; i = next++) task(i);
+      for (std::size_t i = next++; i < n; i = next++) try {
+          task(i);
+        } catch (...) {
+          errors[i] = std::current_exception();
+        }
     });
   for (auto& th : pool) th.join();
+  for (const auto& e : errors)
+    if (e) std::rethrow_exception(e);
 }
 
 /// One keyframe of a group: its node, a sparse sample of its depth (camera frame) and what the

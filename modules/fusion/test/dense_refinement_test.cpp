@@ -255,6 +255,28 @@ TEST(DenseRefinement, FromEncodedKeyframesDecodedOneAtATimeAsFromDecodedMaps) {
   EXPECT_EQ(st.decodes, 24u + 24u * 2);
 }
 
+/// Lists the keyframes of `maps` but cannot give their images (a keyframe the server holds
+/// that fails to decode).
+class UndecodableImages final : public KeyframeImages {
+ public:
+  explicit UndecodableImages(const std::vector<RobotMap>& maps) : listed_(maps) {}
+  std::vector<std::int64_t> withDepth(int robot) const override { return listed_.withDepth(robot); }
+  std::shared_ptr<const Frame> frame(const NodeId& id, ImageNeed) const override {
+    throw InputError("keyframe " + id.str() + ": corrupt depth");
+  }
+
+ private:
+  MapImages listed_;
+};
+
+TEST(DenseRefinement, AKeyframeThatCannotBeReadIsAnErrorForTheCallerOnEveryThread) {
+  // The refinement reads images on its worker threads (refine_threads 2, the default): an error
+  // there reaches the caller (it ended the process with std::terminate).
+  const Scene s;
+  const UndecodableImages images(s.maps);
+  EXPECT_THROW(fuse(s.maps, 1, &images), InputError);
+}
+
 TEST(DenseRefinement, ParamsAreValidated) {
   LinkNodeFuserParams p;
   p.refine.min_overlap = 1.5;

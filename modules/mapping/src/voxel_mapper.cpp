@@ -309,14 +309,14 @@ namespace {
 
 /// The point cloud of the voxels in [begin, end) holding at least min_points_per_voxel points
 /// (empty slots skipped), sorted by key: the output does not depend on the table's layout, so
-/// runs are byte-identical.
+/// runs are byte-identical. `occupied`: how many slots hold a voxel (the reservation).
 PointCloudRGB extractCloud(const detail::Voxel* begin, const detail::Voxel* end,
-                           const VoxelMapperParams& params) {
+                           std::size_t occupied, const VoxelMapperParams& params) {
   const auto min_count = static_cast<std::uint32_t>(params.min_points_per_voxel);
   // (key, slot) pairs sorted by key. Sorting the compact pairs rather than pointers avoids a
   // cache miss per comparison.
   std::vector<std::pair<std::uint64_t, const detail::Voxel*>> kept;
-  kept.reserve(static_cast<std::size_t>(end - begin));
+  kept.reserve(occupied);
   for (const detail::Voxel* v = begin; v != end; ++v)
     if (v->key != detail::kEmptyKey && v->count >= min_count) kept.emplace_back(v->key, v);
   std::sort(kept.begin(), kept.end(),
@@ -355,7 +355,7 @@ class FrozenVoxels final : public Mapper {
   }
   void doReset() override { voxels_.clear(); }
   PointCloudRGB doExtractPointCloud() const override {
-    return extractCloud(voxels_.data(), voxels_.data() + voxels_.size(), params_);
+    return extractCloud(voxels_.data(), voxels_.data() + voxels_.size(), voxels_.size(), params_);
   }
   MapStats doStats() const override {
     MapStats s = stats_;
@@ -372,7 +372,7 @@ class FrozenVoxels final : public Mapper {
 }  // namespace
 
 PointCloudRGB VoxelMapper::doExtractPointCloud() const {
-  return extractCloud(impl_->table.begin(), impl_->table.end(), params_);
+  return extractCloud(impl_->table.begin(), impl_->table.end(), impl_->table.size(), params_);
 }
 
 std::unique_ptr<Mapper> VoxelMapper::doSnapshot() const {

@@ -871,12 +871,6 @@ PointCloudRGB FusionSession::currentMapCloud() {
   return liveMapCloud();
 }
 
-bool FusionSession::writeMapFile(const PointCloudRGB& cloud, const std::string& path) const {
-  if (!exporter_) return false;
-  exporter_->write(cloud, path);
-  return true;
-}
-
 bool FusionSession::writeLiveOutputs(OutputWriter& out, std::uint64_t version,
                                      const nlohmann::json& extra, std::int64_t now_ns,
                                      const std::string& reuse_map_from, std::uint64_t map_version) {

@@ -338,6 +338,7 @@ std::shared_ptr<LiveFusion::Publication> LiveFusion::snapshot(bool requested, bo
   const std::uint64_t version = ++versions_made_;
   nlohmann::json extra;
   extra["live"] = report();
+  extra["live"]["versions"] = version;  // report() counts the versions written, not this one yet
   pub->outputs = session_.liveOutputs(version, extra, now);
   // The map file: written when the folder has none yet, or when the map changed and a map
   // publication is due (or asked for); else the previous version's file, linked.

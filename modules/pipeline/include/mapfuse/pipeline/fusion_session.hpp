@@ -210,12 +210,8 @@ class FusionSession {
   /// map() (the final map is extracted already) or when the map kind has none.
   std::unique_ptr<Mapper> liveMapSnapshot();
 
-  /// The live map as a point cloud (empty before the first updateLiveMap()), and a cloud written
-  /// as the map file at `path` with the pipeline's map output; false when there is none. For a
-  /// map file written on another thread: writeMapFile() may run beside the session's other steps,
-  /// not beside writeLiveOutputs() or writeOutputs().
+  /// The live map as a point cloud (empty before the first updateLiveMap()).
   PointCloudRGB liveMapCloud();
-  bool writeMapFile(const PointCloudRGB& cloud, const std::string& path) const;
 
   // --- State ---------------------------------------------------------------------------------
   bool allEnded() const;
