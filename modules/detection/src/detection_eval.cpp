@@ -56,9 +56,7 @@ std::vector<Gt> groundTruth(const std::vector<VisibilityRecord>& seen,
                    target, dist, c, &v});
     if (target) {
       ++s.targets;
-      for (auto& b : s.bands)
-        if (dist >= b.from_m && dist < b.to_m + (b.to_m == o.max_distance_m ? 1e-9 : 0))
-          ++b.targets;
+      if (BandScore* b = bandOf(s, o, dist)) ++b->targets;  // the bands do not overlap
     }
   }
   return gts;

@@ -210,6 +210,7 @@ KeyframeGraphBuilder::Odometry KeyframeGraphBuilder::registerAgainst(
         check.correction_m <= gate.max_correction_m &&
         check.correction_deg <= gate.max_correction_deg && r.ok()) {
       agreed.emplace();
+      agreed->keypoint_inliers = out.keypoint_inliers;  // for the per-frame log line
       accept(*agreed, r, true);
     }
     // A geometry-only estimate that contradicts keypoints the geometry agreed with is not a

@@ -120,8 +120,7 @@ GrabResult SevenScenesGrabber::doGrab() {
                        mutableTimes());
   if (!p_.load_color) f.color_intrinsics.reset();
   const std::string pose_path = framePath(p_.path, i, "pose.txt");
-  if (fs::exists(pose_path))
-    f.T_world_camera_gt = detail::parseRigid4x4(detail::readNumbers(pose_path), pose_path + ":");
+  if (fs::exists(pose_path)) f.T_world_camera_gt = readSevenScenesPose(pose_path);
   r.status = GrabResult::Status::kOk;
   return r;
 }
