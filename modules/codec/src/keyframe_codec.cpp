@@ -133,7 +133,9 @@ KeyframeCodecOptions profileOptions(const std::string& profile) {
 KeyframeCodecOptions parseCodecOptions(const Config& cfg, const YAML::Node& node) {
   KeyframeCodecOptions o;
   if (!node || node.IsNull()) return o;
-  checkKeys(cfg, node, {"profile", "depth", "color", "jpeg_quality", "jpeg_optimize", "threads"},
+  checkKeys(cfg, node,
+            {"profile", "depth", "color", "jpeg_quality", "jpeg_optimize", "threads",
+             "depth_units_per_metre"},
             "codec");
   try {
     if (node["profile"]) {
@@ -148,6 +150,8 @@ KeyframeCodecOptions parseCodecOptions(const Config& cfg, const YAML::Node& node
     if (node["jpeg_quality"]) o.jpeg_quality = node["jpeg_quality"].as<int>();
     if (node["jpeg_optimize"]) o.jpeg_optimize = node["jpeg_optimize"].as<bool>();
     if (node["threads"]) o.threads = node["threads"].as<int>();
+    if (node["depth_units_per_metre"])
+      o.depth_units_per_metre = node["depth_units_per_metre"].as<double>();
   } catch (const YAML::BadConversion& e) {
     throw ConfigError(cfg.file() + ":" + std::to_string(e.mark.line + 1) + ":" +
                       std::to_string(e.mark.column + 1) + ": wrong type in codec: " + e.msg);

@@ -260,7 +260,18 @@ void InProcessTransport::upload(const RobotUpload& upload) {
   for (const auto& k : upload.keyframes) bytes += k.bytes();
   count(upload.map.robot_id, "upload", bytes);
   std::lock_guard<std::mutex> lock(mutex_);
-  uploads_.push_back(upload);
+  if (keep_keyframes_) {
+    uploads_.push_back(upload);
+  } else {
+    RobotUpload map_only;
+    map_only.map = upload.map;
+    uploads_.push_back(std::move(map_only));
+  }
+}
+
+void InProcessTransport::keepUploadedKeyframes(bool keep) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  keep_keyframes_ = keep;
 }
 
 void InProcessTransport::stream(const StreamEntry& entry) {

@@ -208,6 +208,33 @@ TEST(InProcessTransport, CountsBytesOfRequestsRepliesAndUploads) {
   EXPECT_TRUE(t.takeUploads().empty());
 }
 
+TEST(InProcessTransport, WithoutKeepingUploadedKeyframesAnUploadKeepsItsMapAndCountsTheSameBytes) {
+  // A live server has every keyframe from the stream: the transport need not hold a copy.
+  FakeProvider b(2);
+  KeyframeRequest r;
+  r.requester = 1;
+  r.target = 2;
+  r.up_to_time_s = 4.5;
+  r.latest = 2;
+  RobotUpload up;
+  up.map.robot_id = 1;
+  up.map.name = "robot1";
+  up.keyframes = b.provideKeyframes(r);
+  ASSERT_EQ(up.keyframes.size(), 2u);
+  std::vector<std::size_t> bytes;
+  for (bool keep : {true, false}) {
+    InProcessTransport t;
+    t.keepUploadedKeyframes(keep);
+    t.upload(up);
+    bytes.push_back(t.traffic().bytes(1));
+    const std::vector<RobotUpload> got = t.takeUploads();
+    ASSERT_EQ(got.size(), 1u);
+    EXPECT_EQ(got[0].map.name, "robot1");
+    EXPECT_EQ(got[0].keyframes.size(), keep ? 2u : 0u);
+  }
+  EXPECT_EQ(bytes[0], bytes[1]);
+}
+
 /// A provider whose calls block until released, to hold a call in progress.
 class BlockingProvider : public FakeProvider {
  public:

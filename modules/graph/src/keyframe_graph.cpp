@@ -92,12 +92,15 @@ std::string KeyframeGraphParams::validate() const {
     return "relocalise_recent and relocalise_candidates must be >= 0";
   if (new_segment_after_lost < 0) return "new_segment_after_lost must be >= 0";
   if (!(new_segment_information >= 0)) return "new_segment_information must be >= 0";
+  if (refiner_frames_kept < 0) return "refiner_frames_kept must be >= 0 (0 = all)";
   return "";
 }
 
 struct KeyframeGraphBuilder::Cached {
   FeatureSet features;
-  RefinerFrame refiner;
+  RefinerFrame refiner;            ///< empty while dropped (refinerFrame() prepares it again)
+  bool refiner_dropped = false;    ///< only for keyframes released with a reload
+  std::size_t refiner_points = 0;  ///< of the first preparation: a reload must give as many
 };
 
 struct KeyframeGraphBuilder::Candidate {
@@ -147,14 +150,14 @@ const FeatureSet* KeyframeGraphBuilder::doKeyframeFeatures(std::int64_t index) c
   return &cache_[static_cast<std::size_t>(index)]->features;
 }
 
-const RefinerFrame* KeyframeGraphBuilder::doKeyframeRefinerFrame(std::int64_t index) const {
-  if (index < 0 || static_cast<std::size_t>(index) >= cache_.size()) return nullptr;
-  return &cache_[static_cast<std::size_t>(index)]->refiner;
+RefinerFrame KeyframeGraphBuilder::doKeyframeRefinerFrame(std::int64_t index) {
+  if (index < 0 || static_cast<std::size_t>(index) >= cache_.size()) return {};
+  return refinerFrame(index);
 }
 
-std::size_t KeyframeGraphBuilder::doReleaseImages(std::int64_t index) {
+std::size_t KeyframeGraphBuilder::doReleaseImages(std::int64_t index, DepthReload reload) {
   // Every registration against a keyframe reads cache_ (features, refiner frame), never its
-  // images: they are only the caller's.
+  // images: they are only the caller's. With a reload the refiner frame may go too.
   if (index < 0 || static_cast<std::size_t>(index) >= keyframes_.size() ||
       !cache_[static_cast<std::size_t>(index)])
     return 0;
@@ -163,15 +166,68 @@ std::size_t KeyframeGraphBuilder::doReleaseImages(std::int64_t index) {
                             (f.depth.empty() ? 0 : f.depth.pixelCount() * sizeof(float));
   f.color = ColorImage();
   f.depth = DepthImage();
+  if (reload && p_.refiner_frames_kept > 0 && !reload_[static_cast<std::size_t>(index)]) {
+    reload_[static_cast<std::size_t>(index)] = std::move(reload);
+    touchRefinerFrame(index);
+  }
   return bytes;
+}
+
+void KeyframeGraphBuilder::touchRefinerFrame(std::int64_t keyframe) {
+  if (!reload_[static_cast<std::size_t>(keyframe)]) return;  // kept for good
+  auto& kept = kept_refiner_frames_;
+  kept.erase(std::remove(kept.begin(), kept.end(), keyframe), kept.end());
+  kept.push_front(keyframe);
+  while (kept.size() > static_cast<std::size_t>(p_.refiner_frames_kept)) {
+    Cached& c = *cache_[static_cast<std::size_t>(kept.back())];
+    c.refiner = RefinerFrame();  // a registration in progress holds its own copy
+    c.refiner_dropped = true;
+    ++stats_.refiner_frames_dropped;
+    kept.pop_back();
+  }
+}
+
+RefinerFrame KeyframeGraphBuilder::refinerFrame(std::int64_t keyframe) {
+  Cached& c = *cache_.at(static_cast<std::size_t>(keyframe));
+  if (c.refiner_dropped) {
+    ScopedTimer timer(stats_.times["refiner_reload"]);
+    Frame f = keyframes_[static_cast<std::size_t>(keyframe)].frame;  // without images
+    f.depth = reload_[static_cast<std::size_t>(keyframe)]();
+    RefinerFrame again = refiner_->prepare(f);
+    if (again.status() != RegistrationStatus::kOk || again.pointCount() != c.refiner_points)
+      throw InputError("keyframe_graph: keyframe " + std::to_string(keyframe) +
+                       "'s reloaded depth is not the one it was given (" +
+                       std::to_string(again.pointCount()) + " refiner points, " +
+                       std::to_string(c.refiner_points) + " at first)");
+    c.refiner = std::move(again);
+    c.refiner_dropped = false;
+    ++stats_.refiner_frames_reloaded;
+  }
+  touchRefinerFrame(keyframe);
+  return c.refiner;
+}
+
+KeyframeGraphBuilder::Source KeyframeGraphBuilder::sourceOf(const Cached& frame) const {
+  return {frame.features, [&frame] { return frame.refiner; }};
+}
+
+KeyframeGraphBuilder::Source KeyframeGraphBuilder::sourceOf(std::int64_t keyframe) {
+  return {cache_.at(static_cast<std::size_t>(keyframe))->features,
+          [this, keyframe] { return refinerFrame(keyframe); }};
 }
 
 // --- registration of a frame against one keyframe --------------------------------------------
 
 KeyframeGraphBuilder::Odometry KeyframeGraphBuilder::registerAgainst(
-    std::int64_t keyframe, const Cached& source, const std::optional<Eigen::Isometry3d>& motion,
-    bool is_loop, PhaseTimes& times) const {
+    std::int64_t keyframe, const Source& source, const std::optional<Eigen::Isometry3d>& motion,
+    bool is_loop, PhaseTimes& times) {
   const Cached& target = *cache_.at(static_cast<std::size_t>(keyframe));
+  // The refiner frames are read only when a refinement is tried (prepared again if dropped).
+  std::optional<RefinerFrame> target_refiner, source_refiner;
+  const auto refinerFrames = [&] {
+    if (!target_refiner) target_refiner = refinerFrame(keyframe);
+    if (!source_refiner) source_refiner = source.refiner();
+  };
   Odometry out;
   const RegistrationResult kp = keypoints_->match(target.features, source.features);
   times.matching_ms += kp.time.matching_ms;
@@ -200,9 +256,10 @@ KeyframeGraphBuilder::Odometry KeyframeGraphBuilder::registerAgainst(
   const auto attempt = [&](const Eigen::Isometry3d& guess, bool from_keypoints) {
     // From keypoints: their inliers go along, for a refiner that weighs features as well, and
     // the refined transform must agree with them; a motion-model guess need not.
+    refinerFrames();
     const RegistrationResult r =
-        from_keypoints ? refiner_->refine(target.refiner, source.refiner, guess, kp.features)
-                       : refiner_->refine(target.refiner, source.refiner, guess);
+        from_keypoints ? refiner_->refine(*target_refiner, *source_refiner, guess, kp.features)
+                       : refiner_->refine(*target_refiner, *source_refiner, guess);
     times.refine_ms += r.time.refine_ms + r.time.information_ms;
     const GateCheck check = from_keypoints ? verifyRefinement(guess, r, gate)
                                            : checkOverlap(r, is_loop ? geometric : gate);
@@ -294,7 +351,9 @@ std::int64_t KeyframeGraphBuilder::addKeyframe(const Frame& frame, Cached cached
   kf.frame.robot_id = robotId();
   keyframes_.push_back(std::move(kf));
   appearance_.add(index, cached.features);
+  cached.refiner_points = cached.refiner.pointCount();
   cache_.push_back(std::make_unique<Cached>(std::move(cached)));
+  reload_.emplace_back();
   reference_ = index;
   ++stats_.keyframes;
   ++keyframes_since_optimize_;
@@ -325,8 +384,7 @@ void KeyframeGraphBuilder::searchLoops(std::int64_t keyframe, int max_candidates
     ++stats_.loop_closures_proposed;
     std::optional<Eigen::Isometry3d> estimate;
     if (c.near) estimate = worldPose(c.keyframe).inverse() * worldPose(keyframe);
-    const Odometry o = registerAgainst(c.keyframe, *cache_.at(static_cast<std::size_t>(keyframe)),
-                                       estimate, true, ignored);
+    const Odometry o = registerAgainst(c.keyframe, sourceOf(keyframe), estimate, true, ignored);
     if (!o.ok) {
       countReason("loop rejected: " + o.reason);
       logger().debug("keyframe_graph: loop {} -> {} rejected: {} ({})", c.keyframe, keyframe,
@@ -480,7 +538,8 @@ std::optional<Eigen::Isometry3d> KeyframeGraphBuilder::motionGuess(std::int64_t 
 }
 
 TrackResult KeyframeGraphBuilder::track(const Frame& frame, Cached c) {
-  Odometry o = registerAgainst(reference_, c, motionGuess(reference_), false, frame_times_);
+  Odometry o =
+      registerAgainst(reference_, sourceOf(c), motionGuess(reference_), false, frame_times_);
   if (!o.ok && last_ && last_->keyframe == reference_) {
     // The frame left its keyframe behind: the last tracked frame becomes a keyframe (it is
     // registered already), and the frame is tracked against it.
@@ -494,7 +553,7 @@ TrackResult KeyframeGraphBuilder::track(const Frame& frame, Cached c) {
     if (last_pose_ && last_pose_->timestamp_s == prev.frame.timestamp_s)
       last_pose_ = trajectory_[prev.trajectory_index];
     searchLoops(k, p_.loop.max_candidates);
-    o = registerAgainst(k, c, motionGuess(k), false, frame_times_);
+    o = registerAgainst(k, sourceOf(c), motionGuess(k), false, frame_times_);
   }
   if (!o.ok) {
     recordFrontEnd();
@@ -589,7 +648,7 @@ TrackResult KeyframeGraphBuilder::relocalise(const Frame& frame, Cached c, const
   PhaseTimes times;
   for (const auto& [k, is_loop] : order) {
     const Odometry o =
-        registerAgainst(k, c, is_loop ? std::nullopt : motionGuess(k), is_loop, times);
+        registerAgainst(k, sourceOf(c), is_loop ? std::nullopt : motionGuess(k), is_loop, times);
     if (!o.ok) continue;
     ++stats_.relocalisations;
     lost_in_a_row_ = 0;
@@ -676,9 +735,9 @@ void KeyframeGraphBuilder::densePass() {
       if (estimate.translation().norm() > p_.dense_radius_m) continue;
       if (T_i.linear().col(2).dot(T_j.linear().col(2)) < cos_max) continue;
       ++stats_.dense_edges_proposed;
-      const RegistrationResult r =
-          refiner_->refine(cache_.at(static_cast<std::size_t>(i))->refiner,
-                           cache_.at(static_cast<std::size_t>(j))->refiner, estimate);
+      const RefinerFrame target = refinerFrame(i);  // in this order: the cache's order is fixed
+      const RefinerFrame source = refinerFrame(j);
+      const RegistrationResult r = refiner_->refine(target, source, estimate);
       const GateCheck check = verifyRefinement(estimate, r, p_.dense_gate);
       if (!check.accepted()) {
         countReason(check.verdict == GateVerdict::kRefinerFailed

@@ -4,6 +4,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <map>
 
 #include "keyframe_graph_fixtures.hpp"
 #include "mapfuse/core/error.hpp"
@@ -235,6 +236,112 @@ TEST(KeyframeGraph, ReleasedKeyframeImagesChangeNothingButMemory) {
   ASSERT_EQ(runs[0].size(), runs[1].size());
   for (std::size_t i = 0; i < runs[0].size(); ++i)
     EXPECT_EQ(runs[0][i].T_world_camera.matrix(), runs[1][i].T_world_camera.matrix()) << i;
+}
+
+TEST(KeyframeGraph, DroppedRefinerFramesArePreparedAgainToTheSameGraph) {
+  // A robot releases each keyframe with a reload (its encoded depth): the builder keeps the
+  // refiner frames of the 2 most recently used keyframes only and prepares the others again
+  // when a loop closure, a relocalisation or the dense pass needs them. The same graph, to the
+  // bit, as with every refiner frame kept.
+  MAPFUSE_REQUIRE_DATA(dir, "7scenes-redkitchen");
+  const auto frames = test::loadSevenScenesFrames(dir.string(), 0, 89);
+  struct Run {
+    Trajectory trajectory;
+    PoseGraph graph;
+    SlamStats stats;
+  };
+  std::vector<Run> runs;
+  std::size_t most_kept = 0;
+  for (int reload = 0; reload < 2; ++reload) {
+    test::SlamStages stages;
+    stages.builder =
+        "{type: keyframe_graph, params: {dense_radius_m: 0.3, refiner_frames_kept: 2}}";
+    PluginRegistry registry;
+    auto builder = test::makeBuilder(registry, stages);
+    std::map<std::int64_t, DepthImage> depth;  // what the robot would have encoded
+    std::size_t released = 0;
+    for (const Frame& f : frames) {
+      builder->addFrame(f);
+      for (auto k = static_cast<std::int64_t>(released);
+           k < static_cast<std::int64_t>(builder->keyframes().size()); ++k, ++released) {
+        depth[k] = builder->keyframes()[static_cast<std::size_t>(k)].frame.depth;
+        GraphBuilder::DepthReload again;
+        if (reload) again = [&depth, k] { return depth.at(k); };
+        builder->releaseImages(k, again);
+      }
+      const SlamStats s = builder->stats();
+      if (reload)  // refiner frames cached now, of the released keyframes
+        most_kept =
+            std::max(most_kept, released - s.refiner_frames_dropped + s.refiner_frames_reloaded);
+    }
+    builder->finish();
+    runs.push_back({builder->trajectory(), builder->graph(), builder->stats()});
+    if (reload) {
+      // A refiner frame handed out stays usable, whether it was cached or prepared again.
+      for (std::int64_t k : {std::int64_t{0}, static_cast<std::int64_t>(released) - 1}) {
+        const RefinerFrame rf = builder->keyframeRefinerFrame(k);
+        EXPECT_EQ(rf.status(), RegistrationStatus::kOk) << k;
+        EXPECT_GT(rf.pointCount(), 0u) << k;
+      }
+    }
+  }
+  const SlamStats& kept = runs[0].stats;
+  const SlamStats& dropped = runs[1].stats;
+  EXPECT_EQ(kept.refiner_frames_dropped, 0u);  // no reload: nothing can be dropped
+  EXPECT_EQ(kept.refiner_frames_reloaded, 0u);
+  ASSERT_GT(dropped.keyframes, 4u);
+  EXPECT_GT(dropped.refiner_frames_dropped, 0u);
+  EXPECT_GT(dropped.refiner_frames_reloaded, 0u);
+  EXPECT_EQ(most_kept, 2u);  // never more than refiner_frames_kept between frames
+  EXPECT_GT(dropped.loop_closures_proposed + dropped.dense_edges_proposed, 0u);
+  EXPECT_EQ(dropped.loop_closures_accepted, kept.loop_closures_accepted);
+  EXPECT_EQ(dropped.dense_edges_accepted, kept.dense_edges_accepted);
+  ASSERT_EQ(runs[0].trajectory.size(), runs[1].trajectory.size());
+  for (std::size_t i = 0; i < runs[0].trajectory.size(); ++i)
+    EXPECT_EQ(runs[0].trajectory[i].T_world_camera.matrix(),
+              runs[1].trajectory[i].T_world_camera.matrix())
+        << i;
+  ASSERT_EQ(runs[0].graph.edgeCount(), runs[1].graph.edgeCount());
+  for (std::size_t i = 0; i < runs[0].graph.edgeCount(); ++i) {
+    EXPECT_EQ(runs[0].graph.edges()[i].T_from_to.matrix(),
+              runs[1].graph.edges()[i].T_from_to.matrix())
+        << i;
+    EXPECT_EQ(runs[0].graph.edges()[i].information, runs[1].graph.edges()[i].information) << i;
+  }
+}
+
+TEST(KeyframeGraph, AReloadThatGivesOtherDepthIsAnErrorNamingTheKeyframe) {
+  MAPFUSE_REQUIRE_DATA(dir, "7scenes-redkitchen");
+  const auto frames = test::loadSevenScenesFrames(dir.string(), 0, 59);
+  test::SlamStages stages;
+  stages.builder = "{type: keyframe_graph, params: {refiner_frames_kept: 1}}";
+  PluginRegistry registry;
+  auto builder = test::makeBuilder(registry, stages);
+  std::size_t released = 0;
+  const auto run = [&] {
+    for (const Frame& f : frames) {
+      builder->addFrame(f);
+      for (; released < builder->keyframes().size(); ++released) {
+        DepthImage cropped = builder->keyframes()[released].frame.depth;
+        for (int v = 0; v < cropped.height() / 2; ++v)
+          for (int u = 0; u < cropped.width(); ++u) cropped.at(u, v) = 0.0f;
+        builder->releaseImages(static_cast<std::int64_t>(released), [cropped] { return cropped; });
+      }
+    }
+    // Dropped unless a registration read it again (and failed) already: keyframe 1 and later
+    // were used since.
+    builder->keyframeRefinerFrame(0);
+  };
+  try {
+    run();
+    FAIL() << "no error; keyframes " << released << ", dropped "
+           << builder->stats().refiner_frames_dropped;
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("reloaded depth is not the one it was given"),
+              std::string::npos)
+        << e.what();
+  }
+  EXPECT_GT(released, 1u);
 }
 
 /// A refiner that keeps the guess and records the keypoint correspondences it was given.

@@ -131,13 +131,11 @@ nlohmann::json robotReport(const RobotRunner& r, const fusion::TrafficStats& tra
     for (const auto& [kind, c] : it->second)
       bytes[kind] = {{"messages", c.messages}, {"bytes", c.bytes}};
   j["bytes_sent"] = bytes;
-  std::size_t kf_bytes = 0;
-  for (const auto& k : r.upload().keyframes) kf_bytes += k.bytes();
-  j["keyframes_uploaded"] = r.upload().keyframes.size();
-  j["bytes_per_keyframe"] =
-      r.upload().keyframes.empty()
-          ? 0.0
-          : static_cast<double>(kf_bytes) / static_cast<double>(r.upload().keyframes.size());
+  j["keyframes_uploaded"] = r.keyframesUploaded();
+  j["bytes_per_keyframe"] = r.keyframesUploaded() == 0
+                                ? 0.0
+                                : static_cast<double>(r.keyframeBytesUploaded()) /
+                                      static_cast<double>(r.keyframesUploaded());
   j["links_uploaded"] = r.upload().map.links.size();
   return j;
 }
@@ -183,6 +181,7 @@ RunSummary runMultiRobot(const Config& cfg, PluginRegistry& registry, const Pipe
         session, parseParams<LiveFusionParams>(cfg, spec.fusion.live, "fusion.live"),
         options.out_dir);
     transport.setStreamSink(live.get());
+    transport.keepUploadedKeyframes(false);  // the session has them from the stream
   }
 
   // One thread per robot. The answers robots give each other depend only on the requester's

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <exception>
 #include <limits>
 
@@ -51,6 +52,18 @@ std::string detectionGateFailure(const Eigen::Isometry3d& T_world_observed,
   return off > gate_m ? "places the robot " + std::to_string(off) + " m from the detection" : "";
 }
 
+/// A keyframe's depth alone, decoded from what the robot encoded.
+DepthImage decodedDepth(const codec::EncodedKeyframe& e) {
+  return codec::decodeDepth(e.depth.data(), e.depth.size(), e.depth_codec, e.depth_width,
+                            e.depth_height, e.depth_units_per_metre);
+}
+
+/// The same size and the same bits (+0 and -0, NaNs compared as stored).
+bool sameBits(const DepthImage& a, const DepthImage& b) {
+  return a.width() == b.width() && a.height() == b.height() &&
+         std::memcmp(a.data(), b.data(), a.pixelCount() * sizeof(float)) == 0;
+}
+
 }  // namespace
 
 std::string LinkExchangeParams::validate() const {
@@ -76,7 +89,8 @@ std::string LinkExchangeParams::validate() const {
 struct RobotRunner::OwnKeyframe {
   std::int64_t index = 0;
   double timestamp_s = 0.0;
-  FeatureSet features;
+  /// Extracted here only when the graph builder keeps none (else ownFeatures() reads its own).
+  std::optional<FeatureSet> features;
   std::optional<RefinerFrame> refiner_frame;
 };
 
@@ -421,7 +435,6 @@ void RobotRunner::processFrame(const Frame& input) {
   for (auto i = static_cast<std::int64_t>(encoded_.size());
        i < static_cast<std::int64_t>(slam_->keyframes().size()); ++i) {
     keepKeyframe(i, slam_->keyframes()[static_cast<std::size_t>(i)].frame);
-    slam_->releaseImages(i);  // encoded now; the builder registers against its own cache
     new_keyframes.push_back(i);
   }
 #if MAPFUSE_HAVE_DETECTION
@@ -456,21 +469,35 @@ void RobotRunner::keepKeyframe(std::int64_t index, const Frame& frame) {
   own->index = index;
   own->timestamp_s = frame.timestamp_s;
   // The graph builder extracted them with the same stage (slam.keypoints) already.
-  const FeatureSet* built = slam_->keyframeFeatures(index);
-  own->features = built ? *built : keypoints_->extract(frame);
+  if (!slam_->keyframeFeatures(index)) own->features = keypoints_->extract(frame);
+  own_[index] = std::move(own);
+  const FeatureSet& features = ownFeatures(index);
   fusion::KeyframeSummary s;
   s.robot_id = spec_.id;
   s.index = index;
   s.timestamp_s = frame.timestamp_s;
-  s.extractor = own->features.extractor;
-  s.descriptor_kind = static_cast<int>(own->features.kind);
-  s.descriptor_bytes = own->features.descriptor_bytes;
+  s.extractor = features.extractor;
+  s.descriptor_kind = static_cast<int>(features.kind);
+  s.descriptor_bytes = features.descriptor_bytes;
   const std::size_t rows =
-      std::min(own->features.size(), static_cast<std::size_t>(params_.summary_descriptors));
-  s.descriptors.assign(own->features.descriptors.begin(),
-                       own->features.descriptors.begin() +
-                           static_cast<std::ptrdiff_t>(rows * own->features.descriptor_bytes));
-  own_[index] = std::move(own);
+      std::min(features.size(), static_cast<std::size_t>(params_.summary_descriptors));
+  s.descriptors.assign(
+      features.descriptors.begin(),
+      features.descriptors.begin() + static_cast<std::ptrdiff_t>(rows * features.descriptor_bytes));
+  // Encoded now: the builder registers against its own cache, and may drop its refiner frame
+  // too when the depth can be read back from what was encoded, to the bit.
+  GraphBuilder::DepthReload reload;
+  const auto check_start = std::chrono::steady_clock::now();
+  if (sameBits(decodedDepth(encoded), frame.depth))
+    reload = [this, index] {
+      const codec::EncodedKeyframe* e = nullptr;
+      {
+        std::lock_guard<std::mutex> lock(mutex_);
+        e = &encoded_.at(static_cast<std::size_t>(index));
+      }
+      return decodedDepth(*e);  // encoded_ grows on this thread only, the builder's
+    };
+  links_.times["depth_check"].add(msSince(check_start));
   fusion::StreamEntry entry;
   entry.kind = fusion::StreamEntry::Kind::kKeyframe;
   entry.keyframe = encoded;
@@ -479,6 +506,7 @@ void RobotRunner::keepKeyframe(std::int64_t index, const Frame& frame) {
     encoded_.push_back(std::move(encoded));
     summaries_.push_back(std::move(s));
   }
+  slam_->releaseImages(index, std::move(reload));  // `frame` is the builder's: last use above
   stream(std::move(entry));
 }
 
@@ -505,12 +533,15 @@ void RobotRunner::streamGraph() {
 }
 
 const FeatureSet& RobotRunner::ownFeatures(std::int64_t index) {
-  return own_.at(index)->features;
+  const OwnKeyframe& o = *own_.at(index);
+  if (o.features) return *o.features;
+  return *slam_->keyframeFeatures(index);  // the builder keeps them for its life
 }
 
-const RefinerFrame& RobotRunner::ownRefinerFrame(std::int64_t index) {
+RefinerFrame RobotRunner::ownRefinerFrame(std::int64_t index) {
   // The graph builder prepared it with the same stage (slam.refiner) already.
-  if (const RefinerFrame* built = slam_->keyframeRefinerFrame(index)) return *built;
+  RefinerFrame built = slam_->keyframeRefinerFrame(index);
+  if (!built.refiner().empty()) return built;
   OwnKeyframe& o = *own_.at(index);
   if (!o.refiner_frame)
     o.refiner_frame = refiner_->prepare(slam_->keyframes()[static_cast<std::size_t>(index)].frame);
@@ -691,15 +722,18 @@ bool RobotRunner::tryLink(const std::string& cue, int peer, double t,
     };
     for (std::int64_t j : own_candidates) {
       ++links_.registrations;
+      std::optional<RefinerFrame> own_frame;  // read only when the keypoints pass
+      const auto ownFrame = [&]() -> const RefinerFrame& {
+        if (!own_frame) own_frame = ownRefinerFrame(j);
+        return *own_frame;
+      };
       LinkAttempt a;
       a.timestamp_s = t;
       a.cue = cue;
       a.peer = peer;
       a.own_keyframe = j;
       a.peer_keyframe = pk.index;
-      const fusion::LinkVerification v = verifier.verify(
-          ownFeatures(j), [&]() -> const RefinerFrame& { return ownRefinerFrame(j); }, pf,
-          peerFrame);
+      const fusion::LinkVerification v = verifier.verify(ownFeatures(j), ownFrame, pf, peerFrame);
       a.inliers = v.inliers;
       a.fitness = v.fitness;
       a.rmse_m = v.rmse_m;
@@ -789,17 +823,24 @@ void RobotRunner::finish() {
   setProgress(kInf);
   if (paced()) collectAnswers(true);  // the requests in flight, and the links they give
   slam_->finish();
+  // The robot keeps its map, and only counts the keyframes it uploads: the transport has them
+  // (encoded_ stays for the peers still running).
   upload_.map = currentMap();
+  fusion::RobotUpload upload;
+  upload.map = upload_.map;
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    upload_.keyframes = encoded_;
+    upload.keyframes = encoded_;
   }
+  keyframes_uploaded_ = upload.keyframes.size();
+  keyframe_bytes_uploaded_ = 0;
+  for (const auto& k : upload.keyframes) keyframe_bytes_uploaded_ += k.bytes();
   // The log ends with the final graph (after the final optimization), then the end entry.
   streamGraph();
   fusion::StreamEntry end;
   end.kind = fusion::StreamEntry::Kind::kEnd;
   stream(std::move(end));
-  transport_.upload(upload_);
+  transport_.upload(upload);
 }
 
 std::vector<codec::EncodedKeyframe> RobotRunner::provideKeyframes(

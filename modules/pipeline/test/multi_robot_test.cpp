@@ -2,6 +2,7 @@
 // robot2 frames 100–240, linked by appearance in the overlap; the server fuses them.
 #include "mapfuse/pipeline/multi_robot.hpp"
 
+#include <algorithm>
 #include <atomic>
 #include <condition_variable>
 #include <filesystem>
@@ -306,6 +307,67 @@ TEST_F(MultiRobot, APacedRobotDoesNotWaitForAStalledPeerAndLinksOnceThePeerHasPr
   const auto& links = robot2->upload().map.links;
   ASSERT_GE(links.size(), 1u) << robot2->report()["links"].dump(1);
   for (const auto& l : links) EXPECT_EQ(l.observed.robot, 1);
+}
+
+TEST_F(MultiRobot, RobotsKeepAFewRefinerFramesAndTheirKeyframesOnceAndMakeTheSameMaps) {
+  // When the keyframe codec gives back a robot's depth to the bit (7-Scenes' millimetres coded
+  // in millimetres), its graph builder may drop the refiner frames of old keyframes and prepare
+  // them again from the encoded depth: the same graphs and links, to the bit, as with every
+  // refiner frame kept. In 5000ths of a metre the depth comes back off by rounding, and every
+  // refiner frame is kept. Geometric loop candidates make the final pass read old keyframes.
+  // The keyframes go to the transport; the robot keeps its map and its encoded keyframes (for
+  // its peers), no third copy in its upload.
+  MAPFUSE_REQUIRE_DATA(kitchen, "7scenes-redkitchen");
+  struct Run {
+    std::vector<fusion::RobotUpload> uploads;
+    std::vector<nlohmann::json> slam;
+  };
+  const auto run = [&](int kept, int units) {
+    std::string yaml = splitPipeline(
+        kitchen.string(), "codec: {depth_units_per_metre: " + std::to_string(units) + "}\n");
+    const std::string graph = "graph: {type: keyframe_graph}";
+    yaml.replace(yaml.find(graph), graph.size(),
+                 "graph: {type: keyframe_graph, params: {loop_geometric_min_fitness: 0.5, "
+                 "refiner_frames_kept: " +
+                     std::to_string(kept) + "}}");
+    const Config cfg = Config::fromString(yaml, "split.yaml");
+    const PipelineSpec spec = parsePipeline(cfg, registry_);
+    fusion::InProcessTransport transport;
+    std::vector<std::unique_ptr<RobotRunner>> robots;
+    for (const auto& r : spec.robots)
+      robots.push_back(std::make_unique<RobotRunner>(cfg, registry_, spec, r.id, transport));
+    std::vector<std::thread> threads;
+    for (auto& r : robots) threads.emplace_back([&r] { r->run(false); });
+    for (auto& t : threads) t.join();
+    Run out;
+    out.uploads = transport.takeUploads();
+    std::sort(out.uploads.begin(), out.uploads.end(),
+              [](const auto& a, const auto& b) { return a.map.robot_id < b.map.robot_id; });
+    EXPECT_EQ(out.uploads.size(), robots.size());
+    for (std::size_t i = 0; i < robots.size(); ++i) {
+      EXPECT_TRUE(robots[i]->upload().keyframes.empty());
+      EXPECT_GT(robots[i]->keyframesUploaded(), 0u);
+      EXPECT_EQ(robots[i]->keyframesUploaded(), out.uploads[i].keyframes.size());
+      out.slam.push_back(robots[i]->report()["slam"]);
+    }
+    return out;
+  };
+  const Run all = run(0, 1000), few = run(2, 1000), rounded = run(2, 5000);
+  ASSERT_EQ(all.uploads.size(), 2u);
+  ASSERT_EQ(few.uploads.size(), 2u);
+  std::size_t links = 0, reloaded = 0;
+  for (std::size_t i = 0; i < 2; ++i) {
+    const fusion::RobotMap& a = all.uploads[i].map;
+    EXPECT_TRUE(fusion::diffMaps(a, few.uploads[i].map).empty()) << "robot " << a.robot_id;
+    EXPECT_EQ(a.graph.edgeCount(), few.uploads[i].map.graph.edgeCount());
+    links += a.links.size();
+    EXPECT_EQ(all.slam[i]["refiner_frames_dropped"].get<std::size_t>(), 0u);
+    EXPECT_GT(few.slam[i]["refiner_frames_dropped"].get<std::size_t>(), 0u) << few.slam[i].dump(1);
+    reloaded += few.slam[i]["refiner_frames_reloaded"].get<std::size_t>();
+    EXPECT_EQ(rounded.slam[i]["refiner_frames_dropped"].get<std::size_t>(), 0u);
+  }
+  EXPECT_GE(links, 1u);
+  EXPECT_GT(reloaded, 0u);
 }
 
 TEST_F(MultiRobot, LinkVerificationHandsTheKeypointInliersToTheRefiner) {

@@ -48,6 +48,8 @@ struct KeyframeCodecOptions {
   int jpeg_quality = 80;
   /// JPEG Huffman tables optimised per image: the same decoded pixels in 2-4 % fewer bytes.
   bool jpeg_optimize = false;
+  /// Depth is coded in these units: the grabber's (TUM and the simulator: 5000, 7-Scenes: 1000)
+  /// gives back its depth to the bit.
   double depth_units_per_metre = 5000.0;
   /// 2: depth and colour are encoded on two threads (about the colour's time less wall time per
   /// keyframe); 1: on the calling thread only.
@@ -64,8 +66,8 @@ std::vector<std::string> codecProfiles();
 KeyframeCodecOptions profileOptions(const std::string& profile);
 
 /// The `codec:` section of a pipeline (keys profile, then depth, color, jpeg_quality,
-/// jpeg_optimize, threads over the profile's values; null: the defaults). Throws ConfigError
-/// with the position for unknown keys, wrong types or values.
+/// jpeg_optimize, threads, depth_units_per_metre over the profile's values; null: the defaults).
+/// Throws ConfigError with the position for unknown keys, wrong types or values.
 KeyframeCodecOptions parseCodecOptions(const Config& cfg, const YAML::Node& node);
 
 /// Encoder and decoder of keyframes with the codecs of a registry (the built-ins by default).

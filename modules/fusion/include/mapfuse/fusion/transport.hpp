@@ -176,6 +176,10 @@ class InProcessTransport : public Transport {
   TrafficStats traffic() const override;
   /// Where stream entries go (null: nowhere). Set before the robots start.
   void setStreamSink(StreamSink* sink);
+  /// Whether upload() keeps the uploads' keyframes for takeUploads() (the default). A live
+  /// server has them from the stream already: without, an upload keeps its map only (its bytes
+  /// are counted as sent all the same).
+  void keepUploadedKeyframes(bool keep);
   /// The uploads received so far, in arrival order; clears them.
   std::vector<RobotUpload> takeUploads();
 
@@ -197,6 +201,7 @@ class InProcessTransport : public Transport {
   std::vector<RobotUpload> uploads_;
   TrafficStats traffic_;
   StreamSink* sink_ = nullptr;
+  bool keep_keyframes_ = true;
 };
 
 /// Size of a serialized robot map without images (graph, links, frame poses), as the wire carries

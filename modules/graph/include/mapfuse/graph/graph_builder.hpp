@@ -12,6 +12,7 @@
 // The public calls are non-virtual (checks, timing) and forward to protected virtual ones.
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <memory>
 #include <optional>
@@ -72,6 +73,11 @@ struct SlamStats {
   std::size_t lost = 0;                  ///< frames left without a pose (status kLost)
   std::size_t skipped = 0;               ///< frames not usable by themselves (status kSkipped)
   std::size_t optimizations = 0;         ///< optimizer runs
+  /// Keyframes released with a reload (GraphBuilder::releaseImages): refiner frames the builder
+  /// dropped from its cache, and those it prepared again when a registration needed them (the
+  /// time: times["refiner_reload"], reload and preparation).
+  std::size_t refiner_frames_dropped = 0;
+  std::size_t refiner_frames_reloaded = 0;
   /// Frames lost or skipped, and tracking failures, by reason ("no depth": 3, ...).
   std::map<std::string, std::size_t> reasons;
   /// Milliseconds. Per frame: features, matching, ransac, refine (incl. the refiner's
@@ -110,21 +116,30 @@ class GraphBuilder {
   SlamStats stats() const { return doStats(); }
 
   /// What the builder computed for keyframe `index` with its own stages, for a caller that
-  /// registers against the keyframe with the same stages (the link exchange): its features and
-  /// its prepared refiner frame. nullptr when the builder keeps none (or no such keyframe); the
-  /// pointers stay valid for the builder's life.
+  /// registers against the keyframe with the same stages (the link exchange): its features
+  /// (nullptr when the builder keeps none, or no such keyframe; valid for the builder's life)
+  /// and its prepared refiner frame (one that is not usable, status kInvalidInput, when the
+  /// builder keeps none). The refiner frame holds its data itself: it stays usable when the
+  /// builder drops its own (below), which it may do for keyframes released with a reload.
   const FeatureSet* keyframeFeatures(std::int64_t index) const { return doKeyframeFeatures(index); }
-  const RefinerFrame* keyframeRefinerFrame(std::int64_t index) const {
-    return doKeyframeRefinerFrame(index);
-  }
+  RefinerFrame keyframeRefinerFrame(std::int64_t index) { return doKeyframeRefinerFrame(index); }
+
+  /// Reads a released keyframe's depth again (e.g. decoded from what the caller encoded). It
+  /// must give the depth the builder was given, to the bit.
+  using DepthReload = std::function<DepthImage()>;
 
   /// Drops keyframe `index`'s images (colour and depth; the rest of keyframes()[index].frame
   /// stays), for a caller that took what it needs of them when the keyframe was made (a robot
   /// encodes each new keyframe for its peers and the server at once). Tracking, loop closures and
   /// the dense pass against it keep working where the builder registers against its cached
-  /// features and refiner frame, never the images. Returns the bytes freed; 0 when the builder
-  /// keeps no such cache (then the images stay) or they were released already.
-  std::size_t releaseImages(std::int64_t index) { return doReleaseImages(index); }
+  /// features and refiner frame, never the images. With `reload` the builder may also drop the
+  /// refiner frame (keyframe_graph keeps the most recently used few) and prepare it again from
+  /// the reloaded depth when a registration needs it: the same frame, so the same results.
+  /// Returns the bytes of images freed; 0 when the builder keeps no such cache (then the images
+  /// stay) or they were released already.
+  std::size_t releaseImages(std::int64_t index, DepthReload reload = {}) {
+    return doReleaseImages(index, std::move(reload));
+  }
 
  protected:
   virtual void doSetStages(std::unique_ptr<KeypointRegistration> keypoints,
@@ -137,8 +152,8 @@ class GraphBuilder {
   virtual Trajectory doTrajectory() const = 0;
   virtual SlamStats doStats() const = 0;
   virtual const FeatureSet* doKeyframeFeatures(std::int64_t) const { return nullptr; }
-  virtual const RefinerFrame* doKeyframeRefinerFrame(std::int64_t) const { return nullptr; }
-  virtual std::size_t doReleaseImages(std::int64_t) { return 0; }
+  virtual RefinerFrame doKeyframeRefinerFrame(std::int64_t) { return {}; }
+  virtual std::size_t doReleaseImages(std::int64_t, DepthReload) { return 0; }
 
  private:
   int robot_id_ = 1;

@@ -14,6 +14,7 @@
 // keyframes ranked by appearance. Each failure is counted with its reason.
 #include <cstdint>
 #include <deque>
+#include <functional>
 #include <limits>
 #include <map>
 #include <memory>
@@ -82,6 +83,11 @@ struct KeyframeGraphParams {
   int relocalise_candidates = 5;  ///< ... then this many of all keyframes, by appearance and place
   int new_segment_after_lost = 30;  ///< after this many lost frames in a row, start a new keyframe
   double new_segment_information = 1e-2;  ///< weight of the edge that bridges the gap (0 = none)
+  // --- memory ---
+  /// Keyframes released with a reload (GraphBuilder::releaseImages) keep their refiner frame
+  /// only while they are among this many most recently used; the others prepare it again from
+  /// the reloaded depth when a registration needs it (0 = every keyframe keeps its own).
+  int refiner_frames_kept = 32;
 
   template <class V>
   void visit(V& v) {
@@ -169,6 +175,10 @@ struct KeyframeGraphParams {
         "After this many lost frames in a row, start a new keyframe at the last pose (0 = never).");
     v.param("new_segment_information", new_segment_information, "",
             "Information (times identity) of the edge bridging a new segment; 0 = no edge.");
+    v.param("refiner_frames_kept", refiner_frames_kept, "keyframes",
+            "Keyframes whose images the caller released with a reload keep their prepared "
+            "refiner frame while among this many most recently used; the others prepare it again "
+            "from the reloaded depth when needed, to the same result (0 = all are kept).");
   }
   std::string validate() const;
 };
@@ -187,8 +197,8 @@ class KeyframeGraphBuilder final : public GraphBuilder {
   const PoseGraph& doGraph() const override { return graph_; }
   const std::vector<Keyframe>& doKeyframes() const override { return keyframes_; }
   const FeatureSet* doKeyframeFeatures(std::int64_t index) const override;
-  const RefinerFrame* doKeyframeRefinerFrame(std::int64_t index) const override;
-  std::size_t doReleaseImages(std::int64_t index) override;
+  RefinerFrame doKeyframeRefinerFrame(std::int64_t index) override;
+  std::size_t doReleaseImages(std::int64_t index, DepthReload reload) override;
   Trajectory doTrajectory() const override;
   SlamStats doStats() const override { return stats_; }
 
@@ -202,9 +212,21 @@ class KeyframeGraphBuilder final : public GraphBuilder {
     Eigen::Isometry3d T_keyframe_camera = Eigen::Isometry3d::Identity();
   };
 
-  Odometry registerAgainst(std::int64_t keyframe, const Cached& frame,
+  /// The frame being registered: its features, and its refiner frame when a refinement needs it.
+  struct Source {
+    const FeatureSet& features;
+    std::function<RefinerFrame()> refiner;
+  };
+  Source sourceOf(const Cached& frame) const;
+  Source sourceOf(std::int64_t keyframe);
+  Odometry registerAgainst(std::int64_t keyframe, const Source& frame,
                            const std::optional<Eigen::Isometry3d>& motion_guess, bool is_loop,
-                           PhaseTimes& times) const;
+                           PhaseTimes& times);
+  /// Keyframe `keyframe`'s refiner frame: cached, or prepared again from its reloaded depth.
+  RefinerFrame refinerFrame(std::int64_t keyframe);
+  /// Marks a reloadable keyframe's refiner frame as just used; drops the least recently used
+  /// ones beyond refiner_frames_kept.
+  void touchRefinerFrame(std::int64_t keyframe);
   std::int64_t addKeyframe(const Frame& frame, Cached cached, const Eigen::Isometry3d& T_world,
                            std::optional<std::int64_t> from, const Eigen::Isometry3d& T_from_to,
                            const Matrix6d& information, EdgeKind kind);
@@ -231,6 +253,10 @@ class KeyframeGraphBuilder final : public GraphBuilder {
   PoseGraph graph_;
   std::vector<Keyframe> keyframes_;
   std::vector<std::unique_ptr<Cached>> cache_;  ///< per keyframe
+  /// Per keyframe: how to read its depth again, once released with a reload (else empty).
+  std::vector<DepthReload> reload_;
+  /// Reloadable keyframes whose refiner frame is cached, most recently used first.
+  std::deque<std::int64_t> kept_refiner_frames_;
   AppearanceIndex appearance_;
   std::set<std::pair<std::int64_t, std::int64_t>> tried_pairs_;  ///< loop pairs verified already
   std::vector<TrackedPose> trajectory_;

@@ -188,8 +188,11 @@ class RobotRunner : public fusion::KeyframeProvider {
 
   int id() const { return spec_.id; }
   const RobotSpec& spec() const { return spec_; }
-  /// The robot's map as uploaded (keyframes decoded from what was sent).
+  /// The robot's map as uploaded (without its keyframes: the transport has them).
   const fusion::RobotUpload& upload() const { return upload_; }
+  /// The keyframes it uploaded: how many, and their bytes (EncodedKeyframe::bytes()).
+  std::size_t keyframesUploaded() const { return keyframes_uploaded_; }
+  std::size_t keyframeBytesUploaded() const { return keyframe_bytes_uploaded_; }
   const LinkStats& linkStats() const { return links_; }
   nlohmann::json report() const;
   Trajectory groundTruth() const { return ground_truth_; }
@@ -236,7 +239,7 @@ class RobotRunner : public fusion::KeyframeProvider {
                const std::vector<std::int64_t>& own_candidates,
                const std::optional<Eigen::Vector3d>& detected_in_world);
   const FeatureSet& ownFeatures(std::int64_t index);
-  const RefinerFrame& ownRefinerFrame(std::int64_t index);
+  RefinerFrame ownRefinerFrame(std::int64_t index);
   /// The robot's graph, link-nodes and frame poses as they are now (an upload without images). A
   /// frame whose keyframe-relative pose differs from the one streamed last only by rounding
   /// (1e-9: it is recomputed through the keyframe's re-optimized pose) keeps the streamed value,
@@ -278,7 +281,8 @@ class RobotRunner : public fusion::KeyframeProvider {
   std::map<std::string, std::size_t> skipped_;
   LinkStats links_;
   bool finished_ = false;
-  fusion::RobotUpload upload_;
+  fusion::RobotUpload upload_;  ///< its map; the keyframes went to the transport
+  std::size_t keyframes_uploaded_ = 0, keyframe_bytes_uploaded_ = 0;
   std::uint64_t stream_seq_ = 0;  ///< next entry of the robot's log
   fusion::RobotMap streamed_;     ///< the map as the server has it (all graph entries so far)
   std::map<double, std::size_t> streamed_frame_;  ///< frame time → its index in streamed_.frames

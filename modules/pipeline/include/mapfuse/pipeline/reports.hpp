@@ -23,6 +23,8 @@ inline nlohmann::json slamReport(const SlamStats& s) {
                    {"lost", s.lost},
                    {"skipped", s.skipped},
                    {"optimizations", s.optimizations},
+                   {"refiner_frames_dropped", s.refiner_frames_dropped},
+                   {"refiner_frames_reloaded", s.refiner_frames_reloaded},
                    {"reasons", s.reasons}};
   j["timing_ms"] = eval::timingToJson(s.times);
   return j;
