@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
+#include <map>
 
 namespace mapfuse::fusion {
 namespace {
@@ -82,7 +83,6 @@ CliqueResult maximumClique(const std::vector<std::vector<bool>>& consistent,
   CliqueResult best;
   best.exact = true;
   if (n == 0) return best;
-  double best_cost = 0.0;
   std::size_t best_count = 0, steps = 0;
   std::vector<std::size_t> r;
 
@@ -92,20 +92,30 @@ CliqueResult maximumClique(const std::vector<std::vector<bool>>& consistent,
       for (std::size_t j = i + 1; j < c.size(); ++j) s += cost[c[i]][c[j]];
     return s;
   };
+  // Every clique of the best size with its cost, in the order found.
+  std::vector<std::pair<double, std::vector<std::size_t>>> tied;
+  std::size_t best_size = 0;
   auto report = [&](const std::vector<std::size_t>& clique) {
+    if (clique.size() < best_size) return;
     std::vector<std::size_t> sorted = clique;
     std::sort(sorted.begin(), sorted.end());
+    if (sorted.size() > best_size) {
+      tied.clear();
+      best_size = sorted.size();
+      best_count = 0;
+    }
+    ++best_count;
     const double c = costOf(sorted);
-    if (sorted.size() > best.members.size()) {
-      best.members = sorted;
-      best_cost = c;
-      best_count = 1;
-    } else if (sorted.size() == best.members.size()) {
-      ++best_count;
-      if (c < best_cost) {
-        best.members = sorted;
-        best_cost = c;
-      }
+    if (tied.size() < kMaxTiedCliques) {
+      tied.emplace_back(c, std::move(sorted));
+      return;
+    }
+    // Full: keep the cheapest ones (the first found among equal costs).
+    auto worst = std::max_element(tied.begin(), tied.end(),
+                                  [](const auto& x, const auto& y) { return x.first < y.first; });
+    if (c < worst->first) {
+      tied.erase(worst);
+      tied.emplace_back(c, std::move(sorted));
     }
   };
   // Bron–Kerbosch with pivoting (Tomita et al.), pruned when R ∪ P cannot reach the best size.
@@ -119,7 +129,7 @@ CliqueResult maximumClique(const std::vector<std::vector<bool>>& consistent,
           if (x.empty()) report(r);
           return;
         }
-        if (r.size() + p.size() < best.members.size()) return;
+        if (r.size() + p.size() < best_size) return;
         std::size_t pivot = p.front(), pivot_degree = 0;
         for (const auto* set : {&p, &x})
           for (std::size_t u : *set) {
@@ -152,8 +162,34 @@ CliqueResult maximumClique(const std::vector<std::vector<bool>>& consistent,
   std::vector<std::size_t> all(n);
   for (std::size_t i = 0; i < n; ++i) all[i] = i;
   expand(all, {});
+  std::stable_sort(tied.begin(), tied.end(),
+                   [](const auto& x, const auto& y) { return x.first < y.first; });
+  for (auto& [c, members] : tied) best.tied.push_back(std::move(members));
+  if (!best.tied.empty()) best.members = best.tied.front();
   best.tie = best_count > 1;
   return best;
+}
+
+std::vector<std::vector<std::size_t>> cliqueHypotheses(
+    const std::vector<std::vector<std::size_t>>& cliques) {
+  // Union-find over the cliques, joined when two share a member.
+  std::vector<std::size_t> parent(cliques.size());
+  for (std::size_t i = 0; i < parent.size(); ++i) parent[i] = i;
+  const std::function<std::size_t(std::size_t)> root = [&](std::size_t i) {
+    return parent[i] == i ? i : parent[i] = root(parent[i]);
+  };
+  std::map<std::size_t, std::size_t> first_clique_of;  // member -> a clique holding it
+  for (std::size_t c = 0; c < cliques.size(); ++c)
+    for (std::size_t m : cliques[c]) {
+      const auto [it, inserted] = first_clique_of.emplace(m, c);
+      if (!inserted) parent[root(c)] = root(it->second);
+    }
+  std::map<std::size_t, std::vector<std::size_t>> by_root;
+  for (std::size_t c = 0; c < cliques.size(); ++c) by_root[root(c)].push_back(c);
+  std::vector<std::vector<std::size_t>> groups;
+  for (auto& [r, g] : by_root) groups.push_back(std::move(g));
+  std::sort(groups.begin(), groups.end());
+  return groups;
 }
 
 }  // namespace mapfuse::fusion

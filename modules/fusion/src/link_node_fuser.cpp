@@ -51,9 +51,30 @@ struct RobotPair {
   std::vector<OrientedLink> links;  ///< source = index into the decisions
   std::vector<std::vector<Discrepancy>> d;
   std::vector<std::vector<bool>> consistent;
-  CliqueResult clique;
+  std::vector<std::vector<double>> cost;  ///< of a link pair: its discrepancy over the allowance
+  CliqueResult clique;  ///< members: the set in use (the tightest until a tie is decided)
+  /// clique.tied grouped by shared links (cliqueHypotheses): more than one group is a contest
+  /// between places the robots may have met.
+  std::vector<std::vector<std::size_t>> hypotheses;
   std::size_t medoid = 0;  ///< index into links of the clique's most central link
   Eigen::Isometry3d T_a_b = Eigen::Isometry3d::Identity();
+
+  bool contested() const { return hypotheses.size() > 1; }
+  /// Makes clique.tied[t] the set in use: its most central link carries the pair's T_a_b (paper
+  /// eq. 5 with one link-node).
+  void use(std::size_t t, const Robots& robots) {
+    clique.members = clique.tied[t];
+    double best = std::numeric_limits<double>::infinity();
+    for (std::size_t i : clique.members) {
+      double s = 0.0;
+      for (std::size_t j : clique.members) s += cost[i][j];
+      if (s < best) {
+        best = s;
+        medoid = i;
+      }
+    }
+    T_a_b = impliedRobotTransform(links[medoid], robots.odometry.at(a), robots.odometry.at(b));
+  }
 };
 
 /// An accepted robot pair in the spanning forest: T_self_other and the nodes the estimate used.
@@ -134,32 +155,25 @@ std::vector<RobotPair> pairLinks(const std::vector<LinkDecision>& decisions, con
     const RobotOdometry& ob = robots.odometry.at(p.b);
     p.d.assign(n, std::vector<Discrepancy>(n));
     p.consistent.assign(n, std::vector<bool>(n, false));
-    std::vector<std::vector<double>> cost(n, std::vector<double>(n, 0.0));
+    p.cost.assign(n, std::vector<double>(n, 0.0));
     for (std::size_t i = 0; i < n; ++i)
       for (std::size_t j = i + 1; j < n; ++j) {
         const Discrepancy d = pairwiseDiscrepancy(p.links[i], p.links[j], oa, ob);
         p.d[i][j] = p.d[j][i] = d;
         p.consistent[i][j] = p.consistent[j][i] = th.accepts(d);
-        cost[i][j] = cost[j][i] = d.translation_m / th.maxTranslation(d.travel_m) +
-                                  d.rotation_deg / th.maxRotation(d.travel_m);
+        p.cost[i][j] = p.cost[j][i] = d.translation_m / th.maxTranslation(d.travel_m) +
+                                      d.rotation_deg / th.maxRotation(d.travel_m);
       }
-    p.clique = maximumClique(p.consistent, cost);
-    // The clique's most central link carries the pair's T_a_b (paper eq. 5 with one link-node).
-    double best = std::numeric_limits<double>::infinity();
-    for (std::size_t i : p.clique.members) {
-      double s = 0.0;
-      for (std::size_t j : p.clique.members) s += cost[i][j];
-      if (s < best) {
-        best = s;
-        p.medoid = i;
-      }
-    }
-    p.T_a_b = impliedRobotTransform(p.links[p.medoid], oa, ob);
+    p.clique = maximumClique(p.consistent, p.cost);
+    p.hypotheses = cliqueHypotheses(p.clique.tied);
+    p.use(0, robots);
     out.push_back(std::move(p));
   }
   // Strongest pairs first (most mutually consistent links), then by ids: they build the forest
-  // that weaker pairs are checked against.
+  // that weaker pairs are checked against. Contested pairs (equally large sets that disagree) go
+  // last, so that the chains through the other robots that can decide them exist.
   std::stable_sort(out.begin(), out.end(), [](const RobotPair& x, const RobotPair& y) {
+    if (x.contested() != y.contested()) return y.contested();
     return x.clique.members.size() > y.clique.members.size();
   });
   return out;
@@ -198,101 +212,218 @@ std::string agreement(const RobotPair& p, std::size_t i) {
                 members.size() - 1, pairName(p.a, p.b).c_str(), t, r);
 }
 
+/// Step 2 for one robot pair: the set of mutually consistent links it uses (a contest between
+/// equally large sets that disagree decided first), then that set against the chain of robots
+/// that already joins the pair, if there is one.
+class PairDecider {
+ public:
+  PairDecider(RobotPair& p, std::vector<LinkDecision>& decisions, const Robots& robots,
+              const LinkNodeFuserParams& params, const Forest& forest)
+      : p_(p),
+        decisions_(decisions),
+        robots_(robots),
+        params_(params),
+        th_(params.thresholds()),
+        chain_(findChain(forest, robots, p.a, p.b)),
+        name_(pairName(p.a, p.b)) {}
+
+  /// Decides every link of the pair; true when the pair joins two separate groups.
+  bool decide() {
+    const bool by_chain = chain_.found && params_.cycle_check;
+    const bool ambiguous = p_.links.size() >= 2 && p_.clique.members.size() == 1;
+    if (p_.contested() && !(by_chain ? chooseByChain() : chooseByDetection(ambiguous)))
+      return false;
+    rejectOutsideTheSet();
+    const std::size_t k = p_.clique.members.size();
+    // A single link the chain picked among disagreeing ones is verified by the chain.
+    if (static_cast<int>(k) < params_.min_links_per_pair && !(ambiguous && by_chain)) {
+      for (std::size_t i : p_.clique.members)
+        set(i, false,
+            format("%s has only %zu mutually consistent link(s); min_links_per_pair is %d",
+                   name_.c_str(), k, params_.min_links_per_pair));
+      return false;
+    }
+    if (by_chain) {
+      checkAgainstChain();
+      return false;
+    }
+    acceptTheSet();
+    return !chain_.found;
+  }
+
+ private:
+  void set(std::size_t i, bool accepted, const std::string& reason) {
+    decisions_[p_.links[i].source].accepted = accepted;
+    decisions_[p_.links[i].source].reason = reason;
+  }
+  std::vector<std::size_t> allLinks() const {
+    std::vector<std::size_t> all(p_.links.size());
+    for (std::size_t i = 0; i < all.size(); ++i) all[i] = i;
+    return all;
+  }
+  /// Link i against the chain's T_a_b, drift allowed along the whole chain.
+  Discrepancy toChain(std::size_t i) const {
+    const RobotOdometry& oa = robots_.odometry.at(p_.a);
+    const RobotOdometry& ob = robots_.odometry.at(p_.b);
+    Discrepancy d = discrepancyToEstimate(p_.links[i], chain_.T_from_to, oa, ob);
+    d.travel_m = chain_.travel_m + oa.travel(p_.links[i].node_a, chain_.first_node) +
+                 ob.travel(chain_.last_node, p_.links[i].node_b);
+    return d;
+  }
+  double cost(const Discrepancy& d) const {
+    return d.translation_m / th_.maxTranslation(d.travel_m) +
+           d.rotation_deg / th_.maxRotation(d.travel_m);
+  }
+  std::string chainNumbers(const Discrepancy& d) const {
+    return format("the chain %s (%.3f m, %.2f deg; allowed %.3f m, %.2f deg)",
+                  chainName(chain_.robots).c_str(), d.translation_m, d.rotation_deg,
+                  th_.maxTranslation(d.travel_m), th_.maxRotation(d.travel_m));
+  }
+
+  /// A contest with a chain: each equally large set against the chain. A set agrees when most of
+  /// its links do (it stands or falls together); the agreeing set closest to the chain is used.
+  /// False (every link rejected) when none agrees.
+  bool chooseByChain() {
+    const auto& tied = p_.clique.tied;
+    std::optional<std::size_t> best;
+    double best_cost = std::numeric_limits<double>::infinity();
+    for (std::size_t t = 0; t < tied.size(); ++t) {
+      std::size_t agreeing = 0;
+      double sum = 0.0;
+      for (std::size_t i : tied[t]) {
+        const Discrepancy d = toChain(i);
+        agreeing += th_.accepts(d) ? 1 : 0;
+        sum += cost(d);
+      }
+      const double mean = sum / static_cast<double>(tied[t].size());
+      if (2 * agreeing >= tied[t].size() && mean < best_cost) {
+        best = t;
+        best_cost = mean;
+      }
+    }
+    const std::string chain = chainName(chain_.robots);
+    if (!best) {
+      const bool singles = p_.clique.members.size() == 1;
+      for (std::size_t i : allLinks())
+        set(i, false,
+            (singles ? "no two links of " + name_ + " agree; disagrees with "
+                     : format("none of the %zu equally large sets of %s agrees with ",
+                              p_.hypotheses.size(), name_.c_str())) +
+                chainNumbers(toChain(i)));
+      return false;
+    }
+    p_.use(*best, robots_);
+    note_ = format(" (chosen by the chain %s among %zu equally large sets that disagree)",
+                   chain.c_str(), tied.size());
+    outside_note_ = "; the chain " + chain + " agrees better with another set of as many links";
+    return true;
+  }
+
+  /// A contest without a chain. A link found when the observer's detector saw the other robot
+  /// (and within detection_gate_m of where it saw it) places the meeting where the robots were;
+  /// appearance alone can match repeated structure, and the tighter of two disagreeing sets is no
+  /// evidence of which is right. The hypothesis with the most such links is used if it is the
+  /// only one with that many; otherwise every link is rejected and the robots stay apart.
+  bool chooseByDetection(bool ambiguous) {
+    const auto& tied = p_.clique.tied;
+    std::vector<std::size_t> detections(p_.hypotheses.size(), 0);
+    for (std::size_t h = 0; h < p_.hypotheses.size(); ++h) {
+      std::set<std::size_t> links;
+      for (std::size_t t : p_.hypotheses[h]) links.insert(tied[t].begin(), tied[t].end());
+      for (std::size_t i : links)
+        detections[h] += decisions_[p_.links[i].source].link.cue == "detection" ? 1 : 0;
+    }
+    const auto most = std::max_element(detections.begin(), detections.end());
+    if (*most > 0 && std::count(detections.begin(), detections.end(), *most) == 1) {
+      // The hypothesis's first set is its tightest (tied is ordered by cost).
+      p_.use(p_.hypotheses[static_cast<std::size_t>(most - detections.begin())].front(), robots_);
+      note_ = format(
+          " (chosen among %zu equally large sets that disagree: the only one with a link found at "
+          "a detection of the robot)",
+          p_.hypotheses.size());
+      outside_note_ = "; another set of as many links had a link found at a detection";
+      return true;
+    }
+    const std::vector<std::size_t> all = allLinks();
+    for (std::size_t i : all)
+      set(i, false,
+          (ambiguous ? "no two of the " + std::to_string(all.size()) + " links of " + name_ +
+                           " agree and no other chain of robots decides: "
+                     : format("%zu equally large sets of %zu mutually consistent links of %s "
+                              "disagree and neither a chain of robots nor a detection decides "
+                              "between them: ",
+                              p_.hypotheses.size(), p_.clique.members.size(), name_.c_str())) +
+              disagreement(p_, i, all, th_));
+    return false;
+  }
+
+  void rejectOutsideTheSet() {
+    std::vector<bool> in_set(p_.links.size(), false);
+    for (std::size_t i : p_.clique.members) in_set[i] = true;
+    for (std::size_t i = 0; i < p_.links.size(); ++i)
+      if (!in_set[i]) set(i, false, disagreement(p_, i, p_.clique.members, th_) + outside_note_);
+  }
+
+  /// Cycle consistency across robots: the set's links against the chain, by majority.
+  void checkAgainstChain() {
+    const std::vector<std::size_t>& members = p_.clique.members;
+    std::vector<Discrepancy> d;
+    std::size_t agreeing = 0;
+    for (std::size_t i : members) {
+      d.push_back(toChain(i));
+      agreeing += th_.accepts(d.back()) ? 1 : 0;
+    }
+    const bool pair_ok = 2 * agreeing >= members.size();
+    for (std::size_t m = 0; m < members.size(); ++m) {
+      if (!pair_ok) {
+        set(members[m], false, name_ + " disagrees with " + chainNumbers(d[m]));
+        continue;
+      }
+      const std::string a = agreement(p_, members[m]);
+      set(members[m], true,
+          (a.empty() ? "" : a + "; ") + "agrees with " + chainNumbers(d[m]) + note_);
+    }
+  }
+
+  void acceptTheSet() {
+    for (std::size_t i : p_.clique.members) {
+      std::string reason = agreement(p_, i);
+      if (reason.empty())
+        reason = "only link of " + name_ + ": pairwise consistency cannot check it" +
+                 (chain_.found ? " and cycle_check is off; accepted unverified"
+                               : ", no other chain of robots either; accepted unverified");
+      if (!note_.empty())
+        reason += note_;
+      else if (p_.clique.tie)
+        reason +=
+            " (another set of as many links exists, sharing links with this one; kept the "
+            "tighter one)";
+      set(i, true, reason);
+    }
+  }
+
+  RobotPair& p_;
+  std::vector<LinkDecision>& decisions_;
+  const Robots& robots_;
+  const LinkNodeFuserParams& params_;
+  const ConsistencyThresholds th_;
+  const Chain chain_;
+  const std::string name_;
+  std::string note_;          ///< how a contest was decided, for the accepted links' reasons
+  std::string outside_note_;  ///< and for the links outside the chosen set
+};
+
 /// Step 2 of the header: per pair the clique, then pairs strongest first into a spanning forest,
-/// pairs that close a cycle of robots checked against the chain they close.
+/// pairs that close a cycle of robots checked against the chain they close; contested pairs last.
 Forest decideLinks(std::vector<LinkDecision>& decisions, const Robots& robots,
                    const LinkNodeFuserParams& params) {
-  const ConsistencyThresholds th = params.thresholds();
   Forest forest;
-  for (RobotPair& p : pairLinks(decisions, robots, th)) {
-    const std::string name = pairName(p.a, p.b);
-    const std::size_t n = p.links.size(), k = p.clique.members.size();
-    std::vector<std::size_t> all(n);
-    for (std::size_t i = 0; i < n; ++i) all[i] = i;
-    auto decide = [&](std::size_t i, bool accepted, const std::string& reason) {
-      decisions[p.links[i].source].accepted = accepted;
-      decisions[p.links[i].source].reason = reason;
-    };
-    std::vector<bool> in_clique(n, false);
-    for (std::size_t i : p.clique.members) in_clique[i] = true;
-    for (std::size_t i = 0; i < n; ++i)
-      if (!in_clique[i]) decide(i, false, disagreement(p, i, p.clique.members, th));
-
-    const bool ambiguous = n >= 2 && k == 1;
-    if (!ambiguous && static_cast<int>(k) < params.min_links_per_pair) {
-      for (std::size_t i : p.clique.members)
-        decide(i, false,
-               format("%s has only %zu mutually consistent link(s); min_links_per_pair is %d",
-                      name.c_str(), k, params.min_links_per_pair));
-      continue;
-    }
-    const Chain chain = findChain(forest, robots, p.a, p.b);
-    const bool connected = chain.found;
-    if (connected && params.cycle_check) {
-      // Cycle consistency across robots: each candidate link against the chain's T_a_b.
-      const RobotOdometry& oa = robots.odometry.at(p.a);
-      const RobotOdometry& ob = robots.odometry.at(p.b);
-      const std::vector<std::size_t>& candidates = ambiguous ? all : p.clique.members;
-      std::size_t agreeing = 0, closest = candidates.front();
-      double closest_cost = std::numeric_limits<double>::infinity();
-      std::vector<std::pair<std::size_t, Discrepancy>> checked;
-      for (std::size_t i : candidates) {
-        Discrepancy d = discrepancyToEstimate(p.links[i], chain.T_from_to, oa, ob);
-        d.travel_m = chain.travel_m + oa.travel(p.links[i].node_a, chain.first_node) +
-                     ob.travel(chain.last_node, p.links[i].node_b);
-        checked.emplace_back(i, d);
-        if (th.accepts(d)) ++agreeing;
-        const double cost = d.translation_m / th.maxTranslation(d.travel_m) +
-                            d.rotation_deg / th.maxRotation(d.travel_m);
-        if (cost < closest_cost) {
-          closest_cost = cost;
-          closest = i;
-        }
-      }
-      // A clique stands or falls together (its links agree with each other); an ambiguous pair
-      // keeps only the link closest to the chain.
-      const bool pair_ok = ambiguous ? agreeing >= 1 : 2 * agreeing >= candidates.size();
-      for (const auto& [i, d] : checked) {
-        const std::string numbers =
-            format("the chain %s (%.3f m, %.2f deg; allowed %.3f m, %.2f deg)",
-                   chainName(chain.robots).c_str(), d.translation_m, d.rotation_deg,
-                   th.maxTranslation(d.travel_m), th.maxRotation(d.travel_m));
-        const bool keep = pair_ok && (!ambiguous || (i == closest && th.accepts(d)));
-        if (keep) {
-          const std::string a = agreement(p, i);
-          decide(i, true, (a.empty() ? "" : a + "; ") + "agrees with " + numbers);
-        } else if (ambiguous) {
-          decide(i, false,
-                 "no two links of " + name + " agree; " +
-                     (th.accepts(d) ? "another is closer to " : "disagrees with ") + numbers);
-        } else {
-          decide(i, false, name + " disagrees with " + numbers);
-        }
-      }
-      continue;
-    }
-    if (ambiguous) {
-      for (std::size_t i = 0; i < n; ++i)
-        decide(i, false,
-               "no two of the " + std::to_string(n) + " links of " + name +
-                   " agree and no other chain of robots decides: " + disagreement(p, i, all, th));
-      continue;
-    }
-    for (std::size_t i : p.clique.members) {
-      std::string reason = agreement(p, i);
-      if (reason.empty())
-        reason = "only link of " + name + ": pairwise consistency cannot check it" +
-                 (connected ? " and cycle_check is off; accepted unverified"
-                            : ", no other chain of robots either; accepted unverified");
-      if (p.clique.tie) reason += " (another set of as many links exists; kept the tighter one)";
-      decide(i, true, reason);
-    }
-    // A pair that joins two separate groups becomes a forest edge.
-    if (!connected) {
-      const OrientedLink& m = p.links[p.medoid];
-      forest[p.a].push_back({p.b, p.T_a_b, m.node_a, m.node_b});
-      forest[p.b].push_back({p.a, p.T_a_b.inverse(), m.node_b, m.node_a});
-    }
+  for (RobotPair& p : pairLinks(decisions, robots, params.thresholds())) {
+    if (!PairDecider(p, decisions, robots, params, forest).decide()) continue;
+    // The pair joins two separate groups: a forest edge.
+    const OrientedLink& m = p.links[p.medoid];
+    forest[p.a].push_back({p.b, p.T_a_b, m.node_a, m.node_b});
+    forest[p.b].push_back({p.a, p.T_a_b.inverse(), m.node_b, m.node_a});
   }
   return forest;
 }

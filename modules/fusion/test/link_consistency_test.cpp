@@ -40,6 +40,33 @@ TEST(MaximumClique, BreaksTiesByCostAndSaysSo) {
   EXPECT_TRUE(c.tie);
 }
 
+TEST(MaximumClique, ReturnsEveryTiedCliqueTightestFirst) {
+  // Triangles {0,1,2}, {3,4,5} and {3,4,6} (5 and 6 disagree); {3,4,6} is the tightest.
+  const auto a =
+      adjacency(7, {{0, 1}, {0, 2}, {1, 2}, {3, 4}, {3, 5}, {4, 5}, {3, 6}, {4, 6}, {1, 3}});
+  auto cost = zeros(7);
+  cost[0][1] = cost[1][0] = 0.5;
+  cost[3][5] = cost[5][3] = 0.2;
+  cost[3][6] = cost[6][3] = 0.1;
+  const CliqueResult c = maximumClique(a, cost);
+  EXPECT_TRUE(c.tie);
+  EXPECT_EQ(c.members, (std::vector<std::size_t>{3, 4, 6}));
+  EXPECT_EQ(c.tied, (std::vector<std::vector<std::size_t>>{{3, 4, 6}, {3, 4, 5}, {0, 1, 2}}));
+  // Smaller maximal cliques ({1, 3}) are not among them.
+  EXPECT_EQ(maximumClique(adjacency(3, {{0, 1}, {1, 2}, {0, 2}}), zeros(3)).tied.size(), 1u);
+}
+
+TEST(CliqueHypotheses, CliquesThatShareALinkAreOneHypothesis) {
+  // {3,4,6} and {3,4,5} share 3 and 4, {5,7} shares 5 with the second and {7,8} 7 with it;
+  // {0,1,2} and {9,10} share nothing.
+  const std::vector<std::vector<std::size_t>> cliques{{3, 4, 6}, {3, 4, 5}, {0, 1, 2},
+                                                      {7, 8},    {9, 10},   {5, 7}};
+  EXPECT_EQ(cliqueHypotheses(cliques),
+            (std::vector<std::vector<std::size_t>>{{0, 1, 3, 5}, {2}, {4}}));
+  EXPECT_TRUE(cliqueHypotheses({}).empty());
+  EXPECT_EQ(cliqueHypotheses({{0}, {1}}), (std::vector<std::vector<std::size_t>>{{0}, {1}}));
+}
+
 TEST(MaximumClique, SingletonsAndEmpty) {
   EXPECT_TRUE(maximumClique({}, {}).members.empty());
   const CliqueResult c = maximumClique(adjacency(3, {}), zeros(3));

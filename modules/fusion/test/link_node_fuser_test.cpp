@@ -420,6 +420,114 @@ TEST(LinkNodeFuser, OnlyDisagreeingLinksLeaveTheRobotsApart) {
   EXPECT_FALSE(f.merged(1, 2));
 }
 
+/// Repeated structure: links robot `observer` (1-based) would measure if robot `observed` stood
+/// where `alias` (a world motion) puts it. They agree with one another like true links and all
+/// disagree with the truth by the same motion. Exact (no noise): the tighter set.
+void addAliasedLinks(Scene& s, int observer, int observed,
+                     const std::vector<std::pair<std::int64_t, std::int64_t>>& nodes,
+                     const Eigen::Isometry3d& alias) {
+  for (auto [j, k] : nodes) {
+    LinkNode& l = s.link(observer, j, observed, k, kExact);
+    l.T_observer_observed =
+        orthonormalized(s.truth[observer - 1].T_world_node[static_cast<std::size_t>(j)].inverse() *
+                        alias * s.truth[observed - 1].T_world_node[static_cast<std::size_t>(k)]);
+    l.cue = "appearance";
+  }
+}
+
+/// Robot 2 moved 1.4 m and 2 degrees in the world: the office's repeated furniture.
+const Eigen::Isometry3d kAlias = pose(1.4, 0.3, 0.0, 2 * kDeg);
+
+/// Two equally large sets of robot 1's links to robot 2 that disagree: four true ones (1 cm and
+/// 0.3 deg of noise) and four aliased ones (exact, so the tighter set). Odometry exact.
+Scene twoRobotsWithATie(const char* cue_of_one_true_link) {
+  Scene s(2, kExact);
+  for (auto [j, k] : {std::pair{14, 15}, {15, 16}, {16, 17}, {17, 18}})
+    s.link(1, j, 2, k, kLink).cue = "appearance";
+  s.maps[0].links[1].cue = cue_of_one_true_link;
+  addAliasedLinks(s, 1, 2, {{2, 5}, {3, 6}, {4, 7}, {5, 8}}, kAlias);
+  return s;
+}
+
+TEST(LinkNodeFuser, ATieBetweenDisagreeingSetsGoesToTheOneADetectionFound) {
+  const Scene s = twoRobotsWithATie("detection");
+  const FusionResult f = fuse(s.maps);
+  ASSERT_TRUE(f.merged(1, 2));
+  for (std::int64_t j : {14, 15, 16, 17}) {
+    const LinkDecision& d = decisionOf(f, {1, j});
+    EXPECT_TRUE(d.accepted) << j << ": " << d.reason;
+    EXPECT_NE(d.reason.find("the only one with a link found at a detection"), std::string::npos)
+        << d.reason;
+  }
+  for (std::int64_t j : {2, 3, 4, 5}) {
+    const LinkDecision& d = decisionOf(f, {1, j});
+    EXPECT_FALSE(d.accepted) << j;
+    EXPECT_NE(d.reason.find("inconsistent with 4 of 4 links of r1-r2"), std::string::npos)
+        << d.reason;
+  }
+  EXPECT_LT(s.error(f, 1).translation_m, kTruthTolM);
+}
+
+TEST(LinkNodeFuser, ATieBetweenDisagreeingSetsThatNothingDecidesKeepsTheRobotsApart) {
+  // The same links, none from a detection: the tighter set is the aliased one, and tightness is
+  // no evidence of which place the robots shared.
+  const Scene s = twoRobotsWithATie("appearance");
+  const FusionResult f = fuse(s.maps);
+  EXPECT_FALSE(f.merged(1, 2));
+  EXPECT_EQ(acceptedCount(f), 0u);
+  for (const auto& d : f.links)
+    EXPECT_NE(d.reason.find("2 equally large sets of 4 mutually consistent links of r1-r2 "
+                            "disagree and neither a chain of robots nor a detection decides"),
+              std::string::npos)
+        << d.reason;
+}
+
+TEST(LinkNodeFuser, ATieBetweenSetsThatShareLinksKeepsTheTighterOne) {
+  // Three true links and two that each agree with them but not with each other (0.1 m either
+  // way, 0.2 m apart; no drift allowance): two sets of four, one place. The tighter stands.
+  Scene s(2, kExact);
+  for (auto [j, k] : {std::pair{2, 5}, {9, 11}, {15, 14}}) s.link(1, j, 2, k, kExact);
+  for (auto [j, dx, dz] : {std::tuple{20, 0.1, 0.0}, {21, -0.1, 0.02}}) {
+    LinkNode& l = s.link(1, j, 2, j, kExact);
+    l.T_observer_observed = l.T_observer_observed * pose(dx, 0.0, dz, 0.0);
+  }
+  LinkNodeFuserParams p;
+  p.consistency_translation_per_m = 0.0;
+  p.consistency_rotation_deg_per_m = 0.0;
+  p.post_check = LinkPostCheck::kNone;
+  const FusionResult f = fuse(s.maps, p);
+  ASSERT_TRUE(f.merged(1, 2));
+  EXPECT_EQ(acceptedCount(f), 4u);
+  EXPECT_TRUE(decisionOf(f, {1, 20}).accepted) << decisionOf(f, {1, 20}).reason;
+  EXPECT_FALSE(decisionOf(f, {1, 21}).accepted);
+  EXPECT_NE(decisionOf(f, {1, 20}).reason.find("sharing links with this one; kept the tighter"),
+            std::string::npos)
+      << decisionOf(f, {1, 20}).reason;
+}
+
+TEST(LinkNodeFuser, ATieIsDecidedByTheChainThroughTheOtherRobotsEvenWhenItIsTheStrongestPair) {
+  // r1-r2 and r1-r3: three true links each. r2-r3: four true links and four aliased ones, a tie
+  // and the pair with the most consistent links. Decided first, it would have put robot 3 where
+  // the tighter, aliased set says and the true r1-r3 links would then disagree with that chain.
+  Scene s(3, kExact);
+  for (auto [j, k] : {std::pair{3, 4}, {10, 12}, {18, 19}}) s.link(1, j, 2, k, kLink);
+  for (auto [j, k] : {std::pair{5, 2}, {13, 11}, {20, 22}}) s.link(1, j, 3, k, kLink);
+  for (auto [j, k] : {std::pair{14, 15}, {15, 16}, {16, 17}, {17, 18}}) s.link(2, j, 3, k, kLink);
+  addAliasedLinks(s, 2, 3, {{2, 5}, {3, 6}, {4, 7}, {5, 8}}, kAlias);
+  const FusionResult f = fuse(s.maps);
+  ASSERT_EQ(f.groups.size(), 1u);
+  for (const auto& d : f.links) {
+    const bool aliased = d.link.observer.robot == 2 && d.link.observer.index < 10;
+    EXPECT_EQ(d.accepted, !aliased) << d.link.observer.str() << ": " << d.reason;
+  }
+  for (std::int64_t j : {14, 15, 16, 17})
+    EXPECT_NE(decisionOf(f, {2, j}).reason.find("chosen by the chain r2-r1-r3 among 2 equally "
+                                                "large sets"),
+              std::string::npos)
+        << decisionOf(f, {2, j}).reason;
+  EXPECT_LT(s.error(f, 1).translation_m, kTruthTolM);
+}
+
 TEST(LinkNodeFuser, NoLinksNoMerge) {
   Scene s(3, kOdometry);
   const FusionResult f = fuse(s.maps);

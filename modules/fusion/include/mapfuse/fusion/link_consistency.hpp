@@ -87,17 +87,27 @@ Discrepancy discrepancyToEstimate(const OrientedLink& l, const Eigen::Isometry3d
                                   const RobotOdometry& a, const RobotOdometry& b);
 
 /// Largest set of mutually consistent items given a symmetric consistency matrix (exact maximum
-/// clique, Bron–Kerbosch with pivoting). Ties go to the clique with the smallest summed `cost`
-/// over its internal pairs (cost[i][j]); the result is sorted. `tie` is set when another clique of
-/// the same size exists. Beyond `max_steps` recursion steps the search stops and returns the best
-/// clique found so far (`exact` false).
+/// clique, Bron–Kerbosch with pivoting). `members` is the clique with the smallest summed `cost`
+/// over its internal pairs (cost[i][j]), sorted. `tied` holds every clique of that size, `members`
+/// first and then by cost (at most kMaxTiedCliques of them); `tie` is set when there are several.
+/// Beyond `max_steps` recursion steps the search stops and returns the best cliques found so far
+/// (`exact` false).
 struct CliqueResult {
   std::vector<std::size_t> members;
+  std::vector<std::vector<std::size_t>> tied;
   bool tie = false;
   bool exact = true;
 };
+constexpr std::size_t kMaxTiedCliques = 64;
 CliqueResult maximumClique(const std::vector<std::vector<bool>>& consistent,
                            const std::vector<std::vector<double>>& cost,
                            std::size_t max_steps = 200000);
+
+/// Equally large cliques that share a link say the same thing about where the robots met (the
+/// shared link is consistent with all of them); cliques with nothing in common are competing
+/// hypotheses. Groups the cliques (indices into `cliques`) by shared members, transitively; each
+/// group is sorted, the groups by their first clique.
+std::vector<std::vector<std::size_t>> cliqueHypotheses(
+    const std::vector<std::vector<std::size_t>>& cliques);
 
 }  // namespace mapfuse::fusion
