@@ -77,47 +77,68 @@ Discrepancy discrepancyToEstimate(const OrientedLink& l, const Eigen::Isometry3d
   return discrepancyOf(l.T_a_b.inverse() * predicted);
 }
 
+namespace {
+
+/// The maximal cliques of the largest size seen so far, with their costs, in the order found
+/// (at most kMaxTiedCliques: the cheapest, the first found among equal costs).
+class LargestCliques {
+ public:
+  explicit LargestCliques(const std::vector<std::vector<double>>& cost) : cost_(cost) {}
+  std::size_t size() const { return size_; }
+  void report(const std::vector<std::size_t>& clique) {
+    if (clique.size() < size_) return;
+    std::vector<std::size_t> sorted = clique;
+    std::sort(sorted.begin(), sorted.end());
+    if (sorted.size() > size_) {
+      found_.clear();
+      size_ = sorted.size();
+      count_ = 0;
+    }
+    ++count_;
+    const double c = costOf(sorted);
+    if (found_.size() < kMaxTiedCliques) {
+      found_.emplace_back(c, std::move(sorted));
+      return;
+    }
+    auto worst = std::max_element(found_.begin(), found_.end(),
+                                  [](const auto& x, const auto& y) { return x.first < y.first; });
+    if (c < worst->first) {
+      found_.erase(worst);
+      found_.emplace_back(c, std::move(sorted));
+    }
+  }
+  /// Into `result`: every clique found, cheapest first; members the cheapest.
+  void into(CliqueResult& result) {
+    std::stable_sort(found_.begin(), found_.end(),
+                     [](const auto& x, const auto& y) { return x.first < y.first; });
+    for (auto& [c, members] : found_) result.tied.push_back(std::move(members));
+    if (!result.tied.empty()) result.members = result.tied.front();
+    result.tie = count_ > 1;
+  }
+
+ private:
+  double costOf(const std::vector<std::size_t>& c) const {
+    double s = 0.0;
+    for (std::size_t i = 0; i < c.size(); ++i)
+      for (std::size_t j = i + 1; j < c.size(); ++j) s += cost_[c[i]][c[j]];
+    return s;
+  }
+  const std::vector<std::vector<double>>& cost_;
+  std::vector<std::pair<double, std::vector<std::size_t>>> found_;
+  std::size_t size_ = 0, count_ = 0;
+};
+
+}  // namespace
+
 CliqueResult maximumClique(const std::vector<std::vector<bool>>& consistent,
                            const std::vector<std::vector<double>>& cost, std::size_t max_steps) {
   const std::size_t n = consistent.size();
   CliqueResult best;
   best.exact = true;
   if (n == 0) return best;
-  std::size_t best_count = 0, steps = 0;
+  std::size_t steps = 0;
   std::vector<std::size_t> r;
-
-  auto costOf = [&](const std::vector<std::size_t>& c) {
-    double s = 0.0;
-    for (std::size_t i = 0; i < c.size(); ++i)
-      for (std::size_t j = i + 1; j < c.size(); ++j) s += cost[c[i]][c[j]];
-    return s;
-  };
-  // Every clique of the best size with its cost, in the order found.
-  std::vector<std::pair<double, std::vector<std::size_t>>> tied;
-  std::size_t best_size = 0;
-  auto report = [&](const std::vector<std::size_t>& clique) {
-    if (clique.size() < best_size) return;
-    std::vector<std::size_t> sorted = clique;
-    std::sort(sorted.begin(), sorted.end());
-    if (sorted.size() > best_size) {
-      tied.clear();
-      best_size = sorted.size();
-      best_count = 0;
-    }
-    ++best_count;
-    const double c = costOf(sorted);
-    if (tied.size() < kMaxTiedCliques) {
-      tied.emplace_back(c, std::move(sorted));
-      return;
-    }
-    // Full: keep the cheapest ones (the first found among equal costs).
-    auto worst = std::max_element(tied.begin(), tied.end(),
-                                  [](const auto& x, const auto& y) { return x.first < y.first; });
-    if (c < worst->first) {
-      tied.erase(worst);
-      tied.emplace_back(c, std::move(sorted));
-    }
-  };
+  LargestCliques largest(cost);
   // Bron–Kerbosch with pivoting (Tomita et al.), pruned when R ∪ P cannot reach the best size.
   std::function<void(std::vector<std::size_t>, std::vector<std::size_t>)> expand =
       [&](std::vector<std::size_t> p, std::vector<std::size_t> x) {
@@ -126,10 +147,10 @@ CliqueResult maximumClique(const std::vector<std::vector<bool>>& consistent,
           return;
         }
         if (p.empty()) {
-          if (x.empty()) report(r);
+          if (x.empty()) largest.report(r);
           return;
         }
-        if (r.size() + p.size() < best_size) return;
+        if (r.size() + p.size() < largest.size()) return;
         std::size_t pivot = p.front(), pivot_degree = 0;
         for (const auto* set : {&p, &x})
           for (std::size_t u : *set) {
@@ -162,11 +183,7 @@ CliqueResult maximumClique(const std::vector<std::vector<bool>>& consistent,
   std::vector<std::size_t> all(n);
   for (std::size_t i = 0; i < n; ++i) all[i] = i;
   expand(all, {});
-  std::stable_sort(tied.begin(), tied.end(),
-                   [](const auto& x, const auto& y) { return x.first < y.first; });
-  for (auto& [c, members] : tied) best.tied.push_back(std::move(members));
-  if (!best.tied.empty()) best.members = best.tied.front();
-  best.tie = best_count > 1;
+  largest.into(best);
   return best;
 }
 

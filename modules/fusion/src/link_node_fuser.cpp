@@ -574,6 +574,113 @@ void warmStart(PoseGraph& merged, const PoseGraph& previous, const Robots& robot
   }
 }
 
+/// Steps 1-2, or the previous decisions when they stand (the links did not change and no robot
+/// joined or left). Returns the forest of the new decisions (empty when reused).
+Forest decideOrReuse(FusionResult& result, const std::vector<RobotMap>& robot_maps,
+                     const Robots& robots, const FusionResult* previous, bool links_changed,
+                     const LinkNodeFuserParams& params) {
+  std::set<int> before, now;
+  if (previous)
+    for (const RobotGroup& g : previous->groups) before.insert(g.robots.begin(), g.robots.end());
+  for (const auto& r : robot_maps) now.insert(r.robot_id);
+  const bool reuse = previous && !links_changed && before == now;
+  result.regrouped = !reuse;
+  if (reuse) {
+    result.order = previous->order;
+    result.links = previous->links;
+    result.groups = previous->groups;
+    return {};
+  }
+  result.order = paperUploadOrder(robot_maps);
+  for (int r : result.order)
+    for (const LinkNode& l : robots.maps.at(r)->links) result.links.push_back({l, false, ""});
+  ScopedTimer t(result.times["reject"]);
+  return decideLinks(result.links, robots, params);
+}
+
+/// After the post-check rejected links: decides the remaining links again (a rejection may split
+/// a pair or a group), keeping the post-check's rejections.
+Forest decideAgain(std::vector<LinkDecision>& links, const Robots& robots,
+                   const LinkNodeFuserParams& params) {
+  std::vector<LinkDecision> remaining;
+  std::vector<std::size_t> where;
+  for (std::size_t i = 0; i < links.size(); ++i) {
+    if (links[i].reason.rfind(kResidualPrefix, 0) == 0) continue;
+    remaining.push_back({links[i].link, false, ""});
+    where.push_back(i);
+  }
+  Forest forest = decideLinks(remaining, robots, params);
+  for (std::size_t k = 0; k < remaining.size(); ++k) links[where[k]] = remaining[k];
+  return forest;
+}
+
+/// Steps 3-4: groups, merged graph, joint optimization; with post_check residual, rounds of
+/// rejecting the worst link per group, deciding again and optimizing again.
+void groupMergeOptimize(FusionResult& result, Forest forest, bool reused, const Robots& robots,
+                        graph::Optimizer& optimizer, const FusionResult* previous,
+                        const LinkNodeFuserParams& params) {
+  const int rounds =
+      1 + (params.post_check == LinkPostCheck::kResidual ? params.post_check_rounds : 0);
+  for (int round = 0; round < rounds; ++round) {
+    bool warm = false;
+    {
+      ScopedTimer t(result.times["merge"]);
+      if (!reused || round > 0) result.groups = buildGroups(forest, result.order);
+      result.graph =
+          mergeGraphs(result.groups, robots, result.links, params.fix_reference_first_node);
+      // Warm only when every group is the one fused before: a robot that joined a group is
+      // placed by eq. 5 and the optimizer initialises the whole graph.
+      warm = previous && sameGroups(result.groups, previous->groups);
+      if (warm) warmStart(result.graph, previous->graph, robots);
+    }
+    result.warm_started = warm;
+    {
+      ScopedTimer t(result.times["optimize"]);
+      result.optimizer = optimizer.optimize(result.graph, warm);
+    }
+    if (result.graph.empty()) break;
+    if (!result.optimizer.usable)
+      logger().warn("fuser link_node: joint optimization not usable: {}", result.optimizer.reason);
+    if (round + 1 == rounds) break;
+    ScopedTimer t(result.times["reject"]);
+    if (rejectLargeResiduals(result.graph, result.groups, result.links, params) == 0) break;
+    result.regrouped = true;
+    forest = decideAgain(result.links, robots, params);
+  }
+}
+
+/// Step 5: dense refinement at the fused poses; a failed optimization keeps the fused graph.
+void refineStep(FusionResult& result, const std::vector<RobotMap>& robot_maps,
+                const KeyframeImages* images, const Refiner& refiner, graph::Optimizer& optimizer,
+                const DenseRefinementParams& params) {
+  ScopedTimer t(result.times["refine"]);
+  PoseGraph fused = result.graph;
+  graph::OptimizeResult last;
+  std::optional<MapImages> in_maps;
+  if (!images) in_maps.emplace(robot_maps);
+  result.refinement = refineDense(result.graph, result.groups, images ? *images : *in_maps, refiner,
+                                  optimizer, params, last);
+  if (result.refinement.tried == 0) return;
+  if (last.usable) {
+    result.optimizer = last;
+  } else {
+    result.graph = std::move(fused);
+  }
+}
+
+/// T_reference_robot from the optimized poses: the robot's own frame into the reference frame,
+/// through its first node (T_ref_first · T_own_first⁻¹).
+void robotTransformsFromTheGraph(FusionResult& result, const Robots& robots) {
+  for (RobotGroup& g : result.groups)
+    for (int r : g.robots) {
+      const PoseGraph& own = robots.maps.at(r)->graph;
+      if (own.empty()) continue;
+      const auto& [id, first] = *own.nodes().begin();
+      g.T_reference_robot[r] =
+          orthonormalized(result.graph.node(id).T_world_node * first.T_world_node.inverse());
+    }
+}
+
 }  // namespace
 
 std::string LinkNodeFuserParams::validate() const {
@@ -622,88 +729,11 @@ FusionResult LinkNodeFuser::doFuse(const std::vector<RobotMap>& robot_maps,
   FusionResult result;
   const Robots robots(robot_maps);
   const FusionResult* previous = prior.previous;
-  // The previous decisions stand when the links did not change and no robot joined or left.
-  std::set<int> before, now;
-  if (previous)
-    for (const RobotGroup& g : previous->groups) before.insert(g.robots.begin(), g.robots.end());
-  for (const auto& r : robot_maps) now.insert(r.robot_id);
-  const bool reuse = previous && !prior.links_changed && before == now;
-  result.regrouped = !reuse;
-  Forest forest;
-  if (reuse) {
-    result.order = previous->order;
-    result.links = previous->links;
-    result.groups = previous->groups;
-  } else {
-    result.order = paperUploadOrder(robot_maps);
-    for (int r : result.order)
-      for (const LinkNode& l : robots.maps.at(r)->links) result.links.push_back({l, false, ""});
-    ScopedTimer t(result.times["reject"]);
-    forest = decideLinks(result.links, robots, p_);
-  }
-  const int rounds = 1 + (p_.post_check == LinkPostCheck::kResidual ? p_.post_check_rounds : 0);
-  for (int round = 0; round < rounds; ++round) {
-    bool warm = false;
-    {
-      ScopedTimer t(result.times["merge"]);
-      if (!reuse || round > 0) result.groups = buildGroups(forest, result.order);
-      result.graph = mergeGraphs(result.groups, robots, result.links, p_.fix_reference_first_node);
-      // Warm only when every group is the one fused before: a robot that joined a group is
-      // placed by eq. 5 and the optimizer initialises the whole graph.
-      warm = previous && sameGroups(result.groups, previous->groups);
-      if (warm) warmStart(result.graph, previous->graph, robots);
-    }
-    result.warm_started = warm;
-    {
-      ScopedTimer t(result.times["optimize"]);
-      result.optimizer = optimizer.optimize(result.graph, warm);
-    }
-    if (result.graph.empty()) break;
-    if (!result.optimizer.usable)
-      logger().warn("fuser link_node: joint optimization not usable: {}", result.optimizer.reason);
-    if (round + 1 == rounds) break;
-    ScopedTimer t(result.times["reject"]);
-    if (rejectLargeResiduals(result.graph, result.groups, result.links, p_) == 0) break;
-    // Rejections may split a pair or a group: decide the remaining links again, keeping the
-    // post-check's rejections.
-    result.regrouped = true;
-    std::vector<LinkDecision> remaining;
-    std::vector<std::size_t> where;
-    for (std::size_t i = 0; i < result.links.size(); ++i) {
-      if (result.links[i].reason.rfind(kResidualPrefix, 0) == 0) continue;
-      remaining.push_back({result.links[i].link, false, ""});
-      where.push_back(i);
-    }
-    forest = decideLinks(remaining, robots, p_);
-    for (std::size_t k = 0; k < remaining.size(); ++k) result.links[where[k]] = remaining[k];
-  }
-  if (refiner() != nullptr && p_.refine.passes > 0 && !result.graph.empty()) {
-    // Step 5: dense refinement at the fused poses; a failed optimization keeps the fused graph.
-    ScopedTimer t(result.times["refine"]);
-    PoseGraph fused = result.graph;
-    graph::OptimizeResult last;
-    std::optional<MapImages> in_maps;
-    if (!images) in_maps.emplace(robot_maps);
-    result.refinement = refineDense(result.graph, result.groups, images ? *images : *in_maps,
-                                    *refiner(), optimizer, p_.refine, last);
-    if (result.refinement.tried > 0) {
-      if (last.usable) {
-        result.optimizer = last;
-      } else {
-        result.graph = std::move(fused);
-      }
-    }
-  }
-  // T_reference_robot from the optimized poses: the robot's own frame into the reference frame,
-  // through its first node (T_ref_first · T_own_first⁻¹).
-  for (RobotGroup& g : result.groups)
-    for (int r : g.robots) {
-      const PoseGraph& own = robots.maps.at(r)->graph;
-      if (own.empty()) continue;
-      const auto& [id, first] = *own.nodes().begin();
-      g.T_reference_robot[r] =
-          orthonormalized(result.graph.node(id).T_world_node * first.T_world_node.inverse());
-    }
+  Forest forest = decideOrReuse(result, robot_maps, robots, previous, prior.links_changed, p_);
+  groupMergeOptimize(result, std::move(forest), !result.regrouped, robots, optimizer, previous, p_);
+  if (refiner() != nullptr && p_.refine.passes > 0 && !result.graph.empty())
+    refineStep(result, robot_maps, images, *refiner(), optimizer, p_.refine);
+  robotTransformsFromTheGraph(result, robots);
   std::size_t accepted = 0;
   for (const auto& d : result.links) accepted += d.accepted ? 1 : 0;
   logger().debug("fuser link_node: {} robots in {} group(s), {} of {} links accepted, chi2 {:.6g}",
