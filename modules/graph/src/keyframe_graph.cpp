@@ -218,33 +218,36 @@ KeyframeGraphBuilder::Source KeyframeGraphBuilder::sourceOf(std::int64_t keyfram
 
 // --- registration of a frame against one keyframe --------------------------------------------
 
-KeyframeGraphBuilder::Odometry KeyframeGraphBuilder::registerAgainst(
-    std::int64_t keyframe, const Source& source, const std::optional<Eigen::Isometry3d>& motion,
-    bool is_loop, PhaseTimes& times) {
-  const Cached& target = *cache_.at(static_cast<std::size_t>(keyframe));
-  // The refiner frames are read only when a refinement is tried (prepared again if dropped).
-  std::optional<RefinerFrame> target_refiner, source_refiner;
-  const auto refinerFrames = [&] {
-    if (!target_refiner) target_refiner = refinerFrame(keyframe);
-    if (!source_refiner) source_refiner = source.refiner();
-  };
-  Odometry out;
-  const RegistrationResult kp = keypoints_->match(target.features, source.features);
-  times.matching_ms += kp.time.matching_ms;
-  times.ransac_ms += kp.time.ransac_ms;
-  const RegistrationGate& gate = is_loop ? p_.loop_gate : p_.track_gate;
-  const bool kp_ok = checkKeypoints(kp, gate).accepted();
-  out.keypoint_inliers = kp.ok() ? kp.inliers : 0;
-  out.reason = kp.ok() ? "too few inliers" : reasonOf(kp.status);
-  out.detail = kp.ok() ? std::to_string(kp.inliers) + " RANSAC inliers" : kp.message;
-  // Without keypoints a loop rests on geometry alone: it must overlap more.
-  RegistrationGate geometric = gate;
-  geometric.min_fitness = p_.loop_geometric_min_fitness;
+/// One frame's registration against one keyframe (registerAgainst()): the keypoint estimate,
+/// refinements from it and from the motion model, and which of them is taken.
+struct KeyframeGraphBuilder::Registration {
+  Registration(KeyframeGraphBuilder& b, std::int64_t k, const Source& s, bool loop, PhaseTimes& t)
+      : builder(b),
+        keyframe(k),
+        source(s),
+        is_loop(loop),
+        times(t),
+        gate(loop ? b.p_.loop_gate : b.p_.track_gate),
+        geometric(gate) {
+    geometric.min_fitness = b.p_.loop_geometric_min_fitness;
+  }
 
-  // The keypoints' refined estimate when only its overlap was too low (keypoints and geometry
-  // agree on it); see below.
+  KeyframeGraphBuilder& builder;
+  std::int64_t keyframe;
+  const Source& source;
+  bool is_loop;
+  PhaseTimes& times;
+  const RegistrationGate& gate;
+  RegistrationGate geometric;  ///< a loop without keypoints rests on geometry: it must overlap more
+  RegistrationResult kp;
+  /// Read only when a refinement is tried (prepared again if dropped).
+  std::optional<RefinerFrame> target_refiner, source_refiner;
+  /// The keypoints' refined estimate when only its overlap was too low (keypoints and geometry
+  /// agree on it); see keepsAgreed().
   std::optional<Odometry> agreed;
-  const auto accept = [&](Odometry& o, const RegistrationResult& r, bool from_keypoints) {
+  Odometry out;
+
+  void accept(Odometry& o, const RegistrationResult& r, bool from_keypoints) const {
     o.ok = true;
     o.reason.clear();
     o.T_keyframe_camera = r.T_target_source;
@@ -252,15 +255,67 @@ KeyframeGraphBuilder::Odometry KeyframeGraphBuilder::registerAgainst(
     o.fitness = r.fitness;
     o.inlier_ratio = from_keypoints ? kp.fitness : 0.0;
     o.from_keypoints = from_keypoints;
-  };
-  const auto attempt = [&](const Eigen::Isometry3d& guess, bool from_keypoints) {
-    // From keypoints: their inliers go along, for a refiner that weighs features as well, and
-    // the refined transform must agree with them; a motion-model guess need not.
-    refinerFrames();
-    const RegistrationResult r =
-        from_keypoints ? refiner_->refine(*target_refiner, *source_refiner, guess, kp.features)
-                       : refiner_->refine(*target_refiner, *source_refiner, guess);
+  }
+
+  /// From keypoints: their inliers go along, for a refiner that weighs features as well; a
+  /// motion-model guess goes alone.
+  RegistrationResult refine(const Eigen::Isometry3d& guess, bool from_keypoints) {
+    if (!target_refiner) target_refiner = builder.refinerFrame(keyframe);
+    if (!source_refiner) source_refiner = source.refiner();
+    const Refiner& refiner = *builder.refiner_;
+    RegistrationResult r =
+        from_keypoints ? refiner.refine(*target_refiner, *source_refiner, guess, kp.features)
+                       : refiner.refine(*target_refiner, *source_refiner, guess);
     times.refine_ms += r.time.refine_ms + r.time.information_ms;
+    return r;
+  }
+
+  /// A geometry-only estimate that contradicts keypoints the geometry agreed with is not a
+  /// fallback but a different answer: against a far wall or a strip of floor GICP slides to a
+  /// local optimum that can overlap better than the true pose (office, robot1 frames 856-859:
+  /// 200-250 keypoint inliers agreed with their refinement to 2 mm at overlap 0.29-0.32; the
+  /// motion model's refinement, 7 cm and 1.5 deg away, was taken). The agreed estimate is taken
+  /// instead. When the keypoints' own refinement moved far from them, the keypoints are the
+  /// suspect and the motion model answers as before.
+  bool keepsAgreed(const RegistrationResult& r) {
+    const Params& p = builder.p_;
+    const Eigen::Isometry3d d = agreed->T_keyframe_camera.inverse() * r.T_target_source;
+    if (!(d.translation().norm() > p.motion_max_disagreement_m ||
+          rotationAngle(d) * kDegPerRad > p.motion_max_disagreement_deg))
+      return false;
+    logger().trace(
+        "keyframe_graph: motion-model estimate against keyframe {} is {} from the "
+        "keypoints' (fitness {:.3f}); keeping the keypoints'",
+        keyframe, describePose(d), agreed->fitness);
+    out = *agreed;
+    return true;
+  }
+
+  /// Why a refinement was not taken, unless an estimate was taken already.
+  void reject(const RegistrationResult& r, const GateCheck& check, const Eigen::Isometry3d& guess,
+              bool from_keypoints) {
+    logger().trace(
+        "keyframe_graph: {} refinement against keyframe {} rejected ({}): {}, fitness "
+        "{:.3f}, correction {:.3f} m {:.2f} deg",
+        from_keypoints ? "keypoint" : "motion-model", keyframe, static_cast<int>(check.verdict),
+        r.message, r.fitness, check.correction_m, check.correction_deg);
+    if (out.ok) return;
+    if (check.verdict == GateVerdict::kRefinerFailed) {
+      out.reason = reasonOf(r.status), out.detail = r.message;
+    } else if (check.verdict == GateVerdict::kLowOverlap) {
+      out.reason = "refiner: low overlap";
+      out.detail = "fitness " + std::to_string(r.fitness) + ", rmse " +
+                   std::to_string(r.inlier_rmse_m) + " m";
+    } else {
+      out.reason = "refiner: disagrees with keypoints";
+      out.detail = describePose(guess.inverse() * r.T_target_source);
+    }
+  }
+
+  /// Refines from `guess`; the refined transform must agree with keypoints it started from, a
+  /// motion-model guess need not.
+  void attempt(const Eigen::Isometry3d& guess, bool from_keypoints) {
+    const RegistrationResult r = refine(guess, from_keypoints);
     const GateCheck check = from_keypoints ? verifyRefinement(guess, r, gate)
                                            : checkOverlap(r, is_loop ? geometric : gate);
     if (from_keypoints && check.verdict == GateVerdict::kLowOverlap &&
@@ -270,55 +325,36 @@ KeyframeGraphBuilder::Odometry KeyframeGraphBuilder::registerAgainst(
       agreed->keypoint_inliers = out.keypoint_inliers;  // for the per-frame log line
       accept(*agreed, r, true);
     }
-    // A geometry-only estimate that contradicts keypoints the geometry agreed with is not a
-    // fallback but a different answer: against a far wall or a strip of floor GICP slides to a
-    // local optimum that can overlap better than the true pose (office, robot1 frames 856-859:
-    // 200-250 keypoint inliers agreed with their refinement to 2 mm at overlap 0.29-0.32; the
-    // motion model's refinement, 7 cm and 1.5 deg away, was taken). The agreed estimate is
-    // taken instead. When the keypoints' own refinement moved far from them, the keypoints are
-    // the suspect and the motion model answers as before.
-    if (!is_loop && !from_keypoints && agreed && check.accepted() && !out.ok) {
-      const Eigen::Isometry3d d = agreed->T_keyframe_camera.inverse() * r.T_target_source;
-      if (d.translation().norm() > p_.motion_max_disagreement_m ||
-          rotationAngle(d) * kDegPerRad > p_.motion_max_disagreement_deg) {
-        logger().trace(
-            "keyframe_graph: motion-model estimate against keyframe {} is {} from the "
-            "keypoints' (fitness {:.3f}); keeping the keypoints'",
-            keyframe, describePose(d), agreed->fitness);
-        out = *agreed;
-        return;
-      }
-    }
-    if (!check.accepted()) {
-      logger().trace(
-          "keyframe_graph: {} refinement against keyframe {} rejected ({}): {}, fitness "
-          "{:.3f}, correction {:.3f} m {:.2f} deg",
-          from_keypoints ? "keypoint" : "motion-model", keyframe, static_cast<int>(check.verdict),
-          r.message, r.fitness, check.correction_m, check.correction_deg);
-      if (out.ok) return;
-      if (check.verdict == GateVerdict::kRefinerFailed) {
-        out.reason = reasonOf(r.status), out.detail = r.message;
-      } else if (check.verdict == GateVerdict::kLowOverlap) {
-        out.reason = "refiner: low overlap";
-        out.detail = "fitness " + std::to_string(r.fitness) + ", rmse " +
-                     std::to_string(r.inlier_rmse_m) + " m";
-      } else {
-        out.reason = "refiner: disagrees with keypoints";
-        out.detail = describePose(guess.inverse() * r.T_target_source);
-      }
+    if (!is_loop && !from_keypoints && agreed && check.accepted() && !out.ok && keepsAgreed(r))
       return;
-    }
+    if (!check.accepted()) return reject(r, check, guess, from_keypoints);
     accept(out, r, from_keypoints);
-  };
+  }
+};
 
-  if (kp_ok) attempt(kp.T_target_source, true);
+KeyframeGraphBuilder::Odometry KeyframeGraphBuilder::registerAgainst(
+    std::int64_t keyframe, const Source& source, const std::optional<Eigen::Isometry3d>& motion,
+    bool is_loop, PhaseTimes& times) {
+  const Cached& target = *cache_.at(static_cast<std::size_t>(keyframe));
+  Registration g(*this, keyframe, source, is_loop, times);
+  g.kp = keypoints_->match(target.features, source.features);
+  const RegistrationResult& kp = g.kp;
+  times.matching_ms += kp.time.matching_ms;
+  times.ransac_ms += kp.time.ransac_ms;
+  const bool kp_ok = checkKeypoints(kp, g.gate).accepted();
+  g.out.keypoint_inliers = kp.ok() ? kp.inliers : 0;
+  g.out.reason = kp.ok() ? "too few inliers" : reasonOf(kp.status);
+  g.out.detail = kp.ok() ? std::to_string(kp.inliers) + " RANSAC inliers" : kp.message;
+
+  if (kp_ok) g.attempt(kp.T_target_source, true);
   // The motion model covers texture-less frames and keypoint estimates the refiner rejects. It
   // never overrides an accepted keypoint estimate: after a jump the refiner can converge from a
   // wrong guess to a local optimum that overlaps as well.
-  if (!is_loop && p_.motion_model && motion && !out.ok) attempt(*motion, false);
+  if (!is_loop && p_.motion_model && motion && !g.out.ok) g.attempt(*motion, false);
   // Loops: the current estimate of the relative pose, for near candidates whose keypoints failed.
-  if (is_loop && p_.loop_geometric_min_fitness > 0 && motion && !out.ok) attempt(*motion, false);
-  return out;
+  if (is_loop && p_.loop_geometric_min_fitness > 0 && motion && !g.out.ok)
+    g.attempt(*motion, false);
+  return g.out;
 }
 
 // --- graph bookkeeping -----------------------------------------------------------------------

@@ -203,9 +203,10 @@ class KeyframeGraphBuilder final : public GraphBuilder {
   SlamStats doStats() const override { return stats_; }
 
  private:
-  struct Cached;     // a frame's features and refiner data
-  struct Candidate;  // a tracked frame that may become a keyframe
-  struct Odometry;   // one registration attempt's outcome
+  struct Cached;        // a frame's features and refiner data
+  struct Candidate;     // a tracked frame that may become a keyframe
+  struct Odometry;      // one registration attempt's outcome
+  struct Registration;  // one registration against a keyframe, while it is made
   struct TrackedPose {
     double timestamp_s = 0.0;
     std::int64_t keyframe = 0;
