@@ -73,23 +73,6 @@ void warnDeprecated(const std::string& old_name, const std::string& new_name) {
   std::cerr << "mapfuse: warning: " << old_name << " is deprecated; use " << new_name << "\n";
 }
 
-std::string strf(const char* format, ...) {
-  va_list args;
-  va_start(args, format);
-  va_list copy;
-  va_copy(copy, args);
-  const int n = std::vsnprintf(nullptr, 0, format, copy);
-  va_end(copy);
-  std::string out(n > 0 ? static_cast<std::size_t>(n) : 0, '\0');
-  if (n > 0) std::vsnprintf(out.data(), out.size() + 1, format, args);
-  va_end(args);
-  return out;
-}
-
-std::string fixed(double v, int digits) {
-  return strf("%.*f", digits, v);
-}
-
 void nameOutputTypes(CLI::App& app) {
   for (CLI::Option* option : app.get_options()) {
     if (option->check_lname("out")) option->type_name("DIR");

@@ -8,6 +8,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "mapfuse/core/format.hpp"  // strf, fixed: the commands' tables
 #include "mapfuse/core/registry.hpp"
 
 namespace mapfuse::cli {
@@ -80,16 +81,6 @@ struct Context {
   /// Exit code a command wants main() to return (0 unless it sets it).
   int exit_code = 0;
 };
-
-/// printf into a std::string (tables built before --json decides where they go).
-#if defined(__GNUC__)
-__attribute__((format(printf, 1, 2)))
-#endif
-std::string
-strf(const char* format, ...);
-
-/// `v` with `digits` decimals ("%.*f").
-std::string fixed(double v, int digits);
 
 /// The output convention in --help (docs/cli.md): every `--out` of every (sub-)command shows as
 /// `--out DIR` (a folder the command writes into), every `--output` as `--output FILE` (the one

@@ -3,6 +3,7 @@ mapfuse_add_module(NAME core
     src/atomic_file.cpp
     src/camera_mount.cpp
     src/config.cpp
+    src/format.cpp
     src/intrinsics.cpp
     src/log.cpp
     src/pose_graph.cpp
