@@ -1,7 +1,7 @@
 # pipeline: composes the stages of all modules into runnable pipelines (replay, SLAM, multi-robot)
 # and registers every module's built-in plugins. It is the one place that knows all modules, so
 # the `mapfuse` program stays thin.
-set(pipeline_optional_modules detection fusion sim)
+set(pipeline_optional_modules detection fusion sim net)
 set(pipeline_deps mapfuse::core mapfuse::io mapfuse::codec mapfuse::registration mapfuse::graph mapfuse::mapping
   mapfuse::render mapfuse::eval)
 set(pipeline_defs)
@@ -10,6 +10,9 @@ if(TARGET mapfuse_fusion)
   set(pipeline_multi_robot_sources src/multi_robot.cpp src/robot_bodies.cpp src/robot_runner.cpp
     src/fusion_session.cpp src/live_fusion.cpp)
   set(pipeline_multi_robot_tests test/multi_robot_test.cpp)
+  if(TARGET mapfuse_net)  # the fusion `mapfuse serve` runs for the net module's server
+    list(APPEND pipeline_multi_robot_sources src/fusion_server.cpp)
+  endif()
 endif()
 foreach(m ${pipeline_optional_modules})
   if(TARGET mapfuse_${m})

@@ -92,10 +92,11 @@ std::string simulationCacheKey(const SimulateSpec& s, int renderer_version) {
   return hex;
 }
 
-namespace {
+std::string simulationDir(const PipelineSpec& spec, const std::string& out_dir) {
+  return spec.simulate.cache_dir.empty() ? (fs::path(out_dir) / "sim").string()
+                                         : spec.simulate.cache_dir;
+}
 
-/// Renders the pipeline's scene into `dir`, or reuses an earlier rendering of the same scene,
-/// overrides and frame count (a key file written last marks a complete rendering).
 void renderSimulation(const PipelineSpec& spec, const std::string& dir) {
 #if MAPFUSE_HAVE_SIM
   const SimulateSpec& s = spec.simulate;
@@ -122,6 +123,8 @@ void renderSimulation(const PipelineSpec& spec, const std::string& dir) {
   throw UnavailableError("this build has no simulator");
 #endif
 }
+
+namespace {
 
 /// A robot's part of report.json `robots`: its own report, what it sent and uploaded.
 nlohmann::json robotReport(const RobotRunner& r, const fusion::TrafficStats& traffic) {
@@ -150,9 +153,7 @@ RunSummary runMultiRobot(const Config& cfg, PluginRegistry& registry, const Pipe
   PipelineSpec spec = spec_in;
   nlohmann::json sim_report;
   if (spec.simulate.enabled()) {
-    const std::string dir = spec.simulate.cache_dir.empty()
-                                ? (fs::path(options.out_dir) / "sim").string()
-                                : spec.simulate.cache_dir;
+    const std::string dir = simulationDir(spec, options.out_dir);
     const auto start = std::chrono::steady_clock::now();
     renderSimulation(spec, dir);
     sim_report = {

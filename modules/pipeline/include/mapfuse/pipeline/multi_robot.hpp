@@ -300,6 +300,14 @@ class RobotRunner : public fusion::KeyframeProvider {
 /// (sim::kRendererVersion).
 std::string simulationCacheKey(const SimulateSpec& simulate, int renderer_version = -1);
 
+/// Where a simulated pipeline's rendering lives: `simulate.cache_dir`, else <out_dir>/sim.
+std::string simulationDir(const PipelineSpec& spec, const std::string& out_dir);
+
+/// Renders the pipeline's scene into `dir`, or reuses an earlier rendering there of the same
+/// scene, overrides and frame count (its rendering.key, written last, marks a complete one).
+/// UnavailableError in a build without the simulator.
+void renderSimulation(const PipelineSpec& spec, const std::string& dir);
+
 /// The embedded default: every robot of the pipeline as a thread of this process, talking through
 /// an InProcessTransport, and a FusionSession: fed the robots' streams while they run
 /// (`fusion.mode: live`) or their uploads after (`batch`), then the final fusion and the outputs.
