@@ -36,7 +36,8 @@ if(MAPFUSE_BUILD_TESTS)
 endif()
 
 # Modules in dependency order (DESIGN §2); each is one library target mapfuse::<name>.
-set(MAPFUSE_ALL_MODULES core io codec registration detection graph fusion mapping render sim eval net pipeline web)
+set(MAPFUSE_ALL_MODULES core io codec registration detection graph fusion mapping render sim eval net pipeline web
+  bench)
 # `all` (the default) follows this list as it grows. Build folders configured before `all`
 # existed cached the whole list of their day, so a version that adds a module (codec) failed to
 # configure in them ("target mapfuse::codec not found"); that list is read as `all` once.

@@ -1,7 +1,7 @@
 # The `mapfuse` program: thin, one file per sub-command (cmd_<name>.cpp defines
 # mapfuse::cli::add_<name>_command). Commands are listed here once.
 set(MAPFUSE_COMMANDS run validate describe render eval optimize bench simulate train-detector serve agent certs view)
-# The module each optional command or benchmark needs; it is left out when that module is not
+# The modules each optional command or benchmark needs; it is left out when that module is not
 # built (see MAPFUSE_MODULES).
 set(needs_render render)
 set(needs_eval eval)
@@ -13,19 +13,21 @@ set(needs_agent net)
 set(needs_certs net)
 set(needs_view web)
 set(needs_bench_view web)
-set(needs_bench_gicp registration)
-set(needs_bench_pgo graph)
-set(needs_bench_frontend registration)
-set(needs_bench_detector detection)
-set(needs_bench_codec codec)
-set(needs_bench_tsdf mapping)
-set(needs_bench_live fusion)
-set(needs_bench_badlink net)
+set(needs_bench_gicp bench registration)
+set(needs_bench_pgo bench graph)
+set(needs_bench_frontend bench registration)
+set(needs_bench_detector bench detection)
+set(needs_bench_codec bench)
+set(needs_bench_tsdf bench mapping)
+set(needs_bench_live bench fusion)
+set(needs_bench_badlink bench net)
 function(mapfuse_command_available var key)
   set(${var} TRUE PARENT_SCOPE)
-  if(DEFINED needs_${key} AND NOT TARGET mapfuse_${needs_${key}})
-    set(${var} FALSE PARENT_SCOPE)
-  endif()
+  foreach(m ${needs_${key}})
+    if(NOT TARGET mapfuse_${m})
+      set(${var} FALSE PARENT_SCOPE)
+    endif()
+  endforeach()
 endfunction()
 
 set(command_sources)
@@ -80,26 +82,11 @@ set_target_properties(mapfuse PROPERTIES INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTA
 mapfuse_target_warnings(mapfuse)
 install(TARGETS mapfuse RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 # Every module reaches the program through mapfuse::pipeline; the commands below need a little more.
-if(TARGET mapfuse_registration)
-  # `mapfuse bench gicp` reads depth PNGs with OpenCV; Open3D only as an optional engine.
-  target_link_libraries(mapfuse PRIVATE opencv_imgcodecs)
-  if(TARGET mapfuse_bench_open3d)
-    target_link_libraries(mapfuse PRIVATE mapfuse_bench_open3d)
-    target_compile_definitions(mapfuse PRIVATE MAPFUSE_HAVE_OPEN3D_BENCH=1)
-  endif()
-endif()
-if(TARGET mapfuse_codec)  # `mapfuse bench codec`: OpenCV's PNG/JPEG and zstd as peers
-  target_link_libraries(mapfuse PRIVATE mapfuse::codec opencv_imgcodecs)
-  if(TARGET PkgConfig::MAPFUSE_ZSTD)
-    target_link_libraries(mapfuse PRIVATE PkgConfig::MAPFUSE_ZSTD)
-    target_compile_definitions(mapfuse PRIVATE MAPFUSE_HAVE_ZSTD=1)
-  endif()
-endif()
 if(TARGET mapfuse_sim)
   target_link_libraries(mapfuse PRIVATE mapfuse::sim)  # `mapfuse simulate`
 endif()
-if(TARGET mapfuse_bench_open3d_odometry)  # `mapfuse bench frontend`: Open3D RGB-D odometry engine
-  target_link_libraries(mapfuse PRIVATE mapfuse_bench_open3d_odometry)
+if(TARGET mapfuse_bench)  # the engines of `mapfuse bench`
+  target_link_libraries(mapfuse PRIVATE mapfuse::bench)
 endif()
 foreach(m detection fusion net)  # commands of these modules (train-detector, eval detection, serve, agent)
   if(TARGET mapfuse_${m})
@@ -109,7 +96,4 @@ endforeach()
 if(TARGET mapfuse_web)  # `mapfuse view`, `run --view`, `serve --http`, `bench view`
   target_link_libraries(mapfuse PRIVATE mapfuse::web)
   target_compile_definitions(mapfuse PRIVATE MAPFUSE_HAVE_WEB=1)
-endif()
-if(TARGET mapfuse_bench_open3d_tsdf)  # `mapfuse bench tsdf`: Open3D ScalableTSDFVolume engine
-  target_link_libraries(mapfuse PRIVATE mapfuse_bench_open3d_tsdf)
 endif()
