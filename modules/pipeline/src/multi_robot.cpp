@@ -147,28 +147,82 @@ nlohmann::json robotReport(const RobotRunner& r, const fusion::TrafficStats& tra
 
 }  // namespace
 
+namespace {
+
+/// A simulated pipeline's scene rendered (or reused) and its robots reading the rendering;
+/// report.json's `simulation` section (null when the pipeline simulates nothing).
+nlohmann::json prepareSimulation(const Config& cfg, PipelineSpec& spec,
+                                 const std::string& out_dir) {
+  if (!spec.simulate.enabled()) return nullptr;
+  const std::string dir = simulationDir(spec, out_dir);
+  const auto start = std::chrono::steady_clock::now();
+  renderSimulation(spec, dir);
+  nlohmann::json sim_report = {
+      {"scene", spec.simulate.scene}, {"folder", dir}, {"seconds", msSince(start) / 1e3}};
+  for (auto& r : spec.robots)
+    if (r.grabber.type.empty()) {
+      r.grabber = simulatedGrabber(cfg, fs::path(dir) / r.name, r.name + ".grabber");
+      r.simulated = true;
+    }
+  return sim_report;
+}
+
+/// Snapshots need a display: refused before the robots run, not after.
+void checkSnapshotsCanRender(const PipelineSpec& spec) {
+  if (spec.outputs.snapshots.empty()) return;
+  const std::string why = render::offscreenUnavailableReason();
+  if (!why.empty())
+    throw render::NoDisplayError(why + "; or skip the snapshots with --set outputs.snapshots=[]");
+}
+
+/// What the server and the report keep of the robots once they have run.
+struct RobotsRun {
+  std::map<int, Trajectory> ground_truth;
+  nlohmann::json reports = nlohmann::json::array();
+  fusion::TrafficStats traffic;
+  double seconds = 0.0;
+};
+
+/// One thread per robot. The answers robots give each other depend only on the requester's
+/// time (multi_robot.hpp), so the result does not depend on how the threads are scheduled.
+/// Then the robots go: their SLAM state (every keyframe's features and refiner frame) is of no
+/// use to the server, whose final steps get that memory. Every message they sent is in the
+/// traffic by then.
+RobotsRun runRobots(std::vector<std::unique_ptr<RobotRunner>> robots,
+                    const fusion::InProcessTransport& transport, bool progress) {
+  RobotsRun run;
+  const auto start = std::chrono::steady_clock::now();
+  runEachOnThread(robots.size(), [&](std::size_t i) { robots[i]->run(progress); });
+  run.seconds = msSince(start) / 1e3;
+  for (const auto& r : robots)
+    if (!r->groundTruth().empty()) run.ground_truth[r->id()] = r->groundTruth();
+  run.traffic = transport.traffic();
+  for (const auto& r : robots) run.reports.push_back(robotReport(*r, run.traffic));
+  robots.clear();
+  return run;
+}
+
+/// The session gets what the robots sent: live, every entry is in it already and the final
+/// fusion finishes the live state; in batch, their uploads.
+void handOverToSession(LiveFusion* live, fusion::InProcessTransport& transport,
+                       FusionSession& session) {
+  if (live) {
+    live->finish();
+    transport.setStreamSink(nullptr);
+    transport.takeUploads();
+  } else {
+    for (auto& u : transport.takeUploads()) session.addUpload(std::move(u));
+  }
+}
+
+}  // namespace
+
 RunSummary runMultiRobot(const Config& cfg, PluginRegistry& registry, const PipelineSpec& spec_in,
                          const RunOptions& options) {
   const auto wall_start = std::chrono::steady_clock::now();
   PipelineSpec spec = spec_in;
-  nlohmann::json sim_report;
-  if (spec.simulate.enabled()) {
-    const std::string dir = simulationDir(spec, options.out_dir);
-    const auto start = std::chrono::steady_clock::now();
-    renderSimulation(spec, dir);
-    sim_report = {
-        {"scene", spec.simulate.scene}, {"folder", dir}, {"seconds", msSince(start) / 1e3}};
-    for (auto& r : spec.robots)
-      if (r.grabber.type.empty()) {
-        r.grabber = simulatedGrabber(cfg, fs::path(dir) / r.name, r.name + ".grabber");
-        r.simulated = true;
-      }
-  }
-  if (!spec.outputs.snapshots.empty()) {
-    const std::string why = render::offscreenUnavailableReason();
-    if (!why.empty())
-      throw render::NoDisplayError(why + "; or skip the snapshots with --set outputs.snapshots=[]");
-  }
+  const nlohmann::json sim_report = prepareSimulation(cfg, spec, options.out_dir);
+  checkSnapshotsCanRender(spec);
 
   fusion::InProcessTransport transport;
   std::vector<std::unique_ptr<RobotRunner>> robots;
@@ -177,40 +231,17 @@ RunSummary runMultiRobot(const Config& cfg, PluginRegistry& registry, const Pipe
   // The server side: one fusion session. Live, it is fed the robots' streams while they run.
   OutputWriter out(options.out_dir);
   FusionSession session(cfg, registry, spec);
-  const bool live_mode = spec.fusion.mode == FusionMode::kLive;
   std::unique_ptr<LiveFusion> live;
-  if (live_mode) {
+  if (spec.fusion.mode == FusionMode::kLive) {
     live = std::make_unique<LiveFusion>(
         session, parseParams<LiveFusionParams>(cfg, spec.fusion.live, "fusion.live"),
         options.out_dir);
     transport.setStreamSink(live.get());
   }
 
-  // One thread per robot. The answers robots give each other depend only on the requester's
-  // time (multi_robot.hpp), so the result does not depend on how the threads are scheduled.
-  const auto robots_start = std::chrono::steady_clock::now();
-  runEachOnThread(robots.size(), [&](std::size_t i) { robots[i]->run(options.progress); });
-  const double robots_s = msSince(robots_start) / 1e3;
-
-  std::map<int, Trajectory> gt;
-  for (const auto& r : robots)
-    if (!r->groundTruth().empty()) gt[r->id()] = r->groundTruth();
-  // What the report needs of the robots, then the robots go: their SLAM state (every keyframe's
-  // features and refiner frame) is of no use to the server, whose final steps get that memory.
-  // Every message they sent is in the traffic by now.
-  const fusion::TrafficStats traffic = transport.traffic();
-  nlohmann::json robot_reports = nlohmann::json::array();
-  for (const auto& r : robots) robot_reports.push_back(robotReport(*r, traffic));
-  robots.clear();
-  if (live) {
-    // Every entry is in the session; the final fusion finishes the live state.
-    live->finish();
-    transport.setStreamSink(nullptr);
-    transport.takeUploads();
-  } else {
-    for (auto& u : transport.takeUploads()) session.addUpload(std::move(u));
-  }
-  session.setGroundTruth(gt);
+  RobotsRun run = runRobots(std::move(robots), transport, options.progress);
+  handOverToSession(live.get(), transport, session);
+  session.setGroundTruth(run.ground_truth);
   FusionOutputs f = finishFusion(session, out);
   if (live) live->publishFinal();
 
@@ -220,10 +251,10 @@ RunSummary runMultiRobot(const Config& cfg, PluginRegistry& registry, const Pipe
   report["fusion"]["mode"] = live ? "live" : "batch";
   if (live) report["live"] = live->report();
   report["provenance"] = runProvenance(cfg, registry, options.overrides);
-  for (auto& j : robot_reports) report["robots"].push_back(std::move(j));
-  report["bytes_total"] = traffic.totalBytes();
+  for (auto& j : run.reports) report["robots"].push_back(std::move(j));
+  report["bytes_total"] = run.traffic.totalBytes();
   if (!sim_report.is_null()) report["simulation"] = sim_report;
-  report["robots_wall_time_s"] = robots_s;
+  report["robots_wall_time_s"] = run.seconds;
   report["memory"] = eval::peakMemoryJson();
   report["wall_time_s"] = msSince(wall_start) / 1e3;
   out.writeReport(report);
