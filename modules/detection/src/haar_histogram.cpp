@@ -78,80 +78,103 @@ HaarHistogramDetector::HaarHistogramDetector(Params params)
 
 HaarHistogramDetector::~HaarHistogramDetector() = default;
 
-DetectionResult HaarHistogramDetector::doDetect(const Frame& frame) const {
-  DetectionResult r;
-  const ColorImage& c = frame.color;
+namespace {
+
+GrayImage toGrey(const ColorImage& c) {
   const cv::Mat rgb(c.height(), c.width(), CV_8UC3, const_cast<std::uint8_t*>(c.data()));
   GrayImage grey(c.width(), c.height());
   cv::Mat g(grey.height(), grey.width(), CV_8UC1, grey.data());
   cv::cvtColor(rgb, g, cv::COLOR_RGB2GRAY);
+  return grey;
+}
 
-  // The cascade may run on a 2x reduced image: OpenCV's search at scale s of the full image is
-  // the search at s/2 of the reduced one, and at scales <= 2 OpenCV steps windows by 2 px, so the
-  // reduced image is searched on a 4 px grid of the full image there (docs/detection.md).
-  const int ds = p_.downscale;
+/// The cascade's boxes (in full-image pixels) and each one's neighbour count.
+struct CascadeHits {
+  std::vector<cv::Rect> boxes;
+  std::vector<int> neighbours;
+};
+
+/// The cascade may run on a 2x reduced image: OpenCV's search at scale s of the full image is
+/// the search at s/2 of the reduced one, and at scales <= 2 OpenCV steps windows by 2 px, so the
+/// reduced image is searched on a 4 px grid of the full image there (docs/detection.md).
+CascadeHits runCascade(GrayImage& grey, cv::CascadeClassifier& cascade, std::mutex& mutex,
+                       const cv::Size& win, const HaarHistogramParams& p) {
+  const cv::Mat g(grey.height(), grey.width(), CV_8UC1, grey.data());
+  const int ds = p.downscale;
   cv::Mat search = g;
   if (ds > 1) cv::resize(g, search, cv::Size(g.cols / ds, g.rows / ds), 0, 0, cv::INTER_AREA);
-  const cv::Size win = impl_->window;
   const auto sizeFor = [&](int full_height_px) {
     const int h = std::max(win.height, full_height_px / ds);
     return cv::Size(std::max(1, h * win.width / win.height), h);
   };
-  const cv::Size min_size = sizeFor(p_.min_height_px);
-  const cv::Size max_size = p_.max_height_px > 0 ? sizeFor(p_.max_height_px) : cv::Size();
-  std::vector<cv::Rect> boxes;
-  std::vector<int> neighbours;
+  const cv::Size min_size = sizeFor(p.min_height_px);
+  const cv::Size max_size = p.max_height_px > 0 ? sizeFor(p.max_height_px) : cv::Size();
+  CascadeHits hits;
   {
-    std::lock_guard<std::mutex> lock(impl_->mutex);
-    impl_->cascade.detectMultiScale(search, boxes, neighbours, p_.scale_factor, p_.min_neighbors, 0,
-                                    min_size, max_size);
+    std::lock_guard<std::mutex> lock(mutex);
+    cascade.detectMultiScale(search, hits.boxes, hits.neighbours, p.scale_factor, p.min_neighbors,
+                             0, min_size, max_size);
   }
   if (ds > 1)
-    for (auto& b : boxes) b = cv::Rect(b.x * ds, b.y * ds, b.width * ds, b.height * ds);
-  r.candidates = boxes.size();
+    for (auto& b : hits.boxes) b = cv::Rect(b.x * ds, b.y * ds, b.width * ds, b.height * ds);
+  return hits;
+}
 
-  struct Scored {
-    cv::Rect box;
-    double similarity;
-    int neighbours;
-    DepthPosition position;
-  };
+struct Scored {
+  cv::Rect box;
+  double similarity;
+  int neighbours;
+  DepthPosition position;
+};
+
+/// The candidates that pass the grey-histogram check and, with check_size, the depth size
+/// check; each one refused counts in `rejected`.
+std::vector<Scored> verifyCandidates(const CascadeHits& hits, const GrayImage& grey,
+                                     const Frame& frame, const HistogramTemplate& t,
+                                     const HaarHistogramParams& p, std::size_t& rejected) {
   std::vector<Scored> scored;
-  const HistogramTemplate& t = impl_->histogram;
-  const auto positionOf = [&](const cv::Rect& b) {
-    return positionFromDepth(frame.depth, frame.intrinsics, b.x, b.y, b.width, b.height, p_.depth);
-  };
-  for (std::size_t i = 0; i < boxes.size(); ++i) {
-    const cv::Rect& b = boxes[i];
+  for (std::size_t i = 0; i < hits.boxes.size(); ++i) {
+    const cv::Rect& b = hits.boxes[i];
     const GreyHistogram h =
         greyHistogram(grey, b.x, b.y, b.width, b.height, t.bins, t.central_fraction);
-    const double s = t.similarity(h, p_.histogram_method);
-    if (p_.verify_histogram && !(s > p_.min_similarity)) {
-      ++r.rejected;
+    const double s = t.similarity(h, p.histogram_method);
+    if (p.verify_histogram && !(s > p.min_similarity)) {
+      ++rejected;
       continue;
     }
-    Scored c{b, s, i < neighbours.size() ? neighbours[i] : 0, {}};
+    Scored c{b, s, i < hits.neighbours.size() ? hits.neighbours[i] : 0, {}};
     // The depth statistic is needed here only for the size check; otherwise only for the kept.
-    if (p_.check_size) c.position = positionOf(b);
-    if (p_.check_size && c.position.ok) {
+    if (p.check_size)
+      c.position =
+          positionFromDepth(frame.depth, frame.intrinsics, b.x, b.y, b.width, b.height, p.depth);
+    if (p.check_size && c.position.ok) {
       // A robot robot_height_m tall whose centre is z away spans fy * H / z px (pinhole).
       const double ratio = depthSizeRatio(b.height, c.position.position_camera.z(),
-                                          frame.intrinsics.fy, p_.robot_height_m);
-      if (!(ratio >= p_.min_size_ratio && ratio <= p_.max_size_ratio)) {
-        ++r.rejected;
+                                          frame.intrinsics.fy, p.robot_height_m);
+      if (!(ratio >= p.min_size_ratio && ratio <= p.max_size_ratio)) {
+        ++rejected;
         continue;
       }
     }
     scored.push_back(std::move(c));
   }
-  // Paper: the candidate with the largest similarity; without the check, the cascade's strongest.
+  return scored;
+}
+
+/// Paper: the candidate with the largest similarity; without the check, the cascade's
+/// strongest. At most max_detections, each with its position from depth where there is one.
+std::vector<Detection> strongest(std::vector<Scored> scored, const Frame& frame,
+                                 const HaarHistogramParams& p) {
   std::sort(scored.begin(), scored.end(), [&](const Scored& a, const Scored& b) {
-    return p_.verify_histogram ? a.similarity > b.similarity : a.neighbours > b.neighbours;
+    return p.verify_histogram ? a.similarity > b.similarity : a.neighbours > b.neighbours;
   });
-  if (static_cast<int>(scored.size()) > p_.max_detections)
-    scored.resize(static_cast<std::size_t>(p_.max_detections));
+  if (static_cast<int>(scored.size()) > p.max_detections)
+    scored.resize(static_cast<std::size_t>(p.max_detections));
+  std::vector<Detection> out;
   for (auto& s : scored) {
-    if (!p_.check_size) s.position = positionOf(s.box);
+    if (!p.check_size)
+      s.position = positionFromDepth(frame.depth, frame.intrinsics, s.box.x, s.box.y, s.box.width,
+                                     s.box.height, p.depth);
     Detection d;
     d.x = s.box.x;
     d.y = s.box.y;
@@ -163,8 +186,21 @@ DetectionResult HaarHistogramDetector::doDetect(const Frame& frame) const {
       d.position_camera = s.position.position_camera;
       d.position_covariance = s.position.covariance;
     }
-    r.detections.push_back(d);
+    out.push_back(d);
   }
+  return out;
+}
+
+}  // namespace
+
+DetectionResult HaarHistogramDetector::doDetect(const Frame& frame) const {
+  DetectionResult r;
+  GrayImage grey = toGrey(frame.color);
+  const CascadeHits hits = runCascade(grey, impl_->cascade, impl_->mutex, impl_->window, p_);
+  r.candidates = hits.boxes.size();
+  std::vector<Scored> scored =
+      verifyCandidates(hits, grey, frame, impl_->histogram, p_, r.rejected);
+  r.detections = strongest(std::move(scored), frame, p_);
   return r;
 }
 
