@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
+#include <map>
 
 namespace mapfuse::fusion {
 namespace {
@@ -76,38 +77,68 @@ Discrepancy discrepancyToEstimate(const OrientedLink& l, const Eigen::Isometry3d
   return discrepancyOf(l.T_a_b.inverse() * predicted);
 }
 
+namespace {
+
+/// The maximal cliques of the largest size seen so far, with their costs, in the order found
+/// (at most kMaxTiedCliques: the cheapest, the first found among equal costs).
+class LargestCliques {
+ public:
+  explicit LargestCliques(const std::vector<std::vector<double>>& cost) : cost_(cost) {}
+  std::size_t size() const { return size_; }
+  void report(const std::vector<std::size_t>& clique) {
+    if (clique.size() < size_) return;
+    std::vector<std::size_t> sorted = clique;
+    std::sort(sorted.begin(), sorted.end());
+    if (sorted.size() > size_) {
+      found_.clear();
+      size_ = sorted.size();
+      count_ = 0;
+    }
+    ++count_;
+    const double c = costOf(sorted);
+    if (found_.size() < kMaxTiedCliques) {
+      found_.emplace_back(c, std::move(sorted));
+      return;
+    }
+    auto worst = std::max_element(found_.begin(), found_.end(),
+                                  [](const auto& x, const auto& y) { return x.first < y.first; });
+    if (c < worst->first) {
+      found_.erase(worst);
+      found_.emplace_back(c, std::move(sorted));
+    }
+  }
+  /// Into `result`: every clique found, cheapest first; members the cheapest.
+  void into(CliqueResult& result) {
+    std::stable_sort(found_.begin(), found_.end(),
+                     [](const auto& x, const auto& y) { return x.first < y.first; });
+    for (auto& [c, members] : found_) result.tied.push_back(std::move(members));
+    if (!result.tied.empty()) result.members = result.tied.front();
+    result.tie = count_ > 1;
+  }
+
+ private:
+  double costOf(const std::vector<std::size_t>& c) const {
+    double s = 0.0;
+    for (std::size_t i = 0; i < c.size(); ++i)
+      for (std::size_t j = i + 1; j < c.size(); ++j) s += cost_[c[i]][c[j]];
+    return s;
+  }
+  const std::vector<std::vector<double>>& cost_;
+  std::vector<std::pair<double, std::vector<std::size_t>>> found_;
+  std::size_t size_ = 0, count_ = 0;
+};
+
+}  // namespace
+
 CliqueResult maximumClique(const std::vector<std::vector<bool>>& consistent,
                            const std::vector<std::vector<double>>& cost, std::size_t max_steps) {
   const std::size_t n = consistent.size();
   CliqueResult best;
   best.exact = true;
   if (n == 0) return best;
-  double best_cost = 0.0;
-  std::size_t best_count = 0, steps = 0;
+  std::size_t steps = 0;
   std::vector<std::size_t> r;
-
-  auto costOf = [&](const std::vector<std::size_t>& c) {
-    double s = 0.0;
-    for (std::size_t i = 0; i < c.size(); ++i)
-      for (std::size_t j = i + 1; j < c.size(); ++j) s += cost[c[i]][c[j]];
-    return s;
-  };
-  auto report = [&](const std::vector<std::size_t>& clique) {
-    std::vector<std::size_t> sorted = clique;
-    std::sort(sorted.begin(), sorted.end());
-    const double c = costOf(sorted);
-    if (sorted.size() > best.members.size()) {
-      best.members = sorted;
-      best_cost = c;
-      best_count = 1;
-    } else if (sorted.size() == best.members.size()) {
-      ++best_count;
-      if (c < best_cost) {
-        best.members = sorted;
-        best_cost = c;
-      }
-    }
-  };
+  LargestCliques largest(cost);
   // Bron–Kerbosch with pivoting (Tomita et al.), pruned when R ∪ P cannot reach the best size.
   std::function<void(std::vector<std::size_t>, std::vector<std::size_t>)> expand =
       [&](std::vector<std::size_t> p, std::vector<std::size_t> x) {
@@ -116,10 +147,10 @@ CliqueResult maximumClique(const std::vector<std::vector<bool>>& consistent,
           return;
         }
         if (p.empty()) {
-          if (x.empty()) report(r);
+          if (x.empty()) largest.report(r);
           return;
         }
-        if (r.size() + p.size() < best.members.size()) return;
+        if (r.size() + p.size() < largest.size()) return;
         std::size_t pivot = p.front(), pivot_degree = 0;
         for (const auto* set : {&p, &x})
           for (std::size_t u : *set) {
@@ -152,8 +183,30 @@ CliqueResult maximumClique(const std::vector<std::vector<bool>>& consistent,
   std::vector<std::size_t> all(n);
   for (std::size_t i = 0; i < n; ++i) all[i] = i;
   expand(all, {});
-  best.tie = best_count > 1;
+  largest.into(best);
   return best;
+}
+
+std::vector<std::vector<std::size_t>> cliqueHypotheses(
+    const std::vector<std::vector<std::size_t>>& cliques) {
+  // Union-find over the cliques, joined when two share a member.
+  std::vector<std::size_t> parent(cliques.size());
+  for (std::size_t i = 0; i < parent.size(); ++i) parent[i] = i;
+  const std::function<std::size_t(std::size_t)> root = [&](std::size_t i) {
+    return parent[i] == i ? i : parent[i] = root(parent[i]);
+  };
+  std::map<std::size_t, std::size_t> first_clique_of;  // member -> a clique holding it
+  for (std::size_t c = 0; c < cliques.size(); ++c)
+    for (std::size_t m : cliques[c]) {
+      const auto [it, inserted] = first_clique_of.emplace(m, c);
+      if (!inserted) parent[root(c)] = root(it->second);
+    }
+  std::map<std::size_t, std::vector<std::size_t>> by_root;
+  for (std::size_t c = 0; c < cliques.size(); ++c) by_root[root(c)].push_back(c);
+  std::vector<std::vector<std::size_t>> groups;
+  for (auto& [r, g] : by_root) groups.push_back(std::move(g));
+  std::sort(groups.begin(), groups.end());
+  return groups;
 }
 
 }  // namespace mapfuse::fusion
