@@ -112,8 +112,9 @@ RedwoodGrabber::RedwoodGrabber(Params params) : p_(std::move(params)) {
 
 GrabResult RedwoodGrabber::doGrab() {
   GrabResult r;
-  if (next_ >= selected_.size()) return r;
-  const std::size_t i = selected_[next_++];
+  const std::optional<std::size_t> next = nextSelected();
+  if (!next) return r;
+  const std::size_t i = *next;
   Frame& f = r.frame;
   f.sequence = static_cast<std::int64_t>(i);
   f.timestamp_s = static_cast<double>(i) / p_.fps;

@@ -108,8 +108,9 @@ SevenScenesGrabber::SevenScenesGrabber(Params params) : p_(std::move(params)) {
 
 GrabResult SevenScenesGrabber::doGrab() {
   GrabResult r;
-  if (next_ >= selected_.size()) return r;  // kEnd
-  const std::int64_t i = selected_[next_++];
+  const std::optional<std::int64_t> next = nextSelected();
+  if (!next) return r;  // kEnd
+  const std::int64_t i = *next;
   Frame& f = r.frame;
   f.sequence = i;
   f.timestamp_s = static_cast<double>(i) / p_.fps;

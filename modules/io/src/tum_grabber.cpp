@@ -202,8 +202,9 @@ TumGrabber::TumGrabber(Params params) : p_(std::move(params)) {
 
 GrabResult TumGrabber::doGrab() {
   GrabResult r;
-  if (next_ >= selected_.size()) return r;
-  const std::size_t pos = selected_[next_++];
+  const std::optional<std::size_t> next = nextSelected();
+  if (!next) return r;
+  const std::size_t pos = *next;
   const TumAssociation& a = all_[pos];
   Frame& f = r.frame;
   f.sequence = static_cast<std::int64_t>(pos);

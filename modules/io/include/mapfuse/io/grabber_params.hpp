@@ -52,4 +52,13 @@ struct PinholeParams {
   Intrinsics intrinsics() const { return {fx, fy, cx, cy, width, height}; }
 };
 
+/// The keys of a folder grabber's depth scale, frame rate (the folders have no timestamps) and
+/// colour switch, the same in every grabber that has them.
+template <class V>
+void visitFolderFrames(V& v, double& depth_units_per_m, double& fps, bool& load_color) {
+  v.param("depth_units_per_m", depth_units_per_m, "1/m", "Raw depth units per metre.");
+  v.param("fps", fps, "Hz", "Frame rate; frame i is stamped i / fps.");
+  v.param("load_color", load_color, "", "Decode the colour images (false: depth only).");
+}
+
 }  // namespace mapfuse::io

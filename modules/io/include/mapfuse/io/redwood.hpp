@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "mapfuse/io/grabber.hpp"
+#include "mapfuse/io/folder_grabber.hpp"
 #include "mapfuse/io/grabber_params.hpp"
 #include "mapfuse/io/image_io.hpp"
 
@@ -33,9 +33,7 @@ struct RedwoodParams {
     camera.visit(v);
     v.param("trajectory", trajectory, "",
             "Open3D .log ground truth: '' finds the folder's one .log, 'none' disables.");
-    v.param("depth_units_per_m", depth_units_per_m, "1/m", "Raw depth units per metre.");
-    v.param("fps", fps, "Hz", "Frame rate; frame i is stamped i / fps.");
-    v.param("load_color", load_color, "", "Decode the colour images (false: depth only).");
+    visitFolderFrames(v, depth_units_per_m, fps, load_color);
   }
   std::string validate() const;
 };
@@ -43,7 +41,7 @@ struct RedwoodParams {
 /// Reads an Open3D .log trajectory into frame index -> camera-to-world. IoError file:line.
 std::map<std::int64_t, Eigen::Isometry3d> readOpen3dLog(const std::string& path);
 
-class RedwoodGrabber final : public Grabber {
+class RedwoodGrabber final : public FolderGrabber<std::size_t> {
  public:
   using Params = RedwoodParams;
   explicit RedwoodGrabber(Params params);
@@ -52,17 +50,13 @@ class RedwoodGrabber final : public Grabber {
 
  protected:
   GrabResult doGrab() override;
-  std::optional<std::size_t> doSize() const override { return selected_.size(); }
   std::string doDescribe() const override;
 
  private:
   Params p_;
   std::vector<std::string> colors_, depths_;  ///< full paths
-  std::vector<std::size_t> selected_;
   std::map<std::int64_t, Eigen::Isometry3d> groundtruth_;
   std::string trajectory_path_;
-  std::size_t next_ = 0;
-  ImageDecoder decoder_;  ///< reuses decode buffers from frame to frame
 };
 
 }  // namespace mapfuse::io

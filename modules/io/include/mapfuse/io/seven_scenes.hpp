@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "mapfuse/io/grabber.hpp"
+#include "mapfuse/io/folder_grabber.hpp"
 #include "mapfuse/io/grabber_params.hpp"
 #include "mapfuse/io/image_io.hpp"
 
@@ -33,9 +33,7 @@ struct SevenScenesParams {
     v.param("path", path, "", "Sequence folder with frame-XXXXXX.{color.jpg,depth.png,pose.txt}.");
     range.visit(v);
     camera.visit(v);
-    v.param("depth_units_per_m", depth_units_per_m, "1/m", "Raw depth units per metre.");
-    v.param("fps", fps, "Hz", "Frame rate; frame i is stamped i / fps.");
-    v.param("load_color", load_color, "", "Decode the colour images (false: depth only).");
+    visitFolderFrames(v, depth_units_per_m, fps, load_color);
     v.param("color_fx", color_fx, "px",
             "Colour camera focal length along u (0: the depth camera's; the dataset gives none).");
     v.param("color_fy", color_fy, "px", "Colour camera focal length along v (0: as depth).");
@@ -45,7 +43,7 @@ struct SevenScenesParams {
   std::string validate() const;
 };
 
-class SevenScenesGrabber final : public Grabber {
+class SevenScenesGrabber final : public FolderGrabber<std::int64_t> {
  public:
   using Params = SevenScenesParams;
   /// Lists the folder; throws IoError when it is missing or holds no frames.
@@ -57,7 +55,6 @@ class SevenScenesGrabber final : public Grabber {
 
  protected:
   GrabResult doGrab() override;
-  std::optional<std::size_t> doSize() const override { return selected_.size(); }
   std::string doDescribe() const override;
 
  private:
@@ -65,9 +62,6 @@ class SevenScenesGrabber final : public Grabber {
   Intrinsics intrinsics_;
   Intrinsics color_intrinsics_;  ///< intrinsics_ with the color_* parameters that are set
   bool intrinsics_from_file_ = false;
-  std::vector<std::int64_t> selected_;  ///< frame numbers to yield
-  std::size_t next_ = 0;
-  ImageDecoder decoder_;  ///< reuses decode buffers from frame to frame
 };
 
 /// A 7-Scenes pose file (frame-XXXXXX.pose.txt: the depth camera's 4x4 camera-to-world), checked

@@ -17,7 +17,7 @@
 
 #include "mapfuse/core/params.hpp"
 #include "mapfuse/core/trajectory.hpp"
-#include "mapfuse/io/grabber.hpp"
+#include "mapfuse/io/folder_grabber.hpp"
 #include "mapfuse/io/grabber_params.hpp"
 #include "mapfuse/io/image_io.hpp"
 
@@ -84,7 +84,7 @@ std::vector<TumAssociation> associateByTimestamp(
 std::optional<Eigen::Isometry3d> poseAtTime(const Trajectory& trajectory, double t_s,
                                             double max_gap_s, double max_dt_s);
 
-class TumGrabber final : public Grabber {
+class TumGrabber final : public FolderGrabber<std::size_t> {
  public:
   using Params = TumParams;
   explicit TumGrabber(Params params);
@@ -95,18 +95,14 @@ class TumGrabber final : public Grabber {
 
  protected:
   GrabResult doGrab() override;
-  std::optional<std::size_t> doSize() const override { return selected_.size(); }
   std::string doDescribe() const override;
 
  private:
   Params p_;
   Intrinsics intrinsics_;
   std::vector<TumAssociation> all_;
-  std::vector<std::size_t> selected_;  ///< positions in all_
   Trajectory groundtruth_;
   bool from_associations_file_ = false;
-  std::size_t next_ = 0;
-  ImageDecoder decoder_;  ///< reuses decode buffers from frame to frame
 };
 
 }  // namespace mapfuse::io
