@@ -80,6 +80,14 @@ std::vector<fusion::StreamEntry> syntheticLog(int robot, int keyframes) {
   return log;
 }
 
+/// The keyframes of a log, in its order.
+std::vector<codec::EncodedKeyframe> keyframesOf(const std::vector<fusion::StreamEntry>& log) {
+  std::vector<codec::EncodedKeyframe> keyframes;
+  for (const auto& e : log)
+    if (e.kind == fusion::StreamEntry::Kind::kKeyframe) keyframes.push_back(e.keyframe);
+  return keyframes;
+}
+
 std::vector<WireEntry> wire(const std::vector<fusion::StreamEntry>& log) {
   LaneCounter lanes;
   std::vector<WireEntry> out;
@@ -608,10 +616,7 @@ TEST_F(LiveGone, AKeyframeRequestDuringAPeerOutageIsAnsweredByTheServerOrWhenThe
   // Robot 2 answers its peers through a fault proxy and streams its log to the server, which
   // holds its first 5 keyframes (t = 0 ... 2 s) when robot 1's link to robot 2 goes down.
   const auto log2 = syntheticLog(2, 8);  // keyframe i at t = 0.5 i
-  std::vector<codec::EncodedKeyframe> keyframes;
-  for (const auto& e : log2)
-    if (e.kind == fusion::StreamEntry::Kind::kKeyframe) keyframes.push_back(e.keyframe);
-  LogProvider provider(keyframes);
+  LogProvider provider(keyframesOf(log2));
   auto o2 = robot(2);
   o2.listen_address = "127.0.0.1:0";
   GrpcTransport agent2(o2);
@@ -747,10 +752,7 @@ TEST_F(LiveGone, APeerServiceStartedBeforeItsRobotHoldsCallsUntilTheRobotRuns) {
   // a server that is down): a peer asking meanwhile is held, not refused as unreachable, which
   // after the peer wait would take this robot as gone.
   const auto log2 = syntheticLog(2, 4);
-  std::vector<codec::EncodedKeyframe> keyframes;
-  for (const auto& e : log2)
-    if (e.kind == fusion::StreamEntry::Kind::kKeyframe) keyframes.push_back(e.keyframe);
-  LogProvider provider(keyframes);
+  LogProvider provider(keyframesOf(log2));
   auto o2 = robot(2);
   o2.listen_address = "127.0.0.1:0";
   GrpcTransport agent2(o2);
