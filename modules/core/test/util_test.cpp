@@ -8,6 +8,7 @@
 
 #include "mapfuse/core/atomic_file.hpp"
 #include "mapfuse/core/error.hpp"
+#include "mapfuse/core/format.hpp"
 #include "mapfuse/core/intrinsics.hpp"
 #include "mapfuse/core/progress.hpp"
 #include "mapfuse/core/stats.hpp"
@@ -51,6 +52,16 @@ TEST(Timing, MsSinceCountsMillisecondsOfTheSteadyClock) {
   const double ms = msSince(start);
   EXPECT_GE(ms, 250.0);
   EXPECT_LT(ms, 250.0 + 60'000.0);  // seconds at most, however loaded the machine
+}
+
+TEST(Format, StrfFormatsWhateverTheLengthAndFixedRounds) {
+  EXPECT_EQ(strf("%-4s|%5.2f|%d", "ab", 3.14159, 42), "ab  | 3.14|42");
+  EXPECT_EQ(strf("%s", ""), "");
+  const std::string long_text(5000, 'x');  // longer than any fixed buffer a table line might use
+  EXPECT_EQ(strf("<%s>", long_text.c_str()), "<" + long_text + ">");
+  EXPECT_EQ(fixed(2.675, 1), "2.7");
+  EXPECT_EQ(fixed(-0.04, 1), "-0.0");
+  EXPECT_EQ(fixed(7, 0), "7");
 }
 
 TEST(AtomicFile, WritesCompletelyOrNotAtAll) {
