@@ -66,6 +66,9 @@ if(MAPFUSE_BUILD_TESTS)
   target_link_libraries(mapfuse_bench_tests PRIVATE mapfuse_bench mapfuse_test_support GTest::gtest
     GTest::gtest_main)
   mapfuse_target_warnings(mapfuse_bench_tests)
+  if(TARGET mapfuse_sim)  # the live benchmark's simulated scenes
+    target_compile_definitions(mapfuse_bench_tests PRIVATE MAPFUSE_HAVE_SIM=1)
+  endif()
   # Listing the tests loads every module's library (gRPC, PCL, VTK): 5 s on the loaded 2-core
   # machine, gtest_discover_tests' default limit.
   gtest_discover_tests(mapfuse_bench_tests DISCOVERY_MODE PRE_TEST TEST_PREFIX "bench."

@@ -1,7 +1,14 @@
 // bench live's figures and table from a run's reports (no run: the reports are written here).
 #include "mapfuse/bench/live.hpp"
 
+#include <filesystem>
+#include <fstream>
+
 #include <gtest/gtest.h>
+
+#include "mapfuse/core/error.hpp"
+#include "mapfuse/pipeline/multi_robot.hpp"
+#include "mapfuse/test/support.hpp"
 
 namespace mapfuse::bench {
 namespace {
@@ -85,6 +92,33 @@ TEST(LiveBench, AnUnknownTransportIsRefusedBeforeAnythingRuns) {
   LiveBenchOptions o;
   o.transport = "carrier-pigeon";
   EXPECT_THROW(runLiveBench(o, registry), ConfigError);
+}
+
+// bench live over gRPC hands the agents the rendering `mapfuse run` would use: the one in
+// simulate.cache_dir when it is set (it used to render into <out>/sim whatever the pipeline said).
+TEST(LiveBench, ASimulatedSceneIsTakenFromTheCacheFolderAndNotRenderedAgain) {
+#if !MAPFUSE_HAVE_SIM
+  GTEST_SKIP() << "this build has no simulator";
+#endif
+  test::TempDir dir;
+  PipelineSpec spec;
+  spec.simulate.scene = (dir / "scene.yaml").string();
+  std::ofstream(spec.simulate.scene) << "not a scene the simulator could render\n";
+  RobotSpec robot;
+  robot.name = "robot1";
+  spec.robots.push_back(robot);
+  const std::string out = (dir / "out").string();
+  EXPECT_EQ(simulationDir(spec, out), (dir / "out" / "sim").string());
+  spec.simulate.cache_dir = (dir / "cache").string();
+  ASSERT_EQ(simulationDir(spec, out), spec.simulate.cache_dir);
+  std::filesystem::create_directories(dir / "cache" / "robot1");
+  std::ofstream(dir / "cache" / "rendering.key") << simulationCacheKey(spec.simulate);
+  // A complete rendering of this scene is there: reused, so the bad scene is never read.
+  EXPECT_NO_THROW(renderSimulation(spec, simulationDir(spec, out)));
+  EXPECT_FALSE(std::filesystem::exists(dir / "out" / "sim"));
+  // Without it, the scene is rendered (and here refused).
+  std::filesystem::remove(dir / "cache" / "rendering.key");
+  EXPECT_THROW(renderSimulation(spec, simulationDir(spec, out)), Error);
 }
 
 }  // namespace
