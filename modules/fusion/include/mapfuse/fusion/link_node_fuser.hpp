@@ -5,7 +5,9 @@
 //      holding the corresponding nodes, then the rest;
 //   2. reject inconsistent link-nodes: per robot pair the largest mutually consistent set of links
 //      (PCM, link_consistency.hpp); then pairs strongest first, each pair that closes a cycle of
-//      robots checked against the chain of robots it closes;
+//      robots checked against the chain of robots it closes. A pair with equally large sets that
+//      share no link (repeated structure) comes last and is decided by the chain through the
+//      other robots, else by links found at a detection of the robot, else rejected;
 //   3. express every robot's graph in its group's reference robot frame by eq. 5, chained along a
 //      spanning tree of the accepted robot pairs;
 //   4. merge (accepted links become kLink edges), fix the reference robot's first node, optimize
