@@ -528,6 +528,26 @@ TEST(LinkNodeFuser, ATieIsDecidedByTheChainThroughTheOtherRobotsEvenWhenItIsTheS
   EXPECT_LT(s.error(f, 1).translation_m, kTruthTolM);
 }
 
+TEST(LinkNodeFuser, OfLinksThatAllDisagreeTheOnlyOneFromADetectionStands) {
+  // The case above with the true link found at a detection: single links are sets of one, and
+  // the same rule as for ties decides. With min_links_per_pair 2 it stays unmerged.
+  Scene s(2, kOdometry);
+  s.link(1, 4, 2, 6, kLink).cue = "detection";
+  LinkNode& bad = s.link(1, 15, 2, 3, kLink);
+  bad.T_observer_observed = bad.T_observer_observed * pose(1.0, 0.0, 0.0, 30 * kDeg);
+  bad.cue = "appearance";
+  const FusionResult f = fuse(s.maps);
+  ASSERT_TRUE(f.merged(1, 2));
+  EXPECT_TRUE(decisionOf(f, {1, 4}).accepted) << decisionOf(f, {1, 4}).reason;
+  EXPECT_NE(decisionOf(f, {1, 4}).reason.find("found at a detection"), std::string::npos);
+  EXPECT_FALSE(decisionOf(f, {1, 15}).accepted);
+  // One link and the drift of both robots away from it (the wrong link is 1 m and 30 deg off).
+  EXPECT_LT(s.error(f, 1).translation_m, 0.15);
+  LinkNodeFuserParams two;
+  two.min_links_per_pair = 2;
+  EXPECT_FALSE(fuse(s.maps, two).merged(1, 2));
+}
+
 TEST(LinkNodeFuser, NoLinksNoMerge) {
   Scene s(3, kOdometry);
   const FusionResult f = fuse(s.maps);
