@@ -1,8 +1,8 @@
 # Six robots in a hall round a central column (resources/sim/six_robots_hall.yaml): they drive as
 # a convoy on a loop round the column, each with the next one 1.6 m ahead in view, then turn out
 # to a wider loop near the walls. Robots three or more apart (1-4, 1-5, 1-6, 2-5, 2-6, 3-6) never
-# see each other; 1-5, 1-6, 2-5 and 2-6 are not linked at all, they are joined only through the
-# others (docs/scale.md). Links come from detections (paper §III.C) and from appearance matches
+# see each other; 1-5, 1-6 and 2-6 are not linked at all (2-5 by two appearance links at most),
+# they are joined only through the others (docs/scale.md). Links come from detections (paper §III.C) and from appearance matches
 # between keyframes (a robot reaches the places the robot ahead saw 3.6 s earlier); the server
 # attaches every robot through a spanning tree of consistent links and optimizes the merged
 # graph.
