@@ -654,35 +654,40 @@ void KeyframeGraphBuilder::maybeOptimize() {
     optimize();
 }
 
-TrackResult KeyframeGraphBuilder::relocalise(const Frame& frame, Cached c, const std::string& why) {
-  ScopedTimer timer(stats_.times["relocalise"]);
-  countReason("tracking failure: " + why);
+std::vector<std::pair<std::int64_t, bool>> KeyframeGraphBuilder::relocaliseOrder(
+    const Cached& c) const {
   // Recent keyframes first (with the motion model), then any keyframe near the last pose or
   // looking alike (keypoints required, loop-closure thresholds).
   std::vector<std::pair<std::int64_t, bool>> order;  // keyframe, is_loop
   const auto newest = static_cast<std::int64_t>(keyframes_.size()) - 1;
   for (std::int64_t k = newest; k >= 0 && k > newest - p_.relocalise_recent; --k)
     if (k != reference_) order.emplace_back(k, false);
-  if (p_.relocalise_candidates > 0) {
-    LoopSearchParams lp = p_.loop;
-    lp.max_candidates = p_.relocalise_candidates;
-    lp.skip_recent = std::max(0, p_.relocalise_recent - 1);
-    lp.appearance_candidates = std::max(1, p_.relocalise_candidates / 2);
-    std::map<std::int64_t, Eigen::Isometry3d> poses;
-    for (const auto& [id, n] : graph_.nodes())
-      if (id.robot == robotId()) poses[id.index] = n.T_world_node;
-    const Eigen::Isometry3d T_world_last =
-        last_pose_ ? worldPose(last_pose_->keyframe) * last_pose_->T_keyframe_camera
-                   : worldPose(reference_);
-    std::vector<std::int64_t> exclude{reference_};
-    for (const auto& [k, loop] : order) exclude.push_back(k);
-    for (const LoopCandidate& cand :
-         findLoopCandidates(newest + 1, T_world_last, poses, appearance_,
-                            appearance_.histogram(c.features), lp, exclude))
-      order.emplace_back(cand.keyframe, true);
-  }
+  if (p_.relocalise_candidates <= 0) return order;
+  LoopSearchParams lp = p_.loop;
+  lp.max_candidates = p_.relocalise_candidates;
+  lp.skip_recent = std::max(0, p_.relocalise_recent - 1);
+  lp.appearance_candidates = std::max(1, p_.relocalise_candidates / 2);
+  std::map<std::int64_t, Eigen::Isometry3d> poses;
+  for (const auto& [id, n] : graph_.nodes())
+    if (id.robot == robotId()) poses[id.index] = n.T_world_node;
+  const Eigen::Isometry3d T_world_last =
+      last_pose_ ? worldPose(last_pose_->keyframe) * last_pose_->T_keyframe_camera
+                 : worldPose(reference_);
+  std::vector<std::int64_t> exclude{reference_};
+  for (const auto& [k, loop] : order) exclude.push_back(k);
+  for (const LoopCandidate& cand :
+       findLoopCandidates(newest + 1, T_world_last, poses, appearance_,
+                          appearance_.histogram(c.features), lp, exclude))
+    order.emplace_back(cand.keyframe, true);
+  return order;
+}
+
+TrackResult KeyframeGraphBuilder::relocalise(const Frame& frame, Cached c, const std::string& why) {
+  ScopedTimer timer(stats_.times["relocalise"]);
+  countReason("tracking failure: " + why);
+  const auto newest = static_cast<std::int64_t>(keyframes_.size()) - 1;
   PhaseTimes times;
-  for (const auto& [k, is_loop] : order) {
+  for (const auto& [k, is_loop] : relocaliseOrder(c)) {
     const Odometry o =
         registerAgainst(k, sourceOf(c), is_loop ? std::nullopt : motionGuess(k), is_loop, times);
     if (!o.ok) continue;
@@ -710,36 +715,39 @@ TrackResult KeyframeGraphBuilder::relocalise(const Frame& frame, Cached c, const
   ++lost_in_a_row_;
   last_.reset();
   velocity_.reset();
-  if (p_.new_segment_after_lost > 0 && lost_in_a_row_ >= p_.new_segment_after_lost) {
-    // Give up on the old keyframes: continue from the last known pose, tied to the graph by a
-    // weak edge so the optimizer keeps one connected graph.
-    lost_in_a_row_ = 0;
-    const Eigen::Isometry3d T_world_camera =
-        last_pose_ ? worldPose(last_pose_->keyframe) * last_pose_->T_keyframe_camera
-                   : worldPose(reference_);
-    const std::int64_t from = reference_;
-    const Eigen::Isometry3d T_from_to = worldPose(from).inverse() * T_world_camera;
-    std::optional<std::int64_t> link;
-    if (p_.new_segment_information > 0) link = from;
-    const std::int64_t index =
-        addKeyframe(frame, std::move(c), T_world_camera, link, T_from_to,
-                    Matrix6d::Identity() * p_.new_segment_information, EdgeKind::kOdometry);
-    trajectory_.push_back({frame.timestamp_s, index, Eigen::Isometry3d::Identity()});
-    last_pose_ = trajectory_.back();
-    countReason("new segment after lost tracking");
-    TrackResult r;
-    r.status = TrackResult::Status::kNewKeyframe;
-    r.reason = "new segment after " + std::to_string(p_.new_segment_after_lost) + " lost frames";
-    r.T_world_camera = T_world_camera;
-    r.keyframe_index = index;
-    r.reference_keyframe = index;
-    return r;
-  }
+  if (p_.new_segment_after_lost > 0 && lost_in_a_row_ >= p_.new_segment_after_lost)
+    return newSegment(frame, std::move(c));
   ++stats_.lost;
   countReason("lost: " + why);
   TrackResult r;
   r.status = TrackResult::Status::kLost;
   r.reason = why;
+  return r;
+}
+
+/// Gives up on the old keyframes: continues from the last known pose, tied to the graph by a
+/// weak edge so the optimizer keeps one connected graph.
+TrackResult KeyframeGraphBuilder::newSegment(const Frame& frame, Cached c) {
+  lost_in_a_row_ = 0;
+  const Eigen::Isometry3d T_world_camera =
+      last_pose_ ? worldPose(last_pose_->keyframe) * last_pose_->T_keyframe_camera
+                 : worldPose(reference_);
+  const std::int64_t from = reference_;
+  const Eigen::Isometry3d T_from_to = worldPose(from).inverse() * T_world_camera;
+  std::optional<std::int64_t> link;
+  if (p_.new_segment_information > 0) link = from;
+  const std::int64_t index =
+      addKeyframe(frame, std::move(c), T_world_camera, link, T_from_to,
+                  Matrix6d::Identity() * p_.new_segment_information, EdgeKind::kOdometry);
+  trajectory_.push_back({frame.timestamp_s, index, Eigen::Isometry3d::Identity()});
+  last_pose_ = trajectory_.back();
+  countReason("new segment after lost tracking");
+  TrackResult r;
+  r.status = TrackResult::Status::kNewKeyframe;
+  r.reason = "new segment after " + std::to_string(p_.new_segment_after_lost) + " lost frames";
+  r.T_world_camera = T_world_camera;
+  r.keyframe_index = index;
+  r.reference_keyframe = index;
   return r;
 }
 

@@ -64,6 +64,38 @@ bool sameBits(const DepthImage& a, const DepthImage& b) {
          std::memcmp(a.data(), b.data(), a.pixelCount() * sizeof(float)) == 0;
 }
 
+/// The outcome of one link exchange: the verified pair with the most inliers, or else the failed
+/// attempt that came closest (the most inliers), whose reason the report keeps.
+struct BestLink {
+  bool ok = false;
+  LinkAttempt attempt;
+  fusion::LinkNode link;
+
+  void failed(LinkAttempt a) {
+    if (!ok && a.inliers >= attempt.inliers) attempt = std::move(a);
+  }
+  void verified(const LinkAttempt& a, fusion::LinkNode l) {
+    if (ok && a.inliers <= attempt.inliers) return;
+    ok = true;
+    attempt = a;
+    link = std::move(l);
+  }
+};
+
+fusion::LinkNode linkNodeOf(const LinkAttempt& a, int own_robot,
+                            const fusion::LinkVerification& v) {
+  fusion::LinkNode link;
+  link.observer = {own_robot, a.own_keyframe};
+  link.observed = {a.peer, a.peer_keyframe};
+  link.T_observer_observed = v.T_own_peer;
+  link.information = v.information;
+  link.cue = a.cue;
+  link.timestamp_s = a.timestamp_s;
+  link.inliers = v.inliers;
+  link.rmse_m = v.rmse_m;
+  return link;
+}
+
 }  // namespace
 
 std::string LinkExchangeParams::validate() const {
@@ -694,16 +726,9 @@ bool RobotRunner::tryLink(const std::string& cue, int peer, double t,
                           const std::vector<std::int64_t>& own_candidates,
                           const std::optional<Eigen::Vector3d>& detected_in_world) {
   const auto start = std::chrono::steady_clock::now();
-  struct Best {
-    bool ok = false;
-    LinkAttempt attempt;
-    fusion::LinkNode link;
-  } best;
+  BestLink best;
   best.attempt.reason = received.empty() ? "the robot had no keyframes yet" : "no pair registered";
   const fusion::LinkVerifier verifier(*keypoints_, *refiner_, params_.gate);
-  auto consider_failure = [&](LinkAttempt a) {
-    if (!best.ok && a.inliers >= best.attempt.inliers) best.attempt = std::move(a);
-  };
   for (const codec::EncodedKeyframe& e : received) {
     Keyframe pk;
     try {
@@ -711,7 +736,7 @@ bool RobotRunner::tryLink(const std::string& cue, int peer, double t,
     } catch (const InputError& err) {
       LinkAttempt a;
       a.reason = std::string("corrupt keyframe: ") + err.what();
-      consider_failure(a);
+      best.failed(a);
       continue;
     }
     const FeatureSet pf = keypoints_->extract(pk.frame);
@@ -744,27 +769,15 @@ bool RobotRunner::tryLink(const std::string& cue, int peer, double t,
                                     slam_->graph().node({spec_.id, j}).T_world_node * v.T_own_peer,
                                     detected_in_world, params_.detection_gate_m)
                               : std::string();
-        if (!off_detection.empty()) {
-          a.reason = off_detection;
-        } else {
+        if (off_detection.empty()) {
           a.accepted = true;
           a.reason = "verified";
-          if (!best.ok || a.inliers > best.attempt.inliers) {
-            best.ok = true;
-            best.attempt = a;
-            best.link.observer = {spec_.id, j};
-            best.link.observed = {peer, pk.index};
-            best.link.T_observer_observed = v.T_own_peer;
-            best.link.information = v.information;
-            best.link.cue = cue;
-            best.link.timestamp_s = t;
-            best.link.inliers = v.inliers;
-            best.link.rmse_m = v.rmse_m;
-          }
+          best.verified(a, linkNodeOf(a, spec_.id, v));
           continue;
         }
+        a.reason = off_detection;
       }
-      consider_failure(a);
+      best.failed(a);
     }
   }
   links_.times["register"].add(msSince(start));
@@ -773,15 +786,18 @@ bool RobotRunner::tryLink(const std::string& cue, int peer, double t,
     logger().debug("{}: no link to robot {} ({}): {}", spec_.name, peer, cue, best.attempt.reason);
     return false;
   }
+  addLink(best.link, peer, t);
+  return true;
+}
+
+void RobotRunner::addLink(const fusion::LinkNode& link, int peer, double t) {
   auto& ps = peer_state_[peer];
   ++ps->links;
   ps->last_link_s = t;
   ++links_.links_accepted;
-  link_nodes_.push_back(best.link);
+  link_nodes_.push_back(link);
   logger().info("{}: link-node {} -> {} ({}, {} inliers, rmse {:.4f} m) at t={:.2f} s", spec_.name,
-                best.link.observer.str(), best.link.observed.str(), cue, best.link.inliers,
-                best.link.rmse_m, t);
-  return true;
+                link.observer.str(), link.observed.str(), link.cue, link.inliers, link.rmse_m, t);
 }
 
 fusion::RobotMap RobotRunner::currentMap() const {

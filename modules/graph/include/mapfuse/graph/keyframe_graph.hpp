@@ -234,6 +234,10 @@ class KeyframeGraphBuilder final : public GraphBuilder {
   TrackResult processFrame(const Frame& frame);
   TrackResult track(const Frame& frame, Cached cached);
   TrackResult relocalise(const Frame& frame, Cached cached, const std::string& why);
+  /// The keyframes relocalise() tries, in order: recent ones (false: with the motion model),
+  /// then candidates by place and appearance (true: loop-closure thresholds).
+  std::vector<std::pair<std::int64_t, bool>> relocaliseOrder(const Cached& cached) const;
+  TrackResult newSegment(const Frame& frame, Cached cached);
   void searchLoops(std::int64_t keyframe, int max_candidates);
   void densePass();
   void maybeOptimize();

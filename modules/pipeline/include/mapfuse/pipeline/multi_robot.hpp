@@ -238,6 +238,8 @@ class RobotRunner : public fusion::KeyframeProvider {
                const std::vector<codec::EncodedKeyframe>& received,
                const std::vector<std::int64_t>& own_candidates,
                const std::optional<Eigen::Vector3d>& detected_in_world);
+  /// Keeps a verified link-node of tryLink() and counts it for its peer.
+  void addLink(const fusion::LinkNode& link, int peer, double t);
   const FeatureSet& ownFeatures(std::int64_t index);
   RefinerFrame ownRefinerFrame(std::int64_t index);
   /// The robot's graph, link-nodes and frame poses as they are now (an upload without images). A
