@@ -52,9 +52,10 @@ asan_exclude='FullKitchen|FullSequence|WholeKitchen|LongRun|Determinism'
 asan_exclude+='|SameInputGivesTheSameOutput|DeterministicForASeed|ReusableAndDeterministic/gicp'
 asan_exclude+='|First150KitchenFrames|LoopsAreFoundAndVerifiedOnARealRevisit|LabMeetsTheIssue7Targets'
 asan_exclude+='|KitchenSplitLinksByAppearance'
-# LeakSanitizer's own tracer crashes at this test's exit under ctest with the GL driver preloaded
-# ("Tracer caught signal 11" after the test passed; it passes alone under ASan): to be found.
-asan_exclude+='|PriorGateDropsMatchesThatDisagree'
+# LeakSanitizer's own tracer crashes at these tests' exit when Mesa's GL driver is preloaded
+# ("Tracer caught signal 11" after the test passed, every time); without the preload they pass.
+# They render nothing, so they run in a second pass without it.
+asan_no_preload='PriorGateDropsMatchesThatDisagree|LinkVerifierTest'
 run_asan() {
   local t0; t0=$(stamp)
   configure || { record asan FAIL $(($(stamp) - t0)) "configure failed ($blog)"; return; }
@@ -74,15 +75,20 @@ run_asan() {
   # Preloaded, the driver stays loaded and its memory stays reachable.
   local gl_driver
   gl_driver=$(ls /usr/lib/*/dri/swrast_dri.so 2>/dev/null | head -n 1)
-  (cd "$bdir" && LD_PRELOAD=${gl_driver:+$gl_driver} ctest -j"$jobs" -L "^($labels)\$" -LE integration -E "$asan_exclude" --timeout 900 \
-    --output-on-failure >"$root/$log" 2>&1)
+  (cd "$bdir" && LD_PRELOAD=${gl_driver:+$gl_driver} ctest -j"$jobs" -L "^($labels)\$" -LE integration \
+    -E "$asan_exclude|$asan_no_preload" --timeout 900 --output-on-failure >"$root/$log" 2>&1)
   local rc=$?
+  local log2=$bdir/hardening-asan-no-preload.log
+  (cd "$bdir" && ctest -j"$jobs" -L "^($labels)\$" -LE integration -R "$asan_no_preload" \
+    -E "$asan_exclude" --timeout 900 --output-on-failure >"$root/$log2" 2>&1) || rc=1
   local line; line=$(grep -E 'tests passed|tests failed' "$log" | tail -1)
+  local line2; line2=$(grep -E 'tests passed|tests failed' "$log2" | tail -1)
+  [[ -n $line2 ]] && line+="; without the GL driver preloaded: $line2"
   if [[ $rc -eq 0 ]]; then
     record asan ok $(($(stamp) - t0)) "modules ${labels//|/, }: $line"
   else
-    record asan FAIL $(($(stamp) - t0)) "$line ($log)"
-    grep -E '^\s+[0-9]+ - ' "$log" | head -20
+    record asan FAIL $(($(stamp) - t0)) "$line ($log, $log2)"
+    grep -hE '^\s+[0-9]+ - ' "$log" "$log2" | head -20
   fi
 }
 
